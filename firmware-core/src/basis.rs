@@ -1,0 +1,158 @@
+//! Normalized Gaussian kernels in phase (eq. 3.6), for shape and coupling alike.
+//!
+//! Centers sit at equal time steps of the canonical system over the nominal
+//! movement (`τ·t` from 0 to 0.5, as in the reference motor-primitive code the
+//! thesis used): `c_i = exp(−α_z · 0.5 · i/(n−1))`. Widths come from the
+//! neighbouring centers, `h_i = 1 / (0.55 (c_{i+1} − c_i))²`, the last kernel
+//! taking its neighbour's width.
+//!
+//! Activations are evaluated shifted by the smallest exponent, which leaves the
+//! normalized values unchanged but keeps the nearest kernel at `exp(0) = 1`:
+//! the sum never underflows, even far past the last center where every raw
+//! Gaussian is below `f32`'s range. Kernels whose shifted exponent exceeds
+//! [`CUTOFF`] contribute less than `e^−40 ≈ 4·10⁻¹⁸` of the nearest one and are
+//! skipped; the result is the same on every platform because the comparison is
+//! exact.
+
+use crate::math;
+
+/// Shifted exponents above this are treated as zero activation.
+pub const CUTOFF: f32 = 40.0;
+
+/// A set of `len ≤ N` normalized Gaussian kernels over the phase.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Basis<const N: usize> {
+    centers: [f32; N],
+    widths: [f32; N],
+    len: usize,
+}
+
+impl<const N: usize> Basis<N> {
+    /// A basis with no kernels.
+    pub const EMPTY: Self = Self {
+        centers: [0.0; N],
+        widths: [0.0; N],
+        len: 0,
+    };
+
+    /// `len` kernels placed for a canonical system with decay `alpha_z`.
+    ///
+    /// `len` must be 0 or in `2..=N`; [`crate::Policy`] checks that before it
+    /// builds one. Other values give an empty basis.
+    pub fn new(len: usize, alpha_z: f32) -> Self {
+        let mut basis = Self::EMPTY;
+        if len < 2 || len > N {
+            return basis;
+        }
+        let last = (len - 1) as f32;
+        for (i, c) in basis.centers.iter_mut().take(len).enumerate() {
+            *c = math::exp(-alpha_z * 0.5 * (i as f32 / last));
+        }
+        let mut previous = 0.0;
+        for i in 0..len {
+            let width = match (basis.centers.get(i), basis.centers.get(i + 1)) {
+                (Some(&c), Some(&next)) if i + 1 < len => {
+                    let d = 0.55 * (next - c);
+                    1.0 / (d * d)
+                }
+                _ => previous,
+            };
+            if let Some(h) = basis.widths.get_mut(i) {
+                *h = width;
+            }
+            previous = width;
+        }
+        basis.len = len;
+        basis
+    }
+
+    /// Number of kernels.
+    pub const fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the basis has no kernels.
+    pub const fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Kernel centers in phase.
+    pub fn centers(&self) -> &[f32] {
+        self.centers.get(..self.len).unwrap_or(&[])
+    }
+
+    /// Kernel widths `h_i`.
+    pub fn widths(&self) -> &[f32] {
+        self.widths.get(..self.len).unwrap_or(&[])
+    }
+
+    /// Writes the normalized activations `ψ_i(z)` into `out[..len]`; they sum to 1.
+    #[inline]
+    pub fn activations(&self, z: f32, out: &mut [f32; N]) {
+        let n = self.len;
+        let mut smallest = f32::INFINITY;
+        for ((e, &c), &h) in out.iter_mut().zip(&self.centers).zip(&self.widths).take(n) {
+            let d = z - c;
+            *e = h * (d * d);
+            if *e < smallest {
+                smallest = *e;
+            }
+        }
+        let mut sum = 0.0;
+        for e in out.iter_mut().take(n) {
+            let x = *e - smallest;
+            *e = if x > CUTOFF { 0.0 } else { math::exp(-x) };
+            sum += *e;
+        }
+        // The nearest kernel contributes exp(0) = 1, so `sum >= 1` whenever n > 0.
+        let inv = 1.0 / sum;
+        for e in out.iter_mut().take(n) {
+            *e *= inv;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centers_span_the_movement_and_decrease() {
+        let b = Basis::<31>::new(31, 25.0 / 3.0);
+        let c = b.centers();
+        assert_eq!(c.len(), 31);
+        assert_eq!(c[0], 1.0);
+        assert!((c[30] - (-25.0f32 / 6.0).exp()).abs() < 1e-6);
+        assert!(c.windows(2).all(|w| w[1] < w[0]));
+        assert_eq!(b.widths()[30], b.widths()[29]);
+    }
+
+    #[test]
+    fn activations_are_normalized_everywhere_even_past_the_last_center() {
+        let b = Basis::<128>::new(128, 25.0 / 3.0);
+        let mut psi = [0.0; 128];
+        for z in [1.0, 0.5, 0.1, 0.0156, 1e-3, 1e-9, 0.0] {
+            b.activations(z, &mut psi);
+            let sum: f32 = psi.iter().sum();
+            assert!((sum - 1.0).abs() < 1e-5, "z = {z}: sum {sum}");
+            assert!(psi.iter().all(|p| p.is_finite() && *p >= 0.0));
+        }
+    }
+
+    #[test]
+    fn the_nearest_kernel_dominates_at_its_center() {
+        let b = Basis::<10>::new(10, 25.0 / 3.0);
+        let mut psi = [0.0; 10];
+        for i in 0..10 {
+            b.activations(b.centers()[i], &mut psi);
+            let argmax = (0..10).max_by(|&a, &c| psi[a].total_cmp(&psi[c])).unwrap();
+            assert_eq!(argmax, i);
+        }
+    }
+
+    #[test]
+    fn invalid_lengths_give_an_empty_basis() {
+        assert!(Basis::<8>::new(1, 8.0).is_empty());
+        assert!(Basis::<8>::new(9, 8.0).is_empty());
+    }
+}

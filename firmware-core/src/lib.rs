@@ -1,0 +1,83 @@
+//! The motor-primitive control core: dynamic motor primitives with perceptual
+//! coupling (Kober 2008, §3.1 and §3.3), `no_std`, allocation-free, `f32`.
+//!
+//! # Contract
+//! - One [`Policy::tick`] per control period (500 Hz on the robot, `Δt = 2 ms`
+//!   by default). The core reads no clock: the caller decides when a tick happens
+//!   and passes in the observation of the external variable.
+//! - Capacity is fixed at compile time by const generics
+//!   (`Policy<DOFS, KERNELS, COUPLING_KERNELS, EXT_DIMS>`); the runtime shape is
+//!   validated against it in [`Policy::new`]. After validation a tick cannot
+//!   fail, cannot panic and never produces a non-finite command.
+//! - Nothing allocates: there is no allocator in the target build at all.
+//!
+//! # Numerical conventions
+//! - Canonical system `ż = −τ α_z z` integrated by Euler ([`canonical`]).
+//! - Normalized Gaussian kernels in phase, centers at equal time steps of the
+//!   canonical system, widths from neighbouring centers ([`basis`]).
+//! - Transformation system per dof (eq. 3.3, 3.4), position `q` and scaled
+//!   velocity `v` with `q̇ = τ v`:
+//!   `q̈ = τ·(τ α_g (β_g (g − q) − v) + τ ((g − q⁰) + a) f(z))`, with the
+//!   forcing term `f(z) = z Σ ψ_i(z) w_i` (eq. 3.5) ([`transform`]).
+//! - Perceptual coupling (eq. 3.12, 3.13): an expected-external-state primitive
+//!   `ȳ` per external dimension, driven by the same phase and the same shape
+//!   basis, and `f̂_k = f_k + Σ_j ψ̂_j (κ_jkᵀ (y − ȳ) + δ_jkᵀ (ẏ − ȳ̇))`, which
+//!   replaces `f_k` in eq. 3.3 and so is scaled by `(g − q⁰) + a` like the shape
+//!   term. With `y = ȳ` the output is bit-identical to the uncoupled policy
+//!   ([`coupling`]).
+//! - Integration by semi-implicit Euler (eq. 4.13). Time enters only as `Δt·τ`,
+//!   so temporal scaling is exact.
+//! - Defaults of the reference code the thesis used ([`default_constants`]):
+//!   `α_g = 25`, `β_g = α_g / 4`, `α_z = α_g / 3`, `τ = 0.5 / T`, `Δt = 2 ms`.
+//! - Tick semantics: [`Policy::tick`] returns the desired state *at* the
+//!   current tick (for tick 0 the start at rest, with the acceleration that will
+//!   be applied over the first step), then advances the internal state by `Δt`.
+//! - No `mul_add`, no platform intrinsics: every operation is a plain IEEE-754
+//!   `f32` operation in a fixed order, so a rollout is bit-identical on x86-64
+//!   and on a Cortex-M4F.
+//!
+//! # Math backend
+//! Every transcendental call goes through [`math`] (only `exp` is needed: the
+//! kernels' Gaussians, evaluated once per kernel per tick). The default backend
+//! is `libm`; the `micromath` feature swaps in micromath. Measured on this
+//! project's 7-DOF, 1.5 s trajectory (31 kernels per dof, 13 coupling kernels
+//! over a 3-D external variable) and on the tick benchmark:
+//!
+//! BACKEND_FIGURES
+//!
+//! # Modules
+//! - [`math`]: the one math backend.
+//! - [`canonical`], [`basis`], [`transform`]: the three parts of a primitive.
+//! - [`coupling`]: observations, their validation and the hold-last-valid rule.
+//! - [`params`]: raw parameters, their canonical order and the policy image.
+//! - [`policy`]: validation and the tick.
+#![no_std]
+#![warn(missing_docs)]
+#![deny(
+    clippy::indexing_slicing,
+    clippy::panic,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::unreachable,
+    clippy::todo
+)]
+#![cfg_attr(test, allow(clippy::indexing_slicing, clippy::unwrap_used, clippy::panic))]
+
+#[cfg(test)]
+extern crate std;
+
+pub mod basis;
+pub mod canonical;
+pub mod coupling;
+pub mod math;
+pub mod params;
+pub mod policy;
+pub mod transform;
+
+pub use coupling::{Observation, ObservationStatus, OBSERVATION_LIMIT};
+pub use params::{
+    default_constants, DmpConstants, DofParams, ImageLoadError, ParamIndex, ParamKind,
+    PolicyParams, PolicyShape,
+};
+pub use policy::{Constant, HostPolicy, Policy, PolicyError, TickOutput, PARAMETER_LIMIT};
+pub use transform::DesiredState;

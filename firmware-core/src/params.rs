@@ -1,0 +1,454 @@
+//! Raw policy parameters, their canonical order, and the policy image.
+//!
+//! [`PolicyParams`] is plain storage sized by the capacity in its type. Nothing
+//! here is validated: [`crate::Policy::new`] checks a `PolicyParams` against its
+//! shape and limits. The canonical order of [`PolicyParams::visit`] is the
+//! order of the wire image and of the trainer's parameter vectors:
+//!
+//! 1. per degree of freedom `k`: start, goal, amplitude `a_k`, shape weights `w_k,0..N`;
+//! 2. per external dimension `e` (the expected-state primitive `ȳ`): start,
+//!    goal, amplitude, weights `0..N`;
+//! 3. `κ[k][j][e]` for every dof `k`, coupling kernel `j`, external dimension `e`;
+//! 4. `δ[k][j][e]` in the same order.
+
+use protocol::policy::{self as image, ImageError, PolicyHeader, POLICY_IMAGE_FORMAT};
+pub use protocol::policy::{DmpConstants, PolicyShape};
+
+/// One transformation system's parameters: where it starts, where it goes, how
+/// large and what shape.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DofParams<const N: usize> {
+    /// Start position `x⁰`.
+    pub start: f32,
+    /// Goal `g` (`t_k` in eq. 3.3).
+    pub goal: f32,
+    /// Amplitude modifier `a_k` of eq. 3.3.
+    pub amplitude: f32,
+    /// Shape weights `w` of eq. 3.5; only the first `shape.kernels` are used.
+    pub weights: [f32; N],
+}
+
+impl<const N: usize> DofParams<N> {
+    /// All zero.
+    pub const ZERO: Self = Self {
+        start: 0.0,
+        goal: 0.0,
+        amplitude: 0.0,
+        weights: [0.0; N],
+    };
+}
+
+/// Which parameter of a policy a value is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ParamKind {
+    /// Start position of dof `dof`.
+    Start,
+    /// Goal of dof `dof`.
+    Goal,
+    /// Amplitude modifier of dof `dof`.
+    Amplitude,
+    /// Shape weight `kernel` of dof `dof`.
+    Weight,
+    /// Start of the expected external state, dimension `ext`.
+    ExpectedStart,
+    /// Goal of the expected external state, dimension `ext`.
+    ExpectedGoal,
+    /// Amplitude modifier of the expected external state, dimension `ext`.
+    ExpectedAmplitude,
+    /// Shape weight `kernel` of the expected external state, dimension `ext`.
+    ExpectedWeight,
+    /// Position coupling gain `κ` of dof `dof`, coupling kernel `kernel`, dimension `ext`.
+    Kappa,
+    /// Velocity coupling gain `δ` of dof `dof`, coupling kernel `kernel`, dimension `ext`.
+    Delta,
+}
+
+/// Where a parameter sits: its kind and indices (unused indices are 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ParamIndex {
+    /// What the parameter is.
+    pub kind: ParamKind,
+    /// Degree of freedom.
+    pub dof: u8,
+    /// Shape or coupling kernel.
+    pub kernel: u16,
+    /// External dimension.
+    pub ext: u8,
+}
+
+/// All parameters of a policy of capacity `D` dofs, `N` shape kernels, `M`
+/// coupling kernels and `E` external dimensions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyParams<const D: usize, const N: usize, const M: usize, const E: usize> {
+    /// The runtime shape; at most the capacity.
+    pub shape: PolicyShape,
+    /// Constants of the dynamical systems.
+    pub constants: DmpConstants,
+    /// Transformation systems, first `shape.dofs` used.
+    pub dofs: [DofParams<N>; D],
+    /// Expected-external-state primitives `ȳ` (eq. 3.12), first `shape.ext_dims` used.
+    pub expected: [DofParams<N>; E],
+    /// Position coupling gains `κ[dof][kernel][ext]` (eq. 3.13).
+    pub kappa: [[[f32; E]; M]; D],
+    /// Velocity coupling gains `δ[dof][kernel][ext]` (eq. 3.13).
+    pub delta: [[[f32; E]; M]; D],
+}
+
+/// Defaults of the reference motor-primitive code the thesis used, for a movement of
+/// duration `duration` seconds at the 2 ms step.
+pub fn default_constants(duration: f32) -> DmpConstants {
+    let alpha_g = 25.0;
+    DmpConstants {
+        alpha_g,
+        beta_g: alpha_g / 4.0,
+        alpha_z: alpha_g / 3.0,
+        tau: 0.5 / duration,
+        dt: 0.002,
+    }
+}
+
+/// Why a policy image could not become parameters of this capacity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum ImageLoadError {
+    /// The bytes are not a valid image.
+    Image(ImageError),
+    /// The image's shape needs more room than this build has.
+    ExceedsCapacity(PolicyShape),
+    /// The parameter count does not match the shape.
+    WrongParamCount {
+        /// What the shape needs.
+        expected: u32,
+        /// What the image carries.
+        found: u32,
+    },
+}
+
+impl core::fmt::Display for ImageLoadError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Image(e) => write!(f, "{e}"),
+            Self::ExceedsCapacity(s) => write!(
+                f,
+                "policy shape ({} dofs, {} kernels, {} coupling kernels, {} external dims) exceeds this build's capacity",
+                s.dofs, s.kernels, s.coupling_kernels, s.ext_dims
+            ),
+            Self::WrongParamCount { expected, found } => write!(
+                f,
+                "policy image carries {found} parameters, its shape needs {expected}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for ImageLoadError {}
+
+impl From<ImageError> for ImageLoadError {
+    fn from(e: ImageError) -> Self {
+        Self::Image(e)
+    }
+}
+
+impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParams<D, N, M, E> {
+    /// All-zero parameters of the given shape and constants.
+    pub const fn zeroed(shape: PolicyShape, constants: DmpConstants) -> Self {
+        Self {
+            shape,
+            constants,
+            dofs: [DofParams::ZERO; D],
+            expected: [DofParams::ZERO; E],
+            kappa: [[[0.0; E]; M]; D],
+            delta: [[[0.0; E]; M]; D],
+        }
+    }
+
+    /// Whether `shape` fits this capacity.
+    pub const fn fits(shape: &PolicyShape) -> bool {
+        (shape.dofs as usize) <= D
+            && (shape.kernels as usize) <= N
+            && (shape.coupling_kernels as usize) <= M
+            && (shape.ext_dims as usize) <= E
+    }
+
+    /// Number of parameters of a policy of this `shape`, in canonical order.
+    pub const fn param_count(shape: &PolicyShape) -> usize {
+        let dofs = shape.dofs as usize;
+        let kernels = shape.kernels as usize;
+        let ext = shape.ext_dims as usize;
+        let coupling = shape.coupling_kernels as usize;
+        (dofs + ext) * (3 + kernels) + 2 * dofs * coupling * ext
+    }
+
+    /// Where the `n`-th active parameter of a policy of this `shape` sits, in
+    /// canonical order; `None` past the last one.
+    pub fn param_index(shape: &PolicyShape, n: usize) -> Option<ParamIndex> {
+        let kernels = usize::from(shape.kernels);
+        let dofs = usize::from(shape.dofs);
+        let ext = usize::from(shape.ext_dims);
+        let coupling = usize::from(shape.coupling_kernels);
+        let per_system = 3 + kernels;
+        let system = |n: usize, expected: bool| {
+            let (s, i) = (n / per_system, n % per_system);
+            let kinds = if expected {
+                [
+                    ParamKind::ExpectedStart,
+                    ParamKind::ExpectedGoal,
+                    ParamKind::ExpectedAmplitude,
+                    ParamKind::ExpectedWeight,
+                ]
+            } else {
+                [
+                    ParamKind::Start,
+                    ParamKind::Goal,
+                    ParamKind::Amplitude,
+                    ParamKind::Weight,
+                ]
+            };
+            ParamIndex {
+                kind: kinds[i.min(3)],
+                dof: if expected { 0 } else { s as u8 },
+                kernel: i.saturating_sub(3) as u16,
+                ext: if expected { s as u8 } else { 0 },
+            }
+        };
+        let mut n = n;
+        if n < dofs * per_system {
+            return Some(system(n, false));
+        }
+        n -= dofs * per_system;
+        if n < ext * per_system {
+            return Some(system(n, true));
+        }
+        n -= ext * per_system;
+        let per_gain = coupling * ext;
+        let kind = if n < dofs * per_gain {
+            ParamKind::Kappa
+        } else {
+            n -= dofs * per_gain;
+            ParamKind::Delta
+        };
+        if n >= dofs * per_gain {
+            return None;
+        }
+        let (k, rest) = (n / per_gain, n % per_gain);
+        Some(ParamIndex {
+            kind,
+            dof: k as u8,
+            kernel: (rest / ext) as u16,
+            ext: (rest % ext) as u8,
+        })
+    }
+
+    /// The parameter at `index`, if it exists in this capacity.
+    pub fn get(&self, index: ParamIndex) -> Option<f32> {
+        self.slot(index).copied()
+    }
+
+    /// The parameter at `index`, mutably, if it exists in this capacity.
+    pub fn get_mut(&mut self, index: ParamIndex) -> Option<&mut f32> {
+        let (dof, kernel, ext) = (
+            usize::from(index.dof),
+            usize::from(index.kernel),
+            usize::from(index.ext),
+        );
+        match index.kind {
+            ParamKind::Start => self.dofs.get_mut(dof).map(|p| &mut p.start),
+            ParamKind::Goal => self.dofs.get_mut(dof).map(|p| &mut p.goal),
+            ParamKind::Amplitude => self.dofs.get_mut(dof).map(|p| &mut p.amplitude),
+            ParamKind::Weight => self.dofs.get_mut(dof)?.weights.get_mut(kernel),
+            ParamKind::ExpectedStart => self.expected.get_mut(ext).map(|p| &mut p.start),
+            ParamKind::ExpectedGoal => self.expected.get_mut(ext).map(|p| &mut p.goal),
+            ParamKind::ExpectedAmplitude => self.expected.get_mut(ext).map(|p| &mut p.amplitude),
+            ParamKind::ExpectedWeight => self.expected.get_mut(ext)?.weights.get_mut(kernel),
+            ParamKind::Kappa => self.kappa.get_mut(dof)?.get_mut(kernel)?.get_mut(ext),
+            ParamKind::Delta => self.delta.get_mut(dof)?.get_mut(kernel)?.get_mut(ext),
+        }
+    }
+
+    fn slot(&self, index: ParamIndex) -> Option<&f32> {
+        let (dof, kernel, ext) = (
+            usize::from(index.dof),
+            usize::from(index.kernel),
+            usize::from(index.ext),
+        );
+        match index.kind {
+            ParamKind::Start => self.dofs.get(dof).map(|p| &p.start),
+            ParamKind::Goal => self.dofs.get(dof).map(|p| &p.goal),
+            ParamKind::Amplitude => self.dofs.get(dof).map(|p| &p.amplitude),
+            ParamKind::Weight => self.dofs.get(dof)?.weights.get(kernel),
+            ParamKind::ExpectedStart => self.expected.get(ext).map(|p| &p.start),
+            ParamKind::ExpectedGoal => self.expected.get(ext).map(|p| &p.goal),
+            ParamKind::ExpectedAmplitude => self.expected.get(ext).map(|p| &p.amplitude),
+            ParamKind::ExpectedWeight => self.expected.get(ext)?.weights.get(kernel),
+            ParamKind::Kappa => self.kappa.get(dof)?.get(kernel)?.get(ext),
+            ParamKind::Delta => self.delta.get(dof)?.get(kernel)?.get(ext),
+        }
+    }
+
+    /// Calls `f` with every active parameter in canonical order.
+    ///
+    /// A shape beyond the capacity visits only what the capacity holds.
+    pub fn visit(&self, mut f: impl FnMut(ParamIndex, f32)) {
+        for n in 0..Self::param_count(&self.shape) {
+            if let Some(i) = Self::param_index(&self.shape, n) {
+                if let Some(v) = self.get(i) {
+                    f(i, v);
+                }
+            }
+        }
+    }
+
+    /// Calls `f` with a mutable reference to every active parameter in canonical order.
+    pub fn visit_mut(&mut self, mut f: impl FnMut(ParamIndex, &mut f32)) {
+        for n in 0..Self::param_count(&self.shape) {
+            if let Some(i) = Self::param_index(&self.shape, n) {
+                if let Some(v) = self.get_mut(i) {
+                    f(i, v);
+                }
+            }
+        }
+    }
+
+    /// Writes the policy image (postcard, see `protocol::policy`) into `out`.
+    pub fn encode_image(&self, out: &mut [u8]) -> Result<usize, ImageError> {
+        let header = PolicyHeader {
+            format: POLICY_IMAGE_FORMAT,
+            shape: self.shape,
+            constants: self.constants,
+        };
+        if !Self::fits(&self.shape) {
+            return Err(ImageError::BufferTooSmall);
+        }
+        image::encode_image(&header, ActiveParams::new(self), out)
+    }
+
+    /// Reads a policy image into parameters of this capacity (not yet validated).
+    pub fn decode_image(bytes: &[u8]) -> Result<Self, ImageLoadError> {
+        let (header, values) = image::decode_image(bytes)?;
+        if !Self::fits(&header.shape) {
+            return Err(ImageLoadError::ExceedsCapacity(header.shape));
+        }
+        let expected = Self::param_count(&header.shape);
+        if values.len() != expected {
+            return Err(ImageLoadError::WrongParamCount {
+                expected: expected as u32,
+                found: values.len() as u32,
+            });
+        }
+        let mut params = Self::zeroed(header.shape, header.constants);
+        let mut values = values;
+        params.visit_mut(|_, v| *v = values.next().unwrap_or(0.0));
+        Ok(params)
+    }
+}
+
+/// The active parameters in canonical order, without copying them out.
+struct ActiveParams<'a, const D: usize, const N: usize, const M: usize, const E: usize> {
+    params: &'a PolicyParams<D, N, M, E>,
+    next: usize,
+    len: usize,
+}
+
+impl<'a, const D: usize, const N: usize, const M: usize, const E: usize> ActiveParams<'a, D, N, M, E> {
+    fn new(params: &'a PolicyParams<D, N, M, E>) -> Self {
+        Self {
+            params,
+            next: 0,
+            len: PolicyParams::<D, N, M, E>::param_count(&params.shape),
+        }
+    }
+}
+
+impl<const D: usize, const N: usize, const M: usize, const E: usize> Iterator
+    for ActiveParams<'_, D, N, M, E>
+{
+    type Item = f32;
+
+    fn next(&mut self) -> Option<f32> {
+        if self.next >= self.len {
+            return None;
+        }
+        let wanted = self.next;
+        self.next += 1;
+        let shape = &self.params.shape;
+        PolicyParams::<D, N, M, E>::param_index(shape, wanted).and_then(|i| self.params.get(i))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let n = self.len - self.next;
+        (n, Some(n))
+    }
+}
+
+impl<const D: usize, const N: usize, const M: usize, const E: usize> ExactSizeIterator
+    for ActiveParams<'_, D, N, M, E>
+{
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type P = PolicyParams<3, 8, 4, 2>;
+
+    fn numbered() -> P {
+        let shape = PolicyShape {
+            dofs: 2,
+            kernels: 5,
+            coupling_kernels: 3,
+            ext_dims: 2,
+        };
+        let mut p = P::zeroed(shape, default_constants(1.0));
+        let mut n = 0.0;
+        p.visit_mut(|_, v| {
+            n += 1.0;
+            *v = n;
+        });
+        p
+    }
+
+    #[test]
+    fn visit_covers_exactly_the_active_parameters_in_order() {
+        let p = numbered();
+        let mut seen = std::vec::Vec::new();
+        p.visit(|i, v| seen.push((i, v)));
+        assert_eq!(seen.len(), P::param_count(&p.shape));
+        assert_eq!(seen.len(), 2 * 8 + 2 * 8 + 2 * 2 * 3 * 2);
+        assert!(seen.iter().enumerate().all(|(n, (_, v))| *v == (n + 1) as f32));
+        assert_eq!(seen[3].0.kind, ParamKind::Weight);
+        assert_eq!(seen[16].0, ParamIndex { kind: ParamKind::ExpectedStart, dof: 0, kernel: 0, ext: 0 });
+        let last = seen.last().unwrap().0;
+        assert_eq!(last, ParamIndex { kind: ParamKind::Delta, dof: 1, kernel: 2, ext: 1 });
+        // Inactive entries stay untouched.
+        assert_eq!(p.dofs[2].start, 0.0);
+        assert_eq!(p.dofs[0].weights[5], 0.0);
+    }
+
+    #[test]
+    fn param_index_ends_after_the_last_parameter() {
+        let p = numbered();
+        let count = P::param_count(&p.shape);
+        assert!(P::param_index(&p.shape, count - 1).is_some());
+        assert_eq!(P::param_index(&p.shape, count), None);
+    }
+
+    #[test]
+    fn image_round_trip_is_exact() {
+        let p = numbered();
+        let mut buf = [0u8; 512];
+        let len = p.encode_image(&mut buf).unwrap();
+        assert_eq!(P::decode_image(&buf[..len]).unwrap(), p);
+    }
+
+    #[test]
+    fn image_of_a_bigger_policy_is_rejected() {
+        let p = numbered();
+        let mut buf = [0u8; 512];
+        let len = p.encode_image(&mut buf).unwrap();
+        let err = PolicyParams::<1, 8, 4, 2>::decode_image(&buf[..len]).unwrap_err();
+        assert_eq!(err, ImageLoadError::ExceedsCapacity(p.shape));
+    }
+}

@@ -1,0 +1,402 @@
+//! The multi-DOF policy: validated parameters, one shared phase, and the tick.
+//!
+//! [`Policy::new`] checks a [`PolicyParams`] against the capacity in the type
+//! and against the numerical limits below. After that, [`Policy::tick`] cannot
+//! fail and cannot panic, and it never returns a non-finite value for any
+//! observation, because every observation is checked before it is used (see
+//! [`crate::coupling`]).
+
+use crate::basis::Basis;
+use crate::canonical::CanonicalSystem;
+use crate::coupling::{Deviation, Observation, ObservationStatus};
+use crate::params::{DmpConstants, ParamIndex, PolicyParams, PolicyShape};
+use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
+
+/// Largest magnitude accepted for any parameter (positions, weights, gains).
+pub const PARAMETER_LIMIT: f32 = 1.0e7;
+
+/// Which constant of [`DmpConstants`] an error is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Constant {
+    /// `α_g`.
+    AlphaG,
+    /// `β_g`.
+    BetaG,
+    /// `α_z`.
+    AlphaZ,
+    /// `τ`.
+    Tau,
+    /// `Δt`.
+    Dt,
+}
+
+/// Why parameters were refused.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum PolicyError {
+    /// A policy needs at least one degree of freedom.
+    NoDofs,
+    /// The shape asks for more than the capacity of this build.
+    ExceedsCapacity {
+        /// The shape asked for.
+        shape: PolicyShape,
+        /// The capacity: dofs, kernels, coupling kernels, external dims.
+        capacity: PolicyShape,
+    },
+    /// Shape kernels must number at least 2 (widths come from neighbours).
+    TooFewKernels(u16),
+    /// Coupling kernels must number 0 or at least 2.
+    TooFewCouplingKernels(u16),
+    /// Coupling kernels and external dimensions must be both zero or both non-zero.
+    InconsistentCoupling {
+        /// Coupling kernels.
+        coupling_kernels: u16,
+        /// External dimensions.
+        ext_dims: u8,
+    },
+    /// A constant is not finite and positive.
+    InvalidConstant(Constant, f32),
+    /// `Δt·τ·α_g` must stay below 1 for the semi-implicit Euler step to be stable
+    /// and free of overshoot; this is it.
+    UnstableStep(f32),
+    /// A parameter is not finite or exceeds [`PARAMETER_LIMIT`].
+    InvalidParameter(ParamIndex, f32),
+}
+
+impl core::fmt::Display for PolicyError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::NoDofs => write!(f, "policy has no degrees of freedom"),
+            Self::ExceedsCapacity { shape, capacity } => write!(
+                f,
+                "policy shape {}x{} kernels, {} coupling kernels, {} external dims exceeds capacity {}x{}, {}, {}",
+                shape.dofs,
+                shape.kernels,
+                shape.coupling_kernels,
+                shape.ext_dims,
+                capacity.dofs,
+                capacity.kernels,
+                capacity.coupling_kernels,
+                capacity.ext_dims
+            ),
+            Self::TooFewKernels(n) => write!(f, "{n} shape kernels: at least 2 are needed"),
+            Self::TooFewCouplingKernels(n) => {
+                write!(f, "{n} coupling kernels: use 0 or at least 2")
+            }
+            Self::InconsistentCoupling {
+                coupling_kernels,
+                ext_dims,
+            } => write!(
+                f,
+                "{coupling_kernels} coupling kernels with {ext_dims} external dimensions: both must be zero or both non-zero"
+            ),
+            Self::InvalidConstant(c, v) => {
+                write!(f, "constant {c:?} = {v} must be finite and positive")
+            }
+            Self::UnstableStep(x) => write!(
+                f,
+                "dt*tau*alpha_g = {x} must be below 1 for a stable integration step"
+            ),
+            Self::InvalidParameter(i, v) => write!(
+                f,
+                "parameter {:?} (dof {}, kernel {}, ext {}) = {v} is not finite or exceeds {PARAMETER_LIMIT:e}",
+                i.kind, i.dof, i.kernel, i.ext
+            ),
+        }
+    }
+}
+
+impl core::error::Error for PolicyError {}
+
+/// What one tick commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutput<const D: usize> {
+    /// Desired state per degree of freedom; entries past the policy's dofs are zero.
+    pub desired: [DesiredState; D],
+    /// The phase `z` at this tick.
+    pub phase: f32,
+    /// How the coupling term was fed.
+    pub observation: ObservationStatus,
+}
+
+/// A validated motor-primitive policy of capacity `D` dofs, `N` shape kernels,
+/// `M` coupling kernels and `E` external dimensions, with its movement state.
+#[derive(Debug, Clone)]
+pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize> {
+    params: PolicyParams<D, N, M, E>,
+    gains: Gains,
+    alpha_z: f32,
+    basis: Basis<N>,
+    coupling_basis: Basis<M>,
+    dof_constants: [TransformConstants; D],
+    expected_constants: [TransformConstants; E],
+    phase: CanonicalSystem,
+    dofs: [TransformState; D],
+    expected: [TransformState; E],
+    deviation: Deviation<E>,
+    ticks: u32,
+    psi: [f32; N],
+    psi_coupling: [f32; M],
+}
+
+/// The capacity used by the host tools: 8 dofs, 128 shape kernels, 32 coupling
+/// kernels, 6 external dimensions.
+pub type HostPolicy = Policy<8, 128, 32, 6>;
+
+fn check_constant(c: Constant, v: f32) -> Result<(), PolicyError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(PolicyError::InvalidConstant(c, v))
+    }
+}
+
+impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N, M, E> {
+    /// The capacity of this type as a shape.
+    pub const CAPACITY: PolicyShape = PolicyShape {
+        dofs: if D > u8::MAX as usize { u8::MAX } else { D as u8 },
+        kernels: if N > u16::MAX as usize { u16::MAX } else { N as u16 },
+        coupling_kernels: if M > u16::MAX as usize { u16::MAX } else { M as u16 },
+        ext_dims: if E > u8::MAX as usize { u8::MAX } else { E as u8 },
+    };
+
+    /// Validates `params` and prepares a policy at the start of its movement.
+    pub fn new(params: PolicyParams<D, N, M, E>) -> Result<Self, PolicyError> {
+        let shape = params.shape;
+        if shape.dofs == 0 {
+            return Err(PolicyError::NoDofs);
+        }
+        if !PolicyParams::<D, N, M, E>::fits(&shape) {
+            return Err(PolicyError::ExceedsCapacity {
+                shape,
+                capacity: Self::CAPACITY,
+            });
+        }
+        if shape.kernels < 2 {
+            return Err(PolicyError::TooFewKernels(shape.kernels));
+        }
+        if shape.coupling_kernels == 1 {
+            return Err(PolicyError::TooFewCouplingKernels(1));
+        }
+        if (shape.coupling_kernels == 0) != (shape.ext_dims == 0) {
+            return Err(PolicyError::InconsistentCoupling {
+                coupling_kernels: shape.coupling_kernels,
+                ext_dims: shape.ext_dims,
+            });
+        }
+        let c: DmpConstants = params.constants;
+        check_constant(Constant::AlphaG, c.alpha_g)?;
+        check_constant(Constant::BetaG, c.beta_g)?;
+        check_constant(Constant::AlphaZ, c.alpha_z)?;
+        check_constant(Constant::Tau, c.tau)?;
+        check_constant(Constant::Dt, c.dt)?;
+        let dt_tau = c.dt * c.tau;
+        let stiffness = dt_tau * c.alpha_g;
+        let decay = dt_tau * c.alpha_z;
+        if !(stiffness < 1.0 && decay < 1.0) {
+            return Err(PolicyError::UnstableStep(stiffness.max(decay)));
+        }
+        let mut bad = None;
+        params.visit(|i, v| {
+            if bad.is_none() && !(v.is_finite() && v.abs() <= PARAMETER_LIMIT) {
+                bad = Some(PolicyError::InvalidParameter(i, v));
+            }
+        });
+        if let Some(e) = bad {
+            return Err(e);
+        }
+
+        let mut dof_constants = [TransformConstants::default(); D];
+        for (k, p) in dof_constants.iter_mut().zip(&params.dofs) {
+            *k = TransformConstants::of(p);
+        }
+        let mut expected_constants = [TransformConstants::default(); E];
+        for (k, p) in expected_constants.iter_mut().zip(&params.expected) {
+            *k = TransformConstants::of(p);
+        }
+        let mut policy = Self {
+            gains: Gains {
+                alpha_g: c.alpha_g,
+                beta_g: c.beta_g,
+                tau: c.tau,
+                dt_tau,
+            },
+            alpha_z: c.alpha_z,
+            basis: Basis::new(usize::from(shape.kernels), c.alpha_z),
+            coupling_basis: Basis::new(usize::from(shape.coupling_kernels), c.alpha_z),
+            dof_constants,
+            expected_constants,
+            phase: CanonicalSystem::new(),
+            dofs: [TransformState::default(); D],
+            expected: [TransformState::default(); E],
+            deviation: Deviation::new(),
+            ticks: 0,
+            psi: [0.0; N],
+            psi_coupling: [0.0; M],
+            params,
+        };
+        policy.reset();
+        Ok(policy)
+    }
+
+    /// The parameters this policy runs.
+    pub fn params(&self) -> &PolicyParams<D, N, M, E> {
+        &self.params
+    }
+
+    /// The runtime shape.
+    pub fn shape(&self) -> PolicyShape {
+        self.params.shape
+    }
+
+    /// The shape basis.
+    pub fn basis(&self) -> &Basis<N> {
+        &self.basis
+    }
+
+    /// The coupling basis.
+    pub fn coupling_basis(&self) -> &Basis<M> {
+        &self.coupling_basis
+    }
+
+    /// Ticks run since the start of the movement.
+    pub fn ticks(&self) -> u32 {
+        self.ticks
+    }
+
+    /// The phase at the coming tick.
+    pub fn phase(&self) -> f32 {
+        self.phase.phase()
+    }
+
+    /// Back to the start of the movement: every system at its start, at rest.
+    pub fn reset(&mut self) {
+        self.phase.reset();
+        for (s, p) in self.dofs.iter_mut().zip(&self.params.dofs) {
+            *s = TransformState { q: p.start, v: 0.0 };
+        }
+        for (s, p) in self.expected.iter_mut().zip(&self.params.expected) {
+            *s = TransformState { q: p.start, v: 0.0 };
+        }
+        self.deviation = Deviation::new();
+        self.ticks = 0;
+    }
+
+    /// The expected external state `(ȳ, ȳ̇)` at the coming tick, for the first
+    /// `ext_dims` dimensions (the rest zero).
+    pub fn expected_external(&self) -> Observation<E> {
+        let mut o = Observation::new([0.0; E], [0.0; E]);
+        let dims = usize::from(self.params.shape.ext_dims);
+        for ((p, v), s) in o
+            .position
+            .iter_mut()
+            .zip(o.velocity.iter_mut())
+            .zip(&self.expected)
+            .take(dims)
+        {
+            *p = s.q;
+            *v = self.gains.tau * s.v;
+        }
+        o
+    }
+
+    /// Runs one tick: the desired state of every dof now, then advances by `Δt`.
+    ///
+    /// `observation` is the external variable at this tick, or `None` when
+    /// there is none; it is ignored by an uncoupled policy.
+    pub fn tick(&mut self, observation: Option<&Observation<E>>) -> TickOutput<D> {
+        let shape = self.params.shape;
+        let (dofs, ext) = (usize::from(shape.dofs), usize::from(shape.ext_dims));
+        let z = self.phase.phase();
+        self.basis.activations(z, &mut self.psi);
+        let kernels = self.basis.len();
+
+        let mut status = ObservationStatus::Uncoupled;
+        if ext > 0 {
+            let mut expected = [0.0; E];
+            let mut expected_velocity = [0.0; E];
+            let systems = self
+                .expected
+                .iter_mut()
+                .zip(&self.expected_constants)
+                .zip(&self.params.expected)
+                .take(ext);
+            for (((state, constants), p), (y, yd)) in systems.zip(expected.iter_mut().zip(expected_velocity.iter_mut())) {
+                let f = z * dot(&self.psi, &p.weights, kernels);
+                let now = state.step(constants, &self.gains, f);
+                *y = now.position;
+                *yd = now.velocity;
+            }
+            status = self
+                .deviation
+                .update(observation, &expected, &expected_velocity, ext);
+            self.coupling_basis.activations(z, &mut self.psi_coupling);
+        }
+
+        let mut desired = [DesiredState::default(); D];
+        let systems = self
+            .dofs
+            .iter_mut()
+            .zip(&self.dof_constants)
+            .zip(&self.params.dofs)
+            .zip(self.params.kappa.iter().zip(&self.params.delta))
+            .zip(desired.iter_mut())
+            .take(dofs);
+        for ((((state, constants), p), (kappa, delta)), out) in systems {
+            let mut f = z * dot(&self.psi, &p.weights, kernels);
+            if ext > 0 {
+                let c = coupling(
+                    &self.psi_coupling,
+                    kappa,
+                    delta,
+                    &self.deviation,
+                    self.coupling_basis.len(),
+                    ext,
+                );
+                // Skipping an exact zero keeps a coupled policy bit-identical to
+                // the plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
+                if c != 0.0 {
+                    f += c;
+                }
+            }
+            *out = state.step(constants, &self.gains, f);
+        }
+        self.phase.step(self.gains.dt_tau, self.alpha_z);
+        self.ticks = self.ticks.saturating_add(1);
+        TickOutput {
+            desired,
+            phase: z,
+            observation: status,
+        }
+    }
+}
+
+/// `Σ_{i<n} a_i b_i`, summed in index order.
+#[inline]
+fn dot(a: &[f32], b: &[f32], n: usize) -> f32 {
+    let mut sum = 0.0;
+    for (x, y) in a.iter().zip(b).take(n) {
+        sum += x * y;
+    }
+    sum
+}
+
+/// `Σ_j ψ̂_j (κ_jᵀ (y − ȳ) + δ_jᵀ (ẏ − ȳ̇))` for one dof (eq. 3.13).
+#[inline]
+fn coupling<const M: usize, const E: usize>(
+    psi: &[f32; M],
+    kappa: &[[f32; E]; M],
+    delta: &[[f32; E]; M],
+    deviation: &Deviation<E>,
+    kernels: usize,
+    ext: usize,
+) -> f32 {
+    let mut sum = 0.0;
+    for ((p, k), d) in psi.iter().zip(kappa).zip(delta).take(kernels) {
+        let term = dot(k, &deviation.position, ext) + dot(d, &deviation.velocity, ext);
+        sum += p * term;
+    }
+    sum
+}

@@ -1,0 +1,311 @@
+//! Behaviour of the primitive as §3.1 and §3.3 describe it.
+
+mod common;
+
+use common::{coupled_7dof, noise, params, perturbed_observation, plain_7dof, Fixture};
+use firmware_core::{
+    default_constants, Constant, Observation, ObservationStatus, ParamKind, PolicyError,
+    PolicyShape,
+};
+
+fn one_dof(start: f32, goal: f32, amplitude: f32, weight: f32, duration: f32) -> Fixture {
+    let mut p = params(1, 10, 0, 0, duration);
+    p.dofs[0].start = start;
+    p.dofs[0].goal = goal;
+    p.dofs[0].amplitude = amplitude;
+    for (i, w) in p.dofs[0].weights.iter_mut().take(10).enumerate() {
+        *w = weight * noise(i as u32);
+    }
+    Fixture::new(p).unwrap()
+}
+
+fn positions(policy: &mut Fixture, ticks: usize) -> Vec<[f32; 3]> {
+    (0..ticks)
+        .map(|_| {
+            let d = policy.tick(None).desired[0];
+            [d.position, d.velocity, d.acceleration]
+        })
+        .collect()
+}
+
+#[test]
+fn without_forcing_the_primitive_is_a_critically_damped_spring() {
+    let mut policy = one_dof(0.0, 1.0, 0.0, 0.0, 1.0);
+    let trajectory = positions(&mut policy, 3000);
+    for w in trajectory.windows(2) {
+        assert!(w[1][0] >= w[0][0], "moves monotonically towards the goal");
+    }
+    assert!(trajectory.iter().all(|s| s[0] <= 1.0), "never overshoots");
+    assert!(trajectory.iter().all(|s| s[1] >= 0.0), "velocity never reverses");
+    let end = trajectory.last().unwrap();
+    assert!((end[0] - 1.0).abs() < 1e-5 && end[1].abs() < 1e-4);
+    // Natural frequency ω = τ·√(α_g β_g) = 6.25 rad/s for T = 1 s, so at T the
+    // remaining distance is (1 + ωT)·e^(−ωT) ≈ 1.4 %.
+    let remaining = 1.0 - trajectory[500][0];
+    assert!((0.010..0.018).contains(&remaining), "remaining {remaining}");
+}
+
+#[test]
+fn halving_tau_and_doubling_dt_is_an_exact_temporal_scaling() {
+    let base = params(3, 20, 0, 0, 1.0);
+    let mut slow = base.clone();
+    slow.constants.tau = base.constants.tau / 2.0;
+    slow.constants.dt = base.constants.dt * 2.0;
+    let mut a = Fixture::new(base).unwrap();
+    let mut b = Fixture::new(slow).unwrap();
+    for _ in 0..800 {
+        let (x, y) = (a.tick(None), b.tick(None));
+        for k in 0..3 {
+            let (p, q) = (x.desired[k], y.desired[k]);
+            assert_eq!(p.position.to_bits(), q.position.to_bits());
+            assert_eq!((p.velocity / 2.0).to_bits(), q.velocity.to_bits());
+            assert_eq!((p.acceleration / 4.0).to_bits(), q.acceleration.to_bits());
+        }
+    }
+}
+
+#[test]
+fn a_slower_tau_traces_the_same_path_in_stretched_time() {
+    // Same Δt, τ halved: the movement takes twice as long; positions agree up to
+    // the discretisation error of the 2 ms step.
+    let mut fast = one_dof(0.0, 1.0, 0.0, 30.0, 1.0);
+    let mut p = fast.params().clone();
+    p.constants.tau /= 2.0;
+    let mut slow = Fixture::new(p).unwrap();
+    let a = positions(&mut fast, 600);
+    let b = positions(&mut slow, 1200);
+    let worst = (0..600)
+        .map(|i| (a[i][0] - b[2 * i][0]).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 2e-3, "deviation {worst}");
+}
+
+#[test]
+fn goal_and_amplitude_scale_the_movement_in_space() {
+    let mut base = one_dof(0.0, 0.8, 0.3, 25.0, 1.0);
+    let mut p = base.params().clone();
+    p.dofs[0].goal *= 2.0;
+    p.dofs[0].amplitude *= 2.0;
+    let mut doubled = Fixture::new(p).unwrap();
+    let mut p = base.params().clone();
+    p.dofs[0].goal *= 3.0;
+    p.dofs[0].amplitude *= 3.0;
+    let mut tripled = Fixture::new(p).unwrap();
+    let mut p = base.params().clone();
+    p.dofs[0].start += 0.25;
+    p.dofs[0].goal += 0.25;
+    let mut shifted = Fixture::new(p).unwrap();
+    for _ in 0..1000 {
+        let x = base.tick(None).desired[0];
+        let y = doubled.tick(None).desired[0];
+        let z = tripled.tick(None).desired[0];
+        let s = shifted.tick(None).desired[0];
+        // A power of two scales every intermediate exactly.
+        assert_eq!((2.0 * x.position).to_bits(), y.position.to_bits());
+        assert_eq!((2.0 * x.acceleration).to_bits(), y.acceleration.to_bits());
+        assert!((3.0 * x.position - z.position).abs() < 1e-5 * (1.0 + z.position.abs()));
+        assert!((x.position + 0.25 - s.position).abs() < 1e-5);
+        assert!((x.velocity - s.velocity).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn coupled_policy_observing_its_expectation_is_bit_identical_to_plain() {
+    let mut coupled = coupled_7dof();
+    let mut plain = plain_7dof();
+    for _ in 0..1500 {
+        let expected = coupled.expected_external();
+        let a = coupled.tick(Some(&expected));
+        let b = plain.tick(None);
+        assert_eq!(a.observation, ObservationStatus::Fresh);
+        assert_eq!(b.observation, ObservationStatus::Uncoupled);
+        for k in 0..7 {
+            for (x, y) in [
+                (a.desired[k].position, b.desired[k].position),
+                (a.desired[k].velocity, b.desired[k].velocity),
+                (a.desired[k].acceleration, b.desired[k].acceleration),
+            ] {
+                assert_eq!(x.to_bits(), y.to_bits());
+            }
+        }
+    }
+}
+
+#[test]
+fn coupling_reacts_to_a_deviation_of_the_external_variable() {
+    let mut coupled = coupled_7dof();
+    let mut plain = plain_7dof();
+    let mut differs = false;
+    for t in 0..300 {
+        let o = perturbed_observation(&coupled, t);
+        let a = coupled.tick(Some(&o));
+        let b = plain.tick(None);
+        differs |= a.desired[0].acceleration != b.desired[0].acceleration;
+    }
+    assert!(differs);
+}
+
+#[test]
+fn zero_gains_ignore_any_deviation() {
+    let mut p = params(7, 31, 13, 3, 1.5);
+    p.kappa = [[[0.0; 6]; 32]; 8];
+    p.delta = [[[0.0; 6]; 32]; 8];
+    let mut coupled = Fixture::new(p).unwrap();
+    let mut plain = plain_7dof();
+    for t in 0..750 {
+        let o = perturbed_observation(&coupled, t);
+        let a = coupled.tick(Some(&o));
+        let b = plain.tick(None);
+        assert_eq!(a.desired, b.desired);
+    }
+}
+
+#[test]
+fn bad_observations_are_held_and_reported_and_never_reach_the_command() {
+    let mut policy = coupled_7dof();
+    let mut reference = coupled_7dof();
+    let mut seen_fresh = 0;
+    for t in 0..1500u32 {
+        let good = perturbed_observation(&policy, t);
+        let observation = match t % 5 {
+            0 => None,
+            1 => {
+                let mut o = good;
+                o.position[t as usize % 3] = f32::NAN;
+                Some(o)
+            }
+            2 => {
+                let mut o = good;
+                o.velocity[1] = f32::INFINITY;
+                Some(o)
+            }
+            _ => Some(good),
+        };
+        let out = policy.tick(observation.as_ref());
+        let _ = reference.tick(Some(&good));
+        match (t % 5, out.observation) {
+            (0, ObservationStatus::NotYetSeen) => assert_eq!(t, 0),
+            (0, ObservationStatus::Held { rejected, .. }) => assert!(!rejected),
+            (1 | 2, ObservationStatus::Held { rejected, .. }) => assert!(rejected),
+            (1 | 2, ObservationStatus::NotYetSeen) => assert!(t < 3),
+            (_, ObservationStatus::Fresh) => seen_fresh += 1,
+            other => panic!("unexpected status {other:?}"),
+        }
+        for d in &out.desired {
+            assert!(d.position.is_finite() && d.velocity.is_finite() && d.acceleration.is_finite());
+        }
+    }
+    assert_eq!(seen_fresh, 600);
+}
+
+#[test]
+fn shapes_beyond_capacity_or_inconsistent_are_refused() {
+    let cases: [(PolicyShape, fn(&PolicyError) -> bool); 6] = [
+        (PolicyShape { dofs: 0, kernels: 10, coupling_kernels: 0, ext_dims: 0 }, |e| *e == PolicyError::NoDofs),
+        (PolicyShape { dofs: 9, kernels: 10, coupling_kernels: 0, ext_dims: 0 }, |e| matches!(e, PolicyError::ExceedsCapacity { .. })),
+        (PolicyShape { dofs: 1, kernels: 129, coupling_kernels: 0, ext_dims: 0 }, |e| matches!(e, PolicyError::ExceedsCapacity { .. })),
+        (PolicyShape { dofs: 1, kernels: 1, coupling_kernels: 0, ext_dims: 0 }, |e| *e == PolicyError::TooFewKernels(1)),
+        (PolicyShape { dofs: 1, kernels: 10, coupling_kernels: 4, ext_dims: 0 }, |e| matches!(e, PolicyError::InconsistentCoupling { .. })),
+        (PolicyShape { dofs: 1, kernels: 10, coupling_kernels: 1, ext_dims: 2 }, |e| *e == PolicyError::TooFewCouplingKernels(1)),
+    ];
+    for (shape, is_expected) in cases {
+        let p = common::FixtureParams::zeroed(shape, default_constants(1.0));
+        let err = Fixture::new(p).unwrap_err();
+        assert!(is_expected(&err), "{shape:?}: {err}");
+    }
+}
+
+#[test]
+fn bad_constants_and_parameters_are_refused_with_their_location() {
+    let mut p = params(2, 10, 0, 0, 1.0);
+    p.constants.tau = 0.0;
+    assert_eq!(Fixture::new(p).unwrap_err(), PolicyError::InvalidConstant(Constant::Tau, 0.0));
+    let mut p = params(2, 10, 0, 0, 1.0);
+    p.constants.dt = 1.0;
+    assert!(matches!(Fixture::new(p).unwrap_err(), PolicyError::UnstableStep(_)));
+    let mut p = params(2, 10, 0, 0, 1.0);
+    p.dofs[1].weights[4] = f32::NAN;
+    match Fixture::new(p).unwrap_err() {
+        PolicyError::InvalidParameter(i, _) => {
+            assert_eq!((i.kind, i.dof, i.kernel), (ParamKind::Weight, 1, 4));
+        }
+        e => panic!("{e}"),
+    }
+    let mut p = params(2, 10, 3, 2, 1.0);
+    p.delta[0][2][1] = 1e9;
+    match Fixture::new(p).unwrap_err() {
+        PolicyError::InvalidParameter(i, _) => {
+            assert_eq!((i.kind, i.dof, i.kernel, i.ext), (ParamKind::Delta, 0, 2, 1));
+        }
+        e => panic!("{e}"),
+    }
+    // Garbage beyond the active shape is never read.
+    let mut p = params(2, 10, 3, 2, 1.0);
+    p.dofs[5].goal = f32::NAN;
+    p.kappa[0][20][0] = f32::NAN;
+    let mut policy = Fixture::new(p).unwrap();
+    let o = Observation::new([0.5; 6], [0.0; 6]);
+    assert!(policy.tick(Some(&o)).desired[0].position.is_finite());
+}
+
+#[test]
+fn reset_replays_the_movement_bit_for_bit() {
+    let mut policy = coupled_7dof();
+    let first: Vec<_> = (0..400)
+        .map(|t| {
+            let o = perturbed_observation(&policy, t);
+            policy.tick(Some(&o))
+        })
+        .collect();
+    policy.reset();
+    assert_eq!(policy.ticks(), 0);
+    for (t, expected) in first.iter().enumerate() {
+        let o = perturbed_observation(&policy, t as u32);
+        assert_eq!(&policy.tick(Some(&o)), expected);
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn no_observation_makes_a_non_finite_command(
+        values in proptest::collection::vec(
+            proptest::prop_oneof![
+                proptest::num::f32::ANY,
+                -10.0f32..10.0,
+                proptest::strategy::Just(f32::NAN),
+            ],
+            12 * 50,
+        )
+    ) {
+        let mut policy = coupled_7dof();
+        for chunk in values.chunks(12) {
+            let mut o = Observation::new([0.0; 6], [0.0; 6]);
+            o.position[..6].copy_from_slice(&chunk[..6]);
+            o.velocity[..6].copy_from_slice(&chunk[6..12]);
+            let out = policy.tick(Some(&o));
+            for d in &out.desired {
+                proptest::prop_assert!(d.position.is_finite() && d.velocity.is_finite() && d.acceleration.is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn coupled_equals_plain_when_observing_the_expectation(seed in 0u32..10_000, gain in -50.0f32..50.0) {
+        let mut p = params(3, 15, 5, 2, 1.0);
+        for k in 0..3 { for j in 0..5 { for e in 0..2 {
+            p.kappa[k][j][e] = gain * noise(seed + (k * 10 + j * 2 + e) as u32);
+            p.delta[k][j][e] = -gain * noise(seed + 77 + (k * 10 + j * 2 + e) as u32);
+        }}}
+        let mut plain_params = p.clone();
+        plain_params.shape.coupling_kernels = 0;
+        plain_params.shape.ext_dims = 0;
+        let mut coupled = Fixture::new(p).unwrap();
+        let mut plain = Fixture::new(plain_params).unwrap();
+        for _ in 0..300 {
+            let e = coupled.expected_external();
+            proptest::prop_assert_eq!(coupled.tick(Some(&e)).desired, plain.tick(None).desired);
+        }
+    }
+}

@@ -1,0 +1,21 @@
+//! The wire schema between the host trainer and the motor-primitive core.
+//!
+//! `protocol` is `#![no_std]` and never allocates: every encoder writes into a
+//! caller's buffer and every decoder reads from a borrowed slice, so the same
+//! code runs on the trainer and on a Cortex-M4F. It knows nothing about motor
+//! primitives beyond the plain numbers it carries; the meaning of those numbers
+//! belongs to `firmware-core`.
+//!
+//! What is here:
+//! - [`policy`]: the policy's shape and constants, and the *policy image*, the
+//!   postcard encoding of a whole policy (header plus its parameters in the
+//!   canonical order that `firmware-core` defines).
+//!
+//! No byte sequence can make a decoder panic; every failure is a typed error.
+#![no_std]
+#![warn(missing_docs)]
+
+pub mod policy;
+
+/// Version of the wire format described by this crate.
+pub const PROTOCOL_VERSION: u16 = 1;
