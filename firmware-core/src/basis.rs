@@ -14,6 +14,8 @@
 //! skipped; the result is the same on every platform because the comparison is
 //! exact.
 
+use core::ops::Range;
+
 use crate::math;
 
 /// Shifted exponents above this are treated as zero activation.
@@ -86,9 +88,11 @@ impl<const N: usize> Basis<N> {
         self.widths.get(..self.len).unwrap_or(&[])
     }
 
-    /// Writes the normalized activations `ψ_i(z)` into `out[..len]`; they sum to 1.
+    /// Writes the normalized activations `ψ_i(z)` into `out[..len]`; they sum to
+    /// 1. Returns the range of kernels that can be non-zero: every activation
+    /// outside it is exactly zero, so sums over the kernels may skip them.
     #[inline]
-    pub fn activations(&self, z: f32, out: &mut [f32; N]) {
+    pub fn activations(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
         let n = self.len;
         let mut smallest = f32::INFINITY;
         for ((e, &c), &h) in out.iter_mut().zip(&self.centers).zip(&self.widths).take(n) {
@@ -99,16 +103,25 @@ impl<const N: usize> Basis<N> {
             }
         }
         let mut sum = 0.0;
-        for e in out.iter_mut().take(n) {
+        let (mut first, mut end) = (n, 0);
+        for (i, e) in out.iter_mut().take(n).enumerate() {
             let x = *e - smallest;
-            *e = if x > CUTOFF { 0.0 } else { math::exp(-x) };
+            *e = if x > CUTOFF {
+                0.0
+            } else {
+                first = first.min(i);
+                end = i + 1;
+                math::exp(-x)
+            };
             sum += *e;
         }
         // The nearest kernel contributes exp(0) = 1, so `sum >= 1` whenever n > 0.
         let inv = 1.0 / sum;
-        for e in out.iter_mut().take(n) {
+        let active = first.min(end)..end;
+        for e in out.get_mut(active.clone()).unwrap_or(&mut []) {
             *e *= inv;
         }
+        active
     }
 }
 
@@ -132,7 +145,8 @@ mod tests {
         let b = Basis::<128>::new(128, 25.0 / 3.0);
         let mut psi = [0.0; 128];
         for z in [1.0, 0.5, 0.1, 0.0156, 1e-3, 1e-9, 0.0] {
-            b.activations(z, &mut psi);
+            let active = b.activations(z, &mut psi);
+            assert!(psi[..active.start].iter().chain(&psi[active.end..]).all(|&p| p == 0.0));
             let sum: f32 = psi.iter().sum();
             assert!((sum - 1.0).abs() < 1e-5, "z = {z}: sum {sum}");
             assert!(psi.iter().all(|p| p.is_finite() && *p >= 0.0));

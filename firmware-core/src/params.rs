@@ -90,10 +90,12 @@ pub struct PolicyParams<const D: usize, const N: usize, const M: usize, const E:
     pub dofs: [DofParams<N>; D],
     /// Expected-external-state primitives `ȳ` (eq. 3.12), first `shape.ext_dims` used.
     pub expected: [DofParams<N>; E],
-    /// Position coupling gains `κ[dof][kernel][ext]` (eq. 3.13).
-    pub kappa: [[[f32; E]; M]; D],
-    /// Velocity coupling gains `δ[dof][kernel][ext]` (eq. 3.13).
-    pub delta: [[[f32; E]; M]; D],
+    /// Position coupling gains of eq. 3.13, stored as `kappa[kernel][ext][dof]`
+    /// so that one tick sums all dofs at once (the wire order is still by dof,
+    /// see the module docs).
+    pub kappa: [[[f32; D]; E]; M],
+    /// Velocity coupling gains of eq. 3.13, stored as `delta[kernel][ext][dof]`.
+    pub delta: [[[f32; D]; E]; M],
 }
 
 /// Defaults of the reference motor-primitive code the thesis used, for a movement of
@@ -160,8 +162,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
             constants,
             dofs: [DofParams::ZERO; D],
             expected: [DofParams::ZERO; E],
-            kappa: [[[0.0; E]; M]; D],
-            delta: [[[0.0; E]; M]; D],
+            kappa: [[[0.0; D]; E]; M],
+            delta: [[[0.0; D]; E]; M],
         }
     }
 
@@ -263,8 +265,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
             ParamKind::ExpectedGoal => self.expected.get_mut(ext).map(|p| &mut p.goal),
             ParamKind::ExpectedAmplitude => self.expected.get_mut(ext).map(|p| &mut p.amplitude),
             ParamKind::ExpectedWeight => self.expected.get_mut(ext)?.weights.get_mut(kernel),
-            ParamKind::Kappa => self.kappa.get_mut(dof)?.get_mut(kernel)?.get_mut(ext),
-            ParamKind::Delta => self.delta.get_mut(dof)?.get_mut(kernel)?.get_mut(ext),
+            ParamKind::Kappa => self.kappa.get_mut(kernel)?.get_mut(ext)?.get_mut(dof),
+            ParamKind::Delta => self.delta.get_mut(kernel)?.get_mut(ext)?.get_mut(dof),
         }
     }
 
@@ -283,9 +285,20 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
             ParamKind::ExpectedGoal => self.expected.get(ext).map(|p| &p.goal),
             ParamKind::ExpectedAmplitude => self.expected.get(ext).map(|p| &p.amplitude),
             ParamKind::ExpectedWeight => self.expected.get(ext)?.weights.get(kernel),
-            ParamKind::Kappa => self.kappa.get(dof)?.get(kernel)?.get(ext),
-            ParamKind::Delta => self.delta.get(dof)?.get(kernel)?.get(ext),
+            ParamKind::Kappa => self.kappa.get(kernel)?.get(ext)?.get(dof),
+            ParamKind::Delta => self.delta.get(kernel)?.get(ext)?.get(dof),
         }
+    }
+
+    /// A copy with every entry outside the active shape set to zero.
+    pub fn active_only(&self) -> Self {
+        let mut clean = Self::zeroed(self.shape, self.constants);
+        self.visit(|i, v| {
+            if let Some(slot) = clean.get_mut(i) {
+                *slot = v;
+            }
+        });
+        clean
     }
 
     /// Calls `f` with every active parameter in canonical order.

@@ -6,6 +6,8 @@
 //! observation, because every observation is checked before it is used (see
 //! [`crate::coupling`]).
 
+use core::ops::Range;
+
 use crate::basis::Basis;
 use crate::canonical::CanonicalSystem;
 use crate::coupling::{Deviation, Observation, ObservationStatus};
@@ -216,6 +218,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         for (k, p) in expected_constants.iter_mut().zip(&params.expected) {
             *k = TransformConstants::of(p);
         }
+        // Zero whatever lies outside the shape, so the tick may sum over the
+        // whole capacity of a dimension without reading garbage.
+        let params = params.active_only();
         let mut policy = Self {
             gains: Gains {
                 alpha_g: c.alpha_g,
@@ -310,10 +315,11 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let shape = self.params.shape;
         let (dofs, ext) = (usize::from(shape.dofs), usize::from(shape.ext_dims));
         let z = self.phase.phase();
-        self.basis.activations(z, &mut self.psi);
-        let kernels = self.basis.len();
+        let active = self.basis.activations(z, &mut self.psi);
+        let psi = self.psi.get(active.clone()).unwrap_or(&[]);
 
         let mut status = ObservationStatus::Uncoupled;
+        let mut coupling_active = 0..0;
         if ext > 0 {
             let mut expected = [0.0; E];
             let mut expected_velocity = [0.0; E];
@@ -324,7 +330,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 .zip(&self.params.expected)
                 .take(ext);
             for (((state, constants), p), (y, yd)) in systems.zip(expected.iter_mut().zip(expected_velocity.iter_mut())) {
-                let f = z * dot(&self.psi, &p.weights, kernels);
+                let f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
                 let now = state.step(constants, &self.gains, f);
                 *y = now.position;
                 *yd = now.velocity;
@@ -332,34 +338,28 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             status = self
                 .deviation
                 .update(observation, &expected, &expected_velocity, ext);
-            self.coupling_basis.activations(z, &mut self.psi_coupling);
+            coupling_active = self.coupling_basis.activations(z, &mut self.psi_coupling);
         }
 
+        let mut coupled = [0.0; D];
+        if ext > 0 {
+            self.coupling_terms(coupling_active, &mut coupled);
+        }
         let mut desired = [DesiredState::default(); D];
         let systems = self
             .dofs
             .iter_mut()
             .zip(&self.dof_constants)
             .zip(&self.params.dofs)
-            .zip(self.params.kappa.iter().zip(&self.params.delta))
+            .zip(&coupled)
             .zip(desired.iter_mut())
             .take(dofs);
-        for ((((state, constants), p), (kappa, delta)), out) in systems {
-            let mut f = z * dot(&self.psi, &p.weights, kernels);
-            if ext > 0 {
-                let c = coupling(
-                    &self.psi_coupling,
-                    kappa,
-                    delta,
-                    &self.deviation,
-                    self.coupling_basis.len(),
-                    ext,
-                );
-                // Skipping an exact zero keeps a coupled policy bit-identical to
-                // the plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
-                if c != 0.0 {
-                    f += c;
-                }
+        for ((((state, constants), p), &c), out) in systems {
+            let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
+            // Skipping an exact zero keeps a coupled policy bit-identical to the
+            // plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
+            if c != 0.0 {
+                f += c;
             }
             *out = state.step(constants, &self.gains, f);
         }
@@ -373,30 +373,44 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     }
 }
 
-/// `Σ_{i<n} a_i b_i`, summed in index order.
+impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N, M, E> {
+    /// The coupling term `Σ_j ψ̂_j (κ_jkᵀ (y − ȳ) + δ_jkᵀ (ẏ − ȳ̇))` of eq. 3.13
+    /// for every dof `k` at once, over the coupling kernels in `active`.
+    ///
+    /// The gains are stored dof-innermost, so the innermost loop runs over the
+    /// whole dof capacity with no dependency between its lanes and compiles to
+    /// vector instructions; entries outside the shape are zero.
+    #[inline]
+    fn coupling_terms(&self, active: Range<usize>, out: &mut [f32; D]) {
+        let ext = usize::from(self.params.shape.ext_dims);
+        let psi = self.psi_coupling.get(active.clone()).unwrap_or(&[]);
+        let kappa = self.params.kappa.get(active.clone()).unwrap_or(&[]);
+        let delta = self.params.delta.get(active).unwrap_or(&[]);
+        for ((&p, kappa_j), delta_j) in psi.iter().zip(kappa).zip(delta) {
+            let deviations = self
+                .deviation
+                .position
+                .iter()
+                .zip(&self.deviation.velocity)
+                .zip(kappa_j.iter().zip(delta_j))
+                .take(ext);
+            for ((&dy, &dyd), (kappa_je, delta_je)) in deviations {
+                let (a, b) = (p * dy, p * dyd);
+                for ((o, &k), &d) in out.iter_mut().zip(kappa_je).zip(delta_je) {
+                    *o += a * k + b * d;
+                }
+            }
+        }
+    }
+}
+
+/// `Σ a_i b_i` over the shorter of the two, summed in index order.
 #[inline]
-fn dot(a: &[f32], b: &[f32], n: usize) -> f32 {
+fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut sum = 0.0;
-    for (x, y) in a.iter().zip(b).take(n) {
+    for (x, y) in a.iter().zip(b) {
         sum += x * y;
     }
     sum
 }
 
-/// `Σ_j ψ̂_j (κ_jᵀ (y − ȳ) + δ_jᵀ (ẏ − ȳ̇))` for one dof (eq. 3.13).
-#[inline]
-fn coupling<const M: usize, const E: usize>(
-    psi: &[f32; M],
-    kappa: &[[f32; E]; M],
-    delta: &[[f32; E]; M],
-    deviation: &Deviation<E>,
-    kernels: usize,
-    ext: usize,
-) -> f32 {
-    let mut sum = 0.0;
-    for ((p, k), d) in psi.iter().zip(kappa).zip(delta).take(kernels) {
-        let term = dot(k, &deviation.position, ext) + dot(d, &deviation.velocity, ext);
-        sum += p * term;
-    }
-    sum
-}

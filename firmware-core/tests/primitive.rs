@@ -148,8 +148,8 @@ fn coupling_reacts_to_a_deviation_of_the_external_variable() {
 #[test]
 fn zero_gains_ignore_any_deviation() {
     let mut p = params(7, 31, 13, 3, 1.5);
-    p.kappa = [[[0.0; 6]; 32]; 8];
-    p.delta = [[[0.0; 6]; 32]; 8];
+    p.kappa = [[[0.0; 8]; 6]; 32];
+    p.delta = [[[0.0; 8]; 6]; 32];
     let mut coupled = Fixture::new(p).unwrap();
     let mut plain = plain_7dof();
     for t in 0..750 {
@@ -232,7 +232,7 @@ fn bad_constants_and_parameters_are_refused_with_their_location() {
         e => panic!("{e}"),
     }
     let mut p = params(2, 10, 3, 2, 1.0);
-    p.delta[0][2][1] = 1e9;
+    p.delta[2][1][0] = 1e9;
     match Fixture::new(p).unwrap_err() {
         PolicyError::InvalidParameter(i, _) => {
             assert_eq!((i.kind, i.dof, i.kernel, i.ext), (ParamKind::Delta, 0, 2, 1));
@@ -242,7 +242,8 @@ fn bad_constants_and_parameters_are_refused_with_their_location() {
     // Garbage beyond the active shape is never read.
     let mut p = params(2, 10, 3, 2, 1.0);
     p.dofs[5].goal = f32::NAN;
-    p.kappa[0][20][0] = f32::NAN;
+    p.kappa[20][0][0] = f32::NAN;
+    p.delta[1][1][5] = f32::INFINITY;
     let mut policy = Fixture::new(p).unwrap();
     let o = Observation::new([0.5; 6], [0.0; 6]);
     assert!(policy.tick(Some(&o)).desired[0].position.is_finite());
@@ -295,8 +296,8 @@ proptest::proptest! {
     fn coupled_equals_plain_when_observing_the_expectation(seed in 0u32..10_000, gain in -50.0f32..50.0) {
         let mut p = params(3, 15, 5, 2, 1.0);
         for k in 0..3 { for j in 0..5 { for e in 0..2 {
-            p.kappa[k][j][e] = gain * noise(seed + (k * 10 + j * 2 + e) as u32);
-            p.delta[k][j][e] = -gain * noise(seed + 77 + (k * 10 + j * 2 + e) as u32);
+            p.kappa[j][e][k] = gain * noise(seed + (k * 10 + j * 2 + e) as u32);
+            p.delta[j][e][k] = -gain * noise(seed + 77 + (k * 10 + j * 2 + e) as u32);
         }}}
         let mut plain_params = p.clone();
         plain_params.shape.coupling_kernels = 0;
