@@ -43,7 +43,19 @@
 //! project's 7-DOF, 1.5 s trajectory (31 kernels per dof, 13 coupling kernels
 //! over a 3-D external variable) and on the tick benchmark:
 //!
-//! BACKEND_FIGURES
+//! | backend | max position deviation | max velocity deviation | max acceleration deviation | tick (c), median |
+//! |---|---|---|---|---|
+//! | `libm` (default) | reference | reference | reference | 350 ns |
+//! | `micromath` | 9.0·10⁻⁵ (7·10⁻⁵ of range) | 8.5·10⁻⁴ (4·10⁻⁴) | 3.5·10⁻² (1.6·10⁻³) | 344 ns |
+//!
+//! micromath buys no time on the host (x86-64, both within noise of each
+//! other) and moves the commanded accelerations by up to 0.16 %, so `libm` is
+//! the default. Its `expf` is correctly rounded in practice (relative error
+//! below 10⁻⁷) and, being plain Rust, gives the same bits on every target.
+//! Reproduce with
+//! `cargo run --release -p firmware-core --example backend_trajectory -- write /tmp/libm.bin`,
+//! then the same with `--features micromath -- compare /tmp/libm.bin`, and
+//! `cargo bench -p firmware-core --bench core_tick [--features micromath]`.
 //!
 //! # Modules
 //! - [`math`]: the one math backend.

@@ -1,1 +1,22 @@
-pub fn x(){}
+//! The host trainer: fits motor primitives to demonstrations and runs them on
+//! the same core that is deployed.
+//!
+//! - [`policy_file`]: the versioned JSON policy file and its wire image.
+//! - [`derivatives`]: velocity and acceleration estimates from positions.
+//! - [`imitation`]: locally weighted regression of the shape weights (§3.2, §3.4).
+//! - [`cross_validation`]: the kernel count chosen by cross-validation.
+//! - [`reproduce`]: the open-loop reproduction of a policy by the core.
+//!
+//! The binary `host-trainer` is a thin CLI over these modules. There is no
+//! motor-primitive math here: phases, kernels and the transformation system
+//! all come from `firmware-core`.
+
+pub mod cross_validation;
+pub mod derivatives;
+pub mod imitation;
+pub mod policy_file;
+pub mod reproduce;
+
+pub use imitation::{imitate, BasisChoice, Imitation, ImitationError, ImitationOptions};
+pub use policy_file::{PolicyFile, PolicyFileError};
+pub use reproduce::reproduce;

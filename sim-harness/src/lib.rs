@@ -1,1 +1,14 @@
-//! placeholder
+//! The simulated side of the project: the demonstration format and synthetic
+//! demonstrations standing in for kinesthetic teach-in.
+//!
+//! - [`demo`]: the demonstration CSV format (read with line-and-column errors, and write).
+//! - [`synthetic`]: generated demonstrations (minimum-jerk and multi-hump
+//!   movements) and the files bundled under `sim-harness/demos/`.
+//!
+//! The closed-loop tasks of the thesis (reaching, via-point, swing-up,
+//! ball-in-a-cup) will live here too, running `firmware-core` itself.
+
+pub mod demo;
+pub mod synthetic;
+
+pub use demo::{Channel, DemoError, DemoErrorKind, Demonstration, WriteOptions};

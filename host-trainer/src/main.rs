@@ -1,0 +1,167 @@
+//! `host-trainer`: the command line over the host-trainer library.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use host_trainer::{imitate, reproduce, BasisChoice, ImitationOptions, PolicyFile};
+use sim_harness::{Demonstration, WriteOptions};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "host-trainer",
+    version,
+    about = "Fit motor primitives to a demonstration and run them on the control core",
+    after_help = "Example:\n  host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json\n  host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fit a policy to a demonstration by locally weighted regression.
+    #[command(after_help = "Example:\n  host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json\n\n\
+The demonstration is CSV: a header row, `t` (seconds, strictly increasing) first,\n\
+one column per degree of freedom, optional `<name>.vel`/`<name>.acc` columns, and\n\
+external variables in columns named `ext_…` (fitted as the expected external state\n\
+of a perceptually coupled policy).")]
+    Imitate(ImitateArgs),
+    /// Run a policy open loop on the core and write its trajectory.
+    #[command(after_help = "Example:\n  host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives\n\n\
+The trajectory is written in the demonstration format, one row per 2 ms control tick.")]
+    Rollout(RolloutArgs),
+}
+
+#[derive(Debug, Args)]
+struct ImitateArgs {
+    /// Demonstration CSV file.
+    #[arg(long, value_name = "FILE")]
+    demo: PathBuf,
+    /// Shape kernels per degree of freedom (2-128), or `auto` for cross-validation.
+    #[arg(long, default_value = "31", value_parser = parse_basis, value_name = "N|auto")]
+    basis: BasisChoice,
+    /// Coupling kernels per degree of freedom when the demonstration has `ext_` columns (0 or 2-32).
+    #[arg(long, default_value_t = host_trainer::imitation::DEFAULT_COUPLING_KERNELS, value_name = "M")]
+    coupling_kernels: u16,
+    /// Half-width in samples of the derivative filter used when the file has no `.vel`/`.acc` columns.
+    #[arg(long, default_value_t = host_trainer::derivatives::DEFAULT_HALF_WIDTH, value_name = "W")]
+    derivative_window: usize,
+    /// Where to write the policy (JSON).
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+struct RolloutArgs {
+    /// Policy file (JSON).
+    #[arg(long, value_name = "FILE")]
+    policy: PathBuf,
+    /// Where to write the trajectory (CSV).
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+    /// Add `<name>.vel` and `<name>.acc` columns.
+    #[arg(long)]
+    with_derivatives: bool,
+}
+
+fn parse_basis(s: &str) -> Result<BasisChoice, String> {
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok(BasisChoice::Auto);
+    }
+    match s.parse::<u16>() {
+        Ok(n) if (2..=128).contains(&n) => Ok(BasisChoice::Fixed(n)),
+        _ => Err(format!("`{s}` is neither `auto` nor a kernel count between 2 and 128")),
+    }
+}
+
+fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn run_imitate(args: &ImitateArgs) -> Result<()> {
+    let demo = Demonstration::parse_csv(&read(&args.demo)?)
+        .with_context(|| format!("{} is not a valid demonstration", args.demo.display()))?;
+    let options = ImitationOptions {
+        basis: args.basis,
+        coupling_kernels: args.coupling_kernels,
+        derivative_half_width: args.derivative_window,
+    };
+    let imitation = imitate(&demo, &options)?;
+    let policy = &imitation.policy;
+    if let Some(scores) = &imitation.cross_validation {
+        let best = scores.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
+        println!(
+            "cross-validation: {} kernels (held-out error {:.4}, best over 2-128: {:.4})",
+            policy.kernels,
+            scores[usize::from(policy.kernels) - 2].1,
+            best
+        );
+    }
+    let names: Vec<&str> = policy.dofs.iter().map(|d| d.name.as_str()).collect();
+    println!(
+        "fitted {} dof(s) [{}] x {} kernels over {:.3} s (tau = {})",
+        policy.dofs.len(),
+        names.join(", "),
+        policy.kernels,
+        demo.duration(),
+        policy.constants.tau
+    );
+    if !policy.external.is_empty() {
+        println!(
+            "perceptual coupling: {} external variable(s), {} coupling kernels, gains start at zero",
+            policy.external.len(),
+            policy.coupling_kernels
+        );
+    }
+    write(&args.output, &policy.to_json())?;
+    println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+fn run_rollout(args: &RolloutArgs) -> Result<()> {
+    let policy = PolicyFile::from_json(&read(&args.policy)?)
+        .with_context(|| format!("{} is not a valid policy", args.policy.display()))?;
+    let trajectory = reproduce(&policy)?;
+    let options = WriteOptions {
+        derivatives: args.with_derivatives,
+        single_precision: true,
+    };
+    write(&args.output, &trajectory.to_csv(options))?;
+    println!(
+        "ran {} ticks ({:.3} s) of {} dof(s); wrote {}",
+        trajectory.len(),
+        trajectory.duration(),
+        trajectory.dofs.len(),
+        args.output.display()
+    );
+    Ok(())
+}
+
+fn run() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    match &cli.command {
+        Command::Imitate(args) => run_imitate(args)?,
+        Command::Rollout(args) => run_rollout(args)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
