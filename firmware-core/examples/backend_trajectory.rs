@@ -38,7 +38,11 @@ fn main() -> ExitCode {
                 eprintln!("cannot write {path}: {e}");
                 return ExitCode::FAILURE;
             }
-            println!("{} values from backend {} written to {path}", values.len(), firmware_core::math::BACKEND);
+            println!(
+                "{} values from backend {} written to {path}",
+                values.len(),
+                firmware_core::math::BACKEND
+            );
             ExitCode::SUCCESS
         }
         [cmd, path] if cmd == "compare" => {
@@ -54,7 +58,11 @@ fn main() -> ExitCode {
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect();
             if other.len() != values.len() {
-                eprintln!("{path} holds {} values, expected {}", other.len(), values.len());
+                eprintln!(
+                    "{path} holds {} values, expected {}",
+                    other.len(),
+                    values.len()
+                );
                 return ExitCode::FAILURE;
             }
             for (what, offset) in [("position", 0), ("velocity", 1), ("acceleration", 2)] {

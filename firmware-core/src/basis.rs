@@ -88,8 +88,8 @@ impl<const N: usize> Basis<N> {
         self.widths.get(..self.len).unwrap_or(&[])
     }
 
-    /// Writes the normalized activations `ψ_i(z)` into `out[..len]`; they sum to
-    /// 1. Returns the range of kernels that can be non-zero: every activation
+    /// Writes the normalized activations `ψ_i(z)` into `out[..len]`; they sum
+    /// to one. Returns the range of kernels that can be non-zero: every activation
     /// outside it is exactly zero, so sums over the kernels may skip them.
     #[inline]
     pub fn activations(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
@@ -146,7 +146,10 @@ mod tests {
         let mut psi = [0.0; 128];
         for z in [1.0, 0.5, 0.1, 0.0156, 1e-3, 1e-9, 0.0] {
             let active = b.activations(z, &mut psi);
-            assert!(psi[..active.start].iter().chain(&psi[active.end..]).all(|&p| p == 0.0));
+            assert!(psi[..active.start]
+                .iter()
+                .chain(&psi[active.end..])
+                .all(|&p| p == 0.0));
             let sum: f32 = psi.iter().sum();
             assert!((sum - 1.0).abs() < 1e-5, "z = {z}: sum {sum}");
             assert!(psi.iter().all(|p| p.is_finite() && *p >= 0.0));

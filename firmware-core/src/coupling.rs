@@ -129,21 +129,33 @@ mod tests {
         let mut d = Deviation::<2>::new();
         let expected = [1.0, 2.0];
         let zero = [0.0, 0.0];
-        assert_eq!(d.update(None, &expected, &zero, 2), ObservationStatus::NotYetSeen);
+        assert_eq!(
+            d.update(None, &expected, &zero, 2),
+            ObservationStatus::NotYetSeen
+        );
         assert_eq!(d.position, [0.0, 0.0]);
         let o = Observation::new([1.5, 2.0], [0.1, 0.0]);
-        assert_eq!(d.update(Some(&o), &expected, &zero, 2), ObservationStatus::Fresh);
+        assert_eq!(
+            d.update(Some(&o), &expected, &zero, 2),
+            ObservationStatus::Fresh
+        );
         assert_eq!(d.position, [0.5, 0.0]);
         let bad = Observation::new([f32::NAN, 2.0], [0.0, 0.0]);
         assert_eq!(
             d.update(Some(&bad), &[9.0, 9.0], &zero, 2),
-            ObservationStatus::Held { ticks: 1, rejected: true }
+            ObservationStatus::Held {
+                ticks: 1,
+                rejected: true
+            }
         );
         assert_eq!(d.position, [0.5, 0.0]);
         assert_eq!(d.velocity, [0.1, 0.0]);
         assert_eq!(
             d.update(None, &expected, &zero, 2),
-            ObservationStatus::Held { ticks: 2, rejected: false }
+            ObservationStatus::Held {
+                ticks: 2,
+                rejected: false
+            }
         );
     }
 
@@ -152,10 +164,19 @@ mod tests {
         let mut d = Deviation::<3>::new();
         let z = [0.0; 3];
         let huge = Observation::new([0.0, 2e6, 0.0], z);
-        assert_eq!(d.update(Some(&huge), &z, &z, 3), ObservationStatus::NotYetSeen);
+        assert_eq!(
+            d.update(Some(&huge), &z, &z, 3),
+            ObservationStatus::NotYetSeen
+        );
         let inf_vel = Observation::new(z, [f32::INFINITY, 0.0, 0.0]);
-        assert_eq!(d.update(Some(&inf_vel), &z, &z, 3), ObservationStatus::NotYetSeen);
+        assert_eq!(
+            d.update(Some(&inf_vel), &z, &z, 3),
+            ObservationStatus::NotYetSeen
+        );
         let unused_nan = Observation::new([1.0, f32::NAN, f32::NAN], [1.0, f32::NAN, f32::NAN]);
-        assert_eq!(d.update(Some(&unused_nan), &z, &z, 1), ObservationStatus::Fresh);
+        assert_eq!(
+            d.update(Some(&unused_nan), &z, &z, 1),
+            ObservationStatus::Fresh
+        );
     }
 }

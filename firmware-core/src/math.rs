@@ -37,7 +37,11 @@ mod tests {
             let x = i as f32 * 0.5;
             let reference = (x as f64).exp();
             let rel = ((super::exp(x) as f64 - reference) / reference).abs();
-            let bound = if cfg!(feature = "micromath") { 5e-3 } else { 2e-7 };
+            let bound = if cfg!(feature = "micromath") {
+                5e-3
+            } else {
+                2e-7
+            };
             assert!(rel < bound, "exp({x}) relative error {rel}");
         }
     }

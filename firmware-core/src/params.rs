@@ -194,23 +194,18 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
         let per_system = 3 + kernels;
         let system = |n: usize, expected: bool| {
             let (s, i) = (n / per_system, n % per_system);
-            let kinds = if expected {
-                [
-                    ParamKind::ExpectedStart,
-                    ParamKind::ExpectedGoal,
-                    ParamKind::ExpectedAmplitude,
-                    ParamKind::ExpectedWeight,
-                ]
-            } else {
-                [
-                    ParamKind::Start,
-                    ParamKind::Goal,
-                    ParamKind::Amplitude,
-                    ParamKind::Weight,
-                ]
+            let kind = match (expected, i) {
+                (false, 0) => ParamKind::Start,
+                (false, 1) => ParamKind::Goal,
+                (false, 2) => ParamKind::Amplitude,
+                (false, _) => ParamKind::Weight,
+                (true, 0) => ParamKind::ExpectedStart,
+                (true, 1) => ParamKind::ExpectedGoal,
+                (true, 2) => ParamKind::ExpectedAmplitude,
+                (true, _) => ParamKind::ExpectedWeight,
             };
             ParamIndex {
-                kind: kinds[i.min(3)],
+                kind,
                 dof: if expected { 0 } else { s as u8 },
                 kernel: i.saturating_sub(3) as u16,
                 ext: if expected { s as u8 } else { 0 },
@@ -365,7 +360,9 @@ struct ActiveParams<'a, const D: usize, const N: usize, const M: usize, const E:
     len: usize,
 }
 
-impl<'a, const D: usize, const N: usize, const M: usize, const E: usize> ActiveParams<'a, D, N, M, E> {
+impl<'a, const D: usize, const N: usize, const M: usize, const E: usize>
+    ActiveParams<'a, D, N, M, E>
+{
     fn new(params: &'a PolicyParams<D, N, M, E>) -> Self {
         Self {
             params,
@@ -430,11 +427,30 @@ mod tests {
         p.visit(|i, v| seen.push((i, v)));
         assert_eq!(seen.len(), P::param_count(&p.shape));
         assert_eq!(seen.len(), 2 * 8 + 2 * 8 + 2 * 2 * 3 * 2);
-        assert!(seen.iter().enumerate().all(|(n, (_, v))| *v == (n + 1) as f32));
+        assert!(seen
+            .iter()
+            .enumerate()
+            .all(|(n, (_, v))| *v == (n + 1) as f32));
         assert_eq!(seen[3].0.kind, ParamKind::Weight);
-        assert_eq!(seen[16].0, ParamIndex { kind: ParamKind::ExpectedStart, dof: 0, kernel: 0, ext: 0 });
+        assert_eq!(
+            seen[16].0,
+            ParamIndex {
+                kind: ParamKind::ExpectedStart,
+                dof: 0,
+                kernel: 0,
+                ext: 0
+            }
+        );
         let last = seen.last().unwrap().0;
-        assert_eq!(last, ParamIndex { kind: ParamKind::Delta, dof: 1, kernel: 2, ext: 1 });
+        assert_eq!(
+            last,
+            ParamIndex {
+                kind: ParamKind::Delta,
+                dof: 1,
+                kernel: 2,
+                ext: 1
+            }
+        );
         // Inactive entries stay untouched.
         assert_eq!(p.dofs[2].start, 0.0);
         assert_eq!(p.dofs[0].weights[5], 0.0);

@@ -158,10 +158,26 @@ fn check_constant(c: Constant, v: f32) -> Result<(), PolicyError> {
 impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N, M, E> {
     /// The capacity of this type as a shape.
     pub const CAPACITY: PolicyShape = PolicyShape {
-        dofs: if D > u8::MAX as usize { u8::MAX } else { D as u8 },
-        kernels: if N > u16::MAX as usize { u16::MAX } else { N as u16 },
-        coupling_kernels: if M > u16::MAX as usize { u16::MAX } else { M as u16 },
-        ext_dims: if E > u8::MAX as usize { u8::MAX } else { E as u8 },
+        dofs: if D > u8::MAX as usize {
+            u8::MAX
+        } else {
+            D as u8
+        },
+        kernels: if N > u16::MAX as usize {
+            u16::MAX
+        } else {
+            N as u16
+        },
+        coupling_kernels: if M > u16::MAX as usize {
+            u16::MAX
+        } else {
+            M as u16
+        },
+        ext_dims: if E > u8::MAX as usize {
+            u8::MAX
+        } else {
+            E as u8
+        },
     };
 
     /// Validates `params` and prepares a policy at the start of its movement.
@@ -329,7 +345,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 .zip(&self.expected_constants)
                 .zip(&self.params.expected)
                 .take(ext);
-            for (((state, constants), p), (y, yd)) in systems.zip(expected.iter_mut().zip(expected_velocity.iter_mut())) {
+            for (((state, constants), p), (y, yd)) in
+                systems.zip(expected.iter_mut().zip(expected_velocity.iter_mut()))
+            {
                 let f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
                 let now = state.step(constants, &self.gains, f);
                 *y = now.position;
@@ -413,4 +431,3 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
     }
     sum
 }
-

@@ -36,7 +36,10 @@ fn without_forcing_the_primitive_is_a_critically_damped_spring() {
         assert!(w[1][0] >= w[0][0], "moves monotonically towards the goal");
     }
     assert!(trajectory.iter().all(|s| s[0] <= 1.0), "never overshoots");
-    assert!(trajectory.iter().all(|s| s[1] >= 0.0), "velocity never reverses");
+    assert!(
+        trajectory.iter().all(|s| s[1] >= 0.0),
+        "velocity never reverses"
+    );
     let end = trajectory.last().unwrap();
     assert!((end[0] - 1.0).abs() < 1e-5 && end[1].abs() < 1e-4);
     // Natural frequency ω = τ·√(α_g β_g) = 6.25 rad/s for T = 1 s, so at T the
@@ -200,13 +203,62 @@ fn bad_observations_are_held_and_reported_and_never_reach_the_command() {
 
 #[test]
 fn shapes_beyond_capacity_or_inconsistent_are_refused() {
-    let cases: [(PolicyShape, fn(&PolicyError) -> bool); 6] = [
-        (PolicyShape { dofs: 0, kernels: 10, coupling_kernels: 0, ext_dims: 0 }, |e| *e == PolicyError::NoDofs),
-        (PolicyShape { dofs: 9, kernels: 10, coupling_kernels: 0, ext_dims: 0 }, |e| matches!(e, PolicyError::ExceedsCapacity { .. })),
-        (PolicyShape { dofs: 1, kernels: 129, coupling_kernels: 0, ext_dims: 0 }, |e| matches!(e, PolicyError::ExceedsCapacity { .. })),
-        (PolicyShape { dofs: 1, kernels: 1, coupling_kernels: 0, ext_dims: 0 }, |e| *e == PolicyError::TooFewKernels(1)),
-        (PolicyShape { dofs: 1, kernels: 10, coupling_kernels: 4, ext_dims: 0 }, |e| matches!(e, PolicyError::InconsistentCoupling { .. })),
-        (PolicyShape { dofs: 1, kernels: 10, coupling_kernels: 1, ext_dims: 2 }, |e| *e == PolicyError::TooFewCouplingKernels(1)),
+    type Check = fn(&PolicyError) -> bool;
+    let cases: [(PolicyShape, Check); 6] = [
+        (
+            PolicyShape {
+                dofs: 0,
+                kernels: 10,
+                coupling_kernels: 0,
+                ext_dims: 0,
+            },
+            |e| *e == PolicyError::NoDofs,
+        ),
+        (
+            PolicyShape {
+                dofs: 9,
+                kernels: 10,
+                coupling_kernels: 0,
+                ext_dims: 0,
+            },
+            |e| matches!(e, PolicyError::ExceedsCapacity { .. }),
+        ),
+        (
+            PolicyShape {
+                dofs: 1,
+                kernels: 129,
+                coupling_kernels: 0,
+                ext_dims: 0,
+            },
+            |e| matches!(e, PolicyError::ExceedsCapacity { .. }),
+        ),
+        (
+            PolicyShape {
+                dofs: 1,
+                kernels: 1,
+                coupling_kernels: 0,
+                ext_dims: 0,
+            },
+            |e| *e == PolicyError::TooFewKernels(1),
+        ),
+        (
+            PolicyShape {
+                dofs: 1,
+                kernels: 10,
+                coupling_kernels: 4,
+                ext_dims: 0,
+            },
+            |e| matches!(e, PolicyError::InconsistentCoupling { .. }),
+        ),
+        (
+            PolicyShape {
+                dofs: 1,
+                kernels: 10,
+                coupling_kernels: 1,
+                ext_dims: 2,
+            },
+            |e| *e == PolicyError::TooFewCouplingKernels(1),
+        ),
     ];
     for (shape, is_expected) in cases {
         let p = common::FixtureParams::zeroed(shape, default_constants(1.0));
@@ -219,10 +271,16 @@ fn shapes_beyond_capacity_or_inconsistent_are_refused() {
 fn bad_constants_and_parameters_are_refused_with_their_location() {
     let mut p = params(2, 10, 0, 0, 1.0);
     p.constants.tau = 0.0;
-    assert_eq!(Fixture::new(p).unwrap_err(), PolicyError::InvalidConstant(Constant::Tau, 0.0));
+    assert_eq!(
+        Fixture::new(p).unwrap_err(),
+        PolicyError::InvalidConstant(Constant::Tau, 0.0)
+    );
     let mut p = params(2, 10, 0, 0, 1.0);
     p.constants.dt = 1.0;
-    assert!(matches!(Fixture::new(p).unwrap_err(), PolicyError::UnstableStep(_)));
+    assert!(matches!(
+        Fixture::new(p).unwrap_err(),
+        PolicyError::UnstableStep(_)
+    ));
     let mut p = params(2, 10, 0, 0, 1.0);
     p.dofs[1].weights[4] = f32::NAN;
     match Fixture::new(p).unwrap_err() {
@@ -235,7 +293,10 @@ fn bad_constants_and_parameters_are_refused_with_their_location() {
     p.delta[2][1][0] = 1e9;
     match Fixture::new(p).unwrap_err() {
         PolicyError::InvalidParameter(i, _) => {
-            assert_eq!((i.kind, i.dof, i.kernel, i.ext), (ParamKind::Delta, 0, 2, 1));
+            assert_eq!(
+                (i.kind, i.dof, i.kernel, i.ext),
+                (ParamKind::Delta, 0, 2, 1)
+            );
         }
         e => panic!("{e}"),
     }

@@ -45,7 +45,11 @@ pub(crate) fn scores(problem: &Problem, ext_used: usize) -> Vec<(u16, f64)> {
                 }
                 total += (residual / ch.forcing.len() as f64).sqrt() / rms(&ch.forcing);
             }
-            let score = if channels.is_empty() { 0.0 } else { total / channels.len() as f64 };
+            let score = if channels.is_empty() {
+                0.0
+            } else {
+                total / channels.len() as f64
+            };
             (n, score)
         })
         .collect()
@@ -70,7 +74,14 @@ mod tests {
 
     #[test]
     fn chooses_the_smallest_count_near_the_best() {
-        let scores = [(2, 0.5), (3, 0.2), (4, 0.012), (5, 0.004), (6, 0.003), (7, 0.0031)];
+        let scores = [
+            (2, 0.5),
+            (3, 0.2),
+            (4, 0.012),
+            (5, 0.004),
+            (6, 0.003),
+            (7, 0.0031),
+        ];
         assert_eq!(choose(&scores), 4);
     }
 }

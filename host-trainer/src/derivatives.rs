@@ -83,7 +83,9 @@ mod tests {
 
     #[test]
     fn exact_for_a_parabola_on_a_non_uniform_grid() {
-        let t: Vec<f64> = (0..40).map(|i| 0.01 * i as f64 + 0.002 * ((i * 7) % 3) as f64).collect();
+        let t: Vec<f64> = (0..40)
+            .map(|i| 0.01 * i as f64 + 0.002 * ((i * 7) % 3) as f64)
+            .collect();
         let q: Vec<f64> = t.iter().map(|t| 1.0 - 2.0 * t + 3.0 * t * t).collect();
         let (v, a) = estimate(&t, &q, 2);
         for i in 0..t.len() {
@@ -98,8 +100,11 @@ mod tests {
         let q: Vec<f64> = t.iter().map(|t| (3.0 * t).sin()).collect();
         let (v, a) = estimate(&t, &q, DEFAULT_HALF_WIDTH);
         for i in 0..t.len() {
-            assert!((v[i] - 3.0 * (3.0 * t[i]).cos()).abs() < 1e-4);
-            assert!((a[i] + 9.0 * (3.0 * t[i]).sin()).abs() < 2e-2);
+            // The one-sided windows at the ends carry a third-derivative bias.
+            let end = i < 2 || i + 2 >= t.len();
+            let (tol_v, tol_a) = if end { (1e-3, 0.2) } else { (1e-4, 1e-3) };
+            assert!((v[i] - 3.0 * (3.0 * t[i]).cos()).abs() < tol_v, "v at {i}");
+            assert!((a[i] + 9.0 * (3.0 * t[i]).sin()).abs() < tol_a, "a at {i}");
         }
     }
 }

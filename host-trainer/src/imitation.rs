@@ -168,7 +168,9 @@ fn channel_targets(
     let (lo, hi) = ch
         .position
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &q| (lo.min(q), hi.max(q)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &q| {
+            (lo.min(q), hi.max(q))
+        });
     let range = hi - lo;
     let amplitude = if (goal - start).abs() < 0.1 * range {
         let sign = if goal >= start { 1.0 } else { -1.0 };
@@ -263,15 +265,26 @@ pub(crate) fn predict(psi: &[f32; 128], z: f32, weights: &[f64]) -> f64 {
 }
 
 /// Fits a policy to `demo`.
-pub fn imitate(demo: &Demonstration, options: &ImitationOptions) -> Result<Imitation, ImitationError> {
+pub fn imitate(
+    demo: &Demonstration,
+    options: &ImitationOptions,
+) -> Result<Imitation, ImitationError> {
     if demo.dofs.len() > 8 {
         return Err(ImitationError::TooManyDofs(demo.dofs.len()));
     }
-    let coupling_kernels = if demo.ext.is_empty() { 0 } else { options.coupling_kernels };
+    let coupling_kernels = if demo.ext.is_empty() {
+        0
+    } else {
+        options.coupling_kernels
+    };
     if coupling_kernels == 1 || coupling_kernels > 32 {
         return Err(ImitationError::CouplingKernelCount(coupling_kernels));
     }
-    let ext_used = if coupling_kernels > 0 { demo.ext.len() } else { 0 };
+    let ext_used = if coupling_kernels > 0 {
+        demo.ext.len()
+    } else {
+        0
+    };
     if ext_used > 6 {
         return Err(ImitationError::TooManyExternal(ext_used));
     }
@@ -293,13 +306,20 @@ pub fn imitate(demo: &Demonstration, options: &ImitationOptions) -> Result<Imita
         ext_dims: ext_used as u8,
     };
     let mut params = HostParams::zeroed(shape, problem.constants);
-    let systems = params
-        .dofs
-        .iter_mut()
-        .zip(&problem.dofs)
-        .chain(params.expected.iter_mut().zip(problem.ext.iter().take(ext_used)));
+    let systems = params.dofs.iter_mut().zip(&problem.dofs).chain(
+        params
+            .expected
+            .iter_mut()
+            .zip(problem.ext.iter().take(ext_used)),
+    );
     for (p, target) in systems {
-        let weights = lwr(&acts, &problem.phase, &target.forcing, usize::from(kernels), |_| true);
+        let weights = lwr(
+            &acts,
+            &problem.phase,
+            &target.forcing,
+            usize::from(kernels),
+            |_| true,
+        );
         p.start = target.start as f32;
         p.goal = target.goal as f32;
         p.amplitude = target.amplitude as f32;
@@ -308,7 +328,12 @@ pub fn imitate(demo: &Demonstration, options: &ImitationOptions) -> Result<Imita
         }
     }
     let dof_names: Vec<String> = demo.dofs.iter().map(|c| c.name.clone()).collect();
-    let ext_names: Vec<String> = demo.ext.iter().take(ext_used).map(|c| c.name.clone()).collect();
+    let ext_names: Vec<String> = demo
+        .ext
+        .iter()
+        .take(ext_used)
+        .map(|c| c.name.clone())
+        .collect();
     let policy = PolicyFile::from_params(&params, &dof_names, &ext_names);
     policy.to_policy().map_err(ImitationError::Policy)?;
     Ok(Imitation {

@@ -23,15 +23,19 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Fit a policy to a demonstration by locally weighted regression.
-    #[command(after_help = "Example:\n  host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json\n\n\
+    #[command(
+        after_help = "Example:\n  host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json\n\n\
 The demonstration is CSV: a header row, `t` (seconds, strictly increasing) first,\n\
 one column per degree of freedom, optional `<name>.vel`/`<name>.acc` columns, and\n\
 external variables in columns named `ext_…` (fitted as the expected external state\n\
-of a perceptually coupled policy).")]
+of a perceptually coupled policy)."
+    )]
     Imitate(ImitateArgs),
     /// Run a policy open loop on the core and write its trajectory.
-    #[command(after_help = "Example:\n  host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives\n\n\
-The trajectory is written in the demonstration format, one row per 2 ms control tick.")]
+    #[command(
+        after_help = "Example:\n  host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives\n\n\
+The trajectory is written in the demonstration format, one row per 2 ms control tick."
+    )]
     Rollout(RolloutArgs),
 }
 
@@ -73,7 +77,9 @@ fn parse_basis(s: &str) -> Result<BasisChoice, String> {
     }
     match s.parse::<u16>() {
         Ok(n) if (2..=128).contains(&n) => Ok(BasisChoice::Fixed(n)),
-        _ => Err(format!("`{s}` is neither `auto` nor a kernel count between 2 and 128")),
+        _ => Err(format!(
+            "`{s}` is neither `auto` nor a kernel count between 2 and 128"
+        )),
     }
 }
 
@@ -123,6 +129,14 @@ fn run_imitate(args: &ImitateArgs) -> Result<()> {
             policy.coupling_kernels
         );
     }
+    let errors = host_trainer::reproduce::relative_rms_error(policy, &demo)?;
+    let report: Vec<String> = policy
+        .dofs
+        .iter()
+        .zip(&errors)
+        .map(|(d, e)| format!("{} {:.3} %", d.name, 100.0 * e))
+        .collect();
+    println!("reproduction RMS error (of each dof's range): {}", report.join(", "));
     write(&args.output, &policy.to_json())?;
     println!("wrote {}", args.output.display());
     Ok(())

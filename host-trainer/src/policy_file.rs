@@ -28,9 +28,7 @@
 //! `f32`, so a file round-trips bit for bit. The same policy has a compact
 //! wire form, the postcard policy image ([`PolicyFile::to_image`]).
 
-use firmware_core::{
-    DmpConstants, DofParams, HostPolicy, PolicyError, PolicyParams, PolicyShape,
-};
+use firmware_core::{DmpConstants, DofParams, HostPolicy, PolicyError, PolicyParams, PolicyShape};
 use serde::{Deserialize, Serialize};
 
 /// The capacity of the host tools, as in [`HostPolicy`].
@@ -229,7 +227,11 @@ impl PolicyFile {
         let kernels = usize::from(self.kernels);
         let fill = |list: &[SystemEntry], out: &mut [DofParams<128>], what: &str| {
             for (i, (entry, p)) in list.iter().zip(out.iter_mut()).enumerate() {
-                check_len(&format!("{what}[{i}].weights"), entry.weights.len(), kernels)?;
+                check_len(
+                    &format!("{what}[{i}].weights"),
+                    entry.weights.len(),
+                    kernels,
+                )?;
                 p.start = entry.start;
                 p.goal = entry.goal;
                 p.amplitude = entry.amplitude;
@@ -292,7 +294,11 @@ impl PolicyFile {
                 return Vec::new();
             }
             (0..dofs)
-                .map(|k| (0..coupled).map(|j| (0..ext).map(|e| g[j][e][k]).collect()).collect())
+                .map(|k| {
+                    (0..coupled)
+                        .map(|j| (0..ext).map(|e| g[j][e][k]).collect())
+                        .collect()
+                })
                 .collect()
         };
         Self {
@@ -395,10 +401,16 @@ mod tests {
         assert_eq!(e, "`kappa[0][2]` has 3 entries, expected 2");
         let mut file = sample();
         file.version = 7;
-        assert!(matches!(file.to_params(), Err(PolicyFileError::UnsupportedVersion(7))));
+        assert!(matches!(
+            file.to_params(),
+            Err(PolicyFileError::UnsupportedVersion(7))
+        ));
         let mut text = sample().to_json();
         text = text.replace("\"kernels\": 4", "\"kernels\": 4, \"extra\": 1");
-        assert!(matches!(PolicyFile::from_json(&text), Err(PolicyFileError::Json(_))));
+        assert!(matches!(
+            PolicyFile::from_json(&text),
+            Err(PolicyFileError::Json(_))
+        ));
     }
 
     proptest::proptest! {

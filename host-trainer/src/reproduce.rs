@@ -42,3 +42,48 @@ pub fn reproduce(file: &PolicyFile) -> Result<Demonstration, PolicyFileError> {
         ext: Vec::new(),
     })
 }
+
+/// RMS distance between the policy's reproduction and the demonstration, per
+/// dof, relative to the dof's demonstrated range (0 for a dof that does not move).
+///
+/// The demonstration is interpolated linearly at the control ticks, so it
+/// may have any sample times.
+pub fn relative_rms_error(file: &PolicyFile, demo: &Demonstration) -> Result<Vec<f64>, PolicyFileError> {
+    let reproduction = reproduce(file)?;
+    let t0 = demo.time.first().copied().unwrap_or(0.0);
+    let time: Vec<f64> = demo.time.iter().map(|t| t - t0).collect();
+    let errors = demo
+        .dofs
+        .iter()
+        .zip(&reproduction.dofs)
+        .map(|(d, r)| {
+            let (lo, hi) = d
+                .position
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &q| (a.min(q), b.max(q)));
+            let mut sum = 0.0;
+            for (&t, &q) in reproduction.time.iter().zip(&r.position) {
+                let e = interpolate(&time, &d.position, t) - q;
+                sum += e * e;
+            }
+            let rms = (sum / r.position.len().max(1) as f64).sqrt();
+            if hi > lo {
+                rms / (hi - lo)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Ok(errors)
+}
+
+fn interpolate(time: &[f64], values: &[f64], t: f64) -> f64 {
+    let i = time.partition_point(|&x| x <= t).clamp(1, time.len().max(2) - 1);
+    match (time.get(i - 1), time.get(i), values.get(i - 1), values.get(i)) {
+        (Some(&t0), Some(&t1), Some(&a), Some(&b)) => {
+            let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
+            a + s * (b - a)
+        }
+        _ => values.first().copied().unwrap_or(0.0),
+    }
+}

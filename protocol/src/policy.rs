@@ -119,7 +119,11 @@ pub const fn max_image_len(params: usize) -> usize {
 }
 
 /// Encodes `header` and `params` into `out`; returns the number of bytes written.
-pub fn encode_image<I>(header: &PolicyHeader, params: I, out: &mut [u8]) -> Result<usize, ImageError>
+pub fn encode_image<I>(
+    header: &PolicyHeader,
+    params: I,
+    out: &mut [u8],
+) -> Result<usize, ImageError>
 where
     I: ExactSizeIterator<Item = f32>,
 {

@@ -200,7 +200,10 @@ impl Demonstration {
                 return Err(header_error(c, DemoErrorKind::EmptyColumnName));
             }
             if names[..c].contains(name) {
-                return Err(header_error(c, DemoErrorKind::DuplicateColumn(name.to_string())));
+                return Err(header_error(
+                    c,
+                    DemoErrorKind::DuplicateColumn(name.to_string()),
+                ));
             }
         }
         let mut slots = vec![Slot::Time];
@@ -406,7 +409,10 @@ mod tests {
         let mut d = Demonstration::parse_csv(GOOD).unwrap();
         d.dofs[0].velocity = Some(vec![0.1, 1.0 / 3.0, -2.5e-9, 4.0, 5.0]);
         d.dofs[0].acceleration = Some(vec![1e300, 0.0, -0.0, 1.0, 2.0]);
-        let opts = WriteOptions { derivatives: true, single_precision: false };
+        let opts = WriteOptions {
+            derivatives: true,
+            single_precision: false,
+        };
         let back = Demonstration::parse_csv(&d.to_csv(opts)).unwrap();
         assert_eq!(back, d);
     }
@@ -414,23 +420,154 @@ mod tests {
     #[test]
     fn every_error_names_its_place() {
         let cases: Vec<(&str, DemoError)> = vec![
-            ("", DemoError { line: 0, column: None, kind: DemoErrorKind::MissingHeader }),
-            ("# only\n\n", DemoError { line: 0, column: None, kind: DemoErrorKind::MissingHeader }),
-            ("0,1\n1,2\n", DemoError { line: 1, column: None, kind: DemoErrorKind::MissingHeader }),
-            ("time,a\n", DemoError { line: 1, column: None, kind: DemoErrorKind::FirstColumnNotTime("time".into()) }),
-            ("t\n0\n", DemoError { line: 1, column: None, kind: DemoErrorKind::NoDofColumns }),
-            ("t,ext_a\n0,1\n", DemoError { line: 1, column: None, kind: DemoErrorKind::NoDofColumns }),
-            ("t,a,,b\n", DemoError { line: 1, column: Some((3, String::new())), kind: DemoErrorKind::EmptyColumnName }),
-            ("t,a,a\n", DemoError { line: 1, column: Some((3, "a".into())), kind: DemoErrorKind::DuplicateColumn("a".into()) }),
-            ("t,a,b.vel\n", DemoError { line: 1, column: Some((3, "b.vel".into())), kind: DemoErrorKind::OrphanDerivative("b.vel".into(), "b".into()) }),
-            ("t,a\n0,1\n1,2,3\n", DemoError { line: 3, column: None, kind: DemoErrorKind::WrongCellCount { expected: 2, found: 3 } }),
-            ("t,a\n0,1\n1,x\n", DemoError { line: 3, column: Some((2, "a".into())), kind: DemoErrorKind::NotANumber("x".into()) }),
-            ("t,a\n0,1\n1,\n", DemoError { line: 3, column: Some((2, "a".into())), kind: DemoErrorKind::NotANumber(String::new()) }),
-            ("t,a\n0,1\n1,NaN\n", DemoError { line: 3, column: Some((2, "a".into())), kind: DemoErrorKind::NotFinite("NaN".into()) }),
-            ("t,a\n0,1\n1,inf\n", DemoError { line: 3, column: Some((2, "a".into())), kind: DemoErrorKind::NotFinite("inf".into()) }),
-            ("t,a\n0,1\n# c\n0,2\n", DemoError { line: 4, column: Some((1, "t".into())), kind: DemoErrorKind::TimeNotIncreasing { previous: 0.0, value: 0.0 } }),
-            ("t,a\n0,1\n-1,2\n", DemoError { line: 3, column: Some((1, "t".into())), kind: DemoErrorKind::TimeNotIncreasing { previous: 0.0, value: -1.0 } }),
-            ("t,a\n0,1\n1,2\n", DemoError { line: 0, column: None, kind: DemoErrorKind::TooFewSamples { found: 2, min: MIN_SAMPLES } }),
+            (
+                "",
+                DemoError {
+                    line: 0,
+                    column: None,
+                    kind: DemoErrorKind::MissingHeader,
+                },
+            ),
+            (
+                "# only\n\n",
+                DemoError {
+                    line: 0,
+                    column: None,
+                    kind: DemoErrorKind::MissingHeader,
+                },
+            ),
+            (
+                "0,1\n1,2\n",
+                DemoError {
+                    line: 1,
+                    column: None,
+                    kind: DemoErrorKind::MissingHeader,
+                },
+            ),
+            (
+                "time,a\n",
+                DemoError {
+                    line: 1,
+                    column: None,
+                    kind: DemoErrorKind::FirstColumnNotTime("time".into()),
+                },
+            ),
+            (
+                "t\n0\n",
+                DemoError {
+                    line: 1,
+                    column: None,
+                    kind: DemoErrorKind::NoDofColumns,
+                },
+            ),
+            (
+                "t,ext_a\n0,1\n",
+                DemoError {
+                    line: 1,
+                    column: None,
+                    kind: DemoErrorKind::NoDofColumns,
+                },
+            ),
+            (
+                "t,a,,b\n",
+                DemoError {
+                    line: 1,
+                    column: Some((3, String::new())),
+                    kind: DemoErrorKind::EmptyColumnName,
+                },
+            ),
+            (
+                "t,a,a\n",
+                DemoError {
+                    line: 1,
+                    column: Some((3, "a".into())),
+                    kind: DemoErrorKind::DuplicateColumn("a".into()),
+                },
+            ),
+            (
+                "t,a,b.vel\n",
+                DemoError {
+                    line: 1,
+                    column: Some((3, "b.vel".into())),
+                    kind: DemoErrorKind::OrphanDerivative("b.vel".into(), "b".into()),
+                },
+            ),
+            (
+                "t,a\n0,1\n1,2,3\n",
+                DemoError {
+                    line: 3,
+                    column: None,
+                    kind: DemoErrorKind::WrongCellCount {
+                        expected: 2,
+                        found: 3,
+                    },
+                },
+            ),
+            (
+                "t,a\n0,1\n1,x\n",
+                DemoError {
+                    line: 3,
+                    column: Some((2, "a".into())),
+                    kind: DemoErrorKind::NotANumber("x".into()),
+                },
+            ),
+            (
+                "t,a\n0,1\n1,\n",
+                DemoError {
+                    line: 3,
+                    column: Some((2, "a".into())),
+                    kind: DemoErrorKind::NotANumber(String::new()),
+                },
+            ),
+            (
+                "t,a\n0,1\n1,NaN\n",
+                DemoError {
+                    line: 3,
+                    column: Some((2, "a".into())),
+                    kind: DemoErrorKind::NotFinite("NaN".into()),
+                },
+            ),
+            (
+                "t,a\n0,1\n1,inf\n",
+                DemoError {
+                    line: 3,
+                    column: Some((2, "a".into())),
+                    kind: DemoErrorKind::NotFinite("inf".into()),
+                },
+            ),
+            (
+                "t,a\n0,1\n# c\n0,2\n",
+                DemoError {
+                    line: 4,
+                    column: Some((1, "t".into())),
+                    kind: DemoErrorKind::TimeNotIncreasing {
+                        previous: 0.0,
+                        value: 0.0,
+                    },
+                },
+            ),
+            (
+                "t,a\n0,1\n-1,2\n",
+                DemoError {
+                    line: 3,
+                    column: Some((1, "t".into())),
+                    kind: DemoErrorKind::TimeNotIncreasing {
+                        previous: 0.0,
+                        value: -1.0,
+                    },
+                },
+            ),
+            (
+                "t,a\n0,1\n1,2\n",
+                DemoError {
+                    line: 0,
+                    column: None,
+                    kind: DemoErrorKind::TooFewSamples {
+                        found: 2,
+                        min: MIN_SAMPLES,
+                    },
+                },
+            ),
         ];
         for (text, expected) in cases {
             assert_eq!(err(text), expected, "for {text:?}");

@@ -74,7 +74,11 @@ pub fn bundled() -> Vec<(&'static str, Demonstration)> {
         (
             "minimum-jerk.csv",
             minimum_jerk(
-                &[("shoulder", 0.0, 1.0), ("elbow", 0.5, -0.3), ("wrist", -0.2, 0.4)],
+                &[
+                    ("shoulder", 0.0, 1.0),
+                    ("elbow", 0.5, -0.3),
+                    ("wrist", -0.2, 0.4),
+                ],
                 2.0,
                 500.0,
             ),
@@ -116,9 +120,17 @@ mod tests {
     fn bundled_files_are_current_and_parse() {
         for (name, demo) in bundled() {
             let path = demos_dir().join(name);
-            let text = std::fs::read_to_string(&path)
-                .unwrap_or_else(|e| panic!("{}: {e}; run `cargo run -p sim-harness --bin make-demos`", path.display()));
-            assert_eq!(text, demo.to_csv(WriteOptions::default()), "{name} is stale; run make-demos");
+            let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+                panic!(
+                    "{}: {e}; run `cargo run -p sim-harness --bin make-demos`",
+                    path.display()
+                )
+            });
+            assert_eq!(
+                text,
+                demo.to_csv(WriteOptions::default()),
+                "{name} is stale; run make-demos"
+            );
             assert_eq!(Demonstration::parse_csv(&text).unwrap(), demo);
         }
     }

@@ -1,0 +1,150 @@
+//! The `host-trainer` binary as a user runs it.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn host_trainer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_host-trainer"))
+        .args(args)
+        .output()
+        .expect("host-trainer runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("host-trainer-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn demo(name: &str) -> String {
+    format!("{}/../sim-harness/demos/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn imitate_then_rollout_writes_a_policy_and_a_trajectory() {
+    let dir = scratch("pipeline");
+    let policy = dir.join("policy.json");
+    let trajectory = dir.join("trajectory.csv");
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("multi-hump.csv"),
+        "--basis",
+        "31",
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("fitted 3 dof(s) [shoulder, elbow, wrist] x 31 kernels"),
+        "{stdout}"
+    );
+
+    let out = host_trainer(&[
+        "rollout",
+        "--policy",
+        policy.to_str().unwrap(),
+        "-o",
+        trajectory.to_str().unwrap(),
+        "--with-derivatives",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&trajectory).unwrap();
+    let header = text.lines().next().unwrap();
+    assert_eq!(
+        header,
+        "t,shoulder,shoulder.vel,shoulder.acc,elbow,elbow.vel,elbow.acc,wrist,wrist.vel,wrist.acc"
+    );
+    let parsed = sim_harness::Demonstration::parse_csv(&text).unwrap();
+    assert_eq!(parsed.len(), 1001);
+    assert_eq!(parsed.time[1000], 2.0);
+    // The reproduction reads back as a demonstration and can be imitated again.
+    let again = dir.join("again.json");
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        trajectory.to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn auto_basis_reports_the_cross_validated_count() {
+    let dir = scratch("auto");
+    let policy = dir.join("p.json");
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("minimum-jerk.csv"),
+        "--basis",
+        "auto",
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("cross-validation: "));
+}
+
+#[test]
+fn a_bad_demonstration_is_rejected_with_its_line_and_column() {
+    let dir = scratch("bad");
+    let file = dir.join("bad.csv");
+    std::fs::write(&file, "t,a\n0,0\n0.1,0.2\n0.2,oops\n0.3,1\n0.4,1\n").unwrap();
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        file.to_str().unwrap(),
+        "-o",
+        "unused.json",
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("line 4, column 2 (`a`): not a number: `oops`"),
+        "{stderr}"
+    );
+    assert!(!std::path::Path::new("unused.json").exists());
+}
+
+#[test]
+fn a_bad_policy_and_bad_arguments_are_rejected() {
+    let dir = scratch("badpolicy");
+    let file = dir.join("p.json");
+    std::fs::write(&file, "{\"format\": \"motor-primitive-policy\"}").unwrap();
+    let out = host_trainer(&["rollout", "--policy", file.to_str().unwrap(), "-o", "x.csv"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is not a valid policy"));
+    let out = host_trainer(&[
+        "imitate", "--demo", "x.csv", "--basis", "500", "-o", "y.json",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("neither `auto` nor a kernel count"));
+}
+
+#[test]
+fn every_subcommand_help_shows_an_example() {
+    for sub in ["imitate", "rollout"] {
+        let out = host_trainer(&[sub, "--help"]);
+        assert!(out.status.success());
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            text.contains("Example:") && text.contains(&format!("host-trainer {sub} ")),
+            "{text}"
+        );
+    }
+}

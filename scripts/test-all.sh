@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The one test command: formatting, lints, every test, and the no_std target
+# builds. CI (.ci/run) runs exactly this; so should you before pushing.
+# It installs what it needs on a fresh machine (the thumbv7em target, rustfmt,
+# clippy) and fails loudly when something cannot be had.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+TARGET=thumbv7em-none-eabihf
+step() { printf '\n==> %s\n' "$*"; }
+
+step "toolchain"
+if ! command -v rustup >/dev/null 2>&1; then
+  echo "rustup is required (the toolchain and the $TARGET target are installed through it)" >&2
+  exit 1
+fi
+installed_targets=$(rustup target list --installed)
+if ! grep -qx "$TARGET" <<<"$installed_targets"; then
+  rustup target add "$TARGET"
+fi
+installed_components=$(rustup component list --installed)
+for component in rustfmt clippy; do
+  if ! grep -q "^$component" <<<"$installed_components"; then
+    rustup component add "$component"
+  fi
+done
+cargo --version
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy"
+cargo clippy --workspace --all-targets -- -D warnings
+
+step "cargo test (workspace)"
+cargo test --workspace
+
+step "cargo test -p firmware-core --features micromath (the other math backend)"
+cargo test -p firmware-core --features micromath
+
+step "no_std builds for $TARGET"
+cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-features
+cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-features --features defmt
+
+step "all checks passed"
