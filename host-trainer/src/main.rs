@@ -136,7 +136,10 @@ fn run_imitate(args: &ImitateArgs) -> Result<()> {
         .zip(&errors)
         .map(|(d, e)| format!("{} {:.3} %", d.name, 100.0 * e))
         .collect();
-    println!("reproduction RMS error (of each dof's range): {}", report.join(", "));
+    println!(
+        "reproduction RMS error (of each dof's range): {}",
+        report.join(", ")
+    );
     write(&args.output, &policy.to_json())?;
     println!("wrote {}", args.output.display());
     Ok(())

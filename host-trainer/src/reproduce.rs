@@ -48,7 +48,10 @@ pub fn reproduce(file: &PolicyFile) -> Result<Demonstration, PolicyFileError> {
 ///
 /// The demonstration is interpolated linearly at the control ticks, so it
 /// may have any sample times.
-pub fn relative_rms_error(file: &PolicyFile, demo: &Demonstration) -> Result<Vec<f64>, PolicyFileError> {
+pub fn relative_rms_error(
+    file: &PolicyFile,
+    demo: &Demonstration,
+) -> Result<Vec<f64>, PolicyFileError> {
     let reproduction = reproduce(file)?;
     let t0 = demo.time.first().copied().unwrap_or(0.0);
     let time: Vec<f64> = demo.time.iter().map(|t| t - t0).collect();
@@ -60,7 +63,9 @@ pub fn relative_rms_error(file: &PolicyFile, demo: &Demonstration) -> Result<Vec
             let (lo, hi) = d
                 .position
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &q| (a.min(q), b.max(q)));
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &q| {
+                    (a.min(q), b.max(q))
+                });
             let mut sum = 0.0;
             for (&t, &q) in reproduction.time.iter().zip(&r.position) {
                 let e = interpolate(&time, &d.position, t) - q;
@@ -78,8 +83,15 @@ pub fn relative_rms_error(file: &PolicyFile, demo: &Demonstration) -> Result<Vec
 }
 
 fn interpolate(time: &[f64], values: &[f64], t: f64) -> f64 {
-    let i = time.partition_point(|&x| x <= t).clamp(1, time.len().max(2) - 1);
-    match (time.get(i - 1), time.get(i), values.get(i - 1), values.get(i)) {
+    let i = time
+        .partition_point(|&x| x <= t)
+        .clamp(1, time.len().max(2) - 1);
+    match (
+        time.get(i - 1),
+        time.get(i),
+        values.get(i - 1),
+        values.get(i),
+    ) {
         (Some(&t0), Some(&t1), Some(&a), Some(&b)) => {
             let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
             a + s * (b - a)
