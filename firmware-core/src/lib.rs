@@ -61,6 +61,7 @@
 //! - [`math`]: the one math backend.
 //! - [`canonical`], [`basis`], [`transform`]: the three parts of a primitive.
 //! - [`coupling`]: observations, their validation and the hold-last-valid rule.
+//! - [`exploration`]: replayable per-step Gaussian exploration noise.
 //! - [`params`]: raw parameters, their canonical order and the policy image.
 //! - [`policy`]: validation and the tick.
 #![no_std]
@@ -84,12 +85,14 @@ extern crate std;
 pub mod basis;
 pub mod canonical;
 pub mod coupling;
+pub mod exploration;
 pub mod math;
 pub mod params;
 pub mod policy;
 pub mod transform;
 
 pub use coupling::{Observation, ObservationStatus, OBSERVATION_LIMIT};
+pub use exploration::{Exploration, GaussianNoise};
 pub use params::{
     default_constants, DmpConstants, DofParams, ImageLoadError, ParamIndex, ParamKind,
     PolicyParams, PolicyShape,

@@ -29,6 +29,48 @@ pub fn exp(x: f32) -> f32 {
     }
 }
 
+/// Natural logarithm.
+#[inline]
+#[allow(clippy::disallowed_methods)]
+pub fn ln(x: f32) -> f32 {
+    #[cfg(not(feature = "micromath"))]
+    {
+        libm::logf(x)
+    }
+    #[cfg(feature = "micromath")]
+    {
+        micromath::F32Ext::ln(x)
+    }
+}
+
+/// Square root.
+#[inline]
+#[allow(clippy::disallowed_methods)]
+pub fn sqrt(x: f32) -> f32 {
+    #[cfg(not(feature = "micromath"))]
+    {
+        libm::sqrtf(x)
+    }
+    #[cfg(feature = "micromath")]
+    {
+        micromath::F32Ext::sqrt(x)
+    }
+}
+
+/// Cosine.
+#[inline]
+#[allow(clippy::disallowed_methods)]
+pub fn cos(x: f32) -> f32 {
+    #[cfg(not(feature = "micromath"))]
+    {
+        libm::cosf(x)
+    }
+    #[cfg(feature = "micromath")]
+    {
+        micromath::F32Ext::cos(x)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -43,6 +85,18 @@ mod tests {
                 2e-7
             };
             assert!(rel < bound, "exp({x}) relative error {rel}");
+        }
+    }
+
+    #[test]
+    fn ln_sqrt_cos_are_close_to_reference() {
+        let coarse = cfg!(feature = "micromath");
+        for i in 1..200 {
+            let x = i as f32 * 0.05;
+            let xf = x as f64;
+            assert!((super::ln(x) as f64 - xf.ln()).abs() < if coarse { 1e-2 } else { 1e-6 });
+            assert!(((super::sqrt(x) as f64 - xf.sqrt()) / xf.sqrt()).abs() < if coarse { 6e-2 } else { 1e-7 });
+            assert!((super::cos(x) as f64 - xf.cos()).abs() < if coarse { 1e-2 } else { 1e-6 });
         }
     }
 }

@@ -11,6 +11,7 @@ use core::ops::Range;
 use crate::basis::Basis;
 use crate::canonical::CanonicalSystem;
 use crate::coupling::{Deviation, Observation, ObservationStatus};
+use crate::exploration::{Exploration, GaussianNoise};
 use crate::params::{DmpConstants, ParamIndex, PolicyParams, PolicyShape};
 use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
 
@@ -141,6 +142,8 @@ pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize
     ticks: u32,
     psi: [f32; N],
     psi_coupling: [f32; M],
+    exploration: Option<Exploration>,
+    noise: Option<GaussianNoise>,
 }
 
 /// The capacity used by the host tools: 8 dofs, 128 shape kernels, 32 coupling
@@ -256,6 +259,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             ticks: 0,
             psi: [0.0; N],
             psi_coupling: [0.0; M],
+            exploration: None,
+            noise: None,
             params,
         };
         policy.reset();
@@ -303,6 +308,24 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         }
         self.deviation = Deviation::new();
         self.ticks = 0;
+        self.noise = self.exploration.map(GaussianNoise::new);
+    }
+
+    /// Per-step exploration noise on every dof's forcing term from the next
+    /// [`reset`](Self::reset) on (and right away), or none.
+    ///
+    /// `σ` must be finite and non-negative; anything else turns exploration off
+    /// and returns `false`.
+    pub fn set_exploration(&mut self, exploration: Option<Exploration>) -> bool {
+        let valid = exploration.filter(|e| e.sigma.is_finite() && e.sigma >= 0.0);
+        self.exploration = valid;
+        self.noise = valid.map(GaussianNoise::new);
+        valid.is_some() == exploration.is_some()
+    }
+
+    /// The exploration in force.
+    pub fn exploration(&self) -> Option<Exploration> {
+        self.exploration
     }
 
     /// The expected external state `(ȳ, ȳ̇)` at the coming tick, for the first
@@ -378,6 +401,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             // plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
             if c != 0.0 {
                 f += c;
+            }
+            if let Some(noise) = self.noise.as_mut() {
+                f += noise.next_deviate();
             }
             *out = state.step(constants, &self.gains, f);
         }

@@ -371,3 +371,39 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn exploration_noise_is_replayable_and_enters_the_forcing_term() {
+    use firmware_core::{Exploration, GaussianNoise};
+    let e = Exploration { seed: 9, sigma: 3.0 };
+    let mut noisy = plain_7dof();
+    assert!(noisy.set_exploration(Some(e)));
+    let mut replay = plain_7dof();
+    let mut noise = GaussianNoise::new(e);
+    let first: Vec<_> = (0..300).map(|_| noisy.tick(None)).collect();
+    // The trainer re-derives the same deviates and finds their effect on the
+    // first tick's acceleration: τ² · s_k · ε (both start from the same state).
+    let tau = replay.params().constants.tau;
+    let clean = replay.tick(None);
+    for k in 0..7 {
+        let eps = noise.next_deviate();
+        let p = &replay.params().dofs[k];
+        let scale = (p.goal - p.start) + p.amplitude;
+        let effect = first[0].desired[k].acceleration - clean.desired[k].acceleration;
+        let predicted = tau * tau * scale * eps;
+        assert!((effect - predicted).abs() <= 1e-4 * (1.0 + predicted.abs()), "dof {k}");
+    }
+    assert_ne!(first[5].desired[0], replay.tick(None).desired[0]);
+    noisy.reset();
+    for expected in &first {
+        assert_eq!(&noisy.tick(None), expected, "reset replays the same noise");
+    }
+    assert!(noisy.set_exploration(None));
+    noisy.reset();
+    let mut plain = plain_7dof();
+    for _ in 0..100 {
+        assert_eq!(noisy.tick(None), plain.tick(None));
+    }
+    assert!(!noisy.set_exploration(Some(Exploration { seed: 1, sigma: f32::NAN })));
+    assert_eq!(noisy.exploration(), None);
+}

@@ -1,0 +1,105 @@
+//! Per-step exploration noise drawn by the core, replayable anywhere.
+//!
+//! Learners that explore in action space (eNAC, VPG, RWR) add Gaussian noise
+//! `ε ~ N(0, σ²)` to every dof's forcing term at every tick, so the policy's
+//! mean stays linear in the shape weights (`f_k = z ψᵀ w_k + ε`). The noise
+//! comes from a named, portable generator (PCG-XSH-RR 64/32, `rand_pcg::Pcg32`)
+//! seeded explicitly and turned into normal deviates by the Box–Muller
+//! transform through [`crate::math`], so the robot's core and the trainer that
+//! replays a rollout draw the same bits on any platform. `rand`'s `StdRng` and
+//! `SmallRng` promise no such thing.
+//!
+//! Draw order: one deviate per active dof per tick, dof 0 first.
+
+use rand_core::RngCore;
+use rand_pcg::Pcg32;
+
+use crate::math;
+
+/// The generator's stream, fixed so that a seed alone names a sequence.
+const STREAM: u64 = 0x6d70_5f6e_6f69_7365; // "mp_noise"
+
+/// Seed and size of per-step exploration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Exploration {
+    /// Seed of the noise sequence.
+    pub seed: u64,
+    /// Standard deviation `σ` in forcing-term units.
+    pub sigma: f32,
+}
+
+/// A stream of `N(0, σ²)` deviates.
+#[derive(Debug, Clone)]
+pub struct GaussianNoise {
+    rng: Pcg32,
+    sigma: f32,
+    spare: Option<f32>,
+}
+
+impl GaussianNoise {
+    /// The stream named by `exploration`.
+    pub fn new(exploration: Exploration) -> Self {
+        Self {
+            rng: Pcg32::new(exploration.seed, STREAM),
+            sigma: exploration.sigma,
+            spare: None,
+        }
+    }
+
+    /// A uniform deviate in `(0, 1]`, from the top 24 bits.
+    fn uniform(&mut self) -> f32 {
+        ((self.rng.next_u32() >> 8) + 1) as f32 * (1.0 / 16_777_216.0)
+    }
+
+    /// The next deviate, `σ` times a standard normal one.
+    pub fn next_deviate(&mut self) -> f32 {
+        if let Some(z) = self.spare.take() {
+            return self.sigma * z;
+        }
+        let u1 = self.uniform();
+        let u2 = self.uniform();
+        let radius = math::sqrt(-2.0 * math::ln(u1));
+        let angle = core::f32::consts::TAU * u2;
+        // sin(θ) = cos(θ − π/2) keeps the backend to one trigonometric function.
+        self.spare = Some(radius * math::cos(angle - core::f32::consts::FRAC_PI_2));
+        self.sigma * radius * math::cos(angle)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn same_seed_same_bits_other_seed_other_bits() {
+        let e = Exploration { seed: 42, sigma: 2.0 };
+        let mut a = GaussianNoise::new(e);
+        let mut b = GaussianNoise::new(e);
+        let mut c = GaussianNoise::new(Exploration { seed: 43, ..e });
+        let mut differs = false;
+        for _ in 0..1000 {
+            let (x, y, z) = (a.next_deviate(), b.next_deviate(), c.next_deviate());
+            assert_eq!(x.to_bits(), y.to_bits());
+            differs |= x != z;
+        }
+        assert!(differs);
+    }
+
+    #[test]
+    fn deviates_have_the_asked_moments() {
+        let mut n = GaussianNoise::new(Exploration { seed: 7, sigma: 0.5 });
+        let count = 200_000;
+        let (mut sum, mut sq) = (0.0f64, 0.0f64);
+        for _ in 0..count {
+            let x = f64::from(n.next_deviate());
+            assert!(x.is_finite());
+            sum += x;
+            sq += x * x;
+        }
+        let mean = sum / count as f64;
+        let std = (sq / count as f64 - mean * mean).sqrt();
+        assert!(mean.abs() < 0.005, "mean {mean}");
+        assert!((std - 0.5).abs() < 0.005, "std {std}");
+    }
+}
