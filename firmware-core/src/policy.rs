@@ -150,6 +150,9 @@ pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize
 /// kernels, 6 external dimensions.
 pub type HostPolicy = Policy<8, 128, 32, 6>;
 
+/// Parameters of a [`HostPolicy`].
+pub type HostParams = PolicyParams<8, 128, 32, 6>;
+
 fn check_constant(c: Constant, v: f32) -> Result<(), PolicyError> {
     if v.is_finite() && v > 0.0 {
         Ok(())

@@ -31,8 +31,7 @@
 use firmware_core::{DmpConstants, DofParams, HostPolicy, PolicyError, PolicyParams, PolicyShape};
 use serde::{Deserialize, Serialize};
 
-/// The capacity of the host tools, as in [`HostPolicy`].
-pub type HostParams = PolicyParams<8, 128, 32, 6>;
+pub use firmware_core::HostParams;
 
 /// The `format` tag of a policy file.
 pub const FORMAT: &str = "motor-primitive-policy";

@@ -9,6 +9,12 @@
 //! ball-in-a-cup) will live here too, running `firmware-core` itself.
 
 pub mod demo;
+pub mod optimum;
+pub mod rollout;
 pub mod synthetic;
+pub mod task;
+pub mod tasks;
 
 pub use demo::{Channel, DemoError, DemoErrorKind, Demonstration, WriteOptions};
+pub use rollout::{rollout, RolloutError, RolloutOptions, RolloutResult, Trace, VisionModel, DT};
+pub use task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};

@@ -1,0 +1,115 @@
+//! The best return a primitive can represent on the benchmark tasks, found by
+//! direct numerical optimisation (the thesis used MATLAB's `fminunc`, Fig. 4.5).
+//!
+//! On `reach` and `via-point` the plant tracks the primitive exactly and the
+//! primitive's trajectory is linear in its shape weights, so the return is a
+//! quadratic function of the weights. The optimiser identifies that quadratic
+//! by central finite differences of full rollouts of the core itself (not a
+//! model of it) and takes Newton steps until the return stops improving; the
+//! reported optimum is the return of an actual rollout at the final weights.
+
+use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
+use nalgebra::{DMatrix, DVector};
+
+use crate::rollout::{rollout, RolloutOptions};
+use crate::tasks::reach::Benchmark;
+
+/// The optimum of a benchmark task over its shape weights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Optimum {
+    /// The optimal parameters.
+    pub params: HostParams,
+    /// Their return `Σ rₜ` (negative).
+    pub raw_return: f64,
+    /// Newton steps taken.
+    pub iterations: usize,
+}
+
+/// The zero-weight primitive of a benchmark task: start 0, goal `g`, no shape.
+pub fn benchmark_params(task: &Benchmark) -> HostParams {
+    let c = task.constants();
+    let shape = PolicyShape {
+        dofs: 1,
+        kernels: c.kernels,
+        coupling_kernels: 0,
+        ext_dims: 0,
+    };
+    let mut p = HostParams::zeroed(shape, default_constants(c.duration as f32));
+    p.dofs[0].goal = c.goal as f32;
+    p
+}
+
+fn evaluate(task: &Benchmark, params: &HostParams) -> f64 {
+    match HostPolicy::new(params.clone()) {
+        Ok(mut policy) => rollout(task, &mut policy, &RolloutOptions::default())
+            .map_or(f64::NEG_INFINITY, |r| r.raw_return()),
+        Err(_) => f64::NEG_INFINITY,
+    }
+}
+
+fn with_weights(base: &HostParams, w: &DVector<f64>) -> HostParams {
+    let mut p = base.clone();
+    for (slot, v) in p.dofs[0].weights.iter_mut().zip(w.iter()) {
+        *slot = *v as f32;
+    }
+    p
+}
+
+/// Maximises the return of `task` over the shape weights of its primitive.
+pub fn benchmark_optimum(task: &Benchmark) -> Optimum {
+    let base = benchmark_params(task);
+    let n = usize::from(task.constants().kernels);
+    let mut w = DVector::<f64>::zeros(n);
+    let mut best = evaluate(task, &base);
+    let mut iterations = 0;
+    // The return is quadratic, so differences are exact up to the core's f32
+    // rounding; a large step keeps that rounding small next to the curvature.
+    let h = 20.0;
+    for _ in 0..20 {
+        let r = |x: &DVector<f64>| evaluate(task, &with_weights(&base, x));
+        let unit = |i: usize| DVector::<f64>::from_fn(n, |k, _| if k == i { h } else { 0.0 });
+        let r0 = r(&w);
+        let plus: Vec<f64> = (0..n).map(|i| r(&(&w + unit(i)))).collect();
+        let minus: Vec<f64> = (0..n).map(|i| r(&(&w - unit(i)))).collect();
+        let gradient = DVector::from_fn(n, |i, _| (plus[i] - minus[i]) / (2.0 * h));
+        let mut hessian = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            hessian[(i, i)] = (plus[i] - 2.0 * r0 + minus[i]) / (h * h);
+            for j in (i + 1)..n {
+                let (ei, ej) = (unit(i), unit(j));
+                let v = (r(&(&w + &ei + &ej)) - r(&(&w + &ei - &ej)) - r(&(&w - &ei + &ej))
+                    + r(&(&w - &ei - &ej)))
+                    / (4.0 * h * h);
+                hessian[(i, j)] = v;
+                hessian[(j, i)] = v;
+            }
+        }
+        let Some(step) = hessian.clone().lu().solve(&(-&gradient)) else {
+            break;
+        };
+        // Backtracking along the Newton direction guards against the
+        // rounding in poorly excited directions.
+        let mut improved = false;
+        let mut scale = 1.0;
+        for _ in 0..12 {
+            let candidate = &w + &step * scale;
+            let value = r(&candidate);
+            if value > best + 1e-12 * best.abs() {
+                best = value;
+                w = candidate;
+                improved = true;
+                break;
+            }
+            scale *= 0.5;
+        }
+        if !improved {
+            break;
+        }
+        iterations += 1;
+    }
+    Optimum {
+        params: with_weights(&base, &w),
+        raw_return: best,
+        iterations,
+    }
+}

@@ -1,0 +1,301 @@
+//! The closed loop: the deployed core (`firmware-core`) driving a simulated
+//! plant, one 2 ms tick at a time.
+//!
+//! Every tick the runner shows the core what the vision model sees, takes the
+//! core's command (desired position, velocity, acceleration per dof), steps the
+//! plant by semi-implicit Euler (eq. 4.13) and records the step's reward.
+//! Buffers are sized once from the duration; the tick loop does not allocate
+//! unless a trace is recorded. A rollout is a function of the policy, the
+//! task and [`RolloutOptions`]: the same seed gives the same bits.
+//!
+//! Exploration for learners: parameter-space exploration runs perturbed
+//! parameters (just another policy); per-step action exploration is
+//! [`RolloutOptions::exploration`], noise the core itself draws from a seed
+//! (see `firmware_core::exploration`), which a trainer can replay exactly.
+
+use firmware_core::{Exploration, HostPolicy, Observation};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::task::{ExternalState, Outcome, RewardTransform, Task};
+
+/// The control period, 2 ms (500 Hz).
+pub const DT: f64 = 0.002;
+
+/// How the perceived external variable reaches the core, after the thesis's
+/// 200 Hz vision (§4.4): sampled at `rate_hz`, each sample available
+/// `latency` seconds after it was taken and held until the next one, with
+/// optional Gaussian noise drawn once per sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VisionModel {
+    /// Samples per second.
+    pub rate_hz: f64,
+    /// Delay from a sample's time to its availability, seconds.
+    pub latency: f64,
+    /// Standard deviation of position noise, metres.
+    pub position_noise: f64,
+    /// Standard deviation of velocity noise, m/s.
+    pub velocity_noise: f64,
+}
+
+impl Default for VisionModel {
+    /// 200 Hz as in the thesis, no latency, no noise.
+    fn default() -> Self {
+        Self {
+            rate_hz: 200.0,
+            latency: 0.0,
+            position_noise: 0.0,
+            velocity_noise: 0.0,
+        }
+    }
+}
+
+/// Everything that makes one rollout what it is, besides policy and task.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RolloutOptions {
+    /// Seed of the initial-state perturbation and of the vision noise.
+    pub seed: u64,
+    /// Multiple of the task's nominal initial-state perturbation (0: none).
+    pub perturbation_scale: f64,
+    /// Per-step exploration noise drawn by the core.
+    pub exploration: Option<Exploration>,
+    /// The vision model.
+    pub vision: VisionModel,
+    /// Record a trace of every tick (allocates per tick; for files and plots).
+    pub record: bool,
+}
+
+impl Default for RolloutOptions {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            perturbation_scale: 0.0,
+            exploration: None,
+            vision: VisionModel::default(),
+            record: false,
+        }
+    }
+}
+
+/// Why a policy cannot run on a task.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RolloutError {
+    /// The policy commands a different number of dofs than the task has.
+    #[error("the policy has {policy} degrees of freedom, task `{task}` needs {expected}")]
+    DofMismatch {
+        /// Task name.
+        task: &'static str,
+        /// Dofs of the policy.
+        policy: usize,
+        /// Dofs of the task.
+        expected: usize,
+    },
+    /// The policy is coupled to more external dimensions than the task perceives.
+    #[error("the policy couples to {policy} external dimensions, task `{task}` perceives {available}")]
+    ExternalMismatch {
+        /// Task name.
+        task: &'static str,
+        /// External dims of the policy.
+        policy: usize,
+        /// External dims of the task.
+        available: usize,
+    },
+    /// The exploration's σ is not finite and non-negative.
+    #[error("exploration sigma {0} must be finite and non-negative")]
+    InvalidExploration(f32),
+}
+
+/// Every tick of a rollout, for files and plots.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trace {
+    /// Column names: `t`, the commands, the plant state, `reward`.
+    pub columns: Vec<String>,
+    /// Rows, each `columns.len()` values.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Trace {
+    /// The values of the column named `name`.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let c = self.columns.iter().position(|n| n == name)?;
+        Some(self.rows.iter().map(|r| r[c]).collect())
+    }
+
+    /// The trace as CSV with a header row.
+    pub fn to_csv(&self) -> String {
+        use std::fmt::Write as _;
+        let mut out = self.columns.join(",");
+        out.push('\n');
+        for row in &self.rows {
+            for (i, v) in row.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                let _ = write!(out, "{v}");
+            }
+            out.push('\n');
+        }
+        out
+    }
+}
+
+/// What a rollout produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RolloutResult {
+    /// The reward of every step, as the task's equation gives it.
+    pub rewards: Vec<f64>,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// How the task makes returns positive.
+    pub transform: RewardTransform,
+    /// Every tick, when asked for.
+    pub trace: Option<Trace>,
+}
+
+impl RolloutResult {
+    /// `Σ r_t`, the return of the thesis's equation.
+    pub fn raw_return(&self) -> f64 {
+        self.rewards.iter().sum()
+    }
+
+    /// The return made positive as the task prescribes (what PoWER maximises).
+    pub fn positive_return(&self) -> f64 {
+        match self.transform {
+            RewardTransform::None => self.raw_return(),
+            RewardTransform::ExpOfReturn => libm::exp(self.raw_return()),
+        }
+    }
+}
+
+/// Turns the true external state into what the core sees.
+struct Vision {
+    model: VisionModel,
+    rng: ChaCha8Rng,
+    current: Option<(i64, Observation<6>)>,
+}
+
+impl Vision {
+    fn new(model: VisionModel, seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(1);
+        Self {
+            model,
+            rng,
+            current: None,
+        }
+    }
+
+    /// The observation at `tick`, given the true external state of every tick so far.
+    fn observe(&mut self, tick: usize, history: &[ExternalState], dims: usize) -> Option<Observation<6>> {
+        let t = tick as f64 * DT;
+        // Index of the newest sample available now; the epsilon keeps sample
+        // times that fall on a tick from flickering with rounding.
+        let k = ((t - self.model.latency) * self.model.rate_hz + 1e-9).floor() as i64;
+        if k < 0 {
+            return None;
+        }
+        if self.current.map(|c| c.0) != Some(k) {
+            let sample_time = k as f64 / self.model.rate_hz;
+            let at = ((sample_time / DT + 1e-9).floor() as usize).min(history.len().saturating_sub(1));
+            let truth = history.get(at)?;
+            let mut o = Observation::new([0.0; 6], [0.0; 6]);
+            for e in 0..dims.min(3) {
+                o.position[e] = (truth.position[e] + self.noise(self.model.position_noise)) as f32;
+                o.velocity[e] = (truth.velocity[e] + self.noise(self.model.velocity_noise)) as f32;
+            }
+            self.current = Some((k, o));
+        }
+        self.current.map(|c| c.1)
+    }
+
+    fn noise(&mut self, sigma: f64) -> f64 {
+        match Normal::new(0.0, sigma) {
+            Ok(n) if sigma > 0.0 => n.sample(&mut self.rng),
+            _ => 0.0,
+        }
+    }
+}
+
+/// Runs `policy` (from the start of its movement) on a fresh plant of `task`.
+pub fn rollout(
+    task: &dyn Task,
+    policy: &mut HostPolicy,
+    options: &RolloutOptions,
+) -> Result<RolloutResult, RolloutError> {
+    let info = task.info();
+    let shape = policy.shape();
+    let dofs = usize::from(shape.dofs);
+    if dofs != info.dofs.len() {
+        return Err(RolloutError::DofMismatch {
+            task: info.name,
+            policy: dofs,
+            expected: info.dofs.len(),
+        });
+    }
+    let ext = usize::from(shape.ext_dims);
+    if ext > info.ext_dims {
+        return Err(RolloutError::ExternalMismatch {
+            task: info.name,
+            policy: ext,
+            available: info.ext_dims,
+        });
+    }
+    if !policy.set_exploration(options.exploration) {
+        let sigma = options.exploration.map_or(f32::NAN, |e| e.sigma);
+        return Err(RolloutError::InvalidExploration(sigma));
+    }
+    policy.reset();
+
+    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
+    let mut plant = task.plant(&mut rng, options.perturbation_scale);
+    let mut vision = Vision::new(options.vision, options.seed);
+    let ticks = (info.duration / DT).round() as usize + 1;
+    let mut rewards = Vec::with_capacity(ticks);
+    let mut history = Vec::with_capacity(if ext > 0 { ticks } else { 0 });
+    let mut trace = options.record.then(|| {
+        let mut columns = vec!["t".to_string()];
+        for name in &info.dofs {
+            columns.extend([format!("{name}.cmd"), format!("{name}.cmd_vel"), format!("{name}.cmd_acc")]);
+        }
+        columns.extend(plant.state_columns());
+        columns.push("reward".into());
+        Trace {
+            columns,
+            rows: Vec::with_capacity(ticks),
+        }
+    });
+    let mut state = Vec::new();
+    for tick in 0..ticks {
+        let observation = if ext > 0 {
+            history.push(plant.external().unwrap_or_default());
+            vision.observe(tick, &history, ext)
+        } else {
+            None
+        };
+        let out = policy.tick(observation.as_ref());
+        let commands = out.desired.get(..dofs).unwrap_or(&[]);
+        if let Some(trace) = trace.as_mut() {
+            state.clear();
+            plant.state(&mut state);
+            let mut row = vec![tick as f64 * DT];
+            for d in commands {
+                row.extend([f64::from(d.position), f64::from(d.velocity), f64::from(d.acceleration)]);
+            }
+            row.extend(&state);
+            trace.rows.push(row);
+        }
+        let reward = plant.step(commands, DT, tick);
+        if let Some(row) = trace.as_mut().and_then(|t| t.rows.last_mut()) {
+            row.push(reward);
+        }
+        rewards.push(reward);
+    }
+    Ok(RolloutResult {
+        rewards,
+        outcome: plant.outcome(),
+        transform: info.reward_transform,
+        trace,
+    })
+}

@@ -1,0 +1,100 @@
+//! What a simulated task is: a plant the core drives, its reward, and what a
+//! person needs to know about it.
+
+use firmware_core::DesiredState;
+use rand_chacha::ChaCha8Rng;
+
+/// The state of the perceived external object relative to the robot's
+/// effector (for ball-in-a-cup: the ball relative to the cup), as the truth
+/// the vision model samples.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExternalState {
+    /// Position, first `ext_dims` entries used.
+    pub position: [f64; 3],
+    /// Velocity, first `ext_dims` entries used.
+    pub velocity: [f64; 3],
+}
+
+/// How a rollout ended, beyond its rewards.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Outcome {
+    /// Whether the task succeeded, for tasks that have a notion of success.
+    pub success: Option<bool>,
+    /// Horizontal distance from the cup's center when the ball crossed the
+    /// rim plane downwards, in metres (ball-in-a-cup only; `None` if it never did).
+    pub miss_distance: Option<f64>,
+}
+
+/// How the return is made positive for learners that need it (PoWER, RWR).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardTransform {
+    /// The per-step rewards are positive already.
+    None,
+    /// The return `R` of the thesis's equation is replaced by `exp(R)`.
+    ExpOfReturn,
+}
+
+/// A parameter of a task, for listings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskParameter {
+    /// Name as in the thesis, e.g. `c1`.
+    pub name: &'static str,
+    /// Value with unit.
+    pub value: String,
+    /// Where the value comes from.
+    pub source: &'static str,
+}
+
+/// What a task is, for people and for the runner.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskInfo {
+    /// Name as selected by `--task`.
+    pub name: &'static str,
+    /// One line on what the task is.
+    pub summary: &'static str,
+    /// Section of the thesis.
+    pub section: &'static str,
+    /// Names of the commanded degrees of freedom.
+    pub dofs: Vec<String>,
+    /// Dimensions of the perceived external variable (0 when the task has none).
+    pub ext_dims: usize,
+    /// Rollout duration in seconds.
+    pub duration: f64,
+    /// Shape kernels per dof of the task's primitive.
+    pub kernels: u16,
+    /// How the return is made positive.
+    pub reward_transform: RewardTransform,
+    /// The task's constants.
+    pub parameters: Vec<TaskParameter>,
+}
+
+/// A simulated task.
+pub trait Task: Send + Sync {
+    /// What the task is.
+    fn info(&self) -> TaskInfo;
+
+    /// A fresh plant for one rollout, its initial state perturbed with `rng`
+    /// at `perturbation_scale` times the task's nominal perturbation (0 for
+    /// the nominal initial state).
+    fn plant(&self, rng: &mut ChaCha8Rng, perturbation_scale: f64) -> Box<dyn Plant>;
+}
+
+/// One rollout's plant: the physics and the reward, stepped once per control tick.
+pub trait Plant {
+    /// The true external state now, for the vision model (`None` for tasks without one).
+    fn external(&self) -> Option<ExternalState>;
+
+    /// Applies the core's `command` (one entry per dof) over one step of `dt`
+    /// seconds by semi-implicit Euler, and returns the reward of this step.
+    /// `tick` counts from 0.
+    fn step(&mut self, command: &[DesiredState], dt: f64, tick: usize) -> f64;
+
+    /// How the rollout ended (called after the last step).
+    fn outcome(&self) -> Outcome;
+
+    /// Names of the plant-state columns of a trajectory file.
+    fn state_columns(&self) -> Vec<String>;
+
+    /// The plant state now, in the order of [`Plant::state_columns`].
+    fn state(&self, out: &mut Vec<f64>);
+}

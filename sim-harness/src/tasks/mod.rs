@@ -1,0 +1,17 @@
+//! The simulated tasks of the thesis, selectable by name.
+
+pub mod reach;
+
+use crate::task::Task;
+
+/// Names of every task, in the order `host-trainer tasks` lists them.
+pub const NAMES: &[&str] = &["reach", "via-point"];
+
+/// The task called `name`.
+pub fn by_name(name: &str) -> Option<Box<dyn Task>> {
+    match name {
+        "reach" => Some(Box::new(reach::Benchmark::reach())),
+        "via-point" => Some(Box::new(reach::Benchmark::via_point())),
+        _ => None,
+    }
+}
