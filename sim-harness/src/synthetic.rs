@@ -68,9 +68,25 @@ pub fn multi_hump(dofs: &[(&str, f64, f64, f64, f64)], duration: f64, rate: f64)
     }
 }
 
+/// The swing-up teach-in ([`crate::tasks::swing_up::demonstration_angle`]) at 500 Hz.
+pub fn swing_up() -> Demonstration {
+    let duration = crate::tasks::swing_up::SWING_UP.duration;
+    let time = sample_times(duration, 500.0);
+    let phi = time
+        .iter()
+        .map(|&t| crate::tasks::swing_up::demonstration_angle(t))
+        .collect();
+    Demonstration {
+        time,
+        dofs: vec![Channel::new("phi", phi)],
+        ext: Vec::new(),
+    }
+}
+
 /// The demonstrations bundled under `sim-harness/demos/`, by file name.
 pub fn bundled() -> Vec<(&'static str, Demonstration)> {
     vec![
+        ("swing-up.csv", swing_up()),
         (
             "minimum-jerk.csv",
             minimum_jerk(

@@ -1,17 +1,19 @@
 //! The simulated tasks of the thesis, selectable by name.
 
 pub mod reach;
+pub mod swing_up;
 
 use crate::task::Task;
 
 /// Names of every task, in the order `host-trainer tasks` lists them.
-pub const NAMES: &[&str] = &["reach", "via-point"];
+pub const NAMES: &[&str] = &["reach", "via-point", "swing-up"];
 
 /// The task called `name`.
 pub fn by_name(name: &str) -> Option<Box<dyn Task>> {
     match name {
         "reach" => Some(Box::new(reach::Benchmark::reach())),
         "via-point" => Some(Box::new(reach::Benchmark::via_point())),
+        "swing-up" => Some(Box::new(swing_up::SwingUp::new())),
         _ => None,
     }
 }
