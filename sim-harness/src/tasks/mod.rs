@@ -2,6 +2,7 @@
 
 pub mod reach;
 pub mod swing_up;
+pub mod ball_in_cup;
 
 use crate::task::Task;
 

@@ -1,0 +1,3 @@
+//! Ball-in-a-cup (§4.1.2, §4.4, §4.5).
+
+pub mod physics;
