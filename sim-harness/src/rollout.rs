@@ -250,6 +250,11 @@ pub fn rollout(
 
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut plant = task.plant(&mut rng, options.perturbation_scale);
+    let mut start = [firmware_core::DesiredState::default(); 8];
+    for (s, p) in start.iter_mut().zip(&policy.params().dofs).take(dofs) {
+        s.position = p.start;
+    }
+    plant.begin(start.get(..dofs).unwrap_or(&[]));
     let mut vision = Vision::new(options.vision, options.seed);
     let ticks = (info.duration / DT).round() as usize + 1;
     let mut rewards = Vec::with_capacity(ticks);

@@ -81,6 +81,10 @@ pub trait Task: Send + Sync {
 
 /// One rollout's plant: the physics and the reward, stepped once per control tick.
 pub trait Plant {
+    /// Places the plant at the start of the movement: `start` is the policy's
+    /// initial desired state (its start positions, at rest), one per dof.
+    fn begin(&mut self, start: &[DesiredState]);
+
     /// The true external state now, for the vision model (`None` for tasks without one).
     fn external(&self) -> Option<ExternalState>;
 

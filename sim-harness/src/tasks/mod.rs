@@ -7,7 +7,7 @@ pub mod ball_in_cup;
 use crate::task::Task;
 
 /// Names of every task, in the order `host-trainer tasks` lists them.
-pub const NAMES: &[&str] = &["reach", "via-point", "swing-up"];
+pub const NAMES: &[&str] = &["reach", "via-point", "swing-up", "ball-in-cup", "ball-in-cup-joint"];
 
 /// The task called `name`.
 pub fn by_name(name: &str) -> Option<Box<dyn Task>> {
@@ -15,6 +15,8 @@ pub fn by_name(name: &str) -> Option<Box<dyn Task>> {
         "reach" => Some(Box::new(reach::Benchmark::reach())),
         "via-point" => Some(Box::new(reach::Benchmark::via_point())),
         "swing-up" => Some(Box::new(swing_up::SwingUp::new())),
+        "ball-in-cup" => Some(Box::new(ball_in_cup::BallInCup::cartesian())),
+        "ball-in-cup-joint" => Some(Box::new(ball_in_cup::BallInCup::joint())),
         _ => None,
     }
 }

@@ -165,6 +165,8 @@ struct PointMass {
 }
 
 impl Plant for PointMass {
+    fn begin(&mut self, _start: &[DesiredState]) {}
+
     fn external(&self) -> Option<crate::task::ExternalState> {
         None
     }

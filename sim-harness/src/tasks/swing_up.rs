@@ -186,6 +186,8 @@ struct SwingUpPlant {
 }
 
 impl Plant for SwingUpPlant {
+    fn begin(&mut self, _start: &[DesiredState]) {}
+
     fn external(&self) -> Option<crate::task::ExternalState> {
         None
     }

@@ -1,3 +1,9 @@
-//! Ball-in-a-cup (§4.1.2, §4.4, §4.5).
+//! Ball-in-a-cup (§4.1.2, §4.4, §4.5): the physics, the WAM, the tasks and
+//! the hand-designed demonstration.
 
+pub mod demo;
 pub mod physics;
+pub mod task;
+pub mod wam;
+
+pub use task::{BallInCup, Variant};

@@ -1,0 +1,258 @@
+//! The ball-in-a-cup tasks: the cup moved by three Cartesian primitives
+//! (`ball-in-cup`, §4.5) or by the seven joint primitives of a Barrett WAM
+//! (`ball-in-cup-joint`, §4.4), with the ball on its string.
+//!
+//! - Cartesian variant: ideal operational-space tracking, i.e. the cup's
+//!   position, velocity and acceleration are the primitives' desired ones
+//!   (the thesis used an operational-space control law on a simulated arm;
+//!   perfect tracking isolates the learning problem from that controller).
+//! - Joint variant: ideal joint tracking, the cup's pose from the WAM's
+//!   forward kinematics ([`super::wam`]) and its velocity and acceleration
+//!   from the joint velocities and accelerations along the kinematics.
+//! - The ball starts hanging at rest on a taut string below the cup, its
+//!   initial position perturbed by `N(0, σ_p²)` in x and y and its velocity by
+//!   `N(0, σ_v²)` in ẋ and ẏ, `σ_p = 0.01 m`, `σ_v = 0.1 m/s` (§4.5) times the
+//!   perturbation scale (1 for training, 2 for the robustness test).
+//! - Reward eq. 4.18: at the first tick where the ball's center passes the
+//!   rim plane downwards, `exp(−α (x² + y²))` with `(x, y)` the ball's offset
+//!   from the cup's axis in that plane, `α = 100` (§4.4) or `10000` (§4.5);
+//!   zero everywhere else. Success: the ball is inside the cup at the end.
+//! - The external variable for perceptual coupling is the ball's position and
+//!   velocity relative to the cup, in world axes.
+
+use firmware_core::DesiredState;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use super::physics::{add, scale, sub, Ball, BallCupConstants, CupMotion, Vec3, TOY};
+use super::wam;
+use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
+
+/// Reward scaling `α` of eq. 4.18 in §4.4.
+pub const ALPHA_JOINT: f64 = 100.0;
+/// Reward scaling `α` of eq. 4.18 in §4.5.
+pub const ALPHA_COUPLING: f64 = 10_000.0;
+/// Standard deviation of the initial ball position perturbation in x and y, m (§4.5).
+pub const POSITION_PERTURBATION: f64 = 0.01;
+/// Standard deviation of the initial ball velocity perturbation in ẋ and ẏ, m/s (§4.5).
+pub const VELOCITY_PERTURBATION: f64 = 0.1;
+
+/// Which primitives move the cup.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variant {
+    /// Three Cartesian primitives, x, y, z.
+    Cartesian,
+    /// Seven joint primitives of the WAM.
+    Joint,
+}
+
+/// A ball-in-a-cup task.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BallInCup {
+    variant: Variant,
+    /// Reward scaling `α`.
+    pub alpha: f64,
+    /// Physical constants of the toy.
+    pub toy: BallCupConstants,
+    /// Rollout duration, s.
+    pub duration: f64,
+}
+
+impl BallInCup {
+    /// The Cartesian task of §4.5 with `α = 100`.
+    pub const fn cartesian() -> Self {
+        Self {
+            variant: Variant::Cartesian,
+            alpha: ALPHA_JOINT,
+            toy: TOY,
+            duration: super::demo::CARTESIAN_DURATION,
+        }
+    }
+
+    /// The joint-space task of §4.4 with `α = 100`.
+    pub const fn joint() -> Self {
+        Self {
+            variant: Variant::Joint,
+            alpha: ALPHA_JOINT,
+            toy: TOY,
+            duration: super::demo::CARTESIAN_DURATION,
+        }
+    }
+
+    /// The same task with reward scaling `alpha`.
+    pub const fn with_alpha(mut self, alpha: f64) -> Self {
+        self.alpha = alpha;
+        self
+    }
+
+    /// Which primitives move the cup.
+    pub const fn variant(&self) -> Variant {
+        self.variant
+    }
+}
+
+impl Task for BallInCup {
+    fn info(&self) -> TaskInfo {
+        let t = &self.toy;
+        let p = |name, value: String, source| TaskParameter { name, value, source };
+        let (name, summary, section, dofs, kernels) = match self.variant {
+            Variant::Cartesian => (
+                "ball-in-cup",
+                "ball on a string caught in a cup moved by x, y, z primitives (ideal tracking)",
+                "§4.1.2, §4.5",
+                vec!["cup_x".to_string(), "cup_y".into(), "cup_z".into()],
+                31,
+            ),
+            Variant::Joint => (
+                "ball-in-cup-joint",
+                "ball on a string caught in a cup on a Barrett WAM moved by 7 joint primitives",
+                "§4.1.2, §4.4",
+                (1..=7).map(|j| format!("j{j}")).collect(),
+                31,
+            ),
+        };
+        TaskInfo {
+            name,
+            summary,
+            section,
+            dofs,
+            ext_dims: 3,
+            duration: self.duration,
+            kernels,
+            reward_transform: RewardTransform::None,
+            parameters: vec![
+                p("l0", format!("{} m", t.string_length), "§4.4 (40 cm string)"),
+                p("K", format!("{} 1/s^2", t.stiffness), "our choice (eq. 4.2; thesis tuned to motion capture)"),
+                p("D", format!("{} 1/s", t.damping), "our choice (eq. 4.2)"),
+                p("theta", format!("{}", t.reflection), "§4.1.2 (eq. 4.12)"),
+                p("cup", format!("radius {} m, depth {} m", t.cup_radius, t.cup_height), "our choice (common wooden toy)"),
+                p("ball radius", format!("{} m", t.ball_radius), "our choice"),
+                p("alpha", format!("{}", self.alpha), "eq. 4.18: 100 (§4.4) or 10000 (§4.5)"),
+                p("perturbation", format!("sigma {POSITION_PERTURBATION} m (x, y), {VELOCITY_PERTURBATION} m/s (x', y') x scale"), "§4.5"),
+                p("T", format!("{} s", self.duration), "our demonstration's length"),
+                p("tracking", "ideal".into(), "our choice: isolates learning from the controller"),
+            ],
+        }
+    }
+
+    fn plant(&self, rng: &mut ChaCha8Rng, perturbation_scale: f64) -> Box<dyn Plant> {
+        let mut draw = |sigma: f64| match Normal::new(0.0, sigma * perturbation_scale) {
+            Ok(n) if sigma * perturbation_scale > 0.0 => n.sample(rng),
+            _ => 0.0,
+        };
+        let perturbation = [draw(POSITION_PERTURBATION), draw(POSITION_PERTURBATION)];
+        let velocity = [draw(VELOCITY_PERTURBATION), draw(VELOCITY_PERTURBATION)];
+        Box::new(BallInCupPlant {
+            task: *self,
+            perturbation,
+            initial_velocity: velocity,
+            ball: None,
+            cup: CupMotion::upright([0.0; 3], [0.0; 3], [0.0; 3]),
+            crossing: None,
+            rewarded: false,
+        })
+    }
+}
+
+struct BallInCupPlant {
+    task: BallInCup,
+    perturbation: [f64; 2],
+    initial_velocity: [f64; 2],
+    /// `None` until [`Plant::begin`] places the cup.
+    ball: Option<Ball>,
+    cup: CupMotion,
+    crossing: Option<[f64; 2]>,
+    rewarded: bool,
+}
+
+fn vec3(d: &[DesiredState], f: impl Fn(&DesiredState) -> f32) -> Vec3 {
+    let v = |i: usize| d.get(i).map_or(0.0, |s| f64::from(f(s)));
+    [v(0), v(1), v(2)]
+}
+
+impl BallInCupPlant {
+    fn cup_motion(&self, command: &[DesiredState]) -> CupMotion {
+        match self.task.variant {
+            Variant::Cartesian => CupMotion::upright(
+                vec3(command, |s| s.position),
+                vec3(command, |s| s.velocity),
+                vec3(command, |s| s.acceleration),
+            ),
+            Variant::Joint => {
+                let mut q = [0.0; 7];
+                let mut qd = [0.0; 7];
+                let mut qdd = [0.0; 7];
+                for (j, s) in command.iter().take(7).enumerate() {
+                    q[j] = f64::from(s.position);
+                    qd[j] = f64::from(s.velocity);
+                    qdd[j] = f64::from(s.acceleration);
+                }
+                wam::cup_motion(&q, &qd, &qdd)
+            }
+        }
+    }
+}
+
+impl Plant for BallInCupPlant {
+    fn begin(&mut self, start: &[DesiredState]) {
+        self.cup = self.cup_motion(start);
+        let toy = self.task.toy;
+        let [dx, dy] = self.perturbation;
+        let below = -(toy.string_length * toy.string_length - dx * dx - dy * dy).max(0.0).sqrt();
+        let [vx, vy] = self.initial_velocity;
+        self.ball = Some(Ball {
+            position: add(self.cup.position, [dx, dy, below]),
+            velocity: add(self.cup.velocity, [vx, vy, 0.0]),
+        });
+    }
+
+    fn external(&self) -> Option<ExternalState> {
+        let ball = self.ball?;
+        Some(ExternalState {
+            position: sub(ball.position, self.cup.position),
+            velocity: sub(ball.velocity, self.cup.velocity),
+        })
+    }
+
+    fn step(&mut self, command: &[DesiredState], dt: f64, _tick: usize) -> f64 {
+        self.cup = self.cup_motion(command);
+        let toy = self.task.toy;
+        let Some(ball) = self.ball.as_mut() else {
+            return 0.0;
+        };
+        // Contacts are resolved against the cup where it will be at the end of the step.
+        let mut ahead = self.cup;
+        ahead.position = add(ahead.position, scale(ahead.velocity, dt));
+        let events = ball.step(&ahead, &toy, dt);
+        match events.crossed_rim_downwards {
+            Some([x, y]) if !self.rewarded => {
+                self.rewarded = true;
+                self.crossing = Some([x, y]);
+                libm::exp(-self.task.alpha * (x * x + y * y))
+            }
+            _ => 0.0,
+        }
+    }
+
+    fn outcome(&self) -> Outcome {
+        Outcome {
+            success: Some(self.ball.is_some_and(|b| b.is_inside(&self.cup, &self.task.toy))),
+            miss_distance: self.crossing.map(|[x, y]| libm::hypot(x, y)),
+        }
+    }
+
+    fn state_columns(&self) -> Vec<String> {
+        ["cup_x", "cup_y", "cup_z", "ball_x", "ball_y", "ball_z"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    fn state(&self, out: &mut Vec<f64>) {
+        out.extend(self.cup.position);
+        match self.ball {
+            Some(b) => out.extend(b.position),
+            None => out.extend([f64::NAN; 3]),
+        }
+    }
+}

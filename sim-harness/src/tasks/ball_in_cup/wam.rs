@@ -1,0 +1,247 @@
+//! Kinematics of the 7-DOF Barrett WAM, with the cup at its tool frame.
+//!
+//! Standard Denavit–Hartenberg parameters as Barrett publishes them for the
+//! 7-DOF WAM (`T_i = Rz(θ_i) Tz(d_i) Tx(a_i) Rx(α_i)`, metres):
+//!
+//! | joint | a | α | d |
+//! |---|---|---|---|
+//! | 1 | 0 | −π/2 | 0 |
+//! | 2 | 0 | π/2 | 0 |
+//! | 3 | 0.045 | −π/2 | 0.55 |
+//! | 4 | −0.045 | π/2 | 0 |
+//! | 5 | 0 | −π/2 | 0.3 |
+//! | 6 | 0 | π/2 | 0 |
+//! | 7 | 0 | 0 | 0.06 |
+//!
+//! The cup frame is the tool frame: the string's anchor at its origin and the
+//! cup's opening along its z axis. Inverse kinematics (for turning a
+//! Cartesian demonstration into joint space) is damped least squares on the
+//! cup's position and the direction of its axis, with the redundancy pulled
+//! towards a rest posture in the null space.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::physics::{cross, dot, mul_transposed, scale, sub, CupMotion, Mat3, Vec3};
+
+const HALF_PI: f64 = core::f64::consts::FRAC_PI_2;
+
+/// `(a, α, d)` per joint.
+pub const DH: [(f64, f64, f64); 7] = [
+    (0.0, -HALF_PI, 0.0),
+    (0.0, HALF_PI, 0.0),
+    (0.045, -HALF_PI, 0.55),
+    (-0.045, HALF_PI, 0.0),
+    (0.0, -HALF_PI, 0.3),
+    (0.0, HALF_PI, 0.0),
+    (0.0, 0.0, 0.06),
+];
+
+/// Joint angles.
+pub type Joints = [f64; 7];
+
+/// A posture with the cup upright in front of the robot, used as the rest
+/// posture of the inverse kinematics.
+pub const REST: Joints = [0.0, 0.9, 0.0, 1.6, 0.0, -2.5, 0.0];
+
+/// Position and orientation of the tool (cup) frame in the base frame.
+pub fn forward(q: &Joints) -> (Vec3, Mat3) {
+    let mut r: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let mut p: Vec3 = [0.0; 3];
+    for (&(a, alpha, d), &theta) in DH.iter().zip(q) {
+        let (st, ct) = (libm::sin(theta), libm::cos(theta));
+        let (sa, ca) = (libm::sin(alpha), libm::cos(alpha));
+        let local: Mat3 = [[ct, -st * ca, st * sa], [st, ct * ca, -ct * sa], [0.0, sa, ca]];
+        let offset = [a * ct, a * st, d];
+        for (i, pi) in p.iter_mut().enumerate() {
+            *pi += r[i][0] * offset[0] + r[i][1] * offset[1] + r[i][2] * offset[2];
+        }
+        let mut next = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                next[i][j] = r[i][0] * local[0][j] + r[i][1] * local[1][j] + r[i][2] * local[2][j];
+            }
+        }
+        r = next;
+    }
+    (p, r)
+}
+
+fn along(q: &Joints, qd: &Joints, qdd: &Joints, t: f64) -> Joints {
+    let mut out = *q;
+    for j in 0..7 {
+        out[j] += qd[j] * t + 0.5 * qdd[j] * t * t;
+    }
+    out
+}
+
+/// The cup's pose and motion when the joints move with `q, q̇, q̈`:
+/// velocity, acceleration and angular velocity are central differences of
+/// the forward kinematics along the joint trajectory (step 1 ms, error of
+/// order 10⁻⁶ of the values).
+pub fn cup_motion(q: &Joints, qd: &Joints, qdd: &Joints) -> CupMotion {
+    let h = 1e-3;
+    let (p0, r0) = forward(q);
+    let (p1, r1) = forward(&along(q, qd, qdd, h));
+    let (pm, rm) = forward(&along(q, qd, qdd, -h));
+    let velocity = scale(sub(p1, pm), 0.5 / h);
+    let acceleration = scale(
+        [p1[0] - 2.0 * p0[0] + pm[0], p1[1] - 2.0 * p0[1] + pm[1], p1[2] - 2.0 * p0[2] + pm[2]],
+        1.0 / (h * h),
+    );
+    // Ṙ Rᵀ = [ω]×; its skew part gives ω.
+    let mut w = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            let rdot = |k: usize| (r1[i][k] - rm[i][k]) / (2.0 * h);
+            w[i][j] = rdot(0) * r0[j][0] + rdot(1) * r0[j][1] + rdot(2) * r0[j][2];
+        }
+    }
+    let angular_velocity = [
+        0.5 * (w[2][1] - w[1][2]),
+        0.5 * (w[0][2] - w[2][0]),
+        0.5 * (w[1][0] - w[0][1]),
+    ];
+    CupMotion {
+        position: p0,
+        velocity,
+        acceleration,
+        rotation: r0,
+        angular_velocity,
+    }
+}
+
+/// The cup's axis (tool z) in the base frame.
+pub fn axis(r: &Mat3) -> Vec3 {
+    [r[0][2], r[1][2], r[2][2]]
+}
+
+/// Why inverse kinematics failed.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("inverse kinematics did not converge: position error {position_error:.2e} m, axis error {axis_error:.2e}")]
+pub struct IkError {
+    /// Remaining position error, m.
+    pub position_error: f64,
+    /// Remaining axis error (sine of the angle).
+    pub axis_error: f64,
+}
+
+/// Two unit vectors orthogonal to `up` (unit).
+fn orthogonal_pair(up: Vec3) -> (Vec3, Vec3) {
+    let helper = if up[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+    let u1 = cross(up, helper);
+    let n1 = dot(u1, u1).sqrt();
+    let u1 = scale(u1, 1.0 / n1);
+    (u1, cross(up, u1))
+}
+
+/// Position error and the axis's components orthogonal to `up`: five
+/// independent residuals for five constraints.
+fn residual(q: &Joints, target: Vec3, up: Vec3) -> [f64; 5] {
+    let (p, r) = forward(q);
+    let e = sub(p, target);
+    let (u1, u2) = orthogonal_pair(up);
+    let a = axis(&r);
+    [e[0], e[1], e[2], dot(a, u1), dot(a, u2)]
+}
+
+/// Joint angles that put the cup at `target` with its axis along `up`,
+/// starting from `seed`.
+pub fn inverse(target: Vec3, up: Vec3, seed: &Joints) -> Result<Joints, IkError> {
+    let mut q = *seed;
+    let h = 1e-6;
+    for _ in 0..200 {
+        let r0 = residual(&q, target, up);
+        let pos_err = (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]).sqrt();
+        let axis_err = (r0[3] * r0[3] + r0[4] * r0[4]).sqrt();
+        let aligned = dot(axis(&forward(&q).1), up) > 0.0;
+        if pos_err < 1e-11 && axis_err < 1e-11 && aligned {
+            return Ok(q);
+        }
+        let mut jac = DMatrix::<f64>::zeros(5, 7);
+        for j in 0..7 {
+            let (mut plus, mut minus) = (q, q);
+            plus[j] += h;
+            minus[j] -= h;
+            let (rp, rm) = (residual(&plus, target, up), residual(&minus, target, up));
+            for i in 0..5 {
+                jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
+            }
+        }
+        let lambda = 1e-4;
+        let jjt = &jac * jac.transpose() + DMatrix::<f64>::identity(5, 5) * (lambda * lambda);
+        let Some(inv) = jjt.try_inverse() else { break };
+        let pinv = jac.transpose() * inv;
+        let err = DVector::from_row_slice(&r0);
+        let mut step = -(&pinv * err);
+        // Pull towards the rest posture while far from the target; near it,
+        // pure Gauss-Newton steps converge without the projection's leakage.
+        if pos_err + axis_err > 1e-6 {
+            let null = DMatrix::<f64>::identity(7, 7) - &pinv * &jac;
+            let toward_rest = DVector::from_fn(7, |j, _| 0.05 * (REST[j] - q[j]));
+            step += null * toward_rest;
+        }
+        let norm = step.norm();
+        if norm > 0.2 {
+            step *= 0.2 / norm;
+        }
+        for j in 0..7 {
+            q[j] += step[j];
+        }
+    }
+    let r0 = residual(&q, target, up);
+    Err(IkError {
+        position_error: (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]).sqrt(),
+        axis_error: (r0[3] * r0[3] + r0[4] * r0[4]).sqrt(),
+    })
+}
+
+/// A world vector in the cup frame (for tests and plots).
+pub fn to_cup_frame(r: &Mat3, v: Vec3) -> Vec3 {
+    mul_transposed(r, v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zero_posture_points_straight_up() {
+        let (p, r) = forward(&[0.0; 7]);
+        // Arm stretched up: shoulder-elbow 0.55, elbow-wrist 0.3, wrist-tool 0.06.
+        assert!((p[2] - 0.91).abs() < 1e-12 && p[0].abs() < 1e-12 && p[1].abs() < 1e-12, "{p:?}");
+        assert!((axis(&r)[2] - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rest_posture_holds_the_cup_upright_in_front() {
+        let (p, r) = forward(&REST);
+        assert!(p[0] > 0.3, "in front: {p:?}");
+        assert!(axis(&r)[2] > 0.999, "upright: {:?}", axis(&r));
+    }
+
+    #[test]
+    fn inverse_kinematics_reaches_upright_targets() {
+        let (start, _) = forward(&REST);
+        let mut seed = REST;
+        for k in 0..20 {
+            let target = [start[0] - 0.006 * k as f64, start[1] - 0.005 * k as f64, start[2] + 0.008 * k as f64];
+            let q = inverse(target, [0.0, 0.0, 1.0], &seed).unwrap();
+            let (p, r) = forward(&q);
+            assert!(sub(p, target).iter().all(|e| e.abs() < 1e-9));
+            assert!((axis(&r)[2] - 1.0).abs() < 1e-9);
+            seed = q;
+        }
+    }
+
+    #[test]
+    fn cup_motion_differences_match_a_known_rotation() {
+        // Turning only the first joint spins the cup about the base's z axis.
+        let q = REST;
+        let mut qd = [0.0; 7];
+        qd[0] = 0.7;
+        let m = cup_motion(&q, &qd, &[0.0; 7]);
+        assert!((m.angular_velocity[2] - 0.7).abs() < 1e-6, "{:?}", m.angular_velocity);
+        let expected = cross([0.0, 0.0, 0.7], m.position);
+        assert!(sub(m.velocity, expected).iter().all(|e| e.abs() < 1e-6));
+    }
+}
