@@ -85,8 +85,12 @@ pub fn swing_up() -> Demonstration {
 
 /// The demonstrations bundled under `sim-harness/demos/`, by file name.
 pub fn bundled() -> Vec<(&'static str, Demonstration)> {
+    let joint = crate::tasks::ball_in_cup::demo::joint()
+        .expect("the bundled swing stays inside the WAM's workspace");
     vec![
         ("swing-up.csv", swing_up()),
+        ("ball-in-cup.csv", crate::tasks::ball_in_cup::demo::cartesian()),
+        ("ball-in-cup-joint.csv", joint),
         (
             "minimum-jerk.csv",
             minimum_jerk(
