@@ -73,7 +73,10 @@ mod tests {
 
     #[test]
     fn same_seed_same_bits_other_seed_other_bits() {
-        let e = Exploration { seed: 42, sigma: 2.0 };
+        let e = Exploration {
+            seed: 42,
+            sigma: 2.0,
+        };
         let mut a = GaussianNoise::new(e);
         let mut b = GaussianNoise::new(e);
         let mut c = GaussianNoise::new(Exploration { seed: 43, ..e });
@@ -88,7 +91,10 @@ mod tests {
 
     #[test]
     fn deviates_have_the_asked_moments() {
-        let mut n = GaussianNoise::new(Exploration { seed: 7, sigma: 0.5 });
+        let mut n = GaussianNoise::new(Exploration {
+            seed: 7,
+            sigma: 0.5,
+        });
         let count = 200_000;
         let (mut sum, mut sq) = (0.0f64, 0.0f64);
         for _ in 0..count {

@@ -97,5 +97,7 @@ pub use params::{
     default_constants, DmpConstants, DofParams, ImageLoadError, ParamIndex, ParamKind,
     PolicyParams, PolicyShape,
 };
-pub use policy::{Constant, HostParams, HostPolicy, Policy, PolicyError, TickOutput, PARAMETER_LIMIT};
+pub use policy::{
+    Constant, HostParams, HostPolicy, Policy, PolicyError, TickOutput, PARAMETER_LIMIT,
+};
 pub use transform::DesiredState;

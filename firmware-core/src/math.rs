@@ -95,7 +95,10 @@ mod tests {
             let x = i as f32 * 0.05;
             let xf = x as f64;
             assert!((super::ln(x) as f64 - xf.ln()).abs() < if coarse { 1e-2 } else { 1e-6 });
-            assert!(((super::sqrt(x) as f64 - xf.sqrt()) / xf.sqrt()).abs() < if coarse { 6e-2 } else { 1e-7 });
+            assert!(
+                ((super::sqrt(x) as f64 - xf.sqrt()) / xf.sqrt()).abs()
+                    < if coarse { 6e-2 } else { 1e-7 }
+            );
             assert!((super::cos(x) as f64 - xf.cos()).abs() < if coarse { 1e-2 } else { 1e-6 });
         }
     }

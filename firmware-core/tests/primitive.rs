@@ -375,7 +375,10 @@ proptest::proptest! {
 #[test]
 fn exploration_noise_is_replayable_and_enters_the_forcing_term() {
     use firmware_core::{Exploration, GaussianNoise};
-    let e = Exploration { seed: 9, sigma: 3.0 };
+    let e = Exploration {
+        seed: 9,
+        sigma: 3.0,
+    };
     let mut noisy = plain_7dof();
     assert!(noisy.set_exploration(Some(e)));
     let mut replay = plain_7dof();
@@ -391,7 +394,10 @@ fn exploration_noise_is_replayable_and_enters_the_forcing_term() {
         let scale = (p.goal - p.start) + p.amplitude;
         let effect = first[0].desired[k].acceleration - clean.desired[k].acceleration;
         let predicted = tau * tau * scale * eps;
-        assert!((effect - predicted).abs() <= 1e-4 * (1.0 + predicted.abs()), "dof {k}");
+        assert!(
+            (effect - predicted).abs() <= 1e-4 * (1.0 + predicted.abs()),
+            "dof {k}"
+        );
     }
     assert_ne!(first[5].desired[0], replay.tick(None).desired[0]);
     noisy.reset();
@@ -404,6 +410,9 @@ fn exploration_noise_is_replayable_and_enters_the_forcing_term() {
     for _ in 0..100 {
         assert_eq!(noisy.tick(None), plain.tick(None));
     }
-    assert!(!noisy.set_exploration(Some(Exploration { seed: 1, sigma: f32::NAN })));
+    assert!(!noisy.set_exploration(Some(Exploration {
+        seed: 1,
+        sigma: f32::NAN
+    })));
     assert_eq!(noisy.exploration(), None);
 }

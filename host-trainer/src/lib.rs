@@ -6,6 +6,7 @@
 //! - [`imitation`]: locally weighted regression of the shape weights (§3.2, §3.4).
 //! - [`cross_validation`]: the kernel count chosen by cross-validation.
 //! - [`reproduce`]: the open-loop reproduction of a policy by the core.
+//! - [`tasks`]: the simulated tasks by name; [`plot`]: pictures of rollouts.
 //!
 //! The binary `host-trainer` is a thin CLI over these modules. There is no
 //! motor-primitive math here: phases, kernels and the transformation system
@@ -14,8 +15,10 @@
 pub mod cross_validation;
 pub mod derivatives;
 pub mod imitation;
+pub mod plot;
 pub mod policy_file;
 pub mod reproduce;
+pub mod tasks;
 
 pub use imitation::{imitate, BasisChoice, Imitation, ImitationError, ImitationOptions};
 pub use policy_file::{PolicyFile, PolicyFileError};

@@ -31,12 +31,18 @@ external variables in columns named `ext_…` (fitted as the expected external s
 of a perceptually coupled policy)."
     )]
     Imitate(ImitateArgs),
-    /// Run a policy open loop on the core and write its trajectory.
-    #[command(
-        after_help = "Example:\n  host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives\n\n\
-The trajectory is written in the demonstration format, one row per 2 ms control tick."
-    )]
+    /// Run a policy on the core: open loop, or closed loop on a simulated task.
+    #[command(after_help = "Examples:
+  host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives
+  host-trainer rollout --task ball-in-cup --policy cup.json -o rollout.csv --seed 3 --perturbation-scale 1 --plot rollout.svg
+
+Without --task the policy runs open loop and the trajectory is written in the demonstration
+format, one row per 2 ms control tick. With --task the core drives the task's simulated plant
+at 500 Hz; the CSV holds time, the commands, the plant state and the reward of every tick.")]
     Rollout(RolloutArgs),
+    /// List the simulated tasks and their parameters.
+    #[command(after_help = "Example:\n  host-trainer tasks")]
+    Tasks,
 }
 
 #[derive(Debug, Args)]
@@ -66,9 +72,24 @@ struct RolloutArgs {
     /// Where to write the trajectory (CSV).
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
-    /// Add `<name>.vel` and `<name>.acc` columns.
-    #[arg(long)]
+    /// Add `<name>.vel` and `<name>.acc` columns (open loop only).
+    #[arg(long, conflicts_with = "task")]
     with_derivatives: bool,
+    /// Run closed loop on this simulated task (see `host-trainer tasks`).
+    #[arg(long, value_name = "NAME")]
+    task: Option<String>,
+    /// Seed of the initial-state perturbation and the vision noise.
+    #[arg(long, default_value_t = 0, requires = "task")]
+    seed: u64,
+    /// Multiple of the task's nominal initial-state perturbation (0: none).
+    #[arg(long, default_value_t = 0.0, requires = "task", value_name = "X")]
+    perturbation_scale: f64,
+    /// Reward scaling alpha of eq. 4.18 for the ball-in-cup tasks (100 or 10000).
+    #[arg(long, requires = "task")]
+    alpha: Option<f64>,
+    /// Draw the rollout to an SVG or PNG file.
+    #[arg(long, value_name = "FILE.svg|FILE.png", requires = "task")]
+    plot: Option<PathBuf>,
 }
 
 fn parse_basis(s: &str) -> Result<BasisChoice, String> {
@@ -148,6 +169,9 @@ fn run_imitate(args: &ImitateArgs) -> Result<()> {
 fn run_rollout(args: &RolloutArgs) -> Result<()> {
     let policy = PolicyFile::from_json(&read(&args.policy)?)
         .with_context(|| format!("{} is not a valid policy", args.policy.display()))?;
+    if let Some(task) = &args.task {
+        return run_task_rollout(args, task, &policy);
+    }
     let trajectory = reproduce(&policy)?;
     let options = WriteOptions {
         derivatives: args.with_derivatives,
@@ -164,11 +188,76 @@ fn run_rollout(args: &RolloutArgs) -> Result<()> {
     Ok(())
 }
 
+fn run_task_rollout(args: &RolloutArgs, name: &str, policy: &PolicyFile) -> Result<()> {
+    if !(args.perturbation_scale.is_finite() && args.perturbation_scale >= 0.0) {
+        anyhow::bail!("--perturbation-scale must be a finite, non-negative number");
+    }
+    let task = host_trainer::tasks::select(name, args.alpha)?;
+    let mut core = policy.to_policy()?;
+    let options = sim_harness::RolloutOptions {
+        seed: args.seed,
+        perturbation_scale: args.perturbation_scale,
+        record: true,
+        ..sim_harness::RolloutOptions::default()
+    };
+    let result = sim_harness::rollout(task.as_ref(), &mut core, &options)?;
+    let trace = result
+        .trace
+        .as_ref()
+        .context("the rollout recorded no trace")?;
+    write(&args.output, &trace.to_csv())?;
+    let info = task.info();
+    println!(
+        "{}: {} ticks, return {:.6} (raw {:.6})",
+        info.name,
+        result.rewards.len(),
+        result.positive_return(),
+        result.raw_return()
+    );
+    if let Some(success) = result.outcome.success {
+        println!("success: {}", if success { "yes" } else { "no" });
+    }
+    if info.name.starts_with("ball-in-cup") {
+        match result.outcome.miss_distance {
+            Some(d) => println!("miss distance at the rim plane: {:.1} mm", d * 1000.0),
+            None => println!("the ball never came down through the rim plane"),
+        }
+    }
+    if let Some(plot) = &args.plot {
+        host_trainer::plot::rollout(&info, trace, plot)?;
+        println!("drew {}", plot.display());
+    }
+    println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+fn run_tasks() {
+    for name in sim_harness::tasks::NAMES {
+        let Some(task) = sim_harness::tasks::by_name(name) else {
+            continue;
+        };
+        let info = task.info();
+        println!("{} ({}): {}", info.name, info.section, info.summary);
+        println!(
+            "  dofs: {}; external dims: {}; duration {} s; {} kernels per dof",
+            info.dofs.join(", "),
+            info.ext_dims,
+            info.duration,
+            info.kernels
+        );
+        for p in &info.parameters {
+            println!("  {:<14} {:<40} {}", p.name, p.value, p.source);
+        }
+        println!();
+    }
+}
+
 fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     match &cli.command {
         Command::Imitate(args) => run_imitate(args)?,
         Command::Rollout(args) => run_rollout(args)?,
+        Command::Tasks => run_tasks(),
     }
     Ok(ExitCode::SUCCESS)
 }

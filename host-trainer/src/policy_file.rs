@@ -28,7 +28,7 @@
 //! `f32`, so a file round-trips bit for bit. The same policy has a compact
 //! wire form, the postcard policy image ([`PolicyFile::to_image`]).
 
-use firmware_core::{DmpConstants, DofParams, HostPolicy, PolicyError, PolicyParams, PolicyShape};
+use firmware_core::{DmpConstants, DofParams, HostPolicy, PolicyError, PolicyShape};
 use serde::{Deserialize, Serialize};
 
 pub use firmware_core::HostParams;

@@ -93,7 +93,9 @@ pub enum RolloutError {
         expected: usize,
     },
     /// The policy is coupled to more external dimensions than the task perceives.
-    #[error("the policy couples to {policy} external dimensions, task `{task}` perceives {available}")]
+    #[error(
+        "the policy couples to {policy} external dimensions, task `{task}` perceives {available}"
+    )]
     ExternalMismatch {
         /// Task name.
         task: &'static str,
@@ -188,7 +190,12 @@ impl Vision {
     }
 
     /// The observation at `tick`, given the true external state of every tick so far.
-    fn observe(&mut self, tick: usize, history: &[ExternalState], dims: usize) -> Option<Observation<6>> {
+    fn observe(
+        &mut self,
+        tick: usize,
+        history: &[ExternalState],
+        dims: usize,
+    ) -> Option<Observation<6>> {
         let t = tick as f64 * DT;
         // Index of the newest sample available now; the epsilon keeps sample
         // times that fall on a tick from flickering with rounding.
@@ -198,7 +205,8 @@ impl Vision {
         }
         if self.current.map(|c| c.0) != Some(k) {
             let sample_time = k as f64 / self.model.rate_hz;
-            let at = ((sample_time / DT + 1e-9).floor() as usize).min(history.len().saturating_sub(1));
+            let at =
+                ((sample_time / DT + 1e-9).floor() as usize).min(history.len().saturating_sub(1));
             let truth = history.get(at)?;
             let mut o = Observation::new([0.0; 6], [0.0; 6]);
             for e in 0..dims.min(3) {
@@ -262,7 +270,11 @@ pub fn rollout(
     let mut trace = options.record.then(|| {
         let mut columns = vec!["t".to_string()];
         for name in &info.dofs {
-            columns.extend([format!("{name}.cmd"), format!("{name}.cmd_vel"), format!("{name}.cmd_acc")]);
+            columns.extend([
+                format!("{name}.cmd"),
+                format!("{name}.cmd_vel"),
+                format!("{name}.cmd_acc"),
+            ]);
         }
         columns.extend(plant.state_columns());
         columns.push("reward".into());
@@ -286,7 +298,11 @@ pub fn rollout(
             plant.state(&mut state);
             let mut row = vec![tick as f64 * DT];
             for d in commands {
-                row.extend([f64::from(d.position), f64::from(d.velocity), f64::from(d.acceleration)]);
+                row.extend([
+                    f64::from(d.position),
+                    f64::from(d.velocity),
+                    f64::from(d.acceleration),
+                ]);
             }
             row.extend(&state);
             trace.rows.push(row);

@@ -89,7 +89,10 @@ pub fn bundled() -> Vec<(&'static str, Demonstration)> {
         .expect("the bundled swing stays inside the WAM's workspace");
     vec![
         ("swing-up.csv", swing_up()),
-        ("ball-in-cup.csv", crate::tasks::ball_in_cup::demo::cartesian()),
+        (
+            "ball-in-cup.csv",
+            crate::tasks::ball_in_cup::demo::cartesian(),
+        ),
         ("ball-in-cup-joint.csv", joint),
         (
             "minimum-jerk.csv",

@@ -1,13 +1,19 @@
 //! The simulated tasks of the thesis, selectable by name.
 
+pub mod ball_in_cup;
 pub mod reach;
 pub mod swing_up;
-pub mod ball_in_cup;
 
 use crate::task::Task;
 
 /// Names of every task, in the order `host-trainer tasks` lists them.
-pub const NAMES: &[&str] = &["reach", "via-point", "swing-up", "ball-in-cup", "ball-in-cup-joint"];
+pub const NAMES: &[&str] = &[
+    "reach",
+    "via-point",
+    "swing-up",
+    "ball-in-cup",
+    "ball-in-cup-joint",
+];
 
 /// The task called `name`.
 pub fn by_name(name: &str) -> Option<Box<dyn Task>> {

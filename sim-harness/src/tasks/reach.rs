@@ -107,16 +107,44 @@ impl Task for Benchmark {
     fn info(&self) -> TaskInfo {
         let c = &self.constants;
         let mut parameters = vec![
-            TaskParameter { name: "T", value: format!("{} s", c.duration), source: "Fig. 4.5 caption" },
-            TaskParameter { name: "g", value: format!("{}", c.goal), source: "§4.2" },
-            TaskParameter { name: "c1", value: format!("{}", c.c1), source: "eq. 4.14/4.15" },
-            TaskParameter { name: "c2", value: format!("{}", c.c2), source: "eq. 4.14/4.15" },
+            TaskParameter {
+                name: "T",
+                value: format!("{} s", c.duration),
+                source: "Fig. 4.5 caption",
+            },
+            TaskParameter {
+                name: "g",
+                value: format!("{}", c.goal),
+                source: "§4.2",
+            },
+            TaskParameter {
+                name: "c1",
+                value: format!("{}", c.c1),
+                source: "eq. 4.14/4.15",
+            },
+            TaskParameter {
+                name: "c2",
+                value: format!("{}", c.c2),
+                source: "eq. 4.14/4.15",
+            },
         ];
         if c.c3 > 0.0 {
             parameters.extend([
-                TaskParameter { name: "c3", value: format!("{}", c.c3), source: "eq. 4.15" },
-                TaskParameter { name: "p_M", value: format!("{}", c.via_point), source: "§4.2" },
-                TaskParameter { name: "M", value: format!("{} T", c.via_time), source: "§4.2" },
+                TaskParameter {
+                    name: "c3",
+                    value: format!("{}", c.c3),
+                    source: "eq. 4.15",
+                },
+                TaskParameter {
+                    name: "p_M",
+                    value: format!("{}", c.via_point),
+                    source: "§4.2",
+                },
+                TaskParameter {
+                    name: "M",
+                    value: format!("{} T", c.via_time),
+                    source: "§4.2",
+                },
             ]);
         }
         parameters.push(TaskParameter {

@@ -99,7 +99,8 @@ impl Pendulum {
     /// The motor's torque for a raw demand: smoothly saturated below `u_max`.
     pub fn saturate(&self, raw: f64) -> f64 {
         let u_max = self.constants.max_torque;
-        2.0 * u_max / core::f64::consts::PI * libm::atan(core::f64::consts::PI * raw / (2.0 * u_max))
+        2.0 * u_max / core::f64::consts::PI
+            * libm::atan(core::f64::consts::PI * raw / (2.0 * u_max))
     }
 
     /// One semi-implicit Euler step under torque `u` (already within the limit).
@@ -124,7 +125,9 @@ pub struct SwingUp {
 impl SwingUp {
     /// The task with [`SWING_UP`].
     pub const fn new() -> Self {
-        Self { constants: SWING_UP }
+        Self {
+            constants: SWING_UP,
+        }
     }
 
     /// The task with other constants (e.g. no torque limit, for comparison).
@@ -147,7 +150,11 @@ impl Default for SwingUp {
 impl Task for SwingUp {
     fn info(&self) -> TaskInfo {
         let c = &self.constants;
-        let p = |name, value: String, source| TaskParameter { name, value, source };
+        let p = |name, value: String, source| TaskParameter {
+            name,
+            value,
+            source,
+        };
         TaskInfo {
             name: "swing-up",
             summary: "underactuated pendulum swing-up under a torque limit, one joint primitive",
@@ -161,11 +168,34 @@ impl Task for SwingUp {
                 p("m", format!("{} kg", c.mass), "Fig. 4.7"),
                 p("l", format!("{} m", c.length), "Fig. 4.7"),
                 p("g", format!("{} m/s^2", c.gravity), "Fig. 4.7"),
-                p("mu", format!("{} N m s/rad", c.friction), "our choice (viscous friction)"),
-                p("u_max", format!("{} N m", c.max_torque), "our choice: half of m g l, so no direct swing-up"),
-                p("controller", format!("computed torque, PD at {} rad/s, smooth saturation", c.bandwidth), "our choice"),
-                p("alpha", format!("{}", c.alpha), "eq. 4.17 form; value our choice"),
-                p("beta", format!("{}", c.beta), "eq. 4.17 form; value our choice"),
+                p(
+                    "mu",
+                    format!("{} N m s/rad", c.friction),
+                    "our choice (viscous friction)",
+                ),
+                p(
+                    "u_max",
+                    format!("{} N m", c.max_torque),
+                    "our choice: half of m g l, so no direct swing-up",
+                ),
+                p(
+                    "controller",
+                    format!(
+                        "computed torque, PD at {} rad/s, smooth saturation",
+                        c.bandwidth
+                    ),
+                    "our choice",
+                ),
+                p(
+                    "alpha",
+                    format!("{}", c.alpha),
+                    "eq. 4.17 form; value our choice",
+                ),
+                p(
+                    "beta",
+                    format!("{}", c.beta),
+                    "eq. 4.17 form; value our choice",
+                ),
                 p("T", format!("{} s", c.duration), "our choice"),
                 p("kernels", format!("{} + goal", c.kernels), "§4.3"),
             ],

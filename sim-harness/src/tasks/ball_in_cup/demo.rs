@@ -7,14 +7,14 @@
 //!
 //! 1. back-swing: `x −= 0.10 sin⁴(π t / 0.6)` for `t < 0.6` — sets the ball
 //!    swinging slightly ahead of the cup;
-//! 2. yank: `z += 0.40 mj((t − 0.45) / 0.20)` — pulls the ball up; the cup
+//! 2. yank: `z += 0.60 mj((t − 0.40) / 0.25)` — pulls the ball up; the cup
 //!    then stops harder than gravity, the string goes slack and the ball flies on;
-//! 3. catch: `x += 0.15 mj((t − 0.60) / 0.30)` — moves the cup around the
+//! 3. catch: `x += 0.10 mj((t − 0.55) / 0.30)` — moves the cup around the
 //!    rising ball and under it as it falls.
 //!
 //! The stroke sizes and times were set by hand, watching the simulated ball.
-//! Played back exactly, the swing catches the ball 1.3 cm off the cup's
-//! center; imitated with 31 kernels per primitive, it misses (see the tests
+//! Played back exactly, the swing catches the ball a few millimetres off the
+//! cup's center; imitated with 31 kernels per primitive, it misses (see the tests
 //! in `tests/`), as the thesis's reproduction "misses the cup by several
 //! centimeters". The demonstration files record the cup's position and the
 //! ball's position relative to the cup (`ext_ball_*`), as motion capture
@@ -41,17 +41,52 @@ fn bump4(t: f64, end: f64) -> f64 {
     }
 }
 
+/// The three strokes of the swing (see the module docs), metres and seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Strokes {
+    /// Back-swing size and duration.
+    pub back: (f64, f64),
+    /// Yank height, start and duration.
+    pub yank: (f64, f64, f64),
+    /// Catch distance, start and duration.
+    pub catch: (f64, f64, f64),
+}
+
+/// The bundled swing.
+pub const SWING: Strokes = Strokes {
+    back: (0.10, 0.6),
+    yank: (0.60, 0.40, 0.25),
+    catch: (0.10, 0.55, 0.30),
+};
+
+/// The cup's position at `t`, relative to its start, for `strokes`.
+pub fn cup_position_of(strokes: &Strokes, t: f64) -> [f64; 3] {
+    let (b, bt) = strokes.back;
+    let (y, y0, yt) = strokes.yank;
+    let (c, c0, ct) = strokes.catch;
+    let x = -b * bump4(t, bt) + c * mj((t - c0) / ct);
+    let z = y * mj((t - y0) / yt);
+    [x, 0.0, z]
+}
+
 /// The cup's position at `t`, relative to its start.
 pub fn cup_position(t: f64) -> [f64; 3] {
-    let x = -0.10 * bump4(t, 0.6) + 0.15 * mj((t - 0.60) / 0.30);
-    let z = 0.40 * mj((t - 0.45) / 0.20);
-    [x, 0.0, z]
+    cup_position_of(&SWING, t)
 }
 
 /// The cup's motion at `t` by central differences of [`cup_position`].
 pub fn cup_motion(t: f64) -> CupMotion {
+    cup_motion_of(&SWING, t)
+}
+
+/// The cup's motion at `t` for `strokes`.
+pub fn cup_motion_of(strokes: &Strokes, t: f64) -> CupMotion {
     let h = 1e-4;
-    let (p, plus, minus) = (cup_position(t), cup_position(t + h), cup_position(t - h));
+    let (p, plus, minus) = (
+        cup_position_of(strokes, t),
+        cup_position_of(strokes, t + h),
+        cup_position_of(strokes, t - h),
+    );
     let mut v = [0.0; 3];
     let mut a = [0.0; 3];
     for i in 0..3 {
@@ -65,8 +100,13 @@ pub fn cup_motion(t: f64) -> CupMotion {
 /// the ball relative to the cup at every sample time, and where the ball
 /// crossed the rim plane downwards.
 pub fn playback(times: &[f64]) -> (Vec<[f64; 3]>, Option<[f64; 2]>) {
+    playback_of(&SWING, times)
+}
+
+/// [`playback`] of `strokes`.
+pub fn playback_of(strokes: &Strokes, times: &[f64]) -> (Vec<[f64; 3]>, Option<[f64; 2]>) {
     let dt = crate::rollout::DT;
-    let start = cup_motion(0.0);
+    let start = cup_motion_of(strokes, 0.0);
     let mut ball = Ball {
         position: add(start.position, [0.0, 0.0, -TOY.string_length]),
         velocity: [0.0; 3],
@@ -74,10 +114,17 @@ pub fn playback(times: &[f64]) -> (Vec<[f64; 3]>, Option<[f64; 2]>) {
     let mut relative = Vec::with_capacity(times.len());
     let mut crossing = None;
     for (i, &t) in times.iter().enumerate() {
-        let cup = cup_motion(t);
+        let cup = cup_motion_of(strokes, t);
         relative.push(sub(ball.position, cup.position));
         let mut ahead = cup;
-        ahead.position = add(ahead.position, [dt * cup.velocity[0], dt * cup.velocity[1], dt * cup.velocity[2]]);
+        ahead.position = add(
+            ahead.position,
+            [
+                dt * cup.velocity[0],
+                dt * cup.velocity[1],
+                dt * cup.velocity[2],
+            ],
+        );
         let step = times.get(i + 1).map_or(dt, |next| next - t);
         let events = ball.step(&ahead, &TOY, step);
         crossing = crossing.or(events.crossed_rim_downwards);
@@ -88,14 +135,23 @@ pub fn playback(times: &[f64]) -> (Vec<[f64; 3]>, Option<[f64; 2]>) {
 /// The Cartesian demonstration at 500 Hz: `cup_x`, `cup_y`, `cup_z` and the
 /// ball relative to the cup, `ext_ball_x`, `ext_ball_y`, `ext_ball_z`.
 pub fn cartesian() -> Demonstration {
+    cartesian_of(&SWING)
+}
+
+/// The Cartesian demonstration of `strokes`.
+pub fn cartesian_of(strokes: &Strokes) -> Demonstration {
     let time = sample_times(CARTESIAN_DURATION, 500.0);
-    let cup: Vec<[f64; 3]> = time.iter().map(|&t| cup_position(t)).collect();
-    let (ball, _) = playback(&time);
+    let cup: Vec<[f64; 3]> = time.iter().map(|&t| cup_position_of(strokes, t)).collect();
+    let (ball, _) = playback_of(strokes, &time);
     let column = |name: &str, values: &[[f64; 3]], i: usize| {
         Channel::new(name, values.iter().map(|v| v[i]).collect())
     };
     Demonstration {
-        dofs: vec![column("cup_x", &cup, 0), column("cup_y", &cup, 1), column("cup_z", &cup, 2)],
+        dofs: vec![
+            column("cup_x", &cup, 0),
+            column("cup_y", &cup, 1),
+            column("cup_z", &cup, 2),
+        ],
         ext: vec![
             column("ext_ball_x", &ball, 0),
             column("ext_ball_y", &ball, 1),
@@ -113,7 +169,7 @@ pub fn cartesian() -> Demonstration {
 pub fn joint() -> Result<Demonstration, wam::IkError> {
     let cartesian = cartesian();
     let mut seed = wam::REST;
-    let mut joints = vec![Vec::with_capacity(cartesian.len()); 7];
+    let mut joints: Vec<Vec<f64>> = (0..7).map(|_| Vec::with_capacity(cartesian.len())).collect();
     for &t in &cartesian.time {
         let target = add(JOINT_WORKSPACE_START, cup_position(t));
         let q = wam::inverse(target, [0.0, 0.0, 1.0], &seed)?;
@@ -138,14 +194,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn played_back_exactly_the_swing_catches_the_ball_off_center() {
+    fn played_back_exactly_the_swing_catches_the_ball() {
         let times = sample_times(CARTESIAN_DURATION, 500.0);
         let (relative, crossing) = playback(&times);
         let [x, y] = crossing.expect("the ball comes down through the rim plane");
         let miss = libm::hypot(x, y);
-        assert!(miss > 0.005 && miss < 0.02, "miss {miss}");
+        assert!(miss < 0.01, "miss {miss}");
         let end = relative.last().unwrap();
-        assert!(libm::hypot(end[0], end[1]) < TOY.cup_radius && end[2] > 0.0 && end[2] < TOY.cup_height);
+        assert!(
+            libm::hypot(end[0], end[1]) < TOY.cup_radius && end[2] > 0.0 && end[2] < TOY.cup_height
+        );
     }
 
     #[test]
@@ -160,7 +218,11 @@ mod tests {
         }
         // Smooth: no joint jumps more than 0.05 rad between 2 ms samples.
         for j in 0..7 {
-            let worst = demo.dofs[j].position.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+            let worst = demo.dofs[j]
+                .position
+                .windows(2)
+                .map(|w| (w[1] - w[0]).abs())
+                .fold(0.0, f64::max);
             assert!(worst < 0.05, "joint {j} jumps {worst}");
         }
     }

@@ -138,7 +138,10 @@ impl CupMotion {
 
     /// Velocity of the cup's material at world point `world`.
     pub fn material_velocity(&self, world: Vec3) -> Vec3 {
-        add(self.velocity, cross(self.angular_velocity, sub(world, self.position)))
+        add(
+            self.velocity,
+            cross(self.angular_velocity, sub(world, self.position)),
+        )
     }
 }
 
@@ -246,7 +249,8 @@ impl Ball {
                 let distance = libm::hypot(dr, dz);
                 if distance < r && distance > 1e-12 {
                     let n = add(scale(radial, dr / distance), [0.0, 0.0, dz / distance]);
-                    let corrected = add([radial[0] * radius, radial[1] * radius, edge], scale(n, r));
+                    let corrected =
+                        add([radial[0] * radius, radial[1] * radius, edge], scale(n, r));
                     normal = Some((n, corrected));
                     break;
                 }
@@ -283,7 +287,10 @@ mod tests {
     #[test]
     fn free_flight_is_the_exact_discrete_parabola() {
         // Inside the string's reach and away from the cup: no force but gravity.
-        let mut ball = Ball { position: [0.15, 0.0, 0.1], velocity: [0.2, 0.1, 1.0] };
+        let mut ball = Ball {
+            position: [0.15, 0.0, 0.1],
+            velocity: [0.2, 0.1, 1.0],
+        };
         let (p0, v0) = (ball.position, ball.velocity);
         for i in 1..=150 {
             let events = ball.step(&still_cup(), &TOY, DT);
@@ -300,7 +307,10 @@ mod tests {
 
     #[test]
     fn a_taut_undamped_string_pendulum_keeps_its_energy() {
-        let c = BallCupConstants { damping: 0.0, ..TOY };
+        let c = BallCupConstants {
+            damping: 0.0,
+            ..TOY
+        };
         let angle: f64 = 0.5;
         let l = c.string_length;
         let mut ball = Ball {
@@ -320,7 +330,10 @@ mod tests {
 
     #[test]
     fn a_dropped_ball_comes_to_rest_inside_the_cup() {
-        let mut ball = Ball { position: [0.005, -0.004, 0.3], velocity: [0.0; 3] };
+        let mut ball = Ball {
+            position: [0.005, -0.004, 0.3],
+            velocity: [0.0; 3],
+        };
         let cup = still_cup();
         let mut crossed = None;
         for _ in 0..2000 {
@@ -346,7 +359,11 @@ mod tests {
             let height = (i % 11) as f64 * 0.012 - 0.02;
             let mut ball = Ball {
                 position: [0.2 * a.cos(), 0.2 * a.sin(), height + 0.05],
-                velocity: [-speed * a.cos(), -speed * a.sin(), 0.5 * ((i % 5) as f64 - 2.0)],
+                velocity: [
+                    -speed * a.cos(),
+                    -speed * a.sin(),
+                    0.5 * ((i % 5) as f64 - 2.0),
+                ],
             };
             for _ in 0..300 {
                 contacts += ball.step(&cup, &c, DT).contact as usize;
@@ -359,6 +376,9 @@ mod tests {
                 assert!(!in_wall && !in_bottom, "throw {i}: ball at {l:?}");
             }
         }
-        assert!(contacts > 100, "the throws must actually hit the cup ({contacts})");
+        assert!(
+            contacts > 100,
+            "the throws must actually hit the cup ({contacts})"
+        );
     }
 }

@@ -94,7 +94,11 @@ impl BallInCup {
 impl Task for BallInCup {
     fn info(&self) -> TaskInfo {
         let t = &self.toy;
-        let p = |name, value: String, source| TaskParameter { name, value, source };
+        let p = |name, value: String, source| TaskParameter {
+            name,
+            value,
+            source,
+        };
         let (name, summary, section, dofs, kernels) = match self.variant {
             Variant::Cartesian => (
                 "ball-in-cup",
@@ -198,7 +202,9 @@ impl Plant for BallInCupPlant {
         self.cup = self.cup_motion(start);
         let toy = self.task.toy;
         let [dx, dy] = self.perturbation;
-        let below = -(toy.string_length * toy.string_length - dx * dx - dy * dy).max(0.0).sqrt();
+        let below = -(toy.string_length * toy.string_length - dx * dx - dy * dy)
+            .max(0.0)
+            .sqrt();
         let [vx, vy] = self.initial_velocity;
         self.ball = Some(Ball {
             position: add(self.cup.position, [dx, dy, below]),
@@ -236,7 +242,10 @@ impl Plant for BallInCupPlant {
 
     fn outcome(&self) -> Outcome {
         Outcome {
-            success: Some(self.ball.is_some_and(|b| b.is_inside(&self.cup, &self.task.toy))),
+            success: Some(
+                self.ball
+                    .is_some_and(|b| b.is_inside(&self.cup, &self.task.toy)),
+            ),
             miss_distance: self.crossing.map(|[x, y]| libm::hypot(x, y)),
         }
     }

@@ -50,7 +50,11 @@ pub fn forward(q: &Joints) -> (Vec3, Mat3) {
     for (&(a, alpha, d), &theta) in DH.iter().zip(q) {
         let (st, ct) = (libm::sin(theta), libm::cos(theta));
         let (sa, ca) = (libm::sin(alpha), libm::cos(alpha));
-        let local: Mat3 = [[ct, -st * ca, st * sa], [st, ct * ca, -ct * sa], [0.0, sa, ca]];
+        let local: Mat3 = [
+            [ct, -st * ca, st * sa],
+            [st, ct * ca, -ct * sa],
+            [0.0, sa, ca],
+        ];
         let offset = [a * ct, a * st, d];
         for (i, pi) in p.iter_mut().enumerate() {
             *pi += r[i][0] * offset[0] + r[i][1] * offset[1] + r[i][2] * offset[2];
@@ -85,7 +89,11 @@ pub fn cup_motion(q: &Joints, qd: &Joints, qdd: &Joints) -> CupMotion {
     let (pm, rm) = forward(&along(q, qd, qdd, -h));
     let velocity = scale(sub(p1, pm), 0.5 / h);
     let acceleration = scale(
-        [p1[0] - 2.0 * p0[0] + pm[0], p1[1] - 2.0 * p0[1] + pm[1], p1[2] - 2.0 * p0[2] + pm[2]],
+        [
+            p1[0] - 2.0 * p0[0] + pm[0],
+            p1[1] - 2.0 * p0[1] + pm[1],
+            p1[2] - 2.0 * p0[2] + pm[2],
+        ],
         1.0 / (h * h),
     );
     // Ṙ Rᵀ = [ω]×; its skew part gives ω.
@@ -127,7 +135,11 @@ pub struct IkError {
 
 /// Two unit vectors orthogonal to `up` (unit).
 fn orthogonal_pair(up: Vec3) -> (Vec3, Vec3) {
-    let helper = if up[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+    let helper = if up[0].abs() < 0.9 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
     let u1 = cross(up, helper);
     let n1 = dot(u1, u1).sqrt();
     let u1 = scale(u1, 1.0 / n1);
@@ -208,7 +220,10 @@ mod tests {
     fn zero_posture_points_straight_up() {
         let (p, r) = forward(&[0.0; 7]);
         // Arm stretched up: shoulder-elbow 0.55, elbow-wrist 0.3, wrist-tool 0.06.
-        assert!((p[2] - 0.91).abs() < 1e-12 && p[0].abs() < 1e-12 && p[1].abs() < 1e-12, "{p:?}");
+        assert!(
+            (p[2] - 0.91).abs() < 1e-12 && p[0].abs() < 1e-12 && p[1].abs() < 1e-12,
+            "{p:?}"
+        );
         assert!((axis(&r)[2] - 1.0).abs() < 1e-12);
     }
 
@@ -224,7 +239,11 @@ mod tests {
         let (start, _) = forward(&REST);
         let mut seed = REST;
         for k in 0..20 {
-            let target = [start[0] - 0.006 * k as f64, start[1] - 0.005 * k as f64, start[2] + 0.008 * k as f64];
+            let target = [
+                start[0] - 0.006 * k as f64,
+                start[1] - 0.005 * k as f64,
+                start[2] + 0.008 * k as f64,
+            ];
             let q = inverse(target, [0.0, 0.0, 1.0], &seed).unwrap();
             let (p, r) = forward(&q);
             assert!(sub(p, target).iter().all(|e| e.abs() < 1e-9));
@@ -240,7 +259,11 @@ mod tests {
         let mut qd = [0.0; 7];
         qd[0] = 0.7;
         let m = cup_motion(&q, &qd, &[0.0; 7]);
-        assert!((m.angular_velocity[2] - 0.7).abs() < 1e-6, "{:?}", m.angular_velocity);
+        assert!(
+            (m.angular_velocity[2] - 0.7).abs() < 1e-6,
+            "{:?}",
+            m.angular_velocity
+        );
         let expected = cross([0.0, 0.0, 0.7], m.position);
         assert!(sub(m.velocity, expected).iter().all(|e| e.abs() < 1e-6));
     }

@@ -1,0 +1,336 @@
+//! Pictures of rollouts, as SVG or PNG (by the file's extension).
+//!
+//! - Ball-in-a-cup: the cup's and the ball's x, y and z over time (as Fig.
+//!   4.18) and a side view (x against z) of both paths with the cup drawn
+//!   where it ends.
+//! - Other tasks: each commanded dof against the plant's state, any further
+//!   plant signal (e.g. the swing-up's torque, with its limit), and the reward.
+//!
+//! Text uses DejaVu Sans, embedded, so PNGs look the same on any machine.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use sim_harness::{TaskInfo, Trace};
+
+/// Why a plot could not be drawn.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlotError {
+    /// The file name ends in neither `.svg` nor `.png`.
+    #[error("plot file `{0}` must end in .svg or .png")]
+    UnknownFormat(String),
+    /// The trace lacks a column the plot needs.
+    #[error("the rollout has no column `{0}`")]
+    MissingColumn(String),
+    /// Drawing or writing failed.
+    #[error("cannot draw {path}: {message}")]
+    Draw {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+const SIZE: (u32, u32) = (1200, 800);
+const CUP: RGBColor = RGBColor(31, 119, 180);
+const BALL: RGBColor = RGBColor(214, 39, 40);
+const OTHER: RGBColor = RGBColor(44, 160, 44);
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+/// Draws the rollout `trace` of `info`'s task to `path`.
+pub fn rollout(info: &TaskInfo, trace: &Trace, path: &Path) -> Result<(), PlotError> {
+    register_font();
+    let name = path.display().to_string();
+    let failed = |f: Failure| match f {
+        Failure::MissingColumn(c) => PlotError::MissingColumn(c),
+        Failure::Backend(message) => PlotError::Draw {
+            path: name.clone(),
+            message,
+        },
+    };
+    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("svg") => {
+            let root = SVGBackend::new(path, SIZE).into_drawing_area();
+            draw(&root, info, trace).map_err(failed)?;
+            root.present().map_err(|e| failed(Failure::Backend(e.to_string())))
+        }
+        Some("png") => {
+            let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+            draw(&root, info, trace).map_err(failed)?;
+            root.present().map_err(|e| failed(Failure::Backend(e.to_string())))
+        }
+        _ => Err(PlotError::UnknownFormat(name)),
+    }
+}
+
+/// What stopped a drawing, before it is tied to a file.
+enum Failure {
+    MissingColumn(String),
+    Backend(String),
+}
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for Failure {
+    fn from(e: DrawingAreaErrorKind<E>) -> Self {
+        Self::Backend(e.to_string())
+    }
+}
+
+type DrawResult = Result<(), Failure>;
+
+/// A panel's lines: label, values, colour.
+type Lines = Vec<(String, Vec<f64>, RGBColor)>;
+
+fn column(trace: &Trace, name: &str) -> Result<Vec<f64>, Failure> {
+    trace
+        .column(name)
+        .ok_or_else(|| Failure::MissingColumn(name.to_string()))
+}
+
+fn range(series: &[&[f64]]) -> (f64, f64) {
+    let (lo, hi) = series
+        .iter()
+        .flat_map(|s| s.iter())
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-3);
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    info: &TaskInfo,
+    trace: &Trace,
+) -> DrawResult {
+    root.fill(&WHITE)?;
+    let title = format!("{}: {}", info.name, info.summary);
+    let root = root
+        .titled(&title, ("sans-serif", 22))
+        ?;
+    if info.name.starts_with("ball-in-cup") {
+        draw_ball_in_cup(&root, trace)
+    } else {
+        draw_signals(&root, info, trace)
+    }
+}
+
+/// One time-series panel with labelled lines.
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    time: &[f64],
+    label: &str,
+    lines: &[(&str, &[f64], RGBColor)],
+    limits: Option<f64>,
+) -> DrawResult {
+    let series: Vec<&[f64]> = lines.iter().map(|l| l.1).collect();
+    let (mut lo, mut hi) = range(&series);
+    if let Some(l) = limits {
+        lo = lo.min(-l * 1.1);
+        hi = hi.max(l * 1.1);
+    }
+    let t_end = time.last().copied().unwrap_or(1.0).max(1e-3);
+    let mut chart = ChartBuilder::on(area)
+        .margin(8)
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, lo..hi)
+        ?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc(label)
+        .label_style(("sans-serif", 14))
+        .draw()
+        ?;
+    for &(name, values, color) in lines {
+        chart
+            .draw_series(LineSeries::new(
+                time.iter()
+                    .zip(values)
+                    .filter(|(_, v)| v.is_finite())
+                    .map(|(&t, &v)| (t, v)),
+                color.stroke_width(2),
+            ))
+            ?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    if let Some(l) = limits {
+        for bound in [-l, l] {
+            chart
+                .draw_series(LineSeries::new(
+                    [(0.0, bound), (t_end, bound)],
+                    BLACK.mix(0.5),
+                ))
+                ?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(Failure::from)
+}
+
+fn draw_ball_in_cup<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    trace: &Trace,
+) -> DrawResult {
+    let time = column(trace, "t")?;
+    let (left, right) = root.split_horizontally(680);
+    let rows = left.split_evenly((3, 1));
+    for (area, axis) in rows.iter().zip(["x", "y", "z"]) {
+        let cup = column(trace, &format!("cup_{axis}"))?;
+        let ball = column(trace, &format!("ball_{axis}"))?;
+        panel(
+            area,
+            &time,
+            &format!("{axis} [m]"),
+            &[("cup", &cup, CUP), ("ball", &ball, BALL)],
+            None,
+        )?;
+    }
+    // Side view: x against z, equal scales, with the cup outline at its final pose.
+    let (cx, cz) = (column(trace, "cup_x")?, column(trace, "cup_z")?);
+    let (bx, bz) = (column(trace, "ball_x")?, column(trace, "ball_z")?);
+    let (xlo, xhi) = range(&[&cx, &bx]);
+    let (zlo, zhi) = range(&[&cz, &bz]);
+    let span = (xhi - xlo).max(zhi - zlo);
+    let (xm, zm) = (0.5 * (xlo + xhi), 0.5 * (zlo + zhi));
+    let mut chart = ChartBuilder::on(&right)
+        .margin(12)
+        .caption("side view (x-z)", ("sans-serif", 18))
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .build_cartesian_2d(
+            xm - span / 2.0..xm + span / 2.0,
+            zm - span / 2.0..zm + span / 2.0,
+        )
+        ?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("z [m]")
+        .label_style(("sans-serif", 14))
+        .draw()
+        ?;
+    for (xs, zs, color, name) in [(&cx, &cz, CUP, "cup"), (&bx, &bz, BALL, "ball")] {
+        chart
+            .draw_series(LineSeries::new(
+                xs.iter()
+                    .zip(zs.iter())
+                    .filter(|(x, z)| x.is_finite() && z.is_finite())
+                    .map(|(&x, &z)| (x, z)),
+                color.stroke_width(2),
+            ))
+            ?
+            .label(name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    if let (Some(&x), Some(&z)) = (cx.last(), cz.last()) {
+        let toy = sim_harness::tasks::ball_in_cup::physics::TOY;
+        let (r, h) = (toy.cup_radius, toy.cup_height);
+        let outline = vec![(x - r, z + h), (x - r, z), (x + r, z), (x + r, z + h)];
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                outline,
+                BLACK.stroke_width(3),
+            )))
+            ?
+            .label("cup at the end")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(3)));
+    }
+    if let (Some(&x), Some(&z)) = (bx.last(), bz.last()) {
+        chart
+            .draw_series(std::iter::once(Circle::new((x, z), 5, BALL.filled())))
+            ?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(Failure::from)
+}
+
+fn draw_signals<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    info: &TaskInfo,
+    trace: &Trace,
+) -> DrawResult {
+    let time = column(trace, "t")?;
+    let mut panels: Vec<(String, Lines, Option<f64>)> = Vec::new();
+    let mut used = vec!["t".to_string(), "reward".to_string()];
+    for dof in &info.dofs {
+        let mut lines = vec![(
+            format!("{dof} desired"),
+            column(trace, &format!("{dof}.cmd"))?,
+            CUP,
+        )];
+        used.extend([
+            format!("{dof}.cmd"),
+            format!("{dof}.cmd_vel"),
+            format!("{dof}.cmd_acc"),
+        ]);
+        if let Some(actual) = trace.column(dof) {
+            lines.push((format!("{dof} plant"), actual, BALL));
+            used.push(dof.clone());
+        }
+        panels.push((dof.clone(), lines, None));
+    }
+    let torque_limit = info
+        .parameters
+        .iter()
+        .find(|p| p.name == "u_max")
+        .and_then(|p| p.value.split_whitespace().next()?.parse::<f64>().ok());
+    for name in &trace.columns {
+        if used.contains(name) || name.ends_with(".vel") || name.ends_with(".acc") {
+            continue;
+        }
+        let limit = if name == "torque" { torque_limit } else { None };
+        panels.push((
+            name.clone(),
+            vec![(name.clone(), column(trace, name)?, OTHER)],
+            limit,
+        ));
+    }
+    panels.push((
+        "reward".into(),
+        vec![("reward".into(), column(trace, "reward")?, OTHER)],
+        None,
+    ));
+    let areas = root.split_evenly((panels.len(), 1));
+    for (area, (label, lines, limit)) in areas.iter().zip(&panels) {
+        let borrowed: Vec<(&str, &[f64], RGBColor)> = lines
+            .iter()
+            .map(|(n, v, c)| (n.as_str(), v.as_slice(), *c))
+            .collect();
+        panel(area, &time, label, &borrowed, *limit)?;
+    }
+    Ok(())
+}
