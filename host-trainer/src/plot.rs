@@ -61,17 +61,22 @@ pub fn rollout(info: &TaskInfo, trace: &Trace, path: &Path) -> Result<(), PlotEr
             message,
         },
     };
-    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     match extension.as_deref() {
         Some("svg") => {
             let root = SVGBackend::new(path, SIZE).into_drawing_area();
             draw(&root, info, trace).map_err(failed)?;
-            root.present().map_err(|e| failed(Failure::Backend(e.to_string())))
+            root.present()
+                .map_err(|e| failed(Failure::Backend(e.to_string())))
         }
         Some("png") => {
             let root = BitMapBackend::new(path, SIZE).into_drawing_area();
             draw(&root, info, trace).map_err(failed)?;
-            root.present().map_err(|e| failed(Failure::Backend(e.to_string())))
+            root.present()
+                .map_err(|e| failed(Failure::Backend(e.to_string())))
         }
         _ => Err(PlotError::UnknownFormat(name)),
     }
@@ -122,9 +127,7 @@ fn draw<DB: DrawingBackend>(
 ) -> DrawResult {
     root.fill(&WHITE)?;
     let title = format!("{}: {}", info.name, info.summary);
-    let root = root
-        .titled(&title, ("sans-serif", 22))
-        ?;
+    let root = root.titled(&title, ("sans-serif", 22))?;
     if info.name.starts_with("ball-in-cup") {
         draw_ball_in_cup(&root, trace)
     } else {
@@ -151,15 +154,13 @@ fn panel<DB: DrawingBackend>(
         .margin(8)
         .x_label_area_size(30)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, lo..hi)
-        ?;
+        .build_cartesian_2d(0.0..t_end, lo..hi)?;
     chart
         .configure_mesh()
         .x_desc("t [s]")
         .y_desc(label)
         .label_style(("sans-serif", 14))
-        .draw()
-        ?;
+        .draw()?;
     for &(name, values, color) in lines {
         chart
             .draw_series(LineSeries::new(
@@ -168,8 +169,7 @@ fn panel<DB: DrawingBackend>(
                     .filter(|(_, v)| v.is_finite())
                     .map(|(&t, &v)| (t, v)),
                 color.stroke_width(2),
-            ))
-            ?
+            ))?
             .label(name)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
@@ -177,12 +177,10 @@ fn panel<DB: DrawingBackend>(
     }
     if let Some(l) = limits {
         for bound in [-l, l] {
-            chart
-                .draw_series(LineSeries::new(
-                    [(0.0, bound), (t_end, bound)],
-                    BLACK.mix(0.5),
-                ))
-                ?;
+            chart.draw_series(LineSeries::new(
+                [(0.0, bound), (t_end, bound)],
+                BLACK.mix(0.5),
+            ))?;
         }
     }
     chart
@@ -227,15 +225,13 @@ fn draw_ball_in_cup<DB: DrawingBackend>(
         .build_cartesian_2d(
             xm - span / 2.0..xm + span / 2.0,
             zm - span / 2.0..zm + span / 2.0,
-        )
-        ?;
+        )?;
     chart
         .configure_mesh()
         .x_desc("x [m]")
         .y_desc("z [m]")
         .label_style(("sans-serif", 14))
-        .draw()
-        ?;
+        .draw()?;
     for (xs, zs, color, name) in [(&cx, &cz, CUP, "cup"), (&bx, &bz, BALL, "ball")] {
         chart
             .draw_series(LineSeries::new(
@@ -244,8 +240,7 @@ fn draw_ball_in_cup<DB: DrawingBackend>(
                     .filter(|(x, z)| x.is_finite() && z.is_finite())
                     .map(|(&x, &z)| (x, z)),
                 color.stroke_width(2),
-            ))
-            ?
+            ))?
             .label(name)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
@@ -259,15 +254,12 @@ fn draw_ball_in_cup<DB: DrawingBackend>(
             .draw_series(std::iter::once(PathElement::new(
                 outline,
                 BLACK.stroke_width(3),
-            )))
-            ?
+            )))?
             .label("cup at the end")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(3)));
     }
     if let (Some(&x), Some(&z)) = (bx.last(), bz.last()) {
-        chart
-            .draw_series(std::iter::once(Circle::new((x, z), 5, BALL.filled())))
-            ?;
+        chart.draw_series(std::iter::once(Circle::new((x, z), 5, BALL.filled())))?;
     }
     chart
         .configure_series_labels()

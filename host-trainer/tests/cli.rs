@@ -138,13 +138,139 @@ fn a_bad_policy_and_bad_arguments_are_rejected() {
 
 #[test]
 fn every_subcommand_help_shows_an_example() {
-    for sub in ["imitate", "rollout"] {
+    for sub in ["imitate", "rollout", "tasks"] {
         let out = host_trainer(&[sub, "--help"]);
         assert!(out.status.success());
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(
-            text.contains("Example:") && text.contains(&format!("host-trainer {sub} ")),
+            text.contains("Example") && text.contains(&format!("host-trainer {sub}")),
             "{text}"
         );
     }
+}
+
+#[test]
+fn closed_loop_rollout_of_the_imitated_swing_reports_the_miss_and_draws_it() {
+    let dir = scratch("task");
+    let policy = dir.join("cup.json");
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("ball-in-cup.csv"),
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for plot in ["r.svg", "r.png"] {
+        let csv = dir.join("r.csv");
+        let picture = dir.join(plot);
+        let out = host_trainer(&[
+            "rollout",
+            "--task",
+            "ball-in-cup",
+            "--policy",
+            policy.to_str().unwrap(),
+            "-o",
+            csv.to_str().unwrap(),
+            "--seed",
+            "2",
+            "--perturbation-scale",
+            "0",
+            "--plot",
+            picture.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(stdout.contains("success: no"), "{stdout}");
+        assert!(
+            stdout.contains("miss distance at the rim plane: 93.5 mm"),
+            "{stdout}"
+        );
+        let header = std::fs::read_to_string(&csv)
+            .unwrap()
+            .lines()
+            .next()
+            .unwrap()
+            .to_string();
+        assert!(
+            header.starts_with("t,cup_x.cmd,cup_x.cmd_vel,cup_x.cmd_acc,"),
+            "{header}"
+        );
+        assert!(
+            header.ends_with("cup_x,cup_y,cup_z,ball_x,ball_y,ball_z,reward"),
+            "{header}"
+        );
+        let bytes = std::fs::read(&picture).unwrap();
+        if plot.ends_with(".png") {
+            assert_eq!(&bytes[1..4], b"PNG");
+        } else {
+            assert!(String::from_utf8_lossy(&bytes).contains("side view"));
+        }
+    }
+}
+
+#[test]
+fn tasks_lists_every_task_with_its_parameters() {
+    let out = host_trainer(&["tasks"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for name in [
+        "reach (§4.2)",
+        "via-point (§4.2)",
+        "swing-up (§4.3)",
+        "ball-in-cup (§4.1.2, §4.5)",
+        "ball-in-cup-joint",
+    ] {
+        assert!(text.contains(name), "{name} missing from:\n{text}");
+    }
+    assert!(text.contains("c3") && text.contains("20000") && text.contains("u_max"));
+}
+
+#[test]
+fn a_task_rollout_with_a_mismatched_policy_or_bad_options_fails_clearly() {
+    let dir = scratch("mismatch");
+    let policy = dir.join("p.json");
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("minimum-jerk.csv"),
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let p = policy.to_str().unwrap();
+    let out = host_trainer(&[
+        "rollout", "--task", "swing-up", "--policy", p, "-o", "x.csv",
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr)
+        .contains("the policy has 3 degrees of freedom, task `swing-up` needs 1"));
+    let out = host_trainer(&[
+        "rollout", "--task", "juggling", "--policy", p, "-o", "x.csv",
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown task `juggling`"));
+    let out = host_trainer(&[
+        "rollout", "--task", "reach", "--policy", p, "-o", "x.csv", "--alpha", "100",
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr)
+        .contains("--alpha applies to the ball-in-cup tasks only"));
+    let out = host_trainer(&[
+        "rollout",
+        "--task",
+        "reach",
+        "--policy",
+        p,
+        "-o",
+        "x.csv",
+        "--perturbation-scale",
+        "-1",
+    ]);
+    assert!(!out.status.success());
 }

@@ -338,18 +338,29 @@ mod tests {
     fn vision_samples_at_200_hz_and_holds_between_samples() {
         let h = history(20);
         let mut v = Vision::new(VisionModel::default(), 0);
-        let seen: Vec<f32> = (0..12).map(|i| v.observe(i, &h[..=i], 3).unwrap().position[0]).collect();
+        let seen: Vec<f32> = (0..12)
+            .map(|i| v.observe(i, &h[..=i], 3).unwrap().position[0])
+            .collect();
         // Samples every 5 ms (2.5 ticks), each showing the state of the tick at
         // or before its time and visible from the first tick at or after it.
-        assert_eq!(seen, [0.0, 0.0, 0.0, 2.0, 2.0, 5.0, 5.0, 5.0, 7.0, 7.0, 10.0, 10.0]);
+        assert_eq!(
+            seen,
+            [0.0, 0.0, 0.0, 2.0, 2.0, 5.0, 5.0, 5.0, 7.0, 7.0, 10.0, 10.0]
+        );
     }
 
     #[test]
     fn vision_latency_delays_what_the_core_sees() {
         let h = history(20);
-        let model = VisionModel { latency: 0.005, ..VisionModel::default() };
+        let model = VisionModel {
+            latency: 0.005,
+            ..VisionModel::default()
+        };
         let mut v = Vision::new(model, 0);
-        assert!(v.observe(0, &h[..1], 3).is_none(), "nothing has arrived yet");
+        assert!(
+            v.observe(0, &h[..1], 3).is_none(),
+            "nothing has arrived yet"
+        );
         assert!(v.observe(1, &h[..2], 3).is_none());
         // The sample taken at t = 0 arrives at 5 ms (tick 2.5 → tick 3).
         assert_eq!(v.observe(3, &h[..4], 3).unwrap().position[0], 0.0);
@@ -359,11 +370,22 @@ mod tests {
     #[test]
     fn vision_noise_is_drawn_once_per_sample_and_seeded() {
         let h = history(20);
-        let model = VisionModel { position_noise: 0.01, ..VisionModel::default() };
+        let model = VisionModel {
+            position_noise: 0.01,
+            ..VisionModel::default()
+        };
         let (mut a, mut b) = (Vision::new(model, 3), Vision::new(model, 3));
         let first = a.observe(0, &h[..1], 3).unwrap();
-        assert_eq!(a.observe(1, &h[..2], 3).unwrap(), first, "held between samples");
+        assert_eq!(
+            a.observe(1, &h[..2], 3).unwrap(),
+            first,
+            "held between samples"
+        );
         assert_ne!(first.position[0], 0.0);
-        assert_eq!(b.observe(0, &h[..1], 3).unwrap(), first, "same seed, same noise");
+        assert_eq!(
+            b.observe(0, &h[..1], 3).unwrap(),
+            first,
+            "same seed, same noise"
+        );
     }
 }

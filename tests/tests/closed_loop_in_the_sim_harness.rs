@@ -21,7 +21,11 @@ fn imitated(name: &str, kernels: u16, coupling_kernels: u16) -> PolicyFile {
     imitate(&bundled(name), &options).unwrap().policy
 }
 
-fn run(task: &dyn Task, policy: &PolicyFile, options: &RolloutOptions) -> sim_harness::RolloutResult {
+fn run(
+    task: &dyn Task,
+    policy: &PolicyFile,
+    options: &RolloutOptions,
+) -> sim_harness::RolloutResult {
     let mut core: HostPolicy = policy.to_policy().unwrap();
     rollout(task, &mut core, options).unwrap()
 }
@@ -30,15 +34,18 @@ fn run(task: &dyn Task, policy: &PolicyFile, options: &RolloutOptions) -> sim_ha
 fn with_perfect_tracking_the_cup_follows_the_open_loop_trajectory() {
     let policy = imitated("ball-in-cup.csv", 31, 0);
     let open_loop = reproduce(&policy).unwrap();
-    let options = RolloutOptions { record: true, ..RolloutOptions::default() };
+    let options = RolloutOptions {
+        record: true,
+        ..RolloutOptions::default()
+    };
     let result = run(&BallInCup::cartesian(), &policy, &options);
     let trace = result.trace.unwrap();
     for (axis, dof) in ["cup_x", "cup_y", "cup_z"].iter().zip(&open_loop.dofs) {
         let closed = trace.column(axis).unwrap();
         assert_eq!(closed.len(), dof.position.len());
         // Row i holds the plant state at tick i, before the tick's command.
-        for i in 1..closed.len() {
-            assert_eq!(closed[i], dof.position[i - 1], "{axis} at tick {i}");
+        for (i, (now, commanded)) in closed.iter().skip(1).zip(&dof.position).enumerate() {
+            assert_eq!(now, commanded, "{axis} at tick {}", i + 1);
         }
     }
 }
@@ -57,17 +64,35 @@ fn the_same_seed_gives_bit_identical_rollouts_with_perturbation_and_noisy_vision
     let options = RolloutOptions {
         seed: 17,
         perturbation_scale: 1.0,
-        vision: VisionModel { latency: 0.005, position_noise: 0.002, velocity_noise: 0.02, ..VisionModel::default() },
-        exploration: Some(firmware_core::Exploration { seed: 5, sigma: 2.0 }),
+        vision: VisionModel {
+            latency: 0.005,
+            position_noise: 0.002,
+            velocity_noise: 0.02,
+            ..VisionModel::default()
+        },
+        exploration: Some(firmware_core::Exploration {
+            seed: 5,
+            sigma: 2.0,
+        }),
         record: true,
     };
     let a = run(&BallInCup::cartesian(), &file, &options);
     let b = run(&BallInCup::cartesian(), &file, &options);
     let bits = |r: &sim_harness::RolloutResult| -> Vec<u64> {
-        r.trace.as_ref().unwrap().rows.iter().flatten().map(|v| v.to_bits()).collect()
+        r.trace
+            .as_ref()
+            .unwrap()
+            .rows
+            .iter()
+            .flatten()
+            .map(|v| v.to_bits())
+            .collect()
     };
     assert_eq!(bits(&a), bits(&b));
-    let other = RolloutOptions { seed: 18, ..options };
+    let other = RolloutOptions {
+        seed: 18,
+        ..options
+    };
     assert_ne!(bits(&a), bits(&run(&BallInCup::cartesian(), &file, &other)));
 }
 
@@ -80,7 +105,10 @@ fn a_perturbed_ball_with_zero_coupling_gains_behaves_as_the_uncoupled_primitive(
         let options = RolloutOptions {
             seed,
             perturbation_scale: 2.0,
-            vision: VisionModel { position_noise: 0.003, ..VisionModel::default() },
+            vision: VisionModel {
+                position_noise: 0.003,
+                ..VisionModel::default()
+            },
             record: true,
             ..RolloutOptions::default()
         };
@@ -99,11 +127,24 @@ fn the_bundled_ball_in_cup_demonstrations_imitated_miss_the_cup() {
     ] {
         let policy = imitated(file, 31, 0);
         let result = run(&task, &policy, &RolloutOptions::default());
-        let miss = result.outcome.miss_distance.expect("the ball comes down through the rim plane");
-        println!("{file}: imitated misses by {:.1} cm, return {:.3}", miss * 100.0, result.raw_return());
+        let miss = result
+            .outcome
+            .miss_distance
+            .expect("the ball comes down through the rim plane");
+        println!(
+            "{file}: imitated misses by {:.1} cm, return {:.3}",
+            miss * 100.0,
+            result.raw_return()
+        );
         assert_eq!(result.outcome.success, Some(false), "{file}");
-        assert!(miss > 0.03, "{file}: misses by several centimetres, not {miss}");
-        assert!(result.raw_return() > 0.0, "{file}: close enough for the reward to say so");
+        assert!(
+            miss > 0.03,
+            "{file}: misses by several centimetres, not {miss}"
+        );
+        assert!(
+            result.raw_return() > 0.0,
+            "{file}: close enough for the reward to say so"
+        );
     }
 }
 
@@ -117,7 +158,11 @@ fn the_swing_up_teach_in_works_without_the_torque_limit_and_fails_under_it() {
         ..SWING_UP
     });
     let free = run(&unlimited, &policy, &RolloutOptions::default());
-    println!("swing-up return: limited {:.4}, unlimited {:.4}", limited.positive_return(), free.positive_return());
+    println!(
+        "swing-up return: limited {:.4}, unlimited {:.4}",
+        limited.positive_return(),
+        free.positive_return()
+    );
     assert_eq!(free.outcome.success, Some(true));
     assert!(free.positive_return() > limited.positive_return());
 }

@@ -169,7 +169,9 @@ pub fn cartesian_of(strokes: &Strokes) -> Demonstration {
 pub fn joint() -> Result<Demonstration, wam::IkError> {
     let cartesian = cartesian();
     let mut seed = wam::REST;
-    let mut joints: Vec<Vec<f64>> = (0..7).map(|_| Vec::with_capacity(cartesian.len())).collect();
+    let mut joints: Vec<Vec<f64>> = (0..7)
+        .map(|_| Vec::with_capacity(cartesian.len()))
+        .collect();
     for &t in &cartesian.time {
         let target = add(JOINT_WORKSPACE_START, cup_position(t));
         let q = wam::inverse(target, [0.0, 0.0, 1.0], &seed)?;

@@ -1,0 +1,80 @@
+//! One full closed-loop rollout per iteration: (a) `reach`, (b) `ball-in-cup`
+//! with 3 × 31 shape kernels and 13 coupling kernels per dof, (c) the same
+//! with 91 shape kernels, (d) `ball-in-cup-joint` with 7 × 31.
+//! Run: `cargo bench -p sim-harness --bench rollout`.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
+use sim_harness::optimum::benchmark_params;
+use sim_harness::tasks::ball_in_cup::{demo, BallInCup};
+use sim_harness::tasks::reach::Benchmark;
+use sim_harness::{rollout, RolloutOptions, Task};
+
+/// A policy of `task`'s shape that starts where the bundled demonstration
+/// starts and ends where it ends, with shape weights and coupling gains set.
+fn policy_for(
+    task: &dyn Task,
+    demo: &sim_harness::Demonstration,
+    kernels: u16,
+    coupling: u16,
+) -> HostPolicy {
+    let info = task.info();
+    let shape = PolicyShape {
+        dofs: info.dofs.len() as u8,
+        kernels,
+        coupling_kernels: coupling,
+        ext_dims: if coupling > 0 { 3 } else { 0 },
+    };
+    let mut p = HostParams::zeroed(shape, default_constants(info.duration as f32));
+    let mut n = 0u32;
+    p.visit_mut(|i, v| {
+        n = n.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+        let r = (n >> 16) as f32 / 32_768.0 - 1.0;
+        let dof = usize::from(i.dof);
+        *v = match i.kind {
+            firmware_core::ParamKind::Start => demo.dofs[dof].position[0] as f32,
+            firmware_core::ParamKind::Goal => *demo.dofs[dof].position.last().unwrap() as f32,
+            firmware_core::ParamKind::Weight => 5.0 * r,
+            firmware_core::ParamKind::Kappa | firmware_core::ParamKind::Delta => 0.5 * r,
+            _ => 0.0,
+        };
+    });
+    HostPolicy::new(p).unwrap()
+}
+
+fn rollouts(c: &mut Criterion) {
+    let mut group = c.benchmark_group("rollout");
+    let options = RolloutOptions {
+        seed: 1,
+        perturbation_scale: 1.0,
+        ..RolloutOptions::default()
+    };
+
+    let reach = Benchmark::reach();
+    let mut policy = HostPolicy::new(benchmark_params(&reach)).unwrap();
+    group.bench_function("a_reach", |b| {
+        b.iter(|| black_box(rollout(&reach, &mut policy, &options).unwrap()))
+    });
+
+    let cup = BallInCup::cartesian();
+    let cartesian = demo::cartesian();
+    let mut policy = policy_for(&cup, &cartesian, 31, 13);
+    group.bench_function("b_ball_in_cup_3x31_13c", |b| {
+        b.iter(|| black_box(rollout(&cup, &mut policy, &options).unwrap()))
+    });
+    let mut policy = policy_for(&cup, &cartesian, 91, 13);
+    group.bench_function("c_ball_in_cup_3x91_13c", |b| {
+        b.iter(|| black_box(rollout(&cup, &mut policy, &options).unwrap()))
+    });
+
+    let joint = BallInCup::joint();
+    let joint_demo = demo::joint().unwrap();
+    let mut policy = policy_for(&joint, &joint_demo, 31, 0);
+    group.bench_function("d_ball_in_cup_joint_7x31", |b| {
+        b.iter(|| black_box(rollout(&joint, &mut policy, &options).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, rollouts);
+criterion_main!(benches);
