@@ -6,6 +6,9 @@ use sim_harness::{Channel, Demonstration};
 
 use crate::policy_file::{tick_period, PolicyFile, PolicyFileError};
 
+/// The smallest range errors are measured against, in the dof's unit (m or rad).
+pub const MIN_RANGE: f64 = 0.01;
+
 /// Runs `file`'s policy over its nominal duration (`0.5/τ`, one sample per
 /// control tick, starting at t = 0) and returns positions, velocities and
 /// accelerations per dof under the dof names of the file.
@@ -44,7 +47,8 @@ pub fn reproduce(file: &PolicyFile) -> Result<Demonstration, PolicyFileError> {
 }
 
 /// RMS distance between the policy's reproduction and the demonstration, per
-/// dof, relative to the dof's demonstrated range (0 for a dof that does not move).
+/// dof, relative to the dof's demonstrated range, or to [`MIN_RANGE`] for a
+/// dof that barely moves (where a relative error would be meaningless).
 ///
 /// The demonstration is interpolated linearly at the control ticks, so it
 /// may have any sample times.
@@ -72,11 +76,7 @@ pub fn relative_rms_error(
                 sum += e * e;
             }
             let rms = (sum / r.position.len().max(1) as f64).sqrt();
-            if hi > lo {
-                rms / (hi - lo)
-            } else {
-                0.0
-            }
+            rms / (hi - lo).max(MIN_RANGE)
         })
         .collect();
     Ok(errors)

@@ -6,7 +6,7 @@ use sim_harness::synthetic::{bundled, demos_dir, minimum_jerk, multi_hump};
 use sim_harness::Demonstration;
 
 /// RMS error of each dof of `reproduction` against `demo` at the same times,
-/// relative to the dof's range.
+/// relative to the dof's range, or to 0.01 (m or rad) for a dof that barely moves.
 fn relative_rms(demo: &Demonstration, reproduction: &Demonstration) -> Vec<f64> {
     assert_eq!(
         demo.len(),
@@ -31,7 +31,7 @@ fn relative_rms(demo: &Demonstration, reproduction: &Demonstration) -> Vec<f64> 
                 .map(|(a, b)| (a - b) * (a - b))
                 .sum::<f64>()
                 / d.position.len() as f64;
-            mse.sqrt() / (hi - lo)
+            mse.sqrt() / (hi - lo).max(0.01)
         })
         .collect()
 }
