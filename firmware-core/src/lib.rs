@@ -49,8 +49,10 @@
 //! | `micromath` | 9.0·10⁻⁵ (7·10⁻⁵ of range) | 8.5·10⁻⁴ (4·10⁻⁴) | 3.5·10⁻² (1.6·10⁻³) | 344 ns |
 //!
 //! micromath buys no time on the host (x86-64, both within noise of each
-//! other) and moves the commanded accelerations by up to 0.16 %, so `libm` is
-//! the default. Its `expf` is correctly rounded in practice (relative error
+//! other) and moves the commanded accelerations by up to 0.16 %; its `ln`
+//! (up to 0.12 off on (0, 10]) and `sqrt` (6 % relative) also inflate the
+//! exploration noise's σ by about 6 % ([`exploration`]). So `libm` is the
+//! default. Its `expf` is correctly rounded in practice (relative error
 //! below 10⁻⁷) and, being plain Rust, gives the same bits on every target.
 //! Reproduce with
 //! `cargo run --release -p firmware-core --example backend_trajectory -- write /tmp/libm.bin`,

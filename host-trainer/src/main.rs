@@ -158,7 +158,7 @@ fn run_imitate(args: &ImitateArgs) -> Result<()> {
         .map(|(d, e)| format!("{} {:.3} %", d.name, 100.0 * e))
         .collect();
     println!(
-        "reproduction RMS error (of each dof's range): {}",
+        "reproduction RMS error relative to each dof's range: {}",
         report.join(", ")
     );
     write(&args.output, &policy.to_json())?;
