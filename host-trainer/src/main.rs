@@ -87,6 +87,15 @@ struct RolloutArgs {
     /// Reward scaling alpha of eq. 4.18 for the ball-in-cup tasks (100 or 10000).
     #[arg(long, requires = "task")]
     alpha: Option<f64>,
+    /// Vision: samples per second of the ball observation.
+    #[arg(long, default_value_t = 200.0, requires = "task", value_name = "HZ")]
+    vision_rate: f64,
+    /// Vision: delay from a sample to its use, seconds.
+    #[arg(long, default_value_t = 0.0, requires = "task", value_name = "S")]
+    vision_latency: f64,
+    /// Vision: standard deviation of position noise, metres (velocity noise is ten times this per second).
+    #[arg(long, default_value_t = 0.0, requires = "task", value_name = "M")]
+    vision_noise: f64,
     /// Draw the rollout to an SVG or PNG file.
     #[arg(long, value_name = "FILE.svg|FILE.png", requires = "task")]
     plot: Option<PathBuf>,
@@ -192,11 +201,29 @@ fn run_task_rollout(args: &RolloutArgs, name: &str, policy: &PolicyFile) -> Resu
     if !(args.perturbation_scale.is_finite() && args.perturbation_scale >= 0.0) {
         anyhow::bail!("--perturbation-scale must be a finite, non-negative number");
     }
+    for (flag, value, positive) in [
+        ("--vision-rate", args.vision_rate, true),
+        ("--vision-latency", args.vision_latency, false),
+        ("--vision-noise", args.vision_noise, false),
+    ] {
+        if !(value.is_finite() && (value > 0.0 || (!positive && value == 0.0))) {
+            anyhow::bail!(
+                "{flag} must be a finite {} number",
+                if positive { "positive" } else { "non-negative" }
+            );
+        }
+    }
     let task = host_trainer::tasks::select(name, args.alpha)?;
     let mut core = policy.to_policy()?;
     let options = sim_harness::RolloutOptions {
         seed: args.seed,
         perturbation_scale: args.perturbation_scale,
+        vision: sim_harness::VisionModel {
+            rate_hz: args.vision_rate,
+            latency: args.vision_latency,
+            position_noise: args.vision_noise,
+            velocity_noise: 10.0 * args.vision_noise,
+        },
         record: true,
         ..sim_harness::RolloutOptions::default()
     };

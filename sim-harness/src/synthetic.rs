@@ -83,11 +83,42 @@ pub fn swing_up() -> Demonstration {
     }
 }
 
+/// A teach-in for the benchmark tasks: a minimum-jerk movement of the task's
+/// duration from 0 to its goal, and for `via-point` one that passes the via
+/// point on the way (minimum jerk to `p_M` at `M`, then to the goal).
+pub fn benchmark(constants: &crate::tasks::reach::BenchmarkConstants) -> Demonstration {
+    let time = sample_times(constants.duration, 500.0);
+    let (goal, t_end) = (constants.goal, constants.duration);
+    let q = time
+        .iter()
+        .map(|&t| {
+            if constants.c3 > 0.0 {
+                let m = constants.via_time * t_end;
+                if t <= m {
+                    constants.via_point * minimum_jerk_profile(t / m)
+                } else {
+                    constants.via_point
+                        + (goal - constants.via_point) * minimum_jerk_profile((t - m) / (t_end - m))
+                }
+            } else {
+                goal * minimum_jerk_profile(t / t_end)
+            }
+        })
+        .collect();
+    Demonstration {
+        time,
+        dofs: vec![Channel::new("q", q)],
+        ext: Vec::new(),
+    }
+}
+
 /// The demonstrations bundled under `sim-harness/demos/`, by file name.
 pub fn bundled() -> Vec<(&'static str, Demonstration)> {
     let joint = crate::tasks::ball_in_cup::demo::joint()
         .expect("the bundled swing stays inside the WAM's workspace");
     vec![
+        ("reach.csv", benchmark(&crate::tasks::reach::REACH)),
+        ("via-point.csv", benchmark(&crate::tasks::reach::VIA_POINT)),
         ("swing-up.csv", swing_up()),
         (
             "ball-in-cup.csv",
