@@ -14,11 +14,14 @@
 
 pub mod cross_validation;
 pub mod derivatives;
+pub mod experiment;
 pub mod imitation;
+pub mod learn;
 pub mod plot;
 pub mod policy_file;
 pub mod reproduce;
 pub mod tasks;
+pub mod tuning;
 
 pub use imitation::{imitate, BasisChoice, Imitation, ImitationError, ImitationOptions};
 pub use policy_file::{PolicyFile, PolicyFileError};

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
+use host_trainer::learn::{Algorithm, ParamKindSet};
 use host_trainer::{imitate, reproduce, BasisChoice, ImitationOptions, PolicyFile};
 use sim_harness::{Demonstration, WriteOptions};
 
@@ -40,6 +41,21 @@ Without --task the policy runs open loop and the trajectory is written in the de
 format, one row per 2 ms control tick. With --task the core drives the task's simulated plant
 at 500 Hz; the CSV holds time, the commands, the plant state and the reward of every tick.")]
     Rollout(RolloutArgs),
+    /// Improve a policy on a simulated task by trial and error.
+    #[command(after_help = "Example:
+  host-trainer learn --task reach --algo power --rollouts 1000 --seed 1 -o out/reach/learned.json
+
+Writes the learned policy and, next to it, curve.csv (rollout,return,success): the return of the
+mean policy without exploration after every update. With --checkpoint DIR the run can be killed
+and rerun with the same arguments: it resumes and ends with the same policy, bit for bit.")]
+    Learn(LearnArgs),
+    /// Compare learners over independent runs and plot their learning curves.
+    #[command(after_help = "Example:
+  host-trainer compare --task reach --algos power,enac,vpg,fdg,rwr --runs 20 --rollouts 1000 --seed 1 -o out/compare-reach
+
+Writes DIR/returns.csv (algorithm,run,rollout,return), DIR/summary.csv and DIR/returns.svg/.png
+(mean and standard deviation over the runs on log-log axes, as the thesis's Fig. 4.6 and 4.8).")]
+    Compare(CompareArgs),
     /// List the simulated tasks and their parameters.
     #[command(after_help = "Example:\n  host-trainer tasks")]
     Tasks,
@@ -99,6 +115,211 @@ struct RolloutArgs {
     /// Draw the rollout to an SVG or PNG file.
     #[arg(long, value_name = "FILE.svg|FILE.png", requires = "task")]
     plot: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+struct LearnArgs {
+    /// Simulated task (see `host-trainer tasks`).
+    #[arg(long, value_name = "NAME")]
+    task: String,
+    /// Learner: power, enac, vpg, fdg, rwr, cmaes or pibb.
+    #[arg(long, value_parser = parse_algorithm, value_name = "NAME")]
+    algo: Algorithm,
+    /// Initial policy (default: the task's own, see the README).
+    #[arg(long, value_name = "FILE")]
+    init: Option<PathBuf>,
+    /// Rollouts to run.
+    #[arg(long, value_name = "N")]
+    rollouts: usize,
+    /// Seed of the learner and of the simulated environment.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Parameters to adapt: weights, goals, amplitudes, kappa, delta, coupling (comma-separated).
+    #[arg(long, default_value = "weights", value_parser = parse_kinds, value_name = "KINDS")]
+    params: ParamKindSet,
+    /// Multiple of the task's initial-state perturbation during training.
+    #[arg(long, default_value_t = 0.0, value_name = "X")]
+    perturbation_scale: f64,
+    /// Override the tuned exploration sigma.
+    #[arg(long)]
+    sigma: Option<f64>,
+    /// Override the tuned learning rate.
+    #[arg(long)]
+    learning_rate: Option<f64>,
+    /// Override the tuned rollouts per update.
+    #[arg(long)]
+    batch: Option<usize>,
+    /// Where to write the learned policy; curve.csv goes next to it.
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+    /// Save the run's state here after every update and resume from it.
+    #[arg(long, value_name = "DIR")]
+    checkpoint: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+struct CompareArgs {
+    /// Simulated task (see `host-trainer tasks`).
+    #[arg(long, value_name = "NAME")]
+    task: String,
+    /// Learners, comma-separated.
+    #[arg(long, default_value = "power,enac,vpg,fdg,rwr", value_name = "LIST")]
+    algos: String,
+    /// Independent runs per learner.
+    #[arg(long, default_value_t = 20)]
+    runs: usize,
+    /// Rollouts per run.
+    #[arg(long, value_name = "N")]
+    rollouts: usize,
+    /// Experiment seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Parameters to adapt (comma-separated kinds).
+    #[arg(long, default_value = "weights", value_parser = parse_kinds, value_name = "KINDS")]
+    params: ParamKindSet,
+    /// Initial policy (default: the task's own).
+    #[arg(long, value_name = "FILE")]
+    init: Option<PathBuf>,
+    /// Output directory.
+    #[arg(short, long, value_name = "DIR")]
+    output: PathBuf,
+}
+
+fn parse_algorithm(s: &str) -> Result<Algorithm, String> {
+    Algorithm::from_name(s).ok_or_else(|| format!("unknown learner `{s}` (power, enac, vpg, fdg, rwr, cmaes, pibb)"))
+}
+
+fn parse_kinds(s: &str) -> Result<ParamKindSet, String> {
+    ParamKindSet::parse(s)
+}
+
+fn initial(task: &str, init: &Option<PathBuf>) -> Result<PolicyFile> {
+    match init {
+        Some(path) => PolicyFile::from_json(&read(path)?)
+            .with_context(|| format!("{} is not a valid policy", path.display())),
+        None => Ok(host_trainer::tasks::initial_policy(task)?),
+    }
+}
+
+fn run_learn(args: &LearnArgs) -> Result<()> {
+    let task = host_trainer::tasks::select(&args.task, None)?;
+    let init = initial(&args.task, &args.init)?;
+    if !(args.perturbation_scale.is_finite() && args.perturbation_scale >= 0.0) {
+        anyhow::bail!("--perturbation-scale must be a finite, non-negative number");
+    }
+    let dims = host_trainer::learn::ParamSpace::new(&init, args.params)?.len();
+    let mut settings = host_trainer::tuning::settings(&args.task, args.algo, dims);
+    if let Some(s) = args.sigma {
+        settings.sigma = s;
+    }
+    if let Some(l) = args.learning_rate {
+        settings.learning_rate = l;
+    }
+    if let Some(b) = args.batch {
+        settings.batch = b;
+    }
+    let config = host_trainer::experiment::LearnConfig {
+        task: args.task.clone(),
+        algorithm: args.algo,
+        settings,
+        kinds: args.params,
+        rollouts: args.rollouts,
+        seed: args.seed,
+        perturbation_scale: args.perturbation_scale,
+    };
+    let executor = host_trainer::experiment::SimExecutor {
+        task: task.as_ref(),
+        perturbation_scale: args.perturbation_scale,
+        vision: sim_harness::VisionModel::default(),
+        seed: args.seed,
+        parallel: true,
+    };
+    let bar = progress_bar(args.rollouts as u64, "rollouts");
+    let outcome = host_trainer::experiment::learn(
+        task.as_ref(),
+        &init,
+        &config,
+        &executor,
+        args.checkpoint.as_deref(),
+        |done| bar.set_position(done as u64),
+    )?;
+    bar.finish_and_clear();
+    write(&args.output, &outcome.policy.to_json())?;
+    let curve_path = args.output.with_file_name("curve.csv");
+    write(&curve_path, &host_trainer::experiment::curve_csv(&outcome.curve))?;
+    if let (Some(first), Some(last)) = (outcome.curve.first(), outcome.curve.last()) {
+        println!(
+            "{} on {}: {} rollouts, return {:.6} after the first update, {:.6} at the end{}",
+            args.algo.name(),
+            args.task,
+            outcome.rollouts,
+            first.value,
+            last.value,
+            match last.success {
+                Some(true) => ", success",
+                Some(false) => ", no success",
+                None => "",
+            }
+        );
+    }
+    println!("wrote {} and {}", args.output.display(), curve_path.display());
+    Ok(())
+}
+
+fn progress_bar(len: u64, unit: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    let style = indicatif::ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit} ({{eta}})"))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar
+}
+
+fn run_compare(args: &CompareArgs) -> Result<()> {
+    let task = host_trainer::tasks::select(&args.task, None)?;
+    let init = initial(&args.task, &args.init)?;
+    let dims = host_trainer::learn::ParamSpace::new(&init, args.params)?.len();
+    let learners = args
+        .algos
+        .split(',')
+        .map(|a| parse_algorithm(a.trim()).map(|a| (a, host_trainer::tuning::settings(&args.task, a, dims))))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(anyhow::Error::msg)?;
+    if args.runs == 0 || args.rollouts == 0 {
+        anyhow::bail!("--runs and --rollouts must be at least 1");
+    }
+    let config = host_trainer::experiment::CompareConfig {
+        task: args.task.clone(),
+        learners,
+        kinds: args.params,
+        runs: args.runs,
+        rollouts: args.rollouts,
+        seed: args.seed,
+        perturbation_scale: 0.0,
+    };
+    let bar = progress_bar((config.learners.len() * args.runs) as u64, "runs");
+    let comparison = host_trainer::experiment::compare(task.as_ref(), &init, &config, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let optimum = host_trainer::tasks::optimum(&args.task);
+    let summaries = comparison.summaries(optimum);
+    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    write(&args.output.join("returns.csv"), &comparison.returns_csv())?;
+    write(&args.output.join("summary.csv"), &host_trainer::experiment::summary_csv(&summaries))?;
+    for ext in ["svg", "png"] {
+        host_trainer::plot::comparison(&args.task, &comparison, optimum, &args.output.join(format!("returns.{ext}")))?;
+    }
+    if let Some(o) = optimum {
+        println!("optimum return {o:.4}; rollouts to 99 % of it over {} runs:", args.runs);
+    }
+    println!("{:<8} {:>16} {:>14} {:>22}", "learner", "final return", "std", "rollouts to 99 %");
+    for s in &summaries {
+        let hit = match s.to_optimum {
+            Some((m, d)) => format!("{m:.0} ± {d:.0} ({}/{})", s.reached, s.runs),
+            None => "-".to_string(),
+        };
+        println!("{:<8} {:>16.4} {:>14.4} {:>22}", s.algorithm.name(), s.final_mean, s.final_std, hit);
+    }
+    println!("wrote {}", args.output.display());
+    Ok(())
 }
 
 fn parse_basis(s: &str) -> Result<BasisChoice, String> {
@@ -285,6 +506,8 @@ fn run() -> Result<ExitCode> {
         Command::Imitate(args) => run_imitate(args)?,
         Command::Rollout(args) => run_rollout(args)?,
         Command::Tasks => run_tasks(),
+        Command::Learn(args) => run_learn(args)?,
+        Command::Compare(args) => run_compare(args)?,
     }
     Ok(ExitCode::SUCCESS)
 }

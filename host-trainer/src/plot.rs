@@ -326,3 +326,130 @@ fn draw_signals<DB: DrawingBackend>(
     }
     Ok(())
 }
+
+/// Draws the learning curves of a comparison: mean ± standard deviation over
+/// the runs of each learner, on log-log axes (the thesis's Fig. 4.6, 4.8).
+/// Negative returns (costs) are drawn as their magnitude, `−return`.
+pub fn comparison(
+    task: &str,
+    comparison: &crate::experiment::Comparison,
+    optimum: Option<f64>,
+    path: &Path,
+) -> Result<(), PlotError> {
+    register_font();
+    let name = path.display().to_string();
+    let failed = |f: Failure| match f {
+        Failure::MissingColumn(c) => PlotError::MissingColumn(c),
+        Failure::Backend(message) => PlotError::Draw { path: name.clone(), message },
+    };
+    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("svg") => {
+            let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
+            draw_comparison(&root, task, comparison, optimum).map_err(failed)?;
+            root.present().map_err(|e| failed(Failure::Backend(e.to_string())))
+        }
+        Some("png") => {
+            let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
+            draw_comparison(&root, task, comparison, optimum).map_err(failed)?;
+            root.present().map_err(|e| failed(Failure::Backend(e.to_string())))
+        }
+        _ => Err(PlotError::UnknownFormat(name)),
+    }
+}
+
+const PALETTE: [RGBColor; 7] = [
+    RGBColor(214, 39, 40),
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(23, 190, 207),
+];
+
+fn draw_comparison<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    task: &str,
+    comparison: &crate::experiment::Comparison,
+    optimum: Option<f64>,
+) -> DrawResult {
+    root.fill(&WHITE)?;
+    let cost = comparison
+        .runs
+        .iter()
+        .flat_map(|(_, runs)| runs.iter().flatten())
+        .any(|p| p.value < 0.0);
+    let magnitude = |v: f64| if cost { -v } else { v };
+    // Mean and std per learner per rollout count (runs share the update schedule).
+    let mut series = Vec::new();
+    for (algorithm, runs) in &comparison.runs {
+        let len = runs.iter().map(Vec::len).min().unwrap_or(0);
+        let points: Vec<(f64, f64, f64)> = (0..len)
+            .map(|i| {
+                let values: Vec<f64> = runs.iter().map(|c| magnitude(c[i].value)).collect();
+                let n = values.len() as f64;
+                let mean = values.iter().sum::<f64>() / n;
+                let std = (values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n).sqrt();
+                (runs[0][i].rollout as f64, mean, std)
+            })
+            .filter(|p| p.0 >= 1.0)
+            .collect();
+        series.push((*algorithm, points));
+    }
+    let positive: Vec<f64> = series
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|q| q.1))
+        .chain(optimum.map(magnitude))
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .collect();
+    let lo = positive.iter().copied().fold(f64::INFINITY, f64::min).max(1e-12);
+    let hi = positive.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(lo * 10.0);
+    let x_hi = series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).fold(10.0, f64::max);
+    let caption = if cost {
+        format!("{task}: cost (−return) of the mean policy, mean ± std over runs")
+    } else {
+        format!("{task}: return of the mean policy, mean ± std over runs")
+    };
+    let mut chart = ChartBuilder::on(root)
+        .margin(15)
+        .caption(caption, ("sans-serif", 20))
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d((1.0..x_hi).log_scale(), (lo / 2.0..hi * 2.0).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("rollouts")
+        .y_desc(if cost { "−return" } else { "return" })
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    for (i, (algorithm, points)) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let band: Vec<(f64, f64)> = points
+            .iter()
+            .map(|p| (p.0, (p.1 + p.2).max(lo / 2.0)))
+            .chain(points.iter().rev().map(|p| (p.0, (p.1 - p.2).max(lo / 2.0))))
+            .collect();
+        chart.draw_series(std::iter::once(Polygon::new(band, color.mix(0.15))))?;
+        chart
+            .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.1.max(lo / 2.0))), color.stroke_width(2)))?
+            .label(algorithm.name())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    }
+    if let Some(o) = optimum {
+        let v = magnitude(o);
+        if v > 0.0 {
+            chart
+                .draw_series(LineSeries::new([(1.0, v), (x_hi, v)], BLACK.mix(0.6)))?
+                .label("optimum")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.mix(0.6)));
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    Ok(())
+}

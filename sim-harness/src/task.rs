@@ -26,7 +26,7 @@ pub struct Outcome {
 }
 
 /// How the return is made positive for learners that need it (PoWER, RWR).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum RewardTransform {
     /// The per-step rewards are positive already.
     None,

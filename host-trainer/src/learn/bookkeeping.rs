@@ -1,0 +1,212 @@
+//! The rollout bookkeeping every learner shares: returns, reward-to-go, the
+//! memory of the best rollouts, and the replay of action noise.
+
+use firmware_core::{Exploration, GaussianNoise};
+use serde::{Deserialize, Serialize};
+use sim_harness::RewardTransform;
+
+/// The return of `rewards` made positive as `transform` prescribes.
+pub fn transformed_return(rewards: &[f64], transform: RewardTransform) -> f64 {
+    let sum: f64 = rewards.iter().sum();
+    match transform {
+        RewardTransform::None => sum,
+        RewardTransform::ExpOfReturn => libm::exp(sum),
+    }
+}
+
+/// `Q(t) = Σ_{t' ≥ t} r_{t'}` for every tick (Alg. 2.5's unbiased estimate).
+///
+/// When the task's return is made positive as `exp(R)`, per-step rewards have
+/// no positive counterpart; the transformed return is then the one terminal
+/// reward and `Q(t) = exp(R)` at every tick.
+pub fn reward_to_go(rewards: &[f64], transform: RewardTransform) -> Vec<f64> {
+    match transform {
+        RewardTransform::None => {
+            let mut q = vec![0.0; rewards.len()];
+            let mut acc = 0.0;
+            for (slot, r) in q.iter_mut().zip(rewards).rev() {
+                acc += r;
+                *slot = acc;
+            }
+            q
+        }
+        RewardTransform::ExpOfReturn => vec![transformed_return(rewards, transform); rewards.len()],
+    }
+}
+
+/// A rollout kept for reuse: where it was, what it earned.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Remembered {
+    /// The parameters it ran.
+    pub theta: Vec<f64>,
+    /// Its reward-to-go at every tick.
+    pub reward_to_go: Vec<f64>,
+    /// Its (positive) return.
+    pub value: f64,
+}
+
+/// The best rollouts seen so far, at most `capacity`, best first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestRollouts {
+    capacity: usize,
+    entries: Vec<Remembered>,
+}
+
+impl BestRollouts {
+    /// An empty memory of `capacity` rollouts.
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity: capacity.max(1),
+            entries: Vec::new(),
+        }
+    }
+
+    /// Offers a rollout; it is kept if it is among the best. Among equal
+    /// returns the older one stays ahead, so the order is deterministic.
+    pub fn offer(&mut self, rollout: Remembered) {
+        let at = self.entries.partition_point(|e| e.value >= rollout.value);
+        if at < self.capacity {
+            self.entries.insert(at, rollout);
+            self.entries.truncate(self.capacity);
+        }
+    }
+
+    /// The kept rollouts, best first.
+    pub fn entries(&self) -> &[Remembered] {
+        &self.entries
+    }
+
+    /// The best return kept.
+    pub fn best(&self) -> Option<&Remembered> {
+        self.entries.first()
+    }
+}
+
+/// The per-step noise `ε[t][k]` the core drew for `exploration`: one deviate
+/// per dof per tick, dof 0 first, exactly as `firmware_core::Policy::tick` draws.
+pub fn replay_noise(exploration: Exploration, dofs: usize, ticks: usize) -> Vec<Vec<f64>> {
+    let mut noise = GaussianNoise::new(exploration);
+    (0..ticks)
+        .map(|_| (0..dofs).map(|_| f64::from(noise.next_deviate())).collect())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reward_to_go_sums_what_is_still_to_come() {
+        let q = reward_to_go(&[1.0, 0.0, 2.0, 0.5], RewardTransform::None);
+        assert_eq!(q, vec![3.5, 2.5, 2.5, 0.5]);
+        let q = reward_to_go(&[-1.0, -1.0], RewardTransform::ExpOfReturn);
+        assert_eq!(q, vec![libm::exp(-2.0); 2]);
+    }
+
+    #[test]
+    fn memory_keeps_the_best_in_order() {
+        let mut m = BestRollouts::new(3);
+        for (i, v) in [0.2, 0.9, 0.5, 0.1, 0.9, 0.7].into_iter().enumerate() {
+            m.offer(Remembered { theta: vec![i as f64], reward_to_go: vec![], value: v });
+        }
+        let kept: Vec<(f64, f64)> = m.entries().iter().map(|e| (e.value, e.theta[0])).collect();
+        assert_eq!(kept, vec![(0.9, 1.0), (0.9, 4.0), (0.7, 5.0)]);
+    }
+
+    #[test]
+    fn replayed_noise_is_what_the_core_adds() {
+        use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
+        let shape = PolicyShape { dofs: 2, kernels: 5, coupling_kernels: 0, ext_dims: 0 };
+        let mut p = HostParams::zeroed(shape, default_constants(1.0));
+        p.dofs[0].goal = 1.0;
+        p.dofs[1].goal = -1.0;
+        let e = Exploration { seed: 11, sigma: 4.0 };
+        let mut noisy = HostPolicy::new(p.clone()).unwrap();
+        noisy.set_exploration(Some(e));
+        let mut clean = HostPolicy::new(p).unwrap();
+        let eps = replay_noise(e, 2, 1);
+        let (a, b) = (noisy.tick(None), clean.tick(None));
+        let tau = 1.0f32 * 0.5;
+        for k in 0..2 {
+            let s = if k == 0 { 1.0 } else { -1.0 };
+            let predicted = tau * tau * s * eps[0][k] as f32;
+            let effect = a.desired[k].acceleration - b.desired[k].acceleration;
+            assert!((effect - predicted).abs() < 1e-4, "dof {k}: {effect} vs {predicted}");
+        }
+    }
+}
+
+/// Least squares `[g; R_ref] = (XᵀX)⁻¹ Xᵀ R` with `X = [rows, 1]`: the
+/// gradient estimate of FDG (Alg. 2.1, rows are perturbations) and eNAC
+/// (Alg. 2.3, rows are eligibilities), with the constant column that
+/// estimates the reference return. Solved by SVD, so a rank-deficient batch
+/// gives the minimum-norm solution instead of failing.
+pub fn regression_with_offset(rows: &[Vec<f64>], returns: &[f64]) -> Option<(Vec<f64>, f64)> {
+    let h = rows.len();
+    let n = rows.first()?.len();
+    let x = nalgebra::DMatrix::<f64>::from_fn(h, n + 1, |r, c| if c < n { rows[r][c] } else { 1.0 });
+    let y = nalgebra::DVector::<f64>::from_column_slice(returns);
+    let solution = x.svd(true, true).solve(&y, 1e-12).ok()?;
+    let g: Vec<f64> = solution.iter().take(n).copied().collect();
+    let offset = solution[n];
+    g.iter().all(|v| v.is_finite()).then_some((g, offset))
+}
+
+/// Eligibilities `ψ^n = Σ_t ε_{t,k(n)} φ_n(t) / σ²` of a rollout run with
+/// `exploration` (Alg. 2.2 and 2.3), one per learned weight.
+pub fn eligibilities(
+    features: &[Vec<f64>],
+    dof_of: &[usize],
+    exploration: Exploration,
+    dofs: usize,
+    ticks: usize,
+) -> Vec<f64> {
+    let eps = replay_noise(exploration, dofs, ticks);
+    let sigma2 = f64::from(exploration.sigma) * f64::from(exploration.sigma);
+    features
+        .iter()
+        .zip(dof_of)
+        .map(|(phi, &k)| {
+            phi.iter()
+                .zip(&eps)
+                .map(|(p, e)| p * e.get(k).copied().unwrap_or(0.0))
+                .sum::<f64>()
+                / sigma2
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod regression_tests {
+    use super::*;
+
+    #[test]
+    fn recovers_a_linear_return_exactly() {
+        // R = 3 + 2 x0 − x1, sampled at 6 points.
+        let rows: Vec<Vec<f64>> = [[0.1, 0.3], [-0.2, 0.5], [0.4, -0.1], [0.0, 0.0], [0.3, 0.3], [-0.5, -0.2]]
+            .iter()
+            .map(|r| r.to_vec())
+            .collect();
+        let returns: Vec<f64> = rows.iter().map(|r| 3.0 + 2.0 * r[0] - r[1]).collect();
+        let (g, offset) = regression_with_offset(&rows, &returns).unwrap();
+        assert!((g[0] - 2.0).abs() < 1e-12 && (g[1] + 1.0).abs() < 1e-12 && (offset - 3.0).abs() < 1e-12);
+    }
+}
+
+/// Serde for a list of [`Exploration`]s (seed and σ pairs), for checkpoints.
+pub mod exploration_list {
+    use firmware_core::Exploration;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// Writes the list as `[[seed, sigma], …]`.
+    pub fn serialize<S: Serializer>(list: &[Exploration], s: S) -> Result<S::Ok, S::Error> {
+        let pairs: Vec<(u64, f32)> = list.iter().map(|e| (e.seed, e.sigma)).collect();
+        pairs.serialize(s)
+    }
+
+    /// Reads the list back.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Exploration>, D::Error> {
+        let pairs = Vec::<(u64, f32)>::deserialize(d)?;
+        Ok(pairs.into_iter().map(|(seed, sigma)| Exploration { seed, sigma }).collect())
+    }
+}

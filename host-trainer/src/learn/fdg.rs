@@ -1,0 +1,81 @@
+//! Finite-difference gradients (Alg. 2.1).
+//!
+//! Perturbations `Δθ^h ~ U[−Δ, Δ]` (Δ is `sigma`) held for the rollout; the
+//! gradient and the reference return from one regression of the returns on
+//! `[ΔΘ, 1]`; `θ ← θ + α g`. Raw returns.
+
+use firmware_core::HostParams;
+use rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use sim_harness::RewardTransform;
+
+use super::bookkeeping::regression_with_offset;
+use super::{positive_returns, uniform_symmetric, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+
+/// The FDG learner.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Fdg {
+    space: ParamSpace,
+    theta: Vec<f64>,
+    settings: Settings,
+    rng: ChaCha8Rng,
+    pending: Vec<Vec<f64>>,
+}
+
+impl Fdg {
+    /// FDG from the base policy of `space`.
+    pub fn new(space: ParamSpace, settings: Settings, _transform: RewardTransform, seed: u64) -> Self {
+        Self {
+            theta: space.initial(),
+            space,
+            settings,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            pending: Vec::new(),
+        }
+    }
+}
+
+impl Learner for Fdg {
+    fn algorithm(&self) -> Algorithm {
+        Algorithm::Fdg
+    }
+
+    fn ask(&mut self) -> Vec<Candidate> {
+        let n = self.theta.len();
+        self.pending = (0..self.settings.batch)
+            .map(|_| (0..n).map(|_| self.settings.sigma * uniform_symmetric(&mut self.rng)).collect())
+            .collect();
+        self.pending
+            .iter()
+            .map(|d| {
+                let theta: Vec<f64> = self.theta.iter().zip(d).map(|(t, d)| t + d).collect();
+                Candidate {
+                    params: self.space.params(&theta),
+                    exploration: None,
+                }
+            })
+            .collect()
+    }
+
+    fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
+        if feedback.len() != self.pending.len() {
+            return Err(LearnerError::WrongBatch {
+                asked: self.pending.len(),
+                told: feedback.len(),
+            });
+        }
+        let returns = positive_returns("FDG", feedback, RewardTransform::None, false)?;
+        if let Some((g, _reference)) = regression_with_offset(&self.pending, &returns) {
+            for (t, gi) in self.theta.iter_mut().zip(&g) {
+                *t += self.settings.learning_rate * gi;
+            }
+        }
+        self.pending.clear();
+        Ok(())
+    }
+
+    fn mean(&self) -> HostParams {
+        self.space.params(&self.theta)
+    }
+}

@@ -1,0 +1,85 @@
+//! PI^BB, black-box policy improvement (Stulp and Sigaud 2012): Gaussian
+//! parameter perturbations, probability-weighted averaging with
+//! `P_h = exp(−10 (S_h − min S)/(max S − min S))` on the costs `S = −R`, and a
+//! per-update decay of the exploration.
+
+use firmware_core::HostParams;
+use rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use sim_harness::RewardTransform;
+
+use super::{normal, positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+
+/// The eliteness parameter `h` of PI^BB.
+pub const ELITENESS: f64 = 10.0;
+
+/// The PI^BB learner.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PiBB {
+    space: ParamSpace,
+    theta: Vec<f64>,
+    sigma: f64,
+    settings: Settings,
+    rng: ChaCha8Rng,
+    pending: Vec<Vec<f64>>,
+}
+
+impl PiBB {
+    /// PI^BB from the base policy of `space`.
+    pub fn new(space: ParamSpace, settings: Settings, _transform: RewardTransform, seed: u64) -> Self {
+        Self {
+            theta: space.initial(),
+            sigma: settings.sigma,
+            space,
+            settings,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            pending: Vec::new(),
+        }
+    }
+}
+
+impl Learner for PiBB {
+    fn algorithm(&self) -> Algorithm {
+        Algorithm::Pibb
+    }
+
+    fn ask(&mut self) -> Vec<Candidate> {
+        self.pending = (0..self.settings.batch)
+            .map(|_| self.theta.iter().map(|t| t + self.sigma * normal(&mut self.rng)).collect())
+            .collect();
+        self.pending
+            .iter()
+            .map(|theta| Candidate {
+                params: self.space.params(theta),
+                exploration: None,
+            })
+            .collect()
+    }
+
+    fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
+        if feedback.len() != self.pending.len() {
+            return Err(LearnerError::WrongBatch {
+                asked: self.pending.len(),
+                told: feedback.len(),
+            });
+        }
+        let returns = positive_returns("PI^BB", feedback, RewardTransform::None, false)?;
+        let costs: Vec<f64> = returns.iter().map(|r| -r).collect();
+        let lo = costs.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = costs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let span = (hi - lo).max(1e-300);
+        let weights: Vec<f64> = costs.iter().map(|s| libm::exp(-ELITENESS * (s - lo) / span)).collect();
+        let total: f64 = weights.iter().sum();
+        let thetas = std::mem::take(&mut self.pending);
+        for (i, t) in self.theta.iter_mut().enumerate() {
+            *t = thetas.iter().zip(&weights).map(|(th, w)| w * th[i]).sum::<f64>() / total;
+        }
+        self.sigma *= self.settings.decay;
+        Ok(())
+    }
+
+    fn mean(&self) -> HostParams {
+        self.space.params(&self.theta)
+    }
+}

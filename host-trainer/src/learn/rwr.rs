@@ -1,0 +1,125 @@
+//! Episodic reward-weighted regression (Alg. 2.4).
+//!
+//! Per-step Gaussian exploration on the forcing term, as eNAC. The actions
+//! `a_t = φ(t)ᵀθ_k + ε_t` of every rollout are regressed on the features with
+//! the rollouts' returns as weights: since the features are the same in every
+//! rollout, per dof `θ_k ← θ_k + (ΦᵀΦ)⁻¹ Φᵀ (Σ_h R^h ε^h / Σ_h R^h)`. The
+//! returns must be positive; with `exp(R)` they are used as `exp(R − R_max)`,
+//! the same weights up to a common factor.
+
+use firmware_core::{Exploration, HostParams};
+use rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use sim_harness::RewardTransform;
+
+use super::bookkeeping::replay_noise;
+use super::enac::action_candidates;
+use super::{Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+
+/// The RWR learner.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Rwr {
+    space: ParamSpace,
+    theta: Vec<f64>,
+    settings: Settings,
+    transform: RewardTransform,
+    rng: ChaCha8Rng,
+    #[serde(with = "super::bookkeeping::exploration_list")]
+    pending: Vec<Exploration>,
+}
+
+impl Rwr {
+    /// RWR from the base policy of `space`.
+    pub fn new(space: ParamSpace, settings: Settings, transform: RewardTransform, seed: u64) -> Self {
+        Self {
+            theta: space.initial(),
+            space,
+            settings,
+            transform,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            pending: Vec::new(),
+        }
+    }
+}
+
+/// Positive weights of a batch: the returns, or `exp(R − R_max)` for `exp` returns.
+pub(crate) fn return_weights(
+    learner: &'static str,
+    feedback: &[Feedback],
+    transform: RewardTransform,
+) -> Result<Vec<f64>, LearnerError> {
+    let raw = super::positive_returns(learner, feedback, RewardTransform::None, false)?;
+    match transform {
+        RewardTransform::ExpOfReturn => {
+            let best = raw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            Ok(raw.iter().map(|r| libm::exp(r - best)).collect())
+        }
+        RewardTransform::None => {
+            if let Some((i, &v)) = raw.iter().enumerate().find(|(_, v)| **v < 0.0) {
+                return Err(LearnerError::NonPositiveReturn { learner, candidate: i, value: v });
+            }
+            Ok(raw)
+        }
+    }
+}
+
+impl Learner for Rwr {
+    fn algorithm(&self) -> Algorithm {
+        Algorithm::Rwr
+    }
+
+    fn ask(&mut self) -> Vec<Candidate> {
+        let (e, c) = action_candidates(&self.space, &self.theta, self.settings.sigma, self.settings.batch, &mut self.rng);
+        self.pending = e;
+        c
+    }
+
+    fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
+        if feedback.len() != self.pending.len() {
+            return Err(LearnerError::WrongBatch {
+                asked: self.pending.len(),
+                told: feedback.len(),
+            });
+        }
+        let weights = return_weights("RWR", feedback, self.transform)?;
+        let total: f64 = weights.iter().sum();
+        let explorations = std::mem::take(&mut self.pending);
+        if !(total > 0.0) {
+            return Ok(());
+        }
+        let dofs = self.space.dofs();
+        let ticks = feedback.first().map_or(0, |f| f.rewards.len());
+        // The return-weighted mean noise per tick and dof.
+        let mut mean_eps = vec![vec![0.0; dofs]; ticks];
+        for (e, w) in explorations.iter().zip(&weights) {
+            for (acc, eps) in mean_eps.iter_mut().zip(replay_noise(*e, dofs, ticks)) {
+                for (a, x) in acc.iter_mut().zip(eps) {
+                    *a += w / total * x;
+                }
+            }
+        }
+        let dof_of: Vec<usize> = (0..self.space.len()).map(|i| usize::from(self.space.index(i).dof)).collect();
+        let features = self.space.action_features(ticks).to_vec();
+        for k in 0..dofs {
+            let mine: Vec<usize> = (0..dof_of.len()).filter(|&i| dof_of[i] == k).collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let phi = nalgebra::DMatrix::<f64>::from_fn(ticks, mine.len(), |t, c| features[mine[c]][t]);
+            let target = nalgebra::DVector::<f64>::from_fn(ticks, |t, _| mean_eps[t][k]);
+            if let Ok(step) = phi.svd(true, true).solve(&target, 1e-12) {
+                for (c, &i) in mine.iter().enumerate() {
+                    if step[c].is_finite() {
+                        self.theta[i] += step[c];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn mean(&self) -> HostParams {
+        self.space.params(&self.theta)
+    }
+}

@@ -1,0 +1,274 @@
+//! The parameters a learner adapts, as a vector `θ`, and their per-tick features.
+//!
+//! A [`ParamSpace`] picks parameters of a base policy by kind (shape weights,
+//! goals, amplitudes, coupling gains `κ` and `δ`, or a combination; the thesis
+//! adapts `w`, `g`, `a` in §3.2 and `κ`, `δ` in §4.5). Everything else stays
+//! as in the base policy. For each selected parameter and control tick it
+//! gives, from the core's own canonical system and kernels:
+//! - the *activation* that PoWER weights its update with: the normalized
+//!   shape kernel `ψ_i(z_t)` for a weight, the coupling kernel `ψ̂_j(z_t)` for a
+//!   gain, 1 for a goal or amplitude;
+//! - the *feature* `φ(t)` of the action-space learners: the forcing term is
+//!   `f_k = Σ_i z_t ψ_i(z_t) w_ki + ε`, so a weight's feature is `z_t ψ_i(z_t)`.
+
+use firmware_core::basis::Basis;
+use firmware_core::canonical::CanonicalSystem;
+use firmware_core::{HostParams, ParamIndex, ParamKind};
+use serde::{Deserialize, Serialize};
+
+use crate::policy_file::{PolicyFile, PolicyFileError};
+
+/// Which kinds of parameters are learned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ParamKindSet {
+    /// Shape weights `w`.
+    pub weights: bool,
+    /// Goals `g`.
+    pub goals: bool,
+    /// Amplitude modifiers `a`.
+    pub amplitudes: bool,
+    /// Position coupling gains `κ`.
+    pub kappa: bool,
+    /// Velocity coupling gains `δ`.
+    pub delta: bool,
+}
+
+impl ParamKindSet {
+    /// Shape weights only.
+    pub const WEIGHTS: Self = Self {
+        weights: true,
+        goals: false,
+        amplitudes: false,
+        kappa: false,
+        delta: false,
+    };
+
+    /// Parses a comma-separated list of `weights`, `goals`, `amplitudes`,
+    /// `kappa`, `delta` and `coupling` (both gains).
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut set = Self {
+            weights: false,
+            goals: false,
+            amplitudes: false,
+            kappa: false,
+            delta: false,
+        };
+        for word in text.split(',').map(str::trim).filter(|w| !w.is_empty()) {
+            match word {
+                "weights" | "w" => set.weights = true,
+                "goals" | "goal" | "g" => set.goals = true,
+                "amplitudes" | "amplitude" | "a" => set.amplitudes = true,
+                "kappa" => set.kappa = true,
+                "delta" => set.delta = true,
+                "coupling" => {
+                    set.kappa = true;
+                    set.delta = true;
+                }
+                other => {
+                    return Err(format!(
+                        "unknown parameter kind `{other}` (use weights, goals, amplitudes, kappa, delta, coupling)"
+                    ))
+                }
+            }
+        }
+        Ok(set)
+    }
+
+    fn contains(&self, kind: ParamKind) -> bool {
+        match kind {
+            ParamKind::Weight => self.weights,
+            ParamKind::Goal => self.goals,
+            ParamKind::Amplitude => self.amplitudes,
+            ParamKind::Kappa => self.kappa,
+            ParamKind::Delta => self.delta,
+            _ => false,
+        }
+    }
+}
+
+/// The learned parameters of a base policy.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ParamSpace {
+    base: PolicyFile,
+    /// Canonical positions (see `firmware_core::PolicyParams::param_index`).
+    selected: Vec<usize>,
+    kinds: ParamKindSet,
+    #[serde(skip)]
+    cache: Option<Features>,
+}
+
+#[derive(Debug, Clone)]
+struct Features {
+    ticks: usize,
+    /// `activation[i][t]`.
+    activation: Vec<Vec<f64>>,
+    /// `feature[i][t]`.
+    feature: Vec<Vec<f64>>,
+}
+
+impl PartialEq for ParamSpace {
+    fn eq(&self, other: &Self) -> bool {
+        self.base == other.base && self.selected == other.selected && self.kinds == other.kinds
+    }
+}
+
+impl ParamSpace {
+    /// The parameters of `base` of the kinds in `kinds`.
+    pub fn new(base: &PolicyFile, kinds: ParamKindSet) -> Result<Self, PolicyFileError> {
+        let params = base.to_params()?;
+        let count = HostParams::param_count(&params.shape);
+        let selected = (0..count)
+            .filter(|&n| HostParams::param_index(&params.shape, n).is_some_and(|i| kinds.contains(i.kind)))
+            .collect();
+        Ok(Self {
+            base: base.clone(),
+            selected,
+            kinds,
+            cache: None,
+        })
+    }
+
+    /// Number of learned parameters.
+    pub fn len(&self) -> usize {
+        self.selected.len()
+    }
+
+    /// Whether nothing is learned.
+    pub fn is_empty(&self) -> bool {
+        self.selected.is_empty()
+    }
+
+    /// Whether only shape weights are learned.
+    pub fn weights_only(&self) -> bool {
+        self.kinds == ParamKindSet::WEIGHTS
+    }
+
+    /// The base policy.
+    pub fn base(&self) -> &PolicyFile {
+        &self.base
+    }
+
+    /// Where the `i`-th learned parameter sits.
+    pub fn index(&self, i: usize) -> ParamIndex {
+        let shape = self.base.shape().unwrap_or(firmware_core::PolicyShape {
+            dofs: 0,
+            kernels: 0,
+            coupling_kernels: 0,
+            ext_dims: 0,
+        });
+        let n = self.selected.get(i).copied().unwrap_or(usize::MAX);
+        HostParams::param_index(&shape, n).unwrap_or(ParamIndex {
+            kind: ParamKind::Start,
+            dof: 0,
+            kernel: 0,
+            ext: 0,
+        })
+    }
+
+    /// `θ` of the base policy.
+    pub fn initial(&self) -> Vec<f64> {
+        let params = self.base.to_params().unwrap_or_else(|_| unreachable_params());
+        (0..self.len())
+            .map(|i| params.get(self.index(i)).map_or(0.0, f64::from))
+            .collect()
+    }
+
+    /// The base policy with `θ` in place.
+    pub fn params(&self, theta: &[f64]) -> HostParams {
+        let mut params = self.base.to_params().unwrap_or_else(|_| unreachable_params());
+        for (i, &v) in theta.iter().enumerate() {
+            if let Some(slot) = params.get_mut(self.index(i)) {
+                *slot = v as f32;
+            }
+        }
+        params
+    }
+
+    /// The policy file of `θ`.
+    pub fn policy_file(&self, theta: &[f64]) -> PolicyFile {
+        let names: Vec<String> = self.base.dofs.iter().map(|d| d.name.clone()).collect();
+        let ext: Vec<String> = self.base.external.iter().map(|d| d.name.clone()).collect();
+        PolicyFile::from_params(&self.params(theta), &names, &ext)
+    }
+
+    /// Number of dofs of the policy.
+    pub fn dofs(&self) -> usize {
+        self.base.dofs.len()
+    }
+
+    fn features(&mut self, ticks: usize) -> &Features {
+        if self.cache.as_ref().map(|c| c.ticks) != Some(ticks) {
+            self.cache = Some(self.compute(ticks));
+        }
+        self.cache.get_or_insert_with(|| Features {
+            ticks,
+            activation: Vec::new(),
+            feature: Vec::new(),
+        })
+    }
+
+    fn compute(&self, ticks: usize) -> Features {
+        let c = self.base.constants;
+        let basis = Basis::<128>::new(usize::from(self.base.kernels), c.alpha_z);
+        let coupling = Basis::<32>::new(usize::from(self.base.coupling_kernels), c.alpha_z);
+        let mut canonical = CanonicalSystem::new();
+        let mut psi = [0.0f32; 128];
+        let mut psi_c = [0.0f32; 32];
+        let n = self.len();
+        let mut activation = vec![Vec::with_capacity(ticks); n];
+        let mut feature = vec![Vec::with_capacity(ticks); n];
+        let indices: Vec<ParamIndex> = (0..n).map(|i| self.index(i)).collect();
+        for _ in 0..ticks {
+            let z = canonical.phase();
+            basis.activations(z, &mut psi);
+            if !coupling.is_empty() {
+                coupling.activations(z, &mut psi_c);
+            }
+            for (i, idx) in indices.iter().enumerate() {
+                let k = usize::from(idx.kernel);
+                let (a, f) = match idx.kind {
+                    ParamKind::Weight => {
+                        let p = f64::from(psi.get(k).copied().unwrap_or(0.0));
+                        (p, f64::from(z) * p)
+                    }
+                    ParamKind::Kappa | ParamKind::Delta => {
+                        (f64::from(psi_c.get(k).copied().unwrap_or(0.0)), 0.0)
+                    }
+                    _ => (1.0, 0.0),
+                };
+                activation[i].push(a);
+                feature[i].push(f);
+            }
+            canonical.step(c.dt * c.tau, c.alpha_z);
+        }
+        Features {
+            ticks,
+            activation,
+            feature,
+        }
+    }
+
+    /// PoWER's weighting of parameter `i` at every tick of a rollout of `ticks` ticks.
+    pub fn activations(&mut self, ticks: usize) -> &[Vec<f64>] {
+        &self.features(ticks).activation
+    }
+
+    /// The action-space feature `φ_i(t)` at every tick.
+    pub fn action_features(&mut self, ticks: usize) -> &[Vec<f64>] {
+        &self.features(ticks).feature
+    }
+}
+
+/// Parameters of a space whose base was validated at construction cannot fail
+/// to convert; this is the value a corrupted deserialised space falls back to.
+fn unreachable_params() -> HostParams {
+    HostParams::zeroed(
+        firmware_core::PolicyShape {
+            dofs: 0,
+            kernels: 0,
+            coupling_kernels: 0,
+            ext_dims: 0,
+        },
+        firmware_core::default_constants(1.0),
+    )
+}

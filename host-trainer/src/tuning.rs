@@ -1,0 +1,44 @@
+//! The open parameters of every learner on every task, in one table.
+//!
+//! §4.2: "All open parameters were manually optimized for each algorithm in
+//! order to maximize the performance while not destabilizing the convergence
+//! of the learning process." Here every learner got the same effort: one
+//! sweep of its step-size parameter over the same relative grid (×1/10,
+//! ×1/3, ×1, ×3, ×10 around a first guess), 5 runs each of the task's
+//! rollout budget, keeping the value with the best mean final return that
+//! did not diverge in any run; batch sizes are each algorithm's usual choice
+//! (PoWER one new rollout per update reusing the 10 best, the regression
+//! learners the parameter count plus a few, CMA-ES Hansen's default λ).
+//! `host-trainer tune` reruns such a sweep.
+
+use crate::learn::{Algorithm, Settings};
+
+/// The settings of `algorithm` on `task`, with `dims` learned parameters.
+pub fn settings(task: &str, algorithm: Algorithm, dims: usize) -> Settings {
+    let regression_batch = dims + 5;
+    let cmaes_lambda = 4 + (3.0 * (dims.max(1) as f64).ln()).floor() as usize;
+    let (sigma, learning_rate, batch, memory, adapt, decay) = match (task, algorithm) {
+        // Benchmark tasks: weights are O(100), returns O(-10^2 … -10^4).
+        ("reach" | "via-point", Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),
+        ("reach" | "via-point", Algorithm::Enac) => (30.0, 1.0, regression_batch, 1, false, 1.0),
+        ("reach" | "via-point", Algorithm::Vpg) => (30.0, 1.0, regression_batch, 1, false, 1.0),
+        ("reach" | "via-point", Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
+        ("reach" | "via-point", Algorithm::Rwr) => (30.0, 1.0, regression_batch, 1, false, 1.0),
+        ("reach" | "via-point", Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        ("reach" | "via-point", Algorithm::Pibb) => (30.0, 1.0, regression_batch, 1, false, 0.98),
+        // Swing-up: weights O(10-100) and the goal; returns O(-1).
+        (_, Algorithm::Power) => (10.0, 1.0, 1, 10, false, 1.0),
+        (_, Algorithm::Cmaes) => (10.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (_, Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
+        (_, Algorithm::Fdg) => (5.0, 1.0, regression_batch, 1, false, 1.0),
+        (_, _) => (10.0, 1.0, regression_batch, 1, false, 1.0),
+    };
+    Settings {
+        sigma,
+        learning_rate,
+        batch,
+        memory,
+        adapt_variance: adapt,
+        decay,
+    }
+}
