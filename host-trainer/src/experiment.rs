@@ -13,7 +13,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sim_harness::{rollout, RolloutOptions, Task, VisionModel};
 
-use crate::learn::{Algorithm, AnyLearner, Candidate, Feedback, Learner, LearnerError, ParamKindSet, ParamSpace, Settings};
+use crate::learn::{
+    Algorithm, AnyLearner, Candidate, Feedback, Learner, LearnerError, ParamKindSet, ParamSpace,
+    Settings,
+};
 use crate::policy_file::{PolicyFile, PolicyFileError};
 
 /// Why an experiment stopped.
@@ -21,12 +24,24 @@ use crate::policy_file::{PolicyFile, PolicyFileError};
 #[non_exhaustive]
 pub enum ExperimentError {
     /// A candidate is not a valid policy (a learner diverged, say).
-    #[error("rollout {rollout}: the candidate is not a valid policy ({source}); the learner has diverged")]
+    #[error("rollout {rollout}: the candidate is not a valid policy, the learner has diverged")]
     InvalidCandidate {
         /// Number of the rollout.
         rollout: u64,
         /// Why the core refused it.
+        #[source]
         source: firmware_core::PolicyError,
+    },
+    /// A run of a comparison failed.
+    #[error("{algorithm}, run {run}")]
+    Run {
+        /// The learner.
+        algorithm: &'static str,
+        /// The run.
+        run: usize,
+        /// What went wrong.
+        #[source]
+        source: Box<ExperimentError>,
     },
     /// The rollout could not run.
     #[error("rollout {rollout}: {source}")]
@@ -60,7 +75,10 @@ pub trait Executor: Sync {
 
 /// SplitMix64: a seed for stream `index` of experiment `seed`.
 pub fn derive_seed(seed: u64, index: u64) -> u64 {
-    let mut z = seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(0x6A09_E667_F3BC_C909);
+    let mut z = seed
+        ^ index
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(0x6A09_E667_F3BC_C909);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
@@ -82,14 +100,20 @@ pub struct SimExecutor<'a> {
 
 impl std::fmt::Debug for SimExecutor<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SimExecutor").field("task", &self.task.info().name).finish()
+        f.debug_struct("SimExecutor")
+            .field("task", &self.task.info().name)
+            .finish()
     }
 }
 
 impl SimExecutor<'_> {
     fn run_one(&self, candidate: &Candidate, number: u64) -> Result<Feedback, ExperimentError> {
-        let mut policy = HostPolicy::new(candidate.params.clone())
-            .map_err(|source| ExperimentError::InvalidCandidate { rollout: number, source })?;
+        let mut policy = HostPolicy::new(candidate.params.clone()).map_err(|source| {
+            ExperimentError::InvalidCandidate {
+                rollout: number,
+                source,
+            }
+        })?;
         let options = RolloutOptions {
             seed: derive_seed(self.seed, number),
             perturbation_scale: self.perturbation_scale,
@@ -97,9 +121,15 @@ impl SimExecutor<'_> {
             vision: self.vision,
             record: false,
         };
-        let result = rollout(self.task, &mut policy, &options)
-            .map_err(|source| ExperimentError::Rollout { rollout: number, source })?;
-        Ok(Feedback { rewards: result.rewards })
+        let result = rollout(self.task, &mut policy, &options).map_err(|source| {
+            ExperimentError::Rollout {
+                rollout: number,
+                source,
+            }
+        })?;
+        Ok(Feedback {
+            rewards: result.rewards,
+        })
     }
 }
 
@@ -180,11 +210,19 @@ pub struct LearnOutcome {
 const CHECKPOINT_VERSION: u32 = 1;
 
 /// Evaluates `policy` once: no exploration, nominal initial state.
-pub fn evaluate(task: &dyn Task, policy: &firmware_core::HostParams, vision: VisionModel) -> Result<CurvePoint, ExperimentError> {
+pub fn evaluate(
+    task: &dyn Task,
+    policy: &firmware_core::HostParams,
+    vision: VisionModel,
+) -> Result<CurvePoint, ExperimentError> {
     let mut core = HostPolicy::new(policy.clone())
         .map_err(|source| ExperimentError::InvalidCandidate { rollout: 0, source })?;
-    let options = RolloutOptions { vision, ..RolloutOptions::default() };
-    let r = rollout(task, &mut core, &options).map_err(|source| ExperimentError::Rollout { rollout: 0, source })?;
+    let options = RolloutOptions {
+        vision,
+        ..RolloutOptions::default()
+    };
+    let r = rollout(task, &mut core, &options)
+        .map_err(|source| ExperimentError::Rollout { rollout: 0, source })?;
     Ok(CurvePoint {
         rollout: 0,
         value: r.raw_return(),
@@ -194,10 +232,14 @@ pub fn evaluate(task: &dyn Task, policy: &firmware_core::HostParams, vision: Vis
 
 fn read_checkpoint(path: &Path) -> Result<Option<RunState>, ExperimentError> {
     match std::fs::read_to_string(path) {
-        Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| ExperimentError::Checkpoint {
-            path: path.to_path_buf(),
-            message: format!("unreadable: {e}"),
-        }),
+        Ok(text) => {
+            serde_json::from_str(&text)
+                .map(Some)
+                .map_err(|e| ExperimentError::Checkpoint {
+                    path: path.to_path_buf(),
+                    message: format!("unreadable: {e}"),
+                })
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(ExperimentError::Checkpoint {
             path: path.to_path_buf(),
@@ -359,12 +401,19 @@ impl Comparison {
         self.runs
             .iter()
             .map(|(algorithm, runs)| {
-                let finals: Vec<f64> = runs.iter().filter_map(|c| c.last().map(|p| p.value)).collect();
+                let finals: Vec<f64> = runs
+                    .iter()
+                    .filter_map(|c| c.last().map(|p| p.value))
+                    .collect();
                 let (final_mean, final_std) = mean_std(&finals);
                 let hits: Vec<f64> = match optimum {
                     Some(o) => runs
                         .iter()
-                        .filter_map(|c| c.iter().find(|p| near_optimum(p.value, o)).map(|p| p.rollout as f64))
+                        .filter_map(|c| {
+                            c.iter()
+                                .find(|p| near_optimum(p.value, o))
+                                .map(|p| p.rollout as f64)
+                        })
                         .collect(),
                     None => Vec::new(),
                 };
@@ -400,7 +449,11 @@ pub fn summary_csv(summaries: &[Summary]) -> String {
         "algorithm,final_return_mean,final_return_std,rollouts_to_99pct_mean,rollouts_to_99pct_std,runs_reaching_99pct,runs\n",
     );
     for s in summaries {
-        let (m, d) = s.to_optimum.map_or((String::new(), String::new()), |(m, d)| (format!("{m}"), format!("{d}")));
+        let (m, d) = s
+            .to_optimum
+            .map_or((String::new(), String::new()), |(m, d)| {
+                (format!("{m}"), format!("{d}"))
+            });
         out.push_str(&format!(
             "{},{},{},{},{},{},{}\n",
             s.algorithm.name(),
@@ -466,7 +519,13 @@ pub fn compare(
                 seed,
                 parallel: false,
             };
-            let outcome = learn(task, init, &run, &executor, None, |_| {})?;
+            let outcome = learn(task, init, &run, &executor, None, |_| {}).map_err(|e| {
+                ExperimentError::Run {
+                    algorithm: algorithm.name(),
+                    run: r,
+                    source: Box::new(e),
+                }
+            })?;
             progress();
             Ok(outcome.curve)
         })

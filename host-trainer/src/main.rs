@@ -149,6 +149,9 @@ struct LearnArgs {
     /// Override the tuned rollouts per update.
     #[arg(long)]
     batch: Option<usize>,
+    /// PoWER: adapt the exploration variance from the best rollouts (overrides the table).
+    #[arg(long)]
+    adapt_variance: Option<bool>,
     /// Where to write the learned policy; curve.csv goes next to it.
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -186,7 +189,8 @@ struct CompareArgs {
 }
 
 fn parse_algorithm(s: &str) -> Result<Algorithm, String> {
-    Algorithm::from_name(s).ok_or_else(|| format!("unknown learner `{s}` (power, enac, vpg, fdg, rwr, cmaes, pibb)"))
+    Algorithm::from_name(s)
+        .ok_or_else(|| format!("unknown learner `{s}` (power, enac, vpg, fdg, rwr, cmaes, pibb)"))
 }
 
 fn parse_kinds(s: &str) -> Result<ParamKindSet, String> {
@@ -218,6 +222,9 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
     if let Some(b) = args.batch {
         settings.batch = b;
     }
+    if let Some(a) = args.adapt_variance {
+        settings.adapt_variance = a;
+    }
     let config = host_trainer::experiment::LearnConfig {
         task: args.task.clone(),
         algorithm: args.algo,
@@ -246,7 +253,10 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
     bar.finish_and_clear();
     write(&args.output, &outcome.policy.to_json())?;
     let curve_path = args.output.with_file_name("curve.csv");
-    write(&curve_path, &host_trainer::experiment::curve_csv(&outcome.curve))?;
+    write(
+        &curve_path,
+        &host_trainer::experiment::curve_csv(&outcome.curve),
+    )?;
     if let (Some(first), Some(last)) = (outcome.curve.first(), outcome.curve.last()) {
         println!(
             "{} on {}: {} rollouts, return {:.6} after the first update, {:.6} at the end{}",
@@ -262,14 +272,20 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
             }
         );
     }
-    println!("wrote {} and {}", args.output.display(), curve_path.display());
+    println!(
+        "wrote {} and {}",
+        args.output.display(),
+        curve_path.display()
+    );
     Ok(())
 }
 
 fn progress_bar(len: u64, unit: &str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(len);
-    let style = indicatif::ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit} ({{eta}})"))
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let style = indicatif::ProgressStyle::with_template(&format!(
+        "{{bar:40}} {{pos}}/{{len}} {unit} ({{eta}})"
+    ))
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     bar
 }
@@ -281,7 +297,10 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
     let learners = args
         .algos
         .split(',')
-        .map(|a| parse_algorithm(a.trim()).map(|a| (a, host_trainer::tuning::settings(&args.task, a, dims))))
+        .map(|a| {
+            parse_algorithm(a.trim())
+                .map(|a| (a, host_trainer::tuning::settings(&args.task, a, dims)))
+        })
         .collect::<Result<Vec<_>, _>>()
         .map_err(anyhow::Error::msg)?;
     if args.runs == 0 || args.rollouts == 0 {
@@ -297,26 +316,48 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
         perturbation_scale: 0.0,
     };
     let bar = progress_bar((config.learners.len() * args.runs) as u64, "runs");
-    let comparison = host_trainer::experiment::compare(task.as_ref(), &init, &config, &|| bar.inc(1))?;
+    let comparison =
+        host_trainer::experiment::compare(task.as_ref(), &init, &config, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let optimum = host_trainer::tasks::optimum(&args.task);
     let summaries = comparison.summaries(optimum);
-    std::fs::create_dir_all(&args.output).with_context(|| format!("cannot create {}", args.output.display()))?;
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("cannot create {}", args.output.display()))?;
     write(&args.output.join("returns.csv"), &comparison.returns_csv())?;
-    write(&args.output.join("summary.csv"), &host_trainer::experiment::summary_csv(&summaries))?;
+    write(
+        &args.output.join("summary.csv"),
+        &host_trainer::experiment::summary_csv(&summaries),
+    )?;
     for ext in ["svg", "png"] {
-        host_trainer::plot::comparison(&args.task, &comparison, optimum, &args.output.join(format!("returns.{ext}")))?;
+        host_trainer::plot::comparison(
+            &args.task,
+            &comparison,
+            optimum,
+            &args.output.join(format!("returns.{ext}")),
+        )?;
     }
     if let Some(o) = optimum {
-        println!("optimum return {o:.4}; rollouts to 99 % of it over {} runs:", args.runs);
+        println!(
+            "optimum return {o:.4}; rollouts to 99 % of it over {} runs:",
+            args.runs
+        );
     }
-    println!("{:<8} {:>16} {:>14} {:>22}", "learner", "final return", "std", "rollouts to 99 %");
+    println!(
+        "{:<8} {:>16} {:>14} {:>22}",
+        "learner", "final return", "std", "rollouts to 99 %"
+    );
     for s in &summaries {
         let hit = match s.to_optimum {
             Some((m, d)) => format!("{m:.0} ± {d:.0} ({}/{})", s.reached, s.runs),
             None => "-".to_string(),
         };
-        println!("{:<8} {:>16.4} {:>14.4} {:>22}", s.algorithm.name(), s.final_mean, s.final_std, hit);
+        println!(
+            "{:<8} {:>16.4} {:>14.4} {:>22}",
+            s.algorithm.name(),
+            s.final_mean,
+            s.final_std,
+            hit
+        );
     }
     println!("wrote {}", args.output.display());
     Ok(())

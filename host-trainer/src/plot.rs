@@ -340,19 +340,27 @@ pub fn comparison(
     let name = path.display().to_string();
     let failed = |f: Failure| match f {
         Failure::MissingColumn(c) => PlotError::MissingColumn(c),
-        Failure::Backend(message) => PlotError::Draw { path: name.clone(), message },
+        Failure::Backend(message) => PlotError::Draw {
+            path: name.clone(),
+            message,
+        },
     };
-    let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     match extension.as_deref() {
         Some("svg") => {
             let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
             draw_comparison(&root, task, comparison, optimum).map_err(failed)?;
-            root.present().map_err(|e| failed(Failure::Backend(e.to_string())))
+            root.present()
+                .map_err(|e| failed(Failure::Backend(e.to_string())))
         }
         Some("png") => {
             let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
             draw_comparison(&root, task, comparison, optimum).map_err(failed)?;
-            root.present().map_err(|e| failed(Failure::Backend(e.to_string())))
+            root.present()
+                .map_err(|e| failed(Failure::Backend(e.to_string())))
         }
         _ => Err(PlotError::UnknownFormat(name)),
     }
@@ -403,9 +411,20 @@ fn draw_comparison<DB: DrawingBackend>(
         .chain(optimum.map(magnitude))
         .filter(|v| *v > 0.0 && v.is_finite())
         .collect();
-    let lo = positive.iter().copied().fold(f64::INFINITY, f64::min).max(1e-12);
-    let hi = positive.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(lo * 10.0);
-    let x_hi = series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).fold(10.0, f64::max);
+    let lo = positive
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .max(1e-12);
+    let hi = positive
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max)
+        .max(lo * 10.0);
+    let x_hi = series
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|q| q.0))
+        .fold(10.0, f64::max);
     let caption = if cost {
         format!("{task}: cost (−return) of the mean policy, mean ± std over runs")
     } else {
@@ -428,13 +447,23 @@ fn draw_comparison<DB: DrawingBackend>(
         let band: Vec<(f64, f64)> = points
             .iter()
             .map(|p| (p.0, (p.1 + p.2).max(lo / 2.0)))
-            .chain(points.iter().rev().map(|p| (p.0, (p.1 - p.2).max(lo / 2.0))))
+            .chain(
+                points
+                    .iter()
+                    .rev()
+                    .map(|p| (p.0, (p.1 - p.2).max(lo / 2.0))),
+            )
             .collect();
         chart.draw_series(std::iter::once(Polygon::new(band, color.mix(0.15))))?;
         chart
-            .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.1.max(lo / 2.0))), color.stroke_width(2)))?
+            .draw_series(LineSeries::new(
+                points.iter().map(|p| (p.0, p.1.max(lo / 2.0))),
+                color.stroke_width(2),
+            ))?
             .label(algorithm.name())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
     }
     if let Some(o) = optimum {
         let v = magnitude(o);

@@ -52,9 +52,11 @@ pub fn initial_policy(name: &str) -> Result<PolicyFile, InitialPolicyError> {
         let params = sim_harness::optimum::benchmark_params(&b);
         return Ok(PolicyFile::from_params(&params, &["q".to_string()], &[]));
     }
-    let task = sim_harness::tasks::by_name(name).ok_or_else(|| TaskError::Unknown(name.to_string()))?;
+    let task =
+        sim_harness::tasks::by_name(name).ok_or_else(|| TaskError::Unknown(name.to_string()))?;
     let path = sim_harness::synthetic::demos_dir().join(format!("{name}.csv"));
-    let text = std::fs::read_to_string(&path).map_err(|e| InitialPolicyError::Demo(path.display().to_string(), e.to_string()))?;
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| InitialPolicyError::Demo(path.display().to_string(), e.to_string()))?;
     let demo = sim_harness::Demonstration::parse_csv(&text)
         .map_err(|e| InitialPolicyError::Demo(path.display().to_string(), e.to_string()))?;
     let options = ImitationOptions {
@@ -87,7 +89,9 @@ pub fn optimum(name: &str) -> Option<f64> {
     use sim_harness::tasks::reach::Benchmark;
     match name {
         "reach" => Some(sim_harness::optimum::benchmark_optimum(&Benchmark::reach()).raw_return),
-        "via-point" => Some(sim_harness::optimum::benchmark_optimum(&Benchmark::via_point()).raw_return),
+        "via-point" => {
+            Some(sim_harness::optimum::benchmark_optimum(&Benchmark::via_point()).raw_return)
+        }
         "ball-in-cup" | "ball-in-cup-joint" => Some(1.0),
         _ => None,
     }

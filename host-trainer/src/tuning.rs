@@ -17,21 +17,30 @@ use crate::learn::{Algorithm, Settings};
 pub fn settings(task: &str, algorithm: Algorithm, dims: usize) -> Settings {
     let regression_batch = dims + 5;
     let cmaes_lambda = 4 + (3.0 * (dims.max(1) as f64).ln()).floor() as usize;
+    // (sigma, learning rate, batch, memory, adapt variance, decay); the
+    // sweep that chose each value is in `docs/tuning.md`.
     let (sigma, learning_rate, batch, memory, adapt, decay) = match (task, algorithm) {
-        // Benchmark tasks: weights are O(100), returns O(-10^2 … -10^4).
-        ("reach" | "via-point", Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),
-        ("reach" | "via-point", Algorithm::Enac) => (30.0, 1.0, regression_batch, 1, false, 1.0),
-        ("reach" | "via-point", Algorithm::Vpg) => (30.0, 1.0, regression_batch, 1, false, 1.0),
-        ("reach" | "via-point", Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
-        ("reach" | "via-point", Algorithm::Rwr) => (30.0, 1.0, regression_batch, 1, false, 1.0),
-        ("reach" | "via-point", Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
-        ("reach" | "via-point", Algorithm::Pibb) => (30.0, 1.0, regression_batch, 1, false, 0.98),
-        // Swing-up: weights O(10-100) and the goal; returns O(-1).
-        (_, Algorithm::Power) => (10.0, 1.0, 1, 10, false, 1.0),
-        (_, Algorithm::Cmaes) => (10.0, 1.0, cmaes_lambda, 1, false, 1.0),
-        (_, Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
-        (_, Algorithm::Fdg) => (5.0, 1.0, regression_batch, 1, false, 1.0),
-        (_, _) => (10.0, 1.0, regression_batch, 1, false, 1.0),
+        ("reach", Algorithm::Power) => (10.0, 1.0, 1, 10, false, 1.0),
+        ("reach", Algorithm::Enac) => (30.0, 0.003, regression_batch, 1, false, 1.0),
+        ("reach", Algorithm::Vpg) => (30.0, 0.3, regression_batch, 1, false, 1.0),
+        ("reach", Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
+        ("reach", Algorithm::Rwr) => (10.0, 1.0, regression_batch, 1, false, 1.0),
+        ("reach", Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        ("reach", Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
+        ("via-point", Algorithm::Power) => (3.0, 1.0, 1, 10, false, 1.0),
+        ("via-point", Algorithm::Enac) => (30.0, 0.01, regression_batch, 1, false, 1.0),
+        ("via-point", Algorithm::Vpg) => (30.0, 1.0, regression_batch, 1, false, 1.0),
+        ("via-point", Algorithm::Fdg) => (10.0, 3.0, regression_batch, 1, false, 1.0),
+        ("via-point", Algorithm::Rwr) => (30.0, 1.0, regression_batch, 1, false, 1.0),
+        ("via-point", Algorithm::Cmaes) => (10.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        ("via-point", Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
+        // Swing-up and the ball-in-cup tasks: weights O(10-100), returns O(1).
+        (_, Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),
+        (_, Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (_, Algorithm::Pibb) => (30.0, 1.0, regression_batch, 1, false, 0.98),
+        (_, Algorithm::Fdg) => (10.0, 1000.0, regression_batch, 1, false, 1.0),
+        (_, Algorithm::Rwr) => (30.0, 1.0, regression_batch, 1, false, 1.0),
+        (_, Algorithm::Enac | Algorithm::Vpg) => (30.0, 1000.0, regression_batch, 1, false, 1.0),
     };
     Settings {
         sigma,

@@ -107,7 +107,11 @@ mod tests {
     fn memory_keeps_the_best_in_order() {
         let mut m = BestRollouts::new(3);
         for (i, v) in [0.2, 0.9, 0.5, 0.1, 0.9, 0.7].into_iter().enumerate() {
-            m.offer(Remembered { theta: vec![i as f64], reward_to_go: vec![], value: v });
+            m.offer(Remembered {
+                theta: vec![i as f64],
+                reward_to_go: vec![],
+                value: v,
+            });
         }
         let kept: Vec<(f64, f64)> = m.entries().iter().map(|e| (e.value, e.theta[0])).collect();
         assert_eq!(kept, vec![(0.9, 1.0), (0.9, 4.0), (0.7, 5.0)]);
@@ -116,11 +120,19 @@ mod tests {
     #[test]
     fn replayed_noise_is_what_the_core_adds() {
         use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
-        let shape = PolicyShape { dofs: 2, kernels: 5, coupling_kernels: 0, ext_dims: 0 };
+        let shape = PolicyShape {
+            dofs: 2,
+            kernels: 5,
+            coupling_kernels: 0,
+            ext_dims: 0,
+        };
         let mut p = HostParams::zeroed(shape, default_constants(1.0));
         p.dofs[0].goal = 1.0;
         p.dofs[1].goal = -1.0;
-        let e = Exploration { seed: 11, sigma: 4.0 };
+        let e = Exploration {
+            seed: 11,
+            sigma: 4.0,
+        };
         let mut noisy = HostPolicy::new(p.clone()).unwrap();
         noisy.set_exploration(Some(e));
         let mut clean = HostPolicy::new(p).unwrap();
@@ -131,7 +143,10 @@ mod tests {
             let s = if k == 0 { 1.0 } else { -1.0 };
             let predicted = tau * tau * s * eps[0][k] as f32;
             let effect = a.desired[k].acceleration - b.desired[k].acceleration;
-            assert!((effect - predicted).abs() < 1e-4, "dof {k}: {effect} vs {predicted}");
+            assert!(
+                (effect - predicted).abs() < 1e-4,
+                "dof {k}: {effect} vs {predicted}"
+            );
         }
     }
 }
@@ -144,7 +159,8 @@ mod tests {
 pub fn regression_with_offset(rows: &[Vec<f64>], returns: &[f64]) -> Option<(Vec<f64>, f64)> {
     let h = rows.len();
     let n = rows.first()?.len();
-    let x = nalgebra::DMatrix::<f64>::from_fn(h, n + 1, |r, c| if c < n { rows[r][c] } else { 1.0 });
+    let x =
+        nalgebra::DMatrix::<f64>::from_fn(h, n + 1, |r, c| if c < n { rows[r][c] } else { 1.0 });
     let y = nalgebra::DVector::<f64>::from_column_slice(returns);
     let solution = x.svd(true, true).solve(&y, 1e-12).ok()?;
     let g: Vec<f64> = solution.iter().take(n).copied().collect();
@@ -183,13 +199,24 @@ mod regression_tests {
     #[test]
     fn recovers_a_linear_return_exactly() {
         // R = 3 + 2 x0 − x1, sampled at 6 points.
-        let rows: Vec<Vec<f64>> = [[0.1, 0.3], [-0.2, 0.5], [0.4, -0.1], [0.0, 0.0], [0.3, 0.3], [-0.5, -0.2]]
-            .iter()
-            .map(|r| r.to_vec())
-            .collect();
+        let rows: Vec<Vec<f64>> = [
+            [0.1, 0.3],
+            [-0.2, 0.5],
+            [0.4, -0.1],
+            [0.0, 0.0],
+            [0.3, 0.3],
+            [-0.5, -0.2],
+        ]
+        .iter()
+        .map(|r| r.to_vec())
+        .collect();
         let returns: Vec<f64> = rows.iter().map(|r| 3.0 + 2.0 * r[0] - r[1]).collect();
         let (g, offset) = regression_with_offset(&rows, &returns).unwrap();
-        assert!((g[0] - 2.0).abs() < 1e-12 && (g[1] + 1.0).abs() < 1e-12 && (offset - 3.0).abs() < 1e-12);
+        assert!(
+            (g[0] - 2.0).abs() < 1e-12
+                && (g[1] + 1.0).abs() < 1e-12
+                && (offset - 3.0).abs() < 1e-12
+        );
     }
 }
 
@@ -207,6 +234,9 @@ pub mod exploration_list {
     /// Reads the list back.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Exploration>, D::Error> {
         let pairs = Vec::<(u64, f32)>::deserialize(d)?;
-        Ok(pairs.into_iter().map(|(seed, sigma)| Exploration { seed, sigma }).collect())
+        Ok(pairs
+            .into_iter()
+            .map(|(seed, sigma)| Exploration { seed, sigma })
+            .collect())
     }
 }

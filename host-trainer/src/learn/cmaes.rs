@@ -7,12 +7,15 @@
 
 use firmware_core::HostParams;
 use nalgebra::{DMatrix, DVector};
-use rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::{normal, positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+use super::{
+    normal, positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace,
+    Settings,
+};
 
 /// The CMA-ES learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -45,7 +48,12 @@ struct Constants {
 
 impl CmaEs {
     /// CMA-ES from the base policy of `space`.
-    pub fn new(space: ParamSpace, settings: Settings, _transform: RewardTransform, seed: u64) -> Self {
+    pub fn new(
+        space: ParamSpace,
+        settings: Settings,
+        _transform: RewardTransform,
+        seed: u64,
+    ) -> Self {
         let n = space.len();
         let mean = space.initial();
         let mut covariance = vec![0.0; n * n];
@@ -69,7 +77,9 @@ impl CmaEs {
     fn constants(&self) -> Constants {
         let n = self.mean.len() as f64;
         let mu = self.lambda / 2;
-        let raw: Vec<f64> = (1..=mu).map(|i| ((mu as f64) + 0.5).ln() - (i as f64).ln()).collect();
+        let raw: Vec<f64> = (1..=mu)
+            .map(|i| ((mu as f64) + 0.5).ln() - (i as f64).ln())
+            .collect();
         let sum: f64 = raw.iter().sum();
         let weights: Vec<f64> = raw.iter().map(|w| w / sum).collect();
         let mu_eff = 1.0 / weights.iter().map(|w| w * w).sum::<f64>();
@@ -77,9 +87,20 @@ impl CmaEs {
         let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (n + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
         let c_c = (4.0 + mu_eff / n) / (n + 4.0 + 2.0 * mu_eff / n);
         let c_1 = 2.0 / ((n + 1.3) * (n + 1.3) + mu_eff);
-        let c_mu = (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((n + 2.0) * (n + 2.0) + mu_eff));
+        let c_mu =
+            (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((n + 2.0) * (n + 2.0) + mu_eff));
         let chi_n = n.sqrt() * (1.0 - 1.0 / (4.0 * n) + 1.0 / (21.0 * n * n));
-        Constants { mu, weights, mu_eff, c_sigma, d_sigma, c_c, c_1, c_mu, chi_n }
+        Constants {
+            mu,
+            weights,
+            mu_eff,
+            c_sigma,
+            d_sigma,
+            c_c,
+            c_1,
+            c_mu,
+            chi_n,
+        }
     }
 
     fn covariance_matrix(&self) -> DMatrix<f64> {
@@ -116,7 +137,12 @@ impl Learner for CmaEs {
         self.pending
             .iter()
             .map(|y| {
-                let x: Vec<f64> = self.mean.iter().zip(y).map(|(m, y)| m + self.sigma * y).collect();
+                let x: Vec<f64> = self
+                    .mean
+                    .iter()
+                    .zip(y)
+                    .map(|(m, y)| m + self.sigma * y)
+                    .collect();
                 Candidate {
                     params: self.space.params(&x),
                     exploration: None,
@@ -151,11 +177,17 @@ impl Learner for CmaEs {
         self.generation += 1;
         let norm = ps.norm();
         let denom = (1.0 - (1.0 - k.c_sigma).powi(2 * self.generation as i32)).sqrt();
-        let h_sigma = if norm / denom < (1.4 + 2.0 / (n as f64 + 1.0)) * k.chi_n { 1.0 } else { 0.0 };
+        let h_sigma = if norm / denom < (1.4 + 2.0 / (n as f64 + 1.0)) * k.chi_n {
+            1.0
+        } else {
+            0.0
+        };
         let pc = DVector::from_column_slice(&self.path_c) * (1.0 - k.c_c)
             + &y_w * (h_sigma * (k.c_c * (2.0 - k.c_c) * k.mu_eff).sqrt());
         let mut c = self.covariance_matrix() * (1.0 - k.c_1 - k.c_mu)
-            + (&pc * pc.transpose() + self.covariance_matrix() * ((1.0 - h_sigma) * k.c_c * (2.0 - k.c_c))) * k.c_1;
+            + (&pc * pc.transpose()
+                + self.covariance_matrix() * ((1.0 - h_sigma) * k.c_c * (2.0 - k.c_c)))
+                * k.c_1;
         for (w, &i) in k.weights.iter().zip(order.iter().take(k.mu)) {
             let y = DVector::from_column_slice(&ys[i]);
             c += (&y * y.transpose()) * (k.c_mu * w);

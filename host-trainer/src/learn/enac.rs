@@ -7,14 +7,16 @@
 //! Returns are the task's raw returns.
 
 use firmware_core::{Exploration, HostParams};
-use rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_core::RngCore;
+use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::bookkeeping::{eligibilities, regression_with_offset};
-use super::{positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+use super::{
+    positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings,
+};
 
 /// The eNAC learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -29,7 +31,12 @@ pub struct Enac {
 
 impl Enac {
     /// eNAC from the base policy of `space`.
-    pub fn new(space: ParamSpace, settings: Settings, _transform: RewardTransform, seed: u64) -> Self {
+    pub fn new(
+        space: ParamSpace,
+        settings: Settings,
+        _transform: RewardTransform,
+        seed: u64,
+    ) -> Self {
         Self {
             theta: space.initial(),
             space,
@@ -73,7 +80,9 @@ pub(crate) fn batch_eligibilities(
     feedback: &[Feedback],
 ) -> Vec<Vec<f64>> {
     let dofs = space.dofs();
-    let dof_of: Vec<usize> = (0..space.len()).map(|i| usize::from(space.index(i).dof)).collect();
+    let dof_of: Vec<usize> = (0..space.len())
+        .map(|i| usize::from(space.index(i).dof))
+        .collect();
     explorations
         .iter()
         .zip(feedback)
@@ -91,7 +100,13 @@ impl Learner for Enac {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let (e, c) = action_candidates(&self.space, &self.theta, self.settings.sigma, self.settings.batch, &mut self.rng);
+        let (e, c) = action_candidates(
+            &self.space,
+            &self.theta,
+            self.settings.sigma,
+            self.settings.batch,
+            &mut self.rng,
+        );
         self.pending = e;
         c
     }

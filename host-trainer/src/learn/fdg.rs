@@ -5,13 +5,16 @@
 //! `[ΔΘ, 1]`; `θ ← θ + α g`. Raw returns.
 
 use firmware_core::HostParams;
-use rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::bookkeeping::regression_with_offset;
-use super::{positive_returns, uniform_symmetric, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+use super::{
+    positive_returns, uniform_symmetric, Algorithm, Candidate, Feedback, Learner, LearnerError,
+    ParamSpace, Settings,
+};
 
 /// The FDG learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -25,7 +28,12 @@ pub struct Fdg {
 
 impl Fdg {
     /// FDG from the base policy of `space`.
-    pub fn new(space: ParamSpace, settings: Settings, _transform: RewardTransform, seed: u64) -> Self {
+    pub fn new(
+        space: ParamSpace,
+        settings: Settings,
+        _transform: RewardTransform,
+        seed: u64,
+    ) -> Self {
         Self {
             theta: space.initial(),
             space,
@@ -44,7 +52,11 @@ impl Learner for Fdg {
     fn ask(&mut self) -> Vec<Candidate> {
         let n = self.theta.len();
         self.pending = (0..self.settings.batch)
-            .map(|_| (0..n).map(|_| self.settings.sigma * uniform_symmetric(&mut self.rng)).collect())
+            .map(|_| {
+                (0..n)
+                    .map(|_| self.settings.sigma * uniform_symmetric(&mut self.rng))
+                    .collect()
+            })
             .collect();
         self.pending
             .iter()

@@ -232,7 +232,7 @@ pub trait Learner {
 
 /// Any learner, as one serialisable value (for checkpoints).
 #[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(tag = "algorithm", rename_all = "lowercase")]
+#[serde(rename_all = "lowercase")]
 #[allow(clippy::large_enum_variant)]
 pub enum AnyLearner {
     /// PoWER.
@@ -319,7 +319,13 @@ impl Learner for AnyLearner {
 }
 
 fn check(s: Settings) -> Result<(), LearnerError> {
-    let bad = |name, value: f64, expected| Err(LearnerError::BadSetting { name, value, expected });
+    let bad = |name, value: f64, expected| {
+        Err(LearnerError::BadSetting {
+            name,
+            value,
+            expected,
+        })
+    };
     if !(s.sigma.is_finite() && s.sigma > 0.0) {
         return bad("sigma", s.sigma, "finite and positive");
     }

@@ -4,12 +4,15 @@
 //! per-update decay of the exploration.
 
 use firmware_core::HostParams;
-use rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::{normal, positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+use super::{
+    normal, positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace,
+    Settings,
+};
 
 /// The eliteness parameter `h` of PI^BB.
 pub const ELITENESS: f64 = 10.0;
@@ -27,7 +30,12 @@ pub struct PiBB {
 
 impl PiBB {
     /// PI^BB from the base policy of `space`.
-    pub fn new(space: ParamSpace, settings: Settings, _transform: RewardTransform, seed: u64) -> Self {
+    pub fn new(
+        space: ParamSpace,
+        settings: Settings,
+        _transform: RewardTransform,
+        seed: u64,
+    ) -> Self {
         Self {
             theta: space.initial(),
             sigma: settings.sigma,
@@ -46,7 +54,12 @@ impl Learner for PiBB {
 
     fn ask(&mut self) -> Vec<Candidate> {
         self.pending = (0..self.settings.batch)
-            .map(|_| self.theta.iter().map(|t| t + self.sigma * normal(&mut self.rng)).collect())
+            .map(|_| {
+                self.theta
+                    .iter()
+                    .map(|t| t + self.sigma * normal(&mut self.rng))
+                    .collect()
+            })
             .collect();
         self.pending
             .iter()
@@ -69,11 +82,19 @@ impl Learner for PiBB {
         let lo = costs.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = costs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let span = (hi - lo).max(1e-300);
-        let weights: Vec<f64> = costs.iter().map(|s| libm::exp(-ELITENESS * (s - lo) / span)).collect();
+        let weights: Vec<f64> = costs
+            .iter()
+            .map(|s| libm::exp(-ELITENESS * (s - lo) / span))
+            .collect();
         let total: f64 = weights.iter().sum();
         let thetas = std::mem::take(&mut self.pending);
         for (i, t) in self.theta.iter_mut().enumerate() {
-            *t = thetas.iter().zip(&weights).map(|(th, w)| w * th[i]).sum::<f64>() / total;
+            *t = thetas
+                .iter()
+                .zip(&weights)
+                .map(|(th, w)| w * th[i])
+                .sum::<f64>()
+                / total;
         }
         self.sigma *= self.settings.decay;
         Ok(())

@@ -15,8 +15,8 @@
 //! initial value.
 
 use firmware_core::HostParams;
-use rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
@@ -39,7 +39,12 @@ pub struct Power {
 
 impl Power {
     /// PoWER from the base policy of `space`.
-    pub fn new(space: ParamSpace, settings: Settings, transform: RewardTransform, seed: u64) -> Self {
+    pub fn new(
+        space: ParamSpace,
+        settings: Settings,
+        transform: RewardTransform,
+        seed: u64,
+    ) -> Self {
         let theta = space.initial();
         Self {
             sigma: vec![settings.sigma; theta.len()],

@@ -8,8 +8,8 @@
 //! the same weights up to a common factor.
 
 use firmware_core::{Exploration, HostParams};
-use rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
@@ -31,7 +31,12 @@ pub struct Rwr {
 
 impl Rwr {
     /// RWR from the base policy of `space`.
-    pub fn new(space: ParamSpace, settings: Settings, transform: RewardTransform, seed: u64) -> Self {
+    pub fn new(
+        space: ParamSpace,
+        settings: Settings,
+        transform: RewardTransform,
+        seed: u64,
+    ) -> Self {
         Self {
             theta: space.initial(),
             space,
@@ -57,7 +62,11 @@ pub(crate) fn return_weights(
         }
         RewardTransform::None => {
             if let Some((i, &v)) = raw.iter().enumerate().find(|(_, v)| **v < 0.0) {
-                return Err(LearnerError::NonPositiveReturn { learner, candidate: i, value: v });
+                return Err(LearnerError::NonPositiveReturn {
+                    learner,
+                    candidate: i,
+                    value: v,
+                });
             }
             Ok(raw)
         }
@@ -70,7 +79,13 @@ impl Learner for Rwr {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let (e, c) = action_candidates(&self.space, &self.theta, self.settings.sigma, self.settings.batch, &mut self.rng);
+        let (e, c) = action_candidates(
+            &self.space,
+            &self.theta,
+            self.settings.sigma,
+            self.settings.batch,
+            &mut self.rng,
+        );
         self.pending = e;
         c
     }
@@ -99,14 +114,17 @@ impl Learner for Rwr {
                 }
             }
         }
-        let dof_of: Vec<usize> = (0..self.space.len()).map(|i| usize::from(self.space.index(i).dof)).collect();
+        let dof_of: Vec<usize> = (0..self.space.len())
+            .map(|i| usize::from(self.space.index(i).dof))
+            .collect();
         let features = self.space.action_features(ticks).to_vec();
         for k in 0..dofs {
             let mine: Vec<usize> = (0..dof_of.len()).filter(|&i| dof_of[i] == k).collect();
             if mine.is_empty() {
                 continue;
             }
-            let phi = nalgebra::DMatrix::<f64>::from_fn(ticks, mine.len(), |t, c| features[mine[c]][t]);
+            let phi =
+                nalgebra::DMatrix::<f64>::from_fn(ticks, mine.len(), |t, c| features[mine[c]][t]);
             let target = nalgebra::DVector::<f64>::from_fn(ticks, |t, _| mean_eps[t][k]);
             if let Ok(step) = phi.svd(true, true).solve(&target, 1e-12) {
                 for (c, &i) in mine.iter().enumerate() {

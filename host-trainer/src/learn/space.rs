@@ -118,7 +118,9 @@ impl ParamSpace {
         let params = base.to_params()?;
         let count = HostParams::param_count(&params.shape);
         let selected = (0..count)
-            .filter(|&n| HostParams::param_index(&params.shape, n).is_some_and(|i| kinds.contains(i.kind)))
+            .filter(|&n| {
+                HostParams::param_index(&params.shape, n).is_some_and(|i| kinds.contains(i.kind))
+            })
             .collect();
         Ok(Self {
             base: base.clone(),
@@ -167,7 +169,10 @@ impl ParamSpace {
 
     /// `θ` of the base policy.
     pub fn initial(&self) -> Vec<f64> {
-        let params = self.base.to_params().unwrap_or_else(|_| unreachable_params());
+        let params = self
+            .base
+            .to_params()
+            .unwrap_or_else(|_| unreachable_params());
         (0..self.len())
             .map(|i| params.get(self.index(i)).map_or(0.0, f64::from))
             .collect()
@@ -175,7 +180,10 @@ impl ParamSpace {
 
     /// The base policy with `θ` in place.
     pub fn params(&self, theta: &[f64]) -> HostParams {
-        let mut params = self.base.to_params().unwrap_or_else(|_| unreachable_params());
+        let mut params = self
+            .base
+            .to_params()
+            .unwrap_or_else(|_| unreachable_params());
         for (i, &v) in theta.iter().enumerate() {
             if let Some(slot) = params.get_mut(self.index(i)) {
                 *slot = v as f32;

@@ -5,13 +5,15 @@
 //! `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b_n)`; `θ ← θ + α g`.
 
 use firmware_core::{Exploration, HostParams};
-use rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::enac::{action_candidates, batch_eligibilities};
-use super::{positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+use super::{
+    positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings,
+};
 
 /// The VPG learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -26,7 +28,12 @@ pub struct Vpg {
 
 impl Vpg {
     /// VPG from the base policy of `space`.
-    pub fn new(space: ParamSpace, settings: Settings, _transform: RewardTransform, seed: u64) -> Self {
+    pub fn new(
+        space: ParamSpace,
+        settings: Settings,
+        _transform: RewardTransform,
+        seed: u64,
+    ) -> Self {
         Self {
             theta: space.initial(),
             space,
@@ -50,7 +57,12 @@ pub fn gradient_with_optimal_baseline(psi: &[Vec<f64>], returns: &[f64]) -> (Vec
             den += p[i] * p[i];
         }
         baseline[i] = if den > 0.0 { num / den } else { 0.0 };
-        gradient[i] = psi.iter().zip(returns).map(|(p, r)| p[i] * (r - baseline[i])).sum::<f64>() / h;
+        gradient[i] = psi
+            .iter()
+            .zip(returns)
+            .map(|(p, r)| p[i] * (r - baseline[i]))
+            .sum::<f64>()
+            / h;
     }
     (gradient, baseline)
 }
@@ -61,7 +73,13 @@ impl Learner for Vpg {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let (e, c) = action_candidates(&self.space, &self.theta, self.settings.sigma, self.settings.batch, &mut self.rng);
+        let (e, c) = action_candidates(
+            &self.space,
+            &self.theta,
+            self.settings.sigma,
+            self.settings.batch,
+            &mut self.rng,
+        );
         self.pending = e;
         c
     }

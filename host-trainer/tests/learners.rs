@@ -1,0 +1,331 @@
+//! The learners: one conformance test for all, the hand-checkable pieces of
+//! each, checkpoint-resume equality and determinism across thread counts.
+
+use firmware_core::{HostParams, HostPolicy};
+use host_trainer::experiment::{compare, learn, CompareConfig, LearnConfig, SimExecutor};
+use host_trainer::learn::{
+    Algorithm, AnyLearner, Feedback, Learner, ParamKindSet, ParamSpace, Settings,
+};
+use host_trainer::PolicyFile;
+use sim_harness::tasks::reach::Benchmark;
+use sim_harness::{rollout, RewardTransform, RolloutOptions, VisionModel};
+
+fn small_reach_policy(kernels: u16) -> PolicyFile {
+    let mut params = sim_harness::optimum::benchmark_params(&Benchmark::reach());
+    params.shape.kernels = kernels;
+    PolicyFile::from_params(&params, &["q".to_string()], &[])
+}
+
+fn raw_return(params: &HostParams) -> f64 {
+    let mut policy = HostPolicy::new(params.clone()).unwrap();
+    rollout(&Benchmark::reach(), &mut policy, &RolloutOptions::default())
+        .unwrap()
+        .raw_return()
+}
+
+fn executor(task: &Benchmark, seed: u64) -> SimExecutor<'_> {
+    SimExecutor {
+        task,
+        perturbation_scale: 0.0,
+        vision: VisionModel::default(),
+        seed,
+        parallel: false,
+    }
+}
+
+#[test]
+fn every_learner_cuts_the_cost_of_the_reach_by_three_quarters_in_400_rollouts() {
+    // The 1-DOF, 10-kernel reach of §4.2 with each learner's tuned settings.
+    let task = Benchmark::reach();
+    let init = small_reach_policy(10);
+    let start = raw_return(&init.to_params().unwrap());
+    for algorithm in Algorithm::ALL {
+        let config = LearnConfig {
+            task: "reach".into(),
+            algorithm,
+            settings: host_trainer::tuning::settings("reach", algorithm, 10),
+            kinds: ParamKindSet::WEIGHTS,
+            rollouts: 400,
+            seed: 3,
+            perturbation_scale: 0.0,
+        };
+        let outcome = learn(&task, &init, &config, &executor(&task, 3), None, |_| {}).unwrap();
+        let end = outcome.curve.last().unwrap().value;
+        println!("{:>6}: {start:.1} -> {end:.1}", algorithm.name());
+        assert!(
+            end > 0.25 * start,
+            "{} only reached {end} from {start}",
+            algorithm.name()
+        );
+    }
+}
+
+#[test]
+fn power_update_is_the_return_weighted_mean_exploration() {
+    // One parameter, a goal, whose activation is 1 at every tick: the update
+    // is Σ_m ε_m Σ_t Q_m(t) / Σ_m Σ_t Q_m(t).
+    let init = small_reach_policy(3);
+    let goals = ParamKindSet::parse("goals").unwrap();
+    let space = ParamSpace::new(&init, goals).unwrap();
+    let settings = Settings {
+        sigma: 0.5,
+        batch: 2,
+        memory: 10,
+        ..Settings::default()
+    };
+    let mut learner =
+        AnyLearner::new(Algorithm::Power, space, settings, RewardTransform::None, 7).unwrap();
+    let candidates = learner.ask();
+    let eps: Vec<f64> = candidates
+        .iter()
+        .map(|c| f64::from(c.params.dofs[0].goal) - 1.0)
+        .collect();
+    // Rewards [0, 1, 0] → Q = [1, 1, 0], ΣQ = 2; rewards [3, 0, 0] → Q = [3, 0, 0], ΣQ = 3.
+    let feedback = vec![
+        Feedback {
+            rewards: vec![0.0, 1.0, 0.0],
+        },
+        Feedback {
+            rewards: vec![3.0, 0.0, 0.0],
+        },
+    ];
+    learner.tell(&feedback).unwrap();
+    let expected = 1.0 + (2.0 * eps[0] + 3.0 * eps[1]) / 5.0;
+    let got = f64::from(learner.mean().dofs[0].goal);
+    assert!((got - expected).abs() < 1e-6, "{got} vs {expected}");
+}
+
+#[test]
+fn power_refuses_negative_rewards_and_says_why() {
+    let init = small_reach_policy(3);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let settings = Settings {
+        batch: 1,
+        ..Settings::default()
+    };
+    let mut learner =
+        AnyLearner::new(Algorithm::Power, space, settings, RewardTransform::None, 1).unwrap();
+    learner.ask();
+    let err = learner
+        .tell(&[Feedback {
+            rewards: vec![1.0, -0.5],
+        }])
+        .unwrap_err();
+    assert!(err.to_string().contains("needs positive returns"), "{err}");
+}
+
+#[test]
+fn enac_recovers_the_gradient_of_a_linear_return_exactly() {
+    // R^h = 5 + gᵀψ^h exactly: the regression must return g, and the step α g.
+    let init = small_reach_policy(4);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let settings = Settings {
+        sigma: 2.0,
+        learning_rate: 0.5,
+        batch: 9,
+        ..Settings::default()
+    };
+    let mut learner = AnyLearner::new(
+        Algorithm::Enac,
+        space.clone(),
+        settings,
+        RewardTransform::None,
+        5,
+    )
+    .unwrap();
+    let before: Vec<f32> = learner.mean().dofs[0].weights[..4].to_vec();
+    let candidates = learner.ask();
+    let g = [0.3, -1.2, 0.7, 2.0];
+    let ticks = 701;
+    let mut space = space;
+    let features = space.action_features(ticks).to_vec();
+    let feedback: Vec<Feedback> = candidates
+        .iter()
+        .map(|c| {
+            let psi = host_trainer::learn::bookkeeping::eligibilities(
+                &features,
+                &[0, 0, 0, 0],
+                c.exploration.unwrap(),
+                1,
+                ticks,
+            );
+            let r: f64 = 5.0 + g.iter().zip(&psi).map(|(a, b)| a * b).sum::<f64>();
+            let mut rewards = vec![0.0; ticks];
+            rewards[0] = r;
+            Feedback { rewards }
+        })
+        .collect();
+    learner.tell(&feedback).unwrap();
+    let after = learner.mean().dofs[0].weights;
+    for i in 0..4 {
+        let step = f64::from(after[i]) - f64::from(before[i]);
+        assert!((step - 0.5 * g[i]).abs() < 1e-4, "weight {i}: step {step}");
+    }
+}
+
+#[test]
+fn fdg_recovers_the_gradient_of_a_linear_return_exactly() {
+    let init = small_reach_policy(3);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let settings = Settings {
+        sigma: 1.0,
+        learning_rate: 1.0,
+        batch: 6,
+        ..Settings::default()
+    };
+    let mut learner =
+        AnyLearner::new(Algorithm::Fdg, space, settings, RewardTransform::None, 2).unwrap();
+    let candidates = learner.ask();
+    let g = [1.5, -0.25, 4.0];
+    let feedback: Vec<Feedback> = candidates
+        .iter()
+        .map(|c| {
+            let r = -7.0
+                + (0..3)
+                    .map(|i| g[i] * f64::from(c.params.dofs[0].weights[i]))
+                    .sum::<f64>();
+            Feedback { rewards: vec![r] }
+        })
+        .collect();
+    learner.tell(&feedback).unwrap();
+    let w = learner.mean().dofs[0].weights;
+    for i in 0..3 {
+        assert!(
+            (f64::from(w[i]) - g[i]).abs() < 1e-4,
+            "weight {i}: {}",
+            w[i]
+        );
+    }
+}
+
+#[test]
+fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted_one() {
+    let task = Benchmark::reach();
+    let init = small_reach_policy(6);
+    for algorithm in [Algorithm::Power, Algorithm::Enac, Algorithm::Cmaes] {
+        let config = LearnConfig {
+            task: "reach".into(),
+            algorithm,
+            settings: host_trainer::tuning::settings("reach", algorithm, 6),
+            kinds: ParamKindSet::WEIGHTS,
+            rollouts: 120,
+            seed: 9,
+            perturbation_scale: 0.0,
+        };
+        let straight = learn(&task, &init, &config, &executor(&task, 9), None, |_| {}).unwrap();
+        let dir = std::env::temp_dir().join(format!(
+            "ht-ckpt-{}-{}",
+            std::process::id(),
+            algorithm.name()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        // "Kill" the run after its third update.
+        let mut updates = 0;
+        let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            learn(
+                &task,
+                &init,
+                &config,
+                &executor(&task, 9),
+                Some(&dir),
+                |done| {
+                    if done > 0 {
+                        updates += 1;
+                    }
+                    if updates == 3 {
+                        panic!("killed");
+                    }
+                },
+            )
+        }));
+        assert!(killed.is_err());
+        let resumed = learn(
+            &task,
+            &init,
+            &config,
+            &executor(&task, 9),
+            Some(&dir),
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(
+            resumed.policy.to_json(),
+            straight.policy.to_json(),
+            "{}",
+            algorithm.name()
+        );
+        assert_eq!(resumed.curve, straight.curve);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn a_checkpoint_of_another_run_is_refused() {
+    let task = Benchmark::reach();
+    let init = small_reach_policy(4);
+    let dir = std::env::temp_dir().join(format!("ht-ckpt-other-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut config = LearnConfig {
+        task: "reach".into(),
+        algorithm: Algorithm::Power,
+        settings: host_trainer::tuning::settings("reach", Algorithm::Power, 4),
+        kinds: ParamKindSet::WEIGHTS,
+        rollouts: 5,
+        seed: 1,
+        perturbation_scale: 0.0,
+    };
+    learn(
+        &task,
+        &init,
+        &config,
+        &executor(&task, 1),
+        Some(&dir),
+        |_| {},
+    )
+    .unwrap();
+    config.seed = 2;
+    let err = learn(
+        &task,
+        &init,
+        &config,
+        &executor(&task, 2),
+        Some(&dir),
+        |_| {},
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("belongs to a different run"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn comparisons_are_the_same_whatever_the_thread_count() {
+    let task = Benchmark::reach();
+    let init = small_reach_policy(4);
+    let config = CompareConfig {
+        task: "reach".into(),
+        learners: [Algorithm::Power, Algorithm::Vpg, Algorithm::Pibb]
+            .into_iter()
+            .map(|a| (a, host_trainer::tuning::settings("reach", a, 4)))
+            .collect(),
+        kinds: ParamKindSet::WEIGHTS,
+        runs: 3,
+        rollouts: 60,
+        seed: 4,
+        perturbation_scale: 0.0,
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            compare(&task, &init, &config, &|| {})
+                .unwrap()
+                .returns_csv()
+        })
+    };
+    assert_eq!(run(1), run(3));
+}
