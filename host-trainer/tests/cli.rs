@@ -138,7 +138,7 @@ fn a_bad_policy_and_bad_arguments_are_rejected() {
 
 #[test]
 fn every_subcommand_help_shows_an_example() {
-    for sub in ["imitate", "rollout", "tasks"] {
+    for sub in ["imitate", "rollout", "tasks", "learn", "compare"] {
         let out = host_trainer(&[sub, "--help"]);
         assert!(out.status.success());
         let text = String::from_utf8_lossy(&out.stdout);
@@ -273,4 +273,113 @@ fn a_task_rollout_with_a_mismatched_policy_or_bad_options_fails_clearly() {
         "-1",
     ]);
     assert!(!out.status.success());
+}
+
+#[test]
+fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
+    let dir = scratch("learn");
+    let out = dir.join("reach").join("learned.json");
+    let o = host_trainer(&[
+        "learn",
+        "--task",
+        "reach",
+        "--algo",
+        "power",
+        "--rollouts",
+        "40",
+        "--seed",
+        "3",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(host_trainer::PolicyFile::from_json(&std::fs::read_to_string(&out).unwrap()).is_ok());
+    let curve = std::fs::read_to_string(dir.join("reach").join("curve.csv")).unwrap();
+    let lines: Vec<&str> = curve.lines().collect();
+    assert_eq!(lines[0], "rollout,return,success");
+    assert_eq!(lines.len(), 41, "one row per update of a batch-1 learner");
+    assert!(
+        lines[1].starts_with("1,-") && lines[1].ends_with(','),
+        "{}",
+        lines[1]
+    );
+
+    let cmp = dir.join("cmp");
+    let o = host_trainer(&[
+        "compare",
+        "--task",
+        "reach",
+        "--algos",
+        "power,fdg",
+        "--runs",
+        "2",
+        "--rollouts",
+        "60",
+        "--seed",
+        "1",
+        "-o",
+        cmp.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let returns = std::fs::read_to_string(cmp.join("returns.csv")).unwrap();
+    assert!(returns.starts_with("algorithm,run,rollout,return\npower,0,1,"));
+    assert!(returns.contains("\nfdg,1,"));
+    let summary = std::fs::read_to_string(cmp.join("summary.csv")).unwrap();
+    assert!(
+        summary.starts_with("algorithm,final_return_mean,final_return_std,rollouts_to_99pct_mean")
+    );
+    assert_eq!(summary.lines().count(), 3);
+    assert!(std::fs::read(cmp.join("returns.png"))
+        .unwrap()
+        .starts_with(b"\x89PNG"));
+    assert!(std::fs::read_to_string(cmp.join("returns.svg"))
+        .unwrap()
+        .contains("power"));
+}
+
+#[test]
+fn learn_refuses_bad_requests_clearly() {
+    let o = host_trainer(&[
+        "learn",
+        "--task",
+        "reach",
+        "--algo",
+        "sgd",
+        "--rollouts",
+        "5",
+        "-o",
+        "x.json",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown learner `sgd`"));
+    let o = host_trainer(&[
+        "learn",
+        "--task",
+        "reach",
+        "--algo",
+        "enac",
+        "--params",
+        "goals",
+        "--rollouts",
+        "5",
+        "-o",
+        "x.json",
+    ]);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("adapts shape weights only"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = host_trainer(&[
+        "learn",
+        "--task",
+        "reach",
+        "--algo",
+        "power",
+        "--sigma=-1",
+        "--rollouts",
+        "5",
+        "-o",
+        "x.json",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sigma = -1 is out of range"));
 }

@@ -118,6 +118,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn replayed_noise_is_what_the_core_adds() {
         use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
         let shape = PolicyShape {

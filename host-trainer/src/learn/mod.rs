@@ -105,7 +105,7 @@ pub(crate) fn positive_returns(
                 return Err(LearnerError::NonFiniteReward(i));
             }
             let r = bookkeeping::transformed_return(&f.rewards, transform);
-            if require_positive && !(r > 0.0) {
+            if require_positive && r.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return Err(LearnerError::NonPositiveReturn {
                     learner,
                     candidate: i,
@@ -260,7 +260,7 @@ impl AnyLearner {
         transform: RewardTransform,
         seed: u64,
     ) -> Result<Self, LearnerError> {
-        if space.len() == 0 {
+        if space.is_empty() {
             return Err(LearnerError::NoParameters);
         }
         if algorithm.explores_actions() && !space.weights_only() {

@@ -90,6 +90,7 @@ impl Learner for Rwr {
         c
     }
 
+    #[allow(clippy::needless_range_loop)]
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         if feedback.len() != self.pending.len() {
             return Err(LearnerError::WrongBatch {
@@ -100,7 +101,7 @@ impl Learner for Rwr {
         let weights = return_weights("RWR", feedback, self.transform)?;
         let total: f64 = weights.iter().sum();
         let explorations = std::mem::take(&mut self.pending);
-        if !(total > 0.0) {
+        if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return Ok(());
         }
         let dofs = self.space.dofs();
