@@ -374,6 +374,9 @@ pub struct Summary {
     pub to_optimum: Option<(f64, f64)>,
     /// Runs that reached 99 % of the optimum.
     pub reached: usize,
+    /// Rollouts after which this learner's mean curve first reaches the best
+    /// final mean return of the *other* learners (`None` if it never does).
+    pub to_best_other_final: Option<usize>,
     /// Runs.
     pub runs: usize,
 }
@@ -396,11 +399,38 @@ fn mean_std(values: &[f64]) -> (f64, f64) {
 }
 
 impl Comparison {
+    /// The mean over runs of a learner's curve: `(rollouts, mean return)`.
+    pub fn mean_curve(runs: &[Vec<CurvePoint>]) -> Vec<(usize, f64)> {
+        let len = runs.iter().map(Vec::len).min().unwrap_or(0);
+        (0..len)
+            .map(|i| {
+                let sum: f64 = runs.iter().map(|c| c[i].value).sum();
+                (runs[0][i].rollout, sum / runs.len() as f64)
+            })
+            .collect()
+    }
+
     /// Per-learner summaries against `optimum` (if the task has one).
     pub fn summaries(&self, optimum: Option<f64>) -> Vec<Summary> {
+        let finals: Vec<f64> = self
+            .runs
+            .iter()
+            .map(|(_, runs)| Self::mean_curve(runs).last().map_or(f64::NEG_INFINITY, |p| p.1))
+            .collect();
         self.runs
             .iter()
-            .map(|(algorithm, runs)| {
+            .enumerate()
+            .map(|(index, (algorithm, runs))| {
+                let best_other = finals
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != index)
+                    .map(|(_, v)| *v)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let to_best_other_final = Self::mean_curve(runs)
+                    .iter()
+                    .find(|(_, v)| best_other.is_finite() && *v >= best_other)
+                    .map(|p| p.0);
                 let finals: Vec<f64> = runs
                     .iter()
                     .filter_map(|c| c.last().map(|p| p.value))
@@ -423,6 +453,7 @@ impl Comparison {
                     final_std,
                     to_optimum: (!hits.is_empty()).then(|| mean_std(&hits)),
                     reached: hits.len(),
+                    to_best_other_final,
                     runs: runs.len(),
                 }
             })
@@ -446,7 +477,7 @@ impl Comparison {
 /// The summary table as CSV.
 pub fn summary_csv(summaries: &[Summary]) -> String {
     let mut out = String::from(
-        "algorithm,final_return_mean,final_return_std,rollouts_to_99pct_mean,rollouts_to_99pct_std,runs_reaching_99pct,runs\n",
+        "algorithm,final_return_mean,final_return_std,rollouts_to_99pct_mean,rollouts_to_99pct_std,runs_reaching_99pct,runs,rollouts_to_best_other_final\n",
     );
     for s in summaries {
         let (m, d) = s
@@ -455,14 +486,15 @@ pub fn summary_csv(summaries: &[Summary]) -> String {
                 (format!("{m}"), format!("{d}"))
             });
         out.push_str(&format!(
-            "{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{}\n",
             s.algorithm.name(),
             s.final_mean,
             s.final_std,
             m,
             d,
             s.reached,
-            s.runs
+            s.runs,
+            s.to_best_other_final.map_or(String::new(), |r| r.to_string())
         ));
     }
     out

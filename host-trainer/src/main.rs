@@ -343,20 +343,22 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
         );
     }
     println!(
-        "{:<8} {:>16} {:>14} {:>22}",
-        "learner", "final return", "std", "rollouts to 99 %"
+        "{:<8} {:>14} {:>12} {:>20} {:>26}",
+        "learner", "final return", "std", "rollouts to 99 %", "rollouts to others' best"
     );
     for s in &summaries {
         let hit = match s.to_optimum {
             Some((m, d)) => format!("{m:.0} ± {d:.0} ({}/{})", s.reached, s.runs),
             None => "-".to_string(),
         };
+        let other = s.to_best_other_final.map_or("never".to_string(), |r| r.to_string());
         println!(
-            "{:<8} {:>16.4} {:>14.4} {:>22}",
+            "{:<8} {:>14.4} {:>12.4} {:>20} {:>26}",
             s.algorithm.name(),
             s.final_mean,
             s.final_std,
-            hit
+            hit,
+            other
         );
     }
     println!("wrote {}", args.output.display());
