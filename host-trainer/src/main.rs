@@ -4,6 +4,15 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
+
+/// Prints a status line; a closed stdout (`host-trainer … | head`) is not an
+/// error worth dying for, the results are in the files.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
 use clap::{Args, Parser, Subcommand};
 use host_trainer::learn::{Algorithm, ParamKindSet};
 use host_trainer::{imitate, reproduce, BasisChoice, ImitationOptions, PolicyFile};
@@ -258,7 +267,7 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
         &host_trainer::experiment::curve_csv(&outcome.curve),
     )?;
     if let (Some(first), Some(last)) = (outcome.curve.first(), outcome.curve.last()) {
-        println!(
+        say!(
             "{} on {}: {} rollouts, return {:.6} after the first update, {:.6} at the end{}",
             args.algo.name(),
             args.task,
@@ -272,7 +281,7 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
             }
         );
     }
-    println!(
+    say!(
         "wrote {} and {}",
         args.output.display(),
         curve_path.display()
@@ -337,12 +346,12 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
         )?;
     }
     if let Some(o) = optimum {
-        println!(
+        say!(
             "optimum return {o:.4}; rollouts to 99 % of it over {} runs:",
             args.runs
         );
     }
-    println!(
+    say!(
         "{:<8} {:>14} {:>12} {:>20} {:>26}",
         "learner", "final return", "std", "rollouts to 99 %", "rollouts to others' best"
     );
@@ -352,7 +361,7 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
             None => "-".to_string(),
         };
         let other = s.to_best_other_final.map_or("never".to_string(), |r| r.to_string());
-        println!(
+        say!(
             "{:<8} {:>14.4} {:>12.4} {:>20} {:>26}",
             s.algorithm.name(),
             s.final_mean,
@@ -361,7 +370,7 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
             other
         );
     }
-    println!("wrote {}", args.output.display());
+    say!("wrote {}", args.output.display());
     Ok(())
 }
 
@@ -400,7 +409,7 @@ fn run_imitate(args: &ImitateArgs) -> Result<()> {
     let policy = &imitation.policy;
     if let Some(scores) = &imitation.cross_validation {
         let best = scores.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
-        println!(
+        say!(
             "cross-validation: {} kernels (held-out error {:.4}, best over 2-128: {:.4})",
             policy.kernels,
             scores[usize::from(policy.kernels) - 2].1,
@@ -408,7 +417,7 @@ fn run_imitate(args: &ImitateArgs) -> Result<()> {
         );
     }
     let names: Vec<&str> = policy.dofs.iter().map(|d| d.name.as_str()).collect();
-    println!(
+    say!(
         "fitted {} dof(s) [{}] x {} kernels over {:.3} s (tau = {})",
         policy.dofs.len(),
         names.join(", "),
@@ -417,7 +426,7 @@ fn run_imitate(args: &ImitateArgs) -> Result<()> {
         policy.constants.tau
     );
     if !policy.external.is_empty() {
-        println!(
+        say!(
             "perceptual coupling: {} external variable(s), {} coupling kernels, gains start at zero",
             policy.external.len(),
             policy.coupling_kernels
@@ -430,12 +439,12 @@ fn run_imitate(args: &ImitateArgs) -> Result<()> {
         .zip(&errors)
         .map(|(d, e)| format!("{} {:.3} %", d.name, 100.0 * e))
         .collect();
-    println!(
+    say!(
         "reproduction RMS error relative to each dof's range: {}",
         report.join(", ")
     );
     write(&args.output, &policy.to_json())?;
-    println!("wrote {}", args.output.display());
+    say!("wrote {}", args.output.display());
     Ok(())
 }
 
@@ -451,7 +460,7 @@ fn run_rollout(args: &RolloutArgs) -> Result<()> {
         single_precision: true,
     };
     write(&args.output, &trajectory.to_csv(options))?;
-    println!(
+    say!(
         "ran {} ticks ({:.3} s) of {} dof(s); wrote {}",
         trajectory.len(),
         trajectory.duration(),
@@ -498,7 +507,7 @@ fn run_task_rollout(args: &RolloutArgs, name: &str, policy: &PolicyFile) -> Resu
         .context("the rollout recorded no trace")?;
     write(&args.output, &trace.to_csv())?;
     let info = task.info();
-    println!(
+    say!(
         "{}: {} ticks, return {:.6} (raw {:.6})",
         info.name,
         result.rewards.len(),
@@ -506,19 +515,19 @@ fn run_task_rollout(args: &RolloutArgs, name: &str, policy: &PolicyFile) -> Resu
         result.raw_return()
     );
     if let Some(success) = result.outcome.success {
-        println!("success: {}", if success { "yes" } else { "no" });
+        say!("success: {}", if success { "yes" } else { "no" });
     }
     if info.name.starts_with("ball-in-cup") {
         match result.outcome.miss_distance {
-            Some(d) => println!("miss distance at the rim plane: {:.1} mm", d * 1000.0),
-            None => println!("the ball never came down through the rim plane"),
+            Some(d) => say!("miss distance at the rim plane: {:.1} mm", d * 1000.0),
+            None => say!("the ball never came down through the rim plane"),
         }
     }
     if let Some(plot) = &args.plot {
         host_trainer::plot::rollout(&info, trace, plot)?;
-        println!("drew {}", plot.display());
+        say!("drew {}", plot.display());
     }
-    println!("wrote {}", args.output.display());
+    say!("wrote {}", args.output.display());
     Ok(())
 }
 
@@ -528,8 +537,8 @@ fn run_tasks() {
             continue;
         };
         let info = task.info();
-        println!("{} ({}): {}", info.name, info.section, info.summary);
-        println!(
+        say!("{} ({}): {}", info.name, info.section, info.summary);
+        say!(
             "  dofs: {}; external dims: {}; duration {} s; {} kernels per dof",
             info.dofs.join(", "),
             info.ext_dims,
@@ -537,9 +546,9 @@ fn run_tasks() {
             info.kernels
         );
         for p in &info.parameters {
-            println!("  {:<14} {:<40} {}", p.name, p.value, p.source);
+            say!("  {:<14} {:<40} {}", p.name, p.value, p.source);
         }
-        println!();
+        say!();
     }
 }
 
@@ -559,7 +568,7 @@ fn main() -> ExitCode {
     match run() {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            esay!("error: {e:#}");
             ExitCode::FAILURE
         }
     }

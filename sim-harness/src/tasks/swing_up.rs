@@ -16,8 +16,8 @@
 //!   without giving them).
 //! - `μ = 0.05 N·m·s/rad`: light viscous friction (our choice).
 //! - Controller bandwidth 15 rad/s (our choice; critically damped PD).
-//! - Reward eq. 4.17 with `α = −1`, `β = −0.1` (our choice; the thesis gives
-//!   the form only), integrated over time (`rₜ` times `Δt`) so the return does
+//! - Reward eq. 4.17 with `α = −1`, `β = 0.1` (our choice; the thesis gives
+//!   the form only; `β > 0` because `log cos(·) ≤ 0`, so both terms are costs), integrated over time (`rₜ` times `Δt`) so the return does
 //!   not depend on the control rate; the return `R` is made positive as `exp(R)`.
 //! - `T = 4 s`; success: within 10° of upright and slower than 0.5 rad/s at the end.
 
@@ -41,9 +41,9 @@ pub struct SwingUpConstants {
     pub max_torque: f64,
     /// Controller bandwidth, rad/s.
     pub bandwidth: f64,
-    /// Weight of the angle term of eq. 4.17 (negative: a cost).
+    /// Weight of the angle term of eq. 4.17 (negative, as `(φ/π)² ≥ 0`: a cost).
     pub alpha: f64,
-    /// Weight of the torque term of eq. 4.17 (negative: a cost).
+    /// Weight of the torque term of eq. 4.17 (positive, as `log cos ≤ 0`: a cost).
     pub beta: f64,
     /// Duration, s.
     pub duration: f64,
@@ -60,7 +60,7 @@ pub const SWING_UP: SwingUpConstants = SwingUpConstants {
     max_torque: 1.5,
     bandwidth: 15.0,
     alpha: -1.0,
-    beta: -0.1,
+    beta: 0.1,
     duration: 4.0,
     kernels: 9,
 };
@@ -307,5 +307,28 @@ mod tests {
             assert!((-core::f64::consts::PI..=core::f64::consts::PI).contains(&w));
             assert!((libm::cos(w) - libm::cos(a)).abs() < 1e-12);
         }
+    }
+}
+
+#[cfg(test)]
+mod reward_tests {
+    use super::*;
+
+    #[test]
+    fn both_terms_of_the_reward_are_costs() {
+        // Upright and without torque is the best a step can do: reward 0.
+        let mut plant = SwingUpPlant { pendulum: Pendulum::hanging(SWING_UP), torque: 0.0 };
+        plant.pendulum.angle = 0.0;
+        let hold = DesiredState::default();
+        let r = plant.step(&[hold], 0.002, 0);
+        assert!(r.abs() < 1e-12, "{r}");
+        // Any torque costs, any angle costs.
+        let mut plant = SwingUpPlant { pendulum: Pendulum::hanging(SWING_UP), torque: 0.0 };
+        plant.pendulum.angle = 0.0;
+        let push = DesiredState { position: 0.3, velocity: 0.0, acceleration: 0.0 };
+        assert!(plant.step(&[push], 0.002, 0) < 0.0);
+        let mut plant = SwingUpPlant { pendulum: Pendulum::hanging(SWING_UP), torque: 0.0 };
+        let hanging = DesiredState { position: core::f32::consts::PI, velocity: 0.0, acceleration: 0.0 };
+        assert!(plant.step(&[hanging], 0.002, 0) < 0.0);
     }
 }
