@@ -415,7 +415,11 @@ impl Comparison {
         let finals: Vec<f64> = self
             .runs
             .iter()
-            .map(|(_, runs)| Self::mean_curve(runs).last().map_or(f64::NEG_INFINITY, |p| p.1))
+            .map(|(_, runs)| {
+                Self::mean_curve(runs)
+                    .last()
+                    .map_or(f64::NEG_INFINITY, |p| p.1)
+            })
             .collect();
         self.runs
             .iter()
@@ -494,7 +498,8 @@ pub fn summary_csv(summaries: &[Summary]) -> String {
             d,
             s.reached,
             s.runs,
-            s.to_best_other_final.map_or(String::new(), |r| r.to_string())
+            s.to_best_other_final
+                .map_or(String::new(), |r| r.to_string())
         ));
     }
     out

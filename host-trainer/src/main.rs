@@ -353,14 +353,20 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
     }
     say!(
         "{:<8} {:>14} {:>12} {:>20} {:>26}",
-        "learner", "final return", "std", "rollouts to 99 %", "rollouts to others' best"
+        "learner",
+        "final return",
+        "std",
+        "rollouts to 99 %",
+        "rollouts to others' best"
     );
     for s in &summaries {
         let hit = match s.to_optimum {
             Some((m, d)) => format!("{m:.0} ± {d:.0} ({}/{})", s.reached, s.runs),
             None => "-".to_string(),
         };
-        let other = s.to_best_other_final.map_or("never".to_string(), |r| r.to_string());
+        let other = s
+            .to_best_other_final
+            .map_or("never".to_string(), |r| r.to_string());
         say!(
             "{:<8} {:>14.4} {:>12.4} {:>20} {:>26}",
             s.algorithm.name(),

@@ -36,13 +36,13 @@ pub fn settings(task: &str, algorithm: Algorithm, dims: usize) -> Settings {
         ("via-point", Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
         // Swing-up: weights O(10-100), returns O(-1), so the gradient
         // learners need large rates.
-        ("swing-up", Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),
-        ("swing-up", Algorithm::Enac) => (30.0, 1.0e5, regression_batch, 1, false, 1.0),
-        ("swing-up", Algorithm::Vpg) => (30.0, 3.0e4, regression_batch, 1, false, 1.0),
-        ("swing-up", Algorithm::Fdg) => (10.0, 3.0e4, regression_batch, 1, false, 1.0),
+        ("swing-up", Algorithm::Power) => (100.0, 1.0, 1, 10, false, 1.0),
+        ("swing-up", Algorithm::Enac) => (30.0, 3.0e5, regression_batch, 1, false, 1.0),
+        ("swing-up", Algorithm::Vpg) => (30.0, 1.0e5, regression_batch, 1, false, 1.0),
+        ("swing-up", Algorithm::Fdg) => (10.0, 3.0e5, regression_batch, 1, false, 1.0),
         ("swing-up", Algorithm::Rwr) => (3000.0, 1.0, regression_batch, 1, false, 1.0),
         ("swing-up", Algorithm::Cmaes) => (100.0, 1.0, cmaes_lambda, 1, false, 1.0),
-        ("swing-up", Algorithm::Pibb) => (30.0, 1.0, regression_batch, 1, false, 0.98),
+        ("swing-up", Algorithm::Pibb) => (100.0, 1.0, regression_batch, 1, false, 0.98),
         // Not tuned yet (the ball-in-cup tasks belong to the end-to-end
         // pipeline): the swing-up's parameter-space values as a start.
         (_, Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),

@@ -317,18 +317,35 @@ mod reward_tests {
     #[test]
     fn both_terms_of_the_reward_are_costs() {
         // Upright and without torque is the best a step can do: reward 0.
-        let mut plant = SwingUpPlant { pendulum: Pendulum::hanging(SWING_UP), torque: 0.0 };
+        let mut plant = SwingUpPlant {
+            pendulum: Pendulum::hanging(SWING_UP),
+            torque: 0.0,
+        };
         plant.pendulum.angle = 0.0;
         let hold = DesiredState::default();
         let r = plant.step(&[hold], 0.002, 0);
         assert!(r.abs() < 1e-12, "{r}");
         // Any torque costs, any angle costs.
-        let mut plant = SwingUpPlant { pendulum: Pendulum::hanging(SWING_UP), torque: 0.0 };
+        let mut plant = SwingUpPlant {
+            pendulum: Pendulum::hanging(SWING_UP),
+            torque: 0.0,
+        };
         plant.pendulum.angle = 0.0;
-        let push = DesiredState { position: 0.3, velocity: 0.0, acceleration: 0.0 };
+        let push = DesiredState {
+            position: 0.3,
+            velocity: 0.0,
+            acceleration: 0.0,
+        };
         assert!(plant.step(&[push], 0.002, 0) < 0.0);
-        let mut plant = SwingUpPlant { pendulum: Pendulum::hanging(SWING_UP), torque: 0.0 };
-        let hanging = DesiredState { position: core::f32::consts::PI, velocity: 0.0, acceleration: 0.0 };
+        let mut plant = SwingUpPlant {
+            pendulum: Pendulum::hanging(SWING_UP),
+            torque: 0.0,
+        };
+        let hanging = DesiredState {
+            position: core::f32::consts::PI,
+            velocity: 0.0,
+            acceleration: 0.0,
+        };
         assert!(plant.step(&[hanging], 0.002, 0) < 0.0);
     }
 }
