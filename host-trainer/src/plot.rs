@@ -50,8 +50,13 @@ fn register_font() {
     });
 }
 
-/// Draws the rollout `trace` of `info`'s task to `path`.
-pub fn rollout(info: &TaskInfo, trace: &Trace, path: &Path) -> Result<(), PlotError> {
+/// Something that can be drawn on any plotters backend.
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult;
+}
+
+/// Draws `figure` to `path`, SVG or PNG by the extension.
+fn render(path: &Path, size: (u32, u32), figure: &impl Figure) -> Result<(), PlotError> {
     register_font();
     let name = path.display().to_string();
     let failed = |f: Failure| match f {
@@ -67,19 +72,35 @@ pub fn rollout(info: &TaskInfo, trace: &Trace, path: &Path) -> Result<(), PlotEr
         .map(str::to_ascii_lowercase);
     match extension.as_deref() {
         Some("svg") => {
-            let root = SVGBackend::new(path, SIZE).into_drawing_area();
-            draw(&root, info, trace).map_err(failed)?;
+            let root = SVGBackend::new(path, size).into_drawing_area();
+            figure.draw(&root).map_err(failed)?;
             root.present()
                 .map_err(|e| failed(Failure::Backend(e.to_string())))
         }
         Some("png") => {
-            let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-            draw(&root, info, trace).map_err(failed)?;
+            let root = BitMapBackend::new(path, size).into_drawing_area();
+            figure.draw(&root).map_err(failed)?;
             root.present()
                 .map_err(|e| failed(Failure::Backend(e.to_string())))
         }
         _ => Err(PlotError::UnknownFormat(name)),
     }
+}
+
+struct RolloutFigure<'a> {
+    info: &'a TaskInfo,
+    trace: &'a Trace,
+}
+
+impl Figure for RolloutFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
+        draw(root, self.info, self.trace)
+    }
+}
+
+/// Draws the rollout `trace` of `info`'s task to `path`.
+pub fn rollout(info: &TaskInfo, trace: &Trace, path: &Path) -> Result<(), PlotError> {
+    render(path, SIZE, &RolloutFigure { info, trace })
 }
 
 /// What stopped a drawing, before it is tied to a file.
@@ -327,6 +348,18 @@ fn draw_signals<DB: DrawingBackend>(
     Ok(())
 }
 
+struct ComparisonFigure<'a> {
+    task: &'a str,
+    comparison: &'a crate::experiment::Comparison,
+    optimum: Option<f64>,
+}
+
+impl Figure for ComparisonFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
+        draw_comparison(root, self.task, self.comparison, self.optimum)
+    }
+}
+
 /// Draws the learning curves of a comparison: mean ± standard deviation over
 /// the runs of each learner, on log-log axes (the thesis's Fig. 4.6, 4.8).
 /// Negative returns (costs) are drawn as their magnitude, `−return`.
@@ -336,34 +369,15 @@ pub fn comparison(
     optimum: Option<f64>,
     path: &Path,
 ) -> Result<(), PlotError> {
-    register_font();
-    let name = path.display().to_string();
-    let failed = |f: Failure| match f {
-        Failure::MissingColumn(c) => PlotError::MissingColumn(c),
-        Failure::Backend(message) => PlotError::Draw {
-            path: name.clone(),
-            message,
+    render(
+        path,
+        (1000, 700),
+        &ComparisonFigure {
+            task,
+            comparison,
+            optimum,
         },
-    };
-    let extension = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    match extension.as_deref() {
-        Some("svg") => {
-            let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
-            draw_comparison(&root, task, comparison, optimum).map_err(failed)?;
-            root.present()
-                .map_err(|e| failed(Failure::Backend(e.to_string())))
-        }
-        Some("png") => {
-            let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
-            draw_comparison(&root, task, comparison, optimum).map_err(failed)?;
-            root.present()
-                .map_err(|e| failed(Failure::Backend(e.to_string())))
-        }
-        _ => Err(PlotError::UnknownFormat(name)),
-    }
+    )
 }
 
 const PALETTE: [RGBColor; 7] = [

@@ -152,12 +152,7 @@ impl Learner for CmaEs {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        if feedback.len() != self.pending.len() {
-            return Err(LearnerError::WrongBatch {
-                asked: self.pending.len(),
-                told: feedback.len(),
-            });
-        }
+        super::check_batch(self.pending.len(), feedback.len())?;
         let returns = positive_returns("CMA-ES", feedback, RewardTransform::None, false)?;
         let k = self.constants();
         let n = self.mean.len();

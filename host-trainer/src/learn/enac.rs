@@ -112,12 +112,7 @@ impl Learner for Enac {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        if feedback.len() != self.pending.len() {
-            return Err(LearnerError::WrongBatch {
-                asked: self.pending.len(),
-                told: feedback.len(),
-            });
-        }
+        super::check_batch(self.pending.len(), feedback.len())?;
         let returns = positive_returns("eNAC", feedback, RewardTransform::None, false)?;
         let psi = batch_eligibilities(&mut self.space, &self.pending, feedback);
         self.pending.clear();

@@ -71,12 +71,7 @@ impl Learner for Fdg {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        if feedback.len() != self.pending.len() {
-            return Err(LearnerError::WrongBatch {
-                asked: self.pending.len(),
-                told: feedback.len(),
-            });
-        }
+        super::check_batch(self.pending.len(), feedback.len())?;
         let returns = positive_returns("FDG", feedback, RewardTransform::None, false)?;
         if let Some((g, _reference)) = regression_with_offset(&self.pending, &returns) {
             for (t, gi) in self.theta.iter_mut().zip(&g) {

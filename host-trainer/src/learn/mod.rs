@@ -90,6 +90,15 @@ pub enum LearnerError {
     },
 }
 
+/// The feedback of a `tell` must answer the candidates of the last `ask`.
+pub(crate) fn check_batch(asked: usize, told: usize) -> Result<(), LearnerError> {
+    if asked == told {
+        Ok(())
+    } else {
+        Err(LearnerError::WrongBatch { asked, told })
+    }
+}
+
 /// Returns of a batch made positive as the task prescribes, checked.
 pub(crate) fn positive_returns(
     learner: &'static str,

@@ -71,12 +71,7 @@ impl Learner for PiBB {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        if feedback.len() != self.pending.len() {
-            return Err(LearnerError::WrongBatch {
-                asked: self.pending.len(),
-                told: feedback.len(),
-            });
-        }
+        super::check_batch(self.pending.len(), feedback.len())?;
         let returns = positive_returns("PI^BB", feedback, RewardTransform::None, false)?;
         let costs: Vec<f64> = returns.iter().map(|r| -r).collect();
         let lo = costs.iter().copied().fold(f64::INFINITY, f64::min);

@@ -136,12 +136,7 @@ impl Learner for Power {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        if feedback.len() != self.pending.len() {
-            return Err(LearnerError::WrongBatch {
-                asked: self.pending.len(),
-                told: feedback.len(),
-            });
-        }
+        super::check_batch(self.pending.len(), feedback.len())?;
         for (i, f) in feedback.iter().enumerate() {
             if f.rewards.iter().any(|r| !r.is_finite()) {
                 return Err(LearnerError::NonFiniteReward(i));

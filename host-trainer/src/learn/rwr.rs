@@ -92,12 +92,7 @@ impl Learner for Rwr {
 
     #[allow(clippy::needless_range_loop)]
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        if feedback.len() != self.pending.len() {
-            return Err(LearnerError::WrongBatch {
-                asked: self.pending.len(),
-                told: feedback.len(),
-            });
-        }
+        super::check_batch(self.pending.len(), feedback.len())?;
         let weights = return_weights("RWR", feedback, self.transform)?;
         let total: f64 = weights.iter().sum();
         let explorations = std::mem::take(&mut self.pending);
