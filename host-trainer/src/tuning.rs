@@ -3,13 +3,15 @@
 //! §4.2: "All open parameters were manually optimized for each algorithm in
 //! order to maximize the performance while not destabilizing the convergence
 //! of the learning process." Here every learner got the same effort: one
-//! sweep of its step-size parameter over the same relative grid (×1/10,
-//! ×1/3, ×1, ×3, ×10 around a first guess), 5 runs each of the task's
-//! rollout budget, keeping the value with the best mean final return that
-//! did not diverge in any run; batch sizes are each algorithm's usual choice
-//! (PoWER one new rollout per update reusing the 10 best, the regression
-//! learners the parameter count plus a few, CMA-ES Hansen's default λ).
-//! `host-trainer tune` reruns such a sweep.
+//! sweep of its step-size parameter (σ or the learning rate) over three to
+//! six values about a factor of 3 apart, 3 runs each of the task's rollout
+//! budget, extended once past the grid's edge when the best value sat on it,
+//! keeping the value with the best mean final return that did not diverge in
+//! any run. Batch sizes are each algorithm's usual choice (PoWER one new
+//! rollout per update reusing the 10 best, the regression learners the
+//! parameter count plus 5, CMA-ES Hansen's default λ). The sweeps and their
+//! results are in `docs/tuning.md`; every cell there is a `host-trainer learn`
+//! command with `--sigma` or `--learning-rate`.
 
 use crate::learn::{Algorithm, Settings};
 
