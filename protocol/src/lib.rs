@@ -7,6 +7,10 @@
 //! belongs to `firmware-core`.
 //!
 //! What is here:
+//! - [`crc`]: the CRC-32 that guards every message.
+//! - [`id`]: CAN identifiers, one per kind and direction, with a node number.
+//! - [`alive`]: alive counters of cyclic messages (loss, repetition, reordering).
+//! - [`framing`]: segmentation of messages into classic CAN and CAN FD frames, and reassembly.
 //! - [`policy`]: the policy's shape and constants, and the *policy image*, the
 //!   postcard encoding of a whole policy (header plus its parameters in the
 //!   canonical order that `firmware-core` defines).
@@ -15,6 +19,10 @@
 #![no_std]
 #![warn(missing_docs)]
 
+pub mod alive;
+pub mod crc;
+pub mod framing;
+pub mod id;
 pub mod policy;
 
 /// Version of the wire format described by this crate.
