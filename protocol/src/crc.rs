@@ -55,6 +55,17 @@ impl Default for Crc32 {
     }
 }
 
+/// The CRC-32 of `bytes`, usable in constants.
+pub const fn crc32_const(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    let mut i = 0;
+    while i < bytes.len() {
+        c = TABLE[((c ^ bytes[i] as u32) & 0xFF) as usize] ^ (c >> 8);
+        i += 1;
+    }
+    c ^ 0xFFFF_FFFF
+}
+
 /// The CRC-32 of `bytes`.
 pub fn crc32(bytes: &[u8]) -> u32 {
     let mut c = Crc32::new();
@@ -74,5 +85,6 @@ mod tests {
         c.update(b"1234");
         c.update(b"56789");
         assert_eq!(c.finish(), 0xCBF4_3926);
+        assert_eq!(crc32_const(b"123456789"), 0xCBF4_3926);
     }
 }

@@ -8,6 +8,7 @@
 //!
 //! What is here:
 //! - [`crc`]: the CRC-32 that guards every message.
+//! - [`message`]: the message set, its schema hash and size bounds.
 //! - [`id`]: CAN identifiers, one per kind and direction, with a node number.
 //! - [`alive`]: alive counters of cyclic messages (loss, repetition, reordering).
 //! - [`framing`]: segmentation of messages into classic CAN and CAN FD frames, and reassembly.
@@ -23,6 +24,7 @@ pub mod alive;
 pub mod crc;
 pub mod framing;
 pub mod id;
+pub mod message;
 pub mod policy;
 
 /// Version of the wire format described by this crate.

@@ -23,7 +23,16 @@ use serde::{Deserialize, Serialize};
 pub const POLICY_IMAGE_FORMAT: u8 = 1;
 
 /// The runtime shape of a policy: how many of each thing it has.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    postcard::experimental::max_size::MaxSize,
+)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PolicyShape {
     /// Degrees of freedom (one transformation system each).
