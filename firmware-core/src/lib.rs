@@ -66,6 +66,8 @@
 //! - [`exploration`]: replayable per-step Gaussian exploration noise.
 //! - [`params`]: raw parameters, their canonical order and the policy image.
 //! - [`policy`]: validation and the tick.
+//! - [`limits`]: per-joint safety limits on every command.
+//! - [`node`]: the controller state machine that turns frames into actions and frames.
 #![no_std]
 #![warn(missing_docs)]
 #![deny(
@@ -88,7 +90,9 @@ pub mod basis;
 pub mod canonical;
 pub mod coupling;
 pub mod exploration;
+pub mod limits;
 pub mod math;
+pub mod node;
 pub mod params;
 pub mod policy;
 pub mod transform;

@@ -1,0 +1,599 @@
+//! The core node: frames in, controller actions and frames out.
+//!
+//! A [`Node`] owns the controller state machine (idle, loading, armed,
+//! running, hold, fault), the active policy and a second, staged one, the
+//! reassembly buffers of every identifier it listens to, the host-heartbeat
+//! watchdog and the safety limits. The caller feeds it received frames
+//! ([`Node::receive`]), calls [`Node::tick`] once per control period, and
+//! sends what [`Node::pop_frame`] hands out. Time is the caller's tick count;
+//! the node reads no clock, allocates nothing, and no frame can make it panic.
+//!
+//! Transitions:
+//!
+//! | from | event | to |
+//! |---|---|---|
+//! | idle, armed, hold, fault | `PolicyBegin` | loading |
+//! | loading | `PolicyCommit`, image whole and valid | idle, the policy staged |
+//! | loading | anything wrong with the upload | back where it was, active policy untouched |
+//! | idle, hold, fault, armed | `Arm` with a staged or active policy | armed (a staged policy becomes active) |
+//! | armed | `StartRollout` | running |
+//! | running | the rollout's last tick | armed, `RolloutReport` sent |
+//! | running | `Stop`, or no host heartbeat for `heartbeat_timeout` ticks | hold |
+//! | running | a limit exceeded with [`LimitAction::Fault`] | fault |
+//!
+//! In hold and fault the node commands the last position at rest.
+
+use heapless::Deque;
+use protocol::alive::{AliveCheck, AliveCounter};
+use protocol::framing::{segment, Progress, Reassembler, FD_MTU};
+use protocol::id::{can_id, parse_id, Kind};
+use protocol::message::{ControllerState, FaultCode, Message, JOINTS, SCHEMA_HASH};
+use protocol::PROTOCOL_VERSION;
+
+use crate::coupling::Observation;
+use crate::exploration::Exploration;
+use crate::limits::{JointLimits, LimitAction};
+use crate::params::PolicyParams;
+use crate::policy::Policy;
+use crate::transform::DesiredState;
+
+/// A frame ready to send.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutFrame {
+    /// Standard identifier.
+    pub id: u16,
+    len: u8,
+    data: [u8; FD_MTU],
+}
+
+impl OutFrame {
+    /// The frame's data bytes.
+    pub fn data(&self) -> &[u8] {
+        self.data.get(..usize::from(self.len)).unwrap_or(&[])
+    }
+}
+
+/// How a node behaves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeConfig<const D: usize> {
+    /// This core's node number (0–15).
+    pub node: u8,
+    /// Frame size: 8 (classic CAN) or 64 (CAN FD).
+    pub mtu: usize,
+    /// Ticks without an accepted host heartbeat after which a running
+    /// rollout goes to hold.
+    pub heartbeat_timeout: u32,
+    /// Ticks between the core's own heartbeats (and status messages).
+    pub heartbeat_period: u32,
+    /// Ticks after which a partly received message is dropped.
+    pub reassembly_timeout: u32,
+    /// Limits per joint.
+    pub limits: [JointLimits; D],
+    /// What an out-of-limits command does.
+    pub limit_action: LimitAction,
+}
+
+/// What the node did with a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeTick<const D: usize> {
+    /// The controller's state after the tick.
+    pub state: ControllerState,
+    /// The command of this tick (hold or the policy's), limited.
+    pub command: [DesiredState; D],
+    /// Whether a policy tick ran.
+    pub ran_policy: bool,
+}
+
+/// Counters of what happened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NodeStats {
+    /// Frames or messages that could not be decoded.
+    pub bad_frames: u32,
+    /// Cyclic messages dropped as repeated or stale.
+    pub stale: u32,
+    /// Uploads staged.
+    pub uploads_accepted: u32,
+    /// Uploads refused.
+    pub uploads_rejected: u32,
+    /// Commands clamped into the limits.
+    pub clamps: u32,
+    /// Rollouts finished.
+    pub rollouts: u32,
+    /// Frames that did not fit the outbox.
+    pub dropped_out: u32,
+}
+
+struct Upload<const IMAGE: usize> {
+    id: u16,
+    length: usize,
+    crc: u32,
+    received: usize,
+    bytes: [u8; IMAGE],
+    resume: ControllerState,
+}
+
+struct Rollout {
+    id: u32,
+    ticks: u32,
+    done: u32,
+    faults: u32,
+}
+
+/// Incoming kinds, each with its reassembly buffer.
+const LISTENS: [Kind; 8] = [
+    Kind::Stop,
+    Kind::JointState,
+    Kind::Observation,
+    Kind::HostHeartbeat,
+    Kind::Arm,
+    Kind::StartRollout,
+    Kind::PolicyUpload,
+    Kind::Hello,
+];
+
+/// Reassembly buffer size: the largest incoming message plus its CRC.
+const REASSEMBLY: usize = 96;
+
+/// A core node with a policy of capacity `D, N, M, E` and an upload buffer of
+/// `IMAGE` bytes.
+pub struct Node<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
+{
+    config: NodeConfig<D>,
+    state: ControllerState,
+    active: Option<Policy<D, N, M, E>>,
+    staged: Option<Policy<D, N, M, E>>,
+    upload: Upload<IMAGE>,
+    reassembly: [Reassembler<REASSEMBLY>; 8],
+    host: AliveCheck,
+    observation_alive: AliveCheck,
+    last_host_heartbeat: u32,
+    observation: Option<Observation<E>>,
+    rollout: Option<Rollout>,
+    last_command: [DesiredState; D],
+    counters: [AliveCounter; 3],
+    last_fault: FaultCode,
+    outbox: Deque<OutFrame, 48>,
+    stats: NodeStats,
+}
+
+impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
+    core::fmt::Debug for Node<D, N, M, E, IMAGE>
+{
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Node")
+            .field("state", &self.state)
+            .field("stats", &self.stats)
+            .finish()
+    }
+}
+
+impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
+    Node<D, N, M, E, IMAGE>
+{
+    /// An idle node without a policy.
+    pub fn new(config: NodeConfig<D>) -> Self {
+        Self {
+            config,
+            state: ControllerState::Idle,
+            active: None,
+            staged: None,
+            upload: Upload {
+                id: 0,
+                length: 0,
+                crc: 0,
+                received: 0,
+                bytes: [0; IMAGE],
+                resume: ControllerState::Idle,
+            },
+            reassembly: core::array::from_fn(|_| Reassembler::new()),
+            host: AliveCheck::new(16),
+            observation_alive: AliveCheck::new(16),
+            last_host_heartbeat: 0,
+            observation: None,
+            rollout: None,
+            last_command: [DesiredState::default(); D],
+            counters: [AliveCounter::default(); 3],
+            last_fault: FaultCode::None,
+            outbox: Deque::new(),
+            stats: NodeStats::default(),
+        }
+    }
+
+    /// The controller's state.
+    pub fn state(&self) -> ControllerState {
+        self.state
+    }
+
+    /// What happened so far.
+    pub fn stats(&self) -> NodeStats {
+        self.stats
+    }
+
+    /// The active policy's parameters.
+    pub fn active_params(&self) -> Option<&PolicyParams<D, N, M, E>> {
+        self.active.as_ref().map(|p| p.params())
+    }
+
+    /// Whether a validated policy waits to be armed.
+    pub fn has_staged(&self) -> bool {
+        self.staged.is_some()
+    }
+
+    /// The next frame to send.
+    pub fn pop_frame(&mut self) -> Option<OutFrame> {
+        self.outbox.pop_front()
+    }
+
+    fn send(&mut self, message: &Message<'_>) {
+        let mut buf = [0u8; 160];
+        let Ok(bytes) = message.encode(&mut buf) else {
+            self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
+            return;
+        };
+        let id = can_id(message.kind(), self.config.node);
+        let outbox = &mut self.outbox;
+        let stats = &mut self.stats;
+        let result = segment(bytes, self.config.mtu, |data| {
+            let mut frame = OutFrame {
+                id,
+                len: data.len() as u8,
+                data: [0; FD_MTU],
+            };
+            if let Some(dst) = frame.data.get_mut(..data.len()) {
+                dst.copy_from_slice(data);
+            }
+            // A full outbox drops its oldest frame: a stale command is worth
+            // less than the newest message, and a fault must get out.
+            if let Err(frame) = outbox.push_back(frame) {
+                let _ = outbox.pop_front();
+                let _ = outbox.push_back(frame);
+                stats.dropped_out = stats.dropped_out.saturating_add(1);
+            }
+        });
+        if result.is_err() {
+            self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
+        }
+    }
+
+    fn fault(&mut self, code: FaultCode, detail: u32) {
+        self.last_fault = code;
+        self.send(&Message::Fault { code, detail });
+    }
+
+    /// Takes one received frame at tick `now`.
+    pub fn receive(&mut self, id: u16, data: &[u8], now: u32) {
+        let Some((kind, node)) = parse_id(id) else {
+            return;
+        };
+        if node != self.config.node {
+            return;
+        }
+        let Some(slot) = LISTENS.iter().position(|k| *k == kind) else {
+            return;
+        };
+        let mut message_bytes = [0u8; REASSEMBLY];
+        let len = match self.reassembly.get_mut(slot).map(|r| r.push(data, now)) {
+            Some(Ok(Progress::Complete(bytes))) => {
+                let n = bytes.len().min(REASSEMBLY);
+                if let (Some(dst), Some(src)) = (message_bytes.get_mut(..n), bytes.get(..n)) {
+                    dst.copy_from_slice(src);
+                }
+                n
+            }
+            Some(Ok(Progress::Partial)) => return,
+            _ => {
+                self.stats.bad_frames = self.stats.bad_frames.saturating_add(1);
+                return;
+            }
+        };
+        let bytes = message_bytes.get(..len).unwrap_or(&[]);
+        match Message::decode(kind, bytes) {
+            Ok(message) => self.handle(message, now),
+            Err(_) => self.stats.bad_frames = self.stats.bad_frames.saturating_add(1),
+        }
+    }
+
+    fn reject_upload(&mut self, error: FaultCode) {
+        self.stats.uploads_rejected = self.stats.uploads_rejected.saturating_add(1);
+        let upload = self.upload.id;
+        self.state = self.upload.resume;
+        self.send(&Message::PolicyResult { upload, error });
+    }
+
+    fn handle(&mut self, message: Message<'_>, now: u32) {
+        use ControllerState as S;
+        match message {
+            Message::Hello { protocol, schema } => {
+                let capacity = Policy::<D, N, M, E>::CAPACITY;
+                self.send(&Message::HelloAck {
+                    protocol: PROTOCOL_VERSION,
+                    schema: SCHEMA_HASH,
+                    capacity,
+                });
+                if protocol != PROTOCOL_VERSION || schema != SCHEMA_HASH {
+                    self.fault(FaultCode::VersionMismatch, u32::from(protocol));
+                }
+            }
+            Message::HostHeartbeat { counter } => {
+                if self.host.check(counter).accepted() {
+                    self.last_host_heartbeat = now;
+                } else {
+                    self.stats.stale = self.stats.stale.saturating_add(1);
+                }
+            }
+            Message::Observation {
+                counter,
+                position,
+                velocity,
+            } => {
+                if self.observation_alive.check(counter).accepted() {
+                    let mut o = Observation::new([0.0; E], [0.0; E]);
+                    for (dst, src) in o.position.iter_mut().zip(position) {
+                        *dst = src;
+                    }
+                    for (dst, src) in o.velocity.iter_mut().zip(velocity) {
+                        *dst = src;
+                    }
+                    self.observation = Some(o);
+                } else {
+                    self.stats.stale = self.stats.stale.saturating_add(1);
+                }
+            }
+            Message::Stop => {
+                if matches!(self.state, S::Running | S::Armed) {
+                    self.state = S::Hold;
+                }
+            }
+            Message::PolicyBegin {
+                upload,
+                length,
+                crc,
+            } => {
+                if self.state == S::Running {
+                    self.fault(FaultCode::UnexpectedMessage, u32::from(upload));
+                    return;
+                }
+                let resume = if self.state == S::Loading {
+                    self.upload.resume
+                } else {
+                    self.state
+                };
+                self.upload.id = upload;
+                self.upload.resume = resume;
+                if length as usize > IMAGE {
+                    self.reject_upload(FaultCode::UploadInvalid);
+                    return;
+                }
+                self.upload.length = length as usize;
+                self.upload.crc = crc;
+                self.upload.received = 0;
+                self.state = S::Loading;
+            }
+            Message::PolicyData {
+                upload,
+                offset,
+                bytes,
+            } => {
+                if self.state != S::Loading || upload != self.upload.id {
+                    return;
+                }
+                let start = offset as usize;
+                let end = start.saturating_add(bytes.len());
+                let received = self.upload.received;
+                if start < received && end <= received {
+                    // A repeated chunk already written: harmless, ignore it.
+                    return;
+                }
+                match self.upload.bytes.get_mut(start..end) {
+                    Some(dst) if start == received && end <= self.upload.length => {
+                        dst.copy_from_slice(bytes);
+                        self.upload.received = end;
+                    }
+                    _ => self.reject_upload(FaultCode::UploadIncomplete),
+                }
+            }
+            Message::PolicyCommit { upload } => {
+                if self.state != S::Loading || upload != self.upload.id {
+                    return;
+                }
+                if self.upload.received != self.upload.length {
+                    self.reject_upload(FaultCode::UploadIncomplete);
+                    return;
+                }
+                let image = self.upload.bytes.get(..self.upload.length).unwrap_or(&[]);
+                if protocol::crc::crc32(image) != self.upload.crc {
+                    self.reject_upload(FaultCode::UploadCrc);
+                    return;
+                }
+                let policy = PolicyParams::<D, N, M, E>::decode_image(image)
+                    .ok()
+                    .and_then(|p| Policy::new(p).ok());
+                match policy {
+                    Some(p) => {
+                        self.staged = Some(p);
+                        self.stats.uploads_accepted = self.stats.uploads_accepted.saturating_add(1);
+                        self.state = match self.upload.resume {
+                            S::Loading | S::Running => S::Idle,
+                            other => other,
+                        };
+                        self.send(&Message::PolicyResult {
+                            upload,
+                            error: FaultCode::None,
+                        });
+                    }
+                    None => self.reject_upload(FaultCode::UploadInvalid),
+                }
+            }
+            Message::Arm => {
+                if matches!(self.state, S::Running | S::Loading) {
+                    self.fault(FaultCode::UnexpectedMessage, 0);
+                    return;
+                }
+                if let Some(p) = self.staged.take() {
+                    self.active = Some(p);
+                }
+                match self.active.as_mut() {
+                    Some(p) => {
+                        p.reset();
+                        self.state = S::Armed;
+                        self.last_fault = FaultCode::None;
+                    }
+                    None => self.fault(FaultCode::UnexpectedMessage, 1),
+                }
+            }
+            Message::StartRollout {
+                rollout,
+                ticks,
+                seed,
+                sigma,
+            } => {
+                if self.state != S::Armed {
+                    self.fault(FaultCode::UnexpectedMessage, rollout);
+                    return;
+                }
+                let Some(p) = self.active.as_mut() else {
+                    return;
+                };
+                let exploration = (sigma > 0.0).then_some(Exploration { seed, sigma });
+                if !p.set_exploration(exploration) {
+                    self.fault(FaultCode::UnexpectedMessage, rollout);
+                    return;
+                }
+                p.reset();
+                self.observation = None;
+                self.observation_alive.reset();
+                self.last_host_heartbeat = now;
+                self.rollout = Some(Rollout {
+                    id: rollout,
+                    ticks,
+                    done: 0,
+                    faults: 0,
+                });
+                self.state = S::Running;
+            }
+            _ => {}
+        }
+    }
+
+    fn hold_command(&self) -> [DesiredState; D] {
+        let mut c = self.last_command;
+        for d in c.iter_mut() {
+            d.velocity = 0.0;
+            d.acceleration = 0.0;
+        }
+        c
+    }
+
+    fn send_command(&mut self, tick: u32, command: &[DesiredState; D], dofs: usize) {
+        let mut position = [0.0; JOINTS];
+        let mut velocity = [0.0; JOINTS];
+        let mut acceleration = [0.0; JOINTS];
+        for (k, d) in command.iter().take(dofs.min(JOINTS)).enumerate() {
+            if let (Some(p), Some(v), Some(a)) = (
+                position.get_mut(k),
+                velocity.get_mut(k),
+                acceleration.get_mut(k),
+            ) {
+                *p = d.position;
+                *v = d.velocity;
+                *a = d.acceleration;
+            }
+        }
+        let counter = self.counters.get_mut(0).map_or(0, |c| c.advance());
+        self.send(&Message::JointCommand {
+            counter,
+            tick,
+            dofs: dofs as u8,
+            position,
+            velocity,
+            acceleration,
+        });
+    }
+
+    /// One control period at tick `now`.
+    pub fn tick(&mut self, now: u32) -> NodeTick<D> {
+        use ControllerState as S;
+        for r in self.reassembly.iter_mut() {
+            r.expire(now, self.config.reassembly_timeout);
+        }
+        if self.state == S::Running
+            && now.wrapping_sub(self.last_host_heartbeat) > self.config.heartbeat_timeout
+        {
+            self.state = S::Hold;
+            self.fault(FaultCode::HeartbeatLost, now);
+        }
+        if self.config.heartbeat_period > 0 && now % self.config.heartbeat_period == 0 {
+            let counter = self.counters.get_mut(1).map_or(0, |c| c.advance());
+            self.send(&Message::CoreHeartbeat {
+                counter,
+                state: self.state,
+            });
+            let counter = self.counters.get_mut(2).map_or(0, |c| c.advance());
+            let tick = self.rollout.as_ref().map_or(0, |r| r.done);
+            self.send(&Message::Status {
+                counter,
+                state: self.state,
+                tick,
+                overruns: 0,
+                last_fault: self.last_fault,
+            });
+        }
+        let mut ran_policy = false;
+        let mut command = self.hold_command();
+        if self.state == S::Running {
+            if let (Some(policy), Some(rollout)) = (self.active.as_mut(), self.rollout.as_mut()) {
+                let out = policy.tick(self.observation.take().as_ref());
+                let dofs = usize::from(policy.shape().dofs);
+                let mut exceeded = None;
+                for (k, ((c, d), limit)) in command
+                    .iter_mut()
+                    .zip(&out.desired)
+                    .zip(&self.config.limits)
+                    .enumerate()
+                    .take(dofs)
+                {
+                    if limit.admits(d) {
+                        *c = *d;
+                    } else {
+                        rollout.faults = rollout.faults.saturating_add(1);
+                        *c = limit.clamp(d, c.position);
+                        exceeded = exceeded.or(Some(k));
+                    }
+                }
+                ran_policy = true;
+                let tick = rollout.done;
+                rollout.done = rollout.done.saturating_add(1);
+                let finished = rollout.done >= rollout.ticks;
+                let report = (rollout.id, rollout.done, rollout.faults);
+                if let Some(k) = exceeded {
+                    self.stats.clamps = self.stats.clamps.saturating_add(1);
+                    if self.config.limit_action == LimitAction::Fault {
+                        self.state = S::Fault;
+                        self.fault(FaultCode::LimitExceeded, k as u32);
+                        command = self.hold_command();
+                    }
+                }
+                self.last_command = command;
+                self.send_command(tick, &command, dofs);
+                if finished && self.state == S::Running {
+                    self.state = S::Armed;
+                    self.stats.rollouts = self.stats.rollouts.saturating_add(1);
+                    self.send(&Message::RolloutReport {
+                        rollout: report.0,
+                        ticks: report.1,
+                        faults: report.2,
+                        overruns: 0,
+                    });
+                    if let Some(p) = self.active.as_mut() {
+                        p.reset();
+                    }
+                }
+            }
+        }
+        NodeTick {
+            state: self.state,
+            command,
+            ran_policy,
+        }
+    }
+}
