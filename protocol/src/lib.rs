@@ -11,6 +11,7 @@
 //! - [`message`]: the message set, its schema hash and size bounds.
 //! - [`id`]: CAN identifiers, one per kind and direction, with a node number.
 //! - [`alive`]: alive counters of cyclic messages (loss, repetition, reordering).
+//! - [`can`]: a frame type for the `embedded_can` traits, classic and FD.
 //! - [`framing`]: segmentation of messages into classic CAN and CAN FD frames, and reassembly.
 //! - [`policy`]: the policy's shape and constants, and the *policy image*, the
 //!   postcard encoding of a whole policy (header plus its parameters in the
@@ -21,6 +22,7 @@
 #![warn(missing_docs)]
 
 pub mod alive;
+pub mod can;
 pub mod crc;
 pub mod framing;
 pub mod id;

@@ -1,6 +1,7 @@
 //! The simulated side of the project: the demonstration format and synthetic
 //! demonstrations standing in for kinesthetic teach-in.
 //!
+//! - [`bus`]: an in-memory CAN bus with seeded fault injection.
 //! - [`demo`]: the demonstration CSV format (read with line-and-column errors, and write).
 //! - [`synthetic`]: generated demonstrations (minimum-jerk and multi-hump
 //!   movements) and the files bundled under `sim-harness/demos/`.
@@ -8,6 +9,7 @@
 //! The closed-loop tasks of the thesis (reaching, via-point, swing-up,
 //! ball-in-a-cup) will live here too, running `firmware-core` itself.
 
+pub mod bus;
 pub mod demo;
 pub mod optimum;
 pub mod rollout;
