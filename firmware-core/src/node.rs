@@ -214,6 +214,11 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
         self.active.as_ref().map(|p| p.params())
     }
 
+    /// The staged policy's parameters, waiting to be armed.
+    pub fn staged_params(&self) -> Option<&PolicyParams<D, N, M, E>> {
+        self.staged.as_ref().map(|p| p.params())
+    }
+
     /// Whether a validated policy waits to be armed.
     pub fn has_staged(&self) -> bool {
         self.staged.is_some()

@@ -6,6 +6,7 @@
 //! - [`imitation`]: locally weighted regression of the shape weights (§3.2, §3.4).
 //! - [`cross_validation`]: the kernel count chosen by cross-validation.
 //! - [`reproduce`]: the open-loop reproduction of a policy by the core.
+//! - [`link`]: the host's end of the CAN link to a core (messages, policy upload).
 //! - [`tasks`]: the simulated tasks by name; [`plot`]: pictures of rollouts.
 //!
 //! The binary `host-trainer` is a thin CLI over these modules. There is no
@@ -17,6 +18,7 @@ pub mod derivatives;
 pub mod experiment;
 pub mod imitation;
 pub mod learn;
+pub mod link;
 pub mod plot;
 pub mod policy_file;
 pub mod reproduce;

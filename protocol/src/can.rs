@@ -23,7 +23,11 @@ impl CanFrame {
         if id > 0x7FF || data.len() > FD_MTU {
             return None;
         }
-        let mut frame = Self { id, len: data.len() as u8, data: [0; FD_MTU] };
+        let mut frame = Self {
+            id,
+            len: data.len() as u8,
+            data: [0; FD_MTU],
+        };
         frame.data.get_mut(..data.len())?.copy_from_slice(data);
         Some(frame)
     }
@@ -94,7 +98,10 @@ mod tests {
     fn classic_and_fd_frames_through_the_trait() {
         let id = StandardId::new(0x123).unwrap();
         let f = <CanFrame as Frame>::new(id, &[1, 2, 3]).unwrap();
-        assert_eq!((standard_id(&f), f.dlc(), f.data()), (Some(0x123), 3, &[1u8, 2, 3][..]));
+        assert_eq!(
+            (standard_id(&f), f.dlc(), f.data()),
+            (Some(0x123), 3, &[1u8, 2, 3][..])
+        );
         assert!(!f.is_fd());
         let fd = CanFrame::standard(0x10, &[7; 64]).unwrap();
         assert!(fd.is_fd() && fd.data().len() == 64);

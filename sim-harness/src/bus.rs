@@ -77,7 +77,9 @@ pub struct VirtualBus(Rc<RefCell<Inner>>);
 
 impl std::fmt::Debug for VirtualBus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("VirtualBus").field("stats", &self.stats()).finish()
+        f.debug_struct("VirtualBus")
+            .field("stats", &self.stats())
+            .finish()
     }
 }
 
@@ -130,7 +132,10 @@ impl VirtualBus {
         }
         inner.pending = keep;
         due.sort_by_key(|p| (p.at, p.frame.raw_id(), p.seq));
-        let off = inner.faults.bus_off.is_some_and(|(a, b)| now >= a && now < b);
+        let off = inner
+            .faults
+            .bus_off
+            .is_some_and(|(a, b)| now >= a && now < b);
         for p in due {
             if off {
                 inner.stats.lost += 1;
@@ -181,7 +186,12 @@ impl VirtualBus {
         for _ in 0..copies {
             inner.seq += 1;
             let seq = inner.seq;
-            inner.pending.push(Pending { at, seq, from, frame });
+            inner.pending.push(Pending {
+                at,
+                seq,
+                from,
+                frame,
+            });
         }
     }
 
@@ -231,8 +241,10 @@ mod tests {
     fn delivers_to_every_other_port_by_priority() {
         let bus = VirtualBus::new(FaultModel::default(), 1);
         let (mut a, mut b, mut c) = (bus.port(), bus.port(), bus.port());
-        a.transmit(&CanFrame::standard(0x300, &[1]).unwrap()).unwrap();
-        a.transmit(&CanFrame::standard(0x100, &[2]).unwrap()).unwrap();
+        a.transmit(&CanFrame::standard(0x300, &[1]).unwrap())
+            .unwrap();
+        a.transmit(&CanFrame::standard(0x100, &[2]).unwrap())
+            .unwrap();
         assert!(b.receive().is_err(), "nothing before the bus advances");
         bus.advance();
         for port in [&mut b, &mut c] {
@@ -244,13 +256,21 @@ mod tests {
 
     #[test]
     fn faults_happen_at_their_rates_and_replay_from_the_seed() {
-        let faults = FaultModel { loss: 0.05, corruption: 0.01, duplication: 0.01, delay: 0.01, max_delay: 3, bus_off: None };
+        let faults = FaultModel {
+            loss: 0.05,
+            corruption: 0.01,
+            duplication: 0.01,
+            delay: 0.01,
+            max_delay: 3,
+            bus_off: None,
+        };
         let run = |seed| {
             let bus = VirtualBus::new(faults, seed);
             let (mut a, mut b) = (bus.port(), bus.port());
             let mut got = Vec::new();
             for i in 0..20_000u32 {
-                a.transmit(&CanFrame::standard(0x10, &i.to_le_bytes()).unwrap()).unwrap();
+                a.transmit(&CanFrame::standard(0x10, &i.to_le_bytes()).unwrap())
+                    .unwrap();
                 bus.advance();
                 while let Ok(f) = b.receive() {
                     got.push(f);
@@ -268,12 +288,16 @@ mod tests {
 
     #[test]
     fn a_bus_off_window_delivers_nothing() {
-        let faults = FaultModel { bus_off: Some((2, 5)), ..FaultModel::default() };
+        let faults = FaultModel {
+            bus_off: Some((2, 5)),
+            ..FaultModel::default()
+        };
         let bus = VirtualBus::new(faults, 0);
         let (mut a, mut b) = (bus.port(), bus.port());
         let mut delivered = Vec::new();
         for t in 0..8u8 {
-            a.transmit(&CanFrame::standard(0x20, &[t]).unwrap()).unwrap();
+            a.transmit(&CanFrame::standard(0x20, &[t]).unwrap())
+                .unwrap();
             bus.advance();
             while let Ok(f) = b.receive() {
                 delivered.push(f.data()[0]);
