@@ -67,6 +67,9 @@ pub struct NodeConfig<const D: usize> {
     pub heartbeat_period: u32,
     /// Ticks after which a partly received message is dropped.
     pub reassembly_timeout: u32,
+    /// Ticks an observation is used for after it arrived (vision samples are
+    /// held between frames, as a camera's are); older ones count as missing.
+    pub observation_timeout: u32,
     /// Limits per joint.
     pub limits: [JointLimits; D],
     /// What an out-of-limits command does.
@@ -147,7 +150,7 @@ pub struct Node<const D: usize, const N: usize, const M: usize, const E: usize, 
     host: AliveCheck,
     observation_alive: AliveCheck,
     last_host_heartbeat: u32,
-    observation: Option<Observation<E>>,
+    observation: Option<(Observation<E>, u32)>,
     rollout: Option<Rollout>,
     last_command: [DesiredState; D],
     counters: [AliveCounter; 3],
@@ -339,7 +342,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                     for (dst, src) in o.velocity.iter_mut().zip(velocity) {
                         *dst = src;
                     }
-                    self.observation = Some(o);
+                    self.observation = Some((o, now));
                 } else {
                     self.stats.stale = self.stats.stale.saturating_add(1);
                 }
@@ -465,8 +468,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                     return;
                 }
                 p.reset();
-                self.observation = None;
-                self.observation_alive.reset();
+                // The vision stream runs on across rollouts (its counter
+                // too); an observation that arrived with this message is used.
                 self.last_host_heartbeat = now;
                 self.rollout = Some(Rollout {
                     id: rollout,
@@ -547,7 +550,13 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
         let mut command = self.hold_command();
         if self.state == S::Running {
             if let (Some(policy), Some(rollout)) = (self.active.as_mut(), self.rollout.as_mut()) {
-                let out = policy.tick(self.observation.take().as_ref());
+                let timeout = self.config.observation_timeout;
+                let seen = self
+                    .observation
+                    .as_ref()
+                    .filter(|(_, at)| now.wrapping_sub(*at) <= timeout)
+                    .map(|(o, _)| o);
+                let out = policy.tick(seen);
                 let dofs = usize::from(policy.shape().dofs);
                 let mut exceeded = None;
                 for (k, ((c, d), limit)) in command

@@ -20,6 +20,7 @@ fn config(mtu: usize) -> NodeConfig<8> {
         heartbeat_timeout: 10,
         heartbeat_period: 50,
         reassembly_timeout: 20,
+        observation_timeout: 10,
         limits: [JointLimits::UNLIMITED; 8],
         limit_action: LimitAction::Clamp,
     }

@@ -54,6 +54,14 @@ pub enum ExperimentError {
     /// The learner refused its feedback.
     #[error(transparent)]
     Learner(#[from] LearnerError),
+    /// The transport to the core failed.
+    #[error("rollout {rollout}: {message}")]
+    Transport {
+        /// Number of the rollout.
+        rollout: u64,
+        /// What went wrong.
+        message: String,
+    },
     /// The initial policy is unusable.
     #[error(transparent)]
     Policy(#[from] PolicyFileError),
@@ -68,7 +76,7 @@ pub enum ExperimentError {
 }
 
 /// Runs candidates and reports their per-step rewards.
-pub trait Executor: Sync {
+pub trait Executor {
     /// Runs `batch`, whose first rollout has number `first` in the run.
     fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError>;
 }

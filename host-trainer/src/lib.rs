@@ -6,6 +6,7 @@
 //! - [`imitation`]: locally weighted regression of the shape weights (§3.2, §3.4).
 //! - [`cross_validation`]: the kernel count chosen by cross-validation.
 //! - [`reproduce`]: the open-loop reproduction of a policy by the core.
+//! - [`bus_executor`]: running candidates on a core over a (simulated) CAN bus.
 //! - [`link`]: the host's end of the CAN link to a core (messages, policy upload).
 //! - [`tasks`]: the simulated tasks by name; [`plot`]: pictures of rollouts.
 //!
@@ -13,6 +14,7 @@
 //! motor-primitive math here: phases, kernels and the transformation system
 //! all come from `firmware-core`.
 
+pub mod bus_executor;
 pub mod cross_validation;
 pub mod derivatives;
 pub mod experiment;

@@ -33,10 +33,15 @@ impl Freshness {
     }
 }
 
+/// Consecutive stale counters after which a receiver takes the stream as
+/// restarted (its sender rebooted) and resynchronises on the next one.
+pub const RESYNC_AFTER: u8 = 3;
+
 /// The receiving end of one counter stream.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct AliveCheck {
     last: Option<u8>,
+    stale_run: u8,
     /// The largest jump still taken as loss rather than staleness (at most 127).
     pub max_gap: u8,
 }
@@ -46,6 +51,7 @@ impl AliveCheck {
     pub const fn new(max_gap: u8) -> Self {
         Self {
             last: None,
+            stale_run: 0,
             max_gap: if max_gap > 127 { 127 } else { max_gap },
         }
     }
@@ -61,6 +67,15 @@ impl AliveCheck {
                 _ => Freshness::Stale,
             },
         };
+        if verdict == Freshness::Stale {
+            self.stale_run = self.stale_run.saturating_add(1);
+            if self.stale_run >= RESYNC_AFTER {
+                self.last = None;
+                self.stale_run = 0;
+            }
+        } else {
+            self.stale_run = 0;
+        }
         if verdict.accepted() {
             self.last = Some(counter);
         }
@@ -70,6 +85,7 @@ impl AliveCheck {
     /// Forgets the stream (after a restart of the sender).
     pub fn reset(&mut self) {
         self.last = None;
+        self.stale_run = 0;
     }
 }
 
@@ -101,6 +117,19 @@ mod tests {
         assert_eq!(rx.check(2), Freshness::Stale, "reordered");
         assert_eq!(rx.check(200), Freshness::Stale, "far jump");
         assert_eq!(rx.check(4), Freshness::Next, "stale ones are not accepted");
+    }
+
+    #[test]
+    fn a_restarted_sender_is_resynchronised_after_three_stale_counters() {
+        let mut rx = AliveCheck::new(5);
+        for c in 100..110 {
+            rx.check(c);
+        }
+        assert_eq!(rx.check(0), Freshness::Stale);
+        assert_eq!(rx.check(1), Freshness::Stale);
+        assert_eq!(rx.check(2), Freshness::Stale);
+        assert_eq!(rx.check(3), Freshness::First, "resynchronised");
+        assert_eq!(rx.check(4), Freshness::Next);
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! demonstrations standing in for kinesthetic teach-in.
 //!
 //! - [`bus`]: an in-memory CAN bus with seeded fault injection.
+//! - [`robot`]: the simulated robot and its vision as a node on a CAN bus.
 //! - [`demo`]: the demonstration CSV format (read with line-and-column errors, and write).
 //! - [`synthetic`]: generated demonstrations (minimum-jerk and multi-hump
 //!   movements) and the files bundled under `sim-harness/demos/`.
@@ -12,6 +13,7 @@
 pub mod bus;
 pub mod demo;
 pub mod optimum;
+pub mod robot;
 pub mod rollout;
 pub mod synthetic;
 pub mod task;

@@ -172,14 +172,14 @@ impl RolloutResult {
 }
 
 /// Turns the true external state into what the core sees.
-struct Vision {
+pub(crate) struct Vision {
     model: VisionModel,
     rng: ChaCha8Rng,
     current: Option<(i64, Observation<6>)>,
 }
 
 impl Vision {
-    fn new(model: VisionModel, seed: u64) -> Self {
+    pub(crate) fn new(model: VisionModel, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(1);
         Self {
@@ -189,8 +189,13 @@ impl Vision {
         }
     }
 
+    /// Index of the sample the last observation came from.
+    pub(crate) fn sample(&self) -> Option<i64> {
+        self.current.map(|c| c.0)
+    }
+
     /// The observation at `tick`, given the true external state of every tick so far.
-    fn observe(
+    pub(crate) fn observe(
         &mut self,
         tick: usize,
         history: &[ExternalState],

@@ -65,6 +65,7 @@ fn uploads_survive_a_faulty_bus_and_no_corrupted_policy_is_ever_accepted() {
         heartbeat_timeout: 50,
         heartbeat_period: 0,
         reassembly_timeout: 10,
+        observation_timeout: 10,
         limits: [JointLimits::UNLIMITED; 8],
         limit_action: LimitAction::Clamp,
     };
