@@ -167,6 +167,10 @@ struct LearnArgs {
     /// Save the run's state here after every update and resume from it.
     #[arg(long, value_name = "DIR")]
     checkpoint: Option<PathBuf>,
+    /// Where candidates run: `inprocess`, or `loopback` (a core node and the
+    /// simulated robot on an in-memory CAN bus, CAN FD frames).
+    #[arg(long, default_value = "inprocess", value_name = "T")]
+    transport: String,
 }
 
 #[derive(Debug, Args)]
@@ -243,19 +247,37 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
         seed: args.seed,
         perturbation_scale: args.perturbation_scale,
     };
-    let executor = host_trainer::experiment::SimExecutor {
+    let in_process = host_trainer::experiment::SimExecutor {
         task: task.as_ref(),
         perturbation_scale: args.perturbation_scale,
         vision: sim_harness::VisionModel::default(),
         seed: args.seed,
         parallel: true,
     };
+    let loopback;
+    let executor: &dyn host_trainer::experiment::Executor = match args.transport.as_str() {
+        "inprocess" => &in_process,
+        "loopback" => {
+            loopback = host_trainer::bus_executor::BusExecutor::new(
+                task.as_ref(),
+                args.perturbation_scale,
+                sim_harness::VisionModel::default(),
+                args.seed,
+                sim_harness::bus::FaultModel::default(),
+            );
+            &loopback
+        }
+        other if other.starts_with("socketcan:") => {
+            anyhow::bail!("--transport {other}: the SocketCAN transport is not built yet; use loopback or inprocess")
+        }
+        other => anyhow::bail!("unknown --transport `{other}` (inprocess, loopback)"),
+    };
     let bar = progress_bar(args.rollouts as u64, "rollouts");
     let outcome = host_trainer::experiment::learn(
         task.as_ref(),
         &init,
         &config,
-        &executor,
+        executor,
         args.checkpoint.as_deref(),
         |done| bar.set_position(done as u64),
     )?;
