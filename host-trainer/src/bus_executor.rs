@@ -75,6 +75,8 @@ pub struct BusExecutor<'a> {
     vision: VisionModel,
     seed: u64,
     state: RefCell<(Link<BusPort>, World, u16, u32, u8)>,
+    mtu: usize,
+    rollout_traffic: RefCell<sim_harness::bus::BusStats>,
 }
 
 impl std::fmt::Debug for BusExecutor<'_> {
@@ -95,13 +97,25 @@ impl<'a> BusExecutor<'a> {
         seed: u64,
         faults: FaultModel,
     ) -> Self {
+        Self::with_mtu(task, perturbation_scale, vision, seed, faults, FD_MTU)
+    }
+
+    /// The same with frames of `mtu` bytes (8 for classic CAN, 64 for CAN FD).
+    pub fn with_mtu(
+        task: &'a dyn Task,
+        perturbation_scale: f64,
+        vision: VisionModel,
+        seed: u64,
+        faults: FaultModel,
+        mtu: usize,
+    ) -> Self {
         let bus = VirtualBus::new(faults, derive_seed(seed, 0xB05));
         let host = bus.port();
         let core_port = bus.port();
         let robot_port = bus.port();
         let config = NodeConfig {
             node: CORE,
-            mtu: FD_MTU,
+            mtu,
             heartbeat_timeout: 25,
             heartbeat_period: 250,
             reassembly_timeout: 25,
@@ -123,7 +137,9 @@ impl<'a> BusExecutor<'a> {
             perturbation_scale,
             vision,
             seed,
-            state: RefCell::new((Link::new(host, FD_MTU), world, 0, 0, 0)),
+            state: RefCell::new((Link::new(host, mtu), world, 0, 0, 0)),
+            mtu,
+            rollout_traffic: RefCell::default(),
         }
     }
 
@@ -184,9 +200,10 @@ impl<'a> BusExecutor<'a> {
             &start,
             ext,
             CORE,
-            FD_MTU,
+            self.mtu,
             world.counters,
         ));
+        let before = world.bus.stats();
         link.send(CORE, &Message::Arm).map_err(link_error)?;
         link.send(
             CORE,
@@ -236,9 +253,32 @@ impl<'a> BusExecutor<'a> {
                 message: format!("the robot received {} of {ticks} commands", robot.ticks()),
             });
         }
+        let after = world.bus.stats();
+        *self.rollout_traffic.borrow_mut() = sim_harness::bus::BusStats {
+            sent: after.sent - before.sent,
+            classic: after.classic - before.classic,
+            bytes: after.bytes - before.bytes,
+            lost: after.lost - before.lost,
+            corrupted: after.corrupted - before.corrupted,
+            duplicated: after.duplicated - before.duplicated,
+            delayed: after.delayed - before.delayed,
+        };
         let (rewards, _, counters) = robot.finish();
         world.counters = counters;
         Ok(Feedback { rewards })
+    }
+}
+
+impl BusExecutor<'_> {
+    /// What the bus carried during the last rollout (start to last command,
+    /// upload excluded).
+    pub fn last_rollout_traffic(&self) -> sim_harness::bus::BusStats {
+        *self.rollout_traffic.borrow()
+    }
+
+    /// What the bus carried so far.
+    pub fn bus_stats(&self) -> sim_harness::bus::BusStats {
+        self.state.borrow().1.bus.stats()
     }
 }
 

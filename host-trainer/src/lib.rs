@@ -7,6 +7,7 @@
 //! - [`cross_validation`]: the kernel count chosen by cross-validation.
 //! - [`reproduce`]: the open-loop reproduction of a policy by the core.
 //! - [`bus_executor`]: running candidates on a core over a (simulated) CAN bus.
+//! - [`candump`]: reading `candump -L` logs and decoding the protocol in them.
 //! - [`link`]: the host's end of the CAN link to a core (messages, policy upload).
 //! - [`tasks`]: the simulated tasks by name; [`plot`]: pictures of rollouts.
 //!
@@ -15,6 +16,7 @@
 //! all come from `firmware-core`.
 
 pub mod bus_executor;
+pub mod candump;
 pub mod cross_validation;
 pub mod derivatives;
 pub mod experiment;

@@ -65,6 +65,14 @@ and rerun with the same arguments: it resumes and ends with the same policy, bit
 Writes DIR/returns.csv (algorithm,run,rollout,return), DIR/summary.csv and DIR/returns.svg/.png
 (mean and standard deviation over the runs on log-log axes, as the thesis's Fig. 4.6 and 4.8).")]
     Compare(CompareArgs),
+    /// Decode a `candump -L` log (`-` for standard input): every message, and every error.
+    #[command(after_help = "Example:
+  candump -L vcan0 | host-trainer decode -
+  host-trainer decode bus.log")]
+    Decode {
+        /// The log file, or `-` for standard input.
+        file: PathBuf,
+    },
     /// List the simulated tasks and their parameters.
     #[command(after_help = "Example:\n  host-trainer tasks")]
     Tasks,
@@ -559,6 +567,39 @@ fn run_task_rollout(args: &RolloutArgs, name: &str, policy: &PolicyFile) -> Resu
     Ok(())
 }
 
+fn run_decode(file: &Path) -> Result<()> {
+    let text = if file.as_os_str() == "-" {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut std::io::stdin(), &mut s)
+            .context("cannot read standard input")?;
+        s
+    } else {
+        read(file)?
+    };
+    let (mut messages, mut errors) = (0, 0);
+    for entry in host_trainer::candump::decode_log(&text) {
+        match entry {
+            host_trainer::candump::LogEntry::Message {
+                time,
+                id,
+                node,
+                text,
+                ..
+            } => {
+                messages += 1;
+                say!("{time:.6} {id:03X} core {node}: {text}");
+            }
+            host_trainer::candump::LogEntry::Partial { .. } => {}
+            host_trainer::candump::LogEntry::Error { line, reason } => {
+                errors += 1;
+                say!("line {line}: error: {reason}");
+            }
+        }
+    }
+    say!("{messages} messages, {errors} errors");
+    Ok(())
+}
+
 fn run_tasks() {
     for name in sim_harness::tasks::NAMES {
         let Some(task) = sim_harness::tasks::by_name(name) else {
@@ -586,6 +627,7 @@ fn run() -> Result<ExitCode> {
         Command::Imitate(args) => run_imitate(args)?,
         Command::Rollout(args) => run_rollout(args)?,
         Command::Tasks => run_tasks(),
+        Command::Decode { file } => run_decode(file)?,
         Command::Learn(args) => run_learn(args)?,
         Command::Compare(args) => run_compare(args)?,
     }

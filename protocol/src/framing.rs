@@ -419,7 +419,7 @@ mod tests {
     }
 
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(20_000))]
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(150_000))]
         #[test]
         fn no_frame_sequence_panics(frames in proptest::collection::vec(proptest::collection::vec(proptest::num::u8::ANY, 0..65), 1..8)) {
             let mut r = Reassembler::<128>::new();

@@ -429,7 +429,7 @@ mod tests {
     }
 
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(50_000))]
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(1_000_000))]
         #[test]
         fn no_bytes_make_the_decoder_panic(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..120), code in 0u8..0x70) {
             if let Some(kind) = Kind::from_code(code) {
