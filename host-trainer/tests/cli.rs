@@ -138,7 +138,7 @@ fn a_bad_policy_and_bad_arguments_are_rejected() {
 
 #[test]
 fn every_subcommand_help_shows_an_example() {
-    for sub in ["imitate", "rollout", "tasks", "learn", "compare"] {
+    for sub in ["imitate", "rollout", "tasks", "learn", "compare", "decode"] {
         let out = host_trainer(&[sub, "--help"]);
         assert!(out.status.success());
         let text = String::from_utf8_lossy(&out.stdout);
@@ -382,4 +382,38 @@ fn learn_refuses_bad_requests_clearly() {
         "x.json",
     ]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("sigma = -1 is out of range"));
+}
+
+#[test]
+fn decode_reads_a_candump_log_from_a_file_and_from_standard_input() {
+    let dir = scratch("decode");
+    let log = dir.join("bus.log");
+    // Stop to core 1 (id 0x021: one single frame), and a line that is not a frame.
+    let stop_crc = protocol::crc::crc32(&[8]).to_le_bytes();
+    let line = format!(
+        "(0.000000) vcan0 021#05{:02X}{:02X}{:02X}{:02X}{:02X}\nnot a frame\n",
+        8, stop_crc[0], stop_crc[1], stop_crc[2], stop_crc[3]
+    );
+    std::fs::write(&log, &line).unwrap();
+    let out = host_trainer(&["decode", log.to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("021 core 1: Stop"), "{text}");
+    assert!(text.contains("line 2: error"), "{text}");
+    assert!(text.contains("1 messages, 1 errors"), "{text}");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_host-trainer"))
+        .args(["decode", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write as _;
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(line.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("core 1: Stop"));
 }
