@@ -8,6 +8,7 @@
 //! - [`reproduce`]: the open-loop reproduction of a policy by the core.
 //! - [`bus_executor`]: running candidates on a core over a (simulated) CAN bus.
 //! - [`candump`]: reading `candump -L` logs and decoding the protocol in them.
+//! - [`evaluation`]: success rates on perturbations never seen in training.
 //! - [`link`]: the host's end of the CAN link to a core (messages, policy upload).
 //! - [`tasks`]: the simulated tasks by name; [`plot`]: pictures of rollouts.
 //!
@@ -19,6 +20,7 @@ pub mod bus_executor;
 pub mod candump;
 pub mod cross_validation;
 pub mod derivatives;
+pub mod evaluation;
 pub mod experiment;
 pub mod imitation;
 pub mod learn;

@@ -65,6 +65,10 @@ and rerun with the same arguments: it resumes and ends with the same policy, bit
 Writes DIR/returns.csv (algorithm,run,rollout,return), DIR/summary.csv and DIR/returns.svg/.png
 (mean and standard deviation over the runs on log-log axes, as the thesis's Fig. 4.6 and 4.8).")]
     Compare(CompareArgs),
+    /// Evaluate a policy on perturbed initial states: success rate with a 95 % interval, return, misses.
+    #[command(after_help = "Example:
+  host-trainer evaluate --task ball-in-cup --policy out/cup/learned.json --trials 200 --perturbation-scale 2 --seed 9")]
+    Evaluate(EvaluateArgs),
     /// Decode a `candump -L` log (`-` for standard input): every message, and every error.
     #[command(after_help = "Example:
   candump -L vcan0 | host-trainer decode -
@@ -207,6 +211,74 @@ struct CompareArgs {
     /// Output directory.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
+}
+
+#[derive(Debug, Args)]
+struct EvaluateArgs {
+    /// Simulated task (see `host-trainer tasks`).
+    #[arg(long, value_name = "NAME")]
+    task: String,
+    /// Policy file (JSON).
+    #[arg(long, value_name = "FILE")]
+    policy: PathBuf,
+    /// Rollouts, each with its own perturbation.
+    #[arg(long, default_value_t = 100)]
+    trials: usize,
+    /// Multiple of the task's initial-state perturbation.
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    perturbation_scale: f64,
+    /// Seed of the perturbations.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Reward scaling alpha of eq. 4.18 for the ball-in-cup tasks.
+    #[arg(long)]
+    alpha: Option<f64>,
+}
+
+fn run_evaluate(args: &EvaluateArgs) -> Result<()> {
+    if !(args.perturbation_scale.is_finite() && args.perturbation_scale >= 0.0) {
+        anyhow::bail!("--perturbation-scale must be a finite, non-negative number");
+    }
+    if args.trials == 0 {
+        anyhow::bail!("--trials must be at least 1");
+    }
+    let task = host_trainer::tasks::select(&args.task, args.alpha)?;
+    let policy = PolicyFile::from_json(&read(&args.policy)?)
+        .with_context(|| format!("{} is not a valid policy", args.policy.display()))?;
+    let e = host_trainer::evaluation::evaluate(
+        task.as_ref(),
+        &policy,
+        args.trials,
+        args.perturbation_scale,
+        args.seed,
+    )?;
+    say!(
+        "{} trials at {}x the perturbation: mean return {:.6}",
+        e.trials,
+        args.perturbation_scale,
+        e.mean_return
+    );
+    if let (Some(k), Some((lo, hi))) = (e.successes, e.success_interval) {
+        say!(
+            "success {k}/{} = {:.1} % (95 % interval {:.1}–{:.1} %)",
+            e.trials,
+            100.0 * k as f64 / e.trials as f64,
+            100.0 * lo,
+            100.0 * hi
+        );
+    }
+    if !e.misses.is_empty() || e.never_crossed > 0 {
+        let q = |p: f64| e.misses[((e.misses.len() - 1) as f64 * p).round() as usize] * 1000.0;
+        if e.misses.is_empty() {
+            say!("the ball never came down through the rim plane");
+        } else {
+            say!(
+                "miss distance at the rim plane (mm): min {:.1}, quartiles {:.1} / {:.1} / {:.1}, max {:.1}; {} rollouts never came down through it",
+                q(0.0), q(0.25), q(0.5), q(0.75), q(1.0), e.never_crossed
+            );
+        }
+    }
+    Ok(())
 }
 
 fn parse_algorithm(s: &str) -> Result<Algorithm, String> {
@@ -628,6 +700,7 @@ fn run() -> Result<ExitCode> {
         Command::Rollout(args) => run_rollout(args)?,
         Command::Tasks => run_tasks(),
         Command::Decode { file } => run_decode(file)?,
+        Command::Evaluate(args) => run_evaluate(args)?,
         Command::Learn(args) => run_learn(args)?,
         Command::Compare(args) => run_compare(args)?,
     }

@@ -138,7 +138,9 @@ fn a_bad_policy_and_bad_arguments_are_rejected() {
 
 #[test]
 fn every_subcommand_help_shows_an_example() {
-    for sub in ["imitate", "rollout", "tasks", "learn", "compare", "decode"] {
+    for sub in [
+        "imitate", "rollout", "tasks", "learn", "compare", "decode", "evaluate",
+    ] {
         let out = host_trainer(&[sub, "--help"]);
         assert!(out.status.success());
         let text = String::from_utf8_lossy(&out.stdout);
@@ -416,4 +418,52 @@ fn decode_reads_a_candump_log_from_a_file_and_from_standard_input() {
         .unwrap();
     let out = child.wait_with_output().unwrap();
     assert!(String::from_utf8_lossy(&out.stdout).contains("core 1: Stop"));
+}
+
+#[test]
+fn evaluate_reports_a_success_rate_with_its_interval_and_the_misses() {
+    let dir = scratch("evaluate");
+    let policy = dir.join("cup.json");
+    let o = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("ball-in-cup.csv"),
+        "--coupling-kernels",
+        "0",
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let o = host_trainer(&[
+        "evaluate",
+        "--task",
+        "ball-in-cup",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--trials",
+        "20",
+        "--perturbation-scale",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("20 trials at 1x the perturbation"), "{text}");
+    assert!(
+        text.contains("success ") && text.contains("95 % interval"),
+        "{text}"
+    );
+    assert!(
+        text.contains("miss distance at the rim plane (mm)"),
+        "{text}"
+    );
+    let o = host_trainer(&[
+        "evaluate",
+        "--task",
+        "ball-in-cup",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--trials",
+        "0",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--trials must be at least 1"));
 }
