@@ -42,4 +42,12 @@ step "no_std builds for $TARGET"
 cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-features
 cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-features --features defmt
 
+step "SocketCAN scenario: trainer and core on a real vcan interface, in a Linux VM"
+MUSL=x86_64-unknown-linux-musl
+if ! grep -qx "$MUSL" <<<"$(rustup target list --installed)"; then
+  rustup target add "$MUSL"
+fi
+cargo build -p scenarios --bin vcan-scenario --target "$MUSL"
+./scripts/vcan-vm.sh "target/$MUSL/debug/vcan-scenario"
+
 step "all checks passed"

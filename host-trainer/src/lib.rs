@@ -8,6 +8,7 @@
 //! - [`reproduce`]: the open-loop reproduction of a policy by the core.
 //! - [`bus_executor`]: running candidates on a core over a (simulated) CAN bus.
 //! - [`candump`]: reading `candump -L` logs and decoding the protocol in them.
+//! - `socketcan_port` (Linux): SocketCAN as an `embedded_can::nb::Can` port.
 //! - [`evaluation`]: success rates on perturbations never seen in training.
 //! - [`link`]: the host's end of the CAN link to a core (messages, policy upload).
 //! - [`tasks`]: the simulated tasks by name; [`plot`]: pictures of rollouts.
@@ -28,6 +29,8 @@ pub mod link;
 pub mod plot;
 pub mod policy_file;
 pub mod reproduce;
+#[cfg(target_os = "linux")]
+pub mod socketcan_port;
 pub mod tasks;
 pub mod tuning;
 
