@@ -33,23 +33,25 @@ pub type SimCore = Node<8, 128, 32, 6, 32768>;
 /// The node number of the simulated core.
 pub const CORE: u8 = 1;
 
-struct World {
-    bus: VirtualBus,
-    core_port: BusPort,
-    robot_port: BusPort,
+struct World<P: Can<Frame = CanFrame>> {
+    /// Lets frames travel: advances the in-memory bus, or waits a moment on a real one.
+    settle: Box<dyn FnMut()>,
+    bus: Option<VirtualBus>,
+    core_port: P,
+    robot_port: P,
     node: Box<SimCore>,
     robot: Option<BusRobot>,
     counters: (protocol::alive::AliveCounter, protocol::alive::AliveCounter),
     now: u32,
 }
 
-impl World {
+impl<P: Can<Frame = CanFrame>> World<P> {
     /// One control tick of everything but the trainer.
     fn step(&mut self) {
         if let Some(robot) = self.robot.as_mut() {
             robot.before_tick(&mut self.robot_port);
         }
-        self.bus.advance();
+        (self.settle)();
         while let Ok(frame) = self.core_port.receive() {
             self.node
                 .receive(frame.raw_id(), embedded_can::Frame::data(&frame), self.now);
@@ -60,7 +62,7 @@ impl World {
                 let _ = self.core_port.transmit(&frame);
             }
         }
-        self.bus.advance();
+        (self.settle)();
         if let Some(robot) = self.robot.as_mut() {
             robot.after_tick(&mut self.robot_port);
         }
@@ -68,18 +70,19 @@ impl World {
     }
 }
 
-/// Runs candidates on a simulated core over an in-memory CAN bus.
-pub struct BusExecutor<'a> {
+/// Runs candidates on a simulated core over a CAN bus whose ports are `P`:
+/// the in-memory bus ([`BusPort`]) or, on Linux, SocketCAN.
+pub struct BusExecutor<'a, P: Can<Frame = CanFrame> = BusPort> {
     task: &'a dyn Task,
     perturbation_scale: f64,
     vision: VisionModel,
     seed: u64,
-    state: RefCell<(Link<BusPort>, World, u16, u32, u8)>,
+    state: RefCell<(Link<P>, World<P>, u16, u32, u8)>,
     mtu: usize,
     rollout_traffic: RefCell<sim_harness::bus::BusStats>,
 }
 
-impl std::fmt::Debug for BusExecutor<'_> {
+impl<P: Can<Frame = CanFrame>> std::fmt::Debug for BusExecutor<'_, P> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("BusExecutor")
             .field("task", &self.task.info().name)
@@ -87,7 +90,20 @@ impl std::fmt::Debug for BusExecutor<'_> {
     }
 }
 
-impl<'a> BusExecutor<'a> {
+fn node_config(mtu: usize) -> NodeConfig<8> {
+    NodeConfig {
+        node: CORE,
+        mtu,
+        heartbeat_timeout: 25,
+        heartbeat_period: 250,
+        reassembly_timeout: 25,
+        observation_timeout: 10,
+        limits: [JointLimits::UNLIMITED; 8],
+        limit_action: LimitAction::Clamp,
+    }
+}
+
+impl<'a> BusExecutor<'a, BusPort> {
     /// An executor for `task` over a fresh bus with `faults` (none for the
     /// loopback transport), CAN FD frames.
     pub fn new(
@@ -113,31 +129,96 @@ impl<'a> BusExecutor<'a> {
         let host = bus.port();
         let core_port = bus.port();
         let robot_port = bus.port();
-        let config = NodeConfig {
-            node: CORE,
-            mtu,
-            heartbeat_timeout: 25,
-            heartbeat_period: 250,
-            reassembly_timeout: 25,
-            observation_timeout: 10,
-            limits: [JointLimits::UNLIMITED; 8],
-            limit_action: LimitAction::Clamp,
-        };
+        let clock = bus.clone();
         let world = World {
-            bus,
+            settle: Box::new(move || clock.advance()),
+            bus: Some(bus),
             core_port,
             robot_port,
-            node: Box::new(SimCore::new(config)),
+            node: Box::new(SimCore::new(node_config(mtu))),
             robot: None,
             counters: Default::default(),
             now: 0,
         };
+        Self::assemble(
+            task,
+            perturbation_scale,
+            vision,
+            seed,
+            Link::new(host, mtu),
+            world,
+            mtu,
+        )
+    }
+
+    /// What the bus carried so far.
+    pub fn bus_stats(&self) -> sim_harness::bus::BusStats {
+        self.state
+            .borrow()
+            .1
+            .bus
+            .as_ref()
+            .map(VirtualBus::stats)
+            .unwrap_or_default()
+    }
+}
+
+#[cfg(target_os = "linux")]
+impl<'a> BusExecutor<'a, crate::socketcan_port::SocketCanPort> {
+    /// An executor for `task` over the SocketCAN interface `iface`: the
+    /// trainer, the core node and the simulated robot each on their own
+    /// socket of it (CAN FD frames: the interface's MTU must be 72).
+    pub fn socketcan(
+        task: &'a dyn Task,
+        perturbation_scale: f64,
+        vision: VisionModel,
+        seed: u64,
+        iface: &str,
+    ) -> std::io::Result<Self> {
+        use crate::socketcan_port::SocketCanPort;
+        let (host, core_port, robot_port) = (
+            SocketCanPort::open(iface)?,
+            SocketCanPort::open(iface)?,
+            SocketCanPort::open(iface)?,
+        );
+        let world = World {
+            settle: Box::new(|| std::thread::sleep(std::time::Duration::from_micros(150))),
+            bus: None,
+            core_port,
+            robot_port,
+            node: Box::new(SimCore::new(node_config(FD_MTU))),
+            robot: None,
+            counters: Default::default(),
+            now: 0,
+        };
+        Ok(Self::assemble(
+            task,
+            perturbation_scale,
+            vision,
+            seed,
+            Link::new(host, FD_MTU),
+            world,
+            FD_MTU,
+        ))
+    }
+}
+
+impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
+    fn assemble(
+        task: &'a dyn Task,
+        perturbation_scale: f64,
+        vision: VisionModel,
+        seed: u64,
+        link: Link<P>,
+        world: World<P>,
+        mtu: usize,
+    ) -> Self {
         Self {
             task,
             perturbation_scale,
             vision,
             seed,
-            state: RefCell::new((Link::new(host, mtu), world, 0, 0, 0)),
+            state: RefCell::new((link, world, 0, 0, 0)),
             mtu,
             rollout_traffic: RefCell::default(),
         }
@@ -203,7 +284,11 @@ impl<'a> BusExecutor<'a> {
             self.mtu,
             world.counters,
         ));
-        let before = world.bus.stats();
+        let before = world
+            .bus
+            .as_ref()
+            .map(VirtualBus::stats)
+            .unwrap_or_default();
         link.send(CORE, &Message::Arm).map_err(link_error)?;
         link.send(
             CORE,
@@ -253,7 +338,11 @@ impl<'a> BusExecutor<'a> {
                 message: format!("the robot received {} of {ticks} commands", robot.ticks()),
             });
         }
-        let after = world.bus.stats();
+        let after = world
+            .bus
+            .as_ref()
+            .map(VirtualBus::stats)
+            .unwrap_or_default();
         *self.rollout_traffic.borrow_mut() = sim_harness::bus::BusStats {
             sent: after.sent - before.sent,
             classic: after.classic - before.classic,
@@ -269,20 +358,15 @@ impl<'a> BusExecutor<'a> {
     }
 }
 
-impl BusExecutor<'_> {
-    /// What the bus carried during the last rollout (start to last command,
-    /// upload excluded).
+impl<P: Can<Frame = CanFrame>> BusExecutor<'_, P> {
+    /// What the in-memory bus carried during the last rollout (start to last
+    /// command, upload excluded); zero on SocketCAN.
     pub fn last_rollout_traffic(&self) -> sim_harness::bus::BusStats {
         *self.rollout_traffic.borrow()
     }
-
-    /// What the bus carried so far.
-    pub fn bus_stats(&self) -> sim_harness::bus::BusStats {
-        self.state.borrow().1.bus.stats()
-    }
 }
 
-impl Executor for BusExecutor<'_> {
+impl<P: Can<Frame = CanFrame>> Executor for BusExecutor<'_, P> {
     fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
         batch
             .iter()

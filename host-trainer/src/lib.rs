@@ -9,6 +9,7 @@
 //! - [`bus_executor`]: running candidates on a core over a (simulated) CAN bus.
 //! - [`candump`]: reading `candump -L` logs and decoding the protocol in them.
 //! - `socketcan_port` (Linux): SocketCAN as an `embedded_can::nb::Can` port.
+//! - [`deploy`]: handshake and policy upload to a core.
 //! - [`evaluation`]: success rates on perturbations never seen in training.
 //! - [`link`]: the host's end of the CAN link to a core (messages, policy upload).
 //! - [`tasks`]: the simulated tasks by name; [`plot`]: pictures of rollouts.
@@ -20,6 +21,7 @@
 pub mod bus_executor;
 pub mod candump;
 pub mod cross_validation;
+pub mod deploy;
 pub mod derivatives;
 pub mod evaluation;
 pub mod experiment;

@@ -69,6 +69,23 @@ Writes DIR/returns.csv (algorithm,run,rollout,return), DIR/summary.csv and DIR/r
     #[command(after_help = "Example:
   host-trainer evaluate --task ball-in-cup --policy out/cup/learned.json --trials 200 --perturbation-scale 2 --seed 9")]
     Evaluate(EvaluateArgs),
+    /// Upload a policy to a core over SocketCAN and report what the core accepted.
+    #[command(after_help = "Example:
+  host-trainer deploy --can can0 --policy out/cup/learned.json --node 1")]
+    Deploy {
+        /// SocketCAN interface (MTU 72 for CAN FD frames, 16 with --classic).
+        #[arg(long, value_name = "IFACE")]
+        can: String,
+        /// Policy file (JSON).
+        #[arg(long, value_name = "FILE")]
+        policy: PathBuf,
+        /// The core's node number (0-15).
+        #[arg(long, default_value_t = 1)]
+        node: u8,
+        /// Send classic 8-byte CAN frames instead of CAN FD.
+        #[arg(long)]
+        classic: bool,
+    },
     /// Decode a `candump -L` log (`-` for standard input): every message, and every error.
     #[command(after_help = "Example:
   candump -L vcan0 | host-trainer decode -
@@ -179,8 +196,9 @@ struct LearnArgs {
     /// Save the run's state here after every update and resume from it.
     #[arg(long, value_name = "DIR")]
     checkpoint: Option<PathBuf>,
-    /// Where candidates run: `inprocess`, or `loopback` (a core node and the
-    /// simulated robot on an in-memory CAN bus, CAN FD frames).
+    /// Where candidates run: `inprocess`; `loopback` (a core node and the
+    /// simulated robot on an in-memory CAN bus, CAN FD frames); or
+    /// `socketcan:IFACE` (the same on a SocketCAN interface with MTU 72).
     #[arg(long, default_value = "inprocess", value_name = "T")]
     transport: String,
 }
@@ -335,6 +353,8 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
         parallel: true,
     };
     let loopback;
+    #[cfg(target_os = "linux")]
+    let socketcan;
     let executor: &dyn host_trainer::experiment::Executor = match args.transport.as_str() {
         "inprocess" => &in_process,
         "loopback" => {
@@ -347,10 +367,22 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
             );
             &loopback
         }
+        #[cfg(target_os = "linux")]
         other if other.starts_with("socketcan:") => {
-            anyhow::bail!("--transport {other}: the SocketCAN transport is not built yet; use loopback or inprocess")
+            let iface = &other["socketcan:".len()..];
+            socketcan = host_trainer::bus_executor::BusExecutor::socketcan(
+                task.as_ref(),
+                args.perturbation_scale,
+                sim_harness::VisionModel::default(),
+                args.seed,
+                iface,
+            )
+            .with_context(|| format!("cannot open SocketCAN interface {iface}"))?;
+            &socketcan
         }
-        other => anyhow::bail!("unknown --transport `{other}` (inprocess, loopback)"),
+        other => {
+            anyhow::bail!("unknown --transport `{other}` (inprocess, loopback, socketcan:IFACE)")
+        }
     };
     let bar = progress_bar(args.rollouts as u64, "rollouts");
     let outcome = host_trainer::experiment::learn(
@@ -639,6 +671,47 @@ fn run_task_rollout(args: &RolloutArgs, name: &str, policy: &PolicyFile) -> Resu
     Ok(())
 }
 
+#[cfg(target_os = "linux")]
+fn run_deploy(iface: &str, policy: &Path, node: u8, classic: bool) -> Result<()> {
+    if node > 15 {
+        anyhow::bail!("--node must be 0-15");
+    }
+    let file = PolicyFile::from_json(&read(policy)?)
+        .with_context(|| format!("{} is not a valid policy", policy.display()))?;
+    let port = host_trainer::socketcan_port::SocketCanPort::open(iface)
+        .with_context(|| format!("cannot open SocketCAN interface {iface}"))?;
+    let mtu = if classic {
+        protocol::framing::CLASSIC_MTU
+    } else {
+        protocol::framing::FD_MTU
+    };
+    let mut link = host_trainer::link::Link::new(port, mtu);
+    let report = host_trainer::deploy::deploy(&mut link, node, &file, 500, || {
+        std::thread::sleep(std::time::Duration::from_millis(2))
+    })?;
+    say!(
+        "core {node} on {iface}: protocol {}, schema {:#010x}, capacity {} dofs x {} kernels, {} coupling kernels, {} external dims",
+        report.version.0,
+        report.version.1,
+        report.capacity.dofs,
+        report.capacity.kernels,
+        report.capacity.coupling_kernels,
+        report.capacity.ext_dims
+    );
+    say!(
+        "accepted {} ({} bytes) after {} attempt(s); it becomes active when the core is armed",
+        policy.display(),
+        report.image_bytes,
+        report.attempts
+    );
+    Ok(())
+}
+
+#[cfg(not(target_os = "linux"))]
+fn run_deploy(_iface: &str, _policy: &Path, _node: u8, _classic: bool) -> Result<()> {
+    anyhow::bail!("deploy needs SocketCAN, which only Linux has")
+}
+
 fn run_decode(file: &Path) -> Result<()> {
     let text = if file.as_os_str() == "-" {
         let mut s = String::new();
@@ -700,6 +773,12 @@ fn run() -> Result<ExitCode> {
         Command::Rollout(args) => run_rollout(args)?,
         Command::Tasks => run_tasks(),
         Command::Decode { file } => run_decode(file)?,
+        Command::Deploy {
+            can,
+            policy,
+            node,
+            classic,
+        } => run_deploy(can, policy, *node, *classic)?,
         Command::Evaluate(args) => run_evaluate(args)?,
         Command::Learn(args) => run_learn(args)?,
         Command::Compare(args) => run_compare(args)?,

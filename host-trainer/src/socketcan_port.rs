@@ -52,12 +52,18 @@ impl embedded_can::nb::Can for SocketCanPort {
     type Error = SocketCanError;
 
     fn transmit(&mut self, frame: &CanFrame) -> nb::Result<Option<CanFrame>, SocketCanError> {
-        let id = StandardId::new(frame.raw_id()).ok_or(nb::Error::Other(SocketCanError(std::io::ErrorKind::InvalidInput)))?;
+        let id = StandardId::new(frame.raw_id()).ok_or(nb::Error::Other(SocketCanError(
+            std::io::ErrorKind::InvalidInput,
+        )))?;
         let result = if frame.is_fd() {
-            let f = CanFdFrame::new(id, frame.data()).ok_or(nb::Error::Other(SocketCanError(std::io::ErrorKind::InvalidInput)))?;
+            let f = CanFdFrame::new(id, frame.data()).ok_or(nb::Error::Other(SocketCanError(
+                std::io::ErrorKind::InvalidInput,
+            )))?;
             self.socket.write_frame(&f)
         } else {
-            let f = CanDataFrame::new(id, frame.data()).ok_or(nb::Error::Other(SocketCanError(std::io::ErrorKind::InvalidInput)))?;
+            let f = CanDataFrame::new(id, frame.data()).ok_or(nb::Error::Other(SocketCanError(
+                std::io::ErrorKind::InvalidInput,
+            )))?;
             self.socket.write_frame(&f)
         };
         result.map(|()| None).map_err(nb_error)
@@ -71,7 +77,9 @@ impl embedded_can::nb::Can for SocketCanPort {
                 CanAnyFrame::Fd(f) => (f.id(), f.data().to_vec()),
                 _ => continue,
             };
-            let embedded_can::Id::Standard(id) = id else { continue };
+            let embedded_can::Id::Standard(id) = id else {
+                continue;
+            };
             if let Some(f) = CanFrame::standard(id.as_raw(), &data) {
                 return Ok(f);
             }

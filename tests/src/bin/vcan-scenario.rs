@@ -20,7 +20,12 @@ use protocol::message::{ControllerState, Message};
 type Core = Node<8, 128, 32, 6, 8192>;
 
 fn policy() -> HostParams {
-    let shape = PolicyShape { dofs: 3, kernels: 12, coupling_kernels: 0, ext_dims: 0 };
+    let shape = PolicyShape {
+        dofs: 3,
+        kernels: 12,
+        coupling_kernels: 0,
+        ext_dims: 0,
+    };
     let mut p = HostParams::zeroed(shape, default_constants(0.5));
     let mut n = 0u32;
     p.visit_mut(|_, v| {
@@ -46,7 +51,9 @@ fn pump(node: &mut Core, port: &mut SocketCanPort, now: &mut u32) {
 }
 
 fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
-    let open = |what: &str| SocketCanPort::open(iface).map_err(|e| format!("cannot open {iface} for the {what}: {e}"));
+    let open = |what: &str| {
+        SocketCanPort::open(iface).map_err(|e| format!("cannot open {iface} for the {what}: {e}"))
+    };
     let mut link = Link::new(open("trainer")?, mtu);
     let mut core_port = open("core")?;
     let config = NodeConfig {
@@ -66,23 +73,41 @@ fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
     let mut now = 0u32;
     let mut upload = 0u16;
     let outcome = link
-        .upload(1, &image[..n], &mut upload, 3, 50, || pump(&mut node, &mut core_port, &mut now))
+        .upload(1, &image[..n], &mut upload, 3, 50, || {
+            pump(&mut node, &mut core_port, &mut now)
+        })
         .map_err(|e| format!("upload: {e}"))?;
     if node.staged_params() != Some(&params) {
         return Err("the staged policy differs from the uploaded one".into());
     }
     let ticks = 300u32;
     link.send(1, &Message::Arm).map_err(|e| e.to_string())?;
-    link.send(1, &Message::StartRollout { rollout: 1, ticks, seed: 0, sigma: 0.0 }).map_err(|e| e.to_string())?;
+    link.send(
+        1,
+        &Message::StartRollout {
+            rollout: 1,
+            ticks,
+            seed: 0,
+            sigma: 0.0,
+        },
+    )
+    .map_err(|e| e.to_string())?;
     let mut reference = HostPolicy::new(params.clone()).map_err(|e| e.to_string())?;
     let (mut commands, mut report) = (0u32, None);
     for t in 0..ticks + 20 {
-        link.send(1, &Message::HostHeartbeat { counter: t as u8 }).map_err(|e| e.to_string())?;
+        link.send(1, &Message::HostHeartbeat { counter: t as u8 })
+            .map_err(|e| e.to_string())?;
         pump(&mut node, &mut core_port, &mut now);
         std::thread::sleep(std::time::Duration::from_micros(200));
         for r in link.poll() {
             match Message::decode(r.kind, &r.bytes) {
-                Ok(Message::JointCommand { tick, position, velocity, acceleration, .. }) => {
+                Ok(Message::JointCommand {
+                    tick,
+                    position,
+                    velocity,
+                    acceleration,
+                    ..
+                }) => {
                     let expected = reference.tick(None);
                     for k in 0..3 {
                         let d = expected.desired[k];
@@ -90,11 +115,15 @@ fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
                             || velocity[k].to_bits() != d.velocity.to_bits()
                             || acceleration[k].to_bits() != d.acceleration.to_bits()
                         {
-                            return Err(format!("tick {tick} joint {k}: the command differs from the policy's"));
+                            return Err(format!(
+                                "tick {tick} joint {k}: the command differs from the policy's"
+                            ));
                         }
                     }
                     if tick != commands {
-                        return Err(format!("command {tick} arrived where {commands} was expected"));
+                        return Err(format!(
+                            "command {tick} arrived where {commands} was expected"
+                        ));
                     }
                     commands += 1;
                 }
@@ -108,7 +137,9 @@ fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
         }
     }
     if report != Some(ticks) || commands != ticks {
-        return Err(format!("rollout: {commands} of {ticks} commands, report {report:?}"));
+        return Err(format!(
+            "rollout: {commands} of {ticks} commands, report {report:?}"
+        ));
     }
     if node.state() != ControllerState::Armed {
         return Err(format!("the core ended in {:?}, not Armed", node.state()));
@@ -120,13 +151,138 @@ fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
     Ok(())
 }
 
+/// Learning over SocketCAN (trainer, core node and simulated robot each on
+/// their own socket) ends with the policy in-process learning ends with.
+fn learning_matches_in_process(iface: &str) -> Result<(), String> {
+    use host_trainer::bus_executor::BusExecutor;
+    use host_trainer::experiment::{learn, LearnConfig, SimExecutor};
+    use host_trainer::learn::{Algorithm, ParamKindSet, Settings};
+    use sim_harness::tasks::ball_in_cup::{demo, BallInCup};
+    use sim_harness::VisionModel;
+    let options = host_trainer::ImitationOptions::default();
+    let init = host_trainer::imitate(&demo::cartesian(), &options)
+        .map_err(|e| e.to_string())?
+        .policy;
+    let task = BallInCup::cartesian();
+    let config = LearnConfig {
+        task: "ball-in-cup".into(),
+        algorithm: Algorithm::Power,
+        settings: Settings {
+            sigma: 2.0,
+            batch: 1,
+            memory: 10,
+            ..Settings::default()
+        },
+        kinds: ParamKindSet::parse("coupling")?,
+        rollouts: 4,
+        seed: 3,
+        perturbation_scale: 1.0,
+    };
+    let local = SimExecutor {
+        task: &task,
+        perturbation_scale: 1.0,
+        vision: VisionModel::default(),
+        seed: 3,
+        parallel: false,
+    };
+    let a = learn(&task, &init, &config, &local, None, |_| {}).map_err(|e| e.to_string())?;
+    let bus = BusExecutor::socketcan(&task, 1.0, VisionModel::default(), 3, iface)
+        .map_err(|e| e.to_string())?;
+    let b = learn(&task, &init, &config, &bus, None, |_| {})
+        .map_err(|e| format!("over SocketCAN: {e}"))?;
+    if a.policy.to_json() != b.policy.to_json() || a.curve != b.curve {
+        return Err("learning over SocketCAN differs from learning in process".into());
+    }
+    println!("vcan scenario on {iface}: coupling gains learned over SocketCAN equal the in-process ones ({} rollouts)", b.rollouts);
+    Ok(())
+}
+
+/// `deploy` to a core running in its own thread on its own socket, as a
+/// separate control computer would.
+fn deploy_to_a_running_core(iface: &str) -> Result<(), String> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let stop = Arc::new(AtomicBool::new(false));
+    let (flag, name) = (stop.clone(), iface.to_string());
+    let core = std::thread::spawn(move || -> Result<Option<HostParams>, String> {
+        let mut port = SocketCanPort::open(&name).map_err(|e| e.to_string())?;
+        let config = NodeConfig {
+            node: 1,
+            mtu: protocol::framing::FD_MTU,
+            heartbeat_timeout: 50,
+            heartbeat_period: 100,
+            reassembly_timeout: 50,
+            observation_timeout: 10,
+            limits: [JointLimits::UNLIMITED; 8],
+            limit_action: LimitAction::Clamp,
+        };
+        let mut node = Box::new(Node::<8, 32, 16, 6, 8192>::new(config));
+        let mut now = 0;
+        while !flag.load(Ordering::SeqCst) {
+            while let Ok(frame) = port.receive() {
+                node.receive(frame.raw_id(), embedded_can::Frame::data(&frame), now);
+            }
+            node.tick(now);
+            while let Some(out) = node.pop_frame() {
+                if let Some(frame) = CanFrame::standard(out.id, out.data()) {
+                    let _ = nb::block!(port.transmit(&frame));
+                }
+            }
+            now += 1;
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        Ok(node.staged_params().map(|p| {
+            let mut host = HostParams::zeroed(p.shape, p.constants);
+            p.visit(|i, v| {
+                if let Some(slot) = host.get_mut(i) {
+                    *slot = v;
+                }
+            });
+            host
+        }))
+    });
+    // Give the core's thread a moment to open its socket.
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let params = policy();
+    let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+    let file = host_trainer::PolicyFile::from_params(&params, &names, &[]);
+    let port = SocketCanPort::open(iface).map_err(|e| e.to_string())?;
+    let mut link = Link::new(port, protocol::framing::FD_MTU);
+    let report = host_trainer::deploy::deploy(&mut link, 1, &file, 500, || {
+        std::thread::sleep(std::time::Duration::from_millis(2))
+    });
+    stop.store(true, Ordering::SeqCst);
+    let staged = core
+        .join()
+        .map_err(|_| "the core thread panicked".to_string())??;
+    let report = report.map_err(|e| format!("deploy: {e}"))?;
+    if staged.as_ref() != Some(&params) {
+        return Err("the core staged something else than the deployed policy".into());
+    }
+    println!(
+        "vcan scenario on {iface}: deploy reached a core with capacity {:?}, accepted after {} attempt(s)",
+        report.capacity, report.attempts
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
-    let iface = std::env::args().nth(1).unwrap_or_else(|| "vcan0".to_string());
+    let iface = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "vcan0".to_string());
     for mtu in [protocol::framing::CLASSIC_MTU, protocol::framing::FD_MTU] {
         if let Err(e) = scenario(&iface, mtu) {
             eprintln!("vcan scenario FAILED ({mtu}-byte frames): {e}");
             return ExitCode::FAILURE;
         }
+    }
+    if let Err(e) = deploy_to_a_running_core(&iface) {
+        eprintln!("vcan scenario FAILED (deploy): {e}");
+        return ExitCode::FAILURE;
+    }
+    if let Err(e) = learning_matches_in_process(&iface) {
+        eprintln!("vcan scenario FAILED (learning): {e}");
+        return ExitCode::FAILURE;
     }
     println!("vcan scenario: all passed");
     ExitCode::SUCCESS

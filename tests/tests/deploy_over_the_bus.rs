@@ -1,0 +1,72 @@
+//! `deploy` against a core on the in-memory bus: accepted, refused as too
+//! large, or no core at all — each said clearly.
+
+use embedded_can::nb::Can;
+use firmware_core::limits::{JointLimits, LimitAction};
+use firmware_core::node::{Node, NodeConfig};
+use host_trainer::deploy::{deploy, DeployError};
+use host_trainer::link::Link;
+use host_trainer::PolicyFile;
+use protocol::can::CanFrame;
+use protocol::framing::FD_MTU;
+use sim_harness::bus::{FaultModel, VirtualBus};
+
+fn config() -> NodeConfig<8> {
+    NodeConfig {
+        node: 1,
+        mtu: FD_MTU,
+        heartbeat_timeout: 50,
+        heartbeat_period: 0,
+        reassembly_timeout: 20,
+        observation_timeout: 10,
+        limits: [JointLimits::UNLIMITED; 8],
+        limit_action: LimitAction::Clamp,
+    }
+}
+
+#[test]
+fn deploy_reports_what_the_core_accepted_or_why_not() {
+    let small = host_trainer::tasks::initial_policy("reach").unwrap();
+    let big = {
+        let mut p = small.to_params().unwrap();
+        p.shape.kernels = 40;
+        PolicyFile::from_params(&p, &["q".into()], &[])
+    };
+    let bus = VirtualBus::new(
+        FaultModel {
+            loss: 0.02,
+            ..FaultModel::default()
+        },
+        1,
+    );
+    let mut link = Link::new(bus.port(), FD_MTU);
+    let mut core_port = bus.port();
+    let mut node = Box::new(Node::<8, 32, 16, 6, 8192>::new(config()));
+    let mut now = 0u32;
+    let mut pump = || {
+        bus.advance();
+        while let Ok(f) = core_port.receive() {
+            node.receive(f.raw_id(), embedded_can::Frame::data(&f), now);
+        }
+        node.tick(now);
+        while let Some(out) = node.pop_frame() {
+            let _ = core_port.transmit(&CanFrame::standard(out.id, out.data()).unwrap());
+        }
+        now += 1;
+    };
+    let report = deploy(&mut link, 1, &small, 50, &mut pump).unwrap();
+    assert_eq!(report.capacity.kernels, 32);
+    assert!(report.attempts >= 1);
+    match deploy(&mut link, 1, &big, 50, &mut pump) {
+        Err(DeployError::TooLarge {
+            policy, capacity, ..
+        }) => assert_eq!((policy.kernels, capacity.kernels), (40, 32)),
+        other => panic!("{other:?}"),
+    }
+    match deploy(&mut link, 7, &small, 20, &mut pump) {
+        Err(e @ DeployError::NoCore(7)) => {
+            assert_eq!(e.to_string(), "core 7 did not answer the handshake")
+        }
+        other => panic!("{other:?}"),
+    }
+}
