@@ -70,6 +70,15 @@ impl<P: Can<Frame = CanFrame>> World<P> {
     }
 }
 
+/// The trainer's side and the simulated world, with the running numbers.
+struct Session<P: Can<Frame = CanFrame>> {
+    link: Link<P>,
+    world: World<P>,
+    upload: u16,
+    rollout: u32,
+    heartbeat: u8,
+}
+
 /// Runs candidates on a simulated core over a CAN bus whose ports are `P`:
 /// the in-memory bus ([`BusPort`]) or, on Linux, SocketCAN.
 pub struct BusExecutor<'a, P: Can<Frame = CanFrame> = BusPort> {
@@ -77,7 +86,7 @@ pub struct BusExecutor<'a, P: Can<Frame = CanFrame> = BusPort> {
     perturbation_scale: f64,
     vision: VisionModel,
     seed: u64,
-    state: RefCell<(Link<P>, World<P>, u16, u32, u8)>,
+    state: RefCell<Session<P>>,
     mtu: usize,
     rollout_traffic: RefCell<sim_harness::bus::BusStats>,
 }
@@ -155,7 +164,7 @@ impl<'a> BusExecutor<'a, BusPort> {
     pub fn bus_stats(&self) -> sim_harness::bus::BusStats {
         self.state
             .borrow()
-            .1
+            .world
             .bus
             .as_ref()
             .map(VirtualBus::stats)
@@ -218,7 +227,13 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
             perturbation_scale,
             vision,
             seed,
-            state: RefCell::new((link, world, 0, 0, 0)),
+            state: RefCell::new(Session {
+                link,
+                world,
+                upload: 0,
+                rollout: 0,
+                heartbeat: 0,
+            }),
             mtu,
             rollout_traffic: RefCell::default(),
         }
@@ -230,7 +245,13 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
             message: e.to_string(),
         };
         let mut state = self.state.borrow_mut();
-        let (link, world, upload, rollout_id, heartbeat) = &mut *state;
+        let Session {
+            link,
+            world,
+            upload,
+            rollout: rollout_id,
+            heartbeat,
+        } = &mut *state;
         let mut image = vec![
             0u8;
             protocol::policy::max_image_len(
