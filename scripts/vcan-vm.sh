@@ -15,6 +15,7 @@
 # Knobs: VM_TIMEOUT (seconds, default 240), ACCEL (tcg|kvm, default tcg
 # unless the CPU shows vmx/svm), VCAN_IFACES (default vcan0), VCAN_MTU (72).
 set -euo pipefail
+export PATH="$PATH:/usr/local/sbin:/usr/sbin:/sbin"
 
 [ $# -ge 1 ] || { echo "usage: $0 BINARY [ARGS...]" >&2; exit 2; }
 BIN=$(readlink -f "$1"); shift
