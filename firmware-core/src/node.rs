@@ -268,7 +268,15 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
         self.send(&Message::Fault { code, detail });
     }
 
-    /// Takes one received frame at tick `now`.
+    /// Takes one received `embedded_can` frame at tick `now` (extended and
+    /// remote frames are not the protocol's and are ignored).
+    pub fn receive_frame<F: embedded_can::Frame>(&mut self, frame: &F, now: u32) {
+        if let (embedded_can::Id::Standard(id), false) = (frame.id(), frame.is_remote_frame()) {
+            self.receive(id.as_raw(), frame.data(), now);
+        }
+    }
+
+    /// Takes one received frame, by identifier and data bytes, at tick `now`.
     pub fn receive(&mut self, id: u16, data: &[u8], now: u32) {
         let Some((kind, node)) = parse_id(id) else {
             return;

@@ -418,8 +418,17 @@ mod tests {
         );
     }
 
+    /// Frame sequences of the reassembly fuzz: 150,000 in the test command;
+    /// `DECODER_CASES=N` runs more.
+    fn frame_cases() -> u32 {
+        std::env::var("DECODER_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(150_000)
+    }
+
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(150_000))]
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(frame_cases()))]
         #[test]
         fn no_frame_sequence_panics(frames in proptest::collection::vec(proptest::collection::vec(proptest::num::u8::ANY, 0..65), 1..8)) {
             let mut r = Reassembler::<128>::new();

@@ -21,6 +21,9 @@
 #![no_std]
 #![warn(missing_docs)]
 
+#[cfg(test)]
+extern crate std;
+
 pub mod alive;
 pub mod can;
 pub mod crc;

@@ -428,8 +428,17 @@ mod tests {
         assert!(status.encode(&mut buf).unwrap().len() <= bounds::STATUS);
     }
 
+    /// Cases of the decoder fuzz: 1,000,000 in the test command;
+    /// `DECODER_CASES=N` runs more.
+    fn decoder_cases() -> u32 {
+        std::env::var("DECODER_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(1_000_000)
+    }
+
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(1_000_000))]
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(decoder_cases()))]
         #[test]
         fn no_bytes_make_the_decoder_panic(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..120), code in 0u8..0x70) {
             if let Some(kind) = Kind::from_code(code) {
