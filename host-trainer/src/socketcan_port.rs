@@ -39,6 +39,14 @@ impl SocketCanPort {
     }
 }
 
+/// A received frame as ours, if it has a standard identifier (no allocation).
+fn convert(id: embedded_can::Id, data: &[u8]) -> Option<CanFrame> {
+    match id {
+        embedded_can::Id::Standard(id) => CanFrame::standard(id.as_raw(), data),
+        embedded_can::Id::Extended(_) => None,
+    }
+}
+
 fn nb_error(e: std::io::Error) -> nb::Error<SocketCanError> {
     if e.kind() == std::io::ErrorKind::WouldBlock {
         nb::Error::WouldBlock
