@@ -80,15 +80,12 @@ impl embedded_can::nb::Can for SocketCanPort {
     fn receive(&mut self) -> nb::Result<CanFrame, SocketCanError> {
         loop {
             let frame = self.socket.read_frame().map_err(nb_error)?;
-            let (id, data) = match &frame {
-                CanAnyFrame::Normal(f) => (f.id(), f.data().to_vec()),
-                CanAnyFrame::Fd(f) => (f.id(), f.data().to_vec()),
-                _ => continue,
+            let converted = match &frame {
+                CanAnyFrame::Normal(f) => convert(f.id(), f.data()),
+                CanAnyFrame::Fd(f) => convert(f.id(), f.data()),
+                _ => None,
             };
-            let embedded_can::Id::Standard(id) = id else {
-                continue;
-            };
-            if let Some(f) = CanFrame::standard(id.as_raw(), &data) {
+            if let Some(f) = converted {
                 return Ok(f);
             }
         }
