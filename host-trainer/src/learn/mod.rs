@@ -8,11 +8,13 @@
 //! replays ([`firmware_core::exploration`]).
 //!
 //! - [`space`]: which parameters are learned and their per-tick features.
+//! - [`action`]: what the action-space learners (eNAC, VPG, RWR) share.
 //! - [`bookkeeping`]: returns, reward-to-go and the best-rollout memory, shared.
 //! - one file per learner: [`power`] (Alg. 2.5), [`enac`] (Alg. 2.3),
 //!   [`vpg`] (Alg. 2.2), [`fdg`] (Alg. 2.1), [`rwr`] (Alg. 2.4), and beyond
 //!   the thesis [`cmaes`] and [`pibb`].
 
+pub mod action;
 pub mod bookkeeping;
 pub mod cmaes;
 pub mod enac;

@@ -7,26 +7,19 @@
 //! returns must be positive; with `exp(R)` they are used as `exp(R − R_max)`,
 //! the same weights up to a common factor.
 
-use firmware_core::{Exploration, HostParams};
-use rand_chacha::ChaCha8Rng;
-use rand_core::SeedableRng;
+use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
+use super::action::ActionExplorer;
 use super::bookkeeping::replay_noise;
-use super::enac::action_candidates;
 use super::{Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
 
 /// The RWR learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Rwr {
-    space: ParamSpace,
-    theta: Vec<f64>,
-    settings: Settings,
+    explorer: ActionExplorer,
     transform: RewardTransform,
-    rng: ChaCha8Rng,
-    #[serde(with = "super::bookkeeping::exploration_list")]
-    pending: Vec<Exploration>,
 }
 
 impl Rwr {
@@ -38,12 +31,8 @@ impl Rwr {
         seed: u64,
     ) -> Self {
         Self {
-            theta: space.initial(),
-            space,
-            settings,
+            explorer: ActionExplorer::new(space, settings, seed),
             transform,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            pending: Vec::new(),
         }
     }
 }
@@ -79,27 +68,19 @@ impl Learner for Rwr {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let (e, c) = action_candidates(
-            &self.space,
-            &self.theta,
-            self.settings.sigma,
-            self.settings.batch,
-            &mut self.rng,
-        );
-        self.pending = e;
-        c
+        self.explorer.ask()
     }
 
     #[allow(clippy::needless_range_loop)]
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        super::check_batch(self.pending.len(), feedback.len())?;
+        let explorations = self.explorer.take_batch(feedback)?;
         let weights = return_weights("RWR", feedback, self.transform)?;
         let total: f64 = weights.iter().sum();
-        let explorations = std::mem::take(&mut self.pending);
         if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return Ok(());
         }
-        let dofs = self.space.dofs();
+        let space = &mut self.explorer.space;
+        let dofs = space.dofs();
         let ticks = feedback.first().map_or(0, |f| f.rewards.len());
         // The return-weighted mean noise per tick and dof.
         let mut mean_eps = vec![vec![0.0; dofs]; ticks];
@@ -110,10 +91,10 @@ impl Learner for Rwr {
                 }
             }
         }
-        let dof_of: Vec<usize> = (0..self.space.len())
-            .map(|i| usize::from(self.space.index(i).dof))
+        let dof_of: Vec<usize> = (0..space.len())
+            .map(|i| usize::from(space.index(i).dof))
             .collect();
-        let features = self.space.action_features(ticks).to_vec();
+        let features = space.action_features(ticks).to_vec();
         for k in 0..dofs {
             let mine: Vec<usize> = (0..dof_of.len()).filter(|&i| dof_of[i] == k).collect();
             if mine.is_empty() {
@@ -125,7 +106,7 @@ impl Learner for Rwr {
             if let Ok(step) = phi.svd(true, true).solve(&target, 1e-12) {
                 for (c, &i) in mine.iter().enumerate() {
                     if step[c].is_finite() {
-                        self.theta[i] += step[c];
+                        self.explorer.theta[i] += step[c];
                     }
                 }
             }
@@ -134,6 +115,6 @@ impl Learner for Rwr {
     }
 
     fn mean(&self) -> HostParams {
-        self.space.params(&self.theta)
+        self.explorer.mean()
     }
 }

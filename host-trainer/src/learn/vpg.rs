@@ -4,13 +4,11 @@
 //! `b_n = Σ_h (ψ^{h,n})² R^h / Σ_h (ψ^{h,n})²` and the gradient
 //! `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b_n)`; `θ ← θ + α g`.
 
-use firmware_core::{Exploration, HostParams};
-use rand_chacha::ChaCha8Rng;
-use rand_core::SeedableRng;
+use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::enac::{action_candidates, batch_eligibilities};
+use super::action::ActionExplorer;
 use super::{
     positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings,
 };
@@ -18,12 +16,7 @@ use super::{
 /// The VPG learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Vpg {
-    space: ParamSpace,
-    theta: Vec<f64>,
-    settings: Settings,
-    rng: ChaCha8Rng,
-    #[serde(with = "super::bookkeeping::exploration_list")]
-    pending: Vec<Exploration>,
+    explorer: ActionExplorer,
 }
 
 impl Vpg {
@@ -35,11 +28,7 @@ impl Vpg {
         seed: u64,
     ) -> Self {
         Self {
-            theta: space.initial(),
-            space,
-            settings,
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            pending: Vec::new(),
+            explorer: ActionExplorer::new(space, settings, seed),
         }
     }
 }
@@ -73,31 +62,20 @@ impl Learner for Vpg {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let (e, c) = action_candidates(
-            &self.space,
-            &self.theta,
-            self.settings.sigma,
-            self.settings.batch,
-            &mut self.rng,
-        );
-        self.pending = e;
-        c
+        self.explorer.ask()
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        super::check_batch(self.pending.len(), feedback.len())?;
+        let explorations = self.explorer.take_batch(feedback)?;
         let returns = positive_returns("VPG", feedback, RewardTransform::None, false)?;
-        let psi = batch_eligibilities(&mut self.space, &self.pending, feedback);
-        self.pending.clear();
+        let psi = self.explorer.eligibilities(&explorations, feedback);
         let (g, _) = gradient_with_optimal_baseline(&psi, &returns);
-        for (t, gi) in self.theta.iter_mut().zip(&g) {
-            *t += self.settings.learning_rate * gi;
-        }
+        self.explorer.step(&g);
         Ok(())
     }
 
     fn mean(&self) -> HostParams {
-        self.space.params(&self.theta)
+        self.explorer.mean()
     }
 }
 

@@ -1,0 +1,93 @@
+//! What the learners that explore per step in action space share (eNAC,
+//! VPG, RWR): the mean `θ`, the noise seeds of the batch in flight, the
+//! candidates they make, and the eligibilities of the replayed noise.
+
+use firmware_core::{Exploration, HostParams};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use super::bookkeeping::eligibilities;
+use super::{Candidate, Feedback, LearnerError, ParamSpace, Settings};
+
+/// The mean policy and the batch in flight of an action-space learner.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ActionExplorer {
+    pub(crate) space: ParamSpace,
+    pub(crate) theta: Vec<f64>,
+    pub(crate) settings: Settings,
+    rng: ChaCha8Rng,
+    #[serde(with = "super::bookkeeping::exploration_list")]
+    pending: Vec<Exploration>,
+}
+
+impl ActionExplorer {
+    /// Starts at the base policy of `space`.
+    pub fn new(space: ParamSpace, settings: Settings, seed: u64) -> Self {
+        Self {
+            theta: space.initial(),
+            space,
+            settings,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            pending: Vec::new(),
+        }
+    }
+
+    /// The mean policy with a fresh noise seed per candidate.
+    pub fn ask(&mut self) -> Vec<Candidate> {
+        let sigma = self.settings.sigma as f32;
+        self.pending = (0..self.settings.batch)
+            .map(|_| Exploration {
+                seed: self.rng.next_u64(),
+                sigma,
+            })
+            .collect();
+        let params = self.space.params(&self.theta);
+        self.pending
+            .iter()
+            .map(|&e| Candidate {
+                params: params.clone(),
+                exploration: Some(e),
+            })
+            .collect()
+    }
+
+    /// The explorations of the batch `feedback` answers, checked and taken.
+    pub fn take_batch(&mut self, feedback: &[Feedback]) -> Result<Vec<Exploration>, LearnerError> {
+        super::check_batch(self.pending.len(), feedback.len())?;
+        Ok(std::mem::take(&mut self.pending))
+    }
+
+    /// Eligibilities `ψ^{h,n}` of every rollout of the batch.
+    pub fn eligibilities(
+        &mut self,
+        explorations: &[Exploration],
+        feedback: &[Feedback],
+    ) -> Vec<Vec<f64>> {
+        let dofs = self.space.dofs();
+        let dof_of: Vec<usize> = (0..self.space.len())
+            .map(|i| usize::from(self.space.index(i).dof))
+            .collect();
+        explorations
+            .iter()
+            .zip(feedback)
+            .map(|(&e, f)| {
+                let ticks = f.rewards.len();
+                let features = self.space.action_features(ticks);
+                eligibilities(features, &dof_of, e, dofs, ticks)
+            })
+            .collect()
+    }
+
+    /// `θ ← θ + α g`.
+    pub fn step(&mut self, gradient: &[f64]) {
+        for (t, g) in self.theta.iter_mut().zip(gradient) {
+            *t += self.settings.learning_rate * g;
+        }
+    }
+
+    /// The current mean policy.
+    pub fn mean(&self) -> HostParams {
+        self.space.params(&self.theta)
+    }
+}
