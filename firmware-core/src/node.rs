@@ -87,6 +87,21 @@ pub struct NodeTick<const D: usize> {
     pub ran_policy: bool,
 }
 
+/// Control-period statistics measured by whoever runs the node's ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TimingReport {
+    /// Shortest period, µs.
+    pub min_us: u32,
+    /// Mean period, µs.
+    pub mean_us: u32,
+    /// Longest period, µs.
+    pub max_us: u32,
+    /// 99th percentile, µs.
+    pub p99_us: u32,
+    /// Missed release points.
+    pub overruns: u32,
+}
+
 /// Counters of what happened.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct NodeStats {
@@ -153,7 +168,8 @@ pub struct Node<const D: usize, const N: usize, const M: usize, const E: usize, 
     observation: Option<(Observation<E>, u32)>,
     rollout: Option<Rollout>,
     last_command: [DesiredState; D],
-    counters: [AliveCounter; 3],
+    counters: [AliveCounter; 4],
+    timing: Option<TimingReport>,
     last_fault: FaultCode,
     outbox: Deque<OutFrame, 48>,
     stats: NodeStats,
@@ -195,7 +211,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
             observation: None,
             rollout: None,
             last_command: [DesiredState::default(); D],
-            counters: [AliveCounter::default(); 3],
+            counters: [AliveCounter::default(); 4],
+            timing: None,
             last_fault: FaultCode::None,
             outbox: Deque::new(),
             stats: NodeStats::default(),
@@ -225,6 +242,22 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
     /// Whether a validated policy waits to be armed.
     pub fn has_staged(&self) -> bool {
         self.staged.is_some()
+    }
+
+    /// Takes the runner's timing figures; they go out with every status.
+    pub fn set_timing(&mut self, timing: TimingReport) {
+        self.timing = Some(timing);
+    }
+
+    /// Holds position now (a clean stop, e.g. on SIGTERM): a running or
+    /// armed controller goes to hold.
+    pub fn hold(&mut self) {
+        if matches!(
+            self.state,
+            ControllerState::Running | ControllerState::Armed
+        ) {
+            self.state = ControllerState::Hold;
+        }
     }
 
     /// The next frame to send.
@@ -546,13 +579,25 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
             });
             let counter = self.counters.get_mut(2).map_or(0, |c| c.advance());
             let tick = self.rollout.as_ref().map_or(0, |r| r.done);
+            let overruns = self.timing.map_or(0, |t| t.overruns);
             self.send(&Message::Status {
                 counter,
                 state: self.state,
                 tick,
-                overruns: 0,
+                overruns,
                 last_fault: self.last_fault,
             });
+            if let Some(t) = self.timing {
+                let counter = self.counters.get_mut(3).map_or(0, |c| c.advance());
+                self.send(&Message::Timing {
+                    counter,
+                    min_us: t.min_us,
+                    mean_us: t.mean_us,
+                    max_us: t.max_us,
+                    p99_us: t.p99_us,
+                    overruns: t.overruns,
+                });
+            }
         }
         let mut ran_policy = false;
         let mut command = self.hold_command();
@@ -604,7 +649,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                         rollout: report.0,
                         ticks: report.1,
                         faults: report.2,
-                        overruns: 0,
+                        overruns: self.timing.map_or(0, |t| t.overruns),
                     });
                     if let Some(p) = self.active.as_mut() {
                         p.reset();

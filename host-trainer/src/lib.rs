@@ -31,8 +31,9 @@ pub mod link;
 pub mod plot;
 pub mod policy_file;
 pub mod reproduce;
+/// SocketCAN as an `embedded_can::nb::Can` port (Linux), shared with the core's runner.
 #[cfg(target_os = "linux")]
-pub mod socketcan_port;
+pub use core_linux::socketcan_port;
 pub mod tasks;
 pub mod tuning;
 

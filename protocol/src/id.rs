@@ -34,6 +34,8 @@ pub enum Kind {
     Status = 0x40,
     /// Core → host: a finished rollout's report.
     RolloutReport = 0x41,
+    /// Core → host: control-period statistics.
+    Timing = 0x42,
     /// Host → core: policy upload (begin, data, commit).
     PolicyUpload = 0x50,
     /// Core → host: the verdict on an upload.
@@ -46,7 +48,7 @@ pub enum Kind {
 
 impl Kind {
     /// Every kind, most urgent first.
-    pub const ALL: [Kind; 15] = [
+    pub const ALL: [Kind; 16] = [
         Kind::Fault,
         Kind::Stop,
         Kind::JointCommand,
@@ -58,6 +60,7 @@ impl Kind {
         Kind::StartRollout,
         Kind::Status,
         Kind::RolloutReport,
+        Kind::Timing,
         Kind::PolicyUpload,
         Kind::PolicyResult,
         Kind::Hello,

@@ -209,6 +209,21 @@ pub enum Message<'a> {
         /// Extra detail (e.g. the joint).
         detail: u32,
     },
+    /// Core → host: statistics of the measured control period since start.
+    Timing {
+        /// Alive counter.
+        counter: u8,
+        /// Shortest period, µs.
+        min_us: u32,
+        /// Mean period, µs.
+        mean_us: u32,
+        /// Longest period, µs.
+        max_us: u32,
+        /// 99th percentile, µs.
+        p99_us: u32,
+        /// Missed release points.
+        overruns: u32,
+    },
 }
 
 /// Largest image chunk of one [`Message::PolicyData`].
@@ -225,6 +240,7 @@ JointCommand{counter:u8,tick:u32,dofs:u8,position:[f32;8],velocity:[f32;8],accel
 JointState{counter:u8,tick:u32,dofs:u8,position:[f32;8],velocity:[f32;8]};\
 Status{counter:u8,state:ControllerState,tick:u32,overruns:u32,last_fault:FaultCode};\
 RolloutReport{rollout:u32,ticks:u32,faults:u32,overruns:u32};Fault{code:FaultCode,detail:u32};\
+Timing{counter:u8,min_us:u32,mean_us:u32,max_us:u32,p99_us:u32,overruns:u32};\
 ControllerState{Idle,Loading,Armed,Running,Hold,Fault};FaultCode{None,HeartbeatLost,LimitExceeded,NonFinite,\
 UnexpectedMessage,BadMessage,UploadCrc,UploadInvalid,UploadIncomplete,VersionMismatch}",
 );
@@ -282,6 +298,7 @@ impl<'a> Message<'a> {
             Self::Status { .. } => Kind::Status,
             Self::RolloutReport { .. } => Kind::RolloutReport,
             Self::Fault { .. } => Kind::Fault,
+            Self::Timing { .. } => Kind::Timing,
         }
     }
 

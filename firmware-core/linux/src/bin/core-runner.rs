@@ -1,0 +1,164 @@
+//! `core-runner`: the control core at 500 Hz on a SocketCAN interface.
+//!
+//! Runs `firmware-core`'s node with absolute deadlines, optionally under
+//! `SCHED_FIFO` with locked memory, reports its period statistics in its
+//! status messages and on exit, and stops cleanly on SIGINT or SIGTERM:
+//! it holds position for a few ticks first.
+
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use core_linux::clock::{go_realtime, Release};
+use core_linux::period::PeriodStats;
+use core_linux::socketcan_port::SocketCanPort;
+use embedded_can::nb::Can;
+use firmware_core::limits::{JointLimits, LimitAction};
+use firmware_core::node::{Node, NodeConfig};
+use protocol::can::CanFrame;
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "core-runner",
+    version,
+    about = "The motor-primitive control core at 500 Hz on SocketCAN",
+    after_help = "Example:\n  core-runner --can can0 --node 1 --realtime"
+)]
+struct Args {
+    /// SocketCAN interface (MTU 72 unless --classic).
+    #[arg(long, value_name = "IFACE")]
+    can: String,
+    /// This core's node number (0-15).
+    #[arg(long, default_value_t = 1)]
+    node: u8,
+    /// Send classic 8-byte frames instead of CAN FD.
+    #[arg(long)]
+    classic: bool,
+    /// Run under SCHED_FIFO with locked memory (needs privileges; says so if refused).
+    #[arg(long)]
+    realtime: bool,
+    /// SCHED_FIFO priority.
+    #[arg(long, default_value_t = 80)]
+    priority: i32,
+    /// Control period, µs.
+    #[arg(long, default_value_t = 2000)]
+    period_us: u64,
+    /// Host heartbeat timeout, ms, after which a rollout holds.
+    #[arg(long, default_value_t = 50)]
+    heartbeat_timeout_ms: u64,
+    /// Stop after this many ticks (default: run until SIGINT/SIGTERM).
+    #[arg(long)]
+    ticks: Option<u64>,
+}
+
+type Core = Node<8, 128, 32, 6, 32768>;
+
+fn send_all(node: &mut Core, port: &mut SocketCanPort, dropped: &mut u64) {
+    while let Some(out) = node.pop_frame() {
+        match CanFrame::standard(out.id, out.data()) {
+            Some(frame) if port.transmit(&frame).is_ok() => {}
+            _ => *dropped += 1,
+        }
+    }
+}
+
+fn run() -> Result<()> {
+    let args = Args::parse();
+    if args.node > 15 {
+        anyhow::bail!("--node must be 0-15");
+    }
+    if args.period_us == 0 {
+        anyhow::bail!("--period-us must be positive");
+    }
+    // SAFETY: installing an async-signal-safe handler that only stores an atomic.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+    if args.realtime {
+        for problem in go_realtime(args.priority) {
+            eprintln!("core-runner: {problem}");
+        }
+    }
+    let mut port = SocketCanPort::open(&args.can)
+        .with_context(|| format!("cannot open SocketCAN interface {}", args.can))?;
+    let period_ns = args.period_us * 1_000;
+    let ticks_of = |ms: u64| ((ms * 1_000_000).div_ceil(period_ns)) as u32;
+    let config = NodeConfig {
+        node: args.node,
+        mtu: if args.classic {
+            protocol::framing::CLASSIC_MTU
+        } else {
+            protocol::framing::FD_MTU
+        },
+        heartbeat_timeout: ticks_of(args.heartbeat_timeout_ms),
+        heartbeat_period: ticks_of(500),
+        reassembly_timeout: ticks_of(50),
+        observation_timeout: ticks_of(20),
+        limits: [JointLimits::UNLIMITED; 8],
+        limit_action: LimitAction::Clamp,
+    };
+    let mut node = Box::new(Core::new(config));
+    let mut stats = PeriodStats::new();
+    let mut release = Release::new(period_ns);
+    let mut dropped = 0u64;
+    let mut tick: u64 = 0;
+    eprintln!(
+        "core-runner: node {} on {} at {} µs",
+        args.node, args.can, args.period_us
+    );
+    // The loop allocates nothing: the node, the statistics and the port are set up above.
+    while !STOP.load(Ordering::SeqCst) && args.ticks.is_none_or(|n| tick < n) {
+        let wake = release.wait();
+        if let Some(p) = wake.period_ns {
+            stats.record(p);
+        }
+        stats.overruns += wake.missed;
+        while let Ok(frame) = port.receive() {
+            node.receive_frame(&frame, tick as u32);
+        }
+        node.set_timing(stats.report());
+        node.tick(tick as u32);
+        send_all(&mut node, &mut port, &mut dropped);
+        tick += 1;
+    }
+    // A clean stop holds position first.
+    node.hold();
+    for _ in 0..10 {
+        release.wait();
+        node.tick(tick as u32);
+        send_all(&mut node, &mut port, &mut dropped);
+        tick += 1;
+    }
+    let r = stats.report();
+    println!(
+        "core-runner: {} ticks; period min {} µs, mean {} µs, max {} µs, p99 {} µs; {} missed release points; {} frames not sent; {:?}",
+        tick,
+        r.min_us,
+        r.mean_us,
+        r.max_us,
+        r.p99_us,
+        stats.overruns,
+        dropped,
+        node.stats()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("core-runner: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,15 @@
+//! The control core on a Linux control computer.
+//!
+//! No control math lives here: the node, the policy and the limits are
+//! `firmware-core`'s. This crate adds what a Linux target needs around them:
+//! - [`socketcan_port`]: SocketCAN as an `embedded_can::nb::Can` port (also
+//!   the trainer's SocketCAN transport);
+//! - [`period`]: control-period statistics without allocation in the loop;
+//! - [`clock`]: the absolute-deadline 500 Hz release (`clock_nanosleep` on
+//!   `CLOCK_MONOTONIC` with `TIMER_ABSTIME`), missed release points counted,
+//!   not drifted; `SCHED_FIFO` and `mlockall` on request.
+
+pub mod clock;
+pub mod period;
+#[cfg(target_os = "linux")]
+pub mod socketcan_port;
