@@ -47,7 +47,8 @@ MUSL=x86_64-unknown-linux-musl
 if ! grep -qx "$MUSL" <<<"$(rustup target list --installed)"; then
   rustup target add "$MUSL"
 fi
-cargo build -p scenarios --bin vcan-scenario --target "$MUSL"
-./scripts/vcan-vm.sh "target/$MUSL/debug/vcan-scenario"
+cargo build -p scenarios --bin vcan-scenario -p core-linux --bin core-runner -p sim-harness --bin sim-robot --target "$MUSL"
+EXTRA_BINS="target/$MUSL/debug/core-runner target/$MUSL/debug/sim-robot" \
+  ./scripts/vcan-vm.sh "target/$MUSL/debug/vcan-scenario"
 
 step "all checks passed"

@@ -13,7 +13,9 @@
 # Adapted from ../shared/tools/vcan-vm/run-vcan-test.sh.
 #
 # Knobs: VM_TIMEOUT (seconds, default 240), ACCEL (tcg|kvm, default tcg
-# unless the CPU shows vmx/svm), VCAN_IFACES (default vcan0), VCAN_MTU (72).
+# unless the CPU shows vmx/svm), VCAN_IFACES (default vcan0), VCAN_MTU (72),
+# VM_SMP (virtual CPUs, default 2), EXTRA_BINS (more static binaries to put
+# on the guest's PATH, space-separated).
 set -euo pipefail
 export PATH="$PATH:/usr/local/sbin:/usr/sbin:/sbin"
 
@@ -63,6 +65,10 @@ R=$WORK/root
 mkdir -p "$R"/{bin,sbin,usr/bin,usr/sbin,proc,sys,dev,tmp,run,mods}
 cp "$BUSYBOX" "$R/bin/busybox"
 cp "$BIN" "$R/test"
+for extra in ${EXTRA_BINS:-}; do
+  [ -x "$extra" ] || fail "extra binary $extra is missing"
+  cp "$extra" "$R/bin/$(basename "$extra")"
+done
 : > "$R/mods/order"
 for m in vcan can-raw; do
   modprobe -d "$KROOT" -S "$KVER" --show-depends "$m" | awk '$1=="insmod"{print $2}'
@@ -105,7 +111,7 @@ chmod +x "$R/init"
 accel=(-accel tcg)
 [ "$ACCEL" = kvm ] && accel=(-accel kvm -cpu qemu64)
 set +e
-timeout "${VM_TIMEOUT:-240}" qemu-system-x86_64 "${accel[@]}" -m 256M -smp 1 \
+timeout "${VM_TIMEOUT:-240}" qemu-system-x86_64 "${accel[@]}" -m 256M -smp "${VM_SMP:-2}" \
   -nodefaults -no-user-config -display none -no-reboot -serial stdio \
   -kernel "$KERNEL" -initrd "$WORK/initrd.gz" \
   -append "console=ttyS0 quiet loglevel=3 panic=-1 oops=panic" </dev/null 2>&1 | tr -d '\r' | tee "$WORK/log"

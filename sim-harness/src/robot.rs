@@ -125,7 +125,8 @@ impl BusRobot {
         );
     }
 
-    /// After the core's tick: applies the commands that arrived, in order.
+    /// After the core's tick: applies the next command that arrived (at most
+    /// one, so the camera can look again before the next).
     pub fn after_tick<C: Can<Frame = CanFrame>>(&mut self, port: &mut C) {
         while let Ok(frame) = port.receive() {
             let Some(id) = standard_id(&frame) else {
@@ -176,6 +177,7 @@ impl BusRobot {
                     velocity,
                 },
             );
+            return;
         }
     }
 

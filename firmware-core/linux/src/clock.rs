@@ -22,8 +22,8 @@ pub fn now_ns() -> u64 {
 
 fn sleep_until(ns: u64) {
     let ts = libc::timespec {
-        tv_sec: (ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (ns % 1_000_000_000) as libc::c_long,
+        tv_sec: (ns / 1_000_000_000) as _,
+        tv_nsec: (ns % 1_000_000_000) as _,
     };
     loop {
         // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
@@ -94,9 +94,10 @@ impl Release {
 /// not be done, in words, instead of failing.
 pub fn go_realtime(priority: i32) -> Vec<String> {
     let mut problems = Vec::new();
-    let param = libc::sched_param {
-        sched_priority: priority,
-    };
+    // SAFETY: sched_param is plain data; all-zero is a valid value (musl adds fields glibc lacks).
+    #[allow(unsafe_code)]
+    let mut param: libc::sched_param = unsafe { std::mem::zeroed() };
+    param.sched_priority = priority;
     // SAFETY: plain system calls on the current process with valid arguments.
     #[allow(unsafe_code)]
     unsafe {

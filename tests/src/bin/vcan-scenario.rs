@@ -266,6 +266,97 @@ fn deploy_to_a_running_core(iface: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// Trainer, core and robot as three processes on one vcan bus: the
+/// `core-runner` and `sim-robot` binaries, and this process as the trainer.
+/// The robot's return must be the in-process rollout's, to the bit.
+fn three_processes(iface: &str) -> Result<(), String> {
+    use sim_harness::tasks::reach::Benchmark;
+    use std::process::{Command, Stdio};
+    let spawn = |cmd: &mut Command| cmd.stdout(Stdio::piped()).stderr(Stdio::inherit()).spawn();
+    let runner = spawn(Command::new("core-runner").args([
+        "--can",
+        iface,
+        "--node",
+        "1",
+        "--heartbeat-timeout-ms",
+        "500",
+    ]))
+    .map_err(|e| format!("cannot start core-runner: {e}"))?;
+    let robot = spawn(Command::new("sim-robot").args([
+        "--can", iface, "--task", "reach", "--node", "1", "--start", "0",
+    ]))
+    .map_err(|e| format!("cannot start sim-robot: {e}"))?;
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let task = Benchmark::reach();
+    let mut params = sim_harness::optimum::benchmark_params(&task);
+    for (i, w) in params.dofs[0].weights.iter_mut().take(10).enumerate() {
+        *w = 20.0 * (i as f32 - 4.5);
+    }
+    let file = host_trainer::PolicyFile::from_params(&params, &["q".to_string()], &[]);
+    let wait = || std::thread::sleep(std::time::Duration::from_millis(2));
+    let mut link = Link::new(
+        SocketCanPort::open(iface).map_err(|e| e.to_string())?,
+        protocol::framing::FD_MTU,
+    );
+    host_trainer::deploy::deploy(&mut link, 1, &file, 1000, wait)
+        .map_err(|e| format!("deploy to core-runner: {e}"))?;
+    let ticks = (sim_harness::Task::info(&task).duration / sim_harness::DT).round() as u32 + 1;
+    link.send(1, &Message::Arm).map_err(|e| e.to_string())?;
+    link.send(
+        1,
+        &Message::StartRollout {
+            rollout: 1,
+            ticks,
+            seed: 0,
+            sigma: 0.0,
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let mut report = None;
+    for i in 0..20_000u32 {
+        link.send(1, &Message::HostHeartbeat { counter: i as u8 })
+            .map_err(|e| e.to_string())?;
+        wait();
+        link.tick();
+        for r in link.poll() {
+            if let Ok(Message::RolloutReport { ticks, .. }) = Message::decode(r.kind, &r.bytes) {
+                report = Some(ticks);
+            }
+        }
+        if report.is_some() {
+            break;
+        }
+    }
+    let robot_out = robot.wait_with_output().map_err(|e| e.to_string())?;
+    // SAFETY: sending SIGTERM to our own child.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::kill(runner.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let runner_out = runner.wait_with_output().map_err(|e| e.to_string())?;
+    let robot_text = String::from_utf8_lossy(&robot_out.stdout).to_string();
+    let runner_text = String::from_utf8_lossy(&runner_out.stdout).to_string();
+    print!("{robot_text}{runner_text}");
+    if report != Some(ticks) {
+        return Err(format!("the core reported {report:?} of {ticks} ticks"));
+    }
+    let mut local = HostPolicy::new(params).map_err(|e| e.to_string())?;
+    let expected = sim_harness::rollout(&task, &mut local, &sim_harness::RolloutOptions::default())
+        .map_err(|e| e.to_string())?
+        .raw_return();
+    let wanted = format!("return {expected:.17e}");
+    if !robot_text.contains(&wanted) {
+        return Err(format!(
+            "the robot's rollout differs from the in-process one ({wanted} expected)"
+        ));
+    }
+    if !runner_out.status.success() || !runner_text.contains("period min") {
+        return Err("core-runner did not stop cleanly with its statistics".into());
+    }
+    println!("vcan scenario on {iface}: trainer, core-runner and sim-robot as three processes; the rollout is bit-identical");
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let iface = std::env::args()
         .nth(1)
@@ -278,6 +369,10 @@ fn main() -> ExitCode {
     }
     if let Err(e) = deploy_to_a_running_core(&iface) {
         eprintln!("vcan scenario FAILED (deploy): {e}");
+        return ExitCode::FAILURE;
+    }
+    if let Err(e) = three_processes(&iface) {
+        eprintln!("vcan scenario FAILED (three processes): {e}");
         return ExitCode::FAILURE;
     }
     if let Err(e) = learning_matches_in_process(&iface) {
