@@ -125,7 +125,11 @@ fn run() -> Result<()> {
         while let Ok(frame) = port.receive() {
             node.receive_frame(&frame, tick as u32);
         }
-        node.set_timing(stats.report());
+        // The statistics are summarised twice a second, not every tick: the
+        // 99th percentile walks the histogram.
+        if tick % 250 == 0 {
+            node.set_timing(stats.report());
+        }
         node.tick(tick as u32);
         send_all(&mut node, &mut port, &mut dropped);
         tick += 1;
