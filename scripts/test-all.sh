@@ -42,6 +42,9 @@ step "no_std builds for $TARGET"
 cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-features
 cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-features --features defmt
 
+step "Cortex-M4F firmware under QEMU: bit-identical to the host"
+./scripts/mcu-qemu.sh
+
 step "SocketCAN scenario: trainer and core on a real vcan interface, in a Linux VM"
 MUSL=x86_64-unknown-linux-musl
 if ! grep -qx "$MUSL" <<<"$(rustup target list --installed)"; then

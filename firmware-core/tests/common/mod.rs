@@ -60,6 +60,46 @@ pub fn coupled_7dof() -> Fixture {
     Fixture::new(params(7, 31, 13, 3, 1.5)).expect("valid fixture")
 }
 
+/// The benchmark policy at the capacity the microcontroller build uses
+/// (7 dofs, 32 kernels, 16 coupling kernels, 3 external dimensions).
+pub fn coupled_7dof_mcu() -> Policy<7, 32, 16, 3> {
+    let big = params(7, 31, 13, 3, 1.5);
+    let mut small = firmware_core::PolicyParams::<7, 32, 16, 3>::zeroed(big.shape, big.constants);
+    big.visit(|i, v| {
+        if let Some(slot) = small.get_mut(i) {
+            *slot = v;
+        }
+    });
+    Policy::new(small).expect("valid fixture")
+}
+
+/// FNV-1a of every command of `ticks` ticks of `policy` with perturbed
+/// observations: the golden hash the host and the Cortex-M4F must agree on.
+pub fn command_hash<const D: usize, const N: usize, const M: usize, const E: usize>(
+    policy: &mut Policy<D, N, M, E>,
+    ticks: u32,
+) -> u64 {
+    let mut hash: u64 = 0xCBF2_9CE4_8422_2325;
+    let dofs = usize::from(policy.shape().dofs);
+    for t in 0..ticks {
+        let o = perturbed(policy, t);
+        let out = policy.tick(Some(&o));
+        for d in out.desired.iter().take(dofs) {
+            for word in [
+                d.position.to_bits(),
+                d.velocity.to_bits(),
+                d.acceleration.to_bits(),
+            ] {
+                for b in word.to_le_bytes() {
+                    hash ^= u64::from(b);
+                    hash = hash.wrapping_mul(0x0000_0100_0000_01B3);
+                }
+            }
+        }
+    }
+    hash
+}
+
 /// The same without coupling.
 pub fn plain_7dof() -> Fixture {
     let mut p = params(7, 31, 13, 3, 1.5);
@@ -70,6 +110,14 @@ pub fn plain_7dof() -> Fixture {
 
 /// An observation near the expected state of `policy`, off by a tick-dependent amount.
 pub fn perturbed_observation(policy: &Fixture, tick: u32) -> Observation<6> {
+    perturbed(policy, tick)
+}
+
+/// [`perturbed_observation`] for a policy of any capacity.
+pub fn perturbed<const D: usize, const N: usize, const M: usize, const E: usize>(
+    policy: &Policy<D, N, M, E>,
+    tick: u32,
+) -> Observation<E> {
     let mut o = policy.expected_external();
     for (i, (p, v)) in o.position.iter_mut().zip(o.velocity.iter_mut()).enumerate() {
         *p += 0.02 * noise(tick * 7 + i as u32);

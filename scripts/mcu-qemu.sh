@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Runs the control core as Cortex-M4F firmware (firmware-core/mcu) under QEMU's
+# mps2-an386 board and checks that its 1500-tick command stream hashes to the
+# value pinned in firmware-core/tests/golden-hash.txt, the same hash the host
+# build must produce (firmware-core/tests/golden_hash.rs). It also prints the
+# cycle-calibrated tick cost and the RAM figures the firmware measures.
+# Installs qemu-system-arm on first use (apt-get) and fails loudly otherwise.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+fail() { echo "mcu-qemu: $*" >&2; exit 1; }
+
+if ! command -v qemu-system-arm >/dev/null 2>&1; then
+  command -v apt-get >/dev/null 2>&1 || fail "qemu-system-arm is missing and apt-get is not available"
+  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq qemu-system-arm) >/dev/null \
+    || fail "could not install qemu-system-arm (apt-get failed)"
+fi
+if ! grep -qx thumbv7em-none-eabihf <<<"$(rustup target list --installed)"; then
+  rustup target add thumbv7em-none-eabihf
+fi
+
+expected=$(tr -d '[:space:]' < firmware-core/tests/golden-hash.txt)
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+# The firmware exits through semihosting; a hang means a fault.
+(cd firmware-core/mcu && timeout "${MCU_TIMEOUT:-300}" cargo run --release) | tee "$log" \
+  || fail "the firmware did not exit cleanly (fault or timeout); see the output above"
+got=$(awk '/^hash /{print $2}' "$log")
+[ -n "$got" ] || fail "the firmware printed no hash"
+[ "$got" = "$expected" ] || fail "firmware hash $got differs from the host's $expected"
+echo "mcu-qemu: firmware command stream is bit-identical to the host ($got)"
