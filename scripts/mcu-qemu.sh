@@ -2,8 +2,8 @@
 # Runs the control core as Cortex-M4F firmware (firmware-core/mcu) under QEMU's
 # mps2-an386 board and checks that its 1500-tick command stream hashes to the
 # value pinned in firmware-core/tests/golden-hash.txt, the same hash the host
-# build must produce (firmware-core/tests/golden_hash.rs). It also prints the
-# cycle-calibrated tick cost and the RAM figures the firmware measures.
+# build must produce (firmware-core/tests/golden_hash.rs), and that the
+# instructions per tick, flash and RAM the firmware measures stay in budget.
 # Installs qemu-system-arm on first use (apt-get) and fails loudly otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,3 +29,13 @@ got=$(awk '/^hash /{print $2}' "$log")
 [ -n "$got" ] || fail "the firmware printed no hash"
 [ "$got" = "$expected" ] || fail "firmware hash $got differs from the host's $expected"
 echo "mcu-qemu: firmware command stream is bit-identical to the host ($got)"
+
+# The issue's budgets: 10,000 instructions per tick, 64 KiB flash, 32 KiB RAM.
+figures=$(grep '^figures:' "$log") || fail "the firmware printed no figures"
+value() { sed -n "s/.*$1=\([0-9]*\).*/\1/p" <<<"$figures"; }
+per_tick=$(value instructions_per_tick); ram=$(value ram_bytes); flash=$(value flash_bytes)
+[ -n "$per_tick" ] && [ -n "$ram" ] && [ -n "$flash" ] || fail "unreadable figures: $figures"
+[ "$per_tick" -le 10000 ] || fail "$per_tick instructions per tick exceeds 10,000"
+[ "$flash" -le 65536 ] || fail "flash $flash bytes exceeds 64 KiB"
+[ "$ram" -le 32768 ] || fail "RAM $ram bytes exceeds 32 KiB"
+echo "mcu-qemu: $per_tick instructions per tick, flash $flash bytes, RAM $ram bytes: within budget"

@@ -84,14 +84,8 @@ fn main() -> ! {
     cortex_m::asm::delay(1_000_000);
     let per_million = elapsed(before, SYST::get_current());
 
-    // The benchmark parameters, moved into this build's smaller capacity.
-    let big = common::params(7, 31, 13, 3, 1.5);
-    let mut small = firmware_core::PolicyParams::<7, 32, 16, 3>::zeroed(big.shape, big.constants);
-    big.visit(|i, v| {
-        if let Some(slot) = small.get_mut(i) {
-            *slot = v;
-        }
-    });
+    // The benchmark parameters, built at this build's capacity.
+    let small = common::params_in::<7, 32, 16, 3>(7, 31, 13, 3, 1.5);
     let Ok(mut policy) = firmware_core::Policy::new(small) else {
         hprintln!("the benchmark policy is invalid");
         exit(debug::EXIT_FAILURE)
@@ -125,5 +119,53 @@ fn main() -> ! {
         stack,
         PAINTED
     );
+    let deepest = bottom + PAINTED - stack;
+    let stack_total = STACK_TOP - deepest;
+    let image = linker_image();
+    let ram = image.static_ram + stack_total;
+    let per_tick = u64::from(total) * 1_000_000 / u64::from(per_million.max(1)) / 1500;
+    hprintln!(
+        "flash {} bytes; RAM {} bytes ({} static + {} stack high-water)",
+        image.flash,
+        ram,
+        image.static_ram,
+        stack_total
+    );
+    hprintln!(
+        "figures: instructions_per_tick={} ram_bytes={} flash_bytes={}",
+        per_tick,
+        ram,
+        image.flash
+    );
     exit(debug::EXIT_SUCCESS)
+}
+
+/// What the linker placed, from `cortex-m-rt`'s section symbols.
+struct LinkerImage {
+    /// Vectors, code, read-only data and the initial values of `.data`.
+    flash: usize,
+    /// `.data` and `.bss`.
+    static_ram: usize,
+}
+
+fn linker_image() -> LinkerImage {
+    extern "C" {
+        static __sidata: u8;
+        static __sdata: u8;
+        static __edata: u8;
+        static __sbss: u8;
+        static __ebss: u8;
+    }
+    // Only the symbols' addresses are taken; nothing is read through them.
+    let (sidata, sdata, edata, sbss, ebss) = (
+        core::ptr::addr_of!(__sidata) as usize,
+        core::ptr::addr_of!(__sdata) as usize,
+        core::ptr::addr_of!(__edata) as usize,
+        core::ptr::addr_of!(__sbss) as usize,
+        core::ptr::addr_of!(__ebss) as usize,
+    );
+    LinkerImage {
+        flash: sidata + (edata - sdata),
+        static_ram: (edata - sdata) + (ebss - sbss),
+    }
 }

@@ -27,13 +27,26 @@ pub fn params(
     ext_dims: u8,
     duration: f32,
 ) -> FixtureParams {
+    params_in(dofs, kernels, coupling_kernels, ext_dims, duration)
+}
+
+/// [`params`] at any capacity that holds the shape: the values depend only
+/// on the shape, so every capacity gets the same policy (the firmware builds
+/// it at its own, small one without the host-sized copy).
+pub fn params_in<const D: usize, const N: usize, const M: usize, const E: usize>(
+    dofs: u8,
+    kernels: u16,
+    coupling_kernels: u16,
+    ext_dims: u8,
+    duration: f32,
+) -> PolicyParams<D, N, M, E> {
     let shape = PolicyShape {
         dofs,
         kernels,
         coupling_kernels,
         ext_dims,
     };
-    let mut p = FixtureParams::zeroed(shape, default_constants(duration));
+    let mut p = PolicyParams::<D, N, M, E>::zeroed(shape, default_constants(duration));
     let mut n = 0u32;
     p.visit_mut(|i, v| {
         n += 1;
@@ -63,14 +76,7 @@ pub fn coupled_7dof() -> Fixture {
 /// The benchmark policy at the capacity the microcontroller build uses
 /// (7 dofs, 32 kernels, 16 coupling kernels, 3 external dimensions).
 pub fn coupled_7dof_mcu() -> Policy<7, 32, 16, 3> {
-    let big = params(7, 31, 13, 3, 1.5);
-    let mut small = firmware_core::PolicyParams::<7, 32, 16, 3>::zeroed(big.shape, big.constants);
-    big.visit(|i, v| {
-        if let Some(slot) = small.get_mut(i) {
-            *slot = v;
-        }
-    });
-    Policy::new(small).expect("valid fixture")
+    Policy::new(params_in(7, 31, 13, 3, 1.5)).expect("valid fixture")
 }
 
 /// FNV-1a of every command of `ticks` ticks of `policy` with perturbed
