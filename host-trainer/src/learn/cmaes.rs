@@ -13,8 +13,8 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::{
-    normal, positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace,
-    Settings,
+    normal, parameter_candidate, positive_returns, Algorithm, Candidate, Feedback, Learner,
+    LearnerError, ParamSpace, Settings,
 };
 
 /// The CMA-ES learner.
@@ -143,10 +143,7 @@ impl Learner for CmaEs {
                     .zip(y)
                     .map(|(m, y)| m + self.sigma * y)
                     .collect();
-                Candidate {
-                    params: self.space.params(&x),
-                    exploration: None,
-                }
+                parameter_candidate(&self.space, &x)
             })
             .collect()
     }

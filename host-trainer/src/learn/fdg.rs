@@ -12,8 +12,8 @@ use sim_harness::RewardTransform;
 
 use super::bookkeeping::regression_with_offset;
 use super::{
-    positive_returns, uniform_symmetric, Algorithm, Candidate, Feedback, Learner, LearnerError,
-    ParamSpace, Settings,
+    parameter_candidate, positive_returns, uniform_symmetric, Algorithm, Candidate, Feedback,
+    Learner, LearnerError, ParamSpace, Settings,
 };
 
 /// The FDG learner.
@@ -62,10 +62,7 @@ impl Learner for Fdg {
             .iter()
             .map(|d| {
                 let theta: Vec<f64> = self.theta.iter().zip(d).map(|(t, d)| t + d).collect();
-                Candidate {
-                    params: self.space.params(&theta),
-                    exploration: None,
-                }
+                parameter_candidate(&self.space, &theta)
             })
             .collect()
     }

@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::{
-    normal, positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace,
-    Settings,
+    gaussian_around, parameter_candidate, positive_returns, Algorithm, Candidate, Feedback,
+    Learner, LearnerError, ParamSpace, Settings,
 };
 
 /// The eliteness parameter `h` of PI^BB.
@@ -53,20 +53,13 @@ impl Learner for PiBB {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
+        let sigma = self.sigma;
         self.pending = (0..self.settings.batch)
-            .map(|_| {
-                self.theta
-                    .iter()
-                    .map(|t| t + self.sigma * normal(&mut self.rng))
-                    .collect()
-            })
+            .map(|_| gaussian_around(&self.theta, |_| sigma, &mut self.rng))
             .collect();
         self.pending
             .iter()
-            .map(|theta| Candidate {
-                params: self.space.params(theta),
-                exploration: None,
-            })
+            .map(|theta| parameter_candidate(&self.space, theta))
             .collect()
     }
 

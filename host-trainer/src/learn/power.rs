@@ -21,7 +21,10 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::bookkeeping::{reward_to_go, BestRollouts, Remembered};
-use super::{normal, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+use super::{
+    gaussian_around, parameter_candidate, Algorithm, Candidate, Feedback, Learner, LearnerError,
+    ParamSpace, Settings,
+};
 
 /// The PoWER learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -117,21 +120,13 @@ impl Learner for Power {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
+        let sigma = &self.sigma;
         self.pending = (0..self.settings.batch)
-            .map(|_| {
-                self.theta
-                    .iter()
-                    .zip(&self.sigma)
-                    .map(|(t, s)| t + s * normal(&mut self.rng))
-                    .collect()
-            })
+            .map(|_| gaussian_around(&self.theta, |k| sigma[k], &mut self.rng))
             .collect();
         self.pending
             .iter()
-            .map(|theta| Candidate {
-                params: self.space.params(theta),
-                exploration: None,
-            })
+            .map(|theta| parameter_candidate(&self.space, theta))
             .collect()
     }
 
