@@ -30,11 +30,13 @@ got=$(awk '/^hash /{print $2}' "$log")
 [ "$got" = "$expected" ] || fail "firmware hash $got differs from the host's $expected"
 echo "mcu-qemu: firmware command stream is bit-identical to the host ($got)"
 
-# The issue's budgets: 10,000 instructions per tick, 64 KiB flash, 32 KiB RAM.
+# The budgets: no overrun of the 500 Hz period, 10,000 instructions per tick, 64 KiB flash, 32 KiB RAM.
 figures=$(grep '^figures:' "$log") || fail "the firmware printed no figures"
 value() { sed -n "s/.*$1=\([0-9]*\).*/\1/p" <<<"$figures"; }
 per_tick=$(value instructions_per_tick); ram=$(value ram_bytes); flash=$(value flash_bytes)
-[ -n "$per_tick" ] && [ -n "$ram" ] && [ -n "$flash" ] || fail "unreadable figures: $figures"
+overruns=$(value overruns)
+[ -n "$per_tick" ] && [ -n "$ram" ] && [ -n "$flash" ] && [ -n "$overruns" ] || fail "unreadable figures: $figures"
+[ "$overruns" -eq 0 ] || fail "$overruns ticks overran their 2 ms SysTick period"
 [ "$per_tick" -le 10000 ] || fail "$per_tick instructions per tick exceeds 10,000"
 [ "$flash" -le 65536 ] || fail "flash $flash bytes exceeds 64 KiB"
 [ "$ram" -le 32768 ] || fail "RAM $ram bytes exceeds 32 KiB"

@@ -10,9 +10,10 @@
 #![no_std]
 #![no_main]
 
+use core::sync::atomic::{AtomicU32, Ordering};
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
-use cortex_m_rt::entry;
+use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hprintln};
 use panic_semihosting as _;
 
@@ -68,6 +69,42 @@ fn exit(status: debug::ExitStatus) -> ! {
     }
 }
 
+/// Ticks of the rollout: 3 s at 500 Hz.
+const TICKS: u32 = 1500;
+
+/// Release points so far, counted by the SysTick exception.
+static RELEASES: AtomicU32 = AtomicU32::new(0);
+
+#[exception]
+fn SysTick() {
+    RELEASES.fetch_add(1, Ordering::Release);
+}
+
+/// SysTick counts in one 2 ms period. Under QEMU's `-icount shift=0` one
+/// instruction is 1 ns of virtual time, so `per_million` counts are 1 ms; on
+/// a board SysTick runs at the core clock and this is `2 ms × f_core`
+/// (336,000 at 168 MHz).
+fn period_counts(per_million: u32) -> u32 {
+    (2 * per_million).clamp(2, 0x0100_0000)
+}
+
+/// Sleeps until release point `t + 1`. The check and the sleep happen with
+/// interrupts masked, so a release between them still wakes the core.
+fn wait_for_release(t: u32) {
+    loop {
+        let released = cortex_m::interrupt::free(|_| {
+            let released = RELEASES.load(Ordering::Acquire) > t;
+            if !released {
+                cortex_m::asm::wfi();
+            }
+            released
+        });
+        if released {
+            return;
+        }
+    }
+}
+
 #[entry]
 fn main() -> ! {
     let Some(mut core) = cortex_m::Peripherals::take() else {
@@ -90,9 +127,35 @@ fn main() -> ! {
         hprintln!("the benchmark policy is invalid");
         exit(debug::EXIT_FAILURE)
     };
-    let before = SYST::get_current();
-    let hash = common::command_hash(&mut policy, 1500);
-    let total = elapsed(before, SYST::get_current());
+    let period = period_counts(per_million);
+    core.SYST.set_reload(period - 1);
+    core.SYST.clear_current();
+    core.SYST.enable_interrupt();
+
+    let dofs = usize::from(policy.shape().dofs);
+    let mut hash = common::FNV_OFFSET;
+    let mut total = 0u64;
+    let mut worst = 0u32;
+    let mut overruns = 0u32;
+    for t in 0..TICKS {
+        wait_for_release(t);
+        let observation = common::perturbed(&policy, t);
+        let start = SYST::get_current();
+        let out = policy.tick(Some(&observation));
+        let end = SYST::get_current();
+        // SysTick counts down and reloads at each release point: a later
+        // release during the tick means it overran its period.
+        if RELEASES.load(Ordering::Acquire) > t + 1 {
+            overruns += 1;
+        } else {
+            let counts = start.wrapping_sub(end);
+            total += u64::from(counts);
+            worst = worst.max(counts);
+        }
+        hash = common::hash_commands(hash, out.desired.get(..dofs).unwrap_or(&[]));
+    }
+    core.SYST.disable_interrupt();
+    let instructions = |counts: u64| counts * 1_000_000 / u64::from(per_million.max(1));
 
     let stack = used(bottom);
     let main_frame = STACK_TOP - (bottom + PAINTED + 256);
@@ -102,8 +165,12 @@ fn main() -> ! {
         per_million
     );
     hprintln!(
-        "1500 ticks (with observations and hashing): {} SysTick counts",
-        total
+        "{} ticks paced by SysTick every {} counts: {} overran; per tick {} instructions mean, {} worst",
+        TICKS,
+        period,
+        overruns,
+        instructions(total) / u64::from(TICKS),
+        instructions(u64::from(worst))
     );
     hprintln!(
         "size_of: Policy<7,32,16,3> {} bytes, its PolicyParams {} bytes",
@@ -123,7 +190,7 @@ fn main() -> ! {
     let stack_total = STACK_TOP - deepest;
     let image = linker_image();
     let ram = image.static_ram + stack_total;
-    let per_tick = u64::from(total) * 1_000_000 / u64::from(per_million.max(1)) / 1500;
+    let per_tick = instructions(u64::from(worst));
     hprintln!(
         "flash {} bytes; RAM {} bytes ({} static + {} stack high-water)",
         image.flash,
@@ -132,8 +199,9 @@ fn main() -> ! {
         stack_total
     );
     hprintln!(
-        "figures: instructions_per_tick={} ram_bytes={} flash_bytes={}",
+        "figures: instructions_per_tick={} overruns={} ram_bytes={} flash_bytes={}",
         per_tick,
+        overruns,
         ram,
         image.flash
     );

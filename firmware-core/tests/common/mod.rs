@@ -85,21 +85,30 @@ pub fn command_hash<const D: usize, const N: usize, const M: usize, const E: usi
     policy: &mut Policy<D, N, M, E>,
     ticks: u32,
 ) -> u64 {
-    let mut hash: u64 = 0xCBF2_9CE4_8422_2325;
+    let mut hash = FNV_OFFSET;
     let dofs = usize::from(policy.shape().dofs);
     for t in 0..ticks {
         let o = perturbed(policy, t);
         let out = policy.tick(Some(&o));
-        for d in out.desired.iter().take(dofs) {
-            for word in [
-                d.position.to_bits(),
-                d.velocity.to_bits(),
-                d.acceleration.to_bits(),
-            ] {
-                for b in word.to_le_bytes() {
-                    hash ^= u64::from(b);
-                    hash = hash.wrapping_mul(0x0000_0100_0000_01B3);
-                }
+        hash = hash_commands(hash, &out.desired[..dofs.min(D)]);
+    }
+    hash
+}
+
+/// The FNV-1a offset basis: the hash of no commands.
+pub const FNV_OFFSET: u64 = 0xCBF2_9CE4_8422_2325;
+
+/// `hash` extended by the bits of one tick's commands, little-endian.
+pub fn hash_commands(mut hash: u64, desired: &[firmware_core::DesiredState]) -> u64 {
+    for d in desired {
+        for word in [
+            d.position.to_bits(),
+            d.velocity.to_bits(),
+            d.acceleration.to_bits(),
+        ] {
+            for b in word.to_le_bytes() {
+                hash ^= u64::from(b);
+                hash = hash.wrapping_mul(0x0000_0100_0000_01B3);
             }
         }
     }
