@@ -2,11 +2,12 @@
 //!
 //! No control math lives here: it runs `firmware-core`'s 7-DOF, 31-kernel,
 //! 13-coupling-kernel benchmark policy (capacity 7 × 32 × 16 × 3) for 1,500
-//! ticks with the same perturbed observations the host tests use, hashes
-//! every command's bits (FNV-1a) and prints the hash over semihosting for the
-//! test command to compare with the host's. Around the ticks it reads
-//! SysTick, which under `-icount shift=0` counts instructions (calibrated
-//! against `cortex_m::asm::delay`), and it measures its stack high-water mark.
+//! ticks, one per 2 ms SysTick release point, with the same perturbed
+//! observations the host tests use, hashes every command's bits (FNV-1a) and
+//! prints the hash over semihosting for the test command to compare with the
+//! host's. Around each tick it reads SysTick, which under `-icount shift=0`
+//! counts instructions (calibrated against `cortex_m::asm::delay`), counts
+//! overruns, and it measures its flash, static RAM and stack high-water mark.
 #![no_std]
 #![no_main]
 
