@@ -22,22 +22,33 @@ fi
 expected=$(tr -d '[:space:]' < firmware-core/tests/golden-hash.txt)
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-# The firmware exits through semihosting; a hang means a fault.
-(cd firmware-core/mcu && timeout "${MCU_TIMEOUT:-300}" cargo run --release) | tee "$log" \
-  || fail "the firmware did not exit cleanly (fault or timeout); see the output above"
-got=$(awk '/^hash /{print $2}' "$log")
-[ -n "$got" ] || fail "the firmware printed no hash"
-[ "$got" = "$expected" ] || fail "firmware hash $got differs from the host's $expected"
-echo "mcu-qemu: firmware command stream is bit-identical to the host ($got)"
 
-# The budgets: no overrun of the 500 Hz period, 10,000 instructions per tick, 64 KiB flash, 32 KiB RAM.
-figures=$(grep '^figures:' "$log") || fail "the firmware printed no figures"
-value() { sed -n "s/.*$1=\([0-9]*\).*/\1/p" <<<"$figures"; }
-per_tick=$(value instructions_per_tick); ram=$(value ram_bytes); flash=$(value flash_bytes)
-overruns=$(value overruns)
-[ -n "$per_tick" ] && [ -n "$ram" ] && [ -n "$flash" ] && [ -n "$overruns" ] || fail "unreadable figures: $figures"
-[ "$overruns" -eq 0 ] || fail "$overruns ticks overran their 2 ms SysTick period"
-[ "$per_tick" -le 10000 ] || fail "$per_tick instructions per tick exceeds 10,000"
-[ "$flash" -le 65536 ] || fail "flash $flash bytes exceeds 64 KiB"
-[ "$ram" -le 32768 ] || fail "RAM $ram bytes exceeds 32 KiB"
-echo "mcu-qemu: $per_tick instructions per tick, flash $flash bytes, RAM $ram bytes: within budget"
+# check NAME [cargo run flags...]: one build of the firmware, run and checked.
+check() {
+  local name=$1
+  shift
+  # The firmware exits through semihosting; a hang means a fault.
+  (cd firmware-core/mcu && timeout "${MCU_TIMEOUT:-300}" cargo run --release "$@") | tee "$log" \
+    || fail "the firmware did not exit cleanly (fault or timeout); see the output above"
+  got=$(awk '/^hash /{print $2}' "$log")
+  [ -n "$got" ] || fail "the firmware printed no hash"
+  [ "$got" = "$expected" ] || fail "firmware hash $got differs from the host's $expected"
+  echo "mcu-qemu ($name): firmware command stream is bit-identical to the host ($got)"
+
+  # The budgets: no overrun of the 500 Hz period, 10,000 instructions per tick, 64 KiB flash, 32 KiB RAM.
+  figures=$(grep '^figures:' "$log") || fail "the firmware printed no figures"
+  value() { sed -n "s/.*$1=\([0-9]*\).*/\1/p" <<<"$figures"; }
+  per_tick=$(value instructions_per_tick); ram=$(value ram_bytes); flash=$(value flash_bytes)
+  overruns=$(value overruns)
+  [ -n "$per_tick" ] && [ -n "$ram" ] && [ -n "$flash" ] && [ -n "$overruns" ] || fail "unreadable figures: $figures"
+  [ "$overruns" -eq 0 ] || fail "$overruns ticks overran their 2 ms SysTick period"
+  [ "$per_tick" -le 10000 ] || fail "$per_tick instructions per tick exceeds 10,000"
+  [ "$flash" -le 65536 ] || fail "flash $flash bytes exceeds 64 KiB"
+  [ "$ram" -le 32768 ] || fail "RAM $ram bytes exceeds 32 KiB"
+  echo "mcu-qemu ($name): $per_tick instructions per tick, flash $flash bytes, RAM $ram bytes: within budget"
+}
+
+check default
+# The defmt build logs over RTT as well (nothing reads it under QEMU); its
+# commands and budgets must hold the same.
+check defmt --features defmt

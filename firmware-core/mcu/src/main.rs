@@ -16,6 +16,8 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hprintln};
+#[cfg(feature = "defmt")]
+use defmt_rtt as _;
 use panic_semihosting as _;
 
 #[path = "../../tests/common/mod.rs"]
@@ -124,7 +126,11 @@ fn main() -> ! {
 
     // The benchmark parameters, built at this build's capacity.
     let small = common::params_in::<7, 32, 16, 3>(7, 31, 13, 3, 1.5);
-    let Ok(mut policy) = firmware_core::Policy::new(small) else {
+    let checked = firmware_core::Policy::new(small).inspect_err(|_error| {
+        #[cfg(feature = "defmt")]
+        defmt::error!("the benchmark policy is invalid: {}", _error);
+    });
+    let Ok(mut policy) = checked else {
         hprintln!("the benchmark policy is invalid");
         exit(debug::EXIT_FAILURE)
     };
@@ -206,6 +212,15 @@ fn main() -> ! {
         ram,
         image.flash
     );
+    #[cfg(feature = "defmt")]
+    defmt::info!(
+        "hash {=u64:x}; {=u64} instructions per tick worst, {=u32} overruns; RAM {=usize} B, flash {=usize} B",
+        hash,
+        per_tick,
+        overruns,
+        ram,
+        image.flash
+    );
     exit(debug::EXIT_SUCCESS)
 }
 
@@ -213,7 +228,7 @@ fn main() -> ! {
 struct LinkerImage {
     /// Vectors, code, read-only data and the initial values of `.data`.
     flash: usize,
-    /// `.data` and `.bss`.
+    /// `.data`, `.bss` and `.uninit`.
     static_ram: usize,
 }
 
@@ -222,19 +237,18 @@ fn linker_image() -> LinkerImage {
         static __sidata: u8;
         static __sdata: u8;
         static __edata: u8;
-        static __sbss: u8;
-        static __ebss: u8;
+        static __euninit: u8;
     }
     // Only the symbols' addresses are taken; nothing is read through them.
-    let (sidata, sdata, edata, sbss, ebss) = (
+    // RAM holds `.data`, `.bss` and `.uninit` (defmt's RTT buffer) in turn.
+    let (sidata, sdata, edata, euninit) = (
         core::ptr::addr_of!(__sidata) as usize,
         core::ptr::addr_of!(__sdata) as usize,
         core::ptr::addr_of!(__edata) as usize,
-        core::ptr::addr_of!(__sbss) as usize,
-        core::ptr::addr_of!(__ebss) as usize,
+        core::ptr::addr_of!(__euninit) as usize,
     );
     LinkerImage {
         flash: sidata + (edata - sdata),
-        static_ram: (edata - sdata) + (ebss - sbss),
+        static_ram: euninit - sdata,
     }
 }
