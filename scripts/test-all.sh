@@ -42,7 +42,9 @@ step "no_std builds for $TARGET"
 cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-features
 cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-features --features defmt
 
-step "Cortex-M4F firmware under QEMU: bit-identical to the host"
+step "Cortex-M4F firmware: fmt, clippy (its own workspace), then under QEMU: bit-identical to the host"
+(cd firmware-core/mcu && cargo fmt -- --check && cargo clippy --release -- -D warnings \
+  && cargo clippy --release --features defmt -- -D warnings)
 ./scripts/mcu-qemu.sh
 
 step "SocketCAN scenario: trainer and core on a real vcan interface, in a Linux VM"
