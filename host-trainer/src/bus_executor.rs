@@ -310,17 +310,8 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
             .as_ref()
             .map(VirtualBus::stats)
             .unwrap_or_default();
-        link.send(CORE, &Message::Arm).map_err(link_error)?;
-        link.send(
-            CORE,
-            &Message::StartRollout {
-                rollout: *rollout_id,
-                ticks,
-                seed,
-                sigma,
-            },
-        )
-        .map_err(link_error)?;
+        link.arm_and_start(CORE, *rollout_id, ticks, seed, sigma)
+            .map_err(link_error)?;
         for tick in 0..ticks {
             *heartbeat = heartbeat.wrapping_add(1);
             link.send(

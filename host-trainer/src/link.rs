@@ -108,6 +108,29 @@ impl<C: Can<Frame = CanFrame>> Link<C> {
         Ok(())
     }
 
+    /// Arms core `node` and starts rollout `rollout` of `ticks` ticks with
+    /// exploration `sigma` drawn from `seed`: the two messages every rollout
+    /// begins with (the core starts only from `Armed`).
+    pub fn arm_and_start(
+        &mut self,
+        node: Node,
+        rollout: u32,
+        ticks: u32,
+        seed: u64,
+        sigma: f32,
+    ) -> Result<(), LinkError> {
+        self.send(node, &Message::Arm)?;
+        self.send(
+            node,
+            &Message::StartRollout {
+                rollout,
+                ticks,
+                seed,
+                sigma,
+            },
+        )
+    }
+
     /// Every complete message received so far.
     pub fn poll(&mut self) -> Vec<Received> {
         let mut out = Vec::new();

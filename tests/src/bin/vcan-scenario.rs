@@ -81,17 +81,8 @@ fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
         return Err("the staged policy differs from the uploaded one".into());
     }
     let ticks = 300u32;
-    link.send(1, &Message::Arm).map_err(|e| e.to_string())?;
-    link.send(
-        1,
-        &Message::StartRollout {
-            rollout: 1,
-            ticks,
-            seed: 0,
-            sigma: 0.0,
-        },
-    )
-    .map_err(|e| e.to_string())?;
+    link.arm_and_start(1, 1, ticks, 0, 0.0)
+        .map_err(|e| e.to_string())?;
     let mut reference = HostPolicy::new(params.clone()).map_err(|e| e.to_string())?;
     let (mut commands, mut report) = (0u32, None);
     for t in 0..ticks + 20 {
@@ -301,17 +292,8 @@ fn three_processes(iface: &str) -> Result<(), String> {
     host_trainer::deploy::deploy(&mut link, 1, &file, 1000, wait)
         .map_err(|e| format!("deploy to core-runner: {e}"))?;
     let ticks = (sim_harness::Task::info(&task).duration / sim_harness::DT).round() as u32 + 1;
-    link.send(1, &Message::Arm).map_err(|e| e.to_string())?;
-    link.send(
-        1,
-        &Message::StartRollout {
-            rollout: 1,
-            ticks,
-            seed: 0,
-            sigma: 0.0,
-        },
-    )
-    .map_err(|e| e.to_string())?;
+    link.arm_and_start(1, 1, ticks, 0, 0.0)
+        .map_err(|e| e.to_string())?;
     let mut report = None;
     for i in 0..20_000u32 {
         link.send(1, &Message::HostHeartbeat { counter: i as u8 })
