@@ -366,7 +366,7 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
         };
         let (rewards, _, counters) = robot.finish();
         world.counters = counters;
-        Ok(Feedback { rewards })
+        Ok(Feedback::rewards(rewards))
     }
 }
 

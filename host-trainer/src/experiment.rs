@@ -137,6 +137,7 @@ impl SimExecutor<'_> {
         })?;
         Ok(Feedback {
             rewards: result.rewards,
+            success: result.outcome.success,
         })
     }
 }
@@ -159,6 +160,90 @@ impl Executor for SimExecutor<'_> {
     }
 }
 
+/// Runs every candidate on `perturbations` initial states and reports the
+/// per-step mean of their rewards (§3.4: "we average over the rewards of a
+/// small batch of rollouts in order not to optimize for one specific kind of
+/// perturbation"). Each rollout gets its own number, so its own freshly drawn
+/// perturbation: no fixed set of initial states is reused (no PEGASUS trick,
+/// §4.5). Wraps any executor, in process or over CAN.
+pub struct Averaging<'a> {
+    /// Runs the rollouts.
+    pub inner: &'a dyn Executor,
+    /// Rollouts per candidate (1: no averaging).
+    pub perturbations: usize,
+}
+
+impl std::fmt::Debug for Averaging<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Averaging")
+            .field("perturbations", &self.perturbations)
+            .finish()
+    }
+}
+
+impl Executor for Averaging<'_> {
+    fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
+        let k = self.perturbations.max(1);
+        if k == 1 {
+            return self.inner.execute(batch, first);
+        }
+        let repeated: Vec<Candidate> = batch
+            .iter()
+            .flat_map(|c| std::iter::repeat(c.clone()).take(k))
+            .collect();
+        let all = self.inner.execute(&repeated, first)?;
+        Ok(all
+            .chunks(k)
+            .map(|group| {
+                let ticks = group.iter().map(|f| f.rewards.len()).max().unwrap_or(0);
+                let mut rewards = vec![0.0; ticks];
+                for f in group {
+                    for (sum, r) in rewards.iter_mut().zip(&f.rewards) {
+                        *sum += r / k as f64;
+                    }
+                }
+                let success = group
+                    .iter()
+                    .map(|f| f.success)
+                    .collect::<Option<Vec<bool>>>()
+                    .map(|s| s.iter().all(|x| *x));
+                Feedback { rewards, success }
+            })
+            .collect())
+    }
+}
+
+/// How the mean policy is scored after every update, for the learning curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TestSet {
+    /// Rollouts per evaluation (1 with scale 0: the nominal initial state).
+    pub trials: usize,
+    /// Their initial-state perturbation scale.
+    pub perturbation_scale: f64,
+    /// Seed of their perturbations: the same set after every update, drawn
+    /// apart from training's.
+    pub seed: u64,
+}
+
+impl TestSet {
+    /// One rollout from the nominal initial state.
+    pub const NOMINAL: Self = Self {
+        trials: 1,
+        perturbation_scale: 0.0,
+        seed: 0,
+    };
+}
+
+impl Default for TestSet {
+    fn default() -> Self {
+        Self::NOMINAL
+    }
+}
+
+fn one() -> usize {
+    1
+}
+
 /// What one learning run is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LearnConfig {
@@ -176,6 +261,13 @@ pub struct LearnConfig {
     pub seed: u64,
     /// Initial-state perturbation scale of training rollouts.
     pub perturbation_scale: f64,
+    /// Rollouts per candidate, on as many perturbations, whose rewards are
+    /// averaged ([`Averaging`]); `rollouts` counts every one of them.
+    #[serde(default = "one")]
+    pub perturbation_batch: usize,
+    /// How the learning curve scores the mean policy.
+    #[serde(default)]
+    pub test: TestSet,
 }
 
 /// The mean policy's performance after an update.
@@ -183,10 +275,14 @@ pub struct LearnConfig {
 pub struct CurvePoint {
     /// Rollouts run so far.
     pub rollout: usize,
-    /// The return of the task's equation of the mean policy, without exploration or perturbation.
+    /// The return of the task's equation of the mean policy without
+    /// exploration, on the test set (nominal: no perturbation), averaged.
     pub value: f64,
-    /// Its success, for tasks that have one.
+    /// Whether it succeeded on every test rollout, for tasks that have success.
     pub success: Option<bool>,
+    /// The fraction of test rollouts that succeeded.
+    #[serde(default)]
+    pub success_rate: Option<f64>,
 }
 
 /// A learning run's state: what a checkpoint holds.
@@ -202,6 +298,9 @@ pub struct RunState {
     pub learner: AnyLearner,
     /// The learning curve so far.
     pub curve: Vec<CurvePoint>,
+    /// Success of every candidate tried, in order (where known).
+    #[serde(default)]
+    pub tried: Vec<Option<bool>>,
 }
 
 /// The result of a learning run.
@@ -213,30 +312,60 @@ pub struct LearnOutcome {
     pub curve: Vec<CurvePoint>,
     /// Rollouts run.
     pub rollouts: usize,
+    /// Success of every candidate tried (with a perturbation batch: on all
+    /// of its rollouts), in order, where known.
+    pub tried: Vec<Option<bool>>,
 }
 
 const CHECKPOINT_VERSION: u32 = 1;
 
-/// Evaluates `policy` once: no exploration, nominal initial state.
+/// Evaluates `policy` without exploration on the rollouts of `test`: its
+/// mean return and success.
 pub fn evaluate(
     task: &dyn Task,
     policy: &firmware_core::HostParams,
     vision: VisionModel,
+    test: &TestSet,
 ) -> Result<CurvePoint, ExperimentError> {
-    let mut core = HostPolicy::new(policy.clone())
-        .map_err(|source| ExperimentError::InvalidCandidate { rollout: 0, source })?;
-    let options = RolloutOptions {
-        vision,
-        ..RolloutOptions::default()
+    let run = |i: usize| {
+        let mut core = HostPolicy::new(policy.clone())
+            .map_err(|source| ExperimentError::InvalidCandidate { rollout: 0, source })?;
+        let options = RolloutOptions {
+            seed: if test.perturbation_scale > 0.0 {
+                derive_seed(test.seed ^ TEST_STREAM, i as u64)
+            } else {
+                0
+            },
+            perturbation_scale: test.perturbation_scale,
+            vision,
+            ..RolloutOptions::default()
+        };
+        rollout(task, &mut core, &options)
+            .map_err(|source| ExperimentError::Rollout { rollout: 0, source })
     };
-    let r = rollout(task, &mut core, &options)
-        .map_err(|source| ExperimentError::Rollout { rollout: 0, source })?;
+    let trials = test.trials.max(1);
+    let results: Vec<sim_harness::RolloutResult> = if trials > 1 {
+        (0..trials)
+            .into_par_iter()
+            .map(run)
+            .collect::<Result<_, _>>()?
+    } else {
+        vec![run(0)?]
+    };
+    let successes = results
+        .iter()
+        .map(|r| r.outcome.success)
+        .collect::<Option<Vec<bool>>>();
     Ok(CurvePoint {
         rollout: 0,
-        value: r.raw_return(),
-        success: r.outcome.success,
+        value: results.iter().map(|r| r.raw_return()).sum::<f64>() / trials as f64,
+        success: successes.as_ref().map(|s| s.iter().all(|x| *x)),
+        success_rate: successes.map(|s| s.iter().filter(|x| **x).count() as f64 / trials as f64),
     })
 }
+
+/// Mixed into a test set's seed so its perturbations differ from training's.
+const TEST_STREAM: u64 = 0x7E57_0000_0000_0000;
 
 fn read_checkpoint(path: &Path) -> Result<Option<RunState>, ExperimentError> {
     match std::fs::read_to_string(path) {
@@ -317,19 +446,32 @@ pub fn learn(
                 rollouts_done: 0,
                 learner,
                 curve: Vec::new(),
+                tried: Vec::new(),
             }
         }
     };
     progress(state.rollouts_done);
+    let per_candidate = config.perturbation_batch.max(1);
+    let averaging = Averaging {
+        inner: executor,
+        perturbations: per_candidate,
+    };
     loop {
         let batch = state.learner.ask();
-        if batch.is_empty() || state.rollouts_done + batch.len() > config.rollouts {
+        let rollouts = batch.len() * per_candidate;
+        if batch.is_empty() || state.rollouts_done + rollouts > config.rollouts {
             break;
         }
-        let feedback = executor.execute(&batch, state.rollouts_done as u64)?;
+        let feedback = averaging.execute(&batch, state.rollouts_done as u64)?;
         state.learner.tell(&feedback)?;
-        state.rollouts_done += batch.len();
-        let mut point = evaluate(task, &state.learner.mean(), VisionModel::default())?;
+        state.tried.extend(feedback.iter().map(|f| f.success));
+        state.rollouts_done += rollouts;
+        let mut point = evaluate(
+            task,
+            &state.learner.mean(),
+            VisionModel::default(),
+            &config.test,
+        )?;
         point.rollout = state.rollouts_done;
         state.curve.push(point);
         if let Some(f) = &file {
@@ -343,20 +485,23 @@ pub fn learn(
         policy: PolicyFile::from_params(&state.learner.mean(), &names, &ext),
         curve: state.curve,
         rollouts: state.rollouts_done,
+        tried: state.tried,
     })
 }
 
-/// The learning curve as CSV: `rollout,return,success` (success empty for
-/// tasks without one).
+/// The learning curve as CSV: `rollout,return,success,success_rate`
+/// (success empty for tasks without one; `success` is 1 when every test
+/// rollout succeeded).
 pub fn curve_csv(curve: &[CurvePoint]) -> String {
-    let mut out = String::from("rollout,return,success\n");
+    let mut out = String::from("rollout,return,success,success_rate\n");
     for p in curve {
         let success = match p.success {
             Some(true) => "1",
             Some(false) => "0",
             None => "",
         };
-        out.push_str(&format!("{},{},{}\n", p.rollout, p.value, success));
+        let rate = p.success_rate.map_or(String::new(), |r| format!("{r}"));
+        out.push_str(&format!("{},{},{},{}\n", p.rollout, p.value, success, rate));
     }
     out
 }
@@ -556,6 +701,8 @@ pub fn compare(
                 rollouts: config.rollouts,
                 seed,
                 perturbation_scale: config.perturbation_scale,
+                perturbation_batch: 1,
+                test: TestSet::NOMINAL,
             };
             let executor = SimExecutor {
                 task,

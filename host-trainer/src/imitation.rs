@@ -17,7 +17,10 @@
 //! Start and goal are the first and last demonstrated positions; `τ = 0.5/T`.
 //! The amplitude modifier is 0 unless the movement ends near where it
 //! started (`|g − q⁰|` below 10 % of the movement's range), where `1/s` would
-//! make the weights explode; there `a` is chosen so that `|s|` equals the range.
+//! make the weights explode; there `a` is chosen so that `|s|` equals the range,
+//! and at least [`MIN_FORCING_SCALE`]: a dof the demonstration does not move
+//! (the cup's y in the bundled swing) would otherwise get `s = 0`, and with it
+//! neither exploration nor the coupling term (also scaled by `s`) could move it.
 //!
 //! Coupled primitives follow the thesis's bootstrapping (§3.4): first the
 //! expected-external-state primitives `ȳ` are fitted to the `ext_` columns
@@ -32,6 +35,11 @@ use sim_harness::{Channel, Demonstration};
 use crate::cross_validation;
 use crate::derivatives;
 use crate::policy_file::{tick_period, HostParams, PolicyFile, PolicyFileError};
+
+/// The smallest forcing scale `|s| = |(g − q⁰) + a|` imitation gives a dof,
+/// in the dof's unit (10 cm or 0.1 rad): of the order of a robot's movements,
+/// so learning's exploration moves a still dof about as much as a moving one.
+pub const MIN_FORCING_SCALE: f64 = 0.1;
 
 /// Shape kernels per system the thesis found by cross-validation for its
 /// demonstrations (§4.4), used when nothing else is asked for.
@@ -171,7 +179,10 @@ fn channel_targets(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &q| {
             (lo.min(q), hi.max(q))
         });
-    let range = hi - lo;
+    // A dof that barely moves still gets a forcing scale of MIN_FORCING_SCALE,
+    // or learning and perceptual coupling (whose terms are scaled by `s` too,
+    // eq. 3.3 with 3.13) could never move it.
+    let range = (hi - lo).max(MIN_FORCING_SCALE);
     let amplitude = if (goal - start).abs() < 0.1 * range {
         let sign = if goal >= start { 1.0 } else { -1.0 };
         sign * range - (goal - start)

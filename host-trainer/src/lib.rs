@@ -12,6 +12,7 @@
 //! - [`deploy`]: handshake and policy upload to a core.
 //! - [`evaluation`]: success rates on perturbations never seen in training.
 //! - [`link`]: the host's end of the CAN link to a core (messages, policy upload).
+//! - [`pipeline`]: the ball-in-a-cup pipeline end to end and the study over many runs.
 //! - [`tasks`]: the simulated tasks by name; [`plot`]: pictures of rollouts.
 //!
 //! The binary `host-trainer` is a thin CLI over these modules. There is no
@@ -28,6 +29,7 @@ pub mod experiment;
 pub mod imitation;
 pub mod learn;
 pub mod link;
+pub mod pipeline;
 pub mod plot;
 pub mod policy_file;
 pub mod reproduce;

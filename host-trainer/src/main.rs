@@ -54,7 +54,7 @@ at 500 Hz; the CSV holds time, the commands, the plant state and the reward of e
     #[command(after_help = "Example:
   host-trainer learn --task reach --algo power --rollouts 1000 --seed 1 -o out/reach/learned.json
 
-Writes the learned policy and, next to it, curve.csv (rollout,return,success): the return of the
+Writes the learned policy and, next to it, curve.csv (rollout,return,success,success_rate): the return of the
 mean policy without exploration after every update. With --checkpoint DIR the run can be killed
 and rerun with the same arguments: it resumes and ends with the same policy, bit for bit.")]
     Learn(LearnArgs),
@@ -97,6 +97,50 @@ Writes DIR/returns.csv (algorithm,run,rollout,return), DIR/summary.csv and DIR/r
     /// List the simulated tasks and their parameters.
     #[command(after_help = "Example:\n  host-trainer tasks")]
     Tasks,
+    /// The ball-in-a-cup pipeline end to end: imitation, PoWER, learned perceptual coupling, robustness.
+    #[command(after_help = "Examples:
+  host-trainer demo                      # one run of each task, figures in out/demo
+  host-trainer demo --quick              # the Cartesian task only
+  host-trainer demo --runs 20 -o out/study   # the thesis's figures over 20 runs
+
+Imitates the bundled swing, learns its shape with PoWER until the ball goes in, fits the
+expected ball motion to the learned swing, learns the coupling gains on perturbed initial states
+and evaluates no, hand-tuned and learned coupling on perturbations never seen in training.
+Writes to DIR: the policies, learning curves (CSV, SVG, PNG), trajectories with and without
+coupling under one perturbation, an animated replay (HTML), the swing-up end to end, and
+summary.md with the table of results.")]
+    Demo(DemoArgs),
+}
+
+#[derive(Debug, Args)]
+struct DemoArgs {
+    /// Output directory.
+    #[arg(short, long, default_value = "out/demo", value_name = "DIR")]
+    output: PathBuf,
+    /// The Cartesian task only (no joint-space task, no swing-up).
+    #[arg(long)]
+    quick: bool,
+    /// Independent runs for the table (the figures come from the first).
+    #[arg(long, default_value_t = 1)]
+    runs: usize,
+    /// Seed of everything.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Rollouts of the coupling stage (every perturbation counted).
+    #[arg(long, value_name = "N")]
+    coupling_rollouts: Option<usize>,
+    /// Perturbations each coupling candidate's reward is averaged over.
+    #[arg(long, value_name = "K")]
+    perturbation_batch: Option<usize>,
+    /// PoWER's exploration σ on the coupling gains.
+    #[arg(long, value_name = "SIGMA")]
+    coupling_sigma: Option<f64>,
+    /// Learn every coupling gain, not only x→x, y→y, z→z.
+    #[arg(long)]
+    full_coupling: bool,
+    /// Start the coupling's learning from zero gains instead of the hand-tuned ones.
+    #[arg(long)]
+    coupling_from_zero: bool,
 }
 
 #[derive(Debug, Args)]
@@ -178,6 +222,17 @@ struct LearnArgs {
     /// Multiple of the task's initial-state perturbation during training.
     #[arg(long, default_value_t = 0.0, value_name = "X")]
     perturbation_scale: f64,
+    /// Rollouts per candidate, each on a freshly drawn perturbation, whose
+    /// rewards are averaged (§3.4); --rollouts counts every one.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    perturbation_batch: usize,
+    /// Score the learning curve on this many fixed perturbed initial states
+    /// (at --test-scale) instead of the nominal one.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    test_trials: usize,
+    /// Perturbation scale of the learning curve's test states.
+    #[arg(long, default_value_t = 0.0, value_name = "X")]
+    test_scale: f64,
     /// Override the tuned exploration sigma.
     #[arg(long)]
     sigma: Option<f64>,
@@ -322,6 +377,12 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
     if !(args.perturbation_scale.is_finite() && args.perturbation_scale >= 0.0) {
         anyhow::bail!("--perturbation-scale must be a finite, non-negative number");
     }
+    if !(args.test_scale.is_finite() && args.test_scale >= 0.0) {
+        anyhow::bail!("--test-scale must be a finite, non-negative number");
+    }
+    if args.perturbation_batch == 0 || args.test_trials == 0 {
+        anyhow::bail!("--perturbation-batch and --test-trials must be at least 1");
+    }
     let dims = host_trainer::learn::ParamSpace::new(&init, args.params)?.len();
     let mut settings = host_trainer::tuning::settings(&args.task, args.algo, dims);
     if let Some(s) = args.sigma {
@@ -344,6 +405,12 @@ fn run_learn(args: &LearnArgs) -> Result<()> {
         rollouts: args.rollouts,
         seed: args.seed,
         perturbation_scale: args.perturbation_scale,
+        perturbation_batch: args.perturbation_batch,
+        test: host_trainer::experiment::TestSet {
+            trials: args.test_trials,
+            perturbation_scale: args.test_scale,
+            seed: args.seed,
+        },
     };
     let in_process = host_trainer::experiment::SimExecutor {
         task: task.as_ref(),
@@ -766,6 +833,86 @@ fn run_tasks() {
     }
 }
 
+/// Progress bars per pipeline stage, shared by the parallel runs.
+struct StageBars {
+    bars: indicatif::MultiProgress,
+    stages: std::sync::Mutex<Vec<(String, indicatif::ProgressBar)>>,
+    runs: usize,
+}
+
+impl host_trainer::pipeline::Progress for StageBars {
+    fn advance(&self, stage: &str, rollouts: usize, total: usize) {
+        let Ok(mut stages) = self.stages.lock() else {
+            return;
+        };
+        if !stages.iter().any(|(s, _)| *s == stage) {
+            let bar = self.bars.add(progress_bar(
+                (total * self.runs) as u64,
+                &format!("rollouts: {stage}"),
+            ));
+            stages.push((stage.to_string(), bar));
+        }
+        if let Some((_, bar)) = stages.iter().find(|(s, _)| *s == stage) {
+            bar.inc(rollouts as u64);
+        }
+    }
+}
+
+/// Rollouts of the swing-up's PoWER in the demo (its tuning budget, docs/tuning.md).
+const SWING_UP_ROLLOUTS: usize = 300;
+
+fn run_demo(args: &DemoArgs) -> Result<()> {
+    use host_trainer::pipeline;
+    if args.runs == 0 {
+        anyhow::bail!("--runs must be at least 1");
+    }
+    let start = std::time::Instant::now();
+    let bars = StageBars {
+        bars: indicatif::MultiProgress::new(),
+        stages: std::sync::Mutex::new(Vec::new()),
+        runs: args.runs,
+    };
+    if args.perturbation_batch == Some(0) || args.coupling_sigma.is_some_and(|s| !(s > 0.0)) {
+        anyhow::bail!("--perturbation-batch must be at least 1 and --coupling-sigma positive");
+    }
+    let adjust = |mut config: pipeline::PipelineConfig| {
+        if let Some(c) = config.coupling.as_mut() {
+            c.rollouts = args.coupling_rollouts.unwrap_or(c.rollouts);
+            c.perturbation_batch = args.perturbation_batch.unwrap_or(c.perturbation_batch);
+            c.sigma = args.coupling_sigma.unwrap_or(c.sigma);
+            c.diagonal = !args.full_coupling;
+            c.from_hand_tuned = !args.coupling_from_zero;
+        }
+        config
+    };
+    let study = pipeline::study::study(args.runs, args.seed, !args.quick, &adjust, &bars)?;
+    let swing = if args.quick {
+        None
+    } else {
+        Some(pipeline::swing_up::run(
+            args.seed,
+            SWING_UP_ROLLOUTS,
+            &bars,
+        )?)
+    };
+    if let Ok(stages) = bars.stages.lock() {
+        for (_, bar) in stages.iter() {
+            bar.finish_and_clear();
+        }
+    }
+    let written = pipeline::artifacts::write(&study, swing.as_ref(), &args.output)?;
+    let table = study.table();
+    say!("{}", pipeline::study::markdown(&table));
+    say!(
+        "{} run(s) in {:.1} s; wrote {} files to {}",
+        args.runs,
+        start.elapsed().as_secs_f64(),
+        written,
+        args.output.display()
+    );
+    Ok(())
+}
+
 fn run() -> Result<ExitCode> {
     let cli = Cli::parse();
     match &cli.command {
@@ -782,6 +929,7 @@ fn run() -> Result<ExitCode> {
         Command::Evaluate(args) => run_evaluate(args)?,
         Command::Learn(args) => run_learn(args)?,
         Command::Compare(args) => run_compare(args)?,
+        Command::Demo(args) => run_demo(args)?,
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -38,6 +38,8 @@ const SIZE: (u32, u32) = (1200, 800);
 const CUP: RGBColor = RGBColor(31, 119, 180);
 const BALL: RGBColor = RGBColor(214, 39, 40);
 const OTHER: RGBColor = RGBColor(44, 160, 44);
+const CUP_LIGHT: RGBColor = RGBColor(150, 195, 230);
+const BALL_LIGHT: RGBColor = RGBColor(240, 155, 150);
 
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
@@ -349,15 +351,34 @@ fn draw_signals<DB: DrawingBackend>(
 }
 
 struct ComparisonFigure<'a> {
-    task: &'a str,
+    title: &'a str,
     comparison: &'a crate::experiment::Comparison,
-    optimum: Option<f64>,
+    reference: Option<(&'a str, f64)>,
 }
 
 impl Figure for ComparisonFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
-        draw_comparison(root, self.task, self.comparison, self.optimum)
+        draw_comparison(root, self.title, self.comparison, self.reference)
     }
+}
+
+/// Draws learning curves as [`comparison`] does, titled `title`, with a
+/// horizontal reference line (a baseline's return, say) labelled as given.
+pub fn learning_curves(
+    title: &str,
+    comparison: &crate::experiment::Comparison,
+    reference: Option<(&str, f64)>,
+    path: &Path,
+) -> Result<(), PlotError> {
+    render(
+        path,
+        (1000, 700),
+        &ComparisonFigure {
+            title,
+            comparison,
+            reference,
+        },
+    )
 }
 
 /// Draws the learning curves of a comparison: mean ± standard deviation over
@@ -369,15 +390,17 @@ pub fn comparison(
     optimum: Option<f64>,
     path: &Path,
 ) -> Result<(), PlotError> {
-    render(
-        path,
-        (1000, 700),
-        &ComparisonFigure {
-            task,
-            comparison,
-            optimum,
-        },
-    )
+    let cost = comparison
+        .runs
+        .iter()
+        .flat_map(|(_, runs)| runs.iter().flatten())
+        .any(|p| p.value < 0.0);
+    let title = if cost {
+        format!("{task}: cost (−return) of the mean policy, mean ± std over runs")
+    } else {
+        format!("{task}: return of the mean policy, mean ± std over runs")
+    };
+    learning_curves(&title, comparison, optimum.map(|o| ("optimum", o)), path)
 }
 
 const PALETTE: [RGBColor; 7] = [
@@ -392,9 +415,9 @@ const PALETTE: [RGBColor; 7] = [
 
 fn draw_comparison<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    task: &str,
+    caption: &str,
     comparison: &crate::experiment::Comparison,
-    optimum: Option<f64>,
+    reference: Option<(&str, f64)>,
 ) -> DrawResult {
     root.fill(&WHITE)?;
     let cost = comparison
@@ -422,7 +445,7 @@ fn draw_comparison<DB: DrawingBackend>(
     let positive: Vec<f64> = series
         .iter()
         .flat_map(|(_, p)| p.iter().map(|q| q.1))
-        .chain(optimum.map(magnitude))
+        .chain(reference.map(|r| magnitude(r.1)))
         .filter(|v| *v > 0.0 && v.is_finite())
         .collect();
     let lo = positive
@@ -439,11 +462,6 @@ fn draw_comparison<DB: DrawingBackend>(
         .iter()
         .flat_map(|(_, p)| p.iter().map(|q| q.0))
         .fold(10.0, f64::max);
-    let caption = if cost {
-        format!("{task}: cost (−return) of the mean policy, mean ± std over runs")
-    } else {
-        format!("{task}: return of the mean policy, mean ± std over runs")
-    };
     let mut chart = ChartBuilder::on(root)
         .margin(15)
         .caption(caption, ("sans-serif", 20))
@@ -479,12 +497,13 @@ fn draw_comparison<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
             });
     }
-    if let Some(o) = optimum {
+    if let Some((label, o)) = reference {
         let v = magnitude(o);
         if v > 0.0 {
+            let label = label.to_string();
             chart
                 .draw_series(LineSeries::new([(1.0, v), (x_hi, v)], BLACK.mix(0.6)))?
-                .label("optimum")
+                .label(label)
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.mix(0.6)));
         }
     }
@@ -495,4 +514,57 @@ fn draw_comparison<DB: DrawingBackend>(
         .label_font(("sans-serif", 14))
         .draw()?;
     Ok(())
+}
+
+struct CouplingFigure<'a> {
+    title: &'a str,
+    traces: &'a [(&'a str, &'a Trace)],
+}
+
+impl Figure for CouplingFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
+        root.fill(&WHITE)?;
+        let root = root.titled(self.title, ("sans-serif", 22))?;
+        let Some((_, first)) = self.traces.first() else {
+            return Ok(());
+        };
+        let time = column(first, "t")?;
+        let rows = root.split_evenly((3, 1));
+        for (area, axis) in rows.iter().zip(["x", "y", "z"]) {
+            let mut lines: Lines = Vec::new();
+            for (i, (label, trace)) in self.traces.iter().enumerate() {
+                let (cup, ball) = if i == 0 {
+                    (CUP, BALL)
+                } else {
+                    (CUP_LIGHT, BALL_LIGHT)
+                };
+                lines.push((
+                    format!("cup, {label}"),
+                    column(trace, &format!("cup_{axis}"))?,
+                    cup,
+                ));
+                lines.push((
+                    format!("ball, {label}"),
+                    column(trace, &format!("ball_{axis}"))?,
+                    ball,
+                ));
+            }
+            let borrowed: Vec<(&str, &[f64], RGBColor)> = lines
+                .iter()
+                .map(|(n, v, c)| (n.as_str(), v.as_slice(), *c))
+                .collect();
+            panel(area, &time, &format!("{axis} [m]"), &borrowed, None)?;
+        }
+        Ok(())
+    }
+}
+
+/// The cup's and the ball's x, y, z over time for several rollouts from the
+/// same initial state (the thesis's Fig. 4.18: with and without coupling).
+pub fn coupling_trajectories(
+    title: &str,
+    traces: &[(&str, &Trace)],
+    path: &Path,
+) -> Result<(), PlotError> {
+    render(path, (1000, 900), &CouplingFigure { title, traces })
 }

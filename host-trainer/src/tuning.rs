@@ -15,6 +15,11 @@
 
 use crate::learn::{Algorithm, Settings};
 
+/// PoWER's exploration σ on the coupling gains `κ`, `δ` of the Cartesian
+/// ball-in-a-cup, in physical units (1/s² of cup acceleration per metre of
+/// deviation, `ParamSpace::unit`); swept 3/10/30/100 (`docs/tuning.md`).
+pub const COUPLING_SIGMA: f64 = 30.0;
+
 /// The settings of `algorithm` on `task`, with `dims` learned parameters.
 pub fn settings(task: &str, algorithm: Algorithm, dims: usize) -> Settings {
     let regression_batch = dims + 5;
@@ -45,8 +50,12 @@ pub fn settings(task: &str, algorithm: Algorithm, dims: usize) -> Settings {
         ("swing-up", Algorithm::Rwr) => (3000.0, 1.0, regression_batch, 1, false, 1.0),
         ("swing-up", Algorithm::Cmaes) => (100.0, 1.0, cmaes_lambda, 1, false, 1.0),
         ("swing-up", Algorithm::Pibb) => (100.0, 1.0, regression_batch, 1, false, 0.98),
-        // Not tuned yet (the ball-in-cup tasks belong to the end-to-end
-        // pipeline): the swing-up's parameter-space values as a start.
+        // Ball-in-a-cup, PoWER on the shape weights: swept 10/30/100/300
+        // on 6 (Cartesian) and 4 (joint) seeds, 200 rollouts each, for the
+        // earliest constant success (docs/tuning.md). The other learners are
+        // not tuned on these tasks.
+        ("ball-in-cup", Algorithm::Power) => (100.0, 1.0, 1, 10, false, 1.0),
+        ("ball-in-cup-joint", Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),
         (_, Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),
         (_, Algorithm::Pibb) => (30.0, 1.0, regression_batch, 1, false, 0.98),
         (_, Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),

@@ -298,7 +298,7 @@ fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
     assert!(host_trainer::PolicyFile::from_json(&std::fs::read_to_string(&out).unwrap()).is_ok());
     let curve = std::fs::read_to_string(dir.join("reach").join("curve.csv")).unwrap();
     let lines: Vec<&str> = curve.lines().collect();
-    assert_eq!(lines[0], "rollout,return,success");
+    assert_eq!(lines[0], "rollout,return,success,success_rate");
     assert_eq!(lines.len(), 41, "one row per update of a batch-1 learner");
     assert!(
         lines[1].starts_with("1,-") && lines[1].ends_with(','),

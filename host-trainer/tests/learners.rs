@@ -48,6 +48,8 @@ fn every_learner_cuts_the_cost_of_the_reach_by_three_quarters_in_400_rollouts() 
             rollouts: 400,
             seed: 3,
             perturbation_scale: 0.0,
+            perturbation_batch: 1,
+            test: host_trainer::experiment::TestSet::NOMINAL,
         };
         let outcome = learn(&task, &init, &config, &executor(&task, 3), None, |_| {}).unwrap();
         let end = outcome.curve.last().unwrap().value;
@@ -82,12 +84,8 @@ fn power_update_is_the_return_weighted_mean_exploration() {
         .collect();
     // Rewards [0, 1, 0] → Q = [1, 1, 0], ΣQ = 2; rewards [3, 0, 0] → Q = [3, 0, 0], ΣQ = 3.
     let feedback = vec![
-        Feedback {
-            rewards: vec![0.0, 1.0, 0.0],
-        },
-        Feedback {
-            rewards: vec![3.0, 0.0, 0.0],
-        },
+        Feedback::rewards(vec![0.0, 1.0, 0.0]),
+        Feedback::rewards(vec![3.0, 0.0, 0.0]),
     ];
     learner.tell(&feedback).unwrap();
     let expected = 1.0 + (2.0 * eps[0] + 3.0 * eps[1]) / 5.0;
@@ -107,9 +105,7 @@ fn power_refuses_negative_rewards_and_says_why() {
         AnyLearner::new(Algorithm::Power, space, settings, RewardTransform::None, 1).unwrap();
     learner.ask();
     let err = learner
-        .tell(&[Feedback {
-            rewards: vec![1.0, -0.5],
-        }])
+        .tell(&[Feedback::rewards(vec![1.0, -0.5])])
         .unwrap_err();
     assert!(err.to_string().contains("needs positive returns"), "{err}");
 }
@@ -152,7 +148,7 @@ fn enac_recovers_the_gradient_of_a_linear_return_exactly() {
             let r: f64 = 5.0 + g.iter().zip(&psi).map(|(a, b)| a * b).sum::<f64>();
             let mut rewards = vec![0.0; ticks];
             rewards[0] = r;
-            Feedback { rewards }
+            Feedback::rewards(rewards)
         })
         .collect();
     learner.tell(&feedback).unwrap();
@@ -184,7 +180,7 @@ fn fdg_recovers_the_gradient_of_a_linear_return_exactly() {
                 + (0..3)
                     .map(|i| g[i] * f64::from(c.params.dofs[0].weights[i]))
                     .sum::<f64>();
-            Feedback { rewards: vec![r] }
+            Feedback::rewards(vec![r])
         })
         .collect();
     learner.tell(&feedback).unwrap();
@@ -211,6 +207,8 @@ fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted
             rollouts: 120,
             seed: 9,
             perturbation_scale: 0.0,
+            perturbation_batch: 1,
+            test: host_trainer::experiment::TestSet::NOMINAL,
         };
         let straight = learn(&task, &init, &config, &executor(&task, 9), None, |_| {}).unwrap();
         let dir = std::env::temp_dir().join(format!(
@@ -273,6 +271,8 @@ fn a_checkpoint_of_another_run_is_refused() {
         rollouts: 5,
         seed: 1,
         perturbation_scale: 0.0,
+        perturbation_batch: 1,
+        test: host_trainer::experiment::TestSet::NOMINAL,
     };
     learn(
         &task,

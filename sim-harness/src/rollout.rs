@@ -112,7 +112,8 @@ pub enum RolloutError {
 /// Every tick of a rollout, for files and plots.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trace {
-    /// Column names: `t`, the commands, the plant state, `reward`.
+    /// Column names: `t`, the commands, the plant state, the true external
+    /// state (`ext0`…, then `ext0.vel`…, for tasks with one), `reward`.
     pub columns: Vec<String>,
     /// Rows, each `columns.len()` values.
     pub rows: Vec<Vec<f64>>,
@@ -282,6 +283,14 @@ pub fn rollout(
             ]);
         }
         columns.extend(plant.state_columns());
+        // The true external state the vision model samples (ball relative
+        // to cup): what the expected-state primitive `ȳ` is fitted to.
+        for e in 0..info.ext_dims.min(3) {
+            columns.push(format!("ext{e}"));
+        }
+        for e in 0..info.ext_dims.min(3) {
+            columns.push(format!("ext{e}.vel"));
+        }
         columns.push("reward".into());
         Trace {
             columns,
@@ -310,6 +319,10 @@ pub fn rollout(
                 ]);
             }
             row.extend(&state);
+            let truth = plant.external().unwrap_or_default();
+            let dims = info.ext_dims.min(3);
+            row.extend(truth.position.iter().take(dims));
+            row.extend(truth.velocity.iter().take(dims));
             trace.rows.push(row);
         }
         let reward = plant.step(commands, DT, tick);

@@ -47,6 +47,20 @@ pub struct Candidate {
 pub struct Feedback {
     /// Reward of every control tick.
     pub rewards: Vec<f64>,
+    /// Whether the rollout succeeded, where the task and the transport can
+    /// tell (the learners do not read it; experiments count it).
+    #[serde(default)]
+    pub success: Option<bool>,
+}
+
+impl Feedback {
+    /// The feedback of a rollout whose success is not known.
+    pub fn rewards(rewards: Vec<f64>) -> Self {
+        Self {
+            rewards,
+            success: None,
+        }
+    }
 }
 
 /// Why a learner refused its feedback or its configuration.

@@ -12,7 +12,8 @@
 //! factor cancels in the ratio and keeps the weights from underflowing.
 //! Optionally the exploration variance is re-estimated from the same
 //! weighted rollouts, `σᵢ² = Σ aᵢ Q (εᵢ)² / Σ aᵢ Q`, floored at 5 % of its
-//! initial value.
+//! initial value. Each parameter's σ is the setting times its unit
+//! ([`ParamSpace::unit`]: 1 but for coupling gains explored in physical units).
 
 use firmware_core::HostParams;
 use rand_chacha::ChaCha8Rng;
@@ -50,7 +51,9 @@ impl Power {
     ) -> Self {
         let theta = space.initial();
         Self {
-            sigma: vec![settings.sigma; theta.len()],
+            sigma: (0..theta.len())
+                .map(|i| settings.sigma * space.unit(i))
+                .collect(),
             initial_sigma: settings.sigma,
             theta,
             space,
@@ -106,8 +109,8 @@ impl Power {
         }
         self.theta = next;
         if self.settings.adapt_variance {
-            let floor = 0.05 * self.initial_sigma;
-            for (s, v) in self.sigma.iter_mut().zip(&variance) {
+            for (i, (s, v)) in self.sigma.iter_mut().zip(&variance).enumerate() {
+                let floor = 0.05 * self.initial_sigma * self.space.unit(i);
                 *s = v.sqrt().max(floor);
             }
         }

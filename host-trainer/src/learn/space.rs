@@ -31,7 +31,22 @@ pub struct ParamKindSet {
     pub kappa: bool,
     /// Velocity coupling gains `δ`.
     pub delta: bool,
+    /// Of the coupling gains, only those from an external dimension to the
+    /// dof of the same index (x→x, y→y, z→z: a Cartesian policy whose
+    /// external variable is in the same axes as its dofs).
+    #[serde(default)]
+    pub diagonal: bool,
+    /// Explore the coupling gains in the units of the cup acceleration they
+    /// cause (see [`ParamSpace::unit`]) rather than in raw gain units.
+    #[serde(default)]
+    pub physical_units: bool,
 }
+
+/// The time that makes a velocity deviation weigh like a position one in
+/// [`ParamSpace::unit`]: `σ` of a velocity gain is `σ · 0.2 s`, about
+/// `√(l/g)` of the 40 cm ball-in-a-cup string, whose swing is what the
+/// coupling has to cancel.
+pub const VELOCITY_GAIN_TIME: f64 = 0.2;
 
 impl ParamKindSet {
     /// Shape weights only.
@@ -41,10 +56,13 @@ impl ParamKindSet {
         amplitudes: false,
         kappa: false,
         delta: false,
+        diagonal: false,
+        physical_units: false,
     };
 
     /// Parses a comma-separated list of `weights`, `goals`, `amplitudes`,
-    /// `kappa`, `delta` and `coupling` (both gains).
+    /// `kappa`, `delta`, `coupling` (both gains), `diagonal` (of the gains
+    /// only x→x, y→y, z→z) and `physical` (explore gains in acceleration units).
     pub fn parse(text: &str) -> Result<Self, String> {
         let mut set = Self {
             weights: false,
@@ -52,6 +70,8 @@ impl ParamKindSet {
             amplitudes: false,
             kappa: false,
             delta: false,
+            diagonal: false,
+            physical_units: false,
         };
         for word in text.split(',').map(str::trim).filter(|w| !w.is_empty()) {
             match word {
@@ -64,9 +84,11 @@ impl ParamKindSet {
                     set.kappa = true;
                     set.delta = true;
                 }
+                "diagonal" => set.diagonal = true,
+                "physical" => set.physical_units = true,
                 other => {
                     return Err(format!(
-                        "unknown parameter kind `{other}` (use weights, goals, amplitudes, kappa, delta, coupling)"
+                        "unknown parameter kind `{other}` (use weights, goals, amplitudes, kappa, delta, coupling, diagonal, physical)"
                     ))
                 }
             }
@@ -74,13 +96,14 @@ impl ParamKindSet {
         Ok(set)
     }
 
-    fn contains(&self, kind: ParamKind) -> bool {
-        match kind {
+    fn contains(&self, index: &ParamIndex) -> bool {
+        let off_diagonal = self.diagonal && index.ext != index.dof;
+        match index.kind {
             ParamKind::Weight => self.weights,
             ParamKind::Goal => self.goals,
             ParamKind::Amplitude => self.amplitudes,
-            ParamKind::Kappa => self.kappa,
-            ParamKind::Delta => self.delta,
+            ParamKind::Kappa => self.kappa && !off_diagonal,
+            ParamKind::Delta => self.delta && !off_diagonal,
             _ => false,
         }
     }
@@ -119,7 +142,7 @@ impl ParamSpace {
         let count = HostParams::param_count(&params.shape);
         let selected = (0..count)
             .filter(|&n| {
-                HostParams::param_index(&params.shape, n).is_some_and(|i| kinds.contains(i.kind))
+                HostParams::param_index(&params.shape, n).is_some_and(|i| kinds.contains(&i))
             })
             .collect();
         Ok(Self {
@@ -165,6 +188,39 @@ impl ParamSpace {
             kernel: 0,
             ext: 0,
         })
+    }
+
+    /// The unit exploration of parameter `i` is measured in: 1, except for
+    /// coupling gains with [`ParamKindSet::physical_units`]. The coupling term
+    /// reaches dof `k`'s acceleration as `τ² s_k f` (eq. 3.3 with 3.13,
+    /// `s_k = g_k − q⁰_k + a_k`), so a gain `κ = 1/(τ² s_k)` accelerates by
+    /// 1 m/s² per metre of deviation whatever the dof's scale; a velocity gain's
+    /// unit is that times [`VELOCITY_GAIN_TIME`]. One σ then explores every dof
+    /// alike, where in raw units a dof with a large `s` would get most of it.
+    pub fn unit(&self, i: usize) -> f64 {
+        let index = self.index(i);
+        let velocity = match index.kind {
+            ParamKind::Kappa => false,
+            ParamKind::Delta => true,
+            _ => return 1.0,
+        };
+        if !self.kinds.physical_units {
+            return 1.0;
+        }
+        let tau = f64::from(self.base.constants.tau);
+        let Some(dof) = self.base.dofs.get(usize::from(index.dof)) else {
+            return 1.0;
+        };
+        let scale = f64::from(dof.goal - dof.start + dof.amplitude).abs();
+        if scale == 0.0 || tau == 0.0 {
+            return 1.0;
+        }
+        let unit = 1.0 / (tau * tau * scale);
+        if velocity {
+            unit * VELOCITY_GAIN_TIME
+        } else {
+            unit
+        }
     }
 
     /// `θ` of the base policy.

@@ -168,6 +168,8 @@ fn learning_matches_in_process(iface: &str) -> Result<(), String> {
         rollouts: 4,
         seed: 3,
         perturbation_scale: 1.0,
+        perturbation_batch: 1,
+        test: host_trainer::experiment::TestSet::NOMINAL,
     };
     let local = SimExecutor {
         task: &task,

@@ -6,4 +6,4 @@ pub mod physics;
 pub mod task;
 pub mod wam;
 
-pub use task::{BallInCup, Variant};
+pub use task::{BallInCup, Variant, ALPHA_COUPLING, ALPHA_JOINT};

@@ -1,0 +1,251 @@
+//! Many runs of the pipeline and the thesis's figures over them (§4.4,
+//! §4.5): the table the README shows, with the thesis's value beside ours.
+
+use rayon::prelude::*;
+
+use super::{run, PipelineConfig, PipelineError, PipelineRun, Progress};
+use crate::experiment::{derive_seed, CurvePoint};
+
+/// Independent runs of the Cartesian and the joint-space pipeline.
+#[derive(Debug, Clone)]
+pub struct Study {
+    /// Runs of the Cartesian pipeline (shape and coupling).
+    pub cartesian: Vec<PipelineRun>,
+    /// Runs of the joint-space pipeline (shape only).
+    pub joint: Vec<PipelineRun>,
+}
+
+/// Runs `runs` seeds (derived from `seed`) of each config maker, in parallel.
+pub fn study(
+    runs: usize,
+    seed: u64,
+    joint: bool,
+    adjust: &(dyn Fn(PipelineConfig) -> PipelineConfig + Sync),
+    progress: &dyn Progress,
+) -> Result<Study, PipelineError> {
+    let one = |make: fn(u64) -> PipelineConfig, r: usize| {
+        let config = adjust(make(derive_seed(seed, r as u64)));
+        run(&config, progress)
+    };
+    let cartesian = (0..runs)
+        .into_par_iter()
+        .map(|r| one(PipelineConfig::cartesian, r))
+        .collect::<Result<Vec<_>, _>>()?;
+    let joint = if joint {
+        (0..runs)
+            .into_par_iter()
+            .map(|r| one(PipelineConfig::joint, r))
+            .collect::<Result<Vec<_>, _>>()?
+    } else {
+        Vec::new()
+    };
+    Ok(Study { cartesian, joint })
+}
+
+/// Mean and population standard deviation.
+pub fn mean_std(values: &[f64]) -> Option<(f64, f64)> {
+    if values.is_empty() {
+        return None;
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
+    Some((mean, var.sqrt()))
+}
+
+/// `mean ± std (k of n runs)` of the runs that have a value.
+fn over_runs(values: &[Option<usize>]) -> String {
+    let got: Vec<f64> = values.iter().flatten().map(|&v| v as f64).collect();
+    let n = values.len();
+    match mean_std(&got) {
+        None => format!("never (0 of {n} runs)"),
+        Some((m, s)) if got.len() == n => format!("{m:.0} ± {s:.0} ({n} runs)"),
+        Some((m, s)) => format!(
+            "{m:.0} ± {s:.0} ({} of {n} runs; the others never)",
+            got.len()
+        ),
+    }
+}
+
+/// The mean over runs of the curves, point by point.
+pub fn mean_curve(curves: &[&[CurvePoint]]) -> Vec<CurvePoint> {
+    let len = curves.iter().map(|c| c.len()).min().unwrap_or(0);
+    (0..len)
+        .map(|i| {
+            let n = curves.len() as f64;
+            let value = curves.iter().map(|c| c[i].value).sum::<f64>() / n;
+            let rate = curves
+                .iter()
+                .map(|c| c[i].success_rate.unwrap_or(0.0))
+                .sum::<f64>()
+                / n;
+            CurvePoint {
+                rollout: curves[0][i].rollout,
+                value,
+                success: None,
+                success_rate: Some(rate),
+            }
+        })
+        .collect()
+}
+
+/// One row of the results table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    /// What is measured.
+    pub result: String,
+    /// The thesis's figure.
+    pub thesis: String,
+    /// Ours.
+    pub ours: String,
+}
+
+impl Study {
+    /// The thesis's figures and ours.
+    pub fn table(&self) -> Vec<Row> {
+        let mut rows = Vec::new();
+        let mut row = |result: &str, thesis: &str, ours: String| {
+            rows.push(Row {
+                result: result.to_string(),
+                thesis: thesis.to_string(),
+                ours,
+            })
+        };
+        if !self.joint.is_empty() {
+            let runs = &self.joint;
+            let imitated = runs
+                .first()
+                .and_then(|r| r.shape.imitated_score.success)
+                .map_or("—", |s| if s { "succeeds" } else { "misses" });
+            row(
+                "joint-space (7 DOF): the imitation",
+                "misses by several cm",
+                imitated.to_string(),
+            );
+            row(
+                "joint-space: rollouts to first success",
+                "42 (robot)",
+                over_runs(
+                    &runs
+                        .iter()
+                        .map(|r| r.shape.first_success())
+                        .collect::<Vec<_>>(),
+                ),
+            );
+            row(
+                "joint-space: rollouts to regular success",
+                "~75",
+                over_runs(
+                    &runs
+                        .iter()
+                        .map(|r| r.shape.constant_success())
+                        .collect::<Vec<_>>(),
+                ),
+            );
+            let (failed, tried) = runs.iter().fold((0, 0), |(f, t), r| {
+                let (a, b) = r.shape.failures_after(100);
+                (f + a, t + b)
+            });
+            row(
+                "joint-space: failed rollouts after 100 (exploratory trials)",
+                "virtually none",
+                format!(
+                    "{failed} of {tried} ({:.1} %)",
+                    100.0 * failed as f64 / tried.max(1) as f64
+                ),
+            );
+        }
+        let runs = &self.cartesian;
+        if runs.is_empty() {
+            return rows;
+        }
+        row(
+            "Cartesian, no perturbation: rollouts to first success",
+            "—",
+            over_runs(
+                &runs
+                    .iter()
+                    .map(|r| r.shape.first_success())
+                    .collect::<Vec<_>>(),
+            ),
+        );
+        row(
+            "Cartesian, no perturbation: rollouts to constant success",
+            "60–80",
+            over_runs(
+                &runs
+                    .iter()
+                    .map(|r| r.shape.constant_success())
+                    .collect::<Vec<_>>(),
+            ),
+        );
+        let coupled: Vec<&super::CouplingStage> =
+            runs.iter().filter_map(|r| r.coupling.as_ref()).collect();
+        if !coupled.is_empty() {
+            row(
+                "coupling: rollouts to converge (test return within 5 % of final)",
+                "600–800",
+                over_runs(
+                    &coupled
+                        .iter()
+                        .map(|c| c.converged_after())
+                        .collect::<Vec<_>>(),
+                ),
+            );
+            row(
+                "coupling: learned beats hand-tuned (test return) after",
+                "< 50 rollouts",
+                over_runs(
+                    &coupled
+                        .iter()
+                        .map(|c| c.beats_hand_tuned_after())
+                        .collect::<Vec<_>>(),
+                ),
+            );
+        }
+        for scale in [1.0, 2.0] {
+            let labels: &[&str] = if coupled.is_empty() {
+                &["none"]
+            } else {
+                &["none", "hand-tuned", "learned"]
+            };
+            let cells: Vec<String> = labels
+                .iter()
+                .map(|label| {
+                    let rates: Vec<f64> = runs
+                        .iter()
+                        .flat_map(|r| &r.robustness)
+                        .filter(|e| e.coupling == *label && e.scale == scale)
+                        .filter_map(|e| {
+                            let k = e.evaluation.successes?;
+                            Some(100.0 * k as f64 / e.evaluation.trials.max(1) as f64)
+                        })
+                        .collect();
+                    mean_std(&rates).map_or("—".into(), |(m, s)| format!("{m:.0} ± {s:.0} %"))
+                })
+                .collect();
+            row(
+                &format!(
+                    "success at {scale}× σ, held-out perturbations: {}",
+                    labels.join(" / ")
+                ),
+                if scale == 1.0 {
+                    "hand-tuned copes with small perturbations"
+                } else {
+                    "learned works at 2× σ"
+                },
+                cells.join(" / "),
+            );
+        }
+        rows
+    }
+}
+
+/// The table as Markdown.
+pub fn markdown(rows: &[Row]) -> String {
+    let mut out = String::from("| result | thesis | ours |\n|---|---|---|\n");
+    for r in rows {
+        out.push_str(&format!("| {} | {} | {} |\n", r.result, r.thesis, r.ours));
+    }
+    out
+}

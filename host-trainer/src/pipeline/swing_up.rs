@@ -1,0 +1,86 @@
+//! The underactuated swing-up (§4.3) end to end, the same way as the cup:
+//! imitation of the bundled demonstration, PoWER on the shape weights, and
+//! the final policy's rollout (pendulum angle and torque against the limit,
+//! as Fig. 4.9/4.10).
+
+use firmware_core::HostPolicy;
+use sim_harness::{rollout, RolloutOptions, Trace, VisionModel};
+
+use super::{reporter, PipelineError, Progress};
+use crate::experiment::{
+    derive_seed, evaluate, learn, CurvePoint, LearnConfig, LearnOutcome, SimExecutor, TestSet,
+};
+use crate::learn::{Algorithm, ParamKindSet, ParamSpace};
+use crate::PolicyFile;
+
+/// The task's name.
+pub const TASK: &str = "swing-up";
+
+/// One run of the swing-up pipeline.
+#[derive(Debug, Clone)]
+pub struct SwingUpRun {
+    /// The imitation of the demonstration.
+    pub imitated: PolicyFile,
+    /// Its nominal rollout's return.
+    pub imitated_score: CurvePoint,
+    /// PoWER on the shape weights.
+    pub learning: LearnOutcome,
+    /// The imitation's rollout.
+    pub imitated_trace: Trace,
+    /// The learned policy's rollout.
+    pub learned_trace: Trace,
+}
+
+/// Imitation, then `rollouts` rollouts of PoWER, from `seed`.
+pub fn run(
+    seed: u64,
+    rollouts: usize,
+    progress: &dyn Progress,
+) -> Result<SwingUpRun, PipelineError> {
+    let task = crate::tasks::select(TASK, None).map_err(crate::tasks::InitialPolicyError::from)?;
+    let imitated = crate::tasks::initial_policy(TASK)?;
+    let imitated_score = evaluate(
+        task.as_ref(),
+        &imitated.to_params()?,
+        VisionModel::default(),
+        &TestSet::NOMINAL,
+    )?;
+    let space = ParamSpace::new(&imitated, ParamKindSet::WEIGHTS)?;
+    let config = LearnConfig {
+        task: TASK.to_string(),
+        algorithm: Algorithm::Power,
+        settings: crate::tuning::settings(TASK, Algorithm::Power, space.len()),
+        kinds: ParamKindSet::WEIGHTS,
+        rollouts,
+        seed: derive_seed(seed, 5),
+        perturbation_scale: 0.0,
+        perturbation_batch: 1,
+        test: TestSet::NOMINAL,
+    };
+    let executor = SimExecutor {
+        task: task.as_ref(),
+        perturbation_scale: 0.0,
+        vision: VisionModel::default(),
+        seed: config.seed,
+        parallel: false,
+    };
+    let report = reporter(progress, format!("{TASK}: shape"), rollouts);
+    let learning = learn(task.as_ref(), &imitated, &config, &executor, None, report)?;
+    let trace = |policy: &PolicyFile| -> Result<Trace, PipelineError> {
+        let mut core: HostPolicy = policy.to_policy()?;
+        let options = RolloutOptions {
+            record: true,
+            ..RolloutOptions::default()
+        };
+        rollout(task.as_ref(), &mut core, &options)?
+            .trace
+            .ok_or(PipelineError::NoTrace)
+    };
+    Ok(SwingUpRun {
+        imitated_trace: trace(&imitated)?,
+        learned_trace: trace(&learning.policy)?,
+        imitated,
+        imitated_score,
+        learning,
+    })
+}
