@@ -99,9 +99,9 @@ Writes DIR/returns.csv (algorithm,run,rollout,return), DIR/summary.csv and DIR/r
     Tasks,
     /// The ball-in-a-cup pipeline end to end: imitation, PoWER, learned perceptual coupling, robustness.
     #[command(after_help = "Examples:
-  host-trainer demo                      # one run of each task, figures in out/demo
+  host-trainer demo                      # 20 runs of each task, figures and table in out/demo
   host-trainer demo --quick              # the Cartesian task only
-  host-trainer demo --runs 20 -o out/study   # the thesis's figures over 20 runs
+  host-trainer demo --runs 3 --seed 7 -o out/seven
 
 Imitates the bundled swing, learns its shape with PoWER until the ball goes in, fits the
 expected ball motion to the learned swing, learns the coupling gains on perturbed initial states
@@ -117,11 +117,12 @@ struct DemoArgs {
     /// Output directory.
     #[arg(short, long, default_value = "out/demo", value_name = "DIR")]
     output: PathBuf,
-    /// The Cartesian task only (no joint-space task, no swing-up).
+    /// The Cartesian ball-in-a-cup only (no joint-space task, no swing-up).
     #[arg(long)]
     quick: bool,
-    /// Independent runs for the table (the figures come from the first).
-    #[arg(long, default_value_t = 1)]
+    /// Independent runs for the table (the policies and trajectories come
+    /// from the first; the learning curves are over all).
+    #[arg(long, default_value_t = 20)]
     runs: usize,
     /// Seed of everything.
     #[arg(long, default_value_t = 1)]

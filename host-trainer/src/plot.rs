@@ -457,7 +457,7 @@ fn draw_comparison<DB: DrawingBackend>(
         .iter()
         .copied()
         .fold(f64::NEG_INFINITY, f64::max)
-        .max(lo * 10.0);
+        .max(lo * 3.0);
     let x_hi = series
         .iter()
         .flat_map(|(_, p)| p.iter().map(|q| q.0))
@@ -467,7 +467,7 @@ fn draw_comparison<DB: DrawingBackend>(
         .caption(caption, ("sans-serif", 20))
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d((1.0..x_hi).log_scale(), (lo / 2.0..hi * 2.0).log_scale())?;
+        .build_cartesian_2d((1.0..x_hi).log_scale(), (lo / 1.5..hi * 1.5).log_scale())?;
     chart
         .configure_mesh()
         .x_desc("rollouts")
@@ -478,18 +478,18 @@ fn draw_comparison<DB: DrawingBackend>(
         let color = PALETTE[i % PALETTE.len()];
         let band: Vec<(f64, f64)> = points
             .iter()
-            .map(|p| (p.0, (p.1 + p.2).max(lo / 2.0)))
+            .map(|p| (p.0, (p.1 + p.2).max(lo / 1.5)))
             .chain(
                 points
                     .iter()
                     .rev()
-                    .map(|p| (p.0, (p.1 - p.2).max(lo / 2.0))),
+                    .map(|p| (p.0, (p.1 - p.2).max(lo / 1.5))),
             )
             .collect();
         chart.draw_series(std::iter::once(Polygon::new(band, color.mix(0.15))))?;
         chart
             .draw_series(LineSeries::new(
-                points.iter().map(|p| (p.0, p.1.max(lo / 2.0))),
+                points.iter().map(|p| (p.0, p.1.max(lo / 1.5))),
                 color.stroke_width(2),
             ))?
             .label(algorithm.name())

@@ -17,8 +17,8 @@ use crate::learn::{Algorithm, Settings};
 
 /// PoWER's exploration σ on the coupling gains `κ`, `δ` of the Cartesian
 /// ball-in-a-cup, in physical units (1/s² of cup acceleration per metre of
-/// deviation, `ParamSpace::unit`); swept 3/10/30/100 (`docs/tuning.md`).
-pub const COUPLING_SIGMA: f64 = 30.0;
+/// deviation, `ParamSpace::unit`); swept 3/10/30 over 20 runs (`docs/tuning.md`).
+pub const COUPLING_SIGMA: f64 = 10.0;
 
 /// The settings of `algorithm` on `task`, with `dims` learned parameters.
 pub fn settings(task: &str, algorithm: Algorithm, dims: usize) -> Settings {
@@ -70,5 +70,6 @@ pub fn settings(task: &str, algorithm: Algorithm, dims: usize) -> Settings {
         memory,
         adapt_variance: adapt,
         decay,
+        remember_initial: false,
     }
 }

@@ -251,6 +251,13 @@ pub struct Settings {
     pub adapt_variance: bool,
     /// PI^BB and CMA-ES: per-update decay of the exploration (1 = none).
     pub decay: f64,
+    /// PoWER: also run the initial policy itself, unexplored, in the first
+    /// batch, so it enters the best-rollout memory with `ε = 0`. Without it
+    /// the first update moves all the way to the first explored candidate,
+    /// which loses a good starting policy (the hand-tuned coupling) when that
+    /// candidate is worse.
+    #[serde(default)]
+    pub remember_initial: bool,
 }
 
 impl Default for Settings {
@@ -262,6 +269,7 @@ impl Default for Settings {
             memory: 10,
             adapt_variance: false,
             decay: 1.0,
+            remember_initial: false,
         }
     }
 }

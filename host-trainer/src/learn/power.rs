@@ -124,9 +124,13 @@ impl Learner for Power {
 
     fn ask(&mut self) -> Vec<Candidate> {
         let sigma = &self.sigma;
+        let first = self.memory.entries().is_empty();
         self.pending = (0..self.settings.batch)
             .map(|_| gaussian_around(&self.theta, |k| sigma[k], &mut self.rng))
             .collect();
+        if first && self.settings.remember_initial {
+            self.pending.insert(0, self.theta.clone());
+        }
         self.pending
             .iter()
             .map(|theta| parameter_candidate(&self.space, theta))

@@ -447,6 +447,7 @@ fn coupling_stage(
     let space = ParamSpace::new(start, kinds)?;
     let mut settings = crate::tuning::settings("ball-in-cup", Algorithm::Power, space.len());
     settings.sigma = coupling.sigma;
+    settings.remember_initial = coupling.from_hand_tuned;
     let learn_config = LearnConfig {
         task: "ball-in-cup".to_string(),
         algorithm: Algorithm::Power,
