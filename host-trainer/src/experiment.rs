@@ -189,7 +189,7 @@ impl Executor for Averaging<'_> {
         }
         let repeated: Vec<Candidate> = batch
             .iter()
-            .flat_map(|c| std::iter::repeat(c.clone()).take(k))
+            .flat_map(|c| std::iter::repeat_n(c.clone(), k))
             .collect();
         let all = self.inner.execute(&repeated, first)?;
         Ok(all

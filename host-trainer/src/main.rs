@@ -48,7 +48,8 @@ of a perceptually coupled policy)."
 
 Without --task the policy runs open loop and the trajectory is written in the demonstration
 format, one row per 2 ms control tick. With --task the core drives the task's simulated plant
-at 500 Hz; the CSV holds time, the commands, the plant state and the reward of every tick.")]
+at 500 Hz; the CSV holds time, the commands, the plant state, the true external state (ext0.., the
+ball relative to the cup) and the reward of every tick.")]
     Rollout(RolloutArgs),
     /// Improve a policy on a simulated task by trial and error.
     #[command(after_help = "Example:
@@ -873,7 +874,7 @@ fn run_demo(args: &DemoArgs) -> Result<()> {
         stages: std::sync::Mutex::new(Vec::new()),
         runs: args.runs,
     };
-    if args.perturbation_batch == Some(0) || args.coupling_sigma.is_some_and(|s| !(s > 0.0)) {
+    if args.perturbation_batch == Some(0) || args.coupling_sigma.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
         anyhow::bail!("--perturbation-batch must be at least 1 and --coupling-sigma positive");
     }
     let adjust = |mut config: pipeline::PipelineConfig| {

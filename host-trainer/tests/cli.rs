@@ -139,7 +139,7 @@ fn a_bad_policy_and_bad_arguments_are_rejected() {
 #[test]
 fn every_subcommand_help_shows_an_example() {
     for sub in [
-        "imitate", "rollout", "tasks", "learn", "compare", "decode", "evaluate",
+        "imitate", "rollout", "tasks", "learn", "compare", "decode", "evaluate", "demo",
     ] {
         let out = host_trainer(&[sub, "--help"]);
         assert!(out.status.success());
@@ -207,7 +207,7 @@ fn closed_loop_rollout_of_the_imitated_swing_reports_the_miss_and_draws_it() {
             "{header}"
         );
         assert!(
-            header.ends_with("cup_x,cup_y,cup_z,ball_x,ball_y,ball_z,reward"),
+            header.ends_with("cup_x,cup_y,cup_z,ball_x,ball_y,ball_z,ext0,ext1,ext2,ext0.vel,ext1.vel,ext2.vel,reward"),
             "{header}"
         );
         let bytes = std::fs::read(&picture).unwrap();
@@ -466,4 +466,53 @@ fn evaluate_reports_a_success_rate_with_its_interval_and_the_misses() {
         "0",
     ]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("--trials must be at least 1"));
+}
+
+#[test]
+fn demo_runs_the_pipeline_and_writes_policies_curves_plots_replay_and_table() {
+    let dir = scratch("demo");
+    let out = host_trainer(&["demo", "--runs", "1", "-o", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("| result | thesis | ours |"), "{stdout}");
+    assert!(
+        stdout.contains("joint-space: rollouts to first success"),
+        "{stdout}"
+    );
+    for file in [
+        "summary.md",
+        "ball-in-cup/imitated.json",
+        "ball-in-cup/learned.json",
+        "ball-in-cup/coupled-hand-tuned.json",
+        "ball-in-cup/coupled-learned.json",
+        "ball-in-cup/coupling-curve.csv",
+        "ball-in-cup/coupling-curve.svg",
+        "ball-in-cup/coupling-curve.png",
+        "ball-in-cup/shape-curve.png",
+        "ball-in-cup/trajectories.png",
+        "ball-in-cup/replay.html",
+        "ball-in-cup-joint/learned.json",
+        "ball-in-cup-joint/shape-curve.svg",
+        "swing-up/learned.json",
+        "swing-up/learned-rollout.png",
+        "swing-up/shape-curve.png",
+    ] {
+        let path = dir.join(file);
+        let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        assert!(size > 100, "{} is missing or empty", path.display());
+    }
+    // The learned policy is a valid policy file, coupled with 13 kernels.
+    let learned = std::fs::read_to_string(dir.join("ball-in-cup/coupled-learned.json")).unwrap();
+    let policy = host_trainer::PolicyFile::from_json(&learned).unwrap();
+    assert_eq!(policy.coupling_kernels, 13);
+    let replay = std::fs::read_to_string(dir.join("ball-in-cup/replay.html")).unwrap();
+    assert!(replay.contains("learned coupling") && replay.contains("no coupling"));
+
+    let bad = host_trainer(&["demo", "--runs", "0", "-o", dir.to_str().unwrap()]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--runs must be at least 1"));
 }

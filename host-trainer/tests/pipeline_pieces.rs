@@ -1,0 +1,208 @@
+//! The pieces the ball-in-a-cup pipeline is built from, each checked on its
+//! own: perturbation-batch averaging, the diagonal and physical-unit coupling
+//! parameters, `ȳ` from the learned motion, the hand-tuned gains, the
+//! convergence measure and PoWER remembering its initial policy.
+
+use std::sync::Mutex;
+
+use firmware_core::{HostPolicy, ParamKind};
+use host_trainer::experiment::{Averaging, CurvePoint, Executor, ExperimentError};
+use host_trainer::learn::{
+    Algorithm, AnyLearner, Candidate, Feedback, Learner, ParamKindSet, ParamSpace, Settings,
+};
+use host_trainer::pipeline::{converged_after, coupling_task, expected, hand_tuned};
+use host_trainer::PolicyFile;
+use sim_harness::{rollout, RewardTransform, RolloutOptions};
+
+/// Records the rollout numbers it is asked to run; rewards `[number, 1]`.
+struct Recorder(Mutex<Vec<u64>>);
+
+impl Executor for Recorder {
+    fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
+        let mut seen = self.0.lock().unwrap();
+        Ok((0..batch.len() as u64)
+            .map(|i| {
+                seen.push(first + i);
+                Feedback {
+                    rewards: vec![(first + i) as f64, 1.0],
+                    success: Some((first + i) % 2 == 0),
+                }
+            })
+            .collect())
+    }
+}
+
+fn cup_policy() -> PolicyFile {
+    host_trainer::tasks::initial_policy("ball-in-cup").unwrap()
+}
+
+#[test]
+fn averaging_runs_each_candidate_on_fresh_rollouts_and_averages_per_step() {
+    let recorder = Recorder(Mutex::new(Vec::new()));
+    let averaging = Averaging {
+        inner: &recorder,
+        perturbations: 3,
+    };
+    let params = cup_policy().to_params().unwrap();
+    let candidate = Candidate {
+        params,
+        exploration: None,
+    };
+    let feedback = averaging
+        .execute(&[candidate.clone(), candidate], 6)
+        .unwrap();
+    // Rollouts 6..12, each its own number (its own perturbation).
+    assert_eq!(*recorder.0.lock().unwrap(), (6..12).collect::<Vec<_>>());
+    assert_eq!(feedback.len(), 2);
+    assert_eq!(feedback[0].rewards, vec![7.0, 1.0]);
+    assert_eq!(feedback[1].rewards, vec![10.0, 1.0]);
+    // Success only when every rollout of the candidate succeeded.
+    assert_eq!(feedback[0].success, Some(false));
+}
+
+#[test]
+fn diagonal_coupling_selects_same_axis_gains_and_physical_units_scale_them() {
+    let coupled = expected::couple_to_own_motion(&coupling_task(), &cup_policy(), 13).unwrap();
+    let full = ParamSpace::new(&coupled, ParamKindSet::parse("coupling").unwrap()).unwrap();
+    let diagonal = ParamSpace::new(
+        &coupled,
+        ParamKindSet::parse("coupling,diagonal,physical").unwrap(),
+    )
+    .unwrap();
+    assert_eq!(full.len(), 2 * 3 * 13 * 3);
+    assert_eq!(diagonal.len(), 2 * 3 * 13);
+    let tau = f64::from(coupled.constants.tau);
+    for i in 0..diagonal.len() {
+        let index = diagonal.index(i);
+        assert_eq!(index.dof, index.ext);
+        let d = &coupled.dofs[usize::from(index.dof)];
+        let s = f64::from(d.goal - d.start + d.amplitude).abs();
+        let unit = 1.0 / (tau * tau * s);
+        let expected = match index.kind {
+            ParamKind::Kappa => unit,
+            ParamKind::Delta => unit * host_trainer::learn::space::VELOCITY_GAIN_TIME,
+            other => panic!("{other:?} is not a coupling gain"),
+        };
+        assert!((diagonal.unit(i) - expected).abs() < 1e-9 * expected);
+        assert_eq!(full.unit(0), 1.0, "raw units without `physical`");
+    }
+}
+
+#[test]
+fn the_still_axis_gets_a_forcing_scale_so_coupling_can_move_it() {
+    // The bundled swing never moves the cup in y; imitation still gives it
+    // |s| = MIN_FORCING_SCALE, or no gain could ever move the cup sideways.
+    let policy = cup_policy();
+    let y = &policy.dofs[1];
+    assert_eq!(y.goal - y.start, 0.0);
+    assert_eq!(
+        f64::from(y.amplitude),
+        host_trainer::imitation::MIN_FORCING_SCALE as f32 as f64
+    );
+}
+
+#[test]
+fn zero_gains_keep_the_learned_motion_and_expected_state_tracks_the_ball() {
+    let task = coupling_task();
+    let policy = cup_policy();
+    let coupled = expected::couple_to_own_motion(&task, &policy, 13).unwrap();
+    assert_eq!(coupled.dofs, policy.dofs);
+    let run = |p: &PolicyFile| {
+        let mut core: HostPolicy = p.to_policy().unwrap();
+        let options = RolloutOptions {
+            record: true,
+            ..RolloutOptions::default()
+        };
+        rollout(&task, &mut core, &options).unwrap().trace.unwrap()
+    };
+    let (plain, with_expected) = (run(&policy), run(&coupled));
+    for axis in ["cup_x", "cup_y", "cup_z"] {
+        assert_eq!(plain.column(axis), with_expected.column(axis), "{axis}");
+    }
+    // ȳ follows the ball relative to the cup of that rollout.
+    let mut core: HostPolicy = coupled.to_policy().unwrap();
+    let truth = plain.column("ext0").unwrap();
+    let mut worst: f64 = 0.0;
+    for &x in &truth {
+        worst = worst.max((f64::from(core.expected_external().position[0]) - x).abs());
+        core.tick(None);
+    }
+    assert!(worst < 0.02, "ȳ_x is {worst} m off the ball's x");
+}
+
+#[test]
+fn hand_tuned_gains_become_kappa_and_delta_of_the_horizontal_axes() {
+    let coupled = expected::couple_to_own_motion(&coupling_task(), &cup_policy(), 13).unwrap();
+    let tuned = hand_tuned::with_gains(&coupled, 25.0, 5.0).unwrap();
+    let tau = f64::from(coupled.constants.tau);
+    for dof in 0..3 {
+        let d = &coupled.dofs[dof];
+        let s = f64::from(d.goal - d.start + d.amplitude);
+        for j in 0..13 {
+            for e in 0..3 {
+                let (k, dl) = (tuned.kappa[dof][j][e], tuned.delta[dof][j][e]);
+                if dof < 2 && e == dof {
+                    assert!((f64::from(k) - 25.0 / (tau * tau * s)).abs() < 1e-2);
+                    assert!((f64::from(dl) - 5.0 / (tau * tau * s)).abs() < 1e-2);
+                } else {
+                    assert_eq!((k, dl), (0.0, 0.0));
+                }
+            }
+        }
+    }
+}
+
+fn point(rollout: usize, value: f64) -> CurvePoint {
+    CurvePoint {
+        rollout,
+        value,
+        success: None,
+        success_rate: None,
+    }
+}
+
+#[test]
+fn convergence_is_reaching_and_keeping_the_final_level() {
+    let curve: Vec<CurvePoint> = [0.1, 0.5, 0.96, 0.8, 0.97, 1.0, 0.99, 1.0, 1.0, 1.0]
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| point(10 * (i + 1), v))
+        .collect();
+    // 0.96 at 30 is within 5 % of the final 1.0 but 0.8 follows: not yet.
+    assert_eq!(converged_after(&curve), Some(50));
+    assert_eq!(converged_after(&[point(5, 0.0), point(10, 0.0)]), None);
+}
+
+#[test]
+fn power_can_run_its_initial_policy_first_and_keep_it() {
+    let policy = cup_policy();
+    let space = ParamSpace::new(&policy, ParamKindSet::WEIGHTS).unwrap();
+    let theta = space.initial();
+    let settings = Settings {
+        sigma: 10.0,
+        batch: 1,
+        remember_initial: true,
+        ..Settings::default()
+    };
+    let mut learner =
+        AnyLearner::new(Algorithm::Power, space, settings, RewardTransform::None, 1).unwrap();
+    let first = learner.ask();
+    assert_eq!(first.len(), 2, "the initial policy, then one explored");
+    let mut rewards = vec![0.0; 801];
+    rewards[700] = 1.0;
+    // The unexplored initial policy earns everything, the explored one nothing:
+    // the mean stays where it was.
+    learner
+        .tell(&[
+            Feedback::rewards(rewards),
+            Feedback::rewards(vec![0.0; 801]),
+        ])
+        .unwrap();
+    let mean = learner.mean();
+    let again = ParamSpace::new(&policy, ParamKindSet::WEIGHTS).unwrap();
+    let back: Vec<f64> = (0..again.len())
+        .map(|i| f64::from(mean.get(again.index(i)).unwrap()))
+        .collect();
+    assert_eq!(back, theta);
+    assert_eq!(learner.ask().len(), 1, "later batches are the usual size");
+}
