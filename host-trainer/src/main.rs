@@ -140,6 +140,9 @@ struct DemoArgs {
     /// Learn every coupling gain, not only x→x, y→y, z→z.
     #[arg(long)]
     full_coupling: bool,
+    /// Reward scaling α of the coupling stage (eq. 4.18; 10000 in §4.5).
+    #[arg(long, value_name = "A")]
+    coupling_alpha: Option<f64>,
     /// Start the coupling's learning from zero gains instead of the hand-tuned ones.
     #[arg(long)]
     coupling_from_zero: bool,
@@ -874,8 +877,14 @@ fn run_demo(args: &DemoArgs) -> Result<()> {
         stages: std::sync::Mutex::new(Vec::new()),
         runs: args.runs,
     };
-    if args.perturbation_batch == Some(0) || args.coupling_sigma.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
-        anyhow::bail!("--perturbation-batch must be at least 1 and --coupling-sigma positive");
+    let positive = |v: Option<f64>| v.is_none_or(|v| v.is_finite() && v > 0.0);
+    if args.perturbation_batch == Some(0)
+        || !positive(args.coupling_sigma)
+        || !positive(args.coupling_alpha)
+    {
+        anyhow::bail!(
+            "--perturbation-batch must be at least 1, --coupling-sigma and --coupling-alpha positive"
+        );
     }
     let adjust = |mut config: pipeline::PipelineConfig| {
         if let Some(c) = config.coupling.as_mut() {
@@ -884,6 +893,7 @@ fn run_demo(args: &DemoArgs) -> Result<()> {
             c.sigma = args.coupling_sigma.unwrap_or(c.sigma);
             c.diagonal = !args.full_coupling;
             c.from_hand_tuned = !args.coupling_from_zero;
+            c.alpha = args.coupling_alpha.unwrap_or(c.alpha);
         }
         config
     };

@@ -179,7 +179,7 @@ fn write_coupling(w: &mut Writer, runs: &[PipelineRun]) -> Result<(), ArtifactEr
     // One perturbation, three couplings (Fig. 4.18), and the replay: the
     // first 2× σ perturbation where the learned coupling succeeds and no
     // coupling fails, else the first one.
-    let task = coupling_task();
+    let task = run.config.coupling.map_or_else(coupling_task, |c| c.task());
     let base = derive_seed(run.config.seed, 0xF16);
     let mut chosen = None;
     for i in 0..200 {

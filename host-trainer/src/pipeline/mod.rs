@@ -112,6 +112,9 @@ pub struct CouplingConfig {
     /// Learn only the gains from each external axis to the cup axis of the
     /// same name (x→x, y→y, z→z): 13 `κ` and 13 `δ` per dof instead of 39 each.
     pub diagonal: bool,
+    /// Reward scaling `α` of eq. 4.18 while learning and evaluating the
+    /// coupling (10⁴ in §4.5).
+    pub alpha: f64,
     /// Start from the hand-tuned gains (the default) instead of zero gains.
     /// From zero, PoWER did not find a working coupling in our simulation
     /// (see the README): with zero gains 5 % of perturbed rollouts succeed, so
@@ -155,6 +158,7 @@ impl Default for CouplingConfig {
             sigma: crate::tuning::COUPLING_SIGMA,
             test_trials: 20,
             diagonal: true,
+            alpha: ALPHA_COUPLING,
             from_hand_tuned: true,
         }
     }
@@ -310,6 +314,13 @@ pub fn coupling_task() -> BallInCup {
     BallInCup::cartesian().with_alpha(ALPHA_COUPLING)
 }
 
+impl CouplingConfig {
+    /// The Cartesian task with this stage's reward scaling.
+    pub fn task(&self) -> BallInCup {
+        BallInCup::cartesian().with_alpha(self.alpha)
+    }
+}
+
 /// Runs the pipeline of `config`.
 pub fn run(config: &PipelineConfig, progress: &dyn Progress) -> Result<PipelineRun, PipelineError> {
     let task =
@@ -333,8 +344,8 @@ pub fn run(config: &PipelineConfig, progress: &dyn Progress) -> Result<PipelineR
             policies.push(("hand-tuned", &c.hand_tuned.policy));
             policies.push(("learned", &c.learning.policy));
         }
-        let eval_task: Box<dyn Task> = if coupling.is_some() {
-            Box::new(coupling_task())
+        let eval_task: Box<dyn Task> = if let Some(c) = config.coupling {
+            Box::new(c.task())
         } else {
             crate::tasks::select(config.task, None)
                 .map_err(crate::tasks::InitialPolicyError::from)?
@@ -416,7 +427,7 @@ fn coupling_stage(
     coupling: &CouplingConfig,
     progress: &dyn Progress,
 ) -> Result<CouplingStage, PipelineError> {
-    let task = coupling_task();
+    let task = coupling.task();
     let uncoupled = expected::couple_to_own_motion(&task, learned, coupling.kernels)?;
     let hand_tuned = hand_tuned::tune(&task, &uncoupled, 1.0, derive_seed(config.seed, 2))?;
     let test = TestSet {
