@@ -133,7 +133,8 @@ fn zero_gains_keep_the_learned_motion_and_expected_state_tracks_the_ball() {
 #[test]
 fn hand_tuned_gains_become_kappa_and_delta_of_the_horizontal_axes() {
     let coupled = expected::couple_to_own_motion(&coupling_task(), &cup_policy(), 13).unwrap();
-    let tuned = hand_tuned::with_gains(&coupled, 25.0, 5.0).unwrap();
+    let structure = hand_tuned::structure(&coupling_task(), &coupled).unwrap();
+    let tuned = hand_tuned::with_gains(&coupled, &structure, 25.0, 5.0).unwrap();
     let tau = f64::from(coupled.constants.tau);
     for dof in 0..3 {
         let d = &coupled.dofs[dof];
@@ -150,6 +151,25 @@ fn hand_tuned_gains_become_kappa_and_delta_of_the_horizontal_axes() {
             }
         }
     }
+}
+
+#[test]
+fn joint_space_hand_tuned_gains_go_through_the_wam_jacobian() {
+    let task = sim_harness::tasks::ball_in_cup::BallInCup::joint();
+    let policy = host_trainer::tasks::initial_policy("ball-in-cup-joint").unwrap();
+    let coupled = expected::couple_to_own_motion(&task, &policy, 13).unwrap();
+    let structure = hand_tuned::structure(&task, &coupled).unwrap();
+    assert_eq!(structure.0.len(), 7);
+    let all: Vec<f64> = structure.0.iter().flatten().flatten().copied().collect();
+    assert!(all.iter().all(|g| g.is_finite()));
+    // Moving the cup sideways takes several joints, and some of them a lot.
+    assert!(all.iter().filter(|g| g.abs() > 0.1).count() > 13);
+    let tuned = hand_tuned::with_gains(&coupled, &structure, 25.0, 5.0).unwrap();
+    assert!(tuned.to_policy().is_ok());
+    assert!(
+        tuned.kappa.iter().flatten().all(|gains| gains[2] == 0.0),
+        "no vertical coupling"
+    );
 }
 
 fn point(rollout: usize, value: f64) -> CurvePoint {

@@ -137,13 +137,12 @@ fn write_shape(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(), Ar
     learning_figure(w, &format!("{dir}/shape-curve"), &title, curves, None)
 }
 
-fn write_coupling(w: &mut Writer, runs: &[PipelineRun]) -> Result<(), ArtifactError> {
+fn write_coupling(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(), ArtifactError> {
     let coupled: Vec<&super::CouplingStage> =
         runs.iter().filter_map(|r| r.coupling.as_ref()).collect();
     let (Some(first), Some(run)) = (coupled.first(), runs.first()) else {
         return Ok(());
     };
-    let dir = "ball-in-cup";
     w.policy(&format!("{dir}/coupled-zero-gains.json"), &first.uncoupled)?;
     w.policy(
         &format!("{dir}/coupled-hand-tuned.json"),
@@ -165,7 +164,7 @@ fn write_coupling(w: &mut Writer, runs: &[PipelineRun]) -> Result<(), ArtifactEr
     )?;
     let hand = coupled.iter().map(|c| c.hand_tuned_test.value).sum::<f64>() / coupled.len() as f64;
     let title = format!(
-        "ball-in-cup coupling: test return of the mean policy (1× σ), mean ± std over {} run(s)",
+        "{dir} coupling: test return of the mean policy (1× σ), mean ± std over {} run(s)",
         coupled.len()
     );
     learning_figure(
@@ -179,7 +178,10 @@ fn write_coupling(w: &mut Writer, runs: &[PipelineRun]) -> Result<(), ArtifactEr
     // One perturbation, three couplings (Fig. 4.18), and the replay: the
     // first 2× σ perturbation where the learned coupling succeeds and no
     // coupling fails, else the first one.
-    let task = run.config.coupling.map_or_else(coupling_task, |c| c.task());
+    let task = run
+        .config
+        .coupling
+        .map_or_else(coupling_task, |c| c.task(run.config.task));
     let base = derive_seed(run.config.seed, 0xF16);
     let mut chosen = None;
     for i in 0..200 {
@@ -207,7 +209,9 @@ fn write_coupling(w: &mut Writer, runs: &[PipelineRun]) -> Result<(), ArtifactEr
     ];
     w.figure(&format!("{dir}/trajectories"), |path| {
         plot::coupling_trajectories(
-            "ball-in-cup, one 2× σ perturbation: cup and ball with and without learned coupling",
+            &format!(
+                "{dir}, one 2× σ perturbation: cup and ball with and without learned coupling"
+            ),
             &[(&labels[0], &learned), (&labels[1], &none)],
             path,
         )
@@ -224,7 +228,7 @@ fn write_coupling(w: &mut Writer, runs: &[PipelineRun]) -> Result<(), ArtifactEr
         format!("no coupling, same perturbation: {}", verdict(none_ok)),
     ];
     let page = animation::html(
-        "ball-in-a-cup: one perturbation, three couplings",
+        &format!("{dir}: one perturbation, three couplings"),
         &[
             Clip {
                 title: &titles[0],
@@ -286,8 +290,9 @@ pub fn write(
         written: 0,
     };
     write_shape(&mut w, "ball-in-cup", &study.cartesian)?;
-    write_coupling(&mut w, &study.cartesian)?;
+    write_coupling(&mut w, "ball-in-cup", &study.cartesian)?;
     write_shape(&mut w, "ball-in-cup-joint", &study.joint)?;
+    write_coupling(&mut w, "ball-in-cup-joint", &study.joint)?;
     if let Some(swing) = swing {
         write_swing_up(&mut w, swing)?;
     }

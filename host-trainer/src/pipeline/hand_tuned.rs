@@ -1,23 +1,34 @@
 //! The hand-tuned perceptual coupling the learned one is compared with (§4.5:
 //! "hand tuned coupling factors can cope with small perturbations").
 //!
-//! What a person tuning by hand would write: each horizontal cup axis follows
-//! the ball's deviation on the same axis like a PD controller, the cup
-//! accelerating by `K_p (y − ȳ) + K_d (ẏ − ȳ̇)` (if the ball is a bit to the
-//! right of where it should be, move the cup a bit to the right, §4.5), with
-//! the same gains over the whole movement and no vertical coupling. The term
-//! reaches the cup's acceleration as `τ² s f` (eq. 3.3 with 3.13), so the gains
-//! become `κ = K_p / (τ² s)` and `δ = K_d / (τ² s)` per coupling kernel.
+//! What a person tuning by hand would write: the cup follows the ball's
+//! horizontal deviation like a PD controller, accelerating by
+//! `K_p (y − ȳ) + K_d (ẏ − ȳ̇)` along each horizontal axis (if the ball is a
+//! bit to the right of where it should be, move the cup a bit to the right,
+//! §4.5), with the same gains over the whole movement and no vertical
+//! coupling. The coupling term reaches dof `k`'s acceleration as `τ² s_k f`
+//! (eq. 3.3 with 3.13), so `κ_jk,e = K_p G_jk,e / (τ² s_k)` and likewise `δ`
+//! with `K_d`, where `G_jk,e` is how much dof `k` must accelerate per unit of
+//! cup acceleration along axis `e` around coupling kernel `j` ([`Structure`]):
+//! 1 for the same Cartesian axis; for the WAM the pseudo-inverse of its
+//! Jacobian along the learned motion, weighted by the kernel's activation
+//! (the thesis could not hand-tune joint-space gains, §4.5; this is the
+//! Cartesian rule carried through the arm's kinematics).
 //!
 //! The person's trial and error is a small grid of gain pairs, each tried on
 //! the same few perturbed initial states (drawn apart from the test and
 //! evaluation ones); the pair with the most successes (then the best mean
 //! return) is kept.
 
+use firmware_core::basis::Basis;
+use firmware_core::canonical::CanonicalSystem;
+use firmware_core::HostPolicy;
+use sim_harness::tasks::ball_in_cup::{wam, BallInCup, Variant};
+use sim_harness::{rollout, RolloutOptions, VisionModel};
+
 use super::PipelineError;
 use crate::experiment::{evaluate, CurvePoint, TestSet};
 use crate::PolicyFile;
-use sim_harness::{Task, VisionModel};
 
 /// Position gains tried, 1/s².
 pub const POSITION_GAINS: [f64; 5] = [0.0, 10.0, 25.0, 50.0, 100.0];
@@ -39,31 +50,117 @@ pub struct HandTuned {
     pub tuning: CurvePoint,
 }
 
+/// `G[dof][coupling kernel][axis]`: the acceleration of each dof per unit
+/// of cup acceleration along the horizontal world axes, per coupling kernel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Structure(pub Vec<Vec<[f64; 2]>>);
+
+/// The [`Structure`] of `task` for `coupled`'s learned motion.
+pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<Structure, PipelineError> {
+    let dofs = coupled.dofs.len();
+    let kernels = usize::from(coupled.coupling_kernels);
+    if kernels == 0 {
+        return Err(PipelineError::Uncoupled);
+    }
+    match task.variant() {
+        Variant::Cartesian => Ok(Structure(
+            (0..dofs)
+                .map(|k| {
+                    let mut row = [0.0; 2];
+                    if let Some(v) = row.get_mut(k) {
+                        *v = 1.0;
+                    }
+                    vec![row; kernels]
+                })
+                .collect(),
+        )),
+        Variant::Joint => {
+            let mut core: HostPolicy = coupled.to_policy()?;
+            let options = RolloutOptions {
+                record: true,
+                ..RolloutOptions::default()
+            };
+            let trace = rollout(task, &mut core, &options)?
+                .trace
+                .ok_or(PipelineError::NoTrace)?;
+            let columns = (1..=dofs)
+                .map(|j| {
+                    trace
+                        .column(&format!("j{j}.cmd"))
+                        .ok_or_else(|| PipelineError::MissingColumn(format!("j{j}.cmd")))
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let c = coupled.constants;
+            let basis = Basis::<32>::new(kernels, c.alpha_z);
+            let mut canonical = CanonicalSystem::new();
+            let mut psi = [0.0f32; 32];
+            let mut sum = vec![vec![[0.0; 2]; kernels]; dofs];
+            let mut weight = vec![0.0; kernels];
+            for t in 0..trace.rows.len() {
+                basis.activations(canonical.phase(), &mut psi);
+                canonical.step(c.dt * c.tau, c.alpha_z);
+                let mut q = [0.0; 7];
+                for (qj, col) in q.iter_mut().zip(&columns) {
+                    *qj = col.get(t).copied().unwrap_or(0.0);
+                }
+                let m = wam::cartesian_to_joint(&q);
+                for (j, &p) in psi.iter().take(kernels).enumerate() {
+                    let p = f64::from(p);
+                    weight[j] += p;
+                    for (k, row) in sum.iter_mut().enumerate() {
+                        for e in 0..2 {
+                            row[j][e] += p * m.get(k).map_or(0.0, |r| r[e]);
+                        }
+                    }
+                }
+            }
+            for row in &mut sum {
+                for (cell, &w) in row.iter_mut().zip(&weight) {
+                    if w > 0.0 {
+                        cell[0] /= w;
+                        cell[1] /= w;
+                    }
+                }
+            }
+            Ok(Structure(sum))
+        }
+    }
+}
+
 /// `coupled` (with `ȳ` set, e.g. by [`super::expected::couple_to_own_motion`])
-/// with diagonal PD gains on the first two external dimensions.
+/// with PD gains `position_gain` (1/s²) and `velocity_gain` (1/s) on the
+/// ball's horizontal deviation, distributed over the dofs by `structure`.
 pub fn with_gains(
     coupled: &PolicyFile,
+    structure: &Structure,
     position_gain: f64,
     velocity_gain: f64,
 ) -> Result<PolicyFile, PipelineError> {
     let mut policy = coupled.clone();
     let tau = f64::from(policy.constants.tau);
-    for (dof, entry) in policy.dofs.iter().enumerate() {
-        let scale = f64::from(entry.goal - entry.start + entry.amplitude);
-        if dof >= 2 || scale == 0.0 {
+    let scales: Vec<f64> = policy
+        .dofs
+        .iter()
+        .map(|d| f64::from(d.goal - d.start + d.amplitude))
+        .collect();
+    for (dof, ((kappa, delta), &scale)) in policy
+        .kappa
+        .iter_mut()
+        .zip(policy.delta.iter_mut())
+        .zip(&scales)
+        .enumerate()
+    {
+        if scale == 0.0 {
             continue;
         }
-        let per = |gain: f64| (gain / (tau * tau * scale)) as f32;
-        let (kappa, delta) = (per(position_gain), per(velocity_gain));
-        let rows = policy
-            .kappa
-            .get_mut(dof)
-            .zip(policy.delta.get_mut(dof))
-            .ok_or(PipelineError::Uncoupled)?;
-        for (k, d) in rows.0.iter_mut().zip(rows.1.iter_mut()) {
-            if let (Some(k), Some(d)) = (k.get_mut(dof), d.get_mut(dof)) {
-                *k = kappa;
-                *d = delta;
+        let rows = structure.0.get(dof).ok_or(PipelineError::Uncoupled)?;
+        for ((k, d), g) in kappa.iter_mut().zip(delta.iter_mut()).zip(rows) {
+            for e in 0..2 {
+                let per = |gain: f64| (gain * g[e] / (tau * tau * scale)) as f32;
+                if let (Some(k), Some(d)) = (k.get_mut(e), d.get_mut(e)) {
+                    *k = per(position_gain);
+                    *d = per(velocity_gain);
+                }
             }
         }
     }
@@ -73,11 +170,12 @@ pub fn with_gains(
 
 /// Tries every gain pair on [`TUNING_TRIALS`] states at `scale` drawn from `seed`.
 pub fn tune(
-    task: &dyn Task,
+    task: &BallInCup,
     coupled: &PolicyFile,
     scale: f64,
     seed: u64,
 ) -> Result<HandTuned, PipelineError> {
+    let shape = structure(task, coupled)?;
     let states = TestSet {
         trials: TUNING_TRIALS,
         perturbation_scale: scale,
@@ -86,7 +184,7 @@ pub fn tune(
     let mut best: Option<HandTuned> = None;
     for &kp in &POSITION_GAINS {
         for &kd in &VELOCITY_GAINS {
-            let policy = with_gains(coupled, kp, kd)?;
+            let policy = with_gains(coupled, &shape, kp, kd)?;
             let score = evaluate(task, &policy.to_params()?, VisionModel::default(), &states)?;
             let key = |p: &CurvePoint| (p.success_rate.unwrap_or(0.0), p.value);
             if best.as_ref().is_none_or(|b| key(&score) > key(&b.tuning)) {

@@ -14,9 +14,10 @@
 //! 5. Evaluation on perturbations never seen in training or tuning, at 1×
 //!    and 2× σ: no coupling, hand-tuned, learned.
 //!
-//! Steps 3–5 run for the Cartesian task, where the coupling is the thesis's
-//! (§4.5); the joint-space task runs steps 1–2 and is evaluated uncoupled.
-//! Every stage is a function of the seed.
+//! Both tasks run every step: the Cartesian one learns the same-axis gains
+//! (x→x, y→y, z→z), the joint-space one every gain from the ball's three
+//! axes to the seven joints (perception in task space, action in joint
+//! space, §4.5). Every stage is a function of the seed.
 //!
 //! - [`expected`]: `ȳ` from the learned motion.
 //! - [`hand_tuned`]: the hand-tuned coupling.
@@ -136,14 +137,21 @@ impl PipelineConfig {
         }
     }
 
-    /// Imitation and shape learning on the joint-space task (§4.4).
+    /// The full pipeline on the joint-space task (§4.4, and the joint-space
+    /// coupling of §4.5): every gain from the three external dimensions to
+    /// the seven joints is learned, and the learning curve is scored on 10
+    /// test states to keep the 7-DOF rollouts' cost down.
     pub fn joint(seed: u64) -> Self {
         Self {
             task: "ball-in-cup-joint",
             seed,
             shape_rollouts: 150,
             shape_sigma: crate::tuning::settings("ball-in-cup-joint", Algorithm::Power, 1).sigma,
-            coupling: None,
+            coupling: Some(CouplingConfig {
+                diagonal: false,
+                test_trials: 10,
+                ..CouplingConfig::default()
+            }),
             evaluation_trials: 200,
         }
     }
@@ -315,9 +323,15 @@ pub fn coupling_task() -> BallInCup {
 }
 
 impl CouplingConfig {
-    /// The Cartesian task with this stage's reward scaling.
-    pub fn task(&self) -> BallInCup {
-        BallInCup::cartesian().with_alpha(self.alpha)
+    /// The task called `name` (`ball-in-cup-joint` or else the Cartesian
+    /// one) with this stage's reward scaling.
+    pub fn task(&self, name: &str) -> BallInCup {
+        let task = if name == "ball-in-cup-joint" {
+            BallInCup::joint()
+        } else {
+            BallInCup::cartesian()
+        };
+        task.with_alpha(self.alpha)
     }
 }
 
@@ -345,7 +359,7 @@ pub fn run(config: &PipelineConfig, progress: &dyn Progress) -> Result<PipelineR
             policies.push(("learned", &c.learning.policy));
         }
         let eval_task: Box<dyn Task> = if let Some(c) = config.coupling {
-            Box::new(c.task())
+            Box::new(c.task(config.task))
         } else {
             crate::tasks::select(config.task, None)
                 .map_err(crate::tasks::InitialPolicyError::from)?
@@ -427,7 +441,7 @@ fn coupling_stage(
     coupling: &CouplingConfig,
     progress: &dyn Progress,
 ) -> Result<CouplingStage, PipelineError> {
-    let task = coupling.task();
+    let task = coupling.task(config.task);
     let uncoupled = expected::couple_to_own_motion(&task, learned, coupling.kernels)?;
     let hand_tuned = hand_tuned::tune(&task, &uncoupled, 1.0, derive_seed(config.seed, 2))?;
     let test = TestSet {
@@ -456,11 +470,11 @@ fn coupling_stage(
         &uncoupled
     };
     let space = ParamSpace::new(start, kinds)?;
-    let mut settings = crate::tuning::settings("ball-in-cup", Algorithm::Power, space.len());
+    let mut settings = crate::tuning::settings(config.task, Algorithm::Power, space.len());
     settings.sigma = coupling.sigma;
     settings.remember_initial = coupling.from_hand_tuned;
     let learn_config = LearnConfig {
-        task: "ball-in-cup".to_string(),
+        task: config.task.to_string(),
         algorithm: Algorithm::Power,
         settings,
         kinds,

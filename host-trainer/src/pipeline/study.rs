@@ -179,65 +179,80 @@ impl Study {
                     .collect::<Vec<_>>(),
             ),
         );
-        let coupled: Vec<&super::CouplingStage> =
-            runs.iter().filter_map(|r| r.coupling.as_ref()).collect();
-        if !coupled.is_empty() {
-            row(
-                "coupling: rollouts to converge (test return within 5 % of final)",
-                "600–800",
-                over_runs(
-                    &coupled
-                        .iter()
-                        .map(|c| c.converged_after())
-                        .collect::<Vec<_>>(),
-                ),
-            );
-            row(
-                "coupling: learned beats hand-tuned (test return) after",
-                "< 50 rollouts",
-                over_runs(
-                    &coupled
-                        .iter()
-                        .map(|c| c.beats_hand_tuned_after())
-                        .collect::<Vec<_>>(),
-                ),
-            );
-        }
-        for scale in [1.0, 2.0] {
-            let labels: &[&str] = if coupled.is_empty() {
-                &["none"]
-            } else {
-                &["none", "hand-tuned", "learned"]
-            };
-            let cells: Vec<String> = labels
-                .iter()
-                .map(|label| {
-                    let rates: Vec<f64> = runs
-                        .iter()
-                        .flat_map(|r| &r.robustness)
-                        .filter(|e| e.coupling == *label && e.scale == scale)
-                        .filter_map(|e| {
-                            let k = e.evaluation.successes?;
-                            Some(100.0 * k as f64 / e.evaluation.trials.max(1) as f64)
-                        })
-                        .collect();
-                    mean_std(&rates).map_or("—".into(), |(m, s)| format!("{m:.0} ± {s:.0} %"))
-                })
-                .collect();
-            row(
-                &format!(
-                    "success at {scale}× σ, held-out perturbations: {}",
-                    labels.join(" / ")
-                ),
-                if scale == 1.0 {
-                    "hand-tuned copes with small perturbations"
-                } else {
-                    "learned works at 2× σ"
-                },
-                cells.join(" / "),
-            );
-        }
+        coupling_rows(&mut row, "Cartesian", runs);
+        coupling_rows(&mut row, "joint-space", &self.joint);
         rows
+    }
+}
+
+/// The coupling and robustness rows of one task's runs.
+fn coupling_rows(row: &mut impl FnMut(&str, &str, String), task: &str, runs: &[PipelineRun]) {
+    if runs.is_empty() {
+        return;
+    }
+    let cartesian = task == "Cartesian";
+    let coupled: Vec<&super::CouplingStage> =
+        runs.iter().filter_map(|r| r.coupling.as_ref()).collect();
+    if !coupled.is_empty() {
+        row(
+            &format!("{task} coupling: rollouts to converge (test return within 5 % of final)"),
+            if cartesian { "600–800" } else { "—" },
+            over_runs(
+                &coupled
+                    .iter()
+                    .map(|c| c.converged_after())
+                    .collect::<Vec<_>>(),
+            ),
+        );
+        row(
+            &format!("{task} coupling: learned beats hand-tuned (test return) after"),
+            if cartesian {
+                "< 50 rollouts"
+            } else {
+                "no hand-tuned gains found"
+            },
+            over_runs(
+                &coupled
+                    .iter()
+                    .map(|c| c.beats_hand_tuned_after())
+                    .collect::<Vec<_>>(),
+            ),
+        );
+    }
+    for scale in [1.0, 2.0] {
+        let labels: &[&str] = if coupled.is_empty() {
+            &["none"]
+        } else {
+            &["none", "hand-tuned", "learned"]
+        };
+        let cells: Vec<String> = labels
+            .iter()
+            .map(|label| {
+                let rates: Vec<f64> = runs
+                    .iter()
+                    .flat_map(|r| &r.robustness)
+                    .filter(|e| e.coupling == *label && e.scale == scale)
+                    .filter_map(|e| {
+                        let k = e.evaluation.successes?;
+                        Some(100.0 * k as f64 / e.evaluation.trials.max(1) as f64)
+                    })
+                    .collect();
+                mean_std(&rates).map_or("—".into(), |(m, s)| format!("{m:.0} ± {s:.0} %"))
+            })
+            .collect();
+        let thesis = match (cartesian, scale == 1.0) {
+            (true, true) => "hand-tuned copes with small perturbations",
+            (true, false) => "learned works at 2× σ",
+            (false, _) => "learned works, worse than Cartesian",
+        };
+        row(
+            &format!(
+                "{task}: success at {scale}× σ, held-out perturbations: {}",
+                labels.join(" / ")
+            ),
+            thesis,
+            cells.join(" / "),
+        );
     }
 }
 

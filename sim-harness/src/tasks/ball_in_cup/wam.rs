@@ -207,6 +207,41 @@ pub fn inverse(target: Vec3, up: Vec3, seed: &Joints) -> Result<Joints, IkError>
     })
 }
 
+/// How the joints should accelerate to accelerate the cup along each world
+/// axis while keeping its axis where it is: the first three columns of the
+/// damped pseudo-inverse of the Jacobian of (cup position, tilt of the cup
+/// axis) at `q`, so `q̈ = M a` for a cup acceleration `a` (the velocity
+/// product term `J̇ q̇` left out). `M[joint][axis]`.
+pub fn cartesian_to_joint(q: &Joints) -> [[f64; 3]; 7] {
+    let up = axis(&forward(q).1);
+    let h = 1e-6;
+    let mut jac = DMatrix::<f64>::zeros(5, 7);
+    for j in 0..7 {
+        let (mut plus, mut minus) = (*q, *q);
+        plus[j] += h;
+        minus[j] -= h;
+        let (rp, rm) = (
+            residual(&plus, [0.0; 3], up),
+            residual(&minus, [0.0; 3], up),
+        );
+        for i in 0..5 {
+            jac[(i, j)] = (rp[i] - rm[i]) / (2.0 * h);
+        }
+    }
+    let lambda = 1e-3;
+    let jjt = &jac * jac.transpose() + DMatrix::<f64>::identity(5, 5) * (lambda * lambda);
+    let mut out = [[0.0; 3]; 7];
+    if let Some(inv) = jjt.try_inverse() {
+        let pinv = jac.transpose() * inv;
+        for (j, row) in out.iter_mut().enumerate() {
+            for (e, v) in row.iter_mut().enumerate() {
+                *v = pinv[(j, e)];
+            }
+        }
+    }
+    out
+}
+
 /// A world vector in the cup frame (for tests and plots).
 pub fn to_cup_frame(r: &Mat3, v: Vec3) -> Vec3 {
     mul_transposed(r, v)
@@ -215,6 +250,32 @@ pub fn to_cup_frame(r: &Mat3, v: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cartesian_to_joint_moves_the_cup_along_the_asked_axis_without_tilting_it() {
+        let q = REST;
+        let m = cartesian_to_joint(&q);
+        let (p0, r0) = forward(&q);
+        for e in 0..3 {
+            // A small joint step along column e moves the cup along axis e.
+            let eps = 1e-5;
+            let mut moved = q;
+            for (j, row) in m.iter().enumerate() {
+                moved[j] += eps * row[e];
+            }
+            let (p1, r1) = forward(&moved);
+            let d = sub(p1, p0);
+            for (k, dk) in d.iter().enumerate() {
+                let want = if k == e { eps } else { 0.0 };
+                assert!((dk - want).abs() < 1e-3 * eps, "axis {e}: {d:?}");
+            }
+            let tilt = sub(axis(&r1), axis(&r0));
+            assert!(
+                dot(tilt, tilt).sqrt() < 1e-3 * eps,
+                "axis {e} tilts the cup"
+            );
+        }
+    }
 
     #[test]
     fn zero_posture_points_straight_up() {
