@@ -155,12 +155,10 @@ pub fn with_gains(
         }
         let rows = structure.0.get(dof).ok_or(PipelineError::Uncoupled)?;
         for ((k, d), g) in kappa.iter_mut().zip(delta.iter_mut()).zip(rows) {
-            for e in 0..2 {
-                let per = |gain: f64| (gain * g[e] / (tau * tau * scale)) as f32;
-                if let (Some(k), Some(d)) = (k.get_mut(e), d.get_mut(e)) {
-                    *k = per(position_gain);
-                    *d = per(velocity_gain);
-                }
+            for ((k, d), &g) in k.iter_mut().zip(d.iter_mut()).zip(g) {
+                let per = |gain: f64| (gain * g / (tau * tau * scale)) as f32;
+                *k = per(position_gain);
+                *d = per(velocity_gain);
             }
         }
     }
