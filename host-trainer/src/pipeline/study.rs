@@ -111,78 +111,68 @@ impl Study {
                 ours,
             })
         };
-        if !self.joint.is_empty() {
-            let runs = &self.joint;
-            let imitated = runs
-                .first()
-                .and_then(|r| r.shape.imitated_score.success)
-                .map_or("—", |s| if s { "succeeds" } else { "misses" });
-            row(
-                "joint-space (7 DOF): the imitation",
-                "misses by several cm",
-                imitated.to_string(),
-            );
-            row(
-                "joint-space: rollouts to first success",
-                "42 (robot)",
-                over_runs(
-                    &runs
-                        .iter()
-                        .map(|r| r.shape.first_success())
-                        .collect::<Vec<_>>(),
-                ),
-            );
-            row(
-                "joint-space: rollouts to regular success",
-                "~75",
-                over_runs(
-                    &runs
-                        .iter()
-                        .map(|r| r.shape.constant_success())
-                        .collect::<Vec<_>>(),
-                ),
-            );
-            let (failed, tried) = runs.iter().fold((0, 0), |(f, t), r| {
-                let (a, b) = r.shape.failures_after(100);
-                (f + a, t + b)
-            });
-            row(
-                "joint-space: failed rollouts after 100 (exploratory trials)",
-                "virtually none",
-                format!(
-                    "{failed} of {tried} ({:.1} %)",
-                    100.0 * failed as f64 / tried.max(1) as f64
-                ),
-            );
-        }
-        let runs = &self.cartesian;
-        if runs.is_empty() {
-            return rows;
-        }
-        row(
-            "Cartesian, no perturbation: rollouts to first success",
-            "—",
-            over_runs(
-                &runs
-                    .iter()
-                    .map(|r| r.shape.first_success())
-                    .collect::<Vec<_>>(),
-            ),
-        );
-        row(
-            "Cartesian, no perturbation: rollouts to constant success",
-            "60–80",
-            over_runs(
-                &runs
-                    .iter()
-                    .map(|r| r.shape.constant_success())
-                    .collect::<Vec<_>>(),
-            ),
-        );
-        coupling_rows(&mut row, "Cartesian", runs);
+        let joint = [
+            "misses by several cm",
+            "42 (robot)",
+            "~75",
+            "virtually none",
+        ];
+        shape_rows(&mut row, "joint-space (7 DOF)", &self.joint, joint);
+        let cartesian = ["goes in, off the center", "—", "60–80", "—"];
+        shape_rows(&mut row, "Cartesian", &self.cartesian, cartesian);
+        coupling_rows(&mut row, "Cartesian", &self.cartesian);
         coupling_rows(&mut row, "joint-space", &self.joint);
         rows
     }
+}
+
+/// The imitation and shape-learning rows of one task's runs, with the
+/// thesis's figures for: the imitation, first success, regular success and
+/// failed trials after 100 rollouts.
+fn shape_rows(
+    row: &mut impl FnMut(&str, &str, String),
+    task: &str,
+    runs: &[PipelineRun],
+    thesis: [&str; 4],
+) {
+    let Some(first) = runs.first() else {
+        return;
+    };
+    let imitated =
+        first
+            .shape
+            .imitated_score
+            .success
+            .map_or("—", |s| if s { "succeeds" } else { "misses" });
+    row(
+        &format!("{task}: the imitation"),
+        thesis[0],
+        imitated.to_string(),
+    );
+    let first_success: Vec<_> = runs.iter().map(|r| r.shape.first_success()).collect();
+    row(
+        &format!("{task}, no perturbation: rollouts to first success"),
+        thesis[1],
+        over_runs(&first_success),
+    );
+    let regular: Vec<_> = runs.iter().map(|r| r.shape.constant_success()).collect();
+    row(
+        &format!("{task}, no perturbation: rollouts to constant success"),
+        thesis[2],
+        over_runs(&regular),
+    );
+    let (failed, tried) = runs.iter().fold((0, 0), |(f, t), r| {
+        let (a, b) = r.shape.failures_after(100);
+        (f + a, t + b)
+    });
+    row(
+        &format!("{task}: failed exploratory rollouts after 100"),
+        thesis[3],
+        format!(
+            "{failed} of {tried} ({:.1} %)",
+            100.0 * failed as f64 / tried.max(1) as f64
+        ),
+    );
 }
 
 /// The coupling and robustness rows of one task's runs.
