@@ -114,7 +114,19 @@ impl std::fmt::Debug for SimExecutor<'_> {
     }
 }
 
-impl SimExecutor<'_> {
+impl<'a> SimExecutor<'a> {
+    /// Runs one rollout at a time on `task` with the default vision model:
+    /// for runs that are themselves run in parallel.
+    pub fn serial(task: &'a dyn Task, perturbation_scale: f64, seed: u64) -> Self {
+        Self {
+            task,
+            perturbation_scale,
+            vision: VisionModel::default(),
+            seed,
+            parallel: false,
+        }
+    }
+
     fn run_one(&self, candidate: &Candidate, number: u64) -> Result<Feedback, ExperimentError> {
         let mut policy = HostPolicy::new(candidate.params.clone()).map_err(|source| {
             ExperimentError::InvalidCandidate {
@@ -704,13 +716,7 @@ pub fn compare(
                 perturbation_batch: 1,
                 test: TestSet::NOMINAL,
             };
-            let executor = SimExecutor {
-                task,
-                perturbation_scale: config.perturbation_scale,
-                vision: VisionModel::default(),
-                seed,
-                parallel: false,
-            };
+            let executor = SimExecutor::serial(task, config.perturbation_scale, seed);
             let outcome = learn(task, init, &run, &executor, None, |_| {}).map_err(|e| {
                 ExperimentError::Run {
                     algorithm: algorithm.name(),

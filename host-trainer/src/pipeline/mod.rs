@@ -418,13 +418,7 @@ fn shape_stage(
         perturbation_batch: 1,
         test: TestSet::NOMINAL,
     };
-    let executor = SimExecutor {
-        task,
-        perturbation_scale: 0.0,
-        vision: VisionModel::default(),
-        seed: learn_config.seed,
-        parallel: false,
-    };
+    let executor = SimExecutor::serial(task, 0.0, learn_config.seed);
     let total = config.shape_rollouts;
     let report = reporter(progress, format!("{}: shape", config.task), total);
     let learning = learn(task, &imitated, &learn_config, &executor, None, report)?;
@@ -484,13 +478,7 @@ fn coupling_stage(
         perturbation_batch: coupling.perturbation_batch,
         test,
     };
-    let executor = SimExecutor {
-        task: &task,
-        perturbation_scale: 1.0,
-        vision: VisionModel::default(),
-        seed: learn_config.seed,
-        parallel: false,
-    };
+    let executor = SimExecutor::serial(&task, 1.0, learn_config.seed);
     let total = coupling.rollouts;
     let report = reporter(progress, format!("{}: coupling", config.task), total);
     let learning = learn(&task, start, &learn_config, &executor, None, report)?;

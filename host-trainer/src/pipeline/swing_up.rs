@@ -57,13 +57,7 @@ pub fn run(
         perturbation_batch: 1,
         test: TestSet::NOMINAL,
     };
-    let executor = SimExecutor {
-        task: task.as_ref(),
-        perturbation_scale: 0.0,
-        vision: VisionModel::default(),
-        seed: config.seed,
-        parallel: false,
-    };
+    let executor = SimExecutor::serial(task.as_ref(), 0.0, config.seed);
     let report = reporter(progress, format!("{TASK}: shape"), rollouts);
     let learning = learn(task.as_ref(), &imitated, &config, &executor, None, report)?;
     let trace = |policy: &PolicyFile| -> Result<Trace, PipelineError> {
