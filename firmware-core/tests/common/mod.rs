@@ -1,6 +1,8 @@
 //! Policies shared by the tests, the benchmark and the backend example.
 #![allow(dead_code)]
 
+pub mod frame_script;
+
 use firmware_core::{default_constants, Observation, Policy, PolicyParams, PolicyShape};
 
 /// The capacity used in these fixtures.
@@ -98,6 +100,15 @@ pub fn command_hash<const D: usize, const N: usize, const M: usize, const E: usi
 /// The FNV-1a offset basis: the hash of no commands.
 pub const FNV_OFFSET: u64 = 0xCBF2_9CE4_8422_2325;
 
+/// `hash` extended by `bytes` (FNV-1a).
+pub fn fnv(mut hash: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
+        hash ^= u64::from(b);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    hash
+}
+
 /// `hash` extended by the bits of one tick's commands, little-endian.
 pub fn hash_commands(mut hash: u64, desired: &[firmware_core::DesiredState]) -> u64 {
     for d in desired {
@@ -106,10 +117,7 @@ pub fn hash_commands(mut hash: u64, desired: &[firmware_core::DesiredState]) -> 
             d.velocity.to_bits(),
             d.acceleration.to_bits(),
         ] {
-            for b in word.to_le_bytes() {
-                hash ^= u64::from(b);
-                hash = hash.wrapping_mul(0x0000_0100_0000_01B3);
-            }
+            hash = fnv(hash, &word.to_le_bytes());
         }
     }
     hash

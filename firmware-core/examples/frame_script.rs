@@ -1,0 +1,19 @@
+//! Rewrites `tests/frame-script.bin`, the frame script the Cortex-M4F
+//! firmware replays in place of a CAN bus (see `tests/frame_script.rs`):
+//!
+//! ```text
+//! cargo run -p firmware-core --example frame_script
+//! ```
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+#[path = "../tests/common/script_gen.rs"]
+mod script_gen;
+
+fn main() -> std::io::Result<()> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/frame-script.bin");
+    let script = script_gen::generate();
+    std::fs::write(path, &script)?;
+    println!("wrote {path} ({} bytes)", script.len());
+    Ok(())
+}

@@ -1,0 +1,133 @@
+//! The frame script the Cortex-M4F firmware replays in place of a CAN bus
+//! (`tests/frame-script.bin`, format in `tests/common/frame_script.rs`):
+//! it must be what the protocol crate generates today, and replayed through
+//! the core node on the host it must give the pinned hashes, which the
+//! firmware under QEMU must print too (`scripts/mcu-qemu.sh`).
+//!
+//! Rewrite the script with `cargo run -p firmware-core --example frame_script`,
+//! then the frames' golden hash with the value this test prints.
+
+mod common;
+#[path = "common/script_gen.rs"]
+mod script_gen;
+
+use common::frame_script::{bench_config, BenchNode, Replay, Script, ScriptError, HEADER_LEN};
+use protocol::message::ControllerState;
+
+const SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/frame-script.bin");
+
+fn golden(text: &str) -> u64 {
+    u64::from_str_radix(text.trim(), 16).expect("a golden hash is 16 hex digits")
+}
+
+#[test]
+fn the_committed_script_is_current() {
+    let committed = std::fs::read(SCRIPT).unwrap_or_default();
+    assert!(
+        committed == script_gen::generate(),
+        "{SCRIPT} is missing or stale; run `cargo run -p firmware-core --example frame_script`"
+    );
+}
+
+#[test]
+fn replayed_through_the_node_the_script_gives_the_golden_hashes() {
+    let bytes = std::fs::read(SCRIPT).expect("the frame script is committed");
+    let script = Script::parse(&bytes).expect("the committed script is well formed");
+    let mut node = Box::new(BenchNode::new(bench_config()));
+    let mut replay = Replay::new(&script);
+    let mut states = Vec::new();
+    for t in 0..script.ticks() {
+        let tick = replay.step(&mut node, t);
+        if states.last() != Some(&tick.state) {
+            states.push(tick.state);
+        }
+    }
+    assert!(!replay.pending(), "every scripted frame is delivered");
+    use ControllerState as S;
+    assert_eq!(
+        states,
+        [S::Idle, S::Loading, S::Idle, S::Armed, S::Running, S::Armed]
+    );
+    let stats = node.stats();
+    assert_eq!(
+        (
+            stats.bad_frames,
+            stats.stale,
+            stats.uploads_accepted,
+            stats.rollouts,
+            stats.dropped_out
+        ),
+        (0, 0, 1, 1, 0),
+        "{stats:?}"
+    );
+    assert_eq!(replay.policy_ticks, script_gen::ROLLOUT_TICKS);
+    println!(
+        "frame script: {} ticks, {} frames out, frames hash {:016x}, commands hash {:016x}",
+        script.ticks(),
+        replay.frames_out,
+        replay.frame_hash,
+        replay.command_hash
+    );
+    // The node's commands are the bare policy's, bit for bit: the same
+    // golden hash as `golden_hash.rs` (libm backend).
+    if cfg!(not(feature = "micromath")) {
+        assert_eq!(
+            replay.command_hash,
+            golden(include_str!("golden-hash.txt")),
+            "commands hash {:016x}",
+            replay.command_hash
+        );
+        assert_eq!(
+            replay.frame_hash,
+            golden(include_str!("golden-frames-hash.txt")),
+            "frames hash {:016x}",
+            replay.frame_hash
+        );
+    }
+}
+
+#[test]
+fn a_damaged_script_is_a_typed_error() {
+    let good = script_gen::generate();
+    assert!(Script::parse(&good).is_ok());
+    assert_eq!(
+        Script::parse(&good[..3]).err(),
+        Some(ScriptError::BadHeader)
+    );
+    let mut magic = good.clone();
+    magic[0] ^= 1;
+    assert_eq!(Script::parse(&magic).err(), Some(ScriptError::BadHeader));
+    // The first record: tick 0, then its id and length.
+    assert_eq!(
+        Script::parse(&good[..HEADER_LEN + 5]).err(),
+        Some(ScriptError::Truncated(HEADER_LEN))
+    );
+    let mut long = good.clone();
+    long[HEADER_LEN + 6] = 65;
+    assert_eq!(
+        Script::parse(&long).err(),
+        Some(ScriptError::TooLong(HEADER_LEN))
+    );
+    let mut back = good[..HEADER_LEN].to_vec();
+    back.extend_from_slice(&[5, 0, 0, 0, 0x10, 0x02, 0]);
+    back.extend_from_slice(&[4, 0, 0, 0, 0x10, 0x02, 0]);
+    assert_eq!(
+        Script::parse(&back).err(),
+        Some(ScriptError::OutOfOrder(HEADER_LEN + 7))
+    );
+}
+
+proptest::proptest! {
+    #[test]
+    fn no_bytes_make_the_parser_or_the_replay_panic(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..400)) {
+        let mut file = b"DMPF".to_vec();
+        file.extend_from_slice(&bytes);
+        if let Ok(script) = Script::parse(&file) {
+            let mut node = Box::new(BenchNode::new(bench_config()));
+            let mut replay = Replay::new(&script);
+            for t in 0..script.ticks().min(64) {
+                replay.step(&mut node, t);
+            }
+        }
+    }
+}
