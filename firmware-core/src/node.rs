@@ -454,32 +454,36 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                     self.reject_upload(FaultCode::UploadCrc);
                     return;
                 }
-                let policy = PolicyParams::<D, N, M, E>::decode_image(image)
-                    .ok()
-                    .and_then(|p| Policy::new(p).ok());
-                match policy {
-                    Some(p) => {
-                        self.staged = Some(p);
-                        self.stats.uploads_accepted = self.stats.uploads_accepted.saturating_add(1);
-                        self.state = match self.upload.resume {
-                            S::Loading | S::Running => S::Idle,
-                            other => other,
-                        };
-                        self.send(&Message::PolicyResult {
-                            upload,
-                            error: FaultCode::None,
-                        });
-                    }
-                    None => self.reject_upload(FaultCode::UploadInvalid),
-                }
+                // `let … else` rather than combinators or `match`: each of
+                // those can keep its own copy of the parameters on the stack.
+                let Ok(params) = PolicyParams::<D, N, M, E>::decode_image(image) else {
+                    self.reject_upload(FaultCode::UploadInvalid);
+                    return;
+                };
+                let Ok(policy) = Policy::new(params) else {
+                    self.reject_upload(FaultCode::UploadInvalid);
+                    return;
+                };
+                self.staged = Some(policy);
+                self.stats.uploads_accepted = self.stats.uploads_accepted.saturating_add(1);
+                self.state = match self.upload.resume {
+                    S::Loading | S::Running => S::Idle,
+                    other => other,
+                };
+                self.send(&Message::PolicyResult {
+                    upload,
+                    error: FaultCode::None,
+                });
             }
             Message::Arm => {
                 if matches!(self.state, S::Running | S::Loading) {
                     self.fault(FaultCode::UnexpectedMessage, 0);
                     return;
                 }
-                if let Some(p) = self.staged.take() {
-                    self.active = Some(p);
+                if self.staged.is_some() {
+                    // Swapped in place: no third policy on the stack.
+                    core::mem::swap(&mut self.active, &mut self.staged);
+                    self.staged = None;
                 }
                 match self.active.as_mut() {
                     Some(p) => {

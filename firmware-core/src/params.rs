@@ -287,13 +287,44 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
 
     /// A copy with every entry outside the active shape set to zero.
     pub fn active_only(&self) -> Self {
-        let mut clean = Self::zeroed(self.shape, self.constants);
-        self.visit(|i, v| {
-            if let Some(slot) = clean.get_mut(i) {
-                *slot = v;
-            }
-        });
+        let mut clean = self.clone();
+        clean.clear_inactive();
         clean
+    }
+
+    /// Sets every entry outside the active shape to zero, in place (no
+    /// second copy of the parameters: on a microcontroller they are a
+    /// large part of its RAM).
+    pub fn clear_inactive(&mut self) {
+        let shape = self.shape;
+        let (dofs, kernels, coupling, ext) = (
+            usize::from(shape.dofs),
+            usize::from(shape.kernels),
+            usize::from(shape.coupling_kernels),
+            usize::from(shape.ext_dims),
+        );
+        let clear_systems = |systems: &mut [DofParams<N>], active: usize| {
+            for (k, p) in systems.iter_mut().enumerate() {
+                if k < active {
+                    p.weights.iter_mut().skip(kernels).for_each(|w| *w = 0.0);
+                } else {
+                    *p = DofParams::ZERO;
+                }
+            }
+        };
+        clear_systems(&mut self.dofs, dofs);
+        clear_systems(&mut self.expected, ext);
+        for gains in [&mut self.kappa, &mut self.delta] {
+            for (j, per_ext) in gains.iter_mut().enumerate() {
+                for (e, per_dof) in per_ext.iter_mut().enumerate() {
+                    for (k, v) in per_dof.iter_mut().enumerate() {
+                        if j >= coupling || e >= ext || k >= dofs {
+                            *v = 0.0;
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// Calls `f` with every active parameter in canonical order.

@@ -12,7 +12,7 @@ use crate::basis::Basis;
 use crate::canonical::CanonicalSystem;
 use crate::coupling::{Deviation, Observation, ObservationStatus};
 use crate::exploration::{Exploration, GaussianNoise};
-use crate::params::{DmpConstants, ParamIndex, PolicyParams, PolicyShape};
+use crate::params::{DmpConstants, DofParams, ParamIndex, PolicyParams, PolicyShape};
 use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
 
 /// Largest magnitude accepted for any parameter (positions, weights, gains).
@@ -153,6 +153,15 @@ pub type HostPolicy = Policy<8, 128, 32, 6>;
 /// Parameters of a [`HostPolicy`].
 pub type HostParams = PolicyParams<8, 128, 32, 6>;
 
+/// Every system of `params` at its start, at rest.
+fn at_rest<const K: usize, const N: usize>(params: &[DofParams<N>; K]) -> [TransformState; K] {
+    let mut states = [TransformState::default(); K];
+    for (s, p) in states.iter_mut().zip(params) {
+        *s = TransformState { q: p.start, v: 0.0 };
+    }
+    states
+}
+
 fn check_constant(c: Constant, v: f32) -> Result<(), PolicyError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -187,7 +196,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     };
 
     /// Validates `params` and prepares a policy at the start of its movement.
-    pub fn new(params: PolicyParams<D, N, M, E>) -> Result<Self, PolicyError> {
+    pub fn new(mut params: PolicyParams<D, N, M, E>) -> Result<Self, PolicyError> {
         let shape = params.shape;
         if shape.dofs == 0 {
             return Err(PolicyError::NoDofs);
@@ -242,8 +251,12 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         }
         // Zero whatever lies outside the shape, so the tick may sum over the
         // whole capacity of a dimension without reading garbage.
-        let params = params.active_only();
-        let mut policy = Self {
+        params.clear_inactive();
+        // Built at rest directly (what `reset` would do), so the policy is
+        // written once, into the caller's slot, not built and then copied.
+        let dofs = at_rest(&params.dofs);
+        let expected = at_rest(&params.expected);
+        Ok(Self {
             gains: Gains {
                 alpha_g: c.alpha_g,
                 beta_g: c.beta_g,
@@ -256,8 +269,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             dof_constants,
             expected_constants,
             phase: CanonicalSystem::new(),
-            dofs: [TransformState::default(); D],
-            expected: [TransformState::default(); E],
+            dofs,
+            expected,
             deviation: Deviation::new(),
             ticks: 0,
             psi: [0.0; N],
@@ -265,9 +278,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             exploration: None,
             noise: None,
             params,
-        };
-        policy.reset();
-        Ok(policy)
+        })
     }
 
     /// The parameters this policy runs.
@@ -303,12 +314,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// Back to the start of the movement: every system at its start, at rest.
     pub fn reset(&mut self) {
         self.phase.reset();
-        for (s, p) in self.dofs.iter_mut().zip(&self.params.dofs) {
-            *s = TransformState { q: p.start, v: 0.0 };
-        }
-        for (s, p) in self.expected.iter_mut().zip(&self.params.expected) {
-            *s = TransformState { q: p.start, v: 0.0 };
-        }
+        self.dofs = at_rest(&self.params.dofs);
+        self.expected = at_rest(&self.params.expected);
         self.deviation = Deviation::new();
         self.ticks = 0;
         self.noise = self.exploration.map(GaussianNoise::new);

@@ -236,10 +236,36 @@ impl<'a> Replay<'a> {
         node: &mut Node<D, N, M, E, I>,
         now: u32,
     ) -> NodeTick<D> {
+        self.deliver(node, now);
+        let tick = node.tick(now);
+        self.drain(node, &tick);
+        tick
+    }
+
+    /// The frames scripted for tick `now` (and any still due) into `node`.
+    pub fn deliver<
+        const D: usize,
+        const N: usize,
+        const M: usize,
+        const E: usize,
+        const I: usize,
+    >(
+        &mut self,
+        node: &mut Node<D, N, M, E, I>,
+        now: u32,
+    ) {
         while let Some(frame) = self.frames.next_if(|f| f.tick <= now) {
             node.receive(frame.id, frame.data, now);
         }
-        let tick = node.tick(now);
+    }
+
+    /// After `node`'s tick: hashes its command (if the policy ran) and takes
+    /// and hashes every frame it sends.
+    pub fn drain<const D: usize, const N: usize, const M: usize, const E: usize, const I: usize>(
+        &mut self,
+        node: &mut Node<D, N, M, E, I>,
+        tick: &NodeTick<D>,
+    ) {
         if tick.ran_policy {
             let dofs = node
                 .active_params()
@@ -252,7 +278,6 @@ impl<'a> Replay<'a> {
             self.frame_hash = hash_frame(self.frame_hash, frame.id, frame.data());
             self.frames_out = self.frames_out.saturating_add(1);
         }
-        tick
     }
 
     /// Whether scripted frames remain undelivered.
