@@ -23,6 +23,8 @@ use panic_semihosting as _;
 #[path = "../../tests/common/mod.rs"]
 mod common;
 
+use common::frame_script::{bench_config, BenchNode, Replay, Script, IMAGE};
+
 /// Bytes below the initial stack pointer painted to find the high-water mark.
 const PAINTED: usize = 96 * 1024;
 const PAINT: u32 = 0xDEAD_BEEF;
@@ -72,9 +74,6 @@ fn exit(status: debug::ExitStatus) -> ! {
     }
 }
 
-/// Ticks of the rollout: 3 s at 500 Hz.
-const TICKS: u32 = 1500;
-
 /// Release points so far, counted by the SysTick exception.
 static RELEASES: AtomicU32 = AtomicU32::new(0);
 
@@ -108,6 +107,29 @@ fn wait_for_release(t: u32) {
     }
 }
 
+/// The scripted bus: what a trainer and a camera send the node, frame by frame.
+static SCRIPT: &[u8] = include_bytes!("../../tests/frame-script.bin");
+
+/// Instructions per tick, from SysTick counts, over a class of ticks.
+#[derive(Default)]
+struct Work {
+    ticks: u32,
+    total: u64,
+    worst: u32,
+    worst_at: u32,
+}
+
+impl Work {
+    fn add(&mut self, counts: u32, t: u32) {
+        self.ticks += 1;
+        self.total += u64::from(counts);
+        if counts > self.worst {
+            self.worst = counts;
+            self.worst_at = t;
+        }
+    }
+}
+
 #[entry]
 fn main() -> ! {
     let Some(mut core) = cortex_m::Peripherals::take() else {
@@ -124,102 +146,148 @@ fn main() -> ! {
     cortex_m::asm::delay(1_000_000);
     let per_million = elapsed(before, SYST::get_current());
 
-    // The benchmark parameters, built at this build's capacity.
-    let small = common::params_in::<7, 32, 16, 3>(7, 31, 13, 3, 1.5);
-    let checked = firmware_core::Policy::new(small).inspect_err(|_error| {
+    let parsed = Script::parse(SCRIPT).inspect_err(|_error| {
         #[cfg(feature = "defmt")]
-        defmt::error!("the benchmark policy is invalid: {}", _error);
+        defmt::error!("the frame script is damaged");
     });
-    let Ok(mut policy) = checked else {
-        hprintln!("the benchmark policy is invalid");
+    let Ok(script) = parsed else {
+        hprintln!("the frame script is damaged");
         exit(debug::EXIT_FAILURE)
     };
+    let mut node = BenchNode::new(bench_config());
+    let mut replay = Replay::new(&script);
     let period = period_counts(per_million);
     core.SYST.set_reload(period - 1);
     core.SYST.clear_current();
     core.SYST.enable_interrupt();
 
-    let dofs = usize::from(policy.shape().dofs);
-    let mut hash = common::FNV_OFFSET;
-    let mut total = 0u64;
-    let mut worst = 0u32;
+    // Ticks of the rollout (the node ran the policy) and all the others
+    // (handshake, upload, arming), measured apart: the budget is the
+    // control tick's; the upload's commit is the costliest tick of all.
+    let mut running = Work::default();
+    let mut other = Work::default();
     let mut overruns = 0u32;
-    for t in 0..TICKS {
+    let mut phases = [0u64; 3];
+    for t in 0..script.ticks() {
         wait_for_release(t);
-        let observation = common::perturbed(&policy, t);
         let start = SYST::get_current();
-        let out = policy.tick(Some(&observation));
+        replay.deliver(&mut node, t);
+        let delivered = SYST::get_current();
+        let tick = node.tick(t);
+        let ticked = SYST::get_current();
+        replay.drain(&mut node, &tick);
         let end = SYST::get_current();
         // SysTick counts down and reloads at each release point: a later
         // release during the tick means it overran its period.
         if RELEASES.load(Ordering::Acquire) > t + 1 {
             overruns += 1;
+        } else if tick.ran_policy {
+            running.add(start.wrapping_sub(end), t);
+            phases[0] += u64::from(start.wrapping_sub(delivered));
+            phases[1] += u64::from(delivered.wrapping_sub(ticked));
+            phases[2] += u64::from(ticked.wrapping_sub(end));
         } else {
-            let counts = start.wrapping_sub(end);
-            total += u64::from(counts);
-            worst = worst.max(counts);
+            other.add(start.wrapping_sub(end), t);
         }
-        hash = common::hash_commands(hash, out.desired.get(..dofs).unwrap_or(&[]));
     }
     core.SYST.disable_interrupt();
     let instructions = |counts: u64| counts * 1_000_000 / u64::from(per_million.max(1));
+    let mean = |w: &Work| instructions(w.total) / u64::from(w.ticks.max(1));
 
     let stack = used(bottom);
     let main_frame = STACK_TOP - (bottom + PAINTED + 256);
-    hprintln!("hash {:016x}", hash);
+    let stats = node.stats();
+    hprintln!("commands hash {:016x}", replay.command_hash);
+    hprintln!("frames hash {:016x}", replay.frame_hash);
+    hprintln!(
+        "node: {} frames in, {} out; {} policy ticks; uploads {} accepted, {} rejected; {} rollouts; {} bad frames, {} stale, {} dropped",
+        script.frames().count(),
+        replay.frames_out,
+        replay.policy_ticks,
+        stats.uploads_accepted,
+        stats.uploads_rejected,
+        stats.rollouts,
+        stats.bad_frames,
+        stats.stale,
+        stats.dropped_out
+    );
     hprintln!(
         "calibration: {} SysTick counts per 1,000,000 delay instructions",
         per_million
     );
     hprintln!(
-        "{} ticks paced by SysTick every {} counts: {} overran; per tick {} instructions mean, {} worst",
-        TICKS,
+        "{} ticks paced by SysTick every {} counts: {} overran",
+        script.ticks(),
         period,
-        overruns,
-        instructions(total) / u64::from(TICKS),
-        instructions(u64::from(worst))
+        overruns
     );
     hprintln!(
-        "size_of: Policy<7,32,16,3> {} bytes, its PolicyParams {} bytes",
-        core::mem::size_of::<firmware_core::Policy<7, 32, 16, 3>>(),
-        core::mem::size_of::<firmware_core::PolicyParams<7, 32, 16, 3>>()
+        "rollout ticks (frames in, node tick, frames out): {} of them, {} instructions mean, {} worst",
+        running.ticks,
+        mean(&running),
+        instructions(u64::from(running.worst))
     );
     hprintln!(
-        "main's frame (fixture, parameters, policy): {} bytes",
-        main_frame
+        "  of which, mean: frames in {}, node tick {}, frames out and hashing {}",
+        instructions(phases[0]) / u64::from(running.ticks.max(1)),
+        instructions(phases[1]) / u64::from(running.ticks.max(1)),
+        instructions(phases[2]) / u64::from(running.ticks.max(1))
     );
     hprintln!(
-        "stack below main (ticks, hashing): {} bytes of {} painted",
+        "other ticks: {} of them, {} instructions mean, {} worst (tick {})",
+        other.ticks,
+        mean(&other),
+        instructions(u64::from(other.worst)),
+        other.worst_at
+    );
+    hprintln!(
+        "size_of: Node {} bytes (upload buffer {} bytes), its Policy<7,32,16,3> {} bytes",
+        core::mem::size_of::<BenchNode>(),
+        IMAGE,
+        core::mem::size_of::<firmware_core::Policy<7, 32, 16, 3>>()
+    );
+    hprintln!("main's frame (node, script replay): {} bytes", main_frame);
+    hprintln!(
+        "stack below main (frames, ticks, upload commit): {} bytes of {} painted",
         stack,
         PAINTED
     );
     let deepest = bottom + PAINTED - stack;
     let stack_total = STACK_TOP - deepest;
     let image = linker_image();
+    // The script stands in for the bus and is not part of a board's firmware.
+    let flash = image.flash - SCRIPT.len();
     let ram = image.static_ram + stack_total;
-    let per_tick = instructions(u64::from(worst));
+    let per_tick = instructions(u64::from(running.worst));
     hprintln!(
-        "flash {} bytes; RAM {} bytes ({} static + {} stack high-water)",
-        image.flash,
+        "flash {} bytes (and the {}-byte frame script); RAM {} bytes ({} static + {} stack high-water)",
+        flash,
+        SCRIPT.len(),
         ram,
         image.static_ram,
         stack_total
     );
     hprintln!(
-        "figures: instructions_per_tick={} overruns={} ram_bytes={} flash_bytes={}",
+        "figures: instructions_per_tick={} instructions_mean={} instructions_other_worst={} overruns={} policy_ticks={} ram_bytes={} static_bytes={} stack_bytes={} flash_bytes={}",
         per_tick,
+        mean(&running),
+        instructions(u64::from(other.worst)),
         overruns,
+        replay.policy_ticks,
         ram,
-        image.flash
+        image.static_ram,
+        stack_total,
+        flash
     );
     #[cfg(feature = "defmt")]
     defmt::info!(
-        "hash {=u64:x}; {=u64} instructions per tick worst, {=u32} overruns; RAM {=usize} B, flash {=usize} B",
-        hash,
+        "commands {=u64:x}, frames {=u64:x}; {=u64} instructions per tick worst, {=u32} overruns; RAM {=usize} B, flash {=usize} B",
+        replay.command_hash,
+        replay.frame_hash,
         per_tick,
         overruns,
         ram,
-        image.flash
+        flash
     );
     exit(debug::EXIT_SUCCESS)
 }
