@@ -67,7 +67,8 @@
 //! - [`params`]: raw parameters, their canonical order and the policy image.
 //! - [`policy`]: validation and the tick.
 //! - [`limits`]: per-joint safety limits on every command.
-//! - [`node`]: the controller state machine that turns frames into actions and frames.
+//! - [`node`]: the controller state machine that turns frames into actions and
+//!   frames, with its send queue (`outbox`, frames built in place and read by reference).
 #![no_std]
 #![warn(missing_docs)]
 #![deny(
@@ -93,6 +94,7 @@ pub mod exploration;
 pub mod limits;
 pub mod math;
 pub mod node;
+mod outbox;
 pub mod params;
 pub mod policy;
 pub mod transform;

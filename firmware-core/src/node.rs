@@ -23,9 +23,8 @@
 //!
 //! In hold and fault the node commands the last position at rest.
 
-use heapless::Deque;
 use protocol::alive::{AliveCheck, AliveCounter};
-use protocol::framing::{segment, Progress, Reassembler, FD_MTU};
+use protocol::framing::{segment, Progress, Reassembler};
 use protocol::id::{can_id, parse_id, Kind};
 use protocol::message::{ControllerState, FaultCode, Message, JOINTS, SCHEMA_HASH};
 use protocol::PROTOCOL_VERSION;
@@ -33,25 +32,11 @@ use protocol::PROTOCOL_VERSION;
 use crate::coupling::Observation;
 use crate::exploration::Exploration;
 use crate::limits::{JointLimits, LimitAction};
+pub use crate::outbox::OutFrame;
+use crate::outbox::Outbox;
 use crate::params::PolicyParams;
 use crate::policy::Policy;
 use crate::transform::DesiredState;
-
-/// A frame ready to send.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct OutFrame {
-    /// Standard identifier.
-    pub id: u16,
-    len: u8,
-    data: [u8; FD_MTU],
-}
-
-impl OutFrame {
-    /// The frame's data bytes.
-    pub fn data(&self) -> &[u8] {
-        self.data.get(..usize::from(self.len)).unwrap_or(&[])
-    }
-}
 
 /// How a node behaves.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -149,6 +134,9 @@ const LISTENS: [Kind; 8] = [
     Kind::Hello,
 ];
 
+/// Frames the node holds for sending: three 7-joint commands on classic CAN.
+pub const OUTBOX: usize = 48;
+
 /// Reassembly buffer size: the largest incoming message plus its CRC.
 const REASSEMBLY: usize = 96;
 
@@ -171,7 +159,7 @@ pub struct Node<const D: usize, const N: usize, const M: usize, const E: usize, 
     counters: [AliveCounter; 4],
     timing: Option<TimingReport>,
     last_fault: FaultCode,
-    outbox: Deque<OutFrame, 48>,
+    outbox: Outbox<OUTBOX>,
     stats: NodeStats,
 }
 
@@ -214,7 +202,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
             counters: [AliveCounter::default(); 4],
             timing: None,
             last_fault: FaultCode::None,
-            outbox: Deque::new(),
+            outbox: Outbox::new(),
             stats: NodeStats::default(),
         }
     }
@@ -260,9 +248,27 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
         }
     }
 
-    /// The next frame to send.
+    /// The next frame to send, taken out of the node.
     pub fn pop_frame(&mut self) -> Option<OutFrame> {
-        self.outbox.pop_front()
+        let frame = self.outbox.front().copied();
+        self.outbox.discard_front();
+        frame
+    }
+
+    /// The next frame to send, left in the node until [`Node::frame_sent`]:
+    /// a CAN driver whose mailboxes are full keeps it there for later.
+    pub fn peek_frame(&self) -> Option<&OutFrame> {
+        self.outbox.front()
+    }
+
+    /// Every frame waiting to be sent, oldest first, left in the node.
+    pub fn queued_frames(&self) -> impl Iterator<Item = &OutFrame> + '_ {
+        self.outbox.iter()
+    }
+
+    /// The frame [`Node::peek_frame`] showed is on its way; forget it.
+    pub fn frame_sent(&mut self) {
+        self.outbox.discard_front();
     }
 
     fn send(&mut self, message: &Message<'_>) {
@@ -275,19 +281,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
         let outbox = &mut self.outbox;
         let stats = &mut self.stats;
         let result = segment(bytes, self.config.mtu, |data| {
-            let mut frame = OutFrame {
-                id,
-                len: data.len() as u8,
-                data: [0; FD_MTU],
-            };
-            if let Some(dst) = frame.data.get_mut(..data.len()) {
-                dst.copy_from_slice(data);
-            }
-            // A full outbox drops its oldest frame: a stale command is worth
-            // less than the newest message, and a fault must get out.
-            if let Err(frame) = outbox.push_back(frame) {
-                let _ = outbox.pop_front();
-                let _ = outbox.push_back(frame);
+            if outbox.push(id, data) {
                 stats.dropped_out = stats.dropped_out.saturating_add(1);
             }
         });

@@ -68,19 +68,10 @@ pub fn segment(
     }
     let crc = crc32(payload).to_le_bytes();
     let total = payload.len() + CRC_LEN;
-    let byte = |i: usize| -> u8 {
-        if i < payload.len() {
-            payload.get(i).copied().unwrap_or(0)
-        } else {
-            crc.get(i - payload.len()).copied().unwrap_or(0)
-        }
-    };
     let mut frame = [0u8; FD_MTU];
     if total < mtu && total <= usize::from(LOW_MASK) {
         frame[0] = SINGLE | total as u8;
-        for i in 0..total {
-            frame[1 + i] = byte(i);
-        }
+        fill(&mut frame[1..1 + total], payload, &crc, 0);
         emit(&frame[..1 + total]);
         return Ok(1);
     }
@@ -88,9 +79,7 @@ pub fn segment(
     frame[0] = FIRST;
     frame[1..3].copy_from_slice(&announced.to_le_bytes());
     let first = (mtu - 3).min(total);
-    for i in 0..first {
-        frame[3 + i] = byte(i);
-    }
+    fill(&mut frame[3..3 + first], payload, &crc, 0);
     emit(&frame[..3 + first]);
     let mut sent = first;
     let mut frames = 1;
@@ -98,15 +87,29 @@ pub fn segment(
     while sent < total {
         let n = (mtu - 1).min(total - sent);
         frame[0] = CONSECUTIVE | (sequence & LOW_MASK);
-        for i in 0..n {
-            frame[1 + i] = byte(sent + i);
-        }
+        fill(&mut frame[1..1 + n], payload, &crc, sent);
         emit(&frame[..1 + n]);
         sent += n;
         frames += 1;
         sequence = sequence.wrapping_add(1) & LOW_MASK;
     }
     Ok(frames)
+}
+
+/// Fills `dst` with the message's bytes from `from` on, the message being
+/// `payload` then its `crc`. By slices, not byte by byte: segmentation is
+/// on the core's 500 Hz path.
+fn fill(dst: &mut [u8], payload: &[u8], crc: &[u8; CRC_LEN], from: usize) {
+    let head = payload.get(from..).unwrap_or(&[]);
+    let n = head.len().min(dst.len());
+    let (body, tail) = dst.split_at_mut(n);
+    if let Some(src) = head.get(..n) {
+        body.copy_from_slice(src);
+    }
+    let at = (from + n).saturating_sub(payload.len());
+    if let Some(src) = crc.get(at..at + tail.len()) {
+        tail.copy_from_slice(src);
+    }
 }
 
 /// Why a frame did not (yet) complete a message.

@@ -167,7 +167,7 @@ fn main() -> ! {
     let mut running = Work::default();
     let mut other = Work::default();
     let mut overruns = 0u32;
-    let mut phases = [0u64; 3];
+    let mut phases = [0u64; 4];
     for t in 0..script.ticks() {
         wait_for_release(t);
         let start = SYST::get_current();
@@ -175,19 +175,27 @@ fn main() -> ! {
         let delivered = SYST::get_current();
         let tick = node.tick(t);
         let ticked = SYST::get_current();
-        replay.drain(&mut node, &tick);
+        // Hashing what came out is the test's work, not the node's: it is
+        // read apart and left out of the tick's instructions.
+        replay.record(&node, &tick);
+        let recorded = SYST::get_current();
+        Replay::take_frames(&mut node);
         let end = SYST::get_current();
         // SysTick counts down and reloads at each release point: a later
         // release during the tick means it overran its period.
         if RELEASES.load(Ordering::Acquire) > t + 1 {
             overruns += 1;
-        } else if tick.ran_policy {
-            running.add(start.wrapping_sub(end), t);
-            phases[0] += u64::from(start.wrapping_sub(delivered));
-            phases[1] += u64::from(delivered.wrapping_sub(ticked));
-            phases[2] += u64::from(ticked.wrapping_sub(end));
         } else {
-            other.add(start.wrapping_sub(end), t);
+            let counts = start.wrapping_sub(ticked) + recorded.wrapping_sub(end);
+            if tick.ran_policy {
+                running.add(counts, t);
+                phases[0] += u64::from(start.wrapping_sub(delivered));
+                phases[1] += u64::from(delivered.wrapping_sub(ticked));
+                phases[2] += u64::from(recorded.wrapping_sub(end));
+                phases[3] += u64::from(ticked.wrapping_sub(recorded));
+            } else {
+                other.add(counts, t);
+            }
         }
     }
     core.SYST.disable_interrupt();
@@ -221,17 +229,20 @@ fn main() -> ! {
         period,
         overruns
     );
+    let per = |counts: u64| instructions(counts) / u64::from(running.ticks.max(1));
     hprintln!(
-        "rollout ticks (frames in, node tick, frames out): {} of them, {} instructions mean, {} worst",
+        "rollout ticks (frames in, node tick, frames out): {} of them, {} instructions mean, {} worst (tick {})",
         running.ticks,
         mean(&running),
-        instructions(u64::from(running.worst))
+        instructions(u64::from(running.worst)),
+        running.worst_at
     );
     hprintln!(
-        "  of which, mean: frames in {}, node tick {}, frames out and hashing {}",
-        instructions(phases[0]) / u64::from(running.ticks.max(1)),
-        instructions(phases[1]) / u64::from(running.ticks.max(1)),
-        instructions(phases[2]) / u64::from(running.ticks.max(1))
+        "  of which, mean: frames in {}, node tick {}, frames out {}; hashing them (not counted) {}",
+        per(phases[0]),
+        per(phases[1]),
+        per(phases[2]),
+        per(phases[3])
     );
     hprintln!(
         "other ticks: {} of them, {} instructions mean, {} worst (tick {})",

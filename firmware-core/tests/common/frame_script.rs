@@ -230,7 +230,8 @@ impl<'a> Replay<'a> {
     }
 
     /// Tick `now` of the node: this tick's scripted frames in, the node's
-    /// tick, every frame it sends out (hashed, as a bus would take them).
+    /// tick, what it commanded and sent hashed, its frames taken as a bus
+    /// would take them.
     pub fn step<const D: usize, const N: usize, const M: usize, const E: usize, const I: usize>(
         &mut self,
         node: &mut Node<D, N, M, E, I>,
@@ -238,7 +239,8 @@ impl<'a> Replay<'a> {
     ) -> NodeTick<D> {
         self.deliver(node, now);
         let tick = node.tick(now);
-        self.drain(node, &tick);
+        self.record(node, &tick);
+        Self::take_frames(node);
         tick
     }
 
@@ -259,11 +261,18 @@ impl<'a> Replay<'a> {
         }
     }
 
-    /// After `node`'s tick: hashes its command (if the policy ran) and takes
-    /// and hashes every frame it sends.
-    pub fn drain<const D: usize, const N: usize, const M: usize, const E: usize, const I: usize>(
+    /// After `node`'s tick: hashes its command (if the policy ran) and every
+    /// frame it has queued, leaving them queued. This is the test's work,
+    /// kept apart so that the firmware can leave it out of its measurement.
+    pub fn record<
+        const D: usize,
+        const N: usize,
+        const M: usize,
+        const E: usize,
+        const I: usize,
+    >(
         &mut self,
-        node: &mut Node<D, N, M, E, I>,
+        node: &Node<D, N, M, E, I>,
         tick: &NodeTick<D>,
     ) {
         if tick.ran_policy {
@@ -274,9 +283,26 @@ impl<'a> Replay<'a> {
                 super::hash_commands(self.command_hash, tick.command.get(..dofs).unwrap_or(&[]));
             self.policy_ticks = self.policy_ticks.saturating_add(1);
         }
-        while let Some(frame) = node.pop_frame() {
+        for frame in node.queued_frames() {
             self.frame_hash = hash_frame(self.frame_hash, frame.id, frame.data());
             self.frames_out = self.frames_out.saturating_add(1);
+        }
+    }
+
+    /// Takes every queued frame out of `node` as a CAN driver does (read in
+    /// place, then forgotten); the bus here is the hash [`Self::record`] kept.
+    pub fn take_frames<
+        const D: usize,
+        const N: usize,
+        const M: usize,
+        const E: usize,
+        const I: usize,
+    >(
+        node: &mut Node<D, N, M, E, I>,
+    ) {
+        while let Some(frame) = node.peek_frame() {
+            core::hint::black_box(frame);
+            node.frame_sent();
         }
     }
 

@@ -1,0 +1,102 @@
+//! The node's send queue: frames written once, in place, into a fixed ring
+//! and read by reference.
+//!
+//! A frame is 68 bytes (room for CAN FD) while a classic frame carries 8, so
+//! moving whole frames in and out of a queue costs more than building them:
+//! a 7-joint command is 16 classic frames every 2 ms. Here a frame's bytes
+//! are copied once, from the segmenter into its slot, and a CAN driver reads
+//! the slot ([`Outbox::front`]) and forgets it once the frame is on its way.
+
+use protocol::framing::FD_MTU;
+
+/// A frame ready to send.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutFrame {
+    /// Standard identifier.
+    pub id: u16,
+    len: u8,
+    data: [u8; FD_MTU],
+}
+
+impl OutFrame {
+    const EMPTY: Self = Self {
+        id: 0,
+        len: 0,
+        data: [0; FD_MTU],
+    };
+
+    /// The frame's data bytes.
+    pub fn data(&self) -> &[u8] {
+        self.data.get(..usize::from(self.len)).unwrap_or(&[])
+    }
+}
+
+/// At most `C` frames, oldest first.
+pub(crate) struct Outbox<const C: usize> {
+    frames: [OutFrame; C],
+    head: usize,
+    len: usize,
+}
+
+impl<const C: usize> Outbox<C> {
+    pub(crate) const fn new() -> Self {
+        Self {
+            frames: [OutFrame::EMPTY; C],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    fn slot(&self, i: usize) -> usize {
+        let at = self.head + i;
+        if at >= C {
+            at - C
+        } else {
+            at
+        }
+    }
+
+    /// Appends a frame of `data` (at most [`FD_MTU`] bytes, the rest is cut)
+    /// on `id`. A full outbox first drops its oldest frame, and says so: a
+    /// stale command is worth less than the newest message, and a fault
+    /// must get out.
+    pub(crate) fn push(&mut self, id: u16, data: &[u8]) -> bool {
+        let dropped = self.len == C;
+        if dropped {
+            self.discard_front();
+        }
+        let at = self.slot(self.len);
+        let Some(frame) = self.frames.get_mut(at) else {
+            return dropped;
+        };
+        let n = data.len().min(FD_MTU);
+        if let (Some(dst), Some(src)) = (frame.data.get_mut(..n), data.get(..n)) {
+            dst.copy_from_slice(src);
+        }
+        frame.id = id;
+        frame.len = n as u8;
+        self.len += 1;
+        dropped
+    }
+
+    /// The oldest frame.
+    pub(crate) fn front(&self) -> Option<&OutFrame> {
+        if self.len == 0 {
+            return None;
+        }
+        self.frames.get(self.head)
+    }
+
+    /// Every frame, oldest first, left in place.
+    pub(crate) fn iter(&self) -> impl Iterator<Item = &OutFrame> + '_ {
+        (0..self.len).filter_map(|i| self.frames.get(self.slot(i)))
+    }
+
+    /// Forgets the oldest frame.
+    pub(crate) fn discard_front(&mut self) {
+        if self.len > 0 {
+            self.head = self.slot(1);
+            self.len -= 1;
+        }
+    }
+}
