@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# Runs the control core as Cortex-M4F firmware (firmware-core/mcu) under QEMU's
-# mps2-an386 board and checks that its 1500-tick command stream hashes to the
-# value pinned in firmware-core/tests/golden-hash.txt, the same hash the host
-# build must produce (firmware-core/tests/golden_hash.rs), and that the
-# instructions per tick, flash and RAM the firmware measures stay in budget.
+# Runs the control core's node as Cortex-M4F firmware (firmware-core/mcu) under
+# QEMU's mps2-an386 board, fed by the frame script in place of a CAN bus, and
+# checks that the 1500 commands of its rollout hash to the value pinned in
+# firmware-core/tests/golden-hash.txt (the bare policy's, on the host:
+# tests/golden_hash.rs), that every frame it sent hashes to the value in
+# firmware-core/tests/golden-frames-hash.txt (the node on the host:
+# tests/frame_script.rs), and that the instructions per tick, flash and RAM
+# the firmware measures stay in budget.
 # Installs qemu-system-arm on first use (apt-get) and fails loudly otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,7 +22,8 @@ if ! grep -qx thumbv7em-none-eabihf <<<"$(rustup target list --installed)"; then
   rustup target add thumbv7em-none-eabihf
 fi
 
-expected=$(tr -d '[:space:]' < firmware-core/tests/golden-hash.txt)
+expected_commands=$(tr -d '[:space:]' < firmware-core/tests/golden-hash.txt)
+expected_frames=$(tr -d '[:space:]' < firmware-core/tests/golden-frames-hash.txt)
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 
@@ -30,22 +34,28 @@ check() {
   # The firmware exits through semihosting; a hang means a fault.
   (cd firmware-core/mcu && timeout "${MCU_TIMEOUT:-300}" cargo run --release "$@") | tee "$log" \
     || fail "the firmware did not exit cleanly (fault or timeout); see the output above"
-  got=$(awk '/^hash /{print $2}' "$log")
-  [ -n "$got" ] || fail "the firmware printed no hash"
-  [ "$got" = "$expected" ] || fail "firmware hash $got differs from the host's $expected"
-  echo "mcu-qemu ($name): firmware command stream is bit-identical to the host ($got)"
+  commands=$(awk '/^commands hash /{print $3}' "$log")
+  frames=$(awk '/^frames hash /{print $3}' "$log")
+  [ -n "$commands" ] && [ -n "$frames" ] || fail "the firmware printed no hashes"
+  [ "$commands" = "$expected_commands" ] || fail "firmware commands hash $commands differs from the host's $expected_commands"
+  [ "$frames" = "$expected_frames" ] || fail "firmware frames hash $frames differs from the host's $expected_frames"
+  echo "mcu-qemu ($name): the node's commands and every frame it sent are bit-identical to the host ($commands, $frames)"
 
-  # The budgets: no overrun of the 500 Hz period, 10,000 instructions per tick, 64 KiB flash, 32 KiB RAM.
+  # The budgets: no overrun of the 500 Hz period, 10,000 instructions per
+  # rollout tick (frames in, node tick, frames out), 64 KiB flash without the
+  # frame script (a board has a bus instead), 32 KiB RAM.
   figures=$(grep '^figures:' "$log") || fail "the firmware printed no figures"
   value() { sed -n "s/.*$1=\([0-9]*\).*/\1/p" <<<"$figures"; }
   per_tick=$(value instructions_per_tick); ram=$(value ram_bytes); flash=$(value flash_bytes)
-  overruns=$(value overruns)
-  [ -n "$per_tick" ] && [ -n "$ram" ] && [ -n "$flash" ] && [ -n "$overruns" ] || fail "unreadable figures: $figures"
+  overruns=$(value overruns); policy_ticks=$(value policy_ticks)
+  [ -n "$per_tick" ] && [ -n "$ram" ] && [ -n "$flash" ] && [ -n "$overruns" ] && [ -n "$policy_ticks" ] \
+    || fail "unreadable figures: $figures"
+  [ "$policy_ticks" -eq 1500 ] || fail "the node ran $policy_ticks policy ticks, not the script's 1500"
   [ "$overruns" -eq 0 ] || fail "$overruns ticks overran their 2 ms SysTick period"
   [ "$per_tick" -le 10000 ] || fail "$per_tick instructions per tick exceeds 10,000"
   [ "$flash" -le 65536 ] || fail "flash $flash bytes exceeds 64 KiB"
   [ "$ram" -le 32768 ] || fail "RAM $ram bytes exceeds 32 KiB"
-  echo "mcu-qemu ($name): $per_tick instructions per tick, flash $flash bytes, RAM $ram bytes: within budget"
+  echo "mcu-qemu ($name): $per_tick instructions per rollout tick (worst), flash $flash bytes, RAM $ram bytes: within budget"
 }
 
 check default

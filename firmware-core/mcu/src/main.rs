@@ -1,13 +1,22 @@
-//! The control core on a Cortex-M4F, run under QEMU's `mps2-an386`.
+//! The control core's node on a Cortex-M4F, run under QEMU's `mps2-an386`.
 //!
-//! No control math lives here: it runs `firmware-core`'s 7-DOF, 31-kernel,
-//! 13-coupling-kernel benchmark policy (capacity 7 × 32 × 16 × 3) for 1,500
-//! ticks, one per 2 ms SysTick release point, with the same perturbed
-//! observations the host tests use, hashes every command's bits (FNV-1a) and
-//! prints the hash over semihosting for the test command to compare with the
-//! host's. Around each tick it reads SysTick, which under `-icount shift=0`
-//! counts instructions (calibrated against `cortex_m::asm::delay`), counts
-//! overruns, and it measures its flash, static RAM and stack high-water mark.
+//! No control math lives here, and no CAN peripheral (QEMU models none for
+//! this board): the frame script (`firmware-core/tests/frame-script.bin`,
+//! generated on the host from the protocol crate) stands in for the bus. At
+//! each 2 ms SysTick release point the frames scripted for that tick go into
+//! `firmware-core`'s [`Node`](firmware_core::node::Node) (the handshake, the
+//! segmented upload of the 7-DOF, 31-kernel, 13-coupling-kernel benchmark
+//! policy, `Arm`, `StartRollout`, the perturbed observations of the
+//! golden-hash rollout and host heartbeats), the node ticks, and its frames
+//! are taken out as a CAN driver takes them. The firmware hashes every
+//! command of the rollout and every frame sent (FNV-1a) and prints both over
+//! semihosting for the test command to compare with the host's replay of the
+//! same script.
+//!
+//! Around each tick it reads SysTick, which under `-icount shift=0` counts
+//! instructions (calibrated against `cortex_m::asm::delay`), counts overruns,
+//! and it measures its flash, static RAM and stack high-water mark. The
+//! board's CAN glue is the `core-stm32f4` crate beside this one.
 #![no_std]
 #![no_main]
 
