@@ -122,8 +122,9 @@ struct Rollout {
     faults: u32,
 }
 
-/// Incoming kinds, each with its reassembly buffer.
-const LISTENS: [Kind; 8] = [
+/// The kinds a node receives, each with its reassembly buffer; a CAN
+/// driver's acceptance filters let exactly these through for its node number.
+pub const LISTENS: [Kind; 8] = [
     Kind::Stop,
     Kind::JointState,
     Kind::Observation,

@@ -1,0 +1,139 @@
+//! The control core's node on an STM32F407 board, over its bxCAN
+//! peripheral: the reference hardware of the Cortex-M4F target.
+//!
+//! No control math lives here. Every 2 ms SysTick release point the frames
+//! received since the last one go into `firmware-core`'s node, the node
+//! ticks, and its frames go out through CAN1's mailboxes. Between release
+//! points the core sleeps in `wfi` and wakes for the CAN interrupts: a
+//! received frame is queued by the FIFO 0 interrupt and handed to the node,
+//! a mailbox falling empty lets the next frame out. A late wake skips the
+//! release points it missed instead of drifting (counted in [`MISSED`]).
+//!
+//! The node is the QEMU firmware's (`core-mcu`): capacity 7 dofs × 32
+//! kernels × 16 coupling kernels × 3 external dimensions, the upload buffer
+//! for the largest such image, classic 8-byte frames. Its flash, RAM and
+//! instructions per tick are measured under QEMU by `scripts/mcu-qemu.sh`.
+//! Modules: [`clock`] (168 MHz), [`bus`] (pins, bit timing, filters, the
+//! interrupts and the transmit pump).
+//!
+//! Build and flash (a debug probe on the board's SWD port):
+//!
+//! ```text
+//! cd firmware-core/mcu/stm32f4 && cargo build --release
+//! probe-rs run --chip STM32F407VGTx ../target/thumbv7em-none-eabihf/release/core-stm32f4
+//! ```
+#![no_std]
+#![no_main]
+
+mod bus;
+mod clock;
+
+use core::sync::atomic::{AtomicU32, Ordering};
+
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m_rt::{entry, exception};
+use firmware_core::limits::{JointLimits, LimitAction};
+use firmware_core::node::{Node, NodeConfig};
+use firmware_core::{Policy, PolicyParams};
+use panic_halt as _;
+use stm32f4::stm32f407;
+
+/// The node's capacity, as under QEMU.
+type BoardPolicy = Policy<7, 32, 16, 3>;
+/// The upload buffer: the largest image a [`BoardPolicy`] can hold.
+const IMAGE: usize = protocol::policy::max_image_len(PolicyParams::<7, 32, 16, 3>::param_count(
+    &BoardPolicy::CAPACITY,
+));
+/// The node this board runs.
+pub type BoardNode = Node<7, 32, 16, 3, IMAGE>;
+
+/// This core's node number on the bus (0–15).
+const NODE: u8 = 1;
+
+/// The node's behaviour: the timeouts of the Linux runner's scenario, in
+/// 2 ms ticks. Joint limits are the robot's; none are set here, so the
+/// robot's own joint controllers must enforce theirs.
+fn config() -> NodeConfig<7> {
+    NodeConfig {
+        node: NODE,
+        mtu: protocol::framing::CLASSIC_MTU,
+        heartbeat_timeout: 50,
+        heartbeat_period: 100,
+        reassembly_timeout: 50,
+        observation_timeout: 10,
+        limits: [JointLimits::UNLIMITED; 7],
+        limit_action: LimitAction::Fault,
+    }
+}
+
+/// The control rate.
+const RATE_HZ: u32 = 500;
+/// SysTick counts of one period at the core clock: 336,000.
+const PERIOD: u32 = clock::SYSCLK_HZ / RATE_HZ;
+const _: () = assert!(PERIOD <= 0x0100_0000, "SysTick counts 24 bits");
+
+/// Release points so far, counted by the SysTick exception.
+static RELEASES: AtomicU32 = AtomicU32::new(0);
+/// Release points the loop was too late for.
+pub static MISSED: AtomicU32 = AtomicU32::new(0);
+
+#[exception]
+fn SysTick() {
+    RELEASES.fetch_add(1, Ordering::Release);
+}
+
+/// Nothing more can be done without the peripherals or the bus: sleep.
+fn halt() -> ! {
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+#[entry]
+fn main() -> ! {
+    let (Some(mut core), Some(dp)) = (
+        cortex_m::Peripherals::take(),
+        stm32f407::Peripherals::take(),
+    ) else {
+        halt()
+    };
+    clock::to_168_mhz(&dp.RCC, &dp.FLASH);
+    if bus::start(&dp.RCC, &dp.GPIOA, dp.CAN1, NODE).is_err() {
+        halt()
+    }
+    let mut node = BoardNode::new(config());
+    let mut carry = None;
+
+    core.SYST.set_clock_source(SystClkSource::Core);
+    core.SYST.set_reload(PERIOD - 1);
+    core.SYST.clear_current();
+    core.SYST.enable_interrupt();
+    core.SYST.enable_counter();
+
+    let mut next = 0u32;
+    loop {
+        // Until release point `next`: take frames in, let frames out.
+        loop {
+            bus::deliver(&mut node, next);
+            bus::pump(&mut node, &mut carry);
+            // Checked and slept with interrupts masked: an interrupt that
+            // comes between the two still ends the sleep.
+            let released = cortex_m::interrupt::free(|_| {
+                let released = RELEASES.load(Ordering::Acquire) > next;
+                if !released {
+                    cortex_m::asm::wfi();
+                }
+                released
+            });
+            if released {
+                break;
+            }
+        }
+        let now = RELEASES.load(Ordering::Acquire).wrapping_sub(1);
+        MISSED.fetch_add(now.wrapping_sub(next), Ordering::Relaxed);
+        bus::deliver(&mut node, now);
+        node.tick(now);
+        bus::pump(&mut node, &mut carry);
+        next = now.wrapping_add(1);
+    }
+}
