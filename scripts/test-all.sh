@@ -47,6 +47,10 @@ step "Cortex-M4F firmware: fmt, clippy (its own workspace), then under QEMU: bit
   && cargo clippy --release --features defmt -- -D warnings)
 ./scripts/mcu-qemu.sh
 
+step "STM32F407 board firmware (bxcan): fmt, clippy, release build (it runs on a board only)"
+(cd firmware-core/mcu/stm32f4 && cargo fmt -- --check && cargo clippy --release -- -D warnings \
+  && cargo build --release)
+
 step "SocketCAN scenario: trainer and core on a real vcan interface, in a Linux VM"
 MUSL=x86_64-unknown-linux-musl
 if ! grep -qx "$MUSL" <<<"$(rustup target list --installed)"; then
