@@ -5,8 +5,13 @@
 //! reassembly buffers of every identifier it listens to, the host-heartbeat
 //! watchdog and the safety limits. The caller feeds it received frames
 //! ([`Node::receive`]), calls [`Node::tick`] once per control period, and
-//! sends what [`Node::pop_frame`] hands out. Time is the caller's tick count;
-//! the node reads no clock, allocates nothing, and no frame can make it panic.
+//! sends what [`Node::pop_frame`] hands out, or, for a CAN driver whose
+//! mailboxes may be full, what [`Node::peek_frame`] shows until it calls
+//! [`Node::frame_sent`] (frames stay in place in the node's outbox, so a
+//! 7-joint command's 16 classic frames are not copied around). The
+//! identifiers it receives are [`LISTENS`] on its node number. Time is the
+//! caller's tick count; the node reads no clock, allocates nothing, and no
+//! frame can make it panic.
 //!
 //! Transitions:
 //!

@@ -100,3 +100,32 @@ impl<const C: usize> Outbox<C> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_come_out_in_order_and_a_full_outbox_drops_its_oldest() {
+        let mut outbox = Outbox::<3>::new();
+        assert!(outbox.front().is_none());
+        for i in 0..3u8 {
+            assert!(!outbox.push(u16::from(i), &[i; 8]));
+        }
+        // The fourth wraps the ring and pushes the first out.
+        assert!(outbox.push(3, &[3; 2]));
+        let ids: std::vec::Vec<u16> = outbox.iter().map(|f| f.id).collect();
+        assert_eq!(ids, [1, 2, 3]);
+        for expected in 1..4u16 {
+            let frame = outbox.front().copied().unwrap();
+            assert_eq!(frame.id, expected);
+            outbox.discard_front();
+        }
+        assert_eq!(outbox.iter().count(), 0);
+        outbox.discard_front();
+        assert!(outbox.front().is_none());
+        // Longer than CAN FD: cut to 64 bytes, never a panic.
+        outbox.push(9, &[7; 80]);
+        assert_eq!(outbox.front().map(|f| f.data().len()), Some(FD_MTU));
+    }
+}
