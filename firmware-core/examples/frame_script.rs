@@ -11,6 +11,13 @@ mod common;
 mod script_gen;
 
 fn main() -> std::io::Result<()> {
+    // The script's observations come from the policy computed with libm, the
+    // firmware's backend; a micromath build would write another script.
+    if cfg!(feature = "micromath") {
+        return Err(std::io::Error::other(
+            "the frame script is generated with the default (libm) backend",
+        ));
+    }
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/frame-script.bin");
     let script = script_gen::generate();
     std::fs::write(path, &script)?;

@@ -22,6 +22,11 @@ fn golden(text: &str) -> u64 {
 
 #[test]
 fn the_committed_script_is_current() {
+    // The observations are perturbations of the expected state of a policy
+    // computed with libm; micromath's policy expects other bits.
+    if cfg!(feature = "micromath") {
+        return;
+    }
     let committed = std::fs::read(SCRIPT).unwrap_or_default();
     assert!(
         committed == script_gen::generate(),

@@ -1,4 +1,6 @@
-//! Policies shared by the tests, the benchmark and the backend example.
+//! Fixtures shared by the tests, the benchmark, the examples and the Cortex-M4F
+//! firmware: the benchmark policies, their observations and command hash,
+//! and the frame script ([`frame_script`]).
 #![allow(dead_code)]
 
 pub mod frame_script;
