@@ -69,6 +69,7 @@
 //! - [`limits`]: per-joint safety limits on every command.
 //! - [`node`]: the controller state machine that turns frames into actions and
 //!   frames, with its send queue (`outbox`, frames built in place and read by reference).
+//! - [`transmit`]: the node's frames onto any `embedded_can::nb::Can` controller, in order.
 #![no_std]
 #![warn(missing_docs)]
 #![deny(
@@ -98,6 +99,7 @@ mod outbox;
 pub mod params;
 pub mod policy;
 pub mod transform;
+pub mod transmit;
 
 pub use coupling::{Observation, ObservationStatus, OBSERVATION_LIMIT};
 pub use exploration::{Exploration, GaussianNoise};

@@ -9,18 +9,22 @@
 //!   85.7 %, resynchronisation jump 1. `BTR = 0x001A_0002` ([`BTR`]).
 //! - Filters: one 16-bit list entry per kind the node receives
 //!   (`firmware_core::node::LISTENS`) on its node number, two banks, FIFO 0.
+//! - Both directions go through the `embedded_can::nb::Can` trait, which
+//!   bxcan's `Can` implements, so nothing but this module knows the chip.
 //! - Receiving: the FIFO 0 interrupt moves frames into a queue that the main
 //!   loop hands to the node; a full FIFO or queue counts the frame as lost.
-//! - Sending: [`pump`] moves the node's frames into the three mailboxes in
-//!   the node's order; a mailbox falling empty raises the TX interrupt,
-//!   which wakes the main loop to move the next ones.
+//! - Sending: [`pump`] moves the node's frames into the three mailboxes with
+//!   `firmware_core::transmit::Transmitter`, which keeps every identifier's
+//!   frames in order; a mailbox falling empty raises the TX interrupt, which
+//!   wakes the main loop to move the next ones.
 
 use core::cell::RefCell;
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use bxcan::filter::ListEntry16;
-use bxcan::{Can, Data, Fifo, Frame, Interrupts, Rx0, StandardId, Tx};
-use cortex_m::interrupt::{CriticalSection, Mutex};
+use bxcan::{Can, Fifo, Frame, Interrupts, StandardId};
+use cortex_m::interrupt::Mutex;
+use firmware_core::transmit::Transmitter;
 use heapless::Deque;
 use protocol::id::can_id;
 use stm32f4::stm32f407::{interrupt, Interrupt, CAN1, GPIOA, NVIC, RCC};
@@ -79,8 +83,8 @@ pub enum BusError {
 /// Frames received and not yet handed to the node.
 const QUEUE: usize = 32;
 
-static RX: Mutex<RefCell<Option<Rx0<Can1>>>> = Mutex::new(RefCell::new(None));
-static TX: Mutex<RefCell<Option<Tx<Can1>>>> = Mutex::new(RefCell::new(None));
+/// The controller, shared by the main loop (sending) and the interrupts.
+static CAN: Mutex<RefCell<Option<Can<Can1>>>> = Mutex::new(RefCell::new(None));
 static RECEIVED: Mutex<RefCell<Deque<Frame, QUEUE>>> = Mutex::new(RefCell::new(Deque::new()));
 /// Frames lost to a full receive FIFO or queue.
 pub static LOST: AtomicU32 = AtomicU32::new(0);
@@ -111,13 +115,9 @@ pub fn start(rcc: &RCC, gpioa: &GPIOA, can1: CAN1, node: u8) -> Result<(), BusEr
     }
     can.enable_interrupts(Interrupts::FIFO0_MESSAGE_PENDING | Interrupts::TRANSMIT_MAILBOX_EMPTY);
     nb::block!(can.enable_non_blocking()).unwrap_or_else(|never| match never {});
-    let (tx, rx0, _rx1) = can.split();
-    cortex_m::interrupt::free(|cs| {
-        RX.borrow(cs).replace(Some(rx0));
-        TX.borrow(cs).replace(Some(tx));
-    });
+    cortex_m::interrupt::free(|cs| CAN.borrow(cs).replace(Some(can)));
     // SAFETY: both handlers only touch state behind the critical-section
-    // mutexes above, which are set now.
+    // mutex above, which is set now.
     #[allow(unsafe_code)]
     unsafe {
         NVIC::unmask(Interrupt::CAN1_RX0);
@@ -146,73 +146,27 @@ pub fn deliver(node: &mut BoardNode, now: u32) {
     }
 }
 
-/// Moves the node's frames into free mailboxes, oldest first, until the
-/// mailboxes are full. `carry` holds a frame the controller handed back
-/// (bxCAN swaps a lower-priority pending frame out for a higher one); it
-/// goes first next time, so that no identifier's frames change order.
-pub fn pump(node: &mut BoardNode, carry: &mut Option<Frame>) {
+/// Moves the node's frames into free mailboxes, oldest first, through the
+/// `embedded_can` trait.
+pub fn pump(node: &mut BoardNode, transmitter: &mut Transmitter<Frame>) {
     cortex_m::interrupt::free(|cs| {
-        if let Some(tx) = TX.borrow(cs).borrow_mut().as_mut() {
-            fill_mailboxes(tx, node, carry, cs);
+        if let Some(can) = CAN.borrow(cs).borrow_mut().as_mut() {
+            transmitter.transmit(can, node);
         }
     });
-}
-
-fn fill_mailboxes(
-    tx: &mut Tx<Can1>,
-    node: &mut BoardNode,
-    carry: &mut Option<Frame>,
-    _: &CriticalSection,
-) {
-    loop {
-        let (frame, from_node) = match carry.take() {
-            Some(frame) => (frame, false),
-            None => {
-                let Some(out) = node.peek_frame() else {
-                    return;
-                };
-                let (Some(id), Some(data)) = (StandardId::new(out.id), Data::new(out.data()))
-                else {
-                    // Not a classic frame: the node's MTU is 8, so this
-                    // cannot be; dropped rather than stalling the bus.
-                    LOST.fetch_add(1, Ordering::Relaxed);
-                    node.frame_sent();
-                    continue;
-                };
-                (Frame::new_data(id, data), true)
-            }
-        };
-        match tx.transmit(&frame) {
-            Ok(status) => {
-                if from_node {
-                    node.frame_sent();
-                }
-                if let Some(displaced) = status.dequeued_frame() {
-                    *carry = Some(displaced.clone());
-                    return;
-                }
-            }
-            Err(nb::Error::WouldBlock) => {
-                if !from_node {
-                    *carry = Some(frame);
-                }
-                return;
-            }
-            Err(nb::Error::Other(never)) => match never {},
-        }
-    }
 }
 
 #[interrupt]
 fn CAN1_RX0() {
     cortex_m::interrupt::free(|cs| {
-        let mut rx = RX.borrow(cs).borrow_mut();
-        let Some(rx) = rx.as_mut() else {
+        let mut can = CAN.borrow(cs).borrow_mut();
+        let Some(can) = can.as_mut() else {
             return;
         };
         let mut received = RECEIVED.borrow(cs).borrow_mut();
+        // Until the FIFO is empty, which clears the interrupt.
         loop {
-            match rx.receive() {
+            match embedded_can::nb::Can::receive(can) {
                 Ok(frame) => {
                     if received.push_back(frame).is_err() {
                         LOST.fetch_add(1, Ordering::Relaxed);
@@ -232,8 +186,8 @@ fn CAN1_TX() {
     // A mailbox fell empty: clear the flags; waking the main loop, which
     // refills the mailboxes, is all this interrupt is for.
     cortex_m::interrupt::free(|cs| {
-        if let Some(tx) = TX.borrow(cs).borrow_mut().as_mut() {
-            tx.clear_interrupt_flags();
+        if let Some(can) = CAN.borrow(cs).borrow_mut().as_mut() {
+            can.clear_tx_interrupt();
         }
     });
 }

@@ -6,7 +6,9 @@
 //! ticks, and its frames go out through CAN1's mailboxes. Between release
 //! points the core sleeps in `wfi` and wakes for the CAN interrupts: a
 //! received frame is queued by the FIFO 0 interrupt and handed to the node,
-//! a mailbox falling empty lets the next frame out. A late wake skips the
+//! a mailbox falling empty lets the next frame out. CAN goes through the
+//! `embedded_can` traits (bxcan implements them; `firmware-core`'s
+//! `Transmitter` and `Node::receive_frame` use them). A late wake skips the
 //! release points it missed instead of drifting (counted in [`MISSED`]).
 //!
 //! The node is the QEMU firmware's (`core-mcu`): capacity 7 dofs × 32
@@ -34,6 +36,7 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
 use firmware_core::limits::{JointLimits, LimitAction};
 use firmware_core::node::{Node, NodeConfig};
+use firmware_core::transmit::Transmitter;
 use firmware_core::{Policy, PolicyParams};
 use panic_halt as _;
 use stm32f4::stm32f407;
@@ -102,7 +105,7 @@ fn main() -> ! {
         halt()
     }
     let mut node = BoardNode::new(config());
-    let mut carry = None;
+    let mut transmitter = Transmitter::new();
 
     core.SYST.set_clock_source(SystClkSource::Core);
     core.SYST.set_reload(PERIOD - 1);
@@ -115,7 +118,7 @@ fn main() -> ! {
         // Until release point `next`: take frames in, let frames out.
         loop {
             bus::deliver(&mut node, next);
-            bus::pump(&mut node, &mut carry);
+            bus::pump(&mut node, &mut transmitter);
             // Checked and slept with interrupts masked: an interrupt that
             // comes between the two still ends the sleep.
             let released = cortex_m::interrupt::free(|_| {
@@ -133,7 +136,7 @@ fn main() -> ! {
         MISSED.fetch_add(now.wrapping_sub(next), Ordering::Relaxed);
         bus::deliver(&mut node, now);
         node.tick(now);
-        bus::pump(&mut node, &mut carry);
+        bus::pump(&mut node, &mut transmitter);
         next = now.wrapping_add(1);
     }
 }
