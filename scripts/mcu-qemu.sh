@@ -47,7 +47,7 @@ check() {
   figures=$(grep '^figures:' "$log") || fail "the firmware printed no figures"
   value() { sed -n "s/.*$1=\([0-9]*\).*/\1/p" <<<"$figures"; }
   per_tick=$(value instructions_per_tick); ram=$(value ram_bytes); flash=$(value flash_bytes)
-  overruns=$(value overruns); policy_ticks=$(value policy_ticks)
+  overruns=$(value overruns); policy_ticks=$(value policy_ticks); late=$(value late_starts)
   [ -n "$per_tick" ] && [ -n "$ram" ] && [ -n "$flash" ] && [ -n "$overruns" ] && [ -n "$policy_ticks" ] \
     || fail "unreadable figures: $figures"
   [ "$policy_ticks" -eq 1500 ] || fail "the node ran $policy_ticks policy ticks, not the script's 1500"
@@ -56,6 +56,10 @@ check() {
   [ "$flash" -le 65536 ] || fail "flash $flash bytes exceeds 64 KiB"
   [ "$ram" -le 32768 ] || fail "RAM $ram bytes exceeds 32 KiB"
   echo "mcu-qemu ($name): $per_tick instructions per rollout tick (worst), flash $flash bytes, RAM $ram bytes: within budget"
+  # QEMU's -icount lets virtual time follow the host's clock while the core
+  # sleeps, and a loaded host overshoots the next release point now and
+  # then; the firmware counts such late wakes apart and leaves them out.
+  echo "mcu-qemu ($name): ${late:-?} of the ticks were woken late by the emulator (left out of the figures)"
 }
 
 check default

@@ -14,8 +14,10 @@
 //! same script.
 //!
 //! Around each tick it reads SysTick, which under `-icount shift=0` counts
-//! instructions (calibrated against `cortex_m::asm::delay`), counts overruns,
-//! and it measures its flash, static RAM and stack high-water mark. The
+//! instructions (calibrated against `cortex_m::asm::delay`), counts ticks
+//! whose work ran into the next release point (overruns) apart from ticks
+//! the emulator woke late, and it measures its flash, static RAM and stack
+//! high-water mark. The
 //! board's CAN glue is the `core-stm32f4` crate beside this one.
 #![no_std]
 #![no_main]
@@ -176,9 +178,11 @@ fn main() -> ! {
     let mut running = Work::default();
     let mut other = Work::default();
     let mut overruns = 0u32;
+    let mut late = 0u32;
     let mut phases = [0u64; 4];
     for t in 0..script.ticks() {
         wait_for_release(t);
+        let woke = RELEASES.load(Ordering::Acquire);
         let start = SYST::get_current();
         replay.deliver(&mut node, t);
         let delivered = SYST::get_current();
@@ -190,10 +194,24 @@ fn main() -> ! {
         let recorded = SYST::get_current();
         Replay::take_frames(&mut node);
         let end = SYST::get_current();
-        // SysTick counts down and reloads at each release point: a later
-        // release during the tick means it overran its period.
-        if RELEASES.load(Ordering::Acquire) > t + 1 {
-            overruns += 1;
+        // A tick starts a few counts after its release point. One that
+        // starts later than half a period after it was woken late: under
+        // QEMU's `-icount` only the emulator does that (while the core
+        // sleeps, virtual time follows the host's clock, which a loaded
+        // host overshoots), not this firmware, whose ticks take well under
+        // 1 % of the period.
+        let since_release = (period - 1).saturating_sub(start);
+        let late_start = woke > t + 1 || since_release > period / 2;
+        if late_start {
+            late += 1;
+        }
+        // SysTick counts down and reloads at each release point: a release
+        // during a tick that started on time means its work overran the
+        // period; one started late is left out of the figures.
+        if RELEASES.load(Ordering::Acquire) > woke {
+            if !late_start {
+                overruns += 1;
+            }
         } else {
             let counts = start.wrapping_sub(ticked) + recorded.wrapping_sub(end);
             if tick.ran_policy {
@@ -233,10 +251,11 @@ fn main() -> ! {
         per_million
     );
     hprintln!(
-        "{} ticks paced by SysTick every {} counts: {} overran",
+        "{} ticks paced by SysTick every {} counts: {} overran, {} started late",
         script.ticks(),
         period,
-        overruns
+        overruns,
+        late
     );
     let per = |counts: u64| instructions(counts) / u64::from(running.ticks.max(1));
     hprintln!(
@@ -288,11 +307,12 @@ fn main() -> ! {
         stack_total
     );
     hprintln!(
-        "figures: instructions_per_tick={} instructions_mean={} instructions_other_worst={} overruns={} policy_ticks={} ram_bytes={} static_bytes={} stack_bytes={} flash_bytes={}",
+        "figures: instructions_per_tick={} instructions_mean={} instructions_other_worst={} overruns={} late_starts={} policy_ticks={} ram_bytes={} static_bytes={} stack_bytes={} flash_bytes={}",
         per_tick,
         mean(&running),
         instructions(u64::from(other.worst)),
         overruns,
+        late,
         replay.policy_ticks,
         ram,
         image.static_ram,

@@ -61,8 +61,9 @@ unsafe impl bxcan::Instance for Can1 {
     const REGISTERS: *mut bxcan::RegisterBlock = CAN1::PTR as *mut _;
 }
 
-// SAFETY: on the STM32F407 CAN1 is the master of 28 filter banks, shared
-// with CAN2, which this firmware leaves off (all banks stay with CAN1).
+// SAFETY: on the STM32F407 CAN1 is the master of the 28 filter banks it
+// shares with CAN2 (reset split: banks 0–13 are CAN1's; this firmware uses
+// banks 0 and 1 and leaves CAN2 off).
 #[allow(unsafe_code)]
 unsafe impl bxcan::FilterOwner for Can1 {
     const NUM_FILTER_BANKS: u8 = 28;
