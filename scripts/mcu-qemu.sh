@@ -59,7 +59,7 @@ check() {
   # QEMU's -icount lets virtual time follow the host's clock while the core
   # sleeps, and a loaded host overshoots the next release point now and
   # then; the firmware counts such late wakes apart and leaves them out.
-  echo "mcu-qemu ($name): ${late:-?} of the ticks were woken late by the emulator (left out of the figures)"
+  echo "mcu-qemu ($name): ${late:-?} of the ticks were woken late by the emulator (counted apart, not overruns)"
 }
 
 check default
