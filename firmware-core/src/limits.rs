@@ -1,6 +1,7 @@
 //! Per-joint safety limits on what the core commands.
 //!
-//! Every command leaves the core through [`JointLimits::apply`]: a position
+//! Every command leaves the core through [`JointLimits::admits`] and
+//! [`JointLimits::clamp`]: a position
 //! outside `[min, max]`, a speed above `max_velocity` or an acceleration
 //! above `max_acceleration` is either clamped (and counted) or turns the
 //! controller to fault, as [`LimitAction`] says; a non-finite value can never

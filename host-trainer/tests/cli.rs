@@ -480,7 +480,7 @@ fn demo_runs_the_pipeline_and_writes_policies_curves_plots_replay_and_table() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("| result | thesis | ours |"), "{stdout}");
     assert!(
-        stdout.contains("joint-space: rollouts to first success"),
+        stdout.contains("joint-space (7 DOF), no perturbation: rollouts to first success"),
         "{stdout}"
     );
     for file in [
