@@ -352,18 +352,17 @@ pub fn run(config: &PipelineConfig, progress: &dyn Progress) -> Result<PipelineR
     let mut robustness = Vec::new();
     let eval_seed = derive_seed(config.seed, 0xE7A1);
     let evaluations = if coupling.is_some() { 6 } else { 2 };
+    // With coupling, evaluated under the coupling stage's reward scaling.
+    let eval_task: Box<dyn Task> = match config.coupling {
+        Some(c) => Box::new(c.task(config.task)),
+        None => task,
+    };
     for scale in [1.0, 2.0] {
         let mut policies: Vec<(&'static str, &PolicyFile)> = vec![("none", &shape.learning.policy)];
         if let Some(c) = &coupling {
             policies.push(("hand-tuned", &c.hand_tuned.policy));
             policies.push(("learned", &c.learning.policy));
         }
-        let eval_task: Box<dyn Task> = if let Some(c) = config.coupling {
-            Box::new(c.task(config.task))
-        } else {
-            crate::tasks::select(config.task, None)
-                .map_err(crate::tasks::InitialPolicyError::from)?
-        };
         for (label, policy) in policies {
             let evaluation = evaluate_trials(
                 eval_task.as_ref(),
