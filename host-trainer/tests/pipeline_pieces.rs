@@ -226,3 +226,46 @@ fn power_can_run_its_initial_policy_first_and_keep_it() {
     assert_eq!(back, theta);
     assert_eq!(learner.ask().len(), 1, "later batches are the usual size");
 }
+
+#[test]
+fn parameter_space_learners_explore_coupling_gains_in_physical_units() {
+    let coupled = expected::couple_to_own_motion(&coupling_task(), &cup_policy(), 13).unwrap();
+    let kinds = ParamKindSet::parse("kappa,diagonal,physical").unwrap();
+    let scale = |dof: usize| {
+        let d = &coupled.dofs[dof];
+        f64::from(d.goal - d.start + d.amplitude).abs()
+    };
+    // Units go as 1/s: the cup's x (s = 0.1) explores 6 times wider than z (s = 0.6).
+    let expected_ratio = scale(2) / scale(0);
+    for algorithm in [Algorithm::Power, Algorithm::Pibb, Algorithm::Fdg] {
+        let space = ParamSpace::new(&coupled, kinds).unwrap();
+        let dofs: Vec<u8> = (0..space.len()).map(|i| space.index(i).dof).collect();
+        let settings = Settings {
+            sigma: 1.0,
+            batch: 200,
+            ..Settings::default()
+        };
+        let mut learner =
+            AnyLearner::new(algorithm, space, settings, RewardTransform::None, 5).unwrap();
+        // `kappa[kernel][ext][dof]` of the core's parameters.
+        let mut spread = |dof: u8| {
+            let candidates = learner.ask();
+            let mut sum = 0.0;
+            let mut n = 0.0;
+            for c in &candidates {
+                for gains in c.params.kappa.iter().take(13) {
+                    sum += f64::from(gains[usize::from(dof)][usize::from(dof)]).abs();
+                    n += 1.0;
+                }
+            }
+            sum / n
+        };
+        assert!(dofs.contains(&0) && dofs.contains(&2));
+        let ratio = spread(0) / spread(2);
+        assert!(
+            (ratio / expected_ratio - 1.0).abs() < 0.15,
+            "{}: x explores {ratio:.2} times wider than z, expected {expected_ratio:.2}",
+            algorithm.name()
+        );
+    }
+}

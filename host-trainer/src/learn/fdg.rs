@@ -50,11 +50,12 @@ impl Learner for Fdg {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let n = self.theta.len();
+        let units: Vec<f64> = (0..self.theta.len()).map(|k| self.space.unit(k)).collect();
         self.pending = (0..self.settings.batch)
             .map(|_| {
-                (0..n)
-                    .map(|_| self.settings.sigma * uniform_symmetric(&mut self.rng))
+                units
+                    .iter()
+                    .map(|u| self.settings.sigma * u * uniform_symmetric(&mut self.rng))
                     .collect()
             })
             .collect();

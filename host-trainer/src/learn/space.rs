@@ -197,6 +197,8 @@ impl ParamSpace {
     /// 1 m/s² per metre of deviation whatever the dof's scale; a velocity gain's
     /// unit is that times [`VELOCITY_GAIN_TIME`]. One σ then explores every dof
     /// alike, where in raw units a dof with a large `s` would get most of it.
+    /// PoWER, PI^BB and FDG scale their exploration by it; CMA-ES adapts its
+    /// own covariance and does not.
     pub fn unit(&self, i: usize) -> f64 {
         let index = self.index(i);
         let velocity = match index.kind {
