@@ -50,7 +50,7 @@ impl Learner for Fdg {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let units: Vec<f64> = (0..self.theta.len()).map(|k| self.space.unit(k)).collect();
+        let units = self.space.units();
         self.pending = (0..self.settings.batch)
             .map(|_| {
                 units

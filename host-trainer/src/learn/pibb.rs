@@ -54,7 +54,7 @@ impl Learner for PiBB {
 
     fn ask(&mut self) -> Vec<Candidate> {
         let sigma = self.sigma;
-        let units: Vec<f64> = (0..self.theta.len()).map(|k| self.space.unit(k)).collect();
+        let units = self.space.units();
         self.pending = (0..self.settings.batch)
             .map(|_| gaussian_around(&self.theta, |k| sigma * units[k], &mut self.rng))
             .collect();

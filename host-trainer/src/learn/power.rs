@@ -51,9 +51,7 @@ impl Power {
     ) -> Self {
         let theta = space.initial();
         Self {
-            sigma: (0..theta.len())
-                .map(|i| settings.sigma * space.unit(i))
-                .collect(),
+            sigma: space.units().iter().map(|u| settings.sigma * u).collect(),
             initial_sigma: settings.sigma,
             theta,
             space,

@@ -225,6 +225,11 @@ impl ParamSpace {
         }
     }
 
+    /// [`ParamSpace::unit`] of every learned parameter, in order.
+    pub fn units(&self) -> Vec<f64> {
+        (0..self.len()).map(|i| self.unit(i)).collect()
+    }
+
     /// `θ` of the base policy.
     pub fn initial(&self) -> Vec<f64> {
         let params = self
