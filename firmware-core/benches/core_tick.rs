@@ -6,15 +6,12 @@
 //! Run: `cargo bench -p firmware-core --bench core_tick` (add
 //! `--features micromath` for the other backend).
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
 fn tick(c: &mut Criterion) {
     let mut group = c.benchmark_group(format!("core_tick/{}", firmware_core::math::BACKEND));
 
-    let mut small = common::Fixture::new(common::params(1, 10, 0, 0, 1.5)).unwrap();
+    let mut small = core_fixtures::Fixture::new(core_fixtures::params(1, 10, 0, 0, 1.5)).unwrap();
     group.bench_function("a_1dof_10k", |b| {
         b.iter(|| {
             if small.ticks() == 750 {
@@ -24,7 +21,7 @@ fn tick(c: &mut Criterion) {
         })
     });
 
-    let mut plain = common::plain_7dof();
+    let mut plain = core_fixtures::plain_7dof();
     group.bench_function("b_7dof_31k", |b| {
         b.iter(|| {
             if plain.ticks() == 750 {
@@ -34,12 +31,12 @@ fn tick(c: &mut Criterion) {
         })
     });
 
-    let mut coupled = common::coupled_7dof();
+    let mut coupled = core_fixtures::coupled_7dof();
     let observations: Vec<_> = {
-        let mut p = common::coupled_7dof();
+        let mut p = core_fixtures::coupled_7dof();
         (0..750)
             .map(|t| {
-                let o = common::perturbed_observation(&p, t);
+                let o = core_fixtures::perturbed_observation(&p, t);
                 p.tick(Some(&o));
                 o
             })

@@ -10,16 +10,13 @@
 //! cargo run --release -p firmware-core --example backend_trajectory --features micromath -- compare /tmp/libm.bin
 //! ```
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-
 use std::process::ExitCode;
 
 fn trajectory() -> Vec<f32> {
-    let mut policy = common::coupled_7dof();
+    let mut policy = core_fixtures::coupled_7dof();
     let mut out = Vec::new();
     for t in 0..750 {
-        let o = common::perturbed_observation(&policy, t);
+        let o = core_fixtures::perturbed_observation(&policy, t);
         let tick = policy.tick(Some(&o));
         for d in tick.desired.iter().take(7) {
             out.extend([d.position, d.velocity, d.acceleration]);

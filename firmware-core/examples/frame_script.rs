@@ -5,11 +5,6 @@
 //! cargo run -p firmware-core --example frame_script
 //! ```
 
-#[path = "../tests/common/mod.rs"]
-mod common;
-#[path = "../tests/common/script_gen.rs"]
-mod script_gen;
-
 fn main() -> std::io::Result<()> {
     // The script's observations come from the policy computed with libm, the
     // firmware's backend; a micromath build would write another script.
@@ -19,7 +14,7 @@ fn main() -> std::io::Result<()> {
         ));
     }
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/frame-script.bin");
-    let script = script_gen::generate();
+    let script = core_fixtures::script_gen::generate();
     std::fs::write(path, &script)?;
     println!("wrote {path} ({} bytes)", script.len());
     Ok(())

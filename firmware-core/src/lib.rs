@@ -108,6 +108,7 @@ pub use params::{
     PolicyParams, PolicyShape,
 };
 pub use policy::{
-    Constant, HostParams, HostPolicy, Policy, PolicyError, TickOutput, PARAMETER_LIMIT,
+    Constant, HostParams, HostPolicy, Policy, PolicyError, TickOutput, HOST_COUPLING_KERNELS,
+    HOST_DOFS, HOST_EXT_DIMS, HOST_KERNELS, PARAMETER_LIMIT,
 };
 pub use transform::DesiredState;

@@ -66,6 +66,46 @@ pub struct NodeConfig<const D: usize> {
     pub limit_action: LimitAction,
 }
 
+/// A node at the host tools' policy capacity ([`crate::HostPolicy`]) with an
+/// upload buffer of `IMAGE` bytes: the core the trainer, the simulation and
+/// the Linux runner run.
+pub type HostNode<const IMAGE: usize> = Node<
+    { crate::HOST_DOFS },
+    { crate::HOST_KERNELS },
+    { crate::HOST_COUPLING_KERNELS },
+    { crate::HOST_EXT_DIMS },
+    IMAGE,
+>;
+
+impl<const D: usize> NodeConfig<D> {
+    /// Host heartbeat timeout of [`NodeConfig::new`]: 50 ticks (100 ms).
+    pub const DEFAULT_HEARTBEAT_TIMEOUT: u32 = 50;
+    /// The core's heartbeat and status period of [`NodeConfig::new`]: 100 ticks (200 ms).
+    pub const DEFAULT_HEARTBEAT_PERIOD: u32 = 100;
+    /// Reassembly timeout of [`NodeConfig::new`]: 50 ticks (100 ms).
+    pub const DEFAULT_REASSEMBLY_TIMEOUT: u32 = 50;
+    /// Observation hold of [`NodeConfig::new`]: 10 ticks (20 ms), four
+    /// samples of a 200 Hz camera.
+    pub const DEFAULT_OBSERVATION_TIMEOUT: u32 = 10;
+
+    /// Node `node` on frames of `mtu` bytes with the default timeouts
+    /// (`DEFAULT_…` above), no joint limits, and [`LimitAction::Clamp`]; set
+    /// `limits` for a robot that relies on the core's. Override any field
+    /// with struct update syntax: `NodeConfig { heartbeat_timeout: 25, ..NodeConfig::new(1, 64) }`.
+    pub const fn new(node: u8, mtu: usize) -> Self {
+        Self {
+            node,
+            mtu,
+            heartbeat_timeout: Self::DEFAULT_HEARTBEAT_TIMEOUT,
+            heartbeat_period: Self::DEFAULT_HEARTBEAT_PERIOD,
+            reassembly_timeout: Self::DEFAULT_REASSEMBLY_TIMEOUT,
+            observation_timeout: Self::DEFAULT_OBSERVATION_TIMEOUT,
+            limits: [JointLimits::UNLIMITED; D],
+            limit_action: LimitAction::Clamp,
+        }
+    }
+}
+
 /// What the node did with a tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NodeTick<const D: usize> {

@@ -146,12 +146,21 @@ pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize
     noise: Option<GaussianNoise>,
 }
 
-/// The capacity used by the host tools: 8 dofs, 128 shape kernels, 32 coupling
-/// kernels, 6 external dimensions.
-pub type HostPolicy = Policy<8, 128, 32, 6>;
+/// Degrees of freedom of the host tools' capacity ([`HostPolicy`]).
+pub const HOST_DOFS: usize = 8;
+/// Shape kernels per system of the host tools' capacity.
+pub const HOST_KERNELS: usize = 128;
+/// Coupling kernels per dof of the host tools' capacity.
+pub const HOST_COUPLING_KERNELS: usize = 32;
+/// External dimensions of the host tools' capacity.
+pub const HOST_EXT_DIMS: usize = 6;
+
+/// The capacity used by the host tools (trainer, simulation, tests): every
+/// policy they read, fit or learn fits it. The one place it is spelled out.
+pub type HostPolicy = Policy<HOST_DOFS, HOST_KERNELS, HOST_COUPLING_KERNELS, HOST_EXT_DIMS>;
 
 /// Parameters of a [`HostPolicy`].
-pub type HostParams = PolicyParams<8, 128, 32, 6>;
+pub type HostParams = PolicyParams<HOST_DOFS, HOST_KERNELS, HOST_COUPLING_KERNELS, HOST_EXT_DIMS>;
 
 /// Every system of `params` at its start, at rest.
 fn at_rest<const K: usize, const N: usize>(params: &[DofParams<N>; K]) -> [TransformState; K] {

@@ -119,7 +119,6 @@ impl<F: Frame> Transmitter<F> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::limits::{JointLimits, LimitAction};
     use crate::node::NodeConfig;
     use protocol::can::CanFrame;
     use protocol::id::{can_id, Kind};
@@ -185,14 +184,8 @@ mod tests {
 
     fn node() -> Node<2, 8, 0, 0, 256> {
         Node::new(NodeConfig {
-            node: 3,
-            mtu: 8,
-            heartbeat_timeout: 50,
             heartbeat_period: 1,
-            reassembly_timeout: 50,
-            observation_timeout: 10,
-            limits: [JointLimits::UNLIMITED; 2],
-            limit_action: LimitAction::Clamp,
+            ..NodeConfig::new(3, 8)
         })
     }
 

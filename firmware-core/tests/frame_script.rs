@@ -1,5 +1,5 @@
 //! The frame script the Cortex-M4F firmware replays in place of a CAN bus
-//! (`tests/frame-script.bin`, format in `tests/common/frame_script.rs`):
+//! (`tests/frame-script.bin`, format in `fixtures/src/frame_script.rs`):
 //! it must be what the protocol crate generates today, and replayed through
 //! the core node on the host it must give the pinned hashes, which the
 //! firmware under QEMU must print too (`scripts/mcu-qemu.sh`).
@@ -7,11 +7,9 @@
 //! Rewrite the script with `cargo run -p firmware-core --example frame_script`,
 //! then the frames' golden hash with the value this test prints.
 
-mod common;
-#[path = "common/script_gen.rs"]
-mod script_gen;
-
-use common::frame_script::{bench_config, BenchNode, Replay, Script, ScriptError, HEADER_LEN};
+use core_fixtures::frame_script::{
+    bench_config, BenchNode, Replay, Script, ScriptError, HEADER_LEN,
+};
 use protocol::message::ControllerState;
 
 const SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/frame-script.bin");
@@ -29,7 +27,7 @@ fn the_committed_script_is_current() {
     }
     let committed = std::fs::read(SCRIPT).unwrap_or_default();
     assert!(
-        committed == script_gen::generate(),
+        committed == core_fixtures::script_gen::generate(),
         "{SCRIPT} is missing or stale; run `cargo run -p firmware-core --example frame_script`"
     );
 }
@@ -65,7 +63,10 @@ fn replayed_through_the_node_the_script_gives_the_golden_hashes() {
         (0, 0, 1, 1, 0),
         "{stats:?}"
     );
-    assert_eq!(replay.policy_ticks, script_gen::ROLLOUT_TICKS);
+    assert_eq!(
+        replay.policy_ticks,
+        core_fixtures::script_gen::ROLLOUT_TICKS
+    );
     println!(
         "frame script: {} ticks, {} frames out, frames hash {:016x}, commands hash {:016x}",
         script.ticks(),
@@ -93,7 +94,7 @@ fn replayed_through_the_node_the_script_gives_the_golden_hashes() {
 
 #[test]
 fn a_damaged_script_is_a_typed_error() {
-    let good = script_gen::generate();
+    let good = core_fixtures::script_gen::generate();
     assert!(Script::parse(&good).is_ok());
     assert_eq!(
         Script::parse(&good[..3]).err(),

@@ -6,13 +6,11 @@
 //! approximations give other bits, so under that feature only the capacity
 //! invariance is checked.
 
-mod common;
-
 #[test]
 fn host_commands_hash_to_the_golden_value_at_both_capacities() {
     let golden = u64::from_str_radix(include_str!("golden-hash.txt").trim(), 16).unwrap();
-    let host = common::command_hash(&mut common::coupled_7dof(), 1500);
-    let small = common::command_hash(&mut common::coupled_7dof_mcu(), 1500);
+    let host = core_fixtures::command_hash(&mut core_fixtures::coupled_7dof(), 1500);
+    let small = core_fixtures::command_hash(&mut core_fixtures::coupled_7dof_mcu(), 1500);
     assert_eq!(small, host, "the capacity must not change a bit");
     if cfg!(not(feature = "micromath")) {
         assert_eq!(host, golden, "host hash {host:016x}");

@@ -1,28 +1,22 @@
 //! The core node driven frame by frame, as a host and a robot would.
 
-mod common;
-
 use firmware_core::limits::{JointLimits, LimitAction};
-use firmware_core::node::{Node, NodeConfig};
-use firmware_core::Policy;
+use firmware_core::node::{HostNode, NodeConfig};
+use firmware_core::HostPolicy;
 use protocol::framing::{segment, Progress, Reassembler, CLASSIC_MTU, FD_MTU};
 use protocol::id::{can_id, parse_id, Kind};
 use protocol::message::{ControllerState, FaultCode, Message, POLICY_CHUNK, SCHEMA_HASH};
 
-type TestNode = Node<8, 128, 32, 6, 24576>;
+type TestNode = HostNode<24576>;
 
 const NODE: u8 = 2;
 
 fn config(mtu: usize) -> NodeConfig<8> {
     NodeConfig {
-        node: NODE,
-        mtu,
         heartbeat_timeout: 10,
         heartbeat_period: 50,
         reassembly_timeout: 20,
-        observation_timeout: 10,
-        limits: [JointLimits::UNLIMITED; 8],
-        limit_action: LimitAction::Clamp,
+        ..NodeConfig::new(NODE, mtu)
     }
 }
 
@@ -90,7 +84,7 @@ fn upload(node: &mut TestNode, image: &[u8], id: u16, mtu: usize, corrupt: bool)
     }
 }
 
-fn image_of(params: &common::FixtureParams) -> Vec<u8> {
+fn image_of(params: &core_fixtures::FixtureParams) -> Vec<u8> {
     let mut buf = vec![0u8; 32768];
     let n = params.encode_image(&mut buf).unwrap();
     buf.truncate(n);
@@ -137,7 +131,7 @@ fn handshake_reports_version_schema_and_capacity() {
 #[test]
 fn upload_arm_and_rollout_command_exactly_what_the_policy_computes() {
     for mtu in [CLASSIC_MTU, FD_MTU] {
-        let params = common::params(3, 12, 0, 0, 0.4);
+        let params = core_fixtures::params(3, 12, 0, 0, 0.4);
         let mut node = TestNode::new(config(mtu));
         assert_eq!(
             upload(&mut node, &image_of(&params), 1, mtu, false),
@@ -158,7 +152,7 @@ fn upload_arm_and_rollout_command_exactly_what_the_policy_computes() {
             0,
         );
         assert_eq!(node.state(), ControllerState::Running);
-        let mut reference = Policy::<8, 128, 32, 6>::new(params.clone()).unwrap();
+        let mut reference = HostPolicy::new(params.clone()).unwrap();
         for t in 0..200u32 {
             send(
                 &mut node,
@@ -203,8 +197,8 @@ fn upload_arm_and_rollout_command_exactly_what_the_policy_computes() {
 
 #[test]
 fn a_rejected_upload_leaves_the_active_policy_untouched_and_says_why() {
-    let a = common::params(2, 10, 0, 0, 1.0);
-    let mut b = common::params(2, 10, 0, 0, 1.0);
+    let a = core_fixtures::params(2, 10, 0, 0, 1.0);
+    let mut b = core_fixtures::params(2, 10, 0, 0, 1.0);
     b.dofs[0].goal = 5.0;
     let mut node = TestNode::new(config(FD_MTU));
     assert_eq!(
@@ -236,7 +230,7 @@ fn a_rejected_upload_leaves_the_active_policy_untouched_and_says_why() {
 
 #[test]
 fn a_policy_is_swapped_only_between_rollouts() {
-    let a = common::params(1, 10, 0, 0, 1.0);
+    let a = core_fixtures::params(1, 10, 0, 0, 1.0);
     let mut node = TestNode::new(config(FD_MTU));
     upload(&mut node, &image_of(&a), 1, FD_MTU, false);
     send(&mut node, &Message::Arm, FD_MTU, 0);
@@ -272,7 +266,7 @@ fn a_policy_is_swapped_only_between_rollouts() {
 
 #[test]
 fn losing_the_host_heartbeat_holds_within_the_timeout() {
-    let params = common::params(2, 10, 0, 0, 1.0);
+    let params = core_fixtures::params(2, 10, 0, 0, 1.0);
     let mut node = TestNode::new(config(FD_MTU));
     upload(&mut node, &image_of(&params), 1, FD_MTU, false);
     send(&mut node, &Message::Arm, FD_MTU, 0);
@@ -322,7 +316,7 @@ fn losing_the_host_heartbeat_holds_within_the_timeout() {
 
 #[test]
 fn limits_clamp_or_fault_as_configured() {
-    let params = common::params(1, 10, 0, 0, 1.0);
+    let params = core_fixtures::params(1, 10, 0, 0, 1.0);
     for action in [LimitAction::Clamp, LimitAction::Fault] {
         let mut cfg = config(FD_MTU);
         cfg.limits[0] = JointLimits {
@@ -373,7 +367,7 @@ proptest::proptest! {
     fn no_frames_make_the_node_panic_or_command_a_non_finite_value(
         frames in proptest::collection::vec((0u16..0x800, proptest::collection::vec(proptest::num::u8::ANY, 0..65)), 0..40)
     ) {
-        let params = common::params(2, 10, 3, 3, 1.0);
+        let params = core_fixtures::params(2, 10, 3, 3, 1.0);
         let mut node = TestNode::new(config(FD_MTU));
         upload(&mut node, &image_of(&params), 1, FD_MTU, false);
         send(&mut node, &Message::Arm, FD_MTU, 0);

@@ -1,8 +1,6 @@
 //! Behaviour of the primitive as §3.1 and §3.3 describe it.
 
-mod common;
-
-use common::{coupled_7dof, noise, params, perturbed_observation, plain_7dof, Fixture};
+use core_fixtures::{coupled_7dof, noise, params, perturbed_observation, plain_7dof, Fixture};
 use firmware_core::{
     default_constants, Constant, Observation, ObservationStatus, ParamKind, PolicyError,
     PolicyShape,
@@ -261,7 +259,7 @@ fn shapes_beyond_capacity_or_inconsistent_are_refused() {
         ),
     ];
     for (shape, is_expected) in cases {
-        let p = common::FixtureParams::zeroed(shape, default_constants(1.0));
+        let p = core_fixtures::FixtureParams::zeroed(shape, default_constants(1.0));
         let err = Fixture::new(p).unwrap_err();
         assert!(is_expected(&err), "{shape:?}: {err}");
     }

@@ -1,8 +1,6 @@
 //! The 500 Hz path never allocates: a counting global allocator watches 1,500
 //! ticks of the 7-DOF coupled policy, with observations fresh, missing and bad.
 
-mod common;
-
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -34,13 +32,13 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn fifteen_hundred_coupled_ticks_allocate_nothing() {
-    let mut policy = common::coupled_7dof();
-    let mut bad = common::perturbed_observation(&policy, 0);
+    let mut policy = core_fixtures::coupled_7dof();
+    let mut bad = core_fixtures::perturbed_observation(&policy, 0);
     bad.position[0] = f32::NAN;
     let mut checksum = 0.0f32;
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     for t in 0..1500u32 {
-        let good = common::perturbed_observation(&policy, t);
+        let good = core_fixtures::perturbed_observation(&policy, t);
         let observation = match t % 10 {
             3 => None,
             7 => Some(&bad),

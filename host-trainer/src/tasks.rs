@@ -1,17 +1,17 @@
-//! Selecting a simulated task by name, with the options the CLI exposes.
+//! The simulated tasks as the trainer uses them: with the options the CLI
+//! exposes, the policy a learning run starts from, and the best return known.
 
 use sim_harness::tasks::ball_in_cup::BallInCup;
-use sim_harness::Task;
+use sim_harness::tasks::reach::Benchmark;
+use sim_harness::{Task, TaskId};
 
-use crate::{imitate, BasisChoice, ImitationOptions, PolicyFile};
+use crate::imitation::{imitate, BasisChoice, ImitationError, ImitationOptions};
+use crate::policy::PolicyFile;
 
-/// Why a task could not be selected.
+/// Why a task could not be configured.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum TaskError {
-    /// No task has this name.
-    #[error("unknown task `{0}`; `host-trainer tasks` lists them")]
-    Unknown(String),
     /// `alpha` was given for a task without it.
     #[error("--alpha applies to the ball-in-cup tasks only")]
     AlphaNotApplicable,
@@ -20,19 +20,17 @@ pub enum TaskError {
     InvalidAlpha(f64),
 }
 
-/// The task called `name`, with the ball-in-cup reward scaling `alpha` if given.
-pub fn select(name: &str, alpha: Option<f64>) -> Result<Box<dyn Task>, TaskError> {
-    let task =
-        sim_harness::tasks::by_name(name).ok_or_else(|| TaskError::Unknown(name.to_string()))?;
+/// `task`, with the ball-in-cup reward scaling `alpha` if given.
+pub fn select(task: TaskId, alpha: Option<f64>) -> Result<Box<dyn Task>, TaskError> {
     let Some(alpha) = alpha else {
-        return Ok(task);
+        return Ok(task.task());
     };
     if !(alpha.is_finite() && alpha > 0.0) {
         return Err(TaskError::InvalidAlpha(alpha));
     }
-    match name {
-        "ball-in-cup" => Ok(Box::new(BallInCup::cartesian().with_alpha(alpha))),
-        "ball-in-cup-joint" => Ok(Box::new(BallInCup::joint().with_alpha(alpha))),
+    match task {
+        TaskId::BallInCup => Ok(Box::new(BallInCup::cartesian().with_alpha(alpha))),
+        TaskId::BallInCupJoint => Ok(Box::new(BallInCup::joint().with_alpha(alpha))),
         _ => Err(TaskError::AlphaNotApplicable),
     }
 }
@@ -40,27 +38,22 @@ pub fn select(name: &str, alpha: Option<f64>) -> Result<Box<dyn Task>, TaskError
 /// The policy a learning run starts from when none is given: for `reach` and
 /// `via-point` the unshaped primitive (start 0, goal 1, zero weights, as in
 /// §4.2); for the other tasks the imitation of the task's bundled
-/// demonstration with the task's kernel count (§4.3, §4.4, §4.5), uncoupled.
-pub fn initial_policy(name: &str) -> Result<PolicyFile, InitialPolicyError> {
-    use sim_harness::tasks::reach::Benchmark;
-    let benchmark = match name {
-        "reach" => Some(Benchmark::reach()),
-        "via-point" => Some(Benchmark::via_point()),
+/// demonstration (compiled in, see `sim_harness::bundled`) with the task's
+/// kernel count (§4.3, §4.4, §4.5), uncoupled.
+pub fn initial_policy(task: TaskId) -> Result<PolicyFile, InitialPolicyError> {
+    let benchmark = match task {
+        TaskId::Reach => Some(Benchmark::reach()),
+        TaskId::ViaPoint => Some(Benchmark::via_point()),
         _ => None,
     };
     if let Some(b) = benchmark {
         let params = sim_harness::optimum::benchmark_params(&b);
         return Ok(PolicyFile::from_params(&params, &["q".to_string()], &[]));
     }
-    let task =
-        sim_harness::tasks::by_name(name).ok_or_else(|| TaskError::Unknown(name.to_string()))?;
-    let path = sim_harness::synthetic::demos_dir().join(format!("{name}.csv"));
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| InitialPolicyError::Demo(path.display().to_string(), e.to_string()))?;
-    let demo = sim_harness::Demonstration::parse_csv(&text)
-        .map_err(|e| InitialPolicyError::Demo(path.display().to_string(), e.to_string()))?;
+    let demo = sim_harness::bundled::teach_in(task)
+        .map_err(|source| InitialPolicyError::Demo { task, source })?;
     let options = ImitationOptions {
-        basis: BasisChoice::Fixed(task.info().kernels),
+        basis: BasisChoice::Fixed(task.task().info().kernels),
         coupling_kernels: 0,
         ..ImitationOptions::default()
     };
@@ -71,28 +64,32 @@ pub fn initial_policy(name: &str) -> Result<PolicyFile, InitialPolicyError> {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum InitialPolicyError {
-    /// The task is unknown.
-    #[error(transparent)]
-    Task(#[from] TaskError),
-    /// Its bundled demonstration is missing or broken.
-    #[error("demonstration {0}: {1}")]
-    Demo(String, String),
+    /// Its bundled demonstration is broken.
+    #[error("the bundled demonstration of {task}")]
+    Demo {
+        /// The task.
+        task: TaskId,
+        /// What is wrong with it.
+        #[source]
+        source: sim_harness::DemoError,
+    },
     /// Imitation failed.
     #[error(transparent)]
-    Imitation(#[from] crate::ImitationError),
+    Imitation(#[from] ImitationError),
 }
 
 /// The best return the task's primitive can represent, where it is known:
 /// computed for `reach` and `via-point` (see `sim_harness::optimum`), 1 for
 /// the ball-in-cup tasks (the ball through the cup's center), unknown otherwise.
-pub fn optimum(name: &str) -> Option<f64> {
-    use sim_harness::tasks::reach::Benchmark;
-    match name {
-        "reach" => Some(sim_harness::optimum::benchmark_optimum(&Benchmark::reach()).raw_return),
-        "via-point" => {
+pub fn optimum(task: TaskId) -> Option<f64> {
+    match task {
+        TaskId::Reach => {
+            Some(sim_harness::optimum::benchmark_optimum(&Benchmark::reach()).raw_return)
+        }
+        TaskId::ViaPoint => {
             Some(sim_harness::optimum::benchmark_optimum(&Benchmark::via_point()).raw_return)
         }
-        "ball-in-cup" | "ball-in-cup-joint" => Some(1.0),
-        _ => None,
+        TaskId::BallInCup | TaskId::BallInCupJoint => Some(1.0),
+        TaskId::SwingUp => None,
     }
 }

@@ -41,9 +41,13 @@ fn every_learner_cuts_the_cost_of_the_reach_by_three_quarters_in_400_rollouts() 
     let start = raw_return(&init.to_params().unwrap());
     for algorithm in Algorithm::ALL {
         let config = LearnConfig {
-            task: "reach".into(),
+            task: sim_harness::TaskId::Reach,
             algorithm,
-            settings: host_trainer::tuning::settings("reach", algorithm, 10),
+            settings: host_trainer::learn::tuning::settings(
+                sim_harness::TaskId::Reach,
+                algorithm,
+                10,
+            ),
             kinds: ParamKindSet::WEIGHTS,
             rollouts: 400,
             seed: 3,
@@ -200,9 +204,13 @@ fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted
     let init = small_reach_policy(6);
     for algorithm in [Algorithm::Power, Algorithm::Enac, Algorithm::Cmaes] {
         let config = LearnConfig {
-            task: "reach".into(),
+            task: sim_harness::TaskId::Reach,
             algorithm,
-            settings: host_trainer::tuning::settings("reach", algorithm, 6),
+            settings: host_trainer::learn::tuning::settings(
+                sim_harness::TaskId::Reach,
+                algorithm,
+                6,
+            ),
             kinds: ParamKindSet::WEIGHTS,
             rollouts: 120,
             seed: 9,
@@ -264,9 +272,13 @@ fn a_checkpoint_of_another_run_is_refused() {
     let dir = std::env::temp_dir().join(format!("ht-ckpt-other-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let mut config = LearnConfig {
-        task: "reach".into(),
+        task: sim_harness::TaskId::Reach,
         algorithm: Algorithm::Power,
-        settings: host_trainer::tuning::settings("reach", Algorithm::Power, 4),
+        settings: host_trainer::learn::tuning::settings(
+            sim_harness::TaskId::Reach,
+            Algorithm::Power,
+            4,
+        ),
         kinds: ParamKindSet::WEIGHTS,
         rollouts: 5,
         seed: 1,
@@ -305,10 +317,15 @@ fn comparisons_are_the_same_whatever_the_thread_count() {
     let task = Benchmark::reach();
     let init = small_reach_policy(4);
     let config = CompareConfig {
-        task: "reach".into(),
+        task: sim_harness::TaskId::Reach,
         learners: [Algorithm::Power, Algorithm::Vpg, Algorithm::Pibb]
             .into_iter()
-            .map(|a| (a, host_trainer::tuning::settings("reach", a, 4)))
+            .map(|a| {
+                (
+                    a,
+                    host_trainer::learn::tuning::settings(sim_harness::TaskId::Reach, a, 4),
+                )
+            })
             .collect(),
         kinds: ParamKindSet::WEIGHTS,
         runs: 3,

@@ -33,7 +33,7 @@ impl Executor for Recorder {
 }
 
 fn cup_policy() -> PolicyFile {
-    host_trainer::tasks::initial_policy("ball-in-cup").unwrap()
+    host_trainer::tasks::initial_policy(sim_harness::TaskId::BallInCup).unwrap()
 }
 
 #[test]
@@ -156,7 +156,7 @@ fn hand_tuned_gains_become_kappa_and_delta_of_the_horizontal_axes() {
 #[test]
 fn joint_space_hand_tuned_gains_go_through_the_wam_jacobian() {
     let task = sim_harness::tasks::ball_in_cup::BallInCup::joint();
-    let policy = host_trainer::tasks::initial_policy("ball-in-cup-joint").unwrap();
+    let policy = host_trainer::tasks::initial_policy(sim_harness::TaskId::BallInCupJoint).unwrap();
     let coupled = expected::couple_to_own_motion(&task, &policy, 13).unwrap();
     let structure = hand_tuned::structure(&task, &coupled).unwrap();
     assert_eq!(structure.0.len(), 7);

@@ -4,6 +4,8 @@
 //! input and output reflected, final XOR 0xFFFFFFFF; check value of
 //! `"123456789"` is 0xCBF43926. The table is built at compile time (1 KiB).
 
+// Every index into the 256-entry table is masked to 0..=255.
+#[allow(clippy::indexing_slicing)]
 const TABLE: [u32; 256] = {
     let mut table = [0u32; 256];
     let mut i = 0;
@@ -35,6 +37,7 @@ impl Crc32 {
     }
 
     /// Adds `bytes`.
+    #[allow(clippy::indexing_slicing, reason = "the index is masked to 0..=255")]
     pub fn update(&mut self, bytes: &[u8]) {
         let mut c = self.0;
         for &b in bytes {
@@ -56,6 +59,10 @@ impl Default for Crc32 {
 }
 
 /// The CRC-32 of `bytes`, usable in constants.
+#[allow(
+    clippy::indexing_slicing,
+    reason = "the table index is masked to 0..=255 and `i < bytes.len()`; `get` is not const"
+)]
 pub const fn crc32_const(bytes: &[u8]) -> u32 {
     let mut c = 0xFFFF_FFFFu32;
     let mut i = 0;

@@ -69,26 +69,33 @@ pub fn segment(
     let crc = crc32(payload).to_le_bytes();
     let total = payload.len() + CRC_LEN;
     let mut frame = [0u8; FD_MTU];
+    // Writes `n` message bytes from `from` after a `header`-byte header and
+    // emits the frame; `mtu` ≤ FD_MTU was checked, so every range is in `frame`.
+    let mut put = |frame: &mut [u8; FD_MTU], header: usize, n: usize, from: usize| {
+        if let Some(dst) = frame.get_mut(header..header + n) {
+            fill(dst, payload, &crc, from);
+        }
+        if let Some(bytes) = frame.get(..header + n) {
+            emit(bytes);
+        }
+    };
     if total < mtu && total <= usize::from(LOW_MASK) {
         frame[0] = SINGLE | total as u8;
-        fill(&mut frame[1..1 + total], payload, &crc, 0);
-        emit(&frame[..1 + total]);
+        put(&mut frame, 1, total, 0);
         return Ok(1);
     }
     let announced = u16::try_from(total).map_err(|_| FrameError::TooLong(total))?;
     frame[0] = FIRST;
     frame[1..3].copy_from_slice(&announced.to_le_bytes());
     let first = (mtu - 3).min(total);
-    fill(&mut frame[3..3 + first], payload, &crc, 0);
-    emit(&frame[..3 + first]);
+    put(&mut frame, 3, first, 0);
     let mut sent = first;
     let mut frames = 1;
     let mut sequence: u8 = 1;
     while sent < total {
         let n = (mtu - 1).min(total - sent);
         frame[0] = CONSECUTIVE | (sequence & LOW_MASK);
-        fill(&mut frame[1..1 + n], payload, &crc, sent);
-        emit(&frame[..1 + n]);
+        put(&mut frame, 1, n, sent);
         sent += n;
         frames += 1;
         sequence = sequence.wrapping_add(1) & LOW_MASK;
@@ -280,7 +287,10 @@ impl<const N: usize> Reassembler<N> {
                 }
                 let total = usize::from(total);
                 let n = first.len().min(total);
-                self.buffer[..n].copy_from_slice(&first[..n]);
+                let (Some(dst), Some(src)) = (self.buffer.get_mut(..n), first.get(..n)) else {
+                    return Err(ReassemblyError::TooLong(total as u16));
+                };
+                dst.copy_from_slice(src);
                 self.expected = total;
                 self.received = n;
                 self.next = 1;
@@ -302,11 +312,13 @@ impl<const N: usize> Reassembler<N> {
                     return Err(ReassemblyError::SequenceGap { expected, got });
                 }
                 let n = rest.len().min(self.expected - self.received);
-                let dst = self
-                    .buffer
-                    .get_mut(self.received..self.received + n)
-                    .ok_or(ReassemblyError::TooLong(self.expected as u16))?;
-                dst.copy_from_slice(&rest[..n]);
+                let (Some(dst), Some(src)) = (
+                    self.buffer.get_mut(self.received..self.received + n),
+                    rest.get(..n),
+                ) else {
+                    return Err(ReassemblyError::TooLong(self.expected as u16));
+                };
+                dst.copy_from_slice(src);
                 self.received += n;
                 self.next = self.next.wrapping_add(1) & LOW_MASK;
                 self.last_frame_at = now;

@@ -20,6 +20,25 @@
 //! No byte sequence can make a decoder panic; every failure is a typed error.
 #![no_std]
 #![warn(missing_docs)]
+// The header's promise, enforced: no accessor indexes, unwraps or panics
+// outside tests.
+#![deny(
+    clippy::indexing_slicing,
+    clippy::panic,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::unreachable,
+    clippy::todo
+)]
+#![cfg_attr(
+    test,
+    allow(
+        clippy::indexing_slicing,
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic
+    )
+)]
 
 #[cfg(test)]
 extern crate std;

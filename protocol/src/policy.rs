@@ -140,7 +140,8 @@ where
         .map_err(|_| ImageError::BufferTooSmall)?
         .len();
     let count = params.len();
-    len += postcard::to_slice(&count, &mut out[len..])
+    let rest = out.get_mut(len..).ok_or(ImageError::BufferTooSmall)?;
+    len += postcard::to_slice(&count, rest)
         .map_err(|_| ImageError::BufferTooSmall)?
         .len();
     for value in params {

@@ -1,16 +1,25 @@
-//! The simulated side of the project: the demonstration format and synthetic
-//! demonstrations standing in for kinesthetic teach-in.
+//! The simulated side of the project: the thesis's tasks with the deployed
+//! core (`firmware-core`) running inside at 500 Hz, the demonstration format,
+//! and the demonstrations that ship with the project.
 //!
-//! - [`bus`]: an in-memory CAN bus with seeded fault injection.
-//! - [`robot`]: the simulated robot and its vision as a node on a CAN bus.
-//! - [`demo`]: the demonstration CSV format (read with line-and-column errors, and write).
-//! - [`synthetic`]: generated demonstrations (minimum-jerk and multi-hump
-//!   movements) and the files bundled under `sim-harness/demos/`.
+//! - [`task`]: what a task is (a plant the core drives, its reward, its
+//!   constants for people); [`tasks`]: the tasks by [`tasks::TaskId`]
+//!   (`reach`, `via-point`, `swing-up`, `ball-in-cup`, `ball-in-cup-joint`).
+//! - [`rollout`]: the closed loop, one 2 ms tick at a time, with the 200 Hz
+//!   vision model; a rollout is a function of its seed.
+//! - [`optimum`]: the best return the benchmark tasks' primitive can represent.
+//! - [`robot`]: the simulated robot and its camera as a node on a CAN bus
+//!   (any `embedded_can::nb::Can` port; the ports are in `can-ports`).
+//! - [`demo`]: the demonstration CSV format (read with line-and-column
+//!   errors, and write).
+//! - [`synthetic`]: movement profiles and generated demonstrations;
+//!   [`bundled`]: the files under `sim-harness/demos/`, compiled in.
 //!
-//! The closed-loop tasks of the thesis (reaching, via-point, swing-up,
-//! ball-in-a-cup) will live here too, running `firmware-core` itself.
+//! Dependencies point one way: `tasks` use `synthetic` and `demo`;
+//! `bundled` uses the tasks; `rollout` and `robot` use `task`. Nothing here
+//! learns: the learners are the host trainer's.
 
-pub mod bus;
+pub mod bundled;
 pub mod demo;
 pub mod optimum;
 pub mod robot;
@@ -21,4 +30,7 @@ pub mod tasks;
 
 pub use demo::{Channel, DemoError, DemoErrorKind, Demonstration, WriteOptions};
 pub use rollout::{rollout, RolloutError, RolloutOptions, RolloutResult, Trace, VisionModel, DT};
-pub use task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
+pub use task::{
+    ticks_for, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter,
+};
+pub use tasks::TaskId;

@@ -85,8 +85,8 @@ pub enum RolloutError {
     /// The policy commands a different number of dofs than the task has.
     #[error("the policy has {policy} degrees of freedom, task `{task}` needs {expected}")]
     DofMismatch {
-        /// Task name.
-        task: &'static str,
+        /// The task.
+        task: crate::tasks::TaskId,
         /// Dofs of the policy.
         policy: usize,
         /// Dofs of the task.
@@ -97,8 +97,8 @@ pub enum RolloutError {
         "the policy couples to {policy} external dimensions, task `{task}` perceives {available}"
     )]
     ExternalMismatch {
-        /// Task name.
-        task: &'static str,
+        /// The task.
+        task: crate::tasks::TaskId,
         /// External dims of the policy.
         policy: usize,
         /// External dims of the task.
@@ -243,7 +243,7 @@ pub fn rollout(
     let dofs = usize::from(shape.dofs);
     if dofs != info.dofs.len() {
         return Err(RolloutError::DofMismatch {
-            task: info.name,
+            task: info.id,
             policy: dofs,
             expected: info.dofs.len(),
         });
@@ -251,7 +251,7 @@ pub fn rollout(
     let ext = usize::from(shape.ext_dims);
     if ext > info.ext_dims {
         return Err(RolloutError::ExternalMismatch {
-            task: info.name,
+            task: info.id,
             policy: ext,
             available: info.ext_dims,
         });
@@ -270,7 +270,7 @@ pub fn rollout(
     }
     plant.begin(start.get(..dofs).unwrap_or(&[]));
     let mut vision = Vision::new(options.vision, options.seed);
-    let ticks = (info.duration / DT).round() as usize + 1;
+    let ticks = info.ticks();
     let mut rewards = Vec::with_capacity(ticks);
     let mut history = Vec::with_capacity(if ext > 0 { ticks } else { 0 });
     let mut trace = options.record.then(|| {

@@ -4,6 +4,9 @@
 use firmware_core::DesiredState;
 use rand_chacha::ChaCha8Rng;
 
+use crate::rollout::DT;
+use crate::tasks::TaskId;
+
 /// The state of the perceived external object relative to the robot's
 /// effector (for ball-in-a-cup: the ball relative to the cup), as the truth
 /// the vision model samples.
@@ -48,8 +51,8 @@ pub struct TaskParameter {
 /// What a task is, for people and for the runner.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TaskInfo {
-    /// Name as selected by `--task`.
-    pub name: &'static str,
+    /// Which task.
+    pub id: TaskId,
     /// One line on what the task is.
     pub summary: &'static str,
     /// Section of the thesis.
@@ -66,6 +69,25 @@ pub struct TaskInfo {
     pub reward_transform: RewardTransform,
     /// The task's constants.
     pub parameters: Vec<TaskParameter>,
+}
+
+impl TaskInfo {
+    /// Name as selected by `--task`.
+    pub const fn name(&self) -> &'static str {
+        self.id.name()
+    }
+
+    /// Control ticks of one rollout: the start and one per [`DT`] of the
+    /// duration.
+    pub fn ticks(&self) -> usize {
+        ticks_for(self.duration, DT)
+    }
+}
+
+/// Control ticks that cover `duration` seconds at period `dt`, the start
+/// included: `round(duration / dt) + 1`. The one place this count is made.
+pub fn ticks_for(duration: f64, dt: f64) -> usize {
+    (duration / dt).round() as usize + 1
 }
 
 /// A simulated task.

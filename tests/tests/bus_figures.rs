@@ -1,17 +1,16 @@
 //! The protocol's figures: how fast a lost host takes the core to hold, and
 //! how loaded the bus is by a 500 Hz rollout.
 
+use can_ports::bus::{FaultModel, VirtualBus};
 use embedded_can::nb::Can;
-use firmware_core::limits::{JointLimits, LimitAction};
-use firmware_core::node::{Node, NodeConfig};
-use host_trainer::bus_executor::BusExecutor;
+use firmware_core::node::{HostNode, NodeConfig};
+use host_trainer::can::BusExecutor;
 use host_trainer::experiment::Executor;
 use host_trainer::learn::Candidate;
 use protocol::can::CanFrame;
 use protocol::framing::{CLASSIC_MTU, FD_MTU};
 use protocol::message::{ControllerState, Message};
 use rand::{Rng, SeedableRng};
-use sim_harness::bus::{FaultModel, VirtualBus};
 use sim_harness::tasks::ball_in_cup::BallInCup;
 use sim_harness::{Task, VisionModel};
 
@@ -33,16 +32,12 @@ fn a_lost_host_heartbeat_holds_the_core_within_the_timeout_every_time() {
         let mut host = bus.port();
         let mut core_port = bus.port();
         let config = NodeConfig {
-            node: 1,
-            mtu: FD_MTU,
             heartbeat_timeout: timeout,
             heartbeat_period: 0,
             reassembly_timeout: 25,
-            observation_timeout: 10,
-            limits: [JointLimits::UNLIMITED; 8],
-            limit_action: LimitAction::Clamp,
+            ..NodeConfig::new(1, FD_MTU)
         };
-        let mut node = Box::new(Node::<8, 128, 32, 6, 4096>::new(config));
+        let mut node = Box::new(HostNode::<4096>::new(config));
         let params = {
             let shape = firmware_core::PolicyShape {
                 dofs: 1,
@@ -55,7 +50,7 @@ fn a_lost_host_heartbeat_holds_the_core_within_the_timeout_every_time() {
         // Stage and start directly: the upload path has its own test.
         let mut image = [0u8; 512];
         let n = params.encode_image(&mut image).unwrap();
-        let send = |host: &mut sim_harness::bus::BusPort, m: &Message<'_>| {
+        let send = |host: &mut can_ports::bus::BusPort, m: &Message<'_>| {
             let mut buf = [0u8; 128];
             let bytes = m.encode(&mut buf).unwrap();
             protocol::framing::segment(bytes, FD_MTU, |f| {
@@ -66,7 +61,7 @@ fn a_lost_host_heartbeat_holds_the_core_within_the_timeout_every_time() {
         };
         let crc = protocol::crc::crc32(&image[..n]);
         let mut t = 0u32;
-        let mut step = |node: &mut Node<8, 128, 32, 6, 4096>, t: &mut u32| {
+        let mut step = |node: &mut HostNode<4096>, t: &mut u32| {
             bus.advance();
             while let Ok(f) = core_port.receive() {
                 node.receive(f.raw_id(), embedded_can::Frame::data(&f), *t);
@@ -140,7 +135,7 @@ fn a_lost_host_heartbeat_holds_the_core_within_the_timeout_every_time() {
 #[test]
 fn bus_load_of_one_500_hz_rollout() {
     let task = BallInCup::joint();
-    let init = host_trainer::tasks::initial_policy("ball-in-cup-joint").unwrap();
+    let init = host_trainer::tasks::initial_policy(sim_harness::TaskId::BallInCupJoint).unwrap();
     let candidate = Candidate {
         params: init.to_params().unwrap(),
         exploration: None,

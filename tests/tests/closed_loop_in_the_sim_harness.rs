@@ -2,13 +2,12 @@
 
 use firmware_core::HostPolicy;
 use host_trainer::{imitate, reproduce, BasisChoice, ImitationOptions, PolicyFile};
-use sim_harness::synthetic::demos_dir;
 use sim_harness::tasks::ball_in_cup::BallInCup;
 use sim_harness::tasks::swing_up::{SwingUp, SWING_UP};
 use sim_harness::{rollout, Demonstration, RolloutOptions, Task, VisionModel};
 
 fn bundled(name: &str) -> Demonstration {
-    let text = std::fs::read_to_string(demos_dir().join(name)).unwrap();
+    let text = sim_harness::bundled::text(name).unwrap().to_string();
     Demonstration::parse_csv(&text).unwrap()
 }
 

@@ -1,32 +1,26 @@
 //! `deploy` against a core on the in-memory bus: accepted, refused as too
 //! large, or no core at all — each said clearly.
 
+use can_ports::bus::{FaultModel, VirtualBus};
 use embedded_can::nb::Can;
-use firmware_core::limits::{JointLimits, LimitAction};
 use firmware_core::node::{Node, NodeConfig};
-use host_trainer::deploy::{deploy, DeployError};
-use host_trainer::link::Link;
+use host_trainer::can::Link;
+use host_trainer::can::{deploy, DeployError};
 use host_trainer::PolicyFile;
 use protocol::can::CanFrame;
 use protocol::framing::FD_MTU;
-use sim_harness::bus::{FaultModel, VirtualBus};
 
 fn config() -> NodeConfig<8> {
     NodeConfig {
-        node: 1,
-        mtu: FD_MTU,
-        heartbeat_timeout: 50,
         heartbeat_period: 0,
         reassembly_timeout: 20,
-        observation_timeout: 10,
-        limits: [JointLimits::UNLIMITED; 8],
-        limit_action: LimitAction::Clamp,
+        ..NodeConfig::new(1, FD_MTU)
     }
 }
 
 #[test]
 fn deploy_reports_what_the_core_accepted_or_why_not() {
-    let small = host_trainer::tasks::initial_policy("reach").unwrap();
+    let small = host_trainer::tasks::initial_policy(sim_harness::TaskId::Reach).unwrap();
     let big = {
         let mut p = small.to_params().unwrap();
         p.shape.kernels = 40;

@@ -2,7 +2,7 @@
 //! open-loop reproduction, compared sample by sample.
 
 use host_trainer::{imitate, reproduce, BasisChoice, ImitationOptions, PolicyFile};
-use sim_harness::synthetic::{bundled, demos_dir, minimum_jerk, multi_hump};
+use sim_harness::synthetic::{minimum_jerk, multi_hump};
 use sim_harness::Demonstration;
 
 /// RMS error of each dof of `reproduction` against `demo` at the same times,
@@ -80,9 +80,8 @@ fn multi_hump_with_31_kernels_is_reproduced_within_one_percent() {
 
 #[test]
 fn bundled_demonstrations_are_reproduced_with_cross_validated_kernels() {
-    for (name, _) in bundled() {
-        let text = std::fs::read_to_string(demos_dir().join(name)).unwrap();
-        let demo = Demonstration::parse_csv(&text).unwrap();
+    for (name, text) in sim_harness::bundled::FILES {
+        let demo = Demonstration::parse_csv(text).unwrap();
         let imitation = imitate(
             &demo,
             &ImitationOptions {

@@ -2,12 +2,11 @@
 //! bit, as learning in process: the trainer, the core node and the simulated
 //! robot with its vision talk only through frames.
 
-use host_trainer::bus_executor::BusExecutor;
+use can_ports::bus::FaultModel;
+use host_trainer::can::BusExecutor;
 use host_trainer::experiment::{learn, LearnConfig, SimExecutor};
 use host_trainer::learn::{Algorithm, ParamKindSet};
 use host_trainer::{imitate, BasisChoice, ImitationOptions, PolicyFile};
-use sim_harness::bus::FaultModel;
-use sim_harness::synthetic::demos_dir;
 use sim_harness::tasks::ball_in_cup::BallInCup;
 use sim_harness::tasks::reach::Benchmark;
 use sim_harness::{Demonstration, Task, VisionModel};
@@ -36,12 +35,16 @@ fn both(task: &dyn Task, init: &PolicyFile, config: &LearnConfig) -> (String, St
 #[test]
 fn power_and_enac_on_reach_learn_the_same_over_the_bus() {
     let task = Benchmark::reach();
-    let init = host_trainer::tasks::initial_policy("reach").unwrap();
+    let init = host_trainer::tasks::initial_policy(sim_harness::TaskId::Reach).unwrap();
     for (algorithm, rollouts) in [(Algorithm::Power, 12), (Algorithm::Enac, 30)] {
         let config = LearnConfig {
-            task: "reach".into(),
+            task: sim_harness::TaskId::Reach,
             algorithm,
-            settings: host_trainer::tuning::settings("reach", algorithm, 10),
+            settings: host_trainer::learn::tuning::settings(
+                sim_harness::TaskId::Reach,
+                algorithm,
+                10,
+            ),
             kinds: ParamKindSet::WEIGHTS,
             rollouts,
             seed: 5,
@@ -56,7 +59,9 @@ fn power_and_enac_on_reach_learn_the_same_over_the_bus() {
 
 #[test]
 fn coupling_gains_learned_with_perturbed_balls_and_200_hz_vision_are_the_same_over_the_bus() {
-    let text = std::fs::read_to_string(demos_dir().join("ball-in-cup.csv")).unwrap();
+    let text = sim_harness::bundled::text("ball-in-cup.csv")
+        .unwrap()
+        .to_string();
     let demo = Demonstration::parse_csv(&text).unwrap();
     let options = ImitationOptions {
         basis: BasisChoice::Fixed(31),
@@ -66,7 +71,7 @@ fn coupling_gains_learned_with_perturbed_balls_and_200_hz_vision_are_the_same_ov
     assert_eq!(init.coupling_kernels, 13);
     let task = BallInCup::cartesian();
     let config = LearnConfig {
-        task: "ball-in-cup".into(),
+        task: sim_harness::TaskId::BallInCup,
         algorithm: Algorithm::Power,
         settings: host_trainer::learn::Settings {
             sigma: 2.0,

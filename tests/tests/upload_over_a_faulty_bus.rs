@@ -4,17 +4,16 @@
 //! `UPLOADS=10000 cargo test --release -p scenarios --test upload_over_a_faulty_bus -- --nocapture`
 //! runs the 10,000-upload figure; the test command runs 1,000.
 
+use can_ports::bus::{BusPort, FaultModel, VirtualBus};
 use embedded_can::nb::Can;
-use firmware_core::limits::{JointLimits, LimitAction};
-use firmware_core::node::{Node, NodeConfig};
+use firmware_core::node::{HostNode, NodeConfig};
 use firmware_core::{default_constants, HostParams, PolicyShape};
-use host_trainer::link::Link;
+use host_trainer::can::{Link, UploadPolicy};
 use protocol::can::CanFrame;
 use protocol::framing::FD_MTU;
 use rand::{Rng, SeedableRng};
-use sim_harness::bus::{BusPort, FaultModel, VirtualBus};
 
-type CoreNode = Node<8, 128, 32, 6, 24576>;
+type CoreNode = HostNode<24576>;
 
 fn random_policy(rng: &mut rand_chacha::ChaCha8Rng) -> HostParams {
     let shape = PolicyShape {
@@ -60,14 +59,9 @@ fn uploads_survive_a_faulty_bus_and_no_corrupted_policy_is_ever_accepted() {
     let host_port = bus.port();
     let mut core_port = bus.port();
     let config = NodeConfig {
-        node: 1,
-        mtu: FD_MTU,
-        heartbeat_timeout: 50,
         heartbeat_period: 0,
         reassembly_timeout: 10,
-        observation_timeout: 10,
-        limits: [JointLimits::UNLIMITED; 8],
-        limit_action: LimitAction::Clamp,
+        ..NodeConfig::new(1, FD_MTU)
     };
     let mut node = Box::new(CoreNode::new(config));
     let mut link = Link::new(host_port, FD_MTU);
@@ -80,9 +74,16 @@ fn uploads_survive_a_faulty_bus_and_no_corrupted_policy_is_ever_accepted() {
     for _ in 0..uploads {
         let params = random_policy(&mut rng);
         let n = params.encode_image(&mut image).unwrap();
-        let result = link.upload(1, &image[..n], &mut upload_id, 5, 20, || {
-            pump(&bus, &mut core_port, &mut node, &mut now)
-        });
+        let result = link.upload(
+            1,
+            &image[..n],
+            &mut upload_id,
+            UploadPolicy {
+                attempts: 5,
+                wait: 20,
+            },
+            || pump(&bus, &mut core_port, &mut node, &mut now),
+        );
         match result {
             Ok(outcome) => {
                 attempts_histogram[outcome.attempts as usize] += 1;

@@ -2,8 +2,8 @@
 //!
 //! No control math lives here: the node, the policy and the limits are
 //! `firmware-core`'s. This crate adds what a Linux target needs around them:
-//! - [`socketcan_port`]: SocketCAN as an `embedded_can::nb::Can` port (also
-//!   the trainer's SocketCAN transport);
+//! - SocketCAN comes from the `can-ports` crate, which the trainer and the
+//!   simulated robot share;
 //! - [`period`]: control-period statistics without allocation in the loop;
 //! - [`clock`]: the absolute-deadline 500 Hz release (`clock_nanosleep` on
 //!   `CLOCK_MONOTONIC` with `TIMER_ABSTIME`), missed release points counted,
@@ -11,5 +11,3 @@
 
 pub mod clock;
 pub mod period;
-#[cfg(target_os = "linux")]
-pub mod socketcan_port;

@@ -31,10 +31,8 @@ use cortex_m_semihosting::{debug, hprintln};
 use defmt_rtt as _;
 use panic_semihosting as _;
 
-#[path = "../../tests/common/mod.rs"]
-mod common;
 
-use common::frame_script::{bench_config, BenchNode, Replay, Script, IMAGE};
+use core_fixtures::frame_script::{bench_config, BenchNode, Replay, Script, IMAGE};
 
 /// Bytes below the initial stack pointer painted to find the high-water mark.
 const PAINTED: usize = 96 * 1024;

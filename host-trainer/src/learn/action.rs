@@ -8,7 +8,8 @@ use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::bookkeeping::eligibilities;
-use super::{Candidate, Feedback, LearnerError, ParamSpace, Settings};
+use super::learner::{Candidate, Feedback, LearnerError, Settings};
+use super::space::ParamSpace;
 
 /// The mean policy and the batch in flight of an action-space learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -54,7 +55,7 @@ impl ActionExplorer {
 
     /// The explorations of the batch `feedback` answers, checked and taken.
     pub fn take_batch(&mut self, feedback: &[Feedback]) -> Result<Vec<Exploration>, LearnerError> {
-        super::check_batch(self.pending.len(), feedback.len())?;
+        super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
         Ok(std::mem::take(&mut self.pending))
     }
 

@@ -5,6 +5,8 @@ use firmware_core::{Exploration, GaussianNoise};
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
+use super::learner::{Feedback, LearnerError};
+
 /// The return of `rewards` made positive as `transform` prescribes.
 pub fn transformed_return(rewards: &[f64], transform: RewardTransform) -> f64 {
     let sum: f64 = rewards.iter().sum();
@@ -88,6 +90,42 @@ pub fn replay_noise(exploration: Exploration, dofs: usize, ticks: usize) -> Vec<
     let mut noise = GaussianNoise::new(exploration);
     (0..ticks)
         .map(|_| (0..dofs).map(|_| f64::from(noise.next_deviate())).collect())
+        .collect()
+}
+
+/// The feedback of a `tell` must answer the candidates of the last `ask`.
+pub(crate) fn check_batch(asked: usize, told: usize) -> Result<(), LearnerError> {
+    if asked == told {
+        Ok(())
+    } else {
+        Err(LearnerError::WrongBatch { asked, told })
+    }
+}
+
+/// Returns of a batch made positive as the task prescribes, checked.
+pub(crate) fn positive_returns(
+    learner: &'static str,
+    feedback: &[Feedback],
+    transform: RewardTransform,
+    require_positive: bool,
+) -> Result<Vec<f64>, LearnerError> {
+    feedback
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            if f.rewards.iter().any(|r| !r.is_finite()) {
+                return Err(LearnerError::NonFiniteReward(i));
+            }
+            let r = transformed_return(&f.rewards, transform);
+            if require_positive && r.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                return Err(LearnerError::NonPositiveReturn {
+                    learner,
+                    candidate: i,
+                    value: r,
+                });
+            }
+            Ok(r)
+        })
         .collect()
 }
 

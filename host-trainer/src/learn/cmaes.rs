@@ -4,6 +4,8 @@
 //!
 //! `batch` is λ, `sigma` the initial step size; μ = λ/2 with logarithmic
 //! recombination weights; all other constants are Hansen's defaults.
+//! Logarithms, powers and exponentials go through `libm`, as everywhere a
+//! replayable run is computed, so a run gives the same bits on every platform.
 
 use firmware_core::HostParams;
 use nalgebra::{DMatrix, DVector};
@@ -12,10 +14,10 @@ use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::{
-    normal, parameter_candidate, positive_returns, Algorithm, Candidate, Feedback, Learner,
-    LearnerError, ParamSpace, Settings,
-};
+use super::bookkeeping::positive_returns;
+use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::sampling::{normal, parameter_candidate};
+use super::space::ParamSpace;
 
 /// The CMA-ES learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -78,7 +80,7 @@ impl CmaEs {
         let n = self.mean.len() as f64;
         let mu = self.lambda / 2;
         let raw: Vec<f64> = (1..=mu)
-            .map(|i| ((mu as f64) + 0.5).ln() - (i as f64).ln())
+            .map(|i| libm::log((mu as f64) + 0.5) - libm::log(i as f64))
             .collect();
         let sum: f64 = raw.iter().sum();
         let weights: Vec<f64> = raw.iter().map(|w| w / sum).collect();
@@ -149,7 +151,7 @@ impl Learner for CmaEs {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        super::check_batch(self.pending.len(), feedback.len())?;
+        super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
         let returns = positive_returns("CMA-ES", feedback, RewardTransform::None, false)?;
         let k = self.constants();
         let n = self.mean.len();
@@ -168,7 +170,7 @@ impl Learner for CmaEs {
             + (&inv_sqrt * &y_w) * (k.c_sigma * (2.0 - k.c_sigma) * k.mu_eff).sqrt();
         self.generation += 1;
         let norm = ps.norm();
-        let denom = (1.0 - (1.0 - k.c_sigma).powi(2 * self.generation as i32)).sqrt();
+        let denom = (1.0 - libm::pow(1.0 - k.c_sigma, 2.0 * self.generation as f64)).sqrt();
         let h_sigma = if norm / denom < (1.4 + 2.0 / (n as f64 + 1.0)) * k.chi_n {
             1.0
         } else {
@@ -186,7 +188,7 @@ impl Learner for CmaEs {
         }
         // Keep C exactly symmetric against rounding.
         let c = (&c + c.transpose()) * 0.5;
-        self.sigma *= ((k.c_sigma / k.d_sigma) * (norm / k.chi_n - 1.0)).exp();
+        self.sigma *= libm::exp((k.c_sigma / k.d_sigma) * (norm / k.chi_n - 1.0));
         self.covariance = c.transpose().iter().copied().collect();
         self.path_sigma = ps.iter().copied().collect();
         self.path_c = pc.iter().copied().collect();

@@ -11,10 +11,10 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
+use super::bookkeeping::positive_returns;
 use super::bookkeeping::regression_with_offset;
-use super::{
-    positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings,
-};
+use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::space::ParamSpace;
 
 /// The eNAC learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -10,11 +10,11 @@ use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
+use super::bookkeeping::positive_returns;
 use super::bookkeeping::regression_with_offset;
-use super::{
-    parameter_candidate, positive_returns, uniform_symmetric, Algorithm, Candidate, Feedback,
-    Learner, LearnerError, ParamSpace, Settings,
-};
+use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::sampling::{parameter_candidate, uniform_symmetric};
+use super::space::ParamSpace;
 
 /// The FDG learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -69,7 +69,7 @@ impl Learner for Fdg {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        super::check_batch(self.pending.len(), feedback.len())?;
+        super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
         let returns = positive_returns("FDG", feedback, RewardTransform::None, false)?;
         if let Some((g, _reference)) = regression_with_offset(&self.pending, &returns) {
             for (t, gi) in self.theta.iter_mut().zip(&g) {

@@ -9,10 +9,10 @@ use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::{
-    gaussian_around, parameter_candidate, positive_returns, Algorithm, Candidate, Feedback,
-    Learner, LearnerError, ParamSpace, Settings,
-};
+use super::bookkeeping::positive_returns;
+use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::sampling::{gaussian_around, parameter_candidate};
+use super::space::ParamSpace;
 
 /// The eliteness parameter `h` of PI^BB.
 pub const ELITENESS: f64 = 10.0;
@@ -65,7 +65,7 @@ impl Learner for PiBB {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        super::check_batch(self.pending.len(), feedback.len())?;
+        super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
         let returns = positive_returns("PI^BB", feedback, RewardTransform::None, false)?;
         let costs: Vec<f64> = returns.iter().map(|r| -r).collect();
         let lo = costs.iter().copied().fold(f64::INFINITY, f64::min);

@@ -22,10 +22,9 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::bookkeeping::{reward_to_go, BestRollouts, Remembered};
-use super::{
-    gaussian_around, parameter_candidate, Algorithm, Candidate, Feedback, Learner, LearnerError,
-    ParamSpace, Settings,
-};
+use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::sampling::{gaussian_around, parameter_candidate};
+use super::space::ParamSpace;
 
 /// The PoWER learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -136,7 +135,7 @@ impl Learner for Power {
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
-        super::check_batch(self.pending.len(), feedback.len())?;
+        super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
         for (i, f) in feedback.iter().enumerate() {
             if f.rewards.iter().any(|r| !r.is_finite()) {
                 return Err(LearnerError::NonFiniteReward(i));

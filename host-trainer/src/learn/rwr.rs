@@ -13,7 +13,8 @@ use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
 use super::bookkeeping::replay_noise;
-use super::{Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings};
+use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::space::ParamSpace;
 
 /// The RWR learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -43,7 +44,8 @@ pub(crate) fn return_weights(
     feedback: &[Feedback],
     transform: RewardTransform,
 ) -> Result<Vec<f64>, LearnerError> {
-    let raw = super::positive_returns(learner, feedback, RewardTransform::None, false)?;
+    let raw =
+        super::bookkeeping::positive_returns(learner, feedback, RewardTransform::None, false)?;
     match transform {
         RewardTransform::ExpOfReturn => {
             let best = raw.iter().copied().fold(f64::NEG_INFINITY, f64::max);

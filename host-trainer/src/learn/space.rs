@@ -13,10 +13,10 @@
 
 use firmware_core::basis::Basis;
 use firmware_core::canonical::CanonicalSystem;
-use firmware_core::{HostParams, ParamIndex, ParamKind};
+use firmware_core::{HostParams, ParamIndex, ParamKind, HOST_KERNELS};
 use serde::{Deserialize, Serialize};
 
-use crate::policy_file::{PolicyFile, PolicyFileError};
+use crate::policy::{PolicyFile, PolicyFileError};
 
 /// Which kinds of parameters are learned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -280,10 +280,10 @@ impl ParamSpace {
 
     fn compute(&self, ticks: usize) -> Features {
         let c = self.base.constants;
-        let basis = Basis::<128>::new(usize::from(self.base.kernels), c.alpha_z);
+        let basis = Basis::<HOST_KERNELS>::new(usize::from(self.base.kernels), c.alpha_z);
         let coupling = Basis::<32>::new(usize::from(self.base.coupling_kernels), c.alpha_z);
         let mut canonical = CanonicalSystem::new();
-        let mut psi = [0.0f32; 128];
+        let mut psi = [0.0f32; HOST_KERNELS];
         let mut psi_c = [0.0f32; 32];
         let n = self.len();
         let mut activation = vec![Vec::with_capacity(ticks); n];

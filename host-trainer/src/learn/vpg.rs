@@ -9,9 +9,9 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
-use super::{
-    positive_returns, Algorithm, Candidate, Feedback, Learner, LearnerError, ParamSpace, Settings,
-};
+use super::bookkeeping::positive_returns;
+use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::space::ParamSpace;
 
 /// The VPG learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -13,8 +13,9 @@
 use firmware_core::HostPolicy;
 use sim_harness::{rollout, Channel, Demonstration, RolloutOptions, Task};
 
-use super::PipelineError;
-use crate::{imitate, BasisChoice, ImitationOptions, PolicyFile};
+use super::error::PipelineError;
+use crate::imitation::{imitate, BasisChoice, ImitationOptions};
+use crate::policy::PolicyFile;
 
 /// Names of the ball-relative-to-cup variables in policy files.
 pub const EXTERNAL_NAMES: [&str; 3] = ["ext_ball_x", "ext_ball_y", "ext_ball_z"];
@@ -29,7 +30,7 @@ pub fn couple_to_own_motion(
     let info = task.info();
     let dims = info.ext_dims.min(EXTERNAL_NAMES.len());
     if dims == 0 {
-        return Err(PipelineError::NoExternalState(info.name));
+        return Err(PipelineError::NoExternalState(info.id));
     }
     // The motion it was learned on: uncoupled, nominal initial state.
     let mut uncoupled = policy.clone();

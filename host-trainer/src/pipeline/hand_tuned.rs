@@ -22,13 +22,14 @@
 
 use firmware_core::basis::Basis;
 use firmware_core::canonical::CanonicalSystem;
-use firmware_core::HostPolicy;
+use firmware_core::{HostPolicy, HOST_COUPLING_KERNELS};
 use sim_harness::tasks::ball_in_cup::{wam, BallInCup, Variant};
 use sim_harness::{rollout, RolloutOptions, VisionModel};
 
-use super::PipelineError;
+use super::error::PipelineError;
+use crate::experiment::seeds::Trials;
 use crate::experiment::{evaluate, CurvePoint, TestSet};
-use crate::PolicyFile;
+use crate::policy::PolicyFile;
 
 /// Position gains tried, 1/s².
 pub const POSITION_GAINS: [f64; 5] = [0.0, 10.0, 25.0, 50.0, 100.0];
@@ -91,9 +92,9 @@ pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<Structure, Pi
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             let c = coupled.constants;
-            let basis = Basis::<32>::new(kernels, c.alpha_z);
+            let basis = Basis::<HOST_COUPLING_KERNELS>::new(kernels, c.alpha_z);
             let mut canonical = CanonicalSystem::new();
-            let mut psi = [0.0f32; 32];
+            let mut psi = [0.0f32; HOST_COUPLING_KERNELS];
             let mut sum = vec![vec![[0.0; 2]; kernels]; dofs];
             let mut weight = vec![0.0; kernels];
             for t in 0..trace.rows.len() {
@@ -183,7 +184,14 @@ pub fn tune(
     for &kp in &POSITION_GAINS {
         for &kd in &VELOCITY_GAINS {
             let policy = with_gains(coupled, &shape, kp, kd)?;
-            let score = evaluate(task, &policy.to_params()?, VisionModel::default(), &states)?;
+            let score = evaluate(
+                task,
+                &policy.to_params()?,
+                VisionModel::default(),
+                &states,
+                Trials::LearningCurve,
+            )?
+            .curve_point(0);
             let key = |p: &CurvePoint| (p.success_rate.unwrap_or(0.0), p.value);
             if best.as_ref().is_none_or(|b| key(&score) > key(&b.tuning)) {
                 best = Some(HandTuned {

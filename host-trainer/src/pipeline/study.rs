@@ -3,8 +3,12 @@
 
 use rayon::prelude::*;
 
-use super::{run, PipelineConfig, PipelineError, PipelineRun, Progress};
-use crate::experiment::{derive_seed, CurvePoint};
+use super::config::PipelineConfig;
+use super::error::PipelineError;
+use super::progress::Progress;
+use super::run::{run, CouplingStage, PipelineRun};
+use crate::experiment::seeds::study_run_seed;
+use crate::experiment::CurvePoint;
 
 /// Independent runs of the Cartesian and the joint-space pipeline.
 #[derive(Debug, Clone)]
@@ -24,7 +28,7 @@ pub fn study(
     progress: &dyn Progress,
 ) -> Result<Study, PipelineError> {
     let one = |make: fn(u64) -> PipelineConfig, r: usize| {
-        let config = adjust(make(derive_seed(seed, r as u64)));
+        let config = adjust(make(study_run_seed(seed, r)));
         run(&config, progress)
     };
     let cartesian = (0..runs)
@@ -181,8 +185,7 @@ fn coupling_rows(row: &mut impl FnMut(&str, &str, String), task: &str, runs: &[P
         return;
     }
     let cartesian = task == "Cartesian";
-    let coupled: Vec<&super::CouplingStage> =
-        runs.iter().filter_map(|r| r.coupling.as_ref()).collect();
+    let coupled: Vec<&CouplingStage> = runs.iter().filter_map(|r| r.coupling.as_ref()).collect();
     if !coupled.is_empty() {
         row(
             &format!("{task} coupling: rollouts to converge (test return within 5 % of final)"),

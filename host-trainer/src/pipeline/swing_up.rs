@@ -6,15 +6,19 @@
 use firmware_core::HostPolicy;
 use sim_harness::{rollout, RolloutOptions, Trace, VisionModel};
 
-use super::{reporter, PipelineError, Progress};
-use crate::experiment::{
-    derive_seed, evaluate, learn, CurvePoint, LearnConfig, LearnOutcome, SimExecutor, TestSet,
-};
-use crate::learn::{Algorithm, ParamKindSet, ParamSpace};
-use crate::PolicyFile;
+use sim_harness::TaskId;
 
-/// The task's name.
-pub const TASK: &str = "swing-up";
+use super::error::PipelineError;
+use super::progress::{reporter, Progress};
+use crate::experiment::seeds::{Stream, Trials};
+use crate::experiment::{
+    evaluate, learn, CurvePoint, LearnConfig, LearnOutcome, SimExecutor, TestSet,
+};
+use crate::learn::{tuning, Algorithm, ParamKindSet, ParamSpace};
+use crate::policy::PolicyFile;
+
+/// The task.
+pub const TASK: TaskId = TaskId::SwingUp;
 
 /// One run of the swing-up pipeline.
 #[derive(Debug, Clone)]
@@ -37,22 +41,24 @@ pub fn run(
     rollouts: usize,
     progress: &dyn Progress,
 ) -> Result<SwingUpRun, PipelineError> {
-    let task = crate::tasks::select(TASK, None).map_err(crate::tasks::InitialPolicyError::from)?;
+    let task = TASK.task();
     let imitated = crate::tasks::initial_policy(TASK)?;
     let imitated_score = evaluate(
         task.as_ref(),
         &imitated.to_params()?,
         VisionModel::default(),
         &TestSet::NOMINAL,
-    )?;
+        Trials::LearningCurve,
+    )?
+    .curve_point(0);
     let space = ParamSpace::new(&imitated, ParamKindSet::WEIGHTS)?;
     let config = LearnConfig {
-        task: TASK.to_string(),
+        task: TASK,
         algorithm: Algorithm::Power,
-        settings: crate::tuning::settings(TASK, Algorithm::Power, space.len()),
+        settings: tuning::settings(TASK, Algorithm::Power, space.len()),
         kinds: ParamKindSet::WEIGHTS,
         rollouts,
-        seed: derive_seed(seed, 5),
+        seed: Stream::SwingUp.of(seed),
         perturbation_scale: 0.0,
         perturbation_batch: 1,
         test: TestSet::NOMINAL,

@@ -11,7 +11,7 @@ use std::process::ExitCode;
 #[cfg(target_os = "linux")]
 fn run() -> Result<(), String> {
     use sim_harness::robot::BusRobot;
-    use sim_harness::{RolloutOptions, DT};
+    use sim_harness::RolloutOptions;
     let mut args = std::env::args().skip(1);
     let (mut iface, mut task_name, mut node, mut seed, mut ext) = (
         String::from("vcan0"),
@@ -46,15 +46,17 @@ fn run() -> Result<(), String> {
             other => return Err(format!("unknown argument {other}")),
         }
     }
-    let task =
-        sim_harness::tasks::by_name(&task_name).ok_or(format!("unknown task {task_name}"))?;
+    let task = task_name
+        .parse::<sim_harness::tasks::TaskId>()
+        .map_err(|e| e.to_string())?
+        .task();
     let info = task.info();
-    let ticks = (info.duration / DT).round() as usize + 1;
+    let ticks = info.ticks();
     if start.len() != info.dofs.len() {
         return Err(format!(
             "--start needs {} values for {}",
             info.dofs.len(),
-            info.name
+            info.name()
         ));
     }
     let start: Vec<firmware_core::DesiredState> = start
@@ -65,7 +67,7 @@ fn run() -> Result<(), String> {
             acceleration: 0.0,
         })
         .collect();
-    let mut port = core_linux::socketcan_port::SocketCanPort::open(&iface)
+    let mut port = can_ports::socketcan::SocketCanPort::open(&iface)
         .map_err(|e| format!("cannot open {iface}: {e}"))?;
     let options = RolloutOptions {
         seed,
@@ -95,7 +97,7 @@ fn run() -> Result<(), String> {
     println!(
         "sim-robot: {} ticks of {}, return {raw:.17e}, success {:?}",
         rewards.len(),
-        info.name,
+        info.name(),
         outcome.success
     );
     Ok(())

@@ -21,6 +21,9 @@
 use firmware_core::DesiredState;
 use rand_chacha::ChaCha8Rng;
 
+use super::TaskId;
+use crate::demo::{Channel, Demonstration};
+use crate::synthetic::{minimum_jerk_profile, sample_times};
 use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
 
 /// The constants of both benchmark tasks.
@@ -71,7 +74,7 @@ pub const VIA_POINT: BenchmarkConstants = BenchmarkConstants {
 /// A benchmark task: `reach` or `via-point`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Benchmark {
-    name: &'static str,
+    id: TaskId,
     constants: BenchmarkConstants,
 }
 
@@ -79,7 +82,7 @@ impl Benchmark {
     /// `reach` (eq. 4.14).
     pub const fn reach() -> Self {
         Self {
-            name: "reach",
+            id: TaskId::Reach,
             constants: REACH,
         }
     }
@@ -87,7 +90,7 @@ impl Benchmark {
     /// `via-point` (eq. 4.15).
     pub const fn via_point() -> Self {
         Self {
-            name: "via-point",
+            id: TaskId::ViaPoint,
             constants: VIA_POINT,
         }
     }
@@ -99,7 +102,7 @@ impl Benchmark {
 
     /// Ticks of a rollout, `n + 1` with `n = T/Δt`.
     pub fn ticks(&self) -> usize {
-        (self.constants.duration / crate::rollout::DT).round() as usize + 1
+        crate::task::ticks_for(self.constants.duration, crate::rollout::DT)
     }
 }
 
@@ -153,7 +156,7 @@ impl Task for Benchmark {
             source: "our choice (the thesis does not say)",
         });
         TaskInfo {
-            name: self.name,
+            id: self.id,
             summary: if c.c3 > 0.0 {
                 "1-DOF point mass through a via point to a goal with minimum squared acceleration"
             } else {
@@ -228,5 +231,34 @@ impl Plant for PointMass {
 
     fn state(&self, out: &mut Vec<f64>) {
         out.extend([self.q, self.qd, self.qdd]);
+    }
+}
+
+/// A teach-in for the benchmark tasks: a minimum-jerk movement of the task's
+/// duration from 0 to its goal, and for `via-point` one that passes the via
+/// point on the way (minimum jerk to `p_M` at `M`, then to the goal).
+pub fn teach_in(constants: &BenchmarkConstants) -> Demonstration {
+    let time = sample_times(constants.duration, 500.0);
+    let (goal, t_end) = (constants.goal, constants.duration);
+    let q = time
+        .iter()
+        .map(|&t| {
+            if constants.c3 > 0.0 {
+                let m = constants.via_time * t_end;
+                if t <= m {
+                    constants.via_point * minimum_jerk_profile(t / m)
+                } else {
+                    constants.via_point
+                        + (goal - constants.via_point) * minimum_jerk_profile((t - m) / (t_end - m))
+                }
+            } else {
+                goal * minimum_jerk_profile(t / t_end)
+            }
+        })
+        .collect();
+    Demonstration {
+        time,
+        dofs: vec![Channel::new("q", q)],
+        ext: Vec::new(),
     }
 }

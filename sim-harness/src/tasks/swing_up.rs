@@ -24,6 +24,9 @@
 use firmware_core::DesiredState;
 use rand_chacha::ChaCha8Rng;
 
+use super::TaskId;
+use crate::demo::{Channel, Demonstration};
+use crate::synthetic::{minimum_jerk_profile, sample_times};
 use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
 
 /// The constants of the swing-up.
@@ -156,7 +159,7 @@ impl Task for SwingUp {
             source,
         };
         TaskInfo {
-            name: "swing-up",
+            id: TaskId::SwingUp,
             summary: "underactuated pendulum swing-up under a torque limit, one joint primitive",
             section: "§4.3",
             dofs: vec!["phi".into()],
@@ -276,7 +279,18 @@ pub fn demonstration_angle(t: f64) -> f64 {
     } else {
         0.0
     };
-    pi + bump - pi * crate::synthetic::minimum_jerk_profile((t - 0.6) / 1.4)
+    pi + bump - pi * minimum_jerk_profile((t - 0.6) / 1.4)
+}
+
+/// The swing-up teach-in ([`demonstration_angle`]) at 500 Hz.
+pub fn demonstration() -> Demonstration {
+    let time = sample_times(SWING_UP.duration, 500.0);
+    let phi = time.iter().map(|&t| demonstration_angle(t)).collect();
+    Demonstration {
+        time,
+        dofs: vec![Channel::new("phi", phi)],
+        ext: Vec::new(),
+    }
 }
 
 #[cfg(test)]

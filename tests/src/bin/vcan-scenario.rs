@@ -7,17 +7,16 @@
 
 use std::process::ExitCode;
 
+use can_ports::socketcan::SocketCanPort;
 use embedded_can::nb::Can;
-use firmware_core::limits::{JointLimits, LimitAction};
-use firmware_core::node::{Node, NodeConfig};
+use firmware_core::node::{HostNode, Node, NodeConfig};
 use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
-use host_trainer::link::Link;
-use host_trainer::socketcan_port::SocketCanPort;
+use host_trainer::can::{Link, UploadPolicy};
 use protocol::can::CanFrame;
 use protocol::id::Kind;
 use protocol::message::{ControllerState, Message};
 
-type Core = Node<8, 128, 32, 6, 8192>;
+type Core = HostNode<8192>;
 
 fn policy() -> HostParams {
     let shape = PolicyShape {
@@ -56,16 +55,7 @@ fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
     };
     let mut link = Link::new(open("trainer")?, mtu);
     let mut core_port = open("core")?;
-    let config = NodeConfig {
-        node: 1,
-        mtu,
-        heartbeat_timeout: 50,
-        heartbeat_period: 100,
-        reassembly_timeout: 50,
-        observation_timeout: 10,
-        limits: [JointLimits::UNLIMITED; 8],
-        limit_action: LimitAction::Clamp,
-    };
+    let config = NodeConfig::new(1, mtu);
     let mut node = Box::new(Core::new(config));
     let params = policy();
     let mut image = vec![0u8; 4096];
@@ -73,9 +63,16 @@ fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
     let mut now = 0u32;
     let mut upload = 0u16;
     let outcome = link
-        .upload(1, &image[..n], &mut upload, 3, 50, || {
-            pump(&mut node, &mut core_port, &mut now)
-        })
+        .upload(
+            1,
+            &image[..n],
+            &mut upload,
+            UploadPolicy {
+                attempts: 3,
+                wait: 50,
+            },
+            || pump(&mut node, &mut core_port, &mut now),
+        )
         .map_err(|e| format!("upload: {e}"))?;
     if node.staged_params() != Some(&params) {
         return Err("the staged policy differs from the uploaded one".into());
@@ -145,7 +142,7 @@ fn scenario(iface: &str, mtu: usize) -> Result<(), String> {
 /// Learning over SocketCAN (trainer, core node and simulated robot each on
 /// their own socket) ends with the policy in-process learning ends with.
 fn learning_matches_in_process(iface: &str) -> Result<(), String> {
-    use host_trainer::bus_executor::BusExecutor;
+    use host_trainer::can::BusExecutor;
     use host_trainer::experiment::{learn, LearnConfig, SimExecutor};
     use host_trainer::learn::{Algorithm, ParamKindSet, Settings};
     use sim_harness::tasks::ball_in_cup::{demo, BallInCup};
@@ -156,7 +153,7 @@ fn learning_matches_in_process(iface: &str) -> Result<(), String> {
         .policy;
     let task = BallInCup::cartesian();
     let config = LearnConfig {
-        task: "ball-in-cup".into(),
+        task: sim_harness::TaskId::BallInCup,
         algorithm: Algorithm::Power,
         settings: Settings {
             sigma: 2.0,
@@ -199,16 +196,7 @@ fn deploy_to_a_running_core(iface: &str) -> Result<(), String> {
     let (flag, name) = (stop.clone(), iface.to_string());
     let core = std::thread::spawn(move || -> Result<Option<HostParams>, String> {
         let mut port = SocketCanPort::open(&name).map_err(|e| e.to_string())?;
-        let config = NodeConfig {
-            node: 1,
-            mtu: protocol::framing::FD_MTU,
-            heartbeat_timeout: 50,
-            heartbeat_period: 100,
-            reassembly_timeout: 50,
-            observation_timeout: 10,
-            limits: [JointLimits::UNLIMITED; 8],
-            limit_action: LimitAction::Clamp,
-        };
+        let config = NodeConfig::new(1, protocol::framing::FD_MTU);
         let mut node = Box::new(Node::<8, 32, 16, 6, 8192>::new(config));
         let mut now = 0;
         while !flag.load(Ordering::SeqCst) {
@@ -241,7 +229,7 @@ fn deploy_to_a_running_core(iface: &str) -> Result<(), String> {
     let file = host_trainer::PolicyFile::from_params(&params, &names, &[]);
     let port = SocketCanPort::open(iface).map_err(|e| e.to_string())?;
     let mut link = Link::new(port, protocol::framing::FD_MTU);
-    let report = host_trainer::deploy::deploy(&mut link, 1, &file, 500, || {
+    let report = host_trainer::can::deploy(&mut link, 1, &file, 500, || {
         std::thread::sleep(std::time::Duration::from_millis(2))
     });
     stop.store(true, Ordering::SeqCst);
@@ -291,7 +279,7 @@ fn three_processes(iface: &str) -> Result<(), String> {
         SocketCanPort::open(iface).map_err(|e| e.to_string())?,
         protocol::framing::FD_MTU,
     );
-    host_trainer::deploy::deploy(&mut link, 1, &file, 1000, wait)
+    host_trainer::can::deploy(&mut link, 1, &file, 1000, wait)
         .map_err(|e| format!("deploy to core-runner: {e}"))?;
     let ticks = (sim_harness::Task::info(&task).duration / sim_harness::DT).round() as u32 + 1;
     link.arm_and_start(1, 1, ticks, 0, 0.0)

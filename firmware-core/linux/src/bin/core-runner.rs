@@ -9,13 +9,12 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
+use can_ports::socketcan::SocketCanPort;
 use clap::Parser;
 use core_linux::clock::{go_realtime, Release};
 use core_linux::period::PeriodStats;
-use core_linux::socketcan_port::SocketCanPort;
 use embedded_can::nb::Can;
-use firmware_core::limits::{JointLimits, LimitAction};
-use firmware_core::node::{Node, NodeConfig};
+use firmware_core::node::{HostNode, NodeConfig};
 use protocol::can::CanFrame;
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -58,7 +57,7 @@ struct Args {
     ticks: Option<u64>,
 }
 
-type Core = Node<8, 128, 32, 6, 32768>;
+type Core = HostNode<32768>;
 
 fn send_all(node: &mut Core, port: &mut SocketCanPort, dropped: &mut u64) {
     while let Some(out) = node.pop_frame() {
@@ -92,19 +91,17 @@ fn run() -> Result<()> {
         .with_context(|| format!("cannot open SocketCAN interface {}", args.can))?;
     let period_ns = args.period_us * 1_000;
     let ticks_of = |ms: u64| ((ms * 1_000_000).div_ceil(period_ns)) as u32;
+    let mtu = if args.classic {
+        protocol::framing::CLASSIC_MTU
+    } else {
+        protocol::framing::FD_MTU
+    };
     let config = NodeConfig {
-        node: args.node,
-        mtu: if args.classic {
-            protocol::framing::CLASSIC_MTU
-        } else {
-            protocol::framing::FD_MTU
-        },
         heartbeat_timeout: ticks_of(args.heartbeat_timeout_ms),
         heartbeat_period: ticks_of(500),
         reassembly_timeout: ticks_of(50),
         observation_timeout: ticks_of(20),
-        limits: [JointLimits::UNLIMITED; 8],
-        limit_action: LimitAction::Clamp,
+        ..NodeConfig::new(args.node, mtu)
     };
     let mut node = Box::new(Core::new(config));
     let mut stats = PeriodStats::new();

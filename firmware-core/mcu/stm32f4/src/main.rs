@@ -34,7 +34,7 @@ use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
-use firmware_core::limits::{JointLimits, LimitAction};
+use firmware_core::limits::LimitAction;
 use firmware_core::node::{Node, NodeConfig};
 use firmware_core::transmit::Transmitter;
 use firmware_core::{Policy, PolicyParams};
@@ -58,14 +58,8 @@ const NODE: u8 = 1;
 /// robot's own joint controllers must enforce theirs.
 fn config() -> NodeConfig<7> {
     NodeConfig {
-        node: NODE,
-        mtu: protocol::framing::CLASSIC_MTU,
-        heartbeat_timeout: 50,
-        heartbeat_period: 100,
-        reassembly_timeout: 50,
-        observation_timeout: 10,
-        limits: [JointLimits::UNLIMITED; 7],
         limit_action: LimitAction::Fault,
+        ..NodeConfig::new(NODE, protocol::framing::CLASSIC_MTU)
     }
 }
 

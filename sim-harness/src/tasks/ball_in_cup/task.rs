@@ -27,6 +27,7 @@ use rand_distr::{Distribution, Normal};
 use super::physics::{add, scale, sub, Ball, BallCupConstants, CupMotion, Vec3, TOY};
 use super::wam;
 use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
+use crate::tasks::TaskId;
 
 /// Reward scaling `α` of eq. 4.18 in §4.4.
 pub const ALPHA_JOINT: f64 = 100.0;
@@ -99,16 +100,16 @@ impl Task for BallInCup {
             value,
             source,
         };
-        let (name, summary, section, dofs, kernels) = match self.variant {
+        let (id, summary, section, dofs, kernels) = match self.variant {
             Variant::Cartesian => (
-                "ball-in-cup",
+                TaskId::BallInCup,
                 "ball on a string caught in a cup moved by x, y, z primitives (ideal tracking)",
                 "§4.1.2, §4.5",
                 vec!["cup_x".to_string(), "cup_y".into(), "cup_z".into()],
                 31,
             ),
             Variant::Joint => (
-                "ball-in-cup-joint",
+                TaskId::BallInCupJoint,
                 "ball on a string caught in a cup on a Barrett WAM moved by 7 joint primitives",
                 "§4.1.2, §4.4",
                 (1..=7).map(|j| format!("j{j}")).collect(),
@@ -116,7 +117,7 @@ impl Task for BallInCup {
             ),
         };
         TaskInfo {
-            name,
+            id,
             summary,
             section,
             dofs,

@@ -1,0 +1,142 @@
+//! `host-trainer demo`: the ball-in-a-cup pipeline end to end over many
+//! runs, the swing-up, and every figure and file of it.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use anyhow::Result;
+use host_trainer::pipeline::{self, PipelineConfig};
+
+use super::{progress_bar, say, values};
+
+pub const HELP: &str = "Examples:
+  host-trainer demo                      # 20 runs of each task, figures and table in out/demo
+  host-trainer demo --quick              # the Cartesian task only
+  host-trainer demo --runs 3 --seed 7 -o out/seven
+
+Imitates the bundled swing, learns its shape with PoWER until the ball goes in, fits the
+expected ball motion to the learned swing, learns the coupling gains on perturbed initial states
+and evaluates no, hand-tuned and learned coupling on perturbations never seen in training.
+Writes to DIR: the policies, learning curves (CSV, SVG, PNG), trajectories with and without
+coupling under one perturbation, an animated replay (HTML), the swing-up end to end, and
+summary.md with the table of results.";
+
+/// Rollouts of the swing-up's PoWER in the demo (its tuning budget, docs/tuning.md).
+const SWING_UP_ROLLOUTS: usize = 300;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Output directory.
+    #[arg(short, long, default_value = "out/demo", value_name = "DIR")]
+    output: PathBuf,
+    /// The Cartesian ball-in-a-cup only (no joint-space task, no swing-up).
+    #[arg(long)]
+    quick: bool,
+    /// Independent runs for the table (the policies and trajectories come
+    /// from the first; the learning curves are over all).
+    #[arg(long, default_value_t = 20, value_parser = values::AtLeastOne)]
+    runs: usize,
+    /// Seed of everything.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Rollouts of the coupling stage (every perturbation counted).
+    #[arg(long, value_name = "N")]
+    coupling_rollouts: Option<usize>,
+    /// Perturbations each coupling candidate's reward is averaged over.
+    #[arg(long, value_parser = values::AtLeastOne, value_name = "K")]
+    perturbation_batch: Option<usize>,
+    /// PoWER's exploration σ on the coupling gains.
+    #[arg(long, value_parser = values::Positive, value_name = "SIGMA")]
+    coupling_sigma: Option<f64>,
+    /// Learn every coupling gain, not only x→x, y→y, z→z.
+    #[arg(long)]
+    full_coupling: bool,
+    /// Reward scaling α of the coupling stage (eq. 4.18; 10000 in §4.5).
+    #[arg(long, value_parser = values::Positive, value_name = "A")]
+    coupling_alpha: Option<f64>,
+    /// Start the coupling's learning from zero gains instead of the hand-tuned ones.
+    #[arg(long)]
+    coupling_from_zero: bool,
+}
+
+impl Args {
+    /// `config` with this command line's overrides of the coupling stage.
+    fn adjust(&self, mut config: PipelineConfig) -> PipelineConfig {
+        if let Some(c) = config.coupling.as_mut() {
+            c.rollouts = self.coupling_rollouts.unwrap_or(c.rollouts);
+            c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);
+            c.sigma = self.coupling_sigma.unwrap_or(c.sigma);
+            c.diagonal = !self.full_coupling;
+            c.from_hand_tuned = !self.coupling_from_zero;
+            c.alpha = self.coupling_alpha.unwrap_or(c.alpha);
+        }
+        config
+    }
+}
+
+/// Progress bars per pipeline stage, shared by the parallel runs.
+struct StageBars {
+    bars: indicatif::MultiProgress,
+    stages: Mutex<Vec<(String, indicatif::ProgressBar)>>,
+    runs: usize,
+}
+
+impl pipeline::Progress for StageBars {
+    fn advance(&self, stage: &str, rollouts: usize, total: usize) {
+        let Ok(mut stages) = self.stages.lock() else {
+            return;
+        };
+        if !stages.iter().any(|(s, _)| *s == stage) {
+            let bar = self.bars.add(progress_bar(
+                (total * self.runs) as u64,
+                &format!("rollouts: {stage}"),
+            ));
+            stages.push((stage.to_string(), bar));
+        }
+        if let Some((_, bar)) = stages.iter().find(|(s, _)| *s == stage) {
+            bar.inc(rollouts as u64);
+        }
+    }
+}
+
+impl StageBars {
+    fn finish(&self) {
+        if let Ok(stages) = self.stages.lock() {
+            for (_, bar) in stages.iter() {
+                bar.finish_and_clear();
+            }
+        }
+    }
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let start = std::time::Instant::now();
+    let bars = StageBars {
+        bars: indicatif::MultiProgress::new(),
+        stages: Mutex::new(Vec::new()),
+        runs: args.runs,
+    };
+    let adjust = |config| args.adjust(config);
+    let study = pipeline::study::study(args.runs, args.seed, !args.quick, &adjust, &bars)?;
+    let swing = if args.quick {
+        None
+    } else {
+        Some(pipeline::swing_up::run(
+            args.seed,
+            SWING_UP_ROLLOUTS,
+            &bars,
+        )?)
+    };
+    bars.finish();
+    let written = host_trainer::report::artifacts::write(&study, swing.as_ref(), &args.output)?;
+    let table = study.table();
+    say!("{}", pipeline::study::markdown(&table));
+    say!(
+        "{} run(s) in {:.1} s; wrote {} files to {}",
+        args.runs,
+        start.elapsed().as_secs_f64(),
+        written,
+        args.output.display()
+    );
+    Ok(())
+}

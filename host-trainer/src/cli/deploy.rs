@@ -1,0 +1,68 @@
+//! `host-trainer deploy`: a policy uploaded to a core over SocketCAN.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+
+pub const HELP: &str = "Example:
+  host-trainer deploy --can can0 --policy out/cup/learned.json --node 1";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// SocketCAN interface (MTU 72 for CAN FD frames, 16 with --classic).
+    #[arg(long, value_name = "IFACE")]
+    can: String,
+    /// Policy file (JSON).
+    #[arg(long, value_name = "FILE")]
+    policy: PathBuf,
+    /// The core's node number (0-15).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(0..=15))]
+    node: u8,
+    /// Send classic 8-byte CAN frames instead of CAN FD.
+    #[arg(long)]
+    classic: bool,
+}
+
+#[cfg(target_os = "linux")]
+pub fn run(args: &Args) -> Result<()> {
+    use anyhow::Context;
+    use host_trainer::can::{deploy, Link};
+
+    use super::{read_policy, say};
+
+    let file = read_policy(&args.policy)?;
+    let port = can_ports::socketcan::SocketCanPort::open(&args.can)
+        .with_context(|| format!("cannot open SocketCAN interface {}", args.can))?;
+    let mtu = if args.classic {
+        protocol::framing::CLASSIC_MTU
+    } else {
+        protocol::framing::FD_MTU
+    };
+    let mut link = Link::new(port, mtu);
+    let report = deploy(&mut link, args.node, &file, 500, || {
+        std::thread::sleep(std::time::Duration::from_millis(2))
+    })?;
+    say!(
+        "core {} on {}: protocol {}, schema {:#010x}, capacity {} dofs x {} kernels, {} coupling kernels, {} external dims",
+        args.node,
+        args.can,
+        report.version.0,
+        report.version.1,
+        report.capacity.dofs,
+        report.capacity.kernels,
+        report.capacity.coupling_kernels,
+        report.capacity.ext_dims
+    );
+    say!(
+        "accepted {} ({} bytes) after {} attempt(s); it becomes active when the core is armed",
+        args.policy.display(),
+        report.image_bytes,
+        report.attempts
+    );
+    Ok(())
+}
+
+#[cfg(not(target_os = "linux"))]
+pub fn run(_args: &Args) -> Result<()> {
+    anyhow::bail!("deploy needs SocketCAN, which only Linux has")
+}

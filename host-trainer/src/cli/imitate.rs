@@ -1,0 +1,85 @@
+//! `host-trainer imitate`: a policy fitted to a demonstration.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use host_trainer::imitation::{derivatives, DEFAULT_COUPLING_KERNELS};
+use host_trainer::{imitate, BasisChoice, ImitationOptions};
+use sim_harness::Demonstration;
+
+use super::{read, say, values, write};
+
+pub const HELP: &str = "Example:
+  host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json
+
+The demonstration is CSV: a header row, `t` (seconds, strictly increasing) first,
+one column per degree of freedom, optional `<name>.vel`/`<name>.acc` columns, and
+external variables in columns named `ext_…` (fitted as the expected external state
+of a perceptually coupled policy).";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Demonstration CSV file.
+    #[arg(long, value_name = "FILE")]
+    demo: PathBuf,
+    /// Shape kernels per degree of freedom (2-128), or `auto` for cross-validation.
+    #[arg(long, default_value = "31", value_parser = values::basis, value_name = "N|auto")]
+    basis: BasisChoice,
+    /// Coupling kernels per degree of freedom when the demonstration has `ext_` columns (0 or 2-32).
+    #[arg(long, default_value_t = DEFAULT_COUPLING_KERNELS, value_name = "M")]
+    coupling_kernels: u16,
+    /// Half-width in samples of the derivative filter used when the file has no `.vel`/`.acc` columns.
+    #[arg(long, default_value_t = derivatives::DEFAULT_HALF_WIDTH, value_name = "W")]
+    derivative_window: usize,
+    /// Where to write the policy (JSON).
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let demo = Demonstration::parse_csv(&read(&args.demo)?)
+        .with_context(|| format!("{} is not a valid demonstration", args.demo.display()))?;
+    let options = ImitationOptions {
+        basis: args.basis,
+        coupling_kernels: args.coupling_kernels,
+        derivative_half_width: args.derivative_window,
+    };
+    let imitation = imitate(&demo, &options)?;
+    let policy = &imitation.policy;
+    if let Some((chosen, best)) = imitation.held_out_errors() {
+        say!(
+            "cross-validation: {} kernels (held-out error {chosen:.4}, best over 2-128: {best:.4})",
+            policy.kernels
+        );
+    }
+    let names: Vec<&str> = policy.dofs.iter().map(|d| d.name.as_str()).collect();
+    say!(
+        "fitted {} dof(s) [{}] x {} kernels over {:.3} s (tau = {})",
+        policy.dofs.len(),
+        names.join(", "),
+        policy.kernels,
+        demo.duration(),
+        policy.constants.tau
+    );
+    if !policy.external.is_empty() {
+        say!(
+            "perceptual coupling: {} external variable(s), {} coupling kernels, gains start at zero",
+            policy.external.len(),
+            policy.coupling_kernels
+        );
+    }
+    let errors = host_trainer::policy::relative_rms_error(policy, &demo)?;
+    let report: Vec<String> = policy
+        .dofs
+        .iter()
+        .zip(&errors)
+        .map(|(d, e)| format!("{} {:.3} %", d.name, 100.0 * e))
+        .collect();
+    say!(
+        "reproduction RMS error relative to each dof's range: {}",
+        report.join(", ")
+    );
+    write(&args.output, &policy.to_json())?;
+    say!("wrote {}", args.output.display());
+    Ok(())
+}

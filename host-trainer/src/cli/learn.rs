@@ -1,0 +1,223 @@
+//! `host-trainer learn`: one learning run on a simulated task, in process or
+//! over a CAN bus, resumable from a checkpoint.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use host_trainer::can::BusExecutor;
+use host_trainer::experiment::{
+    curve_csv, learn, Executor, LearnConfig, LearnOutcome, SimExecutor, TestSet,
+};
+use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace, Settings};
+use host_trainer::PolicyFile;
+use sim_harness::{Task, TaskId, VisionModel};
+
+use super::values::{self, Transport};
+use super::{progress_bar, read_policy, say, write};
+
+pub const HELP: &str = "Example:
+  host-trainer learn --task reach --algo power --rollouts 1000 --seed 1 -o out/reach/learned.json
+
+Writes the learned policy and, next to it, curve.csv (rollout,return,success,success_rate): the return of the
+mean policy without exploration after every update. With --checkpoint DIR the run can be killed
+and rerun with the same arguments: it resumes and ends with the same policy, bit for bit.";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Simulated task (see `host-trainer tasks`).
+    #[arg(long, value_name = "NAME")]
+    task: TaskId,
+    /// Learner: power, enac, vpg, fdg, rwr, cmaes or pibb.
+    #[arg(long, value_parser = values::algorithm, value_name = "NAME")]
+    algo: Algorithm,
+    /// Initial policy (default: the task's own, see the README).
+    #[arg(long, value_name = "FILE")]
+    init: Option<PathBuf>,
+    /// Rollouts to run.
+    #[arg(long, value_name = "N")]
+    rollouts: usize,
+    /// Seed of the learner and of the simulated environment.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Parameters to adapt: weights, goals, amplitudes, kappa, delta, coupling (comma-separated).
+    #[arg(long, default_value = "weights", value_parser = values::kinds, value_name = "KINDS")]
+    params: ParamKindSet,
+    /// Multiple of the task's initial-state perturbation during training.
+    #[arg(long, default_value_t = 0.0, value_parser = values::NonNegative, value_name = "X")]
+    perturbation_scale: f64,
+    /// Rollouts per candidate, each on a freshly drawn perturbation, whose
+    /// rewards are averaged (§3.4); --rollouts counts every one.
+    #[arg(long, default_value_t = 1, value_parser = values::AtLeastOne, value_name = "K")]
+    perturbation_batch: usize,
+    /// Score the learning curve on this many fixed perturbed initial states
+    /// (at --test-scale) instead of the nominal one.
+    #[arg(long, default_value_t = 1, value_parser = values::AtLeastOne, value_name = "N")]
+    test_trials: usize,
+    /// Perturbation scale of the learning curve's test states.
+    #[arg(long, default_value_t = 0.0, value_parser = values::NonNegative, value_name = "X")]
+    test_scale: f64,
+    /// Override the tuned exploration sigma.
+    #[arg(long)]
+    sigma: Option<f64>,
+    /// Override the tuned learning rate.
+    #[arg(long)]
+    learning_rate: Option<f64>,
+    /// Override the tuned rollouts per update.
+    #[arg(long)]
+    batch: Option<usize>,
+    /// PoWER: adapt the exploration variance from the best rollouts (overrides the table).
+    #[arg(long)]
+    adapt_variance: Option<bool>,
+    /// Where to write the learned policy; curve.csv goes next to it.
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+    /// Save the run's state here after every update and resume from it.
+    #[arg(long, value_name = "DIR")]
+    checkpoint: Option<PathBuf>,
+    /// Where candidates run: `inprocess`; `loopback` (a core node and the
+    /// simulated robot on an in-memory CAN bus, CAN FD frames); or
+    /// `socketcan:IFACE` (the same on a SocketCAN interface with MTU 72).
+    #[arg(long, default_value = "inprocess", value_name = "T")]
+    transport: Transport,
+}
+
+impl Args {
+    /// The tuned settings for this task and learner, with the overrides.
+    fn settings(&self, dims: usize) -> Settings {
+        let mut settings = tuning::settings(self.task, self.algo, dims);
+        settings.sigma = self.sigma.unwrap_or(settings.sigma);
+        settings.learning_rate = self.learning_rate.unwrap_or(settings.learning_rate);
+        settings.batch = self.batch.unwrap_or(settings.batch);
+        settings.adapt_variance = self.adapt_variance.unwrap_or(settings.adapt_variance);
+        settings
+    }
+
+    fn config(&self, init: &PolicyFile) -> Result<LearnConfig> {
+        let dims = ParamSpace::new(init, self.params)?.len();
+        Ok(LearnConfig {
+            task: self.task,
+            algorithm: self.algo,
+            settings: self.settings(dims),
+            kinds: self.params,
+            rollouts: self.rollouts,
+            seed: self.seed,
+            perturbation_scale: self.perturbation_scale,
+            perturbation_batch: self.perturbation_batch,
+            test: TestSet {
+                trials: self.test_trials,
+                perturbation_scale: self.test_scale,
+                seed: self.seed,
+            },
+        })
+    }
+}
+
+/// The policy a run starts from: the file given, or the task's own.
+pub fn initial(task: TaskId, init: Option<&Path>) -> Result<PolicyFile> {
+    match init {
+        Some(path) => read_policy(path),
+        None => Ok(host_trainer::tasks::initial_policy(task)?),
+    }
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let task = args.task.task();
+    let init = initial(args.task, args.init.as_deref())?;
+    let config = args.config(&init)?;
+    let outcome = match &args.transport {
+        Transport::InProcess => {
+            let executor = SimExecutor {
+                task: task.as_ref(),
+                perturbation_scale: args.perturbation_scale,
+                vision: VisionModel::default(),
+                seed: args.seed,
+                parallel: true,
+            };
+            run_with(args, task.as_ref(), &init, &config, &executor)?
+        }
+        Transport::Loopback => {
+            let executor = BusExecutor::new(
+                task.as_ref(),
+                args.perturbation_scale,
+                VisionModel::default(),
+                args.seed,
+                can_ports::bus::FaultModel::default(),
+            );
+            run_with(args, task.as_ref(), &init, &config, &executor)?
+        }
+        Transport::SocketCan(iface) => {
+            let executor = socketcan_executor(task.as_ref(), args, iface)?;
+            run_with(args, task.as_ref(), &init, &config, executor.as_ref())?
+        }
+    };
+    write(&args.output, &outcome.policy.to_json())?;
+    let curve_path = args.output.with_file_name("curve.csv");
+    write(&curve_path, &curve_csv(&outcome.curve))?;
+    if let (Some(first), Some(last)) = (outcome.curve.first(), outcome.curve.last()) {
+        say!(
+            "{} on {}: {} rollouts, return {:.6} after the first update, {:.6} at the end{}",
+            args.algo.name(),
+            args.task,
+            outcome.rollouts,
+            first.value,
+            last.value,
+            match last.success {
+                Some(true) => ", success",
+                Some(false) => ", no success",
+                None => "",
+            }
+        );
+    }
+    say!(
+        "wrote {} and {}",
+        args.output.display(),
+        curve_path.display()
+    );
+    Ok(())
+}
+
+fn run_with(
+    args: &Args,
+    task: &dyn Task,
+    init: &PolicyFile,
+    config: &LearnConfig,
+    executor: &dyn Executor,
+) -> Result<LearnOutcome> {
+    let bar = progress_bar(args.rollouts as u64, "rollouts");
+    let outcome = learn(
+        task,
+        init,
+        config,
+        executor,
+        args.checkpoint.as_deref(),
+        |done| bar.set_position(done as u64),
+    )?;
+    bar.finish_and_clear();
+    Ok(outcome)
+}
+
+#[cfg(target_os = "linux")]
+fn socketcan_executor<'a>(
+    task: &'a dyn Task,
+    args: &Args,
+    iface: &str,
+) -> Result<Box<dyn Executor + 'a>> {
+    let executor = BusExecutor::socketcan(
+        task,
+        args.perturbation_scale,
+        VisionModel::default(),
+        args.seed,
+        iface,
+    )
+    .with_context(|| format!("cannot open SocketCAN interface {iface}"))?;
+    Ok(Box::new(executor))
+}
+
+#[cfg(not(target_os = "linux"))]
+fn socketcan_executor<'a>(
+    _task: &'a dyn Task,
+    _args: &Args,
+    _iface: &str,
+) -> Result<Box<dyn Executor + 'a>> {
+    anyhow::bail!("the socketcan transport needs SocketCAN, which only Linux has")
+}

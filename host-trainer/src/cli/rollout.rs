@@ -1,0 +1,127 @@
+//! `host-trainer rollout`: a policy run on the core, open loop or closed
+//! loop on a simulated task.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use host_trainer::{reproduce, PolicyFile};
+use sim_harness::{TaskId, WriteOptions};
+
+use super::{read_policy, say, values, write};
+
+pub const HELP: &str = "Examples:
+  host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives
+  host-trainer rollout --task ball-in-cup --policy cup.json -o rollout.csv --seed 3 --perturbation-scale 1 --plot rollout.svg
+
+Without --task the policy runs open loop and the trajectory is written in the demonstration
+format, one row per 2 ms control tick. With --task the core drives the task's simulated plant
+at 500 Hz; the CSV holds time, the commands, the plant state, the true external state (ext0.., the
+ball relative to the cup) and the reward of every tick.";
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Policy file (JSON).
+    #[arg(long, value_name = "FILE")]
+    policy: PathBuf,
+    /// Where to write the trajectory (CSV).
+    #[arg(short, long, value_name = "FILE")]
+    output: PathBuf,
+    /// Add `<name>.vel` and `<name>.acc` columns (open loop only).
+    #[arg(long, conflicts_with = "task")]
+    with_derivatives: bool,
+    /// Run closed loop on this simulated task (see `host-trainer tasks`).
+    #[arg(long, value_name = "NAME")]
+    task: Option<TaskId>,
+    /// Seed of the initial-state perturbation and the vision noise.
+    #[arg(long, default_value_t = 0, requires = "task")]
+    seed: u64,
+    /// Multiple of the task's nominal initial-state perturbation (0: none).
+    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NonNegative, value_name = "X")]
+    perturbation_scale: f64,
+    /// Reward scaling alpha of eq. 4.18 for the ball-in-cup tasks (100 or 10000).
+    #[arg(long, requires = "task")]
+    alpha: Option<f64>,
+    /// Vision: samples per second of the ball observation.
+    #[arg(long, default_value_t = 200.0, requires = "task", value_parser = values::Positive, value_name = "HZ")]
+    vision_rate: f64,
+    /// Vision: delay from a sample to its use, seconds.
+    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NonNegative, value_name = "S")]
+    vision_latency: f64,
+    /// Vision: standard deviation of position noise, metres (velocity noise is ten times this per second).
+    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NonNegative, value_name = "M")]
+    vision_noise: f64,
+    /// Draw the rollout to an SVG or PNG file.
+    #[arg(long, value_name = "FILE.svg|FILE.png", requires = "task")]
+    plot: Option<PathBuf>,
+}
+
+pub fn run(args: &Args) -> Result<()> {
+    let policy = read_policy(&args.policy)?;
+    match args.task {
+        Some(task) => closed_loop(args, task, &policy),
+        None => open_loop(args, &policy),
+    }
+}
+
+fn open_loop(args: &Args, policy: &PolicyFile) -> Result<()> {
+    let trajectory = reproduce(policy)?;
+    let options = WriteOptions {
+        derivatives: args.with_derivatives,
+        single_precision: true,
+    };
+    write(&args.output, &trajectory.to_csv(options))?;
+    say!(
+        "ran {} ticks ({:.3} s) of {} dof(s); wrote {}",
+        trajectory.len(),
+        trajectory.duration(),
+        trajectory.dofs.len(),
+        args.output.display()
+    );
+    Ok(())
+}
+
+fn closed_loop(args: &Args, task: TaskId, policy: &PolicyFile) -> Result<()> {
+    let task = host_trainer::tasks::select(task, args.alpha)?;
+    let mut core = policy.to_policy()?;
+    let options = sim_harness::RolloutOptions {
+        seed: args.seed,
+        perturbation_scale: args.perturbation_scale,
+        vision: sim_harness::VisionModel {
+            rate_hz: args.vision_rate,
+            latency: args.vision_latency,
+            position_noise: args.vision_noise,
+            velocity_noise: 10.0 * args.vision_noise,
+        },
+        record: true,
+        ..sim_harness::RolloutOptions::default()
+    };
+    let result = sim_harness::rollout(task.as_ref(), &mut core, &options)?;
+    let trace = result
+        .trace
+        .as_ref()
+        .context("the rollout recorded no trace")?;
+    write(&args.output, &trace.to_csv())?;
+    let info = task.info();
+    say!(
+        "{}: {} ticks, return {:.6} (raw {:.6})",
+        info.name(),
+        result.rewards.len(),
+        result.positive_return(),
+        result.raw_return()
+    );
+    if let Some(success) = result.outcome.success {
+        say!("success: {}", if success { "yes" } else { "no" });
+    }
+    if info.id.is_ball_in_cup() {
+        match result.outcome.miss_distance {
+            Some(d) => say!("miss distance at the rim plane: {:.1} mm", d * 1000.0),
+            None => say!("the ball never came down through the rim plane"),
+        }
+    }
+    if let Some(plot) = &args.plot {
+        host_trainer::report::plot::rollout(&info, trace, plot)?;
+        say!("drew {}", plot.display());
+    }
+    say!("wrote {}", args.output.display());
+    Ok(())
+}

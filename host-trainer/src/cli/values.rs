@@ -1,0 +1,161 @@
+//! Values of arguments that are checked while the command line is parsed,
+//! so a subcommand starts only with valid ones; a bad value's message names
+//! its flag (`--trials must be at least 1`).
+
+use std::ffi::OsStr;
+
+use clap::builder::TypedValueParser;
+use clap::error::ErrorKind;
+use host_trainer::learn::{Algorithm, ParamKindSet};
+use host_trainer::BasisChoice;
+
+fn invalid(cmd: &clap::Command, arg: Option<&clap::Arg>, rule: &str) -> clap::Error {
+    let flag = arg
+        .and_then(|a| a.get_long().map(|l| format!("--{l}")))
+        .unwrap_or_else(|| "the value".to_string());
+    clap::Error::raw(ErrorKind::ValueValidation, format!("{flag} {rule}\n")).with_cmd(cmd)
+}
+
+fn text<'a>(
+    cmd: &clap::Command,
+    arg: Option<&clap::Arg>,
+    value: &'a OsStr,
+) -> Result<&'a str, clap::Error> {
+    value
+        .to_str()
+        .ok_or_else(|| invalid(cmd, arg, "must be valid UTF-8"))
+}
+
+/// A count of at least 1.
+#[derive(Debug, Clone, Copy)]
+pub struct AtLeastOne;
+
+impl TypedValueParser for AtLeastOne {
+    type Value = usize;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &OsStr,
+    ) -> Result<usize, clap::Error> {
+        match text(cmd, arg, value)?.parse::<usize>() {
+            Ok(n) if n >= 1 => Ok(n),
+            _ => Err(invalid(cmd, arg, "must be at least 1")),
+        }
+    }
+}
+
+/// A finite number of at least 0 (a perturbation scale, a latency).
+#[derive(Debug, Clone, Copy)]
+pub struct NonNegative;
+
+impl TypedValueParser for NonNegative {
+    type Value = f64;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &OsStr,
+    ) -> Result<f64, clap::Error> {
+        match text(cmd, arg, value)?.parse::<f64>() {
+            Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+            _ => Err(invalid(cmd, arg, "must be a finite, non-negative number")),
+        }
+    }
+}
+
+/// A finite number above 0 (a rate, a gain's σ, a reward scaling).
+#[derive(Debug, Clone, Copy)]
+pub struct Positive;
+
+impl TypedValueParser for Positive {
+    type Value = f64;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &OsStr,
+    ) -> Result<f64, clap::Error> {
+        match text(cmd, arg, value)?.parse::<f64>() {
+            Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+            _ => Err(invalid(cmd, arg, "must be a finite positive number")),
+        }
+    }
+}
+
+/// Where a learning run's candidates run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Transport {
+    /// In this process, on the simulated task.
+    InProcess,
+    /// A core node and the simulated robot on an in-memory CAN bus (CAN FD frames).
+    Loopback,
+    /// The same on a SocketCAN interface (MTU 72).
+    SocketCan(String),
+}
+
+impl std::str::FromStr for Transport {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "inprocess" => Ok(Self::InProcess),
+            "loopback" => Ok(Self::Loopback),
+            _ => match s.strip_prefix("socketcan:") {
+                Some(iface) if !iface.is_empty() => Ok(Self::SocketCan(iface.to_string())),
+                _ => Err(format!(
+                    "unknown transport `{s}` (inprocess, loopback, socketcan:IFACE)"
+                )),
+            },
+        }
+    }
+}
+
+/// A learner by name.
+pub fn algorithm(s: &str) -> Result<Algorithm, String> {
+    let s = s.trim();
+    Algorithm::from_name(s)
+        .ok_or_else(|| format!("unknown learner `{s}` (power, enac, vpg, fdg, rwr, cmaes, pibb)"))
+}
+
+/// Which parameters a learner adapts.
+pub fn kinds(s: &str) -> Result<ParamKindSet, String> {
+    ParamKindSet::parse(s)
+}
+
+/// A kernel count, or `auto`.
+pub fn basis(s: &str) -> Result<BasisChoice, String> {
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok(BasisChoice::Auto);
+    }
+    match s.parse::<u16>() {
+        Ok(n) if host_trainer::imitation::KERNEL_COUNTS.contains(&n) => Ok(BasisChoice::Fixed(n)),
+        _ => Err(format!(
+            "`{s}` is neither `auto` nor a kernel count between {} and {}",
+            host_trainer::imitation::KERNEL_COUNTS.start(),
+            host_trainer::imitation::KERNEL_COUNTS.end()
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn transports_parse_or_say_what_is_allowed() {
+        assert_eq!("inprocess".parse(), Ok(Transport::InProcess));
+        assert_eq!("loopback".parse(), Ok(Transport::Loopback));
+        assert_eq!(
+            "socketcan:vcan0".parse(),
+            Ok(Transport::SocketCan("vcan0".into()))
+        );
+        for bad in ["socketcan:", "udp", ""] {
+            let e = bad.parse::<Transport>().unwrap_err();
+            assert!(e.contains("inprocess, loopback, socketcan:IFACE"), "{e}");
+        }
+    }
+}

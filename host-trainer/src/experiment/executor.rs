@@ -1,0 +1,156 @@
+//! Where candidates run: the [`Executor`] trait, which a learning run asks to
+//! run each batch, and its in-process implementations. The CAN executor is
+//! `crate::can::BusExecutor`.
+//!
+//! - [`SimExecutor`]: the simulated task in this process, a batch's rollouts
+//!   in parallel (the results do not depend on the thread count: each
+//!   rollout's environment seed is a function of its number);
+//! - [`Averaging`]: wraps any executor and scores each candidate on several
+//!   freshly drawn perturbations (§3.4).
+
+use firmware_core::HostPolicy;
+use rayon::prelude::*;
+use sim_harness::{rollout, RolloutOptions, Task, VisionModel};
+
+use super::error::ExperimentError;
+use super::seeds::rollout_seed;
+use crate::learn::{Candidate, Feedback};
+
+/// Runs candidates and reports their per-step rewards.
+pub trait Executor {
+    /// Runs `batch`, whose first rollout has number `first` in the run.
+    fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError>;
+}
+
+/// Runs candidates in this process on a simulated task, several at once.
+pub struct SimExecutor<'a> {
+    /// The task.
+    pub task: &'a dyn Task,
+    /// Initial-state perturbation scale of training rollouts.
+    pub perturbation_scale: f64,
+    /// The vision model.
+    pub vision: VisionModel,
+    /// Seed of the environment (perturbations, vision noise).
+    pub seed: u64,
+    /// Run the batch's rollouts in parallel.
+    pub parallel: bool,
+}
+
+impl std::fmt::Debug for SimExecutor<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimExecutor")
+            .field("task", &self.task.info().id)
+            .finish()
+    }
+}
+
+impl<'a> SimExecutor<'a> {
+    /// Runs one rollout at a time on `task` with the default vision model:
+    /// for runs that are themselves run in parallel.
+    pub fn serial(task: &'a dyn Task, perturbation_scale: f64, seed: u64) -> Self {
+        Self {
+            task,
+            perturbation_scale,
+            vision: VisionModel::default(),
+            seed,
+            parallel: false,
+        }
+    }
+
+    fn run_one(&self, candidate: &Candidate, number: u64) -> Result<Feedback, ExperimentError> {
+        let mut policy = HostPolicy::new(candidate.params.clone()).map_err(|source| {
+            ExperimentError::InvalidCandidate {
+                rollout: number,
+                source,
+            }
+        })?;
+        let options = RolloutOptions {
+            seed: rollout_seed(self.seed, number),
+            perturbation_scale: self.perturbation_scale,
+            exploration: candidate.exploration,
+            vision: self.vision,
+            record: false,
+        };
+        let result = rollout(self.task, &mut policy, &options).map_err(|source| {
+            ExperimentError::Rollout {
+                rollout: number,
+                source,
+            }
+        })?;
+        Ok(Feedback {
+            rewards: result.rewards,
+            success: result.outcome.success,
+        })
+    }
+}
+
+impl Executor for SimExecutor<'_> {
+    fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
+        if self.parallel && batch.len() > 1 {
+            batch
+                .par_iter()
+                .enumerate()
+                .map(|(i, c)| self.run_one(c, first + i as u64))
+                .collect()
+        } else {
+            batch
+                .iter()
+                .enumerate()
+                .map(|(i, c)| self.run_one(c, first + i as u64))
+                .collect()
+        }
+    }
+}
+
+/// Runs every candidate on `perturbations` initial states and reports the
+/// per-step mean of their rewards (§3.4: "we average over the rewards of a
+/// small batch of rollouts in order not to optimize for one specific kind of
+/// perturbation"). Each rollout gets its own number, so its own freshly drawn
+/// perturbation: no fixed set of initial states is reused (no PEGASUS trick,
+/// §4.5). Wraps any executor, in process or over CAN.
+pub struct Averaging<'a> {
+    /// Runs the rollouts.
+    pub inner: &'a dyn Executor,
+    /// Rollouts per candidate (1: no averaging).
+    pub perturbations: usize,
+}
+
+impl std::fmt::Debug for Averaging<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Averaging")
+            .field("perturbations", &self.perturbations)
+            .finish()
+    }
+}
+
+impl Executor for Averaging<'_> {
+    fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
+        let k = self.perturbations.max(1);
+        if k == 1 {
+            return self.inner.execute(batch, first);
+        }
+        let repeated: Vec<Candidate> = batch
+            .iter()
+            .flat_map(|c| std::iter::repeat_n(c.clone(), k))
+            .collect();
+        let all = self.inner.execute(&repeated, first)?;
+        Ok(all
+            .chunks(k)
+            .map(|group| {
+                let ticks = group.iter().map(|f| f.rewards.len()).max().unwrap_or(0);
+                let mut rewards = vec![0.0; ticks];
+                for f in group {
+                    for (sum, r) in rewards.iter_mut().zip(&f.rewards) {
+                        *sum += r / k as f64;
+                    }
+                }
+                let success = group
+                    .iter()
+                    .map(|f| f.success)
+                    .collect::<Option<Vec<bool>>>()
+                    .map(|s| s.iter().all(|x| *x));
+                Feedback { rewards, success }
+            })
+            .collect())
+    }
+}

@@ -1,0 +1,199 @@
+//! One learning run: a learner asks, an executor runs, the learner is told,
+//! and the mean policy is scored on the test set after every update. The
+//! run's whole state can be saved after every update and resumed from, bit
+//! for bit.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use sim_harness::{Task, TaskId, VisionModel};
+
+use super::curve::CurvePoint;
+use super::error::{CheckpointError, ExperimentError};
+use super::evaluate::{evaluate, TestSet};
+use super::executor::{Averaging, Executor};
+use super::seeds::{Stream, Trials};
+use crate::learn::{Algorithm, AnyLearner, Learner, ParamKindSet, ParamSpace, Settings};
+use crate::policy::PolicyFile;
+
+/// What one learning run is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnConfig {
+    /// The task.
+    pub task: TaskId,
+    /// The learner.
+    pub algorithm: Algorithm,
+    /// Its open parameters.
+    pub settings: Settings,
+    /// Which parameters are adapted.
+    pub kinds: ParamKindSet,
+    /// Rollouts to run (whole batches only; a last partial batch is not run).
+    pub rollouts: usize,
+    /// Seed of the learner and of the environment.
+    pub seed: u64,
+    /// Initial-state perturbation scale of training rollouts.
+    pub perturbation_scale: f64,
+    /// Rollouts per candidate, on as many perturbations, whose rewards are
+    /// averaged ([`Averaging`]); `rollouts` counts every one of them.
+    #[serde(default = "one")]
+    pub perturbation_batch: usize,
+    /// How the learning curve scores the mean policy.
+    #[serde(default)]
+    pub test: TestSet,
+}
+
+fn one() -> usize {
+    1
+}
+
+/// A learning run's state: what a checkpoint holds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunState {
+    /// Checkpoint layout version.
+    pub version: u32,
+    /// The run's configuration.
+    pub config: LearnConfig,
+    /// Rollouts run so far.
+    pub rollouts_done: usize,
+    /// The learner.
+    pub learner: AnyLearner,
+    /// The learning curve so far.
+    pub curve: Vec<CurvePoint>,
+    /// Success of every candidate tried, in order (where known).
+    #[serde(default)]
+    pub tried: Vec<Option<bool>>,
+}
+
+/// The result of a learning run.
+#[derive(Debug, Clone)]
+pub struct LearnOutcome {
+    /// The learned mean policy.
+    pub policy: PolicyFile,
+    /// Its learning curve.
+    pub curve: Vec<CurvePoint>,
+    /// Rollouts run.
+    pub rollouts: usize,
+    /// Success of every candidate tried (with a perturbation batch: on all
+    /// of its rollouts), in order, where known.
+    pub tried: Vec<Option<bool>>,
+}
+
+/// The checkpoint layout this build writes and reads.
+const CHECKPOINT_VERSION: u32 = 1;
+
+fn read_checkpoint(path: &Path) -> Result<Option<RunState>, ExperimentError> {
+    let failed = |source: CheckpointError| ExperimentError::Checkpoint {
+        path: path.to_path_buf(),
+        source,
+    };
+    match std::fs::read_to_string(path) {
+        Ok(text) => serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| failed(e.into())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(failed(e.into())),
+    }
+}
+
+fn write_checkpoint(path: &Path, state: &RunState) -> Result<(), ExperimentError> {
+    let failed = |source: CheckpointError| ExperimentError::Checkpoint {
+        path: path.to_path_buf(),
+        source,
+    };
+    let text = serde_json::to_string(state).map_err(|e| failed(e.into()))?;
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text).map_err(|e| failed(e.into()))?;
+    std::fs::rename(&tmp, path).map_err(|e| failed(e.into()))
+}
+
+/// One learning run of `config` from `init` on `task`.
+///
+/// With a `checkpoint` directory the run's state is saved there after every
+/// update and, if a checkpoint of the same configuration is already there,
+/// the run resumes from it: killed at any point and rerun, it ends with the
+/// same policy, bit for bit, as an uninterrupted run. `progress` is called
+/// with the rollouts done after each update.
+pub fn learn(
+    task: &dyn Task,
+    init: &PolicyFile,
+    config: &LearnConfig,
+    executor: &dyn Executor,
+    checkpoint: Option<&Path>,
+    mut progress: impl FnMut(usize),
+) -> Result<LearnOutcome, ExperimentError> {
+    let info = task.info();
+    let file = checkpoint.map(|dir| dir.join("checkpoint.json"));
+    if let Some(dir) = checkpoint {
+        std::fs::create_dir_all(dir).map_err(|e| ExperimentError::Checkpoint {
+            path: dir.to_path_buf(),
+            source: e.into(),
+        })?;
+    }
+    let resumed = match &file {
+        Some(f) => read_checkpoint(f)?,
+        None => None,
+    };
+    let mut state = match resumed {
+        Some(s) if s.config == *config && s.version == CHECKPOINT_VERSION => s,
+        Some(_) => {
+            return Err(ExperimentError::CheckpointOfOtherRun {
+                path: file.unwrap_or_default(),
+            })
+        }
+        None => {
+            let space = ParamSpace::new(init, config.kinds)?;
+            let learner = AnyLearner::new(
+                config.algorithm,
+                space,
+                config.settings,
+                info.reward_transform,
+                Stream::Learner.of(config.seed),
+            )?;
+            RunState {
+                version: CHECKPOINT_VERSION,
+                config: config.clone(),
+                rollouts_done: 0,
+                learner,
+                curve: Vec::new(),
+                tried: Vec::new(),
+            }
+        }
+    };
+    progress(state.rollouts_done);
+    let per_candidate = config.perturbation_batch.max(1);
+    let averaging = Averaging {
+        inner: executor,
+        perturbations: per_candidate,
+    };
+    loop {
+        let batch = state.learner.ask();
+        let rollouts = batch.len() * per_candidate;
+        if batch.is_empty() || state.rollouts_done + rollouts > config.rollouts {
+            break;
+        }
+        let feedback = averaging.execute(&batch, state.rollouts_done as u64)?;
+        state.learner.tell(&feedback)?;
+        state.tried.extend(feedback.iter().map(|f| f.success));
+        state.rollouts_done += rollouts;
+        let score = evaluate(
+            task,
+            &state.learner.mean(),
+            VisionModel::default(),
+            &config.test,
+            Trials::LearningCurve,
+        )?;
+        state.curve.push(score.curve_point(state.rollouts_done));
+        if let Some(f) = &file {
+            write_checkpoint(f, &state)?;
+        }
+        progress(state.rollouts_done);
+    }
+    let names: Vec<String> = init.dofs.iter().map(|d| d.name.clone()).collect();
+    let ext: Vec<String> = init.external.iter().map(|d| d.name.clone()).collect();
+    Ok(LearnOutcome {
+        policy: PolicyFile::from_params(&state.learner.mean(), &names, &ext),
+        curve: state.curve,
+        rollouts: state.rollouts_done,
+        tried: state.tried,
+    })
+}

@@ -1,0 +1,220 @@
+//! The interface every learner implements: ask for candidates, tell what
+//! they earned. Its values: a [`Candidate`], its [`Feedback`], the learner's
+//! [`Algorithm`] and [`Settings`], and [`LearnerError`].
+
+use firmware_core::{Exploration, HostParams};
+use serde::{Deserialize, Serialize};
+
+/// Ask/tell, the one interface of every learner.
+pub trait Learner {
+    /// The learner's name.
+    fn algorithm(&self) -> Algorithm;
+    /// The next batch of candidates.
+    fn ask(&mut self) -> Vec<Candidate>;
+    /// The per-step rewards of each candidate of the last batch, in order.
+    fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError>;
+    /// The current mean policy.
+    fn mean(&self) -> HostParams;
+}
+
+/// One policy to try.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// The policy's parameters.
+    pub params: HostParams,
+    /// Per-step exploration noise the core adds, if the learner explores in action space.
+    pub exploration: Option<Exploration>,
+}
+
+/// What one candidate earned: its per-step rewards as the task gives them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Feedback {
+    /// Reward of every control tick.
+    pub rewards: Vec<f64>,
+    /// Whether the rollout succeeded, where the task and the transport can
+    /// tell (the learners do not read it; experiments count it).
+    #[serde(default)]
+    pub success: Option<bool>,
+}
+
+impl Feedback {
+    /// The feedback of a rollout whose success is not known.
+    pub fn rewards(rewards: Vec<f64>) -> Self {
+        Self {
+            rewards,
+            success: None,
+        }
+    }
+}
+
+/// The learners, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Algorithm {
+    /// PoWER, Alg. 2.5.
+    Power,
+    /// Episodic Natural Actor-Critic, Alg. 2.3.
+    Enac,
+    /// 'Vanilla' policy gradients with optimal baseline, Alg. 2.2.
+    Vpg,
+    /// Finite-difference gradients, Alg. 2.1.
+    Fdg,
+    /// Episodic reward-weighted regression, Alg. 2.4.
+    Rwr,
+    /// CMA-ES.
+    Cmaes,
+    /// PI^BB.
+    Pibb,
+}
+
+impl Algorithm {
+    /// Every learner, in the order of listings.
+    pub const ALL: [Algorithm; 7] = [
+        Algorithm::Power,
+        Algorithm::Enac,
+        Algorithm::Vpg,
+        Algorithm::Fdg,
+        Algorithm::Rwr,
+        Algorithm::Cmaes,
+        Algorithm::Pibb,
+    ];
+
+    /// Its name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::Power => "power",
+            Algorithm::Enac => "enac",
+            Algorithm::Vpg => "vpg",
+            Algorithm::Fdg => "fdg",
+            Algorithm::Rwr => "rwr",
+            Algorithm::Cmaes => "cmaes",
+            Algorithm::Pibb => "pibb",
+        }
+    }
+
+    /// The learner called `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.name() == name)
+    }
+
+    /// Whether it explores per step in action space (and so adapts weights only).
+    pub fn explores_actions(self) -> bool {
+        matches!(self, Algorithm::Enac | Algorithm::Vpg | Algorithm::Rwr)
+    }
+}
+
+/// The open parameters of a learner (see [`super::tuning`] for the values used per task).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// Exploration standard deviation (parameter units for parameter-space
+    /// learners, forcing-term units for action-space learners, a fraction of
+    /// the range for FDG's uniform perturbations).
+    pub sigma: f64,
+    /// Learning rate of the gradient learners.
+    pub learning_rate: f64,
+    /// Rollouts per update.
+    pub batch: usize,
+    /// PoWER: best rollouts reused by importance sampling.
+    pub memory: usize,
+    /// PoWER: adapt the exploration variance from the best rollouts.
+    pub adapt_variance: bool,
+    /// PI^BB and CMA-ES: per-update decay of the exploration (1 = none).
+    pub decay: f64,
+    /// PoWER: also run the initial policy itself, unexplored, in the first
+    /// batch, so it enters the best-rollout memory with `ε = 0`. Without it
+    /// the first update moves all the way to the first explored candidate,
+    /// which loses a good starting policy (the hand-tuned coupling) when that
+    /// candidate is worse.
+    #[serde(default)]
+    pub remember_initial: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            sigma: 1.0,
+            learning_rate: 0.1,
+            batch: 10,
+            memory: 10,
+            adapt_variance: false,
+            decay: 1.0,
+            remember_initial: false,
+        }
+    }
+}
+
+impl Settings {
+    /// Checks every value is in its range.
+    pub fn check(&self) -> Result<(), LearnerError> {
+        check(*self)
+    }
+}
+
+fn check(s: Settings) -> Result<(), LearnerError> {
+    let bad = |name, value: f64, expected| {
+        Err(LearnerError::BadSetting {
+            name,
+            value,
+            expected,
+        })
+    };
+    if !(s.sigma.is_finite() && s.sigma > 0.0) {
+        return bad("sigma", s.sigma, "finite and positive");
+    }
+    if !(s.learning_rate.is_finite() && s.learning_rate > 0.0) {
+        return bad("learning_rate", s.learning_rate, "finite and positive");
+    }
+    if s.batch == 0 {
+        return bad("batch", 0.0, "at least 1");
+    }
+    if s.memory == 0 {
+        return bad("memory", 0.0, "at least 1");
+    }
+    if !(s.decay.is_finite() && s.decay > 0.0 && s.decay <= 1.0) {
+        return bad("decay", s.decay, "in (0, 1]");
+    }
+    Ok(())
+}
+
+/// Why a learner refused its feedback or its configuration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum LearnerError {
+    /// The number of feedbacks differs from the number of candidates asked.
+    #[error("told {told} results for {asked} candidates")]
+    WrongBatch {
+        /// Candidates of the last `ask`.
+        asked: usize,
+        /// Feedbacks given.
+        told: usize,
+    },
+    /// A reward is not finite.
+    #[error("candidate {0} has a non-finite reward")]
+    NonFiniteReward(usize),
+    /// PoWER and RWR weight by returns, which must be positive.
+    #[error("{learner} needs positive returns, candidate {candidate} returned {value}; transform the task's rewards (e.g. exp of the return) so they are positive")]
+    NonPositiveReturn {
+        /// The learner.
+        learner: &'static str,
+        /// Which candidate.
+        candidate: usize,
+        /// Its return.
+        value: f64,
+    },
+    /// A learner that explores in action space can adapt only shape weights.
+    #[error("{0} explores in action space and adapts shape weights only; choose --params weights")]
+    WeightsOnly(&'static str),
+    /// Nothing to learn.
+    #[error("the parameter selection is empty for this policy")]
+    NoParameters,
+    /// An open parameter is out of range.
+    #[error("{name} = {value} is out of range: {expected}")]
+    BadSetting {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is allowed.
+        expected: &'static str,
+    },
+}

@@ -1,0 +1,45 @@
+//! Random draws every learner makes the same way: normal and uniform
+//! deviates from a portable generator with `libm`, so a learner draws the
+//! same numbers on every platform, and parameter-space candidates.
+
+use rand_chacha::ChaCha8Rng;
+use rand_core::RngCore;
+
+use super::learner::Candidate;
+use super::space::ParamSpace;
+
+/// A standard normal deviate from `rng` by Box–Muller with `libm`, so
+/// learners draw the same numbers on every platform.
+pub(crate) fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1 = ((rng.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64;
+    let u2 = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+    libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * core::f64::consts::PI * u2)
+}
+
+/// A parameter vector drawn around `theta`, component `k` with standard
+/// deviation `sigma(k)`, one deviate per component in order (the draw order
+/// is part of a run's replayable identity).
+pub(crate) fn gaussian_around(
+    theta: &[f64],
+    sigma: impl Fn(usize) -> f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
+    theta
+        .iter()
+        .enumerate()
+        .map(|(k, t)| t + sigma(k) * normal(rng))
+        .collect()
+}
+
+/// The candidate of a learner that explores in parameter space only.
+pub(crate) fn parameter_candidate(space: &ParamSpace, theta: &[f64]) -> Candidate {
+    Candidate {
+        params: space.params(theta),
+        exploration: None,
+    }
+}
+
+/// A uniform deviate in `[-1, 1)`.
+pub(crate) fn uniform_symmetric(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}

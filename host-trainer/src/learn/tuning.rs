@@ -1,0 +1,76 @@
+//! The open parameters of every learner on every task, in one table.
+//!
+//! §4.2: "All open parameters were manually optimized for each algorithm in
+//! order to maximize the performance while not destabilizing the convergence
+//! of the learning process." Here every learner got the same effort: one
+//! sweep of its step-size parameter (σ or the learning rate) over three to
+//! six values about a factor of 3 apart, 3 runs each of the task's rollout
+//! budget, extended once past the grid's edge when the best value sat on it,
+//! keeping the value with the best mean final return that did not diverge in
+//! any run. Batch sizes are each algorithm's usual choice (PoWER one new
+//! rollout per update reusing the 10 best, the regression learners the
+//! parameter count plus 5, CMA-ES Hansen's default λ). The sweeps and their
+//! results are in `docs/tuning.md`; every cell there is a `host-trainer learn`
+//! command with `--sigma` or `--learning-rate`.
+
+use sim_harness::TaskId;
+
+use super::learner::{Algorithm, Settings};
+
+/// PoWER's exploration σ on the coupling gains `κ`, `δ` of the Cartesian
+/// ball-in-a-cup, in physical units (1/s² of cup acceleration per metre of
+/// deviation, `ParamSpace::unit`); swept 3/10/30 over 20 runs (`docs/tuning.md`).
+pub const COUPLING_SIGMA: f64 = 10.0;
+
+/// The settings of `algorithm` on `task`, with `dims` learned parameters.
+pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
+    let regression_batch = dims + 5;
+    let cmaes_lambda = 4 + (3.0 * libm::log(dims.max(1) as f64)).floor() as usize;
+    // (sigma, learning rate, batch, memory, adapt variance, decay); the
+    // sweep that chose each value is in `docs/tuning.md`.
+    let (sigma, learning_rate, batch, memory, adapt, decay) = match (task, algorithm) {
+        (TaskId::Reach, Algorithm::Power) => (10.0, 1.0, 1, 10, false, 1.0),
+        (TaskId::Reach, Algorithm::Enac) => (30.0, 0.003, regression_batch, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Vpg) => (30.0, 0.3, regression_batch, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Rwr) => (10.0, 1.0, regression_batch, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
+        (TaskId::ViaPoint, Algorithm::Power) => (3.0, 1.0, 1, 10, false, 1.0),
+        (TaskId::ViaPoint, Algorithm::Enac) => (30.0, 0.01, regression_batch, 1, false, 1.0),
+        (TaskId::ViaPoint, Algorithm::Vpg) => (30.0, 1.0, regression_batch, 1, false, 1.0),
+        (TaskId::ViaPoint, Algorithm::Fdg) => (10.0, 3.0, regression_batch, 1, false, 1.0),
+        (TaskId::ViaPoint, Algorithm::Rwr) => (30.0, 1.0, regression_batch, 1, false, 1.0),
+        (TaskId::ViaPoint, Algorithm::Cmaes) => (10.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (TaskId::ViaPoint, Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
+        // Swing-up: weights O(10-100), returns O(-1), so the gradient
+        // learners need large rates.
+        (TaskId::SwingUp, Algorithm::Power) => (100.0, 1.0, 1, 10, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Enac) => (30.0, 3.0e5, regression_batch, 1, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Vpg) => (30.0, 1.0e5, regression_batch, 1, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Fdg) => (10.0, 3.0e5, regression_batch, 1, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Rwr) => (3000.0, 1.0, regression_batch, 1, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Cmaes) => (100.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Pibb) => (100.0, 1.0, regression_batch, 1, false, 0.98),
+        // Ball-in-a-cup, PoWER on the shape weights: swept 10/30/100/300
+        // on 6 (Cartesian) and 4 (joint) seeds, 200 rollouts each, for the
+        // earliest constant success (docs/tuning.md). The other learners are
+        // not tuned on these tasks.
+        (TaskId::BallInCup, Algorithm::Power) => (100.0, 1.0, 1, 10, false, 1.0),
+        (TaskId::BallInCupJoint, Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),
+        (_, Algorithm::Pibb) => (30.0, 1.0, regression_batch, 1, false, 0.98),
+        (_, Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (_, Algorithm::Fdg) => (10.0, 3.0e4, regression_batch, 1, false, 1.0),
+        (_, Algorithm::Rwr) => (1000.0, 1.0, regression_batch, 1, false, 1.0),
+        (_, Algorithm::Enac | Algorithm::Vpg) => (30.0, 3.0e4, regression_batch, 1, false, 1.0),
+    };
+    Settings {
+        sigma,
+        learning_rate,
+        batch,
+        memory,
+        adapt_variance: adapt,
+        decay,
+        remember_initial: false,
+    }
+}

@@ -1,0 +1,121 @@
+//! What one run of the pipeline is: which task, how many rollouts of each
+//! stage, and the coupling stage's settings.
+
+use sim_harness::tasks::ball_in_cup::{BallInCup, ALPHA_COUPLING};
+use sim_harness::TaskId;
+
+use crate::imitation::DEFAULT_COUPLING_KERNELS;
+use crate::learn::tuning::{self, COUPLING_SIGMA};
+use crate::learn::Algorithm;
+
+/// Which variant of the task, and how much of the pipeline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PipelineConfig {
+    /// `ball-in-cup` (Cartesian, §4.5) or `ball-in-cup-joint` (§4.4).
+    pub task: TaskId,
+    /// Seed of everything.
+    pub seed: u64,
+    /// Rollouts of the shape stage.
+    pub shape_rollouts: usize,
+    /// PoWER's exploration σ on the shape weights.
+    pub shape_sigma: f64,
+    /// The coupling stage, if run.
+    pub coupling: Option<CouplingConfig>,
+    /// Rollouts of each held-out evaluation.
+    pub evaluation_trials: usize,
+}
+
+/// The perceptual-coupling stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingConfig {
+    /// Coupling kernels per dof (13 in §4.5).
+    pub kernels: u16,
+    /// Rollouts, counting every perturbation of every candidate.
+    pub rollouts: usize,
+    /// Perturbations each candidate is averaged over.
+    pub perturbation_batch: usize,
+    /// PoWER's exploration σ on the gains, in units of cup acceleration per
+    /// deviation (1/s² per m, see `ParamSpace::unit`).
+    pub sigma: f64,
+    /// Fixed perturbations the learning curve is scored on.
+    pub test_trials: usize,
+    /// Learn only the gains from each external axis to the cup axis of the
+    /// same name (x→x, y→y, z→z): 13 `κ` and 13 `δ` per dof instead of 39 each.
+    pub diagonal: bool,
+    /// Reward scaling `α` of eq. 4.18 while learning and evaluating the
+    /// coupling (10⁴ in §4.5).
+    pub alpha: f64,
+    /// Start from the hand-tuned gains (the default) instead of zero gains.
+    /// From zero, PoWER did not find a working coupling in our simulation
+    /// (see the README): with zero gains 5 % of perturbed rollouts succeed, so
+    /// nearly every exploratory rollout earns `exp(−α d²) ≈ 0` and the
+    /// reward-weighted update has no direction to follow.
+    pub from_hand_tuned: bool,
+}
+
+impl PipelineConfig {
+    /// The full pipeline on the Cartesian task (§4.5).
+    pub fn cartesian(seed: u64) -> Self {
+        Self {
+            task: TaskId::BallInCup,
+            seed,
+            shape_rollouts: 150,
+            shape_sigma: tuning::settings(TaskId::BallInCup, Algorithm::Power, 1).sigma,
+            coupling: Some(CouplingConfig::default()),
+            evaluation_trials: 200,
+        }
+    }
+
+    /// The full pipeline on the joint-space task (§4.4, and the joint-space
+    /// coupling of §4.5): every gain from the three external dimensions to
+    /// the seven joints is learned, and the learning curve is scored on 10
+    /// test states to keep the 7-DOF rollouts' cost down.
+    pub fn joint(seed: u64) -> Self {
+        Self {
+            task: TaskId::BallInCupJoint,
+            seed,
+            shape_rollouts: 150,
+            shape_sigma: tuning::settings(TaskId::BallInCupJoint, Algorithm::Power, 1).sigma,
+            coupling: Some(CouplingConfig {
+                diagonal: false,
+                test_trials: 10,
+                ..CouplingConfig::default()
+            }),
+            evaluation_trials: 200,
+        }
+    }
+}
+
+impl Default for CouplingConfig {
+    fn default() -> Self {
+        Self {
+            kernels: DEFAULT_COUPLING_KERNELS,
+            rollouts: 1000,
+            perturbation_batch: 5,
+            sigma: COUPLING_SIGMA,
+            test_trials: 20,
+            diagonal: true,
+            alpha: ALPHA_COUPLING,
+            from_hand_tuned: true,
+        }
+    }
+}
+
+/// The task the coupling stage trains and is evaluated on: the Cartesian
+/// task with §4.5's `α = 10000`.
+pub fn coupling_task() -> BallInCup {
+    BallInCup::cartesian().with_alpha(ALPHA_COUPLING)
+}
+
+impl CouplingConfig {
+    /// `task` (`ball-in-cup-joint`, or else the Cartesian one) with this
+    /// stage's reward scaling.
+    pub fn task(&self, task: TaskId) -> BallInCup {
+        let task = if task == TaskId::BallInCupJoint {
+            BallInCup::joint()
+        } else {
+            BallInCup::cartesian()
+        };
+        task.with_alpha(self.alpha)
+    }
+}
