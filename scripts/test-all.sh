@@ -29,11 +29,25 @@ cargo --version
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
+step "no import cycles between modules"
+python3 scripts/module-cycles.py host-trainer/src sim-harness/src can-ports/src \
+  firmware-core/src firmware-core/fixtures/src firmware-core/linux/src protocol/src
+
 step "cargo clippy"
 cargo clippy --workspace --all-targets -- -D warnings
 
 step "cargo test (workspace)"
 cargo test --workspace
+
+step "an installed host-trainer runs outside the source tree"
+# The debug build of the tests is reused (same target dir and profile); the
+# binary runs from / with an empty environment but PATH.
+install_root=target/install-check
+cargo install --quiet --debug --locked --path host-trainer --root "$install_root" --target-dir target --force
+install_out=$(mktemp -d)
+(cd / && env -i PATH=/usr/bin:/bin "$OLDPWD/$install_root/bin/host-trainer" demo --quick --runs 1 -o "$install_out" >/dev/null)
+test -s "$install_out/summary.md" && test -s "$install_out/ball-in-cup/replay.html"
+rm -rf "$install_out"
 
 step "cargo test -p firmware-core --features micromath (the other math backend)"
 cargo test -p firmware-core --features micromath

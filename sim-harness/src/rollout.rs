@@ -20,8 +20,7 @@ use rand_distr::{Distribution, Normal};
 
 use crate::task::{ExternalState, Outcome, RewardTransform, Task};
 
-/// The control period, 2 ms (500 Hz).
-pub const DT: f64 = 0.002;
+pub use crate::task::DT;
 
 /// How the perceived external variable reaches the core, after the thesis's
 /// 200 Hz vision (§4.4): sampled at `rate_hz`, each sample available
@@ -86,7 +85,7 @@ pub enum RolloutError {
     #[error("the policy has {policy} degrees of freedom, task `{task}` needs {expected}")]
     DofMismatch {
         /// The task.
-        task: crate::tasks::TaskId,
+        task: crate::task::TaskId,
         /// Dofs of the policy.
         policy: usize,
         /// Dofs of the task.
@@ -98,7 +97,7 @@ pub enum RolloutError {
     )]
     ExternalMismatch {
         /// The task.
-        task: crate::tasks::TaskId,
+        task: crate::task::TaskId,
         /// External dims of the policy.
         policy: usize,
         /// External dims of the task.

@@ -4,8 +4,8 @@
 use firmware_core::DesiredState;
 use rand_chacha::ChaCha8Rng;
 
-use crate::rollout::DT;
-use crate::tasks::TaskId;
+/// The control period, 2 ms (500 Hz): the core ticks and every plant steps once per `DT`.
+pub const DT: f64 = 0.002;
 
 /// The state of the perceived external object relative to the robot's
 /// effector (for ball-in-a-cup: the ball relative to the cup), as the truth
@@ -123,4 +123,74 @@ pub trait Plant {
 
     /// The plant state now, in the order of [`Plant::state_columns`].
     fn state(&self, out: &mut Vec<f64>);
+}
+
+/// Which task: the identity every tool selects tasks by (`--task NAME` on
+/// the command line, `task` in a checkpoint), so a task's name is spelled in
+/// one place, [`TaskId::name`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TaskId {
+    /// Point-to-point movement with minimum squared acceleration (§4.2, eq. 4.14).
+    Reach,
+    /// The same through a via point (§4.2, eq. 4.15).
+    ViaPoint,
+    /// Pendulum swing-up under a torque limit (§4.3).
+    SwingUp,
+    /// Ball-in-a-cup with the cup moved by Cartesian primitives (§4.5).
+    BallInCup,
+    /// Ball-in-a-cup on the seven joints of a Barrett WAM (§4.4).
+    BallInCupJoint,
+}
+
+impl TaskId {
+    /// Every task, in the order `host-trainer tasks` lists them.
+    pub const ALL: [TaskId; 5] = [
+        TaskId::Reach,
+        TaskId::ViaPoint,
+        TaskId::SwingUp,
+        TaskId::BallInCup,
+        TaskId::BallInCupJoint,
+    ];
+
+    /// The name users select the task by.
+    pub const fn name(self) -> &'static str {
+        match self {
+            TaskId::Reach => "reach",
+            TaskId::ViaPoint => "via-point",
+            TaskId::SwingUp => "swing-up",
+            TaskId::BallInCup => "ball-in-cup",
+            TaskId::BallInCupJoint => "ball-in-cup-joint",
+        }
+    }
+
+    /// The task called `name`, if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|id| id.name() == name)
+    }
+
+    /// Whether this is one of the ball-in-a-cup tasks (which report a miss
+    /// distance and take a reward scaling `α`).
+    pub const fn is_ball_in_cup(self) -> bool {
+        matches!(self, TaskId::BallInCup | TaskId::BallInCupJoint)
+    }
+}
+
+impl core::fmt::Display for TaskId {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A task name that is none of [`TaskId::ALL`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown task `{0}`; `host-trainer tasks` lists them")]
+pub struct UnknownTask(pub String);
+
+impl core::str::FromStr for TaskId {
+    type Err = UnknownTask;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::from_name(s).ok_or_else(|| UnknownTask(s.to_string()))
+    }
 }

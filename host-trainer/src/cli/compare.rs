@@ -8,8 +8,9 @@ use host_trainer::experiment::{compare, summary_csv, CompareConfig};
 use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace};
 use sim_harness::TaskId;
 
+use super::io::{progress_bar, say, write};
 use super::learn::initial;
-use super::{progress_bar, say, values, write};
+use super::values;
 
 pub const HELP: &str = "Example:
   host-trainer compare --task reach --algos power,enac,vpg,fdg,rwr --runs 20 --rollouts 1000 --seed 1 -o out/compare-reach

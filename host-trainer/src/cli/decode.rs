@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use host_trainer::can::candump::{decode_log, LogEntry};
 
-use super::{read, say};
+use super::io::{read, say};
 
 pub const HELP: &str = "Example:
   candump -L vcan0 | host-trainer decode -

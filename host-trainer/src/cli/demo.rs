@@ -7,7 +7,8 @@ use std::sync::Mutex;
 use anyhow::Result;
 use host_trainer::pipeline::{self, PipelineConfig};
 
-use super::{progress_bar, say, values};
+use super::io::{progress_bar, say};
+use super::values;
 
 pub const HELP: &str = "Examples:
   host-trainer demo                      # 20 runs of each task, figures and table in out/demo

@@ -28,7 +28,7 @@ pub fn run(args: &Args) -> Result<()> {
     use anyhow::Context;
     use host_trainer::can::{deploy, Link};
 
-    use super::{read_policy, say};
+    use super::io::{read_policy, say};
 
     let file = read_policy(&args.policy)?;
     let port = can_ports::socketcan::SocketCanPort::open(&args.can)

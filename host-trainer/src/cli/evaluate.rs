@@ -7,7 +7,8 @@ use anyhow::Result;
 use host_trainer::experiment::{evaluate, TestSet, Trials};
 use sim_harness::{TaskId, VisionModel};
 
-use super::{read_policy, say, values};
+use super::io::{read_policy, say};
+use super::values;
 
 pub const HELP: &str = "Example:
   host-trainer evaluate --task ball-in-cup --policy out/cup/learned.json --trials 200 --perturbation-scale 2 --seed 9";

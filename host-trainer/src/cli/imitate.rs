@@ -7,7 +7,8 @@ use host_trainer::imitation::{derivatives, DEFAULT_COUPLING_KERNELS};
 use host_trainer::{imitate, BasisChoice, ImitationOptions};
 use sim_harness::Demonstration;
 
-use super::{read, say, values, write};
+use super::io::{read, say, write};
+use super::values;
 
 pub const HELP: &str = "Example:
   host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json

@@ -12,8 +12,8 @@ use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace, Settings}
 use host_trainer::PolicyFile;
 use sim_harness::{Task, TaskId, VisionModel};
 
+use super::io::{progress_bar, read_policy, say, write};
 use super::values::{self, Transport};
-use super::{progress_bar, read_policy, say, write};
 
 pub const HELP: &str = "Example:
   host-trainer learn --task reach --algo power --rollouts 1000 --seed 1 -o out/reach/learned.json

@@ -7,7 +7,8 @@ use anyhow::{Context, Result};
 use host_trainer::{reproduce, PolicyFile};
 use sim_harness::{TaskId, WriteOptions};
 
-use super::{read_policy, say, values, write};
+use super::io::{read_policy, say, write};
+use super::values;
 
 pub const HELP: &str = "Examples:
   host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives

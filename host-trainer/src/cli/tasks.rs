@@ -2,7 +2,7 @@
 
 use sim_harness::TaskId;
 
-use super::say;
+use super::io::say;
 
 pub fn run() {
     for id in TaskId::ALL {

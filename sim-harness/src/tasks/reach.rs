@@ -21,9 +21,9 @@
 use firmware_core::DesiredState;
 use rand_chacha::ChaCha8Rng;
 
-use super::TaskId;
 use crate::demo::{Channel, Demonstration};
 use crate::synthetic::{minimum_jerk_profile, sample_times};
+use crate::task::TaskId;
 use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
 
 /// The constants of both benchmark tasks.

@@ -26,8 +26,8 @@ use rand_distr::{Distribution, Normal};
 
 use super::physics::{add, scale, sub, Ball, BallCupConstants, CupMotion, Vec3, TOY};
 use super::wam;
+use crate::task::TaskId;
 use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
-use crate::tasks::TaskId;
 
 /// Reward scaling `α` of eq. 4.18 in §4.4.
 pub const ALPHA_JOINT: f64 = 100.0;
