@@ -31,7 +31,6 @@ use cortex_m_semihosting::{debug, hprintln};
 use defmt_rtt as _;
 use panic_semihosting as _;
 
-
 use core_fixtures::frame_script::{bench_config, BenchNode, Replay, Script, IMAGE};
 
 /// Bytes below the initial stack pointer painted to find the high-water mark.

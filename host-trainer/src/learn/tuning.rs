@@ -34,7 +34,7 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         (TaskId::Reach, Algorithm::Vpg) => (30.0, 0.3, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Rwr) => (10.0, 1.0, regression_batch, 1, false, 1.0),
-        (TaskId::Reach, Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Cmaes) => (100.0, 1.0, cmaes_lambda, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
         (TaskId::ViaPoint, Algorithm::Power) => (3.0, 1.0, 1, 10, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Enac) => (30.0, 0.01, regression_batch, 1, false, 1.0),
@@ -50,7 +50,7 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         (TaskId::SwingUp, Algorithm::Vpg) => (30.0, 1.0e5, regression_batch, 1, false, 1.0),
         (TaskId::SwingUp, Algorithm::Fdg) => (10.0, 3.0e5, regression_batch, 1, false, 1.0),
         (TaskId::SwingUp, Algorithm::Rwr) => (3000.0, 1.0, regression_batch, 1, false, 1.0),
-        (TaskId::SwingUp, Algorithm::Cmaes) => (100.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
         (TaskId::SwingUp, Algorithm::Pibb) => (100.0, 1.0, regression_batch, 1, false, 0.98),
         // Ball-in-a-cup, PoWER on the shape weights: swept 10/30/100/300
         // on 6 (Cartesian) and 4 (joint) seeds, 200 rollouts each, for the
