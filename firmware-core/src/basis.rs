@@ -12,11 +12,12 @@
 //! Gaussian is below `f32`'s range. Kernels whose shifted exponent exceeds
 //! [`CUTOFF`] contribute less than `e^−40 ≈ 4·10⁻¹⁸` of the nearest one and are
 //! skipped; the result is the same on every platform because the comparison is
-//! exact.
+//! exact. The kernels' exponential is [`crate::kernel_exp::exp_neg`], written
+//! for exactly this range from basic arithmetic (relative error below 10⁻⁷).
 
 use core::ops::Range;
 
-use crate::math;
+use crate::{kernel_exp, math};
 
 /// Shifted exponents above this are treated as zero activation.
 pub const CUTOFF: f32 = 40.0;
@@ -91,34 +92,44 @@ impl<const N: usize> Basis<N> {
     /// Writes the normalized activations `ψ_i(z)` into `out[..len]`; they sum
     /// to one. Returns the range of kernels that can be non-zero: every activation
     /// outside it is exactly zero, so sums over the kernels may skip them.
+    ///
+    /// Only the kernels from the first to the last whose shifted exponent is
+    /// within [`CUTOFF`] are evaluated (about seven whatever the count, see
+    /// the module docs); the exponents of all are one vectorisable pass.
     #[inline]
     pub fn activations(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
         let n = self.len;
-        let mut smallest = f32::INFINITY;
-        for ((e, &c), &h) in out.iter_mut().zip(&self.centers).zip(&self.widths).take(n) {
+        let (Some(centers), Some(widths), Some(out)) =
+            (self.centers.get(..n), self.widths.get(..n), out.get_mut(..n))
+        else {
+            return 0..0;
+        };
+        for ((e, &c), &h) in out.iter_mut().zip(centers).zip(widths) {
             let d = z - c;
             *e = h * (d * d);
-            if *e < smallest {
-                smallest = *e;
-            }
         }
-        let mut sum = 0.0;
-        let (mut first, mut end) = (n, 0);
-        for (i, e) in out.iter_mut().take(n).enumerate() {
+        // `if <` rather than `f32::min`: one instruction, the same value for
+        // the exponents, which are never NaN.
+        let smallest = out
+            .iter()
+            .fold(f32::INFINITY, |m, &e| if e < m { e } else { m });
+        let within = |e: &f32| *e - smallest <= CUTOFF;
+        let first = out.iter().position(within).unwrap_or(0);
+        let end = out.iter().rposition(within).map_or(0, |last| last + 1);
+        let active = first.min(end)..end;
+        let (before, rest) = out.split_at_mut(active.start);
+        let (window, after) = rest.split_at_mut(active.len());
+        before.fill(0.0);
+        after.fill(0.0);
+        for e in window.iter_mut() {
             let x = *e - smallest;
-            *e = if x > CUTOFF {
-                0.0
-            } else {
-                first = first.min(i);
-                end = i + 1;
-                math::exp(-x)
-            };
-            sum += *e;
+            let v = kernel_exp::exp_neg(x);
+            *e = if x > CUTOFF { 0.0 } else { v };
         }
         // The nearest kernel contributes exp(0) = 1, so `sum >= 1` whenever n > 0.
+        let sum: f32 = window.iter().sum();
         let inv = 1.0 / sum;
-        let active = first.min(end)..end;
-        for e in out.get_mut(active.clone()).unwrap_or(&mut []) {
+        for e in window.iter_mut() {
             *e *= inv;
         }
         active

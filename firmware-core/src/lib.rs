@@ -36,9 +36,26 @@
 //!   `f32` operation in a fixed order, so a rollout is bit-identical on x86-64
 //!   and on a Cortex-M4F.
 //!
+//! # The kernels' exponential
+//! The kernels' Gaussians, evaluated once per active kernel per tick, are
+//! most of a tick's work. They use [`kernel_exp::exp_neg`], an exponential
+//! written for their argument range `[−40, 0]` from `f32` additions,
+//! multiplications and bit operations only (Cody–Waite reduction and Cephes'
+//! polynomial): relative error at most 8.1·10⁻⁸ over every `f32` of the
+//! range (exhaustive test), the same bits on every target and with either
+//! math backend below. It replaced libm's `expf` in the basis; on the 7-DOF,
+//! 1.5 s benchmark trajectory (31 kernels, 13 coupling kernels over a 3-D
+//! external variable, perturbed observations) the commanded positions and
+//! velocities stayed bit-identical and the accelerations moved by at most
+//! 4.8·10⁻⁷ (2.1·10⁻⁸ of their range); the golden hashes were re-pinned
+//! (commands `efffed7f752414b3` → `2c17391d1716703e`, frames
+//! `3ebf621cd632d8cb` → `ad99ee63f0e41622`). Where a tick's instructions go:
+//! `cargo build --release -p firmware-core --example tick_profile`, then
+//! `valgrind --tool=callgrind target/release/examples/tick_profile c`.
+//!
 //! # Math backend
-//! Every transcendental call goes through [`math`] (only `exp` is needed: the
-//! kernels' Gaussians, evaluated once per kernel per tick). The default backend
+//! Every other transcendental call goes through [`math`] (the basis's centers,
+//! once per policy, and the exploration noise's `ln`, `sqrt`, `cos`). The default backend
 //! is `libm`; the `micromath` feature swaps in micromath. Measured on this
 //! project's 7-DOF, 1.5 s trajectory (31 kernels per dof, 13 coupling kernels
 //! over a 3-D external variable) and on the tick benchmark:
@@ -60,7 +77,7 @@
 //! `cargo bench -p firmware-core --bench core_tick [--features micromath]`.
 //!
 //! # Modules
-//! - [`math`]: the one math backend.
+//! - [`math`]: the one math backend; [`kernel_exp`]: the kernels' exponential.
 //! - [`canonical`], [`basis`], [`transform`]: the three parts of a primitive.
 //! - [`coupling`]: observations, their validation and the hold-last-valid rule.
 //! - [`exploration`]: replayable per-step Gaussian exploration noise.
@@ -92,6 +109,7 @@ pub mod basis;
 pub mod canonical;
 pub mod coupling;
 pub mod exploration;
+pub mod kernel_exp;
 pub mod limits;
 pub mod math;
 pub mod node;

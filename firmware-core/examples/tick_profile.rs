@@ -1,0 +1,51 @@
+//! Runs one of the benchmark configurations for many ticks, for a profiler
+//! or an instruction counter (`valgrind --tool=callgrind`), which count the
+//! same on a loaded machine:
+//!
+//! ```text
+//! cargo build --release -p firmware-core --example tick_profile
+//! valgrind --tool=callgrind target/release/examples/tick_profile c 100000
+//! ```
+//!
+//! `a`: 1 dof × 10 kernels; `b`: 7 dofs × 31 kernels; `c`: the same with
+//! 13 coupling kernels over a 3-D external variable (the benchmark's three).
+
+use std::hint::black_box;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let mut args = std::env::args().skip(1);
+    let which = args.next().unwrap_or_else(|| "c".into());
+    let ticks: u32 = args.next().and_then(|n| n.parse().ok()).unwrap_or(100_000);
+    let mut policy = match which.as_str() {
+        "a" => core_fixtures::Fixture::new(core_fixtures::params(1, 10, 0, 0, 1.5))
+            .expect("a valid fixture"),
+        "b" => core_fixtures::plain_7dof(),
+        "c" => core_fixtures::coupled_7dof(),
+        other => {
+            eprintln!("unknown configuration `{other}` (a, b or c)");
+            return ExitCode::FAILURE;
+        }
+    };
+    let observations: Vec<_> = {
+        let mut p = core_fixtures::coupled_7dof();
+        (0..750)
+            .map(|t| {
+                let o = core_fixtures::perturbed_observation(&p, t);
+                p.tick(Some(&o));
+                o
+            })
+            .collect()
+    };
+    let mut sum = 0.0f32;
+    for _ in 0..ticks {
+        if policy.ticks() == 750 {
+            policy.reset();
+        }
+        let o = observations.get(policy.ticks() as usize);
+        let out = policy.tick(black_box(o));
+        sum += out.desired[0].acceleration;
+    }
+    println!("{ticks} ticks of configuration {which}: checksum {sum}");
+    ExitCode::SUCCESS
+}
