@@ -8,7 +8,8 @@
 //! ```
 //!
 //! `a`: 1 dof × 10 kernels; `b`: 7 dofs × 31 kernels; `c`: the same with
-//! 13 coupling kernels over a 3-D external variable (the benchmark's three).
+//! 13 coupling kernels over a 3-D external variable (the benchmark's three,
+//! at the host capacity); `a1`: `a` at exactly its own capacity.
 
 use std::hint::black_box;
 use std::process::ExitCode;
@@ -17,6 +18,22 @@ fn main() -> ExitCode {
     let mut args = std::env::args().skip(1);
     let which = args.next().unwrap_or_else(|| "c".into());
     let ticks: u32 = args.next().and_then(|n| n.parse().ok()).unwrap_or(100_000);
+    if which == "a1" {
+        // The same 1 × 10 policy at exactly its own capacity.
+        let mut small = firmware_core::Policy::<1, 10, 0, 0>::new(core_fixtures::params_in(
+            1, 10, 0, 0, 1.5,
+        ))
+        .expect("a valid fixture");
+        let mut sum = 0.0f32;
+        for _ in 0..ticks {
+            if small.ticks() == 750 {
+                small.reset();
+            }
+            sum += small.tick(black_box(None)).desired[0].acceleration;
+        }
+        println!("{ticks} ticks of configuration a1: checksum {sum}");
+        return ExitCode::SUCCESS;
+    }
     let mut policy = match which.as_str() {
         "a" => core_fixtures::Fixture::new(core_fixtures::params(1, 10, 0, 0, 1.5))
             .expect("a valid fixture"),

@@ -92,16 +92,34 @@ impl<const N: usize> Basis<N> {
     /// Writes the normalized activations `ψ_i(z)` into `out[..len]`; they sum
     /// to one. Returns the range of kernels that can be non-zero: every activation
     /// outside it is exactly zero, so sums over the kernels may skip them.
-    ///
-    /// Only the kernels from the first to the last whose shifted exponent is
-    /// within [`CUTOFF`] are evaluated (about seven whatever the count, see
-    /// the module docs); the exponents of all are one vectorisable pass.
     #[inline]
     pub fn activations(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
+        let active = self.active_activations(z, out);
+        let n = self.len.min(N);
+        if let Some(all) = out.get_mut(..n) {
+            let (before, rest) = all.split_at_mut(active.start.min(n));
+            before.fill(0.0);
+            if let Some(after) = rest.get_mut(active.len()..) {
+                after.fill(0.0);
+            }
+        }
+        active
+    }
+
+    /// [`Basis::activations`] for a caller that reads only the returned
+    /// range (the core's tick): entries of `out` outside it are left as they
+    /// were. Only the kernels from the first to the last whose shifted
+    /// exponent is within [`CUTOFF`] are evaluated (about seven whatever the
+    /// count, see the module docs); the exponents of all are one
+    /// vectorisable pass.
+    #[inline]
+    pub fn active_activations(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
         let n = self.len;
-        let (Some(centers), Some(widths), Some(out)) =
-            (self.centers.get(..n), self.widths.get(..n), out.get_mut(..n))
-        else {
+        let (Some(centers), Some(widths), Some(out)) = (
+            self.centers.get(..n),
+            self.widths.get(..n),
+            out.get_mut(..n),
+        ) else {
             return 0..0;
         };
         for ((e, &c), &h) in out.iter_mut().zip(centers).zip(widths) {
@@ -117,10 +135,9 @@ impl<const N: usize> Basis<N> {
         let first = out.iter().position(within).unwrap_or(0);
         let end = out.iter().rposition(within).map_or(0, |last| last + 1);
         let active = first.min(end)..end;
-        let (before, rest) = out.split_at_mut(active.start);
-        let (window, after) = rest.split_at_mut(active.len());
-        before.fill(0.0);
-        after.fill(0.0);
+        let Some(window) = out.get_mut(active.clone()) else {
+            return 0..0;
+        };
         for e in window.iter_mut() {
             let x = *e - smallest;
             let v = kernel_exp::exp_neg(x);

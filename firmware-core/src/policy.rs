@@ -206,6 +206,85 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
 
     /// Validates `params` and prepares a policy at the start of its movement.
     pub fn new(mut params: PolicyParams<D, N, M, E>) -> Result<Self, PolicyError> {
+        Self::validate(&params)?;
+        let (shape, c) = (params.shape, params.constants);
+        let dt_tau = c.dt * c.tau;
+        let mut dof_constants = [TransformConstants::default(); D];
+        for (k, p) in dof_constants.iter_mut().zip(&params.dofs) {
+            *k = TransformConstants::of(p);
+        }
+        let mut expected_constants = [TransformConstants::default(); E];
+        for (k, p) in expected_constants.iter_mut().zip(&params.expected) {
+            *k = TransformConstants::of(p);
+        }
+        // Zero whatever lies outside the shape, so the tick may sum over the
+        // whole capacity of a dimension without reading garbage.
+        params.clear_inactive();
+        // Built at rest directly (what `reset` would do), so the policy is
+        // written once, into the caller's slot, not built and then copied.
+        let dofs = at_rest(&params.dofs);
+        let expected = at_rest(&params.expected);
+        Ok(Self {
+            gains: Gains {
+                alpha_g: c.alpha_g,
+                beta_g: c.beta_g,
+                tau: c.tau,
+                dt_tau,
+            },
+            alpha_z: c.alpha_z,
+            basis: Basis::new(usize::from(shape.kernels), c.alpha_z),
+            coupling_basis: Basis::new(usize::from(shape.coupling_kernels), c.alpha_z),
+            dof_constants,
+            expected_constants,
+            phase: CanonicalSystem::new(),
+            dofs,
+            expected,
+            deviation: Deviation::new(),
+            ticks: 0,
+            psi: [0.0; N],
+            psi_coupling: [0.0; M],
+            exploration: None,
+            noise: None,
+            params,
+        })
+    }
+
+    /// Replaces the parameters with `params`, validated as [`Policy::new`]
+    /// validates them, and goes back to the start of the movement with
+    /// exploration off: the same policy `new` would build, in this one's
+    /// storage, so a host that runs many policies in turn does not build and
+    /// move a whole policy each time. On an error the policy is unchanged.
+    pub fn load(&mut self, params: &PolicyParams<D, N, M, E>) -> Result<(), PolicyError> {
+        Self::validate(params)?;
+        let (shape, c) = (params.shape, params.constants);
+        self.params.clone_from(params);
+        self.params.clear_inactive();
+        for (k, p) in self.dof_constants.iter_mut().zip(&self.params.dofs) {
+            *k = TransformConstants::of(p);
+        }
+        for (k, p) in self
+            .expected_constants
+            .iter_mut()
+            .zip(&self.params.expected)
+        {
+            *k = TransformConstants::of(p);
+        }
+        self.gains = Gains {
+            alpha_g: c.alpha_g,
+            beta_g: c.beta_g,
+            tau: c.tau,
+            dt_tau: c.dt * c.tau,
+        };
+        self.alpha_z = c.alpha_z;
+        self.basis = Basis::new(usize::from(shape.kernels), c.alpha_z);
+        self.coupling_basis = Basis::new(usize::from(shape.coupling_kernels), c.alpha_z);
+        self.exploration = None;
+        self.reset();
+        Ok(())
+    }
+
+    /// Why `params` cannot be a policy of this capacity, if they cannot.
+    fn validate(params: &PolicyParams<D, N, M, E>) -> Result<(), PolicyError> {
         let shape = params.shape;
         if shape.dofs == 0 {
             return Err(PolicyError::NoDofs);
@@ -250,44 +329,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             return Err(e);
         }
 
-        let mut dof_constants = [TransformConstants::default(); D];
-        for (k, p) in dof_constants.iter_mut().zip(&params.dofs) {
-            *k = TransformConstants::of(p);
-        }
-        let mut expected_constants = [TransformConstants::default(); E];
-        for (k, p) in expected_constants.iter_mut().zip(&params.expected) {
-            *k = TransformConstants::of(p);
-        }
-        // Zero whatever lies outside the shape, so the tick may sum over the
-        // whole capacity of a dimension without reading garbage.
-        params.clear_inactive();
-        // Built at rest directly (what `reset` would do), so the policy is
-        // written once, into the caller's slot, not built and then copied.
-        let dofs = at_rest(&params.dofs);
-        let expected = at_rest(&params.expected);
-        Ok(Self {
-            gains: Gains {
-                alpha_g: c.alpha_g,
-                beta_g: c.beta_g,
-                tau: c.tau,
-                dt_tau,
-            },
-            alpha_z: c.alpha_z,
-            basis: Basis::new(usize::from(shape.kernels), c.alpha_z),
-            coupling_basis: Basis::new(usize::from(shape.coupling_kernels), c.alpha_z),
-            dof_constants,
-            expected_constants,
-            phase: CanonicalSystem::new(),
-            dofs,
-            expected,
-            deviation: Deviation::new(),
-            ticks: 0,
-            psi: [0.0; N],
-            psi_coupling: [0.0; M],
-            exploration: None,
-            noise: None,
-            params,
-        })
+        Ok(())
     }
 
     /// The parameters this policy runs.
@@ -373,7 +415,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let shape = self.params.shape;
         let (dofs, ext) = (usize::from(shape.dofs), usize::from(shape.ext_dims));
         let z = self.phase.phase();
-        let active = self.basis.activations(z, &mut self.psi);
+        let active = self.basis.active_activations(z, &mut self.psi);
         let psi = self.psi.get(active.clone()).unwrap_or(&[]);
 
         let mut status = ObservationStatus::Uncoupled;
@@ -398,7 +440,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             status = self
                 .deviation
                 .update(observation, &expected, &expected_velocity, ext);
-            coupling_active = self.coupling_basis.activations(z, &mut self.psi_coupling);
+            coupling_active = self
+                .coupling_basis
+                .active_activations(z, &mut self.psi_coupling);
         }
 
         let mut coupled = [0.0; D];

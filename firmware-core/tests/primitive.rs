@@ -414,3 +414,40 @@ fn exploration_noise_is_replayable_and_enters_the_forcing_term() {
     })));
     assert_eq!(noisy.exploration(), None);
 }
+
+#[test]
+fn loading_parameters_gives_the_policy_new_builds_and_a_refused_load_changes_nothing() {
+    let first = core_fixtures::params(7, 31, 13, 3, 1.5);
+    let second = core_fixtures::params(2, 12, 0, 0, 0.8);
+    let run = |policy: &mut Fixture| -> Vec<u32> {
+        (0..400u32)
+            .flat_map(|t| {
+                let o = core_fixtures::perturbed_observation(policy, t);
+                let out = policy.tick(Some(&o));
+                out.desired
+                    .into_iter()
+                    .flat_map(|d| [d.position, d.velocity, d.acceleration])
+                    .map(f32::to_bits)
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let mut reused = Fixture::new(first.clone()).unwrap();
+    reused.set_exploration(Some(firmware_core::Exploration {
+        seed: 3,
+        sigma: 2.0,
+    }));
+    run(&mut reused);
+    reused.load(&second).unwrap();
+    assert_eq!(reused.exploration(), None, "a load turns exploration off");
+    let mut fresh = Fixture::new(second.clone()).unwrap();
+    assert_eq!(run(&mut reused), run(&mut fresh));
+
+    let mut bad = first.clone();
+    bad.dofs[0].goal = f32::NAN;
+    let before = reused.params().clone();
+    assert!(reused.load(&bad).is_err());
+    assert_eq!(reused.params(), &before);
+    reused.load(&first).unwrap();
+    assert_eq!(run(&mut reused), run(&mut Fixture::new(first).unwrap()));
+}

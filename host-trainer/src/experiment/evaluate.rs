@@ -7,13 +7,14 @@
 //! success rate with a 95 % Wilson score interval, the mean return, and the
 //! distribution of the miss distance where the task has one.
 
-use firmware_core::{HostParams, HostPolicy};
+use firmware_core::HostParams;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sim_harness::{rollout, RolloutOptions, RolloutResult, Task, VisionModel};
 
 use super::curve::CurvePoint;
 use super::error::ExperimentError;
+use super::policies::with_policy;
 use super::seeds::Trials;
 
 /// A set of evaluation rollouts.
@@ -108,22 +109,21 @@ pub fn evaluate(
 ) -> Result<Evaluation, ExperimentError> {
     let run = |i: usize| {
         let number = i as u64;
-        let mut core = HostPolicy::new(params.clone()).map_err(|source| {
-            ExperimentError::InvalidCandidate {
-                rollout: number,
-                source,
-            }
-        })?;
         let options = RolloutOptions {
             seed: purpose.seed(set.seed, number, set.perturbation_scale),
             perturbation_scale: set.perturbation_scale,
             vision,
             ..RolloutOptions::default()
         };
-        rollout(task, &mut core, &options).map_err(|source| ExperimentError::Rollout {
-            rollout: number,
-            source,
-        })
+        with_policy(params, |core| rollout(task, core, &options))
+            .map_err(|source| ExperimentError::InvalidCandidate {
+                rollout: number,
+                source,
+            })?
+            .map_err(|source| ExperimentError::Rollout {
+                rollout: number,
+                source,
+            })
     };
     let trials = set.trials.max(1);
     let results: Vec<RolloutResult> = if trials > 1 {

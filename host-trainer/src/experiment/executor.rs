@@ -8,11 +8,11 @@
 //! - [`Averaging`]: wraps any executor and scores each candidate on several
 //!   freshly drawn perturbations (§3.4).
 
-use firmware_core::HostPolicy;
 use rayon::prelude::*;
 use sim_harness::{rollout, RolloutOptions, Task, VisionModel};
 
 use super::error::ExperimentError;
+use super::policies::with_policy;
 use super::seeds::rollout_seed;
 use crate::learn::{Candidate, Feedback};
 
@@ -58,12 +58,6 @@ impl<'a> SimExecutor<'a> {
     }
 
     fn run_one(&self, candidate: &Candidate, number: u64) -> Result<Feedback, ExperimentError> {
-        let mut policy = HostPolicy::new(candidate.params.clone()).map_err(|source| {
-            ExperimentError::InvalidCandidate {
-                rollout: number,
-                source,
-            }
-        })?;
         let options = RolloutOptions {
             seed: rollout_seed(self.seed, number),
             perturbation_scale: self.perturbation_scale,
@@ -71,11 +65,16 @@ impl<'a> SimExecutor<'a> {
             vision: self.vision,
             record: false,
         };
-        let result = rollout(self.task, &mut policy, &options).map_err(|source| {
-            ExperimentError::Rollout {
-                rollout: number,
-                source,
-            }
+        let result = with_policy(&candidate.params, |policy| {
+            rollout(self.task, policy, &options)
+        })
+        .map_err(|source| ExperimentError::InvalidCandidate {
+            rollout: number,
+            source,
+        })?
+        .map_err(|source| ExperimentError::Rollout {
+            rollout: number,
+            source,
         })?;
         Ok(Feedback {
             rewards: result.rewards,

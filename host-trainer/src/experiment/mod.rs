@@ -6,6 +6,7 @@
 //! - [`compare`]: many runs of several learners, summarised;
 //! - [`evaluate`]: a policy scored without exploration on a set of rollouts;
 //! - [`curve`]: the learning curve;
+//! - [`policies`]: one reusable core policy per thread;
 //! - [`seeds`]: every seed, derived from the user's by name;
 //! - [`error`].
 //!
@@ -19,6 +20,7 @@ pub mod curve;
 pub mod error;
 pub mod evaluate;
 pub mod executor;
+pub mod policies;
 pub mod run;
 pub mod seeds;
 

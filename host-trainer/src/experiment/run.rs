@@ -78,8 +78,9 @@ pub struct LearnOutcome {
     pub tried: Vec<Option<bool>>,
 }
 
-/// The checkpoint layout this build writes and reads.
-const CHECKPOINT_VERSION: u32 = 1;
+/// The checkpoint layout this build writes and reads (2: PoWER's memory
+/// keeps per-parameter weights instead of reward-to-go).
+const CHECKPOINT_VERSION: u32 = 2;
 
 fn read_checkpoint(path: &Path) -> Result<Option<RunState>, ExperimentError> {
     let failed = |source: CheckpointError| ExperimentError::Checkpoint {

@@ -41,8 +41,11 @@ pub fn reward_to_go(rewards: &[f64], transform: RewardTransform) -> Vec<f64> {
 pub struct Remembered {
     /// The parameters it ran.
     pub theta: Vec<f64>,
-    /// Its reward-to-go at every tick.
-    pub reward_to_go: Vec<f64>,
+    /// Per learned parameter `i`, the rollout's reward-to-go weighted by the
+    /// parameter's activation and summed over the ticks, `Σ_t aᵢ(t) Q(t)`,
+    /// computed once when the rollout is offered (for a learner that scales
+    /// `Q` by a factor of the return, without that factor).
+    pub weights: Vec<f64>,
     /// Its (positive) return.
     pub value: f64,
 }
@@ -147,7 +150,7 @@ mod tests {
         for (i, v) in [0.2, 0.9, 0.5, 0.1, 0.9, 0.7].into_iter().enumerate() {
             m.offer(Remembered {
                 theta: vec![i as f64],
-                reward_to_go: vec![],
+                weights: vec![],
                 value: v,
             });
         }

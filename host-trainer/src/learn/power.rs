@@ -10,6 +10,12 @@
 //! and `aᵢ(t)` the parameter's basis activation (see [`super::space`]). With
 //! returns made positive as `exp(R)`, `Q^m = exp(R^m − R_best)`: the common
 //! factor cancels in the ratio and keeps the weights from underflowing.
+//!
+//! The sums over the ticks do not depend on the current mean: each
+//! rollout's `Wᵢ^m = Σ_t aᵢ(t) Q^m(t)` (with `exp(R)`, `Σ_t aᵢ(t)` and the
+//! factor `exp(R^m − R_best)` applied at the update) is computed once, when
+//! the rollout is offered to the memory, so an update costs
+//! `memory × parameters`, not `memory × parameters × ticks`.
 //! Optionally the exploration variance is re-estimated from the same
 //! weighted rollouts, `σᵢ² = Σ aᵢ Q (εᵢ)² / Σ aᵢ Q`, floored at 5 % of its
 //! initial value. Each parameter's σ is the setting times its unit
@@ -72,43 +78,52 @@ impl Power {
         &self.theta
     }
 
-    fn update(&mut self, ticks: usize) {
+    fn update(&mut self) {
         let entries = self.memory.entries();
         let Some(best) = entries.first().map(|e| e.value) else {
             return;
         };
-        // Q^m(t) of every kept rollout.
-        let q: Vec<Vec<f64>> = entries
-            .iter()
-            .map(|e| match self.transform {
-                RewardTransform::ExpOfReturn => vec![libm::exp(e.value - best); ticks],
-                RewardTransform::None => e.reward_to_go.clone(),
-            })
-            .collect();
-        let thetas: Vec<Vec<f64>> = entries.iter().map(|e| e.theta.clone()).collect();
-        let theta = self.theta.clone();
-        let activations = self.space.activations(ticks);
-        let mut next = theta.clone();
-        let mut variance = self.sigma.iter().map(|s| s * s).collect::<Vec<_>>();
-        for (i, a) in activations.iter().enumerate() {
+        let transform = self.transform;
+        let factor = |value: f64| match transform {
+            RewardTransform::ExpOfReturn => libm::exp(value - best),
+            RewardTransform::None => 1.0,
+        };
+        let factors: Vec<f64> = entries.iter().map(|e| factor(e.value)).collect();
+        for (i, (theta, sigma)) in self.theta.iter_mut().zip(&mut self.sigma).enumerate() {
             let (mut num, mut den, mut var) = (0.0, 0.0, 0.0);
-            for (qm, tm) in q.iter().zip(&thetas) {
-                let eps = tm[i] - theta[i];
-                let weight: f64 = a.iter().zip(qm).map(|(a, q)| a * q).sum();
+            for (e, &q) in entries.iter().zip(&factors) {
+                let (Some(&t), Some(&w)) = (e.theta.get(i), e.weights.get(i)) else {
+                    continue;
+                };
+                let eps = t - *theta;
+                let weight = q * w;
                 num += eps * weight;
                 den += weight;
                 var += eps * eps * weight;
             }
             if den > 0.0 && den.is_finite() {
-                next[i] = theta[i] + num / den;
-                variance[i] = var / den;
+                *theta += num / den;
+                if self.settings.adapt_variance {
+                    let floor = 0.05 * self.initial_sigma * self.space.unit(i);
+                    *sigma = (var / den).sqrt().max(floor);
+                }
             }
         }
-        self.theta = next;
-        if self.settings.adapt_variance {
-            for (i, (s, v)) in self.sigma.iter_mut().zip(&variance).enumerate() {
-                let floor = 0.05 * self.initial_sigma * self.space.unit(i);
-                *s = v.sqrt().max(floor);
+    }
+
+    /// `Wᵢ = Σ_t aᵢ(t) Q(t)` of a rollout with `rewards`, per parameter.
+    fn weights(&mut self, rewards: &[f64]) -> Vec<f64> {
+        let ticks = rewards.len();
+        let activations = self.space.activations(ticks);
+        match self.transform {
+            // Q(t) = exp(R) at every tick: the factor is applied at the update.
+            RewardTransform::ExpOfReturn => activations.iter().map(|a| a.iter().sum()).collect(),
+            RewardTransform::None => {
+                let q = reward_to_go(rewards, RewardTransform::None);
+                activations
+                    .iter()
+                    .map(|a| a.iter().zip(&q).map(|(a, q)| a * q).sum())
+                    .collect()
             }
         }
     }
@@ -150,23 +165,17 @@ impl Learner for Power {
                 }
             }
         }
-        let mut ticks = 0;
-        for (theta, f) in self.pending.drain(..).zip(feedback) {
-            ticks = f.rewards.len();
-            let value = match self.transform {
-                RewardTransform::ExpOfReturn => f.rewards.iter().sum(),
-                RewardTransform::None => f.rewards.iter().sum(),
-            };
+        let pending = std::mem::take(&mut self.pending);
+        for (theta, f) in pending.into_iter().zip(feedback) {
+            let value = f.rewards.iter().sum();
+            let weights = self.weights(&f.rewards);
             self.memory.offer(Remembered {
                 theta,
-                reward_to_go: match self.transform {
-                    RewardTransform::None => reward_to_go(&f.rewards, self.transform),
-                    RewardTransform::ExpOfReturn => Vec::new(),
-                },
+                weights,
                 value,
             });
         }
-        self.update(ticks);
+        self.update();
         Ok(())
     }
 

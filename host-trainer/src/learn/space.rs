@@ -118,6 +118,9 @@ pub struct ParamSpace {
     kinds: ParamKindSet,
     #[serde(skip)]
     cache: Option<Features>,
+    /// `base` in the core's layout, made once (not once per candidate).
+    #[serde(skip)]
+    base_params: std::sync::OnceLock<HostParams>,
 }
 
 #[derive(Debug, Clone)]
@@ -150,6 +153,7 @@ impl ParamSpace {
             selected,
             kinds,
             cache: None,
+            base_params: params.into(),
         })
     }
 
@@ -171,6 +175,16 @@ impl ParamSpace {
     /// The base policy.
     pub fn base(&self) -> &PolicyFile {
         &self.base
+    }
+
+    /// The base policy in the core's layout (made again after a checkpoint
+    /// is read, from the file it was checked against when it was made).
+    fn base_params(&self) -> &HostParams {
+        self.base_params.get_or_init(|| {
+            self.base
+                .to_params()
+                .unwrap_or_else(|_| unreachable_params())
+        })
     }
 
     /// Where the `i`-th learned parameter sits.
@@ -232,10 +246,7 @@ impl ParamSpace {
 
     /// `θ` of the base policy.
     pub fn initial(&self) -> Vec<f64> {
-        let params = self
-            .base
-            .to_params()
-            .unwrap_or_else(|_| unreachable_params());
+        let params = self.base_params();
         (0..self.len())
             .map(|i| params.get(self.index(i)).map_or(0.0, f64::from))
             .collect()
@@ -243,10 +254,7 @@ impl ParamSpace {
 
     /// The base policy with `θ` in place.
     pub fn params(&self, theta: &[f64]) -> HostParams {
-        let mut params = self
-            .base
-            .to_params()
-            .unwrap_or_else(|_| unreachable_params());
+        let mut params = self.base_params().clone();
         for (i, &v) in theta.iter().enumerate() {
             if let Some(slot) = params.get_mut(self.index(i)) {
                 *slot = v as f32;
