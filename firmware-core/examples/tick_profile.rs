@@ -18,12 +18,22 @@ fn main() -> ExitCode {
     let mut args = std::env::args().skip(1);
     let which = args.next().unwrap_or_else(|| "c".into());
     let ticks: u32 = args.next().and_then(|n| n.parse().ok()).unwrap_or(100_000);
+    // `--time`: print the wall time per tick too (for scripts/bench-peers.sh;
+    // the README's figures are criterion's, `cargo bench --bench core_tick`).
+    let timed = args.next().as_deref() == Some("--time");
+    let start = std::time::Instant::now();
+    let report = |which: &str, sum: f32| {
+        println!("{ticks} ticks of configuration {which}: checksum {sum}");
+        if timed {
+            let ns = start.elapsed().as_secs_f64() * 1e9 / f64::from(ticks.max(1));
+            println!("{ns:.2} ns per tick");
+        }
+    };
     if which == "a1" {
         // The same 1 × 10 policy at exactly its own capacity.
-        let mut small = firmware_core::Policy::<1, 10, 0, 0>::new(core_fixtures::params_in(
-            1, 10, 0, 0, 1.5,
-        ))
-        .expect("a valid fixture");
+        let mut small =
+            firmware_core::Policy::<1, 10, 0, 0>::new(core_fixtures::params_in(1, 10, 0, 0, 1.5))
+                .expect("a valid fixture");
         let mut sum = 0.0f32;
         for _ in 0..ticks {
             if small.ticks() == 750 {
@@ -31,7 +41,7 @@ fn main() -> ExitCode {
             }
             sum += small.tick(black_box(None)).desired[0].acceleration;
         }
-        println!("{ticks} ticks of configuration a1: checksum {sum}");
+        report("a1", sum);
         return ExitCode::SUCCESS;
     }
     let mut policy = match which.as_str() {
@@ -63,6 +73,6 @@ fn main() -> ExitCode {
         let out = policy.tick(black_box(o));
         sum += out.desired[0].acceleration;
     }
-    println!("{ticks} ticks of configuration {which}: checksum {sum}");
+    report(&which, sum);
     ExitCode::SUCCESS
 }

@@ -87,13 +87,41 @@ impl BestRollouts {
     }
 }
 
-/// The per-step noise `ε[t][k]` the core drew for `exploration`: one deviate
-/// per dof per tick, dof 0 first, exactly as `firmware_core::Policy::tick` draws.
-pub fn replay_noise(exploration: Exploration, dofs: usize, ticks: usize) -> Vec<Vec<f64>> {
+/// The per-step noise `ε[t][k]` of one rollout, tick by tick, in one buffer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Noise {
+    dofs: usize,
+    values: Vec<f64>,
+}
+
+impl Noise {
+    /// `ε[t][k]` (0 outside the rollout).
+    pub fn at(&self, tick: usize, dof: usize) -> f64 {
+        if dof >= self.dofs {
+            return 0.0;
+        }
+        self.values
+            .get(tick * self.dofs + dof)
+            .copied()
+            .unwrap_or(0.0)
+    }
+
+    /// Every tick's deviates, one per dof.
+    pub fn ticks(&self) -> impl Iterator<Item = &[f64]> {
+        self.values.chunks_exact(self.dofs.max(1))
+    }
+}
+
+/// The per-step noise the core drew for `exploration`: one deviate per dof
+/// per tick, dof 0 first, exactly as `firmware_core::Policy::tick` draws.
+pub fn replay_noise(exploration: Exploration, dofs: usize, ticks: usize) -> Noise {
     let mut noise = GaussianNoise::new(exploration);
-    (0..ticks)
-        .map(|_| (0..dofs).map(|_| f64::from(noise.next_deviate())).collect())
-        .collect()
+    Noise {
+        dofs,
+        values: (0..ticks * dofs)
+            .map(|_| f64::from(noise.next_deviate()))
+            .collect(),
+    }
 }
 
 /// The feedback of a `tell` must answer the candidates of the last `ask`.
@@ -183,7 +211,7 @@ mod tests {
         let tau = 1.0f32 * 0.5;
         for k in 0..2 {
             let s = if k == 0 { 1.0 } else { -1.0 };
-            let predicted = tau * tau * s * eps[0][k] as f32;
+            let predicted = tau * tau * s * eps.at(0, k) as f32;
             let effect = a.desired[k].acceleration - b.desired[k].acceleration;
             assert!(
                 (effect - predicted).abs() < 1e-4,
@@ -226,7 +254,7 @@ pub fn eligibilities(
         .zip(dof_of)
         .map(|(phi, &k)| {
             phi.iter()
-                .zip(&eps)
+                .zip(eps.ticks())
                 .map(|(p, e)| p * e.get(k).copied().unwrap_or(0.0))
                 .sum::<f64>()
                 / sigma2

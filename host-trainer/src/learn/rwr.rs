@@ -87,7 +87,10 @@ impl Learner for Rwr {
         // The return-weighted mean noise per tick and dof.
         let mut mean_eps = vec![vec![0.0; dofs]; ticks];
         for (e, w) in explorations.iter().zip(&weights) {
-            for (acc, eps) in mean_eps.iter_mut().zip(replay_noise(*e, dofs, ticks)) {
+            for (acc, eps) in mean_eps
+                .iter_mut()
+                .zip(replay_noise(*e, dofs, ticks).ticks())
+            {
                 for (a, x) in acc.iter_mut().zip(eps) {
                     *a += w / total * x;
                 }

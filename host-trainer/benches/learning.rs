@@ -1,0 +1,58 @@
+//! The learning loop: (a) one run of PoWER on `reach`, 1,000 rollouts with
+//! the mean scored after every update (`host-trainer learn --task reach
+//! --algo power --rollouts 1000`), on one thread; (b) the five-learner
+//! comparison on `reach`, 20 runs × 1,000 rollouts each, on every core
+//! (`host-trainer compare --task reach --runs 20 --rollouts 1000`).
+//! Run: `cargo bench -p host-trainer --bench learning`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use host_trainer::experiment::{compare, learn, CompareConfig, LearnConfig, SimExecutor, TestSet};
+use host_trainer::learn::{tuning, Algorithm, ParamKindSet};
+use sim_harness::TaskId;
+
+fn learning(c: &mut Criterion) {
+    let task = TaskId::Reach.task();
+    let init = host_trainer::tasks::initial_policy(TaskId::Reach).unwrap();
+    let mut group = c.benchmark_group("learning");
+    group.sample_size(10);
+    group.bench_function("a_power_reach_1000", |b| {
+        let config = LearnConfig {
+            task: TaskId::Reach,
+            algorithm: Algorithm::Power,
+            settings: tuning::settings(TaskId::Reach, Algorithm::Power, 10),
+            kinds: ParamKindSet::WEIGHTS,
+            rollouts: 1000,
+            seed: 1,
+            perturbation_scale: 0.0,
+            perturbation_batch: 1,
+            test: TestSet::NOMINAL,
+        };
+        let executor = SimExecutor::serial(task.as_ref(), 0.0, 1);
+        b.iter(|| learn(task.as_ref(), &init, &config, &executor, None, |_| {}).unwrap())
+    });
+    group.bench_function("b_compare_five_learners_reach_20x1000", |b| {
+        let learners = [
+            Algorithm::Power,
+            Algorithm::Enac,
+            Algorithm::Vpg,
+            Algorithm::Fdg,
+            Algorithm::Rwr,
+        ]
+        .map(|a| (a, tuning::settings(TaskId::Reach, a, 10)))
+        .to_vec();
+        let config = CompareConfig {
+            task: TaskId::Reach,
+            learners,
+            kinds: ParamKindSet::WEIGHTS,
+            runs: 20,
+            rollouts: 1000,
+            seed: 1,
+            perturbation_scale: 0.0,
+        };
+        b.iter(|| compare(task.as_ref(), &init, &config, &|| {}).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, learning);
+criterion_main!(benches);
