@@ -1,42 +1,24 @@
-//! An animated replay of ball-in-a-cup rollouts as one self-contained HTML
-//! file (no network, no libraries): a side view (x–z) and a top view (x–y)
-//! of the cup, the string and the ball, drawn on a canvas, one rollout per
-//! row, played in real time with a slider to scrub.
+//! The animated replay of ball-in-a-cup rollouts: one self-contained HTML
+//! page (no network, no libraries) that says in words what was perturbed
+//! and what became of each rollout, and draws each one in a side view
+//! (x–z) and a top view (x–y) on canvases, all on one scale, with speed
+//! control, frame stepping and a marker where the ball came down through
+//! the rim plane.
+//!
+//! The geometry is computed in Rust ([`super::scene`]) and embedded as
+//! JSON; the drawing is `replay.js`, the styles `replay.css`, both beside
+//! this file and compiled in. The page exposes `window.__replay` (set the
+//! replay's time, list the drawn objects' boxes per canvas) for the
+//! browser check in `scripts/browser-check.sh`.
 
 use std::fmt::Write as _;
 
-use sim_harness::tasks::ball_in_cup::physics::TOY;
-use sim_harness::Trace;
+use super::scene::{Clip, Scene};
 
-/// One rollout to replay.
-#[derive(Debug, Clone, Copy)]
-pub struct Clip<'a> {
-    /// Shown above it (e.g. "learned coupling, 2× σ: in the cup").
-    pub title: &'a str,
-    /// Its trace (needs `t`, `cup_*`, `ball_*`).
-    pub trace: &'a Trace,
-}
-
-/// Every `STRIDE`-th 2 ms tick is kept: 100 frames per second of motion,
-/// played one per `2 · STRIDE` ms, i.e. in real time.
-const STRIDE: usize = 5;
-
-fn series(trace: &Trace, name: &str) -> String {
-    let values = trace.column(name).unwrap_or_default();
-    let mut out = String::from("[");
-    for (i, v) in values.iter().step_by(STRIDE).enumerate() {
-        if i > 0 {
-            out.push(',');
-        }
-        if v.is_finite() {
-            let _ = write!(out, "{v:.4}");
-        } else {
-            out.push_str("null");
-        }
-    }
-    out.push(']');
-    out
-}
+/// The drawing code.
+const SCRIPT: &str = include_str!("replay.js");
+/// The styles.
+const STYLE: &str = include_str!("replay.css");
 
 fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
@@ -45,141 +27,215 @@ fn escape(text: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// The HTML page replaying `clips`.
-pub fn html(title: &str, clips: &[Clip<'_>]) -> String {
-    let mut data = String::from("[");
-    for (i, clip) in clips.iter().enumerate() {
-        if i > 0 {
-            data.push(',');
-        }
+/// `v` with an explicit sign and a typographic minus.
+fn signed(v: f64, decimals: usize) -> String {
+    let text = format!("{v:+.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.trim_matches(['0', '.']).is_empty() => format!("{:.decimals$}", 0.0),
+        Some(rest) => format!("\u{2212}{rest}"),
+        None => text,
+    }
+}
+
+/// The paragraph that says what the ball started with.
+fn perturbation_text(scene: &Scene) -> String {
+    let Some(p) = scene.perturbation else {
+        return "<p>The trace does not record the ball's initial state.</p>".into();
+    };
+    let scale = if p.scale == 0.0 {
+        "No perturbation: the ball starts at rest straight below the cup.".to_string()
+    } else {
+        format!(
+            "This perturbation was drawn at {scale}× σ: in training (§4.5) each of the four is \
+             drawn from a normal distribution with standard deviation σ = {sp:.0} mm (position) \
+             or σ = {sv:.0} mm/s (velocity); here from one {wide}.",
+            scale = p.scale,
+            wide = if p.scale == 2.0 {
+                "twice as wide".to_string()
+            } else {
+                format!("{} times as wide", p.scale)
+            },
+            sp = p.sigma_mm,
+            sv = p.sigma_mm_s,
+        )
+    };
+    format!(
+        "<p class=\"perturbation\"><b>What was perturbed.</b> Every clip starts from the same \
+         initial state: the ball, hanging on its taut string, was moved off its resting place \
+         straight below the cup by <b>Δx = {} mm</b>, <b>Δy = {} mm</b> and pushed with \
+         <b>Δẋ = {} mm/s</b>, <b>Δẏ = {} mm/s</b>. {scale}</p>",
+        signed(p.dx_mm, 1),
+        signed(p.dy_mm, 1),
+        signed(p.dvx_mm_s, 0),
+        signed(p.dvy_mm_s, 0),
+    )
+}
+
+/// The table of outcomes, one row per clip.
+fn outcome_table(scene: &Scene) -> String {
+    let mut rows = String::new();
+    for clip in &scene.clips {
+        let class = if clip.success { "caught" } else { "missed" };
         let _ = write!(
-            data,
-            "{{\"title\":\"{}\",\"t\":{},\"cx\":{},\"cy\":{},\"cz\":{},\"bx\":{},\"by\":{},\"bz\":{}}}",
-            escape(clip.title).replace('\\', "\\\\"),
-            series(clip.trace, "t"),
-            series(clip.trace, "cup_x"),
-            series(clip.trace, "cup_y"),
-            series(clip.trace, "cup_z"),
-            series(clip.trace, "ball_x"),
-            series(clip.trace, "ball_y"),
-            series(clip.trace, "ball_z"),
+            rows,
+            "<tr class=\"{class}\"><td>{}</td><td><b>{}</b></td><td>{}</td></tr>",
+            escape(&clip.name),
+            escape(&clip.verdict),
+            escape(&clip.sentence)
         );
     }
-    data.push(']');
+    format!(
+        "<table class=\"outcomes\"><thead><tr><th>coupling</th><th>result</th>\
+         <th>at the rim plane (eq. 4.18)</th></tr></thead><tbody>{rows}</tbody></table>"
+    )
+}
+
+/// The HTML page replaying `clips`, one perturbation drawn at `scale` × σ.
+pub fn html(title: &str, clips: &[Clip<'_>], scale: f64) -> String {
+    let scene = Scene::new(title, clips, scale);
     let mut page = String::new();
     let _ = write!(
         page,
         r#"<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{title}</title>
 <style>
-body {{ font-family: sans-serif; margin: 1em; }}
-canvas {{ border: 1px solid #ccc; margin-right: 8px; }}
-.clip {{ margin-bottom: 1.2em; }}
-</style></head><body>
-<h2>{title}</h2>
-<p>Side view (x–z, left) and top view (x–y, right) of the cup (blue), the string and the
-ball (red), from the simulation the core drove at 500 Hz. Time: <span id="time">0.00</span> s
-<input id="scrub" type="range" min="0" max="1000" value="0" style="width:300px">
-<button id="play">pause</button></p>
+{STYLE}</style></head><body>
+<h1>{title}</h1>
+<p>Each column replays one rollout from the simulation the control core drove at 500 Hz,
+drawn every 10 ms: a <b>side view</b> (x–z) and under it a <b>top view</b> (x–y, seen from
+above) of the cup (blue), the string (grey) and the ball (red) with its trail. Every clip and
+view is drawn on <b>one scale</b> (the 10 cm bar), so distances compare by eye.</p>
+{perturbation}
+{outcomes}
+<div id="controls">
+<button id="restart" title="back to the start (Home)">◀◀ start</button>
+<button id="back" title="one frame (10 ms) back (←)">◀ frame</button>
+<button id="play" title="play or pause (space)">pause</button>
+<button id="forward" title="one frame (10 ms) on (→)">frame ▶</button>
+<span class="speed">speed
+<label><input type="radio" name="speed" value="0.25"> ¼×</label>
+<label><input type="radio" name="speed" value="0.5"> ½×</label>
+<label><input type="radio" name="speed" value="1" checked> 1×</label></span>
+<input id="scrub" type="range" min="0" max="0" value="0" step="1" aria-label="time">
+<span id="time">t = 0.00 s</span>
+</div>
+<p class="legend"><span class="key cup"></span> cup (its axis and opening as drawn)
+<span class="key string"></span> string <span class="key ball"></span> ball
+<span class="key trail"></span> the ball's trail <span class="key marker"></span> where the
+ball came down through the rim plane. Top view: the ball is drawn <b>pale and dashed while it
+is below the rim</b> and solid above it, and the text beside it says how far above or below the
+rim it is. The ground line only shows which way is down; the simulation has no
+floor.</p>
 <div id="clips"></div>
+<noscript><p>The replay needs JavaScript; the table above says what happened.</p></noscript>
 <script>
-const clips = {data};
-const R = {radius}, H = {height}, BALL = {ball};
-const root = document.getElementById('clips');
-const views = clips.map(c => {{
-  const div = document.createElement('div'); div.className = 'clip';
-  const h = document.createElement('h3'); h.textContent = c.title; div.appendChild(h);
-  const side = document.createElement('canvas'); side.width = 420; side.height = 420;
-  const top = document.createElement('canvas'); top.width = 420; top.height = 420;
-  div.appendChild(side); div.appendChild(top); root.appendChild(div);
-  const all = (a, b) => a.concat(b).filter(v => v !== null);
-  const box = (u, v) => {{
-    const us = all(u[0], u[1]), vs = all(v[0], v[1]);
-    const lo = [Math.min(...us), Math.min(...vs)], hi = [Math.max(...us), Math.max(...vs)];
-    const span = Math.max(hi[0] - lo[0], hi[1] - lo[1], 0.2) * 1.15;
-    return {{ cu: (lo[0] + hi[0]) / 2, cv: (lo[1] + hi[1]) / 2, span }};
-  }};
-  return {{ c, side, top, sb: box([c.cx, c.bx], [c.cz, c.bz]), tb: box([c.cx, c.bx], [c.cy, c.by]) }};
-}});
-function draw(view, canvas, b, u, v, k, cupShape) {{
-  const g = canvas.getContext('2d'), W = canvas.width;
-  const px = x => W / 2 + (x - b.cu) / b.span * W, py = y => W / 2 - (y - b.cv) / b.span * W;
-  g.clearRect(0, 0, W, W);
-  g.strokeStyle = '#eee'; g.beginPath();
-  for (let i = 0; i <= k; i++) {{ if (u[1][i] !== null) g.lineTo(px(u[1][i]), py(v[1][i])); }}
-  g.stroke();
-  const cu = u[0][k], cv = v[0][k], bu = u[1][k], bv = v[1][k];
-  g.strokeStyle = '#999'; g.beginPath(); g.moveTo(px(cu), py(cv)); g.lineTo(px(bu), py(bv)); g.stroke();
-  g.strokeStyle = '#1f77b4'; g.lineWidth = 3; g.beginPath();
-  if (cupShape) {{ g.moveTo(px(cu - R), py(cv + H)); g.lineTo(px(cu - R), py(cv)); g.lineTo(px(cu + R), py(cv)); g.lineTo(px(cu + R), py(cv + H)); }}
-  else {{ g.arc(px(cu), py(cv), R / b.span * W, 0, 2 * Math.PI); }}
-  g.stroke(); g.lineWidth = 1;
-  g.fillStyle = '#d62728'; g.beginPath(); g.arc(px(bu), py(bv), Math.max(3, BALL / b.span * W), 0, 2 * Math.PI); g.fill();
-}}
-const n = Math.max(...clips.map(c => c.t.length));
-let frame = 0, playing = true;
-const scrub = document.getElementById('scrub'), button = document.getElementById('play');
-button.onclick = () => {{ playing = !playing; button.textContent = playing ? 'pause' : 'play'; }};
-scrub.oninput = () => {{ frame = Math.round(scrub.value / 1000 * (n - 1)); render(); }};
-function render() {{
-  for (const w of views) {{
-    const k = Math.min(frame, w.c.t.length - 1);
-    draw(w, w.side, w.sb, [w.c.cx, w.c.bx], [w.c.cz, w.c.bz], k, true);
-    draw(w, w.top, w.tb, [w.c.cx, w.c.bx], [w.c.cy, w.c.by], k, false);
-  }}
-  const t = clips[0].t[Math.min(frame, clips[0].t.length - 1)];
-  document.getElementById('time').textContent = t.toFixed(2);
-  scrub.value = frame / Math.max(1, n - 1) * 1000;
-}}
-setInterval(() => {{ if (playing) {{ frame = (frame + 1) % (n + 50); render(); }} }}, {interval});
-render();
-</script></body></html>
+const REPLAY = {data};
+</script>
+<script>
+{SCRIPT}</script>
+</body></html>
 "#,
         title = escape(title),
-        data = data,
-        radius = TOY.cup_radius,
-        height = TOY.cup_height,
-        ball = TOY.ball_radius,
-        interval = STRIDE * 2,
+        perturbation = perturbation_text(&scene),
+        outcomes = outcome_table(&scene),
+        data = scene.to_script_json(),
     );
     page
 }
 
 #[cfg(test)]
 mod tests {
+    use sim_harness::Trace;
+
+    use super::super::scene::Verdict;
     use super::*;
 
-    #[test]
-    fn the_page_carries_every_clip_and_no_nan() {
-        let trace = Trace {
-            columns: ["t", "cup_x", "cup_y", "cup_z", "ball_x", "ball_y", "ball_z"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect(),
+    fn trace() -> Trace {
+        let columns = [
+            "t", "cup_x", "cup_y", "cup_z", "ball_x", "ball_y", "ball_z", "ext0", "ext1", "ext2",
+            "ext0.vel", "ext1.vel", "ext2.vel",
+        ];
+        Trace {
+            columns: columns.iter().map(|s| s.to_string()).collect(),
             rows: (0..20)
                 .map(|i| {
                     let t = i as f64 * 0.002;
-                    vec![t, t, 0.0, 0.0, t, f64::NAN, -0.4]
+                    vec![
+                        t,
+                        t,
+                        0.0,
+                        0.0,
+                        t,
+                        f64::NAN,
+                        -0.4,
+                        0.0123,
+                        -0.0045,
+                        -0.4,
+                        0.153,
+                        -0.08,
+                        0.0,
+                    ]
                 })
                 .collect(),
+        }
+    }
+
+    #[test]
+    fn issue_17_the_page_says_what_was_perturbed_and_what_became_of_each_clip() {
+        let trace = trace();
+        let caught = Verdict {
+            success: true,
+            miss_distance: Some(0.004),
+            crossing_row: Some(10),
+        };
+        let missed = Verdict {
+            success: false,
+            miss_distance: Some(0.0934),
+            crossing_row: Some(12),
         };
         let page = html(
             "a <test>",
             &[
                 Clip {
-                    title: "first",
+                    name: "learned coupling",
                     trace: &trace,
+                    verdict: caught,
                 },
                 Clip {
-                    title: "second",
+                    name: "no coupling",
                     trace: &trace,
+                    verdict: missed,
                 },
             ],
+            2.0,
         );
-        assert!(page.contains("\"title\":\"first\"") && page.contains("\"title\":\"second\""));
-        assert!(page.contains("a &lt;test&gt;"));
+        assert!(page.contains("<h1>a &lt;test&gt;</h1>"));
+        for text in [
+            "Δx = +12.3 mm",
+            "Δy = \u{2212}4.5 mm",
+            "Δẋ = +153 mm/s",
+            "Δẏ = \u{2212}80 mm/s",
+            "drawn at 2× σ",
+            "σ = 10 mm (position)",
+            "σ = 100 mm/s (velocity)",
+            "<td>learned coupling</td><td><b>in the cup</b></td>",
+            "<td>no coupling</td><td><b>missed by 93 mm</b></td>",
+            "¼×",
+            "½×",
+            "◀ frame",
+            "window.__replay",
+        ] {
+            assert!(page.contains(text), "the page lacks {text}");
+        }
         assert!(!page.contains("NaN"), "non-finite values become null");
-        // 20 ticks at a stride of 5: 4 frames.
-        assert!(page.contains("\"t\":[0.0000,0.0100,0.0200,0.0300]"));
+        let script = page.split("const REPLAY = ").nth(1).unwrap();
+        assert!(script.contains("\"name\":\"learned coupling\""));
+    }
+
+    #[test]
+    fn signs_are_explicit_and_zero_has_none() {
+        assert_eq!(signed(12.34, 1), "+12.3");
+        assert_eq!(signed(-4.5, 1), "\u{2212}4.5");
+        assert_eq!(signed(-0.01, 1), "0.0");
     }
 }

@@ -6,14 +6,17 @@
 use std::path::{Path, PathBuf};
 
 use firmware_core::HostPolicy;
-use sim_harness::{rollout, RolloutOptions, Task, Trace};
+use sim_harness::tasks::ball_in_cup::BallInCup;
+use sim_harness::{rollout, RolloutOptions, Task, TaskId, Trace, DT};
 
-use sim_harness::TaskId;
-
-use super::animation::{self, Clip};
+use super::animation;
+use super::curves::{LearningCurves, Series};
+use super::names;
 use super::plot::{self, PlotError};
+use super::scene::{Clip, Verdict};
+use super::trajectories::Column;
 use crate::experiment::seeds::{derive_seed, Stream};
-use crate::experiment::{curve_csv, Comparison, CurvePoint};
+use crate::experiment::{curve_csv, CurvePoint};
 use crate::learn::Algorithm;
 use crate::pipeline::study::{markdown, mean_curve, Study};
 use crate::pipeline::swing_up::SwingUpRun;
@@ -40,6 +43,10 @@ pub enum ArtifactError {
     #[error(transparent)]
     Pipeline(#[from] PipelineError),
 }
+
+/// The perturbation of the trajectories and the replay, in multiples of
+/// the training σ (the thesis's robustness test).
+const SCALE: f64 = 2.0;
 
 struct Writer {
     dir: PathBuf,
@@ -85,38 +92,99 @@ impl Writer {
     }
 }
 
+/// PoWER's curves over `curves` (one per run) as a learning-curve figure.
 fn learning_figure(
     w: &mut Writer,
     stem: &str,
-    title: &str,
+    figure: LearningFigure<'_>,
     curves: Vec<Vec<CurvePoint>>,
-    reference: Option<(&str, f64)>,
 ) -> Result<(), ArtifactError> {
-    let comparison = Comparison {
-        runs: vec![(Algorithm::Power, curves)],
+    let figure = LearningCurves {
+        title: figure.title.to_string(),
+        task: figure.task,
+        quantity: figure.quantity.to_string(),
+        series: vec![Series {
+            name: names::algorithm(Algorithm::Power).to_string(),
+            color: names::color(Algorithm::Power),
+            runs: curves,
+        }],
+        reference: figure.reference.map(|(l, v)| (l.to_string(), v)),
     };
-    w.figure(stem, |path| {
-        plot::learning_curves(title, &comparison, reference, path)
-    })
+    w.figure(stem, |path| plot::learning_curves(&figure, path))
 }
 
-/// A recorded rollout of `policy` on `task` from the perturbation of `seed` at `scale`.
-fn replay(
+/// The words of a learning-curve figure.
+struct LearningFigure<'a> {
+    title: &'a str,
+    task: TaskId,
+    quantity: &'a str,
+    reference: Option<(&'a str, f64)>,
+}
+
+/// A recorded rollout and what the task made of it.
+struct Replayed {
+    trace: Trace,
+    verdict: Verdict,
+}
+
+/// Runs `policy` on `task` from the perturbation of `seed` at `scale`,
+/// recording the trace when `record`.
+fn run(
     task: &dyn Task,
     policy: &PolicyFile,
     seed: u64,
     scale: f64,
-) -> Result<(Trace, bool), PipelineError> {
+    record: bool,
+) -> Result<sim_harness::RolloutResult, PipelineError> {
     let mut core: HostPolicy = policy.to_policy()?;
     let options = RolloutOptions {
         seed,
         perturbation_scale: scale,
-        record: true,
+        record,
         ..RolloutOptions::default()
     };
-    let result = rollout(task, &mut core, &options)?;
-    let success = result.outcome.success == Some(true);
-    Ok((result.trace.ok_or(PipelineError::NoTrace)?, success))
+    Ok(rollout(task, &mut core, &options)?)
+}
+
+/// Whether `policy` keeps the ball from the perturbation of `seed` at `scale`.
+fn succeeds(
+    task: &BallInCup,
+    policy: &PolicyFile,
+    seed: u64,
+    scale: f64,
+) -> Result<bool, PipelineError> {
+    Ok(run(task, policy, seed, scale, false)?.outcome.success == Some(true))
+}
+
+/// The recorded rollout of `policy` on `task` from the perturbation of
+/// `seed` at `scale`, and when the ball came down through the rim plane.
+///
+/// The tick of the crossing is the task's own: eq. 4.18 pays
+/// `exp(−α d²)` at that tick and nothing elsewhere, so the same rollout
+/// with `α = 0` (nothing else depends on α) pays exactly 1 there, where
+/// with the task's α a far miss can underflow to 0.
+fn replay(
+    task: &BallInCup,
+    policy: &PolicyFile,
+    seed: u64,
+    scale: f64,
+) -> Result<Replayed, PipelineError> {
+    let recorded = run(task, policy, seed, scale, true)?;
+    let marker = run(&task.with_alpha(0.0), policy, seed, scale, false)?;
+    let trace = recorded.trace.ok_or(PipelineError::NoTrace)?;
+    let crossing_row = marker
+        .rewards
+        .iter()
+        .position(|r| *r > 0.0)
+        .map(|k| (k + 1).min(trace.rows.len().saturating_sub(1)));
+    Ok(Replayed {
+        trace,
+        verdict: Verdict {
+            success: recorded.outcome.success == Some(true),
+            miss_distance: recorded.outcome.miss_distance,
+            crossing_row,
+        },
+    })
 }
 
 fn write_shape(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(), ArtifactError> {
@@ -134,11 +202,21 @@ fn write_shape(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(), Ar
         .map(|r| r.shape.learning.curve.clone())
         .collect();
     let title = format!(
-        "{}: PoWER on the shape, return of the mean policy, mean ± std over {} run(s)",
+        "{}: PoWER on the shape from the imitation, nominal initial state, {} run(s)",
         first.config.task,
         runs.len()
     );
-    learning_figure(w, &format!("{dir}/shape-curve"), &title, curves, None)
+    learning_figure(
+        w,
+        &format!("{dir}/shape-curve"),
+        LearningFigure {
+            title: &title,
+            task: first.config.task,
+            quantity: "return",
+            reference: None,
+        },
+        curves,
+    )
 }
 
 fn write_coupling(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(), ArtifactError> {
@@ -167,15 +245,19 @@ fn write_coupling(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(),
     )?;
     let hand = coupled.iter().map(|c| c.hand_tuned_test.value).sum::<f64>() / coupled.len() as f64;
     let title = format!(
-        "{dir} coupling: test return of the mean policy (1× σ), mean ± std over {} run(s)",
+        "{dir}: PoWER on the coupling gains, perturbed at 1× σ, {} run(s)",
         coupled.len()
     );
     learning_figure(
         w,
         &format!("{dir}/coupling-curve"),
-        &title,
+        LearningFigure {
+            title: &title,
+            task: run.config.task,
+            quantity: "test return at 1× σ",
+            reference: Some(("hand-tuned coupling", hand)),
+        },
         curves,
-        Some(("hand-tuned coupling", hand)),
     )?;
 
     // One perturbation, three couplings (Fig. 4.18), and the replay: the
@@ -186,66 +268,61 @@ fn write_coupling(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(),
         .coupling
         .map_or_else(coupling_task, |c| c.task(run.config.task));
     let base = Stream::Figures.of(run.config.seed);
-    let mut chosen = None;
+    let uncoupled = &run.shape.learning.policy;
+    let learned_policy = &first.learning.policy;
+    let mut seed = derive_seed(base, 0);
     for i in 0..200 {
-        let seed = derive_seed(base, i);
-        let (none, none_ok) = replay(&task, &run.shape.learning.policy, seed, 2.0)?;
-        let (learned, learned_ok) = replay(&task, &first.learning.policy, seed, 2.0)?;
-        if chosen.is_none() || (learned_ok && !none_ok) {
-            let (hand, hand_ok) = replay(&task, &first.hand_tuned.policy, seed, 2.0)?;
-            chosen = Some((
-                seed,
-                [(none, none_ok), (hand, hand_ok), (learned, learned_ok)],
-            ));
-        }
-        if learned_ok && !none_ok {
+        let candidate = derive_seed(base, i);
+        if succeeds(&task, learned_policy, candidate, SCALE)?
+            && !succeeds(&task, uncoupled, candidate, SCALE)?
+        {
+            seed = candidate;
             break;
         }
     }
-    let Some((_, [(none, none_ok), (hand, hand_ok), (learned, learned_ok)])) = chosen else {
-        return Ok(());
-    };
-    let verdict = |ok: bool| if ok { "in the cup" } else { "missed" };
-    let labels = [
-        format!("learned coupling ({})", verdict(learned_ok)),
-        format!("no coupling ({})", verdict(none_ok)),
+    let clips = [
+        (
+            "learned coupling",
+            replay(&task, learned_policy, seed, SCALE)?,
+        ),
+        (
+            "hand-tuned coupling",
+            replay(&task, &first.hand_tuned.policy, seed, SCALE)?,
+        ),
+        ("no coupling", replay(&task, uncoupled, seed, SCALE)?),
     ];
+    let labels: Vec<String> = clips
+        .iter()
+        .map(|(name, r)| format!("{name}: {}", r.verdict.short()))
+        .collect();
+    let columns: Vec<Column<'_>> = clips
+        .iter()
+        .zip(&labels)
+        .map(|((_, r), label)| Column {
+            label,
+            trace: &r.trace,
+            crossing: r.verdict.crossing_row.map(|k| k as f64 * DT),
+        })
+        .collect();
     w.figure(&format!("{dir}/trajectories"), |path| {
         plot::coupling_trajectories(
-            &format!(
-                "{dir}, one 2× σ perturbation: cup and ball with and without learned coupling"
-            ),
-            &[(&labels[0], &learned), (&labels[1], &none)],
+            &format!("{dir}: one {SCALE}× σ perturbation, learned, hand-tuned and no coupling"),
+            &columns,
             path,
         )
     })?;
-    let titles = [
-        format!(
-            "learned coupling, 2× σ perturbation: {}",
-            verdict(learned_ok)
-        ),
-        format!(
-            "hand-tuned coupling, same perturbation: {}",
-            verdict(hand_ok)
-        ),
-        format!("no coupling, same perturbation: {}", verdict(none_ok)),
-    ];
+    let replay_clips: Vec<Clip<'_>> = clips
+        .iter()
+        .map(|(name, r)| Clip {
+            name,
+            trace: &r.trace,
+            verdict: r.verdict,
+        })
+        .collect();
     let page = animation::html(
         &format!("{dir}: one perturbation, three couplings"),
-        &[
-            Clip {
-                title: &titles[0],
-                trace: &learned,
-            },
-            Clip {
-                title: &titles[1],
-                trace: &hand,
-            },
-            Clip {
-                title: &titles[2],
-                trace: &none,
-            },
-        ],
+        &replay_clips,
+        SCALE,
     );
     w.file(&format!("{dir}/replay.html"), &page)
 }
@@ -263,18 +340,37 @@ fn write_swing_up(w: &mut Writer, swing: &SwingUpRun) -> Result<(), ArtifactErro
         &swing.learned_trace.to_csv(),
     )?;
     let info = crate::pipeline::swing_up::TASK.task().info();
+    let imitated = format!(
+        "swing-up, the imitated demonstration under the torque limit: return {}",
+        names::number(swing.imitated_score.value, 3)
+    );
     w.figure(&format!("{dir}/imitated-rollout"), |path| {
-        plot::rollout(&info, &swing.imitated_trace, path)
+        plot::rollout_titled(&info, &swing.imitated_trace, &imitated, path)
     })?;
+    let end = swing.learning.curve.last();
+    let learned = format!(
+        "swing-up, learned by PoWER in {} rollouts: return {}{}",
+        swing.learning.rollouts,
+        names::number(end.map_or(f64::NAN, |p| p.value), 3),
+        match end.and_then(|p| p.success) {
+            Some(true) => ", upright at the end",
+            Some(false) => ", not upright at the end",
+            None => "",
+        }
+    );
     w.figure(&format!("{dir}/learned-rollout"), |path| {
-        plot::rollout(&info, &swing.learned_trace, path)
+        plot::rollout_titled(&info, &swing.learned_trace, &learned, path)
     })?;
     learning_figure(
         w,
         &format!("{dir}/shape-curve"),
-        "swing-up: PoWER on the shape, cost (−return) of the mean policy",
+        LearningFigure {
+            title: "swing-up: PoWER on the shape from the imitation, 1 run",
+            task: TaskId::SwingUp,
+            quantity: "return",
+            reference: None,
+        },
         vec![swing.learning.curve.clone()],
-        None,
     )
 }
 

@@ -45,6 +45,26 @@ pub const REST: Joints = [0.0, 0.9, 0.0, 1.6, 0.0, -2.5, 0.0];
 
 /// Position and orientation of the tool (cup) frame in the base frame.
 pub fn forward(q: &Joints) -> (Vec3, Mat3) {
+    chain(q, |_, _| {})
+}
+
+/// The origins of the base frame and of each joint's frame along the arm,
+/// base first and the tool (cup) frame last: the link chain, for drawing
+/// the arm. The last point is [`forward`]'s position, bit for bit.
+pub fn link_chain(q: &Joints) -> [Vec3; 8] {
+    let mut points = [[0.0; 3]; 8];
+    let mut next = points.iter_mut().skip(1);
+    chain(q, |p, _| {
+        if let Some(slot) = next.next() {
+            *slot = *p;
+        }
+    });
+    points
+}
+
+/// The DH chain, calling `visit` with each frame's origin and orientation
+/// in the base frame, joint 1's first; the tool frame's at the end.
+fn chain(q: &Joints, mut visit: impl FnMut(&Vec3, &Mat3)) -> (Vec3, Mat3) {
     let mut r: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     let mut p: Vec3 = [0.0; 3];
     for (&(a, alpha, d), &theta) in DH.iter().zip(q) {
@@ -66,6 +86,7 @@ pub fn forward(q: &Joints) -> (Vec3, Mat3) {
             }
         }
         r = next;
+        visit(&p, &r);
     }
     (p, r)
 }
@@ -275,6 +296,19 @@ mod tests {
                 "axis {e} tilts the cup"
             );
         }
+    }
+
+    #[test]
+    fn the_link_chain_runs_from_the_base_to_the_cup() {
+        let points = link_chain(&REST);
+        assert_eq!(points[0], [0.0; 3], "the base");
+        assert_eq!(points[7], forward(&REST).0, "the cup, bit for bit");
+        // Upper arm 0.55 m (with the 0.045 m offsets), forearm 0.3 m, hand 0.06 m.
+        let length = |a: Vec3, b: Vec3| dot(sub(b, a), sub(b, a)).sqrt();
+        let upper = length(points[2], points[3]);
+        assert!((upper - (0.55f64 * 0.55 + 0.045 * 0.045).sqrt()).abs() < 1e-12);
+        assert!((length(points[4], points[5]) - 0.3).abs() < 1e-12);
+        assert!((length(points[6], points[7]) - 0.06).abs() < 1e-12);
     }
 
     #[test]
