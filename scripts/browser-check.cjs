@@ -151,10 +151,11 @@ async function checkPage(browser, file, out, problems) {
     await page.evaluate((t) => window.__replay.setTime(t), t);
     await page.screenshot({ path: path.join(out, `${name}-${label}.png`), fullPage: true });
   }
-  // The first clip alone, for the README.
+  // The clips alone, just after the last crossing (for the README).
   await page.evaluate((t) => window.__replay.setTime(t), moments[1][1]);
-  const first = await page.$('.clip');
-  if (first) await first.screenshot({ path: path.join(out, `${name}-first-clip.png`) });
+  const clips = await page.$('#clips');
+  if (clips) await clips.screenshot({ path: path.join(out, `${name}-clips-after-the-catch.png`) });
+  else fail('no #clips element');
   await context.close();
 }
 

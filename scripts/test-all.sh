@@ -65,6 +65,11 @@ step "STM32F407 board firmware (bxcan): fmt, clippy, release build (it runs on a
 (cd firmware-core/mcu/stm32f4 && cargo fmt -- --check && cargo clippy --release -- -D warnings \
   && cargo build --release)
 
+step "the replay pages in headless Chromium: no script errors, nothing blank or off its canvas, the ball moves"
+# Installs Chromium (Debian) and playwright-core (npm, into target/) on
+# first use; screenshots stay in target/browser-check/screenshots.
+./scripts/browser-check.sh
+
 step "SocketCAN scenario: trainer and core on a real vcan interface, in a Linux VM"
 MUSL=x86_64-unknown-linux-musl
 if ! grep -qx "$MUSL" <<<"$(rustup target list --installed)"; then

@@ -336,7 +336,7 @@ fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
         .starts_with(b"\x89PNG"));
     assert!(std::fs::read_to_string(cmp.join("returns.svg"))
         .unwrap()
-        .contains("power"));
+        .contains("PoWER"));
 }
 
 #[test]

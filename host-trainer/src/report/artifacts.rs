@@ -202,9 +202,9 @@ fn write_shape(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(), Ar
         .map(|r| r.shape.learning.curve.clone())
         .collect();
     let title = format!(
-        "{}: PoWER on the shape from the imitation, nominal initial state, {} run(s)",
+        "{}: PoWER on the shape from the imitation, nominal initial state, {}",
         first.config.task,
-        runs.len()
+        names::runs(runs.len())
     );
     learning_figure(
         w,
@@ -245,8 +245,8 @@ fn write_coupling(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(),
     )?;
     let hand = coupled.iter().map(|c| c.hand_tuned_test.value).sum::<f64>() / coupled.len() as f64;
     let title = format!(
-        "{dir}: PoWER on the coupling gains, perturbed at 1× σ, {} run(s)",
-        coupled.len()
+        "{dir}: PoWER on the coupling gains, perturbed at 1× σ, {}",
+        names::runs(coupled.len())
     );
     learning_figure(
         w,

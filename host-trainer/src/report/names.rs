@@ -43,6 +43,28 @@ pub fn equation(task: TaskId) -> &'static str {
     }
 }
 
+/// "1 run", "20 runs".
+pub fn runs(n: usize) -> String {
+    if n == 1 {
+        "1 run".into()
+    } else {
+        format!("{n} runs")
+    }
+}
+
+/// What success means on the task, to finish "share of test rollouts …"
+/// (lines of a legend note).
+pub fn success(task: TaskId) -> &'static [&'static str] {
+    match task {
+        TaskId::BallInCup | TaskId::BallInCupJoint => &["with the ball in the cup at the end"],
+        TaskId::SwingUp => &[
+            "within 10° of upright and slower",
+            "than 0.5 rad/s at the end",
+        ],
+        TaskId::Reach | TaskId::ViaPoint => &["that succeed"],
+    }
+}
+
 /// `value` with `decimals` digits and a typographic minus (never "−0.0").
 pub fn number(value: f64, decimals: usize) -> String {
     let text = format!("{value:.decimals$}");
@@ -110,6 +132,12 @@ mod tests {
         assert_eq!(signal(TaskId::SwingUp, "torque"), "torque u [N·m]");
         assert_eq!(signal(TaskId::Reach, "x"), "x");
         assert_eq!(symbol(TaskId::SwingUp, "phi"), "φ");
+    }
+
+    #[test]
+    fn run_counts_are_singular_or_plural() {
+        assert_eq!(runs(1), "1 run");
+        assert_eq!(runs(20), "20 runs");
     }
 
     #[test]

@@ -121,8 +121,9 @@ pub fn comparison(
         .collect();
     let figure = LearningCurves {
         title: format!(
-            "{task}: {} on the same task, {runs} run(s) each",
-            learners.join(", ")
+            "{task}: {} on the same task, {} each",
+            learners.join(", "),
+            names::runs(runs)
         ),
         task,
         quantity: "return".into(),
@@ -135,7 +136,7 @@ pub fn comparison(
                 runs: r.clone(),
             })
             .collect(),
-        reference: optimum.map(|o| ("optimum".to_string(), o)),
+        reference: optimum.map(|o| ("optimum, return".to_string(), o)),
     };
     learning_curves(&figure, path)
 }

@@ -171,9 +171,11 @@ impl Figure for Signals<'_> {
                     } else {
                         format!("lower limit \u{2212}{l} {unit}")
                     };
+                    // A little inside the limit, off its line.
+                    let inside = bound - bound.signum() * 0.02 * (y.range().end - y.range().start);
                     c.draw_series(std::iter::once(Text::new(
                         text,
-                        (t_end * 0.995, bound),
+                        (t_end * 0.995, inside),
                         style,
                     )))?;
                 }
