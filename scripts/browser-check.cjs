@@ -143,6 +143,7 @@ async function checkPage(browser, file, out, problems) {
   const full = await advance(1), quarter = await advance(0.25);
   if (!(full > 0.1)) fail(`playing at 1× for 0.6 s moved the replay only to ${full} s`);
   if (!(quarter > 0 && quarter < full)) fail(`¼× (${quarter} s) is not slower than 1× (${full} s)`);
+  await page.evaluate(() => document.querySelector('input[name=speed][value="1"]').click());
 
   // For a person: the page at the start, just after the last crossing, at the end.
   fs.mkdirSync(out, { recursive: true });

@@ -43,7 +43,7 @@ if [ ! -x "$CHROMIUM" ]; then
   apt_install chromium
   [ -x "$CHROMIUM" ] || fail "the chromium package did not install $CHROMIUM"
 fi
-"$CHROMIUM" --version
+"$CHROMIUM" --version 2>/dev/null || fail "$CHROMIUM does not run"
 
 if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
   echo "installing nodejs and npm (Debian packages)"

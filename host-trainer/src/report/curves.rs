@@ -122,7 +122,8 @@ fn shows_cost(stats: &[Stats], reference: Option<f64>) -> bool {
 }
 
 /// The y axis: the means and the reference, widened to the bands by at most
-/// the means' own span (wider bands are clipped).
+/// twice the means' own span (wider bands are clipped, so that the means
+/// stay readable).
 fn y_axis(stats: &[Stats], reference: Option<f64>, cost: bool) -> Result<Axis, Failure> {
     let sign = if cost { -1.0 } else { 1.0 };
     let means = stats
@@ -143,7 +144,7 @@ fn y_axis(stats: &[Stats], reference: Option<f64>, cost: bool) -> Result<Axis, F
         return Ok(axis.padded(0.03));
     }
     let span = (hi - lo).max(1e-9);
-    let axis = Axis::linear(blo.max(lo - span), bhi.min(hi + span));
+    let axis = Axis::linear(blo.max(lo - 2.0 * span), bhi.min(hi + 2.0 * span));
     Ok(axis.padded(0.03))
 }
 
@@ -268,9 +269,13 @@ impl Figure for LearningCurves {
                     y_area: 80,
                 },
             )?;
+            // The mean rate only: a ± std band of rates that are mostly 0
+            // or 100 % per run says nothing.
             for s in &stats {
                 if let Some(points) = &s.success {
-                    band_and_line(&mut success, &x, &rate, points, s.color)?;
+                    let line: Vec<(f64, f64, f64)> =
+                        points.iter().map(|p| (p.0, p.1, 0.0)).collect();
+                    band_and_line(&mut success, &x, &rate, &line, s.color)?;
                 }
             }
         }
@@ -300,7 +305,12 @@ impl Figure for LearningCurves {
         ));
         if with_success {
             entries.push(Entry::new(Sample::Note, "success: share of test rollouts"));
-            entries.push(Entry::new(Sample::Note, "with the ball in the cup"));
+            for line in names::success(self.task) {
+                entries.push(Entry::new(Sample::Note, *line));
+            }
+            if runs > 1 {
+                entries.push(Entry::new(Sample::Note, "(mean over the runs)"));
+            }
         }
         legend_column(&legend, &entries)
     }
@@ -343,7 +353,7 @@ mod tests {
     #[test]
     fn issue_17_a_narrow_return_goes_on_a_linear_axis_with_its_band_clipped() {
         // Means 0.54–0.67 with a band of ±0.3: the axis follows the means,
-        // widened by at most their span.
+        // widened by at most twice their span.
         let runs = vec![
             (1..=100)
                 .map(|i| point(10 * i, 0.54 + 0.0013 * i as f64 - 0.3))
@@ -357,7 +367,7 @@ mod tests {
         let y = y_axis(&s, Some(0.55), false).unwrap();
         assert_eq!(y.scale(), Scale::Linear);
         let r = y.range();
-        assert!(r.start > 0.3 && r.end < 0.9, "{r:?}");
+        assert!(r.start > 0.25 && r.end < 0.96, "{r:?}");
         assert!(y.ticks().len() >= 4, "readable ticks: {:?}", y.ticks());
         // Linear x from 10 to 1000 would waste nothing either, but the span
         // of 100× goes on a log axis as the thesis's benchmarks do.

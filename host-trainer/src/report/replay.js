@@ -135,7 +135,7 @@
     const kk = Math.min(k, clip.t.length - 1);
     const c = clip.cup[kk], a = clip.axis[kk], b = clip.ball[kk];
     // The arm: a pedestal from its base to the ground, then the link chain.
-    if (clip.arm) {
+    if (clip.arm && clip.arm[kk]) {
       const chain = clip.arm[kk];
       if (side) {
         const base = P(chain[0]);
