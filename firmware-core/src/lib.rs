@@ -62,8 +62,8 @@
 //!
 //! | backend | max position deviation | max velocity deviation | max acceleration deviation | tick (c), median |
 //! |---|---|---|---|---|
-//! | `libm` (default) | reference | reference | reference | 350 ns |
-//! | `micromath` | 9.0·10⁻⁵ (7·10⁻⁵ of range) | 8.5·10⁻⁴ (4·10⁻⁴) | 3.5·10⁻² (1.6·10⁻³) | 344 ns |
+//! | `libm` (default) | reference | reference | reference | 220 ns |
+//! | `micromath` | 9.0·10⁻⁵ (7·10⁻⁵ of range) | 8.5·10⁻⁴ (4·10⁻⁴) | 3.5·10⁻² (1.6·10⁻³) | 224 ns |
 //!
 //! micromath buys no time on the host (x86-64, both within noise of each
 //! other) and moves the commanded accelerations by up to 0.16 %; its `ln`
