@@ -27,10 +27,10 @@ pub struct Args {
     #[arg(long, default_value = "power,enac,vpg,fdg,rwr", value_delimiter = ',', value_parser = values::algorithm, value_name = "LIST")]
     algos: Vec<Algorithm>,
     /// Independent runs per learner.
-    #[arg(long, default_value_t = 20, value_parser = values::AtLeastOne)]
+    #[arg(long, default_value_t = 20, value_parser = values::AT_LEAST_ONE)]
     runs: usize,
     /// Rollouts per run.
-    #[arg(long, value_parser = values::AtLeastOne, value_name = "N")]
+    #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "N")]
     rollouts: usize,
     /// Experiment seed.
     #[arg(long, default_value_t = 1)]

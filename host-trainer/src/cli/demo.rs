@@ -35,7 +35,7 @@ pub struct Args {
     quick: bool,
     /// Independent runs for the table (the policies and trajectories come
     /// from the first; the learning curves are over all).
-    #[arg(long, default_value_t = 20, value_parser = values::AtLeastOne)]
+    #[arg(long, default_value_t = 20, value_parser = values::AT_LEAST_ONE)]
     runs: usize,
     /// Seed of everything.
     #[arg(long, default_value_t = 1)]
@@ -44,16 +44,16 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     coupling_rollouts: Option<usize>,
     /// Perturbations each coupling candidate's reward is averaged over.
-    #[arg(long, value_parser = values::AtLeastOne, value_name = "K")]
+    #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "K")]
     perturbation_batch: Option<usize>,
     /// PoWER's exploration σ on the coupling gains.
-    #[arg(long, value_parser = values::Positive, value_name = "SIGMA")]
+    #[arg(long, value_parser = values::POSITIVE, value_name = "SIGMA")]
     coupling_sigma: Option<f64>,
     /// Learn every coupling gain, not only x→x, y→y, z→z.
     #[arg(long)]
     full_coupling: bool,
     /// Reward scaling α of the coupling stage (eq. 4.18; 10000 in §4.5).
-    #[arg(long, value_parser = values::Positive, value_name = "A")]
+    #[arg(long, value_parser = values::POSITIVE, value_name = "A")]
     coupling_alpha: Option<f64>,
     /// Start the coupling's learning from zero gains instead of the hand-tuned ones.
     #[arg(long)]

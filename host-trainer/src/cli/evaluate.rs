@@ -22,10 +22,10 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     policy: PathBuf,
     /// Rollouts, each with its own perturbation.
-    #[arg(long, default_value_t = 100, value_parser = values::AtLeastOne)]
+    #[arg(long, default_value_t = 100, value_parser = values::AT_LEAST_ONE)]
     trials: usize,
     /// Multiple of the task's initial-state perturbation.
-    #[arg(long, default_value_t = 1.0, value_parser = values::NonNegative, value_name = "X")]
+    #[arg(long, default_value_t = 1.0, value_parser = values::NON_NEGATIVE, value_name = "X")]
     perturbation_scale: f64,
     /// Seed of the perturbations.
     #[arg(long, default_value_t = 1)]

@@ -43,18 +43,18 @@ pub struct Args {
     #[arg(long, default_value = "weights", value_parser = values::kinds, value_name = "KINDS")]
     params: ParamKindSet,
     /// Multiple of the task's initial-state perturbation during training.
-    #[arg(long, default_value_t = 0.0, value_parser = values::NonNegative, value_name = "X")]
+    #[arg(long, default_value_t = 0.0, value_parser = values::NON_NEGATIVE, value_name = "X")]
     perturbation_scale: f64,
     /// Rollouts per candidate, each on a freshly drawn perturbation, whose
     /// rewards are averaged (§3.4); --rollouts counts every one.
-    #[arg(long, default_value_t = 1, value_parser = values::AtLeastOne, value_name = "K")]
+    #[arg(long, default_value_t = 1, value_parser = values::AT_LEAST_ONE, value_name = "K")]
     perturbation_batch: usize,
     /// Score the learning curve on this many fixed perturbed initial states
     /// (at --test-scale) instead of the nominal one.
-    #[arg(long, default_value_t = 1, value_parser = values::AtLeastOne, value_name = "N")]
+    #[arg(long, default_value_t = 1, value_parser = values::AT_LEAST_ONE, value_name = "N")]
     test_trials: usize,
     /// Perturbation scale of the learning curve's test states.
-    #[arg(long, default_value_t = 0.0, value_parser = values::NonNegative, value_name = "X")]
+    #[arg(long, default_value_t = 0.0, value_parser = values::NON_NEGATIVE, value_name = "X")]
     test_scale: f64,
     /// Override the tuned exploration sigma.
     #[arg(long)]

@@ -37,19 +37,19 @@ pub struct Args {
     #[arg(long, default_value_t = 0, requires = "task")]
     seed: u64,
     /// Multiple of the task's nominal initial-state perturbation (0: none).
-    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NonNegative, value_name = "X")]
+    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NON_NEGATIVE, value_name = "X")]
     perturbation_scale: f64,
     /// Reward scaling alpha of eq. 4.18 for the ball-in-cup tasks (100 or 10000).
     #[arg(long, requires = "task")]
     alpha: Option<f64>,
     /// Vision: samples per second of the ball observation.
-    #[arg(long, default_value_t = 200.0, requires = "task", value_parser = values::Positive, value_name = "HZ")]
+    #[arg(long, default_value_t = 200.0, requires = "task", value_parser = values::POSITIVE, value_name = "HZ")]
     vision_rate: f64,
     /// Vision: delay from a sample to its use, seconds.
-    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NonNegative, value_name = "S")]
+    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NON_NEGATIVE, value_name = "S")]
     vision_latency: f64,
     /// Vision: standard deviation of position noise, metres (velocity noise is ten times this per second).
-    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NonNegative, value_name = "M")]
+    #[arg(long, default_value_t = 0.0, requires = "task", value_parser = values::NON_NEGATIVE, value_name = "M")]
     vision_noise: f64,
     /// Draw the rollout to an SVG or PNG file.
     #[arg(long, value_name = "FILE.svg|FILE.png", requires = "task")]

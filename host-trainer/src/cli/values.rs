@@ -26,62 +26,44 @@ fn text<'a>(
         .ok_or_else(|| invalid(cmd, arg, "must be valid UTF-8"))
 }
 
-/// A count of at least 1.
+/// A value of type `T` that must satisfy a rule, said in the error after
+/// the flag's name.
 #[derive(Debug, Clone, Copy)]
-pub struct AtLeastOne;
-
-impl TypedValueParser for AtLeastOne {
-    type Value = usize;
-
-    fn parse_ref(
-        &self,
-        cmd: &clap::Command,
-        arg: Option<&clap::Arg>,
-        value: &OsStr,
-    ) -> Result<usize, clap::Error> {
-        match text(cmd, arg, value)?.parse::<usize>() {
-            Ok(n) if n >= 1 => Ok(n),
-            _ => Err(invalid(cmd, arg, "must be at least 1")),
-        }
-    }
+pub struct Checked<T> {
+    accept: fn(&T) -> bool,
+    rule: &'static str,
 }
+
+/// A count of at least 1.
+pub const AT_LEAST_ONE: Checked<usize> = Checked {
+    accept: |n| *n >= 1,
+    rule: "must be at least 1",
+};
 
 /// A finite number of at least 0 (a perturbation scale, a latency).
-#[derive(Debug, Clone, Copy)]
-pub struct NonNegative;
-
-impl TypedValueParser for NonNegative {
-    type Value = f64;
-
-    fn parse_ref(
-        &self,
-        cmd: &clap::Command,
-        arg: Option<&clap::Arg>,
-        value: &OsStr,
-    ) -> Result<f64, clap::Error> {
-        match text(cmd, arg, value)?.parse::<f64>() {
-            Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
-            _ => Err(invalid(cmd, arg, "must be a finite, non-negative number")),
-        }
-    }
-}
+pub const NON_NEGATIVE: Checked<f64> = Checked {
+    accept: |x| x.is_finite() && *x >= 0.0,
+    rule: "must be a finite, non-negative number",
+};
 
 /// A finite number above 0 (a rate, a gain's σ, a reward scaling).
-#[derive(Debug, Clone, Copy)]
-pub struct Positive;
+pub const POSITIVE: Checked<f64> = Checked {
+    accept: |x| x.is_finite() && *x > 0.0,
+    rule: "must be a finite positive number",
+};
 
-impl TypedValueParser for Positive {
-    type Value = f64;
+impl<T: std::str::FromStr + Clone + Send + Sync + 'static> TypedValueParser for Checked<T> {
+    type Value = T;
 
     fn parse_ref(
         &self,
         cmd: &clap::Command,
         arg: Option<&clap::Arg>,
         value: &OsStr,
-    ) -> Result<f64, clap::Error> {
-        match text(cmd, arg, value)?.parse::<f64>() {
-            Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
-            _ => Err(invalid(cmd, arg, "must be a finite positive number")),
+    ) -> Result<T, clap::Error> {
+        match text(cmd, arg, value)?.parse::<T>() {
+            Ok(v) if (self.accept)(&v) => Ok(v),
+            _ => Err(invalid(cmd, arg, self.rule)),
         }
     }
 }
