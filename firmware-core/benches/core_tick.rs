@@ -32,16 +32,7 @@ fn tick(c: &mut Criterion) {
     });
 
     let mut coupled = core_fixtures::coupled_7dof();
-    let observations: Vec<_> = {
-        let mut p = core_fixtures::coupled_7dof();
-        (0..750)
-            .map(|t| {
-                let o = core_fixtures::perturbed_observation(&p, t);
-                p.tick(Some(&o));
-                o
-            })
-            .collect()
-    };
+    let observations = core_fixtures::coupled_7dof_observations(750);
     group.bench_function("c_7dof_31k_13c_3d", |b| {
         b.iter(|| {
             if coupled.ticks() == 750 {

@@ -54,16 +54,7 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let observations: Vec<_> = {
-        let mut p = core_fixtures::coupled_7dof();
-        (0..750)
-            .map(|t| {
-                let o = core_fixtures::perturbed_observation(&p, t);
-                p.tick(Some(&o));
-                o
-            })
-            .collect()
-    };
+    let observations = core_fixtures::coupled_7dof_observations(750);
     let mut sum = 0.0f32;
     for _ in 0..ticks {
         if policy.ticks() == 750 {
