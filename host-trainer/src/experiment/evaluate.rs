@@ -10,11 +10,11 @@
 use firmware_core::HostParams;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use sim_harness::{rollout, RolloutOptions, RolloutResult, Task, VisionModel};
+use sim_harness::{RolloutOptions, RolloutResult, Task, VisionModel};
 
 use super::curve::CurvePoint;
 use super::error::ExperimentError;
-use super::policies::with_policy;
+use super::policies::run_rollout;
 use super::seeds::Trials;
 
 /// A set of evaluation rollouts.
@@ -115,15 +115,7 @@ pub fn evaluate(
             vision,
             ..RolloutOptions::default()
         };
-        with_policy(params, |core| rollout(task, core, &options))
-            .map_err(|source| ExperimentError::InvalidCandidate {
-                rollout: number,
-                source,
-            })?
-            .map_err(|source| ExperimentError::Rollout {
-                rollout: number,
-                source,
-            })
+        run_rollout(task, params, &options, number)
     };
     let trials = set.trials.max(1);
     let results: Vec<RolloutResult> = if trials > 1 {

@@ -9,10 +9,10 @@
 //!   freshly drawn perturbations (§3.4).
 
 use rayon::prelude::*;
-use sim_harness::{rollout, RolloutOptions, Task, VisionModel};
+use sim_harness::{RolloutOptions, Task, VisionModel};
 
 use super::error::ExperimentError;
-use super::policies::with_policy;
+use super::policies::run_rollout;
 use super::seeds::rollout_seed;
 use crate::learn::{Candidate, Feedback};
 
@@ -65,17 +65,7 @@ impl<'a> SimExecutor<'a> {
             vision: self.vision,
             record: false,
         };
-        let result = with_policy(&candidate.params, |policy| {
-            rollout(self.task, policy, &options)
-        })
-        .map_err(|source| ExperimentError::InvalidCandidate {
-            rollout: number,
-            source,
-        })?
-        .map_err(|source| ExperimentError::Rollout {
-            rollout: number,
-            source,
-        })?;
+        let result = run_rollout(self.task, &candidate.params, &options, number)?;
         Ok(Feedback {
             rewards: result.rewards,
             success: result.outcome.success,

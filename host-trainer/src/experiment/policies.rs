@@ -10,6 +10,9 @@
 use std::cell::RefCell;
 
 use firmware_core::{HostParams, HostPolicy, PolicyError};
+use sim_harness::{rollout, RolloutOptions, RolloutResult, Task};
+
+use super::error::ExperimentError;
 
 thread_local! {
     static POLICY: RefCell<Option<Box<HostPolicy>>> = const { RefCell::new(None) };
@@ -35,4 +38,23 @@ pub fn with_policy<T>(
         };
         Ok(f(policy))
     })
+}
+
+/// Rollout `number` of `params` on `task` with `options`, on this thread's
+/// policy, its failures as the experiment's errors.
+pub fn run_rollout(
+    task: &dyn Task,
+    params: &HostParams,
+    options: &RolloutOptions,
+    number: u64,
+) -> Result<RolloutResult, ExperimentError> {
+    with_policy(params, |policy| rollout(task, policy, options))
+        .map_err(|source| ExperimentError::InvalidCandidate {
+            rollout: number,
+            source,
+        })?
+        .map_err(|source| ExperimentError::Rollout {
+            rollout: number,
+            source,
+        })
 }
