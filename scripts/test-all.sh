@@ -39,6 +39,9 @@ cargo clippy --workspace --all-targets -- -D warnings
 step "cargo test (workspace)"
 cargo test --workspace
 
+step "the C library from C and C++: cc-built program reproduces the golden hash"
+./scripts/ffi-check.sh
+
 step "an installed host-trainer runs outside the source tree"
 # The debug build of the tests is reused (same target dir and profile); the
 # binary runs from / with an empty environment but PATH.

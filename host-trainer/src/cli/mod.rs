@@ -7,6 +7,7 @@ pub mod decode;
 pub mod demo;
 pub mod deploy;
 pub mod evaluate;
+pub mod image;
 pub mod imitate;
 pub mod io;
 pub mod learn;
@@ -49,6 +50,9 @@ enum Command {
     /// Upload a policy to a core over SocketCAN and report what the core accepted.
     #[command(after_help = deploy::HELP)]
     Deploy(deploy::Args),
+    /// Write a policy's image: the bytes the core loads (C library, upload, flash).
+    #[command(after_help = image::HELP)]
+    Image(image::Args),
     /// Decode a `candump -L` log (`-` for standard input): every message, and every error.
     #[command(after_help = decode::HELP)]
     Decode(decode::Args),
@@ -70,6 +74,7 @@ impl Cli {
             Command::Compare(args) => compare::run(args),
             Command::Evaluate(args) => evaluate::run(args),
             Command::Deploy(args) => deploy::run(args),
+            Command::Image(args) => image::run(args),
             Command::Decode(args) => decode::run(args),
             Command::Tasks => {
                 tasks::run();
