@@ -2,6 +2,7 @@
 //! the hand-designed demonstration.
 
 pub mod demo;
+pub mod dynamics;
 pub mod physics;
 pub mod task;
 pub mod wam;

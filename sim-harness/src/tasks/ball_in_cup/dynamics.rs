@@ -1,0 +1,620 @@
+//! Rigid-body dynamics of the 7-DOF Barrett WAM: inverse dynamics by the
+//! recursive Newton–Euler algorithm and forward dynamics from the joint-space
+//! mass matrix (composite rigid bodies) and its Cholesky factor.
+//!
+//! The kinematics are Barrett's standard Denavit–Hartenberg table and the
+//! inertial parameters Barrett's inertial specification of September 2008,
+//! as libbarrett's `wam7w.conf` publishes them: each link's mass, centre of
+//! mass and inertia tensor about the centre of mass, in that link's DH frame
+//! (frame `i` sits at the far end of link `i`; joint `i` turns about the z
+//! axis of frame `i − 1`). The tool plate adds `α = +π/2` without moving
+//! the origin, so the tool frame's origin is link 7's. Gravity is −9.81 m/s²
+//! along the base z axis. Motor friction and rotor inertia are not modelled
+//! (the published figures do not give them).
+//!
+//! Everything is in link frames with fixed-size `nalgebra` types, so a step
+//! allocates nothing: the plant runs this at 1 kHz inside every rollout.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+/// Degrees of freedom.
+pub const DOFS: usize = 7;
+/// Joint-space vectors.
+pub type JointVector = SVector<f64, DOFS>;
+/// Joint-space matrices.
+pub type JointMatrix = SMatrix<f64, DOFS, DOFS>;
+
+/// Gravity, m/s², along −z of the base frame.
+pub const GRAVITY: f64 = 9.81;
+
+const HALF_PI: f64 = core::f64::consts::FRAC_PI_2;
+
+/// One link: its DH row and its inertial parameters in its own frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Link {
+    /// DH `a`, m.
+    pub a: f64,
+    /// DH `α`, rad.
+    pub alpha: f64,
+    /// DH `d`, m.
+    pub d: f64,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass in the link frame, m.
+    pub com: [f64; 3],
+    /// Inertia about the centre of mass in the link frame's axes:
+    /// `Ixx, Iyy, Izz, Ixy, Ixz, Iyz`, kg·m².
+    pub inertia: [f64; 6],
+}
+
+/// The WAM's links, base to tip (libbarrett `wam7w.conf`).
+pub const WAM_LINKS: [Link; DOFS] = [
+    Link {
+        a: 0.0,
+        alpha: -HALF_PI,
+        d: 0.0,
+        mass: 10.7677,
+        com: [-0.00443, 0.12189, -0.00066],
+        inertia: [
+            0.134_880_33,
+            0.113_283_69,
+            0.090_463_30,
+            -0.002_130_41,
+            -0.000_124_85,
+            0.000_685_55,
+        ],
+    },
+    Link {
+        a: 0.0,
+        alpha: HALF_PI,
+        d: 0.0,
+        mass: 3.8749,
+        com: [-0.00237, 0.03106, 0.01542],
+        inertia: [
+            0.021_409_58,
+            0.013_778_75,
+            0.015_589_06,
+            0.000_271_72,
+            0.000_024_61,
+            -0.001_819_20,
+        ],
+    },
+    Link {
+        a: 0.045,
+        alpha: -HALF_PI,
+        d: 0.55,
+        mass: 1.8023,
+        com: [-0.03826, 0.20751, 0.00003],
+        inertia: [
+            0.059_110_77,
+            0.003_245_50,
+            0.059_270_43,
+            -0.002_496_12,
+            0.000_007_38,
+            -0.000_017_67,
+        ],
+    },
+    Link {
+        a: -0.045,
+        alpha: HALF_PI,
+        d: 0.0,
+        mass: 2.172_662_12,
+        com: [0.005_534_08, 0.000_068_22, 0.119_276_95],
+        inertia: [
+            0.010_674_91,
+            0.010_586_59,
+            0.002_820_36,
+            0.000_045_03,
+            -0.001_355_57,
+            -0.000_110_02,
+        ],
+    },
+    Link {
+        a: 0.0,
+        alpha: -HALF_PI,
+        d: 0.3,
+        mass: 0.356_556_92,
+        com: [0.000_054_83, 0.028_862_86, 0.001_484_93],
+        inertia: [
+            0.000_371_12,
+            0.000_194_34,
+            0.000_382_09,
+            -0.000_000_08,
+            -0.000_000_03,
+            -0.000_016_13,
+        ],
+    },
+    Link {
+        a: 0.0,
+        alpha: HALF_PI,
+        d: 0.0,
+        mass: 0.409_158_86,
+        com: [-0.000_059_23, -0.016_861_23, 0.024_190_52],
+        inertia: [
+            0.000_548_89,
+            0.000_238_46,
+            0.000_451_33,
+            0.000_000_19,
+            -0.000_000_10,
+            -0.000_044_30,
+        ],
+    },
+    Link {
+        a: 0.0,
+        alpha: -HALF_PI,
+        d: 0.0609,
+        mass: 0.075_482_70,
+        com: [0.000_148_36, 0.000_072_52, -0.003_351_85],
+        inertia: [
+            0.000_039_11,
+            0.000_038_77,
+            0.000_076_14,
+            0.000_000_19,
+            0.0,
+            0.0,
+        ],
+    },
+];
+
+/// A link's inertial parameters as used by the recursions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Body {
+    mass: f64,
+    com: Vector3<f64>,
+    inertia: Matrix3<f64>,
+}
+
+/// The arm's model: its links with an optional point payload on the tool.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Arm {
+    links: [Link; DOFS],
+    bodies: [Body; DOFS],
+}
+
+/// What the environment does to the tool: a force and a moment about the
+/// tool frame's origin, both in the base frame (N, N·m).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TipLoad {
+    /// Force on the tool.
+    pub force: Vector3<f64>,
+    /// Moment on the tool about its origin.
+    pub moment: Vector3<f64>,
+}
+
+impl Arm {
+    /// The bare WAM of [`WAM_LINKS`].
+    pub fn wam() -> Self {
+        Self::new(WAM_LINKS)
+    }
+
+    /// An arm of these links.
+    pub fn new(links: [Link; DOFS]) -> Self {
+        let bodies = links.map(|l| {
+            let [xx, yy, zz, xy, xz, yz] = l.inertia;
+            Body {
+                mass: l.mass,
+                com: Vector3::from(l.com),
+                inertia: Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
+            }
+        });
+        Self { links, bodies }
+    }
+
+    /// This arm with a point mass of `mass` kg fixed at `at` (m, link 7's
+    /// frame, which shares its origin with the tool frame) merged into
+    /// link 7: mass, centre of mass and, by the parallel-axis theorem,
+    /// inertia about the new centre of mass.
+    pub fn with_payload(mut self, mass: f64, at: [f64; 3]) -> Self {
+        if let Some(b) = self.bodies.last_mut() {
+            let at = Vector3::from(at);
+            let total = b.mass + mass;
+            if total > 0.0 {
+                let com = (b.com * b.mass + at * mass) / total;
+                let shift = |m: f64, r: Vector3<f64>| {
+                    (Matrix3::identity() * r.dot(&r) - r * r.transpose()) * m
+                };
+                b.inertia = b.inertia + shift(b.mass, b.com - com) + shift(mass, at - com);
+                b.com = com;
+                b.mass = total;
+            }
+        }
+        self
+    }
+
+    /// The links.
+    pub fn links(&self) -> &[Link; DOFS] {
+        &self.links
+    }
+
+    /// `R_i^{i−1}` (frame `i` in frame `i − 1`) and the origin of frame `i`
+    /// seen from frame `i − 1`'s origin, in frame `i`.
+    fn joint_transform(&self, i: usize, q: f64) -> (Matrix3<f64>, Vector3<f64>) {
+        let l = &self.links[i];
+        let (st, ct) = (libm::sin(q), libm::cos(q));
+        let (sa, ca) = (libm::sin(l.alpha), libm::cos(l.alpha));
+        let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
+        (r, Vector3::new(l.a, l.d * sa, l.d * ca))
+    }
+
+    /// Joint torques that give the accelerations `qdd` at `q, qd` under
+    /// gravity scaled by `gravity` (1 for the real arm, 0 for none) with
+    /// `tip` acting on the tool: the recursive Newton–Euler algorithm.
+    pub fn inverse_dynamics(
+        &self,
+        q: &JointVector,
+        qd: &JointVector,
+        qdd: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> JointVector {
+        let z = Vector3::z();
+        let mut rot = [Matrix3::identity(); DOFS];
+        let mut offset = [Vector3::zeros(); DOFS];
+        let mut w = [Vector3::zeros(); DOFS];
+        let mut wd = [Vector3::zeros(); DOFS];
+        let mut acc_com = [Vector3::zeros(); DOFS];
+        // The base accelerates upwards instead of gravity pulling down.
+        let (mut w_prev, mut wd_prev) = (Vector3::zeros(), Vector3::zeros());
+        let mut a_prev = Vector3::new(0.0, 0.0, GRAVITY * gravity);
+        // Base-to-tool rotation, to bring the tip load into link 7's frame.
+        let mut to_base = Matrix3::identity();
+        for i in 0..DOFS {
+            let (r, p) = self.joint_transform(i, q[i]);
+            let rt = r.transpose();
+            let wi = rt * (w_prev + z * qd[i]);
+            let wdi = rt * (wd_prev + z * qdd[i] + w_prev.cross(&(z * qd[i])));
+            let ai = rt * a_prev + wdi.cross(&p) + wi.cross(&wi.cross(&p));
+            let c = self.bodies[i].com;
+            acc_com[i] = ai + wdi.cross(&c) + wi.cross(&wi.cross(&c));
+            (rot[i], offset[i], w[i], wd[i]) = (r, p, wi, wdi);
+            (w_prev, wd_prev, a_prev) = (wi, wdi, ai);
+            to_base *= r;
+        }
+        let to_tip = to_base.transpose();
+        // What link 7 exerts on the environment, in its frame.
+        let mut f_next = -(to_tip * tip.force);
+        let mut n_next = -(to_tip * tip.moment);
+        let mut tau = JointVector::zeros();
+        for i in (0..DOFS).rev() {
+            let b = &self.bodies[i];
+            // f_next, n_next are already in frame i for the tip; for inner
+            // links they come rotated from frame i + 1 below.
+            let f = f_next + acc_com[i] * b.mass;
+            let n = n_next - b.com.cross(&f_next)
+                + (offset[i] + b.com).cross(&f)
+                + b.inertia * wd[i]
+                + w[i].cross(&(b.inertia * w[i]));
+            // Joint i turns about frame i − 1's z axis: row 2 of R_i^{i−1}.
+            let r = &rot[i];
+            tau[i] = n.dot(&Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]));
+            f_next = r * f;
+            n_next = r * n;
+        }
+        tau
+    }
+
+    /// The joint-space mass matrix `M(q)` by the composite-rigid-body
+    /// algorithm: symmetric and positive definite.
+    pub fn mass_matrix(&self, q: &JointVector) -> JointMatrix {
+        // Every frame's pose in the base frame.
+        let mut rot = [Matrix3::identity(); DOFS + 1];
+        let mut origin = [Vector3::zeros(); DOFS + 1];
+        for i in 0..DOFS {
+            let (r, p) = self.joint_transform(i, q[i]);
+            rot[i + 1] = rot[i] * r;
+            origin[i + 1] = origin[i] + rot[i + 1] * p;
+        }
+        // Composite bodies, outermost first, in the base frame: mass, first
+        // moment (mass · centre of mass) and inertia about the base origin.
+        let mut mass = [0.0; DOFS];
+        let mut first = [Vector3::zeros(); DOFS];
+        let mut second = [Matrix3::zeros(); DOFS];
+        let (mut m_acc, mut h_acc, mut i_acc) = (0.0, Vector3::zeros(), Matrix3::zeros());
+        for i in (0..DOFS).rev() {
+            let b = &self.bodies[i];
+            let r = &rot[i + 1];
+            let c = origin[i + 1] + r * b.com;
+            let about_com = r * b.inertia * r.transpose();
+            m_acc += b.mass;
+            h_acc += c * b.mass;
+            i_acc += about_com + (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * b.mass;
+            (mass[i], first[i], second[i]) = (m_acc, h_acc, i_acc);
+        }
+        // Joint j's axis through origin[j] along z of frame j − 1 (rot[j]).
+        let axis = |j: usize| rot[j] * Vector3::z();
+        let mut m = JointMatrix::zeros();
+        for j in 0..DOFS {
+            let (s, o) = (axis(j), origin[j]);
+            // The spatial force the composite body j.. needs for a unit
+            // acceleration of joint j: force and moment about the base origin.
+            let (cm, h, inertia) = (mass[j], first[j], second[j]);
+            // Velocity of the base-origin point and angular velocity of a
+            // unit rotation about (s, o): v = o × s, ω = s.
+            let v = o.cross(&s);
+            let force = v * cm + s.cross(&h);
+            let moment = inertia * s + h.cross(&v);
+            for i in 0..=j {
+                let (si, oi) = (axis(i), origin[i]);
+                // Joint i's axis as a spatial motion, dotted with the force.
+                let value = si.dot(&moment) + oi.cross(&si).dot(&force);
+                m[(i, j)] = value;
+                m[(j, i)] = value;
+            }
+        }
+        m
+    }
+
+    /// Joint accelerations under `tau` at `q, qd` with gravity scaled by
+    /// `gravity` and `tip` acting on the tool: `M(q)⁻¹ (τ − h(q, q̇))`, where
+    /// `h` is the inverse dynamics at zero acceleration. `None` if the mass
+    /// matrix is not positive definite (non-finite input).
+    pub fn forward_dynamics(
+        &self,
+        q: &JointVector,
+        qd: &JointVector,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> Option<JointVector> {
+        let bias = self.inverse_dynamics(q, qd, &JointVector::zeros(), gravity, tip);
+        self.mass_matrix(q)
+            .cholesky()
+            .map(|c| c.solve(&(tau - bias)))
+    }
+
+    /// Kinetic energy `½ Σ (m v_c² + ωᵀ I ω)`, from the links' velocities
+    /// (not from the mass matrix, so it checks it).
+    pub fn kinetic_energy(&self, q: &JointVector, qd: &JointVector) -> f64 {
+        let z = Vector3::z();
+        let (mut w_prev, mut v_prev) = (Vector3::zeros(), Vector3::zeros());
+        let mut energy = 0.0;
+        for i in 0..DOFS {
+            let (r, p) = self.joint_transform(i, q[i]);
+            let rt = r.transpose();
+            let w = rt * (w_prev + z * qd[i]);
+            let v = rt * v_prev + w.cross(&p);
+            let b = &self.bodies[i];
+            let vc = v + w.cross(&b.com);
+            energy += 0.5 * (b.mass * vc.dot(&vc) + w.dot(&(b.inertia * w)));
+            (w_prev, v_prev) = (w, v);
+        }
+        energy
+    }
+
+    /// Potential energy of the links in gravity, zero at the base's height.
+    pub fn potential_energy(&self, q: &JointVector) -> f64 {
+        let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
+        let mut energy = 0.0;
+        for i in 0..DOFS {
+            let (r, p) = self.joint_transform(i, q[i]);
+            rot *= r;
+            origin += rot * p;
+            let b = &self.bodies[i];
+            energy += b.mass * GRAVITY * (origin + rot * b.com).z;
+        }
+        energy
+    }
+
+    /// The tool frame's origin in the base frame.
+    pub fn tool_position(&self, q: &JointVector) -> Vector3<f64> {
+        let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
+        for i in 0..DOFS {
+            let (r, p) = self.joint_transform(i, q[i]);
+            rot *= r;
+            origin += rot * p;
+        }
+        origin
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Barrett's home posture (its 3.14 is a rounded π, not π).
+    #[allow(clippy::approx_constant)]
+    const HOME: [f64; DOFS] = [0.0, -1.9, 0.0, 3.14, 0.0, 0.0, 0.0];
+
+    fn postures() -> Vec<JointVector> {
+        let mut out = vec![JointVector::from(HOME), JointVector::zeros()];
+        let mut x = 0x2545_f491_u32;
+        for _ in 0..6 {
+            out.push(JointVector::from_fn(|_, _| {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                (f64::from(x) / f64::from(u32::MAX) - 0.5) * 4.0
+            }));
+        }
+        out
+    }
+
+    fn velocity(k: usize) -> JointVector {
+        JointVector::from_fn(|i, _| ((i * 7 + k * 3) % 11) as f64 / 5.0 - 1.0)
+    }
+
+    #[test]
+    fn the_mass_matrix_is_symmetric_positive_definite_and_gives_the_kinetic_energy() {
+        let arm = Arm::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
+        for (k, q) in postures().iter().enumerate() {
+            let m = arm.mass_matrix(q);
+            assert!((m - m.transpose()).abs().max() < 1e-15);
+            assert!(m.cholesky().is_some(), "posture {k}");
+            let qd = velocity(k);
+            let from_m = 0.5 * qd.dot(&(m * qd));
+            let from_links = arm.kinetic_energy(q, &qd);
+            assert!(
+                (from_m - from_links).abs() < 1e-12 * from_links.max(1.0),
+                "posture {k}: {from_m} vs {from_links}"
+            );
+        }
+    }
+
+    #[test]
+    fn inverse_dynamics_is_the_columns_of_the_mass_matrix_at_rest_without_gravity() {
+        let arm = Arm::wam();
+        for q in postures() {
+            let m = arm.mass_matrix(&q);
+            for j in 0..DOFS {
+                let mut e = JointVector::zeros();
+                e[j] = 1.0;
+                let column =
+                    arm.inverse_dynamics(&q, &JointVector::zeros(), &e, 0.0, &TipLoad::default());
+                assert!((column - m.column(j)).abs().max() < 1e-12, "column {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn gravity_torques_are_the_gradient_of_the_potential_energy() {
+        let arm = Arm::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
+        let h = 1e-6;
+        for q in postures() {
+            let tau = arm.inverse_dynamics(
+                &q,
+                &JointVector::zeros(),
+                &JointVector::zeros(),
+                1.0,
+                &TipLoad::default(),
+            );
+            for j in 0..DOFS {
+                let (mut plus, mut minus) = (q, q);
+                plus[j] += h;
+                minus[j] -= h;
+                let grad = (arm.potential_energy(&plus) - arm.potential_energy(&minus)) / (2.0 * h);
+                assert!(
+                    (tau[j] - grad).abs() < 1e-7,
+                    "joint {j}: {} vs {grad}",
+                    tau[j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn forward_dynamics_inverts_inverse_dynamics() {
+        let arm = Arm::wam();
+        let tip = TipLoad {
+            force: Vector3::new(0.3, -0.2, -1.0),
+            moment: Vector3::new(0.01, 0.02, -0.01),
+        };
+        for (k, q) in postures().iter().enumerate() {
+            let qd = velocity(k);
+            let qdd = velocity(k + 5) * 3.0;
+            let tau = arm.inverse_dynamics(q, &qd, &qdd, 1.0, &tip);
+            let back = arm.forward_dynamics(q, &qd, &tau, 1.0, &tip).unwrap();
+            assert!(
+                (back - qdd).abs().max() < 1e-9,
+                "posture {k}: {back} vs {qdd}"
+            );
+        }
+    }
+
+    #[test]
+    fn inverse_dynamics_is_the_finite_difference_of_forward_dynamics() {
+        // ∂q̈/∂τ from the forward dynamics, by central differences, is M⁻¹:
+        // so M times it, with M from the inverse dynamics' columns, is I.
+        let arm = Arm::wam();
+        let h = 1e-4;
+        for (k, q) in postures().iter().enumerate() {
+            let qd = velocity(k);
+            let tau0 = JointVector::from_fn(|i, _| 0.5 * i as f64);
+            let mut dqdd = JointMatrix::zeros();
+            for j in 0..DOFS {
+                let (mut plus, mut minus) = (tau0, tau0);
+                plus[j] += h;
+                minus[j] -= h;
+                let fd = |t: &JointVector| {
+                    arm.forward_dynamics(q, &qd, t, 1.0, &TipLoad::default())
+                        .unwrap()
+                };
+                dqdd.set_column(j, &((fd(&plus) - fd(&minus)) / (2.0 * h)));
+            }
+            let mut m = JointMatrix::zeros();
+            for j in 0..DOFS {
+                let mut e = JointVector::zeros();
+                e[j] = 1.0;
+                let with = arm.inverse_dynamics(q, &qd, &e, 1.0, &TipLoad::default());
+                let without =
+                    arm.inverse_dynamics(q, &qd, &JointVector::zeros(), 1.0, &TipLoad::default());
+                m.set_column(j, &(with - without));
+            }
+            let identity = m * dqdd;
+            assert!(
+                (identity - JointMatrix::identity()).abs().max() < 1e-6,
+                "posture {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_tip_force_costs_the_jacobian_transpose_torques() {
+        // τ = Jᵀ F for a force at the tool origin, J by finite differences
+        // of the tool position.
+        let arm = Arm::wam();
+        let force = Vector3::new(1.5, -0.5, 2.0);
+        let tip = TipLoad {
+            force,
+            moment: Vector3::zeros(),
+        };
+        let h = 1e-6;
+        for q in postures() {
+            let tau =
+                arm.inverse_dynamics(&q, &JointVector::zeros(), &JointVector::zeros(), 0.0, &tip);
+            for j in 0..DOFS {
+                let (mut plus, mut minus) = (q, q);
+                plus[j] += h;
+                minus[j] -= h;
+                let column = (arm.tool_position(&plus) - arm.tool_position(&minus)) / (2.0 * h);
+                // The environment pushes the tool: the joints must hold −JᵀF.
+                assert!((tau[j] + column.dot(&force)).abs() < 1e-8, "joint {j}");
+            }
+        }
+    }
+
+    /// The largest change of the total energy over 2 s of free motion from
+    /// the home posture, integrated by classical Runge–Kutta with step `dt`.
+    fn energy_drift(dt: f64) -> f64 {
+        let arm = Arm::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
+        let mut q = JointVector::from(HOME);
+        let mut qd = JointVector::from_fn(|i, _| 0.8 - 0.2 * i as f64);
+        let energy =
+            |q: &JointVector, qd: &JointVector| arm.kinetic_energy(q, qd) + arm.potential_energy(q);
+        let start = energy(&q, &qd);
+        let tau = JointVector::zeros();
+        let accel = |q: &JointVector, qd: &JointVector| {
+            arm.forward_dynamics(q, qd, &tau, 1.0, &TipLoad::default())
+                .unwrap()
+        };
+        let mut worst: f64 = 0.0;
+        for _ in 0..(2.0 / dt).round() as usize {
+            let (k1q, k1v) = (qd, accel(&q, &qd));
+            let (k2q, k2v) = (
+                qd + k1v * (dt / 2.0),
+                accel(&(q + k1q * (dt / 2.0)), &(qd + k1v * (dt / 2.0))),
+            );
+            let (k3q, k3v) = (
+                qd + k2v * (dt / 2.0),
+                accel(&(q + k2q * (dt / 2.0)), &(qd + k2v * (dt / 2.0))),
+            );
+            let (k4q, k4v) = (qd + k3v * dt, accel(&(q + k3q * dt), &(qd + k3v * dt)));
+            q += (k1q + k2q * 2.0 + k3q * 2.0 + k4q) * (dt / 6.0);
+            qd += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (dt / 6.0);
+            worst = worst.max((energy(&q, &qd) - start).abs());
+        }
+        worst
+    }
+
+    #[test]
+    fn free_motion_without_torque_or_friction_conserves_energy() {
+        // The arm falls from home and swings through several joules; what
+        // drifts is the integrator's error, which falls as dt⁴: the
+        // dynamics themselves conserve energy.
+        let (coarse, fine) = (energy_drift(1e-3), energy_drift(5e-4));
+        assert!(coarse < 1e-4, "drift {coarse:e} J at 1 kHz");
+        assert!(
+            fine < coarse / 10.0,
+            "drift {coarse:e} J at 1 kHz, {fine:e} J at 2 kHz"
+        );
+    }
+}
