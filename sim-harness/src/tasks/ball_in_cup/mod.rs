@@ -3,6 +3,7 @@
 
 pub mod demo;
 pub mod dynamics;
+pub mod joint_control;
 pub mod physics;
 pub mod task;
 pub mod wam;
