@@ -164,6 +164,23 @@ struct Body {
     inertia: Matrix3<f64>,
 }
 
+/// The tool frame's pose and motion in the base frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToolMotion {
+    /// Origin, m.
+    pub position: Vector3<f64>,
+    /// Its velocity, m/s.
+    pub velocity: Vector3<f64>,
+    /// Its acceleration, m/s².
+    pub acceleration: Vector3<f64>,
+    /// Orientation: the columns are the tool frame's axes.
+    pub rotation: Matrix3<f64>,
+    /// Angular velocity, rad/s.
+    pub angular_velocity: Vector3<f64>,
+    /// Angular acceleration, rad/s².
+    pub angular_acceleration: Vector3<f64>,
+}
+
 /// The arm's model: its links with an optional point payload on the tool.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Arm {
@@ -395,6 +412,65 @@ impl Arm {
         energy
     }
 
+    /// The tool's pose and motion when the joints move with `q, q̇, q̈`:
+    /// the forward recursion of the inverse dynamics without gravity,
+    /// brought into the base frame, so the acceleration includes the
+    /// velocity product `J̇ q̇` exactly (no finite differences).
+    pub fn tool_motion(&self, q: &JointVector, qd: &JointVector, qdd: &JointVector) -> ToolMotion {
+        let z = Vector3::z();
+        let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
+        let (mut w, mut wd) = (Vector3::zeros(), Vector3::zeros());
+        let (mut v, mut a) = (Vector3::zeros(), Vector3::zeros());
+        for i in 0..DOFS {
+            // In the base frame: joint i turns about z of frame i − 1.
+            let axis = rot * z;
+            let (r, p) = self.joint_transform(i, q[i]);
+            let w_next = w + axis * qd[i];
+            let wd_next = wd + axis * qdd[i] + w.cross(&(axis * qd[i]));
+            rot *= r;
+            let step = rot * p;
+            let v_next = v + w_next.cross(&step);
+            let a_next = a + wd_next.cross(&step) + w_next.cross(&w_next.cross(&step));
+            origin += step;
+            (w, wd, v, a) = (w_next, wd_next, v_next, a_next);
+        }
+        // The tool plate turns the frame by α = +π/2 about x, in place.
+        let plate = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+        ToolMotion {
+            position: origin,
+            velocity: v,
+            acceleration: a,
+            rotation: rot * plate,
+            angular_velocity: w,
+            angular_acceleration: wd,
+        }
+    }
+
+    /// The tool's geometric Jacobian at `q`: rows 0–2 map q̇ to the tool
+    /// origin's velocity, rows 3–5 to its angular velocity, base frame.
+    pub fn tool_jacobian(&self, q: &JointVector) -> SMatrix<f64, 6, DOFS> {
+        let z = Vector3::z();
+        let mut axes = [Vector3::zeros(); DOFS];
+        let mut origins = [Vector3::zeros(); DOFS];
+        let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
+        for i in 0..DOFS {
+            axes[i] = rot * z;
+            origins[i] = origin;
+            let (r, p) = self.joint_transform(i, q[i]);
+            rot *= r;
+            origin += rot * p;
+        }
+        let mut j = SMatrix::<f64, 6, DOFS>::zeros();
+        for i in 0..DOFS {
+            let linear = axes[i].cross(&(origin - origins[i]));
+            for k in 0..3 {
+                j[(k, i)] = linear[k];
+                j[(k + 3, i)] = axes[i][k];
+            }
+        }
+        j
+    }
+
     /// The tool frame's origin in the base frame.
     pub fn tool_position(&self, q: &JointVector) -> Vector3<f64> {
         let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
@@ -616,5 +692,27 @@ mod tests {
             fine < coarse / 10.0,
             "drift {coarse:e} J at 1 kHz, {fine:e} J at 2 kHz"
         );
+    }
+
+    #[test]
+    fn tool_motion_agrees_with_the_jacobian_and_with_differences_of_the_position() {
+        let arm = Arm::wam();
+        let h = 1e-5;
+        for (k, q) in postures().iter().enumerate() {
+            let (qd, qdd) = (velocity(k), velocity(k + 3) * 2.0);
+            let m = arm.tool_motion(q, &qd, &qdd);
+            assert!((m.position - arm.tool_position(q)).norm() < 1e-14);
+            let j = arm.tool_jacobian(q);
+            let twist = j * qd;
+            assert!((twist.fixed_rows::<3>(0) - m.velocity).norm() < 1e-12);
+            assert!((twist.fixed_rows::<3>(3) - m.angular_velocity).norm() < 1e-12);
+            // Along q(t) = q + q̇ t + ½ q̈ t², the position's second difference.
+            let at = |t: f64| arm.tool_position(&(q + qd * t + qdd * (0.5 * t * t)));
+            let second = (at(h) - at(0.0) * 2.0 + at(-h)) / (h * h);
+            assert!((second - m.acceleration).norm() < 1e-4, "posture {k}");
+            // The tool plate: the orientation is a rotation.
+            let r = m.rotation;
+            assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-12);
+        }
     }
 }

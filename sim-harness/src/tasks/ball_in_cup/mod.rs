@@ -4,6 +4,7 @@
 pub mod demo;
 pub mod dynamics;
 pub mod joint_control;
+pub mod operational_space;
 pub mod physics;
 pub mod task;
 pub mod wam;

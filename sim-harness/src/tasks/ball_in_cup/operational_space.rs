@@ -1,0 +1,210 @@
+//! The operational-space controller of the Cartesian ball-in-a-cup task
+//! (§4.5): the core's desired cup position, velocity and acceleration become
+//! WAM joint torques, with the cup held upright and the arm's redundancy
+//! pulled towards a rest posture.
+//!
+//! It is the acceleration-based law with a dynamically consistent null
+//! space of Nakanishi et al. (2007, "Operational space control: a
+//! theoretical and empirical comparison"): the task is the cup's position
+//! (3 rows of the tool Jacobian) and its tilt (the x and y rows of the
+//! angular velocity, which move the cup's axis away from vertical; the yaw
+//! about the axis is left free). With the task acceleration
+//!
+//! `ẍ* = ẍ_d + K_d (ẋ_d − ẋ) + K_p (x_d − x)` (position),
+//! `ω̇* = K_p,r (a × ẑ) − K_d,r ω` (tilt, `a` the cup's axis),
+//!
+//! the joint accelerations are `q̈ = J̄ (ẍ* − J̇ q̇) + (I − J̄ J) q̈₀`, with
+//! `J̄ = M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁻¹` the inertia-weighted pseudo-inverse and
+//! `q̈₀ = K_p,0 (q_rest − q) − K_d,0 q̇` the posture term, and the torque is
+//! the model's `τ = M q̈ + h(q, q̇)`. The model does not know the ball, so
+//! the string's pull is a disturbance the feedback has to reject, as on the
+//! robot.
+
+use nalgebra::{SMatrix, Vector3};
+
+use super::dynamics::{Arm, JointMatrix, JointVector, TipLoad, DOFS};
+
+/// Rows of the task: cup position and tilt.
+const TASK: usize = 5;
+
+/// Gains of the law, in accelerations (1/s², 1/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperationalGains {
+    /// Cup position stiffness.
+    pub kp: f64,
+    /// Cup position damping.
+    pub kd: f64,
+    /// Tilt stiffness.
+    pub kp_tilt: f64,
+    /// Tilt damping.
+    pub kd_tilt: f64,
+    /// Posture stiffness in the null space.
+    pub kp_posture: f64,
+    /// Posture damping in the null space.
+    pub kd_posture: f64,
+}
+
+/// Critically damped gains: 20 rad/s for the cup (a 0.3 s rise, well
+/// inside the swing's 1.6 s and far below the 250 rad/s Nyquist of the
+/// 500 Hz loop), 30 rad/s for the tilt, 5 rad/s for the posture.
+pub const GAINS: OperationalGains = OperationalGains {
+    kp: 400.0,
+    kd: 40.0,
+    kp_tilt: 900.0,
+    kd_tilt: 60.0,
+    kp_posture: 25.0,
+    kd_posture: 10.0,
+};
+
+/// The cup's desired position, velocity and acceleration (base frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CupTarget {
+    /// Position, m.
+    pub position: Vector3<f64>,
+    /// Velocity, m/s.
+    pub velocity: Vector3<f64>,
+    /// Acceleration, m/s².
+    pub acceleration: Vector3<f64>,
+}
+
+/// Why no torque could be computed: the state or target is not finite, or
+/// the arm is at a singularity of the task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("operational-space control has no solution here (non-finite state or a task singularity)")]
+pub struct Singular;
+
+/// The law, with its gains and the posture its null space pulls towards.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperationalSpace {
+    /// Gains.
+    pub gains: OperationalGains,
+    /// Rest posture of the redundancy, rad.
+    pub rest: JointVector,
+}
+
+impl OperationalSpace {
+    /// The joint torques for `target` at `q, q̇`.
+    pub fn torque(
+        &self,
+        arm: &Arm,
+        q: &JointVector,
+        qd: &JointVector,
+        target: &CupTarget,
+    ) -> Result<JointVector, Singular> {
+        let g = &self.gains;
+        // At q̈ = 0 the tool's accelerations are the velocity products J̇ q̇.
+        let now = arm.tool_motion(q, qd, &JointVector::zeros());
+        let full = arm.tool_jacobian(q);
+        let j = SMatrix::<f64, TASK, DOFS>::from_fn(|r, c| full[(r, c)]);
+        let axis = now.rotation.column(2).into_owned();
+        let tilt = axis.cross(&Vector3::z());
+        let position = target.acceleration
+            + (target.velocity - now.velocity) * g.kd
+            + (target.position - now.position) * g.kp
+            - now.acceleration;
+        let turn = tilt * g.kp_tilt - now.angular_velocity * g.kd_tilt - now.angular_acceleration;
+        let desired = SMatrix::<f64, TASK, 1>::from_column_slice(&[
+            position.x, position.y, position.z, turn.x, turn.y,
+        ]);
+        let m = arm.mass_matrix(q);
+        let m_inv = m.cholesky().ok_or(Singular)?.inverse();
+        let lambda_inv = j * m_inv * j.transpose();
+        let lambda = lambda_inv.try_inverse().ok_or(Singular)?;
+        let j_bar = m_inv * j.transpose() * lambda;
+        let null = JointMatrix::identity() - j_bar * j;
+        let posture = (self.rest - q) * g.kp_posture - qd * g.kd_posture;
+        let qdd = j_bar * desired + null * posture;
+        let tau = arm.inverse_dynamics(q, qd, &qdd, 1.0, &TipLoad::default());
+        if tau.iter().all(|t| t.is_finite()) {
+            Ok(tau)
+        } else {
+            Err(Singular)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tasks::ball_in_cup::wam;
+    use crate::{bundled, TaskId};
+
+    /// The bundled Cartesian swing, offset to start with the cup upright
+    /// 0.45 m in front of the shoulder and 0.1 m below it (the swing then
+    /// rises 0.55 m, inside the arm's 0.91 m reach), tracked at 1 kHz under
+    /// the 500 Hz law:
+    /// largest and RMS cup-position error (m) and the largest tilt of the
+    /// cup's axis (rad).
+    fn track_swing() -> (f64, f64, f64) {
+        let demo = bundled::teach_in(TaskId::BallInCup).unwrap();
+        let arm = Arm::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
+        let rest = JointVector::from(
+            wam::inverse([0.45, 0.0, -0.1], [0.0, 0.0, 1.0], &wam::REST).unwrap(),
+        );
+        let law = OperationalSpace { gains: GAINS, rest };
+        let start = arm.tool_position(&rest);
+        let n = demo.time.len();
+        let dt = demo.time[1] - demo.time[0];
+        let at = |k: usize| {
+            let k = k.min(n - 1);
+            start + Vector3::from_fn(|i, _| demo.dofs[i].position[k])
+        };
+        let (mut q, mut qd) = (rest, JointVector::zeros());
+        let (mut worst, mut square, mut tilt) = (0.0f64, 0.0, 0.0f64);
+        for k in 0..n {
+            let (prev, next) = (at(k.saturating_sub(1)), at(k + 1));
+            let target = CupTarget {
+                position: at(k),
+                velocity: (next - prev) / (2.0 * dt),
+                acceleration: (next - at(k) * 2.0 + prev) / (dt * dt),
+            };
+            let tau = law.torque(&arm, &q, &qd, &target).unwrap();
+            for _ in 0..2 {
+                let qdd = arm
+                    .forward_dynamics(&q, &qd, &tau, 1.0, &TipLoad::default())
+                    .unwrap();
+                qd += qdd * (dt / 2.0);
+                q += qd * (dt / 2.0);
+            }
+            let m = arm.tool_motion(&q, &qd, &JointVector::zeros());
+            let e = (m.position - at(k)).norm();
+            worst = worst.max(e);
+            square += e * e;
+            tilt = tilt.max(m.rotation.column(2).z.clamp(-1.0, 1.0).acos());
+        }
+        (worst, (square / n as f64).sqrt(), tilt)
+    }
+
+    #[test]
+    fn the_cup_follows_the_swing_upright() {
+        let (worst, rms, tilt) = track_swing();
+        println!(
+            "operational-space tracking of the swing: cup error worst {:.1} mm, RMS {:.1} mm, \
+             largest tilt {:.2} deg",
+            worst * 1e3,
+            rms * 1e3,
+            tilt.to_degrees()
+        );
+        assert!(worst > 0.0 && worst < 0.02, "worst {worst} m");
+        assert!(tilt < 0.05, "tilt {tilt} rad");
+    }
+
+    #[test]
+    fn a_non_finite_target_is_refused() {
+        let arm = Arm::wam();
+        let law = OperationalSpace {
+            gains: GAINS,
+            rest: JointVector::from(wam::REST),
+        };
+        let q = JointVector::from(wam::REST);
+        let target = CupTarget {
+            position: Vector3::new(f64::NAN, 0.0, 0.0),
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+        };
+        assert_eq!(
+            law.torque(&arm, &q, &JointVector::zeros(), &target),
+            Err(Singular)
+        );
+    }
+}
