@@ -1,12 +1,14 @@
 //! One full closed-loop rollout per iteration: (a) `reach`, (b) `ball-in-cup`
 //! with 3 × 31 shape kernels and 13 coupling kernels per dof, (c) the same
-//! with 91 shape kernels, (d) `ball-in-cup-joint` with 7 × 31.
+//! with 91 shape kernels, (d) `ball-in-cup-joint` with 7 × 31; (e), (f) the
+//! two ball-in-cup tasks of (b) and (d) on the realistic plant (the WAM's
+//! dynamics and controller at 1 kHz).
 //! Run: `cargo bench -p sim-harness --bench rollout`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
 use sim_harness::optimum::benchmark_params;
-use sim_harness::tasks::ball_in_cup::{demo, BallInCup};
+use sim_harness::tasks::ball_in_cup::{demo, BallInCup, Tracking};
 use sim_harness::tasks::reach::Benchmark;
 use sim_harness::{rollout, RolloutOptions, Task};
 
@@ -72,6 +74,17 @@ fn rollouts(c: &mut Criterion) {
     let mut policy = policy_for(&joint, &joint_demo, 31, 0);
     group.bench_function("d_ball_in_cup_joint_7x31", |b| {
         b.iter(|| black_box(rollout(&joint, &mut policy, &options).unwrap()))
+    });
+
+    let realistic = cup.with_tracking(Tracking::Realistic);
+    let mut policy = policy_for(&realistic, &cartesian, 31, 13);
+    group.bench_function("e_ball_in_cup_realistic_3x31_13c", |b| {
+        b.iter(|| black_box(rollout(&realistic, &mut policy, &options).unwrap()))
+    });
+    let realistic = joint.with_tracking(Tracking::Realistic);
+    let mut policy = policy_for(&realistic, &joint_demo, 31, 0);
+    group.bench_function("f_ball_in_cup_joint_realistic_7x31", |b| {
+        b.iter(|| black_box(rollout(&realistic, &mut policy, &options).unwrap()))
     });
     group.finish();
 }

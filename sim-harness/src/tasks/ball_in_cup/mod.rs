@@ -1,6 +1,7 @@
 //! Ball-in-a-cup (§4.1.2, §4.4, §4.5): the physics, the WAM, the tasks and
 //! the hand-designed demonstration.
 
+pub mod arm_drive;
 pub mod demo;
 pub mod dynamics;
 pub mod joint_control;
@@ -9,4 +10,4 @@ pub mod physics;
 pub mod task;
 pub mod wam;
 
-pub use task::{BallInCup, Variant, ALPHA_COUPLING, ALPHA_JOINT};
+pub use task::{BallInCup, Tracking, Variant, ALPHA_COUPLING, ALPHA_JOINT};

@@ -155,6 +155,10 @@ pub struct StepEvents {
     pub taut: bool,
     /// A contact with the cup was resolved.
     pub contact: bool,
+    /// The acceleration the string gave the ball in this step (zero when
+    /// slack): times the ball's mass, minus, it is the string's pull on the
+    /// cup, which a plant with arm dynamics applies to the arm.
+    pub string_acceleration: Vec3,
 }
 
 /// The ball's state in the world frame.
@@ -193,6 +197,7 @@ impl Ball {
             if dot(constraint, d) < 0.0 {
                 acceleration = add(g, constraint);
                 events.taut = true;
+                events.string_acceleration = constraint;
             }
         }
         self.velocity = add(self.velocity, scale(acceleration, dt));

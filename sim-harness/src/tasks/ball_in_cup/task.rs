@@ -24,7 +24,8 @@ use firmware_core::DesiredState;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use super::physics::{add, scale, sub, Ball, BallCupConstants, CupMotion, Vec3, TOY};
+use super::arm_drive::{ArmDrive, SUBSTEPS};
+use super::physics::{add, scale, sub, Ball, BallCupConstants, CupMotion, StepEvents, Vec3, TOY};
 use super::wam;
 use crate::task::TaskId;
 use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
@@ -47,10 +48,23 @@ pub enum Variant {
     Joint,
 }
 
+/// How the cup follows the core's commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Tracking {
+    /// Perfectly: the cup (or the joints) move exactly as commanded.
+    #[default]
+    Ideal,
+    /// Through the WAM's controller and rigid-body dynamics at 1 kHz, with
+    /// the string pulling on the cup ([`super::arm_drive`]).
+    Realistic,
+}
+
 /// A ball-in-a-cup task.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BallInCup {
     variant: Variant,
+    /// How the cup follows the commands.
+    pub tracking: Tracking,
     /// Reward scaling `α`.
     pub alpha: f64,
     /// Physical constants of the toy.
@@ -64,6 +78,7 @@ impl BallInCup {
     pub const fn cartesian() -> Self {
         Self {
             variant: Variant::Cartesian,
+            tracking: Tracking::Ideal,
             alpha: ALPHA_JOINT,
             toy: TOY,
             duration: super::demo::CARTESIAN_DURATION,
@@ -74,6 +89,7 @@ impl BallInCup {
     pub const fn joint() -> Self {
         Self {
             variant: Variant::Joint,
+            tracking: Tracking::Ideal,
             alpha: ALPHA_JOINT,
             toy: TOY,
             duration: super::demo::CARTESIAN_DURATION,
@@ -86,9 +102,58 @@ impl BallInCup {
         self
     }
 
+    /// The same task with the cup following the commands as `tracking` says.
+    pub const fn with_tracking(mut self, tracking: Tracking) -> Self {
+        self.tracking = tracking;
+        self
+    }
+
     /// Which primitives move the cup.
     pub const fn variant(&self) -> Variant {
         self.variant
+    }
+}
+
+impl BallInCup {
+    /// How the cup follows the commands, and the constants of the arm when
+    /// it is simulated, each with its source.
+    fn tracking_parameters(&self) -> Vec<TaskParameter> {
+        use super::arm_drive::{BALL_MASS, CARTESIAN_ORIGIN, CUP_MASS};
+        use super::joint_control::WAM_JOINT_CONTROL as C;
+        use super::operational_space::GAINS as G;
+        let p = |name, value: String, source| TaskParameter {
+            name,
+            value,
+            source,
+        };
+        match self.tracking {
+            Tracking::Ideal => vec![p(
+                "tracking",
+                "ideal".into(),
+                "--tracking ideal: the cup moves exactly as commanded",
+            )],
+            Tracking::Realistic => {
+                let mut out = vec![
+                    p("tracking", "realistic: WAM rigid-body dynamics at 1 kHz".into(), "Barrett inertial specification (2008), libbarrett wam7w.conf"),
+                    p("links", "7 DH links, masses 10.77 / 3.87 / 1.80 / 2.17 / 0.36 / 0.41 / 0.075 kg".into(), "libbarrett wam7w.conf"),
+                    p("cup, ball", format!("{CUP_MASS} kg at the tool origin, {BALL_MASS} kg on the string (pulls on the cup)"), "assumption (about 0.05 kg together)"),
+                ];
+                out.extend(match self.variant {
+                    Variant::Joint => vec![
+                        p("joint control", "computed-torque feedforward + PD at 500 Hz".into(), "the robot's own controller"),
+                        p("kp", format!("{:?} N m/rad", C.kp), "libbarrett wam7w.conf"),
+                        p("kd", format!("{:?} N m s/rad", C.kd), "libbarrett wam7w.conf"),
+                        p("feedback limits", format!("{:?} N m", C.torque_limit), "libbarrett control_signal_limits"),
+                    ],
+                    Variant::Cartesian => vec![
+                        p("cup control", "operational space (position + tilt), inertia-weighted null space, posture term".into(), "Nakanishi et al. 2007"),
+                        p("gains", format!("kp {} 1/s^2, kd {} 1/s; tilt {} / {}; posture {} / {}", G.kp, G.kd, G.kp_tilt, G.kd_tilt, G.kp_posture, G.kd_posture), "our choice: critically damped, 20 rad/s"),
+                        p("origin", format!("{CARTESIAN_ORIGIN:?} m in the WAM's base frame"), "our choice: the swing stays inside the reach"),
+                    ],
+                });
+                out
+            }
+        }
     }
 }
 
@@ -135,8 +200,10 @@ impl Task for BallInCup {
                 p("alpha", format!("{}", self.alpha), "eq. 4.18: 100 (§4.4) or 10000 (§4.5)"),
                 p("perturbation", format!("sigma {POSITION_PERTURBATION} m (x, y), {VELOCITY_PERTURBATION} m/s (x', y') x scale"), "§4.5"),
                 p("T", format!("{} s", self.duration), "our demonstration's length"),
-                p("tracking", "ideal".into(), "our choice: isolates learning from the controller"),
-            ],
+            ]
+            .into_iter()
+            .chain(self.tracking_parameters())
+            .collect(),
         }
     }
 
@@ -152,6 +219,8 @@ impl Task for BallInCup {
             perturbation,
             initial_velocity: velocity,
             ball: None,
+            drive: None,
+            string: [0.0; 3],
             cup: CupMotion::upright([0.0; 3], [0.0; 3], [0.0; 3]),
             crossing: None,
             rewarded: false,
@@ -165,6 +234,10 @@ struct BallInCupPlant {
     initial_velocity: [f64; 2],
     /// `None` until [`Plant::begin`] places the cup.
     ball: Option<Ball>,
+    /// The arm, with realistic tracking, once [`Plant::begin`] placed it.
+    drive: Option<ArmDrive>,
+    /// The string's acceleration of the ball in the last physics step.
+    string: Vec3,
     cup: CupMotion,
     crossing: Option<[f64; 2]>,
     rewarded: bool,
@@ -176,8 +249,8 @@ fn vec3(d: &[DesiredState], f: impl Fn(&DesiredState) -> f32) -> Vec3 {
 }
 
 impl BallInCupPlant {
-    fn cup_motion(&self, command: &[DesiredState]) -> CupMotion {
-        match self.task.variant {
+    fn cup_motion(variant: Variant, command: &[DesiredState]) -> CupMotion {
+        match variant {
             Variant::Cartesian => CupMotion::upright(
                 vec3(command, |s| s.position),
                 vec3(command, |s| s.velocity),
@@ -200,7 +273,17 @@ impl BallInCupPlant {
 
 impl Plant for BallInCupPlant {
     fn begin(&mut self, start: &[DesiredState]) {
-        self.cup = self.cup_motion(start);
+        self.drive = match self.task.tracking {
+            Tracking::Ideal => None,
+            Tracking::Realistic => match self.task.variant {
+                Variant::Joint => ArmDrive::joint(start).ok(),
+                Variant::Cartesian => ArmDrive::cartesian(start).ok(),
+            },
+        };
+        self.cup = match &self.drive {
+            Some(drive) => drive.cup(),
+            None => Self::cup_motion(self.task.variant, start),
+        };
         let toy = self.task.toy;
         let [dx, dy] = self.perturbation;
         let below = -(toy.string_length * toy.string_length - dx * dx - dy * dy)
@@ -222,16 +305,40 @@ impl Plant for BallInCupPlant {
     }
 
     fn step(&mut self, command: &[DesiredState], dt: f64, _tick: usize) -> f64 {
-        self.cup = self.cup_motion(command);
         let toy = self.task.toy;
         let Some(ball) = self.ball.as_mut() else {
             return 0.0;
         };
-        // Contacts are resolved against the cup where it will be at the end of the step.
-        let mut ahead = self.cup;
-        ahead.position = add(ahead.position, scale(ahead.velocity, dt));
-        let events = ball.step(&ahead, &toy, dt);
-        match events.crossed_rim_downwards {
+        let mut crossed = None;
+        let mut note = |events: &StepEvents| {
+            if crossed.is_none() {
+                crossed = events.crossed_rim_downwards;
+            }
+        };
+        match self.drive.as_mut() {
+            None => {
+                self.cup = Self::cup_motion(self.task.variant, command);
+                // Contacts are resolved against the cup where it will be at the end of the step.
+                let mut ahead = self.cup;
+                ahead.position = add(ahead.position, scale(ahead.velocity, dt));
+                note(&ball.step(&ahead, &toy, dt));
+            }
+            Some(drive) => {
+                // The robot's controller reads the arm once per period; the
+                // physics runs at 1 kHz, the string pulling on the cup with
+                // what it did to the ball in the step before.
+                drive.command(command);
+                let h = dt / SUBSTEPS as f64;
+                for _ in 0..SUBSTEPS {
+                    drive.step(h, self.string);
+                    self.cup = drive.cup();
+                    let events = ball.step(&self.cup, &toy, h);
+                    self.string = events.string_acceleration;
+                    note(&events);
+                }
+            }
+        }
+        match crossed {
             Some([x, y]) if !self.rewarded => {
                 self.rewarded = true;
                 self.crossing = Some([x, y]);

@@ -1,0 +1,224 @@
+//! The cup on a simulated WAM that tracks like a real arm: the core's
+//! commands go through the robot's controller (joint PD with computed-torque
+//! feedforward, [`super::joint_control`], or operational-space control of
+//! the cup, [`super::operational_space`]), the arm's rigid-body dynamics
+//! ([`super::dynamics`]) integrate at 1 kHz, and the ball's string pulls on
+//! the cup, so the arm feels the ball.
+//!
+//! The cup and ball are light (about 0.05 kg together, the figure the
+//! thesis's set-up suggests; our split: a 0.04 kg cup at its bottom centre,
+//! which is the tool frame's origin, and a 0.01 kg ball, a 3 cm wooden ball).
+
+use firmware_core::DesiredState;
+use nalgebra::Vector3;
+
+use super::dynamics::{Arm, JointVector, TipLoad, DOFS};
+use super::joint_control::{JointControl, JointTarget, WAM_JOINT_CONTROL};
+use super::operational_space::{CupTarget, OperationalSpace, GAINS};
+use super::physics::{CupMotion, Vec3};
+use super::wam;
+
+/// Mass of the cup, kg (assumption, see the module docs).
+pub const CUP_MASS: f64 = 0.04;
+/// Mass of the ball, kg (assumption, see the module docs).
+pub const BALL_MASS: f64 = 0.01;
+/// Physics steps per 2 ms control period: 1 kHz.
+pub const SUBSTEPS: usize = 2;
+/// Where the Cartesian task's cup coordinates have their origin in the
+/// WAM's base frame: 0.45 m in front of the shoulder and 0.1 m below it,
+/// so the bundled swing, which rises 0.55 m, stays well inside the arm's
+/// 0.91 m reach (from the rest posture's 0.15 m height the swing would
+/// stretch the arm into its singularity).
+pub const CARTESIAN_ORIGIN: [f64; 3] = [0.45, 0.0, -0.1];
+
+/// How the robot turns the core's commands into torques.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Law {
+    /// The WAM's joint controller; the commands are joint states.
+    Joint(JointControl),
+    /// Operational-space control; the commands are cup states relative to
+    /// [`CARTESIAN_ORIGIN`].
+    Cartesian(OperationalSpace),
+}
+
+/// Why the arm cannot start.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum DriveError {
+    /// The start of the Cartesian movement is out of the arm's reach.
+    #[error("the cup's start is out of the arm's reach: {0}")]
+    Unreachable(#[from] wam::IkError),
+    /// A start command is not finite.
+    #[error("the start command is not finite")]
+    NotFinite,
+}
+
+/// The arm, its controller and its state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmDrive {
+    arm: Arm,
+    law: Law,
+    q: JointVector,
+    qd: JointVector,
+    qdd: JointVector,
+    tau: JointVector,
+    /// The control periods in which the law had no solution (the torque of
+    /// the previous period was held).
+    pub failed_periods: u32,
+}
+
+impl ArmDrive {
+    fn new(law: Law, q: JointVector) -> Self {
+        Self {
+            arm: Arm::wam().with_payload(CUP_MASS, [0.0; 3]),
+            law,
+            q,
+            qd: JointVector::zeros(),
+            qdd: JointVector::zeros(),
+            tau: JointVector::zeros(),
+            failed_periods: 0,
+        }
+    }
+
+    /// The arm under its joint controller, at rest at the joint positions
+    /// of `start`.
+    pub fn joint(start: &[DesiredState]) -> Result<Self, DriveError> {
+        let q = JointVector::from_fn(|j, _| start.get(j).map_or(0.0, |s| f64::from(s.position)));
+        if !q.iter().all(|v| v.is_finite()) {
+            return Err(DriveError::NotFinite);
+        }
+        Ok(Self::new(Law::Joint(WAM_JOINT_CONTROL), q))
+    }
+
+    /// The arm under operational-space control, at rest with the cup
+    /// upright at the cup position of `start` (relative to
+    /// [`CARTESIAN_ORIGIN`]); the redundancy rests in that posture.
+    pub fn cartesian(start: &[DesiredState]) -> Result<Self, DriveError> {
+        let p = cup_position(start);
+        if !p.iter().all(|v| v.is_finite()) {
+            return Err(DriveError::NotFinite);
+        }
+        let q = JointVector::from(start_posture(p)?);
+        let law = OperationalSpace {
+            gains: GAINS,
+            rest: q,
+        };
+        Ok(Self::new(Law::Cartesian(law), q))
+    }
+
+    /// Joint positions.
+    pub fn q(&self) -> &JointVector {
+        &self.q
+    }
+
+    /// The cup's motion now, in the task's coordinates (the Cartesian
+    /// task's relative to [`CARTESIAN_ORIGIN`]).
+    pub fn cup(&self) -> CupMotion {
+        let m = self.arm.tool_motion(&self.q, &self.qd, &self.qdd);
+        let origin = match self.law {
+            Law::Joint(_) => Vector3::zeros(),
+            Law::Cartesian(_) => Vector3::from(CARTESIAN_ORIGIN),
+        };
+        let r = m.rotation;
+        CupMotion {
+            position: (m.position - origin).into(),
+            velocity: m.velocity.into(),
+            acceleration: m.acceleration.into(),
+            rotation: [
+                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            ],
+            angular_velocity: m.angular_velocity.into(),
+        }
+    }
+
+    /// The controller's torque for this control period, from the core's
+    /// `command`. A period without a solution keeps the last torque.
+    pub fn command(&mut self, command: &[DesiredState]) {
+        let tau = match &self.law {
+            Law::Joint(control) => {
+                let f = |g: fn(&DesiredState) -> f32| {
+                    JointVector::from_fn(|j, _| command.get(j).map_or(0.0, |s| f64::from(g(s))))
+                };
+                let target = JointTarget {
+                    q: f(|s| s.position),
+                    qd: f(|s| s.velocity),
+                    qdd: f(|s| s.acceleration),
+                };
+                Some(control.torque(&self.arm, &self.q, &self.qd, &target).tau)
+            }
+            Law::Cartesian(law) => {
+                let origin = Vector3::from(CARTESIAN_ORIGIN);
+                let v = |g: fn(&DesiredState) -> f32| {
+                    Vector3::from_fn(|i, _| command.get(i).map_or(0.0, |s| f64::from(g(s))))
+                };
+                let target = CupTarget {
+                    position: v(|s| s.position) + origin,
+                    velocity: v(|s| s.velocity),
+                    acceleration: v(|s| s.acceleration),
+                };
+                law.torque(&self.arm, &self.q, &self.qd, &target).ok()
+            }
+        };
+        match tau {
+            Some(t) => self.tau = t,
+            None => self.failed_periods = self.failed_periods.saturating_add(1),
+        }
+    }
+
+    /// One physics step of `dt` with the string's acceleration of the ball
+    /// `string` (world axes) pulling on the cup. A step the model cannot
+    /// take (a non-finite state) stops the arm where it is.
+    pub fn step(&mut self, dt: f64, string: Vec3) {
+        let pull = -Vector3::from(string) * BALL_MASS;
+        let tip = TipLoad {
+            force: pull,
+            moment: Vector3::zeros(),
+        };
+        match self
+            .arm
+            .forward_dynamics(&self.q, &self.qd, &self.tau, 1.0, &tip)
+            .filter(|a| a.iter().all(|v| v.is_finite()))
+        {
+            Some(qdd) => {
+                self.qdd = qdd;
+                self.qd += qdd * dt;
+                self.q += self.qd * dt;
+            }
+            None => {
+                self.qd = JointVector::zeros();
+                self.qdd = JointVector::zeros();
+            }
+        }
+    }
+}
+
+fn cup_position(start: &[DesiredState]) -> Vec3 {
+    let v = |i: usize| start.get(i).map_or(0.0, |s| f64::from(s.position));
+    [v(0), v(1), v(2)]
+}
+
+/// The posture holding the cup upright at `p` (task coordinates), by
+/// inverse kinematics from the rest posture. Every rollout of a policy
+/// starts at the same place, so the last answer is kept per thread: the
+/// solve costs more than a whole rollout.
+fn start_posture(p: Vec3) -> Result<[f64; DOFS], wam::IkError> {
+    use std::cell::Cell;
+    thread_local! {
+        static LAST: Cell<Option<([u64; 3], [f64; DOFS])>> = const { Cell::new(None) };
+    }
+    let key = p.map(f64::to_bits);
+    if let Some((k, q)) = LAST.with(Cell::get) {
+        if k == key {
+            return Ok(q);
+        }
+    }
+    let target = [
+        p[0] + CARTESIAN_ORIGIN[0],
+        p[1] + CARTESIAN_ORIGIN[1],
+        p[2] + CARTESIAN_ORIGIN[2],
+    ];
+    let q = wam::inverse(target, [0.0, 0.0, 1.0], &wam::REST)?;
+    LAST.with(|c| c.set(Some((key, q))));
+    Ok(q)
+}
