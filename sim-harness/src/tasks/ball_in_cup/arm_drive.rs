@@ -12,7 +12,7 @@
 use firmware_core::DesiredState;
 use nalgebra::Vector3;
 
-use super::dynamics::{Arm, JointVector, TipLoad, DOFS};
+use super::dynamics::{Arm, Frames, JointVector, TipLoad, DOFS};
 use super::joint_control::{JointControl, JointTarget, WAM_JOINT_CONTROL};
 use super::operational_space::{CupTarget, OperationalSpace, GAINS};
 use super::physics::{CupMotion, Vec3};
@@ -58,6 +58,9 @@ pub struct ArmDrive {
     arm: Arm,
     law: Law,
     q: JointVector,
+    /// The chain's frames at `q`, shared by the controller, the dynamics
+    /// and the cup's pose until `q` changes.
+    frames: Frames,
     qd: JointVector,
     qdd: JointVector,
     tau: JointVector,
@@ -68,8 +71,10 @@ pub struct ArmDrive {
 
 impl ArmDrive {
     fn new(law: Law, q: JointVector) -> Self {
+        let arm = Arm::wam().with_payload(CUP_MASS, [0.0; 3]);
         Self {
-            arm: Arm::wam().with_payload(CUP_MASS, [0.0; 3]),
+            frames: arm.frames(&q),
+            arm,
             law,
             q,
             qd: JointVector::zeros(),
@@ -113,7 +118,7 @@ impl ArmDrive {
     /// The cup's motion now, in the task's coordinates (the Cartesian
     /// task's relative to [`CARTESIAN_ORIGIN`]).
     pub fn cup(&self) -> CupMotion {
-        let m = self.arm.tool_motion(&self.q, &self.qd, &self.qdd);
+        let m = self.arm.tool_motion_in(&self.frames, &self.qd, &self.qdd);
         let origin = match self.law {
             Law::Joint(_) => Vector3::zeros(),
             Law::Cartesian(_) => Vector3::from(CARTESIAN_ORIGIN),
@@ -157,7 +162,8 @@ impl ArmDrive {
                     velocity: v(|s| s.velocity),
                     acceleration: v(|s| s.acceleration),
                 };
-                law.torque(&self.arm, &self.q, &self.qd, &target).ok()
+                law.torque_in(&self.arm, &self.frames, &self.q, &self.qd, &target)
+                    .ok()
             }
         };
         match tau {
@@ -177,13 +183,14 @@ impl ArmDrive {
         };
         match self
             .arm
-            .forward_dynamics(&self.q, &self.qd, &self.tau, 1.0, &tip)
+            .forward_dynamics_in(&self.frames, &self.qd, &self.tau, 1.0, &tip)
             .filter(|a| a.iter().all(|v| v.is_finite()))
         {
             Some(qdd) => {
                 self.qdd = qdd;
                 self.qd += qdd * dt;
                 self.q += self.qd * dt;
+                self.frames = self.arm.frames(&self.q);
             }
             None => {
                 self.qd = JointVector::zeros();

@@ -186,6 +186,8 @@ pub struct ToolMotion {
 pub struct Arm {
     links: [Link; DOFS],
     bodies: [Body; DOFS],
+    /// `(sin α, cos α)` per link: constants, computed once.
+    alpha_trig: [(f64, f64); DOFS],
 }
 
 /// What the environment does to the tool: a force and a moment about the
@@ -214,7 +216,12 @@ impl Arm {
                 inertia: Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
             }
         });
-        Self { links, bodies }
+        let alpha_trig = links.map(|l| (libm::sin(l.alpha), libm::cos(l.alpha)));
+        Self {
+            links,
+            bodies,
+            alpha_trig,
+        }
     }
 
     /// This arm with a point mass of `mass` kg fixed at `at` (m, link 7's
@@ -243,14 +250,29 @@ impl Arm {
         &self.links
     }
 
-    /// `R_i^{i−1}` (frame `i` in frame `i − 1`) and the origin of frame `i`
-    /// seen from frame `i − 1`'s origin, in frame `i`.
-    fn joint_transform(&self, i: usize, q: f64) -> (Matrix3<f64>, Vector3<f64>) {
-        let l = &self.links[i];
-        let (st, ct) = (libm::sin(q), libm::cos(q));
-        let (sa, ca) = (libm::sin(l.alpha), libm::cos(l.alpha));
-        let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
-        (r, Vector3::new(l.a, l.d * sa, l.d * ca))
+    /// Every frame of the chain at `q`: what all the algorithms below
+    /// share, computed once per posture (the trigonometry is most of a
+    /// pass's cost).
+    pub fn frames(&self, q: &JointVector) -> Frames {
+        let mut f = Frames {
+            local: [Matrix3::identity(); DOFS],
+            offset: [Vector3::zeros(); DOFS],
+            rot: [Matrix3::identity(); DOFS + 1],
+            origin: [Vector3::zeros(); DOFS + 1],
+        };
+        for i in 0..DOFS {
+            let (sa, ca) = self.alpha_trig[i];
+            let (a, d) = (self.links[i].a, self.links[i].d);
+            let (st, ct) = (libm::sin(q[i]), libm::cos(q[i]));
+            // R_i^{i−1} and the origin of frame i seen from frame i − 1's, in frame i.
+            let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
+            let p = Vector3::new(a, d * sa, d * ca);
+            f.local[i] = r;
+            f.offset[i] = p;
+            f.rot[i + 1] = f.rot[i] * r;
+            f.origin[i + 1] = f.origin[i] + f.rot[i + 1] * p;
+        }
+        f
     }
 
     /// Joint torques that give the accelerations `qdd` at `q, qd` under
@@ -264,45 +286,52 @@ impl Arm {
         gravity: f64,
         tip: &TipLoad,
     ) -> JointVector {
+        self.inverse_dynamics_in(&self.frames(q), qd, qdd, gravity, tip)
+    }
+
+    /// [`Arm::inverse_dynamics`] at the posture of `frames`.
+    pub fn inverse_dynamics_in(
+        &self,
+        frames: &Frames,
+        qd: &JointVector,
+        qdd: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> JointVector {
         let z = Vector3::z();
-        let mut rot = [Matrix3::identity(); DOFS];
-        let mut offset = [Vector3::zeros(); DOFS];
         let mut w = [Vector3::zeros(); DOFS];
         let mut wd = [Vector3::zeros(); DOFS];
         let mut acc_com = [Vector3::zeros(); DOFS];
         // The base accelerates upwards instead of gravity pulling down.
         let (mut w_prev, mut wd_prev) = (Vector3::zeros(), Vector3::zeros());
         let mut a_prev = Vector3::new(0.0, 0.0, GRAVITY * gravity);
-        // Base-to-tool rotation, to bring the tip load into link 7's frame.
-        let mut to_base = Matrix3::identity();
         for i in 0..DOFS {
-            let (r, p) = self.joint_transform(i, q[i]);
+            let (r, p) = (&frames.local[i], &frames.offset[i]);
             let rt = r.transpose();
             let wi = rt * (w_prev + z * qd[i]);
             let wdi = rt * (wd_prev + z * qdd[i] + w_prev.cross(&(z * qd[i])));
-            let ai = rt * a_prev + wdi.cross(&p) + wi.cross(&wi.cross(&p));
+            let ai = rt * a_prev + wdi.cross(p) + wi.cross(&wi.cross(p));
             let c = self.bodies[i].com;
             acc_com[i] = ai + wdi.cross(&c) + wi.cross(&wi.cross(&c));
-            (rot[i], offset[i], w[i], wd[i]) = (r, p, wi, wdi);
+            (w[i], wd[i]) = (wi, wdi);
             (w_prev, wd_prev, a_prev) = (wi, wdi, ai);
-            to_base *= r;
         }
-        let to_tip = to_base.transpose();
+        let to_tip = frames.rot[DOFS].transpose();
         // What link 7 exerts on the environment, in its frame.
         let mut f_next = -(to_tip * tip.force);
         let mut n_next = -(to_tip * tip.moment);
         let mut tau = JointVector::zeros();
         for i in (0..DOFS).rev() {
             let b = &self.bodies[i];
-            // f_next, n_next are already in frame i for the tip; for inner
-            // links they come rotated from frame i + 1 below.
+            // f_next, n_next are in frame i: the tip's above, the outer
+            // link's rotated in from frame i + 1 below.
             let f = f_next + acc_com[i] * b.mass;
             let n = n_next - b.com.cross(&f_next)
-                + (offset[i] + b.com).cross(&f)
+                + (frames.offset[i] + b.com).cross(&f)
                 + b.inertia * wd[i]
                 + w[i].cross(&(b.inertia * w[i]));
             // Joint i turns about frame i − 1's z axis: row 2 of R_i^{i−1}.
-            let r = &rot[i];
+            let r = &frames.local[i];
             tau[i] = n.dot(&Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]));
             f_next = r * f;
             n_next = r * n;
@@ -313,14 +342,12 @@ impl Arm {
     /// The joint-space mass matrix `M(q)` by the composite-rigid-body
     /// algorithm: symmetric and positive definite.
     pub fn mass_matrix(&self, q: &JointVector) -> JointMatrix {
-        // Every frame's pose in the base frame.
-        let mut rot = [Matrix3::identity(); DOFS + 1];
-        let mut origin = [Vector3::zeros(); DOFS + 1];
-        for i in 0..DOFS {
-            let (r, p) = self.joint_transform(i, q[i]);
-            rot[i + 1] = rot[i] * r;
-            origin[i + 1] = origin[i] + rot[i + 1] * p;
-        }
+        self.mass_matrix_in(&self.frames(q))
+    }
+
+    /// [`Arm::mass_matrix`] at the posture of `frames`.
+    pub fn mass_matrix_in(&self, frames: &Frames) -> JointMatrix {
+        let (rot, origin) = (&frames.rot, &frames.origin);
         // Composite bodies, outermost first, in the base frame: mass, first
         // moment (mass · centre of mass) and inertia about the base origin.
         let mut mass = [0.0; DOFS];
@@ -338,15 +365,14 @@ impl Arm {
             (mass[i], first[i], second[i]) = (m_acc, h_acc, i_acc);
         }
         // Joint j's axis through origin[j] along z of frame j − 1 (rot[j]).
-        let axis = |j: usize| rot[j] * Vector3::z();
+        let axis = |j: usize| rot[j].column(2).into_owned();
         let mut m = JointMatrix::zeros();
         for j in 0..DOFS {
             let (s, o) = (axis(j), origin[j]);
             // The spatial force the composite body j.. needs for a unit
-            // acceleration of joint j: force and moment about the base origin.
+            // acceleration of joint j: force and moment about the base
+            // origin, whose material point moves with v = o × s, ω = s.
             let (cm, h, inertia) = (mass[j], first[j], second[j]);
-            // Velocity of the base-origin point and angular velocity of a
-            // unit rotation about (s, o): v = o × s, ω = s.
             let v = o.cross(&s);
             let force = v * cm + s.cross(&h);
             let moment = inertia * s + h.cross(&v);
@@ -373,8 +399,20 @@ impl Arm {
         gravity: f64,
         tip: &TipLoad,
     ) -> Option<JointVector> {
-        let bias = self.inverse_dynamics(q, qd, &JointVector::zeros(), gravity, tip);
-        self.mass_matrix(q)
+        self.forward_dynamics_in(&self.frames(q), qd, tau, gravity, tip)
+    }
+
+    /// [`Arm::forward_dynamics`] at the posture of `frames`.
+    pub fn forward_dynamics_in(
+        &self,
+        frames: &Frames,
+        qd: &JointVector,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> Option<JointVector> {
+        let bias = self.inverse_dynamics_in(frames, qd, &JointVector::zeros(), gravity, tip);
+        self.mass_matrix_in(frames)
             .cholesky()
             .map(|c| c.solve(&(tau - bias)))
     }
@@ -382,14 +420,14 @@ impl Arm {
     /// Kinetic energy `½ Σ (m v_c² + ωᵀ I ω)`, from the links' velocities
     /// (not from the mass matrix, so it checks it).
     pub fn kinetic_energy(&self, q: &JointVector, qd: &JointVector) -> f64 {
+        let frames = self.frames(q);
         let z = Vector3::z();
         let (mut w_prev, mut v_prev) = (Vector3::zeros(), Vector3::zeros());
         let mut energy = 0.0;
         for i in 0..DOFS {
-            let (r, p) = self.joint_transform(i, q[i]);
-            let rt = r.transpose();
+            let rt = frames.local[i].transpose();
             let w = rt * (w_prev + z * qd[i]);
-            let v = rt * v_prev + w.cross(&p);
+            let v = rt * v_prev + w.cross(&frames.offset[i]);
             let b = &self.bodies[i];
             let vc = v + w.cross(&b.com);
             energy += 0.5 * (b.mass * vc.dot(&vc) + w.dot(&(b.inertia * w)));
@@ -400,47 +438,49 @@ impl Arm {
 
     /// Potential energy of the links in gravity, zero at the base's height.
     pub fn potential_energy(&self, q: &JointVector) -> f64 {
-        let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
-        let mut energy = 0.0;
-        for i in 0..DOFS {
-            let (r, p) = self.joint_transform(i, q[i]);
-            rot *= r;
-            origin += rot * p;
-            let b = &self.bodies[i];
-            energy += b.mass * GRAVITY * (origin + rot * b.com).z;
-        }
-        energy
+        let frames = self.frames(q);
+        (0..DOFS)
+            .map(|i| {
+                let b = &self.bodies[i];
+                b.mass * GRAVITY * (frames.origin[i + 1] + frames.rot[i + 1] * b.com).z
+            })
+            .sum()
     }
 
     /// The tool's pose and motion when the joints move with `q, q̇, q̈`:
-    /// the forward recursion of the inverse dynamics without gravity,
-    /// brought into the base frame, so the acceleration includes the
-    /// velocity product `J̇ q̇` exactly (no finite differences).
+    /// the forward recursion of the inverse dynamics without gravity, in
+    /// the base frame, so the acceleration includes the velocity product
+    /// `J̇ q̇` exactly (no finite differences).
     pub fn tool_motion(&self, q: &JointVector, qd: &JointVector, qdd: &JointVector) -> ToolMotion {
-        let z = Vector3::z();
-        let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
+        self.tool_motion_in(&self.frames(q), qd, qdd)
+    }
+
+    /// [`Arm::tool_motion`] at the posture of `frames`.
+    pub fn tool_motion_in(
+        &self,
+        frames: &Frames,
+        qd: &JointVector,
+        qdd: &JointVector,
+    ) -> ToolMotion {
         let (mut w, mut wd) = (Vector3::zeros(), Vector3::zeros());
         let (mut v, mut a) = (Vector3::zeros(), Vector3::zeros());
         for i in 0..DOFS {
             // In the base frame: joint i turns about z of frame i − 1.
-            let axis = rot * z;
-            let (r, p) = self.joint_transform(i, q[i]);
+            let axis = frames.rot[i].column(2).into_owned();
             let w_next = w + axis * qd[i];
             let wd_next = wd + axis * qdd[i] + w.cross(&(axis * qd[i]));
-            rot *= r;
-            let step = rot * p;
+            let step = frames.origin[i + 1] - frames.origin[i];
             let v_next = v + w_next.cross(&step);
             let a_next = a + wd_next.cross(&step) + w_next.cross(&w_next.cross(&step));
-            origin += step;
             (w, wd, v, a) = (w_next, wd_next, v_next, a_next);
         }
         // The tool plate turns the frame by α = +π/2 about x, in place.
         let plate = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
         ToolMotion {
-            position: origin,
+            position: frames.origin[DOFS],
             velocity: v,
             acceleration: a,
-            rotation: rot * plate,
+            rotation: frames.rot[DOFS] * plate,
             angular_velocity: w,
             angular_acceleration: wd,
         }
@@ -449,23 +489,19 @@ impl Arm {
     /// The tool's geometric Jacobian at `q`: rows 0–2 map q̇ to the tool
     /// origin's velocity, rows 3–5 to its angular velocity, base frame.
     pub fn tool_jacobian(&self, q: &JointVector) -> SMatrix<f64, 6, DOFS> {
-        let z = Vector3::z();
-        let mut axes = [Vector3::zeros(); DOFS];
-        let mut origins = [Vector3::zeros(); DOFS];
-        let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
-        for i in 0..DOFS {
-            axes[i] = rot * z;
-            origins[i] = origin;
-            let (r, p) = self.joint_transform(i, q[i]);
-            rot *= r;
-            origin += rot * p;
-        }
+        self.tool_jacobian_in(&self.frames(q))
+    }
+
+    /// [`Arm::tool_jacobian`] at the posture of `frames`.
+    pub fn tool_jacobian_in(&self, frames: &Frames) -> SMatrix<f64, 6, DOFS> {
+        let tool = frames.origin[DOFS];
         let mut j = SMatrix::<f64, 6, DOFS>::zeros();
         for i in 0..DOFS {
-            let linear = axes[i].cross(&(origin - origins[i]));
+            let axis = frames.rot[i].column(2).into_owned();
+            let linear = axis.cross(&(tool - frames.origin[i]));
             for k in 0..3 {
                 j[(k, i)] = linear[k];
-                j[(k + 3, i)] = axes[i][k];
+                j[(k + 3, i)] = axis[k];
             }
         }
         j
@@ -473,14 +509,21 @@ impl Arm {
 
     /// The tool frame's origin in the base frame.
     pub fn tool_position(&self, q: &JointVector) -> Vector3<f64> {
-        let (mut rot, mut origin) = (Matrix3::identity(), Vector3::zeros());
-        for i in 0..DOFS {
-            let (r, p) = self.joint_transform(i, q[i]);
-            rot *= r;
-            origin += rot * p;
-        }
-        origin
+        self.frames(q).origin[DOFS]
     }
+}
+
+/// The chain's frames at one posture ([`Arm::frames`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frames {
+    /// `R_i^{i−1}` per joint.
+    local: [Matrix3<f64>; DOFS],
+    /// The origin of frame `i` seen from frame `i − 1`'s, in frame `i`.
+    offset: [Vector3<f64>; DOFS],
+    /// Frame `i`'s orientation in the base frame (`rot[0]` the base's).
+    rot: [Matrix3<f64>; DOFS + 1],
+    /// Frame `i`'s origin in the base frame.
+    origin: [Vector3<f64>; DOFS + 1],
 }
 
 #[cfg(test)]

@@ -22,7 +22,7 @@
 
 use nalgebra::{SMatrix, Vector3};
 
-use super::dynamics::{Arm, JointMatrix, JointVector, TipLoad, DOFS};
+use super::dynamics::{Arm, Frames, JointMatrix, JointVector, TipLoad, DOFS};
 
 /// Rows of the task: cup position and tilt.
 const TASK: usize = 5;
@@ -91,10 +91,23 @@ impl OperationalSpace {
         qd: &JointVector,
         target: &CupTarget,
     ) -> Result<JointVector, Singular> {
+        self.torque_in(arm, &arm.frames(q), q, qd, target)
+    }
+
+    /// [`OperationalSpace::torque`] with the chain's `frames` at `q`
+    /// already computed.
+    pub fn torque_in(
+        &self,
+        arm: &Arm,
+        frames: &Frames,
+        q: &JointVector,
+        qd: &JointVector,
+        target: &CupTarget,
+    ) -> Result<JointVector, Singular> {
         let g = &self.gains;
         // At q̈ = 0 the tool's accelerations are the velocity products J̇ q̇.
-        let now = arm.tool_motion(q, qd, &JointVector::zeros());
-        let full = arm.tool_jacobian(q);
+        let now = arm.tool_motion_in(frames, qd, &JointVector::zeros());
+        let full = arm.tool_jacobian_in(frames);
         let j = SMatrix::<f64, TASK, DOFS>::from_fn(|r, c| full[(r, c)]);
         let axis = now.rotation.column(2).into_owned();
         let tilt = axis.cross(&Vector3::z());
@@ -106,15 +119,16 @@ impl OperationalSpace {
         let desired = SMatrix::<f64, TASK, 1>::from_column_slice(&[
             position.x, position.y, position.z, turn.x, turn.y,
         ]);
-        let m = arm.mass_matrix(q);
-        let m_inv = m.cholesky().ok_or(Singular)?.inverse();
-        let lambda_inv = j * m_inv * j.transpose();
-        let lambda = lambda_inv.try_inverse().ok_or(Singular)?;
-        let j_bar = m_inv * j.transpose() * lambda;
+        let m = arm.mass_matrix_in(frames);
+        // M⁻¹ Jᵀ by one Cholesky solve; J M⁻¹ Jᵀ is symmetric positive
+        // definite away from singularities, so Λ comes from its factor too.
+        let m_inv_jt = m.cholesky().ok_or(Singular)?.solve(&j.transpose());
+        let lambda = (j * m_inv_jt).cholesky().ok_or(Singular)?.inverse();
+        let j_bar = m_inv_jt * lambda;
         let null = JointMatrix::identity() - j_bar * j;
         let posture = (self.rest - q) * g.kp_posture - qd * g.kd_posture;
         let qdd = j_bar * desired + null * posture;
-        let tau = arm.inverse_dynamics(q, qd, &qdd, 1.0, &TipLoad::default());
+        let tau = arm.inverse_dynamics_in(frames, qd, &qdd, 1.0, &TipLoad::default());
         if tau.iter().all(|t| t.is_finite()) {
             Ok(tau)
         } else {

@@ -130,7 +130,7 @@ impl BallInCup {
             Tracking::Ideal => vec![p(
                 "tracking",
                 "ideal".into(),
-                "--tracking ideal: the cup moves exactly as commanded",
+                "our choice: the cup moves exactly as commanded, isolating learning from the controller",
             )],
             Tracking::Realistic => {
                 let mut out = vec![
