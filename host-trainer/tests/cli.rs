@@ -305,6 +305,16 @@ fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
         "{}",
         lines[1]
     );
+    let rollouts = std::fs::read_to_string(dir.join("reach").join("rollouts.csv")).unwrap();
+    let rows: Vec<&str> = rollouts.lines().collect();
+    assert_eq!(rows[0], "rollout,return,success");
+    assert_eq!(rows.len(), 41, "one row per exploratory rollout");
+    for (k, row) in rows.iter().enumerate().skip(1) {
+        let fields: Vec<&str> = row.split(',').collect();
+        assert_eq!(fields[0], k.to_string(), "{row}");
+        assert!(fields[1].parse::<f64>().unwrap() < 0.0, "reach costs: {row}");
+        assert_eq!(fields[2], "", "reach does not tell success: {row}");
+    }
 
     let cmp = dir.join("cmp");
     let o = host_trainer(&[

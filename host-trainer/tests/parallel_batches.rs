@@ -53,7 +53,7 @@ fn batches_run_in_parallel_and_give_the_same_run_on_one_thread_or_three() {
         let three = run(task, algorithm, batch, 3);
         assert_eq!(one.policy, three.policy, "{task} {algorithm:?}");
         assert_eq!(one.curve, three.curve, "{task} {algorithm:?}");
-        assert_eq!(one.tried, three.tried, "{task} {algorithm:?}");
+        assert_eq!(one.rollout_log, three.rollout_log, "{task} {algorithm:?}");
         assert!(one.rollouts > 0);
     }
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use host_trainer::can::BusExecutor;
 use host_trainer::experiment::{
-    curve_csv, learn, Executor, LearnConfig, LearnOutcome, SimExecutor, TestSet,
+    curve_csv, learn, rollouts_csv, Executor, LearnConfig, LearnOutcome, SimExecutor, TestSet,
 };
 use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace, Settings};
 use host_trainer::PolicyFile;
@@ -19,7 +19,8 @@ pub const HELP: &str = "Example:
   host-trainer learn --task reach --algo power --rollouts 1000 --seed 1 -o out/reach/learned.json
 
 Writes the learned policy and, next to it, curve.csv (rollout,return,success,success_rate): the return of the
-mean policy without exploration after every update. With --checkpoint DIR the run can be killed
+mean policy without exploration after every update, and rollouts.csv (rollout,return,success): every
+exploratory rollout. With --checkpoint DIR the run can be killed
 and rerun with the same arguments: it resumes and ends with the same policy, bit for bit.";
 
 #[derive(Debug, clap::Args)]
@@ -153,6 +154,8 @@ pub fn run(args: &Args) -> Result<()> {
     write(&args.output, &outcome.policy.to_json())?;
     let curve_path = args.output.with_file_name("curve.csv");
     write(&curve_path, &curve_csv(&outcome.curve))?;
+    let rollouts_path = args.output.with_file_name("rollouts.csv");
+    write(&rollouts_path, &rollouts_csv(&outcome.rollout_log))?;
     if let (Some(first), Some(last)) = (outcome.curve.first(), outcome.curve.last()) {
         say!(
             "{} on {}: {} rollouts, return {:.6} after the first update, {:.6} at the end{}",
@@ -169,9 +172,10 @@ pub fn run(args: &Args) -> Result<()> {
         );
     }
     say!(
-        "wrote {} and {}",
+        "wrote {}, {} and {}",
         args.output.display(),
-        curve_path.display()
+        curve_path.display(),
+        rollouts_path.display()
     );
     Ok(())
 }

@@ -112,18 +112,25 @@ impl std::fmt::Debug for Averaging<'_> {
     }
 }
 
-impl Executor for Averaging<'_> {
-    fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
+impl Averaging<'_> {
+    /// [`Executor::execute`], and the feedback of every single rollout
+    /// behind the averages, in order.
+    pub fn execute_each(
+        &self,
+        batch: &[Candidate],
+        first: u64,
+    ) -> Result<(Vec<Feedback>, Vec<Feedback>), ExperimentError> {
         let k = self.perturbations.max(1);
         if k == 1 {
-            return self.inner.execute(batch, first);
+            let all = self.inner.execute(batch, first)?;
+            return Ok((all.clone(), all));
         }
         let repeated: Vec<Candidate> = batch
             .iter()
             .flat_map(|c| std::iter::repeat_n(c.clone(), k))
             .collect();
         let all = self.inner.execute(&repeated, first)?;
-        Ok(all
+        let averaged = all
             .chunks(k)
             .map(|group| {
                 let ticks = group.iter().map(|f| f.rewards.len()).max().unwrap_or(0);
@@ -140,6 +147,14 @@ impl Executor for Averaging<'_> {
                     .map(|s| s.iter().all(|x| *x));
                 Feedback { rewards, success }
             })
-            .collect())
+            .collect();
+        Ok((averaged, all))
+    }
+}
+
+impl Executor for Averaging<'_> {
+    fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
+        self.execute_each(batch, first)
+            .map(|(averaged, _)| averaged)
     }
 }

@@ -21,6 +21,7 @@ pub mod error;
 pub mod evaluate;
 pub mod executor;
 pub mod policies;
+pub mod rollouts;
 pub mod run;
 pub mod seeds;
 
@@ -29,5 +30,6 @@ pub use curve::{curve_csv, CurvePoint};
 pub use error::{CheckpointError, ExperimentError};
 pub use evaluate::{evaluate, wilson_interval, Evaluation, TestSet};
 pub use executor::{Averaging, Executor, SimExecutor};
+pub use rollouts::{rollouts_csv, RolloutRecord};
 pub use run::{learn, LearnConfig, LearnOutcome, RunState};
 pub use seeds::{derive_seed, Stream, Trials};

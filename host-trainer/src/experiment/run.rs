@@ -12,6 +12,7 @@ use super::curve::CurvePoint;
 use super::error::{CheckpointError, ExperimentError};
 use super::evaluate::{evaluate, TestSet};
 use super::executor::{Averaging, Executor};
+use super::rollouts::RolloutRecord;
 use super::seeds::{Stream, Trials};
 use crate::learn::{Algorithm, AnyLearner, Learner, ParamKindSet, ParamSpace, Settings};
 use crate::policy::PolicyFile;
@@ -59,9 +60,8 @@ pub struct RunState {
     pub learner: AnyLearner,
     /// The learning curve so far.
     pub curve: Vec<CurvePoint>,
-    /// Success of every candidate tried, in order (where known).
-    #[serde(default)]
-    pub tried: Vec<Option<bool>>,
+    /// Every exploratory rollout so far.
+    pub rollout_log: Vec<RolloutRecord>,
 }
 
 /// The result of a learning run.
@@ -73,14 +73,14 @@ pub struct LearnOutcome {
     pub curve: Vec<CurvePoint>,
     /// Rollouts run.
     pub rollouts: usize,
-    /// Success of every candidate tried (with a perturbation batch: on all
-    /// of its rollouts), in order, where known.
-    pub tried: Vec<Option<bool>>,
+    /// Every exploratory rollout: its number, return and success.
+    pub rollout_log: Vec<RolloutRecord>,
 }
 
 /// The checkpoint layout this build writes and reads (2: PoWER's memory
-/// keeps per-parameter weights instead of reward-to-go).
-const CHECKPOINT_VERSION: u32 = 2;
+/// keeps per-parameter weights instead of reward-to-go; 3: every
+/// exploratory rollout is recorded, not just each candidate's success).
+const CHECKPOINT_VERSION: u32 = 3;
 
 fn read_checkpoint(path: &Path) -> Result<Option<RunState>, ExperimentError> {
     let failed = |source: CheckpointError| ExperimentError::Checkpoint {
@@ -156,7 +156,7 @@ pub fn learn(
                 rollouts_done: 0,
                 learner,
                 curve: Vec::new(),
-                tried: Vec::new(),
+                rollout_log: Vec::new(),
             }
         }
     };
@@ -172,9 +172,14 @@ pub fn learn(
         if batch.is_empty() || state.rollouts_done + rollouts > config.rollouts {
             break;
         }
-        let feedback = averaging.execute(&batch, state.rollouts_done as u64)?;
+        let (feedback, each) = averaging.execute_each(&batch, state.rollouts_done as u64)?;
         state.learner.tell(&feedback)?;
-        state.tried.extend(feedback.iter().map(|f| f.success));
+        let done = state.rollouts_done;
+        state.rollout_log.extend(
+            each.iter()
+                .enumerate()
+                .map(|(i, f)| RolloutRecord::of(done + i + 1, f)),
+        );
         state.rollouts_done += rollouts;
         let score = evaluate(
             task,
@@ -195,6 +200,6 @@ pub fn learn(
         policy: PolicyFile::from_params(&state.learner.mean(), &names, &ext),
         curve: state.curve,
         rollouts: state.rollouts_done,
-        tried: state.tried,
+        rollout_log: state.rollout_log,
     })
 }

@@ -49,8 +49,12 @@ impl ShapeStage {
     /// Failed exploratory rollouts after the first `after`, and how many
     /// there were.
     pub fn failures_after(&self, after: usize) -> (usize, usize) {
-        let later = self.learning.tried.iter().skip(after);
-        let failed = later.clone().filter(|s| **s == Some(false)).count();
+        let later = self
+            .learning
+            .rollout_log
+            .iter()
+            .filter(|r| r.rollout > after);
+        let failed = later.clone().filter(|r| r.success == Some(false)).count();
         (failed, later.count())
     }
 }
