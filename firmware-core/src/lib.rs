@@ -86,6 +86,8 @@
 //! - [`limits`]: per-joint safety limits on every command.
 //! - [`node`]: the controller state machine that turns frames into actions and
 //!   frames, with its send queue (`outbox`, frames built in place and read by reference).
+//! - [`storage`]: the last committed policy in two NorFlash slots, across power cycles.
+//! - [`stopping`]: bringing every joint to rest within its limits (hold, stop, fault).
 //! - [`transmit`]: the node's frames onto any `embedded_can::nb::Can` controller, in order.
 #![no_std]
 #![warn(missing_docs)]
@@ -116,6 +118,8 @@ pub mod node;
 mod outbox;
 pub mod params;
 pub mod policy;
+pub mod stopping;
+pub mod storage;
 pub mod transform;
 pub mod transmit;
 

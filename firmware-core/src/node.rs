@@ -26,7 +26,16 @@
 //! | running | `Stop`, or no host heartbeat for `heartbeat_timeout` ticks | hold |
 //! | running | a limit exceeded with [`LimitAction::Fault`] | fault |
 //!
-//! In hold and fault the node commands the last position at rest.
+//! Entering hold or fault starts a stop ([`crate::stopping`]): every joint
+//! brakes from the last command at its acceleration limit, one
+//! `JointCommand` per tick, until it is at rest, then the node sends no
+//! more commands (the last one, at rest, is what the robot holds). A stop
+//! runs to rest whatever the node does meanwhile, until a rollout starts.
+//!
+//! A node booted with storage ([`Node::with_storage`]) loads the newest
+//! stored policy as its active one, writes every committed upload to the
+//! storage ([`crate::storage`]), and reports the stored policy in
+//! `HelloAck`.
 
 use protocol::alive::{AliveCheck, AliveCounter};
 use protocol::framing::{segment, Progress, Reassembler};
@@ -41,6 +50,8 @@ pub use crate::outbox::OutFrame;
 use crate::outbox::Outbox;
 use crate::params::PolicyParams;
 use crate::policy::Policy;
+use crate::stopping;
+use crate::storage::{NoStorage, PolicyStore, StorageError, StoredPolicy};
 use crate::transform::DesiredState;
 
 /// How a node behaves.
@@ -105,6 +116,24 @@ impl<const D: usize> NodeConfig<D> {
         }
     }
 }
+
+/// What a node found in its storage at boot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Boot {
+    /// No storage, or nothing valid stored.
+    Empty,
+    /// This policy was loaded and is the active one.
+    Loaded(StoredPolicy),
+    /// A valid slot whose image is not a policy this core can run (another
+    /// capacity, say); nothing was loaded.
+    NotAPolicy(StoredPolicy),
+    /// The storage could not be read.
+    Failed(StorageError),
+}
+
+/// The tick period a stop uses when no policy says otherwise, s.
+const DEFAULT_DT: f32 = 0.002;
 
 /// What the node did with a tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -186,10 +215,16 @@ pub const OUTBOX: usize = 48;
 /// Reassembly buffer size: the largest incoming message plus its CRC.
 const REASSEMBLY: usize = 96;
 
-/// A core node with a policy of capacity `D, N, M, E` and an upload buffer of
-/// `IMAGE` bytes.
-pub struct Node<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
-{
+/// A core node with a policy of capacity `D, N, M, E`, an upload buffer of
+/// `IMAGE` bytes, and the policy storage `S` (none by default).
+pub struct Node<
+    const D: usize,
+    const N: usize,
+    const M: usize,
+    const E: usize,
+    const IMAGE: usize,
+    S = NoStorage,
+> {
     config: NodeConfig<D>,
     state: ControllerState,
     active: Option<Policy<D, N, M, E>>,
@@ -207,10 +242,17 @@ pub struct Node<const D: usize, const N: usize, const M: usize, const E: usize, 
     last_fault: FaultCode,
     outbox: Outbox<OUTBOX>,
     stats: NodeStats,
+    /// Dofs of the last command sent, the ones a stop brakes.
+    command_dofs: usize,
+    /// A stop in progress: the tick number of its next command.
+    stop: Option<u32>,
+    storage: S,
+    stored: Option<StoredPolicy>,
+    boot: Boot,
 }
 
-impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
-    core::fmt::Debug for Node<D, N, M, E, IMAGE>
+impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize, S>
+    core::fmt::Debug for Node<D, N, M, E, IMAGE, S>
 {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("Node")
@@ -221,10 +263,63 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
 }
 
 impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
-    Node<D, N, M, E, IMAGE>
+    Node<D, N, M, E, IMAGE, NoStorage>
 {
-    /// An idle node without a policy.
+    /// An idle node without a policy or storage.
     pub fn new(config: NodeConfig<D>) -> Self {
+        Self::empty(config, NoStorage)
+    }
+}
+
+impl<
+        const D: usize,
+        const N: usize,
+        const M: usize,
+        const E: usize,
+        const IMAGE: usize,
+        S: PolicyStore,
+    > Node<D, N, M, E, IMAGE, S>
+{
+    /// An idle node that keeps its policy in `storage`: the newest stored
+    /// policy, if any, is loaded as the active one ([`Node::boot`] says
+    /// what happened), and every committed upload is stored.
+    pub fn with_storage(config: NodeConfig<D>, storage: S) -> Self {
+        let mut node = Self::empty(config, storage);
+        node.boot = node.load_stored();
+        node
+    }
+
+    fn load_stored(&mut self) -> Boot {
+        let found = match self.storage.load(&mut self.upload.bytes) {
+            Ok(Some(found)) => found,
+            Ok(None) => return Boot::Empty,
+            Err(e) => return Boot::Failed(e),
+        };
+        let (stored, len) = found;
+        let image = self.upload.bytes.get(..len).unwrap_or(&[]);
+        let Ok(params) = PolicyParams::<D, N, M, E>::decode_image(image) else {
+            return Boot::NotAPolicy(stored);
+        };
+        let Ok(policy) = Policy::new(params) else {
+            return Boot::NotAPolicy(stored);
+        };
+        self.active = Some(policy);
+        self.stored = Some(stored);
+        Boot::Loaded(stored)
+    }
+
+    /// What the node found in its storage at boot.
+    pub fn boot(&self) -> Boot {
+        self.boot
+    }
+
+    /// The newest policy in storage (loaded at boot or stored since), as
+    /// `HelloAck` reports it.
+    pub fn stored(&self) -> Option<StoredPolicy> {
+        self.stored
+    }
+
+    fn empty(config: NodeConfig<D>, storage: S) -> Self {
         Self {
             config,
             state: ControllerState::Idle,
@@ -250,6 +345,11 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
             last_fault: FaultCode::None,
             outbox: Outbox::new(),
             stats: NodeStats::default(),
+            command_dofs: 0,
+            stop: None,
+            storage,
+            stored: None,
+            boot: Boot::Empty,
         }
     }
 
@@ -284,14 +384,63 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
     }
 
     /// Holds position now (a clean stop, e.g. on SIGTERM): a running or
-    /// armed controller goes to hold.
+    /// armed controller goes to hold, braking to rest first.
     pub fn hold(&mut self) {
         if matches!(
             self.state,
             ControllerState::Running | ControllerState::Armed
         ) {
-            self.state = ControllerState::Hold;
+            self.enter(ControllerState::Hold);
         }
+    }
+
+    /// Whether a stop is still braking the joints to rest.
+    pub fn stopping(&self) -> bool {
+        self.stop.is_some()
+    }
+
+    /// The tick period of the joints' motion: the active policy's.
+    fn dt(&self) -> f32 {
+        self.active
+            .as_ref()
+            .map_or(DEFAULT_DT, |p| p.params().constants.dt)
+    }
+
+    /// Goes to hold or fault, starting a stop from the last command sent
+    /// (its acceleration replaced by the braking one).
+    fn enter(&mut self, state: ControllerState) {
+        self.state = state;
+        if self.command_dofs == 0 {
+            return;
+        }
+        let dt = self.dt();
+        for (c, limit) in self.last_command.iter_mut().zip(&self.config.limits) {
+            *c = stopping::start(c, limit, dt);
+        }
+        let dofs = self.command_dofs;
+        if self.last_command.iter().take(dofs).all(stopping::at_rest) {
+            return;
+        }
+        if self.stop.is_none() {
+            self.stop = Some(self.rollout.as_ref().map_or(0, |r| r.done));
+        }
+    }
+
+    /// One tick of a stop in progress: every joint one braking step on,
+    /// the command sent; the stop ends once every joint is at rest.
+    fn stop_tick(&mut self) {
+        let Some(tick) = self.stop else {
+            return;
+        };
+        let dt = self.dt();
+        let dofs = self.command_dofs;
+        for (c, limit) in self.last_command.iter_mut().zip(&self.config.limits) {
+            *c = stopping::step(c, limit, dt);
+        }
+        let command = self.last_command;
+        self.send_command(tick, &command, dofs);
+        let rest = command.iter().take(dofs).all(stopping::at_rest);
+        self.stop = (!rest).then_some(tick.wrapping_add(1));
     }
 
     /// The next frame to send, taken out of the node.
@@ -398,6 +547,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                     protocol: PROTOCOL_VERSION,
                     schema: SCHEMA_HASH,
                     capacity,
+                    stored: self.stored,
                 });
                 if protocol != PROTOCOL_VERSION || schema != SCHEMA_HASH {
                     self.fault(FaultCode::VersionMismatch, u32::from(protocol));
@@ -430,7 +580,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
             }
             Message::Stop => {
                 if matches!(self.state, S::Running | S::Armed) {
-                    self.state = S::Hold;
+                    self.enter(S::Hold);
                 }
             }
             Message::PolicyBegin {
@@ -514,6 +664,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                     upload,
                     error: FaultCode::None,
                 });
+                self.persist();
             }
             Message::Arm => {
                 if matches!(self.state, S::Running | S::Loading) {
@@ -556,6 +707,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                 // The vision stream runs on across rollouts (its counter
                 // too); an observation that arrived with this message is used.
                 self.last_host_heartbeat = now;
+                self.stop = None;
                 self.rollout = Some(Rollout {
                     id: rollout,
                     ticks,
@@ -565,6 +717,17 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                 self.state = S::Running;
             }
             _ => {}
+        }
+    }
+
+    /// Writes the committed upload's image to the storage; a failure is
+    /// reported as a fault (the policy stays staged for this power cycle).
+    fn persist(&mut self) {
+        let image = self.upload.bytes.get(..self.upload.length).unwrap_or(&[]);
+        match self.storage.store(image) {
+            Ok(Some(stored)) => self.stored = Some(stored),
+            Ok(None) => {}
+            Err(e) => self.fault(FaultCode::StorageFailed, e.code()),
         }
     }
 
@@ -612,7 +775,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
         if self.state == S::Running
             && now.wrapping_sub(self.last_host_heartbeat) > self.config.heartbeat_timeout
         {
-            self.state = S::Hold;
+            self.enter(S::Hold);
             self.fault(FaultCode::HeartbeatLost, now);
         }
         if self.config.heartbeat_period > 0 && now % self.config.heartbeat_period == 0 {
@@ -676,15 +839,19 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                 rollout.done = rollout.done.saturating_add(1);
                 let finished = rollout.done >= rollout.ticks;
                 let report = (rollout.id, rollout.done, rollout.faults);
+                self.last_command = command;
+                self.command_dofs = dofs;
                 if let Some(k) = exceeded {
                     self.stats.clamps = self.stats.clamps.saturating_add(1);
                     if self.config.limit_action == LimitAction::Fault {
-                        self.state = S::Fault;
+                        // The stop starts from the clamped command, which is
+                        // sent with the braking acceleration.
+                        self.enter(S::Fault);
                         self.fault(FaultCode::LimitExceeded, k as u32);
-                        command = self.hold_command();
+                        command = self.last_command;
+                        self.stop = Some(tick.wrapping_add(1));
                     }
                 }
-                self.last_command = command;
                 self.send_command(tick, &command, dofs);
                 if finished && self.state == S::Running {
                     self.state = S::Armed;
@@ -700,6 +867,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                     }
                 }
             }
+        }
+        if !ran_policy && self.stop.is_some() && self.state != S::Running {
+            self.stop_tick();
+            command = self.last_command;
         }
         NodeTick {
             state: self.state,

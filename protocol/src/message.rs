@@ -37,6 +37,16 @@ pub enum ControllerState {
     Fault,
 }
 
+/// A policy a core keeps in non-volatile storage, as its HelloAck reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct StoredPolicy {
+    /// The storage's sequence number of the commit, counting from 1.
+    pub sequence: u32,
+    /// CRC-32 of the stored image: the `crc` its upload's `PolicyBegin` carried.
+    pub image_crc: u32,
+}
+
 /// Why the core faulted or refused something.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -61,6 +71,9 @@ pub enum FaultCode {
     UploadIncomplete,
     /// The peer speaks another protocol version or schema.
     VersionMismatch,
+    /// A committed policy was staged but could not be written to storage
+    /// (the detail says why); it is lost at the next power cycle.
+    StorageFailed,
 }
 
 /// A message on the bus.
@@ -74,7 +87,8 @@ pub enum Message<'a> {
         /// [`SCHEMA_HASH`].
         schema: u32,
     },
-    /// Core → host: its version, schema and policy capacity.
+    /// Core → host: its version, schema, policy capacity and the policy it
+    /// keeps in non-volatile storage.
     HelloAck {
         /// The core's protocol version.
         protocol: u16,
@@ -82,6 +96,9 @@ pub enum Message<'a> {
         schema: u32,
         /// The largest policy the core holds.
         capacity: PolicyShape,
+        /// The newest policy in the core's storage (loaded at boot or stored
+        /// since); `None` for a core without storage or with nothing stored.
+        stored: Option<StoredPolicy>,
     },
     /// Host → core: a policy image of `length` bytes with CRC-32 `crc` follows.
     PolicyBegin {
@@ -232,7 +249,8 @@ pub const POLICY_CHUNK: usize = 48;
 /// Hash of the message schema: CRC-32 of a description of every message and
 /// field, in order. Any change to the set changes it.
 pub const SCHEMA_HASH: u32 = crate::crc::crc32_const(
-    b"Hello{protocol:u16,schema:u32};HelloAck{protocol:u16,schema:u32,capacity:PolicyShape{dofs:u8,kernels:u16,coupling_kernels:u16,ext_dims:u8}};\
+    b"Hello{protocol:u16,schema:u32};HelloAck{protocol:u16,schema:u32,capacity:PolicyShape{dofs:u8,kernels:u16,coupling_kernels:u16,ext_dims:u8},\
+stored:Option<StoredPolicy{sequence:u32,image_crc:u32}>};\
 PolicyBegin{upload:u16,length:u32,crc:u32};PolicyData{upload:u16,offset:u32,bytes:[u8]};PolicyCommit{upload:u16};\
 PolicyResult{upload:u16,error:FaultCode};Arm;StartRollout{rollout:u32,ticks:u32,seed:u64,sigma:f32};Stop;\
 HostHeartbeat{counter:u8};CoreHeartbeat{counter:u8,state:ControllerState};Observation{counter:u8,position:[f32;3],velocity:[f32;3]};\
@@ -242,7 +260,7 @@ Status{counter:u8,state:ControllerState,tick:u32,overruns:u32,last_fault:FaultCo
 RolloutReport{rollout:u32,ticks:u32,faults:u32,overruns:u32};Fault{code:FaultCode,detail:u32};\
 Timing{counter:u8,min_us:u32,mean_us:u32,max_us:u32,p99_us:u32,overruns:u32};\
 ControllerState{Idle,Loading,Armed,Running,Hold,Fault};FaultCode{None,HeartbeatLost,LimitExceeded,NonFinite,\
-UnexpectedMessage,BadMessage,UploadCrc,UploadInvalid,UploadIncomplete,VersionMismatch}",
+UnexpectedMessage,BadMessage,UploadCrc,UploadInvalid,UploadIncomplete,VersionMismatch,StorageFailed}",
 );
 
 /// Why bytes are not a message of the expected kind.
@@ -399,6 +417,45 @@ mod tests {
         for (message, bytes) in cases {
             assert_eq!(message.encode(&mut buf).unwrap(), bytes, "{message:?}");
             assert_eq!(Message::decode(message.kind(), bytes).unwrap(), message);
+        }
+    }
+
+    #[test]
+    fn hello_ack_reports_the_stored_policy_as_an_option_after_the_capacity() {
+        let mut buf = [0u8; 32];
+        let capacity = PolicyShape {
+            dofs: 7,
+            kernels: 32,
+            coupling_kernels: 16,
+            ext_dims: 3,
+        };
+        let stored = StoredPolicy {
+            sequence: 2,
+            image_crc: 0x0102_0304,
+        };
+        let cases: [(Message<'_>, &[u8]); 2] = [
+            (
+                Message::HelloAck {
+                    protocol: 1,
+                    schema: 5,
+                    capacity,
+                    stored: None,
+                },
+                &[1, 1, 5, 7, 32, 16, 3, 0],
+            ),
+            (
+                Message::HelloAck {
+                    protocol: 1,
+                    schema: 5,
+                    capacity,
+                    stored: Some(stored),
+                },
+                &[1, 1, 5, 7, 32, 16, 3, 1, 2, 0x84, 0x86, 0x88, 0x08],
+            ),
+        ];
+        for (message, bytes) in cases {
+            assert_eq!(message.encode(&mut buf).unwrap(), bytes, "{message:?}");
+            assert_eq!(Message::decode(Kind::HelloAck, bytes).unwrap(), message);
         }
     }
 
