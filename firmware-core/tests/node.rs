@@ -110,9 +110,12 @@ fn handshake_reports_version_schema_and_capacity() {
             protocol,
             schema,
             capacity,
+            stored,
         } => {
             assert_eq!((protocol, schema), (1, SCHEMA_HASH));
             assert_eq!(capacity.kernels, 128);
+            // A node without storage keeps nothing.
+            assert_eq!(stored, None);
         }
         other => panic!("{other:?}"),
     }
@@ -312,6 +315,143 @@ fn losing_the_host_heartbeat_holds_within_the_timeout() {
                 ..
             })
         )));
+}
+
+/// The joint commands among `out`, decoded: (tick, position, velocity, acceleration) of dof 0..dofs.
+fn commands(out: &[(Kind, Vec<u8>)]) -> Vec<(u32, Vec<[f32; 3]>)> {
+    out.iter()
+        .filter(|(k, _)| *k == Kind::JointCommand)
+        .map(|(_, b)| match Message::decode(Kind::JointCommand, b).unwrap() {
+            Message::JointCommand {
+                tick,
+                dofs,
+                position,
+                velocity,
+                acceleration,
+                ..
+            } => (
+                tick,
+                (0..usize::from(dofs))
+                    .map(|k| [position[k], velocity[k], acceleration[k]])
+                    .collect(),
+            ),
+            other => panic!("{other:?}"),
+        })
+        .collect()
+}
+
+/// Runs the 2-dof test policy for 400 ticks with `limits`; `how` stops it
+/// ("stop" at tick 100, "watchdog": no heartbeat after tick 99, "fault": a
+/// limit). The commands sent, the index of the first one after the stop
+/// began, and the node.
+fn run_until_rest(
+    params: &core_fixtures::FixtureParams,
+    limits: [JointLimits; 8],
+    action: LimitAction,
+    how: &str,
+) -> (Vec<(u32, Vec<[f32; 3]>)>, Option<usize>, TestNode) {
+    let mut cfg = config(FD_MTU);
+    cfg.limits = limits;
+    cfg.limit_action = action;
+    let mut node = TestNode::new(cfg);
+    upload(&mut node, &image_of(params), 1, FD_MTU, false);
+    send(&mut node, &Message::Arm, FD_MTU, 0);
+    let start = Message::StartRollout {
+        rollout: 1,
+        ticks: 500,
+        seed: 0,
+        sigma: 0.0,
+    };
+    send(&mut node, &start, FD_MTU, 0);
+    let mut sent = Vec::new();
+    let mut stopped_at = None;
+    for t in 0..400u32 {
+        if how != "watchdog" || t < 100 {
+            let heartbeat = Message::HostHeartbeat { counter: t as u8 };
+            send(&mut node, &heartbeat, FD_MTU, t);
+        }
+        if how == "stop" && t == 100 {
+            send(&mut node, &Message::Stop, FD_MTU, t);
+        }
+        let tick = node.tick(t);
+        if tick.state != ControllerState::Running && stopped_at.is_none() {
+            stopped_at = Some(sent.len());
+        }
+        sent.extend(commands(&drain(&mut node)));
+    }
+    (sent, stopped_at, node)
+}
+
+/// Stop, the heartbeat watchdog and a limit fault all brake every joint to
+/// rest within its limits, one command per tick, in the minimal time, then
+/// the node goes quiet.
+#[test]
+fn issue_15_hold_stop_and_fault_brake_to_rest_within_the_limits() {
+    let params = core_fixtures::params(2, 10, 0, 0, 1.0);
+    let dt = params.constants.dt;
+    // The unlimited movement's peak speed of dof 1, for a velocity limit
+    // that the fault case exceeds half-way.
+    let (free, _, _) = run_until_rest(&params, [JointLimits::UNLIMITED; 8], LimitAction::Clamp, "none");
+    let peak = free.iter().map(|(_, j)| j[1][1].abs()).fold(0.0f32, f32::max);
+    assert!(peak > 0.1, "{peak}");
+    for how in ["stop", "watchdog", "fault"] {
+        let mut limits = [JointLimits {
+            min: -100.0,
+            max: 100.0,
+            max_velocity: 100.0,
+            max_acceleration: 30.0,
+        }; 8];
+        let mut action = LimitAction::Clamp;
+        if how == "fault" {
+            // Faulting on the policy's own accelerations is not the point:
+            // a bound it respects, and dof 1's speed halved.
+            for l in &mut limits {
+                l.max_acceleration = 1000.0;
+            }
+            limits[1].max_velocity = peak / 2.0;
+            action = LimitAction::Fault;
+        }
+        let (sent, stopped_at, node) = run_until_rest(&params, limits, action, how);
+        let stopped_at = stopped_at.expect(how);
+        assert!(stopped_at > 10, "{how}: stopped at command {stopped_at}");
+        assert_ne!(node.state(), ControllerState::Running, "{how}");
+        assert!(!node.stopping(), "{how}: not at rest after 400 ticks");
+        let last_running = &sent[stopped_at - 1].1;
+        let braking = &sent[stopped_at..];
+        let (_, rest) = braking.last().expect(how);
+        assert!(rest.iter().all(|j| j[1] == 0.0 && j[2] == 0.0), "{how}: {rest:?}");
+        // Every step of the stop: within the limits, the velocity at most
+        // one braking step from the one before, never a velocity step.
+        let mut before = last_running.clone();
+        for (tick, joints) in braking {
+            for (k, (j, b)) in joints.iter().zip(&before).enumerate() {
+                let l = &limits[k];
+                assert!(j[0] >= l.min && j[0] <= l.max, "{how} tick {tick}");
+                assert!(
+                    j[1].abs() <= l.max_velocity && j[2].abs() <= l.max_acceleration,
+                    "{how} tick {tick} dof {k}: {j:?}"
+                );
+                assert!(
+                    (j[1] - b[1]).abs() <= l.max_acceleration * dt * 1.0001,
+                    "{how} tick {tick} dof {k}: {b:?} → {j:?}"
+                );
+            }
+            before = joints.clone();
+        }
+        // The minimal stop time of the fastest joint, ± 1 tick (the fault
+        // tick itself sends the clamped command with the braking acceleration).
+        let from = if how == "fault" { &braking[0].1 } else { last_running };
+        let fastest = (0..2)
+            .map(|k| firmware_core::stopping::minimal_ticks(from[k][1], limits[k].max_acceleration, dt))
+            .max()
+            .unwrap();
+        let took = braking.len() as u64 - u64::from(how == "fault");
+        assert!(took.abs_diff(fastest) <= 1, "{how}: {took} ticks, minimal {fastest}");
+        assert!(braking.windows(2).all(|w| w[1].0 == w[0].0 + 1), "{how}");
+        if how != "fault" {
+            assert!(braking.len() > 5, "{how}: a real deceleration, {} ticks", braking.len());
+        }
+    }
 }
 
 #[test]
