@@ -6,7 +6,9 @@
 # tests/golden_hash.rs), that every frame it sent hashes to the value in
 # firmware-core/tests/golden-frames-hash.txt (the node on the host:
 # tests/frame_script.rs), and that the instructions per tick, flash and RAM
-# the firmware measures stay in budget.
+# the firmware measures stay in budget. The firmware then resets itself, and
+# the script checks that the second boot loads the policy the first stored
+# (RAM-backed NorFlash) and that it commands the golden hash.
 # Installs qemu-system-arm on first use (apt-get) and fails loudly otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -40,6 +42,18 @@ check() {
   [ "$commands" = "$expected_commands" ] || fail "firmware commands hash $commands differs from the host's $expected_commands"
   [ "$frames" = "$expected_frames" ] || fail "firmware frames hash $frames differs from the host's $expected_frames"
   echo "mcu-qemu ($name): the node's commands and every frame it sent are bit-identical to the host ($commands, $frames)"
+
+  # The policy survives the reset: the first boot stored the uploaded
+  # policy, the second loaded the same (sequence and image CRC) and its
+  # rollout's commands hash to the golden value.
+  stored=$(sed -n 's/^boot 1: stored policy \(sequence [0-9]* image_crc [0-9a-f]*\).*/\1/p' "$log")
+  loaded=$(sed -n 's/^boot 2: loaded policy \(sequence [0-9]* image_crc [0-9a-f]*\)$/\1/p' "$log")
+  reloaded=$(awk '/^boot 2: loaded policy commands hash /{print $7}' "$log")
+  [ -n "$stored" ] || fail "the first boot stored no policy"
+  [ -n "$loaded" ] || fail "the second boot loaded no policy"
+  [ "$stored" = "$loaded" ] || fail "the second boot loaded '$loaded', the first stored '$stored'"
+  [ "$reloaded" = "$expected_commands" ] || fail "the loaded policy's commands hash ${reloaded:-(none)} differs from $expected_commands"
+  echo "mcu-qemu ($name): after a reset the node loaded the stored policy ($loaded) and it commands the golden hash"
 
   # The budgets: no overrun of the 500 Hz period, 10,000 instructions per
   # rollout tick (frames in, node tick, frames out), 64 KiB flash without the

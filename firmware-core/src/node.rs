@@ -280,32 +280,62 @@ impl<
         S: PolicyStore,
     > Node<D, N, M, E, IMAGE, S>
 {
-    /// An idle node that keeps its policy in `storage`: the newest stored
-    /// policy, if any, is loaded as the active one ([`Node::boot`] says
-    /// what happened), and every committed upload is stored.
+    /// An idle node that keeps its policy in `storage`, with the newest
+    /// stored policy, if any, loaded as the active one ([`Node::boot`] says
+    /// what happened); every committed upload is stored.
     pub fn with_storage(config: NodeConfig<D>, storage: S) -> Self {
         let mut node = Self::empty(config, storage);
-        node.boot = node.load_stored();
+        node.load_stored();
         node
     }
 
-    fn load_stored(&mut self) -> Boot {
+    /// Loads the newest stored policy as the active one, as
+    /// [`Node::with_storage`] does; for a node built in place (a firmware's
+    /// `static` or `main` frame) with [`Node::empty`], which saves the copy
+    /// of the node a returned value can cost on a microcontroller's stack.
+    #[inline(always)]
+    pub fn load_stored(&mut self) -> Boot {
+        self.boot = self.load();
+        self.boot
+    }
+
+    #[inline(always)]
+    fn load(&mut self) -> Boot {
         let found = match self.storage.load(&mut self.upload.bytes) {
             Ok(Some(found)) => found,
             Ok(None) => return Boot::Empty,
             Err(e) => return Boot::Failed(e),
         };
         let (stored, len) = found;
-        let image = self.upload.bytes.get(..len).unwrap_or(&[]);
-        let Ok(params) = PolicyParams::<D, N, M, E>::decode_image(image) else {
+        if self.stage(len).is_err() {
             return Boot::NotAPolicy(stored);
-        };
-        let Ok(policy) = Policy::new(params) else {
-            return Boot::NotAPolicy(stored);
-        };
-        self.active = Some(policy);
+        }
+        // Swapped in place, as `Arm` does: no third policy on the stack.
+        core::mem::swap(&mut self.active, &mut self.staged);
+        self.staged = None;
         self.stored = Some(stored);
         Boot::Loaded(stored)
+    }
+
+    /// Decodes and validates the first `len` bytes of the upload buffer
+    /// into the staged policy: the commit's work and the boot's load.
+    /// Not inlined, so that its parameters and policy share one frame
+    /// below the caller's instead of one copy each in it (on the
+    /// Cortex-M4F the caller is `main`, whose frame lives as long as the
+    /// node).
+    #[inline(always)]
+    fn stage(&mut self, len: usize) -> Result<(), FaultCode> {
+        let image = self.upload.bytes.get(..len).unwrap_or(&[]);
+        // `let … else` rather than combinators or `match`: each of
+        // those can keep its own copy of the parameters on the stack.
+        let Ok(params) = PolicyParams::<D, N, M, E>::decode_image(image) else {
+            return Err(FaultCode::UploadInvalid);
+        };
+        let Ok(policy) = Policy::new(params) else {
+            return Err(FaultCode::UploadInvalid);
+        };
+        self.staged = Some(policy);
+        Ok(())
     }
 
     /// What the node found in its storage at boot.
@@ -319,7 +349,9 @@ impl<
         self.stored
     }
 
-    fn empty(config: NodeConfig<D>, storage: S) -> Self {
+    /// An idle node without a policy that will keep its policy in
+    /// `storage`; nothing is loaded until [`Node::load_stored`].
+    pub fn empty(config: NodeConfig<D>, storage: S) -> Self {
         Self {
             config,
             state: ControllerState::Idle,
@@ -644,17 +676,10 @@ impl<
                     self.reject_upload(FaultCode::UploadCrc);
                     return;
                 }
-                // `let … else` rather than combinators or `match`: each of
-                // those can keep its own copy of the parameters on the stack.
-                let Ok(params) = PolicyParams::<D, N, M, E>::decode_image(image) else {
-                    self.reject_upload(FaultCode::UploadInvalid);
+                if let Err(code) = self.stage(self.upload.length) {
+                    self.reject_upload(code);
                     return;
-                };
-                let Ok(policy) = Policy::new(params) else {
-                    self.reject_upload(FaultCode::UploadInvalid);
-                    return;
-                };
-                self.staged = Some(policy);
+                }
                 self.stats.uploads_accepted = self.stats.uploads_accepted.saturating_add(1);
                 self.state = match self.upload.resume {
                     S::Loading | S::Running => S::Idle,

@@ -365,6 +365,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
     }
 
     /// Reads a policy image into parameters of this capacity (not yet validated).
+    // Inlined for the reason `Policy::new` is: no parameter-sized frame
+    // below a firmware's `main` for the node's two callers.
+    #[inline(always)]
     pub fn decode_image(bytes: &[u8]) -> Result<Self, ImageLoadError> {
         let (header, values) = image::decode_image(bytes)?;
         if !Self::fits(&header.shape) {

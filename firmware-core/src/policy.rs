@@ -205,6 +205,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     };
 
     /// Validates `params` and prepares a policy at the start of its movement.
+    // Inlined into each caller (the node's commit and boot load), so a
+    // firmware's `main` builds the policy in its own frame, in place,
+    // rather than in a second, policy-sized frame below it.
+    #[inline(always)]
     pub fn new(mut params: PolicyParams<D, N, M, E>) -> Result<Self, PolicyError> {
         Self::validate(&params)?;
         let (shape, c) = (params.shape, params.constants);

@@ -19,8 +19,18 @@
 //! the emulator woke late, and it measures its flash, static RAM and stack
 //! high-water mark. The
 //! board's CAN glue is the `core-stm32f4` crate beside this one.
+//!
+//! The node keeps its policy in a RAM-backed NorFlash ([`storage`]) through
+//! `firmware-core`'s two policy slots. The first boot finds the storage
+//! empty, runs the script (whose commit stores the benchmark policy),
+//! prints what it stored and resets the system; the second boot must load
+//! that policy, and prints it and the commands hash of a rollout of the
+//! loaded policy, which the test command checks against the first boot's
+//! and the golden hash.
 #![no_std]
 #![no_main]
+
+mod storage;
 
 use core::sync::atomic::{AtomicU32, Ordering};
 use cortex_m::peripheral::syst::SystClkSource;
@@ -31,7 +41,18 @@ use cortex_m_semihosting::{debug, hprintln};
 use defmt_rtt as _;
 use panic_semihosting as _;
 
-use core_fixtures::frame_script::{bench_config, BenchNode, Replay, Script, IMAGE};
+use core_fixtures::frame_script::{bench_config, Replay, Script, IMAGE};
+use firmware_core::node::{Boot, Node};
+use firmware_core::storage::{PolicySlots, StoredPolicy, Unauthenticated};
+use storage::RamFlash;
+
+/// The benchmark node (`core_fixtures::frame_script::BenchNode`) with its
+/// policy in the two 16 KiB slots of the RAM-backed NorFlash.
+type McuNode = Node<7, 32, 16, 3, IMAGE, PolicySlots<RamFlash, Unauthenticated>>;
+/// One slot: a 16 KiB sector, as on the STM32F407.
+const SLOT: u32 = 16 * 1024;
+/// Ticks of the golden-hash rollout.
+const ROLLOUT_TICKS: u32 = 1500;
 
 /// Bytes below the initial stack pointer painted to find the high-water mark.
 const PAINTED: usize = 96 * 1024;
@@ -162,7 +183,21 @@ fn main() -> ! {
         hprintln!("the frame script is damaged");
         exit(debug::EXIT_FAILURE)
     };
-    let mut node = BenchNode::new(bench_config());
+    let Ok(slots) = PolicySlots::new(RamFlash::new(), Unauthenticated, 0, SLOT) else {
+        hprintln!("the storage region does not hold two slots");
+        exit(debug::EXIT_FAILURE)
+    };
+    // Built in place, then loaded: `with_storage`'s returned node would be
+    // one more copy of it in this frame.
+    let mut node = McuNode::empty(bench_config(), slots);
+    match node.load_stored() {
+        Boot::Empty => hprintln!("boot 1: the policy storage is empty"),
+        Boot::Loaded(stored) => second_boot(&node, stored),
+        other => {
+            hprintln!("boot: unexpected storage state {:?}", other);
+            exit(debug::EXIT_FAILURE)
+        }
+    }
     let mut replay = Replay::new(&script);
     let period = period_counts(per_million);
     core.SYST.set_reload(period - 1);
@@ -278,7 +313,7 @@ fn main() -> ! {
     );
     hprintln!(
         "size_of: Node {} bytes (upload buffer {} bytes), its Policy<7,32,16,3> {} bytes",
-        core::mem::size_of::<BenchNode>(),
+        core::mem::size_of::<McuNode>(),
         IMAGE,
         core::mem::size_of::<firmware_core::Policy<7, 32, 16, 3>>()
     );
@@ -326,6 +361,34 @@ fn main() -> ! {
         ram,
         flash
     );
+    let Some(stored) = node.stored() else {
+        hprintln!("boot 1: the committed policy was not stored");
+        exit(debug::EXIT_FAILURE)
+    };
+    hprintln!(
+        "boot 1: stored policy sequence {} image_crc {:08x}; resetting",
+        stored.sequence,
+        stored.image_crc
+    );
+    cortex_m::peripheral::SCB::sys_reset()
+}
+
+/// The boot after the reset: the stored policy is the active one. Its
+/// identity and a rollout's commands hash go to the test command. Not
+/// inlined, so that its policy stays out of `main`'s frame.
+#[inline(never)]
+fn second_boot(node: &McuNode, stored: StoredPolicy) -> ! {
+    hprintln!(
+        "boot 2: loaded policy sequence {} image_crc {:08x}",
+        stored.sequence,
+        stored.image_crc
+    );
+    let Some(Ok(mut policy)) = node.active_params().map(|p| firmware_core::Policy::new(p.clone())) else {
+        hprintln!("boot 2: the loaded policy is not active");
+        exit(debug::EXIT_FAILURE)
+    };
+    let hash = core_fixtures::command_hash(&mut policy, ROLLOUT_TICKS);
+    hprintln!("boot 2: loaded policy commands hash {:016x}", hash);
     exit(debug::EXIT_SUCCESS)
 }
 

@@ -3,7 +3,7 @@
 use embedded_can::nb::Can;
 use protocol::can::CanFrame;
 use protocol::id::{Kind, Node};
-use protocol::message::{Message, SCHEMA_HASH};
+use protocol::message::{Message, StoredPolicy, SCHEMA_HASH};
 use protocol::policy::PolicyShape;
 use protocol::PROTOCOL_VERSION;
 
@@ -21,6 +21,76 @@ pub struct DeployReport {
     pub attempts: u32,
     /// Bytes of the policy image.
     pub image_bytes: usize,
+    /// CRC-32 of the policy image, as a core reports a stored policy.
+    pub image_crc: u32,
+    /// The policy the core had in storage at the handshake (from its
+    /// HelloAck); `None` for a core without storage or with nothing stored.
+    pub stored_before: Option<StoredPolicy>,
+    /// What the core had in storage after the upload (a second handshake);
+    /// `None` if it keeps nothing or did not answer.
+    pub stored_after: Option<StoredPolicy>,
+}
+
+impl DeployReport {
+    /// Whether the core stored this policy, so that it survives a power cycle.
+    pub fn persisted(&self) -> bool {
+        self.stored_after
+            .is_some_and(|s| s.image_crc == self.image_crc && Some(s) != self.stored_before)
+    }
+}
+
+/// What a core's HelloAck said.
+struct Ack {
+    protocol: u16,
+    schema: u32,
+    capacity: PolicyShape,
+    stored: Option<StoredPolicy>,
+}
+
+/// Hello to core `node` until it answers (a Hello can be lost or sent
+/// before the core listens), up to `wait` pumps.
+fn handshake<C: Can<Frame = CanFrame>>(
+    link: &mut Link<C>,
+    node: Node,
+    wait: u32,
+    pump: &mut impl FnMut(),
+) -> Result<Option<Ack>, DeployError> {
+    for i in 0..wait.max(1) {
+        if i % 50 == 0 {
+            link.send(
+                node,
+                &Message::Hello {
+                    protocol: PROTOCOL_VERSION,
+                    schema: SCHEMA_HASH,
+                },
+            )?;
+        }
+        pump();
+        link.tick();
+        let mut answer = None;
+        for r in link.poll() {
+            if r.kind == Kind::HelloAck && r.node == node {
+                if let Ok(Message::HelloAck {
+                    protocol,
+                    schema,
+                    capacity,
+                    stored,
+                }) = Message::decode(r.kind, &r.bytes)
+                {
+                    answer = Some(Ack {
+                        protocol,
+                        schema,
+                        capacity,
+                        stored,
+                    });
+                }
+            }
+        }
+        if answer.is_some() {
+            return Ok(answer);
+        }
+    }
+    Ok(None)
 }
 
 /// Why a deployment failed.
@@ -70,38 +140,12 @@ pub fn deploy<C: Can<Frame = CanFrame>>(
 ) -> Result<DeployReport, DeployError> {
     let image = policy.to_image()?;
     let shape = policy.shape()?;
-    // The handshake is repeated, as a Hello can be lost or sent before the
-    // core listens.
-    let mut answer = None;
-    for i in 0..wait.max(1) {
-        if i % 50 == 0 {
-            link.send(
-                node,
-                &Message::Hello {
-                    protocol: PROTOCOL_VERSION,
-                    schema: SCHEMA_HASH,
-                },
-            )?;
-        }
-        pump();
-        link.tick();
-        for r in link.poll() {
-            if r.kind == Kind::HelloAck && r.node == node {
-                if let Ok(Message::HelloAck {
-                    protocol,
-                    schema,
-                    capacity,
-                }) = Message::decode(r.kind, &r.bytes)
-                {
-                    answer = Some((protocol, schema, capacity));
-                }
-            }
-        }
-        if answer.is_some() {
-            break;
-        }
-    }
-    let (protocol, schema, capacity) = answer.ok_or(DeployError::NoCore(node))?;
+    let Ack {
+        protocol,
+        schema,
+        capacity,
+        stored: stored_before,
+    } = handshake(link, node, wait, &mut pump)?.ok_or(DeployError::NoCore(node))?;
     if protocol != PROTOCOL_VERSION || schema != SCHEMA_HASH {
         return Err(DeployError::VersionMismatch {
             node,
@@ -127,12 +171,17 @@ pub fn deploy<C: Can<Frame = CanFrame>>(
         &image,
         &mut upload,
         UploadPolicy { attempts, wait },
-        pump,
+        &mut pump,
     )?;
+    // Asked again: a core with storage now reports the upload as stored.
+    let stored_after = handshake(link, node, wait, &mut pump)?.and_then(|a| a.stored);
     Ok(DeployReport {
         version: (protocol, schema),
         capacity,
         attempts: outcome.attempts,
         image_bytes: image.len(),
+        image_crc: protocol::crc::crc32(&image),
+        stored_before,
+        stored_after,
     })
 }

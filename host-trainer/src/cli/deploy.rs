@@ -53,12 +53,33 @@ pub fn run(args: &Args) -> Result<()> {
         report.capacity.coupling_kernels,
         report.capacity.ext_dims
     );
+    match report.stored_before {
+        Some(s) => say!(
+            "stored on the core before: policy #{} (image CRC {:#010x})",
+            s.sequence,
+            s.image_crc
+        ),
+        None => say!("stored on the core before: nothing (no storage, or nothing committed yet)"),
+    }
     say!(
-        "accepted {} ({} bytes) after {} attempt(s); it becomes active when the core is armed",
+        "accepted {} ({} bytes, image CRC {:#010x}) after {} attempt(s); it becomes active when the core is armed",
         args.policy.display(),
         report.image_bytes,
+        report.image_crc,
         report.attempts
     );
+    match report.stored_after {
+        Some(s) if report.persisted() => say!(
+            "stored on the core as policy #{}: it survives a power cycle",
+            s.sequence
+        ),
+        Some(s) => say!(
+            "not stored: the core still holds policy #{} (image CRC {:#010x}); it is lost at the next power cycle",
+            s.sequence,
+            s.image_crc
+        ),
+        None => say!("not stored: the core keeps no policy across a power cycle"),
+    }
     Ok(())
 }
 

@@ -16,7 +16,9 @@
 //! for the largest such image, classic 8-byte frames. Its flash, RAM and
 //! instructions per tick are measured under QEMU by `scripts/mcu-qemu.sh`.
 //! Modules: [`clock`] (168 MHz), [`bus`] (pins, bit timing, filters, the
-//! interrupts and the transmit pump).
+//! interrupts and the transmit pump), [`flash`] (the policy storage in
+//! flash sectors 1 and 2: the node loads the last committed policy at
+//! boot and stores every commit, so a power cycle needs no new upload).
 //!
 //! Build and flash (a debug probe on the board's SWD port):
 //!
@@ -29,13 +31,15 @@
 
 mod bus;
 mod clock;
+mod flash;
 
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
 use firmware_core::limits::LimitAction;
-use firmware_core::node::{Node, NodeConfig};
+use firmware_core::node::{Boot, Node, NodeConfig};
+use firmware_core::storage::{PolicySlots, Unauthenticated};
 use firmware_core::transmit::Transmitter;
 use firmware_core::{Policy, PolicyParams};
 use panic_halt as _;
@@ -47,8 +51,11 @@ type BoardPolicy = Policy<7, 32, 16, 3>;
 const IMAGE: usize = protocol::policy::max_image_len(PolicyParams::<7, 32, 16, 3>::param_count(
     &BoardPolicy::CAPACITY,
 ));
-/// The node this board runs.
-pub type BoardNode = Node<7, 32, 16, 3, IMAGE>;
+/// The node this board runs, its policy in flash sectors 1 and 2. The slots
+/// are CRC-checked only until the AES-CMAC authentication is wired in.
+pub type BoardNode = Node<7, 32, 16, 3, IMAGE, PolicySlots<flash::Sectors, Unauthenticated>>;
+/// One slot per 16 KiB sector.
+const SLOT: u32 = 16 * 1024;
 
 /// This core's node number on the bus (0–15).
 const NODE: u8 = 1;
@@ -73,6 +80,12 @@ const _: () = assert!(PERIOD <= 0x0100_0000, "SysTick counts 24 bits");
 static RELEASES: AtomicU32 = AtomicU32::new(0);
 /// Release points the loop was too late for.
 pub static MISSED: AtomicU32 = AtomicU32::new(0);
+/// What the boot loaded, for a debugger: 0 nothing stored, 1 a policy
+/// (its sequence number in [`BOOT_SEQUENCE`]), 2 a stored image that is not
+/// a policy for this node, 3 the flash could not be read.
+pub static BOOT: AtomicU32 = AtomicU32::new(0);
+/// The sequence number of the policy loaded at boot.
+pub static BOOT_SEQUENCE: AtomicU32 = AtomicU32::new(0);
 
 #[exception]
 fn SysTick() {
@@ -98,7 +111,20 @@ fn main() -> ! {
     if bus::start(&dp.RCC, &dp.GPIOA, dp.CAN1, NODE).is_err() {
         halt()
     }
-    let mut node = BoardNode::new(config());
+    let Ok(slots) = PolicySlots::new(flash::Sectors::new(dp.FLASH), Unauthenticated, 0, SLOT) else {
+        halt()
+    };
+    // Built in place, then loaded (a returned node would be a second copy
+    // on the stack).
+    let mut node = BoardNode::empty(config(), slots);
+    let (boot, sequence) = match node.load_stored() {
+        Boot::Empty => (0, 0),
+        Boot::Loaded(stored) => (1, stored.sequence),
+        Boot::NotAPolicy(stored) => (2, stored.sequence),
+        _ => (3, 0),
+    };
+    BOOT.store(boot, Ordering::Relaxed);
+    BOOT_SEQUENCE.store(sequence, Ordering::Relaxed);
     let mut transmitter = Transmitter::new();
 
     core.SYST.set_clock_source(SystClkSource::Core);
