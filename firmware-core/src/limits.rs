@@ -82,8 +82,7 @@ impl JointLimits {
     /// into a refusal (their right side is `inf`).
     fn can_brake(&self, position: f32, velocity: f32) -> bool {
         velocity == 0.0
-            || 0.5 * (velocity * velocity)
-                <= self.max_acceleration * self.room(position, velocity)
+            || 0.5 * (velocity * velocity) <= self.max_acceleration * self.room(position, velocity)
     }
 
     /// The largest speed from which a joint at `position` can still brake
@@ -222,7 +221,10 @@ mod tests {
         // Inside, but too fast to brake before the top: cut to the braking speed.
         let c = l.clamp(&out(0.9, 2.0, 0.0), 0.0);
         let braking = libm::sqrtf(2.0 * 10.0 * (1.0 - 0.9));
-        assert!(c.velocity <= braking && c.velocity > braking - 1e-6, "{c:?}");
+        assert!(
+            c.velocity <= braking && c.velocity > braking - 1e-6,
+            "{c:?}"
+        );
         assert!(l.admits(&c) && !l.admits(&out(0.9, 2.0, 0.0)));
         // The same speed heading away from the near bound is fine.
         assert!(l.admits(&out(0.9, -2.0, 0.0)));

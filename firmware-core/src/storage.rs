@@ -334,7 +334,9 @@ impl<F: NorFlash, A: SlotAuth> PolicySlots<F, A> {
         }
         if !tail.is_empty() {
             let mut unit = [0xFFu8; CHUNK];
-            let unit = unit.get_mut(..F::WRITE_SIZE).ok_or(StorageError::Geometry)?;
+            let unit = unit
+                .get_mut(..F::WRITE_SIZE)
+                .ok_or(StorageError::Geometry)?;
             if let Some(dst) = unit.get_mut(..tail.len()) {
                 dst.copy_from_slice(tail);
             }
@@ -493,7 +495,8 @@ mod tests {
     }
 
     fn round_trip<const W: usize>() {
-        let mut slots = PolicySlots::new(Mem::<W>([0xFF; 1024]), Unauthenticated, 256, 256).unwrap();
+        let mut slots =
+            PolicySlots::new(Mem::<W>([0xFF; 1024]), Unauthenticated, 256, 256).unwrap();
         let mut buf = [0u8; 300];
         assert_eq!(slots.load(&mut buf), Ok(None));
         for (n, len) in [5usize, 224, 1, 77, 0, 3].into_iter().enumerate() {
@@ -503,7 +506,11 @@ mod tests {
             assert_eq!(stored.image_crc, crc32(&image[..len]));
             slots = PolicySlots::new(slots.into_flash(), Unauthenticated, 256, 256).unwrap();
             let (found, got) = slots.load(&mut buf).unwrap().unwrap();
-            assert_eq!((found, &buf[..got]), (stored, &image[..len]), "W={W} len {len}");
+            assert_eq!(
+                (found, &buf[..got]),
+                (stored, &image[..len]),
+                "W={W} len {len}"
+            );
         }
         assert_eq!(slots.store(&[0; 225]), Err(StorageError::TooLong));
     }

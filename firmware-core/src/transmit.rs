@@ -11,6 +11,7 @@ use embedded_can::nb::Can;
 use embedded_can::{Frame, StandardId};
 
 use crate::node::Node;
+use crate::storage::PolicyStore;
 
 /// What the transmitter could not send.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -66,10 +67,11 @@ impl<F: Frame> Transmitter<F> {
         const M: usize,
         const E: usize,
         const I: usize,
+        S: PolicyStore,
     >(
         &mut self,
         can: &mut C,
-        node: &mut Node<D, N, M, E, I>,
+        node: &mut Node<D, N, M, E, I, S>,
     ) where
         C: Can<Frame = F>,
     {

@@ -321,22 +321,24 @@ fn losing_the_host_heartbeat_holds_within_the_timeout() {
 fn commands(out: &[(Kind, Vec<u8>)]) -> Vec<(u32, Vec<[f32; 3]>)> {
     out.iter()
         .filter(|(k, _)| *k == Kind::JointCommand)
-        .map(|(_, b)| match Message::decode(Kind::JointCommand, b).unwrap() {
-            Message::JointCommand {
-                tick,
-                dofs,
-                position,
-                velocity,
-                acceleration,
-                ..
-            } => (
-                tick,
-                (0..usize::from(dofs))
-                    .map(|k| [position[k], velocity[k], acceleration[k]])
-                    .collect(),
-            ),
-            other => panic!("{other:?}"),
-        })
+        .map(
+            |(_, b)| match Message::decode(Kind::JointCommand, b).unwrap() {
+                Message::JointCommand {
+                    tick,
+                    dofs,
+                    position,
+                    velocity,
+                    acceleration,
+                    ..
+                } => (
+                    tick,
+                    (0..usize::from(dofs))
+                        .map(|k| [position[k], velocity[k], acceleration[k]])
+                        .collect(),
+                ),
+                other => panic!("{other:?}"),
+            },
+        )
         .collect()
 }
 
@@ -391,8 +393,16 @@ fn issue_15_hold_stop_and_fault_brake_to_rest_within_the_limits() {
     let dt = params.constants.dt;
     // The unlimited movement's peak speed of dof 1, for a velocity limit
     // that the fault case exceeds half-way.
-    let (free, _, _) = run_until_rest(&params, [JointLimits::UNLIMITED; 8], LimitAction::Clamp, "none");
-    let peak = free.iter().map(|(_, j)| j[1][1].abs()).fold(0.0f32, f32::max);
+    let (free, _, _) = run_until_rest(
+        &params,
+        [JointLimits::UNLIMITED; 8],
+        LimitAction::Clamp,
+        "none",
+    );
+    let peak = free
+        .iter()
+        .map(|(_, j)| j[1][1].abs())
+        .fold(0.0f32, f32::max);
     assert!(peak > 0.1, "{peak}");
     for how in ["stop", "watchdog", "fault"] {
         let mut limits = [JointLimits {
@@ -419,7 +429,10 @@ fn issue_15_hold_stop_and_fault_brake_to_rest_within_the_limits() {
         let last_running = &sent[stopped_at - 1].1;
         let braking = &sent[stopped_at..];
         let (_, rest) = braking.last().expect(how);
-        assert!(rest.iter().all(|j| j[1] == 0.0 && j[2] == 0.0), "{how}: {rest:?}");
+        assert!(
+            rest.iter().all(|j| j[1] == 0.0 && j[2] == 0.0),
+            "{how}: {rest:?}"
+        );
         // Every step of the stop: within the limits, the velocity at most
         // one braking step from the one before, never a velocity step.
         let mut before = last_running.clone();
@@ -440,16 +453,29 @@ fn issue_15_hold_stop_and_fault_brake_to_rest_within_the_limits() {
         }
         // The minimal stop time of the fastest joint, ± 1 tick (the fault
         // tick itself sends the clamped command with the braking acceleration).
-        let from = if how == "fault" { &braking[0].1 } else { last_running };
+        let from = if how == "fault" {
+            &braking[0].1
+        } else {
+            last_running
+        };
         let fastest = (0..2)
-            .map(|k| firmware_core::stopping::minimal_ticks(from[k][1], limits[k].max_acceleration, dt))
+            .map(|k| {
+                firmware_core::stopping::minimal_ticks(from[k][1], limits[k].max_acceleration, dt)
+            })
             .max()
             .unwrap();
         let took = braking.len() as u64 - u64::from(how == "fault");
-        assert!(took.abs_diff(fastest) <= 1, "{how}: {took} ticks, minimal {fastest}");
+        assert!(
+            took.abs_diff(fastest) <= 1,
+            "{how}: {took} ticks, minimal {fastest}"
+        );
         assert!(braking.windows(2).all(|w| w[1].0 == w[0].0 + 1), "{how}");
         if how != "fault" {
-            assert!(braking.len() > 5, "{how}: a real deceleration, {} ticks", braking.len());
+            assert!(
+                braking.len() > 5,
+                "{how}: a real deceleration, {} ticks",
+                braking.len()
+            );
         }
     }
 }

@@ -171,7 +171,13 @@ fn issue_15_a_power_cut_during_the_commit_leaves_the_previous_policy() {
     let slots = PolicySlots::new(&mut flash, Unauthenticated, 0, SLOT).unwrap();
     let mut node: StoringNode<'_> = Node::with_storage(NodeConfig::new(NODE, FD_MTU), slots);
     let verdicts = upload(&mut node, &image(2), 2);
-    assert_eq!(verdicts[0], Message::PolicyResult { upload: 2, error: FaultCode::None });
+    assert_eq!(
+        verdicts[0],
+        Message::PolicyResult {
+            upload: 2,
+            error: FaultCode::None
+        }
+    );
     assert!(matches!(
         verdicts[1],
         Message::Fault {

@@ -99,7 +99,10 @@ fn every_boot_after_a_power_cut_finds_the_old_or_the_new_policy() {
         let mut slots = PolicySlots::new(&mut flash, Unauthenticated, 0, SLOT).unwrap();
         let mut buf = vec![0u8; IMAGE];
         slots.load(&mut buf).unwrap();
-        assert!(slots.store(&image).is_err(), "step {cut} of {steps} cut nothing");
+        assert!(
+            slots.store(&image).is_err(),
+            "step {cut} of {steps} cut nothing"
+        );
         figures.cuts += 1;
         match flash.cut().unwrap() {
             Cut::Erase(_) => figures.in_erase += 1,
@@ -166,7 +169,12 @@ fn every_boot_after_a_power_cut_finds_the_old_or_the_new_policy() {
     assert_eq!(figures.boots_after_a_write, COMMITS);
     assert_eq!((figures.corrupt, figures.lost), (0, 0));
     // The cuts struck every phase of a store.
-    assert!(figures.in_erase > 0 && figures.in_image > 0 && figures.in_header > 0 && figures.in_magic > 0);
+    assert!(
+        figures.in_erase > 0
+            && figures.in_image > 0
+            && figures.in_header > 0
+            && figures.in_magic > 0
+    );
     assert_eq!(
         figures.loaded_old + figures.loaded_new + figures.loaded_nothing_before_a_commit,
         COMMITS

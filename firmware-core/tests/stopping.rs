@@ -40,21 +40,23 @@ fn case() -> impl Strategy<Value = (JointLimits, f32, DesiredState)> {
         5e-4f32..0.02,
         (-0.2f32..1.2, -1.3f32..1.3, -1.1f32..1.1),
     )
-        .prop_map(|(min, span, max_velocity, full_stop_ticks, dt, (p, v, a))| {
-            let max_acceleration = max_velocity / (full_stop_ticks * dt);
-            let limits = JointLimits {
-                min,
-                max: min + span,
-                max_velocity,
-                max_acceleration,
-            };
-            let raw = DesiredState {
-                position: min + p * span,
-                velocity: v * max_velocity,
-                acceleration: a * max_acceleration,
-            };
-            (limits, dt, raw)
-        })
+        .prop_map(
+            |(min, span, max_velocity, full_stop_ticks, dt, (p, v, a))| {
+                let max_acceleration = max_velocity / (full_stop_ticks * dt);
+                let limits = JointLimits {
+                    min,
+                    max: min + span,
+                    max_velocity,
+                    max_acceleration,
+                };
+                let raw = DesiredState {
+                    position: min + p * span,
+                    velocity: v * max_velocity,
+                    acceleration: a * max_acceleration,
+                };
+                (limits, dt, raw)
+            },
+        )
 }
 
 fn within(l: &JointLimits, d: &DesiredState) -> bool {
@@ -85,24 +87,38 @@ fn the_stop_profile_stays_within_the_limits_and_takes_the_minimal_time() {
             let mut ticks = 0u64;
             let (mut worst_v, mut worst_p) = (0.0f64, 0.0f64);
             while !at_rest(&c) {
-                prop_assert!(ticks <= minimal + 1, "still moving after {ticks} ticks, minimal {minimal}");
+                prop_assert!(
+                    ticks <= minimal + 1,
+                    "still moving after {ticks} ticks, minimal {minimal}"
+                );
                 let next = step(&c, &limits, dt);
                 prop_assert!(within(&limits, &next), "{next:?} out of {limits:?}");
-                prop_assert!(next.velocity.abs() <= c.velocity.abs(), "speeding up: {c:?} → {next:?}");
-                prop_assert!(next.velocity * c.velocity >= 0.0, "reversed: {c:?} → {next:?}");
+                prop_assert!(
+                    next.velocity.abs() <= c.velocity.abs(),
+                    "speeding up: {c:?} → {next:?}"
+                );
+                prop_assert!(
+                    next.velocity * c.velocity >= 0.0,
+                    "reversed: {c:?} → {next:?}"
+                );
                 // Inconsistency in units of f32 rounding (ε of the magnitudes involved).
                 let eps = f64::from(f32::EPSILON);
                 let cap = f64::from(limits.max_acceleration) * f64::from(dt);
-                let dv = f64::from(next.velocity) - (f64::from(c.velocity) + f64::from(c.acceleration) * f64::from(dt));
+                let dv = f64::from(next.velocity)
+                    - (f64::from(c.velocity) + f64::from(c.acceleration) * f64::from(dt));
                 worst_v = worst_v.max(dv.abs() / (eps * (f64::from(c.velocity.abs()) + cap)));
                 let step_len = f64::from(next.velocity.abs()) * f64::from(dt);
-                let dp = f64::from(next.position) - (f64::from(c.position) + f64::from(next.velocity) * f64::from(dt));
+                let dp = f64::from(next.position)
+                    - (f64::from(c.position) + f64::from(next.velocity) * f64::from(dt));
                 worst_p = worst_p.max(dp.abs() / (eps * (f64::from(c.position.abs()) + step_len)));
                 c = next;
                 ticks += 1;
             }
             prop_assert_eq!(step(&c, &limits, dt), c, "does not hold at rest");
-            prop_assert!(ticks + 1 >= minimal && ticks <= minimal + 1, "{ticks} ticks, minimal {minimal}");
+            prop_assert!(
+                ticks + 1 >= minimal && ticks <= minimal + 1,
+                "{ticks} ticks, minimal {minimal}"
+            );
             // Consistency to the rounding of one f32 operation or two (the
             // position clamp only ever takes back such rounding).
             prop_assert!(worst_v <= 2.0, "velocity off by {worst_v} ε");

@@ -383,7 +383,10 @@ fn second_boot(node: &McuNode, stored: StoredPolicy) -> ! {
         stored.sequence,
         stored.image_crc
     );
-    let Some(Ok(mut policy)) = node.active_params().map(|p| firmware_core::Policy::new(p.clone())) else {
+    let Some(Ok(mut policy)) = node
+        .active_params()
+        .map(|p| firmware_core::Policy::new(p.clone()))
+    else {
         hprintln!("boot 2: the loaded policy is not active");
         exit(debug::EXIT_FAILURE)
     };

@@ -58,7 +58,7 @@ impl Sectors {
     }
 
     fn wait(&self) {
-        while self.flash.sr().read().bsy().is_active() {}
+        while self.flash.sr().read().bsy().bit_is_set() {}
     }
 
     /// The error flags of the last operation, cleared; `Other` if any was set.
@@ -161,7 +161,9 @@ impl NorFlash for Sectors {
         self.wait();
         let mut result = self.take_errors();
         if result.is_ok() {
-            self.flash.cr().modify(|_, w| w.pg().set_bit().psize().psize32());
+            self.flash
+                .cr()
+                .modify(|_, w| w.pg().set_bit().psize().psize32());
             let base = BASE + offset as usize;
             for (i, word) in bytes.chunks_exact(4).enumerate() {
                 // `chunks_exact(4)`: always 4 bytes (0xFF, erased, otherwise).

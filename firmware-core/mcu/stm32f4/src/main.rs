@@ -111,7 +111,8 @@ fn main() -> ! {
     if bus::start(&dp.RCC, &dp.GPIOA, dp.CAN1, NODE).is_err() {
         halt()
     }
-    let Ok(slots) = PolicySlots::new(flash::Sectors::new(dp.FLASH), Unauthenticated, 0, SLOT) else {
+    let Ok(slots) = PolicySlots::new(flash::Sectors::new(dp.FLASH), Unauthenticated, 0, SLOT)
+    else {
         halt()
     };
     // Built in place, then loaded (a returned node would be a second copy
