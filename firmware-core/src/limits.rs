@@ -90,10 +90,9 @@ impl JointLimits {
     /// made to pass [`Self::can_brake`] despite the root's rounding.
     fn braking_speed(&self, position: f32, velocity: f32) -> f32 {
         let room = self.room(position, velocity).max(0.0);
-        // libm's `sqrtf` directly, not `math::sqrt`: IEEE square roots are
-        // correctly rounded on every target, micromath's is 6 % off, which
-        // here would be an overshoot. Only clamped commands pay for it.
-        let mut speed = libm::sqrtf(2.0 * (self.max_acceleration * room));
+        // Not `math::sqrt`: with micromath that is 6 % off, which here
+        // would be an overshoot. Only clamped commands pay for the root.
+        let mut speed = crate::math::sqrt_exact(2.0 * (self.max_acceleration * room));
         if !speed.is_finite() {
             return f32::MAX;
         }
@@ -220,7 +219,7 @@ mod tests {
         assert_eq!(l.clamp(&out(-1.5, 0.5, -3.0), 0.0), out(-1.0, 0.5, 0.0));
         // Inside, but too fast to brake before the top: cut to the braking speed.
         let c = l.clamp(&out(0.9, 2.0, 0.0), 0.0);
-        let braking = libm::sqrtf(2.0 * 10.0 * (1.0 - 0.9));
+        let braking = crate::math::sqrt_exact(2.0 * 10.0 * (1.0 - 0.9));
         assert!(
             c.velocity <= braking && c.velocity > braking - 1e-6,
             "{c:?}"

@@ -29,6 +29,16 @@ pub fn exp(x: f32) -> f32 {
     }
 }
 
+/// The correctly rounded square root, with either backend. IEEE 754
+/// rounds `sqrt` exactly, so libm's gives the same bits on every platform;
+/// for the limits' braking speed ([`crate::limits`]), where micromath's 6 %
+/// error would be an overshoot past a position bound rather than noise.
+#[inline]
+#[allow(clippy::disallowed_methods)]
+pub fn sqrt_exact(x: f32) -> f32 {
+    libm::sqrtf(x)
+}
+
 /// Natural logarithm.
 #[inline]
 #[allow(clippy::disallowed_methods)]

@@ -42,10 +42,16 @@
 use crate::limits::JointLimits;
 use crate::transform::DesiredState;
 
+/// Whether a joint can brake at all: a positive acceleration bound and tick
+/// (false for NaN as well).
+fn can_brake(a_max: f32, dt: f32) -> bool {
+    a_max > 0.0 && dt > 0.0
+}
+
 /// The acceleration that brakes velocity `v` over the next tick of `dt`:
 /// `a_max` against the motion, or what lands exactly at rest.
 fn braking(v: f32, a_max: f32, dt: f32) -> f32 {
-    if v == 0.0 || !(a_max > 0.0) || !(dt > 0.0) {
+    if v == 0.0 || !can_brake(a_max, dt) {
         return 0.0;
     }
     if v.abs() <= a_max * dt {
@@ -58,7 +64,7 @@ fn braking(v: f32, a_max: f32, dt: f32) -> f32 {
 /// The velocity after one braking tick from `v`: zero exactly once the last
 /// partial step is reached, so that the profile ends on a tick boundary.
 fn braked(v: f32, a_max: f32, dt: f32) -> f32 {
-    if !v.is_finite() || !(a_max > 0.0) || !(dt > 0.0) || v.abs() <= a_max * dt {
+    if !v.is_finite() || !can_brake(a_max, dt) || v.abs() <= a_max * dt {
         0.0
     } else {
         v - (a_max * dt).copysign(v)
@@ -111,7 +117,7 @@ pub fn minimal_ticks(v: f32, a_max: f32, dt: f32) -> u64 {
     if v == 0.0 {
         return 0;
     }
-    if !(a_max > 0.0) || !(dt > 0.0) {
+    if !can_brake(a_max, dt) {
         return 1;
     }
     let ticks = f64::from(v.abs()) / (f64::from(a_max) * f64::from(dt));

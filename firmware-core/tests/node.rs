@@ -317,8 +317,11 @@ fn losing_the_host_heartbeat_holds_within_the_timeout() {
         )));
 }
 
+/// Joint commands as sent: tick, then (position, velocity, acceleration) per dof.
+type Sent = Vec<(u32, Vec<[f32; 3]>)>;
+
 /// The joint commands among `out`, decoded: (tick, position, velocity, acceleration) of dof 0..dofs.
-fn commands(out: &[(Kind, Vec<u8>)]) -> Vec<(u32, Vec<[f32; 3]>)> {
+fn commands(out: &[(Kind, Vec<u8>)]) -> Sent {
     out.iter()
         .filter(|(k, _)| *k == Kind::JointCommand)
         .map(
@@ -351,7 +354,7 @@ fn run_until_rest(
     limits: [JointLimits; 8],
     action: LimitAction,
     how: &str,
-) -> (Vec<(u32, Vec<[f32; 3]>)>, Option<usize>, TestNode) {
+) -> (Sent, Option<usize>, TestNode) {
     let mut cfg = config(FD_MTU);
     cfg.limits = limits;
     cfg.limit_action = action;

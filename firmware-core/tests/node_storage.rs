@@ -139,7 +139,7 @@ fn issue_15_the_committed_policy_survives_a_power_cycle() {
     };
     assert_eq!(hello_ack(&mut node), Some(stored));
     let before = rollout(&mut node);
-    drop(node);
+    // Power off: the node is gone, the flash stays.
 
     // Power cycle: the policy is back, reported, and runs as it did.
     let mut node = boot(&mut flash);
@@ -149,7 +149,7 @@ fn issue_15_the_committed_policy_survives_a_power_cycle() {
 
     // A second commit counts on.
     upload(&mut node, &image(2), 2);
-    drop(node);
+    // Power off: the node is gone, the flash stays.
     let node = boot(&mut flash);
     assert_eq!(node.stored().map(|s| s.sequence), Some(2));
 }
@@ -159,10 +159,10 @@ fn issue_15_a_power_cut_during_the_commit_leaves_the_previous_policy() {
     let mut flash = Flash::new(8, 4);
     let mut node = boot(&mut flash);
     upload(&mut node, &image(1), 1);
-    drop(node);
+    // Power off: the node is gone, the flash stays.
     let node = boot(&mut flash);
     let old = node.stored().unwrap();
-    drop(node);
+    // Power off: the node is gone, the flash stays.
     // The power fails at the 20th step of the next commit's write (after
     // the erase, in the image): the node reports it, the upload itself was
     // fine and is staged for this power cycle.
@@ -187,7 +187,7 @@ fn issue_15_a_power_cut_during_the_commit_leaves_the_previous_policy() {
     ));
     assert!(node.has_staged());
     assert_eq!(node.stored(), Some(old));
-    drop(node);
+    // Power off: the node is gone, the flash stays.
     let node = boot(&mut flash);
     assert_eq!(node.boot(), Boot::Loaded(old));
 }
