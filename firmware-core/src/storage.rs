@@ -92,7 +92,6 @@ impl SlotAuth for Unauthenticated {
 
 /// Why storage could not be set up, read or written.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[non_exhaustive]
 pub enum StorageError {
     /// The two slots do not fit the flash, are not aligned to its erase
@@ -138,6 +137,22 @@ impl core::fmt::Display for StorageError {
 }
 
 impl core::error::Error for StorageError {}
+
+// By hand: `embedded-storage` 0.3.1 has no defmt support for its error kind.
+#[cfg(feature = "defmt")]
+impl defmt::Format for StorageError {
+    fn format(&self, f: defmt::Formatter<'_>) {
+        match self {
+            Self::Geometry => defmt::write!(f, "Geometry"),
+            Self::TooLong => defmt::write!(f, "TooLong"),
+            Self::SequenceExhausted => defmt::write!(f, "SequenceExhausted"),
+            Self::Verify => defmt::write!(f, "Verify"),
+            Self::Flash(NorFlashErrorKind::NotAligned) => defmt::write!(f, "Flash(NotAligned)"),
+            Self::Flash(NorFlashErrorKind::OutOfBounds) => defmt::write!(f, "Flash(OutOfBounds)"),
+            Self::Flash(_) => defmt::write!(f, "Flash(Other)"),
+        }
+    }
+}
 
 fn flash_error<E: NorFlashError>(e: E) -> StorageError {
     StorageError::Flash(e.kind())
