@@ -874,7 +874,10 @@ impl<
                         self.enter(S::Fault);
                         self.fault(FaultCode::LimitExceeded, k as u32);
                         command = self.last_command;
-                        self.stop = Some(tick.wrapping_add(1));
+                        if self.stop.is_some() {
+                            // This tick's command is the stop's first.
+                            self.stop = Some(tick.wrapping_add(1));
+                        }
                     }
                 }
                 self.send_command(tick, &command, dofs);
