@@ -26,6 +26,11 @@ pub struct DofParams<const N: usize> {
     pub amplitude: f32,
     /// Shape weights `w` of eq. 3.5; only the first `shape.kernels` are used.
     pub weights: [f32; N],
+    /// Velocity `q̇⁰` (unit per second) the system has at the start of the
+    /// movement, for a demonstration that starts already moving; 0 starts at
+    /// rest. An initial condition, not a learned parameter: it is not in the
+    /// canonical order ([`PolicyParams::visit`]) nor in the policy image.
+    pub start_velocity: f32,
 }
 
 impl<const N: usize> DofParams<N> {
@@ -35,6 +40,7 @@ impl<const N: usize> DofParams<N> {
         goal: 0.0,
         amplitude: 0.0,
         weights: [0.0; N],
+        start_velocity: 0.0,
     };
 }
 

@@ -12,7 +12,7 @@ use crate::basis::Basis;
 use crate::canonical::CanonicalSystem;
 use crate::coupling::{Deviation, Observation, ObservationStatus};
 use crate::exploration::{Exploration, GaussianNoise};
-use crate::params::{DmpConstants, DofParams, ParamIndex, PolicyParams, PolicyShape};
+use crate::params::{DmpConstants, DofParams, ParamIndex, ParamKind, PolicyParams, PolicyShape};
 use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
 
 /// Largest magnitude accepted for any parameter (positions, weights, gains).
@@ -66,6 +66,10 @@ pub enum PolicyError {
     UnstableStep(f32),
     /// A parameter is not finite or exceeds [`PARAMETER_LIMIT`].
     InvalidParameter(ParamIndex, f32),
+    /// A start velocity is not finite or exceeds [`PARAMETER_LIMIT`]; the
+    /// index names the system by its start (`Start` of a dof or
+    /// `ExpectedStart` of an external dimension).
+    InvalidStartVelocity(ParamIndex, f32),
 }
 
 impl core::fmt::Display for PolicyError {
@@ -106,6 +110,12 @@ impl core::fmt::Display for PolicyError {
                 f,
                 "parameter {:?} (dof {}, kernel {}, ext {}) = {v} is not finite or exceeds {PARAMETER_LIMIT:e}",
                 i.kind, i.dof, i.kernel, i.ext
+            ),
+            Self::InvalidStartVelocity(i, v) => write!(
+                f,
+                "start velocity of {} {} = {v} is not finite or exceeds {PARAMETER_LIMIT:e}",
+                if i.kind == ParamKind::Start { "dof" } else { "external dimension" },
+                if i.kind == ParamKind::Start { i.dof } else { i.ext }
             ),
         }
     }
@@ -162,11 +172,21 @@ pub type HostPolicy = Policy<HOST_DOFS, HOST_KERNELS, HOST_COUPLING_KERNELS, HOS
 /// Parameters of a [`HostPolicy`].
 pub type HostParams = PolicyParams<HOST_DOFS, HOST_KERNELS, HOST_COUPLING_KERNELS, HOST_EXT_DIMS>;
 
-/// Every system of `params` at its start, at rest.
-fn at_rest<const K: usize, const N: usize>(params: &[DofParams<N>; K]) -> [TransformState; K] {
+/// Every system of `params` at its start, moving at its start velocity
+/// (`q̇ = τ v`, so `v = q̇⁰ / τ`; a zero start velocity gives `v = 0` exactly,
+/// the state at rest).
+fn at_start<const K: usize, const N: usize>(
+    params: &[DofParams<N>; K],
+    tau: f32,
+) -> [TransformState; K] {
     let mut states = [TransformState::default(); K];
     for (s, p) in states.iter_mut().zip(params) {
-        *s = TransformState { q: p.start, v: 0.0 };
+        let v = if p.start_velocity == 0.0 {
+            0.0
+        } else {
+            p.start_velocity / tau
+        };
+        *s = TransformState { q: p.start, v };
     }
     states
 }
@@ -220,10 +240,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         // Zero whatever lies outside the shape, so the tick may sum over the
         // whole capacity of a dimension without reading garbage.
         params.clear_inactive();
-        // Built at rest directly (what `reset` would do), so the policy is
-        // written once, into the caller's slot, not built and then copied.
-        let dofs = at_rest(&params.dofs);
-        let expected = at_rest(&params.expected);
+        // Built at the start directly (what `reset` would do), so the policy
+        // is written once, into the caller's slot, not built and then copied.
+        let dofs = at_start(&params.dofs, c.tau);
+        let expected = at_start(&params.expected, c.tau);
         Ok(Self {
             gains: Gains {
                 alpha_g: c.alpha_g,
@@ -328,6 +348,41 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         if let Some(e) = bad {
             return Err(e);
         }
+        // The start velocities are outside the canonical order, so `visit`
+        // does not see them.
+        let systems = params
+            .dofs
+            .iter()
+            .take(usize::from(shape.dofs))
+            .enumerate()
+            .map(|(k, p)| (ParamKind::Start, k, p))
+            .chain(
+                params
+                    .expected
+                    .iter()
+                    .take(usize::from(shape.ext_dims))
+                    .enumerate()
+                    .map(|(e, p)| (ParamKind::ExpectedStart, e, p)),
+            );
+        for (kind, n, p) in systems {
+            let v = p.start_velocity;
+            if !(v.is_finite() && v.abs() <= PARAMETER_LIMIT) {
+                let (dof, ext) = if kind == ParamKind::Start {
+                    (n as u8, 0)
+                } else {
+                    (0, n as u8)
+                };
+                return Err(PolicyError::InvalidStartVelocity(
+                    ParamIndex {
+                        kind,
+                        dof,
+                        kernel: 0,
+                        ext,
+                    },
+                    v,
+                ));
+            }
+        }
 
         Ok(())
     }
@@ -362,11 +417,13 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         self.phase.phase()
     }
 
-    /// Back to the start of the movement: every system at its start, at rest.
+    /// Back to the start of the movement: every system at its start, moving
+    /// at its start velocity (at rest unless the parameters give one). Only
+    /// the initial state changes: a tick costs the same either way.
     pub fn reset(&mut self) {
         self.phase.reset();
-        self.dofs = at_rest(&self.params.dofs);
-        self.expected = at_rest(&self.params.expected);
+        self.dofs = at_start(&self.params.dofs, self.gains.tau);
+        self.expected = at_start(&self.params.expected, self.gains.tau);
         self.deviation = Deviation::new();
         self.ticks = 0;
         self.noise = self.exploration.map(GaussianNoise::new);

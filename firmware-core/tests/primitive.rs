@@ -309,6 +309,56 @@ fn bad_constants_and_parameters_are_refused_with_their_location() {
 }
 
 #[test]
+fn a_start_velocity_starts_the_movement_moving_and_reset_restores_it() {
+    let mut at_rest = one_dof(0.0, 1.0, 0.0, 2.0, 1.0);
+    let mut p = at_rest.params().clone();
+    p.dofs[0].start_velocity = 0.8;
+    let mut moving = Fixture::new(p).unwrap();
+    let first = moving.tick(None).desired[0];
+    assert_eq!(first.position, 0.0);
+    assert!((first.velocity - 0.8).abs() < 1e-6, "{first:?}");
+    assert_eq!(at_rest.tick(None).desired[0].velocity, 0.0);
+    // The same spring from a moving start: ahead of the resting one, and the
+    // lead fades as both converge on the goal.
+    let ahead = positions(&mut moving, 100);
+    let behind = positions(&mut at_rest, 100);
+    assert!(ahead[20][0] > behind[20][0] + 0.01);
+    moving.reset();
+    let replay = moving.tick(None).desired[0];
+    assert_eq!(replay, first);
+    // A zero start velocity is the state at rest, bit for bit.
+    let mut p = at_rest.params().clone();
+    p.dofs[0].start_velocity = 0.0;
+    let mut zero = Fixture::new(p).unwrap();
+    at_rest.reset();
+    assert_eq!(positions(&mut zero, 500), positions(&mut at_rest, 500));
+}
+
+#[test]
+fn a_bad_start_velocity_is_refused_with_its_system() {
+    let mut p = params(2, 10, 3, 2, 1.0);
+    p.dofs[1].start_velocity = f32::NAN;
+    match Fixture::new(p).unwrap_err() {
+        PolicyError::InvalidStartVelocity(i, _) => {
+            assert_eq!((i.kind, i.dof), (ParamKind::Start, 1));
+        }
+        e => panic!("{e}"),
+    }
+    let mut p = params(2, 10, 3, 2, 1.0);
+    p.expected[1].start_velocity = 1e9;
+    match Fixture::new(p).unwrap_err() {
+        PolicyError::InvalidStartVelocity(i, _) => {
+            assert_eq!((i.kind, i.ext), (ParamKind::ExpectedStart, 1));
+        }
+        e => panic!("{e}"),
+    }
+    // Outside the active shape it is never read.
+    let mut p = params(2, 10, 0, 0, 1.0);
+    p.dofs[4].start_velocity = f32::NAN;
+    assert!(Fixture::new(p).is_ok());
+}
+
+#[test]
 fn reset_replays_the_movement_bit_for_bit() {
     let mut policy = coupled_7dof();
     let first: Vec<_> = (0..400)
