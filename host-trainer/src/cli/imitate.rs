@@ -1,10 +1,11 @@
-//! `host-trainer imitate`: a policy fitted to a demonstration.
+//! `host-trainer imitate`: a policy fitted to a demonstration, or to
+//! several demonstrations of one skill.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use host_trainer::imitation::{derivatives, DEFAULT_COUPLING_KERNELS};
-use host_trainer::{imitate, BasisChoice, ImitationOptions};
+use host_trainer::imitation::{derivatives, imitate_all, pool, FitChoice, DEFAULT_COUPLING_KERNELS};
+use host_trainer::{BasisChoice, ImitationOptions};
 use sim_harness::Demonstration;
 
 use super::io::{read, say, write};
@@ -12,20 +13,26 @@ use super::values;
 
 pub const HELP: &str = "Example:
   host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json
+  host-trainer imitate --demo a.csv --demo b.csv --demo c.csv --basis 31 --fit global -o policy.json
 
 The demonstration is CSV: a header row, `t` (seconds, strictly increasing) first,
 one column per degree of freedom, optional `<name>.vel`/`<name>.acc` columns, and
 external variables in columns named `ext_…` (fitted as the expected external state
-of a perceptually coupled policy).";
+of a perceptually coupled policy). Several --demo files of one skill (same columns) are
+time-normalised to their mean duration and fitted together. A demonstration that starts
+moving gives the policy a start velocity (see docs/imitation.md).";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Demonstration CSV file.
-    #[arg(long, value_name = "FILE")]
-    demo: PathBuf,
+    /// Demonstration CSV file; repeat for several demonstrations of one skill.
+    #[arg(long, value_name = "FILE", required = true)]
+    demo: Vec<PathBuf>,
     /// Shape kernels per degree of freedom (2-128), or `auto` for cross-validation.
     #[arg(long, default_value = "31", value_parser = values::basis, value_name = "N|auto")]
     basis: BasisChoice,
+    /// Regression of the weights: `lwr` (the thesis's eq. 3.9), `global` (regularised least squares over all kernels) or `auto` (cross-validation picks).
+    #[arg(long, default_value = "auto", value_name = "lwr|global|auto")]
+    fit: FitChoice,
     /// Coupling kernels per degree of freedom when the demonstration has `ext_` columns (0 or 2-32).
     #[arg(long, default_value_t = DEFAULT_COUPLING_KERNELS, value_name = "M")]
     coupling_kernels: u16,
@@ -38,30 +45,48 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let demo = Demonstration::parse_csv(&read(&args.demo)?)
-        .with_context(|| format!("{} is not a valid demonstration", args.demo.display()))?;
+    let demos = args
+        .demo
+        .iter()
+        .map(|path| {
+            Demonstration::parse_csv(&read(path)?)
+                .with_context(|| format!("{} is not a valid demonstration", path.display()))
+        })
+        .collect::<Result<Vec<_>>>()?;
     let options = ImitationOptions {
         basis: args.basis,
+        fit: args.fit,
         coupling_kernels: args.coupling_kernels,
         derivative_half_width: args.derivative_window,
     };
-    let imitation = imitate(&demo, &options)?;
+    let imitation = imitate_all(&demos, &options)?;
     let policy = &imitation.policy;
     if let Some((chosen, best)) = imitation.held_out_errors() {
         say!(
-            "cross-validation: {} kernels (held-out error {chosen:.4}, best over 2-128: {best:.4})",
-            policy.kernels
+            "cross-validation: {} kernels, {} fit (held-out error {chosen:.4}, best tried: {best:.4})",
+            policy.kernels,
+            imitation.method.name()
         );
     }
+    let duration = pool::common_duration(&demos);
     let names: Vec<&str> = policy.dofs.iter().map(|d| d.name.as_str()).collect();
     say!(
-        "fitted {} dof(s) [{}] x {} kernels over {:.3} s (tau = {})",
+        "fitted {} dof(s) [{}] x {} kernels ({} fit) over {:.3} s (tau = {})",
         policy.dofs.len(),
         names.join(", "),
         policy.kernels,
-        demo.duration(),
+        imitation.method.name(),
+        duration,
         policy.constants.tau
     );
+    if policy.dofs.iter().any(|d| d.start_velocity != 0.0) {
+        let v: Vec<String> = policy
+            .dofs
+            .iter()
+            .map(|d| format!("{} {}", d.name, d.start_velocity))
+            .collect();
+        say!("starts moving: start velocity {} (unit/s)", v.join(", "));
+    }
     if !policy.external.is_empty() {
         say!(
             "perceptual coupling: {} external variable(s), {} coupling kernels, gains start at zero",
@@ -69,17 +94,39 @@ pub fn run(args: &Args) -> Result<()> {
             policy.coupling_kernels
         );
     }
-    let errors = host_trainer::policy::relative_rms_error(policy, &demo)?;
-    let report: Vec<String> = policy
-        .dofs
-        .iter()
-        .zip(&errors)
-        .map(|(d, e)| format!("{} {:.3} %", d.name, 100.0 * e))
-        .collect();
-    say!(
-        "reproduction RMS error relative to each dof's range: {}",
-        report.join(", ")
-    );
+    let per_dof = |values: &[f64]| -> String {
+        policy
+            .dofs
+            .iter()
+            .zip(values)
+            .map(|(d, e)| format!("{} {:.3} %", d.name, 100.0 * e))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    // Each demonstration is compared on the common time axis the fit used.
+    let mut errors = vec![0.0; policy.dofs.len()];
+    for demo in &demos {
+        let e = host_trainer::policy::relative_rms_error(policy, &pool::normalised(demo, duration))?;
+        for (sum, e) in errors.iter_mut().zip(e) {
+            *sum += e / demos.len() as f64;
+        }
+    }
+    if demos.len() == 1 {
+        say!(
+            "reproduction RMS error relative to each dof's range: {}",
+            per_dof(&errors)
+        );
+    } else {
+        say!(
+            "reproduction RMS error relative to each dof's range, mean over the {} demonstrations: {}",
+            demos.len(),
+            per_dof(&errors)
+        );
+        say!(
+            "spread between the demonstrations (RMS from their mean): {}",
+            per_dof(&pool::spread(&demos, policy.ticks()))
+        );
+    }
     write(&args.output, &policy.to_json())?;
     say!("wrote {}", args.output.display());
     Ok(())

@@ -1,19 +1,23 @@
-//! `--basis auto`: the number of shape kernels chosen by cross-validation, as
-//! the thesis did for its demonstrations (it found 31 and 91).
+//! `--basis auto` and `--fit auto`: the number of shape kernels, and the
+//! regression, chosen by cross-validation, as the thesis chose its kernel
+//! counts for its demonstrations (it found 31 and 91).
 //!
-//! For every candidate count `n` in `2..=128` the control ticks are split into
-//! [`FOLDS`] interleaved folds; the weights are fitted on all folds but one
-//! and the forcing term predicted on the one left out. The score of `n` is
-//! the held-out RMS error relative to the RMS of the forcing target, averaged
-//! over the fitted channels. The choice is the *smallest* `n` whose score is
-//! within [`TOLERANCE`] of the best score: more kernels would improve the
-//! held-out fit by less than 1 % of the signal, which does not pay for the
-//! extra parameters a learner then has to explore.
+//! For every candidate count `n` (all of `2..=128` for `--basis auto`) and
+//! every candidate regression ([`FitMethod`]) the control ticks are split
+//! into [`FOLDS`] interleaved folds; the weights are fitted on all folds but
+//! one and the forcing term predicted on the one left out. The score is the
+//! held-out RMS error relative to the RMS of the forcing target, averaged
+//! over the fitted channels. The choice is the *smallest* `n` with a score
+//! within [`TOLERANCE`] of the best score, and at that `n` the regression
+//! with the lower score (the thesis's LWR on a tie): more kernels would
+//! improve the held-out fit by less than 1 % of the signal, which does not
+//! pay for the extra parameters a learner then has to explore.
 
 use firmware_core::basis::Basis;
 use firmware_core::HOST_KERNELS;
 
-use super::lwr::{activations, lwr, predict, KERNEL_COUNTS};
+use super::lwr::{activations, predict};
+use super::method::FitMethod;
 use super::targets::Problem;
 
 /// Interleaved folds.
@@ -21,47 +25,89 @@ pub const FOLDS: usize = 5;
 /// How far above the best score the chosen count may be.
 pub const TOLERANCE: f64 = 0.01;
 
-/// Scores `(kernels, relative held-out error)` for every candidate count.
-pub fn scores(problem: &Problem, ext_used: usize) -> Vec<(u16, f64)> {
-    let channels: Vec<_> = problem
+/// The held-out error of one kernel count with one regression.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Score {
+    /// Shape kernels.
+    pub kernels: u16,
+    /// Regression.
+    pub method: FitMethod,
+    /// Held-out RMS error relative to the target's RMS, mean over channels.
+    pub error: f64,
+}
+
+/// Scores of every count in `counts` with every method in `methods`.
+pub fn scores(
+    problem: &Problem,
+    ext_used: usize,
+    counts: impl IntoIterator<Item = u16>,
+    methods: &[FitMethod],
+) -> Vec<Score> {
+    let channels: Vec<&[f64]> = problem
         .dofs
         .iter()
         .chain(problem.ext.iter().take(ext_used))
-        .filter(|c| rms(&c.forcing) > 1e-12)
+        .map(|c| c.forcing.as_slice())
+        .filter(|f| rms(f) > 1e-12)
         .collect();
-    KERNEL_COUNTS
-        .map(|n| {
-            let basis = Basis::<HOST_KERNELS>::new(usize::from(n), problem.constants.alpha_z);
-            let acts = activations(&basis, &problem.phase);
-            let mut total = 0.0;
-            for ch in &channels {
-                let mut residual = 0.0;
-                for fold in 0..FOLDS {
-                    let weights = lwr(&acts, &problem.phase, &ch.forcing, usize::from(n), |i| {
-                        i % FOLDS != fold
-                    });
-                    for i in (fold..ch.forcing.len()).step_by(FOLDS) {
-                        let e = predict(&acts[i], problem.phase[i], &weights) - ch.forcing[i];
-                        residual += e * e;
+    let mut out = Vec::new();
+    for n in counts {
+        let basis = Basis::<HOST_KERNELS>::new(usize::from(n), problem.constants.alpha_z);
+        let acts = activations(&basis, &problem.phase);
+        for &method in methods {
+            let mut residual = vec![0.0; channels.len()];
+            for fold in 0..FOLDS {
+                let weights = method.weights(
+                    &acts,
+                    &problem.phase,
+                    &channels,
+                    usize::from(n),
+                    |i| i % FOLDS != fold,
+                );
+                for ((r, forcing), w) in residual.iter_mut().zip(&channels).zip(&weights) {
+                    for i in (fold..forcing.len()).step_by(FOLDS) {
+                        let e = predict(&acts[i], problem.phase[i], w) - forcing[i];
+                        *r += e * e;
                     }
                 }
-                total += (residual / ch.forcing.len() as f64).sqrt() / rms(&ch.forcing);
             }
-            let score = if channels.is_empty() {
+            let total: f64 = residual
+                .iter()
+                .zip(&channels)
+                .map(|(r, f)| (r / f.len() as f64).sqrt() / rms(f))
+                .sum();
+            let error = if channels.is_empty() {
                 0.0
             } else {
                 total / channels.len() as f64
             };
-            (n, score)
-        })
-        .collect()
+            out.push(Score {
+                kernels: n,
+                method,
+                error,
+            });
+        }
+    }
+    out
 }
 
-/// The smallest count whose score is within [`TOLERANCE`] of the best
-/// (`None` for no scores).
-pub fn choose(scores: &[(u16, f64)]) -> Option<u16> {
-    let best = scores.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
-    scores.iter().find(|s| s.1 <= best + TOLERANCE).map(|s| s.0)
+/// The smallest count with a score within [`TOLERANCE`] of the best, and the
+/// method with the lowest score at that count (`None` for no scores).
+pub fn choose(scores: &[Score]) -> Option<(u16, FitMethod)> {
+    let best = scores.iter().map(|s| s.error).fold(f64::INFINITY, f64::min);
+    let kernels = scores
+        .iter()
+        .filter(|s| s.error <= best + TOLERANCE)
+        .map(|s| s.kernels)
+        .min()?;
+    scores
+        .iter()
+        .filter(|s| s.kernels == kernels)
+        .fold(None, |chosen: Option<&Score>, s| match chosen {
+            Some(c) if c.error <= s.error => Some(c),
+            _ => Some(s),
+        })
+        .map(|s| (s.kernels, s.method))
 }
 
 fn rms(x: &[f64]) -> f64 {
@@ -72,16 +118,42 @@ fn rms(x: &[f64]) -> f64 {
 mod tests {
     use super::*;
 
+    fn score(kernels: u16, method: FitMethod, error: f64) -> Score {
+        Score {
+            kernels,
+            method,
+            error,
+        }
+    }
+
     #[test]
     fn chooses_the_smallest_count_near_the_best() {
+        let lwr = |n, e| score(n, FitMethod::Lwr, e);
         let scores = [
-            (2, 0.5),
-            (3, 0.2),
-            (4, 0.012),
-            (5, 0.004),
-            (6, 0.003),
-            (7, 0.0031),
+            lwr(2, 0.5),
+            lwr(3, 0.2),
+            lwr(4, 0.012),
+            lwr(5, 0.004),
+            lwr(6, 0.003),
+            lwr(7, 0.0031),
         ];
-        assert_eq!(choose(&scores), Some(4));
+        assert_eq!(choose(&scores), Some((4, FitMethod::Lwr)));
+    }
+
+    #[test]
+    fn chooses_the_better_method_at_the_chosen_count_and_lwr_on_a_tie() {
+        let scores = [
+            score(3, FitMethod::Lwr, 0.30),
+            score(3, FitMethod::Global, 0.015),
+            score(4, FitMethod::Lwr, 0.05),
+            score(4, FitMethod::Global, 0.004),
+        ];
+        assert_eq!(choose(&scores), Some((3, FitMethod::Global)));
+        let tie = [
+            score(9, FitMethod::Lwr, 0.01),
+            score(9, FitMethod::Global, 0.01),
+        ];
+        assert_eq!(choose(&tie), Some((9, FitMethod::Lwr)));
+        assert_eq!(choose(&[]), None);
     }
 }

@@ -21,6 +21,19 @@ pub enum ImitationError {
     /// The demonstration is too short for one control tick.
     #[error("the demonstration lasts {0} s, shorter than two control ticks")]
     TooShort(f64),
+    /// No demonstration was given.
+    #[error("no demonstration to imitate")]
+    NoDemonstration,
+    /// A demonstration of a set has other columns than the first.
+    #[error("demonstration {} has the columns [{}], the first has [{}]: all must have the same", index + 1, found.join(", "), expected.join(", "))]
+    DifferentColumns {
+        /// Which demonstration (0-based).
+        index: usize,
+        /// The first demonstration's dof and external columns.
+        expected: Vec<String>,
+        /// This one's.
+        found: Vec<String>,
+    },
     /// The fitted parameters are not a valid policy.
     #[error(transparent)]
     Policy(#[from] PolicyFileError),

@@ -1,15 +1,17 @@
-//! Fitting a policy to a demonstration: start, goal and amplitude per
-//! system from its targets, the weights by [`super::lwr`], the kernel count
-//! fixed or by [`super::cross_validation`].
+//! Fitting a policy to demonstrations: start, goal, amplitude and start
+//! velocity per system from their targets, the weights by the chosen
+//! regression ([`super::method`]), the kernel count and the regression fixed
+//! or by [`super::cross_validation`].
 
 use firmware_core::basis::Basis;
 use firmware_core::{PolicyShape, HOST_COUPLING_KERNELS, HOST_DOFS, HOST_EXT_DIMS, HOST_KERNELS};
 use sim_harness::Demonstration;
 
-use super::cross_validation;
+use super::cross_validation::{self, Score};
 use super::derivatives;
 use super::error::ImitationError;
-use super::lwr::{activations, lwr, KERNEL_COUNTS};
+use super::lwr::{activations, KERNEL_COUNTS};
+use super::method::{FitChoice, FitMethod};
 use super::targets::Problem;
 use crate::policy::PolicyFile;
 use firmware_core::HostParams;
@@ -34,6 +36,9 @@ pub enum BasisChoice {
 pub struct ImitationOptions {
     /// Shape kernels.
     pub basis: BasisChoice,
+    /// The regression of the weights; the thesis's LWR by default, so the
+    /// bundled tasks start from the policies the thesis's method gives.
+    pub fit: FitChoice,
     /// Coupling kernels per dof; 0 fits an uncoupled policy even when the
     /// demonstration has external columns.
     pub coupling_kernels: u16,
@@ -45,6 +50,7 @@ impl Default for ImitationOptions {
     fn default() -> Self {
         Self {
             basis: BasisChoice::Fixed(DEFAULT_KERNELS),
+            fit: FitChoice::Fixed(FitMethod::Lwr),
             coupling_kernels: DEFAULT_COUPLING_KERNELS,
             derivative_half_width: derivatives::DEFAULT_HALF_WIDTH,
         }
@@ -56,21 +62,23 @@ impl Default for ImitationOptions {
 pub struct Imitation {
     /// The fitted policy.
     pub policy: PolicyFile,
-    /// Cross-validation scores `(kernels, relative error)` when the kernel
-    /// count was chosen automatically.
-    pub cross_validation: Option<Vec<(u16, f64)>>,
+    /// The regression that fitted its weights.
+    pub method: FitMethod,
+    /// Cross-validation scores when the kernel count or the regression was
+    /// chosen automatically.
+    pub cross_validation: Option<Vec<Score>>,
 }
 
 impl Imitation {
-    /// The held-out error of the chosen kernel count and the best over all
-    /// counts tried, when the count was cross-validated.
+    /// The held-out error of the chosen kernel count and regression and the
+    /// best over everything tried, when they were cross-validated.
     pub fn held_out_errors(&self) -> Option<(f64, f64)> {
         let scores = self.cross_validation.as_ref()?;
         let chosen = scores
             .iter()
-            .find(|(n, _)| *n == self.policy.kernels)
-            .map(|s| s.1)?;
-        let best = scores.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
+            .find(|s| s.kernels == self.policy.kernels && s.method == self.method)
+            .map(|s| s.error)?;
+        let best = scores.iter().map(|s| s.error).fold(f64::INFINITY, f64::min);
         Some((chosen, best))
     }
 }
@@ -80,6 +88,31 @@ pub fn imitate(
     demo: &Demonstration,
     options: &ImitationOptions,
 ) -> Result<Imitation, ImitationError> {
+    imitate_all(std::slice::from_ref(demo), options)
+}
+
+/// Fits one policy to every demonstration in `demos` (several of one skill),
+/// their targets pooled after time normalisation to their mean duration.
+pub fn imitate_all(
+    demos: &[Demonstration],
+    options: &ImitationOptions,
+) -> Result<Imitation, ImitationError> {
+    let Some(first) = demos.first() else {
+        return Err(ImitationError::NoDemonstration);
+    };
+    for (i, d) in demos.iter().enumerate().skip(1) {
+        let names = |c: &[sim_harness::Channel]| c.iter().map(|c| c.name.clone()).collect();
+        let (a, b): (Vec<String>, Vec<String>) = (names(&first.dofs), names(&d.dofs));
+        let (ea, eb): (Vec<String>, Vec<String>) = (names(&first.ext), names(&d.ext));
+        if a != b || ea != eb {
+            return Err(ImitationError::DifferentColumns {
+                index: i,
+                expected: a.into_iter().chain(ea).collect(),
+                found: b.into_iter().chain(eb).collect(),
+            });
+        }
+    }
+    let demo = first;
     if demo.dofs.len() > HOST_DOFS {
         return Err(ImitationError::TooManyDofs(demo.dofs.len()));
     }
@@ -99,14 +132,22 @@ pub fn imitate(
     if ext_used > HOST_EXT_DIMS {
         return Err(ImitationError::TooManyExternal(ext_used));
     }
-    let problem = Problem::new(demo, options.derivative_half_width)?;
-    let (kernels, scores) = match options.basis {
-        BasisChoice::Fixed(n) if KERNEL_COUNTS.contains(&n) => (n, None),
-        BasisChoice::Fixed(n) => return Err(ImitationError::KernelCount(n)),
-        BasisChoice::Auto => {
-            let scores = cross_validation::scores(&problem, ext_used);
-            let chosen = cross_validation::choose(&scores).unwrap_or(DEFAULT_KERNELS);
-            (chosen, Some(scores))
+    let problem = Problem::pooled(demos, options.derivative_half_width)?;
+    let methods = options.fit.candidates();
+    let (kernels, method, scores) = match (options.basis, options.fit) {
+        (BasisChoice::Fixed(n), _) if !KERNEL_COUNTS.contains(&n) => {
+            return Err(ImitationError::KernelCount(n))
+        }
+        (BasisChoice::Fixed(n), FitChoice::Fixed(m)) => (n, m, None),
+        (basis, _) => {
+            let counts = match basis {
+                BasisChoice::Fixed(n) => n..=n,
+                BasisChoice::Auto => KERNEL_COUNTS,
+            };
+            let scores = cross_validation::scores(&problem, ext_used, counts, methods);
+            let (n, m) = cross_validation::choose(&scores)
+                .unwrap_or((DEFAULT_KERNELS, methods.first().copied().unwrap_or(FitMethod::Lwr)));
+            (n, m, Some(scores))
         }
     };
     let basis = Basis::<HOST_KERNELS>::new(usize::from(kernels), problem.constants.alpha_z);
@@ -118,24 +159,30 @@ pub fn imitate(
         ext_dims: ext_used as u8,
     };
     let mut params = HostParams::zeroed(shape, problem.constants);
-    let systems = params.dofs.iter_mut().zip(&problem.dofs).chain(
-        params
-            .expected
-            .iter_mut()
-            .zip(problem.ext.iter().take(ext_used)),
+    let targets: Vec<_> = problem
+        .dofs
+        .iter()
+        .chain(problem.ext.iter().take(ext_used))
+        .collect();
+    let forcing: Vec<&[f64]> = targets.iter().map(|t| t.forcing.as_slice()).collect();
+    let weights = method.weights(
+        &acts,
+        &problem.phase,
+        &forcing,
+        usize::from(kernels),
+        |_| true,
     );
-    for (p, target) in systems {
-        let weights = lwr(
-            &acts,
-            &problem.phase,
-            &target.forcing,
-            usize::from(kernels),
-            |_| true,
-        );
+    let systems = params
+        .dofs
+        .iter_mut()
+        .take(demo.dofs.len())
+        .chain(params.expected.iter_mut().take(ext_used));
+    for ((p, target), weights) in systems.zip(&targets).zip(&weights) {
         p.start = target.start as f32;
         p.goal = target.goal as f32;
         p.amplitude = target.amplitude as f32;
-        for (w, &fit) in p.weights.iter_mut().zip(&weights) {
+        p.start_velocity = target.start_velocity as f32;
+        for (w, &fit) in p.weights.iter_mut().zip(weights) {
             *w = fit as f32;
         }
     }
@@ -150,6 +197,7 @@ pub fn imitate(
     policy.to_policy().map_err(ImitationError::Policy)?;
     Ok(Imitation {
         policy,
+        method,
         cross_validation: scores,
     })
 }

@@ -38,11 +38,16 @@ pub mod derivatives;
 pub mod error;
 pub mod fit;
 pub mod lwr;
+pub mod method;
+pub mod pool;
+pub mod ridge;
 pub mod targets;
 
 pub use error::ImitationError;
 pub use fit::{
-    imitate, BasisChoice, Imitation, ImitationOptions, DEFAULT_COUPLING_KERNELS, DEFAULT_KERNELS,
+    imitate, imitate_all, BasisChoice, Imitation, ImitationOptions, DEFAULT_COUPLING_KERNELS,
+    DEFAULT_KERNELS,
 };
+pub use method::{FitChoice, FitMethod};
 pub use lwr::KERNEL_COUNTS;
 pub use targets::MIN_FORCING_SCALE;

@@ -8,6 +8,12 @@
 //! The target is `f_ref = (q̈/τ² − α_g (β_g (g − q) − q̇/τ)) / s` with
 //! `s = (g − q⁰) + a`; see the module docs of [`crate::imitation`] for the
 //! amplitude modifier `a`.
+//!
+//! Several demonstrations of one skill are time-normalised to their mean
+//! duration ([`super::pool`]) and their targets pooled: the ticks of every
+//! demonstration, each target scaled by its own `s`, one after the other,
+//! so one regression fits them all; start, goal, amplitude and start velocity
+//! are their means.
 
 use firmware_core::canonical::CanonicalSystem;
 use firmware_core::{default_constants, DmpConstants};
@@ -22,11 +28,19 @@ use crate::policy::tick_period;
 /// so learning's exploration moves a still dof about as much as a moving one.
 pub const MIN_FORCING_SCALE: f64 = 0.1;
 
+/// A start velocity that would move a dof by less than this fraction of its
+/// range over the whole movement is taken as rest: the derivative filter's
+/// one-sided window at the first sample leaves a residue of this order on
+/// a movement that does start at rest (the bundled demonstrations).
+pub const AT_REST: f64 = 0.01;
+
 /// One channel sampled at the control ticks, with its regression target.
 #[derive(Debug, Clone)]
 pub struct ChannelTargets {
     /// Start position `q⁰`, the first demonstrated sample.
     pub start: f64,
+    /// Velocity at the first sample, 0 below [`AT_REST`].
+    pub start_velocity: f64,
     /// Goal `g`, the last demonstrated sample.
     pub goal: f64,
     /// Amplitude modifier `a`.
@@ -52,30 +66,76 @@ impl Problem {
     /// The targets of `demo`, derivatives estimated over `2 half_width + 1`
     /// samples where the file has none.
     pub fn new(demo: &Demonstration, half_width: usize) -> Result<Self, ImitationError> {
-        let duration = demo.duration();
+        Self::pooled(std::slice::from_ref(demo), half_width)
+    }
+
+    /// The pooled targets of `demos`, each time-normalised to their mean
+    /// duration; for one demonstration the same as [`Problem::new`].
+    pub fn pooled(demos: &[Demonstration], half_width: usize) -> Result<Self, ImitationError> {
+        let duration = super::pool::common_duration(demos);
         let constants = default_constants(duration as f32);
         let dt = tick_period(constants.dt);
-        if duration < 2.0 * dt {
+        if !(duration >= 2.0 * dt) {
             return Err(ImitationError::TooShort(duration));
         }
         let ticks = sim_harness::ticks_for(duration, dt);
-        let t0 = demo.time[0];
         let times: Vec<f64> = (0..ticks).map(|i| (i as f64 * dt).min(duration)).collect();
-        let relative: Vec<f64> = demo.time.iter().map(|t| t - t0).collect();
-        let mut phase = Vec::with_capacity(ticks);
+        let mut one_phase = Vec::with_capacity(ticks);
         let mut canonical = CanonicalSystem::new();
         let dt_tau = constants.dt * constants.tau;
         for _ in 0..ticks {
-            phase.push(canonical.phase());
+            one_phase.push(canonical.phase());
             canonical.step(dt_tau, constants.alpha_z);
         }
-        let targets = |ch: &Channel| channel_targets(ch, &relative, &times, &constants, half_width);
+        let mut per_demo = Vec::with_capacity(demos.len());
+        for demo in demos {
+            let demo = super::pool::normalised(demo, duration);
+            let t0 = demo.time[0];
+            let relative: Vec<f64> = demo.time.iter().map(|t| t - t0).collect();
+            let targets =
+                |ch: &Channel| channel_targets(ch, &relative, &times, &constants, half_width);
+            let dofs: Vec<_> = demo.dofs.iter().map(targets).collect();
+            let ext: Vec<_> = demo.ext.iter().map(targets).collect();
+            per_demo.push((dofs, ext));
+        }
+        let pool = |pick: &dyn Fn(&(Vec<ChannelTargets>, Vec<ChannelTargets>)) -> &Vec<ChannelTargets>| {
+            let count = per_demo.first().map_or(0, |d| pick(d).len());
+            (0..count)
+                .map(|c| ChannelTargets::mean(per_demo.iter().filter_map(|d| pick(d).get(c))))
+                .collect::<Vec<_>>()
+        };
+        let dofs = pool(&|d| &d.0);
+        let ext = pool(&|d| &d.1);
         Ok(Self {
             constants,
-            phase,
-            dofs: demo.dofs.iter().map(targets).collect(),
-            ext: demo.ext.iter().map(targets).collect(),
+            phase: one_phase.repeat(demos.len()),
+            dofs,
+            ext,
         })
+    }
+}
+
+impl ChannelTargets {
+    /// One channel of several demonstrations: mean start, goal, amplitude and
+    /// start velocity, the targets one after the other. The mean of one is
+    /// that one, bit for bit.
+    fn mean<'a>(channels: impl Iterator<Item = &'a ChannelTargets>) -> Self {
+        let channels: Vec<&ChannelTargets> = channels.collect();
+        let n = channels.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&ChannelTargets) -> f64| {
+            if channels.len() == 1 {
+                channels.first().map_or(0.0, |c| f(c))
+            } else {
+                channels.iter().map(|c| f(c)).sum::<f64>() / n
+            }
+        };
+        Self {
+            start: mean(&|c| c.start),
+            start_velocity: mean(&|c| c.start_velocity),
+            goal: mean(&|c| c.goal),
+            amplitude: mean(&|c| c.amplitude),
+            forcing: channels.iter().flat_map(|c| c.forcing.iter().copied()).collect(),
+        }
     }
 }
 
@@ -121,8 +181,16 @@ fn channel_targets(
             }
         })
         .collect();
+    let duration = ticks.last().copied().unwrap_or(0.0);
+    let first_velocity = velocity.first().copied().unwrap_or(0.0);
+    let start_velocity = if (first_velocity * duration).abs() < AT_REST * range {
+        0.0
+    } else {
+        first_velocity
+    };
     ChannelTargets {
         start,
+        start_velocity,
         goal,
         amplitude,
         forcing,

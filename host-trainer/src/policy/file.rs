@@ -18,7 +18,9 @@
 //!   1/s and the nominal duration of the movement is `0.5 / τ` seconds, the span
 //!   its kernels cover (see `firmware_core::basis`).
 //! - `dofs[k]`: one transformation system per degree of freedom, `weights` has
-//!   `kernels` entries.
+//!   `kernels` entries; optional `start_velocity` (unit/s, 0 when absent) for
+//!   a movement that starts moving, written only when it is not 0, so a
+//!   policy that starts at rest reads the same in builds that predate it.
 //! - `external[e]`: the expected-external-state primitives `ȳ` (eq. 3.12), same
 //!   fields; empty for an uncoupled policy.
 //! - `kappa[k][j][e]`, `delta[k][j][e]`: coupling gains of dof `k`, coupling
@@ -53,6 +55,14 @@ pub struct SystemEntry {
     pub amplitude: f32,
     /// Shape weights.
     pub weights: Vec<f32>,
+    /// Velocity at the start (unit per second), for a movement that starts
+    /// moving; optional, 0 (at rest) when absent, and not written when 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub start_velocity: f32,
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
 }
 
 /// A policy as stored on disk.
@@ -158,6 +168,9 @@ pub enum PolicyFileError {
     /// The core refuses the parameters.
     #[error("invalid policy: {0}")]
     Invalid(#[from] PolicyError),
+    /// The policy image has no room for a start velocity.
+    #[error("dof `{0}` has a start velocity, which the policy image (format 1) cannot carry: deploy a policy that starts at rest")]
+    StartVelocityNotInImage(String),
     /// The wire image could not be written.
     #[error("cannot write the policy image")]
     Image(#[source] protocol::policy::ImageError),
@@ -236,6 +249,7 @@ impl PolicyFile {
                 p.goal = entry.goal;
                 p.amplitude = entry.amplitude;
                 p.weights[..kernels].copy_from_slice(&entry.weights);
+                p.start_velocity = entry.start_velocity;
             }
             Ok::<_, PolicyFileError>(())
         };
@@ -281,6 +295,7 @@ impl PolicyFile {
                     goal: p.goal,
                     amplitude: p.amplitude,
                     weights: p.weights[..kernels].to_vec(),
+                    start_velocity: p.start_velocity,
                 })
                 .collect()
         };
@@ -368,6 +383,25 @@ pub(crate) mod tests {
         assert_eq!(back, file);
         assert_eq!(back.to_json(), text);
         assert_eq!(back.to_params().unwrap(), file.to_params().unwrap());
+    }
+
+    #[test]
+    fn start_velocity_is_optional_and_round_trips() {
+        let text = sample().to_json();
+        assert!(!text.contains("start_velocity"), "not written when 0");
+        let mut file = sample();
+        file.dofs[0].start_velocity = -0.37;
+        let text = file.to_json();
+        let back = PolicyFile::from_json(&text).unwrap();
+        assert_eq!(back, file);
+        assert_eq!(back.to_params().unwrap().dofs[0].start_velocity, -0.37);
+        let bad = text.replace("-0.37", "1e30");
+        assert!(matches!(
+            PolicyFile::from_json(&bad),
+            Err(PolicyFileError::Invalid(
+                firmware_core::PolicyError::InvalidStartVelocity(..)
+            ))
+        ));
     }
 
     #[test]

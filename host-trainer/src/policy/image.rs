@@ -17,7 +17,13 @@ pub fn image_of(params: &HostParams) -> Result<Vec<u8>, protocol::policy::ImageE
 
 impl PolicyFile {
     /// The postcard policy image, the form a policy takes on the wire.
+    ///
+    /// The image (format 1) carries no start velocities, so a policy that
+    /// starts moving is refused rather than deployed to start at rest.
     pub fn to_image(&self) -> Result<Vec<u8>, PolicyFileError> {
+        if let Some(d) = self.dofs.iter().find(|d| d.start_velocity != 0.0) {
+            return Err(PolicyFileError::StartVelocityNotInImage(d.name.clone()));
+        }
         image_of(&self.to_params()?).map_err(PolicyFileError::Image)
     }
 }
@@ -34,5 +40,13 @@ mod tests {
         let image = file.to_image().unwrap();
         let params = HostParams::decode_image(&image).unwrap();
         assert_eq!(params, file.to_params().unwrap());
+    }
+
+    #[test]
+    fn a_policy_that_starts_moving_has_no_image() {
+        let mut file = sample();
+        file.dofs[1].start_velocity = 0.5;
+        let e = file.to_image().unwrap_err().to_string();
+        assert!(e.contains("`b`") && e.contains("start velocity"), "{e}");
     }
 }
