@@ -30,15 +30,15 @@ pub struct Args {
     /// Shape kernels per degree of freedom (2-128), or `auto` for cross-validation.
     #[arg(long, default_value = "31", value_parser = values::basis, value_name = "N|auto")]
     basis: BasisChoice,
-    /// Regression of the weights: `lwr` (the thesis's eq. 3.9), `global` (regularised least squares over all kernels) or `auto` (cross-validation picks).
-    #[arg(long, default_value = "auto", value_name = "lwr|global|auto")]
+    /// Regression of the weights: `lwr` (the thesis's eq. 3.9), `global` (regularised least squares over all kernels) or `auto` (cross-validation picks); `auto` or `global` for recorded motion, see docs/imitation.md.
+    #[arg(long, default_value = "lwr", value_name = "lwr|global|auto")]
     fit: FitChoice,
     /// Coupling kernels per degree of freedom when the demonstration has `ext_` columns (0 or 2-32).
     #[arg(long, default_value_t = DEFAULT_COUPLING_KERNELS, value_name = "M")]
     coupling_kernels: u16,
-    /// Half-width in samples of the derivative filter used when the file has no `.vel`/`.acc` columns.
-    #[arg(long, default_value_t = derivatives::DEFAULT_HALF_WIDTH, value_name = "W")]
-    derivative_window: usize,
+    /// Half-width in samples (1-25) of the derivative filter used when the file has no `.vel`/`.acc` columns, or `auto` (leave-one-out cross-validation per column).
+    #[arg(long, default_value = "2", value_name = "W|auto")]
+    derivative_window: derivatives::Window,
     /// Where to write the policy (JSON).
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -57,7 +57,7 @@ pub fn run(args: &Args) -> Result<()> {
         basis: args.basis,
         fit: args.fit,
         coupling_kernels: args.coupling_kernels,
-        derivative_half_width: args.derivative_window,
+        derivative_window: args.derivative_window,
     };
     let imitation = imitate_all(&demos, &options)?;
     let policy = &imitation.policy;
@@ -66,6 +66,18 @@ pub fn run(args: &Args) -> Result<()> {
             "cross-validation: {} kernels, {} fit (held-out error {chosen:.4}, best tried: {best:.4})",
             policy.kernels,
             imitation.method.name()
+        );
+    }
+    if let (FitChoice::Auto, Some(scores)) = (args.fit, &imitation.cross_validation) {
+        let at: Vec<String> = scores
+            .iter()
+            .filter(|s| s.kernels == policy.kernels)
+            .map(|s| format!("{} {:.4}", s.method.name(), s.error))
+            .collect();
+        say!(
+            "held-out error at {} kernels: {}",
+            policy.kernels,
+            at.join(", ")
         );
     }
     let duration = pool::common_duration(&demos);

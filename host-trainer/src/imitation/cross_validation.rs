@@ -8,10 +8,10 @@
 //! one and the forcing term predicted on the one left out. The score is the
 //! held-out RMS error relative to the RMS of the forcing target, averaged
 //! over the fitted channels. The choice is the *smallest* `n` with a score
-//! within [`TOLERANCE`] of the best score, and at that `n` the regression
-//! with the lower score (the thesis's LWR on a tie): more kernels would
-//! improve the held-out fit by less than 1 % of the signal, which does not
-//! pay for the extra parameters a learner then has to explore.
+//! within [`TOLERANCE`] of the best score: more kernels would improve the
+//! held-out fit by less than 1 % of the signal, which does not pay for the
+//! extra parameters a learner then has to explore. At that `n` the
+//! regression with the lower score wins (the thesis's LWR on a tie).
 
 use firmware_core::basis::Basis;
 use firmware_core::HOST_KERNELS;
@@ -91,8 +91,9 @@ pub fn scores(
     out
 }
 
-/// The smallest count with a score within [`TOLERANCE`] of the best, and the
-/// method with the lowest score at that count (`None` for no scores).
+/// The smallest count with a score within [`TOLERANCE`] of the best, and at
+/// that count the method with the lowest score, the first of
+/// [`FitMethod::ALL`] on a tie (`None` for no scores).
 pub fn choose(scores: &[Score]) -> Option<(u16, FitMethod)> {
     let best = scores.iter().map(|s| s.error).fold(f64::INFINITY, f64::min);
     let kernels = scores
@@ -100,14 +101,12 @@ pub fn choose(scores: &[Score]) -> Option<(u16, FitMethod)> {
         .filter(|s| s.error <= best + TOLERANCE)
         .map(|s| s.kernels)
         .min()?;
-    scores
+    let at = || scores.iter().filter(|s| s.kernels == kernels);
+    let best_at = at().map(|s| s.error).fold(f64::INFINITY, f64::min);
+    FitMethod::ALL
         .iter()
-        .filter(|s| s.kernels == kernels)
-        .fold(None, |chosen: Option<&Score>, s| match chosen {
-            Some(c) if c.error <= s.error => Some(c),
-            _ => Some(s),
-        })
-        .map(|s| (s.kernels, s.method))
+        .find(|&&m| at().any(|s| s.method == m && s.error <= best_at))
+        .map(|&m| (kernels, m))
 }
 
 fn rms(x: &[f64]) -> f64 {
@@ -150,10 +149,12 @@ mod tests {
         ];
         assert_eq!(choose(&scores), Some((3, FitMethod::Global)));
         let tie = [
-            score(9, FitMethod::Lwr, 0.01),
-            score(9, FitMethod::Global, 0.01),
+            score(9, FitMethod::Lwr, 0.004),
+            score(9, FitMethod::Global, 0.004),
         ];
         assert_eq!(choose(&tie), Some((9, FitMethod::Lwr)));
+        let only_global = [score(9, FitMethod::Global, 0.2)];
+        assert_eq!(choose(&only_global), Some((9, FitMethod::Global)));
         assert_eq!(choose(&[]), None);
     }
 }

@@ -8,9 +8,81 @@
 //! three points (central differences on a uniform grid); the default `w = 2`
 //! (five samples, 8 ms at 500 Hz) damps sensor noise while leaving a smooth
 //! movement's derivatives unbiased up to its third derivative.
+//!
+//! For recordings whose noise is not known, [`choose_half_width`] picks the
+//! window per channel by leave-one-out cross-validation (the PRESS statistic
+//! of the local fit): each interior sample is predicted by the quadratic
+//! through its `2w` neighbours without it, and the `w` with the smallest mean
+//! squared prediction error wins. Noise makes a wider window predict better
+//! (it averages the noise), curvature a narrower one (less bias), so the
+//! choice balances the two the way the data asks; on a smooth recording it
+//! stays at the narrowest window. A smoothing spline would need its own
+//! smoothing parameter chosen the same way; the local fit keeps one filter
+//! for both cases.
 
 /// Default half-width of the window, in samples.
 pub const DEFAULT_HALF_WIDTH: usize = 2;
+
+/// The widest window [`choose_half_width`] tries, in samples each side.
+pub const MAX_HALF_WIDTH: usize = 25;
+
+/// How the derivative filter's window is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Window {
+    /// This half-width, in samples.
+    Fixed(usize),
+    /// Per channel, by leave-one-out cross-validation ([`choose_half_width`]).
+    Auto,
+}
+
+impl core::str::FromStr for Window {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.eq_ignore_ascii_case("auto") {
+            return Ok(Window::Auto);
+        }
+        match s.parse::<usize>() {
+            Ok(w) if (1..=MAX_HALF_WIDTH).contains(&w) => Ok(Window::Fixed(w)),
+            _ => Err(format!(
+                "`{s}` is neither `auto` nor a half-width between 1 and {MAX_HALF_WIDTH} samples"
+            )),
+        }
+    }
+}
+
+/// The half-width in `2..=MAX_HALF_WIDTH` whose local quadratic fit best
+/// predicts each left-out interior sample of `position`; the default for a
+/// channel too short to tell.
+pub fn choose_half_width(time: &[f64], position: &[f64]) -> usize {
+    let n = time.len().min(position.len());
+    // The same samples are predicted for every candidate, so the scores compare.
+    let widest = MAX_HALF_WIDTH.min(n.saturating_sub(1) / 4);
+    if widest < 2 {
+        return DEFAULT_HALF_WIDTH;
+    }
+    let inner = widest..n - widest;
+    let mut best = (f64::INFINITY, DEFAULT_HALF_WIDTH);
+    let mut t = Vec::with_capacity(2 * widest);
+    let mut q = Vec::with_capacity(2 * widest);
+    for w in 2..=widest {
+        let mut press = 0.0;
+        for i in inner.clone() {
+            t.clear();
+            q.clear();
+            for j in (i - w..=i + w).filter(|&j| j != i) {
+                t.push(time[j]);
+                q.push(position[j]);
+            }
+            let e = quadratic_value(&t, &q, time[i]) - position[i];
+            press += e * e;
+        }
+        if press < best.0 {
+            best = (press, w);
+        }
+    }
+    best.1
+}
 
 /// Velocity and acceleration at every sample of `position` taken at `time`.
 ///
@@ -33,8 +105,23 @@ pub fn estimate(time: &[f64], position: &[f64], half_width: usize) -> (Vec<f64>,
 
 /// Least-squares `(b, c)` of `q ≈ a + b x + c x²` with `x = t − t0`.
 fn quadratic_fit(t: &[f64], q: &[f64], t0: f64) -> (f64, f64) {
+    let [_, b, c] = quadratic(t, q, t0);
+    (b, c)
+}
+
+/// The least-squares quadratic through `(t, q)` evaluated at `t0`.
+fn quadratic_value(t: &[f64], q: &[f64], t0: f64) -> f64 {
+    quadratic(t, q, t0)[0]
+}
+
+/// Least-squares `[a, b, c]` of `q ≈ a + b x + c x²` with `x = t − t0`
+/// (all 0 for a singular window).
+fn quadratic(t: &[f64], q: &[f64], t0: f64) -> [f64; 3] {
     // Normal equations, with x scaled by the window's span for conditioning.
-    let span = (t[t.len() - 1] - t[0]).max(f64::MIN_POSITIVE);
+    let span = match (t.first(), t.last()) {
+        (Some(first), Some(last)) => (last - first).max(f64::MIN_POSITIVE),
+        _ => return [0.0; 3],
+    };
     let mut s = [0.0f64; 5];
     let mut r = [0.0f64; 3];
     for (&ti, &qi) in t.iter().zip(q) {
@@ -50,8 +137,8 @@ fn quadratic_fit(t: &[f64], q: &[f64], t0: f64) -> (f64, f64) {
     }
     let m = [[s[0], s[1], s[2]], [s[1], s[2], s[3]], [s[2], s[3], s[4]]];
     match solve3(m, r) {
-        Some([_, b, c]) => (b / span, c / (span * span)),
-        None => (0.0, 0.0),
+        Some([a, b, c]) => [a, b / span, c / (span * span)],
+        None => [0.0; 3],
     }
 }
 
@@ -92,6 +179,41 @@ mod tests {
             assert!((v[i] - (-2.0 + 6.0 * t[i])).abs() < 1e-8, "v at {i}");
             assert!((a[i] - 6.0).abs() < 1e-6, "a at {i}");
         }
+    }
+
+    /// A deterministic stand-in for sensor noise: uniform in ±`amplitude`.
+    fn noise(i: usize, amplitude: f64) -> f64 {
+        let x = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+        amplitude * (2.0 * (x as f64 / (1u64 << 53) as f64) - 1.0)
+    }
+
+    #[test]
+    fn cross_validation_keeps_a_smooth_recording_narrow_and_widens_for_noise() {
+        let t: Vec<f64> = (0..=1000).map(|i| i as f64 / 500.0).collect();
+        let smooth: Vec<f64> = t.iter().map(|t| (3.0 * t).sin()).collect();
+        assert_eq!(choose_half_width(&t, &smooth), 2);
+        let noisy: Vec<f64> = smooth.iter().enumerate().map(|(i, q)| q + noise(i, 1e-3)).collect();
+        let w = choose_half_width(&t, &noisy);
+        assert!(w >= 8, "{w}");
+        // The wider window's velocity is the better one on the noisy recording.
+        let truth: Vec<f64> = t.iter().map(|t| 3.0 * (3.0 * t).cos()).collect();
+        let err = |w| {
+            let (v, _) = estimate(&t, &noisy, w);
+            let inner = 30..t.len() - 30;
+            inner.map(|i| (v[i] - truth[i]).powi(2)).sum::<f64>()
+        };
+        assert!(err(w) < 0.2 * err(2), "{} vs {}", err(w), err(2));
+    }
+
+    #[test]
+    fn window_parses_or_says_what_is_allowed() {
+        assert_eq!("auto".parse::<Window>(), Ok(Window::Auto));
+        assert_eq!("7".parse::<Window>(), Ok(Window::Fixed(7)));
+        for bad in ["0", "26", "-1", "wide", "nan"] {
+            assert!(bad.parse::<Window>().unwrap_err().contains("half-width"), "{bad}");
+        }
+        // Too short a channel to tell keeps the default.
+        assert_eq!(choose_half_width(&[0.0, 1.0, 2.0], &[0.0, 1.0, 4.0]), DEFAULT_HALF_WIDTH);
     }
 
     #[test]

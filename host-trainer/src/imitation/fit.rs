@@ -42,8 +42,9 @@ pub struct ImitationOptions {
     /// Coupling kernels per dof; 0 fits an uncoupled policy even when the
     /// demonstration has external columns.
     pub coupling_kernels: u16,
-    /// Half-width of the derivative filter window, in samples.
-    pub derivative_half_width: usize,
+    /// The derivative filter's window, for channels the file gives no
+    /// derivatives of.
+    pub derivative_window: derivatives::Window,
 }
 
 impl Default for ImitationOptions {
@@ -52,7 +53,7 @@ impl Default for ImitationOptions {
             basis: BasisChoice::Fixed(DEFAULT_KERNELS),
             fit: FitChoice::Fixed(FitMethod::Lwr),
             coupling_kernels: DEFAULT_COUPLING_KERNELS,
-            derivative_half_width: derivatives::DEFAULT_HALF_WIDTH,
+            derivative_window: derivatives::Window::Fixed(derivatives::DEFAULT_HALF_WIDTH),
         }
     }
 }
@@ -132,7 +133,7 @@ pub fn imitate_all(
     if ext_used > HOST_EXT_DIMS {
         return Err(ImitationError::TooManyExternal(ext_used));
     }
-    let problem = Problem::pooled(demos, options.derivative_half_width)?;
+    let problem = Problem::pooled(demos, options.derivative_window)?;
     let methods = options.fit.candidates();
     let (kernels, method, scores) = match (options.basis, options.fit) {
         (BasisChoice::Fixed(n), _) if !KERNEL_COUNTS.contains(&n) => {

@@ -19,7 +19,7 @@ use firmware_core::canonical::CanonicalSystem;
 use firmware_core::{default_constants, DmpConstants};
 use sim_harness::{Channel, Demonstration};
 
-use super::derivatives;
+use super::derivatives::{self, Window};
 use super::error::ImitationError;
 use crate::policy::tick_period;
 
@@ -63,15 +63,15 @@ pub struct Problem {
 }
 
 impl Problem {
-    /// The targets of `demo`, derivatives estimated over `2 half_width + 1`
-    /// samples where the file has none.
-    pub fn new(demo: &Demonstration, half_width: usize) -> Result<Self, ImitationError> {
-        Self::pooled(std::slice::from_ref(demo), half_width)
+    /// The targets of `demo`, derivatives estimated with `window` where the
+    /// file has none.
+    pub fn new(demo: &Demonstration, window: Window) -> Result<Self, ImitationError> {
+        Self::pooled(std::slice::from_ref(demo), window)
     }
 
     /// The pooled targets of `demos`, each time-normalised to their mean
     /// duration; for one demonstration the same as [`Problem::new`].
-    pub fn pooled(demos: &[Demonstration], half_width: usize) -> Result<Self, ImitationError> {
+    pub fn pooled(demos: &[Demonstration], window: Window) -> Result<Self, ImitationError> {
         let duration = super::pool::common_duration(demos);
         let constants = default_constants(duration as f32);
         let dt = tick_period(constants.dt);
@@ -93,7 +93,7 @@ impl Problem {
             let t0 = demo.time[0];
             let relative: Vec<f64> = demo.time.iter().map(|t| t - t0).collect();
             let targets =
-                |ch: &Channel| channel_targets(ch, &relative, &times, &constants, half_width);
+                |ch: &Channel| channel_targets(ch, &relative, &times, &constants, window);
             let dofs: Vec<_> = demo.dofs.iter().map(targets).collect();
             let ext: Vec<_> = demo.ext.iter().map(targets).collect();
             per_demo.push((dofs, ext));
@@ -144,11 +144,19 @@ fn channel_targets(
     time: &[f64],
     ticks: &[f64],
     c: &DmpConstants,
-    half_width: usize,
+    window: Window,
 ) -> ChannelTargets {
-    let (est_v, est_a) = derivatives::estimate(time, &ch.position, half_width);
-    let velocity = ch.velocity.clone().unwrap_or(est_v);
-    let acceleration = ch.acceleration.clone().unwrap_or(est_a);
+    let (velocity, acceleration) = match (&ch.velocity, &ch.acceleration) {
+        (Some(v), Some(a)) => (v.clone(), a.clone()),
+        (v, a) => {
+            let half_width = match window {
+                Window::Fixed(w) => w,
+                Window::Auto => derivatives::choose_half_width(time, &ch.position),
+            };
+            let (est_v, est_a) = derivatives::estimate(time, &ch.position, half_width);
+            (v.clone().unwrap_or(est_v), a.clone().unwrap_or(est_a))
+        }
+    };
     let start = ch.position[0];
     let goal = ch.position[ch.position.len() - 1];
     let (lo, hi) = ch
