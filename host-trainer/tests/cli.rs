@@ -137,6 +137,87 @@ fn a_bad_policy_and_bad_arguments_are_rejected() {
 }
 
 #[test]
+fn the_fit_is_chosen_by_flag_or_cross_validation_and_bad_choices_are_named() {
+    let dir = scratch("fit");
+    let policy = dir.join("p.json");
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("multi-hump.csv"),
+        "--fit",
+        "auto",
+        "--derivative-window",
+        "auto",
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("held-out error at 31 kernels: lwr "), "{stdout}");
+    assert!(stdout.contains(", global "), "{stdout}");
+    for (flag, value, message) in [
+        ("--fit", "ridge", "`ridge`: choose lwr, global or auto"),
+        ("--derivative-window", "0", "half-width between 1 and 25"),
+        ("--derivative-window", "wide", "neither `auto` nor a half-width"),
+    ] {
+        let out = host_trainer(&[
+            "imitate",
+            "--demo",
+            &demo("multi-hump.csv"),
+            flag,
+            value,
+            "-o",
+            policy.to_str().unwrap(),
+        ]);
+        assert!(!out.status.success());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(message), "{flag} {value}: {stderr}");
+    }
+}
+
+#[test]
+fn several_demonstrations_are_fitted_together_or_refused_when_they_differ() {
+    let dir = scratch("pooled");
+    let policy = dir.join("p.json");
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("multi-hump.csv"),
+        "--demo",
+        &demo("minimum-jerk.csv"),
+        "--fit",
+        "global",
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("mean over the 2 demonstrations: shoulder "),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("spread between the demonstrations (RMS from their mean): shoulder "),
+        "{stdout}"
+    );
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("multi-hump.csv"),
+        "--demo",
+        &demo("reach.csv"),
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("demonstration 2 has the columns [q], the first has [shoulder, elbow, wrist]"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn every_subcommand_help_shows_an_example() {
     for sub in [
         "imitate", "rollout", "tasks", "learn", "compare", "decode", "evaluate", "demo",

@@ -4,7 +4,9 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use host_trainer::imitation::{derivatives, imitate_all, pool, FitChoice, DEFAULT_COUPLING_KERNELS};
+use host_trainer::imitation::{
+    derivatives, imitate_all, pool, FitChoice, FitMethod, DEFAULT_COUPLING_KERNELS,
+};
 use host_trainer::{BasisChoice, ImitationOptions};
 use sim_harness::Demonstration;
 
@@ -62,11 +64,17 @@ pub fn run(args: &Args) -> Result<()> {
     let imitation = imitate_all(&demos, &options)?;
     let policy = &imitation.policy;
     if let Some((chosen, best)) = imitation.held_out_errors() {
-        say!(
-            "cross-validation: {} kernels, {} fit (held-out error {chosen:.4}, best tried: {best:.4})",
-            policy.kernels,
-            imitation.method.name()
-        );
+        match args.fit {
+            FitChoice::Auto => say!(
+                "cross-validation: {} kernels, {} fit (held-out error {chosen:.4}, best tried: {best:.4})",
+                policy.kernels,
+                imitation.method.name()
+            ),
+            FitChoice::Fixed(_) => say!(
+                "cross-validation: {} kernels (held-out error {chosen:.4}, best over 2-128: {best:.4})",
+                policy.kernels
+            ),
+        }
     }
     if let (FitChoice::Auto, Some(scores)) = (args.fit, &imitation.cross_validation) {
         let at: Vec<String> = scores
@@ -82,12 +90,16 @@ pub fn run(args: &Args) -> Result<()> {
     }
     let duration = pool::common_duration(&demos);
     let names: Vec<&str> = policy.dofs.iter().map(|d| d.name.as_str()).collect();
+    // The thesis's LWR goes without saying, so its report reads as it always did.
+    let fit = match imitation.method {
+        FitMethod::Lwr => String::new(),
+        other => format!(" ({} fit)", other.name()),
+    };
     say!(
-        "fitted {} dof(s) [{}] x {} kernels ({} fit) over {:.3} s (tau = {})",
+        "fitted {} dof(s) [{}] x {} kernels{fit} over {:.3} s (tau = {})",
         policy.dofs.len(),
         names.join(", "),
         policy.kernels,
-        imitation.method.name(),
         duration,
         policy.constants.tau
     );

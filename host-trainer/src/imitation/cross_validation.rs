@@ -143,7 +143,7 @@ mod tests {
     fn chooses_the_better_method_at_the_chosen_count_and_lwr_on_a_tie() {
         let scores = [
             score(3, FitMethod::Lwr, 0.30),
-            score(3, FitMethod::Global, 0.015),
+            score(3, FitMethod::Global, 0.013),
             score(4, FitMethod::Lwr, 0.05),
             score(4, FitMethod::Global, 0.004),
         ];

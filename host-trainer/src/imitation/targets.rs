@@ -11,9 +11,9 @@
 //!
 //! Several demonstrations of one skill are time-normalised to their mean
 //! duration ([`super::pool`]) and their targets pooled: the ticks of every
-//! demonstration, each target scaled by its own `s`, one after the other,
-//! so one regression fits them all; start, goal, amplitude and start velocity
-//! are their means.
+//! demonstration one after the other, all in one frame (mean start, goal
+//! and start velocity, the amplitude from the range over all of them), so one
+//! regression fits them all.
 
 use firmware_core::canonical::CanonicalSystem;
 use firmware_core::{default_constants, DmpConstants};
@@ -87,81 +87,84 @@ impl Problem {
             one_phase.push(canonical.phase());
             canonical.step(dt_tau, constants.alpha_z);
         }
-        let mut per_demo = Vec::with_capacity(demos.len());
-        for demo in demos {
-            let demo = super::pool::normalised(demo, duration);
-            let t0 = demo.time[0];
-            let relative: Vec<f64> = demo.time.iter().map(|t| t - t0).collect();
-            let targets =
-                |ch: &Channel| channel_targets(ch, &relative, &times, &constants, window);
-            let dofs: Vec<_> = demo.dofs.iter().map(targets).collect();
-            let ext: Vec<_> = demo.ext.iter().map(targets).collect();
-            per_demo.push((dofs, ext));
-        }
-        let pool = |pick: &dyn Fn(&(Vec<ChannelTargets>, Vec<ChannelTargets>)) -> &Vec<ChannelTargets>| {
-            let count = per_demo.first().map_or(0, |d| pick(d).len());
+        let normal: Vec<Demonstration> = demos
+            .iter()
+            .map(|d| super::pool::normalised(d, duration))
+            .collect();
+        let relative: Vec<Vec<f64>> = normal
+            .iter()
+            .map(|d| {
+                let t0 = d.time.first().copied().unwrap_or(0.0);
+                d.time.iter().map(|t| t - t0).collect()
+            })
+            .collect();
+        let pooled = |pick: fn(&Demonstration) -> &[Channel]| -> Vec<ChannelTargets> {
+            let count = normal.iter().map(|d| pick(d).len()).min().unwrap_or(0);
             (0..count)
-                .map(|c| ChannelTargets::mean(per_demo.iter().filter_map(|d| pick(d).get(c))))
-                .collect::<Vec<_>>()
+                .map(|c| {
+                    let channels: Vec<(&Channel, &[f64])> = normal
+                        .iter()
+                        .zip(&relative)
+                        .filter_map(|(d, t)| pick(d).get(c).map(|ch| (ch, t.as_slice())))
+                        .collect();
+                    channel_targets(&channels, &times, &constants, window)
+                })
+                .collect()
         };
-        let dofs = pool(&|d| &d.0);
-        let ext = pool(&|d| &d.1);
         Ok(Self {
             constants,
             phase: one_phase.repeat(demos.len()),
-            dofs,
-            ext,
+            dofs: pooled(|d| &d.dofs),
+            ext: pooled(|d| &d.ext),
         })
     }
 }
 
-impl ChannelTargets {
-    /// One channel of several demonstrations: mean start, goal, amplitude and
-    /// start velocity, the targets one after the other. The mean of one is
-    /// that one, bit for bit.
-    fn mean<'a>(channels: impl Iterator<Item = &'a ChannelTargets>) -> Self {
-        let channels: Vec<&ChannelTargets> = channels.collect();
-        let n = channels.len().max(1) as f64;
-        let mean = |f: &dyn Fn(&ChannelTargets) -> f64| {
-            if channels.len() == 1 {
-                channels.first().map_or(0.0, |c| f(c))
-            } else {
-                channels.iter().map(|c| f(c)).sum::<f64>() / n
-            }
-        };
-        Self {
-            start: mean(&|c| c.start),
-            start_velocity: mean(&|c| c.start_velocity),
-            goal: mean(&|c| c.goal),
-            amplitude: mean(&|c| c.amplitude),
-            forcing: channels.iter().flat_map(|c| c.forcing.iter().copied()).collect(),
-        }
+/// The mean of `values` (the value itself for one, bit for bit).
+fn mean(values: impl Iterator<Item = f64>) -> f64 {
+    let values: Vec<f64> = values.collect();
+    match values.as_slice() {
+        [] => 0.0,
+        [one] => *one,
+        many => many.iter().sum::<f64>() / many.len() as f64,
     }
 }
 
+/// One channel of every demonstration (each with its time from 0): the
+/// common start, goal and amplitude, and every demonstration's forcing
+/// target in that one frame, one after the other.
+///
+/// One frame for all is what makes pooling sound: with `g` and `s` shared,
+/// `f_ref` is linear in `(q, q̇, q̈)`, so the pooled regression fits the
+/// forcing of the demonstrations' mean, which the primitive then runs from
+/// their mean start and start velocity. (A frame per demonstration would
+/// flip the sign of `s` between demonstrations that end near where they
+/// start on different sides of it, and the pooled targets would cancel.)
 fn channel_targets(
-    ch: &Channel,
-    time: &[f64],
+    channels: &[(&Channel, &[f64])],
     ticks: &[f64],
     c: &DmpConstants,
     window: Window,
 ) -> ChannelTargets {
-    let (velocity, acceleration) = match (&ch.velocity, &ch.acceleration) {
-        (Some(v), Some(a)) => (v.clone(), a.clone()),
-        (v, a) => {
-            let half_width = match window {
-                Window::Fixed(w) => w,
-                Window::Auto => derivatives::choose_half_width(time, &ch.position),
-            };
-            let (est_v, est_a) = derivatives::estimate(time, &ch.position, half_width);
-            (v.clone().unwrap_or(est_v), a.clone().unwrap_or(est_a))
-        }
-    };
-    let start = ch.position[0];
-    let goal = ch.position[ch.position.len() - 1];
-    let (lo, hi) = ch
-        .position
+    let derivatives: Vec<(Vec<f64>, Vec<f64>)> = channels
         .iter()
+        .map(|&(ch, time)| match (&ch.velocity, &ch.acceleration) {
+            (Some(v), Some(a)) => (v.clone(), a.clone()),
+            (v, a) => {
+                let half_width = match window {
+                    Window::Fixed(w) => w,
+                    Window::Auto => derivatives::choose_half_width(time, &ch.position),
+                };
+                let (est_v, est_a) = derivatives::estimate(time, &ch.position, half_width);
+                (v.clone().unwrap_or(est_v), a.clone().unwrap_or(est_a))
+            }
+        })
+        .collect();
+    let start = mean(channels.iter().filter_map(|(ch, _)| ch.position.first().copied()));
+    let goal = mean(channels.iter().filter_map(|(ch, _)| ch.position.last().copied()));
+    let (lo, hi) = channels
+        .iter()
+        .flat_map(|(ch, _)| ch.position.iter())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &q| {
             (lo.min(q), hi.max(q))
         });
@@ -177,20 +180,20 @@ fn channel_targets(
     };
     let scale = (goal - start) + amplitude;
     let (tau, alpha, beta) = (f64::from(c.tau), f64::from(c.alpha_g), f64::from(c.beta_g));
-    let forcing = ticks
-        .iter()
-        .map(|&t| {
-            let (q, qd, qdd) = sample(time, &ch.position, &velocity, &acceleration, t);
+    let mut forcing = Vec::with_capacity(ticks.len() * channels.len());
+    for (&(ch, time), (velocity, acceleration)) in channels.iter().zip(&derivatives) {
+        forcing.extend(ticks.iter().map(|&t| {
+            let (q, qd, qdd) = sample(time, &ch.position, velocity, acceleration, t);
             let f = (qdd / (tau * tau) - alpha * (beta * (goal - q) - qd / tau)) / scale;
             if f.is_finite() {
                 f
             } else {
                 0.0
             }
-        })
-        .collect();
+        }));
+    }
     let duration = ticks.last().copied().unwrap_or(0.0);
-    let first_velocity = velocity.first().copied().unwrap_or(0.0);
+    let first_velocity = mean(derivatives.iter().filter_map(|(v, _)| v.first().copied()));
     let start_velocity = if (first_velocity * duration).abs() < AT_REST * range {
         0.0
     } else {
