@@ -151,14 +151,25 @@ fn the_fit_is_chosen_by_flag_or_cross_validation_and_bad_choices_are_named() {
         "-o",
         policy.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("held-out error at 31 kernels: lwr "), "{stdout}");
+    assert!(
+        stdout.contains("held-out error at 31 kernels: lwr "),
+        "{stdout}"
+    );
     assert!(stdout.contains(", global "), "{stdout}");
     for (flag, value, message) in [
         ("--fit", "ridge", "`ridge`: choose lwr, global or auto"),
         ("--derivative-window", "0", "half-width between 1 and 25"),
-        ("--derivative-window", "wide", "neither `auto` nor a half-width"),
+        (
+            "--derivative-window",
+            "wide",
+            "neither `auto` nor a half-width",
+        ),
     ] {
         let out = host_trainer(&[
             "imitate",
@@ -190,7 +201,11 @@ fn several_demonstrations_are_fitted_together_or_refused_when_they_differ() {
         "-o",
         policy.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("mean over the 2 demonstrations: shoulder "),
@@ -212,7 +227,9 @@ fn several_demonstrations_are_fitted_together_or_refused_when_they_differ() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("demonstration 2 has the columns [q], the first has [shoulder, elbow, wrist]"),
+        stderr.contains(
+            "demonstration 2 has the columns [q], the first has [shoulder, elbow, wrist]"
+        ),
         "{stderr}"
     );
 }

@@ -87,7 +87,12 @@ def ours(csvs, fit, kernels, work, window, at_rest=False):
         capture_output=True,
     )
     chosen = "global" if "(global fit)" in out else "lwr"
-    return read_csv(rollout), chosen
+    spread = None
+    for line in out.splitlines():
+        if line.startswith("spread between the demonstrations"):
+            # "... mean): x 4.840 %, y 6.594 %"
+            spread = [float(part.split()[1]) for part in line.split(": ", 1)[1].split(", ")]
+    return read_csv(rollout), chosen, spread
 
 
 def peer(t, pos, kernels):
@@ -138,7 +143,9 @@ def main():
                 csvs.append(path)
             per = {}
             for fit, at_rest in runs:
-                (rt, rpos), picked = ours(csvs, fit, args.kernels, work, args.derivative_window, at_rest)
+                (rt, rpos), picked, spread = ours(
+                    csvs, fit, args.kernels, work, args.derivative_window, at_rest
+                )
                 # Each demonstration against the one reproduction, on the
                 # common (mean) duration the fit normalised them to.
                 duration = statistics.fmean(float(d.t[0][-1] - d.t[0][0]) for d in demos)
@@ -151,6 +158,8 @@ def main():
                 per[label] = list(e)
                 if fit == "auto":
                     chosen[picked] = chosen.get(picked, 0) + 1
+                    if spread is not None:
+                        per["spread between the demonstrations"] = spread
             if not args.all_demos:
                 d = demos[0]
                 rt, rpos = peer(d.t[0], d.pos, args.kernels)

@@ -18,7 +18,11 @@ fn moving_start(dofs: &[(&str, f64, f64, f64)], duration: f64, rate: f64) -> Dem
             // q(s) = a1 s + a3 s³ + a4 s⁴ + a5 s⁵ in units of (goal − start),
             // with q'(0) = a1 and q(1) = 1, q'(1) = q''(1) = 0.
             let (a1, b) = (lead, 1.0 - lead);
-            let (a3, a4, a5) = (10.0 * b + 4.0 * a1, -7.0 * a1 - 15.0 * b, 3.0 * a1 + 6.0 * b);
+            let (a3, a4, a5) = (
+                10.0 * b + 4.0 * a1,
+                -7.0 * a1 - 15.0 * b,
+                3.0 * a1 + 6.0 * b,
+            );
             let q = time
                 .iter()
                 .map(|t| {
@@ -74,7 +78,10 @@ fn a_recording_that_starts_moving_is_reproduced_without_initial_lag() {
     let policy = fitted(&demo, FitChoice::Fixed(FitMethod::Global)).policy;
     // The initial speeds are 1.5 · 1 / 2 s and −0.8 · (−0.8) / 2 s.
     let v: Vec<f32> = policy.dofs.iter().map(|d| d.start_velocity).collect();
-    assert!((v[0] - 0.75).abs() < 0.01 && (v[1] - 0.32).abs() < 0.01, "{v:?}");
+    assert!(
+        (v[0] - 0.75).abs() < 0.01 && (v[1] - 0.32).abs() < 0.01,
+        "{v:?}"
+    );
     let with = early_error(&policy, &demo, 0.5);
     let mut at_rest = policy.clone();
     for d in &mut at_rest.dofs {
@@ -122,7 +129,11 @@ fn several_demonstrations_are_fitted_together_and_their_spread_reported() {
     };
     let pooled = imitate_all(&demos, &options).unwrap().policy;
     let duration = pool::common_duration(&demos);
-    assert!((pooled.duration() - duration).abs() < 1e-3, "{}", pooled.duration());
+    assert!(
+        (pooled.duration() - duration).abs() < 1e-3,
+        "{}",
+        pooled.duration()
+    );
     let spread = pool::spread(&demos, 1000)[0];
     let errors: Vec<f64> = demos
         .iter()
@@ -132,7 +143,10 @@ fn several_demonstrations_are_fitted_together_and_their_spread_reported() {
     assert!(spread > 0.01, "{spread}");
     // The one primitive runs near the middle of the demonstrations: no
     // farther from any than they are from each other.
-    assert!(errors.iter().all(|&e| e < 2.0 * spread), "{errors:?} vs {spread}");
+    assert!(
+        errors.iter().all(|&e| e < 2.0 * spread),
+        "{errors:?} vs {spread}"
+    );
     let goal = pooled.dofs[0].goal;
     assert!((goal - (0.95 + 1.0 + 1.07) / 3.0).abs() < 1e-6, "{goal}");
     // Copies of one demonstration pool to the policy of that demonstration.

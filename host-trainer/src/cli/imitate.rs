@@ -130,7 +130,8 @@ pub fn run(args: &Args) -> Result<()> {
     // Each demonstration is compared on the common time axis the fit used.
     let mut errors = vec![0.0; policy.dofs.len()];
     for demo in &demos {
-        let e = host_trainer::policy::relative_rms_error(policy, &pool::normalised(demo, duration))?;
+        let e =
+            host_trainer::policy::relative_rms_error(policy, &pool::normalised(demo, duration))?;
         for (sum, e) in errors.iter_mut().zip(e) {
             *sum += e / demos.len() as f64;
         }

@@ -57,13 +57,10 @@ pub fn scores(
         for &method in methods {
             let mut residual = vec![0.0; channels.len()];
             for fold in 0..FOLDS {
-                let weights = method.weights(
-                    &acts,
-                    &problem.phase,
-                    &channels,
-                    usize::from(n),
-                    |i| i % FOLDS != fold,
-                );
+                let weights =
+                    method.weights(&acts, &problem.phase, &channels, usize::from(n), |i| {
+                        i % FOLDS != fold
+                    });
                 for ((r, forcing), w) in residual.iter_mut().zip(&channels).zip(&weights) {
                     for i in (fold..forcing.len()).step_by(FOLDS) {
                         let e = predict(&acts[i], problem.phase[i], w) - forcing[i];

@@ -192,7 +192,11 @@ mod tests {
         let t: Vec<f64> = (0..=1000).map(|i| i as f64 / 500.0).collect();
         let smooth: Vec<f64> = t.iter().map(|t| (3.0 * t).sin()).collect();
         assert_eq!(choose_half_width(&t, &smooth), 2);
-        let noisy: Vec<f64> = smooth.iter().enumerate().map(|(i, q)| q + noise(i, 1e-3)).collect();
+        let noisy: Vec<f64> = smooth
+            .iter()
+            .enumerate()
+            .map(|(i, q)| q + noise(i, 1e-3))
+            .collect();
         let w = choose_half_width(&t, &noisy);
         assert!(w >= 8, "{w}");
         // The wider window's velocity is the better one on the noisy recording.
@@ -210,10 +214,16 @@ mod tests {
         assert_eq!("auto".parse::<Window>(), Ok(Window::Auto));
         assert_eq!("7".parse::<Window>(), Ok(Window::Fixed(7)));
         for bad in ["0", "26", "-1", "wide", "nan"] {
-            assert!(bad.parse::<Window>().unwrap_err().contains("half-width"), "{bad}");
+            assert!(
+                bad.parse::<Window>().unwrap_err().contains("half-width"),
+                "{bad}"
+            );
         }
         // Too short a channel to tell keeps the default.
-        assert_eq!(choose_half_width(&[0.0, 1.0, 2.0], &[0.0, 1.0, 4.0]), DEFAULT_HALF_WIDTH);
+        assert_eq!(
+            choose_half_width(&[0.0, 1.0, 2.0], &[0.0, 1.0, 4.0]),
+            DEFAULT_HALF_WIDTH
+        );
     }
 
     #[test]

@@ -146,8 +146,10 @@ pub fn imitate_all(
                 BasisChoice::Auto => KERNEL_COUNTS,
             };
             let scores = cross_validation::scores(&problem, ext_used, counts, methods);
-            let (n, m) = cross_validation::choose(&scores)
-                .unwrap_or((DEFAULT_KERNELS, methods.first().copied().unwrap_or(FitMethod::Lwr)));
+            let (n, m) = cross_validation::choose(&scores).unwrap_or((
+                DEFAULT_KERNELS,
+                methods.first().copied().unwrap_or(FitMethod::Lwr),
+            ));
             (n, m, Some(scores))
         }
     };

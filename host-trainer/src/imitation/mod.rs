@@ -1,5 +1,8 @@
-//! Imitation learning (§3.2, §3.4): shape weights fitted to one demonstration
-//! by locally weighted regression (eq. 3.7–3.9), per degree of freedom.
+//! Imitation learning (§3.2, §3.4): shape weights fitted to a demonstration
+//! (or several of one skill) by locally weighted regression (eq. 3.7–3.9,
+//! the thesis's and the default) or by one global regularised least-squares
+//! fit of all kernels ([`ridge`]), per degree of freedom. Why and when which:
+//! `docs/imitation.md`.
 //!
 //! 1. Derivatives come from the file or from [`derivatives`].
 //! 2. The demonstration is sampled at the core's control ticks `tᵢ = i·Δt`
@@ -12,9 +15,14 @@
 //! 4. Each weight solves its own weighted least-squares problem with the
 //!    basis activations as weights and `z` as regressor (eq. 3.9 with a scalar
 //!    basis): `w_m = Σᵢ ψ_m(zᵢ) zᵢ f_ref,ᵢ / Σᵢ ψ_m(zᵢ) zᵢ²`. The activations are
-//!    the core's normalized kernels ([`firmware_core::basis::Basis`]).
+//!    the core's normalized kernels ([`firmware_core::basis::Basis`]). Or,
+//!    with [`FitMethod::Global`], all weights solve one ridge problem.
 //!
 //! Start and goal are the first and last demonstrated positions; `τ = 0.5/T`.
+//! A demonstration that starts moving gives the policy its velocity at the
+//! first sample as `start_velocity` (the core's state starts there), unless
+//! it would move the dof by less than [`targets::AT_REST`] of its range over
+//! the movement.
 //! The amplitude modifier is 0 unless the movement ends near where it
 //! started (`|g − q⁰|` below 10 % of the movement's range), where `1/s` would
 //! make the weights explode; there `a` is chosen so that `|s|` equals the range,
@@ -28,10 +36,11 @@
 //! which imitation cannot learn, that regression is the plain one.
 
 //!
-//! Modules: [`targets`] (the regression targets), [`lwr`] (the shared
-//! regression), [`cross_validation`] (the kernel count), [`derivatives`]
-//! (velocities and accelerations from positions), [`fit`] (the whole fit),
-//! [`error`].
+//! Modules: [`targets`] (the regression targets), [`lwr`] (the thesis's
+//! regression), [`ridge`] (the global one), [`method`] (which one),
+//! [`cross_validation`] (the kernel count and the regression), [`derivatives`]
+//! (velocities and accelerations from positions, and their window), [`pool`]
+//! (several demonstrations), [`fit`] (the whole fit), [`error`].
 
 pub mod cross_validation;
 pub mod derivatives;
@@ -48,6 +57,6 @@ pub use fit::{
     imitate, imitate_all, BasisChoice, Imitation, ImitationOptions, DEFAULT_COUPLING_KERNELS,
     DEFAULT_KERNELS,
 };
-pub use method::{FitChoice, FitMethod};
 pub use lwr::KERNEL_COUNTS;
+pub use method::{FitChoice, FitMethod};
 pub use targets::MIN_FORCING_SCALE;

@@ -30,7 +30,10 @@ pub fn normalised(demo: &Demonstration, duration: f64) -> Demonstration {
     let scale = |c: &Channel| Channel {
         name: c.name.clone(),
         position: c.position.clone(),
-        velocity: c.velocity.as_ref().map(|v| v.iter().map(|x| x / k).collect()),
+        velocity: c
+            .velocity
+            .as_ref()
+            .map(|v| v.iter().map(|x| x / k).collect()),
         acceleration: c
             .acceleration
             .as_ref()
@@ -86,8 +89,15 @@ pub fn spread(demos: &[Demonstration], samples: usize) -> Vec<f64> {
 
 /// Linear interpolation of `values` at `t` (clamped to the ends).
 fn interpolate(time: &[f64], values: &[f64], t: f64) -> f64 {
-    let i = time.partition_point(|&x| x <= t).clamp(1, time.len().max(2) - 1);
-    match (time.get(i - 1), time.get(i), values.get(i - 1), values.get(i)) {
+    let i = time
+        .partition_point(|&x| x <= t)
+        .clamp(1, time.len().max(2) - 1);
+    match (
+        time.get(i - 1),
+        time.get(i),
+        values.get(i - 1),
+        values.get(i),
+    ) {
         (Some(&t0), Some(&t1), Some(&a), Some(&b)) => {
             let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
             a + s * (b - a)

@@ -108,7 +108,9 @@ mod tests {
         let (kernels, z) = (15, phase(1500));
         let basis = Basis::<HOST_KERNELS>::new(kernels, 25.0 / 3.0);
         let acts = activations(&basis, &z);
-        let truth: Vec<f64> = (0..kernels).map(|m| (m as f64 * 0.7).sin() * 40.0).collect();
+        let truth: Vec<f64> = (0..kernels)
+            .map(|m| (m as f64 * 0.7).sin() * 40.0)
+            .collect();
         let target: Vec<f64> = acts
             .iter()
             .zip(&z)
@@ -141,9 +143,7 @@ mod tests {
                 .iter()
                 .zip(&z)
                 .zip(&target)
-                .map(|((psi, &z), f)| {
-                    f64::from(z) * f64::from(psi[m]) * (predict(psi, z, w) - f)
-                })
+                .map(|((psi, &z), f)| f64::from(z) * f64::from(psi[m]) * (predict(psi, z, w) - f))
                 .sum();
             assert!(dot.abs() < 1e-4, "kernel {m}: {dot}");
         }

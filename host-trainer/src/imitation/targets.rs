@@ -160,8 +160,16 @@ fn channel_targets(
             }
         })
         .collect();
-    let start = mean(channels.iter().filter_map(|(ch, _)| ch.position.first().copied()));
-    let goal = mean(channels.iter().filter_map(|(ch, _)| ch.position.last().copied()));
+    let start = mean(
+        channels
+            .iter()
+            .filter_map(|(ch, _)| ch.position.first().copied()),
+    );
+    let goal = mean(
+        channels
+            .iter()
+            .filter_map(|(ch, _)| ch.position.last().copied()),
+    );
     let (lo, hi) = channels
         .iter()
         .flat_map(|(ch, _)| ch.position.iter())
