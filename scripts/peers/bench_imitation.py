@@ -54,12 +54,13 @@ def read_csv(path):
     return data[:, 0], data[:, 1:].T
 
 
-def errors(t, pos, rt, rpos):
-    """RMS error per axis, % of the axis's range, at the demo's time stamps."""
+def errors(t, pos, rt, rpos, ranges=None):
+    """RMS error per axis, % of the axis's range (or of `ranges`), at the
+    demo's time stamps."""
     out = []
     for k in range(pos.shape[0]):
         rep = np.interp(t - t[0], rt - rt[0], rpos[k])
-        rng = max(pos[k].max() - pos[k].min(), 1e-12)
+        rng = max(pos[k].max() - pos[k].min() if ranges is None else ranges[k], 1e-12)
         out.append(100.0 * float(np.sqrt(np.mean((rep - pos[k]) ** 2))) / rng)
     return out
 
@@ -147,13 +148,16 @@ def main():
                     csvs, fit, args.kernels, work, args.derivative_window, at_rest
                 )
                 # Each demonstration against the one reproduction, on the
-                # common (mean) duration the fit normalised them to.
+                # common (mean) duration the fit normalised them to, relative
+                # to the range over all of them (as the spread is).
                 duration = statistics.fmean(float(d.t[0][-1] - d.t[0][0]) for d in demos)
+                every = np.concatenate([d.pos for d in demos], axis=1)
+                ranges = every.max(axis=1) - every.min(axis=1)
                 e = np.zeros(2)
                 for d in demos:
                     t = d.t[0]
                     t = t[0] + (t - t[0]) * duration / (t[-1] - t[0])
-                    e += np.array(errors(t, d.pos, rt, rpos)) / len(demos)
+                    e += np.array(errors(t, d.pos, rt, rpos, ranges)) / len(demos)
                 label = f"ours --fit {fit}" + (", started at rest" if at_rest else "")
                 per[label] = list(e)
                 if fit == "auto":

@@ -180,3 +180,16 @@ fn demonstrations_of_different_skills_are_refused() {
         "no demonstration to imitate"
     );
 }
+
+#[test]
+fn the_bundled_demonstrations_start_at_rest_as_the_thesis_has_them() {
+    // Their policies, and so every task's starting policy, stay what they
+    // were before start velocities existed.
+    for (name, text) in sim_harness::bundled::FILES {
+        let demo = Demonstration::parse_csv(text).unwrap();
+        let policy = imitate(&demo, &ImitationOptions::default()).unwrap().policy;
+        for d in policy.dofs.iter().chain(&policy.external) {
+            assert_eq!(d.start_velocity, 0.0, "{name}: {}", d.name);
+        }
+    }
+}

@@ -22,7 +22,7 @@ pub fn common_duration(demos: &[Demonstration]) -> f64 {
 /// `demo` with its time axis stretched onto `duration`, starting where it did.
 pub fn normalised(demo: &Demonstration, duration: f64) -> Demonstration {
     let own = demo.duration();
-    if own == duration || !(own > 0.0) {
+    if own == duration || own.is_nan() || own <= 0.0 {
         return demo.clone();
     }
     let k = duration / own;

@@ -29,10 +29,13 @@ use crate::policy::tick_period;
 pub const MIN_FORCING_SCALE: f64 = 0.1;
 
 /// A start velocity that would move a dof by less than this fraction of its
-/// range over the whole movement is taken as rest: the derivative filter's
-/// one-sided window at the first sample leaves a residue of this order on
-/// a movement that does start at rest (the bundled demonstrations).
-pub const AT_REST: f64 = 0.01;
+/// range over the whole movement is taken as rest. The derivative filter's
+/// one-sided window at the first sample leaves a residue on a movement that
+/// does start at rest: 1.5 % on the bundled via-point demonstration, the
+/// largest of the bundled ones, so 5 % keeps every bundled policy as it was
+/// with a margin of three, while a recording that is under way when it
+/// starts is far above (most moving LASA drawings at 40 % and more).
+pub const AT_REST: f64 = 0.05;
 
 /// One channel sampled at the control ticks, with its regression target.
 #[derive(Debug, Clone)]
@@ -75,7 +78,7 @@ impl Problem {
         let duration = super::pool::common_duration(demos);
         let constants = default_constants(duration as f32);
         let dt = tick_period(constants.dt);
-        if !(duration >= 2.0 * dt) {
+        if duration.is_nan() || duration < 2.0 * dt {
             return Err(ImitationError::TooShort(duration));
         }
         let ticks = sim_harness::ticks_for(duration, dt);
