@@ -8,12 +8,18 @@
 //! The target is `f_ref = (q̈/τ² − α_g (β_g (g − q) − q̇/τ)) / s` with
 //! `s = (g − q⁰) + a`; see the module docs of [`crate::imitation`] for the
 //! amplitude modifier `a`.
+//!
+//! Several demonstrations of one skill are time-normalised to their mean
+//! duration ([`super::pool`]) and their targets pooled: the ticks of every
+//! demonstration one after the other, all in one frame (mean start, goal
+//! and start velocity, the amplitude from the range over all of them), so one
+//! regression fits them all.
 
 use firmware_core::canonical::CanonicalSystem;
 use firmware_core::{default_constants, DmpConstants};
 use sim_harness::{Channel, Demonstration};
 
-use super::derivatives;
+use super::derivatives::{self, Window};
 use super::error::ImitationError;
 use crate::policy::tick_period;
 
@@ -22,11 +28,22 @@ use crate::policy::tick_period;
 /// so learning's exploration moves a still dof about as much as a moving one.
 pub const MIN_FORCING_SCALE: f64 = 0.1;
 
+/// A start velocity that would move a dof by less than this fraction of its
+/// range over the whole movement is taken as rest. The derivative filter's
+/// one-sided window at the first sample leaves a residue on a movement that
+/// does start at rest: 1.5 % on the bundled via-point demonstration, the
+/// largest of the bundled ones, so 5 % keeps every bundled policy as it was
+/// with a margin of three, while a recording that is under way when it
+/// starts is far above (most moving LASA drawings at 40 % and more).
+pub const AT_REST: f64 = 0.05;
+
 /// One channel sampled at the control ticks, with its regression target.
 #[derive(Debug, Clone)]
 pub struct ChannelTargets {
     /// Start position `q⁰`, the first demonstrated sample.
     pub start: f64,
+    /// Velocity at the first sample, 0 below [`AT_REST`].
+    pub start_velocity: f64,
     /// Goal `g`, the last demonstrated sample.
     pub goal: f64,
     /// Amplitude modifier `a`.
@@ -49,51 +66,116 @@ pub struct Problem {
 }
 
 impl Problem {
-    /// The targets of `demo`, derivatives estimated over `2 half_width + 1`
-    /// samples where the file has none.
-    pub fn new(demo: &Demonstration, half_width: usize) -> Result<Self, ImitationError> {
-        let duration = demo.duration();
+    /// The targets of `demo`, derivatives estimated with `window` where the
+    /// file has none.
+    pub fn new(demo: &Demonstration, window: Window) -> Result<Self, ImitationError> {
+        Self::pooled(std::slice::from_ref(demo), window)
+    }
+
+    /// The pooled targets of `demos`, each time-normalised to their mean
+    /// duration; for one demonstration the same as [`Problem::new`].
+    pub fn pooled(demos: &[Demonstration], window: Window) -> Result<Self, ImitationError> {
+        let duration = super::pool::common_duration(demos);
         let constants = default_constants(duration as f32);
         let dt = tick_period(constants.dt);
-        if duration < 2.0 * dt {
+        if duration.is_nan() || duration < 2.0 * dt {
             return Err(ImitationError::TooShort(duration));
         }
         let ticks = sim_harness::ticks_for(duration, dt);
-        let t0 = demo.time[0];
         let times: Vec<f64> = (0..ticks).map(|i| (i as f64 * dt).min(duration)).collect();
-        let relative: Vec<f64> = demo.time.iter().map(|t| t - t0).collect();
-        let mut phase = Vec::with_capacity(ticks);
+        let mut one_phase = Vec::with_capacity(ticks);
         let mut canonical = CanonicalSystem::new();
         let dt_tau = constants.dt * constants.tau;
         for _ in 0..ticks {
-            phase.push(canonical.phase());
+            one_phase.push(canonical.phase());
             canonical.step(dt_tau, constants.alpha_z);
         }
-        let targets = |ch: &Channel| channel_targets(ch, &relative, &times, &constants, half_width);
+        let normal: Vec<Demonstration> = demos
+            .iter()
+            .map(|d| super::pool::normalised(d, duration))
+            .collect();
+        let relative: Vec<Vec<f64>> = normal
+            .iter()
+            .map(|d| {
+                let t0 = d.time.first().copied().unwrap_or(0.0);
+                d.time.iter().map(|t| t - t0).collect()
+            })
+            .collect();
+        let pooled = |pick: fn(&Demonstration) -> &[Channel]| -> Vec<ChannelTargets> {
+            let count = normal.iter().map(|d| pick(d).len()).min().unwrap_or(0);
+            (0..count)
+                .map(|c| {
+                    let channels: Vec<(&Channel, &[f64])> = normal
+                        .iter()
+                        .zip(&relative)
+                        .filter_map(|(d, t)| pick(d).get(c).map(|ch| (ch, t.as_slice())))
+                        .collect();
+                    channel_targets(&channels, &times, &constants, window)
+                })
+                .collect()
+        };
         Ok(Self {
             constants,
-            phase,
-            dofs: demo.dofs.iter().map(targets).collect(),
-            ext: demo.ext.iter().map(targets).collect(),
+            phase: one_phase.repeat(demos.len()),
+            dofs: pooled(|d| &d.dofs),
+            ext: pooled(|d| &d.ext),
         })
     }
 }
 
+/// The mean of `values` (the value itself for one, bit for bit).
+fn mean(values: impl Iterator<Item = f64>) -> f64 {
+    let values: Vec<f64> = values.collect();
+    match values.as_slice() {
+        [] => 0.0,
+        [one] => *one,
+        many => many.iter().sum::<f64>() / many.len() as f64,
+    }
+}
+
+/// One channel of every demonstration (each with its time from 0): the
+/// common start, goal and amplitude, and every demonstration's forcing
+/// target in that one frame, one after the other.
+///
+/// One frame for all is what makes pooling sound: with `g` and `s` shared,
+/// `f_ref` is linear in `(q, q̇, q̈)`, so the pooled regression fits the
+/// forcing of the demonstrations' mean, which the primitive then runs from
+/// their mean start and start velocity. (A frame per demonstration would
+/// flip the sign of `s` between demonstrations that end near where they
+/// start on different sides of it, and the pooled targets would cancel.)
 fn channel_targets(
-    ch: &Channel,
-    time: &[f64],
+    channels: &[(&Channel, &[f64])],
     ticks: &[f64],
     c: &DmpConstants,
-    half_width: usize,
+    window: Window,
 ) -> ChannelTargets {
-    let (est_v, est_a) = derivatives::estimate(time, &ch.position, half_width);
-    let velocity = ch.velocity.clone().unwrap_or(est_v);
-    let acceleration = ch.acceleration.clone().unwrap_or(est_a);
-    let start = ch.position[0];
-    let goal = ch.position[ch.position.len() - 1];
-    let (lo, hi) = ch
-        .position
+    let derivatives: Vec<(Vec<f64>, Vec<f64>)> = channels
         .iter()
+        .map(|&(ch, time)| match (&ch.velocity, &ch.acceleration) {
+            (Some(v), Some(a)) => (v.clone(), a.clone()),
+            (v, a) => {
+                let half_width = match window {
+                    Window::Fixed(w) => w,
+                    Window::Auto => derivatives::choose_half_width(time, &ch.position),
+                };
+                let (est_v, est_a) = derivatives::estimate(time, &ch.position, half_width);
+                (v.clone().unwrap_or(est_v), a.clone().unwrap_or(est_a))
+            }
+        })
+        .collect();
+    let start = mean(
+        channels
+            .iter()
+            .filter_map(|(ch, _)| ch.position.first().copied()),
+    );
+    let goal = mean(
+        channels
+            .iter()
+            .filter_map(|(ch, _)| ch.position.last().copied()),
+    );
+    let (lo, hi) = channels
+        .iter()
+        .flat_map(|(ch, _)| ch.position.iter())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &q| {
             (lo.min(q), hi.max(q))
         });
@@ -109,20 +191,28 @@ fn channel_targets(
     };
     let scale = (goal - start) + amplitude;
     let (tau, alpha, beta) = (f64::from(c.tau), f64::from(c.alpha_g), f64::from(c.beta_g));
-    let forcing = ticks
-        .iter()
-        .map(|&t| {
-            let (q, qd, qdd) = sample(time, &ch.position, &velocity, &acceleration, t);
+    let mut forcing = Vec::with_capacity(ticks.len() * channels.len());
+    for (&(ch, time), (velocity, acceleration)) in channels.iter().zip(&derivatives) {
+        forcing.extend(ticks.iter().map(|&t| {
+            let (q, qd, qdd) = sample(time, &ch.position, velocity, acceleration, t);
             let f = (qdd / (tau * tau) - alpha * (beta * (goal - q) - qd / tau)) / scale;
             if f.is_finite() {
                 f
             } else {
                 0.0
             }
-        })
-        .collect();
+        }));
+    }
+    let duration = ticks.last().copied().unwrap_or(0.0);
+    let first_velocity = mean(derivatives.iter().filter_map(|(v, _)| v.first().copied()));
+    let start_velocity = if (first_velocity * duration).abs() < AT_REST * range {
+        0.0
+    } else {
+        first_velocity
+    };
     ChannelTargets {
         start,
+        start_velocity,
         goal,
         amplitude,
         forcing,
