@@ -8,6 +8,8 @@ official `mcap` and `mcap-ros2-support` writers, motion capture (C3D) with the
                                      /joint_states, the Cartesian one as /cup_pose and
                                      /cup_tf) and cup.c3d (four rim markers and the
                                      ball at 250 Hz, one marker missing for 40 ms)
+  make-recordings.py seeds DIR       small valid files the mutation test starts from
+                                     (recordings/tests/seeds)
   make-recordings.py cases DIR       more cases (other compressions, integer storage
                                      with analog channels, reordered joints, a gap
                                      that is too long) and DIR/expected.json with the
@@ -74,7 +76,7 @@ def stamp(t):
     return {"sec": ns // 10**9, "nanosec": ns % 10**9}, ns
 
 
-def write_bag(path, compression, reorder=False):
+def write_bag(path, compression, reorder=False, rows=None):
     joint = read_csv("ball-in-cup-joint.csv")
     cart = read_csv("ball-in-cup.csv")
     names = [f"j{i}" for i in range(1, 8)]
@@ -83,7 +85,7 @@ def write_bag(path, compression, reorder=False):
         js = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE)
         ps = w.register_msgdef("geometry_msgs/msg/PoseStamped", POSE_STAMPED)
         ts = w.register_msgdef("geometry_msgs/msg/TransformStamped", TRANSFORM_STAMPED)
-        for i, t in enumerate(joint["t"]):
+        for i, t in enumerate(joint["t"][:rows]):
             header, ns = stamp(t)
             order = names[::-1] if reorder and i % 2 else names
             msg = {
@@ -94,7 +96,7 @@ def write_bag(path, compression, reorder=False):
                 "effort": [],
             }
             w.write_message("/joint_states", js, msg, ns + LOG_LATENCY_NS, ns, i)
-        for i, t in enumerate(cart["t"]):
+        for i, t in enumerate(cart["t"][:rows]):
             header, ns = stamp(t)
             xyz = {k: cart[f"cup_{k}"][i] for k in "xyz"}
             pose = {
@@ -134,10 +136,10 @@ RIM = {"cup_rim_1": (40.0, 0.0), "cup_rim_2": (0.0, 40.0), "cup_rim_3": (-40.0, 
 LABELS = list(RIM) + ["ball"]
 
 
-def write_c3d(path, scale, gap, analog_channels=0):
+def write_c3d(path, scale, gap, analog_channels=0, frames=None):
     """Markers from the Cartesian demo at 250 Hz in mm; `gap` = (label, first index, frames)."""
     cart = read_csv("ball-in-cup.csv")
-    rows = range(0, len(cart["t"]), 2)
+    rows = range(0, 2 * frames if frames else len(cart["t"]), 2)
     analog_rate = 1000.0 if analog_channels else 0.0
     w = c3d.Writer(point_rate=250.0, analog_rate=analog_rate, point_scale=scale)
     w.set_point_labels(LABELS)
@@ -205,6 +207,15 @@ def demos(out):
     write_c3d(out / "cup.c3d", -1.0, ("cup_rim_2", 100, 10))
 
 
+def seeds(out):
+    """Small valid files for the readers' mutation test (recordings/tests/fuzz.rs)."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_bag(out / "tiny.mcap", CompressionType.ZSTD, rows=6)
+    write_bag(out / "tiny-plain.mcap", CompressionType.NONE, reorder=True, rows=6)
+    write_c3d(out / "tiny.c3d", -1.0, ("cup_rim_2", 3, 2), frames=8)
+    write_c3d(out / "tiny-int.c3d", 0.05, ("cup_rim_1", 2, 1), analog_channels=1, frames=8)
+
+
 def cases(out):
     out.mkdir(parents=True, exist_ok=True)
     demos(out)
@@ -252,6 +263,8 @@ def check_bag(path, topic, csv_path):
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "demos":
         demos(pathlib.Path(sys.argv[2]))
+    elif len(sys.argv) == 3 and sys.argv[1] == "seeds":
+        seeds(pathlib.Path(sys.argv[2]))
     elif len(sys.argv) == 3 and sys.argv[1] == "cases":
         cases(pathlib.Path(sys.argv[2]))
     elif len(sys.argv) == 5 and sys.argv[1] == "check-bag":

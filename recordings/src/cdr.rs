@@ -61,7 +61,7 @@ pub struct Reader<'a> {
 impl<'a> Reader<'a> {
     /// A reader positioned after the encapsulation header of `data`.
     pub fn new(data: &'a [u8]) -> Result<Self, CdrError> {
-        let header = data.get(..HEADER_LEN).ok_or(CdrError {
+        let header = data.get(..HEADER_LEN).ok_or_else(|| CdrError {
             offset: 0,
             kind: CdrErrorKind::Truncated {
                 len: data.len(),

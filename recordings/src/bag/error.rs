@@ -54,6 +54,12 @@ pub enum BagError {
     /// The file's MCAP structure is broken (records, chunks, compression).
     #[error("not a readable MCAP file: {0}")]
     Mcap(#[from] mcap::McapError),
+    /// A schema, channel, message or chunk record is malformed.
+    #[error("malformed MCAP record: {what}")]
+    Record {
+        /// What is wrong.
+        what: &'static str,
+    },
     /// No message of the file is on the topic.
     #[error("no messages on topic `{topic}`; the file has: {}", list(available))]
     NoSuchTopic {

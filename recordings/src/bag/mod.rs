@@ -13,6 +13,7 @@
 
 mod error;
 mod read;
+mod records;
 pub mod write;
 
 pub use error::{BagError, MessageError};
