@@ -8,7 +8,7 @@ use recordings::c3d::{self, C3dError};
 use recordings::{bag, Recording};
 use serde_json::Value;
 
-fn compare(name: &str, rec: &Recording, expected: &Value) {
+fn compare(name: &str, rec: &Recording, expected: &Value, tolerance: f64) {
     let time: Vec<f64> = serde_json::from_value(expected["time"].clone()).unwrap();
     assert_eq!(rec.len(), time.len(), "{name}");
     for (a, b) in rec.time.iter().zip(&time) {
@@ -20,9 +20,7 @@ fn compare(name: &str, rec: &Recording, expected: &Value) {
         assert_eq!(&series.name, key, "{name}");
         let values: Vec<f64> = serde_json::from_value(values.clone()).unwrap();
         for (i, (a, b)) in series.values.iter().zip(&values).enumerate() {
-            // Bags carry float64 exactly; the C3D means are summed in a
-            // different order than Python's.
-            assert!((a - b).abs() <= 1e-12, "{name} {key}[{i}]: {a} vs {b}");
+            assert!((a - b).abs() <= tolerance, "{name} {key}[{i}]: {a} vs {b}");
         }
     }
 }
@@ -46,11 +44,14 @@ fn python_made_files_read_as_the_official_readers_read_them() {
             "bag" => {
                 let topic = expected["topic"].as_str().unwrap();
                 let rec = bag::read_topic(&bytes, topic, None).unwrap();
-                compare(name, &rec, expected);
+                // Bags carry float64: exact but for rounding of the mean.
+                compare(name, &rec, expected, 1e-12);
             }
             "c3d" => {
                 let capture = c3d::read_markers(&bytes, &markers()).unwrap();
-                compare(name, &capture.recording, expected);
+                // The c3d package scales integers in float32; 0.1 µm is
+                // below float32 resolution of millimetres at 1 m.
+                compare(name, &capture.recording, expected, 1e-7);
                 let gaps: Vec<(String, usize, usize)> =
                     serde_json::from_value(expected["gaps"].clone()).unwrap();
                 let got: Vec<(String, usize, usize)> = capture
