@@ -25,7 +25,9 @@ pub enum CdrErrorKind {
         needed: usize,
     },
     /// The encapsulation header names another encoding (parameter lists, XCDR2).
-    #[error("encapsulation kind 0x{0:04x} is not plain CDR (0x0000 big endian or 0x0001 little endian)")]
+    #[error(
+        "encapsulation kind 0x{0:04x} is not plain CDR (0x0000 big endian or 0x0001 little endian)"
+    )]
     Encapsulation(u16),
     /// A string is not UTF-8.
     #[error("a string is not UTF-8")]
@@ -310,6 +312,9 @@ mod tests {
         let err = Reader::new(&[0, 3, 0, 0]).unwrap_err();
         assert_eq!(err.kind, CdrErrorKind::Encapsulation(3));
         let err = Reader::new(&[0, 1]).unwrap_err();
-        assert!(matches!(err.kind, CdrErrorKind::Truncated { needed: 2, .. }));
+        assert!(matches!(
+            err.kind,
+            CdrErrorKind::Truncated { needed: 2, .. }
+        ));
     }
 }

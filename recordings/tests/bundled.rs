@@ -18,7 +18,9 @@ fn read(name: &str) -> Vec<u8> {
 /// The columns of a bundled CSV demonstration.
 fn csv(name: &str) -> Vec<(String, Vec<f64>)> {
     let text = std::fs::read_to_string(demos().join(name)).unwrap();
-    let mut lines = text.lines().filter(|l| !l.starts_with('#') && !l.is_empty());
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.is_empty());
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     let mut columns: Vec<(String, Vec<f64>)> =
         header.into_iter().map(|h| (h, Vec::new())).collect();
@@ -39,7 +41,14 @@ fn teach_mcap_lists_its_topics() {
     let topics = bag::topics(&read("teach.mcap")).unwrap();
     let listed: Vec<(&str, &str, &str, usize)> = topics
         .iter()
-        .map(|t| (t.topic.as_str(), t.schema.as_str(), t.encoding.as_str(), t.messages))
+        .map(|t| {
+            (
+                t.topic.as_str(),
+                t.schema.as_str(),
+                t.encoding.as_str(),
+                t.messages,
+            )
+        })
         .collect();
     assert_eq!(
         listed,
@@ -58,7 +67,12 @@ fn joint_states_are_the_joint_space_demo_timed_by_their_headers() {
     let names: Vec<&str> = rec.channels.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, ["j1", "j2", "j3", "j4", "j5", "j6", "j7"]);
     for channel in &rec.channels {
-        assert_eq!(channel.values, column(&demo, &channel.name), "{}", channel.name);
+        assert_eq!(
+            channel.values,
+            column(&demo, &channel.name),
+            "{}",
+            channel.name
+        );
     }
     // The bag's log times lag the stamps by 1.3 ms; the times are the stamps'.
     let t = column(&demo, "t");
@@ -91,7 +105,11 @@ fn poses_and_transforms_are_the_cartesian_demo() {
         let rec = bag::read_topic(&bytes, topic, None).unwrap();
         for (channel, axis) in rec.channels.iter().zip(["x", "y", "z"]) {
             assert_eq!(channel.name, axis);
-            assert_eq!(channel.values, column(&demo, &format!("cup_{axis}")), "{topic}");
+            assert_eq!(
+                channel.values,
+                column(&demo, &format!("cup_{axis}")),
+                "{topic}"
+            );
         }
     }
 }
@@ -136,7 +154,11 @@ fn cup_c3d_is_the_mean_of_the_rim_markers_with_its_dropout_reported() {
             // f32 millimetres away from the dropout; during it one marker is
             // a straight line between its neighbours, a quarter of the
             // cup's deviation from a straight line over 44 ms.
-            let tolerance = if (100..110).contains(&frame) { 2e-3 } else { 1e-6 };
+            let tolerance = if (100..110).contains(&frame) {
+                2e-3
+            } else {
+                1e-6
+            };
             assert!(
                 (v - expected).abs() < tolerance,
                 "{axis} frame {frame}: {v} vs {expected}"

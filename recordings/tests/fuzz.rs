@@ -5,7 +5,7 @@
 //!
 //! ```text
 //! cargo test --release -p recordings --test fuzz
-//! RECORDINGS_FUZZ_ITERATIONS=20000000 cargo test --release -p recordings --test fuzz -- --nocapture
+//! RECORDINGS_FUZZ_ITERATIONS=5000000 RECORDINGS_FUZZ_SEED=14 cargo test --release -p recordings --test fuzz -- --nocapture
 //! ```
 //!
 //! A debug build (`cargo test --workspace`) runs a few thousand. The seeds
@@ -171,9 +171,17 @@ fn mutated_files_give_results_or_typed_errors() {
     let iterations: usize = std::env::var("RECORDINGS_FUZZ_ITERATIONS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(if cfg!(debug_assertions) { 3_000 } else { 1_000_000 });
+        .unwrap_or(if cfg!(debug_assertions) {
+            3_000
+        } else {
+            1_000_000
+        });
+    let seed: u64 = std::env::var("RECORDINGS_FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(13);
     let seeds = seeds();
-    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let joints = ["j2".to_string()];
     let rim: Vec<String> = vec!["cup_rim_1".into(), "ball".into()];
     let (mut bags, mut captures) = (Tally::default(), Tally::default());
@@ -202,7 +210,7 @@ fn mutated_files_give_results_or_typed_errors() {
         }
     }
     println!(
-        "{iterations} mutated files in {:.1} s; bags: {} ok / {} errors, captures: {} ok / {} errors; \
+        "{iterations} mutated files (seed {seed}) in {:.1} s; bags: {} ok / {} errors, captures: {} ok / {} errors; \
          largest allocation {} bytes",
         started.elapsed().as_secs_f64(),
         bags.ok,

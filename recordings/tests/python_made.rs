@@ -37,9 +37,8 @@ fn python_made_files_read_as_the_official_readers_read_them() {
     for (name, expected) in &cases {
         let file = name.split(' ').next().unwrap();
         let bytes = std::fs::read(dir.join(file)).unwrap();
-        let markers = || -> Vec<String> {
-            serde_json::from_value(expected["markers"].clone()).unwrap()
-        };
+        let markers =
+            || -> Vec<String> { serde_json::from_value(expected["markers"].clone()).unwrap() };
         match expected["kind"].as_str().unwrap() {
             "bag" => {
                 let topic = expected["topic"].as_str().unwrap();

@@ -83,7 +83,11 @@ pub enum BagError {
         encoding: String,
     },
     /// Joints asked for are not in the topic's first message.
-    #[error("topic `{topic}` has no joint(s) {}; its joints are {}", list(missing), list(available))]
+    #[error(
+        "topic `{topic}` has no joint(s) {}; its joints are {}",
+        list(missing),
+        list(available)
+    )]
     UnknownJoints {
         /// The topic.
         topic: String,

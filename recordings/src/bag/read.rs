@@ -291,7 +291,9 @@ mod tests {
         let options = mcap::WriteOptions::new().compression(None);
         let mut w = mcap::Writer::with_options(std::io::Cursor::new(Vec::new()), options).unwrap();
         let schema = ros::joint_state_schema();
-        let s = w.add_schema(ros::JOINT_STATE, "ros2msg", schema.as_bytes()).unwrap();
+        let s = w
+            .add_schema(ros::JOINT_STATE, "ros2msg", schema.as_bytes())
+            .unwrap();
         let c = w.add_channel(s, "/js", "cdr", &BTreeMap::new()).unwrap();
         for (i, data) in payloads.iter().enumerate() {
             let header = mcap::records::MessageHeader {
@@ -338,7 +340,13 @@ mod tests {
         let (index, kind) = error_of(vec![good(0), good(1), good(2), short]);
         assert_eq!(
             (index, kind),
-            (3, MessageError::MissingPositions { names: 2, positions: 1 })
+            (
+                3,
+                MessageError::MissingPositions {
+                    names: 2,
+                    positions: 1
+                }
+            )
         );
 
         let missing = joint_state(10_000_000, &["a"], &[0.1]);
@@ -353,7 +361,13 @@ mod tests {
         let (index, kind) = error_of(vec![good(0), good(1), good(1)]);
         assert_eq!(
             (index, kind),
-            (2, MessageError::TimeNotIncreasing { previous: 0.01, value: 0.01 })
+            (
+                2,
+                MessageError::TimeNotIncreasing {
+                    previous: 0.01,
+                    value: 0.01
+                }
+            )
         );
     }
 
@@ -382,7 +396,12 @@ mod tests {
         w.finish().unwrap();
         let bytes = w.into_inner().into_inner();
         let err = read_topic(&bytes, "/imu", None).unwrap_err();
-        assert!(matches!(err, BagError::Unsupported { ref schema, .. } if schema == "sensor_msgs/msg/Imu"));
-        assert!(matches!(read_topic(b"not a bag", "/imu", None), Err(BagError::Mcap(_))));
+        assert!(
+            matches!(err, BagError::Unsupported { ref schema, .. } if schema == "sensor_msgs/msg/Imu")
+        );
+        assert!(matches!(
+            read_topic(b"not a bag", "/imu", None),
+            Err(BagError::Mcap(_))
+        ));
     }
 }

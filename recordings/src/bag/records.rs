@@ -115,12 +115,12 @@ struct Body<'a> {
 
 impl<'a> Body<'a> {
     fn take(&mut self, n: usize) -> Result<&'a [u8], BagError> {
-        let bytes = self
-            .data
-            .get(self.pos..self.pos.saturating_add(n))
-            .ok_or(BagError::Record {
-                what: "a field runs past the end of its record",
-            })?;
+        let bytes =
+            self.data
+                .get(self.pos..self.pos.saturating_add(n))
+                .ok_or(BagError::Record {
+                    what: "a field runs past the end of its record",
+                })?;
         self.pos += n;
         Ok(bytes)
     }

@@ -91,11 +91,7 @@ pub fn write(
     let mut writer = mcap::Writer::with_options(Cursor::new(Vec::new()), options)?;
     let schema_id = writer.add_schema(schema_name, "ros2msg", schema.as_bytes())?;
     let channel_id = writer.add_channel(schema_id, topic, "cdr", &BTreeMap::new())?;
-    let names: Vec<&str> = recording
-        .channels
-        .iter()
-        .map(|c| c.name.as_str())
-        .collect();
+    let names: Vec<&str> = recording.channels.iter().map(|c| c.name.as_str()).collect();
     for (index, &t) in recording.time.iter().enumerate() {
         let stamp_ns = stamp(start_ns, t).ok_or(WriteError::InvalidTime { index, value: t })?;
         let values = recording.channels.iter().map(|c| c.values[index]);

@@ -105,7 +105,17 @@ mod tests {
         let mut s = vec![p(0.0); 12];
         s[1..7].fill(None);
         let err = fill(&mut s, "m", 1, 100.0).unwrap_err();
-        assert!(matches!(err, C3dError::GapTooLong { first: 2, last: 7, .. }), "{err}");
+        assert!(
+            matches!(
+                err,
+                C3dError::GapTooLong {
+                    first: 2,
+                    last: 7,
+                    ..
+                }
+            ),
+            "{err}"
+        );
         assert!(err.to_string().contains("60.0 ms"), "{err}");
     }
 
@@ -113,9 +123,23 @@ mod tests {
     fn gaps_at_the_edges_are_errors() {
         let mut s = vec![None, p(1.0), p(2.0)];
         let err = fill(&mut s, "m", 1, 100.0).unwrap_err();
-        assert!(matches!(err, C3dError::GapAtEdge { first: 1, last: 1, at_start: true, .. }));
+        assert!(matches!(
+            err,
+            C3dError::GapAtEdge {
+                first: 1,
+                last: 1,
+                at_start: true,
+                ..
+            }
+        ));
         let mut s = vec![p(1.0), None];
         let err = fill(&mut s, "m", 1, 100.0).unwrap_err();
-        assert!(matches!(err, C3dError::GapAtEdge { at_start: false, .. }));
+        assert!(matches!(
+            err,
+            C3dError::GapAtEdge {
+                at_start: false,
+                ..
+            }
+        ));
     }
 }

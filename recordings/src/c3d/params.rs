@@ -39,13 +39,13 @@ pub struct Parameters<'a> {
 /// Reads the parameter section starting at 1-based block `block`.
 pub fn read(data: &[u8], block: u8) -> Result<Parameters<'_>, C3dError> {
     let start = usize::from(block).saturating_sub(1) * BLOCK;
-    let head = data
-        .get(start..start + 4)
-        .filter(|_| block > 0)
-        .ok_or(C3dError::ParameterBlock {
-            block,
-            blocks: data.len() / BLOCK,
-        })?;
+    let head =
+        data.get(start..start + 4)
+            .filter(|_| block > 0)
+            .ok_or(C3dError::ParameterBlock {
+                block,
+                blocks: data.len() / BLOCK,
+            })?;
     let words = Words {
         data,
         processor: Processor::from_code(head[3]).ok_or(C3dError::Processor(head[3]))?,
@@ -135,7 +135,9 @@ pub fn read(data: &[u8], block: u8) -> Result<Parameters<'_>, C3dError> {
 impl<'a> Parameters<'a> {
     /// The parameter `group:name`.
     pub fn get(&self, group: &str, name: &str) -> Option<&Parameter<'a>> {
-        self.list.iter().find(|p| p.group == group && p.name == name)
+        self.list
+            .iter()
+            .find(|p| p.group == group && p.name == name)
     }
 
     fn value(&self, group: &str, name: &str) -> Result<Option<f64>, C3dError> {

@@ -63,9 +63,7 @@ impl<'a> Layout<'a> {
                 reason: "counts more points than the file can hold",
             });
         }
-        let scale = params
-            .number("POINT", "SCALE")?
-            .unwrap_or(header_float(7));
+        let scale = params.number("POINT", "SCALE")?.unwrap_or(header_float(7));
         let rate = params.number("POINT", "RATE")?.unwrap_or(header_float(11));
         if !(rate.is_finite() && rate > 0.0) {
             return Err(C3dError::Rate(rate));

@@ -92,7 +92,12 @@ impl C3d {
             .flat_map(|l| format!("{l:width$}").into_bytes())
             .collect();
         param("LABELS", -1, &[width as u8, points as u8], &labels);
-        param("UNITS", -1, &[self.units.len() as u8], self.units.as_bytes());
+        param(
+            "UNITS",
+            -1,
+            &[self.units.len() as u8],
+            self.units.as_bytes(),
+        );
         params.push(0);
         params.resize(512, 0);
 
