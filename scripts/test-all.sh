@@ -39,6 +39,27 @@ cargo clippy --workspace --all-targets -- -D warnings
 step "cargo test (workspace)"
 cargo test --workspace
 
+step "recordings: files made by the official MCAP and C3D writers, read as their own readers read them"
+# A throw-away virtualenv under target/ with the official mcap writer, its
+# ROS 2 support and the c3d package, pinned so the files come out the same.
+recordings_venv=target/recordings-venv
+if [ ! -x "$recordings_venv/bin/python" ]; then
+  python3 -m venv "$recordings_venv"
+fi
+"$recordings_venv/bin/pip" install --quiet --disable-pip-version-check \
+  "mcap==1.6.0" "mcap-ros2-support==0.6.0" "c3d==0.6.0" "zstandard==0.26.0" "lz4==4.4.5" "numpy==2.4.6"
+recordings_out="$PWD/target/recordings-py"
+"$recordings_venv/bin/python" -W ignore scripts/make-recordings.py cases "$recordings_out"
+RECORDINGS_CASES="$recordings_out" cargo test -p recordings --test python_made -- --ignored
+# The committed files (sim-harness/demos, the mutation test's seeds) are what the script makes.
+"$recordings_venv/bin/python" -W ignore scripts/make-recordings.py demos "$recordings_out/demos"
+"$recordings_venv/bin/python" -W ignore scripts/make-recordings.py seeds "$recordings_out/seeds"
+for f in teach.mcap cup.c3d; do cmp "sim-harness/demos/$f" "$recordings_out/demos/$f"; done
+for f in recordings/tests/seeds/*; do cmp "$f" "$recordings_out/seeds/$(basename "$f")"; done
+
+step "recordings: 10^6 mutated MCAP and C3D files, no panic, bounded allocation (release)"
+cargo test --release -p recordings --test fuzz -- --nocapture
+
 step "an installed host-trainer runs outside the source tree"
 # The debug build of the tests is reused (same target dir and profile); the
 # binary runs from / with an empty environment but PATH.
@@ -48,6 +69,16 @@ install_out=$(mktemp -d)
 (cd / && env -i PATH=/usr/bin:/bin "$OLDPWD/$install_root/bin/host-trainer" demo --quick --runs 1 -o "$install_out" >/dev/null)
 test -s "$install_out/summary.md" && test -s "$install_out/ball-in-cup/replay.html"
 rm -rf "$install_out"
+
+step "reproductions written as bags decode with the official reader"
+for demo in "teach.mcap --topic /joint_states:/joint_states" "cup.c3d --markers cup_rim_1,cup_rim_2,cup_rim_3,cup_rim_4:/pose"; do
+  read -r file flag value <<<"${demo%%:*}"
+  topic=${demo##*:}
+  "$install_root/bin/host-trainer" imitate --demo "sim-harness/demos/$file" "$flag" "$value" -o "$recordings_out/$file.json" >/dev/null
+  "$install_root/bin/host-trainer" rollout --policy "$recordings_out/$file.json" -o "$recordings_out/$file.csv" >/dev/null
+  "$install_root/bin/host-trainer" rollout --policy "$recordings_out/$file.json" --format mcap -o "$recordings_out/$file.rollout.mcap" >/dev/null
+  "$recordings_venv/bin/python" -W ignore scripts/make-recordings.py check-bag "$recordings_out/$file.rollout.mcap" "$topic" "$recordings_out/$file.csv"
+done
 
 step "cargo test -p firmware-core --features micromath (the other math backend)"
 cargo test -p firmware-core --features micromath

@@ -516,3 +516,124 @@ fn demo_runs_the_pipeline_and_writes_policies_curves_plots_replay_and_table() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--runs must be at least 1"));
 }
+
+fn run_ok(args: &[&str]) -> String {
+    let out = host_trainer(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn run_err(args: &[&str]) -> String {
+    let out = host_trainer(args);
+    assert!(!out.status.success(), "{args:?} should fail");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn a_bag_lists_its_topics_and_its_joint_states_become_a_policy_and_a_bag_again() {
+    let dir = scratch("bag");
+    let bag = demo("teach.mcap");
+    let listed = run_ok(&["imitate", "--demo", &bag, "-o", "unused.json"]);
+    assert!(
+        listed.contains("/joint_states  sensor_msgs/msg/JointState (cdr, 801 messages)"),
+        "{listed}"
+    );
+    assert!(
+        listed.contains("/cup_pose  geometry_msgs/msg/PoseStamped"),
+        "{listed}"
+    );
+
+    let policy = dir.join("policy.json");
+    let p = policy.to_str().unwrap();
+    let out = run_ok(&[
+        "imitate",
+        "--demo",
+        &bag,
+        "--topic",
+        "/joint_states",
+        "--joints",
+        "j2,j4,j6",
+        "-o",
+        p,
+    ]);
+    assert!(out.contains("fitted 3 dof(s) [j2, j4, j6]"), "{out}");
+
+    let csv = dir.join("trajectory.csv");
+    let mcap = dir.join("trajectory.mcap");
+    run_ok(&["rollout", "--policy", p, "-o", csv.to_str().unwrap()]);
+    run_ok(&[
+        "rollout",
+        "--policy",
+        p,
+        "--format",
+        "mcap",
+        "-o",
+        mcap.to_str().unwrap(),
+    ]);
+    let from_csv =
+        sim_harness::Demonstration::parse_csv(&std::fs::read_to_string(&csv).unwrap()).unwrap();
+    let bytes = std::fs::read(&mcap).unwrap();
+    let from_bag = recordings::bag::read_topic(&bytes, "/joint_states", None).unwrap();
+    assert_eq!(from_bag.len(), from_csv.len());
+    for (series, dof) in from_bag.channels.iter().zip(&from_csv.dofs) {
+        assert_eq!(series.name, dof.name);
+        for (a, b) in series.values.iter().zip(&dof.position) {
+            // The CSV prints the core's f32 values as shortest f32 decimals.
+            assert_eq!(*a as f32, *b as f32);
+        }
+    }
+
+    let err = run_err(&["imitate", "--demo", &bag, "--topic", "/tf", "-o", p]);
+    assert!(
+        err.contains("no messages on topic `/tf`; the file has: `/joint_states`"),
+        "{err}"
+    );
+    let err = run_err(&["imitate", "--demo", &bag, "--markers", "a", "-o", p]);
+    assert!(err.contains("--markers applies to C3D files"), "{err}");
+}
+
+#[test]
+fn a_c3d_capture_reports_its_dropout_and_its_cup_becomes_a_pose_bag() {
+    let dir = scratch("c3d");
+    let capture = demo("cup.c3d");
+    let policy = dir.join("cup.json");
+    let p = policy.to_str().unwrap();
+    let rim = "cup_rim_1,cup_rim_2,cup_rim_3,cup_rim_4";
+    let out = run_ok(&["imitate", "--demo", &capture, "--markers", rim, "-o", p]);
+    assert!(
+        out.contains("401 frames at 250 Hz (mm), mean of 4 marker(s)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("interpolated: `cup_rim_2` missing for 10 frame(s) from frame 101 (40.0 ms)"),
+        "{out}"
+    );
+    assert!(out.contains("fitted 3 dof(s) [x, y, z]"), "{out}");
+
+    let mcap = dir.join("cup.mcap");
+    run_ok(&[
+        "rollout",
+        "--policy",
+        p,
+        "--format",
+        "mcap",
+        "-o",
+        mcap.to_str().unwrap(),
+    ]);
+    let bytes = std::fs::read(&mcap).unwrap();
+    let topics = recordings::bag::topics(&bytes).unwrap();
+    assert_eq!(topics[0].topic, "/pose");
+    assert_eq!(topics[0].schema, "geometry_msgs/msg/PoseStamped");
+
+    let err = run_err(&["imitate", "--demo", &capture, "-o", p]);
+    assert!(
+        err.contains("has: cup_rim_1, cup_rim_2, cup_rim_3, cup_rim_4, ball"),
+        "{err}"
+    );
+    let err = run_err(&["imitate", "--demo", &capture, "--markers", "rim", "-o", p]);
+    assert!(err.contains("no marker `rim`"), "{err}");
+}

@@ -2,27 +2,34 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use host_trainer::imitation::{derivatives, DEFAULT_COUPLING_KERNELS};
 use host_trainer::{imitate, BasisChoice, ImitationOptions};
-use sim_harness::Demonstration;
 
-use super::io::{read, say, write};
+use super::io::{say, write};
+use super::recorded;
 use super::values;
 
-pub const HELP: &str = "Example:
+pub const HELP: &str = "Examples:
   host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json
+  host-trainer imitate --demo sim-harness/demos/teach.mcap -o policy.json   (lists the topics)
+  host-trainer imitate --demo sim-harness/demos/teach.mcap --topic /joint_states -o policy.json
+  host-trainer imitate --demo sim-harness/demos/cup.c3d --markers cup_rim_1,cup_rim_2,cup_rim_3,cup_rim_4 -o cup.json
 
 The demonstration is CSV: a header row, `t` (seconds, strictly increasing) first,
 one column per degree of freedom, optional `<name>.vel`/`<name>.acc` columns, and
 external variables in columns named `ext_…` (fitted as the expected external state
-of a perceptually coupled policy).";
+of a perceptually coupled policy). A `.mcap` file (ROS 2 bag) gives the JointState, PoseStamped or
+TransformStamped messages of --topic, timed by their headers; a `.c3d` file (motion capture) the
+mean position of --markers, in metres, with dropouts up to 50 ms interpolated.";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Demonstration CSV file.
+    /// Demonstration: CSV, MCAP (ROS 2 bag) or C3D (motion capture) file.
     #[arg(long, value_name = "FILE")]
     demo: PathBuf,
+    #[command(flatten)]
+    recorded: recorded::ReadArgs,
     /// Shape kernels per degree of freedom (2-128), or `auto` for cross-validation.
     #[arg(long, default_value = "31", value_parser = values::basis, value_name = "N|auto")]
     basis: BasisChoice,
@@ -38,8 +45,9 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let demo = Demonstration::parse_csv(&read(&args.demo)?)
-        .with_context(|| format!("{} is not a valid demonstration", args.demo.display()))?;
+    let Some(demo) = recorded::load(&args.demo, &args.recorded)? else {
+        return Ok(());
+    };
     let options = ImitationOptions {
         basis: args.basis,
         coupling_kernels: args.coupling_kernels,

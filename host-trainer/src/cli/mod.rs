@@ -10,6 +10,7 @@ pub mod evaluate;
 pub mod imitate;
 pub mod io;
 pub mod learn;
+pub mod recorded;
 pub mod rollout;
 pub mod tasks;
 pub mod values;

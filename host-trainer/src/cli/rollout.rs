@@ -7,15 +7,19 @@ use anyhow::{Context, Result};
 use host_trainer::{reproduce, PolicyFile};
 use sim_harness::{TaskId, WriteOptions};
 
-use super::io::{read_policy, say, write};
+use super::io::{read_policy, say, write, write_bytes};
+use super::recorded;
 use super::values;
 
 pub const HELP: &str = "Examples:
   host-trainer rollout --policy policy.json -o trajectory.csv --with-derivatives
+  host-trainer rollout --policy policy.json --format mcap -o trajectory.mcap
   host-trainer rollout --task ball-in-cup --policy cup.json -o rollout.csv --seed 3 --perturbation-scale 1 --plot rollout.svg
 
 Without --task the policy runs open loop and the trajectory is written in the demonstration
-format, one row per 2 ms control tick. With --task the core drives the task's simulated plant
+format, one row per 2 ms control tick; with --format mcap as a ROS 2 bag (sensor_msgs/msg/JointState
+on /joint_states, or geometry_msgs/msg/PoseStamped on /pose for a policy of three dofs x, y, z)
+that Foxglove or RViz plays back next to the recording. With --task the core drives the task's simulated plant
 at 500 Hz; the CSV holds time, the commands, the plant state, the true external state (ext0.., the
 ball relative to the cup) and the reward of every tick.";
 
@@ -24,10 +28,16 @@ pub struct Args {
     /// Policy file (JSON).
     #[arg(long, value_name = "FILE")]
     policy: PathBuf,
-    /// Where to write the trajectory (CSV).
+    /// Where to write the trajectory.
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
-    /// Add `<name>.vel` and `<name>.acc` columns (open loop only).
+    /// Format of the open-loop trajectory.
+    #[arg(long, value_enum, default_value_t, conflicts_with = "task")]
+    format: recorded::Format,
+    /// Topic of the MCAP messages (default /joint_states, or /pose for a Cartesian policy).
+    #[arg(long, value_name = "TOPIC", conflicts_with = "task")]
+    topic: Option<String>,
+    /// Add `<name>.vel` and `<name>.acc` columns (open loop CSV only).
     #[arg(long, conflicts_with = "task")]
     with_derivatives: bool,
     /// Run closed loop on this simulated task (see `host-trainer tasks`).
@@ -66,11 +76,26 @@ pub fn run(args: &Args) -> Result<()> {
 
 fn open_loop(args: &Args, policy: &PolicyFile) -> Result<()> {
     let trajectory = reproduce(policy)?;
-    let options = WriteOptions {
-        derivatives: args.with_derivatives,
-        single_precision: true,
-    };
-    write(&args.output, &trajectory.to_csv(options))?;
+    match args.format {
+        recorded::Format::Csv => {
+            if args.topic.is_some() {
+                anyhow::bail!("--topic applies to --format mcap");
+            }
+            let options = WriteOptions {
+                derivatives: args.with_derivatives,
+                single_precision: true,
+            };
+            write(&args.output, &trajectory.to_csv(options))?;
+        }
+        recorded::Format::Mcap => {
+            if args.with_derivatives {
+                anyhow::bail!("--with-derivatives applies to CSV output; the bag holds positions");
+            }
+            let (bytes, what) = recorded::bag_of(policy, &trajectory, args.topic.as_deref())?;
+            write_bytes(&args.output, &bytes)?;
+            say!("{} messages of {what}", trajectory.len());
+        }
+    }
     say!(
         "ran {} ticks ({:.3} s) of {} dof(s); wrote {}",
         trajectory.len(),

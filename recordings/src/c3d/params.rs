@@ -57,10 +57,7 @@ pub fn read(data: &[u8], block: u8) -> Result<Parameters<'_>, C3dError> {
     let mut raw: Vec<(i8, Parameter<'_>)> = Vec::new();
     let mut pos = start + 4;
     let bad = |offset: usize, what: &'static str| C3dError::ParameterRecord { offset, what };
-    loop {
-        let (Some(name_len), Some(id)) = (words.u8(pos), words.u8(pos + 1)) else {
-            break;
-        };
+    while let (Some(name_len), Some(id)) = (words.u8(pos), words.u8(pos + 1)) {
         let (name_len, id) = (name_len as i8, id as i8);
         if name_len == 0 || id == 0 {
             break;
