@@ -31,7 +31,7 @@ cargo fmt --all -- --check
 
 step "no import cycles between modules"
 python3 scripts/module-cycles.py host-trainer/src sim-harness/src can-ports/src \
-  firmware-core/src firmware-core/fixtures/src firmware-core/linux/src protocol/src
+  firmware-core/src firmware-core/fixtures/src firmware-core/linux/src protocol/src recordings/src
 
 step "cargo clippy"
 cargo clippy --workspace --all-targets -- -D warnings
