@@ -129,14 +129,17 @@ pub fn write(
     Ok(writer.into_inner().into_inner())
 }
 
-/// `start_ns + t` seconds in nanoseconds, if it is a stamp ROS can hold.
+/// `start_ns + t` seconds in nanoseconds, if it is a stamp ROS can hold
+/// (`int32` seconds).
 fn stamp(start_ns: u64, t: f64) -> Option<i64> {
-    const MAX_NS: f64 = i32::MAX as f64 * 1e9;
-    let ns = start_ns as f64 + (t * 1e9).round();
-    (t.is_finite() && t >= 0.0 && ns < MAX_NS)
-        .then(|| i64::try_from(start_ns).ok())
-        .flatten()
-        .map(|s| s + (t * 1e9).round() as i64)
+    if !(t.is_finite() && t >= 0.0) {
+        return None;
+    }
+    // `as` saturates, and a saturated value fails the range check below.
+    let ns = i64::try_from(start_ns)
+        .ok()?
+        .checked_add((t * 1e9).round() as i64)?;
+    (ns < i64::from(i32::MAX) * 1_000_000_000).then_some(ns)
 }
 
 #[cfg(test)]
