@@ -3,32 +3,40 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use host_trainer::imitation::{
     derivatives, imitate_all, pool, FitChoice, FitMethod, DEFAULT_COUPLING_KERNELS,
 };
 use host_trainer::{BasisChoice, ImitationOptions};
-use sim_harness::Demonstration;
 
-use super::io::{read, say, write};
+use super::io::{say, write};
+use super::recorded;
 use super::values;
 
-pub const HELP: &str = "Example:
+pub const HELP: &str = "Examples:
   host-trainer imitate --demo sim-harness/demos/multi-hump.csv --basis auto -o policy.json
   host-trainer imitate --demo a.csv --demo b.csv --demo c.csv --basis 31 --fit global -o policy.json
+  host-trainer imitate --demo sim-harness/demos/teach.mcap -o policy.json   (lists the topics)
+  host-trainer imitate --demo sim-harness/demos/teach.mcap --topic /joint_states -o policy.json
+  host-trainer imitate --demo sim-harness/demos/cup.c3d --markers cup_rim_1,cup_rim_2,cup_rim_3,cup_rim_4 -o cup.json
 
 The demonstration is CSV: a header row, `t` (seconds, strictly increasing) first,
 one column per degree of freedom, optional `<name>.vel`/`<name>.acc` columns, and
 external variables in columns named `ext_…` (fitted as the expected external state
-of a perceptually coupled policy). Several --demo files of one skill (same columns) are
-time-normalised to their mean duration and fitted together. A demonstration that starts
-moving gives the policy a start velocity (see docs/imitation.md).";
+of a perceptually coupled policy). A `.mcap` file (ROS 2 bag) gives the JointState, PoseStamped or
+TransformStamped messages of --topic, timed by their headers; a `.c3d` file (motion capture) the
+mean position of --markers, in metres, with dropouts up to 50 ms interpolated. Several --demo files
+of one skill (same columns) are time-normalised to their mean duration and fitted together. A
+demonstration that starts moving gives the policy a start velocity (see docs/imitation.md).";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Demonstration CSV file; repeat for several demonstrations of one skill.
+    /// Demonstration: CSV, MCAP (ROS 2 bag) or C3D (motion capture) file; repeat for several
+    /// demonstrations of one skill.
     #[arg(long, value_name = "FILE", required = true)]
     demo: Vec<PathBuf>,
+    #[command(flatten)]
+    recorded: recorded::ReadArgs,
     /// Shape kernels per degree of freedom (2-128), or `auto` for cross-validation.
     #[arg(long, default_value = "31", value_parser = values::basis, value_name = "N|auto")]
     basis: BasisChoice,
@@ -47,14 +55,14 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let demos = args
-        .demo
-        .iter()
-        .map(|path| {
-            Demonstration::parse_csv(&read(path)?)
-                .with_context(|| format!("{} is not a valid demonstration", path.display()))
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let mut demos = Vec::with_capacity(args.demo.len());
+    for path in &args.demo {
+        // `None`: the file's topics were listed, there is nothing to fit.
+        let Some(demo) = recorded::load(path, &args.recorded)? else {
+            return Ok(());
+        };
+        demos.push(demo);
+    }
     let options = ImitationOptions {
         basis: args.basis,
         fit: args.fit,

@@ -11,6 +11,7 @@ pub mod image;
 pub mod imitate;
 pub mod io;
 pub mod learn;
+pub mod recorded;
 pub mod rollout;
 pub mod tasks;
 pub mod values;
