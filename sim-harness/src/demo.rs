@@ -106,6 +106,14 @@ pub enum DemoErrorKind {
         /// Time of this row.
         value: f64,
     },
+    /// A channel has another number of samples than `t`.
+    #[error("{found} samples, but `t` has {expected}")]
+    WrongLength {
+        /// Samples of `t`.
+        expected: usize,
+        /// Samples of this channel.
+        found: usize,
+    },
     /// Too few rows.
     #[error("{found} samples; at least {min} are needed")]
     TooFewSamples {
@@ -314,6 +322,81 @@ impl Demonstration {
         Ok(demo)
     }
 
+    /// A demonstration from arrays, checked as [`Demonstration::parse_csv`]
+    /// checks a file: at least one dof, non-empty unique names, every value
+    /// finite, time strictly increasing, every series as long as `time`, at
+    /// least [`MIN_SAMPLES`] samples. In an error, `line` is the 1-based
+    /// sample (0 for the whole demonstration) and `column` the 1-based
+    /// channel counting `t` first, then the dofs, then the external variables.
+    pub fn new(time: Vec<f64>, dofs: Vec<Channel>, ext: Vec<Channel>) -> Result<Self, DemoError> {
+        let demo = Self { time, dofs, ext };
+        demo.check()?;
+        Ok(demo)
+    }
+
+    fn check(&self) -> Result<(), DemoError> {
+        let whole = |kind| DemoError {
+            line: 0,
+            column: None,
+            kind,
+        };
+        if self.dofs.is_empty() {
+            return Err(whole(DemoErrorKind::NoDofColumns));
+        }
+        let at = |line: usize, column: usize, name: &str, kind| DemoError {
+            line,
+            column: Some((column, name.to_string())),
+            kind,
+        };
+        for (i, &t) in self.time.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(at(i + 1, 1, "t", DemoErrorKind::NotFinite(t.to_string())));
+            }
+            if let Some(&previous) = i.checked_sub(1).and_then(|p| self.time.get(p)) {
+                if t <= previous {
+                    let kind = DemoErrorKind::TimeNotIncreasing { previous, value: t };
+                    return Err(at(i + 1, 1, "t", kind));
+                }
+            }
+        }
+        let channels = self.dofs.iter().chain(&self.ext);
+        for (c, channel) in channels.clone().enumerate() {
+            let (column, name) = (c + 2, channel.name.as_str());
+            if name.is_empty() {
+                return Err(at(0, column, name, DemoErrorKind::EmptyColumnName));
+            }
+            if name == "t" || channels.clone().take(c).any(|o| o.name == name) {
+                let kind = DemoErrorKind::DuplicateColumn(name.to_string());
+                return Err(at(0, column, name, kind));
+            }
+            let series = [
+                Some(&channel.position),
+                channel.velocity.as_ref(),
+                channel.acceleration.as_ref(),
+            ];
+            for values in series.into_iter().flatten() {
+                if values.len() != self.time.len() {
+                    let kind = DemoErrorKind::WrongLength {
+                        expected: self.time.len(),
+                        found: values.len(),
+                    };
+                    return Err(at(0, column, name, kind));
+                }
+                if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                    let kind = DemoErrorKind::NotFinite(values[i].to_string());
+                    return Err(at(i + 1, column, name, kind));
+                }
+            }
+        }
+        if self.time.len() < MIN_SAMPLES {
+            return Err(whole(DemoErrorKind::TooFewSamples {
+                found: self.time.len(),
+                min: MIN_SAMPLES,
+            }));
+        }
+        Ok(())
+    }
+
     fn channel_mut(&mut self, ext: bool, index: usize) -> &mut Channel {
         let list = if ext { &mut self.ext } else { &mut self.dofs };
         &mut list[index]
@@ -376,6 +459,43 @@ impl Demonstration {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn arrays_are_checked_like_a_file() {
+        let time = vec![0.0, 0.1, 0.2, 0.3, 0.4];
+        let q = |v: Vec<f64>| vec![Channel::new("q", v)];
+        let ok = Demonstration::new(time.clone(), q(vec![0.0; 5]), Vec::new());
+        assert_eq!(ok.map(|d| d.len()), Ok(5));
+        let kind = |r: Result<Demonstration, DemoError>| r.map_err(|e| e.kind).err();
+        assert_eq!(
+            kind(Demonstration::new(time.clone(), q(vec![0.0; 4]), Vec::new())),
+            Some(DemoErrorKind::WrongLength { expected: 5, found: 4 })
+        );
+        let mut nan = vec![0.0; 5];
+        nan[2] = f64::NAN;
+        let e = Demonstration::new(time.clone(), q(nan), Vec::new()).err();
+        assert_eq!(e.as_ref().map(|e| e.line), Some(3));
+        assert!(matches!(e.map(|e| e.kind), Some(DemoErrorKind::NotFinite(_))));
+        let backwards = vec![0.0, 0.1, 0.1, 0.3, 0.4];
+        assert!(matches!(
+            kind(Demonstration::new(backwards, q(vec![0.0; 5]), Vec::new())),
+            Some(DemoErrorKind::TimeNotIncreasing { .. })
+        ));
+        let twice = vec![Channel::new("q", vec![0.0; 5]), Channel::new("q", vec![0.0; 5])];
+        assert_eq!(
+            kind(Demonstration::new(time.clone(), twice, Vec::new())),
+            Some(DemoErrorKind::DuplicateColumn("q".into()))
+        );
+        assert_eq!(
+            kind(Demonstration::new(time[..3].to_vec(), q(vec![0.0; 3]), Vec::new())),
+            Some(DemoErrorKind::TooFewSamples { found: 3, min: MIN_SAMPLES })
+        );
+        assert_eq!(
+            kind(Demonstration::new(time, Vec::new(), Vec::new())),
+            Some(DemoErrorKind::NoDofColumns)
+        );
+    }
+
     use super::*;
 
     fn err(text: &str) -> DemoError {

@@ -54,6 +54,8 @@ pub struct Evaluation {
     pub success_interval: Option<(f64, f64)>,
     /// Mean of the task's return.
     pub mean_return: f64,
+    /// The task's return of every rollout, in the set's order.
+    pub returns: Vec<f64>,
     /// Miss distances at the rim plane, sorted (ball-in-cup; rollouts whose
     /// ball never came down through it are left out).
     pub misses: Vec<f64>,
@@ -141,11 +143,13 @@ pub fn evaluate(
     } else {
         0
     };
+    let returns: Vec<f64> = results.iter().map(RolloutResult::raw_return).collect();
     Ok(Evaluation {
         trials,
         successes,
         success_interval: successes.map(|k| wilson_interval(k, trials)),
-        mean_return: results.iter().map(|r| r.raw_return()).sum::<f64>() / trials as f64,
+        mean_return: returns.iter().sum::<f64>() / trials as f64,
+        returns,
         misses,
         never_crossed,
     })

@@ -29,5 +29,5 @@ pub use curve::{curve_csv, CurvePoint};
 pub use error::{CheckpointError, ExperimentError};
 pub use evaluate::{evaluate, wilson_interval, Evaluation, TestSet};
 pub use executor::{Averaging, Executor, SimExecutor};
-pub use run::{learn, LearnConfig, LearnOutcome, RunState};
+pub use run::{learn, new_learner, LearnConfig, LearnOutcome, RunState};
 pub use seeds::{derive_seed, Stream, Trials};

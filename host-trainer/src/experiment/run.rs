@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use sim_harness::{Task, TaskId, VisionModel};
+use sim_harness::{RewardTransform, Task, TaskId, VisionModel};
 
 use super::curve::CurvePoint;
 use super::error::{CheckpointError, ExperimentError};
@@ -107,6 +107,28 @@ fn write_checkpoint(path: &Path, state: &RunState) -> Result<(), ExperimentError
     std::fs::rename(&tmp, path).map_err(|e| failed(e.into()))
 }
 
+/// The fresh learner a run with seed `seed` starts with: `algorithm` over
+/// the `kinds` of `init`, its draws from the run's learner stream
+/// ([`Stream::Learner`]). Anything that drives a learner itself (the Python
+/// package's ask/tell) starts from this one to get the run's bits.
+pub fn new_learner(
+    init: &PolicyFile,
+    algorithm: Algorithm,
+    kinds: ParamKindSet,
+    settings: Settings,
+    transform: RewardTransform,
+    seed: u64,
+) -> Result<AnyLearner, ExperimentError> {
+    let space = ParamSpace::new(init, kinds)?;
+    Ok(AnyLearner::new(
+        algorithm,
+        space,
+        settings,
+        transform,
+        Stream::Learner.of(seed),
+    )?)
+}
+
 /// One learning run of `config` from `init` on `task`.
 ///
 /// With a `checkpoint` directory the run's state is saved there after every
@@ -142,13 +164,13 @@ pub fn learn(
             })
         }
         None => {
-            let space = ParamSpace::new(init, config.kinds)?;
-            let learner = AnyLearner::new(
+            let learner = new_learner(
+                init,
                 config.algorithm,
-                space,
+                config.kinds,
                 config.settings,
                 info.reward_transform,
-                Stream::Learner.of(config.seed),
+                config.seed,
             )?;
             RunState {
                 version: CHECKPOINT_VERSION,
