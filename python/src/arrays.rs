@@ -28,6 +28,11 @@ pub struct Real {
 
 /// `value` as a real array; `what` names it in errors.
 pub fn real(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Real> {
+    if value.is_none() {
+        return Err(wrong_type(format!(
+            "{what} must be an array of numbers, not None"
+        )));
+    }
     if value.is_instance_of::<PyString>() || value.is_instance_of::<PyBytes>() {
         return Err(wrong_type(format!(
             "{what} must be an array of numbers, not a string"

@@ -9,13 +9,18 @@
 use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
 use pyo3::PyErr;
 
-/// `error` and its causes as one line, outermost first.
+/// `error` and its causes as one line, outermost first; a cause whose
+/// words its parent already ends with (`#[error("…: {0}")]` over a
+/// `#[from]` source) is not repeated.
 pub fn chain(error: &dyn std::error::Error) -> String {
     let mut text = error.to_string();
     let mut source = error.source();
     while let Some(cause) = source {
-        text.push_str(": ");
-        text.push_str(&cause.to_string());
+        let words = cause.to_string();
+        if !text.ends_with(&words) {
+            text.push_str(": ");
+            text.push_str(&words);
+        }
         source = cause.source();
     }
     text

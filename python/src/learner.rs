@@ -128,6 +128,7 @@ impl PyLearner {
         match result {
             Ok(()) => {
                 self.batch.clear();
+                self.feedback.clear();
                 self.handed = 0;
                 Ok(())
             }
@@ -212,7 +213,8 @@ impl PyLearner {
     /// `task.rollout`). Raises `ValueError` when every candidate of the
     /// batch has been handed out but not all have been told.
     fn ask(&mut self) -> PyResult<PyPolicy> {
-        if self.handed >= self.batch.len() && self.feedback.iter().any(Option::is_none) {
+        let pending = self.feedback.iter().any(Option::is_none);
+        if !self.batch.is_empty() && self.handed >= self.batch.len() && pending {
             return Err(invalid(format!(
                 "all {} candidates of this batch were asked; tell their rewards before asking for more",
                 self.batch.len()

@@ -1,0 +1,118 @@
+"""A policy run from Python is bit for bit what `host-trainer rollout` runs:
+open loop (the CSV, single precision, against `Policy.rollout` and against a
+Python loop over `Core.tick`) and closed loop on a task (`Task.rollout`)."""
+
+import numpy as np
+import pytest
+
+import motor_primitives as mp
+
+from conftest import read_csv, run
+
+
+def demo_policy() -> mp.Policy:
+    t = np.linspace(0.0, 1.2, 301)
+    y = np.stack([np.sin(2.0 * t), 0.5 * t**2 - 0.2 * t, np.cos(t)], axis=1)
+    return mp.imitate(t, y, names=["shoulder", "elbow", "wrist"], kernels=21)
+
+
+def test_python_rollout_is_bit_identical_to_host_trainer_rollout(tmp_path, host_trainer):
+    policy = demo_policy()
+    policy.save(tmp_path / "p.json")
+    run(host_trainer, "rollout", "--policy", str(tmp_path / "p.json"),
+        "-o", str(tmp_path / "out.csv"), "--with-derivatives")
+    header, rows = read_csv(tmp_path / "out.csv")
+    cli = np.array(rows, dtype=np.float64)
+    ours = policy.rollout()
+    assert cli.shape[0] == ours["t"].shape[0] == policy.ticks
+    for k, name in enumerate(policy.names):
+        for key, column in (("pos", name), ("vel", f"{name}.vel"), ("acc", f"{name}.acc")):
+            theirs = cli[:, header.index(column)].astype(np.float32)
+            mine = ours[key][:, k]
+            # The CSV holds the core's f32 values; ours are the same f32s widened.
+            assert np.array_equal(mine.astype(np.float32), theirs), (key, name)
+            assert np.array_equal(mine, theirs.astype(np.float64)), (key, name)
+    # Times are written single precision too.
+    assert np.array_equal(ours["t"].astype(np.float32), cli[:, 0].astype(np.float32))
+
+
+def test_python_rollout_is_bit_identical_to_core_tick_in_a_python_loop():
+    policy = demo_policy()
+    ours = policy.rollout()
+    core = policy.core()
+    pos, vel, acc = [], [], []
+    for _ in range(policy.ticks):
+        p, v, a = core.tick()
+        pos.append(p)
+        vel.append(v)
+        acc.append(a)
+    assert np.array_equal(np.array(pos), ours["pos"])
+    assert np.array_equal(np.array(vel), ours["vel"])
+    assert np.array_equal(np.array(acc), ours["acc"])
+    # After a reset the core runs the same movement again.
+    core.reset()
+    assert np.array_equal(core.tick()[2], ours["acc"][0])
+
+
+def test_reset_to_another_start_moves_the_start_only_until_the_next_reset():
+    policy = demo_policy()
+    core = policy.core()
+    core.reset(start=[0.5, -0.5, 0.25])
+    assert np.array_equal(core.tick()[0], np.float32([0.5, -0.5, 0.25]).astype(np.float64))
+    core.reset()
+    assert np.array_equal(core.tick()[0], policy.rollout()["pos"][0])
+
+
+@pytest.mark.parametrize("task_name", ["reach", "ball-in-cup"])
+def test_task_rollout_is_bit_identical_to_host_trainer_rollout_with_a_task(tmp_path, host_trainer, task_name):
+    task = mp.Task(task_name)
+    policy = task.initial_policy()
+    policy.save(tmp_path / "p.json")
+    run(host_trainer, "rollout", "--task", task_name, "--policy", str(tmp_path / "p.json"),
+        "-o", str(tmp_path / "trace.csv"), "--seed", "3", "--perturbation-scale", "1")
+    header, rows = read_csv(tmp_path / "trace.csv")
+    total, success, trace = task.rollout(policy, seed=3, perturbation_scale=1.0)
+    assert list(trace) == header
+    cli = np.array(rows, dtype=np.float64)
+    for c, name in enumerate(header):
+        assert np.array_equal(trace[name], cli[:, c]), name
+    summed = 0.0
+    for r in trace["reward"]:
+        summed += float(r)
+    assert total == summed
+    if task_name == "ball-in-cup":
+        assert success in (True, False)
+    else:
+        assert success is None
+
+
+def test_policy_files_and_images_round_trip(tmp_path):
+    policy = demo_policy()
+    policy.save(tmp_path / "sub" / "p.json")
+    back = mp.Policy.load(tmp_path / "sub" / "p.json")
+    assert back == policy
+    assert back.to_json() == policy.to_json()
+    image = policy.to_image()
+    assert isinstance(image, bytes)
+    again = mp.Policy.from_image(image, names=policy.names)
+    assert again.to_json() == policy.to_json()
+    assert np.array_equal(again.rollout()["pos"], policy.rollout()["pos"])
+
+
+def test_parameters_are_settable_and_change_the_movement():
+    policy = demo_policy()
+    assert (policy.dofs, policy.kernels, policy.names) == (3, 21, ["shoulder", "elbow", "wrist"])
+    assert policy.weights.shape == (3, 21)
+    goals = policy.goals + 0.25
+    policy.goals = goals
+    assert np.array_equal(policy.goals, goals.astype(np.float32).astype(np.float64))
+    weights = policy.weights
+    weights[1, 4] += 100.0
+    before = policy.rollout()["pos"]
+    policy.weights = weights
+    after = policy.rollout()["pos"]
+    assert np.array_equal(after[:, 0], before[:, 0])
+    assert not np.array_equal(after[:, 1], before[:, 1])
+    policy.amplitudes = np.zeros(3)
+    assert np.array_equal(policy.amplitudes, np.zeros(3))
+    assert policy.kappa.shape == (3, 0, 0)
