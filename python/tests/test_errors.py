@@ -28,7 +28,7 @@ def policy() -> mp.Policy:
         ((T, Y.astype(complex)), {}, "real-valued"),
         ((T, "abc"), {}, "string"),
         ((T, None), {}, "numbers"),
-        ((T, [[1.0, 2.0], [3.0]]), {}, ""),
+        ((T, [[1.0, 2.0], [3.0]]), {}, "inhomogeneous"),
         ((T[:3], Y[:3]), {}, "at least"),
         ((T.reshape(101, 1), Y), {}, "one-dimensional"),
         ((T, Y), {"kernels": 1}, "kernel"),
@@ -41,8 +41,8 @@ def policy() -> mp.Policy:
         ((T, Y), {"names": ["a", ""]}, "empty"),
         ((T, Y), {"ext": np.zeros((100, 3))}, "shape"),
         ((T, Y), {"ext": np.zeros(101), "coupling_kernels": 1}, "coupling"),
-        ((T, Y), {"ext": np.zeros((101, 7))}, ""),
-        ((T, np.zeros((101, 9))), {}, ""),
+        ((T, Y), {"ext": np.zeros((101, 7))}, "at most 6"),
+        ((T, np.zeros((101, 9))), {}, "at most 8"),
     ],
 )
 def test_imitate_refuses_bad_demonstrations(args, kwargs, match):
