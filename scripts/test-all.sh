@@ -39,6 +39,9 @@ cargo clippy --workspace --all-targets -- -D warnings
 step "cargo test (workspace)"
 cargo test --workspace
 
+step "Python package: pip install ./python in a throw-away venv, import, pytest (bit-identical to the CLI)"
+./scripts/python-check.sh
+
 step "an installed host-trainer runs outside the source tree"
 # The debug build of the tests is reused (same target dir and profile); the
 # binary runs from / with an empty environment but PATH.

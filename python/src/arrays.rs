@@ -47,12 +47,13 @@ pub fn real(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Real> {
             )));
         }
     }
-    let array: PyArrayLike<'_, f64, IxDyn, AllowTypeChange> = value.extract().map_err(|e: PyErr| {
-        wrong_type(format!(
-            "{what} must be an array of numbers ({})",
-            e.value(value.py())
-        ))
-    })?;
+    let array: PyArrayLike<'_, f64, IxDyn, AllowTypeChange> =
+        value.extract().map_err(|e: PyErr| {
+            wrong_type(format!(
+                "{what} must be an array of numbers ({})",
+                e.value(value.py())
+            ))
+        })?;
     let view = array.as_array();
     Ok(Real {
         shape: view.shape().to_vec(),
@@ -117,7 +118,11 @@ pub fn shape_text(shape: &[usize]) -> String {
 
 /// A `float64` array of `shape` from row-major `data` (whose length is the
 /// product of `shape`, by construction at every call).
-pub fn output<'py>(py: Python<'py>, shape: &[usize], data: Vec<f64>) -> PyResult<Bound<'py, PyAny>> {
+pub fn output<'py>(
+    py: Python<'py>,
+    shape: &[usize],
+    data: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
     let array: ArrayD<f64> = Array::from_shape_vec(IxDyn(shape), data)
         .map_err(|e| invalid(format!("internal shape mismatch: {e}")))?;
     Ok(PyArray::from_owned_array(py, array).into_any())

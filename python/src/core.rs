@@ -35,7 +35,9 @@ impl PyCore {
     pub fn new(file: &PolicyFile, exploration: Option<Exploration>) -> PyResult<Self> {
         let mut policy = Box::new(file.to_policy().or_value_error()?);
         if !policy.set_exploration(exploration) {
-            return Err(invalid("the exploration's sigma must be finite and non-negative"));
+            return Err(invalid(
+                "the exploration's sigma must be finite and non-negative",
+            ));
         }
         Ok(Self {
             starts: file.dofs.iter().map(|d| d.start).collect(),
@@ -170,7 +172,8 @@ impl PyCore {
     /// each of shape `(ext_dims,)`.
     fn expected_external<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         let o = self.policy.expected_external();
-        let take = |v: &[f32]| -> Vec<f64> { v.iter().take(self.ext).map(|&x| f64::from(x)).collect() };
+        let take =
+            |v: &[f32]| -> Vec<f64> { v.iter().take(self.ext).map(|&x| f64::from(x)).collect() };
         let pos = PyArray1::from_vec(py, take(&o.position));
         let vel = PyArray1::from_vec(py, take(&o.velocity));
         PyTuple::new(py, [pos, vel])

@@ -17,7 +17,13 @@ use crate::policy::PyPolicy;
 
 /// The columns of a `(n,)` or `(n, k)` array as channels named `names` (or
 /// `prefix0`, `prefix1`, …).
-fn channels(array: &Real, n: usize, what: &str, names: Option<Vec<String>>, prefix: &str) -> PyResult<Vec<Channel>> {
+fn channels(
+    array: &Real,
+    n: usize,
+    what: &str,
+    names: Option<Vec<String>>,
+    prefix: &str,
+) -> PyResult<Vec<Channel>> {
     let k = match array.shape.as_slice() {
         [rows] if *rows == n => 1,
         [rows, k] if *rows == n => *k,
@@ -56,9 +62,11 @@ fn basis(kernels: &Bound<'_, PyAny>) -> PyResult<BasisChoice> {
         };
     }
     match kernels.extract::<i64>() {
-        Ok(n) => u16::try_from(n)
-            .map(BasisChoice::Fixed)
-            .map_err(|_| invalid(format!("kernels must be a count from 2 to 128 or \"auto\", got {n}"))),
+        Ok(n) => u16::try_from(n).map(BasisChoice::Fixed).map_err(|_| {
+            invalid(format!(
+                "kernels must be a count from 2 to 128 or \"auto\", got {n}"
+            ))
+        }),
         Err(_) => Err(crate::errors::wrong_type(
             "kernels must be an int or \"auto\"",
         )),

@@ -14,8 +14,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use host_trainer::experiment::new_learner;
 use host_trainer::learn::{
-    tuning, Algorithm, AnyLearner, Candidate, Feedback, Learner, ParamKindSet, ParamSpace,
-    Settings,
+    tuning, Algorithm, AnyLearner, Candidate, Feedback, Learner, ParamKindSet, ParamSpace, Settings,
 };
 use host_trainer::PolicyFile;
 use pyo3::prelude::*;
@@ -54,9 +53,9 @@ fn kinds(params: &Bound<'_, PyAny>) -> PyResult<ParamKindSet> {
     let text = if let Ok(s) = params.cast::<PyString>() {
         s.to_cow()?.to_string()
     } else {
-        let list: Vec<String> = params
-            .extract()
-            .map_err(|_| wrong_type("params must be a list of parameter kinds or a comma-separated string"))?;
+        let list: Vec<String> = params.extract().map_err(|_| {
+            wrong_type("params must be a list of parameter kinds or a comma-separated string")
+        })?;
         list.join(",")
     };
     ParamKindSet::parse(&text).map_err(invalid)
@@ -103,7 +102,9 @@ impl PyLearner {
         if rewards.is_instance_of::<PyFloat>() || rewards.extract::<i64>().is_ok() {
             let total: f64 = rewards.extract()?;
             if !total.is_finite() {
-                return Err(invalid(format!("rewards: the return {total} is not finite")));
+                return Err(invalid(format!(
+                    "rewards: the return {total} is not finite"
+                )));
             }
             let mut per_tick = vec![0.0; self.ticks.max(1)];
             if let Some(last) = per_tick.last_mut() {
@@ -231,7 +232,12 @@ impl PyLearner {
     /// learners compute the reward-to-go Q(t) of Alg. 2.5 from them) or its
     /// return as a float. The update runs once every candidate of the batch
     /// has been told.
-    fn tell(&mut self, py: Python<'_>, candidate: &PyPolicy, rewards: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn tell(
+        &mut self,
+        py: Python<'_>,
+        candidate: &PyPolicy,
+        rewards: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let Some(origin) = candidate.origin.filter(|o| o.learner == self.id) else {
             return Err(invalid(
                 "this policy is not a candidate of this learner (or was changed after ask)",

@@ -112,12 +112,13 @@ impl PyPolicy {
         } else {
             &self.file.kappa
         };
-        let values = gains.iter().flatten().flatten().map(|&g| f64::from(g)).collect();
-        let values = if gains.is_empty() {
-            Vec::new()
-        } else {
-            values
-        };
+        let values = gains
+            .iter()
+            .flatten()
+            .flatten()
+            .map(|&g| f64::from(g))
+            .collect();
+        let values = if gains.is_empty() { Vec::new() } else { values };
         output(py, &[dofs, kernels, ext], values)
     }
 
@@ -316,7 +317,11 @@ impl PyPolicy {
             .iter()
             .flat_map(|d| d.weights.iter().map(|&w| f64::from(w)))
             .collect();
-        output(py, &[self.dof_count(), usize::from(self.file.kernels)], values)
+        output(
+            py,
+            &[self.dof_count(), usize::from(self.file.kernels)],
+            values,
+        )
     }
 
     #[setter]
@@ -413,8 +418,14 @@ impl PyPolicy {
             }
             values
         };
-        d.set_item("pos", output(py, &[n, dofs], column(|c| Some(&c.position)))?)?;
-        d.set_item("vel", output(py, &[n, dofs], column(|c| c.velocity.as_ref()))?)?;
+        d.set_item(
+            "pos",
+            output(py, &[n, dofs], column(|c| Some(&c.position)))?,
+        )?;
+        d.set_item(
+            "vel",
+            output(py, &[n, dofs], column(|c| c.velocity.as_ref()))?,
+        )?;
         d.set_item(
             "acc",
             output(py, &[n, dofs], column(|c| c.acceleration.as_ref()))?,

@@ -468,27 +468,47 @@ mod tests {
         assert_eq!(ok.map(|d| d.len()), Ok(5));
         let kind = |r: Result<Demonstration, DemoError>| r.map_err(|e| e.kind).err();
         assert_eq!(
-            kind(Demonstration::new(time.clone(), q(vec![0.0; 4]), Vec::new())),
-            Some(DemoErrorKind::WrongLength { expected: 5, found: 4 })
+            kind(Demonstration::new(
+                time.clone(),
+                q(vec![0.0; 4]),
+                Vec::new()
+            )),
+            Some(DemoErrorKind::WrongLength {
+                expected: 5,
+                found: 4
+            })
         );
         let mut nan = vec![0.0; 5];
         nan[2] = f64::NAN;
         let e = Demonstration::new(time.clone(), q(nan), Vec::new()).err();
         assert_eq!(e.as_ref().map(|e| e.line), Some(3));
-        assert!(matches!(e.map(|e| e.kind), Some(DemoErrorKind::NotFinite(_))));
+        assert!(matches!(
+            e.map(|e| e.kind),
+            Some(DemoErrorKind::NotFinite(_))
+        ));
         let backwards = vec![0.0, 0.1, 0.1, 0.3, 0.4];
         assert!(matches!(
             kind(Demonstration::new(backwards, q(vec![0.0; 5]), Vec::new())),
             Some(DemoErrorKind::TimeNotIncreasing { .. })
         ));
-        let twice = vec![Channel::new("q", vec![0.0; 5]), Channel::new("q", vec![0.0; 5])];
+        let twice = vec![
+            Channel::new("q", vec![0.0; 5]),
+            Channel::new("q", vec![0.0; 5]),
+        ];
         assert_eq!(
             kind(Demonstration::new(time.clone(), twice, Vec::new())),
             Some(DemoErrorKind::DuplicateColumn("q".into()))
         );
         assert_eq!(
-            kind(Demonstration::new(time[..3].to_vec(), q(vec![0.0; 3]), Vec::new())),
-            Some(DemoErrorKind::TooFewSamples { found: 3, min: MIN_SAMPLES })
+            kind(Demonstration::new(
+                time[..3].to_vec(),
+                q(vec![0.0; 3]),
+                Vec::new()
+            )),
+            Some(DemoErrorKind::TooFewSamples {
+                found: 3,
+                min: MIN_SAMPLES
+            })
         );
         assert_eq!(
             kind(Demonstration::new(time, Vec::new(), Vec::new())),
