@@ -9,9 +9,9 @@
 //! non-finite or out-of-range observation counts as missing and the last
 //! deviation is held.
 
-use firmware_core::{Exploration, HostPolicy, Observation, HOST_EXT_DIMS};
+use firmware_core::{Exploration, HostPolicy, Observation, HOST_DOFS, HOST_EXT_DIMS};
 use host_trainer::PolicyFile;
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
@@ -63,7 +63,21 @@ impl PyCore {
         .into_iter()
         .enumerate()
         {
-            let array = real(&pair.get_item(i)?, what)?;
+            let item = pair.get_item(i)?;
+            // The common case, a float64 vector, read in place: this runs
+            // every 2 ms tick and is most of a coupled tick's cost.
+            if let Ok(array) = item.cast::<PyArray1<f64>>() {
+                let array = array.readonly();
+                if let Ok(values) = array.as_slice() {
+                    if values.len() == self.ext {
+                        for (slot, &v) in out.iter_mut().zip(values) {
+                            *slot = v as f32;
+                        }
+                        continue;
+                    }
+                }
+            }
+            let array = real(&item, what)?;
             if array.shape != [self.ext] {
                 return Err(invalid(format!(
                     "{what} must have shape ({},), got {}",
@@ -131,10 +145,14 @@ impl PyCore {
             }
             None => self.policy.tick(None),
         };
-        let desired = out.desired.get(..self.dofs).unwrap_or(&[]);
-        let pos = PyArray1::from_iter(py, desired.iter().map(|d| f64::from(d.position)));
-        let vel = PyArray1::from_iter(py, desired.iter().map(|d| f64::from(d.velocity)));
-        let acc = PyArray1::from_iter(py, desired.iter().map(|d| f64::from(d.acceleration)));
+        let mut values = [[0.0f64; HOST_DOFS]; 3];
+        for (k, d) in out.desired.iter().enumerate().take(self.dofs) {
+            values[0][k] = f64::from(d.position);
+            values[1][k] = f64::from(d.velocity);
+            values[2][k] = f64::from(d.acceleration);
+        }
+        let dofs = self.dofs.min(HOST_DOFS);
+        let [pos, vel, acc] = values.map(|v| PyArray1::from_slice(py, &v[..dofs]));
         PyTuple::new(py, [pos, vel, acc])
     }
 
