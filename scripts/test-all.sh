@@ -64,6 +64,9 @@ for f in recordings/tests/seeds/*; do cmp "$f" "$recordings_out/seeds/$(basename
 step "recordings: 10^6 mutated MCAP and C3D files, no panic, bounded allocation (release)"
 cargo test --release -p recordings --test fuzz -- --nocapture
 
+step "Python package: pip install ./python in a throw-away venv, import, pytest (bit-identical to the CLI)"
+./scripts/python-check.sh
+
 step "an installed host-trainer runs outside the source tree"
 # The debug build of the tests is reused (same target dir and profile); the
 # binary runs from / with an empty environment but PATH.
