@@ -188,11 +188,15 @@ def imitate(
     ext: Optional[ArrayLike] = None,
     coupling_kernels: int = 13,
     ext_names: Optional[Sequence[str]] = None,
-    derivative_window: int = ...,
+    derivative_window: Union[int, Literal["auto"], None] = None,
+    fit: Literal["lwr", "global", "auto"] = "lwr",
 ) -> Policy:
-    """A policy fitted to a demonstration by locally weighted regression
-    (eq. 3.7-3.9 on the forcing term of eq. 3.3); t (n,), y (n,) or
-    (n, dofs), ext (n,) or (n, k). kernels="auto" cross-validates."""
+    """A policy fitted to a demonstration: by locally weighted regression
+    (fit="lwr", eq. 3.7-3.9 on the forcing term of eq. 3.3), one regularised
+    least-squares fit of all kernels (fit="global"), or the better of the two
+    by cross-validation (fit="auto"); t (n,), y (n,) or (n, dofs), ext (n,)
+    or (n, k). kernels="auto" cross-validates the kernel count;
+    derivative_window="auto" the derivative filter's half-width."""
 
 def evaluate(
     task: Task,

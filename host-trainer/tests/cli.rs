@@ -410,7 +410,10 @@ fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
     for (k, row) in rows.iter().enumerate().skip(1) {
         let fields: Vec<&str> = row.split(',').collect();
         assert_eq!(fields[0], k.to_string(), "{row}");
-        assert!(fields[1].parse::<f64>().unwrap() < 0.0, "reach costs: {row}");
+        assert!(
+            fields[1].parse::<f64>().unwrap() < 0.0,
+            "reach costs: {row}"
+        );
         assert_eq!(fields[2], "", "reach does not tell success: {row}");
     }
 

@@ -5,8 +5,9 @@
 //! §3.4). The arrays are checked as a demonstration file is
 //! (`sim_harness::Demonstration::new`).
 
-use host_trainer::imitation::derivatives::DEFAULT_HALF_WIDTH;
-use host_trainer::{imitate as fit, BasisChoice, ImitationOptions};
+use host_trainer::imitation::derivatives::{Window, DEFAULT_HALF_WIDTH};
+use host_trainer::imitation::FitChoice;
+use host_trainer::{imitate as fit_demo, BasisChoice, ImitationOptions};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 use sim_harness::{Channel, DemoError, Demonstration};
@@ -85,7 +86,7 @@ fn demo_error(e: &DemoError) -> PyErr {
 /// increasing; `y` `(n,)` or `(n, dofs)` positions; `ext` `(n,)` or `(n, k)`
 /// external variables (for a perceptually coupled policy) or `None`.
 #[pyfunction]
-#[pyo3(signature = (t, y, names=None, kernels=None, ext=None, coupling_kernels=13, ext_names=None, derivative_window=DEFAULT_HALF_WIDTH))]
+#[pyo3(signature = (t, y, names=None, kernels=None, ext=None, coupling_kernels=13, ext_names=None, derivative_window=None, fit="lwr"))]
 #[allow(clippy::too_many_arguments)]
 pub fn imitate(
     py: Python<'_>,
@@ -96,8 +97,29 @@ pub fn imitate(
     ext: Option<&Bound<'_, PyAny>>,
     coupling_kernels: u16,
     ext_names: Option<Vec<String>>,
-    derivative_window: usize,
+    derivative_window: Option<&Bound<'_, PyAny>>,
+    fit: &str,
 ) -> PyResult<PyPolicy> {
+    let fit_choice: FitChoice = fit
+        .parse()
+        .map_err(|e: String| invalid(format!("fit: {e}")))?;
+    let derivative_window = match derivative_window {
+        None => Window::Fixed(DEFAULT_HALF_WIDTH),
+        Some(w) => match (w.extract::<String>(), w.extract::<i64>()) {
+            (Ok(text), _) => text
+                .parse::<Window>()
+                .map_err(|e| invalid(format!("derivative_window: {e}")))?,
+            (_, Ok(n)) => n
+                .to_string()
+                .parse::<Window>()
+                .map_err(|e| invalid(format!("derivative_window: {e}")))?,
+            _ => {
+                return Err(crate::errors::wrong_type(
+                    "derivative_window must be an int or \"auto\"",
+                ))
+            }
+        },
+    };
     let time = vector(t, "t", None)?;
     let n = time.len();
     let dofs = channels(&finite(y, "y")?, n, "y", names, "q")?;
@@ -112,9 +134,12 @@ pub fn imitate(
             Some(k) => basis(k)?,
             None => BasisChoice::Fixed(host_trainer::imitation::DEFAULT_KERNELS),
         },
+        fit: fit_choice,
         coupling_kernels,
-        derivative_half_width: derivative_window,
+        derivative_window,
     };
-    let imitation = py.detach(move || fit(&demo, &options)).or_value_error()?;
+    let imitation = py
+        .detach(move || fit_demo(&demo, &options))
+        .or_value_error()?;
     PyPolicy::checked(imitation.policy)
 }
