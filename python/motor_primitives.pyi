@@ -132,9 +132,12 @@ class Learner:
         adapt_variance: Optional[bool] = None,
         decay: Optional[float] = None,
         reward_transform: Optional[Literal["none", "exp"]] = None,
+        remember_initial: Optional[bool] = None,
     ) -> None:
         """`params`: kinds learned, any of "weights", "goals", "amplitudes",
-        "kappa", "delta", "coupling", "diagonal", "physical" (default weights)."""
+        "kappa", "delta", "coupling", "diagonal", "physical" (default weights).
+        `remember_initial` (PoWER): the start also runs unexplored in the
+        first batch, so the first update cannot throw it away."""
     def ask(self) -> Policy:
         """The next candidate, carrying its own exploration."""
     def tell(self, candidate: Policy, rewards: Union[ArrayLike, float]) -> None:

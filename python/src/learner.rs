@@ -128,6 +128,9 @@ impl PyLearner {
         match result {
             Ok(()) => {
                 self.batch.clear();
+                // No feedback is pending for the empty batch: the next `ask`
+                // asks the learner for a new one.
+                self.feedback.clear();
                 self.handed = 0;
                 Ok(())
             }
@@ -147,7 +150,7 @@ impl PyLearner {
     /// transform the task's (as `host-trainer learn --task`); any setting
     /// given here overrides them.
     #[new]
-    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None))]
+    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -162,6 +165,7 @@ impl PyLearner {
         adapt_variance: Option<bool>,
         decay: Option<f64>,
         reward_transform: Option<&str>,
+        remember_initial: Option<bool>,
     ) -> PyResult<Self> {
         let algo = Algorithm::from_name(algorithm).ok_or_else(|| {
             let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
@@ -186,6 +190,10 @@ impl PyLearner {
         settings.memory = memory.unwrap_or(settings.memory);
         settings.adapt_variance = adapt_variance.unwrap_or(settings.adapt_variance);
         settings.decay = decay.unwrap_or(settings.decay);
+        // PoWER: the start also runs unexplored in the first batch, so the
+        // first update cannot throw a good start away (the pipeline's
+        // coupling stage starts from the hand-tuned gains this way).
+        settings.remember_initial = remember_initial.unwrap_or(settings.remember_initial);
         let transform = match (reward_transform, task) {
             (Some(name), _) => transform(name)?,
             (None, Some(t)) => t.info.reward_transform,
