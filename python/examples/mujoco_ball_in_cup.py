@@ -240,7 +240,10 @@ class World:
         mujoco.mj_resetData(m, self.data)
         mujoco.mj_forward(m, self.data)
         full = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, self.data, full)
+        try:
+            mujoco.mj_fullM(m, self.data, full)  # MuJoCo 4
+        except TypeError:
+            mujoco.mj_fullM(m, full, self.data.qM)  # MuJoCo 3
         self.mass = np.diag(full)[self.stage].copy()
         self.gravity_load = self.data.qfrc_bias[self.stage].copy()
         self.mass_list = [float(v) for v in self.mass]
@@ -320,7 +323,7 @@ class World:
 
     def inside(self) -> bool:
         p, _ = self.relative()
-        return math.hypot(p[0], p[1]) < CUP_RADIUS and 0.0 < p[2] < CUP_DEPTH
+        return bool(math.hypot(p[0], p[1]) < CUP_RADIUS and 0.0 < p[2] < CUP_DEPTH)
 
     def string_length(self) -> float:
         return float(self.data.ten_length[self.string])
@@ -730,7 +733,7 @@ def one_run(seed: int, cfg: Config, out: pathlib.Path, verbose: bool) -> dict:
     write_csv(run_dir / "coupling-curve.csv", ["rollouts", "test_return", "test_success"], coupling["curve"])
     tr = nominal.trace
     write_csv(run_dir / "learned-rollout.csv", list(tr), zip(*tr.values()))
-    return {
+    result = {
         "seed": seed,
         "imitation": shape["imitation"],
         "first_success": shape["first_success"],
@@ -749,6 +752,14 @@ def one_run(seed: int, cfg: Config, out: pathlib.Path, verbose: bool) -> dict:
         "learned_nominal": {"tracking_error": nominal.tracking_error, "max_stretch": nominal.max_stretch, "saturated": nominal.saturated},
         "seconds": time.perf_counter() - started,
     }
+    # Each run's figures on their own, as soon as it ends.
+    (run_dir / "run.json").write_text(to_json(result))
+    return json.loads(to_json(result))
+
+
+def to_json(value) -> str:
+    """JSON of results that may hold numpy scalars."""
+    return json.dumps(value, indent=1, default=lambda o: o.item() if hasattr(o, "item") else str(o))
 
 
 def write_csv(path: pathlib.Path, header, rows) -> None:
@@ -929,7 +940,7 @@ def main(argv=None) -> int:
     )
     command = "python python/examples/mujoco_ball_in_cup.py" + (" --quick" if args.quick else "")
     (out / "results.md").write_text(f"```text\n$ {command}\n```\n\n{text}{footer}")
-    (out / "results.json").write_text(json.dumps({"config": dataclasses.asdict(cfg), "runs": results, "seconds": elapsed}, indent=1))
+    (out / "results.json").write_text(to_json({"config": dataclasses.asdict(cfg), "runs": results, "seconds": elapsed}))
     drawn = figures(results, out)
     print(text + footer + f"wrote {out / 'results.md'}, {out / 'results.json'}, " + ", ".join(str(p) for p in drawn))
     return 0
