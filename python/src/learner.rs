@@ -128,8 +128,6 @@ impl PyLearner {
         match result {
             Ok(()) => {
                 self.batch.clear();
-                // No feedback is pending for the empty batch: the next `ask`
-                // asks the learner for a new one.
                 self.feedback.clear();
                 self.handed = 0;
                 Ok(())
@@ -220,7 +218,8 @@ impl PyLearner {
     /// `task.rollout`). Raises `ValueError` when every candidate of the
     /// batch has been handed out but not all have been told.
     fn ask(&mut self) -> PyResult<PyPolicy> {
-        if self.handed >= self.batch.len() && self.feedback.iter().any(Option::is_none) {
+        let pending = self.feedback.iter().any(Option::is_none);
+        if !self.batch.is_empty() && self.handed >= self.batch.len() && pending {
             return Err(invalid(format!(
                 "all {} candidates of this batch were asked; tell their rewards before asking for more",
                 self.batch.len()
