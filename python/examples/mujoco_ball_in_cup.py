@@ -688,7 +688,9 @@ def coupling_stage(sim: Sim, start, cfg: Config, seed: int, log) -> dict:
             curve.append((done, s["return"], s["success"]))
             next_point += cfg.curve_every
             log(f"coupling {done}/{cfg.coupling_rollouts}: test return {s['return']:.3f}, {100 * s['success']:.0f} % in")
-    return {"learned": power.mean, "curve": curve, "tells": tells, "converged_after": converged_after(curve)}
+    # The curve starts with the hand-tuned gains themselves (rollout 0).
+    beats = next((n for n, v, _ in curve[1:] if v > curve[0][1]), None)
+    return {"learned": power.mean, "curve": curve, "tells": tells, "converged_after": converged_after(curve), "beats_hand_tuned_after": beats}
 
 
 def held_out(sim: Sim, policies: dict, cfg: Config, seed: int) -> dict:
@@ -745,6 +747,7 @@ def one_run(seed: int, cfg: Config, out: pathlib.Path, verbose: bool) -> dict:
         "coupling_curve": coupling["curve"],
         "coupling_tells": coupling["tells"],
         "converged_after": coupling["converged_after"],
+        "beats_hand_tuned_after": coupling["beats_hand_tuned_after"],
         "held_out": evaluation,
         "rollouts": sim.rollouts,
         "worst_tracking_error": sim.worst_tracking,
@@ -828,9 +831,18 @@ ROWS = [
     ("Cartesian, no perturbation: rollouts to first success", "—"),
     ("Cartesian, no perturbation: rollouts to constant success", "60–80"),
     ("Cartesian coupling: rollouts to converge (test return within 5 % of final)", "600–800"),
+    ("Cartesian coupling: learned beats hand-tuned (test return) after", "< 50 rollouts"),
     ("Cartesian: success at 1× σ, held-out perturbations: none / hand-tuned / learned", "hand-tuned copes with small perturbations"),
     ("Cartesian: success at 2× σ, held-out perturbations: none / hand-tuned / learned", "learned works at 2× σ"),
 ]
+
+
+def shown(path: pathlib.Path) -> str:
+    """`path` relative to the repository when inside it."""
+    try:
+        return str(path.resolve().relative_to(REPO))
+    except ValueError:
+        return str(path)
 
 
 def project_figures(summary: pathlib.Path) -> dict[str, str]:
@@ -861,17 +873,22 @@ def table(runs: list[dict], summary: pathlib.Path) -> str:
         spread([r["first_success"] for r in runs]),
         spread([r["constant_success"] for r in runs]),
         spread([r["converged_after"] for r in runs]),
+        spread([r["beats_hand_tuned_after"] for r in runs]),
         rates(1.0),
         rates(2.0),
     ]
     project = project_figures(summary)
+    if not project:
+        # Without `host-trainer demo`'s summary there is nothing to compare with.
+        lines = ["| result | thesis | MuJoCo (`mujoco_ball_in_cup.py`) |", "|---|---|---|"]
+        lines += [f"| {label} | {thesis} | {mine} |" for (label, thesis), mine in zip(ROWS, ours)]
+        return "\n".join(lines) + f"\n\n(`host-trainer demo` writes {shown(summary)} for a column from our own simulator.)\n"
     lines = [
         "| result | thesis | our simulator (`host-trainer demo`) | MuJoCo (`mujoco_ball_in_cup.py`) |",
         "|---|---|---|---|",
     ]
     for (label, thesis), mine in zip(ROWS, ours):
-        theirs = project.get(label, f"run `host-trainer demo` for {summary}")
-        lines.append(f"| {label} | {thesis} | {theirs} | {mine} |")
+        lines.append(f"| {label} | {thesis} | {project.get(label, 'not in the summary')} | {mine} |")
     return "\n".join(lines) + "\n"
 
 
@@ -942,7 +959,7 @@ def main(argv=None) -> int:
     (out / "results.md").write_text(f"```text\n$ {command}\n```\n\n{text}{footer}")
     (out / "results.json").write_text(to_json({"config": dataclasses.asdict(cfg), "runs": results, "seconds": elapsed}))
     drawn = figures(results, out)
-    print(text + footer + f"wrote {out / 'results.md'}, {out / 'results.json'}, " + ", ".join(str(p) for p in drawn))
+    print(text + footer + f"wrote {shown(out / 'results.md')}, {shown(out / 'results.json')}, " + ", ".join(shown(p) for p in drawn))
     return 0
 
 
