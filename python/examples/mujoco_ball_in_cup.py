@@ -445,9 +445,13 @@ class Config:
     coupling_rollouts: int = 1000  # counting every perturbation (project: 1000)
     perturbation_batch: int = 5  # perturbations each candidate is averaged over (project: 5)
     tuning_trials: int = 20  # states each hand-tuning pair is tried on (project: 20)
-    test_trials: int = 20  # the coupling curve's fixed test states (project: 20)
+    # Fewer than the project's 20 test states, 200 held-out states and a
+    # curve point after every update: a MuJoCo rollout costs ~30 ms of CPU
+    # against the Rust simulator's ~0.3 ms, and the full run must stay under
+    # 10 minutes on a 2-core machine.
+    test_trials: int = 10  # the coupling curve's fixed test states
     curve_every: int = 50  # rollouts between points of the coupling curve
-    held_out: int = 200  # held-out states per scale and coupling (project: 200)
+    held_out: int = 100  # held-out states per scale and coupling
     position_gains: tuple = POSITION_GAINS
     velocity_gains: tuple = VELOCITY_GAINS
     latency: float = VISION_LATENCY
@@ -919,7 +923,7 @@ def figures(runs: list[dict], out: pathlib.Path) -> list[pathlib.Path]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="a few rollouts of every stage: checks the machinery, no result")
-    parser.add_argument("--runs", type=int, default=None, help="runs of the whole pipeline, seeds seed..seed+runs-1 (default 3, quick 1)")
+    parser.add_argument("--runs", type=int, default=None, help="runs of the whole pipeline, seeds seed..seed+runs-1 (default 4, quick 1)")
     parser.add_argument("--jobs", type=int, default=None, help="runs in parallel (default min(runs, 2))")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--out", type=pathlib.Path, default=None, help="default target/mujoco (quick: target/mujoco/quick)")
@@ -930,7 +934,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     cfg = Config.quick() if args.quick else Config()
     cfg.latency = args.latency
-    runs = args.runs or (1 if args.quick else 3)
+    # Four runs take as long as three on two cores.
+    runs = args.runs or (1 if args.quick else 4)
     jobs = args.jobs or min(runs, 2)
     if runs < 1 or jobs < 1:
         parser.error("--runs and --jobs must be at least 1")
