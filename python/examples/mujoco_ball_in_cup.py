@@ -31,7 +31,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import pathlib
 import sys
 import time
@@ -68,22 +67,24 @@ BALL_MASS = 0.01  # kg: a 3 cm ball of beech wood (~700 kg/m^3)
 # carriage with the cup. Masses in kg, as a small belt-driven gantry might have.
 CARRIAGE_MASS = {"x": 1.5, "y": 0.8, "z": 0.35}
 CUP_MASS = 0.05
-# Motor force limits, N. The bundled swing needs at most about 20 N on x and
-# 25 N on z (its 0.6 m yank in 0.25 s accelerates the cup by 55 m/s^2); the
-# limits leave room for learned and coupled motions but do bind on wild
-# exploratory ones, which is what a force limit is for.
+# Motor force limits, N. Played back, the bundled swing needs at most about
+# 30 N on x and 31 N on z (its 0.6 m yank in 0.25 s accelerates the cup by
+# 55 m/s^2); the limits leave headroom for learned and coupled motions, as a
+# stage sized for the task would, and clip anything wilder.
 FORCE_LIMIT = {"x": 60.0, "y": 40.0, "z": 40.0}
 STAGE_DAMPING = 2.0  # N s/m, viscous friction of each axis, unknown to the controller
-# Where the stage holds the cup at the start (world frame, m): high enough for
-# the ball to hang free above the floor.
+# Where the stage holds the cup at the start (world frame, m); the model has no
+# floor, so this only places the traces.
 CUP_HOME = (0.0, 0.0, 1.0)
 # PD gains of the tracking controller: 10 Hz bandwidth, critically damped, a
 # tenth of the 500 Hz control rate.
 TRACKING_OMEGA = 2.0 * math.pi * 10.0
 KP = TRACKING_OMEGA**2
 KD = 2.0 * TRACKING_OMEGA
-# Vision (the thesis's 200 Hz stereo blob tracker, §4.1.1): the latency is
-# ours, two frames' worth for exposure, blob detection and triangulation.
+# Vision: the thesis's two-camera blob tracker (§4.1.1) at the project's
+# 200 Hz (sim-harness/src/rollout.rs, `VisionModel`); the latency is ours
+# (the thesis gives none), two frames' worth for exposure, blob detection and
+# triangulation.
 VISION_RATE = 200.0
 VISION_LATENCY = 0.010
 # Contact: MuJoCo's soft contacts with a low damping ratio, so the ball
@@ -92,7 +93,7 @@ VISION_LATENCY = 0.010
 CONTACT_SOLREF = "0.004 0.22"
 # The string's length limit, as stiff as 1 kHz steps allow (time constant two
 # steps) and critically damped, so the taut string neither rings nor stretches
-# by more than a few millimetres under the yank.
+# by more than a fraction of a millimetre under the yank.
 STRING_SOLREF = "0.002 1"
 
 AXES = ("x", "y", "z")
@@ -941,6 +942,8 @@ def main(argv=None) -> int:
         parser.error("--runs and --jobs must be at least 1")
     out = args.out or (REPO / "target" / "mujoco" / ("quick" if args.quick else ""))
     out.mkdir(parents=True, exist_ok=True)
+    # The model as MuJoCo reads it, to open in its viewer (`python -m mujoco.viewer`).
+    (out / "model.xml").write_text(mjcf())
     started = time.perf_counter()
     seeds = list(range(args.seed, args.seed + runs))
     if jobs == 1:
