@@ -963,7 +963,7 @@ def main(argv=None) -> int:
         f"worst tracking error {1000 * max(r['worst_tracking_error'] for r in results):.1f} mm, "
         f"{100 * np.mean([r['saturated_fraction'] for r in results]):.2f} % of ticks at a force limit\n"
     )
-    command = "python python/examples/mujoco_ball_in_cup.py" + (" --quick" if args.quick else "")
+    command = " ".join(["python python/examples/mujoco_ball_in_cup.py", *(sys.argv[1:] if argv is None else argv)])
     (out / "results.md").write_text(f"```text\n$ {command}\n```\n\n{text}{footer}")
     (out / "results.json").write_text(to_json({"config": dataclasses.asdict(cfg), "runs": results, "seconds": elapsed}))
     drawn = figures(results, out)
