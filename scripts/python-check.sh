@@ -19,7 +19,8 @@ if [ ! -x "$venv/bin/python" ]; then
   }
 fi
 py="$PWD/$venv/bin/python"
-"$py" -m pip install --quiet --disable-pip-version-check "numpy>=1.21" "pytest>=7"
+# mujoco: for the MuJoCo example's quick run (python/tests/test_mujoco_example.py).
+"$py" -m pip install --quiet --disable-pip-version-check "numpy>=1.21" "pytest>=7" "mujoco==4.1.0"
 MATURIN_PEP517_ARGS="--profile $profile" \
   "$py" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps ./python
 (cd / && "$py" -c "import motor_primitives as mp; print('motor_primitives', mp.__version__, 'imports from', mp.__file__)")
