@@ -17,6 +17,8 @@
 //!   postcard encoding of a whole policy (header plus its parameters in the
 //!   canonical order that `firmware-core` defines).
 //!
+//! - [`secoc`]: authenticated messages (AES-128-CMAC, freshness, sessions) after AUTOSAR SecOC.
+//!
 //! No byte sequence can make a decoder panic; every failure is a typed error.
 #![no_std]
 #![warn(missing_docs)]
@@ -50,6 +52,7 @@ pub mod framing;
 pub mod id;
 pub mod message;
 pub mod policy;
+pub mod secoc;
 
 /// Version of the wire format described by this crate.
 pub const PROTOCOL_VERSION: u16 = 1;
