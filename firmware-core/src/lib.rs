@@ -84,6 +84,8 @@
 //! - [`params`]: raw parameters, their canonical order and the policy image.
 //! - [`policy`]: validation and the tick.
 //! - [`limits`]: per-joint safety limits on every command.
+//! - [`auth`]: the node's end of authenticated control (SecOC-style MACs,
+//!   freshness and sessions; insecure, keyed and key-less modes).
 //! - [`node`]: the controller state machine that turns frames into actions and
 //!   frames, with its send queue (`outbox`, frames built in place and read by reference).
 //! - [`transmit`]: the node's frames onto any `embedded_can::nb::Can` controller, in order.
@@ -105,6 +107,7 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod auth;
 pub mod basis;
 pub mod canonical;
 pub mod coupling;

@@ -32,8 +32,9 @@ use protocol::alive::{AliveCheck, AliveCounter};
 use protocol::framing::{segment, Progress, Reassembler};
 use protocol::id::{can_id, parse_id, Kind};
 use protocol::message::{ControllerState, FaultCode, Message, JOINTS, SCHEMA_HASH};
-use protocol::PROTOCOL_VERSION;
 
+pub use crate::auth::{AuthStats, KeySet, Security};
+use crate::auth::NodeAuth;
 use crate::coupling::Observation;
 use crate::exploration::Exploration;
 use crate::limits::{JointLimits, LimitAction};
@@ -207,6 +208,7 @@ pub struct Node<const D: usize, const N: usize, const M: usize, const E: usize, 
     last_fault: FaultCode,
     outbox: Outbox<OUTBOX>,
     stats: NodeStats,
+    auth: NodeAuth,
 }
 
 impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
@@ -223,9 +225,16 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
 impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
     Node<D, N, M, E, IMAGE>
 {
-    /// An idle node without a policy.
+    /// An idle node without a policy, speaking the unauthenticated protocol.
     pub fn new(config: NodeConfig<D>) -> Self {
+        Self::with_security(config, Security::Insecure)
+    }
+
+    /// An idle node without a policy that authenticates as `security` says
+    /// ([`crate::auth`]).
+    pub fn with_security(config: NodeConfig<D>, security: Security) -> Self {
         Self {
+            auth: NodeAuth::new(security, config.mtu),
             config,
             state: ControllerState::Idle,
             active: None,
@@ -261,6 +270,16 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
     /// What happened so far.
     pub fn stats(&self) -> NodeStats {
         self.stats
+    }
+
+    /// What the authentication accepted and refused so far.
+    pub fn auth_stats(&self) -> AuthStats {
+        self.auth.stats
+    }
+
+    /// The authenticated session's number, once a `Hello` was accepted.
+    pub fn session(&self) -> Option<u32> {
+        self.auth.session()
     }
 
     /// The active policy's parameters.
@@ -324,6 +343,11 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
             return;
         };
         let id = can_id(message.kind(), self.config.node);
+        let mut sealed = [0u8; 160 + protocol::secoc::MAX_TRAILER];
+        let Ok(bytes) = self.auth.seal(message.kind(), id, bytes, &mut sealed) else {
+            self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
+            return;
+        };
         let outbox = &mut self.outbox;
         let stats = &mut self.stats;
         let result = segment(bytes, self.config.mtu, |data| {
@@ -376,6 +400,23 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
             }
         };
         let bytes = message_bytes.get(..len).unwrap_or(&[]);
+        let bytes = match self.auth.open(kind, id, bytes) {
+            Ok(n) => bytes.get(..n).unwrap_or(&[]),
+            Err(_) => {
+                // Counted by the authentication; a core without a key says
+                // why it refuses a command (not the cyclic streams, which
+                // would flood the bus with faults).
+                if self.auth.lacks_key()
+                    && matches!(
+                        kind,
+                        Kind::Hello | Kind::Arm | Kind::StartRollout | Kind::PolicyUpload
+                    )
+                {
+                    self.fault(FaultCode::UnexpectedMessage, crate::auth::FAULT_DETAIL_NO_KEY);
+                }
+                return;
+            }
+        };
         match Message::decode(kind, bytes) {
             Ok(message) => self.handle(message, now),
             Err(_) => self.stats.bad_frames = self.stats.bad_frames.saturating_add(1),
@@ -394,12 +435,13 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
         match message {
             Message::Hello { protocol, schema } => {
                 let capacity = Policy::<D, N, M, E>::CAPACITY;
+                let version = self.auth.version();
                 self.send(&Message::HelloAck {
-                    protocol: PROTOCOL_VERSION,
+                    protocol: version,
                     schema: SCHEMA_HASH,
                     capacity,
                 });
-                if protocol != PROTOCOL_VERSION || schema != SCHEMA_HASH {
+                if protocol != version || schema != SCHEMA_HASH {
                     self.fault(FaultCode::VersionMismatch, u32::from(protocol));
                 }
             }
@@ -456,6 +498,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                 self.upload.length = length as usize;
                 self.upload.crc = crc;
                 self.upload.received = 0;
+                self.auth.image_begin(upload, length);
                 self.state = S::Loading;
             }
             Message::PolicyData {
@@ -477,6 +520,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                     Some(dst) if start == received && end <= self.upload.length => {
                         dst.copy_from_slice(bytes);
                         self.upload.received = end;
+                        self.auth.image_data(bytes);
                     }
                     _ => self.reject_upload(FaultCode::UploadIncomplete),
                 }
@@ -487,6 +531,11 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                 }
                 if self.upload.received != self.upload.length {
                     self.reject_upload(FaultCode::UploadIncomplete);
+                    return;
+                }
+                // Secured: the image as a whole must carry the host's tag.
+                if !self.auth.image_verified() {
+                    self.reject_upload(FaultCode::UploadInvalid);
                     return;
                 }
                 let image = self.upload.bytes.get(..self.upload.length).unwrap_or(&[]);

@@ -535,6 +535,57 @@ pub fn hello_ack_session(bytes: &[u8], profile: &Profile) -> Option<u32> {
     Some(u32::from_le_bytes(s))
 }
 
+/// One sender's end: its key, its counters and the session it is in. What
+/// a camera, a robot's joint sensors or a host use to secure their messages.
+#[derive(Debug, Clone)]
+pub struct Sender {
+    key: MacKey,
+    profile: Profile,
+    tx: TxStreams,
+}
+
+impl Sender {
+    /// A sender with `key` on frames of `mtu` bytes, in no session yet.
+    pub fn new(key: &Key, mtu: usize) -> Self {
+        Self {
+            key: MacKey::new(key),
+            profile: Profile::for_mtu(mtu),
+            tx: TxStreams::new(),
+        }
+    }
+
+    /// The session it is in.
+    pub fn session(&self) -> Option<u32> {
+        self.tx.session()
+    }
+
+    /// Joins `session` (counters from 0) unless it is already in it.
+    pub fn join(&mut self, session: u32) {
+        if self.tx.session() != Some(session) {
+            self.tx.start(session);
+        }
+    }
+
+    /// Joins the session a `HelloAck`'s secured bytes announce, if any.
+    pub fn follow_hello_ack(&mut self, bytes: &[u8]) {
+        if let Some(s) = hello_ack_session(bytes, &self.profile) {
+            self.join(s);
+        }
+    }
+
+    /// `payload` of `kind` on `id`, secured with the next counter, into `out`.
+    pub fn seal<'b>(
+        &mut self,
+        kind: Kind,
+        id: u16,
+        payload: &[u8],
+        out: &'b mut [u8],
+    ) -> Result<&'b [u8], AuthError> {
+        let fv = self.tx.next(kind)?;
+        seal(&self.key, &self.profile, kind, id, payload, &[], fv, out)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,6 +6,61 @@
 //! `JointCommand` it receives to the task's plant, answers with
 //! `JointState`, and records the rewards. With the same seed and options it
 //! produces exactly the rollout [`crate::rollout`] produces in process.
+//!
+//! On a secured bus ([`protocol::secoc`]) the camera and the joint sensors
+//! each sign with their own key ([`SensorAuth`]) and join the session that
+//! the core's `HelloAck` announces.
+
+/// The camera's and the joint sensors' secured senders, carried from
+/// rollout to rollout like their alive counters.
+#[derive(Debug, Clone)]
+pub struct SensorAuth {
+    camera: Sender,
+    robot: Sender,
+    node: Node,
+    hello_ack: Reassembler<96>,
+}
+
+impl SensorAuth {
+    /// The camera with `camera` and the joint sensors with `robot` as keys,
+    /// for core `node` on frames of `mtu` bytes; in a session once they
+    /// have seen the core's `HelloAck` ([`SensorAuth::watch`]).
+    pub fn new(camera: &Key, robot: &Key, node: Node, mtu: usize) -> Self {
+        Self {
+            camera: Sender::new(camera, mtu),
+            robot: Sender::new(robot, mtu),
+            node,
+            hello_ack: Reassembler::new(),
+        }
+    }
+
+    /// The session the sensors are in.
+    pub fn session(&self) -> Option<u32> {
+        self.camera.session()
+    }
+
+    /// Looks at a frame on the bus: a `HelloAck` of the core puts both
+    /// sensors in its session.
+    pub fn watch(&mut self, frame: &CanFrame) {
+        if standard_id(frame).and_then(parse_id) != Some((Kind::HelloAck, self.node)) {
+            return;
+        }
+        if let Ok(Progress::Complete(bytes)) =
+            self.hello_ack.push(embedded_can::Frame::data(frame), 0)
+        {
+            self.camera.follow_hello_ack(bytes);
+            self.robot.follow_hello_ack(bytes);
+        }
+    }
+
+    fn sender(&mut self, kind: Kind) -> Option<&mut Sender> {
+        match kind {
+            Kind::Observation => Some(&mut self.camera),
+            Kind::JointState => Some(&mut self.robot),
+            _ => None,
+        }
+    }
+}
 
 use embedded_can::nb::Can;
 use firmware_core::DesiredState;
@@ -14,6 +69,7 @@ use protocol::can::{standard_id, CanFrame};
 use protocol::framing::{segment, Progress, Reassembler};
 use protocol::id::{can_id, parse_id, Kind, Node};
 use protocol::message::{Message, JOINTS};
+use protocol::secoc::{Key, Sender};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -36,6 +92,7 @@ pub struct BusRobot {
     next_tick: u32,
     rewards: Vec<f64>,
     commands: Vec<Vec<DesiredState>>,
+    auth: Option<SensorAuth>,
 }
 
 impl std::fmt::Debug for BusRobot {
@@ -79,15 +136,37 @@ impl BusRobot {
             next_tick: 0,
             rewards: Vec::new(),
             commands: Vec::new(),
+            auth: None,
         }
     }
 
-    fn send<C: Can<Frame = CanFrame>>(&self, port: &mut C, message: &Message<'_>) {
+    /// The same robot on a secured bus: its camera and joint sensors sign
+    /// their messages.
+    pub fn with_auth(mut self, auth: SensorAuth) -> Self {
+        self.auth = Some(auth);
+        self
+    }
+
+    /// The sensors' secured senders, to carry on to the next rollout.
+    pub fn take_auth(&mut self) -> Option<SensorAuth> {
+        self.auth.take()
+    }
+
+    fn send<C: Can<Frame = CanFrame>>(&mut self, port: &mut C, message: &Message<'_>) {
         let mut buf = [0u8; 160];
         let Ok(bytes) = message.encode(&mut buf) else {
             return;
         };
         let id = can_id(message.kind(), self.node);
+        let mut sealed = [0u8; 160 + protocol::secoc::MAX_TRAILER];
+        let bytes = match self.auth.as_mut().and_then(|a| a.sender(message.kind())) {
+            // Not in a session yet: nothing the core would accept to send.
+            Some(sender) => match sender.seal(message.kind(), id, bytes, &mut sealed) {
+                Ok(b) => b,
+                Err(_) => return,
+            },
+            None => bytes,
+        };
         let _ = segment(bytes, self.mtu, |data| {
             if let Some(frame) = CanFrame::standard(id, data) {
                 let _ = port.transmit(&frame);
@@ -132,6 +211,9 @@ impl BusRobot {
             let Some(id) = standard_id(&frame) else {
                 continue;
             };
+            if let Some(auth) = self.auth.as_mut() {
+                auth.watch(&frame);
+            }
             if parse_id(id) != Some((Kind::JointCommand, self.node)) {
                 continue;
             }

@@ -19,7 +19,7 @@ use protocol::can::CanFrame;
 use protocol::framing::FD_MTU;
 use protocol::message::ControllerState;
 use protocol::message::Message;
-use sim_harness::robot::BusRobot;
+use sim_harness::robot::{BusRobot, SensorAuth};
 use sim_harness::{RolloutOptions, Task, VisionModel};
 
 use super::link::{Link, LinkError, UploadPolicy};
@@ -65,6 +65,8 @@ struct World<P: Can<Frame = CanFrame>> {
     robot_port: P,
     node: Box<SimCore>,
     counters: (protocol::alive::AliveCounter, protocol::alive::AliveCounter),
+    /// The camera's and joint sensors' senders on a secured bus.
+    sensors: Option<SensorAuth>,
     now: u32,
 }
 
@@ -87,8 +89,16 @@ impl<P: Can<Frame = CanFrame>> World<P> {
             }
         }
         (self.settle)();
-        if let Some(robot) = robot {
-            robot.after_tick(&mut self.robot_port);
+        match robot {
+            Some(robot) => robot.after_tick(&mut self.robot_port),
+            // Between rollouts the sensors only listen for the session.
+            None => {
+                while let Ok(frame) = self.robot_port.receive() {
+                    if let Some(s) = self.sensors.as_mut() {
+                        s.watch(&frame);
+                    }
+                }
+            }
         }
         self.now = self.now.wrapping_add(1);
     }
@@ -171,6 +181,7 @@ impl<'a> BusExecutor<'a, BusPort> {
             robot_port,
             node: Box::new(SimCore::new(node_config(mtu))),
             counters: Default::default(),
+            sensors: None,
             now: 0,
         };
         Self::assemble(
@@ -182,6 +193,60 @@ impl<'a> BusExecutor<'a, BusPort> {
             world,
             mtu,
         )
+    }
+
+    /// The same on a secured bus ([`protocol::secoc`]): the trainer, the
+    /// core, the camera and the joint sensors each sign with their key of
+    /// `keys` ([`protocol::secoc::Role::ALL`] order); the core draws its
+    /// session numbers from `entropy`. The first rollout opens the session.
+    #[allow(clippy::too_many_arguments)]
+    pub fn secured(
+        task: &'a dyn Task,
+        perturbation_scale: f64,
+        vision: VisionModel,
+        seed: u64,
+        faults: FaultModel,
+        mtu: usize,
+        keys: [protocol::secoc::Key; 4],
+        entropy: u64,
+    ) -> Self {
+        let bus = VirtualBus::new(faults, Stream::BusFaults.of(seed));
+        let host = bus.port();
+        let core_port = bus.port();
+        let robot_port = bus.port();
+        let clock = bus.clone();
+        let security = firmware_core::node::Security::Secured {
+            keys: Some(firmware_core::node::KeySet(keys)),
+            entropy,
+        };
+        let world = World {
+            settle: Box::new(move || clock.advance()),
+            bus: Some(bus),
+            core_port,
+            robot_port,
+            node: Box::new(SimCore::with_security(node_config(mtu), security)),
+            counters: Default::default(),
+            sensors: Some(SensorAuth::new(&keys[2], &keys[3], CORE, mtu)),
+            now: 0,
+        };
+        let host_keys = super::secure::HostKeys {
+            host: keys[0],
+            core: keys[1],
+        };
+        Self::assemble(
+            task,
+            perturbation_scale,
+            vision,
+            seed,
+            Link::secured(host, mtu, &host_keys, 1),
+            world,
+            mtu,
+        )
+    }
+
+    /// The core node's authentication figures.
+    pub fn core_auth(&self) -> firmware_core::node::AuthStats {
+        self.state.borrow().world.node.auth_stats()
     }
 
     /// What the bus carried so far.
@@ -215,6 +280,7 @@ impl<'a> BusExecutor<'a, can_ports::socketcan::SocketCanPort> {
             robot_port,
             node: Box::new(SimCore::new(node_config(FD_MTU))),
             counters: Default::default(),
+            sensors: None,
             now: 0,
         };
         Ok(Self::assemble(
@@ -274,6 +340,14 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
             heartbeat,
         } = &mut *state;
         let image = crate::policy::image_of(&candidate.params).map_err(BusError::Image)?;
+        if link.auth().is_some_and(|a| a.session(CORE).is_none())
+            && link.handshake(CORE, 200, || world.step(None))?.is_none()
+        {
+            return Err(BusError::Link(LinkError::Timeout {
+                node: CORE,
+                ticks: 200,
+            }));
+        }
         link.upload(CORE, &image, upload, UploadPolicy::DEFAULT, || {
             world.step(None)
         })?;
@@ -313,6 +387,9 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
             self.mtu,
             world.counters,
         );
+        if let Some(sensors) = world.sensors.take() {
+            robot = robot.with_auth(sensors);
+        }
         let before = world.stats();
         link.arm_and_start(CORE, *rollout_id, ticks as u32, seed, sigma)?;
         for tick in 0..ticks {
@@ -337,6 +414,7 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
             });
         }
         *self.rollout_traffic.borrow_mut() = world.stats() - before;
+        world.sensors = robot.take_auth();
         let (rewards, outcome, counters) = robot.finish();
         world.counters = counters;
         Ok(Feedback {

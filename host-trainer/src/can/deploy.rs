@@ -2,8 +2,8 @@
 
 use embedded_can::nb::Can;
 use protocol::can::CanFrame;
-use protocol::id::{Kind, Node};
-use protocol::message::{Message, SCHEMA_HASH};
+use protocol::id::Node;
+use protocol::message::SCHEMA_HASH;
 use protocol::policy::PolicyShape;
 use protocol::PROTOCOL_VERSION;
 
@@ -37,7 +37,7 @@ pub enum DeployError {
     #[error("core {0} did not answer the handshake")]
     NoCore(Node),
     /// The core speaks another protocol.
-    #[error("core {node} speaks protocol {protocol} with schema {schema:#010x}; this trainer speaks {PROTOCOL_VERSION} with {SCHEMA_HASH:#010x}")]
+    #[error("core {node} speaks protocol {protocol} with schema {schema:#010x}; this trainer speaks {PROTOCOL_VERSION} (2 with --key) with {SCHEMA_HASH:#010x}")]
     VersionMismatch {
         /// The core.
         node: Node,
@@ -72,37 +72,9 @@ pub fn deploy<C: Can<Frame = CanFrame>>(
     let shape = policy.shape()?;
     // The handshake is repeated, as a Hello can be lost or sent before the
     // core listens.
-    let mut answer = None;
-    for i in 0..wait.max(1) {
-        if i % 50 == 0 {
-            link.send(
-                node,
-                &Message::Hello {
-                    protocol: PROTOCOL_VERSION,
-                    schema: SCHEMA_HASH,
-                },
-            )?;
-        }
-        pump();
-        link.tick();
-        for r in link.poll() {
-            if r.kind == Kind::HelloAck && r.node == node {
-                if let Ok(Message::HelloAck {
-                    protocol,
-                    schema,
-                    capacity,
-                }) = Message::decode(r.kind, &r.bytes)
-                {
-                    answer = Some((protocol, schema, capacity));
-                }
-            }
-        }
-        if answer.is_some() {
-            break;
-        }
-    }
+    let answer = link.handshake(node, wait, &mut pump)?;
     let (protocol, schema, capacity) = answer.ok_or(DeployError::NoCore(node))?;
-    if protocol != PROTOCOL_VERSION || schema != SCHEMA_HASH {
+    if protocol != link.version() || schema != SCHEMA_HASH {
         return Err(DeployError::VersionMismatch {
             node,
             protocol,
@@ -127,7 +99,7 @@ pub fn deploy<C: Can<Frame = CanFrame>>(
         &image,
         &mut upload,
         UploadPolicy { attempts, wait },
-        pump,
+        &mut pump,
     )?;
     Ok(DeployReport {
         version: (protocol, schema),

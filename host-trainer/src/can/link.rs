@@ -14,6 +14,8 @@ use protocol::framing::{segment, Progress, Reassembler};
 use protocol::id::{can_id, parse_id, Kind, Node};
 use protocol::message::{FaultCode, Message, POLICY_CHUNK};
 
+use super::secure::{HostAuth, HostKeys};
+
 /// Why a link operation failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -21,6 +23,15 @@ pub enum LinkError {
     /// The message could not be encoded or framed.
     #[error("cannot encode the message")]
     Encode,
+    /// The command cannot be secured: no session with the core yet (no
+    /// accepted `HelloAck`), or its counter ran out.
+    #[error("cannot secure the message for core {node}: {reason}")]
+    Unsecured {
+        /// The core.
+        node: Node,
+        /// Why.
+        reason: protocol::secoc::AuthError,
+    },
     /// The transport refused a frame.
     #[error("the CAN transport refused a frame")]
     Transmit,
@@ -63,6 +74,7 @@ pub struct Link<C: Can<Frame = CanFrame>> {
     /// Frames or messages the host could not decode.
     pub bad_frames: u64,
     now: u32,
+    auth: Option<HostAuth>,
 }
 
 impl<C: Can<Frame = CanFrame>> std::fmt::Debug for Link<C> {
@@ -115,7 +127,38 @@ impl<C: Can<Frame = CanFrame>> Link<C> {
             reassembly: HashMap::new(),
             bad_frames: 0,
             now: 0,
+            auth: None,
         }
+    }
+
+    /// A link that secures its commands with `keys` and checks the core's
+    /// verdicts ([`super::secure`]); its first `Hello` carries hello
+    /// freshness `hello_start`, which must be above every one the core
+    /// accepted since it started.
+    pub fn secured(port: C, mtu: usize, keys: &HostKeys, hello_start: u64) -> Self {
+        Self {
+            auth: Some(HostAuth::new(keys, mtu, hello_start)),
+            ..Self::new(port, mtu)
+        }
+    }
+
+    /// The protocol version this link speaks: 2 secured, 1 not.
+    pub fn version(&self) -> u16 {
+        if self.auth.is_some() {
+            protocol::secoc::SECURED_PROTOCOL_VERSION
+        } else {
+            protocol::PROTOCOL_VERSION
+        }
+    }
+
+    /// The security state, if the link is secured.
+    pub fn auth(&self) -> Option<&HostAuth> {
+        self.auth.as_ref()
+    }
+
+    /// Verdicts dropped for a bad MAC or stale freshness.
+    pub fn rejected_verdicts(&self) -> u64 {
+        self.auth.as_ref().map_or(0, |a| a.rejected)
     }
 
     /// Sends `message` to core `node`.
@@ -123,8 +166,14 @@ impl<C: Can<Frame = CanFrame>> Link<C> {
         let mut buf = [0u8; 256];
         let bytes = message.encode(&mut buf).map_err(|_| LinkError::Encode)?;
         let id = can_id(message.kind(), node);
+        let sealed = match self.auth.as_mut() {
+            Some(auth) => auth
+                .seal(node, message.kind(), id, bytes)
+                .map_err(|reason| LinkError::Unsecured { node, reason })?,
+            None => bytes.to_vec(),
+        };
         let mut frames = Vec::new();
-        segment(bytes, self.mtu, |f| frames.push(CanFrame::standard(id, f)))
+        segment(&sealed, self.mtu, |f| frames.push(CanFrame::standard(id, f)))
             .map_err(|_| LinkError::Encode)?;
         for frame in frames {
             let frame = frame.ok_or(LinkError::Encode)?;
@@ -156,6 +205,44 @@ impl<C: Can<Frame = CanFrame>> Link<C> {
         )
     }
 
+    /// Sends `Hello` to core `node` (again every 50 ticks, as one can be
+    /// lost or sent before the core listens) and waits up to `wait` ticks
+    /// for its `HelloAck`: the core's version, schema and capacity. On a
+    /// secured link an accepted `HelloAck` opens the session.
+    pub fn handshake(
+        &mut self,
+        node: Node,
+        wait: u32,
+        mut pump: impl FnMut(),
+    ) -> Result<Option<(u16, u32, protocol::policy::PolicyShape)>, LinkError> {
+        for i in 0..wait.max(1) {
+            if i % 50 == 0 {
+                self.send(
+                    node,
+                    &Message::Hello {
+                        protocol: self.version(),
+                        schema: protocol::message::SCHEMA_HASH,
+                    },
+                )?;
+            }
+            pump();
+            self.tick();
+            for r in self.poll() {
+                if r.kind == Kind::HelloAck && r.node == node {
+                    if let Ok(Message::HelloAck {
+                        protocol,
+                        schema,
+                        capacity,
+                    }) = Message::decode(r.kind, &r.bytes)
+                    {
+                        return Ok(Some((protocol, schema, capacity)));
+                    }
+                }
+            }
+        }
+        Ok(None)
+    }
+
     /// Every complete message received so far.
     pub fn poll(&mut self) -> Vec<Received> {
         let mut out = Vec::new();
@@ -169,14 +256,23 @@ impl<C: Can<Frame = CanFrame>> Link<C> {
             };
             let r = self.reassembly.entry(id).or_default();
             match r.push(embedded_can::Frame::data(&frame), self.now) {
-                Ok(Progress::Complete(bytes)) => match Message::decode(kind, bytes) {
+                Ok(Progress::Complete(bytes)) => {
+                    let opened = match self.auth.as_mut() {
+                        Some(auth) => auth.open(node, kind, id, bytes),
+                        None => Some(bytes),
+                    };
+                    // A verdict that fails its MAC is counted by the
+                    // authentication and never reaches the trainer.
+                    let Some(bytes) = opened else { continue };
+                    match Message::decode(kind, bytes) {
                     Ok(_) => out.push(Received {
                         kind,
                         node,
                         bytes: bytes.to_vec(),
                     }),
                     Err(_) => self.bad_frames += 1,
-                },
+                    }
+                }
                 Ok(Progress::Partial) => {}
                 Err(_) => self.bad_frames += 1,
             }
@@ -211,6 +307,9 @@ impl<C: Can<Frame = CanFrame>> Link<C> {
         for attempt in 1..=attempts {
             *upload = upload.wrapping_add(1);
             let id = *upload;
+            if let Some(auth) = self.auth.as_mut() {
+                auth.set_image_tag(node, id, image);
+            }
             self.send(
                 node,
                 &Message::PolicyBegin {

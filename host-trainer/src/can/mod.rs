@@ -5,7 +5,9 @@
 //! - [`deploy`]: the handshake and upload of `host-trainer deploy`;
 //! - [`bus_executor`]: candidates run on a core node over a bus, with the
 //!   simulated robot and camera on it, as a learning run's executor;
-//! - [`candump`]: `candump -L` logs decoded.
+//! - [`candump`]: `candump -L` logs decoded;
+//! - [`secure`]: authenticated control on the host's side (sessions, the
+//!   key file).
 //!
 //! The ports themselves (SocketCAN, the in-memory bus with fault injection)
 //! are the `can-ports` crate's; the wire format is the `protocol` crate's.
@@ -14,7 +16,9 @@ pub mod bus_executor;
 pub mod candump;
 pub mod deploy;
 pub mod link;
+pub mod secure;
 
 pub use bus_executor::{BusError, BusExecutor, SimCore, CORE};
 pub use deploy::{deploy, DeployError, DeployReport};
+pub use secure::{HostAuth, HostKeys, KeyFile, KeyFileError};
 pub use link::{Link, LinkError, Received, UploadOutcome, UploadPolicy};

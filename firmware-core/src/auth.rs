@@ -1,0 +1,311 @@
+//! The node's end of authenticated control ([`protocol::secoc`]).
+//!
+//! A node runs in one of three modes ([`Security`]): *insecure*, the
+//! unauthenticated protocol (version 1) for benches and the existing tests;
+//! *secured* with the node's keys, where every host command, every sensor
+//! message it acts on and every verdict it sends carries a truncated
+//! AES-128-CMAC and a freshness value; and *secured without a key*, where it
+//! refuses every secured message and says so with a fault. `Stop` is the one
+//! exception: it is obeyed with or without a valid MAC, because stopping
+//! the arm must never depend on the key, and counted either way.
+//!
+//! The node keeps one [`RxStreams`] per sender (host, camera, robot) and one
+//! [`TxStreams`] for its own verdicts. An accepted `Hello` (a valid MAC and a
+//! hello freshness above every one accepted since start) opens a new session:
+//! a session number drawn from the node's entropy, every counter back to 0.
+//! So a recorded session replayed later fails every MAC, and a replayed
+//! `Hello` is stale. The policy image's tag is computed chunk by chunk as
+//! the upload arrives, so the commit only finishes it.
+
+use protocol::id::Kind;
+use protocol::secoc::{
+    self, AuthError, Key, MacKey, Parts, Profile, Role, Running, RxStreams, TxStreams,
+    IMAGE_TAG_LEN, SECURED_PROTOCOL_VERSION,
+};
+use protocol::PROTOCOL_VERSION;
+use rand_core::{RngCore, SeedableRng};
+use rand_pcg::Pcg32;
+
+/// `detail` of the `Fault(UnexpectedMessage)` a node without a key answers
+/// a secured command with: ASCII `NOKY`.
+pub const FAULT_DETAIL_NO_KEY: u32 = 0x4E4F_4B59;
+
+/// The node's keys, one per sender, in [`Role::ALL`] order.
+#[derive(Clone, PartialEq, Eq)]
+pub struct KeySet(pub [Key; 4]);
+
+impl core::fmt::Debug for KeySet {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("KeySet(..)")
+    }
+}
+
+impl KeySet {
+    /// The key of `role`.
+    pub fn of(&self, role: Role) -> &Key {
+        // `Role::index` is below 4 by construction.
+        self.0.get(role.index()).unwrap_or(&[0; 16])
+    }
+}
+
+/// How a node authenticates.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Security {
+    /// The unauthenticated protocol, version 1.
+    Insecure,
+    /// Authenticated control, version 2, with these keys (`None`: no key was
+    /// provisioned; secured messages are refused). `entropy` seeds the
+    /// session numbers: from a hardware RNG or the OS on a real core, a
+    /// fixed seed in tests.
+    Secured {
+        /// The keys, if provisioned.
+        keys: Option<KeySet>,
+        /// Seed of the session numbers.
+        entropy: u64,
+    },
+}
+
+/// What the node's authentication did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct AuthStats {
+    /// Secured messages accepted.
+    pub accepted: u32,
+    /// Refused: the MAC did not match (forged, or another key).
+    pub bad_mac: u32,
+    /// Refused: freshness not ahead of the last accepted, or out of the window (replay).
+    pub stale: u32,
+    /// Refused: no session yet.
+    pub no_session: u32,
+    /// Refused: shorter than the trailer.
+    pub truncated: u32,
+    /// Refused because the node has no key.
+    pub no_key: u32,
+    /// `Stop`s obeyed without a valid MAC.
+    pub unauthenticated_stops: u32,
+    /// Uploads refused because the image tag did not match.
+    pub bad_images: u32,
+    /// Sessions opened by an accepted `Hello`.
+    pub sessions: u32,
+}
+
+enum Mode {
+    Insecure,
+    NoKey,
+    Keyed([MacKey; 4]),
+}
+
+/// The node's authentication state.
+pub(crate) struct NodeAuth {
+    mode: Mode,
+    profile: Profile,
+    /// Last accepted counters of the host, the camera and the robot, by [`Role::index`].
+    rx: [RxStreams; 4],
+    tx: TxStreams,
+    last_hello: Option<u64>,
+    hello: u64,
+    rng: Pcg32,
+    image: Option<Running>,
+    tag: [u8; IMAGE_TAG_LEN],
+    pub(crate) stats: AuthStats,
+}
+
+impl NodeAuth {
+    pub(crate) fn new(security: Security, mtu: usize) -> Self {
+        let (mode, entropy) = match security {
+            Security::Insecure => (Mode::Insecure, 0),
+            Security::Secured { keys: None, entropy } => (Mode::NoKey, entropy),
+            Security::Secured {
+                keys: Some(keys),
+                entropy,
+            } => (
+                Mode::Keyed(Role::ALL.map(|r| MacKey::new(keys.of(r)))),
+                entropy,
+            ),
+        };
+        Self {
+            mode,
+            profile: Profile::for_mtu(mtu),
+            rx: [RxStreams::new(); 4],
+            tx: TxStreams::new(),
+            last_hello: None,
+            hello: 0,
+            rng: Pcg32::seed_from_u64(entropy),
+            image: None,
+            tag: [0; IMAGE_TAG_LEN],
+            stats: AuthStats::default(),
+        }
+    }
+
+    /// The protocol version this node speaks and expects in `Hello`.
+    pub(crate) fn version(&self) -> u16 {
+        match self.mode {
+            Mode::Insecure => PROTOCOL_VERSION,
+            _ => SECURED_PROTOCOL_VERSION,
+        }
+    }
+
+    /// The session number, once a `Hello` was accepted.
+    pub(crate) fn session(&self) -> Option<u32> {
+        self.tx.session()
+    }
+
+    fn count(&mut self, e: AuthError) -> AuthError {
+        let s = &mut self.stats;
+        let c = match e {
+            AuthError::BadMac => &mut s.bad_mac,
+            AuthError::Stale => &mut s.stale,
+            AuthError::NoSession => &mut s.no_session,
+            AuthError::NoKey => &mut s.no_key,
+            _ => &mut s.truncated,
+        };
+        *c = c.saturating_add(1);
+        e
+    }
+
+    /// Checks the received message `bytes` of `kind` on `id`; returns how
+    /// many of its bytes are the postcard payload. Refusals are counted.
+    pub(crate) fn open(&mut self, kind: Kind, id: u16, bytes: &[u8]) -> Result<usize, AuthError> {
+        let Some(role) = secoc::sender(kind).filter(|r| *r != Role::Core) else {
+            return Ok(bytes.len());
+        };
+        let keys = match &self.mode {
+            Mode::Insecure => return Ok(bytes.len()),
+            Mode::NoKey if kind == Kind::Stop => None,
+            Mode::NoKey => return Err(self.count(AuthError::NoKey)),
+            Mode::Keyed(keys) => Some(keys),
+        };
+        if kind == Kind::Stop {
+            // Safety first: the payload `Stop` is one byte, obeyed whatever
+            // follows it; only the count tells a MAC'd one from a bare one.
+            let profile = self.profile;
+            let authentic = match (keys.and_then(|k| k.get(role.index())), self.rx.get_mut(role.index())) {
+                (Some(key), Some(rx)) => rx.open(key, &profile, kind, id, bytes).is_ok(),
+                _ => false,
+            };
+            if authentic {
+                self.stats.accepted = self.stats.accepted.saturating_add(1);
+            } else {
+                self.stats.unauthenticated_stops = self.stats.unauthenticated_stops.saturating_add(1);
+            }
+            return Ok(bytes.len().min(1));
+        }
+        let Some(key) = keys.and_then(|k| k.get(role.index())) else {
+            return Err(self.count(AuthError::NoKey));
+        };
+        let opened = if kind == Kind::Hello {
+            Self::open_hello(key, &self.profile, id, bytes, self.last_hello)
+        } else {
+            match self.rx.get_mut(role.index()) {
+                Some(rx) => rx
+                    .open(key, &self.profile, kind, id, bytes)
+                    .map(|p| (p, 0)),
+                None => Err(AuthError::NoSession),
+            }
+        };
+        let (parts, hello) = opened.map_err(|e| self.count(e))?;
+        if kind == Kind::Hello {
+            self.start_session(hello);
+        }
+        if let Ok(tag) = <[u8; IMAGE_TAG_LEN]>::try_from(parts.extra) {
+            self.tag = tag;
+        }
+        self.stats.accepted = self.stats.accepted.saturating_add(1);
+        Ok(parts.payload.len())
+    }
+
+    fn open_hello<'a>(
+        key: &MacKey,
+        profile: &Profile,
+        id: u16,
+        bytes: &'a [u8],
+        last: Option<u64>,
+    ) -> Result<(Parts<'a>, u64), AuthError> {
+        let parts = Parts::split(bytes, Kind::Hello, profile)?;
+        let hello = parts.freshness_value();
+        if last.is_some_and(|l| hello <= l) {
+            return Err(AuthError::Stale);
+        }
+        if !key.verify(id, &parts, hello) {
+            return Err(AuthError::BadMac);
+        }
+        Ok((parts, hello))
+    }
+
+    fn start_session(&mut self, hello: u64) {
+        let session = self.rng.next_u32();
+        self.last_hello = Some(hello);
+        self.hello = hello;
+        for rx in self.rx.iter_mut() {
+            rx.start(session);
+        }
+        self.tx.start(session);
+        self.image = None;
+        self.stats.sessions = self.stats.sessions.saturating_add(1);
+    }
+
+    /// The message `payload` of `kind` on `id` as it goes on the bus:
+    /// secured if the kind is the core's and the node has keys.
+    pub(crate) fn seal<'b>(
+        &mut self,
+        kind: Kind,
+        id: u16,
+        payload: &'b [u8],
+        out: &'b mut [u8],
+    ) -> Result<&'b [u8], AuthError> {
+        let Mode::Keyed(keys) = &self.mode else {
+            return Ok(payload);
+        };
+        if secoc::sender(kind) != Some(Role::Core) {
+            return Ok(payload);
+        }
+        let key = keys.get(Role::Core.index()).ok_or(AuthError::NoKey)?;
+        let session = self.tx.session().ok_or(AuthError::NoSession)?;
+        let (extra, freshness) = if kind == Kind::HelloAck {
+            (session.to_le_bytes(), self.hello)
+        } else {
+            ([0; 4], self.tx.next(kind)?)
+        };
+        let extra = extra
+            .get(..Profile::extra_of(kind, payload.first().copied().unwrap_or(0)))
+            .unwrap_or(&[]);
+        secoc::seal(key, &self.profile, kind, id, payload, extra, freshness, out)
+    }
+
+    /// An upload of `length` bytes numbered `upload` begins: its image tag
+    /// starts.
+    pub(crate) fn image_begin(&mut self, upload: u16, length: u32) {
+        self.image = match (&self.mode, self.tx.session()) {
+            (Mode::Keyed(keys), Some(session)) => keys.get(Role::Host.index()).map(|k| {
+                let mut m = k.start();
+                m.update(&secoc::image_tag_prefix(session, upload, length));
+                m
+            }),
+            _ => None,
+        };
+    }
+
+    /// The next in-order chunk of the image.
+    pub(crate) fn image_data(&mut self, bytes: &[u8]) {
+        if let Some(m) = self.image.as_mut() {
+            m.update(bytes);
+        }
+    }
+
+    /// Whether the whole image matches the tag the commit carried (always
+    /// in insecure mode). Counted when it does not.
+    pub(crate) fn image_verified(&mut self) -> bool {
+        let ok = match self.mode {
+            Mode::Keyed(_) => self.image.take().is_some_and(|m| m.verify(&self.tag)),
+            _ => true,
+        };
+        if !ok {
+            self.stats.bad_images = self.stats.bad_images.saturating_add(1);
+        }
+        ok
+    }
+
+    /// Whether secured commands are refused for want of a key.
+    pub(crate) fn lacks_key(&self) -> bool {
+        matches!(self.mode, Mode::NoKey)
+    }
+}
