@@ -85,7 +85,8 @@ struct Inner {
     faults: FaultModel,
     rng: ChaCha8Rng,
     pending: Vec<Pending>,
-    inboxes: Vec<std::collections::VecDeque<CanFrame>>,
+    /// Per port, the frames delivered to it with the port that sent each.
+    inboxes: Vec<std::collections::VecDeque<(usize, CanFrame)>>,
     stats: BusStats,
 }
 
@@ -161,7 +162,7 @@ impl VirtualBus {
             }
             for (i, inbox) in inner.inboxes.iter_mut().enumerate() {
                 if i != p.from {
-                    inbox.push_back(p.frame);
+                    inbox.push_back((p.from, p.frame));
                 }
             }
         }
@@ -213,7 +214,7 @@ impl VirtualBus {
         }
     }
 
-    fn receive(&self, index: usize) -> Option<CanFrame> {
+    fn receive(&self, index: usize) -> Option<(usize, CanFrame)> {
         self.0.borrow_mut().inboxes.get_mut(index)?.pop_front()
     }
 }
@@ -246,7 +247,24 @@ impl embedded_can::nb::Can for BusPort {
     }
 
     fn receive(&mut self) -> nb::Result<CanFrame, BusError> {
-        self.bus.receive(self.index).ok_or(nb::Error::WouldBlock)
+        self.bus
+            .receive(self.index)
+            .map(|(_, f)| f)
+            .ok_or(nb::Error::WouldBlock)
+    }
+}
+
+impl BusPort {
+    /// This port's number on its bus (ports are numbered as made, from 0).
+    pub fn index(&self) -> usize {
+        self.index
+    }
+
+    /// The next frame delivered to this port with the number of the port
+    /// that sent it: what a test needs to tell an intruder's frames from
+    /// the others' (a real bus carries no sender).
+    pub fn receive_from(&mut self) -> Option<(usize, CanFrame)> {
+        self.bus.receive(self.index)
     }
 }
 

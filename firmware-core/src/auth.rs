@@ -260,15 +260,17 @@ impl NodeAuth {
         }
         let key = keys.get(Role::Core.index()).ok_or(AuthError::NoKey)?;
         let session = self.tx.session().ok_or(AuthError::NoSession)?;
-        let (extra, freshness) = if kind == Kind::HelloAck {
-            (session.to_le_bytes(), self.hello)
-        } else {
-            ([0; 4], self.tx.next(kind)?)
-        };
-        let extra = extra
-            .get(..Profile::extra_of(kind, payload.first().copied().unwrap_or(0)))
-            .unwrap_or(&[]);
-        secoc::seal(key, &self.profile, kind, id, payload, extra, freshness, out)
+        if kind == Kind::HelloAck {
+            let (Some(camera), Some(robot)) =
+                (keys.get(Role::Camera.index()), keys.get(Role::Robot.index()))
+            else {
+                return Err(AuthError::NoKey);
+            };
+            let extra = secoc::hello_ack_extra(camera, robot, id, session, self.hello);
+            return secoc::seal(key, &self.profile, kind, id, payload, &extra, self.hello, out);
+        }
+        let freshness = self.tx.next(kind)?;
+        secoc::seal(key, &self.profile, kind, id, payload, &[], freshness, out)
     }
 
     /// An upload of `length` bytes numbered `upload` begins: its image tag
@@ -307,5 +309,134 @@ impl NodeAuth {
     /// Whether secured commands are refused for want of a key.
     pub(crate) fn lacks_key(&self) -> bool {
         matches!(self.mode, Mode::NoKey)
+    }
+}
+
+/// The session numbers a node with `entropy` draws, in order, one per
+/// accepted `Hello`: what a peer that scripts a whole session ahead (the
+/// firmware's frame script) needs to know.
+pub fn session_numbers(entropy: u64) -> impl Iterator<Item = u32> {
+    let mut rng = Pcg32::seed_from_u64(entropy);
+    core::iter::repeat_with(move || rng.next_u32())
+}
+
+/// Bytes of the key block a Cortex-M4F core reads from its key flash area.
+pub const KEY_BLOCK_LEN: usize = 96;
+/// The key block's first four bytes.
+pub const KEY_BLOCK_MAGIC: [u8; 4] = *b"DMPK";
+/// The key block's format.
+pub const KEY_BLOCK_FORMAT: u32 = 1;
+
+/// Why a key flash area holds no usable keys.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum KeyBlockError {
+    /// No magic: the area was never provisioned (erased or zero).
+    Unprovisioned,
+    /// Another format than [`KEY_BLOCK_FORMAT`], or too short.
+    BadFormat,
+    /// The CRC does not match: a damaged or partly written block.
+    BadCrc,
+}
+
+impl core::fmt::Display for KeyBlockError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            Self::Unprovisioned => "the key flash area was never provisioned",
+            Self::BadFormat => "the key block has an unknown format",
+            Self::BadCrc => "the key block is damaged (CRC mismatch)",
+        })
+    }
+}
+
+impl core::error::Error for KeyBlockError {}
+
+/// The key block of `keys` and `entropy`: magic, format (`u32` LE), the four
+/// keys in [`Role::ALL`] order, the entropy seed (`u64` LE), 12 zero bytes,
+/// and the CRC-32 of the 92 bytes before it (LE). What the provisioning
+/// step writes to the key flash area.
+pub fn key_block(keys: &KeySet, entropy: u64) -> [u8; KEY_BLOCK_LEN] {
+    let mut b = [0u8; KEY_BLOCK_LEN];
+    let mut parts = b.chunks_exact_mut(4);
+    for (dst, src) in parts.by_ref().zip(
+        KEY_BLOCK_MAGIC
+            .chunks(4)
+            .chain(KEY_BLOCK_FORMAT.to_le_bytes().chunks(4))
+            .chain(keys.0.iter().flat_map(|k| k.chunks(4)))
+            .chain(entropy.to_le_bytes().chunks(4)),
+    ) {
+        dst.copy_from_slice(src);
+    }
+    let crc = protocol::crc::crc32(b.get(..KEY_BLOCK_LEN - 4).unwrap_or(&[]));
+    if let Some(dst) = b.get_mut(KEY_BLOCK_LEN - 4..) {
+        dst.copy_from_slice(&crc.to_le_bytes());
+    }
+    b
+}
+
+/// The keys and entropy seed of a key block.
+pub fn read_key_block(b: &[u8]) -> Result<(KeySet, u64), KeyBlockError> {
+    let block: &[u8; KEY_BLOCK_LEN] = b
+        .get(..KEY_BLOCK_LEN)
+        .and_then(|b| b.try_into().ok())
+        .ok_or(KeyBlockError::BadFormat)?;
+    let (head, crc) = block.split_at(KEY_BLOCK_LEN - 4);
+    if head.get(..4) != Some(&KEY_BLOCK_MAGIC[..]) {
+        return Err(KeyBlockError::Unprovisioned);
+    }
+    let word = |at: usize| -> Option<[u8; 4]> { head.get(at..at + 4)?.try_into().ok() };
+    if word(4).map(u32::from_le_bytes) != Some(KEY_BLOCK_FORMAT) {
+        return Err(KeyBlockError::BadFormat);
+    }
+    if crc != protocol::crc::crc32(head).to_le_bytes() {
+        return Err(KeyBlockError::BadCrc);
+    }
+    let mut keys = [[0u8; 16]; 4];
+    for (i, k) in keys.iter_mut().enumerate() {
+        let src = head.get(8 + 16 * i..24 + 16 * i).ok_or(KeyBlockError::BadFormat)?;
+        k.copy_from_slice(src);
+    }
+    let entropy = head
+        .get(72..80)
+        .and_then(|b| b.try_into().ok())
+        .map(u64::from_le_bytes)
+        .ok_or(KeyBlockError::BadFormat)?;
+    Ok((KeySet(keys), entropy))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_key_block_round_trips_and_damage_is_caught() {
+        let keys = KeySet([[1; 16], [2; 16], [3; 16], [4; 16]]);
+        let block = key_block(&keys, 0x1234_5678_9ABC_DEF0);
+        assert_eq!(&block[..8], b"DMPK\x01\x00\x00\x00");
+        let (read, entropy) = read_key_block(&block).unwrap();
+        assert_eq!((read, entropy), (keys, 0x1234_5678_9ABC_DEF0));
+        let mut damaged = block;
+        damaged[40] ^= 1;
+        assert_eq!(read_key_block(&damaged), Err(KeyBlockError::BadCrc));
+        assert_eq!(read_key_block(&[0xFF; 96]), Err(KeyBlockError::Unprovisioned));
+        assert_eq!(read_key_block(&block[..50]), Err(KeyBlockError::BadFormat));
+    }
+
+    #[test]
+    fn sessions_are_drawn_in_order_from_the_entropy() {
+        let mut a = NodeAuth::new(
+            Security::Secured {
+                keys: Some(KeySet([[0; 16]; 4])),
+                entropy: 9,
+            },
+            8,
+        );
+        let expected: std::vec::Vec<u32> = session_numbers(9).take(2).collect();
+        a.start_session(1);
+        assert_eq!(a.session(), Some(expected[0]));
+        a.start_session(2);
+        assert_eq!(a.session(), Some(expected[1]));
+        assert_ne!(expected[0], expected[1]);
     }
 }

@@ -22,8 +22,9 @@
 //! - `Hello` is the resynchronisation point: it carries the host's full
 //!   64-bit *hello freshness* ([`HELLO_FRESHNESS_LEN`] bytes), which must
 //!   exceed every one the core accepted since it started. `HelloAck`
-//!   carries the new session number as `extra` and no freshness: its MAC is
-//!   over the hello freshness it answers, which the host knows.
+//!   carries the new session number, the hello freshness it answers and a
+//!   session tag for each sensor ([`sensor_tag`]) as `extra`, and no
+//!   freshness of its own: its MAC is over the hello freshness.
 //! - `PolicyCommit` carries the image tag as `extra`: the CMAC of the whole
 //!   policy image ([`image_tag_prefix`]), so the image is authenticated as
 //!   a whole before it is accepted.
@@ -46,10 +47,15 @@ pub type Key = [u8; KEY_LEN];
 pub const HELLO_FRESHNESS_LEN: usize = 8;
 /// Bytes of the session number `HelloAck` carries.
 pub const SESSION_LEN: usize = 4;
+/// Bytes of a sensor's session tag in `HelloAck` ([`sensor_tag`]).
+pub const SENSOR_TAG_LEN: usize = 4;
+/// Bytes of `HelloAck`'s extra: session, hello freshness, the camera's and
+/// the robot's session tags.
+pub const HELLO_ACK_EXTRA: usize = SESSION_LEN + HELLO_FRESHNESS_LEN + 2 * SENSOR_TAG_LEN;
 /// Bytes of the image tag `PolicyCommit` carries.
 pub const IMAGE_TAG_LEN: usize = 8;
-/// The largest trailer of any profile: FD's `PolicyCommit` (8 + 2 + 8).
-pub const MAX_TRAILER: usize = IMAGE_TAG_LEN + HELLO_FRESHNESS_LEN + 8;
+/// The largest trailer of any profile: FD's `HelloAck` (20 + 8).
+pub const MAX_TRAILER: usize = HELLO_ACK_EXTRA + 8;
 /// The `protocol` field a secured peer puts in `Hello` and `HelloAck`: a
 /// core in one mode refuses a host in the other with `VersionMismatch`.
 pub const SECURED_PROTOCOL_VERSION: u16 = 2;
@@ -157,7 +163,7 @@ impl Profile {
     /// `first` carries.
     pub const fn extra_of(kind: Kind, first: u8) -> usize {
         match kind {
-            Kind::HelloAck => SESSION_LEN,
+            Kind::HelloAck => HELLO_ACK_EXTRA,
             Kind::PolicyUpload if first == POLICY_COMMIT_INDEX => IMAGE_TAG_LEN,
             _ => 0,
         }
@@ -299,6 +305,40 @@ pub fn image_tag(key: &MacKey, session: u32, upload: u16, image: &[u8]) -> [u8; 
     let mut tag = [0u8; IMAGE_TAG_LEN];
     tag.copy_from_slice(full.get(..IMAGE_TAG_LEN).unwrap_or(&[0; IMAGE_TAG_LEN]));
     tag
+}
+
+/// A sensor's session tag: the first 4 bytes of the CMAC under the
+/// sensor's key of `id ‖ session (u32 LE) ‖ hello freshness (u64 LE)`. The
+/// camera and the robot hold no core key; this tag, with a hello freshness
+/// above the last one they adopted, is how they know a `HelloAck`'s session
+/// is the core's and new.
+pub fn sensor_tag(key: &MacKey, id: u16, session: u32, hello: u64) -> [u8; SENSOR_TAG_LEN] {
+    let full = key.tag(id, &session.to_le_bytes(), &[], hello);
+    let mut t = [0u8; SENSOR_TAG_LEN];
+    t.copy_from_slice(full.get(..SENSOR_TAG_LEN).unwrap_or(&[0; SENSOR_TAG_LEN]));
+    t
+}
+
+/// The `extra` of a `HelloAck` on `id` opening `session` in answer to hello
+/// freshness `hello`, with the camera's and the robot's tags.
+pub fn hello_ack_extra(
+    camera: &MacKey,
+    robot: &MacKey,
+    id: u16,
+    session: u32,
+    hello: u64,
+) -> [u8; HELLO_ACK_EXTRA] {
+    let mut e = [0u8; HELLO_ACK_EXTRA];
+    let parts = session
+        .to_le_bytes()
+        .into_iter()
+        .chain(hello.to_le_bytes())
+        .chain(sensor_tag(camera, id, session, hello))
+        .chain(sensor_tag(robot, id, session, hello));
+    for (dst, src) in e.iter_mut().zip(parts) {
+        *dst = src;
+    }
+    e
 }
 
 /// The full freshness value of `counter` in `session`.
@@ -525,32 +565,39 @@ impl RxStreams {
     }
 }
 
-/// Reads the session number out of a secured `HelloAck` (whose postcard
-/// payload is followed by the session, then the MAC), without checking the
-/// MAC: what a sensor that holds no core key does to join the session. A
-/// forged one only makes that sensor's messages fail their MAC.
-pub fn hello_ack_session(bytes: &[u8], profile: &Profile) -> Option<u32> {
+/// The session, hello freshness and sensor tags of a secured `HelloAck`'s
+/// `extra`, read without the core's MAC (which a sensor cannot check).
+pub fn hello_ack_fields(bytes: &[u8], profile: &Profile) -> Option<(u32, u64, [[u8; 4]; 2])> {
     let parts = Parts::split(bytes, Kind::HelloAck, profile).ok()?;
-    let s: [u8; SESSION_LEN] = parts.extra.try_into().ok()?;
-    Some(u32::from_le_bytes(s))
+    let e: &[u8; HELLO_ACK_EXTRA] = parts.extra.try_into().ok()?;
+    let (s, rest) = e.split_first_chunk::<4>()?;
+    let (h, rest) = rest.split_first_chunk::<8>()?;
+    let (c, r) = rest.split_first_chunk::<4>()?;
+    let r: [u8; 4] = r.try_into().ok()?;
+    Some((u32::from_le_bytes(*s), u64::from_le_bytes(*h), [*c, r]))
 }
 
-/// One sender's end: its key, its counters and the session it is in. What
-/// a camera, a robot's joint sensors or a host use to secure their messages.
+/// A sensor's end: its key, its counters and the session it is in. What
+/// the camera and the robot's joint sensors use to secure their messages.
 #[derive(Debug, Clone)]
 pub struct Sender {
+    role: Role,
     key: MacKey,
     profile: Profile,
     tx: TxStreams,
+    last_hello: Option<u64>,
 }
 
 impl Sender {
-    /// A sender with `key` on frames of `mtu` bytes, in no session yet.
-    pub fn new(key: &Key, mtu: usize) -> Self {
+    /// The sender of `role` (camera or robot) with `key` on frames of `mtu`
+    /// bytes, in no session yet.
+    pub fn new(role: Role, key: &Key, mtu: usize) -> Self {
         Self {
+            role,
             key: MacKey::new(key),
             profile: Profile::for_mtu(mtu),
             tx: TxStreams::new(),
+            last_hello: None,
         }
     }
 
@@ -566,11 +613,34 @@ impl Sender {
         }
     }
 
-    /// Joins the session a `HelloAck`'s secured bytes announce, if any.
-    pub fn follow_hello_ack(&mut self, bytes: &[u8]) {
-        if let Some(s) = hello_ack_session(bytes, &self.profile) {
-            self.join(s);
+    /// Joins the session the secured `HelloAck` `bytes` on `id` announce,
+    /// if its tag for this sensor holds and its hello freshness is above
+    /// the last one joined (a replayed `HelloAck` is not); returns whether
+    /// it did.
+    pub fn follow_hello_ack(&mut self, id: u16, bytes: &[u8]) -> bool {
+        let Some((session, hello, tags)) = hello_ack_fields(bytes, &self.profile) else {
+            return false;
+        };
+        let tag = match self.role {
+            Role::Camera => tags[0],
+            Role::Robot => tags[1],
+            _ => return false,
+        };
+        let fresh = self.last_hello.is_none_or(|l| hello > l);
+        let expected = sensor_tag(&self.key, id, session, hello);
+        // Constant time is not needed for a tag that grants no command, but
+        // costs nothing here.
+        let same = expected
+            .iter()
+            .zip(tag)
+            .fold(0u8, |acc, (a, b)| acc | (a ^ b))
+            == 0;
+        if !(fresh && same) {
+            return false;
         }
+        self.last_hello = Some(hello);
+        self.tx.start(session);
+        true
     }
 
     /// `payload` of `kind` on `id`, secured with the next counter, into `out`.
@@ -786,7 +856,7 @@ mod tests {
             let kind = Kind::ALL[k];
             for profile in [Profile::CLASSIC, Profile::FD] {
                 let _ = rx.open(&key, &profile, kind, 0x601, &bytes);
-                let _ = hello_ack_session(&bytes, &profile);
+                let _ = hello_ack_fields(&bytes, &profile);
             }
         }
     }

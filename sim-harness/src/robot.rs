@@ -27,8 +27,8 @@ impl SensorAuth {
     /// have seen the core's `HelloAck` ([`SensorAuth::watch`]).
     pub fn new(camera: &Key, robot: &Key, node: Node, mtu: usize) -> Self {
         Self {
-            camera: Sender::new(camera, mtu),
-            robot: Sender::new(robot, mtu),
+            camera: Sender::new(Role::Camera, camera, mtu),
+            robot: Sender::new(Role::Robot, robot, mtu),
             node,
             hello_ack: Reassembler::new(),
         }
@@ -39,8 +39,9 @@ impl SensorAuth {
         self.camera.session()
     }
 
-    /// Looks at a frame on the bus: a `HelloAck` of the core puts both
-    /// sensors in its session.
+    /// Looks at a frame on the bus: a `HelloAck` of the core whose sensor
+    /// tags hold and that answers a newer `Hello` puts both sensors in its
+    /// session ([`Sender::follow_hello_ack`]).
     pub fn watch(&mut self, frame: &CanFrame) {
         if standard_id(frame).and_then(parse_id) != Some((Kind::HelloAck, self.node)) {
             return;
@@ -48,9 +49,23 @@ impl SensorAuth {
         if let Ok(Progress::Complete(bytes)) =
             self.hello_ack.push(embedded_can::Frame::data(frame), 0)
         {
-            self.camera.follow_hello_ack(bytes);
-            self.robot.follow_hello_ack(bytes);
+            let id = can_id(Kind::HelloAck, self.node);
+            self.camera.follow_hello_ack(id, bytes);
+            self.robot.follow_hello_ack(id, bytes);
         }
+    }
+
+    /// `payload` of `kind` (an observation or a joint state) on `id`,
+    /// secured by its sensor's key into `out`; `None` for another kind or
+    /// before the sensors are in a session.
+    pub fn seal<'b>(
+        &mut self,
+        kind: Kind,
+        id: u16,
+        payload: &[u8],
+        out: &'b mut [u8],
+    ) -> Option<&'b [u8]> {
+        self.sender(kind)?.seal(kind, id, payload, out).ok()
     }
 
     fn sender(&mut self, kind: Kind) -> Option<&mut Sender> {
@@ -69,7 +84,7 @@ use protocol::can::{standard_id, CanFrame};
 use protocol::framing::{segment, Progress, Reassembler};
 use protocol::id::{can_id, parse_id, Kind, Node};
 use protocol::message::{Message, JOINTS};
-use protocol::secoc::{Key, Sender};
+use protocol::secoc::{Key, Role, Sender};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

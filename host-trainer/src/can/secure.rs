@@ -196,6 +196,8 @@ pub struct HostAuth {
     profile: Profile,
     next_hello: u64,
     peers: HashMap<Node, Peer>,
+    /// Verdicts accepted.
+    pub accepted: u64,
     /// Verdicts dropped: bad MAC, stale, or no session.
     pub rejected: u64,
 }
@@ -210,6 +212,7 @@ impl HostAuth {
             profile: Profile::for_mtu(mtu),
             next_hello: hello_start,
             peers: HashMap::new(),
+            accepted: 0,
             rejected: 0,
         }
     }
@@ -279,9 +282,11 @@ impl HostAuth {
                 if !self.core.verify(id, &parts, hello) {
                     return Err(AuthError::BadMac);
                 }
-                let session = u32::from_le_bytes(
-                    parts.extra.try_into().map_err(|_| AuthError::Truncated)?,
-                );
+                let session = parts
+                    .extra
+                    .first_chunk::<4>()
+                    .map(|s| u32::from_le_bytes(*s))
+                    .ok_or(AuthError::Truncated)?;
                 // One answer per Hello: a second (replayed) one is stale.
                 peer.hello = None;
                 peer.tx.start(session);
@@ -292,7 +297,10 @@ impl HostAuth {
             peer.rx.open(&self.core, &self.profile, kind, id, bytes)
         };
         match result {
-            Ok(parts) => Some(parts.payload),
+            Ok(parts) => {
+                self.accepted += 1;
+                Some(parts.payload)
+            }
             Err(_) => {
                 self.rejected += 1;
                 None
