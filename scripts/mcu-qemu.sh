@@ -23,7 +23,13 @@ if ! grep -qx thumbv7em-none-eabihf <<<"$(rustup target list --installed)"; then
 fi
 
 expected_commands=$(tr -d '[:space:]' < firmware-core/tests/golden-hash.txt)
-expected_frames=$(tr -d '[:space:]' < firmware-core/tests/golden-frames-hash.txt)
+insecure_frames=$(tr -d '[:space:]' < firmware-core/tests/golden-frames-hash.txt)
+# The secured run's verdicts carry MACs, so its frames hash differently
+# (tests/frame_script.rs pins both); its commands are the same.
+secured_frames=$(tr -d '[:space:]' < firmware-core/tests/golden-frames-hash-secured.txt)
+expected_frames=$insecure_frames
+tick_budget=10000
+ram_budget=32768
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 
@@ -45,6 +51,10 @@ check() {
   # rollout tick (frames in, node tick, frames out), 64 KiB flash without the
   # frame script (a board has a bus instead), 32 KiB RAM.
   figures=$(grep '^figures:' "$log") || fail "the firmware printed no figures"
+  # The secured run also checks the other ticks (the upload's commit, with
+  # its image tag) against the 2 ms period: 336,000 cycles at 168 MHz.
+  other_worst=$(sed -n "s/.*instructions_other_worst=\([0-9]*\).*/\1/p" <<<"$figures")
+  [ -n "$other_worst" ] && [ "$other_worst" -le 336000 ] || fail "the costliest other tick ($other_worst instructions) exceeds the 2 ms period"
   value() { sed -n "s/.*$1=\([0-9]*\).*/\1/p" <<<"$figures"; }
   per_tick=$(value instructions_per_tick); ram=$(value ram_bytes); flash=$(value flash_bytes)
   overruns=$(value overruns); policy_ticks=$(value policy_ticks); late=$(value late_starts)
@@ -52,9 +62,9 @@ check() {
     || fail "unreadable figures: $figures"
   [ "$policy_ticks" -eq 1500 ] || fail "the node ran $policy_ticks policy ticks, not the script's 1500"
   [ "$overruns" -eq 0 ] || fail "$overruns ticks overran their 2 ms SysTick period"
-  [ "$per_tick" -le 10000 ] || fail "$per_tick instructions per tick exceeds 10,000"
+  [ "$per_tick" -le "$tick_budget" ] || fail "$per_tick instructions per tick exceeds $tick_budget"
   [ "$flash" -le 65536 ] || fail "flash $flash bytes exceeds 64 KiB"
-  [ "$ram" -le 32768 ] || fail "RAM $ram bytes exceeds 32 KiB"
+  [ "$ram" -le "$ram_budget" ] || fail "RAM $ram bytes exceeds $ram_budget"
   echo "mcu-qemu ($name): $per_tick instructions per rollout tick (worst), flash $flash bytes, RAM $ram bytes: within budget"
   # QEMU's -icount lets virtual time follow the host's clock while the core
   # sleeps, and a loaded host overshoots the next release point now and
@@ -63,6 +73,29 @@ check() {
 }
 
 check default
+# Authenticated control: the secured frame script, with the test key block
+# provisioned into the key flash area at 0x003FF000 by QEMU's loader device
+# (on a board: the same 96 bytes written to its key sector by the flasher),
+# never built into the firmware. The key block is made by
+# `cargo run -p firmware-core --example frame_script` (tests/test-keys.bin).
+expected_frames=$secured_frames
+# Authenticated, a rollout tick checks one observation's CMAC (3 AES blocks
+# on classic CAN) and every tenth a heartbeat's (1 block); RustCrypto's
+# constant-time software AES costs about 2,800 instructions a block on the
+# M4F, so the 10,000-instruction budget does not hold: the measured worst
+# is 21,500 (6.4 % of the 336,000-cycle period). The budget of this run is
+# 24,000 instructions and 40 KiB of RAM (36,628 B measured: the four CMAC
+# key schedules and a CMAC's copy on the stack) until a faster AES (the
+# STM32F41x CRYP unit) is in.
+tick_budget=24000
+ram_budget=40960
+CARGO_TARGET_THUMBV7EM_NONE_EABIHF_RUNNER="qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic -semihosting-config enable=on,target=native -icount shift=0 -device loader,file=$PWD/firmware-core/tests/test-keys.bin,addr=0x003FF000 -kernel" \
+  check secured --features secured
+grep -q '^auth: 1738 secured messages accepted, 0 bad MACs, 0 stale, 0 refused without a key' "$log" \
+  || fail "the secured run did not accept every secured message of the script"
+expected_frames=$insecure_frames
+tick_budget=10000
+ram_budget=32768
 # The defmt build logs over RTT as well (nothing reads it under QEMU); its
 # commands and budgets must hold the same.
 check defmt --features defmt

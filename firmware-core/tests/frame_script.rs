@@ -137,3 +137,65 @@ proptest::proptest! {
         }
     }
 }
+
+const SECURED: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/frame-script-secured.bin"
+);
+const KEYS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/test-keys.bin");
+
+/// The secured script (issue 15): every host command and observation MAC'd
+/// with the test keys that the QEMU run provisions. Replayed through a node
+/// keyed from the test key block, the rollout's commands are the golden
+/// ones, bit for bit, and its frames (the verdicts now carry MACs) hash to
+/// `golden-frames-hash-secured.txt`.
+#[test]
+fn the_secured_script_is_current_and_gives_the_same_commands() {
+    if cfg!(feature = "micromath") {
+        return;
+    }
+    let committed = std::fs::read(SECURED).unwrap_or_default();
+    assert!(
+        committed == core_fixtures::script_gen::generate_secured(),
+        "{SECURED} is missing or stale; run `cargo run -p firmware-core --example frame_script`"
+    );
+    let block = std::fs::read(KEYS).unwrap_or_default();
+    assert_eq!(block, core_fixtures::frame_script::test_key_block());
+    let (keys, entropy) = firmware_core::auth::read_key_block(&block).unwrap();
+    let script = Script::parse(&committed).unwrap();
+    let security = firmware_core::node::Security::Secured {
+        keys: Some(keys),
+        entropy,
+    };
+    let mut node = Box::new(BenchNode::with_security(bench_config(), security));
+    let mut replay = Replay::new(&script);
+    for t in 0..script.ticks() {
+        replay.step(&mut node, t);
+    }
+    let stats = node.stats();
+    let auth = node.auth_stats();
+    assert_eq!(
+        (stats.bad_frames, stats.stale, stats.uploads_accepted, stats.rollouts),
+        (0, 0, 1, 1),
+        "{stats:?}"
+    );
+    assert_eq!(
+        (auth.bad_mac, auth.stale, auth.no_session, auth.bad_images, auth.sessions),
+        (0, 0, 0, 0, 1),
+        "{auth:?}"
+    );
+    println!(
+        "secured frame script: {} frames out, frames hash {:016x}, commands hash {:016x}, {} secured messages accepted",
+        replay.frames_out, replay.frame_hash, replay.command_hash, auth.accepted
+    );
+    assert_eq!(
+        replay.command_hash,
+        golden(include_str!("golden-hash.txt"))
+    );
+    assert_eq!(
+        replay.frame_hash,
+        golden(include_str!("golden-frames-hash-secured.txt")),
+        "frames hash {:016x}",
+        replay.frame_hash
+    );
+}

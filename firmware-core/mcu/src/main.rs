@@ -116,7 +116,42 @@ fn wait_for_release(t: u32) {
 }
 
 /// The scripted bus: what a trainer and a camera send the node, frame by frame.
+#[cfg(not(feature = "secured"))]
 static SCRIPT: &[u8] = include_bytes!("../../tests/frame-script.bin");
+/// The same session secured with the test keys (feature `secured`).
+#[cfg(feature = "secured")]
+static SCRIPT: &[u8] = include_bytes!("../../tests/frame-script-secured.bin");
+
+/// The node's security: the unauthenticated protocol, or (feature
+/// `secured`) the keys and entropy seed of the key block that the
+/// provisioning step wrote to the key flash area. An unprovisioned or
+/// damaged area leaves the node without a key: it refuses every secured
+/// command and says so.
+fn security() -> firmware_core::node::Security {
+    if cfg!(not(feature = "secured")) {
+        return firmware_core::node::Security::Insecure;
+    }
+    extern "C" {
+        static __keys_start: [u8; firmware_core::auth::KEY_BLOCK_LEN];
+    }
+    // SAFETY: the linker script reserves the key flash area at this symbol;
+    // it is only read, and flash is always readable.
+    #[allow(unsafe_code)]
+    let block = unsafe { core::ptr::read_volatile(core::ptr::addr_of!(__keys_start)) };
+    match firmware_core::auth::read_key_block(&block) {
+        Ok((keys, entropy)) => firmware_core::node::Security::Secured {
+            keys: Some(keys),
+            entropy,
+        },
+        Err(error) => {
+            hprintln!("no key: {}", error);
+            firmware_core::node::Security::Secured {
+                keys: None,
+                entropy: 0,
+            }
+        }
+    }
+}
 
 /// Instructions per tick, from SysTick counts, over a class of ticks.
 #[derive(Default)]
@@ -162,7 +197,7 @@ fn main() -> ! {
         hprintln!("the frame script is damaged");
         exit(debug::EXIT_FAILURE)
     };
-    let mut node = BenchNode::new(bench_config());
+    let mut node = BenchNode::with_security(bench_config(), security());
     let mut replay = Replay::new(&script);
     let period = period_counts(per_million);
     core.SYST.set_reload(period - 1);
@@ -229,6 +264,14 @@ fn main() -> ! {
     let stack = used(bottom);
     let main_frame = STACK_TOP - (bottom + PAINTED + 256);
     let stats = node.stats();
+    let auth = node.auth_stats();
+    hprintln!(
+        "auth: {} secured messages accepted, {} bad MACs, {} stale, {} refused without a key",
+        auth.accepted,
+        auth.bad_mac,
+        auth.stale,
+        auth.no_key
+    );
     hprintln!("commands hash {:016x}", replay.command_hash);
     hprintln!("frames hash {:016x}", replay.frame_hash);
     hprintln!(
