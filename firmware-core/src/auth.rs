@@ -243,23 +243,25 @@ impl NodeAuth {
         self.stats.sessions = self.stats.sessions.saturating_add(1);
     }
 
-    /// The message `payload` of `kind` on `id` as it goes on the bus:
-    /// secured if the kind is the core's and the node has keys.
-    pub(crate) fn seal<'b>(
+    /// The message of `kind` on `id` whose payload is the first `len` bytes
+    /// of `buf`, as it goes on the bus: secured in place if the kind is the
+    /// core's and the node has keys. Returns its length.
+    pub(crate) fn seal(
         &mut self,
         kind: Kind,
         id: u16,
-        payload: &'b [u8],
-        out: &'b mut [u8],
-    ) -> Result<&'b [u8], AuthError> {
+        buf: &mut [u8],
+        len: usize,
+    ) -> Result<usize, AuthError> {
         let Mode::Keyed(keys) = &self.mode else {
-            return Ok(payload);
+            return Ok(len);
         };
         if secoc::sender(kind) != Some(Role::Core) {
-            return Ok(payload);
+            return Ok(len);
         }
         let key = keys.get(Role::Core.index()).ok_or(AuthError::NoKey)?;
         let session = self.tx.session().ok_or(AuthError::NoSession)?;
+        let p = &self.profile;
         if kind == Kind::HelloAck {
             let (Some(camera), Some(robot)) =
                 (keys.get(Role::Camera.index()), keys.get(Role::Robot.index()))
@@ -267,10 +269,10 @@ impl NodeAuth {
                 return Err(AuthError::NoKey);
             };
             let extra = secoc::hello_ack_extra(camera, robot, id, session, self.hello);
-            return secoc::seal(key, &self.profile, kind, id, payload, &extra, self.hello, out);
+            return secoc::seal_in_place(key, p, kind, id, buf, len, &extra, self.hello);
         }
         let freshness = self.tx.next(kind)?;
-        secoc::seal(key, &self.profile, kind, id, payload, &[], freshness, out)
+        secoc::seal_in_place(key, p, kind, id, buf, len, &[], freshness)
     }
 
     /// An upload of `length` bytes numbered `upload` begins: its image tag

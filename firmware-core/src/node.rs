@@ -337,14 +337,14 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
     }
 
     fn send(&mut self, message: &Message<'_>) {
-        let mut buf = [0u8; 160];
-        let Ok(bytes) = message.encode(&mut buf) else {
-            self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
-            return;
-        };
+        // One buffer: the message, then (secured) its trailer in place.
+        let mut buf = [0u8; 160 + protocol::secoc::MAX_TRAILER];
         let id = can_id(message.kind(), self.config.node);
-        let mut sealed = [0u8; 160 + protocol::secoc::MAX_TRAILER];
-        let Ok(bytes) = self.auth.seal(message.kind(), id, bytes, &mut sealed) else {
+        let sealed = match buf.get_mut(..160).map(|b| message.encode(b).map(|m| m.len())) {
+            Some(Ok(len)) => self.auth.seal(message.kind(), id, &mut buf, len).ok(),
+            _ => None,
+        };
+        let Some(bytes) = sealed.and_then(|n| buf.get(..n)) else {
             self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
             return;
         };

@@ -421,6 +421,35 @@ pub fn seal<'b>(
     Ok(out)
 }
 
+/// [`seal`] in place: `buf` holds the payload in its first `len` bytes; the
+/// trailer is written after it. Returns the secured message's length. What
+/// the core uses, so that its send path keeps one buffer on the stack.
+#[allow(clippy::too_many_arguments)]
+pub fn seal_in_place(
+    key: &MacKey,
+    profile: &Profile,
+    kind: Kind,
+    id: u16,
+    buf: &mut [u8],
+    len: usize,
+    extra: &[u8],
+    freshness: u64,
+) -> Result<usize, AuthError> {
+    let fresh = profile.freshness_of(kind);
+    let total = len + extra.len() + fresh + profile.mac_len;
+    let (payload, rest) = buf
+        .get_mut(..total)
+        .ok_or(AuthError::Overflow)?
+        .split_at_mut(len);
+    let tag = key.tag(id, payload, extra, freshness);
+    let (e, rest) = rest.split_at_mut(extra.len());
+    let (f, m) = rest.split_at_mut(fresh);
+    e.copy_from_slice(extra);
+    f.copy_from_slice(freshness.to_le_bytes().get(..fresh).ok_or(AuthError::Overflow)?);
+    m.copy_from_slice(tag.get(..m.len()).ok_or(AuthError::Overflow)?);
+    Ok(total)
+}
+
 /// The position of `kind` in [`Kind::ALL`]: a stream's index.
 fn stream(kind: Kind) -> usize {
     Kind::ALL.iter().position(|k| *k == kind).unwrap_or(0)
@@ -575,6 +604,44 @@ pub fn hello_ack_fields(bytes: &[u8], profile: &Profile) -> Option<(u32, u64, [[
     let (c, r) = rest.split_first_chunk::<4>()?;
     let r: [u8; 4] = r.try_into().ok()?;
     Some((u32::from_le_bytes(*s), u64::from_le_bytes(*h), [*c, r]))
+}
+
+/// The keys of a key file's text, by [`Role::ALL`] position: lines
+/// `ROLE HEX` (`host`, `core`, `camera` or `robot`, then 32 hex digits), `#`
+/// starting a comment. The error is the number (from 1) of the first line
+/// that is neither.
+pub fn parse_key_file(text: &str) -> Result<[Option<Key>; 4], usize> {
+    let mut keys = [None; 4];
+    for (i, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let mut words = line.split_whitespace();
+        let (Some(role), Some(hex), None) = (words.next(), words.next(), words.next()) else {
+            return Err(i + 1);
+        };
+        let role = Role::ALL
+            .into_iter()
+            .find(|r| r.name() == role)
+            .ok_or(i + 1)?;
+        let key = parse_hex_key(hex).ok_or(i + 1)?;
+        if let Some(slot) = keys.get_mut(role.index()) {
+            *slot = Some(key);
+        }
+    }
+    Ok(keys)
+}
+
+fn parse_hex_key(hex: &str) -> Option<Key> {
+    if hex.len() != 2 * KEY_LEN || !hex.is_ascii() {
+        return None;
+    }
+    let mut key = [0u8; KEY_LEN];
+    for (i, b) in key.iter_mut().enumerate() {
+        *b = u8::from_str_radix(hex.get(2 * i..2 * i + 2)?, 16).ok()?;
+    }
+    Some(key)
 }
 
 /// A sensor's end: its key, its counters and the session it is in. What

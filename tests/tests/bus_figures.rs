@@ -140,15 +140,37 @@ fn bus_load_of_one_500_hz_rollout() {
         params: init.to_params().unwrap(),
         exploration: None,
     };
-    for (mtu, name) in [(CLASSIC_MTU, "classic CAN"), (FD_MTU, "CAN FD")] {
-        let exec = BusExecutor::with_mtu(
-            &task,
-            0.0,
-            VisionModel::default(),
-            1,
-            FaultModel::default(),
-            mtu,
-        );
+    // Unauthenticated (version 1) and secured (version 2: MACs on the
+    // heartbeats, observations and joint states, protocol/SPEC.md 9.4).
+    let keys = [[0x11; 16], [0x22; 16], [0x33; 16], [0x44; 16]];
+    let runs = [
+        (CLASSIC_MTU, "classic CAN", false),
+        (FD_MTU, "CAN FD", false),
+        (CLASSIC_MTU, "classic CAN, secured", true),
+        (FD_MTU, "CAN FD, secured", true),
+    ];
+    for (mtu, name, secured) in runs {
+        let exec = if secured {
+            BusExecutor::secured(
+                &task,
+                0.0,
+                VisionModel::default(),
+                1,
+                FaultModel::default(),
+                mtu,
+                keys,
+                9,
+            )
+        } else {
+            BusExecutor::with_mtu(
+                &task,
+                0.0,
+                VisionModel::default(),
+                1,
+                FaultModel::default(),
+                mtu,
+            )
+        };
         exec.execute(std::slice::from_ref(&candidate), 0).unwrap();
         let s = exec.last_rollout_traffic();
         let seconds = task.info().duration;
@@ -169,6 +191,10 @@ fn bus_load_of_one_500_hz_rollout() {
             100.0 * load
         );
         assert!(s.sent > 0);
+        if secured {
+            let auth = exec.core_auth();
+            assert!(auth.accepted > 0 && auth.bad_mac == 0 && auth.stale == 0, "{auth:?}");
+        }
         if mtu == FD_MTU {
             assert!(load < 1.0, "a 500 Hz, 7-joint rollout fits CAN FD");
         }

@@ -7,7 +7,11 @@
 //! - [`period`]: control-period statistics without allocation in the loop;
 //! - [`clock`]: the absolute-deadline 500 Hz release (`clock_nanosleep` on
 //!   `CLOCK_MONOTONIC` with `TIMER_ABSTIME`), missed release points counted,
-//!   not drifted; `SCHED_FIFO` and `mlockall` on request.
+//!   not drifted; `SCHED_FIFO` and `mlockall` on request;
+//! - [`keys`]: the key file of authenticated control and the entropy of the
+//!   core's session numbers.
 
 pub mod clock;
+#[cfg(unix)]
+pub mod keys;
 pub mod period;

@@ -16,7 +16,7 @@ use std::path::Path;
 
 use protocol::id::{Kind, Node};
 use protocol::secoc::{
-    self, AuthError, Key, MacKey, Parts, Profile, Role, RxStreams, TxStreams, KEY_LEN,
+    self, AuthError, Key, MacKey, Parts, Profile, Role, RxStreams, TxStreams,
 };
 
 /// The keys a host needs: its own, to secure its commands, and the core's,
@@ -112,27 +112,10 @@ impl KeyFile {
 
     /// Parses the text of a key file called `path`.
     pub fn parse(path: &str, text: &str) -> Result<Self, KeyFileError> {
-        let mut keys = [None; 4];
-        for (i, line) in text.lines().enumerate() {
-            let line = line.split('#').next().unwrap_or("").trim();
-            if line.is_empty() {
-                continue;
-            }
-            let syntax = || KeyFileError::Syntax {
-                path: path.to_string(),
-                line: i + 1,
-            };
-            let mut words = line.split_whitespace();
-            let (Some(role), Some(hex), None) = (words.next(), words.next(), words.next()) else {
-                return Err(syntax());
-            };
-            let role = Role::ALL
-                .into_iter()
-                .find(|r| r.name() == role)
-                .ok_or_else(syntax)?;
-            let key = parse_hex(hex).ok_or_else(syntax)?;
-            keys[role.index()] = Some(key);
-        }
+        let keys = secoc::parse_key_file(text).map_err(|line| KeyFileError::Syntax {
+            path: path.to_string(),
+            line,
+        })?;
         Ok(Self {
             path: path.to_string(),
             keys,
@@ -167,17 +150,6 @@ impl KeyFile {
         }
         out
     }
-}
-
-fn parse_hex(hex: &str) -> Option<Key> {
-    if hex.len() != 2 * KEY_LEN || !hex.is_ascii() {
-        return None;
-    }
-    let mut key = [0u8; KEY_LEN];
-    for (i, b) in key.iter_mut().enumerate() {
-        *b = u8::from_str_radix(hex.get(2 * i..2 * i + 2)?, 16).ok()?;
-    }
-    Some(key)
 }
 
 #[derive(Debug, Default)]

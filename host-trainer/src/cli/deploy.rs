@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 
 pub const HELP: &str = "Example:
-  host-trainer deploy --can can0 --policy out/cup/learned.json --node 1";
+  host-trainer deploy --can can0 --policy out/cup/learned.json --node 1 --key node1.key";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -21,6 +21,13 @@ pub struct Args {
     /// Send classic 8-byte CAN frames instead of CAN FD.
     #[arg(long)]
     classic: bool,
+    /// Key file (the `host` and `core` keys; must not be world-readable):
+    /// authenticated control, protocol 2.
+    #[arg(long, value_name = "FILE", conflicts_with = "insecure", required_unless_present = "insecure")]
+    key: Option<PathBuf>,
+    /// Speak the unauthenticated protocol 1 to a core run with --insecure.
+    #[arg(long)]
+    insecure: bool,
 }
 
 #[cfg(target_os = "linux")]
@@ -38,7 +45,19 @@ pub fn run(args: &Args) -> Result<()> {
     } else {
         protocol::framing::FD_MTU
     };
-    let mut link = Link::new(port, mtu);
+    let mut link = match &args.key {
+        Some(path) => {
+            let keys = host_trainer::can::KeyFile::read(path)?.host_keys()?;
+            // The hello freshness must be above every one the core accepted
+            // since it started: the wall clock in microseconds only grows
+            // from one run of the trainer to the next.
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .context("the system clock is before 1970")?;
+            Link::secured(port, mtu, &keys, now.as_micros() as u64)
+        }
+        None => Link::new(port, mtu),
+    };
     let report = deploy(&mut link, args.node, &file, 500, || {
         std::thread::sleep(std::time::Duration::from_millis(2))
     })?;

@@ -261,6 +261,7 @@ fn three_processes(iface: &str) -> Result<(), String> {
         "1",
         "--heartbeat-timeout-ms",
         "500",
+        "--insecure",
     ]))
     .map_err(|e| format!("cannot start core-runner: {e}"))?;
     let robot = spawn(Command::new("sim-robot").args([

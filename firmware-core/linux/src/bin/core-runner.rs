@@ -14,7 +14,7 @@ use clap::Parser;
 use core_linux::clock::{go_realtime, Release};
 use core_linux::period::PeriodStats;
 use embedded_can::nb::Can;
-use firmware_core::node::{HostNode, NodeConfig};
+use firmware_core::node::{HostNode, NodeConfig, Security};
 use protocol::can::CanFrame;
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -28,7 +28,7 @@ extern "C" fn on_signal(_: libc::c_int) {
     name = "core-runner",
     version,
     about = "The motor-primitive control core at 500 Hz on SocketCAN",
-    after_help = "Example:\n  core-runner --can can0 --node 1 --realtime"
+    after_help = "Example:\n  core-runner --can can0 --node 1 --key node1.key --realtime"
 )]
 struct Args {
     /// SocketCAN interface (MTU 72 unless --classic).
@@ -55,6 +55,13 @@ struct Args {
     /// Stop after this many ticks (default: run until SIGINT/SIGTERM).
     #[arg(long)]
     ticks: Option<u64>,
+    /// Key file of authenticated control (protocol 2; must not be world-readable).
+    #[arg(long, value_name = "FILE", conflicts_with = "insecure")]
+    key: Option<std::path::PathBuf>,
+    /// Run the unauthenticated protocol 1 (tests, benches); without it and
+    /// without --key the core refuses every secured command.
+    #[arg(long)]
+    insecure: bool,
 }
 
 type Core = HostNode<32768>;
@@ -103,7 +110,25 @@ fn run() -> Result<()> {
         observation_timeout: ticks_of(20),
         ..NodeConfig::new(args.node, mtu)
     };
-    let mut node = Box::new(Core::new(config));
+    let security = if args.insecure {
+        Security::Insecure
+    } else {
+        let keys = args
+            .key
+            .as_deref()
+            .map(core_linux::keys::read_key_file)
+            .transpose()?;
+        if keys.is_none() {
+            eprintln!(
+                "core-runner: no --key: refusing every authenticated command (Hello, uploads, Arm, StartRollout); Stop is still obeyed"
+            );
+        }
+        Security::Secured {
+            keys,
+            entropy: core_linux::keys::entropy()?,
+        }
+    };
+    let mut node = Box::new(Core::with_security(config, security));
     let mut stats = PeriodStats::new();
     let mut release = Release::new(period_ns);
     let mut dropped = 0u64;
