@@ -83,8 +83,8 @@ expected_frames=$secured_frames
 # on classic CAN) and every tenth a heartbeat's (1 block); RustCrypto's
 # constant-time software AES costs about 2,800 instructions a block on the
 # M4F, so the 10,000-instruction budget does not hold: the measured worst
-# is 21,500 (6.4 % of the 336,000-cycle period). The budget of this run is
-# 24,000 instructions and 40 KiB of RAM (36,628 B measured: the four CMAC
+# is about 21,400 (6.4 % of the 336,000-cycle period). The budget of this run is
+# 24,000 instructions and 40 KiB of RAM (about 36,500 B measured: the four CMAC
 # key schedules and a CMAC's copy on the stack) until a faster AES (the
 # STM32F41x CRYP unit) is in.
 tick_budget=24000

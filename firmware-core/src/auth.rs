@@ -88,6 +88,9 @@ pub struct AuthStats {
     pub sessions: u32,
 }
 
+// No allocator to box the keys into: the key schedules live in the node,
+// as its other fixed-size state does (on the M4F about 1.7 KiB).
+#[allow(clippy::large_enum_variant)]
 enum Mode {
     Insecure,
     NoKey,
@@ -113,7 +116,10 @@ impl NodeAuth {
     pub(crate) fn new(security: Security, mtu: usize) -> Self {
         let (mode, entropy) = match security {
             Security::Insecure => (Mode::Insecure, 0),
-            Security::Secured { keys: None, entropy } => (Mode::NoKey, entropy),
+            Security::Secured {
+                keys: None,
+                entropy,
+            } => (Mode::NoKey, entropy),
             Security::Secured {
                 keys: Some(keys),
                 entropy,
@@ -178,14 +184,18 @@ impl NodeAuth {
             // Safety first: the payload `Stop` is one byte, obeyed whatever
             // follows it; only the count tells a MAC'd one from a bare one.
             let profile = self.profile;
-            let authentic = match (keys.and_then(|k| k.get(role.index())), self.rx.get_mut(role.index())) {
+            let authentic = match (
+                keys.and_then(|k| k.get(role.index())),
+                self.rx.get_mut(role.index()),
+            ) {
                 (Some(key), Some(rx)) => rx.open(key, &profile, kind, id, bytes).is_ok(),
                 _ => false,
             };
             if authentic {
                 self.stats.accepted = self.stats.accepted.saturating_add(1);
             } else {
-                self.stats.unauthenticated_stops = self.stats.unauthenticated_stops.saturating_add(1);
+                self.stats.unauthenticated_stops =
+                    self.stats.unauthenticated_stops.saturating_add(1);
             }
             return Ok(bytes.len().min(1));
         }
@@ -196,9 +206,7 @@ impl NodeAuth {
             Self::open_hello(key, &self.profile, id, bytes, self.last_hello)
         } else {
             match self.rx.get_mut(role.index()) {
-                Some(rx) => rx
-                    .open(key, &self.profile, kind, id, bytes)
-                    .map(|p| (p, 0)),
+                Some(rx) => rx.open(key, &self.profile, kind, id, bytes).map(|p| (p, 0)),
                 None => Err(AuthError::NoSession),
             }
         };
@@ -263,9 +271,10 @@ impl NodeAuth {
         let session = self.tx.session().ok_or(AuthError::NoSession)?;
         let p = &self.profile;
         if kind == Kind::HelloAck {
-            let (Some(camera), Some(robot)) =
-                (keys.get(Role::Camera.index()), keys.get(Role::Robot.index()))
-            else {
+            let (Some(camera), Some(robot)) = (
+                keys.get(Role::Camera.index()),
+                keys.get(Role::Robot.index()),
+            ) else {
                 return Err(AuthError::NoKey);
             };
             let extra = secoc::hello_ack_extra(camera, robot, id, session, self.hello);
@@ -396,7 +405,9 @@ pub fn read_key_block(b: &[u8]) -> Result<(KeySet, u64), KeyBlockError> {
     }
     let mut keys = [[0u8; 16]; 4];
     for (i, k) in keys.iter_mut().enumerate() {
-        let src = head.get(8 + 16 * i..24 + 16 * i).ok_or(KeyBlockError::BadFormat)?;
+        let src = head
+            .get(8 + 16 * i..24 + 16 * i)
+            .ok_or(KeyBlockError::BadFormat)?;
         k.copy_from_slice(src);
     }
     let entropy = head
@@ -421,7 +432,10 @@ mod tests {
         let mut damaged = block;
         damaged[40] ^= 1;
         assert_eq!(read_key_block(&damaged), Err(KeyBlockError::BadCrc));
-        assert_eq!(read_key_block(&[0xFF; 96]), Err(KeyBlockError::Unprovisioned));
+        assert_eq!(
+            read_key_block(&[0xFF; 96]),
+            Err(KeyBlockError::Unprovisioned)
+        );
         assert_eq!(read_key_block(&block[..50]), Err(KeyBlockError::BadFormat));
     }
 

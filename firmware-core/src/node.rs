@@ -33,8 +33,8 @@ use protocol::framing::{segment, Progress, Reassembler};
 use protocol::id::{can_id, parse_id, Kind};
 use protocol::message::{ControllerState, FaultCode, Message, JOINTS, SCHEMA_HASH};
 
-pub use crate::auth::{AuthStats, KeySet, Security};
 use crate::auth::NodeAuth;
+pub use crate::auth::{AuthStats, KeySet, Security};
 use crate::coupling::Observation;
 use crate::exploration::Exploration;
 use crate::limits::{JointLimits, LimitAction};
@@ -340,7 +340,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
         // One buffer: the message, then (secured) its trailer in place.
         let mut buf = [0u8; 160 + protocol::secoc::MAX_TRAILER];
         let id = can_id(message.kind(), self.config.node);
-        let sealed = match buf.get_mut(..160).map(|b| message.encode(b).map(|m| m.len())) {
+        let sealed = match buf
+            .get_mut(..160)
+            .map(|b| message.encode(b).map(|m| m.len()))
+        {
             Some(Ok(len)) => self.auth.seal(message.kind(), id, &mut buf, len).ok(),
             _ => None,
         };
@@ -412,7 +415,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
                         Kind::Hello | Kind::Arm | Kind::StartRollout | Kind::PolicyUpload
                     )
                 {
-                    self.fault(FaultCode::UnexpectedMessage, crate::auth::FAULT_DETAIL_NO_KEY);
+                    self.fault(
+                        FaultCode::UnexpectedMessage,
+                        crate::auth::FAULT_DETAIL_NO_KEY,
+                    );
                 }
                 return;
             }

@@ -175,12 +175,23 @@ fn the_secured_script_is_current_and_gives_the_same_commands() {
     let stats = node.stats();
     let auth = node.auth_stats();
     assert_eq!(
-        (stats.bad_frames, stats.stale, stats.uploads_accepted, stats.rollouts),
+        (
+            stats.bad_frames,
+            stats.stale,
+            stats.uploads_accepted,
+            stats.rollouts
+        ),
         (0, 0, 1, 1),
         "{stats:?}"
     );
     assert_eq!(
-        (auth.bad_mac, auth.stale, auth.no_session, auth.bad_images, auth.sessions),
+        (
+            auth.bad_mac,
+            auth.stale,
+            auth.no_session,
+            auth.bad_images,
+            auth.sessions
+        ),
         (0, 0, 0, 0, 1),
         "{auth:?}"
     );
@@ -188,10 +199,7 @@ fn the_secured_script_is_current_and_gives_the_same_commands() {
         "secured frame script: {} frames out, frames hash {:016x}, commands hash {:016x}, {} secured messages accepted",
         replay.frames_out, replay.frame_hash, replay.command_hash, auth.accepted
     );
-    assert_eq!(
-        replay.command_hash,
-        golden(include_str!("golden-hash.txt"))
-    );
+    assert_eq!(replay.command_hash, golden(include_str!("golden-hash.txt")));
     assert_eq!(
         replay.frame_hash,
         golden(include_str!("golden-frames-hash-secured.txt")),

@@ -396,6 +396,7 @@ impl<'a> Parts<'a> {
 /// Writes the secured message `payload ‖ extra ‖ freshness ‖ MAC` of `kind`
 /// on identifier `id` into `out`, with full freshness value `freshness`
 /// (its low bytes sent, per `profile`).
+#[allow(clippy::too_many_arguments)]
 pub fn seal<'b>(
     key: &MacKey,
     profile: &Profile,
@@ -445,7 +446,12 @@ pub fn seal_in_place(
     let (e, rest) = rest.split_at_mut(extra.len());
     let (f, m) = rest.split_at_mut(fresh);
     e.copy_from_slice(extra);
-    f.copy_from_slice(freshness.to_le_bytes().get(..fresh).ok_or(AuthError::Overflow)?);
+    f.copy_from_slice(
+        freshness
+            .to_le_bytes()
+            .get(..fresh)
+            .ok_or(AuthError::Overflow)?,
+    );
     m.copy_from_slice(tag.get(..m.len()).ok_or(AuthError::Overflow)?);
     Ok(total)
 }
@@ -823,7 +829,10 @@ mod tests {
         )
         .unwrap();
         assert_eq!(hello.len(), payload.len() + 8 + 4);
-        assert_eq!(&hello[payload.len()..payload.len() + 8], &1000u64.to_le_bytes());
+        assert_eq!(
+            &hello[payload.len()..payload.len() + 8],
+            &1000u64.to_le_bytes()
+        );
     }
 
     #[test]
@@ -842,12 +851,24 @@ mod tests {
         for i in 0..300u32 {
             let fv = tx.next(Kind::HostHeartbeat).unwrap();
             assert_eq!(fv, freshness(7, i + 1));
-            let m = seal(&key, &profile, Kind::HostHeartbeat, id, &[9, i as u8], &[], fv, &mut out)
-                .unwrap()
-                .to_vec();
+            let m = seal(
+                &key,
+                &profile,
+                Kind::HostHeartbeat,
+                id,
+                &[9, i as u8],
+                &[],
+                fv,
+                &mut out,
+            )
+            .unwrap()
+            .to_vec();
             // Every other message lost from 100 on: still in the window.
             if i < 100 || i % 2 == 0 {
-                assert!(rx.open(&key, &profile, Kind::HostHeartbeat, id, &m).is_ok(), "{i}");
+                assert!(
+                    rx.open(&key, &profile, Kind::HostHeartbeat, id, &m).is_ok(),
+                    "{i}"
+                );
                 recorded.push(m);
             }
         }
@@ -858,27 +879,42 @@ mod tests {
         }
         // A flipped bit, another identifier or another session fail the MAC.
         let fv = tx.next(Kind::HostHeartbeat).unwrap();
-        let good = seal(&key, &profile, Kind::HostHeartbeat, id, &[9, 1], &[], fv, &mut out)
-            .unwrap()
-            .to_vec();
+        let good = seal(
+            &key,
+            &profile,
+            Kind::HostHeartbeat,
+            id,
+            &[9, 1],
+            &[],
+            fv,
+            &mut out,
+        )
+        .unwrap()
+        .to_vec();
         let mut bad = good.clone();
         bad[1] ^= 1;
         assert_eq!(
-            rx.open(&key, &profile, Kind::HostHeartbeat, id, &bad).map(|_| ()),
+            rx.open(&key, &profile, Kind::HostHeartbeat, id, &bad)
+                .map(|_| ()),
             Err(AuthError::BadMac)
         );
         assert_eq!(
-            rx.open(&key, &profile, Kind::HostHeartbeat, id + 1, &good).map(|_| ()),
+            rx.open(&key, &profile, Kind::HostHeartbeat, id + 1, &good)
+                .map(|_| ()),
             Err(AuthError::BadMac)
         );
         let mut other = rx;
         other.start(8);
         other.accept(Kind::HostHeartbeat, 300);
         assert_eq!(
-            other.open(&key, &profile, Kind::HostHeartbeat, id, &good).map(|_| ()),
+            other
+                .open(&key, &profile, Kind::HostHeartbeat, id, &good)
+                .map(|_| ()),
             Err(AuthError::BadMac)
         );
-        assert!(rx.open(&key, &profile, Kind::HostHeartbeat, id, &good).is_ok());
+        assert!(rx
+            .open(&key, &profile, Kind::HostHeartbeat, id, &good)
+            .is_ok());
         // Too far ahead: out of the window.
         let mut far = TxStreams::new();
         far.start(7);
@@ -886,12 +922,24 @@ mod tests {
             far.next(Kind::HostHeartbeat).unwrap();
         }
         let fv = far.next(Kind::HostHeartbeat).unwrap();
-        let ahead = seal(&key, &profile, Kind::HostHeartbeat, id, &[9, 1], &[], fv, &mut out)
-            .unwrap()
-            .to_vec();
-        assert!(rx.open(&key, &profile, Kind::HostHeartbeat, id, &ahead).is_err());
+        let ahead = seal(
+            &key,
+            &profile,
+            Kind::HostHeartbeat,
+            id,
+            &[9, 1],
+            &[],
+            fv,
+            &mut out,
+        )
+        .unwrap()
+        .to_vec();
+        assert!(rx
+            .open(&key, &profile, Kind::HostHeartbeat, id, &ahead)
+            .is_err());
         assert_eq!(
-            rx.open(&key, &profile, Kind::HostHeartbeat, id, &[9]).map(|_| ()),
+            rx.open(&key, &profile, Kind::HostHeartbeat, id, &[9])
+                .map(|_| ()),
             Err(AuthError::Truncated)
         );
     }

@@ -330,10 +330,11 @@ impl World {
             Attack::Flood if t < FLOOD_UNTIL => {
                 // First frames announcing long messages, never finished, on
                 // every identifier the core and the trainer reassemble.
-                for kind in firmware_core::node::LISTENS
-                    .into_iter()
-                    .chain([Kind::HelloAck, Kind::PolicyResult, Kind::RolloutReport])
-                {
+                for kind in firmware_core::node::LISTENS.into_iter().chain([
+                    Kind::HelloAck,
+                    Kind::PolicyResult,
+                    Kind::RolloutReport,
+                ]) {
                     for _ in 0..2 {
                         let mut data = [0u8; 64];
                         data[0] = 0x40;
@@ -475,7 +476,8 @@ fn run(attack: Attack, entropy: u64, hello_start: u64, replay: Vec<(u32, CanFram
     let mut counter = 0u8;
     for _ in 0..TICKS + TAIL {
         counter = counter.wrapping_add(1);
-        link.send(NODE, &Message::HostHeartbeat { counter }).unwrap();
+        link.send(NODE, &Message::HostHeartbeat { counter })
+            .unwrap();
         world.step();
         for r in link.poll() {
             if let Ok(Message::RolloutReport { rollout, ticks, .. }) =
@@ -513,7 +515,10 @@ fn a_rogue_node_gets_nothing_accepted_and_the_real_session_completes() {
     let clean = run(Attack::None, 2, 5_000, Vec::new());
     assert!(clean.completed && clean.upload_attempts == 1);
     assert_eq!(clean.commands.len(), TICKS as usize);
-    assert_eq!(clean.commands, recorded.commands, "the same rollout either boot");
+    assert_eq!(
+        clean.commands, recorded.commands,
+        "the same rollout either boot"
+    );
 
     println!(
         "| attack | tries | accepted | refused at the core | verdicts dropped by the trainer | real session completed | commands as without the rogue |"

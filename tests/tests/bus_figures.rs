@@ -193,7 +193,10 @@ fn bus_load_of_one_500_hz_rollout() {
         assert!(s.sent > 0);
         if secured {
             let auth = exec.core_auth();
-            assert!(auth.accepted > 0 && auth.bad_mac == 0 && auth.stale == 0, "{auth:?}");
+            assert!(
+                auth.accepted > 0 && auth.bad_mac == 0 && auth.stale == 0,
+                "{auth:?}"
+            );
         }
         if mtu == FD_MTU {
             assert!(load < 1.0, "a 500 Hz, 7-joint rollout fits CAN FD");

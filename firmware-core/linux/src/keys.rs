@@ -22,8 +22,8 @@ pub fn read_key_file(path: &Path) -> Result<KeySet> {
             mode & 0o777
         );
     }
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read key file {shown}"))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read key file {shown}"))?;
     let keys = protocol::secoc::parse_key_file(&text).map_err(|line| {
         anyhow::anyhow!(
             "key file {shown}, line {line}: expected `host|core|camera|robot` and 32 hex digits"

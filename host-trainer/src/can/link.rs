@@ -173,8 +173,10 @@ impl<C: Can<Frame = CanFrame>> Link<C> {
             None => bytes.to_vec(),
         };
         let mut frames = Vec::new();
-        segment(&sealed, self.mtu, |f| frames.push(CanFrame::standard(id, f)))
-            .map_err(|_| LinkError::Encode)?;
+        segment(&sealed, self.mtu, |f| {
+            frames.push(CanFrame::standard(id, f))
+        })
+        .map_err(|_| LinkError::Encode)?;
         for frame in frames {
             let frame = frame.ok_or(LinkError::Encode)?;
             nb::block!(self.port.transmit(&frame)).map_err(|_| LinkError::Transmit)?;
@@ -265,12 +267,12 @@ impl<C: Can<Frame = CanFrame>> Link<C> {
                     // authentication and never reaches the trainer.
                     let Some(bytes) = opened else { continue };
                     match Message::decode(kind, bytes) {
-                    Ok(_) => out.push(Received {
-                        kind,
-                        node,
-                        bytes: bytes.to_vec(),
-                    }),
-                    Err(_) => self.bad_frames += 1,
+                        Ok(_) => out.push(Received {
+                            kind,
+                            node,
+                            bytes: bytes.to_vec(),
+                        }),
+                        Err(_) => self.bad_frames += 1,
                     }
                 }
                 Ok(Progress::Partial) => {}

@@ -20,5 +20,5 @@ pub mod secure;
 
 pub use bus_executor::{BusError, BusExecutor, SimCore, CORE};
 pub use deploy::{deploy, DeployError, DeployReport};
-pub use secure::{HostAuth, HostKeys, KeyFile, KeyFileError};
 pub use link::{Link, LinkError, Received, UploadOutcome, UploadPolicy};
+pub use secure::{HostAuth, HostKeys, KeyFile, KeyFileError};

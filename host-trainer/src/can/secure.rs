@@ -15,9 +15,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use protocol::id::{Kind, Node};
-use protocol::secoc::{
-    self, AuthError, Key, MacKey, Parts, Profile, Role, RxStreams, TxStreams,
-};
+use protocol::secoc::{self, AuthError, Key, MacKey, Parts, Profile, Role, RxStreams, TxStreams};
 
 /// The keys a host needs: its own, to secure its commands, and the core's,
 /// to check the verdicts.
@@ -98,7 +96,10 @@ impl KeyFile {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
-            let mode = std::fs::metadata(path).map_err(read_error)?.permissions().mode();
+            let mode = std::fs::metadata(path)
+                .map_err(read_error)?
+                .permissions()
+                .mode();
             if mode & 0o004 != 0 {
                 return Err(KeyFileError::WorldReadable {
                     path: shown,
@@ -243,7 +244,13 @@ impl HostAuth {
     /// The payload of the received message `bytes` of `kind` from `node`
     /// on `id`, if it is not secured or passes its checks; a `HelloAck`
     /// that passes opens the session.
-    pub fn open<'a>(&mut self, node: Node, kind: Kind, id: u16, bytes: &'a [u8]) -> Option<&'a [u8]> {
+    pub fn open<'a>(
+        &mut self,
+        node: Node,
+        kind: Kind,
+        id: u16,
+        bytes: &'a [u8],
+    ) -> Option<&'a [u8]> {
         if secoc::sender(kind) != Some(Role::Core) {
             return Some(bytes);
         }
@@ -292,8 +299,12 @@ mod tests {
         let file = KeyFile::parse("k", &text).unwrap();
         assert_eq!(file.host_keys().unwrap().core, [2; 16]);
         assert_eq!(file.key(Role::Robot).unwrap(), [4; 16]);
-        let partial = KeyFile::parse("k", "host 00112233445566778899aabbccddeeff # ours\n").unwrap();
-        assert!(matches!(partial.key(Role::Core), Err(KeyFileError::Missing { role: "core", .. })));
+        let partial =
+            KeyFile::parse("k", "host 00112233445566778899aabbccddeeff # ours\n").unwrap();
+        assert!(matches!(
+            partial.key(Role::Core),
+            Err(KeyFileError::Missing { role: "core", .. })
+        ));
         for bad in ["host 0011", "hots 00112233445566778899aabbccddeeff", "host"] {
             assert!(matches!(
                 KeyFile::parse("k", bad),
@@ -315,7 +326,10 @@ mod tests {
         assert!(matches!(e, KeyFileError::WorldReadable { mode: 0o644, .. }));
         assert!(e.to_string().contains("chmod 600"), "{e}");
         std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
-        assert_eq!(KeyFile::read(&path).unwrap().key(Role::Camera).unwrap(), [7; 16]);
+        assert_eq!(
+            KeyFile::read(&path).unwrap().key(Role::Camera).unwrap(),
+            [7; 16]
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -23,7 +23,12 @@ pub struct Args {
     classic: bool,
     /// Key file (the `host` and `core` keys; must not be world-readable):
     /// authenticated control, protocol 2.
-    #[arg(long, value_name = "FILE", conflicts_with = "insecure", required_unless_present = "insecure")]
+    #[arg(
+        long,
+        value_name = "FILE",
+        conflicts_with = "insecure",
+        required_unless_present = "insecure"
+    )]
     key: Option<PathBuf>,
     /// Speak the unauthenticated protocol 1 to a core run with --insecure.
     #[arg(long)]
