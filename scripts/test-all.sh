@@ -58,7 +58,8 @@ cargo build -p firmware-core -p protocol --target "$TARGET" --no-default-feature
 
 step "Cortex-M4F firmware: fmt, clippy (its own workspace), then under QEMU: bit-identical to the host"
 (cd firmware-core/mcu && cargo fmt -- --check && cargo clippy --release -- -D warnings \
-  && cargo clippy --release --features defmt -- -D warnings)
+  && cargo clippy --release --features defmt -- -D warnings \
+  && cargo clippy --release --features secured -- -D warnings)
 ./scripts/mcu-qemu.sh
 
 step "STM32F407 board firmware (bxcan): fmt, clippy, release build (it runs on a board only)"
