@@ -1,15 +1,22 @@
 /* MPS2-AN386 (QEMU): 4 MiB code memory at 0, 4 MiB RAM at 0x20000000.
-   The last 32 KiB of the code memory are the policy storage: two 16 KiB
-   "sectors" (the STM32F407's sector size) that stand in for its flash
-   sectors 1 and 2. QEMU's code memory is RAM, so the firmware's RAM-backed
-   NorFlash (src/storage.rs) writes it; a system reset keeps it (QEMU
-   reloads only the ELF's own segments), so a second boot finds the policy. */
+   The last 4 KiB of the code memory are the key flash area: the
+   provisioning step writes the key block there (scripts/mcu-qemu.sh loads
+   it with QEMU's loader device); the firmware image never holds keys.
+   At 0x003F0000 are the policy storage: two 16 KiB "sectors" (the
+   STM32F407's sector size) that stand in for its flash sectors 1 and 2.
+   QEMU's code memory is RAM, so the firmware's RAM-backed NorFlash
+   (src/storage.rs) writes it; a system reset keeps it (QEMU reloads only
+   the ELF's own segments and the loader's key block), so a second boot
+   finds the policy. */
 MEMORY
 {
-  FLASH : ORIGIN = 0x00000000, LENGTH = 4M - 32K
-  STORAGE : ORIGIN = 0x003F8000, LENGTH = 32K
+  FLASH : ORIGIN = 0x00000000, LENGTH = 4M - 64K
+  STORAGE : ORIGIN = 0x003F0000, LENGTH = 32K
+  KEYS  : ORIGIN = 0x003FF000, LENGTH = 4K
   RAM : ORIGIN = 0x20000000, LENGTH = 4M
 }
 
 __storage_start = ORIGIN(STORAGE);
 __storage_end = ORIGIN(STORAGE) + LENGTH(STORAGE);
+/* Where the firmware reads the key block. */
+__keys_start = ORIGIN(KEYS);

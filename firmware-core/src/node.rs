@@ -41,8 +41,9 @@ use protocol::alive::{AliveCheck, AliveCounter};
 use protocol::framing::{segment, Progress, Reassembler};
 use protocol::id::{can_id, parse_id, Kind};
 use protocol::message::{ControllerState, FaultCode, Message, JOINTS, SCHEMA_HASH};
-use protocol::PROTOCOL_VERSION;
 
+use crate::auth::NodeAuth;
+pub use crate::auth::{AuthStats, KeySet, Security};
 use crate::coupling::Observation;
 use crate::exploration::Exploration;
 use crate::limits::{JointLimits, LimitAction};
@@ -249,6 +250,7 @@ pub struct Node<
     storage: S,
     stored: Option<StoredPolicy>,
     boot: Boot,
+    auth: NodeAuth,
 }
 
 impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize, S>
@@ -265,9 +267,16 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE
 impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize>
     Node<D, N, M, E, IMAGE, NoStorage>
 {
-    /// An idle node without a policy or storage.
+    /// An idle node without a policy or storage, speaking the
+    /// unauthenticated protocol.
     pub fn new(config: NodeConfig<D>) -> Self {
         Self::empty(config, NoStorage)
+    }
+
+    /// An idle node without a policy or storage that authenticates as
+    /// `security` says ([`crate::auth`]).
+    pub fn with_security(config: NodeConfig<D>, security: Security) -> Self {
+        Self::empty_secured(config, NoStorage, security)
     }
 }
 
@@ -350,9 +359,16 @@ impl<
     }
 
     /// An idle node without a policy that will keep its policy in
-    /// `storage`; nothing is loaded until [`Node::load_stored`].
+    /// `storage`, speaking the unauthenticated protocol; nothing is loaded
+    /// until [`Node::load_stored`].
     pub fn empty(config: NodeConfig<D>, storage: S) -> Self {
+        Self::empty_secured(config, storage, Security::Insecure)
+    }
+
+    /// [`Node::empty`], authenticating as `security` says ([`crate::auth`]).
+    pub fn empty_secured(config: NodeConfig<D>, storage: S, security: Security) -> Self {
         Self {
+            auth: NodeAuth::new(security, config.mtu),
             config,
             state: ControllerState::Idle,
             active: None,
@@ -393,6 +409,16 @@ impl<
     /// What happened so far.
     pub fn stats(&self) -> NodeStats {
         self.stats
+    }
+
+    /// What the authentication accepted and refused so far.
+    pub fn auth_stats(&self) -> AuthStats {
+        self.auth.stats
+    }
+
+    /// The authenticated session's number, once a `Hello` was accepted.
+    pub fn session(&self) -> Option<u32> {
+        self.auth.session()
     }
 
     /// The active policy's parameters.
@@ -499,12 +525,20 @@ impl<
     }
 
     fn send(&mut self, message: &Message<'_>) {
-        let mut buf = [0u8; 160];
-        let Ok(bytes) = message.encode(&mut buf) else {
+        // One buffer: the message, then (secured) its trailer in place.
+        let mut buf = [0u8; 160 + protocol::secoc::MAX_TRAILER];
+        let id = can_id(message.kind(), self.config.node);
+        let sealed = match buf
+            .get_mut(..160)
+            .map(|b| message.encode(b).map(|m| m.len()))
+        {
+            Some(Ok(len)) => self.auth.seal(message.kind(), id, &mut buf, len).ok(),
+            _ => None,
+        };
+        let Some(bytes) = sealed.and_then(|n| buf.get(..n)) else {
             self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
             return;
         };
-        let id = can_id(message.kind(), self.config.node);
         let outbox = &mut self.outbox;
         let stats = &mut self.stats;
         let result = segment(bytes, self.config.mtu, |data| {
@@ -557,6 +591,26 @@ impl<
             }
         };
         let bytes = message_bytes.get(..len).unwrap_or(&[]);
+        let bytes = match self.auth.open(kind, id, bytes) {
+            Ok(n) => bytes.get(..n).unwrap_or(&[]),
+            Err(_) => {
+                // Counted by the authentication; a core without a key says
+                // why it refuses a command (not the cyclic streams, which
+                // would flood the bus with faults).
+                if self.auth.lacks_key()
+                    && matches!(
+                        kind,
+                        Kind::Hello | Kind::Arm | Kind::StartRollout | Kind::PolicyUpload
+                    )
+                {
+                    self.fault(
+                        FaultCode::UnexpectedMessage,
+                        crate::auth::FAULT_DETAIL_NO_KEY,
+                    );
+                }
+                return;
+            }
+        };
         match Message::decode(kind, bytes) {
             Ok(message) => self.handle(message, now),
             Err(_) => self.stats.bad_frames = self.stats.bad_frames.saturating_add(1),
@@ -575,13 +629,14 @@ impl<
         match message {
             Message::Hello { protocol, schema } => {
                 let capacity = Policy::<D, N, M, E>::CAPACITY;
+                let version = self.auth.version();
                 self.send(&Message::HelloAck {
-                    protocol: PROTOCOL_VERSION,
+                    protocol: version,
                     schema: SCHEMA_HASH,
                     capacity,
                     stored: self.stored,
                 });
-                if protocol != PROTOCOL_VERSION || schema != SCHEMA_HASH {
+                if protocol != version || schema != SCHEMA_HASH {
                     self.fault(FaultCode::VersionMismatch, u32::from(protocol));
                 }
             }
@@ -638,6 +693,7 @@ impl<
                 self.upload.length = length as usize;
                 self.upload.crc = crc;
                 self.upload.received = 0;
+                self.auth.image_begin(upload, length);
                 self.state = S::Loading;
             }
             Message::PolicyData {
@@ -659,6 +715,7 @@ impl<
                     Some(dst) if start == received && end <= self.upload.length => {
                         dst.copy_from_slice(bytes);
                         self.upload.received = end;
+                        self.auth.image_data(bytes);
                     }
                     _ => self.reject_upload(FaultCode::UploadIncomplete),
                 }
@@ -669,6 +726,11 @@ impl<
                 }
                 if self.upload.received != self.upload.length {
                     self.reject_upload(FaultCode::UploadIncomplete);
+                    return;
+                }
+                // Secured: the image as a whole must carry the host's tag.
+                if !self.auth.image_verified() {
+                    self.reject_upload(FaultCode::UploadInvalid);
                     return;
                 }
                 let image = self.upload.bytes.get(..self.upload.length).unwrap_or(&[]);

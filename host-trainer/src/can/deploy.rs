@@ -2,12 +2,12 @@
 
 use embedded_can::nb::Can;
 use protocol::can::CanFrame;
-use protocol::id::{Kind, Node};
-use protocol::message::{Message, StoredPolicy, SCHEMA_HASH};
+use protocol::id::Node;
+use protocol::message::{StoredPolicy, SCHEMA_HASH};
 use protocol::policy::PolicyShape;
 use protocol::PROTOCOL_VERSION;
 
-use super::link::{Link, LinkError, UploadPolicy};
+use super::link::{HelloAnswer, Link, LinkError, UploadPolicy};
 use crate::policy::{PolicyFile, PolicyFileError};
 
 /// What a deployment found out.
@@ -39,60 +39,6 @@ impl DeployReport {
     }
 }
 
-/// What a core's HelloAck said.
-struct Ack {
-    protocol: u16,
-    schema: u32,
-    capacity: PolicyShape,
-    stored: Option<StoredPolicy>,
-}
-
-/// Hello to core `node` until it answers (a Hello can be lost or sent
-/// before the core listens), up to `wait` pumps.
-fn handshake<C: Can<Frame = CanFrame>>(
-    link: &mut Link<C>,
-    node: Node,
-    wait: u32,
-    pump: &mut impl FnMut(),
-) -> Result<Option<Ack>, DeployError> {
-    for i in 0..wait.max(1) {
-        if i % 50 == 0 {
-            link.send(
-                node,
-                &Message::Hello {
-                    protocol: PROTOCOL_VERSION,
-                    schema: SCHEMA_HASH,
-                },
-            )?;
-        }
-        pump();
-        link.tick();
-        let mut answer = None;
-        for r in link.poll() {
-            if r.kind == Kind::HelloAck && r.node == node {
-                if let Ok(Message::HelloAck {
-                    protocol,
-                    schema,
-                    capacity,
-                    stored,
-                }) = Message::decode(r.kind, &r.bytes)
-                {
-                    answer = Some(Ack {
-                        protocol,
-                        schema,
-                        capacity,
-                        stored,
-                    });
-                }
-            }
-        }
-        if answer.is_some() {
-            return Ok(answer);
-        }
-    }
-    Ok(None)
-}
-
 /// Why a deployment failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -107,7 +53,7 @@ pub enum DeployError {
     #[error("core {0} did not answer the handshake")]
     NoCore(Node),
     /// The core speaks another protocol.
-    #[error("core {node} speaks protocol {protocol} with schema {schema:#010x}; this trainer speaks {PROTOCOL_VERSION} with {SCHEMA_HASH:#010x}")]
+    #[error("core {node} speaks protocol {protocol} with schema {schema:#010x}; this trainer speaks {PROTOCOL_VERSION} (2 with --key) with {SCHEMA_HASH:#010x}")]
     VersionMismatch {
         /// The core.
         node: Node,
@@ -140,13 +86,16 @@ pub fn deploy<C: Can<Frame = CanFrame>>(
 ) -> Result<DeployReport, DeployError> {
     let image = policy.to_image()?;
     let shape = policy.shape()?;
-    let Ack {
+    // The handshake is repeated, as a Hello can be lost or sent before the
+    // core listens.
+    let answer = link.handshake(node, wait, &mut pump)?;
+    let HelloAnswer {
         protocol,
         schema,
         capacity,
         stored: stored_before,
-    } = handshake(link, node, wait, &mut pump)?.ok_or(DeployError::NoCore(node))?;
-    if protocol != PROTOCOL_VERSION || schema != SCHEMA_HASH {
+    } = answer.ok_or(DeployError::NoCore(node))?;
+    if protocol != link.version() || schema != SCHEMA_HASH {
         return Err(DeployError::VersionMismatch {
             node,
             protocol,
@@ -174,7 +123,9 @@ pub fn deploy<C: Can<Frame = CanFrame>>(
         &mut pump,
     )?;
     // Asked again: a core with storage now reports the upload as stored.
-    let stored_after = handshake(link, node, wait, &mut pump)?.and_then(|a| a.stored);
+    let stored_after = link
+        .handshake(node, wait, &mut pump)?
+        .and_then(|a| a.stored);
     Ok(DeployReport {
         version: (protocol, schema),
         capacity,
