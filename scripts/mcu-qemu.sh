@@ -31,7 +31,13 @@ insecure_frames=$(tr -d '[:space:]' < firmware-core/tests/golden-frames-hash.txt
 secured_frames=$(tr -d '[:space:]' < firmware-core/tests/golden-frames-hash-secured.txt)
 expected_frames=$insecure_frames
 tick_budget=10000
-ram_budget=32768
+# RAM: 36 KiB. The node holds two policies (the double-buffered upload), the
+# 4 KiB upload buffer, the authentication state (four CMAC key schedules,
+# there in every build because security is chosen when the node starts) and
+# the policy store's header buffer: 33,556 B measured for the default build,
+# about 1 KiB more with defmt. The first budget, 32 KiB, was our own choice,
+# not the target's: the STM32F407 has 128 KiB of SRAM (and 64 KiB of CCM).
+ram_budget=36864
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 
@@ -109,7 +115,7 @@ grep -q '^auth: 1738 secured messages accepted, 0 bad MACs, 0 stale, 0 refused w
   || fail "the secured run did not accept every secured message of the script"
 expected_frames=$insecure_frames
 tick_budget=10000
-ram_budget=32768
+ram_budget=36864
 # The defmt build logs over RTT as well (nothing reads it under QEMU); its
 # commands and budgets must hold the same.
 check defmt --features defmt
