@@ -78,6 +78,42 @@ pub trait SlotAuth {
     }
 }
 
+/// The slot tag of a keyed core: AES-128-CMAC (the protocol's
+/// [`protocol::secoc::MacKey`]) over `"DMPS" ‖ sequence (u32 LE) ‖ image`,
+/// under a storage key derived from the core's key as the CMAC of
+/// `"motor-primitives slot key 1"`, so a slot tag can never pass for a
+/// message MAC or the other way round. A slot written by anyone without the
+/// core's key, or a slot of another core, does not load.
+#[derive(Debug, Clone)]
+pub struct SlotMac(protocol::secoc::MacKey);
+
+impl SlotMac {
+    /// The slot tags of the core whose key is `core_key`.
+    pub fn new(core_key: &protocol::secoc::Key) -> Self {
+        let mut derive = protocol::secoc::MacKey::new(core_key).start();
+        derive.update(b"motor-primitives slot key 1");
+        Self(protocol::secoc::MacKey::new(&derive.finish()))
+    }
+}
+
+impl SlotAuth for SlotMac {
+    fn tag(&self, sequence: u32, image: &[u8]) -> [u8; TAG_LEN] {
+        let mut m = self.0.start();
+        m.update(b"DMPS");
+        m.update(&sequence.to_le_bytes());
+        m.update(image);
+        m.finish()
+    }
+
+    fn verify(&self, sequence: u32, image: &[u8], tag: &[u8; TAG_LEN]) -> bool {
+        let mut m = self.0.start();
+        m.update(b"DMPS");
+        m.update(&sequence.to_le_bytes());
+        m.update(image);
+        m.verify(tag)
+    }
+}
+
 /// No authentication: the tag is all zeros, and only the CRC-32 checks a
 /// slot. Integrity against power cuts and bit errors, not against a forged
 /// slot; for a build without a key (the QEMU firmware, the tests).
@@ -572,5 +608,31 @@ mod tests {
         let (found, len) = slots.load(&mut buf).unwrap().unwrap();
         assert_eq!((found.sequence, &buf[..len]), (2, &b"third"[..]));
         assert_eq!(slots.check(0, &mut buf).unwrap().unwrap().0.sequence, 1);
+    }
+
+    #[test]
+    fn cmac_tagged_slots_load_only_under_the_core_key_that_wrote_them() {
+        let key = [7u8; 16];
+        let mut slots =
+            PolicySlots::new(Mem::<4>([0xFF; 1024]), SlotMac::new(&key), 0, 512).unwrap();
+        slots.store(b"a policy image").unwrap();
+        let mut buf = [0u8; 64];
+        let flash = slots.into_flash();
+        let mut same = PolicySlots::new(flash, SlotMac::new(&key), 0, 512).unwrap();
+        let (_, n) = same.load(&mut buf).unwrap().unwrap();
+        assert_eq!(&buf[..n], b"a policy image");
+        let mut other =
+            PolicySlots::new(same.into_flash(), SlotMac::new(&[8u8; 16]), 0, 512).unwrap();
+        assert_eq!(
+            other.load(&mut buf),
+            Ok(None),
+            "another core's key finds nothing valid"
+        );
+        let mut plain = PolicySlots::new(other.into_flash(), Unauthenticated, 0, 512).unwrap();
+        assert_eq!(
+            plain.load(&mut buf),
+            Ok(None),
+            "an all-zero tag is not the CMAC"
+        );
     }
 }
