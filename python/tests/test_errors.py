@@ -10,7 +10,9 @@ import motor_primitives as mp
 ORDINARY = (ValueError, TypeError, OSError, OverflowError)
 
 T = np.linspace(0.0, 1.0, 101)
-Y = np.stack([T, T**2], axis=1)
+# Both start at rest, so the fitted policies have no start velocity and have
+# an image (format 1 carries none).
+Y = np.stack([T**2, T**3], axis=1)
 
 
 def policy() -> mp.Policy:
@@ -113,6 +115,9 @@ def test_files_raise_os_errors_and_bad_files_value_errors(tmp_path):
             mp.Policy.from_image(image)
     with pytest.raises(ValueError, match="names"):
         mp.Policy.from_image(policy().to_image(), names=["only-one"])
+    moving = mp.imitate(T, np.stack([T, T**2], axis=1), kernels=10)
+    with pytest.raises(ValueError, match="start velocity"):
+        moving.to_image()
 
 
 def test_tasks_and_evaluation_refuse_bad_arguments():

@@ -35,11 +35,20 @@ def longest_pause_during(work) -> float:
     return longest
 
 
-def check_releases(work):
-    start = time.perf_counter()
-    work()
-    alone = time.perf_counter() - start
-    assert alone > 0.1, f"the work ({alone:.3f} s) is too short to tell"
+def check_releases(work_of_size):
+    """`work_of_size(k)` is a call doing k units of work; k doubles until the
+    call takes at least 0.2 s alone, so the check does not depend on the
+    machine's speed."""
+    k = 1
+    while True:
+        work = work_of_size(k)
+        start = time.perf_counter()
+        work()
+        alone = time.perf_counter() - start
+        if alone >= 0.2 or k >= 1 << 12:
+            break
+        k *= 2
+    assert alone >= 0.2, f"the work ({alone:.3f} s at size {k}) is too short to tell"
     pause = longest_pause_during(work)
     assert pause < 0.5 * alone, (alone, pause)
 
@@ -47,7 +56,9 @@ def check_releases(work):
 def test_evaluate_releases_the_gil():
     task = mp.Task("ball-in-cup")
     policy = task.initial_policy()
-    check_releases(lambda: mp.evaluate(task, policy, trials=400, perturbation_scale=1.0, seed=1))
+    check_releases(
+        lambda k: lambda: mp.evaluate(task, policy, trials=200 * k, perturbation_scale=1.0, seed=1)
+    )
 
 
 def test_task_rollouts_policy_rollouts_and_imitation_release_the_gil():
@@ -55,5 +66,5 @@ def test_task_rollouts_policy_rollouts_and_imitation_release_the_gil():
     policy = task.initial_policy()
     t = np.linspace(0.0, 2.0, 4001)
     y = np.stack([np.sin(k * t) for k in range(1, 8)], axis=1)
-    check_releases(lambda: [task.rollout(policy, seed=s) for s in range(200)])
-    check_releases(lambda: mp.imitate(t, y, kernels="auto"))
+    check_releases(lambda k: lambda: [task.rollout(policy, seed=s) for s in range(100 * k)])
+    check_releases(lambda k: lambda: [mp.imitate(t, y, kernels="auto") for _ in range(k)])

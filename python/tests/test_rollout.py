@@ -87,7 +87,11 @@ def test_task_rollout_is_bit_identical_to_host_trainer_rollout_with_a_task(tmp_p
 
 
 def test_policy_files_and_images_round_trip(tmp_path):
-    policy = demo_policy()
+    # A demonstration that starts at rest: the image (format 1) carries no
+    # start velocity, and refuses a policy that has one.
+    t = np.linspace(0.0, 1.2, 301)
+    y = np.stack([1.0 - np.cos(2.0 * t), 0.5 * t**2, np.cos(t)], axis=1)
+    policy = mp.imitate(t, y, names=["shoulder", "elbow", "wrist"], kernels=21)
     policy.save(tmp_path / "sub" / "p.json")
     back = mp.Policy.load(tmp_path / "sub" / "p.json")
     assert back == policy
