@@ -114,6 +114,12 @@ MUSL=x86_64-unknown-linux-musl
 if ! grep -qx "$MUSL" <<<"$(rustup target list --installed)"; then
   rustup target add "$MUSL"
 fi
+# The recordings' zstd (through host-trainer) is C: it needs musl's C compiler.
+if ! command -v x86_64-linux-musl-gcc >/dev/null 2>&1; then
+  command -v apt-get >/dev/null 2>&1 || { echo "musl-tools is missing and apt-get is not available" >&2; exit 1; }
+  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq musl-tools) >/dev/null \
+    || { echo "could not install musl-tools (apt-get failed)" >&2; exit 1; }
+fi
 cargo build -p scenarios --bin vcan-scenario -p core-linux --bin core-runner -p sim-harness --bin sim-robot --target "$MUSL"
 EXTRA_BINS="target/$MUSL/debug/core-runner target/$MUSL/debug/sim-robot" \
   ./scripts/vcan-vm.sh "target/$MUSL/debug/vcan-scenario"
