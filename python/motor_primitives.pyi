@@ -73,6 +73,9 @@ class Policy:
     """Start positions, (dofs,); settable."""
     amplitudes: Float64Array
     """Amplitude modifiers a of eq. 3.3, (dofs,); settable."""
+    start_velocities: Float64Array
+    """Start velocities (unit/s), (dofs,): 0 at rest, the demonstration's
+    initial velocity when it starts moving; settable."""
     kappa: Float64Array
     """Position coupling gains of eq. 3.13, (dofs, coupling_kernels, ext_dims); settable."""
     delta: Float64Array

@@ -597,6 +597,7 @@ def with_expected_state(sim: Sim, learned, t) -> tuple:
         tr["t"], commanded, names=NAMES, kernels=SHAPE_KERNELS, ext=ext, coupling_kernels=COUPLING_KERNELS, ext_names=EXT_NAMES
     )
     fitted.starts = learned.starts
+    fitted.start_velocities = learned.start_velocities
     fitted.goals = learned.goals
     fitted.amplitudes = learned.amplitudes
     fitted.weights = learned.weights

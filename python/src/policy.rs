@@ -359,6 +359,18 @@ impl PyPolicy {
         self.set_system_field(value, "starts", |d| &mut d.start)
     }
 
+    /// Start velocities (unit/s), shape `(dofs,)`: where the state starts
+    /// when a demonstration starts moving (0 at rest); settable.
+    #[getter]
+    fn start_velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.system_field(py, |d| d.start_velocity)
+    }
+
+    #[setter]
+    fn set_start_velocities(&mut self, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set_system_field(value, "start_velocities", |d| &mut d.start_velocity)
+    }
+
     /// Amplitude modifiers `a` (eq. 3.3), shape `(dofs,)`; settable.
     #[getter]
     fn amplitudes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

@@ -120,3 +120,16 @@ def test_parameters_are_settable_and_change_the_movement():
     policy.amplitudes = np.zeros(3)
     assert np.array_equal(policy.amplitudes, np.zeros(3))
     assert policy.kappa.shape == (3, 0, 0)
+
+
+def test_a_demonstration_that_starts_moving_gives_start_velocities():
+    t = np.linspace(0.0, 1.2, 301)
+    y = np.stack([np.sin(2.0 * t), np.cos(t)], axis=1)
+    policy = mp.imitate(t, y, kernels=21)
+    v = policy.start_velocities
+    assert v.shape == (2,) and abs(v[0] - 2.0) < 0.05 and v[1] == 0.0
+    # The first command moves already; set to rest, the policy starts at rest.
+    assert policy.rollout()["vel"][0, 0] > 1.0
+    policy.start_velocities = np.zeros(2)
+    assert abs(policy.rollout()["vel"][0, 0]) < 0.1
+    assert isinstance(policy.to_image(), bytes)
