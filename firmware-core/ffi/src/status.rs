@@ -133,34 +133,39 @@ impl MpStatus {
 /// Unknown values (not produced by this library) get "unknown status".
 #[no_mangle]
 pub extern "C" fn mp_status_message(status: i32) -> *const core::ffi::c_char {
-    STATUSES
+    MpStatus::ALL
         .iter()
         .find(|s| **s as i32 == status)
         .map_or(c"unknown status", |s| s.message())
         .as_ptr()
 }
 
-/// Every status, so a raw code from C is matched without transmuting it.
-const STATUSES: [MpStatus; 21] = [
-    MpStatus::Ok,
-    MpStatus::NullArgument,
-    MpStatus::Misaligned,
-    MpStatus::NotLoaded,
-    MpStatus::OutputTooShort,
-    MpStatus::ImageTruncatedHeader,
-    MpStatus::ImageMalformedHeader,
-    MpStatus::ImageUnsupportedFormat,
-    MpStatus::ImageMalformedCount,
-    MpStatus::ImageLengthMismatch,
-    MpStatus::ImageInvalid,
-    MpStatus::ExceedsCapacity,
-    MpStatus::NoDofs,
-    MpStatus::TooFewKernels,
-    MpStatus::TooFewCouplingKernels,
-    MpStatus::InconsistentCoupling,
-    MpStatus::InvalidConstant,
-    MpStatus::UnstableStep,
-    MpStatus::InvalidParameter,
-    MpStatus::PolicyInvalid,
-    MpStatus::Internal,
-];
+impl MpStatus {
+    /// Every status, so a raw code from C is matched without transmuting it
+    /// (Rust only; the header has the enum).
+    ///
+    /// cbindgen:ignore
+    pub const ALL: [MpStatus; 21] = [
+        MpStatus::Ok,
+        MpStatus::NullArgument,
+        MpStatus::Misaligned,
+        MpStatus::NotLoaded,
+        MpStatus::OutputTooShort,
+        MpStatus::ImageTruncatedHeader,
+        MpStatus::ImageMalformedHeader,
+        MpStatus::ImageUnsupportedFormat,
+        MpStatus::ImageMalformedCount,
+        MpStatus::ImageLengthMismatch,
+        MpStatus::ImageInvalid,
+        MpStatus::ExceedsCapacity,
+        MpStatus::NoDofs,
+        MpStatus::TooFewKernels,
+        MpStatus::TooFewCouplingKernels,
+        MpStatus::InconsistentCoupling,
+        MpStatus::InvalidConstant,
+        MpStatus::UnstableStep,
+        MpStatus::InvalidParameter,
+        MpStatus::PolicyInvalid,
+        MpStatus::Internal,
+    ];
+}

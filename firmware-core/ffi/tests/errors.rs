@@ -32,29 +32,7 @@ fn message(status: MpStatus) -> String {
 
 #[test]
 fn every_status_has_its_own_message() {
-    let all = [
-        MpStatus::Ok,
-        MpStatus::NullArgument,
-        MpStatus::Misaligned,
-        MpStatus::NotLoaded,
-        MpStatus::OutputTooShort,
-        MpStatus::ImageTruncatedHeader,
-        MpStatus::ImageMalformedHeader,
-        MpStatus::ImageUnsupportedFormat,
-        MpStatus::ImageMalformedCount,
-        MpStatus::ImageLengthMismatch,
-        MpStatus::ImageInvalid,
-        MpStatus::ExceedsCapacity,
-        MpStatus::NoDofs,
-        MpStatus::TooFewKernels,
-        MpStatus::TooFewCouplingKernels,
-        MpStatus::InconsistentCoupling,
-        MpStatus::InvalidConstant,
-        MpStatus::UnstableStep,
-        MpStatus::InvalidParameter,
-        MpStatus::PolicyInvalid,
-        MpStatus::Internal,
-    ];
+    let all = MpStatus::ALL;
     let messages: std::collections::BTreeSet<String> = all.iter().map(|&s| message(s)).collect();
     assert_eq!(messages.len(), all.len());
     assert!(!messages.contains("unknown status"));
