@@ -300,20 +300,16 @@ pub unsafe extern "C" fn mp_core_tick(
             Ok(l) => l,
             Err(e) => return e,
         };
-        if out.is_null() {
-            return MpStatus::NullArgument;
-        }
-        let dofs = usize::from(l.policy.shape().dofs);
-        if out_len < dofs {
-            return MpStatus::OutputTooShort;
-        }
+        // SAFETY: forwarded from the caller.
+        let out = match unsafe { commands_out(l, out, out_len) } {
+            Ok(out) => out,
+            Err(e) => return e,
+        };
         // SAFETY: null or valid, as the caller guarantees.
         let observation = unsafe { observation.as_ref() }
             .map(|o| Observation::<HOST_EXT_DIMS>::new(o.position, o.velocity));
         let tick = l.policy.tick(observation.as_ref());
         l.last = tick.desired;
-        // SAFETY: `out` is non-null with `out_len >= dofs` writable entries.
-        let out = unsafe { core::slice::from_raw_parts_mut(out, dofs) };
         for (o, d) in out.iter_mut().zip(&tick.desired) {
             *o = desired(d);
         }
@@ -423,20 +419,38 @@ pub unsafe extern "C" fn mp_core_last_command(
             Ok(l) => l,
             Err(e) => return e,
         };
-        if out.is_null() {
-            return MpStatus::NullArgument;
-        }
-        let dofs = usize::from(l.policy.shape().dofs);
-        if out_len < dofs {
-            return MpStatus::OutputTooShort;
-        }
-        // SAFETY: non-null with `out_len >= dofs` writable entries.
-        let out = unsafe { core::slice::from_raw_parts_mut(out, dofs) };
+        // SAFETY: forwarded from the caller.
+        let out = match unsafe { commands_out(l, out, out_len) } {
+            Ok(out) => out,
+            Err(e) => return e,
+        };
         for (o, d) in out.iter_mut().zip(&l.last) {
             *o = desired(d);
         }
         MpStatus::Ok
     })
+}
+
+/// The caller's command array as one entry per dof of the loaded policy,
+/// or why it cannot be.
+///
+/// # Safety
+/// `out` is null or points to `out_len` writable [`MpDesired`], not
+/// accessed by anything else while the slice lives.
+unsafe fn commands_out<'a>(
+    l: &Loaded,
+    out: *mut MpDesired,
+    out_len: usize,
+) -> Result<&'a mut [MpDesired], MpStatus> {
+    if out.is_null() {
+        return Err(MpStatus::NullArgument);
+    }
+    let dofs = usize::from(l.policy.shape().dofs);
+    if out_len < dofs {
+        return Err(MpStatus::OutputTooShort);
+    }
+    // SAFETY: non-null with `out_len >= dofs` writable entries.
+    Ok(unsafe { core::slice::from_raw_parts_mut(out, dofs) })
 }
 
 fn desired(d: &DesiredState) -> MpDesired {

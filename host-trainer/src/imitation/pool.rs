@@ -8,6 +8,7 @@
 
 use sim_harness::{Channel, Demonstration};
 
+use crate::policy::reproduce::interpolate;
 use crate::policy::MIN_RANGE;
 
 /// The mean duration of `demos` (0 for none).
@@ -85,25 +86,6 @@ pub fn spread(demos: &[Demonstration], samples: usize) -> Vec<f64> {
             (sum / (n * samples as f64)).sqrt() / (hi - lo).max(MIN_RANGE)
         })
         .collect()
-}
-
-/// Linear interpolation of `values` at `t` (clamped to the ends).
-fn interpolate(time: &[f64], values: &[f64], t: f64) -> f64 {
-    let i = time
-        .partition_point(|&x| x <= t)
-        .clamp(1, time.len().max(2) - 1);
-    match (
-        time.get(i - 1),
-        time.get(i),
-        values.get(i - 1),
-        values.get(i),
-    ) {
-        (Some(&t0), Some(&t1), Some(&a), Some(&b)) => {
-            let s = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
-            a + s * (b - a)
-        }
-        _ => values.first().copied().unwrap_or(0.0),
-    }
 }
 
 #[cfg(test)]

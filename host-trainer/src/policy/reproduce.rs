@@ -82,7 +82,8 @@ pub fn relative_rms_error(
     Ok(errors)
 }
 
-fn interpolate(time: &[f64], values: &[f64], t: f64) -> f64 {
+/// Linear interpolation of `values` at `t` (clamped to the ends).
+pub(crate) fn interpolate(time: &[f64], values: &[f64], t: f64) -> f64 {
     let i = time
         .partition_point(|&x| x <= t)
         .clamp(1, time.len().max(2) - 1);
