@@ -28,9 +28,18 @@ pub struct DofParams<const N: usize> {
     pub weights: [f32; N],
     /// Velocity `q̇⁰` (unit per second) the system has at the start of the
     /// movement, for a demonstration that starts already moving; 0 starts at
-    /// rest. An initial condition, not a learned parameter: it is not in the
-    /// canonical order ([`PolicyParams::visit`]) nor in the policy image.
+    /// rest. A boundary condition, not a learned parameter: it is not in the
+    /// canonical order ([`PolicyParams::visit`]); the policy image carries it
+    /// after the parameters (format 2, see [`PolicyParams::encode_image`]).
     pub start_velocity: f32,
+    /// Velocity `ġ` (unit per second) the goal moves with, for a movement
+    /// that ends moving (Mülling et al. 2013, a hit or a throw): the system
+    /// is pulled towards the moving goal `g_m(t) = g − ġ (T − t)` with
+    /// velocity `ġ`, so it passes `g` at `T = 1/(2τ)` (the duration
+    /// [`default_constants`] gives `τ` for) moving at `ġ`, and keeps moving
+    /// with the goal after. 0 is the fixed goal of eq. 3.3. A boundary
+    /// condition like [`start_velocity`](Self::start_velocity).
+    pub final_velocity: f32,
 }
 
 impl<const N: usize> DofParams<N> {
@@ -41,7 +50,14 @@ impl<const N: usize> DofParams<N> {
         amplitude: 0.0,
         weights: [0.0; N],
         start_velocity: 0.0,
+        final_velocity: 0.0,
     };
+
+    /// Whether the system starts at rest and has a fixed goal, the movement
+    /// of eq. 3.3; an image of such systems only is format 1.
+    pub fn rest_to_rest(&self) -> bool {
+        self.start_velocity == 0.0 && self.final_velocity == 0.0
+    }
 }
 
 /// Which parameter of a policy a value is.
@@ -188,6 +204,13 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
         let ext = shape.ext_dims as usize;
         let coupling = shape.coupling_kernels as usize;
         (dofs + ext) * (3 + kernels) + 2 * dofs * coupling * ext
+    }
+
+    /// Number of values a policy image of this `shape` carries at most: the
+    /// parameters and, in format 2, a start and a final velocity per system.
+    /// What an image buffer is sized by (`protocol::policy::max_image_len`).
+    pub const fn image_values(shape: &PolicyShape) -> usize {
+        Self::param_count(shape) + 2 * (shape.dofs as usize + shape.ext_dims as usize)
     }
 
     /// Where the `n`-th active parameter of a policy of this `shape` sits, in
@@ -357,17 +380,49 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
         }
     }
 
+    /// The active systems (dofs, then external dimensions), in the order the
+    /// image carries their boundary velocities.
+    fn active_systems(&self) -> impl Iterator<Item = &DofParams<N>> {
+        let shape = self.shape;
+        self.dofs
+            .iter()
+            .take(usize::from(shape.dofs))
+            .chain(self.expected.iter().take(usize::from(shape.ext_dims)))
+    }
+
     /// Writes the policy image (postcard, see `protocol::policy`) into `out`.
+    ///
+    /// A policy whose systems all start at rest and have fixed goals is
+    /// written in format 1, byte for byte as before boundary velocities
+    /// existed; any other in format 2, which appends every active system's
+    /// start and final velocity (dofs first) to the parameters.
     pub fn encode_image(&self, out: &mut [u8]) -> Result<usize, ImageError> {
-        let header = PolicyHeader {
-            format: POLICY_IMAGE_FORMAT,
-            shape: self.shape,
-            constants: self.constants,
-        };
         if !Self::fits(&self.shape) {
             return Err(ImageError::BufferTooSmall);
         }
-        image::encode_image(&header, ActiveParams::new(self), out)
+        let moving = !self.active_systems().all(DofParams::rest_to_rest);
+        let header = PolicyHeader {
+            format: if moving {
+                image::POLICY_IMAGE_FORMAT_BOUNDARY
+            } else {
+                POLICY_IMAGE_FORMAT
+            },
+            shape: self.shape,
+            constants: self.constants,
+        };
+        let params = ActiveParams::new(self);
+        if !moving {
+            return image::encode_image(&header, params, out);
+        }
+        let systems = usize::from(self.shape.dofs) + usize::from(self.shape.ext_dims);
+        let velocities = self
+            .active_systems()
+            .flat_map(|p| [p.start_velocity, p.final_velocity]);
+        let values = Counted {
+            inner: params.chain(velocities),
+            left: Self::param_count(&self.shape) + 2 * systems,
+        };
+        image::encode_image(&header, values, out)
     }
 
     /// Reads a policy image into parameters of this capacity (not yet validated).
@@ -379,7 +434,12 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
         if !Self::fits(&header.shape) {
             return Err(ImageLoadError::ExceedsCapacity(header.shape));
         }
-        let expected = Self::param_count(&header.shape);
+        let boundary = header.format == image::POLICY_IMAGE_FORMAT_BOUNDARY;
+        let expected = if boundary {
+            Self::image_values(&header.shape)
+        } else {
+            Self::param_count(&header.shape)
+        };
         if values.len() != expected {
             return Err(ImageLoadError::WrongParamCount {
                 expected: expected as u32,
@@ -389,9 +449,44 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
         let mut params = Self::zeroed(header.shape, header.constants);
         let mut values = values;
         params.visit_mut(|_, v| *v = values.next().unwrap_or(0.0));
+        if boundary {
+            let (dofs, ext) = (usize::from(header.shape.dofs), usize::from(header.shape.ext_dims));
+            let systems = params
+                .dofs
+                .iter_mut()
+                .take(dofs)
+                .chain(params.expected.iter_mut().take(ext));
+            for p in systems {
+                p.start_velocity = values.next().unwrap_or(0.0);
+                p.final_velocity = values.next().unwrap_or(0.0);
+            }
+        }
         Ok(params)
     }
 }
+
+/// An iterator of a known length (a chain of two exact-size iterators is
+/// not `ExactSizeIterator` in `core`).
+struct Counted<I> {
+    inner: I,
+    left: usize,
+}
+
+impl<I: Iterator<Item = f32>> Iterator for Counted<I> {
+    type Item = f32;
+
+    fn next(&mut self) -> Option<f32> {
+        let v = self.inner.next()?;
+        self.left = self.left.saturating_sub(1);
+        Some(v)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        (self.left, Some(self.left))
+    }
+}
+
+impl<I: Iterator<Item = f32>> ExactSizeIterator for Counted<I> {}
 
 /// The active parameters in canonical order, without copying them out.
 struct ActiveParams<'a, const D: usize, const N: usize, const M: usize, const E: usize> {
@@ -510,6 +605,29 @@ mod tests {
         let mut buf = [0u8; 512];
         let len = p.encode_image(&mut buf).unwrap();
         assert_eq!(P::decode_image(&buf[..len]).unwrap(), p);
+    }
+
+    #[test]
+    fn boundary_velocities_make_a_format_2_image_that_round_trips() {
+        let mut p = numbered();
+        let mut rest = [0; 512];
+        let rest_len = p.encode_image(&mut rest).unwrap();
+        assert_eq!(rest[0], POLICY_IMAGE_FORMAT);
+        p.dofs[1].start_velocity = 0.5;
+        p.expected[0].final_velocity = -2.0;
+        let mut buf = [0; 512];
+        let len = p.encode_image(&mut buf).unwrap();
+        assert_eq!(buf[0], image::POLICY_IMAGE_FORMAT_BOUNDARY);
+        // Four systems, two velocities each, after the same parameters.
+        assert_eq!(len, rest_len + 4 * 2 * 4);
+        assert!(len <= image::max_image_len(P::image_values(&p.shape)));
+        assert_eq!(P::decode_image(&buf[..len]).unwrap(), p);
+        // A format-2 image must carry the velocities: one without is refused.
+        rest[0] = image::POLICY_IMAGE_FORMAT_BOUNDARY;
+        assert!(matches!(
+            P::decode_image(&rest[..rest_len]),
+            Err(ImageLoadError::WrongParamCount { .. })
+        ));
     }
 
     #[test]

@@ -66,10 +66,14 @@ pub enum PolicyError {
     UnstableStep(f32),
     /// A parameter is not finite or exceeds [`PARAMETER_LIMIT`].
     InvalidParameter(ParamIndex, f32),
-    /// A start velocity is not finite or exceeds [`PARAMETER_LIMIT`]; the
+    /// A start velocity, or the same divided by `τ`, is not finite or exceeds [`PARAMETER_LIMIT`]; the
     /// index names the system by its start (`Start` of a dof or
     /// `ExpectedStart` of an external dimension).
     InvalidStartVelocity(ParamIndex, f32),
+    /// A final (goal) velocity, or the same divided by `τ`, is not finite or exceeds [`PARAMETER_LIMIT`];
+    /// the index names the system by its goal (`Goal` of a dof or
+    /// `ExpectedGoal` of an external dimension).
+    InvalidFinalVelocity(ParamIndex, f32),
 }
 
 impl core::fmt::Display for PolicyError {
@@ -116,6 +120,12 @@ impl core::fmt::Display for PolicyError {
                 "start velocity of {} {} = {v} is not finite or exceeds {PARAMETER_LIMIT:e}",
                 if i.kind == ParamKind::Start { "dof" } else { "external dimension" },
                 if i.kind == ParamKind::Start { i.dof } else { i.ext }
+            ),
+            Self::InvalidFinalVelocity(i, v) => write!(
+                f,
+                "final velocity of {} {} = {v} is not finite or exceeds {PARAMETER_LIMIT:e}",
+                if i.kind == ParamKind::Goal { "dof" } else { "external dimension" },
+                if i.kind == ParamKind::Goal { i.dof } else { i.ext }
             ),
         }
     }
@@ -174,19 +184,24 @@ pub type HostParams = PolicyParams<HOST_DOFS, HOST_KERNELS, HOST_COUPLING_KERNEL
 
 /// Every system of `params` at its start, moving at its start velocity
 /// (`q̇ = τ v`, so `v = q̇⁰ / τ`; a zero start velocity gives `v = 0` exactly,
-/// the state at rest).
+/// the state at rest), its goal where its constants start it.
 fn at_start<const K: usize, const N: usize>(
     params: &[DofParams<N>; K],
+    constants: &[TransformConstants; K],
     tau: f32,
 ) -> [TransformState; K] {
     let mut states = [TransformState::default(); K];
-    for (s, p) in states.iter_mut().zip(params) {
+    for ((s, p), c) in states.iter_mut().zip(params).zip(constants) {
         let v = if p.start_velocity == 0.0 {
             0.0
         } else {
             p.start_velocity / tau
         };
-        *s = TransformState { q: p.start, v };
+        *s = TransformState {
+            q: p.start,
+            v,
+            goal: c.start_goal,
+        };
     }
     states
 }
@@ -235,19 +250,19 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let dt_tau = c.dt * c.tau;
         let mut dof_constants = [TransformConstants::default(); D];
         for (k, p) in dof_constants.iter_mut().zip(&params.dofs) {
-            *k = TransformConstants::of(p);
+            *k = TransformConstants::of(p, c.tau, c.dt);
         }
         let mut expected_constants = [TransformConstants::default(); E];
         for (k, p) in expected_constants.iter_mut().zip(&params.expected) {
-            *k = TransformConstants::of(p);
+            *k = TransformConstants::of(p, c.tau, c.dt);
         }
         // Zero whatever lies outside the shape, so the tick may sum over the
         // whole capacity of a dimension without reading garbage.
         params.clear_inactive();
         // Built at the start directly (what `reset` would do), so the policy
         // is written once, into the caller's slot, not built and then copied.
-        let dofs = at_start(&params.dofs, c.tau);
-        let expected = at_start(&params.expected, c.tau);
+        let dofs = at_start(&params.dofs, &dof_constants, c.tau);
+        let expected = at_start(&params.expected, &expected_constants, c.tau);
         Ok(Self {
             gains: Gains {
                 alpha_g: c.alpha_g,
@@ -284,14 +299,14 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         self.params.clone_from(params);
         self.params.clear_inactive();
         for (k, p) in self.dof_constants.iter_mut().zip(&self.params.dofs) {
-            *k = TransformConstants::of(p);
+            *k = TransformConstants::of(p, c.tau, c.dt);
         }
         for (k, p) in self
             .expected_constants
             .iter_mut()
             .zip(&self.params.expected)
         {
-            *k = TransformConstants::of(p);
+            *k = TransformConstants::of(p, c.tau, c.dt);
         }
         self.gains = Gains {
             alpha_g: c.alpha_g,
@@ -352,39 +367,51 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         if let Some(e) = bad {
             return Err(e);
         }
-        // The start velocities are outside the canonical order, so `visit`
+        // The boundary velocities are outside the canonical order, so `visit`
         // does not see them.
         let systems = params
             .dofs
             .iter()
             .take(usize::from(shape.dofs))
             .enumerate()
-            .map(|(k, p)| (ParamKind::Start, k, p))
+            .map(|(k, p)| (false, k, p))
             .chain(
                 params
                     .expected
                     .iter()
                     .take(usize::from(shape.ext_dims))
                     .enumerate()
-                    .map(|(e, p)| (ParamKind::ExpectedStart, e, p)),
+                    .map(|(e, p)| (true, e, p)),
             );
-        for (kind, n, p) in systems {
-            let v = p.start_velocity;
-            if !(v.is_finite() && v.abs() <= PARAMETER_LIMIT) {
-                let (dof, ext) = if kind == ParamKind::Start {
-                    (n as u8, 0)
+        // In the state they are scaled by 1/τ (`v = q̇/τ`, `u = ġ/τ`, and the
+        // goal starts `u/2` back), so the scaled values must stay in range too.
+        let bad = |v: f32| {
+            let scaled = v / c.tau;
+            !(v.is_finite() && v.abs() <= PARAMETER_LIMIT && scaled.abs() <= PARAMETER_LIMIT)
+        };
+        for (expected, n, p) in systems {
+            let (dof, ext) = if expected { (0, n as u8) } else { (n as u8, 0) };
+            let index = |kind| ParamIndex {
+                kind,
+                dof,
+                kernel: 0,
+                ext,
+            };
+            if bad(p.start_velocity) {
+                let kind = if expected {
+                    ParamKind::ExpectedStart
                 } else {
-                    (0, n as u8)
+                    ParamKind::Start
                 };
-                return Err(PolicyError::InvalidStartVelocity(
-                    ParamIndex {
-                        kind,
-                        dof,
-                        kernel: 0,
-                        ext,
-                    },
-                    v,
-                ));
+                return Err(PolicyError::InvalidStartVelocity(index(kind), p.start_velocity));
+            }
+            if bad(p.final_velocity) {
+                let kind = if expected {
+                    ParamKind::ExpectedGoal
+                } else {
+                    ParamKind::Goal
+                };
+                return Err(PolicyError::InvalidFinalVelocity(index(kind), p.final_velocity));
             }
         }
 
@@ -426,8 +453,12 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// the initial state changes: a tick costs the same either way.
     pub fn reset(&mut self) {
         self.phase.reset();
-        self.dofs = at_start(&self.params.dofs, self.gains.tau);
-        self.expected = at_start(&self.params.expected, self.gains.tau);
+        self.dofs = at_start(&self.params.dofs, &self.dof_constants, self.gains.tau);
+        self.expected = at_start(
+            &self.params.expected,
+            &self.expected_constants,
+            self.gains.tau,
+        );
         self.deviation = Deviation::new();
         self.ticks = 0;
         self.noise = self.exploration.map(GaussianNoise::new);

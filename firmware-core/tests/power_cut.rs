@@ -19,7 +19,7 @@ type Flash = SimFlash<4, 1024>;
 const SLOT: u32 = 4 * 1024;
 /// The images' capacity.
 type Params = PolicyParams<3, 20, 4, 3>;
-const IMAGE: usize = protocol::policy::max_image_len(Params::param_count(&PolicyShape {
+const IMAGE: usize = protocol::policy::max_image_len(Params::image_values(&PolicyShape {
     dofs: 3,
     kernels: 20,
     coupling_kernels: 4,

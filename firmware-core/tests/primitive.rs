@@ -359,6 +359,61 @@ fn a_bad_start_velocity_is_refused_with_its_system() {
 }
 
 #[test]
+fn a_moving_goal_passes_its_goal_at_the_nominal_duration_with_its_velocity() {
+    // No forcing: the spring alone follows the goal g_m(t) = g − ġ (T − t).
+    let duration = 1.0;
+    let mut fixed = one_dof(0.0, 1.0, 0.0, 0.0, duration);
+    let mut p = fixed.params().clone();
+    p.dofs[0].final_velocity = 0.6;
+    let mut moving = Fixture::new(p).unwrap();
+    let ticks = (duration / 0.002) as usize;
+    let long = positions(&mut moving, 4 * ticks);
+    // Long after T the system moves with the goal, on it: q = g + ġ (t − T).
+    let last = long[long.len() - 1];
+    let t_last = (long.len() - 1) as f32 * 0.002;
+    assert!((last[1] - 0.6).abs() < 1e-3, "{last:?}");
+    assert!((last[0] - (1.0 + 0.6 * (t_last - duration))).abs() < 0.03, "{last:?}");
+    assert!(last[2].abs() < 1e-2, "{last:?}");
+    // The fixed goal comes to rest on it instead.
+    let rest = positions(&mut fixed, 4 * ticks)[4 * ticks - 1];
+    assert!((rest[0] - 1.0).abs() < 1e-3 && rest[1].abs() < 1e-3, "{rest:?}");
+    // Reset replays it; a zero final velocity is the fixed goal bit for bit.
+    moving.reset();
+    assert_eq!(positions(&mut moving, 4 * ticks), long);
+    let mut p = fixed.params().clone();
+    p.dofs[0].final_velocity = 0.0;
+    let mut zero = Fixture::new(p).unwrap();
+    fixed.reset();
+    assert_eq!(positions(&mut zero, 800), positions(&mut fixed, 800));
+}
+
+#[test]
+fn a_bad_final_velocity_is_refused_with_its_system() {
+    let mut p = params(2, 10, 3, 2, 1.0);
+    p.dofs[1].final_velocity = f32::INFINITY;
+    match Fixture::new(p).unwrap_err() {
+        PolicyError::InvalidFinalVelocity(i, _) => {
+            assert_eq!((i.kind, i.dof), (ParamKind::Goal, 1));
+        }
+        e => panic!("{e}"),
+    }
+    let mut p = params(2, 10, 3, 2, 1.0);
+    p.expected[0].final_velocity = f32::NAN;
+    match Fixture::new(p).unwrap_err() {
+        PolicyError::InvalidFinalVelocity(i, _) => {
+            assert_eq!((i.kind, i.ext), (ParamKind::ExpectedGoal, 0));
+        }
+        e => panic!("{e}"),
+    }
+    // In range itself but not once scaled by 1/τ (τ = 0.5/T, T = 100 s).
+    let mut p = params(1, 10, 0, 0, 100.0);
+    p.dofs[0].final_velocity = 9.0e6;
+    let e = Fixture::new(p).unwrap_err();
+    assert!(matches!(e, PolicyError::InvalidFinalVelocity(..)), "{e}");
+    assert!(e.to_string().contains("final velocity of dof 0"), "{e}");
+}
+
+#[test]
 fn reset_replays_the_movement_bit_for_bit() {
     let mut policy = coupled_7dof();
     let first: Vec<_> = (0..400)

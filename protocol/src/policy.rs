@@ -4,7 +4,7 @@
 //!
 //! | field | type | encoding |
 //! |---|---|---|
-//! | `format` | `u8` | one byte, [`POLICY_IMAGE_FORMAT`] |
+//! | `format` | `u8` | one byte, [`POLICY_IMAGE_FORMAT`] or [`POLICY_IMAGE_FORMAT_BOUNDARY`] |
 //! | `shape.dofs` | `u8` | one byte |
 //! | `shape.kernels` | `u16` | varint |
 //! | `shape.coupling_kernels` | `u16` | varint |
@@ -15,12 +15,22 @@
 //!
 //! The order of the parameters is the canonical order defined by
 //! `firmware-core` (`PolicyParams::visit`); this crate only carries them.
+//! Format 2 ([`POLICY_IMAGE_FORMAT_BOUNDARY`]) has the same layout; its count
+//! also covers the boundary velocities that follow the parameters: for every
+//! active system (the dofs, then the external dimensions) its start velocity
+//! and its final (goal) velocity, in unit/s. A policy that starts at rest and
+//! has fixed goals is always written in format 1, so its image is the same
+//! bytes as before format 2 existed.
 //! The image has no checksum of its own: the transport adds a CRC.
 
 use serde::{Deserialize, Serialize};
 
 /// Version of the policy image layout; bumped on any change to the table above.
 pub const POLICY_IMAGE_FORMAT: u8 = 1;
+
+/// The layout with boundary velocities after the parameters (see the
+/// module docs); read by this build next to [`POLICY_IMAGE_FORMAT`].
+pub const POLICY_IMAGE_FORMAT_BOUNDARY: u8 = 2;
 
 /// The runtime shape of a policy: how many of each thing it has.
 #[derive(
@@ -65,7 +75,7 @@ pub struct DmpConstants {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PolicyHeader {
-    /// Layout version, [`POLICY_IMAGE_FORMAT`].
+    /// Layout version, [`POLICY_IMAGE_FORMAT`] or [`POLICY_IMAGE_FORMAT_BOUNDARY`].
     pub format: u8,
     /// The runtime shape.
     pub shape: PolicyShape,
@@ -105,7 +115,7 @@ impl core::fmt::Display for ImageError {
             Self::MalformedHeader => write!(f, "policy image header is malformed"),
             Self::UnsupportedFormat(v) => write!(
                 f,
-                "policy image format {v} is not supported (this build reads {POLICY_IMAGE_FORMAT})"
+                "policy image format {v} is not supported (this build reads {POLICY_IMAGE_FORMAT} and {POLICY_IMAGE_FORMAT_BOUNDARY})"
             ),
             Self::MalformedCount => write!(f, "policy image parameter count is malformed"),
             Self::LengthMismatch {
@@ -121,7 +131,8 @@ impl core::fmt::Display for ImageError {
 
 impl core::error::Error for ImageError {}
 
-/// Upper bound of the encoded size of an image with `params` parameters.
+/// Upper bound of the encoded size of an image carrying `params` values
+/// (parameters, and in format 2 the boundary velocities too).
 pub const fn max_image_len(params: usize) -> usize {
     // format + dofs + 2 varint(u16) + ext_dims + 5 f32 + varint(usize) + params.
     1 + 1 + 3 + 3 + 1 + 5 * 4 + 10 + 4 * params
@@ -163,7 +174,7 @@ pub fn decode_image(bytes: &[u8]) -> Result<(PolicyHeader, ImageParams<'_>), Ima
             postcard::Error::DeserializeUnexpectedEnd => ImageError::TruncatedHeader,
             _ => ImageError::MalformedHeader,
         })?;
-    if header.format != POLICY_IMAGE_FORMAT {
+    if header.format != POLICY_IMAGE_FORMAT && header.format != POLICY_IMAGE_FORMAT_BOUNDARY {
         return Err(ImageError::UnsupportedFormat(header.format));
     }
     let (count, rest): (u32, &[u8]) =

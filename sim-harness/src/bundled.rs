@@ -8,12 +8,12 @@
 //! compiled-in texts, are current.
 
 use crate::demo::{DemoError, Demonstration};
-use crate::synthetic::{minimum_jerk, multi_hump};
+use crate::synthetic::{minimum_jerk, multi_hump, strike};
 use crate::tasks::ball_in_cup::wam::IkError;
 use crate::tasks::{ball_in_cup, reach, swing_up, TaskId};
 
 /// Every bundled file, by name, with its text.
-pub const FILES: [(&str, &str); 7] = [
+pub const FILES: [(&str, &str); 8] = [
     ("reach.csv", include_str!("../demos/reach.csv")),
     ("via-point.csv", include_str!("../demos/via-point.csv")),
     ("swing-up.csv", include_str!("../demos/swing-up.csv")),
@@ -27,6 +27,7 @@ pub const FILES: [(&str, &str); 7] = [
         include_str!("../demos/minimum-jerk.csv"),
     ),
     ("multi-hump.csv", include_str!("../demos/multi-hump.csv")),
+    ("strike.csv", include_str!("../demos/strike.csv")),
 ];
 
 /// The text of the bundled file called `name` (e.g. `multi-hump.csv`).
@@ -76,6 +77,14 @@ pub fn generate() -> Result<Vec<(&'static str, Demonstration)>, IkError> {
                     ("wrist", -0.2, 0.4, 0.25, 4.0),
                 ],
                 2.0,
+                500.0,
+            ),
+        ),
+        (
+            "strike.csv",
+            strike(
+                &[("shoulder", 0.0, 0.8, 1.6), ("elbow", 1.2, 0.5, 1.3)],
+                0.6,
                 500.0,
             ),
         ),

@@ -50,6 +50,9 @@ pub enum MpStatus {
     InvalidParameter = 27,
     /// The policy is invalid in a way this build has no code for.
     PolicyInvalid = 28,
+    /// A start or final velocity is not finite, or it or the same divided
+    /// by τ exceeds the core's parameter limit.
+    InvalidBoundaryVelocity = 29,
     /// The library caught a panic. The core is written so that this cannot
     /// happen; if it does, it is a bug to report, and the `MpCore` must be
     /// loaded again before it ticks.
@@ -91,6 +94,9 @@ impl From<PolicyError> for MpStatus {
             PolicyError::InvalidConstant(..) => Self::InvalidConstant,
             PolicyError::UnstableStep(_) => Self::UnstableStep,
             PolicyError::InvalidParameter(..) => Self::InvalidParameter,
+            PolicyError::InvalidStartVelocity(..) | PolicyError::InvalidFinalVelocity(..) => {
+                Self::InvalidBoundaryVelocity
+            }
             _ => Self::PolicyInvalid,
         }
     }
@@ -124,6 +130,9 @@ impl MpStatus {
             Self::UnstableStep => c"dt*tau*alpha_g must be below 1 for a stable step",
             Self::InvalidParameter => c"a parameter is not finite or exceeds the parameter limit",
             Self::PolicyInvalid => c"policy is invalid",
+            Self::InvalidBoundaryVelocity => {
+                c"a start or final velocity is not finite or exceeds the parameter limit"
+            }
             Self::Internal => c"internal error (a caught panic): please report it",
         }
     }
@@ -145,7 +154,7 @@ impl MpStatus {
     /// (Rust only; the header has the enum).
     ///
     /// cbindgen:ignore
-    pub const ALL: [MpStatus; 21] = [
+    pub const ALL: [MpStatus; 22] = [
         MpStatus::Ok,
         MpStatus::NullArgument,
         MpStatus::Misaligned,
@@ -166,6 +175,7 @@ impl MpStatus {
         MpStatus::UnstableStep,
         MpStatus::InvalidParameter,
         MpStatus::PolicyInvalid,
+        MpStatus::InvalidBoundaryVelocity,
         MpStatus::Internal,
     ];
 }

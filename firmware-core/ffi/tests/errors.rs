@@ -176,3 +176,38 @@ proptest! {
         }
     }
 }
+
+/// A format-2 image (boundary velocities after the parameters) of the
+/// benchmark policy, with dof 0's final velocity set to `final_velocity`.
+fn moving_image(final_velocity: f32) -> Vec<u8> {
+    let mut params = firmware_core::HostParams::decode_image(&image()).unwrap();
+    params.dofs[0].start_velocity = 0.25;
+    params.dofs[0].final_velocity = final_velocity;
+    let count = firmware_core::HostParams::image_values(&params.shape);
+    let mut out = vec![0; protocol::policy::max_image_len(count)];
+    let n = params.encode_image(&mut out).unwrap();
+    out.truncate(n);
+    assert_eq!(out[0], protocol::policy::POLICY_IMAGE_FORMAT_BOUNDARY);
+    out
+}
+
+#[test]
+fn a_bad_boundary_velocity_is_refused_and_a_good_one_loads() {
+    let mut core = zeroed();
+    unsafe {
+        let good = moving_image(-0.5);
+        assert_eq!(
+            mp_core_load(&mut *core, good.as_ptr(), good.len()),
+            MpStatus::Ok
+        );
+        for bad in [f32::NAN, f32::INFINITY, 1e30] {
+            let image = moving_image(bad);
+            assert_eq!(
+                mp_core_load(&mut *core, image.as_ptr(), image.len()),
+                MpStatus::InvalidBoundaryVelocity,
+                "{bad}"
+            );
+        }
+    }
+    assert!(message(MpStatus::InvalidBoundaryVelocity).contains("final velocity"));
+}

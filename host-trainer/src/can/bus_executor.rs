@@ -34,10 +34,6 @@ pub enum BusError {
     /// The candidate's policy image could not be made.
     #[error("cannot encode the candidate's policy image")]
     Image(#[source] protocol::policy::ImageError),
-    /// The candidate starts moving, and the policy image (format 1) carries
-    /// no start velocity: over the bus it would run from rest.
-    #[error("dof {0} of the candidate has a start velocity, which the policy image cannot carry")]
-    StartVelocity(usize),
     /// The link failed: a frame was refused, or the core refused the upload.
     #[error(transparent)]
     Link(#[from] LinkError),
@@ -343,11 +339,6 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
             rollout: rollout_id,
             heartbeat,
         } = &mut *state;
-        let active = usize::from(candidate.params.shape.dofs);
-        let mut systems = candidate.params.dofs.iter().take(active);
-        if let Some(k) = systems.position(|d| d.start_velocity != 0.0) {
-            return Err(BusError::StartVelocity(k));
-        }
         let image = crate::policy::image_of(&candidate.params).map_err(BusError::Image)?;
         if link.auth().is_some_and(|a| a.session(CORE).is_none())
             && link.handshake(CORE, 200, || world.step(None))?.is_none()

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use host_trainer::imitation::{
-    derivatives, imitate_all, pool, FitChoice, FitMethod, DEFAULT_COUPLING_KERNELS,
+    derivatives, imitate_all, pool, FitChoice, FitMethod, GoalMotion, DEFAULT_COUPLING_KERNELS,
 };
 use host_trainer::{BasisChoice, ImitationOptions};
 
@@ -19,6 +19,7 @@ pub const HELP: &str = "Examples:
   host-trainer imitate --demo sim-harness/demos/teach.mcap -o policy.json   (lists the topics)
   host-trainer imitate --demo sim-harness/demos/teach.mcap --topic /joint_states -o policy.json
   host-trainer imitate --demo sim-harness/demos/cup.c3d --markers cup_rim_1,cup_rim_2,cup_rim_3,cup_rim_4 -o cup.json
+  host-trainer imitate --demo sim-harness/demos/strike.csv --final-velocity -o strike.json
 
 The demonstration is CSV: a header row, `t` (seconds, strictly increasing) first,
 one column per degree of freedom, optional `<name>.vel`/`<name>.acc` columns, and
@@ -27,7 +28,8 @@ of a perceptually coupled policy). A `.mcap` file (ROS 2 bag) gives the JointSta
 TransformStamped messages of --topic, timed by their headers; a `.c3d` file (motion capture) the
 mean position of --markers, in metres, with dropouts up to 50 ms interpolated. Several --demo files
 of one skill (same columns) are time-normalised to their mean duration and fitted together. A
-demonstration that starts moving gives the policy a start velocity (see docs/imitation.md).";
+demonstration that starts moving gives the policy a start velocity; with --final-velocity one that
+ends moving gives it a moving goal (see docs/imitation.md).";
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -49,6 +51,9 @@ pub struct Args {
     /// Half-width in samples (1-25) of the derivative filter used when the file has no `.vel`/`.acc` columns, or `auto` (leave-one-out cross-validation per column).
     #[arg(long, default_value = "2", value_name = "W|auto")]
     derivative_window: derivatives::Window,
+    /// The movement ends moving (a hit, a throw): the goal moves with the demonstration's final velocity (Mülling et al. 2013), so the reproduction passes its last sample at that velocity instead of coming to rest there.
+    #[arg(long)]
+    final_velocity: bool,
     /// Where to write the policy (JSON).
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -68,6 +73,11 @@ pub fn run(args: &Args) -> Result<()> {
         fit: args.fit,
         coupling_kernels: args.coupling_kernels,
         derivative_window: args.derivative_window,
+        goal: if args.final_velocity {
+            GoalMotion::Moving
+        } else {
+            GoalMotion::Fixed
+        },
     };
     let imitation = imitate_all(&demos, &options)?;
     let policy = &imitation.policy;
@@ -118,6 +128,14 @@ pub fn run(args: &Args) -> Result<()> {
             .map(|d| format!("{} {}", d.name, d.start_velocity))
             .collect();
         say!("starts moving: start velocity {} (unit/s)", v.join(", "));
+    }
+    if args.final_velocity {
+        let v: Vec<String> = policy
+            .dofs
+            .iter()
+            .map(|d| format!("{} {}", d.name, d.final_velocity))
+            .collect();
+        say!("ends moving: final velocity {} (unit/s)", v.join(", "));
     }
     if !policy.external.is_empty() {
         say!(

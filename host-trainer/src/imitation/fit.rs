@@ -1,5 +1,5 @@
-//! Fitting a policy to demonstrations: start, goal, amplitude and start
-//! velocity per system from their targets, the weights by the chosen
+//! Fitting a policy to demonstrations: start, goal, amplitude, start and
+//! final velocity per system from their targets, the weights by the chosen
 //! regression ([`super::method`]), the kernel count and the regression fixed
 //! or by [`super::cross_validation`].
 
@@ -12,7 +12,7 @@ use super::derivatives;
 use super::error::ImitationError;
 use super::lwr::{activations, KERNEL_COUNTS};
 use super::method::{FitChoice, FitMethod};
-use super::targets::Problem;
+use super::targets::{GoalMotion, Problem};
 use crate::policy::PolicyFile;
 use firmware_core::HostParams;
 
@@ -45,6 +45,9 @@ pub struct ImitationOptions {
     /// The derivative filter's window, for channels the file gives no
     /// derivatives of.
     pub derivative_window: derivatives::Window,
+    /// A fixed goal (eq. 3.3, the default) or one that moves with the
+    /// demonstration's final velocity.
+    pub goal: GoalMotion,
 }
 
 impl Default for ImitationOptions {
@@ -54,6 +57,7 @@ impl Default for ImitationOptions {
             fit: FitChoice::Fixed(FitMethod::Lwr),
             coupling_kernels: DEFAULT_COUPLING_KERNELS,
             derivative_window: derivatives::Window::Fixed(derivatives::DEFAULT_HALF_WIDTH),
+            goal: GoalMotion::Fixed,
         }
     }
 }
@@ -133,7 +137,7 @@ pub fn imitate_all(
     if ext_used > HOST_EXT_DIMS {
         return Err(ImitationError::TooManyExternal(ext_used));
     }
-    let problem = Problem::pooled(demos, options.derivative_window)?;
+    let problem = Problem::pooled(demos, options.derivative_window, options.goal)?;
     let methods = options.fit.candidates();
     let (kernels, method, scores) = match (options.basis, options.fit) {
         (BasisChoice::Fixed(n), _) if !KERNEL_COUNTS.contains(&n) => {
@@ -185,6 +189,7 @@ pub fn imitate_all(
         p.goal = target.goal as f32;
         p.amplitude = target.amplitude as f32;
         p.start_velocity = target.start_velocity as f32;
+        p.final_velocity = target.final_velocity as f32;
         for (w, &fit) in p.weights.iter_mut().zip(weights) {
             *w = fit as f32;
         }

@@ -22,7 +22,9 @@
 //! A demonstration that starts moving gives the policy its velocity at the
 //! first sample as `start_velocity` (the core's state starts there), unless
 //! it would move the dof by less than [`targets::AT_REST`] of its range over
-//! the movement.
+//! the movement. With [`GoalMotion::Moving`] (`imitate --final-velocity`)
+//! the goal moves with the velocity at the last sample (Mülling et al. 2013;
+//! same rest threshold), for a movement that ends moving.
 //! The amplitude modifier is 0 unless the movement ends near where it
 //! started (`|g − q⁰|` below 10 % of the movement's range), where `1/s` would
 //! make the weights explode; there `a` is chosen so that `|s|` equals the range,
@@ -59,4 +61,4 @@ pub use fit::{
 };
 pub use lwr::KERNEL_COUNTS;
 pub use method::{FitChoice, FitMethod};
-pub use targets::MIN_FORCING_SCALE;
+pub use targets::{GoalMotion, MIN_FORCING_SCALE};

@@ -7,7 +7,10 @@
 //! linearly; derivatives the file does not give come from [`super::derivatives`].
 //! The target is `f_ref = (q̈/τ² − α_g (β_g (g − q) − q̇/τ)) / s` with
 //! `s = (g − q⁰) + a`; see the module docs of [`crate::imitation`] for the
-//! amplitude modifier `a`.
+//! amplitude modifier `a`. With a moving goal ([`GoalMotion::Moving`],
+//! Mülling et al. 2013) `g` is `g_m(t) = g − ġ (T − t)` and `q̇` is `q̇ − ġ`,
+//! `ġ` the demonstration's velocity at its last sample: the system the core
+//! runs for a policy with a `final_velocity` (`firmware_core::DofParams`).
 //!
 //! Several demonstrations of one skill are time-normalised to their mean
 //! duration ([`super::pool`]) and their targets pooled: the ticks of every
@@ -37,6 +40,20 @@ pub const MIN_FORCING_SCALE: f64 = 0.1;
 /// starts is far above (most moving LASA drawings at 40 % and more).
 pub const AT_REST: f64 = 0.05;
 
+/// Whether the fitted movement ends at rest on its goal or moving with it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GoalMotion {
+    /// A fixed goal, eq. 3.3: the movement comes to rest at its last sample.
+    #[default]
+    Fixed,
+    /// The goal moves with the demonstration's final velocity (Mülling et
+    /// al. 2013), so the reproduction passes the last sample moving as the
+    /// demonstration does, for a hit or a throw; a system whose final
+    /// velocity would move it by less than [`AT_REST`] of its range over the
+    /// movement keeps a fixed goal.
+    Moving,
+}
+
 /// One channel sampled at the control ticks, with its regression target.
 #[derive(Debug, Clone)]
 pub struct ChannelTargets {
@@ -46,6 +63,9 @@ pub struct ChannelTargets {
     pub start_velocity: f64,
     /// Goal `g`, the last demonstrated sample.
     pub goal: f64,
+    /// Velocity of the goal `ġ`: the velocity at the last sample with a
+    /// moving goal and above [`AT_REST`], else 0.
+    pub final_velocity: f64,
     /// Amplitude modifier `a`.
     pub amplitude: f64,
     /// `f_ref` at every tick.
@@ -68,13 +88,21 @@ pub struct Problem {
 impl Problem {
     /// The targets of `demo`, derivatives estimated with `window` where the
     /// file has none.
-    pub fn new(demo: &Demonstration, window: Window) -> Result<Self, ImitationError> {
-        Self::pooled(std::slice::from_ref(demo), window)
+    pub fn new(
+        demo: &Demonstration,
+        window: Window,
+        goal: GoalMotion,
+    ) -> Result<Self, ImitationError> {
+        Self::pooled(std::slice::from_ref(demo), window, goal)
     }
 
     /// The pooled targets of `demos`, each time-normalised to their mean
     /// duration; for one demonstration the same as [`Problem::new`].
-    pub fn pooled(demos: &[Demonstration], window: Window) -> Result<Self, ImitationError> {
+    pub fn pooled(
+        demos: &[Demonstration],
+        window: Window,
+        goal: GoalMotion,
+    ) -> Result<Self, ImitationError> {
         let duration = super::pool::common_duration(demos);
         let constants = default_constants(duration as f32);
         let dt = tick_period(constants.dt);
@@ -110,7 +138,7 @@ impl Problem {
                         .zip(&relative)
                         .filter_map(|(d, t)| pick(d).get(c).map(|ch| (ch, t.as_slice())))
                         .collect();
-                    channel_targets(&channels, &times, &constants, window)
+                    channel_targets(&channels, &times, &constants, window, goal)
                 })
                 .collect()
         };
@@ -148,6 +176,7 @@ fn channel_targets(
     ticks: &[f64],
     c: &DmpConstants,
     window: Window,
+    goal_motion: GoalMotion,
 ) -> ChannelTargets {
     let derivatives: Vec<(Vec<f64>, Vec<f64>)> = channels
         .iter()
@@ -191,11 +220,33 @@ fn channel_targets(
     };
     let scale = (goal - start) + amplitude;
     let (tau, alpha, beta) = (f64::from(c.tau), f64::from(c.alpha_g), f64::from(c.beta_g));
+    let duration = ticks.last().copied().unwrap_or(0.0);
+    // Below AT_REST of the range over the movement a boundary velocity is
+    // the derivative filter's residue at a movement that is at rest there.
+    let moving = |v: f64| if (v * duration).abs() < AT_REST * range { 0.0 } else { v };
+    let start_velocity = moving(mean(
+        derivatives.iter().filter_map(|(v, _)| v.first().copied()),
+    ));
+    let final_velocity = match goal_motion {
+        GoalMotion::Fixed => 0.0,
+        GoalMotion::Moving => moving(mean(
+            derivatives.iter().filter_map(|(v, _)| v.last().copied()),
+        )),
+    };
+    // The core's moving goal reaches `g` at its nominal duration 1/(2τ), in
+    // the core's f32 τ, so the targets are those of the system it runs.
+    let arrival = 0.5 / tau;
     let mut forcing = Vec::with_capacity(ticks.len() * channels.len());
     for (&(ch, time), (velocity, acceleration)) in channels.iter().zip(&derivatives) {
         forcing.extend(ticks.iter().map(|&t| {
             let (q, qd, qdd) = sample(time, &ch.position, velocity, acceleration, t);
-            let f = (qdd / (tau * tau) - alpha * (beta * (goal - q) - qd / tau)) / scale;
+            let goal_now = if final_velocity == 0.0 {
+                goal
+            } else {
+                goal - final_velocity * (arrival - t)
+            };
+            let f = (qdd / (tau * tau) - alpha * (beta * (goal_now - q) - (qd - final_velocity) / tau))
+                / scale;
             if f.is_finite() {
                 f
             } else {
@@ -203,17 +254,11 @@ fn channel_targets(
             }
         }));
     }
-    let duration = ticks.last().copied().unwrap_or(0.0);
-    let first_velocity = mean(derivatives.iter().filter_map(|(v, _)| v.first().copied()));
-    let start_velocity = if (first_velocity * duration).abs() < AT_REST * range {
-        0.0
-    } else {
-        first_velocity
-    };
     ChannelTargets {
         start,
         start_velocity,
         goal,
+        final_velocity,
         amplitude,
         forcing,
     }

@@ -19,8 +19,11 @@
 //!   its kernels cover (see `firmware_core::basis`).
 //! - `dofs[k]`: one transformation system per degree of freedom, `weights` has
 //!   `kernels` entries; optional `start_velocity` (unit/s, 0 when absent) for
-//!   a movement that starts moving, written only when it is not 0, so a
-//!   policy that starts at rest reads the same in builds that predate it.
+//!   a movement that starts moving, and optional `final_velocity` (unit/s,
+//!   0 when absent), the velocity of a moving goal for a movement that ends
+//!   moving (Mülling et al. 2013; see `firmware_core::DofParams`); each is
+//!   written only when it is not 0, so a policy from rest to rest reads the
+//!   same in builds that predate them.
 //! - `external[e]`: the expected-external-state primitives `ȳ` (eq. 3.12), same
 //!   fields; empty for an uncoupled policy.
 //! - `kappa[k][j][e]`, `delta[k][j][e]`: coupling gains of dof `k`, coupling
@@ -59,6 +62,10 @@ pub struct SystemEntry {
     /// moving; optional, 0 (at rest) when absent, and not written when 0.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub start_velocity: f32,
+    /// Velocity of the goal (unit per second), for a movement that ends
+    /// moving; optional, 0 (a fixed goal) when absent, and not written when 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub final_velocity: f32,
 }
 
 fn is_zero(v: &f32) -> bool {
@@ -168,9 +175,6 @@ pub enum PolicyFileError {
     /// The core refuses the parameters.
     #[error("invalid policy: {0}")]
     Invalid(#[from] PolicyError),
-    /// The policy image has no room for a start velocity.
-    #[error("dof `{0}` has a start velocity, which the policy image (format 1) cannot carry: deploy a policy that starts at rest")]
-    StartVelocityNotInImage(String),
     /// The wire image could not be written.
     #[error("cannot write the policy image")]
     Image(#[source] protocol::policy::ImageError),
@@ -250,6 +254,7 @@ impl PolicyFile {
                 p.amplitude = entry.amplitude;
                 p.weights[..kernels].copy_from_slice(&entry.weights);
                 p.start_velocity = entry.start_velocity;
+                p.final_velocity = entry.final_velocity;
             }
             Ok::<_, PolicyFileError>(())
         };
@@ -296,6 +301,7 @@ impl PolicyFile {
                     amplitude: p.amplitude,
                     weights: p.weights[..kernels].to_vec(),
                     start_velocity: p.start_velocity,
+                    final_velocity: p.final_velocity,
                 })
                 .collect()
         };

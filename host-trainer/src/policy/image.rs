@@ -8,7 +8,7 @@ use super::file::{PolicyFile, PolicyFileError};
 
 /// The image of `params`, exactly as long as it encodes.
 pub fn image_of(params: &HostParams) -> Result<Vec<u8>, protocol::policy::ImageError> {
-    let count = HostParams::param_count(&params.shape);
+    let count = HostParams::image_values(&params.shape);
     let mut buf = vec![0u8; protocol::policy::max_image_len(count)];
     let n = params.encode_image(&mut buf)?;
     buf.truncate(n);
@@ -16,14 +16,10 @@ pub fn image_of(params: &HostParams) -> Result<Vec<u8>, protocol::policy::ImageE
 }
 
 impl PolicyFile {
-    /// The postcard policy image, the form a policy takes on the wire.
-    ///
-    /// The image (format 1) carries no start velocities, so a policy that
-    /// starts moving is refused rather than deployed to start at rest.
+    /// The postcard policy image, the form a policy takes on the wire:
+    /// format 1 for a policy from rest to a fixed goal, format 2 (with the
+    /// boundary velocities) for one that starts or ends moving.
     pub fn to_image(&self) -> Result<Vec<u8>, PolicyFileError> {
-        if let Some(d) = self.dofs.iter().find(|d| d.start_velocity != 0.0) {
-            return Err(PolicyFileError::StartVelocityNotInImage(d.name.clone()));
-        }
         image_of(&self.to_params()?).map_err(PolicyFileError::Image)
     }
 }
@@ -43,10 +39,18 @@ mod tests {
     }
 
     #[test]
-    fn a_policy_that_starts_moving_has_no_image() {
+    fn boundary_velocities_travel_in_a_format_2_image_and_only_then() {
+        let rest = sample().to_image().unwrap();
+        assert_eq!(rest[0], protocol::policy::POLICY_IMAGE_FORMAT);
         let mut file = sample();
         file.dofs[1].start_velocity = 0.5;
-        let e = file.to_image().unwrap_err().to_string();
-        assert!(e.contains("`b`") && e.contains("start velocity"), "{e}");
+        file.dofs[0].final_velocity = -1.25;
+        let image = file.to_image().unwrap();
+        assert_eq!(image[0], protocol::policy::POLICY_IMAGE_FORMAT_BOUNDARY);
+        assert_eq!(image.len(), rest.len() + 4 * 2 * file.dofs.len());
+        let params = HostParams::decode_image(&image).unwrap();
+        assert_eq!(params, file.to_params().unwrap());
+        assert_eq!(params.dofs[1].start_velocity, 0.5);
+        assert_eq!(params.dofs[0].final_velocity, -1.25);
     }
 }

@@ -48,7 +48,7 @@ use stm32f4::stm32f407;
 /// The node's capacity, as under QEMU.
 type BoardPolicy = Policy<7, 32, 16, 3>;
 /// The upload buffer: the largest image a [`BoardPolicy`] can hold.
-const IMAGE: usize = protocol::policy::max_image_len(PolicyParams::<7, 32, 16, 3>::param_count(
+const IMAGE: usize = protocol::policy::max_image_len(PolicyParams::<7, 32, 16, 3>::image_values(
     &BoardPolicy::CAPACITY,
 ));
 /// The node this board runs, its policy in flash sectors 1 and 2. The slots
