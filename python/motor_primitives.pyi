@@ -76,6 +76,10 @@ class Policy:
     start_velocities: Float64Array
     """Start velocities (unit/s), (dofs,): 0 at rest, the demonstration's
     initial velocity when it starts moving; settable."""
+    final_velocities: Float64Array
+    """Final (goal) velocities (unit/s), (dofs,): 0 for a fixed goal, else the
+    velocity the goal moves with (Mülling et al. 2013), so the movement passes
+    its goal at the nominal duration 1/(2 tau) at that speed; settable."""
     kappa: Float64Array
     """Position coupling gains of eq. 3.13, (dofs, coupling_kernels, ext_dims); settable."""
     delta: Float64Array
@@ -196,13 +200,16 @@ def imitate(
     ext_names: Optional[Sequence[str]] = None,
     derivative_window: Union[int, Literal["auto"], None] = None,
     fit: Literal["lwr", "global", "auto"] = "lwr",
+    final_velocity: bool = False,
 ) -> Policy:
     """A policy fitted to a demonstration: by locally weighted regression
     (fit="lwr", eq. 3.7-3.9 on the forcing term of eq. 3.3), one regularised
     least-squares fit of all kernels (fit="global"), or the better of the two
     by cross-validation (fit="auto"); t (n,), y (n,) or (n, dofs), ext (n,)
     or (n, k). kernels="auto" cross-validates the kernel count;
-    derivative_window="auto" the derivative filter's half-width."""
+    derivative_window="auto" the derivative filter's half-width.
+    final_velocity=True: a movement that ends moving (a hit, a throw) gets a
+    goal that moves with its final velocity instead of coming to rest."""
 
 def evaluate(
     task: Task,

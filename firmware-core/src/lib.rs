@@ -117,6 +117,7 @@ pub mod exploration;
 pub mod kernel_exp;
 pub mod limits;
 pub mod math;
+mod moving_goal;
 pub mod node;
 mod outbox;
 pub mod params;

@@ -38,7 +38,9 @@ pub struct DofParams<const N: usize> {
     /// velocity `ġ`, so it passes `g` at `T = 1/(2τ)` (the duration
     /// [`default_constants`] gives `τ` for) moving at `ġ`, and keeps moving
     /// with the goal after. 0 is the fixed goal of eq. 3.3. A boundary
-    /// condition like [`start_velocity`](Self::start_velocity).
+    /// condition like [`start_velocity`](Self::start_velocity). A moving
+    /// goal acts through the forcing scale `(g − q⁰) + a`, which must then
+    /// not be 0 (`crate::moving_goal`).
     pub final_velocity: f32,
 }
 
@@ -450,7 +452,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
         let mut values = values;
         params.visit_mut(|_, v| *v = values.next().unwrap_or(0.0));
         if boundary {
-            let (dofs, ext) = (usize::from(header.shape.dofs), usize::from(header.shape.ext_dims));
+            let (dofs, ext) = (
+                usize::from(header.shape.dofs),
+                usize::from(header.shape.ext_dims),
+            );
             let systems = params
                 .dofs
                 .iter_mut()

@@ -12,6 +12,7 @@ use crate::basis::Basis;
 use crate::canonical::CanonicalSystem;
 use crate::coupling::{Deviation, Observation, ObservationStatus};
 use crate::exploration::{Exploration, GaussianNoise};
+use crate::moving_goal::{self, MovingGoals};
 use crate::params::{DmpConstants, DofParams, ParamIndex, ParamKind, PolicyParams, PolicyShape};
 use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
 
@@ -74,6 +75,11 @@ pub enum PolicyError {
     /// the index names the system by its goal (`Goal` of a dof or
     /// `ExpectedGoal` of an external dimension).
     InvalidFinalVelocity(ParamIndex, f32),
+    /// A system has a final velocity but no forcing scale
+    /// (`(g − q⁰) + a = 0`), which a moving goal acts through
+    /// (`firmware_core` docs of `DofParams::final_velocity`); the index
+    /// names the system by its goal.
+    MovingGoalWithoutScale(ParamIndex),
 }
 
 impl core::fmt::Display for PolicyError {
@@ -121,6 +127,12 @@ impl core::fmt::Display for PolicyError {
                 if i.kind == ParamKind::Start { "dof" } else { "external dimension" },
                 if i.kind == ParamKind::Start { i.dof } else { i.ext }
             ),
+            Self::MovingGoalWithoutScale(i) => write!(
+                f,
+                "{} {} has a final velocity but goal - start + amplitude = 0: a moving goal needs a non-zero forcing scale",
+                if i.kind == ParamKind::Goal { "dof" } else { "external dimension" },
+                if i.kind == ParamKind::Goal { i.dof } else { i.ext }
+            ),
             Self::InvalidFinalVelocity(i, v) => write!(
                 f,
                 "final velocity of {} {} = {v} is not finite or exceeds {PARAMETER_LIMIT:e}",
@@ -155,6 +167,8 @@ pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize
     coupling_basis: Basis<M>,
     dof_constants: [TransformConstants; D],
     expected_constants: [TransformConstants; E],
+    dof_goals: MovingGoals<D>,
+    expected_goals: MovingGoals<E>,
     phase: CanonicalSystem,
     dofs: [TransformState; D],
     expected: [TransformState; E],
@@ -184,24 +198,19 @@ pub type HostParams = PolicyParams<HOST_DOFS, HOST_KERNELS, HOST_COUPLING_KERNEL
 
 /// Every system of `params` at its start, moving at its start velocity
 /// (`q̇ = τ v`, so `v = q̇⁰ / τ`; a zero start velocity gives `v = 0` exactly,
-/// the state at rest), its goal where its constants start it.
+/// the state at rest).
 fn at_start<const K: usize, const N: usize>(
     params: &[DofParams<N>; K],
-    constants: &[TransformConstants; K],
     tau: f32,
 ) -> [TransformState; K] {
     let mut states = [TransformState::default(); K];
-    for ((s, p), c) in states.iter_mut().zip(params).zip(constants) {
+    for (s, p) in states.iter_mut().zip(params) {
         let v = if p.start_velocity == 0.0 {
             0.0
         } else {
             p.start_velocity / tau
         };
-        *s = TransformState {
-            q: p.start,
-            v,
-            goal: c.start_goal,
-        };
+        *s = TransformState { q: p.start, v };
     }
     states
 }
@@ -250,19 +259,19 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let dt_tau = c.dt * c.tau;
         let mut dof_constants = [TransformConstants::default(); D];
         for (k, p) in dof_constants.iter_mut().zip(&params.dofs) {
-            *k = TransformConstants::of(p, c.tau, c.dt);
+            *k = TransformConstants::of(p);
         }
         let mut expected_constants = [TransformConstants::default(); E];
         for (k, p) in expected_constants.iter_mut().zip(&params.expected) {
-            *k = TransformConstants::of(p, c.tau, c.dt);
+            *k = TransformConstants::of(p);
         }
         // Zero whatever lies outside the shape, so the tick may sum over the
         // whole capacity of a dimension without reading garbage.
         params.clear_inactive();
         // Built at the start directly (what `reset` would do), so the policy
         // is written once, into the caller's slot, not built and then copied.
-        let dofs = at_start(&params.dofs, &dof_constants, c.tau);
-        let expected = at_start(&params.expected, &expected_constants, c.tau);
+        let dofs = at_start(&params.dofs, c.tau);
+        let expected = at_start(&params.expected, c.tau);
         Ok(Self {
             gains: Gains {
                 alpha_g: c.alpha_g,
@@ -273,6 +282,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             alpha_z: c.alpha_z,
             basis: Basis::new(usize::from(shape.kernels), c.alpha_z),
             coupling_basis: Basis::new(usize::from(shape.coupling_kernels), c.alpha_z),
+            dof_goals: MovingGoals::of(&params.dofs, &c),
+            expected_goals: MovingGoals::of(&params.expected, &c),
             dof_constants,
             expected_constants,
             phase: CanonicalSystem::new(),
@@ -299,14 +310,14 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         self.params.clone_from(params);
         self.params.clear_inactive();
         for (k, p) in self.dof_constants.iter_mut().zip(&self.params.dofs) {
-            *k = TransformConstants::of(p, c.tau, c.dt);
+            *k = TransformConstants::of(p);
         }
         for (k, p) in self
             .expected_constants
             .iter_mut()
             .zip(&self.params.expected)
         {
-            *k = TransformConstants::of(p, c.tau, c.dt);
+            *k = TransformConstants::of(p);
         }
         self.gains = Gains {
             alpha_g: c.alpha_g,
@@ -315,6 +326,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             dt_tau: c.dt * c.tau,
         };
         self.alpha_z = c.alpha_z;
+        self.dof_goals = MovingGoals::of(&self.params.dofs, &c);
+        self.expected_goals = MovingGoals::of(&self.params.expected, &c);
         self.basis = Basis::new(usize::from(shape.kernels), c.alpha_z);
         self.coupling_basis = Basis::new(usize::from(shape.coupling_kernels), c.alpha_z);
         self.exploration = None;
@@ -403,7 +416,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 } else {
                     ParamKind::Start
                 };
-                return Err(PolicyError::InvalidStartVelocity(index(kind), p.start_velocity));
+                return Err(PolicyError::InvalidStartVelocity(
+                    index(kind),
+                    p.start_velocity,
+                ));
             }
             if bad(p.final_velocity) {
                 let kind = if expected {
@@ -411,7 +427,28 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 } else {
                     ParamKind::Goal
                 };
-                return Err(PolicyError::InvalidFinalVelocity(index(kind), p.final_velocity));
+                return Err(PolicyError::InvalidFinalVelocity(
+                    index(kind),
+                    p.final_velocity,
+                ));
+            }
+            if p.final_velocity != 0.0 {
+                let kind = if expected {
+                    ParamKind::ExpectedGoal
+                } else {
+                    ParamKind::Goal
+                };
+                if (p.goal - p.start) + p.amplitude == 0.0 {
+                    return Err(PolicyError::MovingGoalWithoutScale(index(kind)));
+                }
+                // The push m/s grows with a small scale; keep it in range.
+                let (start, per_tick) = moving_goal::push_of(p, &c);
+                if !(start.abs() <= PARAMETER_LIMIT && per_tick.abs() <= PARAMETER_LIMIT) {
+                    return Err(PolicyError::InvalidFinalVelocity(
+                        index(kind),
+                        p.final_velocity,
+                    ));
+                }
             }
         }
 
@@ -453,12 +490,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// the initial state changes: a tick costs the same either way.
     pub fn reset(&mut self) {
         self.phase.reset();
-        self.dofs = at_start(&self.params.dofs, &self.dof_constants, self.gains.tau);
-        self.expected = at_start(
-            &self.params.expected,
-            &self.expected_constants,
-            self.gains.tau,
-        );
+        self.dofs = at_start(&self.params.dofs, self.gains.tau);
+        self.expected = at_start(&self.params.expected, self.gains.tau);
         self.deviation = Deviation::new();
         self.ticks = 0;
         self.noise = self.exploration.map(GaussianNoise::new);
@@ -529,6 +562,16 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 *y = now.position;
                 *yd = now.velocity;
             }
+            // A moving goal's push on ȳ, applied to the stepped state: only
+            // the state of an expected system is read, not its acceleration,
+            // and outside the loop a fixed-goal policy's loop stays as it was.
+            if self.expected_goals.any() {
+                let states = self.expected.iter_mut().zip(&self.expected_constants);
+                for (e, (state, constants)) in states.take(ext).enumerate() {
+                    let push = self.expected_goals.push(e, self.ticks);
+                    state.push(constants, &self.gains, push);
+                }
+            }
             status = self
                 .deviation
                 .update(observation, &expected, &expected_velocity, ext);
@@ -537,9 +580,14 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 .active_activations(z, &mut self.psi_coupling);
         }
 
+        // The coupling term and a moving goal's push both add to the forcing
+        // value; a policy with neither adds nothing (see below).
         let mut coupled = [0.0; D];
         if ext > 0 {
             self.coupling_terms(coupling_active, &mut coupled);
+        }
+        if self.dof_goals.any() {
+            self.dof_goals.add_to(self.ticks, &mut coupled);
         }
         let mut desired = [DesiredState::default(); D];
         let systems = self

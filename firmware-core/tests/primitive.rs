@@ -372,11 +372,17 @@ fn a_moving_goal_passes_its_goal_at_the_nominal_duration_with_its_velocity() {
     let last = long[long.len() - 1];
     let t_last = (long.len() - 1) as f32 * 0.002;
     assert!((last[1] - 0.6).abs() < 1e-3, "{last:?}");
-    assert!((last[0] - (1.0 + 0.6 * (t_last - duration))).abs() < 0.03, "{last:?}");
+    assert!(
+        (last[0] - (1.0 + 0.6 * (t_last - duration))).abs() < 0.03,
+        "{last:?}"
+    );
     assert!(last[2].abs() < 1e-2, "{last:?}");
     // The fixed goal comes to rest on it instead.
     let rest = positions(&mut fixed, 4 * ticks)[4 * ticks - 1];
-    assert!((rest[0] - 1.0).abs() < 1e-3 && rest[1].abs() < 1e-3, "{rest:?}");
+    assert!(
+        (rest[0] - 1.0).abs() < 1e-3 && rest[1].abs() < 1e-3,
+        "{rest:?}"
+    );
     // Reset replays it; a zero final velocity is the fixed goal bit for bit.
     moving.reset();
     assert_eq!(positions(&mut moving, 4 * ticks), long);
@@ -385,6 +391,46 @@ fn a_moving_goal_passes_its_goal_at_the_nominal_duration_with_its_velocity() {
     let mut zero = Fixture::new(p).unwrap();
     fixed.reset();
     assert_eq!(positions(&mut zero, 800), positions(&mut fixed, 800));
+}
+
+#[test]
+fn an_expected_state_with_a_moving_goal_moves_with_it() {
+    // ȳ's moving goal goes through the same push as a dof's; with no
+    // forcing weights the expected state ends moving at ġ on its goal line.
+    let mut p = params(1, 10, 3, 1, 1.0);
+    p.expected[0] = firmware_core::DofParams::ZERO;
+    p.expected[0].goal = 0.5;
+    p.expected[0].final_velocity = -0.4;
+    let mut policy = Fixture::new(p).unwrap();
+    let mut last = policy.expected_external();
+    for _ in 0..2000 {
+        policy.tick(None);
+        last = policy.expected_external();
+    }
+    let t = 2000.0 * 0.002;
+    assert!((last.velocity[0] + 0.4).abs() < 1e-3, "{last:?}");
+    assert!(
+        (last.position[0] - (0.5 - 0.4 * (t - 1.0))).abs() < 0.01,
+        "{last:?}"
+    );
+}
+
+#[test]
+fn a_moving_goal_without_a_forcing_scale_is_refused() {
+    let mut p = params(1, 10, 0, 0, 1.0);
+    p.dofs[0].start = 0.3;
+    p.dofs[0].goal = 0.3;
+    p.dofs[0].amplitude = 0.0;
+    p.dofs[0].final_velocity = 1.0;
+    let e = Fixture::new(p.clone()).unwrap_err();
+    assert!(
+        matches!(e, PolicyError::MovingGoalWithoutScale(i) if i.kind == ParamKind::Goal),
+        "{e}"
+    );
+    assert!(e.to_string().contains("forcing scale"), "{e}");
+    // Without the final velocity the same system is a valid fixed goal.
+    p.dofs[0].final_velocity = 0.0;
+    assert!(Fixture::new(p).is_ok());
 }
 
 #[test]

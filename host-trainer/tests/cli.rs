@@ -748,3 +748,59 @@ fn a_c3d_capture_reports_its_dropout_and_its_cup_becomes_a_pose_bag() {
     let err = run_err(&["imitate", "--demo", &capture, "--markers", "rim", "-o", p]);
     assert!(err.contains("no marker `rim`"), "{err}");
 }
+
+#[test]
+fn imitate_final_velocity_fits_a_moving_goal_that_the_image_carries() {
+    let dir = scratch("final-velocity");
+    let (policy, image) = (dir.join("strike.json"), dir.join("strike.bin"));
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("strike.csv"),
+        "--final-velocity",
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("ends moving: final velocity shoulder 2.13"),
+        "{stdout}"
+    );
+    let text = std::fs::read_to_string(&policy).unwrap();
+    assert!(text.contains("\"final_velocity\": 2.13"), "{text}");
+    let out = host_trainer(&[
+        "image",
+        "--policy",
+        policy.to_str().unwrap(),
+        "-o",
+        image.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&image).unwrap();
+    assert_eq!(
+        bytes[0], 2,
+        "format 2: boundary velocities after the parameters"
+    );
+    // Without the flag the same strike gets a fixed goal.
+    let out = host_trainer(&[
+        "imitate",
+        "--demo",
+        &demo("strike.csv"),
+        "-o",
+        policy.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("ends moving"));
+    assert!(!std::fs::read_to_string(&policy)
+        .unwrap()
+        .contains("final_velocity"));
+}

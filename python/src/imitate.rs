@@ -6,7 +6,7 @@
 //! (`sim_harness::Demonstration::new`).
 
 use host_trainer::imitation::derivatives::{Window, DEFAULT_HALF_WIDTH};
-use host_trainer::imitation::FitChoice;
+use host_trainer::imitation::{FitChoice, GoalMotion};
 use host_trainer::{imitate as fit_demo, BasisChoice, ImitationOptions};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
@@ -84,9 +84,11 @@ fn demo_error(e: &DemoError) -> PyErr {
 
 /// Fits a policy to a demonstration: `t` `(n,)` seconds, strictly
 /// increasing; `y` `(n,)` or `(n, dofs)` positions; `ext` `(n,)` or `(n, k)`
-/// external variables (for a perceptually coupled policy) or `None`.
+/// external variables (for a perceptually coupled policy) or `None`;
+/// `final_velocity=True` gives a movement that ends moving a goal that moves
+/// with its final velocity.
 #[pyfunction]
-#[pyo3(signature = (t, y, names=None, kernels=None, ext=None, coupling_kernels=13, ext_names=None, derivative_window=None, fit="lwr"))]
+#[pyo3(signature = (t, y, names=None, kernels=None, ext=None, coupling_kernels=13, ext_names=None, derivative_window=None, fit="lwr", final_velocity=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn imitate(
     py: Python<'_>,
@@ -99,6 +101,7 @@ pub fn imitate(
     ext_names: Option<Vec<String>>,
     derivative_window: Option<&Bound<'_, PyAny>>,
     fit: &str,
+    final_velocity: bool,
 ) -> PyResult<PyPolicy> {
     let fit_choice: FitChoice = fit
         .parse()
@@ -137,6 +140,11 @@ pub fn imitate(
         fit: fit_choice,
         coupling_kernels,
         derivative_window,
+        goal: if final_velocity {
+            GoalMotion::Moving
+        } else {
+            GoalMotion::Fixed
+        },
     };
     let imitation = py
         .detach(move || fit_demo(&demo, &options))

@@ -371,6 +371,18 @@ impl PyPolicy {
         self.set_system_field(value, "start_velocities", |d| &mut d.start_velocity)
     }
 
+    /// Final (goal) velocities (unit/s), shape `(dofs,)`: 0 for a fixed goal,
+    /// the velocity a moving goal moves with (Mülling et al. 2013); settable.
+    #[getter]
+    fn final_velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.system_field(py, |d| d.final_velocity)
+    }
+
+    #[setter]
+    fn set_final_velocities(&mut self, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set_system_field(value, "final_velocities", |d| &mut d.final_velocity)
+    }
+
     /// Amplitude modifiers `a` (eq. 3.3), shape `(dofs,)`; settable.
     #[getter]
     fn amplitudes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

@@ -10,8 +10,8 @@ import motor_primitives as mp
 ORDINARY = (ValueError, TypeError, OSError, OverflowError)
 
 T = np.linspace(0.0, 1.0, 101)
-# Both start at rest, so the fitted policies have no start velocity and have
-# an image (format 1 carries none).
+# Both start at rest, so the fitted policies have no start velocity (their
+# images are format 1).
 Y = np.stack([T**2, T**3], axis=1)
 
 
@@ -115,9 +115,15 @@ def test_files_raise_os_errors_and_bad_files_value_errors(tmp_path):
             mp.Policy.from_image(image)
     with pytest.raises(ValueError, match="names"):
         mp.Policy.from_image(policy().to_image(), names=["only-one"])
+    # A policy that starts moving travels as a format-2 image, and back.
     moving = mp.imitate(T, np.stack([T, T**2], axis=1), kernels=10)
-    with pytest.raises(ValueError, match="start velocity"):
-        moving.to_image()
+    image = moving.to_image()
+    assert image[0] == 2
+    back = mp.Policy.from_image(image, names=moving.names)
+    assert np.array_equal(back.start_velocities, moving.start_velocities)
+    # A format-2 image cut short of its velocities is refused, not misread.
+    with pytest.raises(ValueError):
+        mp.Policy.from_image(image[:-4])
 
 
 def test_tasks_and_evaluation_refuse_bad_arguments():

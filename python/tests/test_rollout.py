@@ -133,3 +133,25 @@ def test_a_demonstration_that_starts_moving_gives_start_velocities():
     policy.start_velocities = np.zeros(2)
     assert abs(policy.rollout()["vel"][0, 0]) < 0.1
     assert isinstance(policy.to_image(), bytes)
+
+
+def test_a_demonstration_that_ends_moving_gives_final_velocities():
+    # A strike: from rest to 0.8 at 1.6 times the mean speed, recorded up to impact.
+    t = np.linspace(0.0, 0.6, 301)
+    s = t / 0.6
+    k = 1.6
+    y = 0.8 * s**3 * ((10 - 4 * k) + s * ((7 * k - 15) + s * (6 - 3 * k)))
+    fixed = mp.imitate(t, y, kernels=31)
+    moving = mp.imitate(t, y, kernels=31, final_velocity=True)
+    impact = 1.6 * 0.8 / 0.6
+    assert fixed.final_velocities[0] == 0.0
+    assert abs(moving.final_velocities[0] - impact) < 0.01
+    # The moving goal arrives at the demonstrated speed, the fixed one short of it.
+    v_moving = moving.rollout()["vel"][-1, 0]
+    v_fixed = fixed.rollout()["vel"][-1, 0]
+    assert abs(v_moving - impact) < abs(v_fixed - impact) / 3
+    moving.final_velocities = np.array([3.0])
+    assert abs(moving.rollout()["vel"][-1, 0] - 3.0) < 0.1
+    assert moving.to_image()[0] == 2 and fixed.to_image()[0] == 1
+    with pytest.raises(ValueError):
+        moving.final_velocities = np.array([np.nan])

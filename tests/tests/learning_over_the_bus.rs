@@ -89,3 +89,36 @@ fn coupling_gains_learned_with_perturbed_balls_and_200_hz_vision_are_the_same_ov
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);
 }
+
+#[test]
+fn a_policy_that_starts_and_ends_moving_learns_the_same_over_the_bus() {
+    // Its candidates travel as format-2 images, boundary velocities included.
+    let task = Benchmark::reach();
+    let mut init = host_trainer::tasks::initial_policy(sim_harness::TaskId::Reach).unwrap();
+    for d in &mut init.dofs {
+        d.start_velocity = 0.3;
+        d.final_velocity = -0.2;
+    }
+    assert_eq!(
+        init.to_image().unwrap()[0],
+        protocol::policy::POLICY_IMAGE_FORMAT_BOUNDARY
+    );
+    let config = LearnConfig {
+        task: sim_harness::TaskId::Reach,
+        algorithm: Algorithm::Power,
+        settings: host_trainer::learn::tuning::settings(
+            sim_harness::TaskId::Reach,
+            Algorithm::Power,
+            10,
+        ),
+        kinds: ParamKindSet::WEIGHTS,
+        rollouts: 12,
+        seed: 3,
+        perturbation_scale: 0.0,
+        perturbation_batch: 1,
+        test: host_trainer::experiment::TestSet::NOMINAL,
+    };
+    let (a, b) = both(&task, &init, &config);
+    assert_eq!(a, b);
+    assert!(a.contains("\"final_velocity\": -0.2"), "{a}");
+}

@@ -68,7 +68,8 @@ typedef enum MpStatus {
   // The policy is invalid in a way this build has no code for.
   MP_STATUS_POLICY_INVALID = 28,
   // A start or final velocity is not finite, or it or the same divided
-  // by τ exceeds the core's parameter limit.
+  // by τ exceeds the core's parameter limit, or a system with a final
+  // velocity has no forcing scale (goal − start + amplitude = 0).
   MP_STATUS_INVALID_BOUNDARY_VELOCITY = 29,
   // The library caught a panic. The core is written so that this cannot
   // happen; if it does, it is a bug to report, and the `MpCore` must be

@@ -51,7 +51,8 @@ pub enum MpStatus {
     /// The policy is invalid in a way this build has no code for.
     PolicyInvalid = 28,
     /// A start or final velocity is not finite, or it or the same divided
-    /// by τ exceeds the core's parameter limit.
+    /// by τ exceeds the core's parameter limit, or a system with a final
+    /// velocity has no forcing scale (goal − start + amplitude = 0).
     InvalidBoundaryVelocity = 29,
     /// The library caught a panic. The core is written so that this cannot
     /// happen; if it does, it is a bug to report, and the `MpCore` must be
@@ -94,9 +95,9 @@ impl From<PolicyError> for MpStatus {
             PolicyError::InvalidConstant(..) => Self::InvalidConstant,
             PolicyError::UnstableStep(_) => Self::UnstableStep,
             PolicyError::InvalidParameter(..) => Self::InvalidParameter,
-            PolicyError::InvalidStartVelocity(..) | PolicyError::InvalidFinalVelocity(..) => {
-                Self::InvalidBoundaryVelocity
-            }
+            PolicyError::InvalidStartVelocity(..)
+            | PolicyError::InvalidFinalVelocity(..)
+            | PolicyError::MovingGoalWithoutScale(..) => Self::InvalidBoundaryVelocity,
             _ => Self::PolicyInvalid,
         }
     }
@@ -131,7 +132,7 @@ impl MpStatus {
             Self::InvalidParameter => c"a parameter is not finite or exceeds the parameter limit",
             Self::PolicyInvalid => c"policy is invalid",
             Self::InvalidBoundaryVelocity => {
-                c"a start or final velocity is not finite or exceeds the parameter limit"
+                c"a start or final velocity is not finite or exceeds the parameter limit, or a moving goal has no forcing scale"
             }
             Self::Internal => c"internal error (a caught panic): please report it",
         }
