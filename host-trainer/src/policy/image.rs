@@ -47,7 +47,8 @@ mod tests {
         file.dofs[0].final_velocity = -1.25;
         let image = file.to_image().unwrap();
         assert_eq!(image[0], protocol::policy::POLICY_IMAGE_FORMAT_BOUNDARY);
-        assert_eq!(image.len(), rest.len() + 4 * 2 * file.dofs.len());
+        let systems = file.dofs.len() + file.external.len();
+        assert_eq!(image.len(), rest.len() + 4 * 2 * systems);
         let params = HostParams::decode_image(&image).unwrap();
         assert_eq!(params, file.to_params().unwrap());
         assert_eq!(params.dofs[1].start_velocity, 0.5);
