@@ -18,6 +18,8 @@
 //!   canonical order that `firmware-core` defines).
 //!
 //! - [`secoc`]: authenticated messages (AES-128-CMAC, freshness, sessions) after AUTOSAR SecOC.
+//! - [`cmac128`]: the AES-128-CMAC under them, its subkeys computed once per key.
+//! - [`aes_table`]: a table AES-128 for the Cortex-M4F (no data cache), feature `aes-table`.
 //!
 //! No byte sequence can make a decoder panic; every failure is a typed error.
 #![no_std]
@@ -45,8 +47,10 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod aes_table;
 pub mod alive;
 pub mod can;
+pub mod cmac128;
 pub mod crc;
 pub mod framing;
 pub mod id;

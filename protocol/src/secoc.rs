@@ -34,9 +34,7 @@
 //!
 //! [RFC 4493]: https://www.rfc-editor.org/rfc/rfc4493
 
-use aes::Aes128;
-use cmac::{Cmac, Mac};
-
+use crate::cmac128::{self, CmacKey, CmacState};
 use crate::id::Kind;
 
 /// Bytes of a key: AES-128.
@@ -212,9 +210,19 @@ impl core::fmt::Display for AuthError {
 
 impl core::error::Error for AuthError {}
 
-/// A keyed AES-128-CMAC, its key schedule and subkeys computed once.
+/// The block cipher under the MACs: the table AES on a Cortex-M4F build
+/// (feature `aes-table`, see [`crate::aes_table`] for why it is
+/// constant-time there and nowhere with a data cache), the `aes` crate
+/// everywhere else. Both give the same bits (tested).
+#[cfg(feature = "aes-table")]
+type Cipher = crate::aes_table::Aes128Table;
+#[cfg(not(feature = "aes-table"))]
+type Cipher = aes::Aes128;
+
+/// A keyed AES-128-CMAC, its key schedule and subkeys computed once
+/// ([`crate::cmac128`]): a message costs its blocks and nothing more.
 #[derive(Clone)]
-pub struct MacKey(Cmac<Aes128>);
+pub struct MacKey(CmacKey<Cipher>);
 
 impl core::fmt::Debug for MacKey {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
@@ -226,40 +234,42 @@ impl core::fmt::Debug for MacKey {
 impl MacKey {
     /// The CMAC under `key`.
     pub fn new(key: &Key) -> Self {
-        Self(<Cmac<Aes128> as cmac::digest::KeyInit>::new(key.into()))
+        Self(CmacKey::new(key))
     }
 
     /// A running CMAC, to feed bytes to.
     pub fn start(&self) -> Running {
-        Running(self.0.clone())
+        Running {
+            key: self.clone(),
+            state: CmacState::new(),
+        }
     }
 
     /// The full 16-byte CMAC of the secured message's MAC input
     /// `id ‖ payload ‖ extra ‖ freshness`.
     pub fn tag(&self, id: u16, payload: &[u8], extra: &[u8], freshness: u64) -> [u8; 16] {
-        let mut m = self.start();
-        m.update(&id.to_le_bytes());
-        m.update(payload);
-        m.update(extra);
-        m.update(&freshness.to_le_bytes());
-        m.finish()
+        let mut m = CmacState::new();
+        m.update(&self.0, &id.to_le_bytes());
+        m.update(&self.0, payload);
+        m.update(&self.0, extra);
+        m.update(&self.0, &freshness.to_le_bytes());
+        m.finish(&self.0)
     }
 
     /// Whether `mac` (truncated) is the leftmost bytes of the message's MAC,
     /// compared in constant time.
     pub fn verify(&self, id: u16, parts: &Parts<'_>, freshness: u64) -> bool {
-        let mut m = self.0.clone();
-        m.update(&id.to_le_bytes());
-        m.update(parts.payload);
-        m.update(parts.extra);
-        m.update(&freshness.to_le_bytes());
-        !parts.mac.is_empty() && m.verify_truncated_left(parts.mac).is_ok()
+        let full = self.tag(id, parts.payload, parts.extra, freshness);
+        cmac128::verify_truncated(&full, parts.mac)
     }
 }
 
 /// A CMAC being computed, e.g. over a policy image chunk by chunk.
 #[derive(Clone)]
-pub struct Running(Cmac<Aes128>);
+pub struct Running {
+    key: MacKey,
+    state: CmacState,
+}
 
 impl core::fmt::Debug for Running {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
@@ -270,17 +280,18 @@ impl core::fmt::Debug for Running {
 impl Running {
     /// Feeds `bytes`.
     pub fn update(&mut self, bytes: &[u8]) {
-        self.0.update(bytes);
+        self.state.update(&self.key.0, bytes);
     }
 
     /// The 16-byte CMAC.
     pub fn finish(self) -> [u8; 16] {
-        self.0.finalize().into_bytes().into()
+        self.state.finish(&self.key.0)
     }
 
     /// Whether `tag` is the leftmost bytes of the CMAC, in constant time.
     pub fn verify(self, tag: &[u8]) -> bool {
-        !tag.is_empty() && self.0.verify_truncated_left(tag).is_ok()
+        let full = self.finish();
+        cmac128::verify_truncated(&full, tag)
     }
 }
 
