@@ -19,12 +19,14 @@
 
 use protocol::id::Kind;
 use protocol::secoc::{
-    self, AuthError, Key, MacKey, Parts, Profile, Role, Running, RxStreams, TxStreams,
-    IMAGE_TAG_LEN, SECURED_PROTOCOL_VERSION,
+    self, AuthError, Key, MacKey, Parts, Profile, Role, RxStreams, TxStreams, IMAGE_TAG_LEN,
+    SECURED_PROTOCOL_VERSION,
 };
 use protocol::PROTOCOL_VERSION;
 use rand_core::{RngCore, SeedableRng};
 use rand_pcg::Pcg32;
+
+use crate::storage::SlotSeal;
 
 /// `detail` of the `Fault(UnexpectedMessage)` a node without a key answers
 /// a secured command with: ASCII `NOKY`.
@@ -107,7 +109,10 @@ pub(crate) struct NodeAuth {
     last_hello: Option<u64>,
     hello: u64,
     rng: Pcg32,
-    image: Option<Running>,
+    /// The image tag's CMAC over the upload so far, with its session and upload.
+    image: Option<SlotSeal>,
+    /// The last verified upload's, not finished: the slot tag is finished from it.
+    sealed: Option<SlotSeal>,
     tag: [u8; IMAGE_TAG_LEN],
     pub(crate) stats: AuthStats,
 }
@@ -137,6 +142,7 @@ impl NodeAuth {
             hello: 0,
             rng: Pcg32::seed_from_u64(entropy),
             image: None,
+            sealed: None,
             tag: [0; IMAGE_TAG_LEN],
             stats: AuthStats::default(),
         }
@@ -248,6 +254,7 @@ impl NodeAuth {
         }
         self.tx.start(session);
         self.image = None;
+        self.sealed = None;
         self.stats.sessions = self.stats.sessions.saturating_add(1);
     }
 
@@ -284,37 +291,68 @@ impl NodeAuth {
         secoc::seal_in_place(key, p, kind, id, buf, len, &[], freshness)
     }
 
+    fn host_key(&self) -> Option<&MacKey> {
+        match &self.mode {
+            Mode::Keyed(keys) => keys.get(Role::Host.index()),
+            _ => None,
+        }
+    }
+
     /// An upload of `length` bytes numbered `upload` begins: its image tag
     /// starts.
     pub(crate) fn image_begin(&mut self, upload: u16, length: u32) {
-        self.image = match (&self.mode, self.tx.session()) {
-            (Mode::Keyed(keys), Some(session)) => keys.get(Role::Host.index()).map(|k| {
-                let mut m = k.start();
-                m.update(&secoc::image_tag_prefix(session, upload, length));
-                m
-            }),
+        self.sealed = None;
+        self.image = match (self.host_key(), self.tx.session()) {
+            (Some(k), Some(session)) => {
+                let mut state = k.begin();
+                k.feed(
+                    &mut state,
+                    &secoc::image_tag_prefix(session, upload, length),
+                );
+                Some(SlotSeal {
+                    state,
+                    session,
+                    upload,
+                })
+            }
             _ => None,
         };
     }
 
     /// The next in-order chunk of the image.
     pub(crate) fn image_data(&mut self, bytes: &[u8]) {
-        if let Some(m) = self.image.as_mut() {
-            m.update(bytes);
+        if let (Mode::Keyed(keys), Some(m)) = (&self.mode, self.image.as_mut()) {
+            if let Some(k) = keys.get(Role::Host.index()) {
+                k.feed(&mut m.state, bytes);
+            }
         }
     }
 
     /// Whether the whole image matches the tag the commit carried (always
-    /// in insecure mode). Counted when it does not.
+    /// in insecure mode). Counted when it does not. A verified image's
+    /// running CMAC is kept for its slot tag ([`NodeAuth::take_seal`]).
     pub(crate) fn image_verified(&mut self) -> bool {
-        let ok = match self.mode {
-            Mode::Keyed(_) => self.image.take().is_some_and(|m| m.verify(&self.tag)),
+        let image = self.image.take();
+        let ok = match (&self.mode, image) {
+            (Mode::Keyed(keys), Some(seal)) => {
+                let ok = keys
+                    .get(Role::Host.index())
+                    .is_some_and(|k| k.end_verify(seal.state.clone(), &self.tag));
+                self.sealed = ok.then_some(seal);
+                ok
+            }
+            (Mode::Keyed(_), None) => false,
             _ => true,
         };
         if !ok {
             self.stats.bad_images = self.stats.bad_images.saturating_add(1);
         }
         ok
+    }
+
+    /// The running CMAC of the upload just verified, once.
+    pub(crate) fn take_seal(&mut self) -> Option<SlotSeal> {
+        self.sealed.take()
     }
 
     /// Whether secured commands are refused for want of a key.

@@ -810,8 +810,9 @@ impl<
     /// Writes the committed upload's image to the storage; a failure is
     /// reported as a fault (the policy stays staged for this power cycle).
     fn persist(&mut self) {
+        let seal = self.auth.take_seal();
         let image = self.upload.bytes.get(..self.upload.length).unwrap_or(&[]);
-        match self.storage.store(image) {
+        match self.storage.store_sealed(image, seal.as_ref()) {
             Ok(Some(stored)) => self.stored = Some(stored),
             Ok(None) => {}
             Err(e) => self.fault(FaultCode::StorageFailed, e.code()),

@@ -76,6 +76,140 @@ pub trait SlotAuth {
             .fold(0u8, |acc, (a, b)| acc | (a ^ b))
             == 0
     }
+
+    /// The tag of the image whose upload `seal` authenticated, stored under
+    /// `sequence`, finished from the upload's running MAC instead of
+    /// computed over the image again; `None` if this check cannot (then
+    /// [`SlotAuth::tag`] is used).
+    fn sealed_tag(&self, _seal: &SlotSeal, _sequence: u32) -> Option<[u8; TAG_LEN]> {
+        None
+    }
+}
+
+/// What a secured node knows of a committed upload when it stores it: the
+/// image tag's CMAC under the host key (`protocol/SPEC.md` 9.6) run over
+/// the tag's prefix and the whole image, not yet finished, with the session
+/// and upload number of the prefix. [`UploadMac`] finishes a slot tag from
+/// it with a block or two of AES instead of the whole image's 260.
+#[derive(Debug, Clone)]
+pub struct SlotSeal {
+    /// The CMAC state after `prefix ‖ image`.
+    pub state: protocol::secoc::MacState,
+    /// The session of the upload.
+    pub session: u32,
+    /// The upload's number.
+    pub upload: u16,
+}
+
+/// Bytes of the truncated CMAC in an [`UploadMac`] slot tag.
+pub const UPLOAD_MAC_LEN: usize = 8;
+
+/// The slot tag of a keyed node that reuses the upload's image tag: the
+/// first 8 bytes of
+/// `AES-128-CMAC(K_host, S (u32 LE) ‖ upload (u16 LE) ‖ n (u32 LE) ‖ image ‖ "DMPS" ‖ sequence (u32 LE))`,
+/// then `S` and `upload` (so that a boot can compute it again) and two zero
+/// bytes. Its input is the image tag's input extended by 8 bytes: the commit
+/// has run the CMAC over the image already, so storing costs one or two
+/// AES blocks, not one per 16 bytes of the image. No message MAC of the host
+/// has this input: an image tag's input is exactly `n + 10` bytes long, a
+/// slot's `n + 18` with the same `n` in it, and a message's is shorter than
+/// any policy image. The boot's check recomputes it over the whole image
+/// (about 125,000 M4F instructions for the benchmark policy, once, outside
+/// the control loop). A slot written without the host key, or by a core
+/// with another one, does not load.
+#[derive(Debug, Clone)]
+pub struct UploadMac(protocol::secoc::MacKey);
+
+impl UploadMac {
+    /// The slot tags of the core whose host key is `host_key`.
+    pub fn new(host_key: &protocol::secoc::Key) -> Self {
+        Self(protocol::secoc::MacKey::new(host_key))
+    }
+
+    fn finish(&self, mut state: protocol::secoc::MacState, sequence: u32) -> [u8; 16] {
+        self.0.feed(&mut state, b"DMPS");
+        self.0.feed(&mut state, &sequence.to_le_bytes());
+        self.0.end(state)
+    }
+
+    fn encode(mac: &[u8; 16], session: u32, upload: u16) -> [u8; TAG_LEN] {
+        let mut tag = [0u8; TAG_LEN];
+        let fields = mac
+            .iter()
+            .take(UPLOAD_MAC_LEN)
+            .copied()
+            .chain(session.to_le_bytes())
+            .chain(upload.to_le_bytes());
+        for (dst, b) in tag.iter_mut().zip(fields) {
+            *dst = b;
+        }
+        tag
+    }
+}
+
+impl SlotAuth for UploadMac {
+    /// A slot stored without an upload (a tool writing the store directly):
+    /// session 0, upload 0, over the whole image.
+    fn tag(&self, sequence: u32, image: &[u8]) -> [u8; TAG_LEN] {
+        let mut state = self.0.begin();
+        self.0.feed(
+            &mut state,
+            &protocol::secoc::image_tag_prefix(0, 0, image.len() as u32),
+        );
+        self.0.feed(&mut state, image);
+        Self::encode(&self.finish(state, sequence), 0, 0)
+    }
+
+    fn verify(&self, sequence: u32, image: &[u8], tag: &[u8; TAG_LEN]) -> bool {
+        let word = |at: usize| tag.get(at..at + 4).and_then(|b| b.try_into().ok());
+        let (Some(session), Some(upload)) = (
+            word(UPLOAD_MAC_LEN).map(u32::from_le_bytes),
+            tag.get(12..14)
+                .and_then(|b| b.try_into().ok())
+                .map(u16::from_le_bytes),
+        ) else {
+            return false;
+        };
+        let mut state = self.0.begin();
+        self.0.feed(
+            &mut state,
+            &protocol::secoc::image_tag_prefix(session, upload, image.len() as u32),
+        );
+        self.0.feed(&mut state, image);
+        let expected = Self::encode(&self.finish(state, sequence), session, upload);
+        expected
+            .iter()
+            .zip(tag)
+            .fold(0u8, |acc, (a, b)| acc | (a ^ b))
+            == 0
+    }
+
+    fn sealed_tag(&self, seal: &SlotSeal, sequence: u32) -> Option<[u8; TAG_LEN]> {
+        let mac = self.finish(seal.state.clone(), sequence);
+        Some(Self::encode(&mac, seal.session, seal.upload))
+    }
+}
+
+/// A check chosen when the node starts: `None` is [`Unauthenticated`] (a
+/// core without a key), `Some` the check it holds.
+impl<A: SlotAuth> SlotAuth for Option<A> {
+    fn tag(&self, sequence: u32, image: &[u8]) -> [u8; TAG_LEN] {
+        match self {
+            Some(a) => a.tag(sequence, image),
+            None => Unauthenticated.tag(sequence, image),
+        }
+    }
+
+    fn verify(&self, sequence: u32, image: &[u8], tag: &[u8; TAG_LEN]) -> bool {
+        match self {
+            Some(a) => a.verify(sequence, image, tag),
+            None => Unauthenticated.verify(sequence, image, tag),
+        }
+    }
+
+    fn sealed_tag(&self, seal: &SlotSeal, sequence: u32) -> Option<[u8; TAG_LEN]> {
+        self.as_ref().and_then(|a| a.sealed_tag(seal, sequence))
+    }
 }
 
 /// The slot tag of a keyed core: AES-128-CMAC (the protocol's
@@ -202,7 +336,18 @@ pub trait PolicyStore {
 
     /// Stores `image` as the newest policy: what was stored, or `None` for a
     /// store that keeps nothing.
-    fn store(&mut self, image: &[u8]) -> Result<Option<StoredPolicy>, StorageError>;
+    fn store(&mut self, image: &[u8]) -> Result<Option<StoredPolicy>, StorageError> {
+        self.store_sealed(image, None)
+    }
+
+    /// [`PolicyStore::store`] of an image whose upload `seal` authenticated
+    /// (if any), for a slot tag finished from the upload's MAC
+    /// ([`SlotAuth::sealed_tag`]).
+    fn store_sealed(
+        &mut self,
+        image: &[u8],
+        seal: Option<&SlotSeal>,
+    ) -> Result<Option<StoredPolicy>, StorageError>;
 }
 
 /// A node without non-volatile storage: nothing is kept across a power
@@ -215,7 +360,11 @@ impl PolicyStore for NoStorage {
         Ok(None)
     }
 
-    fn store(&mut self, _image: &[u8]) -> Result<Option<StoredPolicy>, StorageError> {
+    fn store_sealed(
+        &mut self,
+        _image: &[u8],
+        _seal: Option<&SlotSeal>,
+    ) -> Result<Option<StoredPolicy>, StorageError> {
         Ok(None)
     }
 }
@@ -446,7 +595,11 @@ impl<F: NorFlash, A: SlotAuth> PolicyStore for PolicySlots<F, A> {
         }
     }
 
-    fn store(&mut self, image: &[u8]) -> Result<Option<StoredPolicy>, StorageError> {
+    fn store_sealed(
+        &mut self,
+        image: &[u8],
+        seal: Option<&SlotSeal>,
+    ) -> Result<Option<StoredPolicy>, StorageError> {
         if image.len() > self.capacity() {
             return Err(StorageError::TooLong);
         }
@@ -461,7 +614,10 @@ impl<F: NorFlash, A: SlotAuth> PolicyStore for PolicySlots<F, A> {
             None => (0, 1),
         };
         let start = self.slot_start(slot);
-        let tag = self.auth.tag(sequence, image);
+        let tag = match seal.and_then(|s| self.auth.sealed_tag(s, sequence)) {
+            Some(tag) => tag,
+            None => self.auth.tag(sequence, image),
+        };
         let header = Header {
             sequence,
             len: image.len(),

@@ -59,8 +59,7 @@ const fn sbox() -> [u8; 256] {
         if q & 0x80 != 0 {
             q ^= 0x09;
         }
-        let affine =
-            q ^ q.rotate_left(1) ^ q.rotate_left(2) ^ q.rotate_left(3) ^ q.rotate_left(4);
+        let affine = q ^ q.rotate_left(1) ^ q.rotate_left(2) ^ q.rotate_left(3) ^ q.rotate_left(4);
         s[p as usize] = affine ^ 0x63;
         if p == 1 {
             break;
@@ -160,8 +159,12 @@ impl Aes128Table {
             u32::from_le_bytes(w)
         };
         let k = self.rk[0];
-        let (mut c0, mut c1, mut c2, mut c3) =
-            (word(0) ^ k[0], word(1) ^ k[1], word(2) ^ k[2], word(3) ^ k[3]);
+        let (mut c0, mut c1, mut c2, mut c3) = (
+            word(0) ^ k[0],
+            word(1) ^ k[1],
+            word(2) ^ k[2],
+            word(3) ^ k[3],
+        );
         for k in self.rk.iter().skip(1).take(9) {
             // Column j takes row r from column j + r (ShiftRows).
             let round = |a: u32, b: u32, c: u32, d: u32, k: u32| {
@@ -251,7 +254,10 @@ mod tests {
     fn the_sbox_is_fips_197s() {
         let s = sbox();
         // FIPS-197 figure 7: a few entries, and a permutation.
-        assert_eq!((s[0x00], s[0x01], s[0x53], s[0xFF]), (0x63, 0x7C, 0xED, 0x16));
+        assert_eq!(
+            (s[0x00], s[0x01], s[0x53], s[0xFF]),
+            (0x63, 0x7C, 0xED, 0x16)
+        );
         let mut seen = [false; 256];
         for v in s {
             seen[v as usize] = true;

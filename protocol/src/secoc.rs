@@ -264,7 +264,43 @@ impl MacKey {
     }
 }
 
-/// A CMAC being computed, e.g. over a policy image chunk by chunk.
+/// A CMAC being computed under a [`MacKey`] held elsewhere: its chaining
+/// value and one buffered block (36 bytes), no copy of the key. What a
+/// node keeps of an image tag while the upload arrives ([`MacKey::feed`]).
+#[derive(Clone, Default)]
+pub struct MacState(CmacState);
+
+impl core::fmt::Debug for MacState {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("MacState(..)")
+    }
+}
+
+impl MacKey {
+    /// A CMAC of nothing yet, to feed under this key.
+    pub fn begin(&self) -> MacState {
+        MacState(CmacState::new())
+    }
+
+    /// Feeds `bytes` to `state`, a CMAC under this key.
+    pub fn feed(&self, state: &mut MacState, bytes: &[u8]) {
+        state.0.update(&self.0, bytes);
+    }
+
+    /// The 16-byte CMAC of `state`, a CMAC under this key.
+    pub fn end(&self, state: MacState) -> [u8; 16] {
+        state.0.finish(&self.0)
+    }
+
+    /// Whether `tag` is the leftmost bytes of `state`'s CMAC under this
+    /// key, in constant time.
+    pub fn end_verify(&self, state: MacState, tag: &[u8]) -> bool {
+        cmac128::verify_truncated(&self.end(state), tag)
+    }
+}
+
+/// A CMAC being computed, e.g. over a policy image chunk by chunk, with its
+/// own copy of the key.
 #[derive(Clone)]
 pub struct Running {
     key: MacKey,

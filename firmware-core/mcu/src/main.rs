@@ -43,12 +43,14 @@ use panic_semihosting as _;
 
 use core_fixtures::frame_script::{bench_config, Replay, Script, IMAGE};
 use firmware_core::node::{Boot, Node};
-use firmware_core::storage::{PolicySlots, StoredPolicy, Unauthenticated};
+use firmware_core::storage::{PolicySlots, StoredPolicy, UploadMac};
 use storage::RamFlash;
 
 /// The benchmark node (`core_fixtures::frame_script::BenchNode`) with its
-/// policy in the two 16 KiB slots of the RAM-backed NorFlash.
-type McuNode = Node<7, 32, 16, 3, IMAGE, PolicySlots<RamFlash, Unauthenticated>>;
+/// policy in the two 16 KiB slots of the RAM-backed NorFlash, each slot
+/// tagged from the upload's image tag when the node has keys
+/// ([`UploadMac`]), CRC-checked only when not.
+type McuNode = Node<7, 32, 16, 3, IMAGE, PolicySlots<RamFlash, Option<UploadMac>>>;
 /// One slot: a 16 KiB sector, as on the STM32F407.
 const SLOT: u32 = 16 * 1024;
 /// Ticks of the golden-hash rollout.
@@ -147,10 +149,11 @@ static SCRIPT: &[u8] = include_bytes!("../../tests/frame-script-secured.bin");
 /// `secured`) the keys and entropy seed of the key block that the
 /// provisioning step wrote to the key flash area. An unprovisioned or
 /// damaged area leaves the node without a key: it refuses every secured
-/// command and says so.
-fn security() -> firmware_core::node::Security {
+/// command and says so. With keys, the policy slots are tagged under the
+/// host key.
+fn security() -> (firmware_core::node::Security, Option<UploadMac>) {
     if cfg!(not(feature = "secured")) {
-        return firmware_core::node::Security::Insecure;
+        return (firmware_core::node::Security::Insecure, None);
     }
     extern "C" {
         static __keys_start: [u8; firmware_core::auth::KEY_BLOCK_LEN];
@@ -160,16 +163,21 @@ fn security() -> firmware_core::node::Security {
     #[allow(unsafe_code)]
     let block = unsafe { core::ptr::read_volatile(core::ptr::addr_of!(__keys_start)) };
     match firmware_core::auth::read_key_block(&block) {
-        Ok((keys, entropy)) => firmware_core::node::Security::Secured {
-            keys: Some(keys),
-            entropy,
-        },
+        Ok((keys, entropy)) => {
+            let slots = UploadMac::new(keys.of(protocol::secoc::Role::Host));
+            let security = firmware_core::node::Security::Secured {
+                keys: Some(keys),
+                entropy,
+            };
+            (security, Some(slots))
+        }
         Err(error) => {
             hprintln!("no key: {}", error);
-            firmware_core::node::Security::Secured {
+            let security = firmware_core::node::Security::Secured {
                 keys: None,
                 entropy: 0,
-            }
+            };
+            (security, None)
         }
     }
 }
@@ -218,16 +226,27 @@ fn main() -> ! {
         hprintln!("the frame script is damaged");
         exit(debug::EXIT_FAILURE)
     };
-    let Ok(slots) = PolicySlots::new(RamFlash::new(), Unauthenticated, 0, SLOT) else {
+    let (security, slot_auth) = security();
+    let Ok(slots) = PolicySlots::new(RamFlash::new(), slot_auth, 0, SLOT) else {
         hprintln!("the storage region does not hold two slots");
         exit(debug::EXIT_FAILURE)
     };
     // Built in place, then loaded: `with_storage`'s returned node would be
     // one more copy of it in this frame.
-    let mut node = McuNode::empty_secured(bench_config(), slots, security());
-    match node.load_stored() {
+    let mut node = McuNode::empty_secured(bench_config(), slots, security);
+    // The boot's load reads both slots and checks their CRC and, with keys,
+    // their tags over the whole image: measured, not budgeted (it is not
+    // in the control loop).
+    let before = SYST::get_current();
+    let boot = node.load_stored();
+    let load = u64::from(elapsed(before, SYST::get_current())) * 1_000_000
+        / u64::from(per_million.max(1));
+    match boot {
         Boot::Empty => hprintln!("boot 1: the policy storage is empty"),
-        Boot::Loaded(stored) => second_boot(&node, stored),
+        Boot::Loaded(stored) => {
+            hprintln!("boot 2: loading the stored policy took {} instructions", load);
+            second_boot(&node, stored)
+        }
         other => {
             hprintln!("boot: unexpected storage state {:?}", other);
             exit(debug::EXIT_FAILURE)
