@@ -10,6 +10,7 @@
 //! - [`optimum`]: the best return the benchmark tasks' primitive can represent.
 //! - [`robot`]: the simulated robot and its camera as a node on a CAN bus
 //!   (any `embedded_can::nb::Can` port; the ports are in `can-ports`).
+//! - [`keys`]: the simulated sensors' keys from a key file (`sim-robot --key`).
 //! - [`demo`]: the demonstration CSV format (read with line-and-column
 //!   errors, and write).
 //! - [`synthetic`]: movement profiles and generated demonstrations;
@@ -21,6 +22,7 @@
 
 pub mod bundled;
 pub mod demo;
+pub mod keys;
 pub mod optimum;
 pub mod robot;
 pub mod rollout;

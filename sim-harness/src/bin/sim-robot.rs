@@ -5,6 +5,12 @@
 //! tasks, `--ext-dims`), applies every joint command in order and answers
 //! with joint states; when the rollout's ticks are done it prints the return
 //! (all 17 digits, to compare with an in-process rollout) and exits.
+//!
+//! With `--key FILE` (the `camera` and `robot` keys; the file must not be
+//! world-readable) the camera and the joint sensors sign their messages
+//! (`protocol/SPEC.md` 9) and join the session of the core's next
+//! `HelloAck`: start it before the trainer's `Hello`. Without it they send
+//! the unauthenticated protocol, which a secured core refuses.
 
 use std::process::ExitCode;
 
@@ -21,6 +27,7 @@ fn run() -> Result<(), String> {
         0usize,
     );
     let mut start: Vec<f32> = Vec::new();
+    let mut key: Option<std::path::PathBuf> = None;
     while let Some(a) = args.next() {
         let mut value = || args.next().ok_or(format!("{a} needs a value"));
         match a.as_str() {
@@ -29,6 +36,7 @@ fn run() -> Result<(), String> {
             "--node" => node = value()?.parse().map_err(|_| "--node takes 0-15")?,
             "--seed" => seed = value()?.parse().map_err(|_| "--seed takes a number")?,
             "--ext-dims" => ext = value()?.parse().map_err(|_| "--ext-dims takes a number")?,
+            "--key" => key = Some(value()?.into()),
             "--start" => {
                 start = value()?
                     .split(',')
@@ -40,7 +48,7 @@ fn run() -> Result<(), String> {
                     .collect::<Result<_, _>>()?
             }
             "--help" | "-h" => {
-                println!("usage: sim-robot --can IFACE --task NAME --start Q1,Q2,... [--node N] [--seed S] [--ext-dims D]");
+                println!("usage: sim-robot --can IFACE --task NAME --start Q1,Q2,... [--node N] [--seed S] [--ext-dims D] [--key FILE]");
                 return Ok(());
             }
             other => return Err(format!("unknown argument {other}")),
@@ -73,7 +81,20 @@ fn run() -> Result<(), String> {
         seed,
         ..RolloutOptions::default()
     };
-    let mut robot = BusRobot::new(
+    let auth = match &key {
+        Some(path) => {
+            let (camera, robot) =
+                sim_harness::keys::read_sensor_keys(path).map_err(|e| e.to_string())?;
+            Some(sim_harness::robot::SensorAuth::new(
+                &camera,
+                &robot,
+                node,
+                protocol::framing::FD_MTU,
+            ))
+        }
+        None => None,
+    };
+    let robot = BusRobot::new(
         task.as_ref(),
         &options,
         &start,
@@ -82,6 +103,10 @@ fn run() -> Result<(), String> {
         protocol::framing::FD_MTU,
         Default::default(),
     );
+    let mut robot = match auth {
+        Some(auth) => robot.with_auth(auth),
+        None => robot,
+    };
     robot.before_tick(&mut port);
     while robot.ticks() < ticks {
         let before = robot.ticks();
