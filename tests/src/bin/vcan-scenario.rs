@@ -3,9 +3,15 @@
 //! core node, each on its own socket of a real vcan interface, upload a
 //! policy and run a rollout, with classic CAN frames and with CAN FD frames.
 //! The core's commands, read back by the trainer off the bus, must be the
-//! policy's own, bit for bit.
+//! policy's own, bit for bit. A secured core then meets a rogue on its own
+//! socket that uploads its own policy and replays a recorded session
+//! ([`attacks`]): nothing may be accepted, and the real session completes.
 
 use std::process::ExitCode;
+
+/// The upload and replay attacks over SocketCAN.
+#[path = "../vcan_attacks.rs"]
+mod attacks;
 
 use can_ports::socketcan::SocketCanPort;
 use embedded_can::nb::Can;
@@ -337,6 +343,12 @@ fn main() -> ExitCode {
     for mtu in [protocol::framing::CLASSIC_MTU, protocol::framing::FD_MTU] {
         if let Err(e) = scenario(&iface, mtu) {
             eprintln!("vcan scenario FAILED ({mtu}-byte frames): {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    for mtu in [protocol::framing::CLASSIC_MTU, protocol::framing::FD_MTU] {
+        if let Err(e) = attacks::attacks(&iface, mtu) {
+            eprintln!("vcan scenario FAILED (attacks, {mtu}-byte frames): {e}");
             return ExitCode::FAILURE;
         }
     }
