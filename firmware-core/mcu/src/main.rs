@@ -239,12 +239,15 @@ fn main() -> ! {
     // in the control loop).
     let before = SYST::get_current();
     let boot = node.load_stored();
-    let load = u64::from(elapsed(before, SYST::get_current())) * 1_000_000
-        / u64::from(per_million.max(1));
+    let load =
+        u64::from(elapsed(before, SYST::get_current())) * 1_000_000 / u64::from(per_million.max(1));
     match boot {
         Boot::Empty => hprintln!("boot 1: the policy storage is empty"),
         Boot::Loaded(stored) => {
-            hprintln!("boot 2: loading the stored policy took {} instructions", load);
+            hprintln!(
+                "boot 2: loading the stored policy took {} instructions",
+                load
+            );
             second_boot(&node, stored)
         }
         other => {
