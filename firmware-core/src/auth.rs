@@ -369,6 +369,26 @@ pub fn session_numbers(entropy: u64) -> impl Iterator<Item = u32> {
     core::iter::repeat_with(move || rng.next_u32())
 }
 
+/// The session entropy of boot number `boot` of a core provisioned with
+/// `keys` and the key block's `seed`: the first 8 bytes (LE) of
+/// `AES-128-CMAC(K_core, "DMPE" ‖ seed (u64 LE) ‖ boot (u32 LE))`. A core
+/// without a random source counts its boots in flash
+/// ([`crate::boot_count::BootCounter`]), so each boot draws other session
+/// numbers, which nobody without the core key can predict.
+pub fn boot_entropy(keys: &KeySet, seed: u64, boot: u32) -> u64 {
+    let key = MacKey::new(keys.of(Role::Core));
+    let mut m = key.begin();
+    key.feed(&mut m, b"DMPE");
+    key.feed(&mut m, &seed.to_le_bytes());
+    key.feed(&mut m, &boot.to_le_bytes());
+    let tag = key.end(m);
+    let mut e = [0u8; 8];
+    if let Some(src) = tag.get(..8) {
+        e.copy_from_slice(src);
+    }
+    u64::from_le_bytes(e)
+}
+
 /// Bytes of the key block a Cortex-M4F core reads from its key flash area.
 pub const KEY_BLOCK_LEN: usize = 96;
 /// The key block's first four bytes.

@@ -111,6 +111,7 @@ extern crate std;
 
 pub mod auth;
 pub mod basis;
+pub mod boot_count;
 pub mod canonical;
 pub mod coupling;
 pub mod exploration;
