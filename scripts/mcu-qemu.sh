@@ -115,6 +115,12 @@ CARGO_TARGET_THUMBV7EM_NONE_EABIHF_RUNNER="qemu-system-arm -cpu cortex-m4 -machi
   check secured --features secured
 grep -q '^auth: 1738 secured messages accepted, 0 bad MACs, 0 stale, 0 refused without a key' "$log" \
   || fail "the secured run did not accept every secured message of the script"
+# The session entropy mixes in the boot count (firmware_core::boot_count):
+# the first boot counts 1 (the script's sessions are drawn for it), the
+# second, after the reset, 2, so it draws other session numbers.
+grep -q '^boot count 1: ' "$log" && grep -q '^boot count 2: ' "$log" \
+  || fail "the secured run's two boots did not count 1 and then 2"
+echo "mcu-qemu (secured): the boot counter gave 1, then 2 after the reset"
 expected_frames=$insecure_frames
 tick_budget=10000
 # The defmt build logs over RTT as well (nothing reads it under QEMU); its

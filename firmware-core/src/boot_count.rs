@@ -69,7 +69,6 @@ impl<F: NorFlash> BootCounter<F> {
     /// The count after the largest valid one (1 on a fresh flash), written
     /// and read back before it is returned.
     pub fn advance(&mut self) -> Result<u32, StorageError> {
-
         let slots = (F::ERASE_SIZE / RECORD) as u32;
         let mut best: Option<(u32, u32)> = None;
         let mut last_used = [None::<u32>; 2];

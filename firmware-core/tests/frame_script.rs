@@ -161,7 +161,10 @@ fn the_secured_script_is_current_and_gives_the_same_commands() {
     );
     let block = std::fs::read(KEYS).unwrap_or_default();
     assert_eq!(block, core_fixtures::frame_script::test_key_block());
-    let (keys, entropy) = firmware_core::auth::read_key_block(&block).unwrap();
+    let (keys, seed) = firmware_core::auth::read_key_block(&block).unwrap();
+    // The firmware's first boot: its boot counter gives 1.
+    let entropy =
+        firmware_core::auth::boot_entropy(&keys, seed, core_fixtures::frame_script::TEST_BOOT);
     let script = Script::parse(&committed).unwrap();
     let security = firmware_core::node::Security::Secured {
         keys: Some(keys),

@@ -50,7 +50,7 @@ use storage::RamFlash;
 /// policy in the two 16 KiB slots of the RAM-backed NorFlash, each slot
 /// tagged from the upload's image tag when the node has keys
 /// ([`UploadMac`]), CRC-checked only when not.
-type McuNode = Node<7, 32, 16, 3, IMAGE, PolicySlots<RamFlash, Option<UploadMac>>>;
+type McuNode = Node<7, 32, 16, 3, IMAGE, PolicySlots<RamFlash<{ 16 * 1024 }>, Option<UploadMac>>>;
 /// One slot: a 16 KiB sector, as on the STM32F407.
 const SLOT: u32 = 16 * 1024;
 /// Ticks of the golden-hash rollout.
@@ -151,6 +151,14 @@ static SCRIPT: &[u8] = include_bytes!("../../tests/frame-script-secured.bin");
 /// damaged area leaves the node without a key: it refuses every secured
 /// command and says so. With keys, the policy slots are tagged under the
 /// host key.
+///
+/// The session entropy is not the key block's seed itself, which would
+/// give every boot the same session numbers (and let a session recorded on
+/// one boot be replayed after a reset): the board has no random source, so
+/// the boot counter in its own flash area advances first, is written back,
+/// and the entropy is the CMAC under the core key of the seed and that
+/// count ([`firmware_core::auth::boot_entropy`]). A counter that cannot be
+/// advanced leaves the node without a key.
 fn security() -> (firmware_core::node::Security, Option<UploadMac>) {
     if cfg!(not(feature = "secured")) {
         return (firmware_core::node::Security::Insecure, None);
@@ -163,7 +171,19 @@ fn security() -> (firmware_core::node::Security, Option<UploadMac>) {
     #[allow(unsafe_code)]
     let block = unsafe { core::ptr::read_volatile(core::ptr::addr_of!(__keys_start)) };
     match firmware_core::auth::read_key_block(&block) {
-        Ok((keys, entropy)) => {
+        Ok((keys, seed)) => {
+            let boot = firmware_core::boot_count::BootCounter::new(RamFlash::boots(), 0)
+                .and_then(|mut counter| counter.advance());
+            let Ok(boot) = boot else {
+                hprintln!("no key: the boot counter cannot be advanced");
+                let security = firmware_core::node::Security::Secured {
+                    keys: None,
+                    entropy: 0,
+                };
+                return (security, None);
+            };
+            hprintln!("boot count {}: session entropy from it", boot);
+            let entropy = firmware_core::auth::boot_entropy(&keys, seed, boot);
             let slots = UploadMac::new(keys.of(protocol::secoc::Role::Host));
             let security = firmware_core::node::Security::Secured {
                 keys: Some(keys),
@@ -227,7 +247,7 @@ fn main() -> ! {
         exit(debug::EXIT_FAILURE)
     };
     let (security, slot_auth) = security();
-    let Ok(slots) = PolicySlots::new(RamFlash::new(), slot_auth, 0, SLOT) else {
+    let Ok(slots) = PolicySlots::new(RamFlash::policy(), slot_auth, 0, SLOT) else {
         hprintln!("the storage region does not hold two slots");
         exit(debug::EXIT_FAILURE)
     };

@@ -1,5 +1,6 @@
-//! The policy storage of the QEMU build: a RAM-backed NorFlash over the
-//! 32 KiB that `memory.x` reserves at the end of the code memory.
+//! The policy storage and the boot counter of the QEMU build: RAM-backed
+//! NorFlash over the 32 KiB and the 8 KiB that `memory.x` reserves at the
+//! end of the code memory.
 //!
 //! It behaves as the STM32F407's flash does for the core's slots: 16 KiB
 //! sectors that erase to `0xFF`, programs of 4-byte words that can only
@@ -12,38 +13,52 @@ use embedded_storage::nor_flash::{
     check_erase, check_read, check_write, ErrorType, NorFlash, NorFlashErrorKind, ReadNorFlash,
 };
 
-/// The storage region, from `memory.x`.
-fn region() -> (usize, usize) {
-    extern "C" {
-        static __storage_start: u8;
-        static __storage_end: u8;
-    }
-    // Only the symbols' addresses are taken.
-    let start = core::ptr::addr_of!(__storage_start) as usize;
-    let end = core::ptr::addr_of!(__storage_end) as usize;
-    (start, end - start)
-}
-
-/// The reserved region as a NorFlash. One exists at a time (it is made in
-/// `main` only), so nothing else writes the region.
-pub struct RamFlash {
+/// A reserved region as a NorFlash of `SECTOR`-byte sectors. One exists
+/// per region at a time (each is made in `main` only), so nothing else
+/// writes it.
+pub struct RamFlash<const SECTOR: usize> {
     start: usize,
     len: usize,
 }
 
-impl RamFlash {
-    /// The region `memory.x` reserves.
-    pub fn new() -> Self {
-        let (start, len) = region();
-        Self { start, len }
+impl RamFlash<{ 16 * 1024 }> {
+    /// The policy storage region: 16 KiB sectors, as the STM32F407's.
+    pub fn policy() -> Self {
+        extern "C" {
+            static __storage_start: u8;
+            static __storage_end: u8;
+        }
+        // Only the symbols' addresses are taken.
+        let start = core::ptr::addr_of!(__storage_start) as usize;
+        let end = core::ptr::addr_of!(__storage_end) as usize;
+        Self {
+            start,
+            len: end - start,
+        }
     }
 }
 
-impl ErrorType for RamFlash {
+impl RamFlash<4096> {
+    /// The boot counter's region: two 4 KiB sectors.
+    pub fn boots() -> Self {
+        extern "C" {
+            static __boots_start: u8;
+            static __boots_end: u8;
+        }
+        let start = core::ptr::addr_of!(__boots_start) as usize;
+        let end = core::ptr::addr_of!(__boots_end) as usize;
+        Self {
+            start,
+            len: end - start,
+        }
+    }
+}
+
+impl<const SECTOR: usize> ErrorType for RamFlash<SECTOR> {
     type Error = NorFlashErrorKind;
 }
 
-impl ReadNorFlash for RamFlash {
+impl<const SECTOR: usize> ReadNorFlash for RamFlash<SECTOR> {
     const READ_SIZE: usize = 1;
 
     fn read(&mut self, offset: u32, bytes: &mut [u8]) -> Result<(), Self::Error> {
@@ -66,9 +81,9 @@ impl ReadNorFlash for RamFlash {
     }
 }
 
-impl NorFlash for RamFlash {
+impl<const SECTOR: usize> NorFlash for RamFlash<SECTOR> {
     const WRITE_SIZE: usize = 4;
-    const ERASE_SIZE: usize = 16 * 1024;
+    const ERASE_SIZE: usize = SECTOR;
 
     fn erase(&mut self, from: u32, to: u32) -> Result<(), Self::Error> {
         check_erase(self, from, to)?;
