@@ -35,7 +35,7 @@ tick_budget=10000
 # 4 KiB upload buffer, the authentication state (four CMAC key schedules,
 # there in every build because security is chosen when the node starts) and
 # the policy store's header buffer, and the table AES's 1 KiB table in SRAM:
-# 33,684 B measured for the default build, 34,772 B with defmt, 35,868 B
+# 34,300 B measured for the default build, 35,388 B with defmt, 35,548 B
 # secured. The first budget, 32 KiB, was our own choice,
 # not the target's: the STM32F407 has 128 KiB of SRAM (and 64 KiB of CCM).
 ram_budget=36864
@@ -102,14 +102,15 @@ check default
 expected_frames=$secured_frames
 # Authenticated, a rollout tick checks one observation's CMAC (3 AES blocks
 # on classic CAN: 36 bytes of MAC input) and every tenth a heartbeat's (1
-# block). With the table AES in SRAM (protocol/src/aes_table.rs, about 480
-# instructions a block on the M4F, against about 2,000 for the bitsliced
-# `aes` crate) and the CMAC subkeys computed once per key
-# (protocol/src/cmac128.rs), the worst secured tick measures about 11,240
-# instructions: the default build's worst (about 8,960) plus about 2,300 for
-# the 4 blocks and the trailers. The 10,000-instruction budget does not
-# hold for it; the budget of this run is 12,000 instructions (3.6 % of the
-# 336,000-cycle period at 168 MHz). RAM: the default build's 36 KiB holds.
+# block). With the table AES in SRAM (protocol/cmac/src/aes_table.rs, about
+# 500 instructions a block on the M4F, against about 2,000 for the
+# bitsliced `aes` crate) and the CMAC subkeys computed once per key
+# (protocol/cmac/src/cmac128.rs), the worst secured tick measures about
+# 11,540 instructions: the default build's worst (about 8,980) plus about
+# 2,560 for the 4 blocks and the trailers. The 10,000-instruction budget
+# does not hold for it; the budget of this run is 12,000 instructions (3.6 %
+# of the 336,000-cycle period at 168 MHz). RAM: the default build's 36 KiB
+# holds.
 tick_budget=12000
 CARGO_TARGET_THUMBV7EM_NONE_EABIHF_RUNNER="qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic -semihosting-config enable=on,target=native -icount shift=0 -device loader,file=$PWD/firmware-core/tests/test-keys.bin,addr=0x003FF000 -kernel" \
   check secured --features secured

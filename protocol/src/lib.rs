@@ -18,8 +18,9 @@
 //!   canonical order that `firmware-core` defines).
 //!
 //! - [`secoc`]: authenticated messages (AES-128-CMAC, freshness, sessions) after AUTOSAR SecOC.
-//! - [`cmac128`]: the AES-128-CMAC under them, its subkeys computed once per key.
-//! - [`aes_table`]: a table AES-128 for the Cortex-M4F (no data cache), feature `aes-table`.
+//!   Its AES-128-CMAC (subkeys computed once per key) and the table AES of
+//!   the Cortex-M4F (feature `aes-table`) are the `secoc-cmac` crate
+//!   (`protocol/cmac`), re-exported as [`aes_table`] and [`cmac128`].
 //!
 //! No byte sequence can make a decoder panic; every failure is a typed error.
 #![no_std]
@@ -47,16 +48,16 @@
 #[cfg(test)]
 extern crate std;
 
-pub mod aes_table;
 pub mod alive;
 pub mod can;
-pub mod cmac128;
 pub mod crc;
 pub mod framing;
 pub mod id;
 pub mod message;
 pub mod policy;
 pub mod secoc;
+
+pub use secoc_cmac::{aes_table, cmac128};
 
 /// Version of the wire format described by this crate.
 pub const PROTOCOL_VERSION: u16 = 1;

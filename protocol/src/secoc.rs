@@ -34,8 +34,8 @@
 //!
 //! [RFC 4493]: https://www.rfc-editor.org/rfc/rfc4493
 
-use crate::cmac128::{self, CmacKey, CmacState};
 use crate::id::Kind;
+use secoc_cmac::cmac128::{self, CmacKey, CmacState};
 
 /// Bytes of a key: AES-128.
 pub const KEY_LEN: usize = 16;
@@ -215,7 +215,7 @@ impl core::error::Error for AuthError {}
 /// constant-time there and nowhere with a data cache), the `aes` crate
 /// everywhere else. Both give the same bits (tested).
 #[cfg(feature = "aes-table")]
-type Cipher = crate::aes_table::Aes128Table;
+type Cipher = secoc_cmac::aes_table::Aes128Table;
 #[cfg(not(feature = "aes-table"))]
 type Cipher = aes::Aes128;
 

@@ -9,12 +9,36 @@
 //! chaining value and one buffered block (32 bytes and a count), fed by
 //! reference to its key, so nothing is copied per message.
 //!
-//! Generic over any `cipher` block cipher of 16-byte blocks: the `aes`
-//! crate's `Aes128` on hosts, [`crate::aes_table::Aes128Table`] on the
-//! Cortex-M4F. Tested against RFC 4493 and against the `cmac` crate.
+//! Over either AES-128 ([`Encrypt16`]): the `aes` crate's `Aes128` on hosts
+//! (AES-NI on x86-64, bitsliced elsewhere), [`crate::aes_table::Aes128Table`]
+//! on the Cortex-M4F. Tested against RFC 4493 and against the `cmac` crate.
 
 use cipher::consts::U16;
 use cipher::{BlockEncrypt, KeyInit};
+
+use crate::aes_table::Aes128Table;
+
+/// The one thing CMAC asks of its cipher: encrypt a block in place. Not
+/// generic, so that the CMAC's loops are compiled here, in this crate (a
+/// firmware builds it for speed), and call the cipher through it.
+pub trait Encrypt16 {
+    /// Encrypts `block` in place.
+    fn encrypt16(&self, block: &mut [u8; BLOCK]);
+}
+
+impl Encrypt16 for Aes128Table {
+    fn encrypt16(&self, block: &mut [u8; BLOCK]) {
+        self.encrypt(block);
+    }
+}
+
+impl Encrypt16 for aes::Aes128 {
+    fn encrypt16(&self, block: &mut [u8; BLOCK]) {
+        let mut b = (*block).into();
+        self.encrypt_block(&mut b);
+        *block = b.into();
+    }
+}
 
 /// Bytes of a block and of the tag.
 pub const BLOCK: usize = 16;
@@ -50,26 +74,16 @@ impl<C> core::fmt::Debug for CmacKey<C> {
     }
 }
 
-impl<C: BlockEncrypt<BlockSize = U16> + KeyInit<KeySize = U16>> CmacKey<C> {
+impl<C: Encrypt16 + KeyInit<KeySize = U16>> CmacKey<C> {
     /// The key schedule and subkeys of `key`.
     pub fn new(key: &[u8; 16]) -> Self {
         let cipher = C::new(&(*key).into());
         let mut l = [0u8; BLOCK];
-        encrypt(&cipher, &mut l);
+        cipher.encrypt16(&mut l);
         let k1 = dbl(&l);
         let k2 = dbl(&k1);
         Self { cipher, k1, k2 }
     }
-
-    fn encrypt(&self, b: &mut [u8; BLOCK]) {
-        encrypt(&self.cipher, b);
-    }
-}
-
-fn encrypt<C: BlockEncrypt<BlockSize = U16>>(cipher: &C, b: &mut [u8; BLOCK]) {
-    let mut block = (*b).into();
-    cipher.encrypt_block(&mut block);
-    *b = block.into();
 }
 
 /// A CMAC being computed: the chaining value and the last block received,
@@ -100,16 +114,17 @@ impl CmacState {
     }
 
     /// Feeds `data` under `key`.
-    pub fn update<C: BlockEncrypt<BlockSize = U16> + KeyInit<KeySize = U16>>(
-        &mut self,
-        key: &CmacKey<C>,
-        mut data: &[u8],
-    ) {
+    pub fn update<C: Encrypt16>(&mut self, key: &CmacKey<C>, data: &[u8]) {
+        self.feed(&key.cipher, data);
+    }
+
+    #[inline(never)]
+    fn feed(&mut self, cipher: &dyn Encrypt16, mut data: &[u8]) {
         while !data.is_empty() {
             if self.pos == BLOCK {
                 // A full block and more to come: it is not the last.
                 xor(&mut self.x, &self.buf);
-                key.encrypt(&mut self.x);
+                cipher.encrypt16(&mut self.x);
                 self.pos = 0;
             }
             let n = (BLOCK - self.pos).min(data.len());
@@ -123,12 +138,14 @@ impl CmacState {
     }
 
     /// The 16-byte tag.
-    pub fn finish<C: BlockEncrypt<BlockSize = U16> + KeyInit<KeySize = U16>>(
-        mut self,
-        key: &CmacKey<C>,
-    ) -> [u8; BLOCK] {
+    pub fn finish<C: Encrypt16>(self, key: &CmacKey<C>) -> [u8; BLOCK] {
+        self.end(&key.cipher, &key.k1, &key.k2)
+    }
+
+    #[inline(never)]
+    fn end(mut self, cipher: &dyn Encrypt16, k1: &[u8; BLOCK], k2: &[u8; BLOCK]) -> [u8; BLOCK] {
         if self.pos == BLOCK {
-            xor(&mut self.buf, &key.k1);
+            xor(&mut self.buf, k1);
         } else {
             // Padding 10…0, then K2.
             if let Some(rest) = self.buf.get_mut(self.pos..) {
@@ -137,10 +154,10 @@ impl CmacState {
             if let Some(b) = self.buf.get_mut(self.pos) {
                 *b = 0x80;
             }
-            xor(&mut self.buf, &key.k2);
+            xor(&mut self.buf, k2);
         }
         xor(&mut self.x, &self.buf);
-        key.encrypt(&mut self.x);
+        cipher.encrypt16(&mut self.x);
         self.x
     }
 }
@@ -157,7 +174,6 @@ pub fn verify_truncated(full: &[u8; BLOCK], tag: &[u8]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::aes_table::Aes128Table;
     use cmac::Mac;
 
     fn hex(s: &str) -> std::vec::Vec<u8> {
@@ -167,10 +183,7 @@ mod tests {
             .collect()
     }
 
-    fn ours<C: BlockEncrypt<BlockSize = U16> + KeyInit<KeySize = U16>>(
-        key: &[u8; 16],
-        pieces: &[&[u8]],
-    ) -> [u8; 16] {
+    fn ours<C: Encrypt16 + KeyInit<KeySize = U16>>(key: &[u8; 16], pieces: &[&[u8]]) -> [u8; 16] {
         let k = CmacKey::<C>::new(key);
         let mut m = CmacState::new();
         for p in pieces {

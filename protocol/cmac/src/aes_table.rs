@@ -14,7 +14,7 @@
 //! lookups from flash timing-dependent. A core *with* a data cache (a
 //! Cortex-M7, any application processor) must not use this module, which
 //! is why it is a feature (`aes-table`) that only the Cortex-M4F builds
-//! turn on; everywhere else [`crate::secoc`] uses the `aes` crate (AES-NI on
+//! turn on; everywhere else `protocol::secoc` uses the `aes` crate (AES-NI on
 //! x86-64, bitsliced elsewhere).
 //!
 //! Only encryption is here: CMAC needs no decryption. [`Aes128Table`]
