@@ -35,7 +35,7 @@ tick_budget=10000
 # 4 KiB upload buffer, the authentication state (four CMAC key schedules,
 # there in every build because security is chosen when the node starts) and
 # the policy store's header buffer, and the table AES's 1 KiB table in SRAM:
-# 34,300 B measured for the default build, 35,388 B with defmt, 35,548 B
+# 34,332 B measured for the default build, 35,420 B with defmt, 35,556 B
 # secured. The first budget, 32 KiB, was our own choice,
 # not the target's: the STM32F407 has 128 KiB of SRAM (and 64 KiB of CCM).
 ram_budget=36864
@@ -106,8 +106,8 @@ expected_frames=$secured_frames
 # 500 instructions a block on the M4F, against about 2,000 for the
 # bitsliced `aes` crate) and the CMAC subkeys computed once per key
 # (protocol/cmac/src/cmac128.rs), the worst secured tick measures about
-# 11,540 instructions: the default build's worst (about 8,980) plus about
-# 2,560 for the 4 blocks and the trailers. The 10,000-instruction budget
+# 11,460 instructions: the default build's worst (about 8,940) plus about
+# 2,520 for the 4 blocks and the trailers. The 10,000-instruction budget
 # does not hold for it; the budget of this run is 12,000 instructions (3.6 %
 # of the 336,000-cycle period at 168 MHz). RAM: the default build's 36 KiB
 # holds.
