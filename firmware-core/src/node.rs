@@ -38,7 +38,7 @@
 //! `HelloAck`.
 
 use protocol::alive::{AliveCheck, AliveCounter};
-use protocol::framing::{segment, Progress, Reassembler};
+use protocol::framing::{segment_in_place, Progress, Reassembler, CRC_LEN};
 use protocol::id::{can_id, parse_id, Kind};
 use protocol::message::{ControllerState, FaultCode, Message, JOINTS, SCHEMA_HASH};
 
@@ -212,6 +212,10 @@ pub const LISTENS: [Kind; 8] = [
 
 /// Frames the node holds for sending: three 7-joint commands on classic CAN.
 pub const OUTBOX: usize = 48;
+
+/// The send buffer: the largest outgoing message (160 bytes), its secured
+/// trailer and its CRC.
+const SEND_BUF: usize = 160 + protocol::secoc::MAX_TRAILER + CRC_LEN;
 
 /// Reassembly buffer size: the largest incoming message plus its CRC.
 const REASSEMBLY: usize = 96;
@@ -525,8 +529,9 @@ impl<
     }
 
     fn send(&mut self, message: &Message<'_>) {
-        // One buffer: the message, then (secured) its trailer in place.
-        let mut buf = [0u8; 160 + protocol::secoc::MAX_TRAILER];
+        // One buffer: the message, then (secured) its trailer in place,
+        // then the CRC that the segmentation appends in place.
+        let mut buf = [0u8; SEND_BUF];
         let id = can_id(message.kind(), self.config.node);
         let sealed = match buf
             .get_mut(..160)
@@ -535,14 +540,14 @@ impl<
             Some(Ok(len)) => self.auth.seal(message.kind(), id, &mut buf, len).ok(),
             _ => None,
         };
-        let Some(bytes) = sealed.and_then(|n| buf.get(..n)) else {
+        let Some(len) = sealed else {
             self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
             return;
         };
         let outbox = &mut self.outbox;
         let stats = &mut self.stats;
-        let result = segment(bytes, self.config.mtu, |data| {
-            if outbox.push(id, data) {
+        let result = segment_in_place(&mut buf, len, self.config.mtu, |head, body| {
+            if outbox.push_parts(id, head, body) {
                 stats.dropped_out = stats.dropped_out.saturating_add(1);
             }
         });

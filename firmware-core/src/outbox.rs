@@ -60,7 +60,14 @@ impl<const C: usize> Outbox<C> {
     /// on `id`. A full outbox first drops its oldest frame, and says so: a
     /// stale command is worth less than the newest message, and a fault
     /// must get out.
+    #[cfg(test)]
     pub(crate) fn push(&mut self, id: u16, data: &[u8]) -> bool {
+        self.push_parts(id, data, &[])
+    }
+
+    /// [`Outbox::push`] of the frame `head` then `body`, written straight
+    /// into its slot: what [`protocol::framing::segment_in_place`] hands out.
+    pub(crate) fn push_parts(&mut self, id: u16, head: &[u8], body: &[u8]) -> bool {
         let dropped = self.len == C;
         if dropped {
             self.discard_front();
@@ -69,12 +76,16 @@ impl<const C: usize> Outbox<C> {
         let Some(frame) = self.frames.get_mut(at) else {
             return dropped;
         };
-        let n = data.len().min(FD_MTU);
-        if let (Some(dst), Some(src)) = (frame.data.get_mut(..n), data.get(..n)) {
+        let h = head.len().min(FD_MTU);
+        let n = body.len().min(FD_MTU - h);
+        if let (Some(dst), Some(src)) = (frame.data.get_mut(..h), head.get(..h)) {
+            dst.copy_from_slice(src);
+        }
+        if let (Some(dst), Some(src)) = (frame.data.get_mut(h..h + n), body.get(..n)) {
             dst.copy_from_slice(src);
         }
         frame.id = id;
-        frame.len = n as u8;
+        frame.len = (h + n) as u8;
         self.len += 1;
         dropped
     }
@@ -127,5 +138,14 @@ mod tests {
         // Longer than CAN FD: cut to 64 bytes, never a panic.
         outbox.push(9, &[7; 80]);
         assert_eq!(outbox.front().map(|f| f.data().len()), Some(FD_MTU));
+        outbox.discard_front();
+        // A header and a body make one frame, cut the same way.
+        outbox.push_parts(4, &[1, 2], &[3, 4, 5]);
+        assert_eq!(outbox.front().map(|f| f.data()), Some(&[1, 2, 3, 4, 5][..]));
+        outbox.discard_front();
+        outbox.push_parts(5, &[1; 3], &[2; 70]);
+        let frame = outbox.front().copied().unwrap();
+        assert_eq!(frame.data().len(), FD_MTU);
+        assert_eq!(&frame.data()[..4], &[1, 1, 1, 2]);
     }
 }

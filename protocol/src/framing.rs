@@ -43,6 +43,9 @@ pub enum FrameError {
     TooLong(usize),
     /// The MTU is not between 8 and 64.
     BadMtu(usize),
+    /// The buffer of [`segment_in_place`] has no room for the CRC after
+    /// the message.
+    NoRoom(usize),
 }
 
 impl core::fmt::Display for FrameError {
@@ -50,6 +53,7 @@ impl core::fmt::Display for FrameError {
         match self {
             Self::TooLong(n) => write!(f, "message of {n} bytes is too long to segment"),
             Self::BadMtu(n) => write!(f, "frame size {n} is not between 8 and 64 bytes"),
+            Self::NoRoom(n) => write!(f, "no room for the CRC after the {n}-byte message"),
         }
     }
 }
@@ -97,6 +101,48 @@ pub fn segment(
         frame[0] = CONSECUTIVE | (sequence & LOW_MASK);
         put(&mut frame, 1, n, sent);
         sent += n;
+        frames += 1;
+        sequence = sequence.wrapping_add(1) & LOW_MASK;
+    }
+    Ok(frames)
+}
+
+/// [`segment`] for a caller whose buffer has room for the CRC after the
+/// message: the first `len` bytes of `buf` are the postcard bytes, their
+/// CRC is written in place after them, and each frame goes to `emit` as
+/// its header bytes and its share of the message, both borrowed. The
+/// frames are [`segment`]'s, byte for byte (tested); a caller that writes
+/// frames into their slots, as the core's outbox does, so copies every
+/// byte once instead of three times. On the Cortex-M4F this is most of a
+/// 7-joint command's cost after the policy: 16 classic frames each tick.
+pub fn segment_in_place(
+    buf: &mut [u8],
+    len: usize,
+    mtu: usize,
+    mut emit: impl FnMut(&[u8], &[u8]),
+) -> Result<usize, FrameError> {
+    if !(CLASSIC_MTU..=FD_MTU).contains(&mtu) {
+        return Err(FrameError::BadMtu(mtu));
+    }
+    let total = len.saturating_add(CRC_LEN);
+    let crc = crc32(buf.get(..len).ok_or(FrameError::NoRoom(len))?).to_le_bytes();
+    buf.get_mut(len..total)
+        .ok_or(FrameError::NoRoom(len))?
+        .copy_from_slice(&crc);
+    let message = buf.get(..total).ok_or(FrameError::NoRoom(len))?;
+    if total < mtu && total <= usize::from(LOW_MASK) {
+        emit(&[SINGLE | total as u8], message);
+        return Ok(1);
+    }
+    let [low, high] = u16::try_from(total)
+        .map_err(|_| FrameError::TooLong(total))?
+        .to_le_bytes();
+    let (first, rest) = message.split_at((mtu - 3).min(total));
+    emit(&[FIRST, low, high], first);
+    let mut frames = 1;
+    let mut sequence: u8 = 1;
+    for chunk in rest.chunks(mtu - 1) {
+        emit(&[CONSECUTIVE | (sequence & LOW_MASK)], chunk);
         frames += 1;
         sequence = sequence.wrapping_add(1) & LOW_MASK;
     }
@@ -347,6 +393,40 @@ mod tests {
         })
         .unwrap();
         (out, lens, n)
+    }
+
+    #[test]
+    fn in_place_segmentation_gives_the_same_frames() {
+        let payload: [u8; 300] = core::array::from_fn(|i| (i * 37 + 11) as u8);
+        for mtu in [CLASSIC_MTU, 12, 20, 48, FD_MTU] {
+            for len in 0..=payload.len() {
+                let (want, want_lens, want_n) = frames(&payload[..len], mtu);
+                let mut buf = [0u8; 304];
+                buf[..len].copy_from_slice(&payload[..len]);
+                let mut n = 0;
+                let count = segment_in_place(&mut buf, len, mtu, |head, body| {
+                    let frame = [head, body].concat();
+                    assert_eq!(&frame[..], &want[n][..want_lens[n]], "mtu {mtu} len {len} frame {n}");
+                    n += 1;
+                })
+                .unwrap();
+                assert_eq!((count, n), (want_n, want_n), "mtu {mtu} len {len}");
+            }
+        }
+        // No room for the CRC, or a bad MTU: an error, never a panic.
+        let mut short = [0u8; 6];
+        assert_eq!(
+            segment_in_place(&mut short, 3, CLASSIC_MTU, |_, _| {}),
+            Err(FrameError::NoRoom(3))
+        );
+        assert_eq!(
+            segment_in_place(&mut short, 9, CLASSIC_MTU, |_, _| {}),
+            Err(FrameError::NoRoom(9))
+        );
+        assert_eq!(
+            segment_in_place(&mut short, 1, 7, |_, _| {}),
+            Err(FrameError::BadMtu(7))
+        );
     }
 
     #[test]

@@ -211,6 +211,29 @@ struct Work {
     worst_at: u32,
 }
 
+/// Per-tick log (feature `tick-log`): each rollout tick's script tick and
+/// its instructions in the three measured phases (frames in, node tick,
+/// frames out), kept in RAM during the run and printed after it, so that the
+/// printing does not disturb the ticks it measures.
+#[cfg(feature = "tick-log")]
+struct TickLog {
+    entries: [(u32, [u32; 3]); LOGGED],
+    len: usize,
+}
+/// Rollout ticks the log holds: the script's rollout and a few more.
+#[cfg(feature = "tick-log")]
+const LOGGED: usize = ROLLOUT_TICKS as usize + 8;
+
+#[cfg(feature = "tick-log")]
+impl TickLog {
+    fn add(&mut self, t: u32, phases: [u32; 3]) {
+        if let Some(e) = self.entries.get_mut(self.len) {
+            *e = (t, phases);
+            self.len += 1;
+        }
+    }
+}
+
 impl Work {
     fn add(&mut self, counts: u32, t: u32) {
         self.ticks += 1;
@@ -289,6 +312,18 @@ fn main() -> ! {
     let mut overruns = 0u32;
     let mut late = 0u32;
     let mut phases = [0u64; 4];
+    #[cfg(feature = "tick-log")]
+    let log = {
+        static mut LOG: TickLog = TickLog {
+            entries: [(0, [0; 3]); LOGGED],
+            len: 0,
+        };
+        // SAFETY: `main` runs once and is the only user of the log.
+        #[allow(unsafe_code)]
+        unsafe {
+            &mut *core::ptr::addr_of_mut!(LOG)
+        }
+    };
     for t in 0..script.ticks() {
         wait_for_release(t);
         let woke = RELEASES.load(Ordering::Acquire);
@@ -329,6 +364,15 @@ fn main() -> ! {
                 phases[1] += u64::from(delivered.wrapping_sub(ticked));
                 phases[2] += u64::from(recorded.wrapping_sub(end));
                 phases[3] += u64::from(ticked.wrapping_sub(recorded));
+                #[cfg(feature = "tick-log")]
+                log.add(
+                    t,
+                    [
+                        start.wrapping_sub(delivered),
+                        delivered.wrapping_sub(ticked),
+                        recorded.wrapping_sub(end),
+                    ],
+                );
             } else {
                 other.add(counts, t);
             }
@@ -338,6 +382,24 @@ fn main() -> ! {
     let instructions = |counts: u64| counts * 1_000_000 / u64::from(per_million.max(1));
     let mean = |w: &Work| instructions(w.total) / u64::from(w.ticks.max(1));
 
+    #[cfg(feature = "tick-log")]
+    for (t, [frames_in, node_tick, frames_out]) in log.entries.iter().take(log.len) {
+        hprintln!(
+            "tick-log {} in {} tick {} out {} total {}",
+            t,
+            instructions(u64::from(*frames_in)),
+            instructions(u64::from(*node_tick)),
+            instructions(u64::from(*frames_out)),
+            instructions(u64::from(frames_in + node_tick + frames_out))
+        );
+    }
+    #[cfg(feature = "tick-log")]
+    {
+        // Free-running again: the parts are measured without release points.
+        core.SYST.set_reload(0x00FF_FFFF);
+        core.SYST.clear_current();
+        profile_parts(&node, per_million);
+    }
     let stack = used(bottom);
     let main_frame = STACK_TOP - (bottom + PAINTED + 256);
     let stats = node.stats();
@@ -478,6 +540,73 @@ fn second_boot(node: &McuNode, stored: StoredPolicy) -> ! {
     let hash = core_fixtures::command_hash(&mut policy, ROLLOUT_TICKS);
     hprintln!("boot 2: loaded policy commands hash {:016x}", hash);
     exit(debug::EXIT_SUCCESS)
+}
+
+/// Feature `tick-log`: the parts of a rollout tick measured one by one, to
+/// tell the policy's share from the frames': a bare policy tick over a whole
+/// rollout, and one joint command's encoding, CRC-32 and segmentation.
+#[cfg(feature = "tick-log")]
+#[inline(never)]
+fn profile_parts(node: &McuNode, per_million: u32) {
+    let instructions = |counts: u32| u64::from(counts) * 1_000_000 / u64::from(per_million.max(1));
+    let Some(Ok(mut policy)) = node
+        .active_params()
+        .map(|p| firmware_core::Policy::new(p.clone()))
+    else {
+        return;
+    };
+    let (mut total, mut worst) = (0u64, 0u32);
+    for _ in 0..ROLLOUT_TICKS {
+        let before = SYST::get_current();
+        let out = policy.tick(None);
+        let counts = elapsed(before, SYST::get_current());
+        core::hint::black_box(&out);
+        total += u64::from(counts);
+        worst = worst.max(counts);
+    }
+    hprintln!(
+        "profile: bare policy tick mean {} worst {}",
+        instructions((total / u64::from(ROLLOUT_TICKS)) as u32),
+        instructions(worst)
+    );
+    let message = protocol::message::Message::JointCommand {
+        counter: 7,
+        tick: 700,
+        dofs: 7,
+        position: core::hint::black_box([0.5; 8]),
+        velocity: core::hint::black_box([-0.25; 8]),
+        acceleration: core::hint::black_box([1.5; 8]),
+    };
+    let mut buf = [0u8; 160];
+    let before = SYST::get_current();
+    let len = message.encode(&mut buf).map_or(0, |b| b.len());
+    let encode = elapsed(before, SYST::get_current());
+    let bytes = buf.get(..len).unwrap_or(&[]);
+    let before = SYST::get_current();
+    let crc = protocol::crc::crc32(core::hint::black_box(bytes));
+    let crc_counts = elapsed(before, SYST::get_current());
+    core::hint::black_box(crc);
+    let mut frames = [[0u8; 64]; 20];
+    let mut n = 0usize;
+    let before = SYST::get_current();
+    let _ = protocol::framing::segment(bytes, 8, |data| {
+        if let Some(f) = frames.get_mut(n) {
+            if let Some(dst) = f.get_mut(..data.len()) {
+                dst.copy_from_slice(data);
+            }
+        }
+        n += 1;
+    });
+    let segment = elapsed(before, SYST::get_current());
+    core::hint::black_box(&frames);
+    hprintln!(
+        "profile: joint command of {} bytes: encode {}, crc32 {}, segment into {} frames (with its crc32) {}",
+        len,
+        instructions(encode),
+        instructions(crc_counts),
+        n,
+        instructions(segment)
+    );
 }
 
 /// What the linker placed, from `cortex-m-rt`'s section symbols.
