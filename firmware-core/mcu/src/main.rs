@@ -312,6 +312,7 @@ fn main() -> ! {
     let mut overruns = 0u32;
     let mut late = 0u32;
     let mut phases = [0u64; 4];
+    let mut idle_worst = 0u32;
     #[cfg(feature = "tick-log")]
     let log = {
         static mut LOG: TickLog = TickLog {
@@ -338,6 +339,10 @@ fn main() -> ! {
         let recorded = SYST::get_current();
         Replay::take_frames(&mut node);
         let end = SYST::get_current();
+        // The command is out: the rest of the period is idle time, some of
+        // which the node uses for the next tick's work (`Node::idle`).
+        node.idle(t);
+        idle_worst = idle_worst.max(end.wrapping_sub(SYST::get_current()));
         // A tick starts a few counts after its release point. One that
         // starts later than half a period after it was woken late: under
         // QEMU's `-icount` only the emulator does that (while the core
@@ -450,6 +455,10 @@ fn main() -> ! {
         per(phases[1]),
         per(phases[2]),
         per(phases[3])
+    );
+    hprintln!(
+        "idle time's work ahead (after the frames are out): {} instructions worst",
+        instructions(u64::from(idle_worst))
     );
     hprintln!(
         "other ticks: {} of them, {} instructions mean, {} worst (tick {})",
@@ -587,13 +596,20 @@ fn profile_parts(node: &McuNode, per_million: u32) {
     let crc_counts = elapsed(before, SYST::get_current());
     core::hint::black_box(crc);
     let mut frames = [[0u8; 64]; 20];
+    let mut lens = [0usize; 20];
     let mut n = 0usize;
     let before = SYST::get_current();
-    let _ = protocol::framing::segment(bytes, 8, |data| {
+    let _ = protocol::framing::segment_in_place(&mut buf, len, 8, |head, body| {
         if let Some(f) = frames.get_mut(n) {
-            if let Some(dst) = f.get_mut(..data.len()) {
-                dst.copy_from_slice(data);
+            if let Some(dst) = f.get_mut(..head.len()) {
+                dst.copy_from_slice(head);
             }
+            if let Some(dst) = f.get_mut(head.len()..head.len() + body.len()) {
+                dst.copy_from_slice(body);
+            }
+        }
+        if let Some(l) = lens.get_mut(n) {
+            *l = head.len() + body.len();
         }
         n += 1;
     });
@@ -606,6 +622,73 @@ fn profile_parts(node: &McuNode, per_million: u32) {
         instructions(crc_counts),
         n,
         instructions(segment)
+    );
+    // An observation as the camera sends it: reassembled and decoded.
+    let observation = protocol::message::Message::Observation {
+        counter: 3,
+        position: core::hint::black_box([0.1, 0.2, 0.3]),
+        velocity: core::hint::black_box([-0.1, 0.0, 0.4]),
+    };
+    let mut buf = [0u8; 64];
+    let len = observation.encode(&mut buf).map_or(0, |b| b.len());
+    let mut frames = [[0u8; 8]; 8];
+    let mut lens = [0usize; 8];
+    let mut n = 0usize;
+    let _ = protocol::framing::segment_in_place(&mut buf, len, 8, |head, body| {
+        if let (Some(f), Some(l)) = (frames.get_mut(n), lens.get_mut(n)) {
+            let (h, b) = f.split_at_mut(head.len().min(8));
+            h.copy_from_slice(head.get(..h.len()).unwrap_or(&[]));
+            if let Some(dst) = b.get_mut(..body.len()) {
+                dst.copy_from_slice(body);
+            }
+            *l = head.len() + body.len();
+        }
+        n += 1;
+    });
+    let mut reassembler = protocol::framing::Reassembler::<96>::new();
+    let mut message = [0u8; 96];
+    let mut got = 0;
+    let before = SYST::get_current();
+    for (f, l) in frames.iter().zip(lens).take(n) {
+        if let Ok(protocol::framing::Progress::Complete(bytes)) =
+            reassembler.push(f.get(..l).unwrap_or(&[]), 1)
+        {
+            got = bytes.len();
+            if let Some(dst) = message.get_mut(..got) {
+                dst.copy_from_slice(bytes);
+            }
+        }
+    }
+    let reassemble = elapsed(before, SYST::get_current());
+    let before = SYST::get_current();
+    let decoded = protocol::message::Message::decode(
+        protocol::id::Kind::Observation,
+        core::hint::black_box(message.get(..got).unwrap_or(&[])),
+    );
+    let decode = elapsed(before, SYST::get_current());
+    core::hint::black_box(&decoded);
+    hprintln!(
+        "profile: observation of {} bytes in {} frames: reassembly (with its crc32) {}, decode {}",
+        got,
+        n,
+        instructions(reassemble),
+        instructions(decode)
+    );
+    let o = firmware_core::coupling::Observation::new([0.1, 0.2, 0.3], [-0.1, 0.0, 0.4]);
+    policy.reset();
+    let (mut total, mut worst) = (0u64, 0u32);
+    for _ in 0..ROLLOUT_TICKS {
+        let before = SYST::get_current();
+        let out = policy.tick(Some(&o));
+        let counts = elapsed(before, SYST::get_current());
+        core::hint::black_box(&out);
+        total += u64::from(counts);
+        worst = worst.max(counts);
+    }
+    hprintln!(
+        "profile: policy tick with an observation mean {} worst {}",
+        instructions((total / u64::from(ROLLOUT_TICKS)) as u32),
+        instructions(worst)
     );
 }
 
