@@ -197,36 +197,6 @@ struct Rollout {
     faults: u32,
 }
 
-/// What the heartbeat period's messages (`CoreHeartbeat`, `Status` and,
-/// with timing figures, `Timing`) say: the same values give the same frames.
-#[derive(Clone, Copy, PartialEq)]
-struct PeriodSays {
-    state: ControllerState,
-    tick: u32,
-    timing: Option<TimingReport>,
-    last_fault: FaultCode,
-    /// Their alive counters before they are sent.
-    counters: [AliveCounter; 3],
-}
-
-/// Frames of the heartbeat period's messages: on classic CAN one
-/// `CoreHeartbeat`, three of `Status` and five of `Timing`.
-const PERIOD_FRAMES: usize = 9;
-
-/// The heartbeat period's frames encoded ahead, in the idle time after the
-/// tick before ([`Node::idle`]), so that the heartbeat tick, which also
-/// runs the policy, only copies them into the outbox. They are used only if
-/// the tick finds the node saying what they say; else it encodes anew, so
-/// the frames on the bus are the same either way.
-struct Ahead {
-    /// The tick they are for, if any.
-    at: Option<u32>,
-    says: PeriodSays,
-    /// The alive counters after them.
-    after: [AliveCounter; 3],
-    frames: Outbox<PERIOD_FRAMES>,
-}
-
 /// The kinds a node receives, each with its reassembly buffer; a CAN
 /// driver's acceptance filters let exactly these through for its node number.
 pub const LISTENS: [Kind; 8] = [
@@ -285,7 +255,6 @@ pub struct Node<
     stored: Option<StoredPolicy>,
     boot: Boot,
     auth: NodeAuth,
-    ahead: Ahead,
 }
 
 impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize, S>
@@ -433,18 +402,6 @@ impl<
             storage,
             stored: None,
             boot: Boot::Empty,
-            ahead: Ahead {
-                at: None,
-                says: PeriodSays {
-                    state: ControllerState::Idle,
-                    tick: 0,
-                    timing: None,
-                    last_fault: FaultCode::None,
-                    counters: [AliveCounter::default(); 3],
-                },
-                after: [AliveCounter::default(); 3],
-                frames: Outbox::new(),
-            },
         }
     }
 
@@ -571,18 +528,32 @@ impl<
         self.outbox.discard_front();
     }
 
-    fn sink(&mut self) -> Sink<'_, OUTBOX> {
-        Sink {
-            auth: &mut self.auth,
-            node: self.config.node,
-            mtu: self.config.mtu,
-            outbox: &mut self.outbox,
-            dropped: &mut self.stats.dropped_out,
-        }
-    }
-
     fn send(&mut self, message: &Message<'_>) {
-        self.sink().send_any(message);
+        // One buffer: the message, then (secured) its trailer in place,
+        // then the CRC that the segmentation appends in place.
+        let mut buf = [0u8; SEND_BUF];
+        let id = can_id(message.kind(), self.config.node);
+        let sealed = match buf
+            .get_mut(..160)
+            .map(|b| message.encode(b).map(|m| m.len()))
+        {
+            Some(Ok(len)) => self.auth.seal(message.kind(), id, &mut buf, len).ok(),
+            _ => None,
+        };
+        let Some(len) = sealed else {
+            self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
+            return;
+        };
+        let outbox = &mut self.outbox;
+        let stats = &mut self.stats;
+        let result = segment_in_place(&mut buf, len, self.config.mtu, |head, body| {
+            if outbox.push_parts(id, head, body) {
+                stats.dropped_out = stats.dropped_out.saturating_add(1);
+            }
+        });
+        if result.is_err() {
+            self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
+        }
     }
 
     fn fault(&mut self, code: FaultCode, detail: u32) {
@@ -609,14 +580,17 @@ impl<
         let Some(slot) = LISTENS.iter().position(|k| *k == kind) else {
             return;
         };
-        let mut message_bytes = [0u8; REASSEMBLY];
-        let len = match self.reassembly.get_mut(slot).map(|r| r.push(data, now)) {
+        // The message is copied out of its reassembler (which `handle`
+        // cannot borrow beside the node) only once it is complete: the
+        // buffer is not even cleared for the frames before.
+        let (message_bytes, len) = match self.reassembly.get_mut(slot).map(|r| r.push(data, now)) {
             Some(Ok(Progress::Complete(bytes))) => {
+                let mut message_bytes = [0u8; REASSEMBLY];
                 let n = bytes.len().min(REASSEMBLY);
                 if let (Some(dst), Some(src)) = (message_bytes.get_mut(..n), bytes.get(..n)) {
                     dst.copy_from_slice(src);
                 }
-                n
+                (message_bytes, n)
             }
             Some(Ok(Progress::Partial)) => return,
             _ => {
@@ -862,7 +836,6 @@ impl<
         c
     }
 
-    #[inline(never)]
     fn send_command(&mut self, tick: u32, command: &[DesiredState; D], dofs: usize) {
         let mut position = [0.0; JOINTS];
         let mut velocity = [0.0; JOINTS];
@@ -879,10 +852,7 @@ impl<
             }
         }
         let counter = self.counters.get_mut(0).map_or(0, |c| c.advance());
-        // Inlined, so that the encoder is the joint command's alone (on
-        // the M4F postcard's code for every message costs ~400
-        // instructions more a tick).
-        self.sink().send(&Message::JointCommand {
+        self.send(&Message::JointCommand {
             counter,
             tick,
             dofs: dofs as u8,
@@ -890,78 +860,6 @@ impl<
             velocity,
             acceleration,
         });
-    }
-
-    fn is_period_tick(&self, now: u32) -> bool {
-        self.config.heartbeat_period > 0 && now % self.config.heartbeat_period == 0
-    }
-
-    fn period_says(&self) -> PeriodSays {
-        let [_, a, b, c] = self.counters;
-        PeriodSays {
-            state: self.state,
-            tick: self.rollout.as_ref().map_or(0, |r| r.done),
-            timing: self.timing,
-            last_fault: self.last_fault,
-            counters: [a, b, c],
-        }
-    }
-
-    /// The heartbeat period's messages of tick `now`: the frames encoded
-    /// ahead for it if they still say what the node says, else encoded now.
-    #[inline(never)]
-    fn send_period(&mut self, now: u32) {
-        let says = self.period_says();
-        let ahead = &self.ahead;
-        let after = if ahead.at == Some(now) && ahead.says == says {
-            for frame in ahead.frames.iter() {
-                if self.outbox.push_parts(frame.id, frame.data(), &[]) {
-                    self.stats.dropped_out = self.stats.dropped_out.saturating_add(1);
-                }
-            }
-            ahead.after
-        } else {
-            let sink = Sink {
-                auth: &mut self.auth,
-                node: self.config.node,
-                mtu: self.config.mtu,
-                outbox: &mut self.outbox,
-                dropped: &mut self.stats.dropped_out,
-            };
-            period_messages(sink, says)
-        };
-        self.ahead.at = None;
-        let [_, a, b, c] = &mut self.counters;
-        [*a, *b, *c] = after;
-    }
-
-    /// Work of the next tick done now, in the idle time after tick `now`
-    /// (its command is out): a runner with time to spare before the next
-    /// release point calls it, one without need not. What the node sends
-    /// is the same either way; only the next tick is cheaper. For now that
-    /// is the heartbeat period's messages, encoded for tick `now + 1` with
-    /// what the node says now (on the Cortex-M4F about 500 instructions,
-    /// the cost by which a heartbeat tick stood out).
-    pub fn idle(&mut self, now: u32) {
-        let next = now.wrapping_add(1);
-        if !self.is_period_tick(next) {
-            return;
-        }
-        let says = self.period_says();
-        let ahead = &mut self.ahead;
-        ahead.frames.clear();
-        let mut dropped = 0;
-        let sink = Sink {
-            auth: &mut self.auth,
-            node: self.config.node,
-            mtu: self.config.mtu,
-            outbox: &mut ahead.frames,
-            dropped: &mut dropped,
-        };
-        ahead.after = period_messages(sink, says);
-        ahead.says = says;
-        // All of them or none: one that did not fit is encoded in the tick.
-        ahead.at = (dropped == 0).then_some(next);
     }
 
     /// One control period at tick `now`.
@@ -976,8 +874,33 @@ impl<
             self.enter(S::Hold);
             self.fault(FaultCode::HeartbeatLost, now);
         }
-        if self.is_period_tick(now) {
-            self.send_period(now);
+        if self.config.heartbeat_period > 0 && now % self.config.heartbeat_period == 0 {
+            let counter = self.counters.get_mut(1).map_or(0, |c| c.advance());
+            self.send(&Message::CoreHeartbeat {
+                counter,
+                state: self.state,
+            });
+            let counter = self.counters.get_mut(2).map_or(0, |c| c.advance());
+            let tick = self.rollout.as_ref().map_or(0, |r| r.done);
+            let overruns = self.timing.map_or(0, |t| t.overruns);
+            self.send(&Message::Status {
+                counter,
+                state: self.state,
+                tick,
+                overruns,
+                last_fault: self.last_fault,
+            });
+            if let Some(t) = self.timing {
+                let counter = self.counters.get_mut(3).map_or(0, |c| c.advance());
+                self.send(&Message::Timing {
+                    counter,
+                    min_us: t.min_us,
+                    mean_us: t.mean_us,
+                    max_us: t.max_us,
+                    p99_us: t.p99_us,
+                    overruns: t.overruns,
+                });
+            }
         }
         let mut ran_policy = false;
         let mut command = self.hold_command();
@@ -1054,98 +977,4 @@ impl<
             ran_policy,
         }
     }
-}
-
-/// Where a message's frames go: the node's outbox, or the frames encoded
-/// ahead ([`Ahead`]); `dropped` counts the frames and messages lost.
-struct Sink<'a, const C: usize> {
-    auth: &'a mut NodeAuth,
-    node: u8,
-    mtu: usize,
-    outbox: &'a mut Outbox<C>,
-    dropped: &'a mut u32,
-}
-
-impl<const C: usize> Sink<'_, C> {
-    /// [`Sink::send`], not inlined: every message but the joint command.
-    #[inline(never)]
-    fn send_any(self, message: &Message<'_>) {
-        self.send(message)
-    }
-
-    #[inline(always)]
-    fn send(self, message: &Message<'_>) {
-        // One buffer: the message, then (secured) its trailer in place,
-        // then the CRC that the segmentation appends in place.
-        let mut buf = [0u8; SEND_BUF];
-        let id = can_id(message.kind(), self.node);
-        let sealed = match buf
-            .get_mut(..160)
-            .map(|b| message.encode(b).map(|m| m.len()))
-        {
-            Some(Ok(len)) => self.auth.seal(message.kind(), id, &mut buf, len).ok(),
-            _ => None,
-        };
-        let Some(len) = sealed else {
-            *self.dropped = self.dropped.saturating_add(1);
-            return;
-        };
-        let outbox = self.outbox;
-        let dropped = &mut *self.dropped;
-        let result = segment_in_place(&mut buf, len, self.mtu, |head, body| {
-            if outbox.push_parts(id, head, body) {
-                *dropped = dropped.saturating_add(1);
-            }
-        });
-        if result.is_err() {
-            *self.dropped = self.dropped.saturating_add(1);
-        }
-    }
-}
-
-/// Sends the heartbeat period's messages as `says` says into `sink`;
-/// returns the alive counters after them. None of them is sealed (the
-/// authentication leaves these kinds as they are and counts nothing for
-/// them), so encoding them ahead changes no freshness value.
-fn period_messages<const C: usize>(sink: Sink<'_, C>, says: PeriodSays) -> [AliveCounter; 3] {
-    let Sink {
-        auth,
-        node,
-        mtu,
-        outbox,
-        dropped,
-    } = sink;
-    let mut send = |message: &Message<'_>| {
-        Sink {
-            auth: &mut *auth,
-            node,
-            mtu,
-            outbox: &mut *outbox,
-            dropped: &mut *dropped,
-        }
-        .send_any(message)
-    };
-    let [mut heartbeat, mut status, mut timing] = says.counters;
-    send(&Message::CoreHeartbeat {
-        counter: heartbeat.advance(),
-        state: says.state,
-    });
-    send(&Message::Status {
-        counter: status.advance(),
-        state: says.state,
-        tick: says.tick,
-        overruns: says.timing.map_or(0, |t| t.overruns),
-        last_fault: says.last_fault,
-    });
-    if let Some(t) = says.timing {
-        send(&Message::Timing {
-            counter: timing.advance(),
-            min_us: t.min_us,
-            mean_us: t.mean_us,
-            max_us: t.max_us,
-            p99_us: t.p99_us,
-            overruns: t.overruns,
-        });
-    }
-    [heartbeat, status, timing]
 }

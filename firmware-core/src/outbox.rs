@@ -67,8 +67,6 @@ impl<const C: usize> Outbox<C> {
 
     /// [`Outbox::push`] of the frame `head` then `body`, written straight
     /// into its slot: what [`protocol::framing::segment_in_place`] hands out.
-    /// Inlined into the segmentation's loop: it runs for each frame.
-    #[inline(always)]
     pub(crate) fn push_parts(&mut self, id: u16, head: &[u8], body: &[u8]) -> bool {
         let dropped = self.len == C;
         if dropped {
@@ -90,12 +88,6 @@ impl<const C: usize> Outbox<C> {
         frame.len = (h + n) as u8;
         self.len += 1;
         dropped
-    }
-
-    /// Forgets every frame.
-    pub(crate) fn clear(&mut self) {
-        self.head = 0;
-        self.len = 0;
     }
 
     /// The oldest frame.

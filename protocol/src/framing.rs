@@ -115,9 +115,6 @@ pub fn segment(
 /// frames into their slots, as the core's outbox does, so copies every
 /// byte once instead of three times. On the Cortex-M4F this is most of a
 /// 7-joint command's cost after the policy: 16 classic frames each tick.
-/// Always inlined, so that `emit` is inlined into the loop over the frames
-/// rather than called for each.
-#[inline(always)]
 pub fn segment_in_place(
     buf: &mut [u8],
     len: usize,
