@@ -197,6 +197,32 @@ struct Rollout {
     faults: u32,
 }
 
+/// What the heartbeat period's messages say: the same values give the
+/// same frames.
+#[derive(Clone, Copy, PartialEq)]
+struct PeriodSays {
+    state: ControllerState,
+    tick: u32,
+    timing: Option<TimingReport>,
+    last_fault: FaultCode,
+    /// The alive counters before them.
+    counters: [AliveCounter; 4],
+}
+
+/// The most frames the heartbeat period's messages take: on classic CAN
+/// one `CoreHeartbeat`, three of `Status` and five of `Timing`.
+const PERIOD_FRAMES: usize = 9;
+
+/// The heartbeat period's frames encoded ahead ([`Node::idle`]) and
+/// hidden in the outbox: for which tick, saying what, and the alive
+/// counters after them.
+#[derive(Clone, Copy)]
+struct Ahead {
+    at: u32,
+    says: PeriodSays,
+    counters: [AliveCounter; 4],
+}
+
 /// The kinds a node receives, each with its reassembly buffer; a CAN
 /// driver's acceptance filters let exactly these through for its node number.
 pub const LISTENS: [Kind; 8] = [
@@ -255,6 +281,7 @@ pub struct Node<
     stored: Option<StoredPolicy>,
     boot: Boot,
     auth: NodeAuth,
+    ahead: Option<Ahead>,
 }
 
 impl<const D: usize, const N: usize, const M: usize, const E: usize, const IMAGE: usize, S>
@@ -402,6 +429,7 @@ impl<
             storage,
             stored: None,
             boot: Boot::Empty,
+            ahead: None,
         }
     }
 
@@ -862,6 +890,109 @@ impl<
         });
     }
 
+    fn is_period_tick(&self, now: u32) -> bool {
+        self.config.heartbeat_period > 0 && now % self.config.heartbeat_period == 0
+    }
+
+    /// What the heartbeat period's messages would say if sent now.
+    fn period_says(&self) -> PeriodSays {
+        PeriodSays {
+            state: self.state,
+            tick: self.rollout.as_ref().map_or(0, |r| r.done),
+            timing: self.timing,
+            last_fault: self.last_fault,
+            counters: self.counters,
+        }
+    }
+
+    /// The heartbeat period's messages of tick `now`: those encoded ahead
+    /// if they still say what the node says and nothing was queued since
+    /// (shown as they are), else encoded now. Not inlined: the control
+    /// tick's code stays as small as before (the firmware's flash).
+    #[inline(never)]
+    fn period(&mut self, now: u32) {
+        let says = self.period_says();
+        match self.ahead.take() {
+            Some(a) if a.at == now && a.says == says && self.outbox.reveal() => {
+                self.counters = a.counters;
+            }
+            _ => {
+                self.outbox.drop_hidden();
+                self.send_period();
+            }
+        }
+    }
+
+    /// The heartbeat period's messages: `CoreHeartbeat`, `Status` and,
+    /// with timing figures, `Timing`.
+    fn send_period(&mut self) {
+        let counter = self.counters.get_mut(1).map_or(0, |c| c.advance());
+        self.send(&Message::CoreHeartbeat {
+            counter,
+            state: self.state,
+        });
+        let counter = self.counters.get_mut(2).map_or(0, |c| c.advance());
+        let tick = self.rollout.as_ref().map_or(0, |r| r.done);
+        let overruns = self.timing.map_or(0, |t| t.overruns);
+        self.send(&Message::Status {
+            counter,
+            state: self.state,
+            tick,
+            overruns,
+            last_fault: self.last_fault,
+        });
+        if let Some(t) = self.timing {
+            let counter = self.counters.get_mut(3).map_or(0, |c| c.advance());
+            self.send(&Message::Timing {
+                counter,
+                min_us: t.min_us,
+                mean_us: t.mean_us,
+                max_us: t.max_us,
+                p99_us: t.p99_us,
+                overruns: t.overruns,
+            });
+        }
+    }
+
+    /// Work of the next tick done now, in the idle time after tick `now`
+    /// (its command is out): a runner with time to spare before the next
+    /// release point may call it, one without need not, and what the node
+    /// sends is the same either way. For now that is the heartbeat
+    /// period's messages of tick `now + 1`, encoded into the outbox behind
+    /// the frames waiting there, hidden until that tick shows them, if the
+    /// node then still says what they say and nothing was queued since
+    /// (else it drops them and encodes anew). On the Cortex-M4F that takes
+    /// the ~460 instructions by which a heartbeat tick stood out.
+    #[inline(never)]
+    pub fn idle(&mut self, now: u32) {
+        let next = now.wrapping_add(1);
+        if !self.is_period_tick(next) || self.ahead.is_some() || !self.outbox.has_room(PERIOD_FRAMES)
+        {
+            return;
+        }
+        let says = self.period_says();
+        let dropped = self.stats.dropped_out;
+        let queued = self.outbox.len();
+        // None of these kinds is sealed: encoding them ahead draws no
+        // freshness value.
+        self.send_period();
+        let counters = self.counters;
+        self.counters = says.counters;
+        if self.stats.dropped_out != dropped {
+            // Cannot happen with the room checked; never leave a trace.
+            self.outbox.hide_from(queued);
+            self.outbox.drop_hidden();
+            self.stats.dropped_out = dropped;
+            return;
+        }
+        self.outbox.hide_from(queued);
+        self.ahead = Some(Ahead {
+            at: next,
+            says,
+            counters,
+        });
+    }
+
     /// One control period at tick `now`.
     pub fn tick(&mut self, now: u32) -> NodeTick<D> {
         use ControllerState as S;
@@ -874,33 +1005,8 @@ impl<
             self.enter(S::Hold);
             self.fault(FaultCode::HeartbeatLost, now);
         }
-        if self.config.heartbeat_period > 0 && now % self.config.heartbeat_period == 0 {
-            let counter = self.counters.get_mut(1).map_or(0, |c| c.advance());
-            self.send(&Message::CoreHeartbeat {
-                counter,
-                state: self.state,
-            });
-            let counter = self.counters.get_mut(2).map_or(0, |c| c.advance());
-            let tick = self.rollout.as_ref().map_or(0, |r| r.done);
-            let overruns = self.timing.map_or(0, |t| t.overruns);
-            self.send(&Message::Status {
-                counter,
-                state: self.state,
-                tick,
-                overruns,
-                last_fault: self.last_fault,
-            });
-            if let Some(t) = self.timing {
-                let counter = self.counters.get_mut(3).map_or(0, |c| c.advance());
-                self.send(&Message::Timing {
-                    counter,
-                    min_us: t.min_us,
-                    mean_us: t.mean_us,
-                    max_us: t.max_us,
-                    p99_us: t.p99_us,
-                    overruns: t.overruns,
-                });
-            }
+        if self.is_period_tick(now) {
+            self.period(now);
         }
         let mut ran_policy = false;
         let mut command = self.hold_command();

@@ -36,6 +36,9 @@ pub(crate) struct Outbox<const C: usize> {
     frames: [OutFrame; C],
     head: usize,
     len: usize,
+    /// Frames written behind the `len` shown, not yet to be sent: the
+    /// node's work ahead ([`crate::node::Node::idle`]). Any push drops them.
+    hidden: usize,
 }
 
 impl<const C: usize> Outbox<C> {
@@ -44,6 +47,7 @@ impl<const C: usize> Outbox<C> {
             frames: [OutFrame::EMPTY; C],
             head: 0,
             len: 0,
+            hidden: 0,
         }
     }
 
@@ -88,6 +92,37 @@ impl<const C: usize> Outbox<C> {
         frame.len = (h + n) as u8;
         self.len += 1;
         dropped
+    }
+
+    /// Frames shown.
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether `n` frames more fit without dropping one.
+    pub(crate) fn has_room(&self, n: usize) -> bool {
+        self.len + n <= C
+    }
+
+    /// Hides the frames pushed after the first `shown`.
+    pub(crate) fn hide_from(&mut self, shown: usize) {
+        if shown <= self.len {
+            self.hidden = self.len - shown;
+            self.len = shown;
+        }
+    }
+
+    /// Shows the hidden frames, if there are any; says whether there were.
+    pub(crate) fn reveal(&mut self) -> bool {
+        let any = self.hidden > 0;
+        self.len += self.hidden;
+        self.hidden = 0;
+        any
+    }
+
+    /// Forgets the hidden frames.
+    pub(crate) fn drop_hidden(&mut self) {
+        self.hidden = 0;
     }
 
     /// The oldest frame.

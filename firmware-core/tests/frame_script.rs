@@ -46,6 +46,19 @@ fn replayed_through_the_node_the_script_gives_the_golden_hashes() {
         }
     }
     assert!(!replay.pending(), "every scripted frame is delivered");
+    // A runner that gives the node its idle time after each tick (as the
+    // Cortex-M4F firmware does) sees every frame the same.
+    let mut idle_node = Box::new(BenchNode::new(bench_config()));
+    let mut idle_replay = Replay::new(&script);
+    for t in 0..script.ticks() {
+        idle_replay.step(&mut idle_node, t);
+        idle_node.idle(t);
+    }
+    assert_eq!(
+        (idle_replay.frame_hash, idle_replay.frames_out),
+        (replay.frame_hash, replay.frames_out)
+    );
+    assert_eq!(idle_node.stats(), node.stats());
     use ControllerState as S;
     assert_eq!(
         states,
@@ -170,11 +183,19 @@ fn the_secured_script_is_current_and_gives_the_same_commands() {
         keys: Some(keys),
         entropy,
     };
-    let mut node = Box::new(BenchNode::with_security(bench_config(), security));
+    let mut node = Box::new(BenchNode::with_security(bench_config(), security.clone()));
     let mut replay = Replay::new(&script);
     for t in 0..script.ticks() {
         replay.step(&mut node, t);
     }
+    // The idle time's work ahead changes no frame, no freshness value.
+    let mut idle_node = Box::new(BenchNode::with_security(bench_config(), security));
+    let mut idle_replay = Replay::new(&script);
+    for t in 0..script.ticks() {
+        idle_replay.step(&mut idle_node, t);
+        idle_node.idle(t);
+    }
+    assert_eq!(idle_replay.frame_hash, replay.frame_hash);
     let stats = node.stats();
     let auth = node.auth_stats();
     assert_eq!(

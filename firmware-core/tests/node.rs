@@ -553,3 +553,86 @@ proptest::proptest! {
         }
     }
 }
+
+/// Every frame the node queued, in order, raw.
+fn raw_frames(node: &mut TestNode) -> Vec<(u16, Vec<u8>)> {
+    let mut out = Vec::new();
+    while let Some(frame) = node.pop_frame() {
+        out.push((frame.id, frame.data().to_vec()));
+    }
+    out
+}
+
+/// `Node::idle` encodes the next heartbeat tick's messages ahead; whatever
+/// changes between it and that tick (a Stop, the watchdog's hold, new
+/// timing figures, a fault), the node sends exactly the frames of a node
+/// never given idle time, tick by tick.
+#[test]
+fn idle_time_work_ahead_changes_no_frame() {
+    for mtu in [CLASSIC_MTU, FD_MTU] {
+        let params = core_fixtures::params(2, 10, 0, 0, 1.0);
+        let image = image_of(&params);
+        let cfg = NodeConfig {
+            heartbeat_period: 4,
+            ..config(mtu)
+        };
+        let mut plain = TestNode::new(cfg);
+        let mut ahead = TestNode::new(cfg);
+        let mut ticks_ahead_used = 0;
+        for node in [&mut plain, &mut ahead] {
+            upload(node, &image, 1, mtu, false);
+        }
+        for t in 0..80u32 {
+            let mut script: Vec<Message<'_>> = Vec::new();
+            // Heartbeats until tick 30 (the watchdog then holds at 41),
+            // again from 50; a rollout from tick 1 and again from 52.
+            if t < 30 || t >= 50 {
+                script.push(Message::HostHeartbeat { counter: t as u8 });
+            }
+            if t == 1 || t == 51 {
+                script.push(Message::Arm);
+            }
+            if t == 2 || t == 52 {
+                script.push(Message::StartRollout {
+                    rollout: t,
+                    ticks: 1000,
+                    seed: 0,
+                    sigma: 0.0,
+                });
+            }
+            // A Stop on a heartbeat tick, after the idle time before it.
+            if t == 64 {
+                script.push(Message::Stop);
+            }
+            // Arm while running: a fault on a heartbeat tick.
+            if t == 20 {
+                script.push(Message::Arm);
+            }
+            for node in [&mut plain, &mut ahead] {
+                if t == 12 || t == 70 {
+                    node.set_timing(firmware_core::node::TimingReport {
+                        min_us: 1990 + t,
+                        mean_us: 2000,
+                        max_us: 2100 + t,
+                        p99_us: 2050,
+                        overruns: t / 10,
+                    });
+                }
+                for m in &script {
+                    send(node, m, mtu, t);
+                }
+            }
+            let a = plain.tick(t);
+            let b = ahead.tick(t);
+            assert_eq!(a, b, "tick {t}");
+            let (sent, sent_ahead) = (raw_frames(&mut plain), raw_frames(&mut ahead));
+            assert_eq!(sent, sent_ahead, "mtu {mtu} tick {t}");
+            if t % 4 == 0 && !sent.is_empty() {
+                ticks_ahead_used += 1;
+            }
+            ahead.idle(t);
+        }
+        assert!(ticks_ahead_used > 10);
+        assert_eq!(plain.stats(), ahead.stats());
+    }
+}

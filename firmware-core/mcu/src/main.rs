@@ -312,6 +312,7 @@ fn main() -> ! {
     let mut overruns = 0u32;
     let mut late = 0u32;
     let mut phases = [0u64; 4];
+    let mut idle_worst = 0u32;
     #[cfg(feature = "tick-log")]
     let log = {
         static mut LOG: TickLog = TickLog {
@@ -338,6 +339,10 @@ fn main() -> ! {
         let recorded = SYST::get_current();
         Replay::take_frames(&mut node);
         let end = SYST::get_current();
+        // The command is out: the rest of the period is idle time, some of
+        // which the node uses for the next tick's work (`Node::idle`).
+        node.idle(t);
+        idle_worst = idle_worst.max(end.wrapping_sub(SYST::get_current()));
         // A tick starts a few counts after its release point. One that
         // starts later than half a period after it was woken late: under
         // QEMU's `-icount` only the emulator does that (while the core
@@ -450,6 +455,10 @@ fn main() -> ! {
         per(phases[1]),
         per(phases[2]),
         per(phases[3])
+    );
+    hprintln!(
+        "idle time's work ahead (after the frames are out): {} instructions worst",
+        instructions(u64::from(idle_worst))
     );
     hprintln!(
         "other ticks: {} of them, {} instructions mean, {} worst (tick {})",
