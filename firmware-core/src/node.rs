@@ -236,6 +236,23 @@ pub const LISTENS: [Kind; 8] = [
     Kind::Hello,
 ];
 
+/// The position of `kind` in [`LISTENS`], by a `match` (a jump table)
+/// rather than a search: it runs for every frame received, six a tick on
+/// classic CAN. A test checks it against `LISTENS`.
+fn listen_slot(kind: Kind) -> Option<usize> {
+    match kind {
+        Kind::Stop => Some(0),
+        Kind::JointState => Some(1),
+        Kind::Observation => Some(2),
+        Kind::HostHeartbeat => Some(3),
+        Kind::Arm => Some(4),
+        Kind::StartRollout => Some(5),
+        Kind::PolicyUpload => Some(6),
+        Kind::Hello => Some(7),
+        _ => None,
+    }
+}
+
 /// Frames the node holds for sending: three 7-joint commands on classic CAN.
 pub const OUTBOX: usize = 48;
 
@@ -605,7 +622,7 @@ impl<
         if node != self.config.node {
             return;
         }
-        let Some(slot) = LISTENS.iter().position(|k| *k == kind) else {
+        let Some(slot) = listen_slot(kind) else {
             return;
         };
         // The message is copied out of its reassembler (which `handle`
@@ -868,16 +885,15 @@ impl<
         let mut position = [0.0; JOINTS];
         let mut velocity = [0.0; JOINTS];
         let mut acceleration = [0.0; JOINTS];
-        for (k, d) in command.iter().take(dofs.min(JOINTS)).enumerate() {
-            if let (Some(p), Some(v), Some(a)) = (
-                position.get_mut(k),
-                velocity.get_mut(k),
-                acceleration.get_mut(k),
-            ) {
-                *p = d.position;
-                *v = d.velocity;
-                *a = d.acceleration;
-            }
+        // Zipped rather than indexed: no bounds check per joint.
+        let joints = position
+            .iter_mut()
+            .zip(velocity.iter_mut())
+            .zip(acceleration.iter_mut());
+        for (d, ((p, v), a)) in command.iter().zip(joints).take(dofs) {
+            *p = d.position;
+            *v = d.velocity;
+            *a = d.acceleration;
         }
         let counter = self.counters.get_mut(0).map_or(0, |c| c.advance());
         self.send(&Message::JointCommand {
@@ -1081,6 +1097,25 @@ impl<
             state: self.state,
             command,
             ran_policy,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_listen_slots_are_the_positions_in_listens() {
+        for code in 0..=0x7Fu8 {
+            let Some(kind) = Kind::from_code(code) else {
+                continue;
+            };
+            assert_eq!(
+                listen_slot(kind),
+                LISTENS.iter().position(|k| *k == kind),
+                "{kind:?}"
+            );
         }
     }
 }
