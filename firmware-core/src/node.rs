@@ -982,7 +982,9 @@ impl<
     #[inline(never)]
     pub fn idle(&mut self, now: u32) {
         let next = now.wrapping_add(1);
-        if !self.is_period_tick(next) || self.ahead.is_some() || !self.outbox.has_room(PERIOD_FRAMES)
+        if !self.is_period_tick(next)
+            || self.ahead.is_some()
+            || !self.outbox.has_room(PERIOD_FRAMES)
         {
             return;
         }

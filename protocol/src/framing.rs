@@ -406,7 +406,11 @@ mod tests {
                 let mut n = 0;
                 let count = segment_in_place(&mut buf, len, mtu, |head, body| {
                     let frame = [head, body].concat();
-                    assert_eq!(&frame[..], &want[n][..want_lens[n]], "mtu {mtu} len {len} frame {n}");
+                    assert_eq!(
+                        &frame[..],
+                        &want[n][..want_lens[n]],
+                        "mtu {mtu} len {len} frame {n}"
+                    );
                     n += 1;
                 })
                 .unwrap();
