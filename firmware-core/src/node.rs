@@ -1027,7 +1027,16 @@ impl<
             self.period(now);
         }
         let mut ran_policy = false;
-        let mut command = self.hold_command();
+        let running = self.state == S::Running && self.active.is_some() && self.rollout.is_some();
+        // A running tick writes the policy's dofs of the command over the
+        // last one (a clamp falls back to its position, the hold's); only
+        // the dofs past them are held, their velocity and acceleration
+        // zeroed below.
+        let mut command = if running {
+            self.last_command
+        } else {
+            self.hold_command()
+        };
         if self.state == S::Running {
             if let (Some(policy), Some(rollout)) = (self.active.as_mut(), self.rollout.as_mut()) {
                 let timeout = self.config.observation_timeout;
@@ -1038,6 +1047,10 @@ impl<
                     .map(|(o, _)| o);
                 let out = policy.tick(seen);
                 let dofs = usize::from(policy.shape().dofs);
+                for c in command.iter_mut().skip(dofs) {
+                    c.velocity = 0.0;
+                    c.acceleration = 0.0;
+                }
                 let mut exceeded = None;
                 for (k, ((c, d), limit)) in command
                     .iter_mut()

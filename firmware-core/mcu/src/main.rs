@@ -312,7 +312,6 @@ fn main() -> ! {
     let mut overruns = 0u32;
     let mut late = 0u32;
     let mut phases = [0u64; 4];
-    #[cfg(feature = "tick-log")]
     let mut idle_worst = 0u32;
     #[cfg(feature = "tick-log")]
     let log = {
@@ -343,10 +342,7 @@ fn main() -> ! {
         // The command is out: the rest of the period is idle time, some of
         // which the node uses for the next tick's work (`Node::idle`).
         node.idle(t);
-        #[cfg(feature = "tick-log")]
-        {
-            idle_worst = idle_worst.max(end.wrapping_sub(SYST::get_current()));
-        }
+        idle_worst = idle_worst.max(end.wrapping_sub(SYST::get_current()));
         // A tick starts a few counts after its release point. One that
         // starts later than half a period after it was woken late: under
         // QEMU's `-icount` only the emulator does that (while the core
@@ -460,9 +456,8 @@ fn main() -> ! {
         per(phases[2]),
         per(phases[3])
     );
-    #[cfg(feature = "tick-log")]
     hprintln!(
-        "idle time's work ahead (after the frames are out): {} instructions worst",
+        "idle work ahead: {} instructions worst",
         instructions(u64::from(idle_worst))
     );
     hprintln!(
