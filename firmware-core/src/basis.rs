@@ -110,8 +110,14 @@ impl<const N: usize> Basis<N> {
     /// range (the core's tick): entries of `out` outside it are left as they
     /// were. Only the kernels from the first to the last whose shifted
     /// exponent is within [`CUTOFF`] are evaluated (about seven whatever the
-    /// count, see the module docs); the exponents of all are one
-    /// vectorisable pass.
+    /// count, see the module docs).
+    ///
+    /// Every pass runs over fixed-width chunks of four kernels with no
+    /// dependency between their lanes, so it compiles to vector instructions
+    /// without bounds checks: the exponents and their smallest (the smallest
+    /// is exact in any order), the window's bounds from one bit per kernel,
+    /// and the window's exponentials. Only the sum stays a sequential pass in
+    /// index order, so the bits are those of the plain loops.
     #[inline]
     pub fn active_activations(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
         let n = self.len;
@@ -122,27 +128,12 @@ impl<const N: usize> Basis<N> {
         ) else {
             return 0..0;
         };
-        for ((e, &c), &h) in out.iter_mut().zip(centers).zip(widths) {
-            let d = z - c;
-            *e = h * (d * d);
-        }
-        // `if <` rather than `f32::min`: one instruction, the same value for
-        // the exponents, which are never NaN.
-        let smallest = out
-            .iter()
-            .fold(f32::INFINITY, |m, &e| if e < m { e } else { m });
-        let within = |e: &f32| *e - smallest <= CUTOFF;
-        let first = out.iter().position(within).unwrap_or(0);
-        let end = out.iter().rposition(within).map_or(0, |last| last + 1);
-        let active = first.min(end)..end;
+        let smallest = exponents(z, centers, widths, out);
+        let active = window(out, smallest);
         let Some(window) = out.get_mut(active.clone()) else {
             return 0..0;
         };
-        for e in window.iter_mut() {
-            let x = *e - smallest;
-            let v = kernel_exp::exp_neg(x);
-            *e = if x > CUTOFF { 0.0 } else { v };
-        }
+        shifted_exponentials(window, smallest);
         // The nearest kernel contributes exp(0) = 1, so `sum >= 1` whenever n > 0.
         let sum: f32 = window.iter().sum();
         let inv = 1.0 / sum;
@@ -151,6 +142,112 @@ impl<const N: usize> Basis<N> {
         }
         active
     }
+}
+
+/// Kernels per chunk of the basis's passes: one SSE vector (the x86-64
+/// baseline); on a target without vectors the chunk's loops are unrolled.
+/// Measured against 8: fewer instructions for every benchmark shape, the
+/// windows being short and the chunks' lane-wise results folded at the end.
+const LANES: usize = 4;
+
+/// `min` as the comparison `if <`: one instruction, and exact for the
+/// exponents, which are never NaN but for degenerate widths (then the NaN
+/// is skipped, as the plain fold skipped it).
+#[inline(always)]
+fn smaller(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// A chunk of `LANES` kernels as an array (the chunk iterators give slices
+/// of exactly that length, so this never fails and compiles to nothing).
+#[inline(always)]
+fn lanes(chunk: &[f32]) -> [f32; LANES] {
+    let mut a = [0.0; LANES];
+    a.copy_from_slice(chunk.get(..LANES).unwrap_or(&[0.0; LANES]));
+    a
+}
+
+/// Writes `h_i (z − c_i)²` into `out` and returns the smallest.
+#[inline(always)]
+fn exponents(z: f32, centers: &[f32], widths: &[f32], out: &mut [f32]) -> f32 {
+    let mut smallest = [f32::INFINITY; LANES];
+    let mut o = out.chunks_exact_mut(LANES);
+    let mut c = centers.chunks_exact(LANES);
+    let mut h = widths.chunks_exact(LANES);
+    for ((o, c), h) in (&mut o).zip(&mut c).zip(&mut h) {
+        let (c, h) = (lanes(c), lanes(h));
+        let mut e = [0.0; LANES];
+        for (((e, &c), &h), m) in e.iter_mut().zip(&c).zip(&h).zip(&mut smallest) {
+            let d = z - c;
+            *e = h * (d * d);
+            *m = smaller(*e, *m);
+        }
+        o.copy_from_slice(&e);
+    }
+    let tail = o
+        .into_remainder()
+        .iter_mut()
+        .zip(c.remainder())
+        .zip(h.remainder());
+    for (((o, &c), &h), m) in tail.zip(smallest.iter_mut()) {
+        let d = z - c;
+        let e = h * (d * d);
+        *o = e;
+        *m = smaller(e, *m);
+    }
+    smallest.iter().fold(f32::INFINITY, |m, &e| smaller(e, m))
+}
+
+/// The kernels from the first to the last whose exponent is within
+/// [`CUTOFF`] of `smallest` (the test of the plain scans, `e − smallest ≤
+/// CUTOFF`), found from one bit per kernel rather than by scanning.
+#[inline(always)]
+fn window(exponents: &[f32], smallest: f32) -> Range<usize> {
+    let (mut first, mut end) = (None, 0);
+    let mut base = 0;
+    let mut mark = |bits: u32, base: usize| {
+        if bits != 0 {
+            if first.is_none() {
+                first = Some(base + bits.trailing_zeros() as usize);
+            }
+            end = base + (u32::BITS - bits.leading_zeros()) as usize;
+        }
+    };
+    let mut chunks = exponents.chunks_exact(LANES);
+    for chunk in &mut chunks {
+        let mut bits = 0u32;
+        for (i, &e) in lanes(chunk).iter().enumerate() {
+            bits |= u32::from(e - smallest <= CUTOFF) << i;
+        }
+        mark(bits, base);
+        base += LANES;
+    }
+    let mut bits = 0u32;
+    for (i, &e) in chunks.remainder().iter().enumerate() {
+        bits |= u32::from(e - smallest <= CUTOFF) << i;
+    }
+    mark(bits, base);
+    let first = first.unwrap_or(0);
+    first.min(end)..end
+}
+
+/// `e^{−(e − smallest)}` in place, zero beyond [`CUTOFF`].
+#[inline(always)]
+fn shifted_exponentials(window: &mut [f32], smallest: f32) {
+    let activation = |e: &mut f32| {
+        let x = *e - smallest;
+        let v = kernel_exp::exp_neg(x);
+        *e = if x > CUTOFF { 0.0 } else { v };
+    };
+    let mut chunks = window.chunks_exact_mut(LANES);
+    for chunk in &mut chunks {
+        chunk.iter_mut().for_each(activation);
+    }
+    chunks.into_remainder().iter_mut().for_each(activation);
 }
 
 #[cfg(test)]
@@ -193,6 +290,67 @@ mod tests {
             let argmax = (0..10).max_by(|&a, &c| psi[a].total_cmp(&psi[c])).unwrap();
             assert_eq!(argmax, i);
         }
+    }
+
+    /// The plain loops the chunked passes replaced: one scan each.
+    fn plain<const N: usize>(b: &Basis<N>, z: f32, out: &mut [f32; N]) -> Range<usize> {
+        let n = b.len();
+        let out = &mut out[..n];
+        for ((e, &c), &h) in out.iter_mut().zip(b.centers()).zip(b.widths()) {
+            let d = z - c;
+            *e = h * (d * d);
+        }
+        let smallest = out
+            .iter()
+            .fold(f32::INFINITY, |m, &e| if e < m { e } else { m });
+        let within = |e: &f32| *e - smallest <= CUTOFF;
+        let first = out.iter().position(within).unwrap_or(0);
+        let end = out.iter().rposition(within).map_or(0, |last| last + 1);
+        let active = first.min(end)..end;
+        let window = &mut out[active.clone()];
+        for e in window.iter_mut() {
+            let x = *e - smallest;
+            let v = kernel_exp::exp_neg(x);
+            *e = if x > CUTOFF { 0.0 } else { v };
+        }
+        let sum: f32 = window.iter().sum();
+        let inv = 1.0 / sum;
+        for e in window.iter_mut() {
+            *e *= inv;
+        }
+        active
+    }
+
+    fn same_bits_as_plain<const N: usize>(len: usize, alpha_z: f32) {
+        let b = Basis::<N>::new(len, alpha_z);
+        let (mut fast, mut slow) = ([0.0; N], [0.0; N]);
+        let mut z = 1.0f32;
+        let phases = (0..4000).map(|_| {
+            z -= 0.003 * z;
+            z
+        });
+        for z in phases.chain([0.0, 1e-30, 1.5, -0.2, 0.5]) {
+            let (a, s) = (b.active_activations(z, &mut fast), plain(&b, z, &mut slow));
+            assert_eq!(a, s, "len {len}, z {z}");
+            for (f, p) in fast[a].iter().zip(&slow[s]) {
+                assert_eq!(f.to_bits(), p.to_bits(), "len {len}, z {z}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_chunked_passes_give_the_plain_loops_bits() {
+        // Lengths below, at and between multiples of LANES, and the
+        // benchmarks' 10, 13, 31.
+        for len in [2, 3, 4, 5, 7, 8, 9, 10, 13, 16, 31, 32] {
+            same_bits_as_plain::<32>(len, 25.0 / 3.0);
+        }
+        same_bits_as_plain::<10>(10, 25.0 / 3.0);
+        same_bits_as_plain::<128>(128, 25.0 / 3.0);
+        same_bits_as_plain::<128>(128, 1.0);
+        // Degenerate widths (centers that round to one value): infinite and
+        // NaN exponents take the plain loops' path too.
+        same_bits_as_plain::<128>(128, 1e-9);
     }
 
     #[test]
