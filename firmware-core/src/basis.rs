@@ -133,13 +133,10 @@ impl<const N: usize> Basis<N> {
         let Some(window) = out.get_mut(active.clone()) else {
             return 0..0;
         };
-        shifted_exponentials(window, smallest);
+        shifted_exponentials(window, smallest, PADDED_TAIL);
         // The nearest kernel contributes exp(0) = 1, so `sum >= 1` whenever n > 0.
         let sum: f32 = window.iter().sum();
-        let inv = 1.0 / sum;
-        for e in window.iter_mut() {
-            *e *= inv;
-        }
+        scale(window, 1.0 / sum);
         active
     }
 }
@@ -235,19 +232,64 @@ fn window(exponents: &[f32], smallest: f32) -> Range<usize> {
     first.min(end)..end
 }
 
+/// Whether the window's last, partial chunk is computed as a whole padded
+/// one: where a vector of four costs what one lane does (x86-64's SSE,
+/// AArch64's NEON), not on a scalar FPU such as the Cortex-M4F's, where
+/// every padding lane would be a wasted exponential. Either way the bits
+/// are the same (tested).
+const PADDED_TAIL: bool = cfg!(any(target_arch = "x86_64", target_arch = "aarch64"));
+
 /// `e^{−(e − smallest)}` in place, zero beyond [`CUTOFF`].
 #[inline(always)]
-fn shifted_exponentials(window: &mut [f32], smallest: f32) {
-    let activation = |e: &mut f32| {
-        let x = *e - smallest;
-        let v = kernel_exp::exp_neg(x);
-        *e = if x > CUTOFF { 0.0 } else { v };
+fn shifted_exponentials(window: &mut [f32], smallest: f32, padded_tail: bool) {
+    let chunk = |e: &mut [f32; LANES]| {
+        for e in e.iter_mut() {
+            let x = *e - smallest;
+            let v = kernel_exp::exp_neg(x);
+            *e = if x > CUTOFF { 0.0 } else { v };
+        }
     };
     let mut chunks = window.chunks_exact_mut(LANES);
-    for chunk in &mut chunks {
-        chunk.iter_mut().for_each(activation);
+    for c in &mut chunks {
+        let mut e = lanes(c);
+        chunk(&mut e);
+        c.copy_from_slice(&e);
     }
-    chunks.into_remainder().iter_mut().for_each(activation);
+    let rest = chunks.into_remainder();
+    if !padded_tail {
+        rest.iter_mut().for_each(|e| {
+            let x = *e - smallest;
+            let v = kernel_exp::exp_neg(x);
+            *e = if x > CUTOFF { 0.0 } else { v };
+        });
+    } else if !rest.is_empty() {
+        // The last, partial chunk as a whole one: a vector costs what one
+        // scalar exponential does. Its padding (beyond CUTOFF) is dropped.
+        let mut e = [f32::INFINITY; LANES];
+        if let Some(head) = e.get_mut(..rest.len()) {
+            head.copy_from_slice(rest);
+        }
+        chunk(&mut e);
+        if let Some(head) = e.get(..rest.len()) {
+            rest.copy_from_slice(head);
+        }
+    }
+}
+
+/// Every entry times `factor`, a vector at a time.
+#[inline(always)]
+fn scale(values: &mut [f32], factor: f32) {
+    let mut chunks = values.chunks_exact_mut(LANES);
+    for c in &mut chunks {
+        let mut v = lanes(c);
+        for v in v.iter_mut() {
+            *v *= factor;
+        }
+        c.copy_from_slice(&v);
+    }
+    for v in chunks.into_remainder() {
+        *v *= factor;
+    }
 }
 
 #[cfg(test)]
@@ -292,6 +334,13 @@ mod tests {
         }
     }
 
+    fn plain_exponents<const N: usize>(b: &Basis<N>, z: f32, out: &mut [f32; N]) {
+        for ((e, &c), &h) in out.iter_mut().zip(b.centers()).zip(b.widths()) {
+            let d = z - c;
+            *e = h * (d * d);
+        }
+    }
+
     /// The plain loops the chunked passes replaced: one scan each.
     fn plain<const N: usize>(b: &Basis<N>, z: f32, out: &mut [f32; N]) -> Range<usize> {
         let n = b.len();
@@ -332,7 +381,19 @@ mod tests {
         for z in phases.chain([0.0, 1e-30, 1.5, -0.2, 0.5]) {
             let (a, s) = (b.active_activations(z, &mut fast), plain(&b, z, &mut slow));
             assert_eq!(a, s, "len {len}, z {z}");
-            for (f, p) in fast[a].iter().zip(&slow[s]) {
+            for (f, p) in fast[a.clone()].iter().zip(&slow[s.clone()]) {
+                assert_eq!(f.to_bits(), p.to_bits(), "len {len}, z {z}");
+            }
+            // The other target's tail: its exponentials alone, on the
+            // plain loops' exponents.
+            plain_exponents(&b, z, &mut slow);
+            let smallest = slow[..len]
+                .iter()
+                .fold(f32::INFINITY, |m, &e| if e < m { e } else { m });
+            let mut other = slow;
+            shifted_exponentials(&mut slow[s.clone()], smallest, true);
+            shifted_exponentials(&mut other[s.clone()], smallest, false);
+            for (f, p) in slow[s.clone()].iter().zip(&other[s]) {
                 assert_eq!(f.to_bits(), p.to_bits(), "len {len}, z {z}");
             }
         }

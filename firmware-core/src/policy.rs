@@ -573,10 +573,28 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
 }
 
 /// `Σ a_i b_i` over the shorter of the two, summed in index order.
+///
+/// The products of four terms at a time are one vector multiplication and
+/// their sum stays sequential, so the bits are those of the plain loop
+/// (`sum += a_i * b_i`, never fused) with a quarter of its loop overhead.
 #[inline]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let n = a.len().min(b.len());
+    let (Some(a), Some(b)) = (a.get(..n), b.get(..n)) else {
+        return 0.0;
+    };
     let mut sum = 0.0;
-    for (x, y) in a.iter().zip(b) {
+    let (mut ca, mut cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        let mut products = [0.0f32; 4];
+        for ((p, x), y) in products.iter_mut().zip(x).zip(y) {
+            *p = x * y;
+        }
+        for p in products {
+            sum += p;
+        }
+    }
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
         sum += x * y;
     }
     sum
