@@ -112,14 +112,27 @@ impl<const N: usize> Basis<N> {
     /// exponent is within [`CUTOFF`] are evaluated (about seven whatever the
     /// count, see the module docs).
     ///
-    /// Every pass runs over fixed-width chunks of four kernels with no
-    /// dependency between their lanes, so it compiles to vector instructions
-    /// without bounds checks: the exponents and their smallest (the smallest
-    /// is exact in any order), the window's bounds from one bit per kernel,
-    /// and the window's exponentials. Only the sum stays a sequential pass in
-    /// index order, so the bits are those of the plain loops.
+    /// Two implementations with the same bits (tested against each other):
+    /// on a target with vectors ([`VECTOR`]) every pass runs over
+    /// fixed-width chunks of four kernels with no dependency between their
+    /// lanes, so it compiles to vector instructions without bounds checks:
+    /// the exponents and their smallest (exact in any order), the window's
+    /// bounds from one bit per kernel, and the window's exponentials. On a
+    /// scalar FPU (the Cortex-M4F) the chunks only add copies, and plain
+    /// loops with one scan each are cheaper. Either way the sum stays a
+    /// sequential pass in index order.
     #[inline]
     pub fn active_activations(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
+        if VECTOR {
+            self.chunked(z, out)
+        } else {
+            self.plain(z, out)
+        }
+    }
+
+    /// [`Basis::active_activations`] in chunks of four kernels.
+    #[inline(always)]
+    fn chunked(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
         let n = self.len;
         let (Some(centers), Some(widths), Some(out)) = (
             self.centers.get(..n),
@@ -133,11 +146,65 @@ impl<const N: usize> Basis<N> {
         let Some(window) = out.get_mut(active.clone()) else {
             return 0..0;
         };
-        shifted_exponentials(window, smallest, PADDED_TAIL);
+        shifted_exponentials(window, smallest);
         // The nearest kernel contributes exp(0) = 1, so `sum >= 1` whenever n > 0.
         let sum: f32 = window.iter().sum();
         scale(window, 1.0 / sum);
         active
+    }
+
+    /// [`Basis::active_activations`] in plain loops.
+    #[inline(always)]
+    fn plain(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
+        let n = self.len;
+        let (Some(centers), Some(widths), Some(out)) = (
+            self.centers.get(..n),
+            self.widths.get(..n),
+            out.get_mut(..n),
+        ) else {
+            return 0..0;
+        };
+        for ((e, &c), &h) in out.iter_mut().zip(centers).zip(widths) {
+            let d = z - c;
+            *e = h * (d * d);
+        }
+        let smallest = out.iter().fold(f32::INFINITY, |m, &e| smaller(e, m));
+        let within = |e: &f32| *e - smallest <= CUTOFF;
+        let first = out.iter().position(within).unwrap_or(0);
+        let end = out.iter().rposition(within).map_or(0, |last| last + 1);
+        let active = first.min(end)..end;
+        let Some(window) = out.get_mut(active.clone()) else {
+            return 0..0;
+        };
+        for e in window.iter_mut() {
+            *e = activation(*e, smallest);
+        }
+        let sum: f32 = window.iter().sum();
+        let inv = 1.0 / sum;
+        for e in window.iter_mut() {
+            *e *= inv;
+        }
+        active
+    }
+}
+
+/// Whether this target has vector instructions for `f32` that the
+/// compiler uses by default (x86-64's SSE2, AArch64's NEON): the basis and
+/// the tick's forcing term then work four kernels at a time. Not on a
+/// scalar FPU such as the Cortex-M4F's, where a chunk's copies and every
+/// padding lane cost as much as real work.
+pub(crate) const VECTOR: bool = cfg!(any(target_arch = "x86_64", target_arch = "aarch64"));
+
+/// The activation of a kernel of exponent `e` before normalisation:
+/// `e^{−(e − smallest)}`, zero beyond [`CUTOFF`].
+#[inline(always)]
+fn activation(e: f32, smallest: f32) -> f32 {
+    let x = e - smallest;
+    let v = kernel_exp::exp_neg(x);
+    if x > CUTOFF {
+        0.0
+    } else {
+        v
     }
 }
 
@@ -232,21 +299,12 @@ fn window(exponents: &[f32], smallest: f32) -> Range<usize> {
     first.min(end)..end
 }
 
-/// Whether the window's last, partial chunk is computed as a whole padded
-/// one: where a vector of four costs what one lane does (x86-64's SSE,
-/// AArch64's NEON), not on a scalar FPU such as the Cortex-M4F's, where
-/// every padding lane would be a wasted exponential. Either way the bits
-/// are the same (tested).
-const PADDED_TAIL: bool = cfg!(any(target_arch = "x86_64", target_arch = "aarch64"));
-
-/// `e^{−(e − smallest)}` in place, zero beyond [`CUTOFF`].
+/// [`activation`] of every exponent in place, four at a time.
 #[inline(always)]
-fn shifted_exponentials(window: &mut [f32], smallest: f32, padded_tail: bool) {
+fn shifted_exponentials(window: &mut [f32], smallest: f32) {
     let chunk = |e: &mut [f32; LANES]| {
         for e in e.iter_mut() {
-            let x = *e - smallest;
-            let v = kernel_exp::exp_neg(x);
-            *e = if x > CUTOFF { 0.0 } else { v };
+            *e = activation(*e, smallest);
         }
     };
     let mut chunks = window.chunks_exact_mut(LANES);
@@ -255,16 +313,10 @@ fn shifted_exponentials(window: &mut [f32], smallest: f32, padded_tail: bool) {
         chunk(&mut e);
         c.copy_from_slice(&e);
     }
+    // The last, partial chunk as a whole one: a vector costs what one
+    // scalar exponential does. Its padding (beyond CUTOFF) is dropped.
     let rest = chunks.into_remainder();
-    if !padded_tail {
-        rest.iter_mut().for_each(|e| {
-            let x = *e - smallest;
-            let v = kernel_exp::exp_neg(x);
-            *e = if x > CUTOFF { 0.0 } else { v };
-        });
-    } else if !rest.is_empty() {
-        // The last, partial chunk as a whole one: a vector costs what one
-        // scalar exponential does. Its padding (beyond CUTOFF) is dropped.
+    if !rest.is_empty() {
         let mut e = [f32::INFINITY; LANES];
         if let Some(head) = e.get_mut(..rest.len()) {
             head.copy_from_slice(rest);
@@ -334,42 +386,6 @@ mod tests {
         }
     }
 
-    fn plain_exponents<const N: usize>(b: &Basis<N>, z: f32, out: &mut [f32; N]) {
-        for ((e, &c), &h) in out.iter_mut().zip(b.centers()).zip(b.widths()) {
-            let d = z - c;
-            *e = h * (d * d);
-        }
-    }
-
-    /// The plain loops the chunked passes replaced: one scan each.
-    fn plain<const N: usize>(b: &Basis<N>, z: f32, out: &mut [f32; N]) -> Range<usize> {
-        let n = b.len();
-        let out = &mut out[..n];
-        for ((e, &c), &h) in out.iter_mut().zip(b.centers()).zip(b.widths()) {
-            let d = z - c;
-            *e = h * (d * d);
-        }
-        let smallest = out
-            .iter()
-            .fold(f32::INFINITY, |m, &e| if e < m { e } else { m });
-        let within = |e: &f32| *e - smallest <= CUTOFF;
-        let first = out.iter().position(within).unwrap_or(0);
-        let end = out.iter().rposition(within).map_or(0, |last| last + 1);
-        let active = first.min(end)..end;
-        let window = &mut out[active.clone()];
-        for e in window.iter_mut() {
-            let x = *e - smallest;
-            let v = kernel_exp::exp_neg(x);
-            *e = if x > CUTOFF { 0.0 } else { v };
-        }
-        let sum: f32 = window.iter().sum();
-        let inv = 1.0 / sum;
-        for e in window.iter_mut() {
-            *e *= inv;
-        }
-        active
-    }
-
     fn same_bits_as_plain<const N: usize>(len: usize, alpha_z: f32) {
         let b = Basis::<N>::new(len, alpha_z);
         let (mut fast, mut slow) = ([0.0; N], [0.0; N]);
@@ -379,21 +395,9 @@ mod tests {
             z
         });
         for z in phases.chain([0.0, 1e-30, 1.5, -0.2, 0.5]) {
-            let (a, s) = (b.active_activations(z, &mut fast), plain(&b, z, &mut slow));
+            let (a, s) = (b.chunked(z, &mut fast), b.plain(z, &mut slow));
             assert_eq!(a, s, "len {len}, z {z}");
-            for (f, p) in fast[a.clone()].iter().zip(&slow[s.clone()]) {
-                assert_eq!(f.to_bits(), p.to_bits(), "len {len}, z {z}");
-            }
-            // The other target's tail: its exponentials alone, on the
-            // plain loops' exponents.
-            plain_exponents(&b, z, &mut slow);
-            let smallest = slow[..len]
-                .iter()
-                .fold(f32::INFINITY, |m, &e| if e < m { e } else { m });
-            let mut other = slow;
-            shifted_exponentials(&mut slow[s.clone()], smallest, true);
-            shifted_exponentials(&mut other[s.clone()], smallest, false);
-            for (f, p) in slow[s.clone()].iter().zip(&other[s]) {
+            for (f, p) in fast[a].iter().zip(&slow[s]) {
                 assert_eq!(f.to_bits(), p.to_bits(), "len {len}, z {z}");
             }
         }

@@ -574,11 +574,20 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
 
 /// `Σ a_i b_i` over the shorter of the two, summed in index order.
 ///
-/// The products of four terms at a time are one vector multiplication and
-/// their sum stays sequential, so the bits are those of the plain loop
-/// (`sum += a_i * b_i`, never fused) with a quarter of its loop overhead.
+/// On a target with vectors ([`crate::basis::VECTOR`]) the products of
+/// four terms at a time are one vector multiplication and their sum stays
+/// sequential, so the bits are those of the plain loop (`sum += a_i * b_i`,
+/// never fused) with a quarter of its loop overhead; elsewhere the plain
+/// loop.
 #[inline]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
+    if !crate::basis::VECTOR {
+        let mut sum = 0.0;
+        for (x, y) in a.iter().zip(b) {
+            sum += x * y;
+        }
+        return sum;
+    }
     let n = a.len().min(b.len());
     let (Some(a), Some(b)) = (a.get(..n), b.get(..n)) else {
         return 0.0;
@@ -598,4 +607,34 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
         sum += x * y;
     }
     sum
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_dot_product_in_chunks_has_the_plain_loops_bits() {
+        let values = |seed: u32, n: usize| -> [f32; 40] {
+            let mut v = [0.0f32; 40];
+            let mut x = seed;
+            for v in v.iter_mut().take(n) {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                *v = (x >> 8) as f32 / (1u32 << 20) as f32 - 8.0;
+            }
+            v
+        };
+        for n in 0..40 {
+            let (a, b) = (values(n as u32 + 1, n), values(n as u32 + 99, n));
+            let mut plain = 0.0f32;
+            for (x, y) in a[..n].iter().zip(&b[..n]) {
+                plain += x * y;
+            }
+            assert_eq!(
+                super::dot(&a[..n], &b[..n]).to_bits(),
+                plain.to_bits(),
+                "n {n}"
+            );
+        }
+    }
 }
