@@ -316,14 +316,20 @@ fn shifted_exponentials(window: &mut [f32], smallest: f32) {
     // The last, partial chunk as a whole one: a vector costs what one
     // scalar exponential does. Its padding (beyond CUTOFF) is dropped.
     let rest = chunks.into_remainder();
+    // Lane by lane rather than `copy_from_slice`: a copy of a length
+    // unknown at compile time is a call to `memcpy`.
     if !rest.is_empty() {
         let mut e = [f32::INFINITY; LANES];
-        if let Some(head) = e.get_mut(..rest.len()) {
-            head.copy_from_slice(rest);
+        for (i, e) in e.iter_mut().enumerate() {
+            if let Some(&r) = rest.get(i) {
+                *e = r;
+            }
         }
         chunk(&mut e);
-        if let Some(head) = e.get(..rest.len()) {
-            rest.copy_from_slice(head);
+        for (i, &e) in e.iter().enumerate() {
+            if let Some(r) = rest.get_mut(i) {
+                *r = e;
+            }
         }
     }
 }

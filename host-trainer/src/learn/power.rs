@@ -114,13 +114,15 @@ impl Power {
     /// `Wᵢ = Σ_t aᵢ(t) Q(t)` of a rollout with `rewards`, per parameter.
     fn weights(&mut self, rewards: &[f64]) -> Vec<f64> {
         let ticks = rewards.len();
-        let activations = self.space.activations(ticks);
         match self.transform {
-            // Q(t) = exp(R) at every tick: the factor is applied at the update.
-            RewardTransform::ExpOfReturn => activations.iter().map(|a| a.iter().sum()).collect(),
+            // Q(t) = exp(R) at every tick: the factor is applied at the
+            // update, and `Σ_t aᵢ(t)` is the same for every rollout, summed
+            // once with the features.
+            RewardTransform::ExpOfReturn => self.space.activation_sums(ticks).to_vec(),
             RewardTransform::None => {
                 let q = reward_to_go(rewards, RewardTransform::None);
-                activations
+                self.space
+                    .activations(ticks)
                     .iter()
                     .map(|a| a.iter().zip(&q).map(|(a, q)| a * q).sum())
                     .collect()

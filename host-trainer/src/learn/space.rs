@@ -130,6 +130,9 @@ struct Features {
     activation: Vec<Vec<f64>>,
     /// `feature[i][t]`.
     feature: Vec<Vec<f64>>,
+    /// `Σ_t activation[i][t]`, summed in tick order once: PoWER's weight of
+    /// a rollout with returns `exp(R)` (the same for every rollout).
+    activation_sum: Vec<f64>,
 }
 
 impl PartialEq for ParamSpace {
@@ -283,6 +286,7 @@ impl ParamSpace {
             ticks,
             activation: Vec::new(),
             feature: Vec::new(),
+            activation_sum: Vec::new(),
         })
     }
 
@@ -320,16 +324,23 @@ impl ParamSpace {
             }
             canonical.step(c.dt * c.tau, c.alpha_z);
         }
+        let activation_sum = activation.iter().map(|a| a.iter().sum()).collect();
         Features {
             ticks,
             activation,
             feature,
+            activation_sum,
         }
     }
 
     /// PoWER's weighting of parameter `i` at every tick of a rollout of `ticks` ticks.
     pub fn activations(&mut self, ticks: usize) -> &[Vec<f64>] {
         &self.features(ticks).activation
+    }
+
+    /// `Σ_t` of [`ParamSpace::activations`] per parameter, in tick order.
+    pub fn activation_sums(&mut self, ticks: usize) -> &[f64] {
+        &self.features(ticks).activation_sum
     }
 
     /// The action-space feature `φ_i(t)` at every tick.
