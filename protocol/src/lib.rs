@@ -18,6 +18,9 @@
 //!   canonical order that `firmware-core` defines).
 //!
 //! - [`secoc`]: authenticated messages (AES-128-CMAC, freshness, sessions) after AUTOSAR SecOC.
+//!   Its AES-128-CMAC (subkeys computed once per key) and the table AES of
+//!   the Cortex-M4F (feature `aes-table`) are the `secoc-cmac` crate
+//!   (`protocol/cmac`), re-exported as [`aes_table`] and [`cmac128`].
 //!
 //! No byte sequence can make a decoder panic; every failure is a typed error.
 #![no_std]
@@ -53,6 +56,8 @@ pub mod id;
 pub mod message;
 pub mod policy;
 pub mod secoc;
+
+pub use secoc_cmac::{aes_table, cmac128};
 
 /// Version of the wire format described by this crate.
 pub const PROTOCOL_VERSION: u16 = 1;
