@@ -1,6 +1,8 @@
 //! Rigid-body dynamics of the 7-DOF Barrett WAM: inverse dynamics by the
-//! recursive Newton–Euler algorithm and forward dynamics from the joint-space
-//! mass matrix (composite rigid bodies) and its Cholesky factor.
+//! recursive Newton–Euler algorithm, the joint-space mass matrix by the
+//! composite-rigid-body algorithm, and forward dynamics by Featherstone's
+//! articulated-body algorithm (O(n), what the plant runs at 1 kHz) with the
+//! mass matrix's Cholesky factor as its independent check.
 //!
 //! The kinematics are Barrett's standard Denavit–Hartenberg table and the
 //! inertial parameters Barrett's inertial specification of September 2008,
@@ -12,8 +14,14 @@
 //! along the base z axis. Motor friction and rotor inertia are not modelled
 //! (the published figures do not give them).
 //!
-//! Everything is in link frames with fixed-size `nalgebra` types, so a step
-//! allocates nothing: the plant runs this at 1 kHz inside every rollout.
+//! Everything uses fixed-size `nalgebra` types, so a step allocates nothing:
+//! the plant runs this at 1 kHz inside every rollout. The Newton–Euler
+//! recursions work in link frames; the articulated-body algorithm works in
+//! spatial vectors about the base origin in base axes, where every link's
+//! joint axis and inertia are read off the chain's frames and the
+//! articulated inertias pass from child to parent by a plain sum (no
+//! spatial transforms between links), which costs the fewest operations for
+//! a chain this short.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -263,7 +271,8 @@ impl Arm {
         for i in 0..DOFS {
             let (sa, ca) = self.alpha_trig[i];
             let (a, d) = (self.links[i].a, self.links[i].d);
-            let (st, ct) = (libm::sin(q[i]), libm::cos(q[i]));
+            // One argument reduction for both: the same bits as `sin`, `cos`.
+            let (st, ct) = libm::sincos(q[i]);
             // R_i^{i−1} and the origin of frame i seen from frame i − 1's, in frame i.
             let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
             let p = Vector3::new(a, d * sa, d * ca);
@@ -402,8 +411,25 @@ impl Arm {
         self.forward_dynamics_in(&self.frames(q), qd, tau, gravity, tip)
     }
 
-    /// [`Arm::forward_dynamics`] at the posture of `frames`.
+    /// [`Arm::forward_dynamics`] at the posture of `frames`: the
+    /// articulated-body algorithm ([`Arm::articulated_body_in`]).
     pub fn forward_dynamics_in(
+        &self,
+        frames: &Frames,
+        qd: &JointVector,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> Option<JointVector> {
+        self.articulated_body_in(frames, qd, tau, gravity, tip)
+    }
+
+    /// The forward dynamics as `M(q)⁻¹ (τ − h(q, q̇))`: the mass matrix of
+    /// [`Arm::mass_matrix_in`], its Cholesky factor and the bias torques of
+    /// the inverse dynamics at zero acceleration. O(n³) and slower than the
+    /// articulated-body algorithm, but made of independent parts: the check
+    /// that the fast algorithm computes the same accelerations.
+    pub fn forward_dynamics_crba_in(
         &self,
         frames: &Frames,
         qd: &JointVector,
@@ -415,6 +441,92 @@ impl Arm {
         self.mass_matrix_in(frames)
             .cholesky()
             .map(|c| c.solve(&(tau - bias)))
+    }
+
+    /// Featherstone's articulated-body algorithm at the posture of
+    /// `frames`, in spatial vectors about the base origin (base axes).
+    /// `None` if an articulated inertia is not positive along its joint's
+    /// axis, which only a non-finite state gives.
+    ///
+    /// 1. Outwards: each link's spatial velocity `v_i = v_{i−1} + S_i q̇_i`
+    ///    (`S_i` joint `i`'s axis as a unit twist), the velocity-product
+    ///    acceleration `c_i = v_i × S_i q̇_i`, its rigid-body inertia `I_i`
+    ///    and bias force `p_i = v_i ×* I_i v_i` (less the tip load on the
+    ///    last link).
+    /// 2. Inwards: `U_i = I^A_i S_i`, `D_i = S_iᵀ U_i`,
+    ///    `u_i = τ_i − S_iᵀ p^A_i`; the parent inherits
+    ///    `I^A_i − U_i U_iᵀ / D_i` and `p^A_i + I^a_i c_i + U_i u_i / D_i`.
+    /// 3. Outwards from the base accelerating upwards at `g` (gravity):
+    ///    `q̈_i = (u_i − U_iᵀ (a_{i−1} + c_i)) / D_i`,
+    ///    `a_i = a_{i−1} + c_i + S_i q̈_i`.
+    pub fn articulated_body_in(
+        &self,
+        frames: &Frames,
+        qd: &JointVector,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> Option<JointVector> {
+        let mut axis = [Twist::ZERO; DOFS];
+        let mut product = [Twist::ZERO; DOFS];
+        let mut inertia = [SpatialInertia::ZERO; DOFS];
+        let mut bias = [Twist::ZERO; DOFS];
+        let mut v = Twist::ZERO;
+        for i in 0..DOFS {
+            let z = frames.rot[i].column(2).into_owned();
+            let s = Twist {
+                angular: z,
+                linear: frames.origin[i].cross(&z),
+            };
+            let joint = s.scaled(qd[i]);
+            v = v.plus(&joint);
+            product[i] = v.cross_motion(&joint);
+            let body = &self.bodies[i];
+            let r = &frames.rot[i + 1];
+            let com = frames.origin[i + 1] + r * body.com;
+            let rigid = SpatialInertia::rigid(body.mass, &com, &(r * body.inertia * r.transpose()));
+            bias[i] = v.cross_force(&rigid.apply(&v));
+            inertia[i] = rigid;
+            axis[i] = s;
+        }
+        if let Some(last) = bias.last_mut() {
+            // The environment's force on the tool, as a moment about the base origin.
+            let tool = frames.origin[DOFS];
+            last.angular -= tip.moment + tool.cross(&tip.force);
+            last.linear -= tip.force;
+        }
+        let mut u_force = [Twist::ZERO; DOFS];
+        let mut d = [0.0; DOFS];
+        let mut u = [0.0; DOFS];
+        for i in (0..DOFS).rev() {
+            let ui = inertia[i].apply(&axis[i]);
+            let di = axis[i].dot(&ui);
+            if !(di > 0.0 && di.is_finite()) {
+                return None;
+            }
+            let torque = tau[i] - axis[i].dot(&bias[i]);
+            if i > 0 {
+                let mut articulated = inertia[i];
+                articulated.subtract_outer(&ui, 1.0 / di);
+                let passed = bias[i]
+                    .plus(&articulated.apply(&product[i]))
+                    .plus(&ui.scaled(torque / di));
+                inertia[i - 1].add(&articulated);
+                bias[i - 1] = bias[i - 1].plus(&passed);
+            }
+            (u_force[i], d[i], u[i]) = (ui, di, torque);
+        }
+        let mut a = Twist {
+            angular: Vector3::zeros(),
+            linear: Vector3::new(0.0, 0.0, GRAVITY * gravity),
+        };
+        let mut qdd = JointVector::zeros();
+        for i in 0..DOFS {
+            let before = a.plus(&product[i]);
+            qdd[i] = (u[i] - u_force[i].dot(&before)) / d[i];
+            a = before.plus(&axis[i].scaled(qdd[i]));
+        }
+        Some(qdd)
     }
 
     /// Kinetic energy `½ Σ (m v_c² + ωᵀ I ω)`, from the links' velocities
@@ -510,6 +622,106 @@ impl Arm {
     /// The tool frame's origin in the base frame.
     pub fn tool_position(&self, q: &JointVector) -> Vector3<f64> {
         self.frames(q).origin[DOFS]
+    }
+}
+
+/// A spatial vector about the base origin in base axes: a motion
+/// (angular velocity, velocity of the body point at the origin) or a force
+/// (moment about the origin, force), which of the two each use says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Twist {
+    angular: Vector3<f64>,
+    linear: Vector3<f64>,
+}
+
+impl Twist {
+    const ZERO: Self = Self {
+        angular: Vector3::new(0.0, 0.0, 0.0),
+        linear: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    fn plus(&self, o: &Self) -> Self {
+        Self {
+            angular: self.angular + o.angular,
+            linear: self.linear + o.linear,
+        }
+    }
+
+    fn scaled(&self, k: f64) -> Self {
+        Self {
+            angular: self.angular * k,
+            linear: self.linear * k,
+        }
+    }
+
+    /// A motion paired with a force (or a force with a motion): power.
+    fn dot(&self, o: &Self) -> f64 {
+        self.angular.dot(&o.angular) + self.linear.dot(&o.linear)
+    }
+
+    /// The motion cross product `self × m` of two motions.
+    fn cross_motion(&self, m: &Self) -> Self {
+        Self {
+            angular: self.angular.cross(&m.angular),
+            linear: self.angular.cross(&m.linear) + self.linear.cross(&m.angular),
+        }
+    }
+
+    /// The force cross product `self ×* f` of a motion and a force.
+    fn cross_force(&self, f: &Self) -> Self {
+        Self {
+            angular: self.angular.cross(&f.angular) + self.linear.cross(&f.linear),
+            linear: self.angular.cross(&f.linear),
+        }
+    }
+}
+
+/// A spatial inertia about the base origin, `[[A, B], [Bᵀ, C]]`: the force
+/// `(A ω + B v, Bᵀ ω + C v)` it takes to accelerate by the motion `(ω, v)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SpatialInertia {
+    a: Matrix3<f64>,
+    b: Matrix3<f64>,
+    c: Matrix3<f64>,
+}
+
+impl SpatialInertia {
+    const ZERO: Self = Self {
+        a: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        b: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        c: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// A rigid body of `mass` with its centre of mass at `com` and the
+    /// inertia `about_com` about it (base axes).
+    fn rigid(mass: f64, com: &Vector3<f64>, about_com: &Matrix3<f64>) -> Self {
+        let cx = com.cross_matrix();
+        Self {
+            a: about_com + cx * cx.transpose() * mass,
+            b: cx * mass,
+            c: Matrix3::identity() * mass,
+        }
+    }
+
+    fn apply(&self, m: &Twist) -> Twist {
+        Twist {
+            angular: self.a * m.angular + self.b * m.linear,
+            linear: self.b.tr_mul(&m.angular) + self.c * m.linear,
+        }
+    }
+
+    /// `self −= k u uᵀ` for a force `u`.
+    fn subtract_outer(&mut self, u: &Twist, k: f64) {
+        let (top, bottom) = (u.angular * k, u.linear * k);
+        self.a -= top * u.angular.transpose();
+        self.b -= top * u.linear.transpose();
+        self.c -= bottom * u.linear.transpose();
+    }
+
+    fn add(&mut self, o: &Self) {
+        self.a += o.a;
+        self.b += o.b;
+        self.c += o.c;
     }
 }
 
@@ -627,6 +839,66 @@ mod tests {
                 "posture {k}: {back} vs {qdd}"
             );
         }
+    }
+
+    #[test]
+    fn the_articulated_body_algorithm_gives_the_mass_matrix_solution() {
+        // Random postures, velocities, torques and tip loads, with and
+        // without the payload: the O(n) recursion and M⁻¹ (τ − h) agree to
+        // round-off.
+        let mut x = 0x9e37_79b9_u32;
+        let mut draw = |scale: f64| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (f64::from(x) / f64::from(u32::MAX) - 0.5) * 2.0 * scale
+        };
+        for arm in [Arm::wam(), Arm::wam().with_payload(0.05, [0.01, 0.0, 0.05])] {
+            for k in 0..200 {
+                let q = JointVector::from_fn(|_, _| draw(3.0));
+                let qd = JointVector::from_fn(|_, _| draw(4.0));
+                let tau = JointVector::from_fn(|_, _| draw(20.0));
+                let tip = TipLoad {
+                    force: Vector3::from_fn(|_, _| draw(2.0)),
+                    moment: Vector3::from_fn(|_, _| draw(0.1)),
+                };
+                let frames = arm.frames(&q);
+                let gravity = if k % 2 == 0 { 1.0 } else { 0.0 };
+                let fast = arm
+                    .articulated_body_in(&frames, &qd, &tau, gravity, &tip)
+                    .unwrap();
+                let check = arm
+                    .forward_dynamics_crba_in(&frames, &qd, &tau, gravity, &tip)
+                    .unwrap();
+                let relative = (fast - check).norm() / check.norm();
+                assert!(relative < 1e-9, "state {k}: {relative:e}\n{fast}\n{check}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_articulated_body_algorithm_refuses_a_non_finite_state() {
+        let arm = Arm::wam();
+        let frames = arm.frames(&JointVector::from(HOME));
+        let mut qd = JointVector::zeros();
+        qd[2] = f64::NAN;
+        let fd = arm.articulated_body_in(
+            &frames,
+            &qd,
+            &JointVector::zeros(),
+            1.0,
+            &TipLoad::default(),
+        );
+        assert!(fd.is_none_or(|a| a.iter().any(|v| v.is_nan())));
+        let frames = arm.frames(&JointVector::from_element(f64::INFINITY));
+        let fd = arm.articulated_body_in(
+            &frames,
+            &JointVector::zeros(),
+            &JointVector::zeros(),
+            1.0,
+            &TipLoad::default(),
+        );
+        assert!(fd.is_none());
     }
 
     #[test]
