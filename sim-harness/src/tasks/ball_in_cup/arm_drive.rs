@@ -12,7 +12,7 @@
 use firmware_core::DesiredState;
 use nalgebra::Vector3;
 
-use super::dynamics::{Arm, Frames, JointVector, TipLoad, DOFS};
+use super::dynamics::{Arm, Articulated, Frames, JointVector, TipLoad, DOFS};
 use super::joint_control::{JointControl, JointTarget, WAM_JOINT_CONTROL};
 use super::operational_space::{CupTarget, OperationalSpace, GAINS};
 use super::physics::{CupMotion, Vec3};
@@ -61,6 +61,11 @@ pub struct ArmDrive {
     /// The chain's frames at `q`, shared by the controller, the dynamics
     /// and the cup's pose until `q` changes.
     frames: Frames,
+    /// The articulated-body inertias at `q`, shared by the
+    /// operational-space law and the physics step; valid if
+    /// `articulated_ok` (not at a non-finite posture).
+    articulated: Box<Articulated>,
+    articulated_ok: bool,
     qd: JointVector,
     qdd: JointVector,
     tau: JointVector,
@@ -72,8 +77,13 @@ pub struct ArmDrive {
 impl ArmDrive {
     fn new(law: Law, q: JointVector) -> Self {
         let arm = Arm::wam().with_payload(CUP_MASS, [0.0; 3]);
+        let frames = arm.frames(&q);
+        let mut articulated = Box::new(Articulated::EMPTY);
+        let articulated_ok = arm.articulated_into(&frames, &mut articulated);
         Self {
-            frames: arm.frames(&q),
+            articulated,
+            articulated_ok,
+            frames,
             arm,
             law,
             q,
@@ -162,8 +172,13 @@ impl ArmDrive {
                     velocity: v(|s| s.velocity),
                     acceleration: v(|s| s.acceleration),
                 };
-                law.torque_in(&self.arm, &self.frames, &self.q, &self.qd, &target)
-                    .ok()
+                let a = &self.articulated;
+                self.articulated_ok
+                    .then(|| {
+                        law.torque_in(&self.arm, &self.frames, a, &self.q, &self.qd, &target)
+                            .ok()
+                    })
+                    .flatten()
             }
         };
         match tau {
@@ -182,8 +197,11 @@ impl ArmDrive {
             moment: Vector3::zeros(),
         };
         match self
-            .arm
-            .forward_dynamics_in(&self.frames, &self.qd, &self.tau, 1.0, &tip)
+            .articulated_ok
+            .then(|| {
+                self.articulated
+                    .accelerations(&self.qd, &self.tau, 1.0, &tip)
+            })
             .filter(|a| a.iter().all(|v| v.is_finite()))
         {
             Some(qdd) => {
@@ -191,6 +209,9 @@ impl ArmDrive {
                 self.qd += qdd * dt;
                 self.q += self.qd * dt;
                 self.frames = self.arm.frames(&self.q);
+                self.articulated_ok = self
+                    .arm
+                    .articulated_into(&self.frames, &mut self.articulated);
             }
             None => {
                 self.qd = JointVector::zeros();

@@ -444,21 +444,9 @@ impl Arm {
     }
 
     /// Featherstone's articulated-body algorithm at the posture of
-    /// `frames`, in spatial vectors about the base origin (base axes).
+    /// `frames`: [`Arm::articulated`] and [`Articulated::accelerations`].
     /// `None` if an articulated inertia is not positive along its joint's
-    /// axis, which only a non-finite state gives.
-    ///
-    /// 1. Outwards: each link's spatial velocity `v_i = v_{i−1} + S_i q̇_i`
-    ///    (`S_i` joint `i`'s axis as a unit twist), the velocity-product
-    ///    acceleration `c_i = v_i × S_i q̇_i`, its rigid-body inertia `I_i`
-    ///    and bias force `p_i = v_i ×* I_i v_i` (less the tip load on the
-    ///    last link).
-    /// 2. Inwards: `U_i = I^A_i S_i`, `D_i = S_iᵀ U_i`,
-    ///    `u_i = τ_i − S_iᵀ p^A_i`; the parent inherits
-    ///    `I^A_i − U_i U_iᵀ / D_i` and `p^A_i + I^a_i c_i + U_i u_i / D_i`.
-    /// 3. Outwards from the base accelerating upwards at `g` (gravity):
-    ///    `q̈_i = (u_i − U_iᵀ (a_{i−1} + c_i)) / D_i`,
-    ///    `a_i = a_{i−1} + c_i + S_i q̈_i`.
+    /// axis, which only a non-finite posture gives.
     pub fn articulated_body_in(
         &self,
         frames: &Frames,
@@ -467,66 +455,58 @@ impl Arm {
         gravity: f64,
         tip: &TipLoad,
     ) -> Option<JointVector> {
-        let mut axis = [Twist::ZERO; DOFS];
-        let mut product = [Twist::ZERO; DOFS];
-        let mut inertia = [SpatialInertia::ZERO; DOFS];
-        let mut bias = [Twist::ZERO; DOFS];
-        let mut v = Twist::ZERO;
-        for i in 0..DOFS {
+        Some(
+            self.articulated(frames)?
+                .accelerations(qd, tau, gravity, tip),
+        )
+    }
+
+    /// The part of the articulated-body algorithm that depends on the
+    /// posture alone (its inward pass over the inertias), in spatial
+    /// vectors about the base origin: each link's rigid-body inertia `I_i`,
+    /// its articulated inertia `I^A_i = I_i + Σ_children I^a_child`,
+    /// `U_i = I^A_i S_i` (`S_i` joint `i`'s axis as a unit twist),
+    /// `D_i = S_iᵀ U_i` and what it passes to its parent,
+    /// `I^a_i = I^A_i − U_i U_iᵀ / D_i`. Computed once per posture, it
+    /// serves every forward-dynamics solve there: the physics step's and
+    /// the operational-space law's `M⁻¹ Jᵀ`. `None` if some `D_i` is not
+    /// positive, which only a non-finite posture gives.
+    pub fn articulated(&self, frames: &Frames) -> Option<Articulated> {
+        let mut f = Articulated::EMPTY;
+        self.articulated_into(frames, &mut f).then_some(f)
+    }
+
+    /// [`Arm::articulated`] into `f`, overwriting it in place (the plant
+    /// refreshes its copy every physics step; a fresh one costs a fill and
+    /// a move of its 3 KiB). `false`, with `f` not to be used, where
+    /// [`Arm::articulated`] gives `None`.
+    pub fn articulated_into(&self, frames: &Frames, f: &mut Articulated) -> bool {
+        f.tool = frames.origin[DOFS];
+        let mut child = SpatialInertia::ZERO;
+        for i in (0..DOFS).rev() {
+            let body = &self.bodies[i];
+            let r = &frames.rot[i + 1];
+            let com = frames.origin[i + 1] + r * body.com;
+            let about_com = r * body.inertia * r.transpose();
             let z = frames.rot[i].column(2).into_owned();
             let s = Twist {
                 angular: z,
                 linear: frames.origin[i].cross(&z),
             };
-            let joint = s.scaled(qd[i]);
-            v = v.plus(&joint);
-            product[i] = v.cross_motion(&joint);
-            let body = &self.bodies[i];
-            let r = &frames.rot[i + 1];
-            let com = frames.origin[i + 1] + r * body.com;
-            let rigid = SpatialInertia::rigid(body.mass, &com, &(r * body.inertia * r.transpose()));
-            bias[i] = v.cross_force(&rigid.apply(&v));
-            inertia[i] = rigid;
-            axis[i] = s;
-        }
-        if let Some(last) = bias.last_mut() {
-            // The environment's force on the tool, as a moment about the base origin.
-            let tool = frames.origin[DOFS];
-            last.angular -= tip.moment + tool.cross(&tip.force);
-            last.linear -= tip.force;
-        }
-        let mut u_force = [Twist::ZERO; DOFS];
-        let mut d = [0.0; DOFS];
-        let mut u = [0.0; DOFS];
-        for i in (0..DOFS).rev() {
-            let ui = inertia[i].apply(&axis[i]);
-            let di = axis[i].dot(&ui);
-            if !(di > 0.0 && di.is_finite()) {
-                return None;
+            let mut inertia = SpatialInertia::rigid(body.mass, &com, &about_com);
+            inertia.add(&child);
+            let u = inertia.apply(&s);
+            let d = s.dot(&u);
+            if !(d > 0.0 && d.is_finite()) {
+                return false;
             }
-            let torque = tau[i] - axis[i].dot(&bias[i]);
-            if i > 0 {
-                let mut articulated = inertia[i];
-                articulated.subtract_outer(&ui, 1.0 / di);
-                let passed = bias[i]
-                    .plus(&articulated.apply(&product[i]))
-                    .plus(&ui.scaled(torque / di));
-                inertia[i - 1].add(&articulated);
-                bias[i - 1] = bias[i - 1].plus(&passed);
-            }
-            (u_force[i], d[i], u[i]) = (ui, di, torque);
+            let inv_d = 1.0 / d;
+            inertia.subtract_outer(&u, inv_d);
+            child = inertia;
+            (f.axis[i], f.u[i], f.inv_d[i], f.passed[i]) = (s, u, inv_d, inertia);
+            (f.mass[i], f.com[i], f.about_com[i]) = (body.mass, com, about_com);
         }
-        let mut a = Twist {
-            angular: Vector3::zeros(),
-            linear: Vector3::new(0.0, 0.0, GRAVITY * gravity),
-        };
-        let mut qdd = JointVector::zeros();
-        for i in 0..DOFS {
-            let before = a.plus(&product[i]);
-            qdd[i] = (u[i] - u_force[i].dot(&before)) / d[i];
-            a = before.plus(&axis[i].scaled(qdd[i]));
-        }
-        Some(qdd)
+        true
     }
 
     /// Kinetic energy `½ Σ (m v_c² + ωᵀ I ω)`, from the links' velocities
@@ -695,11 +675,12 @@ impl SpatialInertia {
     /// A rigid body of `mass` with its centre of mass at `com` and the
     /// inertia `about_com` about it (base axes).
     fn rigid(mass: f64, com: &Vector3<f64>, about_com: &Matrix3<f64>) -> Self {
-        let cx = com.cross_matrix();
+        // A = I_c + m [c]×[c]×ᵀ, with [c]×[c]×ᵀ = |c|² 1 − c cᵀ.
+        let shift = Matrix3::from_diagonal_element(com.dot(com)) - com * com.transpose();
         Self {
-            a: about_com + cx * cx.transpose() * mass,
-            b: cx * mass,
-            c: Matrix3::identity() * mass,
+            a: about_com + shift * mass,
+            b: com.cross_matrix() * mass,
+            c: Matrix3::from_diagonal_element(mass),
         }
     }
 
@@ -722,6 +703,136 @@ impl SpatialInertia {
         self.a += o.a;
         self.b += o.b;
         self.c += o.c;
+    }
+}
+
+/// The articulated-body algorithm's inertias at one posture
+/// ([`Arm::articulated`]): forward dynamics at that posture for any
+/// velocity, torque and tip load in two O(n) passes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Articulated {
+    /// Joint axes as unit twists.
+    axis: [Twist; DOFS],
+    /// `U_i = I^A_i S_i`.
+    u: [Twist; DOFS],
+    /// `1 / D_i`.
+    inv_d: [f64; DOFS],
+    /// `I^a_i`, what link `i` passes to its parent.
+    passed: [SpatialInertia; DOFS],
+    /// Each link's mass, centre of mass and inertia about it (base axes):
+    /// for the velocity-product forces.
+    mass: [f64; DOFS],
+    com: [Vector3<f64>; DOFS],
+    about_com: [Matrix3<f64>; DOFS],
+    /// The tool frame's origin, where the tip load acts.
+    tool: Vector3<f64>,
+}
+
+impl Articulated {
+    /// Nothing yet: what [`Arm::articulated_into`] fills.
+    pub const EMPTY: Self = Self {
+        axis: [Twist::ZERO; DOFS],
+        u: [Twist::ZERO; DOFS],
+        inv_d: [0.0; DOFS],
+        passed: [SpatialInertia::ZERO; DOFS],
+        mass: [0.0; DOFS],
+        com: [Vector3::new(0.0, 0.0, 0.0); DOFS],
+        about_com: [Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0); DOFS],
+        tool: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    /// Joint accelerations under `tau` at joint velocities `qd`, with
+    /// gravity scaled by `gravity` and `tip` acting on the tool: the
+    /// algorithm's velocity pass and its last two passes.
+    ///
+    /// 1. Outwards: `v_i = v_{i−1} + S_i q̇_i`, the velocity-product
+    ///    acceleration `c_i = v_i × S_i q̇_i` and the bias force
+    ///    `p_i = v_i ×* I_i v_i` (less the tip load on the last link).
+    /// 2. Inwards: `u_i = τ_i − S_iᵀ p^A_i`; the parent's bias gains
+    ///    `p^A_i + I^a_i c_i + U_i u_i / D_i`.
+    /// 3. Outwards from the base accelerating upwards at `g` (gravity):
+    ///    `q̈_i = (u_i − U_iᵀ (a_{i−1} + c_i)) / D_i`,
+    ///    `a_i = a_{i−1} + c_i + S_i q̈_i`.
+    pub fn accelerations(
+        &self,
+        qd: &JointVector,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> JointVector {
+        let mut product = [Twist::ZERO; DOFS];
+        let mut bias = [Twist::ZERO; DOFS];
+        let mut v = Twist::ZERO;
+        for i in 0..DOFS {
+            let joint = self.axis[i].scaled(qd[i]);
+            v = v.plus(&joint);
+            product[i] = v.cross_motion(&joint);
+            // The link's momentum about the base origin, from its centre
+            // of mass's velocity: cheaper than the 6 × 6 product.
+            let (m, c) = (self.mass[i], &self.com[i]);
+            let linear = (v.linear + v.angular.cross(c)) * m;
+            let momentum = Twist {
+                angular: self.about_com[i] * v.angular + c.cross(&linear),
+                linear,
+            };
+            bias[i] = v.cross_force(&momentum);
+        }
+        if let Some(last) = bias.last_mut() {
+            // The environment's force on the tool, as a moment about the base origin.
+            last.angular -= tip.moment + self.tool.cross(&tip.force);
+            last.linear -= tip.force;
+        }
+        let mut u = [0.0; DOFS];
+        let mut carried = Twist::ZERO;
+        for i in (0..DOFS).rev() {
+            let p = bias[i].plus(&carried);
+            let torque = tau[i] - self.axis[i].dot(&p);
+            carried = p
+                .plus(&self.passed[i].apply(&product[i]))
+                .plus(&self.u[i].scaled(torque * self.inv_d[i]));
+            u[i] = torque;
+        }
+        self.outwards(
+            &u,
+            Twist {
+                angular: Vector3::zeros(),
+                linear: Vector3::new(0.0, 0.0, GRAVITY * gravity),
+            },
+            Some(&product),
+        )
+    }
+
+    /// `M(q)⁻¹ τ`: the accelerations `τ` gives the arm at rest without
+    /// gravity (the passes of [`Articulated::accelerations`] without the
+    /// velocity terms).
+    pub fn solve(&self, tau: &JointVector) -> JointVector {
+        let mut u = [0.0; DOFS];
+        let mut carried = Twist::ZERO;
+        for i in (0..DOFS).rev() {
+            let torque = tau[i] - self.axis[i].dot(&carried);
+            carried = carried.plus(&self.u[i].scaled(torque * self.inv_d[i]));
+            u[i] = torque;
+        }
+        self.outwards(&u, Twist::ZERO, None)
+    }
+
+    /// The last, outward pass from the base's acceleration `base`.
+    fn outwards(
+        &self,
+        u: &[f64; DOFS],
+        base: Twist,
+        product: Option<&[Twist; DOFS]>,
+    ) -> JointVector {
+        let mut a = base;
+        let mut qdd = JointVector::zeros();
+        for i in 0..DOFS {
+            if let Some(c) = product {
+                a = a.plus(&c[i]);
+            }
+            qdd[i] = (u[i] - self.u[i].dot(&a)) * self.inv_d[i];
+            a = a.plus(&self.axis[i].scaled(qdd[i]));
+        }
+        qdd
     }
 }
 

@@ -22,7 +22,7 @@
 
 use nalgebra::{SMatrix, Vector3};
 
-use super::dynamics::{Arm, Frames, JointMatrix, JointVector, TipLoad, DOFS};
+use super::dynamics::{Arm, Articulated, Frames, JointVector, TipLoad, DOFS};
 
 /// Rows of the task: cup position and tilt.
 const TASK: usize = 5;
@@ -91,15 +91,19 @@ impl OperationalSpace {
         qd: &JointVector,
         target: &CupTarget,
     ) -> Result<JointVector, Singular> {
-        self.torque_in(arm, &arm.frames(q), q, qd, target)
+        let frames = arm.frames(q);
+        let articulated = arm.articulated(&frames).ok_or(Singular)?;
+        self.torque_in(arm, &frames, &articulated, q, qd, target)
     }
 
-    /// [`OperationalSpace::torque`] with the chain's `frames` at `q`
-    /// already computed.
+    /// [`OperationalSpace::torque`] with the chain's `frames` at `q` and
+    /// the articulated-body inertias there already computed (the physics
+    /// step at the same posture uses them too).
     pub fn torque_in(
         &self,
         arm: &Arm,
         frames: &Frames,
+        articulated: &Articulated,
         q: &JointVector,
         qd: &JointVector,
         target: &CupTarget,
@@ -119,15 +123,22 @@ impl OperationalSpace {
         let desired = SMatrix::<f64, TASK, 1>::from_column_slice(&[
             position.x, position.y, position.z, turn.x, turn.y,
         ]);
-        let m = arm.mass_matrix_in(frames);
-        // M⁻¹ Jᵀ by one Cholesky solve; J M⁻¹ Jᵀ is symmetric positive
-        // definite away from singularities, so Λ comes from its factor too.
-        let m_inv_jt = m.cholesky().ok_or(Singular)?.solve(&j.transpose());
-        let lambda = (j * m_inv_jt).cholesky().ok_or(Singular)?.inverse();
-        let j_bar = m_inv_jt * lambda;
-        let null = JointMatrix::identity() - j_bar * j;
+        // M⁻¹ Jᵀ column by column from the articulated-body inertias (O(n)
+        // each, no mass matrix); J M⁻¹ Jᵀ = Λ⁻¹ is symmetric positive
+        // definite away from singularities. With J̄ = M⁻¹ Jᵀ Λ,
+        // J̄ ẍ* + (I − J̄ J) q̈₀ = q̈₀ + M⁻¹ Jᵀ Λ (ẍ* − J q̈₀): one solve
+        // with Λ⁻¹'s factor, no inverse and no null-space matrix.
+        let mut m_inv_jt = SMatrix::<f64, DOFS, TASK>::zeros();
+        for r in 0..TASK {
+            let row = JointVector::from_fn(|c, _| j[(r, c)]);
+            m_inv_jt.set_column(r, &articulated.solve(&row));
+        }
         let posture = (self.rest - q) * g.kp_posture - qd * g.kd_posture;
-        let qdd = j_bar * desired + null * posture;
+        let z = (j * m_inv_jt)
+            .cholesky()
+            .ok_or(Singular)?
+            .solve(&(desired - j * posture));
+        let qdd = posture + m_inv_jt * z;
         let tau = arm.inverse_dynamics_in(frames, qd, &qdd, 1.0, &TipLoad::default());
         if tau.iter().all(|t| t.is_finite()) {
             Ok(tau)
