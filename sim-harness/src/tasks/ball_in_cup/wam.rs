@@ -11,7 +11,7 @@
 //! | 4 | −0.045 | π/2 | 0 |
 //! | 5 | 0 | −π/2 | 0.3 |
 //! | 6 | 0 | π/2 | 0 |
-//! | 7 | 0 | 0 | 0.06 |
+//! | 7 | 0 | 0 | 0.0609 |
 //!
 //! The cup frame is the tool frame: the string's anchor at its origin and the
 //! cup's opening along its z axis. Inverse kinematics (for turning a
@@ -33,7 +33,7 @@ pub const DH: [(f64, f64, f64); 7] = [
     (-0.045, HALF_PI, 0.0),
     (0.0, -HALF_PI, 0.3),
     (0.0, HALF_PI, 0.0),
-    (0.0, 0.0, 0.06),
+    (0.0, 0.0, 0.0609),
 ];
 
 /// Joint angles.
@@ -303,20 +303,50 @@ mod tests {
         let points = link_chain(&REST);
         assert_eq!(points[0], [0.0; 3], "the base");
         assert_eq!(points[7], forward(&REST).0, "the cup, bit for bit");
-        // Upper arm 0.55 m (with the 0.045 m offsets), forearm 0.3 m, hand 0.06 m.
+        // Upper arm 0.55 m (with the 0.045 m offsets), forearm 0.3 m, hand 0.0609 m.
         let length = |a: Vec3, b: Vec3| dot(sub(b, a), sub(b, a)).sqrt();
         let upper = length(points[2], points[3]);
         assert!((upper - (0.55f64 * 0.55 + 0.045 * 0.045).sqrt()).abs() < 1e-12);
         assert!((length(points[4], points[5]) - 0.3).abs() < 1e-12);
-        assert!((length(points[6], points[7]) - 0.06).abs() < 1e-12);
+        assert!((length(points[6], points[7]) - 0.0609).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_kinematics_are_the_rigid_body_models() {
+        // One arm: the cup frame here is the tool frame of the dynamics
+        // (libbarrett's table, d₇ = 0.0609 m, and its tool plate), so the
+        // ideal and the realistic plant put the cup at the same place.
+        use crate::tasks::ball_in_cup::dynamics::{Arm, JointVector};
+        let arm = Arm::wam();
+        let mut x = 0x1234_5678_u32;
+        for _ in 0..50 {
+            let q: Joints = core::array::from_fn(|_| {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                (f64::from(x) / f64::from(u32::MAX) - 0.5) * 6.0
+            });
+            let (p, r) = forward(&q);
+            let m = arm.tool_motion(
+                &JointVector::from(q),
+                &JointVector::zeros(),
+                &JointVector::zeros(),
+            );
+            for i in 0..3 {
+                assert!((p[i] - m.position[i]).abs() < 1e-12, "{p:?} vs {}", m.position);
+                for j in 0..3 {
+                    assert!((r[i][j] - m.rotation[(i, j)]).abs() < 1e-12);
+                }
+            }
+        }
     }
 
     #[test]
     fn zero_posture_points_straight_up() {
         let (p, r) = forward(&[0.0; 7]);
-        // Arm stretched up: shoulder-elbow 0.55, elbow-wrist 0.3, wrist-tool 0.06.
+        // Arm stretched up: shoulder-elbow 0.55, elbow-wrist 0.3, wrist-tool 0.0609.
         assert!(
-            (p[2] - 0.91).abs() < 1e-12 && p[0].abs() < 1e-12 && p[1].abs() < 1e-12,
+            (p[2] - 0.9109).abs() < 1e-12 && p[0].abs() < 1e-12 && p[1].abs() < 1e-12,
             "{p:?}"
         );
         assert!((axis(&r)[2] - 1.0).abs() < 1e-12);
