@@ -10,4 +10,4 @@ pub mod physics;
 pub mod task;
 pub mod wam;
 
-pub use task::{BallInCup, Tracking, Variant, ALPHA_COUPLING, ALPHA_JOINT};
+pub use task::{BallInCup, Tracking, UnknownTracking, Variant, ALPHA_COUPLING, ALPHA_JOINT};

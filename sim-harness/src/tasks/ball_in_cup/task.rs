@@ -49,7 +49,10 @@ pub enum Variant {
 }
 
 /// How the cup follows the core's commands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum Tracking {
     /// Perfectly: the cup (or the joints) move exactly as commanded.
     #[default]
@@ -57,6 +60,41 @@ pub enum Tracking {
     /// Through the WAM's controller and rigid-body dynamics at 1 kHz, with
     /// the string pulling on the cup ([`super::arm_drive`]).
     Realistic,
+}
+
+impl Tracking {
+    /// Every plant, in the order the command line lists them.
+    pub const ALL: [Self; 2] = [Self::Realistic, Self::Ideal];
+
+    /// The name on the command line and in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Ideal => "ideal",
+            Self::Realistic => "realistic",
+        }
+    }
+}
+
+impl core::fmt::Display for Tracking {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A plant name that is neither `realistic` nor `ideal`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown tracking `{0}` (realistic, ideal)")]
+pub struct UnknownTracking(pub String);
+
+impl core::str::FromStr for Tracking {
+    type Err = UnknownTracking;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|t| t.name() == s.trim())
+            .ok_or_else(|| UnknownTracking(s.to_string()))
+    }
 }
 
 /// A ball-in-a-cup task.
@@ -133,20 +171,37 @@ impl BallInCup {
                 "our choice: the cup moves exactly as commanded, isolating learning from the controller",
             )],
             Tracking::Realistic => {
+                use super::arm_drive::SUBSTEPS;
+                use super::dynamics::{GRAVITY, WAM_LINKS};
+                const INERTIAL: &str = "Barrett inertial specification (Sept. 2008), libbarrett wam7w.conf";
                 let mut out = vec![
-                    p("tracking", "realistic: WAM rigid-body dynamics at 1 kHz".into(), "Barrett inertial specification (2008), libbarrett wam7w.conf"),
-                    p("links", "7 DH links, masses 10.77 / 3.87 / 1.80 / 2.17 / 0.36 / 0.41 / 0.075 kg".into(), "libbarrett wam7w.conf"),
-                    p("cup, ball", format!("{CUP_MASS} kg at the tool origin, {BALL_MASS} kg on the string (pulls on the cup)"), "assumption (about 0.05 kg together)"),
+                    p("tracking", format!("realistic: WAM rigid-body dynamics (articulated-body algorithm) at {} Hz, semi-implicit Euler; the controller at 500 Hz", 500 * SUBSTEPS), "issue: physics at 1 kHz or faster; the WAM's 500 Hz loop"),
+                    p("DH", "T = Rz(theta) Tz(d) Tx(a) Rx(alpha) per joint; tool plate alpha = +pi/2, home (0, -1.9, 0, 3.14, 0, 0, 0) rad".into(), "libbarrett wam7w.conf"),
                 ];
+                for (i, l) in WAM_LINKS.iter().enumerate() {
+                    out.push(p(
+                        LINK_NAMES[i],
+                        format!(
+                            "a {} m, alpha {:.4} rad, d {} m; mass {} kg; com {:?} m; I_xx,yy,zz,xy,xz,yz {:?} kg m^2",
+                            l.a, l.alpha, l.d, l.mass, l.com, l.inertia
+                        ),
+                        INERTIAL,
+                    ));
+                }
+                out.extend([
+                    p("gravity", format!("{GRAVITY} m/s^2 along -z of the base"), "standard gravity"),
+                    p("friction", "none; no rotor inertia".into(), "assumption: not in the published figures"),
+                    p("cup, ball", format!("{CUP_MASS} kg at the tool origin, {BALL_MASS} kg on the string (pulls on the cup)"), "assumption (about 0.05 kg together)"),
+                ]);
                 out.extend(match self.variant {
                     Variant::Joint => vec![
-                        p("joint control", "computed-torque feedforward + PD at 500 Hz".into(), "the robot's own controller"),
+                        p("joint control", "computed-torque feedforward (rigid-body model without the ball) + PD at 500 Hz, torque held over the period; integral gains left out".into(), "the robot's own controller (libbarrett); see joint_control.rs for why no ki"),
                         p("kp", format!("{:?} N m/rad", C.kp), "libbarrett wam7w.conf"),
                         p("kd", format!("{:?} N m s/rad", C.kd), "libbarrett wam7w.conf"),
                         p("feedback limits", format!("{:?} N m", C.torque_limit), "libbarrett control_signal_limits"),
                     ],
                     Variant::Cartesian => vec![
-                        p("cup control", "operational space (position + tilt), inertia-weighted null space, posture term".into(), "Nakanishi et al. 2007"),
+                        p("cup control", "acceleration-based operational space (cup position + tilt, yaw free), inertia-weighted pseudo-inverse, null-space posture term towards the start posture, at 500 Hz; model without the ball".into(), "Nakanishi et al. 2007"),
                         p("gains", format!("kp {} 1/s^2, kd {} 1/s; tilt {} / {}; posture {} / {}", G.kp, G.kd, G.kp_tilt, G.kd_tilt, G.kp_posture, G.kd_posture), "our choice: critically damped, 20 rad/s"),
                         p("origin", format!("{CARTESIAN_ORIGIN:?} m in the WAM's base frame"), "our choice: the swing stays inside the reach"),
                     ],
@@ -156,6 +211,11 @@ impl BallInCup {
         }
     }
 }
+
+/// The parameter names of the WAM's links in [`BallInCup::info`].
+const LINK_NAMES: [&str; 7] = [
+    "link 1", "link 2", "link 3", "link 4", "link 5", "link 6", "link 7",
+];
 
 impl Task for BallInCup {
     fn info(&self) -> TaskInfo {
@@ -168,14 +228,20 @@ impl Task for BallInCup {
         let (id, summary, section, dofs, kernels) = match self.variant {
             Variant::Cartesian => (
                 TaskId::BallInCup,
-                "ball on a string caught in a cup moved by x, y, z primitives (ideal tracking)",
+                match self.tracking {
+                    Tracking::Ideal => "ball on a string caught in a cup moved by x, y, z primitives (ideal tracking)",
+                    Tracking::Realistic => "ball on a string caught in a cup moved by x, y, z primitives through a WAM under operational-space control",
+                },
                 "§4.1.2, §4.5",
                 vec!["cup_x".to_string(), "cup_y".into(), "cup_z".into()],
                 31,
             ),
             Variant::Joint => (
                 TaskId::BallInCupJoint,
-                "ball on a string caught in a cup on a Barrett WAM moved by 7 joint primitives",
+                match self.tracking {
+                    Tracking::Ideal => "ball on a string caught in a cup on a Barrett WAM moved by 7 joint primitives (ideal tracking)",
+                    Tracking::Realistic => "ball on a string caught in a cup on a Barrett WAM moved by 7 joint primitives through its joint controller and dynamics",
+                },
                 "§4.1.2, §4.4",
                 (1..=7).map(|j| format!("j{j}")).collect(),
                 31,
@@ -370,6 +436,40 @@ impl Plant for BallInCupPlant {
         match self.ball {
             Some(b) => out.extend(b.position),
             None => out.extend([f64::NAN; 3]),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tracking_names_parse_back_and_ideal_is_the_default() {
+        for t in Tracking::ALL {
+            assert_eq!(t.name().parse::<Tracking>(), Ok(t));
+            assert_eq!(t.to_string(), t.name());
+        }
+        assert_eq!(
+            "perfect".parse::<Tracking>(),
+            Err(UnknownTracking("perfect".into()))
+        );
+        assert_eq!(Tracking::default(), Tracking::Ideal);
+        assert_eq!(BallInCup::cartesian().tracking, Tracking::Ideal);
+        assert_eq!(BallInCup::joint().tracking, Tracking::Ideal);
+    }
+
+    #[test]
+    fn the_realistic_plant_lists_every_link_with_its_source() {
+        for task in [BallInCup::cartesian(), BallInCup::joint()] {
+            let info = task.with_tracking(Tracking::Realistic).info();
+            for name in LINK_NAMES {
+                let p = info.parameters.iter().find(|p| p.name == name).unwrap();
+                assert!(p.source.contains("wam7w.conf"), "{name}: {}", p.source);
+            }
+            assert!(info.parameters.iter().all(|p| !p.source.is_empty()));
+            let ideal = task.info();
+            assert!(ideal.parameters.iter().all(|p| !p.name.starts_with("link")));
         }
     }
 }
