@@ -26,6 +26,7 @@ fn learning(c: &mut Criterion) {
             perturbation_scale: 0.0,
             perturbation_batch: 1,
             test: TestSet::NOMINAL,
+            tracking: Default::default(),
         };
         let executor = SimExecutor::serial(task.as_ref(), 0.0, 1);
         b.iter(|| learn(task.as_ref(), &init, &config, &executor, None, |_| {}).unwrap())
@@ -48,6 +49,7 @@ fn learning(c: &mut Criterion) {
             rollouts: 1000,
             seed: 1,
             perturbation_scale: 0.0,
+            tracking: Default::default(),
         };
         b.iter(|| compare(task.as_ref(), &init, &config, &|| {}).unwrap())
     });

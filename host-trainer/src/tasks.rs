@@ -1,7 +1,7 @@
 //! The simulated tasks as the trainer uses them: with the options the CLI
 //! exposes, the policy a learning run starts from, and the best return known.
 
-use sim_harness::tasks::ball_in_cup::BallInCup;
+use sim_harness::tasks::ball_in_cup::{BallInCup, Tracking};
 use sim_harness::tasks::reach::Benchmark;
 use sim_harness::{Task, TaskId};
 
@@ -18,20 +18,57 @@ pub enum TaskError {
     /// `alpha` is not a positive number.
     #[error("--alpha must be a finite positive number, got {0}")]
     InvalidAlpha(f64),
+    /// `tracking` was given for a task without an arm.
+    #[error("--tracking applies to the ball-in-cup tasks only")]
+    TrackingNotApplicable,
 }
 
-/// `task`, with the ball-in-cup reward scaling `alpha` if given.
-pub fn select(task: TaskId, alpha: Option<f64>) -> Result<Box<dyn Task>, TaskError> {
+/// The plant a run of `task` uses: `asked` if given, else the default
+/// ([`Tracking::default`]). Only the ball-in-cup tasks have a choice; the
+/// others run on [`Tracking::Ideal`], and asking them for a plant is an
+/// error.
+pub fn tracking(task: TaskId, asked: Option<Tracking>) -> Result<Tracking, TaskError> {
+    match (ball_in_cup(task), asked) {
+        (Some(_), asked) => Ok(asked.unwrap_or_default()),
+        (None, None) => Ok(Tracking::Ideal),
+        (None, Some(_)) => Err(TaskError::TrackingNotApplicable),
+    }
+}
+
+/// `task` on the plant `tracking` (which only the ball-in-cup tasks have;
+/// the others ignore it).
+pub fn on_plant(task: TaskId, tracking: Tracking) -> Box<dyn Task> {
+    match ball_in_cup(task) {
+        Some(b) => Box::new(b.with_tracking(tracking)),
+        None => task.task(),
+    }
+}
+
+fn ball_in_cup(task: TaskId) -> Option<BallInCup> {
+    match task {
+        TaskId::BallInCup => Some(BallInCup::cartesian()),
+        TaskId::BallInCupJoint => Some(BallInCup::joint()),
+        _ => None,
+    }
+}
+
+/// `task` on the plant of [`tracking`], with the ball-in-cup reward
+/// scaling `alpha` if given.
+pub fn select(
+    task: TaskId,
+    alpha: Option<f64>,
+    asked: Option<Tracking>,
+) -> Result<Box<dyn Task>, TaskError> {
+    let tracking = tracking(task, asked)?;
     let Some(alpha) = alpha else {
-        return Ok(task.task());
+        return Ok(on_plant(task, tracking));
     };
     if !(alpha.is_finite() && alpha > 0.0) {
         return Err(TaskError::InvalidAlpha(alpha));
     }
-    match task {
-        TaskId::BallInCup => Ok(Box::new(BallInCup::cartesian().with_alpha(alpha))),
-        TaskId::BallInCupJoint => Ok(Box::new(BallInCup::joint().with_alpha(alpha))),
-        _ => Err(TaskError::AlphaNotApplicable),
+    match ball_in_cup(task) {
+        Some(b) => Ok(Box::new(b.with_alpha(alpha).with_tracking(tracking))),
+        None => Err(TaskError::AlphaNotApplicable),
     }
 }
 

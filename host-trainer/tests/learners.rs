@@ -54,6 +54,7 @@ fn every_learner_cuts_the_cost_of_the_reach_by_three_quarters_in_400_rollouts() 
             perturbation_scale: 0.0,
             perturbation_batch: 1,
             test: host_trainer::experiment::TestSet::NOMINAL,
+            tracking: Default::default(),
         };
         let outcome = learn(&task, &init, &config, &executor(&task, 3), None, |_| {}).unwrap();
         let end = outcome.curve.last().unwrap().value;
@@ -217,6 +218,7 @@ fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted
             perturbation_scale: 0.0,
             perturbation_batch: 1,
             test: host_trainer::experiment::TestSet::NOMINAL,
+            tracking: Default::default(),
         };
         let straight = learn(&task, &init, &config, &executor(&task, 9), None, |_| {}).unwrap();
         let dir = std::env::temp_dir().join(format!(
@@ -285,6 +287,7 @@ fn a_checkpoint_of_another_run_is_refused() {
         perturbation_scale: 0.0,
         perturbation_batch: 1,
         test: host_trainer::experiment::TestSet::NOMINAL,
+        tracking: Default::default(),
     };
     learn(
         &task,
@@ -332,6 +335,7 @@ fn comparisons_are_the_same_whatever_the_thread_count() {
         rollouts: 60,
         seed: 4,
         perturbation_scale: 0.0,
+        tracking: Default::default(),
     };
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()

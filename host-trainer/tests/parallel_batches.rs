@@ -25,6 +25,7 @@ fn run(task: TaskId, algorithm: Algorithm, batch: usize, threads: usize) -> Lear
             perturbation_scale: if batch > 1 { 1.0 } else { 0.0 },
             seed: 5,
         },
+        tracking: Default::default(),
     };
     let executor = SimExecutor {
         task: t.as_ref(),

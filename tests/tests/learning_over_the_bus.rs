@@ -51,6 +51,7 @@ fn power_and_enac_on_reach_learn_the_same_over_the_bus() {
             perturbation_scale: 0.0,
             perturbation_batch: 1,
             test: host_trainer::experiment::TestSet::NOMINAL,
+            tracking: Default::default(),
         };
         let (a, b) = both(&task, &init, &config);
         assert_eq!(a, b, "{}", algorithm.name());
@@ -85,6 +86,7 @@ fn coupling_gains_learned_with_perturbed_balls_and_200_hz_vision_are_the_same_ov
         perturbation_scale: 1.0,
         perturbation_batch: 1,
         test: host_trainer::experiment::TestSet::NOMINAL,
+        tracking: Default::default(),
     };
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);

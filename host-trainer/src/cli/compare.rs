@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use host_trainer::experiment::{compare, summary_csv, CompareConfig};
 use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace};
+use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::TaskId;
 
 use super::io::{progress_bar, say, write};
@@ -41,13 +42,19 @@ pub struct Args {
     /// Initial policy (default: the task's own).
     #[arg(long, value_name = "FILE")]
     init: Option<PathBuf>,
+    /// The ball-in-cup plant: `realistic` (the WAM's controller and
+    /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
+    /// commanded). Default: ideal.
+    #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
+    tracking: Option<Tracking>,
     /// Output directory.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let task = args.task.task();
+    let tracking = host_trainer::tasks::tracking(args.task, args.tracking)?;
+    let task = host_trainer::tasks::on_plant(args.task, tracking);
     let init = initial(args.task, args.init.as_deref())?;
     let dims = ParamSpace::new(&init, args.params)?.len();
     let config = CompareConfig {
@@ -62,6 +69,7 @@ pub fn run(args: &Args) -> Result<()> {
         rollouts: args.rollouts,
         seed: args.seed,
         perturbation_scale: 0.0,
+        tracking,
     };
     let bar = progress_bar((config.learners.len() * args.runs) as u64, "runs");
     let comparison = compare(task.as_ref(), &init, &config, &|| bar.inc(1))?;

@@ -6,6 +6,7 @@ use std::sync::Mutex;
 
 use anyhow::Result;
 use host_trainer::pipeline::{self, PipelineConfig};
+use sim_harness::tasks::ball_in_cup::Tracking;
 
 use super::io::{progress_bar, say};
 use super::values;
@@ -58,11 +59,17 @@ pub struct Args {
     /// Start the coupling's learning from zero gains instead of the hand-tuned ones.
     #[arg(long)]
     coupling_from_zero: bool,
+    /// The ball-in-cup plant: `realistic` (the WAM's controller and
+    /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
+    /// commanded). Default: ideal.
+    #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
+    tracking: Option<Tracking>,
 }
 
 impl Args {
     /// `config` with this command line's overrides of the coupling stage.
     fn adjust(&self, mut config: PipelineConfig) -> PipelineConfig {
+        config.tracking = self.tracking.unwrap_or(config.tracking);
         if let Some(c) = config.coupling.as_mut() {
             c.rollouts = self.coupling_rollouts.unwrap_or(c.rollouts);
             c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use host_trainer::experiment::{evaluate, TestSet, Trials};
+use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{TaskId, VisionModel};
 
 use super::io::{read_policy, say};
@@ -33,10 +34,15 @@ pub struct Args {
     /// Reward scaling alpha of eq. 4.18 for the ball-in-cup tasks.
     #[arg(long)]
     alpha: Option<f64>,
+    /// The ball-in-cup plant: `realistic` (the WAM's controller and
+    /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
+    /// commanded). Default: ideal.
+    #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
+    tracking: Option<Tracking>,
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let task = host_trainer::tasks::select(args.task, args.alpha)?;
+    let task = host_trainer::tasks::select(args.task, args.alpha, args.tracking)?;
     let policy = read_policy(&args.policy)?;
     let set = TestSet {
         trials: args.trials,

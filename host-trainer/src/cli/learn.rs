@@ -10,6 +10,7 @@ use host_trainer::experiment::{
 };
 use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace, Settings};
 use host_trainer::PolicyFile;
+use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{Task, TaskId, VisionModel};
 
 use super::io::{progress_bar, read_policy, say, write};
@@ -80,6 +81,11 @@ pub struct Args {
     /// `socketcan:IFACE` (the same on a SocketCAN interface with MTU 72).
     #[arg(long, default_value = "inprocess", value_name = "T")]
     transport: Transport,
+    /// The ball-in-cup plant: `realistic` (the WAM's controller and
+    /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
+    /// commanded). Default: ideal; a resumed run keeps its checkpoint's.
+    #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
+    tracking: Option<Tracking>,
 }
 
 impl Args {
@@ -93,7 +99,20 @@ impl Args {
         settings
     }
 
-    fn config(&self, init: &PolicyFile) -> Result<LearnConfig> {
+    /// The plant: the one asked for, else the checkpoint's (so a resumed
+    /// run keeps its plant), else the default.
+    fn tracking(&self) -> Result<Tracking> {
+        let kept = match (&self.tracking, &self.checkpoint) {
+            (None, Some(dir)) => host_trainer::experiment::checkpoint_tracking(dir)?,
+            _ => None,
+        };
+        Ok(host_trainer::tasks::tracking(
+            self.task,
+            self.tracking.or(kept),
+        )?)
+    }
+
+    fn config(&self, init: &PolicyFile, tracking: Tracking) -> Result<LearnConfig> {
         let dims = ParamSpace::new(init, self.params)?.len();
         Ok(LearnConfig {
             task: self.task,
@@ -109,6 +128,7 @@ impl Args {
                 perturbation_scale: self.test_scale,
                 seed: self.seed,
             },
+            tracking,
         })
     }
 }
@@ -122,9 +142,10 @@ pub fn initial(task: TaskId, init: Option<&Path>) -> Result<PolicyFile> {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let task = args.task.task();
+    let tracking = args.tracking()?;
+    let task = host_trainer::tasks::on_plant(args.task, tracking);
     let init = initial(args.task, args.init.as_deref())?;
-    let config = args.config(&init)?;
+    let config = args.config(&init, tracking)?;
     let outcome = match &args.transport {
         Transport::InProcess => {
             let executor = SimExecutor {
@@ -158,9 +179,10 @@ pub fn run(args: &Args) -> Result<()> {
     write(&rollouts_path, &rollouts_csv(&outcome.rollout_log))?;
     if let (Some(first), Some(last)) = (outcome.curve.first(), outcome.curve.last()) {
         say!(
-            "{} on {}: {} rollouts, return {:.6} after the first update, {:.6} at the end{}",
+            "{} on {} ({} tracking): {} rollouts, return {:.6} after the first update, {:.6} at the end{}",
             args.algo.name(),
             args.task,
+            tracking,
             outcome.rollouts,
             first.value,
             last.value,

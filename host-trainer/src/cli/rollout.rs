@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use host_trainer::{reproduce, PolicyFile};
+use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{TaskId, WriteOptions};
 
 use super::io::{read_policy, say, write, write_bytes};
@@ -52,6 +53,11 @@ pub struct Args {
     /// Reward scaling alpha of eq. 4.18 for the ball-in-cup tasks (100 or 10000).
     #[arg(long, requires = "task")]
     alpha: Option<f64>,
+    /// The ball-in-cup plant: `realistic` (the WAM's controller and
+    /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
+    /// commanded). Default: ideal.
+    #[arg(long, value_parser = values::tracking, value_name = "PLANT", requires = "task")]
+    tracking: Option<Tracking>,
     /// Vision: samples per second of the ball observation.
     #[arg(long, default_value_t = 200.0, requires = "task", value_parser = values::POSITIVE, value_name = "HZ")]
     vision_rate: f64,
@@ -107,7 +113,7 @@ fn open_loop(args: &Args, policy: &PolicyFile) -> Result<()> {
 }
 
 fn closed_loop(args: &Args, task: TaskId, policy: &PolicyFile) -> Result<()> {
-    let task = host_trainer::tasks::select(task, args.alpha)?;
+    let task = host_trainer::tasks::select(task, args.alpha, args.tracking)?;
     let mut core = policy.to_policy()?;
     let options = sim_harness::RolloutOptions {
         seed: args.seed,

@@ -8,6 +8,7 @@ use clap::builder::TypedValueParser;
 use clap::error::ErrorKind;
 use host_trainer::learn::{Algorithm, ParamKindSet};
 use host_trainer::BasisChoice;
+use sim_harness::tasks::ball_in_cup::Tracking;
 
 fn invalid(cmd: &clap::Command, arg: Option<&clap::Arg>, rule: &str) -> clap::Error {
     let flag = arg
@@ -108,6 +109,13 @@ pub fn kinds(s: &str) -> Result<ParamKindSet, String> {
     ParamKindSet::parse(s)
 }
 
+/// The ball-in-cup plant: `realistic` (the WAM's controller and dynamics)
+/// or `ideal` (the cup moves exactly as commanded).
+pub fn tracking(s: &str) -> Result<Tracking, String> {
+    s.parse()
+        .map_err(|e: sim_harness::tasks::ball_in_cup::UnknownTracking| e.to_string())
+}
+
 /// A kernel count, or `auto`.
 pub fn basis(s: &str) -> Result<BasisChoice, String> {
     if s.eq_ignore_ascii_case("auto") {
@@ -126,6 +134,14 @@ pub fn basis(s: &str) -> Result<BasisChoice, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn trackings_parse_or_say_what_is_allowed() {
+        assert_eq!(tracking("realistic"), Ok(Tracking::Realistic));
+        assert_eq!(tracking("ideal"), Ok(Tracking::Ideal));
+        let e = tracking("perfect").unwrap_err();
+        assert!(e.contains("realistic, ideal"), "{e}");
+    }
 
     #[test]
     fn transports_parse_or_say_what_is_allowed() {

@@ -2,6 +2,7 @@
 //! in parallel, their curves summarised against the task's optimum.
 
 use rayon::prelude::*;
+use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{Task, TaskId};
 
 use super::curve::CurvePoint;
@@ -182,6 +183,8 @@ pub struct CompareConfig {
     pub seed: u64,
     /// Initial-state perturbation scale of training rollouts.
     pub perturbation_scale: f64,
+    /// The plant `task` runs on (recorded in every run's configuration).
+    pub tracking: Tracking,
 }
 
 /// Runs every learner `runs` times from `init`, all runs in parallel; the
@@ -210,6 +213,7 @@ pub fn compare(
                 perturbation_scale: config.perturbation_scale,
                 perturbation_batch: 1,
                 test: TestSet::NOMINAL,
+                tracking: config.tracking,
             };
             let executor = SimExecutor::serial(task, config.perturbation_scale, seed);
             let outcome = learn(task, init, &run, &executor, None, |_| {}).map_err(|e| {

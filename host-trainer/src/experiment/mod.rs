@@ -31,5 +31,5 @@ pub use error::{CheckpointError, ExperimentError};
 pub use evaluate::{evaluate, wilson_interval, Evaluation, TestSet};
 pub use executor::{Averaging, Executor, SimExecutor};
 pub use rollouts::{rollouts_csv, RolloutRecord};
-pub use run::{learn, new_learner, LearnConfig, LearnOutcome, RunState};
+pub use run::{checkpoint_tracking, learn, new_learner, LearnConfig, LearnOutcome, RunState};
 pub use seeds::{derive_seed, Stream, Trials};

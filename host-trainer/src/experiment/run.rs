@@ -6,6 +6,7 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{RewardTransform, Task, TaskId, VisionModel};
 
 use super::curve::CurvePoint;
@@ -41,6 +42,10 @@ pub struct LearnConfig {
     /// How the learning curve scores the mean policy.
     #[serde(default)]
     pub test: TestSet,
+    /// The plant the task runs on (the ball-in-cup tasks'; `ideal` for the
+    /// others). Checkpoints before version 4 have none: they were ideal.
+    #[serde(default)]
+    pub tracking: Tracking,
 }
 
 fn one() -> usize {
@@ -77,10 +82,22 @@ pub struct LearnOutcome {
     pub rollout_log: Vec<RolloutRecord>,
 }
 
-/// The checkpoint layout this build writes and reads (2: PoWER's memory
-/// keeps per-parameter weights instead of reward-to-go; 3: every
-/// exploratory rollout is recorded, not just each candidate's success).
-const CHECKPOINT_VERSION: u32 = 3;
+/// The checkpoint layout this build writes (2: PoWER's memory keeps
+/// per-parameter weights instead of reward-to-go; 3: every exploratory
+/// rollout is recorded, not just each candidate's success; 4: the
+/// configuration names the plant, [`LearnConfig::tracking`]).
+const CHECKPOINT_VERSION: u32 = 4;
+
+/// The oldest layout this build still reads: version 3 is version 4
+/// without the plant, which was then always the ideal one (the field's
+/// default), so it resumes as such and is rewritten as version 4.
+const OLDEST_READABLE_CHECKPOINT: u32 = 3;
+
+/// The plant of the run checkpointed in `dir`, if there is a checkpoint:
+/// what a resumed run without an explicit plant keeps.
+pub fn checkpoint_tracking(dir: &Path) -> Result<Option<Tracking>, ExperimentError> {
+    Ok(read_checkpoint(&dir.join("checkpoint.json"))?.map(|s| s.config.tracking))
+}
 
 fn read_checkpoint(path: &Path) -> Result<Option<RunState>, ExperimentError> {
     let failed = |source: CheckpointError| ExperimentError::Checkpoint {
@@ -157,7 +174,13 @@ pub fn learn(
         None => None,
     };
     let mut state = match resumed {
-        Some(s) if s.config == *config && s.version == CHECKPOINT_VERSION => s,
+        Some(mut s)
+            if s.config == *config
+                && (OLDEST_READABLE_CHECKPOINT..=CHECKPOINT_VERSION).contains(&s.version) =>
+        {
+            s.version = CHECKPOINT_VERSION;
+            s
+        }
         Some(_) => {
             return Err(ExperimentError::CheckpointOfOtherRun {
                 path: file.unwrap_or_default(),

@@ -1,7 +1,7 @@
 //! What one run of the pipeline is: which task, how many rollouts of each
 //! stage, and the coupling stage's settings.
 
-use sim_harness::tasks::ball_in_cup::{BallInCup, ALPHA_COUPLING};
+use sim_harness::tasks::ball_in_cup::{BallInCup, Tracking, ALPHA_COUPLING};
 use sim_harness::TaskId;
 
 use crate::imitation::DEFAULT_COUPLING_KERNELS;
@@ -23,6 +23,8 @@ pub struct PipelineConfig {
     pub coupling: Option<CouplingConfig>,
     /// Rollouts of each held-out evaluation.
     pub evaluation_trials: usize,
+    /// The plant every stage runs on.
+    pub tracking: Tracking,
 }
 
 /// The perceptual-coupling stage.
@@ -63,6 +65,7 @@ impl PipelineConfig {
             shape_sigma: tuning::settings(TaskId::BallInCup, Algorithm::Power, 1).sigma,
             coupling: Some(CouplingConfig::default()),
             evaluation_trials: 200,
+            tracking: Tracking::default(),
         }
     }
 
@@ -82,6 +85,7 @@ impl PipelineConfig {
                 ..CouplingConfig::default()
             }),
             evaluation_trials: 200,
+            tracking: Tracking::default(),
         }
     }
 }
@@ -102,20 +106,22 @@ impl Default for CouplingConfig {
 }
 
 /// The task the coupling stage trains and is evaluated on: the Cartesian
-/// task with §4.5's `α = 10000`.
-pub fn coupling_task() -> BallInCup {
-    BallInCup::cartesian().with_alpha(ALPHA_COUPLING)
+/// task with §4.5's `α = 10000` on the plant `tracking`.
+pub fn coupling_task(tracking: Tracking) -> BallInCup {
+    BallInCup::cartesian()
+        .with_alpha(ALPHA_COUPLING)
+        .with_tracking(tracking)
 }
 
 impl CouplingConfig {
     /// `task` (`ball-in-cup-joint`, or else the Cartesian one) with this
-    /// stage's reward scaling.
-    pub fn task(&self, task: TaskId) -> BallInCup {
+    /// stage's reward scaling, on the plant `tracking`.
+    pub fn task(&self, task: TaskId, tracking: Tracking) -> BallInCup {
         let task = if task == TaskId::BallInCupJoint {
             BallInCup::joint()
         } else {
             BallInCup::cartesian()
         };
-        task.with_alpha(self.alpha)
+        task.with_alpha(self.alpha).with_tracking(tracking)
     }
 }

@@ -145,7 +145,7 @@ impl PipelineRun {
 
 /// Runs the pipeline of `config`.
 pub fn run(config: &PipelineConfig, progress: &dyn Progress) -> Result<PipelineRun, PipelineError> {
-    let task = config.task.task();
+    let task = crate::tasks::on_plant(config.task, config.tracking);
     let shape = shape_stage(task.as_ref(), config, progress)?;
     let coupling = match config.coupling {
         Some(c) => Some(coupling_stage(
@@ -165,7 +165,7 @@ pub fn run(config: &PipelineConfig, progress: &dyn Progress) -> Result<PipelineR
     let evaluations = if coupling.is_some() { 6 } else { 2 };
     // With coupling, evaluated under the coupling stage's reward scaling.
     let eval_task: Box<dyn Task> = match config.coupling {
-        Some(c) => Box::new(c.task(config.task)),
+        Some(c) => Box::new(c.task(config.task, config.tracking)),
         None => task,
     };
     for scale in [1.0, 2.0] {
@@ -229,6 +229,7 @@ fn shape_stage(
         perturbation_scale: 0.0,
         perturbation_batch: 1,
         test: TestSet::NOMINAL,
+        tracking: config.tracking,
     };
     let executor = SimExecutor::serial(task, 0.0, learn_config.seed);
     let total = config.shape_rollouts;
@@ -247,7 +248,7 @@ fn coupling_stage(
     coupling: &CouplingConfig,
     progress: &dyn Progress,
 ) -> Result<CouplingStage, PipelineError> {
-    let task = coupling.task(config.task);
+    let task = coupling.task(config.task, config.tracking);
     let uncoupled = expected::couple_to_own_motion(&task, learned, coupling.kernels)?;
     let hand_tuned = hand_tuned::tune(&task, &uncoupled, 1.0, Stream::HandTuning.of(config.seed))?;
     let test = TestSet {
@@ -291,6 +292,7 @@ fn coupling_stage(
         perturbation_scale: 1.0,
         perturbation_batch: coupling.perturbation_batch,
         test,
+        tracking: config.tracking,
     };
     let executor = SimExecutor::serial(&task, 1.0, learn_config.seed);
     let total = coupling.rollouts;

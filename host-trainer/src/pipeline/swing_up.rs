@@ -4,6 +4,7 @@
 //! as Fig. 4.9/4.10).
 
 use firmware_core::HostPolicy;
+use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{rollout, RolloutOptions, Trace, VisionModel};
 
 use sim_harness::TaskId;
@@ -62,6 +63,7 @@ pub fn run(
         perturbation_scale: 0.0,
         perturbation_batch: 1,
         test: TestSet::NOMINAL,
+        tracking: Tracking::Ideal,
     };
     let executor = SimExecutor::serial(task.as_ref(), 0.0, config.seed);
     let report = reporter(progress, format!("{TASK}: shape"), rollouts);

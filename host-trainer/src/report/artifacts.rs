@@ -263,10 +263,10 @@ fn write_coupling(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(),
     // One perturbation, three couplings (Fig. 4.18), and the replay: the
     // first 2× σ perturbation where the learned coupling succeeds and no
     // coupling fails, else the first one.
-    let task = run
-        .config
-        .coupling
-        .map_or_else(coupling_task, |c| c.task(run.config.task));
+    let task = run.config.coupling.map_or_else(
+        || coupling_task(run.config.tracking),
+        |c| c.task(run.config.task, run.config.tracking),
+    );
     let base = Stream::Figures.of(run.config.seed);
     let uncoupled = &run.shape.learning.policy;
     let learned_policy = &first.learning.policy;

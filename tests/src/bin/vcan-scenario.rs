@@ -167,6 +167,7 @@ fn learning_matches_in_process(iface: &str) -> Result<(), String> {
         perturbation_scale: 1.0,
         perturbation_batch: 1,
         test: host_trainer::experiment::TestSet::NOMINAL,
+        tracking: Default::default(),
     };
     let local = SimExecutor {
         task: &task,

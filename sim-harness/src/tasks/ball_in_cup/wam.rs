@@ -333,7 +333,11 @@ mod tests {
                 &JointVector::zeros(),
             );
             for i in 0..3 {
-                assert!((p[i] - m.position[i]).abs() < 1e-12, "{p:?} vs {}", m.position);
+                assert!(
+                    (p[i] - m.position[i]).abs() < 1e-12,
+                    "{p:?} vs {}",
+                    m.position
+                );
                 for j in 0..3 {
                     assert!((r[i][j] - m.rotation[(i, j)]).abs() < 1e-12);
                 }
