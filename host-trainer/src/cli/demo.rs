@@ -140,8 +140,9 @@ pub fn run(args: &Args) -> Result<()> {
     let table = study.table();
     say!("{}", pipeline::study::markdown(&table));
     say!(
-        "{} run(s) in {:.1} s; wrote {} files to {}",
+        "{} run(s) on the {} plant in {:.1} s; wrote {} files to {}",
         args.runs,
+        args.tracking.unwrap_or_default(),
         start.elapsed().as_secs_f64(),
         written,
         args.output.display()

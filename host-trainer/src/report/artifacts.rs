@@ -396,6 +396,21 @@ pub fn write(
         write_swing_up(&mut w, swing)?;
     }
     let mut summary = String::from("# ball-in-a-cup: the thesis's figures and ours\n\n");
+    let plants: Vec<String> = study
+        .cartesian
+        .iter()
+        .chain(&study.joint)
+        .map(|r| r.config.tracking.to_string())
+        .fold(Vec::new(), |mut seen, t| {
+            if !seen.contains(&t) {
+                seen.push(t);
+            }
+            seen
+        });
+    summary.push_str(&format!(
+        "Plant: `--tracking {}` (see `host-trainer tasks`).\n\n",
+        plants.join(", ")
+    ));
     summary.push_str(&markdown(&study.table()));
     if let Some(s) = swing {
         let last = s.learning.curve.last().map_or(f64::NAN, |p| p.value);
