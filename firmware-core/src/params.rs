@@ -450,7 +450,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
         let mut values = values;
         params.visit_mut(|_, v| *v = values.next().unwrap_or(0.0));
         if boundary {
-            let (dofs, ext) = (usize::from(header.shape.dofs), usize::from(header.shape.ext_dims));
+            let (dofs, ext) = (
+                usize::from(header.shape.dofs),
+                usize::from(header.shape.ext_dims),
+            );
             let systems = params
                 .dofs
                 .iter_mut()

@@ -403,7 +403,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 } else {
                     ParamKind::Start
                 };
-                return Err(PolicyError::InvalidStartVelocity(index(kind), p.start_velocity));
+                return Err(PolicyError::InvalidStartVelocity(
+                    index(kind),
+                    p.start_velocity,
+                ));
             }
             if bad(p.final_velocity) {
                 let kind = if expected {
@@ -411,7 +414,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 } else {
                     ParamKind::Goal
                 };
-                return Err(PolicyError::InvalidFinalVelocity(index(kind), p.final_velocity));
+                return Err(PolicyError::InvalidFinalVelocity(
+                    index(kind),
+                    p.final_velocity,
+                ));
             }
         }
 

@@ -372,11 +372,17 @@ fn a_moving_goal_passes_its_goal_at_the_nominal_duration_with_its_velocity() {
     let last = long[long.len() - 1];
     let t_last = (long.len() - 1) as f32 * 0.002;
     assert!((last[1] - 0.6).abs() < 1e-3, "{last:?}");
-    assert!((last[0] - (1.0 + 0.6 * (t_last - duration))).abs() < 0.03, "{last:?}");
+    assert!(
+        (last[0] - (1.0 + 0.6 * (t_last - duration))).abs() < 0.03,
+        "{last:?}"
+    );
     assert!(last[2].abs() < 1e-2, "{last:?}");
     // The fixed goal comes to rest on it instead.
     let rest = positions(&mut fixed, 4 * ticks)[4 * ticks - 1];
-    assert!((rest[0] - 1.0).abs() < 1e-3 && rest[1].abs() < 1e-3, "{rest:?}");
+    assert!(
+        (rest[0] - 1.0).abs() < 1e-3 && rest[1].abs() < 1e-3,
+        "{rest:?}"
+    );
     // Reset replays it; a zero final velocity is the fixed goal bit for bit.
     moving.reset();
     assert_eq!(positions(&mut moving, 4 * ticks), long);

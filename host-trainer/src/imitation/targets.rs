@@ -223,7 +223,13 @@ fn channel_targets(
     let duration = ticks.last().copied().unwrap_or(0.0);
     // Below AT_REST of the range over the movement a boundary velocity is
     // the derivative filter's residue at a movement that is at rest there.
-    let moving = |v: f64| if (v * duration).abs() < AT_REST * range { 0.0 } else { v };
+    let moving = |v: f64| {
+        if (v * duration).abs() < AT_REST * range {
+            0.0
+        } else {
+            v
+        }
+    };
     let start_velocity = moving(mean(
         derivatives.iter().filter_map(|(v, _)| v.first().copied()),
     ));
@@ -245,7 +251,8 @@ fn channel_targets(
             } else {
                 goal - final_velocity * (arrival - t)
             };
-            let f = (qdd / (tau * tau) - alpha * (beta * (goal_now - q) - (qd - final_velocity) / tau))
+            let f = (qdd / (tau * tau)
+                - alpha * (beta * (goal_now - q) - (qd - final_velocity) / tau))
                 / scale;
             if f.is_finite() {
                 f

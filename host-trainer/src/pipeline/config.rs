@@ -106,8 +106,13 @@ impl Default for CouplingConfig {
 }
 
 /// The task the coupling stage trains and is evaluated on: the Cartesian
-/// task with §4.5's `α = 10000` on the plant `tracking`.
-pub fn coupling_task(tracking: Tracking) -> BallInCup {
+/// task with §4.5's `α = 10000` on the default plant.
+pub fn coupling_task() -> BallInCup {
+    coupling_task_on(Tracking::default())
+}
+
+/// [`coupling_task`] on the plant `tracking`.
+pub fn coupling_task_on(tracking: Tracking) -> BallInCup {
     BallInCup::cartesian()
         .with_alpha(ALPHA_COUPLING)
         .with_tracking(tracking)

@@ -20,7 +20,7 @@ use crate::experiment::{curve_csv, CurvePoint};
 use crate::learn::Algorithm;
 use crate::pipeline::study::{markdown, mean_curve, Study};
 use crate::pipeline::swing_up::SwingUpRun;
-use crate::pipeline::{coupling_task, CouplingStage, PipelineError, PipelineRun};
+use crate::pipeline::{coupling_task_on, CouplingStage, PipelineError, PipelineRun};
 use crate::policy::PolicyFile;
 
 /// Why the demo's files could not be written.
@@ -264,7 +264,7 @@ fn write_coupling(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(),
     // first 2× σ perturbation where the learned coupling succeeds and no
     // coupling fails, else the first one.
     let task = run.config.coupling.map_or_else(
-        || coupling_task(run.config.tracking),
+        || coupling_task_on(run.config.tracking),
         |c| c.task(run.config.task, run.config.tracking),
     );
     let base = Stream::Figures.of(run.config.seed);
