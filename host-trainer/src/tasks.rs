@@ -52,9 +52,15 @@ fn ball_in_cup(task: TaskId) -> Option<BallInCup> {
     }
 }
 
+/// `task` on the default plant, with the ball-in-cup reward scaling
+/// `alpha` if given.
+pub fn select(task: TaskId, alpha: Option<f64>) -> Result<Box<dyn Task>, TaskError> {
+    select_on(task, alpha, None)
+}
+
 /// `task` on the plant of [`tracking`], with the ball-in-cup reward
 /// scaling `alpha` if given.
-pub fn select(
+pub fn select_on(
     task: TaskId,
     alpha: Option<f64>,
     asked: Option<Tracking>,

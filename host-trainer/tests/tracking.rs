@@ -48,7 +48,7 @@ fn ideal_is_the_default_and_only_the_ball_in_cup_tasks_have_a_choice() {
             tasks::tracking(id, Some(Tracking::Ideal)),
             Err(TaskError::TrackingNotApplicable)
         );
-        assert!(tasks::select(id, None, Some(Tracking::Realistic)).is_err());
+        assert!(tasks::select_on(id, None, Some(Tracking::Realistic)).is_err());
     }
 }
 
@@ -57,7 +57,7 @@ fn the_plant_reaches_the_task_with_alpha_and_changes_the_rollout() {
     // The imitated swing run on both plants: the same seed, different cups.
     let policy = tasks::initial_policy(TaskId::BallInCup).unwrap();
     let run = |t| {
-        let task = tasks::select(TaskId::BallInCup, Some(10_000.0), Some(t)).unwrap();
+        let task = tasks::select_on(TaskId::BallInCup, Some(10_000.0), Some(t)).unwrap();
         let info = task.info();
         let alpha = info.parameters.iter().find(|p| p.name == "alpha").unwrap();
         assert_eq!(alpha.value, "10000");

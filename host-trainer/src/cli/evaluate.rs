@@ -42,7 +42,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<()> {
-    let task = host_trainer::tasks::select(args.task, args.alpha, args.tracking)?;
+    let task = host_trainer::tasks::select_on(args.task, args.alpha, args.tracking)?;
     let policy = read_policy(&args.policy)?;
     let set = TestSet {
         trials: args.trials,

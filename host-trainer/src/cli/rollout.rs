@@ -113,7 +113,7 @@ fn open_loop(args: &Args, policy: &PolicyFile) -> Result<()> {
 }
 
 fn closed_loop(args: &Args, task: TaskId, policy: &PolicyFile) -> Result<()> {
-    let task = host_trainer::tasks::select(task, args.alpha, args.tracking)?;
+    let task = host_trainer::tasks::select_on(task, args.alpha, args.tracking)?;
     let mut core = policy.to_policy()?;
     let options = sim_harness::RolloutOptions {
         seed: args.seed,

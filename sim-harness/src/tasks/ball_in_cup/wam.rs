@@ -338,8 +338,8 @@ mod tests {
                     "{p:?} vs {}",
                     m.position
                 );
-                for j in 0..3 {
-                    assert!((r[i][j] - m.rotation[(i, j)]).abs() < 1e-12);
+                for (j, rij) in r[i].iter().enumerate() {
+                    assert!((rij - m.rotation[(i, j)]).abs() < 1e-12);
                 }
             }
         }
