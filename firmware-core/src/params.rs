@@ -38,7 +38,9 @@ pub struct DofParams<const N: usize> {
     /// velocity `ġ`, so it passes `g` at `T = 1/(2τ)` (the duration
     /// [`default_constants`] gives `τ` for) moving at `ġ`, and keeps moving
     /// with the goal after. 0 is the fixed goal of eq. 3.3. A boundary
-    /// condition like [`start_velocity`](Self::start_velocity).
+    /// condition like [`start_velocity`](Self::start_velocity). A moving
+    /// goal acts through the forcing scale `(g − q⁰) + a`, which must then
+    /// not be 0 (`crate::moving_goal`).
     pub final_velocity: f32,
 }
 
