@@ -119,6 +119,7 @@ fn a_policy_that_starts_and_ends_moving_learns_the_same_over_the_bus() {
         perturbation_scale: 0.0,
         perturbation_batch: 1,
         test: host_trainer::experiment::TestSet::NOMINAL,
+        tracking: Default::default(),
     };
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);
