@@ -24,6 +24,14 @@ pub const CUP_MASS: f64 = 0.04;
 pub const BALL_MASS: f64 = 0.01;
 /// Physics steps per 2 ms control period: 1 kHz.
 pub const SUBSTEPS: usize = 2;
+/// The joint speed, rad/s, beyond which the arm stops for good (a safety
+/// stop): far above anything a swing asks of a WAM (its fastest joints
+/// turn at a few rad/s), so it only catches a controller driving the
+/// model unstable, e.g. coupling gains that command ever larger
+/// accelerations, before the state overflows. An assumption (Barrett's
+/// safety module stops the arm on velocity faults; its thresholds are
+/// configuration, not published with the model).
+pub const SAFETY_SPEED: f64 = 50.0;
 /// Where the Cartesian task's cup coordinates have their origin in the
 /// WAM's base frame: 0.45 m in front of the shoulder and 0.1 m below it,
 /// so the bundled swing, which rises 0.55 m, stays well inside the arm's
@@ -72,6 +80,9 @@ pub struct ArmDrive {
     /// The control periods in which the law had no solution (the torque of
     /// the previous period was held).
     pub failed_periods: u32,
+    /// The arm stopped for good: a step would have left it at a
+    /// non-finite state or above [`SAFETY_SPEED`].
+    pub stopped: bool,
 }
 
 impl ArmDrive {
@@ -91,6 +102,7 @@ impl ArmDrive {
             qdd: JointVector::zeros(),
             tau: JointVector::zeros(),
             failed_periods: 0,
+            stopped: false,
         }
     }
 
@@ -188,35 +200,38 @@ impl ArmDrive {
     }
 
     /// One physics step of `dt` with the string's acceleration of the ball
-    /// `string` (world axes) pulling on the cup. A step the model cannot
-    /// take (a non-finite state) stops the arm where it is.
+    /// `string` (world axes) pulling on the cup. A step that would leave
+    /// the arm at a non-finite state or with a joint faster than
+    /// [`SAFETY_SPEED`] stops it where it is, for the rest of the rollout.
     pub fn step(&mut self, dt: f64, string: Vec3) {
+        if self.stopped {
+            return;
+        }
         let pull = -Vector3::from(string) * BALL_MASS;
         let tip = TipLoad {
             force: pull,
             moment: Vector3::zeros(),
         };
-        match self
-            .articulated_ok
-            .then(|| {
-                self.articulated
-                    .accelerations(&self.qd, &self.tau, 1.0, &tip)
-            })
-            .filter(|a| a.iter().all(|v| v.is_finite()))
-        {
-            Some(qdd) => {
-                self.qdd = qdd;
-                self.qd += qdd * dt;
-                self.q += self.qd * dt;
-                self.frames = self.arm.frames(&self.q);
-                self.articulated_ok = self
-                    .arm
-                    .articulated_into(&self.frames, &mut self.articulated);
-            }
-            None => {
-                self.qd = JointVector::zeros();
-                self.qdd = JointVector::zeros();
-            }
+        let qdd = self
+            .articulated
+            .accelerations(&self.qd, &self.tau, 1.0, &tip);
+        let qd = self.qd + qdd * dt;
+        let q = self.q + qd * dt;
+        let sane = qdd.iter().all(|v| v.is_finite())
+            && qd.iter().all(|v| v.abs() <= SAFETY_SPEED)
+            && q.iter().all(|v| v.is_finite());
+        let frames = self.arm.frames(&q);
+        if sane && self.arm.articulated_into(&frames, &mut self.articulated) {
+            (self.q, self.qd, self.qdd, self.frames) = (q, qd, qdd, frames);
+        } else {
+            // The inertias may be half overwritten: refresh them at the
+            // posture the arm stops in (finite, so they exist).
+            self.articulated_ok = self
+                .arm
+                .articulated_into(&self.frames, &mut self.articulated);
+            self.qd = JointVector::zeros();
+            self.qdd = JointVector::zeros();
+            self.stopped = true;
         }
     }
 }

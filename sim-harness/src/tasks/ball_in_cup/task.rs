@@ -191,6 +191,7 @@ impl BallInCup {
                 out.extend([
                     p("gravity", format!("{GRAVITY} m/s^2 along -z of the base"), "standard gravity"),
                     p("friction", "none; no rotor inertia".into(), "assumption: not in the published figures"),
+                    p("safety stop", format!("the arm stops for good if a joint would pass {} rad/s or the state is not finite", super::arm_drive::SAFETY_SPEED), "assumption (the WAM's safety module stops on velocity faults; thresholds not published with the model)"),
                     p("cup, ball", format!("{CUP_MASS} kg at the tool origin, {BALL_MASS} kg on the string (pulls on the cup)"), "assumption (about 0.05 kg together)"),
                 ]);
                 out.extend(match self.variant {
@@ -457,6 +458,51 @@ mod tests {
         assert_eq!(Tracking::default(), Tracking::Ideal);
         assert_eq!(BallInCup::cartesian().tracking, Tracking::Ideal);
         assert_eq!(BallInCup::joint().tracking, Tracking::Ideal);
+    }
+
+    #[test]
+    fn a_controller_driven_unstable_stops_the_arm_and_every_reward_stays_finite() {
+        // Commands no swing gives: the cup (or the joints) told to
+        // accelerate at 10⁵ m/s² (rad/s²) in alternating directions.
+        use rand::SeedableRng;
+        for task in [BallInCup::cartesian(), BallInCup::joint()] {
+            let task = task.with_tracking(Tracking::Realistic);
+            let dofs = task.info().dofs.len();
+            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            let mut plant = task.plant(&mut rng, 1.0);
+            let start = demo_start(task.variant());
+            plant.begin(&start[..dofs]);
+            for tick in 0..800 {
+                let sign = if (tick / 50) % 2 == 0 { 1.0 } else { -1.0 };
+                let command: Vec<DesiredState> = start[..dofs]
+                    .iter()
+                    .map(|s| DesiredState {
+                        acceleration: sign * 1e5,
+                        ..*s
+                    })
+                    .collect();
+                let reward = plant.step(&command, crate::task::DT, tick);
+                assert!(reward.is_finite(), "{:?} tick {tick}", task.variant());
+            }
+            let mut state = Vec::new();
+            plant.state(&mut state);
+            assert!(state.iter().all(|v| v.is_finite()), "{state:?}");
+        }
+    }
+
+    /// The bundled swing's start as a command.
+    fn demo_start(variant: Variant) -> Vec<DesiredState> {
+        let demo = match variant {
+            Variant::Cartesian => super::super::demo::cartesian(),
+            Variant::Joint => super::super::demo::joint().unwrap(),
+        };
+        demo.dofs
+            .iter()
+            .map(|d| DesiredState {
+                position: d.position[0] as f32,
+                ..DesiredState::default()
+            })
+            .collect()
     }
 
     #[test]
