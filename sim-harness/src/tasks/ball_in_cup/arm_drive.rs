@@ -25,13 +25,15 @@ pub const BALL_MASS: f64 = 0.01;
 /// Physics steps per 2 ms control period: 1 kHz.
 pub const SUBSTEPS: usize = 2;
 /// The joint speed, rad/s, beyond which the arm stops for good (a safety
-/// stop): far above anything a swing asks of a WAM (its fastest joints
-/// turn at a few rad/s), so it only catches a controller driving the
-/// model unstable, e.g. coupling gains that command ever larger
-/// accelerations, before the state overflows. An assumption (Barrett's
-/// safety module stops the arm on velocity faults; its thresholds are
+/// stop). It only catches a controller driving the model unstable, e.g.
+/// coupling gains that command ever larger accelerations, before the state
+/// overflows: it is far above a swing's, though not that far for the
+/// wrist, whose light twist joint under Barrett's gains (kp 8, kd 0.05)
+/// passes 50 rad/s in the bundled joint-space swing, spinning the cup
+/// about its own axis without moving it. An assumption (Barrett's safety
+/// module stops the arm on velocity faults; its thresholds are
 /// configuration, not published with the model).
-pub const SAFETY_SPEED: f64 = 50.0;
+pub const SAFETY_SPEED: f64 = 1_000.0;
 /// Where the Cartesian task's cup coordinates have their origin in the
 /// WAM's base frame: 0.45 m in front of the shoulder and 0.1 m below it,
 /// so the bundled swing, which rises 0.55 m, stays well inside the arm's
