@@ -27,10 +27,10 @@ pub const SUBSTEPS: usize = 2;
 /// The joint speed, rad/s, beyond which the arm stops for good (a safety
 /// stop). It only catches a controller driving the model unstable, e.g.
 /// coupling gains that command ever larger accelerations, before the state
-/// overflows: it is far above a swing's, though not that far for the
-/// wrist, whose light twist joint under Barrett's gains (kp 8, kd 0.05)
-/// passes 50 rad/s in the bundled joint-space swing, spinning the cup
-/// about its own axis without moving it. An assumption (Barrett's safety
+/// overflows. At 50 rad/s it stopped the bundled joint-space swing, whose
+/// cup tracks within 8.2 mm: some joint of the light wrist turns that fast
+/// under Barrett's gains (which one is not yet measured). An assumption
+/// (Barrett's safety
 /// module stops the arm on velocity faults; its thresholds are
 /// configuration, not published with the model).
 pub const SAFETY_SPEED: f64 = 1_000.0;
