@@ -1,6 +1,8 @@
 //! Rigid-body dynamics of the 7-DOF Barrett WAM: inverse dynamics by the
-//! recursive Newton–Euler algorithm and forward dynamics from the joint-space
-//! mass matrix (composite rigid bodies) and its Cholesky factor.
+//! recursive Newton–Euler algorithm, the joint-space mass matrix by the
+//! composite-rigid-body algorithm, and forward dynamics by Featherstone's
+//! articulated-body algorithm (O(n), what the plant runs at 1 kHz) with the
+//! mass matrix's Cholesky factor as its independent check.
 //!
 //! The kinematics are Barrett's standard Denavit–Hartenberg table and the
 //! inertial parameters Barrett's inertial specification of September 2008,
@@ -12,8 +14,14 @@
 //! along the base z axis. Motor friction and rotor inertia are not modelled
 //! (the published figures do not give them).
 //!
-//! Everything is in link frames with fixed-size `nalgebra` types, so a step
-//! allocates nothing: the plant runs this at 1 kHz inside every rollout.
+//! Everything uses fixed-size `nalgebra` types, so a step allocates nothing:
+//! the plant runs this at 1 kHz inside every rollout. The Newton–Euler
+//! recursions work in link frames; the articulated-body algorithm works in
+//! spatial vectors about the base origin in base axes, where every link's
+//! joint axis and inertia are read off the chain's frames and the
+//! articulated inertias pass from child to parent by a plain sum (no
+//! spatial transforms between links), which costs the fewest operations for
+//! a chain this short.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -263,7 +271,8 @@ impl Arm {
         for i in 0..DOFS {
             let (sa, ca) = self.alpha_trig[i];
             let (a, d) = (self.links[i].a, self.links[i].d);
-            let (st, ct) = (libm::sin(q[i]), libm::cos(q[i]));
+            // One argument reduction for both: the same bits as `sin`, `cos`.
+            let (st, ct) = libm::sincos(q[i]);
             // R_i^{i−1} and the origin of frame i seen from frame i − 1's, in frame i.
             let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
             let p = Vector3::new(a, d * sa, d * ca);
@@ -402,8 +411,25 @@ impl Arm {
         self.forward_dynamics_in(&self.frames(q), qd, tau, gravity, tip)
     }
 
-    /// [`Arm::forward_dynamics`] at the posture of `frames`.
+    /// [`Arm::forward_dynamics`] at the posture of `frames`: the
+    /// articulated-body algorithm ([`Arm::articulated_body_in`]).
     pub fn forward_dynamics_in(
+        &self,
+        frames: &Frames,
+        qd: &JointVector,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> Option<JointVector> {
+        self.articulated_body_in(frames, qd, tau, gravity, tip)
+    }
+
+    /// The forward dynamics as `M(q)⁻¹ (τ − h(q, q̇))`: the mass matrix of
+    /// [`Arm::mass_matrix_in`], its Cholesky factor and the bias torques of
+    /// the inverse dynamics at zero acceleration. O(n³) and slower than the
+    /// articulated-body algorithm, but made of independent parts: the check
+    /// that the fast algorithm computes the same accelerations.
+    pub fn forward_dynamics_crba_in(
         &self,
         frames: &Frames,
         qd: &JointVector,
@@ -415,6 +441,72 @@ impl Arm {
         self.mass_matrix_in(frames)
             .cholesky()
             .map(|c| c.solve(&(tau - bias)))
+    }
+
+    /// Featherstone's articulated-body algorithm at the posture of
+    /// `frames`: [`Arm::articulated`] and [`Articulated::accelerations`].
+    /// `None` if an articulated inertia is not positive along its joint's
+    /// axis, which only a non-finite posture gives.
+    pub fn articulated_body_in(
+        &self,
+        frames: &Frames,
+        qd: &JointVector,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> Option<JointVector> {
+        Some(
+            self.articulated(frames)?
+                .accelerations(qd, tau, gravity, tip),
+        )
+    }
+
+    /// The part of the articulated-body algorithm that depends on the
+    /// posture alone (its inward pass over the inertias), in spatial
+    /// vectors about the base origin: each link's rigid-body inertia `I_i`,
+    /// its articulated inertia `I^A_i = I_i + Σ_children I^a_child`,
+    /// `U_i = I^A_i S_i` (`S_i` joint `i`'s axis as a unit twist),
+    /// `D_i = S_iᵀ U_i` and what it passes to its parent,
+    /// `I^a_i = I^A_i − U_i U_iᵀ / D_i`. Computed once per posture, it
+    /// serves every forward-dynamics solve there: the physics step's and
+    /// the operational-space law's `M⁻¹ Jᵀ`. `None` if some `D_i` is not
+    /// positive, which only a non-finite posture gives.
+    pub fn articulated(&self, frames: &Frames) -> Option<Articulated> {
+        let mut f = Articulated::EMPTY;
+        self.articulated_into(frames, &mut f).then_some(f)
+    }
+
+    /// [`Arm::articulated`] into `f`, overwriting it in place (the plant
+    /// refreshes its copy every physics step; a fresh one costs a fill and
+    /// a move of its 3 KiB). `false`, with `f` not to be used, where
+    /// [`Arm::articulated`] gives `None`.
+    pub fn articulated_into(&self, frames: &Frames, f: &mut Articulated) -> bool {
+        f.tool = frames.origin[DOFS];
+        let mut child = SpatialInertia::ZERO;
+        for i in (0..DOFS).rev() {
+            let body = &self.bodies[i];
+            let r = &frames.rot[i + 1];
+            let com = frames.origin[i + 1] + r * body.com;
+            let about_com = r * body.inertia * r.transpose();
+            let z = frames.rot[i].column(2).into_owned();
+            let s = Twist {
+                angular: z,
+                linear: frames.origin[i].cross(&z),
+            };
+            let mut inertia = SpatialInertia::rigid(body.mass, &com, &about_com);
+            inertia.add(&child);
+            let u = inertia.apply(&s);
+            let d = s.dot(&u);
+            if !(d > 0.0 && d.is_finite()) {
+                return false;
+            }
+            let inv_d = 1.0 / d;
+            inertia.subtract_outer(&u, inv_d);
+            child = inertia;
+            (f.axis[i], f.u[i], f.inv_d[i], f.passed[i]) = (s, u, inv_d, inertia);
+            (f.mass[i], f.com[i], f.about_com[i]) = (body.mass, com, about_com);
+        }
+        true
     }
 
     /// Kinetic energy `½ Σ (m v_c² + ωᵀ I ω)`, from the links' velocities
@@ -510,6 +602,237 @@ impl Arm {
     /// The tool frame's origin in the base frame.
     pub fn tool_position(&self, q: &JointVector) -> Vector3<f64> {
         self.frames(q).origin[DOFS]
+    }
+}
+
+/// A spatial vector about the base origin in base axes: a motion
+/// (angular velocity, velocity of the body point at the origin) or a force
+/// (moment about the origin, force), which of the two each use says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Twist {
+    angular: Vector3<f64>,
+    linear: Vector3<f64>,
+}
+
+impl Twist {
+    const ZERO: Self = Self {
+        angular: Vector3::new(0.0, 0.0, 0.0),
+        linear: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    fn plus(&self, o: &Self) -> Self {
+        Self {
+            angular: self.angular + o.angular,
+            linear: self.linear + o.linear,
+        }
+    }
+
+    fn scaled(&self, k: f64) -> Self {
+        Self {
+            angular: self.angular * k,
+            linear: self.linear * k,
+        }
+    }
+
+    /// A motion paired with a force (or a force with a motion): power.
+    fn dot(&self, o: &Self) -> f64 {
+        self.angular.dot(&o.angular) + self.linear.dot(&o.linear)
+    }
+
+    /// The motion cross product `self × m` of two motions.
+    fn cross_motion(&self, m: &Self) -> Self {
+        Self {
+            angular: self.angular.cross(&m.angular),
+            linear: self.angular.cross(&m.linear) + self.linear.cross(&m.angular),
+        }
+    }
+
+    /// The force cross product `self ×* f` of a motion and a force.
+    fn cross_force(&self, f: &Self) -> Self {
+        Self {
+            angular: self.angular.cross(&f.angular) + self.linear.cross(&f.linear),
+            linear: self.angular.cross(&f.linear),
+        }
+    }
+}
+
+/// A spatial inertia about the base origin, `[[A, B], [Bᵀ, C]]`: the force
+/// `(A ω + B v, Bᵀ ω + C v)` it takes to accelerate by the motion `(ω, v)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SpatialInertia {
+    a: Matrix3<f64>,
+    b: Matrix3<f64>,
+    c: Matrix3<f64>,
+}
+
+impl SpatialInertia {
+    const ZERO: Self = Self {
+        a: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        b: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        c: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// A rigid body of `mass` with its centre of mass at `com` and the
+    /// inertia `about_com` about it (base axes).
+    fn rigid(mass: f64, com: &Vector3<f64>, about_com: &Matrix3<f64>) -> Self {
+        // A = I_c + m [c]×[c]×ᵀ, with [c]×[c]×ᵀ = |c|² 1 − c cᵀ.
+        let shift = Matrix3::from_diagonal_element(com.dot(com)) - com * com.transpose();
+        Self {
+            a: about_com + shift * mass,
+            b: com.cross_matrix() * mass,
+            c: Matrix3::from_diagonal_element(mass),
+        }
+    }
+
+    fn apply(&self, m: &Twist) -> Twist {
+        Twist {
+            angular: self.a * m.angular + self.b * m.linear,
+            linear: self.b.tr_mul(&m.angular) + self.c * m.linear,
+        }
+    }
+
+    /// `self −= k u uᵀ` for a force `u`.
+    fn subtract_outer(&mut self, u: &Twist, k: f64) {
+        let (top, bottom) = (u.angular * k, u.linear * k);
+        self.a -= top * u.angular.transpose();
+        self.b -= top * u.linear.transpose();
+        self.c -= bottom * u.linear.transpose();
+    }
+
+    fn add(&mut self, o: &Self) {
+        self.a += o.a;
+        self.b += o.b;
+        self.c += o.c;
+    }
+}
+
+/// The articulated-body algorithm's inertias at one posture
+/// ([`Arm::articulated`]): forward dynamics at that posture for any
+/// velocity, torque and tip load in two O(n) passes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Articulated {
+    /// Joint axes as unit twists.
+    axis: [Twist; DOFS],
+    /// `U_i = I^A_i S_i`.
+    u: [Twist; DOFS],
+    /// `1 / D_i`.
+    inv_d: [f64; DOFS],
+    /// `I^a_i`, what link `i` passes to its parent.
+    passed: [SpatialInertia; DOFS],
+    /// Each link's mass, centre of mass and inertia about it (base axes):
+    /// for the velocity-product forces.
+    mass: [f64; DOFS],
+    com: [Vector3<f64>; DOFS],
+    about_com: [Matrix3<f64>; DOFS],
+    /// The tool frame's origin, where the tip load acts.
+    tool: Vector3<f64>,
+}
+
+impl Articulated {
+    /// Nothing yet: what [`Arm::articulated_into`] fills.
+    pub const EMPTY: Self = Self {
+        axis: [Twist::ZERO; DOFS],
+        u: [Twist::ZERO; DOFS],
+        inv_d: [0.0; DOFS],
+        passed: [SpatialInertia::ZERO; DOFS],
+        mass: [0.0; DOFS],
+        com: [Vector3::new(0.0, 0.0, 0.0); DOFS],
+        about_com: [Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0); DOFS],
+        tool: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    /// Joint accelerations under `tau` at joint velocities `qd`, with
+    /// gravity scaled by `gravity` and `tip` acting on the tool: the
+    /// algorithm's velocity pass and its last two passes.
+    ///
+    /// 1. Outwards: `v_i = v_{i−1} + S_i q̇_i`, the velocity-product
+    ///    acceleration `c_i = v_i × S_i q̇_i` and the bias force
+    ///    `p_i = v_i ×* I_i v_i` (less the tip load on the last link).
+    /// 2. Inwards: `u_i = τ_i − S_iᵀ p^A_i`; the parent's bias gains
+    ///    `p^A_i + I^a_i c_i + U_i u_i / D_i`.
+    /// 3. Outwards from the base accelerating upwards at `g` (gravity):
+    ///    `q̈_i = (u_i − U_iᵀ (a_{i−1} + c_i)) / D_i`,
+    ///    `a_i = a_{i−1} + c_i + S_i q̈_i`.
+    pub fn accelerations(
+        &self,
+        qd: &JointVector,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> JointVector {
+        let mut product = [Twist::ZERO; DOFS];
+        let mut bias = [Twist::ZERO; DOFS];
+        let mut v = Twist::ZERO;
+        for i in 0..DOFS {
+            let joint = self.axis[i].scaled(qd[i]);
+            v = v.plus(&joint);
+            product[i] = v.cross_motion(&joint);
+            // The link's momentum about the base origin, from its centre
+            // of mass's velocity: cheaper than the 6 × 6 product.
+            let (m, c) = (self.mass[i], &self.com[i]);
+            let linear = (v.linear + v.angular.cross(c)) * m;
+            let momentum = Twist {
+                angular: self.about_com[i] * v.angular + c.cross(&linear),
+                linear,
+            };
+            bias[i] = v.cross_force(&momentum);
+        }
+        if let Some(last) = bias.last_mut() {
+            // The environment's force on the tool, as a moment about the base origin.
+            last.angular -= tip.moment + self.tool.cross(&tip.force);
+            last.linear -= tip.force;
+        }
+        let mut u = [0.0; DOFS];
+        let mut carried = Twist::ZERO;
+        for i in (0..DOFS).rev() {
+            let p = bias[i].plus(&carried);
+            let torque = tau[i] - self.axis[i].dot(&p);
+            carried = p
+                .plus(&self.passed[i].apply(&product[i]))
+                .plus(&self.u[i].scaled(torque * self.inv_d[i]));
+            u[i] = torque;
+        }
+        self.outwards(
+            &u,
+            Twist {
+                angular: Vector3::zeros(),
+                linear: Vector3::new(0.0, 0.0, GRAVITY * gravity),
+            },
+            Some(&product),
+        )
+    }
+
+    /// `M(q)⁻¹ τ`: the accelerations `τ` gives the arm at rest without
+    /// gravity (the passes of [`Articulated::accelerations`] without the
+    /// velocity terms).
+    pub fn solve(&self, tau: &JointVector) -> JointVector {
+        let mut u = [0.0; DOFS];
+        let mut carried = Twist::ZERO;
+        for i in (0..DOFS).rev() {
+            let torque = tau[i] - self.axis[i].dot(&carried);
+            carried = carried.plus(&self.u[i].scaled(torque * self.inv_d[i]));
+            u[i] = torque;
+        }
+        self.outwards(&u, Twist::ZERO, None)
+    }
+
+    /// The last, outward pass from the base's acceleration `base`.
+    fn outwards(
+        &self,
+        u: &[f64; DOFS],
+        base: Twist,
+        product: Option<&[Twist; DOFS]>,
+    ) -> JointVector {
+        let mut a = base;
+        let mut qdd = JointVector::zeros();
+        for i in 0..DOFS {
+            if let Some(c) = product {
+                a = a.plus(&c[i]);
+            }
+            qdd[i] = (u[i] - self.u[i].dot(&a)) * self.inv_d[i];
+            a = a.plus(&self.axis[i].scaled(qdd[i]));
+        }
+        qdd
     }
 }
 
@@ -627,6 +950,66 @@ mod tests {
                 "posture {k}: {back} vs {qdd}"
             );
         }
+    }
+
+    #[test]
+    fn the_articulated_body_algorithm_gives_the_mass_matrix_solution() {
+        // Random postures, velocities, torques and tip loads, with and
+        // without the payload: the O(n) recursion and M⁻¹ (τ − h) agree to
+        // round-off.
+        let mut x = 0x9e37_79b9_u32;
+        let mut draw = |scale: f64| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (f64::from(x) / f64::from(u32::MAX) - 0.5) * 2.0 * scale
+        };
+        for arm in [Arm::wam(), Arm::wam().with_payload(0.05, [0.01, 0.0, 0.05])] {
+            for k in 0..200 {
+                let q = JointVector::from_fn(|_, _| draw(3.0));
+                let qd = JointVector::from_fn(|_, _| draw(4.0));
+                let tau = JointVector::from_fn(|_, _| draw(20.0));
+                let tip = TipLoad {
+                    force: Vector3::from_fn(|_, _| draw(2.0)),
+                    moment: Vector3::from_fn(|_, _| draw(0.1)),
+                };
+                let frames = arm.frames(&q);
+                let gravity = if k % 2 == 0 { 1.0 } else { 0.0 };
+                let fast = arm
+                    .articulated_body_in(&frames, &qd, &tau, gravity, &tip)
+                    .unwrap();
+                let check = arm
+                    .forward_dynamics_crba_in(&frames, &qd, &tau, gravity, &tip)
+                    .unwrap();
+                let relative = (fast - check).norm() / check.norm();
+                assert!(relative < 1e-9, "state {k}: {relative:e}\n{fast}\n{check}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_articulated_body_algorithm_refuses_a_non_finite_state() {
+        let arm = Arm::wam();
+        let frames = arm.frames(&JointVector::from(HOME));
+        let mut qd = JointVector::zeros();
+        qd[2] = f64::NAN;
+        let fd = arm.articulated_body_in(
+            &frames,
+            &qd,
+            &JointVector::zeros(),
+            1.0,
+            &TipLoad::default(),
+        );
+        assert!(fd.is_none_or(|a| a.iter().any(|v| v.is_nan())));
+        let frames = arm.frames(&JointVector::from_element(f64::INFINITY));
+        let fd = arm.articulated_body_in(
+            &frames,
+            &JointVector::zeros(),
+            &JointVector::zeros(),
+            1.0,
+            &TipLoad::default(),
+        );
+        assert!(fd.is_none());
     }
 
     #[test]
