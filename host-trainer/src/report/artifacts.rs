@@ -20,7 +20,7 @@ use crate::experiment::{curve_csv, CurvePoint};
 use crate::learn::Algorithm;
 use crate::pipeline::study::{markdown, mean_curve, Study};
 use crate::pipeline::swing_up::SwingUpRun;
-use crate::pipeline::{coupling_task, CouplingStage, PipelineError, PipelineRun};
+use crate::pipeline::{coupling_task_on, CouplingStage, PipelineError, PipelineRun};
 use crate::policy::PolicyFile;
 
 /// Why the demo's files could not be written.
@@ -263,10 +263,10 @@ fn write_coupling(w: &mut Writer, dir: &str, runs: &[PipelineRun]) -> Result<(),
     // One perturbation, three couplings (Fig. 4.18), and the replay: the
     // first 2× σ perturbation where the learned coupling succeeds and no
     // coupling fails, else the first one.
-    let task = run
-        .config
-        .coupling
-        .map_or_else(coupling_task, |c| c.task(run.config.task));
+    let task = run.config.coupling.map_or_else(
+        || coupling_task_on(run.config.tracking),
+        |c| c.task(run.config.task, run.config.tracking),
+    );
     let base = Stream::Figures.of(run.config.seed);
     let uncoupled = &run.shape.learning.policy;
     let learned_policy = &first.learning.policy;
@@ -396,6 +396,21 @@ pub fn write(
         write_swing_up(&mut w, swing)?;
     }
     let mut summary = String::from("# ball-in-a-cup: the thesis's figures and ours\n\n");
+    let plants: Vec<String> = study
+        .cartesian
+        .iter()
+        .chain(&study.joint)
+        .map(|r| r.config.tracking.to_string())
+        .fold(Vec::new(), |mut seen, t| {
+            if !seen.contains(&t) {
+                seen.push(t);
+            }
+            seen
+        });
+    summary.push_str(&format!(
+        "Plant: `--tracking {}` (see `host-trainer tasks`).\n\n",
+        plants.join(", ")
+    ));
     summary.push_str(&markdown(&study.table()));
     if let Some(s) = swing {
         let last = s.learning.curve.last().map_or(f64::NAN, |p| p.value);

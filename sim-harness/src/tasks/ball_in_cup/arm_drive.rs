@@ -12,7 +12,7 @@
 use firmware_core::DesiredState;
 use nalgebra::Vector3;
 
-use super::dynamics::{Arm, Frames, JointVector, TipLoad, DOFS};
+use super::dynamics::{Arm, Articulated, Frames, JointVector, TipLoad, DOFS};
 use super::joint_control::{JointControl, JointTarget, WAM_JOINT_CONTROL};
 use super::operational_space::{CupTarget, OperationalSpace, GAINS};
 use super::physics::{CupMotion, Vec3};
@@ -24,6 +24,16 @@ pub const CUP_MASS: f64 = 0.04;
 pub const BALL_MASS: f64 = 0.01;
 /// Physics steps per 2 ms control period: 1 kHz.
 pub const SUBSTEPS: usize = 2;
+/// The joint speed, rad/s, beyond which the arm stops for good (a safety
+/// stop). It only catches a controller driving the model unstable, e.g.
+/// coupling gains that command ever larger accelerations, before the state
+/// overflows. At 50 rad/s it stopped the bundled joint-space swing, whose
+/// cup tracks within 8.2 mm: some joint of the light wrist turns that fast
+/// under Barrett's gains (which one is not yet measured). An assumption
+/// (Barrett's safety
+/// module stops the arm on velocity faults; its thresholds are
+/// configuration, not published with the model).
+pub const SAFETY_SPEED: f64 = 1_000.0;
 /// Where the Cartesian task's cup coordinates have their origin in the
 /// WAM's base frame: 0.45 m in front of the shoulder and 0.1 m below it,
 /// so the bundled swing, which rises 0.55 m, stays well inside the arm's
@@ -61,19 +71,32 @@ pub struct ArmDrive {
     /// The chain's frames at `q`, shared by the controller, the dynamics
     /// and the cup's pose until `q` changes.
     frames: Frames,
+    /// The articulated-body inertias at `q`, shared by the
+    /// operational-space law and the physics step; valid if
+    /// `articulated_ok` (not at a non-finite posture).
+    articulated: Box<Articulated>,
+    articulated_ok: bool,
     qd: JointVector,
     qdd: JointVector,
     tau: JointVector,
     /// The control periods in which the law had no solution (the torque of
     /// the previous period was held).
     pub failed_periods: u32,
+    /// The arm stopped for good: a step would have left it at a
+    /// non-finite state or above [`SAFETY_SPEED`].
+    pub stopped: bool,
 }
 
 impl ArmDrive {
     fn new(law: Law, q: JointVector) -> Self {
         let arm = Arm::wam().with_payload(CUP_MASS, [0.0; 3]);
+        let frames = arm.frames(&q);
+        let mut articulated = Box::new(Articulated::EMPTY);
+        let articulated_ok = arm.articulated_into(&frames, &mut articulated);
         Self {
-            frames: arm.frames(&q),
+            articulated,
+            articulated_ok,
+            frames,
             arm,
             law,
             q,
@@ -81,6 +104,7 @@ impl ArmDrive {
             qdd: JointVector::zeros(),
             tau: JointVector::zeros(),
             failed_periods: 0,
+            stopped: false,
         }
     }
 
@@ -162,8 +186,13 @@ impl ArmDrive {
                     velocity: v(|s| s.velocity),
                     acceleration: v(|s| s.acceleration),
                 };
-                law.torque_in(&self.arm, &self.frames, &self.q, &self.qd, &target)
-                    .ok()
+                let a = &self.articulated;
+                self.articulated_ok
+                    .then(|| {
+                        law.torque_in(&self.arm, &self.frames, a, &self.q, &self.qd, &target)
+                            .ok()
+                    })
+                    .flatten()
             }
         };
         match tau {
@@ -173,29 +202,38 @@ impl ArmDrive {
     }
 
     /// One physics step of `dt` with the string's acceleration of the ball
-    /// `string` (world axes) pulling on the cup. A step the model cannot
-    /// take (a non-finite state) stops the arm where it is.
+    /// `string` (world axes) pulling on the cup. A step that would leave
+    /// the arm at a non-finite state or with a joint faster than
+    /// [`SAFETY_SPEED`] stops it where it is, for the rest of the rollout.
     pub fn step(&mut self, dt: f64, string: Vec3) {
+        if self.stopped {
+            return;
+        }
         let pull = -Vector3::from(string) * BALL_MASS;
         let tip = TipLoad {
             force: pull,
             moment: Vector3::zeros(),
         };
-        match self
-            .arm
-            .forward_dynamics_in(&self.frames, &self.qd, &self.tau, 1.0, &tip)
-            .filter(|a| a.iter().all(|v| v.is_finite()))
-        {
-            Some(qdd) => {
-                self.qdd = qdd;
-                self.qd += qdd * dt;
-                self.q += self.qd * dt;
-                self.frames = self.arm.frames(&self.q);
-            }
-            None => {
-                self.qd = JointVector::zeros();
-                self.qdd = JointVector::zeros();
-            }
+        let qdd = self
+            .articulated
+            .accelerations(&self.qd, &self.tau, 1.0, &tip);
+        let qd = self.qd + qdd * dt;
+        let q = self.q + qd * dt;
+        let sane = qdd.iter().all(|v| v.is_finite())
+            && qd.iter().all(|v| v.abs() <= SAFETY_SPEED)
+            && q.iter().all(|v| v.is_finite());
+        let frames = self.arm.frames(&q);
+        if sane && self.arm.articulated_into(&frames, &mut self.articulated) {
+            (self.q, self.qd, self.qdd, self.frames) = (q, qd, qdd, frames);
+        } else {
+            // The inertias may be half overwritten: refresh them at the
+            // posture the arm stops in (finite, so they exist).
+            self.articulated_ok = self
+                .arm
+                .articulated_into(&self.frames, &mut self.articulated);
+            self.qd = JointVector::zeros();
+            self.qdd = JointVector::zeros();
+            self.stopped = true;
         }
     }
 }
