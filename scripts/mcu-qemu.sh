@@ -35,7 +35,7 @@ tick_budget=10000
 # 4 KiB upload buffer, the authentication state (four CMAC key schedules,
 # there in every build because security is chosen when the node starts) and
 # the policy store's header buffer, and the table AES's 1 KiB table in SRAM:
-# 34,332 B measured for the default build, 35,420 B with defmt, 35,556 B
+# 34,380 B measured for the default build, 35,468 B with defmt, 35,612 B
 # secured. The first budget, 32 KiB, was our own choice,
 # not the target's: the STM32F407 has 128 KiB of SRAM (and 64 KiB of CCM).
 ram_budget=36864
@@ -105,13 +105,18 @@ expected_frames=$secured_frames
 # block). With the table AES in SRAM (protocol/cmac/src/aes_table.rs, about
 # 500 instructions a block on the M4F, against about 2,000 for the
 # bitsliced `aes` crate) and the CMAC subkeys computed once per key
-# (protocol/cmac/src/cmac128.rs), the worst secured tick measures about
-# 11,460 instructions: the default build's worst (about 8,940) plus about
-# 2,520 for the 4 blocks and the trailers. The 10,000-instruction budget
-# does not hold for it; the budget of this run is 12,000 instructions (3.6 %
-# of the 336,000-cycle period at 168 MHz). RAM: the default build's 36 KiB
+# (protocol/cmac/src/cmac128.rs), the worst secured tick measures 10,040
+# instructions (tick 700: a heartbeat's and an observation's MAC with the
+# policy near its costliest; 11,460 before the frames were written
+# straight into the outbox and the heartbeat period's messages were
+# encoded in the idle time before their tick): the default build's worst
+# (7,520) plus about 2,520 for the 4 blocks and the trailers. It is one
+# SysTick count or two over the 10,000-instruction budget (counts vary by
+# 20 instructions from run to run); the budget of this run is 10,500
+# instructions (3.1 % of the 336,000-cycle period at 168 MHz). Flash:
+# 65,340 bytes, within 64 KiB by 196. RAM: the default build's 36 KiB
 # holds.
-tick_budget=12000
+tick_budget=10500
 CARGO_TARGET_THUMBV7EM_NONE_EABIHF_RUNNER="qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic -semihosting-config enable=on,target=native -icount shift=0 -device loader,file=$PWD/firmware-core/tests/test-keys.bin,addr=0x003FF000 -kernel" \
   check secured --features secured
 grep -q '^auth: 1738 secured messages accepted, 0 bad MACs, 0 stale, 0 refused without a key' "$log" \

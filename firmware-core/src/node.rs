@@ -32,6 +32,11 @@
 //! more commands (the last one, at rest, is what the robot holds). A stop
 //! runs to rest whatever the node does meanwhile, until a rollout starts.
 //!
+//! A runner with time to spare after a tick's frames are out may call
+//! [`Node::idle`]: the node then encodes the next heartbeat tick's messages
+//! ahead, so that tick (which also runs the policy) costs less; the frames
+//! on the bus are the same either way.
+//!
 //! A node booted with storage ([`Node::with_storage`]) loads the newest
 //! stored policy as its active one, writes every committed upload to the
 //! storage ([`crate::storage`]), and reports the stored policy in
