@@ -586,7 +586,7 @@ fn idle_time_work_ahead_changes_no_frame() {
             let mut script: Vec<Message<'_>> = Vec::new();
             // Heartbeats until tick 30 (the watchdog then holds at 41),
             // again from 50; a rollout from tick 1 and again from 52.
-            if t < 30 || t >= 50 {
+            if !(30..50).contains(&t) {
                 script.push(Message::HostHeartbeat { counter: t as u8 });
             }
             if t == 1 || t == 51 {
