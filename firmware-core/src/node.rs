@@ -1002,7 +1002,8 @@ impl<
         let counters = self.counters;
         self.counters = says.counters;
         if self.stats.dropped_out != dropped {
-            // Cannot happen with the room checked; never leave a trace.
+            // Not expected (the room is checked, the messages are bounded);
+            // should one be lost, leave no trace: the tick encodes anew.
             self.outbox.hide_from(queued);
             self.outbox.drop_hidden();
             self.stats.dropped_out = dropped;
