@@ -105,18 +105,18 @@ expected_frames=$secured_frames
 # block). With the table AES in SRAM (protocol/cmac/src/aes_table.rs, about
 # 500 instructions a block on the M4F, against about 2,000 for the
 # bitsliced `aes` crate) and the CMAC subkeys computed once per key
-# (protocol/cmac/src/cmac128.rs), the worst secured tick measures 10,040
-# instructions (tick 700: a heartbeat's and an observation's MAC with the
-# policy near its costliest; 11,460 before the frames were written
-# straight into the outbox and the heartbeat period's messages were
-# encoded in the idle time before their tick): the default build's worst
-# (7,520) plus about 2,520 for the 4 blocks and the trailers. It is one
-# SysTick count or two over the 10,000-instruction budget (counts vary by
-# 20 instructions from run to run); the budget of this run is 10,500
-# instructions (3.1 % of the 336,000-cycle period at 168 MHz). Flash:
-# 65,340 bytes, within 64 KiB by 196. RAM: the default build's 36 KiB
+# (protocol/cmac/src/cmac128.rs), its blocks XORed a word at a time, the
+# worst secured tick measures 9,880 instructions (tick 700: a heartbeat's
+# and an observation's MAC with the policy near its costliest; 11,460
+# before the frames were written straight into the outbox and the
+# heartbeat period's messages were encoded in the idle time before their
+# tick, 10,040 with the CMAC's XOR byte by byte): the default build's
+# worst (7,520) plus about 2,360 for the 4 blocks and the trailers. That
+# is within the 10,000-instruction budget (3.0 % of the 336,000-cycle
+# period at 168 MHz) by 120 (counts vary by 20 from run to run). Flash:
+# 65,020 bytes, within 64 KiB by 516. RAM: the default build's 36 KiB
 # holds.
-tick_budget=10500
+tick_budget=10000
 CARGO_TARGET_THUMBV7EM_NONE_EABIHF_RUNNER="qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic -semihosting-config enable=on,target=native -icount shift=0 -device loader,file=$PWD/firmware-core/tests/test-keys.bin,addr=0x003FF000 -kernel" \
   check secured --features secured
 grep -q '^auth: 1738 secured messages accepted, 0 bad MACs, 0 stale, 0 refused without a key' "$log" \

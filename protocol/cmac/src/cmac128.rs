@@ -54,9 +54,9 @@ fn dbl(b: &[u8; BLOCK]) -> [u8; BLOCK] {
 }
 
 fn xor(acc: &mut [u8; BLOCK], other: &[u8; BLOCK]) {
-    for (a, b) in acc.iter_mut().zip(other) {
-        *a ^= b;
-    }
+    // Word-wide: a byte loop is 16 loads, XORs and stores a block on the
+    // Cortex-M4F, and this runs twice per block of every MAC.
+    *acc = (u128::from_ne_bytes(*acc) ^ u128::from_ne_bytes(*other)).to_ne_bytes();
 }
 
 /// A CMAC key: the cipher's key schedule and the subkeys `K1`, `K2`.
