@@ -18,28 +18,42 @@
 //! Modules: [`clock`] (168 MHz), [`bus`] (pins, bit timing, filters, the
 //! interrupts and the transmit pump), [`flash`] (the policy storage in
 //! flash sectors 1 and 2: the node loads the last committed policy at
-//! boot and stores every commit, so a power cycle needs no new upload).
+//! boot and stores every commit, so a power cycle needs no new upload),
+//! [`rng`] (the session entropy).
+//!
+//! Control is authenticated (protocol SPEC §9): the node reads its keys
+//! from the 96-byte key block the provisioning step wrote to flash sector 3
+//! (0x0800C000), never from the firmware image, and draws each boot's
+//! session entropy from the RNG. Its policy slots are tagged under the host
+//! key ([`UploadMac`]). Without a valid key block, or if the RNG fails, it
+//! runs without a key: it refuses every secured command and says so.
 //!
 //! Build and flash (a debug probe on the board's SWD port):
 //!
 //! ```text
 //! cd firmware-core/mcu/stm32f4 && cargo build --release
+//! probe-rs download --chip STM32F407VGTx --binary-format bin --base-address 0x0800C000 keys.bin
 //! probe-rs run --chip STM32F407VGTx ../target/thumbv7em-none-eabihf/release/core-stm32f4
 //! ```
+//!
+//! (`keys.bin` is the node's key block, made by
+//! `firmware_core::auth::key_block`; flashing the firmware leaves sector 3
+//! alone, since the image starts at sector 4.)
 #![no_std]
 #![no_main]
 
 mod bus;
 mod clock;
 mod flash;
+mod rng;
 
 use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
 use firmware_core::limits::LimitAction;
-use firmware_core::node::{Boot, Node, NodeConfig};
-use firmware_core::storage::{PolicySlots, Unauthenticated};
+use firmware_core::node::{Boot, Node, NodeConfig, Security};
+use firmware_core::storage::{PolicySlots, UploadMac};
 use firmware_core::transmit::Transmitter;
 use firmware_core::{Policy, PolicyParams};
 use panic_halt as _;
@@ -51,9 +65,10 @@ type BoardPolicy = Policy<7, 32, 16, 3>;
 const IMAGE: usize = protocol::policy::max_image_len(PolicyParams::<7, 32, 16, 3>::image_values(
     &BoardPolicy::CAPACITY,
 ));
-/// The node this board runs, its policy in flash sectors 1 and 2. The slots
-/// are CRC-checked only until the AES-CMAC authentication is wired in.
-pub type BoardNode = Node<7, 32, 16, 3, IMAGE, PolicySlots<flash::Sectors, Unauthenticated>>;
+/// The node this board runs, its policy in flash sectors 1 and 2, each slot
+/// tagged under the host key ([`UploadMac`]), CRC-checked only when the
+/// node has no key.
+pub type BoardNode = Node<7, 32, 16, 3, IMAGE, PolicySlots<flash::Sectors, Option<UploadMac>>>;
 /// One slot per 16 KiB sector.
 const SLOT: u32 = 16 * 1024;
 
@@ -92,6 +107,47 @@ fn SysTick() {
     RELEASES.fetch_add(1, Ordering::Release);
 }
 
+/// Why the node runs without a key, for a debugger: 0 it has its keys, 1 no
+/// valid key block in sector 3, 2 the RNG failed.
+pub static NO_KEY: AtomicU32 = AtomicU32::new(0);
+
+/// The node's keys from the key block in sector 3 and a boot's entropy from
+/// the RNG, or no key (and why, in [`NO_KEY`]).
+fn security(rcc: &stm32f407::RCC, rng: stm32f407::RNG) -> (Security, Option<UploadMac>) {
+    extern "C" {
+        static __keys_start: [u8; firmware_core::auth::KEY_BLOCK_LEN];
+    }
+    // SAFETY: memory.x puts this symbol at sector 3, which the firmware
+    // image never occupies; it is only read, and flash is always readable.
+    #[allow(unsafe_code)]
+    let block = unsafe { core::ptr::read_volatile(core::ptr::addr_of!(__keys_start)) };
+    let without_key = |why| {
+        NO_KEY.store(why, Ordering::Relaxed);
+        let security = Security::Secured {
+            keys: None,
+            entropy: 0,
+        };
+        (security, None)
+    };
+    let Ok((keys, seed)) = firmware_core::auth::read_key_block(&block) else {
+        return without_key(1);
+    };
+    let Ok(drawn) = rng::entropy(rcc, rng) else {
+        return without_key(2);
+    };
+    // The block's seed mixed in under the core key, as the QEMU build
+    // mixes its boot count: a weak draw still differs per board.
+    let entropy = firmware_core::auth::boot_entropy(&keys, seed ^ drawn, (drawn >> 32) as u32);
+    let slots = UploadMac::new(keys.of(protocol::secoc::Role::Host));
+    (
+        Security::Secured {
+            keys: Some(keys),
+            entropy,
+        },
+        Some(slots),
+    )
+}
+
 /// Nothing more can be done without the peripherals or the bus: sleep.
 fn halt() -> ! {
     loop {
@@ -111,13 +167,13 @@ fn main() -> ! {
     if bus::start(&dp.RCC, &dp.GPIOA, dp.CAN1, NODE).is_err() {
         halt()
     }
-    let Ok(slots) = PolicySlots::new(flash::Sectors::new(dp.FLASH), Unauthenticated, 0, SLOT)
-    else {
+    let (security, slot_auth) = security(&dp.RCC, dp.RNG);
+    let Ok(slots) = PolicySlots::new(flash::Sectors::new(dp.FLASH), slot_auth, 0, SLOT) else {
         halt()
     };
     // Built in place, then loaded (a returned node would be a second copy
     // on the stack).
-    let mut node = BoardNode::empty(config(), slots);
+    let mut node = BoardNode::empty_secured(config(), slots, security);
     let (boot, sequence) = match node.load_stored() {
         Boot::Empty => (0, 0),
         Boot::Loaded(stored) => (1, stored.sequence),
