@@ -1,90 +1,24 @@
 //! The simulated sensors' keys: the `camera` and `robot` lines of a key
-//! file (`protocol::secoc::parse_key_file`'s format), read under the rule
-//! every program of the project applies to a key file: one that every user
-//! may read (mode `& 0o004`) is refused (`protocol/SPEC.md` 9.9).
+//! file, read by [`protocol::key_file`] under the rule every program of the
+//! project applies: one that every user may read is refused.
 
 use std::path::Path;
 
-use protocol::secoc::{self, Key, Role};
-
-/// Why a key file gave no sensor keys.
-#[derive(Debug, thiserror::Error)]
-pub enum KeyFileError {
-    /// It cannot be read.
-    #[error("cannot read key file {path}: {source}")]
-    Read {
-        /// The file.
-        path: String,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// Others may read it.
-    #[error("key file {path} is readable by every user (mode {mode:o}); run `chmod 600 {path}`")]
-    WorldReadable {
-        /// The file.
-        path: String,
-        /// Its permission bits.
-        mode: u32,
-    },
-    /// A line is not `ROLE HEX32`.
-    #[error("key file {path}, line {line}: expected `host|core|camera|robot` and 32 hex digits")]
-    Syntax {
-        /// The file.
-        path: String,
-        /// The line, from 1.
-        line: usize,
-    },
-    /// A sensor has no key.
-    #[error("key file {path} has no `{role}` key")]
-    Missing {
-        /// The file.
-        path: String,
-        /// The role.
-        role: &'static str,
-    },
-}
+pub use protocol::key_file::{KeyFile, KeyFileError};
+use protocol::secoc::{Key, Role};
 
 /// The camera's and the joint sensors' keys in the key file at `path`.
 pub fn read_sensor_keys(path: &Path) -> Result<(Key, Key), KeyFileError> {
-    let shown = path.display().to_string();
-    let read_error = |source| KeyFileError::Read {
-        path: shown.clone(),
-        source,
-    };
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let mode = std::fs::metadata(path)
-            .map_err(read_error)?
-            .permissions()
-            .mode();
-        if mode & 0o004 != 0 {
-            return Err(KeyFileError::WorldReadable {
-                path: shown,
-                mode: mode & 0o777,
-            });
-        }
-    }
-    let text = std::fs::read_to_string(path).map_err(read_error)?;
-    sensor_keys(&shown, &text)
+    sensors(&KeyFile::read(path)?)
 }
 
 /// The sensors' keys in the text of a key file called `path`.
 pub fn sensor_keys(path: &str, text: &str) -> Result<(Key, Key), KeyFileError> {
-    let keys = secoc::parse_key_file(text).map_err(|line| KeyFileError::Syntax {
-        path: path.to_string(),
-        line,
-    })?;
-    let key = |role: Role| {
-        keys.get(role.index())
-            .copied()
-            .flatten()
-            .ok_or(KeyFileError::Missing {
-                path: path.to_string(),
-                role: role.name(),
-            })
-    };
-    Ok((key(Role::Camera)?, key(Role::Robot)?))
+    sensors(&KeyFile::parse(path, text)?)
+}
+
+fn sensors(file: &KeyFile) -> Result<(Key, Key), KeyFileError> {
+    Ok((file.key(Role::Camera)?, file.key(Role::Robot)?))
 }
 
 #[cfg(test)]

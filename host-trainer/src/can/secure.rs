@@ -12,7 +12,6 @@
 //! stale is dropped and counted, never acted on.
 
 use std::collections::HashMap;
-use std::path::Path;
 
 use protocol::id::{Kind, Node};
 use protocol::secoc::{self, AuthError, Key, MacKey, Parts, Profile, Role, RxStreams, TxStreams};
@@ -33,123 +32,15 @@ impl std::fmt::Debug for HostKeys {
     }
 }
 
-/// Why a key file is unusable.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum KeyFileError {
-    /// It cannot be read.
-    #[error("cannot read key file {path}: {source}")]
-    Read {
-        /// The file.
-        path: String,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// Others may read it.
-    #[error("key file {path} is readable by every user (mode {mode:o}); run `chmod 600 {path}`")]
-    WorldReadable {
-        /// The file.
-        path: String,
-        /// Its permission bits.
-        mode: u32,
-    },
-    /// A line is not `ROLE HEX32`.
-    #[error("key file {path}, line {line}: expected `host|core|camera|robot` and 32 hex digits")]
-    Syntax {
-        /// The file.
-        path: String,
-        /// The line, from 1.
-        line: usize,
-    },
-    /// A role the program needs has no key.
-    #[error("key file {path} has no `{role}` key")]
-    Missing {
-        /// The file.
-        path: String,
-        /// The role.
-        role: &'static str,
-    },
-}
+pub use protocol::key_file::{KeyFile, KeyFileError};
 
-/// The keys of a key file, by role: lines `ROLE HEX` (`host`, `core`,
-/// `camera`, `robot`, each with 32 hex digits); `#` starts a comment.
-#[derive(Clone, PartialEq, Eq)]
-pub struct KeyFile {
-    path: String,
-    keys: [Option<Key>; 4],
-}
-
-impl std::fmt::Debug for KeyFile {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("KeyFile").field("path", &self.path).finish()
-    }
-}
-
-impl KeyFile {
-    /// Reads `path`, refusing a file that every user may read.
-    pub fn read(path: &Path) -> Result<Self, KeyFileError> {
-        let shown = path.display().to_string();
-        let read_error = |source| KeyFileError::Read {
-            path: shown.clone(),
-            source,
-        };
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let mode = std::fs::metadata(path)
-                .map_err(read_error)?
-                .permissions()
-                .mode();
-            if mode & 0o004 != 0 {
-                return Err(KeyFileError::WorldReadable {
-                    path: shown,
-                    mode: mode & 0o777,
-                });
-            }
-        }
-        let text = std::fs::read_to_string(path).map_err(read_error)?;
-        Self::parse(&shown, &text)
-    }
-
-    /// Parses the text of a key file called `path`.
-    pub fn parse(path: &str, text: &str) -> Result<Self, KeyFileError> {
-        let keys = secoc::parse_key_file(text).map_err(|line| KeyFileError::Syntax {
-            path: path.to_string(),
-            line,
-        })?;
+impl HostKeys {
+    /// The host's pair from a key file.
+    pub fn from_file(file: &KeyFile) -> Result<Self, KeyFileError> {
         Ok(Self {
-            path: path.to_string(),
-            keys,
+            host: file.key(Role::Host)?,
+            core: file.key(Role::Core)?,
         })
-    }
-
-    /// The key of `role`.
-    pub fn key(&self, role: Role) -> Result<Key, KeyFileError> {
-        self.keys[role.index()].ok_or(KeyFileError::Missing {
-            path: self.path.clone(),
-            role: role.name(),
-        })
-    }
-
-    /// The host's pair.
-    pub fn host_keys(&self) -> Result<HostKeys, KeyFileError> {
-        Ok(HostKeys {
-            host: self.key(Role::Host)?,
-            core: self.key(Role::Core)?,
-        })
-    }
-
-    /// The text of a key file with `keys` in [`Role::ALL`] order.
-    pub fn format(keys: &[Key; 4]) -> String {
-        let mut out = String::from("# motor-primitives node keys: ROLE then 128 bits in hex\n");
-        for role in Role::ALL {
-            let hex: String = keys[role.index()]
-                .iter()
-                .map(|b| format!("{b:02x}"))
-                .collect();
-            out.push_str(&format!("{} {hex}\n", role.name()));
-        }
-        out
     }
 }
 
@@ -297,7 +188,7 @@ mod tests {
         let keys = [[1u8; 16], [2; 16], [3; 16], [4; 16]];
         let text = KeyFile::format(&keys);
         let file = KeyFile::parse("k", &text).unwrap();
-        assert_eq!(file.host_keys().unwrap().core, [2; 16]);
+        assert_eq!(HostKeys::from_file(&file).unwrap().core, [2; 16]);
         assert_eq!(file.key(Role::Robot).unwrap(), [4; 16]);
         let partial =
             KeyFile::parse("k", "host 00112233445566778899aabbccddeeff # ours\n").unwrap();

@@ -52,7 +52,8 @@ pub fn run(args: &Args) -> Result<()> {
     };
     let mut link = match &args.key {
         Some(path) => {
-            let keys = host_trainer::can::KeyFile::read(path)?.host_keys()?;
+            let keys =
+                host_trainer::can::HostKeys::from_file(&host_trainer::can::KeyFile::read(path)?)?;
             // The hello freshness must be above every one the core accepted
             // since it started: the wall clock in microseconds only grows
             // from one run of the trainer to the next.
