@@ -32,7 +32,7 @@ cargo fmt --all -- --check
 step "no import cycles between modules"
 python3 scripts/module-cycles.py host-trainer/src sim-harness/src can-ports/src \
   firmware-core/src firmware-core/fixtures/src firmware-core/linux/src firmware-core/ffi/src \
-  protocol/src recordings/src
+  protocol/src protocol/keyfile/src recordings/src
 
 step "cargo clippy"
 cargo clippy --workspace --all-targets -- -D warnings

@@ -22,8 +22,6 @@
 //!   the Cortex-M4F (feature `aes-table`) are the `secoc-cmac` crate
 //!   (`protocol/cmac`), re-exported as [`aes_table`] and [`cmac128`].
 //!
-//! - [`key_file`] (feature `std`): the key file the host-side programs read.
-//!
 //! No byte sequence can make a decoder panic; every failure is a typed error.
 #![no_std]
 #![warn(missing_docs)]
@@ -55,8 +53,6 @@ pub mod can;
 pub mod crc;
 pub mod framing;
 pub mod id;
-#[cfg(feature = "std")]
-pub mod key_file;
 pub mod message;
 pub mod policy;
 pub mod secoc;

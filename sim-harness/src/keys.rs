@@ -1,11 +1,11 @@
 //! The simulated sensors' keys: the `camera` and `robot` lines of a key
-//! file, read by [`protocol::key_file`] under the rule every program of the
+//! file, read by [`secoc_keyfile`] under the rule every program of the
 //! project applies: one that every user may read is refused.
 
 use std::path::Path;
 
-pub use protocol::key_file::{KeyFile, KeyFileError};
 use protocol::secoc::{Key, Role};
+pub use secoc_keyfile::{KeyFile, KeyFileError};
 
 /// The camera's and the joint sensors' keys in the key file at `path`.
 pub fn read_sensor_keys(path: &Path) -> Result<(Key, Key), KeyFileError> {

@@ -56,10 +56,7 @@ fn policy(seed: u64) -> HostParams {
 }
 
 fn image(p: &HostParams) -> Result<Vec<u8>, String> {
-    let mut buf = vec![0u8; 32768];
-    let n = p.encode_image(&mut buf).map_err(|e| e.to_string())?;
-    buf.truncate(n);
-    Ok(buf)
+    host_trainer::policy::image_of(p).map_err(|e| e.to_string())
 }
 
 /// vcan delivers on transmit; a short wait covers the scheduler.

@@ -101,10 +101,7 @@ fn policy(seed: u64) -> HostParams {
 }
 
 fn image(p: &HostParams) -> Vec<u8> {
-    let mut buf = vec![0u8; 32768];
-    let n = p.encode_image(&mut buf).unwrap();
-    buf.truncate(n);
-    buf
+    host_trainer::policy::image_of(p).unwrap()
 }
 
 /// The rogue node: a port, its own key, and what it heard.

@@ -7,10 +7,10 @@ use anyhow::{Context, Result};
 use firmware_core::auth::KeySet;
 use protocol::secoc::Role;
 
-/// The four keys of the key file at `path` ([`protocol::key_file`]:
+/// The four keys of the key file at `path` ([`secoc_keyfile`]:
 /// refuses a file every user may read and one that lacks a role's key).
 pub fn read_key_file(path: &Path) -> Result<KeySet> {
-    let file = protocol::key_file::KeyFile::read(path)?;
+    let file = secoc_keyfile::KeyFile::read(path)?;
     let mut set = [[0u8; 16]; 4];
     for (slot, role) in set.iter_mut().zip(Role::ALL) {
         *slot = file.key(role)?;

@@ -32,7 +32,7 @@ impl std::fmt::Debug for HostKeys {
     }
 }
 
-pub use protocol::key_file::{KeyFile, KeyFileError};
+pub use secoc_keyfile::{KeyFile, KeyFileError};
 
 impl HostKeys {
     /// The host's pair from a key file.

@@ -411,19 +411,6 @@ impl Arm {
         self.forward_dynamics_in(&self.frames(q), qd, tau, gravity, tip)
     }
 
-    /// [`Arm::forward_dynamics`] at the posture of `frames`: the
-    /// articulated-body algorithm ([`Arm::articulated_body_in`]).
-    pub fn forward_dynamics_in(
-        &self,
-        frames: &Frames,
-        qd: &JointVector,
-        tau: &JointVector,
-        gravity: f64,
-        tip: &TipLoad,
-    ) -> Option<JointVector> {
-        self.articulated_body_in(frames, qd, tau, gravity, tip)
-    }
-
     /// The forward dynamics as `M(q)⁻¹ (τ − h(q, q̇))`: the mass matrix of
     /// [`Arm::mass_matrix_in`], its Cholesky factor and the bias torques of
     /// the inverse dynamics at zero acceleration. O(n³) and slower than the
@@ -443,11 +430,12 @@ impl Arm {
             .map(|c| c.solve(&(tau - bias)))
     }
 
-    /// Featherstone's articulated-body algorithm at the posture of
-    /// `frames`: [`Arm::articulated`] and [`Articulated::accelerations`].
-    /// `None` if an articulated inertia is not positive along its joint's
-    /// axis, which only a non-finite posture gives.
-    pub fn articulated_body_in(
+    /// [`Arm::forward_dynamics`] at the posture of `frames`: Featherstone's
+    /// articulated-body algorithm, [`Arm::articulated`] and
+    /// [`Articulated::accelerations`]. `None` if an articulated inertia is
+    /// not positive along its joint's axis, which only a non-finite posture
+    /// gives.
+    pub fn forward_dynamics_in(
         &self,
         frames: &Frames,
         qd: &JointVector,
@@ -976,7 +964,7 @@ mod tests {
                 let frames = arm.frames(&q);
                 let gravity = if k % 2 == 0 { 1.0 } else { 0.0 };
                 let fast = arm
-                    .articulated_body_in(&frames, &qd, &tau, gravity, &tip)
+                    .forward_dynamics_in(&frames, &qd, &tau, gravity, &tip)
                     .unwrap();
                 let check = arm
                     .forward_dynamics_crba_in(&frames, &qd, &tau, gravity, &tip)
@@ -993,7 +981,7 @@ mod tests {
         let frames = arm.frames(&JointVector::from(HOME));
         let mut qd = JointVector::zeros();
         qd[2] = f64::NAN;
-        let fd = arm.articulated_body_in(
+        let fd = arm.forward_dynamics_in(
             &frames,
             &qd,
             &JointVector::zeros(),
@@ -1002,7 +990,7 @@ mod tests {
         );
         assert!(fd.is_none_or(|a| a.iter().any(|v| v.is_nan())));
         let frames = arm.frames(&JointVector::from_element(f64::INFINITY));
-        let fd = arm.articulated_body_in(
+        let fd = arm.forward_dynamics_in(
             &frames,
             &JointVector::zeros(),
             &JointVector::zeros(),

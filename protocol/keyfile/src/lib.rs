@@ -1,16 +1,13 @@
-//! The key file every program of the project reads (feature `std`): lines
-//! `ROLE HEX32` ([`crate::secoc::parse_key_file`]'s format), refused when
+//! The key file every host-side program of the project reads: lines
+//! `ROLE HEX32` ([`protocol::secoc::parse_key_file`]'s format), refused when
 //! every user may read it (mode `& 0o004`, `protocol/SPEC.md` 9.9). The
 //! trainer, the Linux runner and the simulated robot apply this one rule.
-
-extern crate std;
+//! A crate of its own because it needs `std`; `protocol` stays `no_std`.
 
 use std::fmt;
-use std::format;
 use std::path::Path;
-use std::string::{String, ToString};
 
-use crate::secoc::{self, Key, Role};
+use protocol::secoc::{self, Key, Role};
 
 /// Why a key file is unusable.
 #[derive(Debug)]
