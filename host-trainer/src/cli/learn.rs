@@ -70,6 +70,10 @@ pub struct Args {
     /// PoWER: adapt the exploration variance from the best rollouts (overrides the table).
     #[arg(long)]
     adapt_variance: Option<bool>,
+    /// VPG: scale each parameter's step by the inverse of its Fisher
+    /// information (overrides the table).
+    #[arg(long)]
+    fisher_step: Option<bool>,
     /// Where to write the learned policy; curve.csv goes next to it.
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -96,6 +100,7 @@ impl Args {
         settings.learning_rate = self.learning_rate.unwrap_or(settings.learning_rate);
         settings.batch = self.batch.unwrap_or(settings.batch);
         settings.adapt_variance = self.adapt_variance.unwrap_or(settings.adapt_variance);
+        settings.fisher_step = self.fisher_step.unwrap_or(settings.fisher_step);
         settings
     }
 

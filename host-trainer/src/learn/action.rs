@@ -80,6 +80,19 @@ impl ActionExplorer {
             .collect()
     }
 
+    /// The diagonal of the Fisher information of a rollout of `ticks` ticks,
+    /// `F_nn = Σ_t φ_n(t)² / σ²`: the expected square of the eligibility
+    /// `ψ^n` (the noise is independent per tick), known exactly from the
+    /// features, so it adds no sampling noise to the step.
+    pub fn fisher_diagonal(&mut self, ticks: usize) -> Vec<f64> {
+        let sigma2 = self.settings.sigma * self.settings.sigma;
+        self.space
+            .action_features(ticks)
+            .iter()
+            .map(|phi| phi.iter().map(|p| p * p).sum::<f64>() / sigma2)
+            .collect()
+    }
+
     /// `θ ← θ + α g`.
     pub fn step(&mut self, gradient: &[f64]) {
         for (t, g) in self.theta.iter_mut().zip(gradient) {

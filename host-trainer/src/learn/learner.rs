@@ -127,6 +127,14 @@ pub struct Settings {
     /// candidate is worse.
     #[serde(default)]
     pub remember_initial: bool,
+    /// VPG: divide each parameter's gradient by its Fisher information
+    /// `F_nn = Σ_t φ_n(t)² / σ²` (a per-parameter learning rate `α / F_nn`,
+    /// the diagonal of the metric eNAC uses in full). The features `z ψ_n`
+    /// of the late kernels are orders of magnitude smaller than the early
+    /// ones', so with one rate for all the step is either unstable on the
+    /// early weights or stalls on the late ones.
+    #[serde(default)]
+    pub fisher_step: bool,
 }
 
 impl Default for Settings {
@@ -139,6 +147,7 @@ impl Default for Settings {
             adapt_variance: false,
             decay: 1.0,
             remember_initial: false,
+            fisher_step: false,
         }
     }
 }

@@ -72,5 +72,6 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         adapt_variance: adapt,
         decay,
         remember_initial: false,
+        fisher_step: matches!((task, algorithm), (TaskId::Reach, Algorithm::Vpg)),
     }
 }

@@ -2,7 +2,9 @@
 //!
 //! Same exploration and eligibilities as eNAC; per parameter the baseline
 //! `b_n = Σ_h (ψ^{h,n})² R^h / Σ_h (ψ^{h,n})²` and the gradient
-//! `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b_n)`; `θ ← θ + α g`.
+//! `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b_n)`; `θ ← θ + α g`, or with
+//! [`Settings::fisher_step`] `θ_n ← θ_n + α g_n / F_nn`, a learning rate per
+//! parameter scaled by the parameter's Fisher information (see there why).
 
 use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
@@ -56,6 +58,14 @@ pub fn gradient_with_optimal_baseline(psi: &[Vec<f64>], returns: &[f64]) -> (Vec
     (gradient, baseline)
 }
 
+/// `g_n ← g_n / d_n`; a parameter without information (`d_n = 0`, its
+/// kernel never active) gets no step rather than an infinite one.
+fn scale_by_inverse(gradient: &mut [f64], diagonal: &[f64]) {
+    for (g, &d) in gradient.iter_mut().zip(diagonal) {
+        *g = if d > 0.0 { *g / d } else { 0.0 };
+    }
+}
+
 impl Learner for Vpg {
     fn algorithm(&self) -> Algorithm {
         Algorithm::Vpg
@@ -69,7 +79,12 @@ impl Learner for Vpg {
         let explorations = self.explorer.take_batch(feedback)?;
         let returns = positive_returns("VPG", feedback, RewardTransform::None, false)?;
         let psi = self.explorer.eligibilities(&explorations, feedback);
-        let (g, _) = gradient_with_optimal_baseline(&psi, &returns);
+        let (mut g, _) = gradient_with_optimal_baseline(&psi, &returns);
+        if self.explorer.settings.fisher_step {
+            let ticks = feedback.first().map_or(0, |f| f.rewards.len());
+            let fisher = self.explorer.fisher_diagonal(ticks);
+            scale_by_inverse(&mut g, &fisher);
+        }
         self.explorer.step(&g);
         Ok(())
     }
