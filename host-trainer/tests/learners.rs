@@ -165,6 +165,113 @@ fn enac_recovers_the_gradient_of_a_linear_return_exactly() {
 }
 
 #[test]
+fn the_exact_fisher_diagonal_is_the_mean_squared_eligibility() {
+    // E[(ψ^n)²] = Σ_t φ_n(t)² / σ² for independent per-tick noise; the
+    // sample mean over 2,000 rollouts has a relative error of √(2/2000) ≈ 3 %.
+    let init = small_reach_policy(4);
+    let mut space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let sigma = 3.0;
+    let settings = Settings {
+        sigma,
+        ..Settings::default()
+    };
+    let ticks = 701;
+    let mut explorer = host_trainer::learn::action::ActionExplorer::new(space.clone(), settings, 1);
+    let exact = explorer.fisher_diagonal(ticks);
+    let features = space.action_features(ticks).to_vec();
+    let runs = 2000;
+    let mut mean_square = [0.0; 4];
+    for seed in 0..runs {
+        let psi = host_trainer::learn::bookkeeping::eligibilities(
+            &features,
+            &[0, 0, 0, 0],
+            firmware_core::Exploration {
+                seed,
+                sigma: sigma as f32,
+            },
+            1,
+            ticks,
+        );
+        for (m, p) in mean_square.iter_mut().zip(&psi) {
+            *m += p * p / runs as f64;
+        }
+    }
+    for n in 0..4 {
+        let ratio = mean_square[n] / exact[n];
+        assert!(
+            (ratio - 1.0).abs() < 0.1,
+            "weight {n}: mean ψ² {} vs F_nn {}",
+            mean_square[n],
+            exact[n]
+        );
+    }
+}
+
+#[test]
+fn vpg_with_the_fisher_step_divides_each_parameter_step_by_its_fisher_information() {
+    // The same batch and returns told to VPG with and without the scaled
+    // step: parameter n moves by α g_n and by α g_n / F_nn.
+    let init = small_reach_policy(4);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let plain = Settings {
+        sigma: 2.0,
+        learning_rate: 0.5,
+        batch: 6,
+        ..Settings::default()
+    };
+    let scaled = Settings {
+        fisher_step: true,
+        ..plain
+    };
+    let ticks = 701;
+    let fisher = host_trainer::learn::action::ActionExplorer::new(space.clone(), plain, 1)
+        .fisher_diagonal(ticks);
+    let mut steps = Vec::new();
+    for settings in [plain, scaled] {
+        let mut learner = AnyLearner::new(
+            Algorithm::Vpg,
+            space.clone(),
+            settings,
+            RewardTransform::None,
+            5,
+        )
+        .unwrap();
+        let before = learner.mean().dofs[0].weights;
+        let candidates = learner.ask();
+        // Returns that depend on the noise: the sum of the first dozen deviates.
+        let feedback: Vec<Feedback> = candidates
+            .iter()
+            .map(|c| {
+                let eps = host_trainer::learn::bookkeeping::replay_noise(
+                    c.exploration.unwrap(),
+                    1,
+                    ticks,
+                );
+                let mut rewards = vec![0.0; ticks];
+                rewards[0] = (0..12).map(|t| eps.at(t, 0)).sum::<f64>();
+                Feedback::rewards(rewards)
+            })
+            .collect();
+        learner.tell(&feedback).unwrap();
+        let after = learner.mean().dofs[0].weights;
+        steps.push(
+            (0..4)
+                .map(|i| f64::from(after[i]) - f64::from(before[i]))
+                .collect::<Vec<f64>>(),
+        );
+    }
+    for n in 0..4 {
+        let expected = steps[0][n] / fisher[n];
+        assert!(steps[0][n].abs() > 1e-3, "weight {n} did not move");
+        assert!(
+            (steps[1][n] - expected).abs() < 1e-3 * expected.abs().max(1e-3),
+            "weight {n}: {} vs {expected}",
+            steps[1][n]
+        );
+    }
+}
+
+#[test]
 fn fdg_recovers_the_gradient_of_a_linear_return_exactly() {
     let init = small_reach_policy(3);
     let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();

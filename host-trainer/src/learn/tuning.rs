@@ -30,8 +30,10 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
     // sweep that chose each value is in `docs/tuning.md`.
     let (sigma, learning_rate, batch, memory, adapt, decay) = match (task, algorithm) {
         (TaskId::Reach, Algorithm::Power) => (10.0, 1.0, 1, 10, false, 1.0),
-        (TaskId::Reach, Algorithm::Enac) => (30.0, 0.003, regression_batch, 1, false, 1.0),
-        (TaskId::Reach, Algorithm::Vpg) => (30.0, 0.3, regression_batch, 1, false, 1.0),
+        // eNAC and VPG on reach: σ, learning rate and batch swept together
+        // (VPG with its step scaled by the Fisher diagonal, `fisher_step`).
+        (TaskId::Reach, Algorithm::Enac) => (1.0, 3.6, regression_batch, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Vpg) => (1.0, 3.6, 20, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Rwr) => (10.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Cmaes) => (100.0, 1.0, cmaes_lambda, 1, false, 1.0),

@@ -108,4 +108,11 @@ mod tests {
         let g0 = (1.0 * (1.0 - b[0]) + 2.0 * (2.0 - b[0]) - (4.0 - b[0])) / 3.0;
         assert!((g[0] - g0).abs() < 1e-12);
     }
+
+    #[test]
+    fn a_parameter_without_information_gets_no_step() {
+        let mut g = vec![2.0, -3.0, 5.0];
+        scale_by_inverse(&mut g, &[4.0, 0.0, 0.5]);
+        assert_eq!(g, vec![0.5, 0.0, 10.0]);
+    }
 }
