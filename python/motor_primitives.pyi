@@ -140,11 +140,14 @@ class Learner:
         decay: Optional[float] = None,
         reward_transform: Optional[Literal["none", "exp"]] = None,
         remember_initial: Optional[bool] = None,
+        fisher_step: Optional[bool] = None,
     ) -> None:
         """`params`: kinds learned, any of "weights", "goals", "amplitudes",
         "kappa", "delta", "coupling", "diagonal", "physical" (default weights).
         `remember_initial` (PoWER): the start also runs unexplored in the
-        first batch, so the first update cannot throw it away."""
+        first batch, so the first update cannot throw it away.
+        `fisher_step` (VPG): each parameter's step divided by its Fisher
+        information `F_nn = Σ_t φ_n(t)² / σ²`."""
     def ask(self) -> Policy:
         """The next candidate, carrying its own exploration."""
     def tell(self, candidate: Policy, rewards: Union[ArrayLike, float]) -> None:

@@ -149,7 +149,7 @@ impl PyLearner {
     /// transform the task's (as `host-trainer learn --task`); any setting
     /// given here overrides them.
     #[new]
-    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None))]
+    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None, fisher_step=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -165,6 +165,7 @@ impl PyLearner {
         decay: Option<f64>,
         reward_transform: Option<&str>,
         remember_initial: Option<bool>,
+        fisher_step: Option<bool>,
     ) -> PyResult<Self> {
         let algo = Algorithm::from_name(algorithm).ok_or_else(|| {
             let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
@@ -193,6 +194,8 @@ impl PyLearner {
         // first update cannot throw a good start away (the pipeline's
         // coupling stage starts from the hand-tuned gains this way).
         settings.remember_initial = remember_initial.unwrap_or(settings.remember_initial);
+        // VPG: each parameter's step divided by its Fisher information.
+        settings.fisher_step = fisher_step.unwrap_or(settings.fisher_step);
         let transform = match (reward_transform, task) {
             (Some(name), _) => transform(name)?,
             (None, Some(t)) => t.info.reward_transform,
@@ -293,6 +296,7 @@ impl PyLearner {
         d.set_item("memory", s.memory)?;
         d.set_item("adapt_variance", s.adapt_variance)?;
         d.set_item("decay", s.decay)?;
+        d.set_item("fisher_step", s.fisher_step)?;
         d.set_item("reward_transform", transform_name(self.transform))?;
         Ok(d)
     }

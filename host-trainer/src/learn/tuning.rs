@@ -11,7 +11,9 @@
 //! rollout per update reusing the 10 best, the regression learners the
 //! parameter count plus 5, CMA-ES Hansen's default λ). The sweeps and their
 //! results are in `docs/tuning.md`; every cell there is a `host-trainer learn`
-//! command with `--sigma` or `--learning-rate`.
+//! command with `--sigma` or `--learning-rate`. eNAC and VPG on `reach` got
+//! more: σ, learning rate and batch swept together on tuning seeds (VPG also
+//! with and without its Fisher-scaled step), the same grid for both.
 
 use sim_harness::TaskId;
 
@@ -74,6 +76,8 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         adapt_variance: adapt,
         decay,
         remember_initial: false,
+        // Swept on `reach` only; elsewhere VPG keeps the plain step its
+        // learning rate was swept with.
         fisher_step: matches!((task, algorithm), (TaskId::Reach, Algorithm::Vpg)),
     }
 }
