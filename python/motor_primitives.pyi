@@ -141,13 +141,17 @@ class Learner:
         reward_transform: Optional[Literal["none", "exp"]] = None,
         remember_initial: Optional[bool] = None,
         fisher_step: Optional[bool] = None,
+        baseline: Optional[Literal["optimal", "mean", "none"]] = None,
     ) -> None:
         """`params`: kinds learned, any of "weights", "goals", "amplitudes",
         "kappa", "delta", "coupling", "diagonal", "physical" (default weights).
         `remember_initial` (PoWER): the start also runs unexplored in the
         first batch, so the first update cannot throw it away.
         `fisher_step` (VPG): each parameter's step divided by its Fisher
-        information `F_nn = Σ_t φ_n(t)² / σ²`."""
+        information `F_nn = Σ_t φ_n(t)² / σ²`. `baseline` (eNAC, VPG):
+        "optimal" (the algorithm's own: eNAC's fitted constant, VPG's
+        per-parameter optimal baseline), "mean" (the batch's mean return) or
+        "none"."""
     def ask(self) -> Policy:
         """The next candidate, carrying its own exploration."""
     def tell(self, candidate: Policy, rewards: Union[ArrayLike, float]) -> None:

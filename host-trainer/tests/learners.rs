@@ -165,6 +165,79 @@ fn enac_recovers_the_gradient_of_a_linear_return_exactly() {
 }
 
 #[test]
+fn enac_and_vpg_subtract_the_baseline_they_are_given() {
+    // Returns R^h = 5 + ψ^h_0: eNAC without a baseline fits the 5 into the
+    // gradient (its regression has no constant column), with the batch's mean
+    // or its own fitted constant it does not; VPG's step with baseline b is
+    // (1/H) Σ_h ψ^h (R^h − b), so "none" and "mean" differ by b (1/H) Σ_h ψ^h.
+    use host_trainer::learn::Baseline;
+    let init = small_reach_policy(4);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let ticks = 701;
+    let mut features_space = space.clone();
+    let features = features_space.action_features(ticks).to_vec();
+    let run = |algorithm: Algorithm, baseline: Baseline| {
+        let settings = Settings {
+            sigma: 2.0,
+            learning_rate: 1.0,
+            batch: 9,
+            baseline,
+            ..Settings::default()
+        };
+        let mut learner =
+            AnyLearner::new(algorithm, space.clone(), settings, RewardTransform::None, 5).unwrap();
+        let before = learner.mean().dofs[0].weights;
+        let candidates = learner.ask();
+        let psis: Vec<Vec<f64>> = candidates
+            .iter()
+            .map(|c| {
+                host_trainer::learn::bookkeeping::eligibilities(
+                    &features,
+                    &[0, 0, 0, 0],
+                    c.exploration.unwrap(),
+                    1,
+                    ticks,
+                )
+            })
+            .collect();
+        let feedback: Vec<Feedback> = psis
+            .iter()
+            .map(|psi| {
+                let mut rewards = vec![0.0; ticks];
+                rewards[0] = 5.0 + psi[0];
+                Feedback::rewards(rewards)
+            })
+            .collect();
+        learner.tell(&feedback).unwrap();
+        let after = learner.mean().dofs[0].weights;
+        let step: Vec<f64> = (0..4)
+            .map(|i| f64::from(after[i]) - f64::from(before[i]))
+            .collect();
+        (step, psis)
+    };
+    let (own, _) = run(Algorithm::Enac, Baseline::Optimal);
+    assert!((own[0] - 1.0).abs() < 1e-4 && own[1..].iter().all(|s| s.abs() < 1e-4));
+    let (none, _) = run(Algorithm::Enac, Baseline::None);
+    assert!(
+        (none[0] - 1.0).abs() > 1e-3,
+        "the constant leaks into the gradient"
+    );
+    let (vpg_none, psis) = run(Algorithm::Vpg, Baseline::None);
+    let (vpg_mean, _) = run(Algorithm::Vpg, Baseline::Mean);
+    let h = psis.len() as f64;
+    let returns: Vec<f64> = psis.iter().map(|p| 5.0 + p[0]).collect();
+    let mean = returns.iter().sum::<f64>() / h;
+    for n in 0..4 {
+        let shift = mean * psis.iter().map(|p| p[n]).sum::<f64>() / h;
+        let got = vpg_none[n] - vpg_mean[n];
+        assert!(
+            (got - shift).abs() < 1e-3 * shift.abs().max(1.0),
+            "weight {n}: {got} vs {shift}"
+        );
+    }
+}
+
+#[test]
 fn the_exact_fisher_diagonal_is_the_mean_squared_eligibility() {
     // E[(ψ^n)²] = Σ_t φ_n(t)² / σ² for independent per-tick noise; the
     // sample mean over 2,000 rollouts has a relative error of √(2/2000) ≈ 3 %.

@@ -14,7 +14,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use host_trainer::experiment::new_learner;
 use host_trainer::learn::{
-    tuning, Algorithm, AnyLearner, Candidate, Feedback, Learner, ParamKindSet, ParamSpace, Settings,
+    tuning, Algorithm, AnyLearner, Baseline, Candidate, Feedback, Learner, ParamKindSet,
+    ParamSpace, Settings,
 };
 use host_trainer::PolicyFile;
 use pyo3::prelude::*;
@@ -149,7 +150,7 @@ impl PyLearner {
     /// transform the task's (as `host-trainer learn --task`); any setting
     /// given here overrides them.
     #[new]
-    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None, fisher_step=None))]
+    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None, fisher_step=None, baseline=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -166,6 +167,7 @@ impl PyLearner {
         reward_transform: Option<&str>,
         remember_initial: Option<bool>,
         fisher_step: Option<bool>,
+        baseline: Option<&str>,
     ) -> PyResult<Self> {
         let algo = Algorithm::from_name(algorithm).ok_or_else(|| {
             let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
@@ -196,6 +198,13 @@ impl PyLearner {
         settings.remember_initial = remember_initial.unwrap_or(settings.remember_initial);
         // VPG: each parameter's step divided by its Fisher information.
         settings.fisher_step = fisher_step.unwrap_or(settings.fisher_step);
+        if let Some(name) = baseline {
+            settings.baseline = Baseline::from_name(name).ok_or_else(|| {
+                invalid(format!(
+                    "unknown baseline `{name}` (one of optimal, mean, none)"
+                ))
+            })?;
+        }
         let transform = match (reward_transform, task) {
             (Some(name), _) => transform(name)?,
             (None, Some(t)) => t.info.reward_transform,
@@ -297,6 +306,7 @@ impl PyLearner {
         d.set_item("adapt_variance", s.adapt_variance)?;
         d.set_item("decay", s.decay)?;
         d.set_item("fisher_step", s.fisher_step)?;
+        d.set_item("baseline", s.baseline.name())?;
         d.set_item("reward_transform", transform_name(self.transform))?;
         Ok(d)
     }

@@ -8,7 +8,7 @@ use host_trainer::can::BusExecutor;
 use host_trainer::experiment::{
     curve_csv, learn, rollouts_csv, Executor, LearnConfig, LearnOutcome, SimExecutor, TestSet,
 };
-use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace, Settings};
+use host_trainer::learn::{tuning, Algorithm, Baseline, ParamKindSet, ParamSpace, Settings};
 use host_trainer::PolicyFile;
 use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{Task, TaskId, VisionModel};
@@ -74,6 +74,11 @@ pub struct Args {
     /// information (overrides the table).
     #[arg(long)]
     fisher_step: Option<bool>,
+    /// eNAC and VPG: `optimal` (the algorithm's own: eNAC's fitted constant,
+    /// VPG's per-parameter optimal baseline), `mean` (the batch's mean return)
+    /// or `none` (overrides the table).
+    #[arg(long, value_parser = values::baseline, value_name = "B")]
+    baseline: Option<Baseline>,
     /// Where to write the learned policy; curve.csv goes next to it.
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -101,6 +106,7 @@ impl Args {
         settings.batch = self.batch.unwrap_or(settings.batch);
         settings.adapt_variance = self.adapt_variance.unwrap_or(settings.adapt_variance);
         settings.fisher_step = self.fisher_step.unwrap_or(settings.fisher_step);
+        settings.baseline = self.baseline.unwrap_or(settings.baseline);
         settings
     }
 

@@ -6,7 +6,7 @@ use std::ffi::OsStr;
 
 use clap::builder::TypedValueParser;
 use clap::error::ErrorKind;
-use host_trainer::learn::{Algorithm, ParamKindSet};
+use host_trainer::learn::{Algorithm, Baseline, ParamKindSet};
 use host_trainer::BasisChoice;
 use sim_harness::tasks::ball_in_cup::Tracking;
 
@@ -104,6 +104,12 @@ pub fn algorithm(s: &str) -> Result<Algorithm, String> {
         .ok_or_else(|| format!("unknown learner `{s}` (power, enac, vpg, fdg, rwr, cmaes, pibb)"))
 }
 
+/// The baseline of eNAC and VPG by name.
+pub fn baseline(s: &str) -> Result<Baseline, String> {
+    let s = s.trim();
+    Baseline::from_name(s).ok_or_else(|| format!("unknown baseline `{s}` (optimal, mean, none)"))
+}
+
 /// Which parameters a learner adapts.
 pub fn kinds(s: &str) -> Result<ParamKindSet, String> {
     ParamKindSet::parse(s)
@@ -141,6 +147,15 @@ mod tests {
         assert_eq!(tracking("ideal"), Ok(Tracking::Ideal));
         let e = tracking("perfect").unwrap_err();
         assert!(e.contains("realistic, ideal"), "{e}");
+    }
+
+    #[test]
+    fn baselines_parse_or_say_what_is_allowed() {
+        for b in Baseline::ALL {
+            assert_eq!(baseline(b.name()), Ok(b));
+        }
+        let e = baseline("median").unwrap_err();
+        assert!(e.contains("optimal, mean, none"), "{e}");
     }
 
     #[test]

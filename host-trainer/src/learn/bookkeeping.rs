@@ -238,6 +238,23 @@ pub fn regression_with_offset(rows: &[Vec<f64>], returns: &[f64]) -> Option<(Vec
     g.iter().all(|v| v.is_finite()).then_some((g, offset))
 }
 
+/// Least squares `g = (XᵀX)⁻¹ Xᵀ R` without a constant column (eNAC with a
+/// baseline other than its own), by SVD as [`regression_with_offset`].
+pub fn regression(rows: &[Vec<f64>], returns: &[f64]) -> Option<Vec<f64>> {
+    let h = rows.len();
+    let n = rows.first()?.len();
+    let x = nalgebra::DMatrix::<f64>::from_fn(h, n, |r, c| {
+        rows.get(r)
+            .and_then(|row| row.get(c))
+            .copied()
+            .unwrap_or(0.0)
+    });
+    let y = nalgebra::DVector::<f64>::from_column_slice(returns);
+    let solution = x.svd(true, true).solve(&y, 1e-12).ok()?;
+    let g: Vec<f64> = solution.iter().copied().collect();
+    g.iter().all(|v| v.is_finite()).then_some(g)
+}
+
 /// Eligibilities `ψ^n = Σ_t ε_{t,k(n)} φ_n(t) / σ²` of a rollout run with
 /// `exploration` (Alg. 2.2 and 2.3), one per learned weight.
 pub fn eligibilities(
@@ -287,6 +304,17 @@ mod regression_tests {
                 && (g[1] + 1.0).abs() < 1e-12
                 && (offset - 3.0).abs() < 1e-12
         );
+    }
+
+    #[test]
+    fn without_the_constant_column_a_return_through_the_origin_is_recovered() {
+        let rows: Vec<Vec<f64>> = [[0.1, 0.3], [-0.2, 0.5], [0.4, -0.1], [0.3, 0.3]]
+            .iter()
+            .map(|r| r.to_vec())
+            .collect();
+        let returns: Vec<f64> = rows.iter().map(|r| 2.0 * r[0] - r[1]).collect();
+        let g = regression(&rows, &returns).unwrap();
+        assert!((g[0] - 2.0).abs() < 1e-12 && (g[1] + 1.0).abs() < 1e-12);
     }
 }
 

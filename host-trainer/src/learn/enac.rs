@@ -4,7 +4,9 @@
 //! a seed and replayed here; eligibilities `ψ^{h,n} = Σ_t ε_t φ_n(t) / σ²`;
 //! the natural gradient and the constant baseline from one regression,
 //! `[g; R_ref] = (ΨᵀΨ)⁻¹ Ψᵀ R` with a column of ones; `θ ← θ + α g`.
-//! Returns are the task's raw returns.
+//! Returns are the task's raw returns. [`Baseline::Mean`] and
+//! [`Baseline::None`] replace the fitted `R_ref` by the batch's mean return
+//! or nothing, for the sweep that compares them (`docs/tuning.md`).
 
 use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
@@ -12,8 +14,8 @@ use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
 use super::bookkeeping::positive_returns;
-use super::bookkeeping::regression_with_offset;
-use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::bookkeeping::{regression, regression_with_offset};
+use super::learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
 /// The eNAC learner.
@@ -49,7 +51,16 @@ impl Learner for Enac {
         let explorations = self.explorer.take_batch(feedback)?;
         let returns = positive_returns("eNAC", feedback, RewardTransform::None, false)?;
         let psi = self.explorer.eligibilities(&explorations, feedback);
-        if let Some((g, _reference)) = regression_with_offset(&psi, &returns) {
+        let gradient = match self.explorer.settings.baseline {
+            Baseline::Optimal => regression_with_offset(&psi, &returns).map(|(g, _reference)| g),
+            Baseline::Mean => {
+                let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
+                let centred: Vec<f64> = returns.iter().map(|r| r - mean).collect();
+                regression(&psi, &centred)
+            }
+            Baseline::None => regression(&psi, &returns),
+        };
+        if let Some(g) = gradient {
             self.explorer.step(&g);
         }
         Ok(())

@@ -135,6 +135,43 @@ pub struct Settings {
     /// early weights or stalls on the late ones.
     #[serde(default)]
     pub fisher_step: bool,
+    /// eNAC and VPG: what is subtracted from the returns.
+    #[serde(default)]
+    pub baseline: Baseline,
+}
+
+/// The baseline of the gradient learners eNAC and VPG.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Baseline {
+    /// The algorithm's own: eNAC's constant `R_ref` fitted with the gradient
+    /// (Alg. 2.3), VPG's per-parameter optimal `b_n` (Alg. 2.2).
+    #[default]
+    Optimal,
+    /// The batch's mean return (for eNAC, subtracted before a regression
+    /// without the constant column).
+    Mean,
+    /// None: the raw returns.
+    None,
+}
+
+impl Baseline {
+    /// Every baseline, in the order of listings.
+    pub const ALL: [Baseline; 3] = [Baseline::Optimal, Baseline::Mean, Baseline::None];
+
+    /// Its name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Baseline::Optimal => "optimal",
+            Baseline::Mean => "mean",
+            Baseline::None => "none",
+        }
+    }
+
+    /// The baseline called `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|b| b.name() == name)
+    }
 }
 
 impl Default for Settings {
@@ -148,6 +185,7 @@ impl Default for Settings {
             decay: 1.0,
             remember_initial: false,
             fisher_step: false,
+            baseline: Baseline::Optimal,
         }
     }
 }

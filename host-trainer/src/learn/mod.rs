@@ -34,5 +34,5 @@ pub mod tuning;
 pub mod vpg;
 
 pub use any::AnyLearner;
-pub use learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+pub use learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 pub use space::{ParamKindSet, ParamSpace};

@@ -17,7 +17,7 @@
 
 use sim_harness::TaskId;
 
-use super::learner::{Algorithm, Settings};
+use super::learner::{Algorithm, Baseline, Settings};
 
 /// PoWER's exploration σ on the coupling gains `κ`, `δ` of the Cartesian
 /// ball-in-a-cup, in physical units (1/s² of cup acceleration per metre of
@@ -79,5 +79,8 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         // Swept on `reach` only; elsewhere VPG keeps the plain step its
         // learning rate was swept with.
         fisher_step: matches!((task, algorithm), (TaskId::Reach, Algorithm::Vpg)),
+        // Each algorithm's own baseline; on `reach` it beat the batch's mean
+        // return and none (docs/tuning.md).
+        baseline: Baseline::Optimal,
     }
 }

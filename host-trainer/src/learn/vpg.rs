@@ -5,6 +5,8 @@
 //! `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b_n)`; `θ ← θ + α g`, or with
 //! [`Settings::fisher_step`] `θ_n ← θ_n + α g_n / F_nn`, a learning rate per
 //! parameter scaled by the parameter's Fisher information (see there why).
+//! [`Baseline::Mean`] and [`Baseline::None`] replace `b_n` by the batch's
+//! mean return or nothing, for the sweep that compares them (`docs/tuning.md`).
 
 use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
@@ -12,7 +14,7 @@ use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
 use super::bookkeeping::positive_returns;
-use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
 /// The VPG learner.
@@ -33,6 +35,21 @@ impl Vpg {
             explorer: ActionExplorer::new(space, settings, seed),
         }
     }
+}
+
+/// `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b)` with one baseline `b` for every parameter.
+pub fn gradient_with_baseline(psi: &[Vec<f64>], returns: &[f64], baseline: f64) -> Vec<f64> {
+    let n = psi.first().map_or(0, Vec::len);
+    let h = psi.len().max(1) as f64;
+    (0..n)
+        .map(|i| {
+            psi.iter()
+                .zip(returns)
+                .map(|(p, r)| p.get(i).copied().unwrap_or(0.0) * (r - baseline))
+                .sum::<f64>()
+                / h
+        })
+        .collect()
 }
 
 /// The per-parameter optimal baselines and the resulting gradient.
@@ -79,7 +96,14 @@ impl Learner for Vpg {
         let explorations = self.explorer.take_batch(feedback)?;
         let returns = positive_returns("VPG", feedback, RewardTransform::None, false)?;
         let psi = self.explorer.eligibilities(&explorations, feedback);
-        let (mut g, _) = gradient_with_optimal_baseline(&psi, &returns);
+        let mut g = match self.explorer.settings.baseline {
+            Baseline::Optimal => gradient_with_optimal_baseline(&psi, &returns).0,
+            Baseline::Mean => {
+                let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
+                gradient_with_baseline(&psi, &returns, mean)
+            }
+            Baseline::None => gradient_with_baseline(&psi, &returns, 0.0),
+        };
         if self.explorer.settings.fisher_step {
             let ticks = feedback.first().map_or(0, |f| f.rewards.len());
             let fisher = self.explorer.fisher_diagonal(ticks);
@@ -107,6 +131,15 @@ mod tests {
         assert!((b[1] - (0.0 + 2.0 + 36.0) / 10.0).abs() < 1e-12);
         let g0 = (1.0 * (1.0 - b[0]) + 2.0 * (2.0 - b[0]) - (4.0 - b[0])) / 3.0;
         assert!((g[0] - g0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn one_baseline_for_all_parameters_is_subtracted_from_every_return() {
+        let psi = vec![vec![1.0, 0.0], vec![2.0, 1.0], vec![-1.0, 3.0]];
+        let returns = [1.0, 2.0, 4.0];
+        let g = gradient_with_baseline(&psi, &returns, 2.0);
+        assert!((g[0] - (-1.0 + 0.0 - 2.0) / 3.0).abs() < 1e-12);
+        assert!((g[1] - (0.0 + 0.0 + 6.0) / 3.0).abs() < 1e-12);
     }
 
     #[test]
