@@ -13,7 +13,8 @@
 //! results are in `docs/tuning.md`; every cell there is a `host-trainer learn`
 //! command with `--sigma` or `--learning-rate`. eNAC and VPG on `reach` got
 //! more: σ, learning rate and batch swept together on tuning seeds (VPG also
-//! with and without its Fisher-scaled step), the same grid for both.
+//! with and without its Fisher-scaled step), then the baseline, the same grid
+//! for both.
 
 use sim_harness::TaskId;
 
@@ -79,8 +80,8 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         // Swept on `reach` only; elsewhere VPG keeps the plain step its
         // learning rate was swept with.
         fisher_step: matches!((task, algorithm), (TaskId::Reach, Algorithm::Vpg)),
-        // Each algorithm's own baseline; on `reach` it beat the batch's mean
-        // return and none (docs/tuning.md).
+        // Each algorithm's own baseline; on `reach` the batch's mean return
+        // tied with it and no baseline diverged (docs/tuning.md).
         baseline: Baseline::Optimal,
     }
 }
