@@ -281,6 +281,28 @@ fn the_exact_fisher_diagonal_is_the_mean_squared_eligibility() {
 }
 
 #[test]
+fn a_batch_of_rollouts_of_different_lengths_has_their_mean_fisher_diagonal() {
+    let init = small_reach_policy(4);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let mut explorer =
+        host_trainer::learn::action::ActionExplorer::new(space, Settings::default(), 1);
+    let long = explorer.fisher_diagonal(701);
+    let short = explorer.fisher_diagonal(301);
+    assert!(short.iter().zip(&long).all(|(s, l)| s < l));
+    let batch = [
+        Feedback::rewards(vec![0.0; 701]),
+        Feedback::rewards(vec![0.0; 301]),
+    ];
+    let mean = explorer.batch_fisher_diagonal(&batch);
+    for n in 0..4 {
+        let expected = (long[n] + short[n]) / 2.0;
+        assert!((mean[n] - expected).abs() < 1e-12 * expected, "weight {n}");
+    }
+    let same = explorer.batch_fisher_diagonal(&[batch[0].clone(), batch[0].clone()]);
+    assert_eq!(same, long);
+}
+
+#[test]
 fn vpg_with_the_fisher_step_divides_each_parameter_step_by_its_fisher_information() {
     // The same batch and returns told to VPG with and without the scaled
     // step: parameter n moves by α g_n and by α g_n / F_nn.
@@ -383,7 +405,12 @@ fn fdg_recovers_the_gradient_of_a_linear_return_exactly() {
 fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted_one() {
     let task = Benchmark::reach();
     let init = small_reach_policy(6);
-    for algorithm in [Algorithm::Power, Algorithm::Enac, Algorithm::Cmaes] {
+    for algorithm in [
+        Algorithm::Power,
+        Algorithm::Enac,
+        Algorithm::Vpg,
+        Algorithm::Cmaes,
+    ] {
         let config = LearnConfig {
             task: sim_harness::TaskId::Reach,
             algorithm,

@@ -93,6 +93,24 @@ impl ActionExplorer {
             .collect()
     }
 
+    /// The Fisher diagonal of the batch `feedback` answers: that of its
+    /// rollouts' length, averaged over the rollouts when their lengths differ
+    /// (a rollout stopped early carries less information).
+    pub fn batch_fisher_diagonal(&mut self, feedback: &[Feedback]) -> Vec<f64> {
+        let first = feedback.first().map_or(0, |f| f.rewards.len());
+        if feedback.iter().all(|f| f.rewards.len() == first) {
+            return self.fisher_diagonal(first);
+        }
+        let h = feedback.len() as f64;
+        let mut mean = vec![0.0; self.space.len()];
+        for f in feedback {
+            for (m, v) in mean.iter_mut().zip(self.fisher_diagonal(f.rewards.len())) {
+                *m += v / h;
+            }
+        }
+        mean
+    }
+
     /// `θ ← θ + α g`.
     pub fn step(&mut self, gradient: &[f64]) {
         for (t, g) in self.theta.iter_mut().zip(gradient) {

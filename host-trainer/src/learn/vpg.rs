@@ -105,8 +105,7 @@ impl Learner for Vpg {
             Baseline::None => gradient_with_baseline(&psi, &returns, 0.0),
         };
         if self.explorer.settings.fisher_step {
-            let ticks = feedback.first().map_or(0, |f| f.rewards.len());
-            let fisher = self.explorer.fisher_diagonal(ticks);
+            let fisher = self.explorer.batch_fisher_diagonal(feedback);
             scale_by_inverse(&mut g, &fisher);
         }
         self.explorer.step(&g);
