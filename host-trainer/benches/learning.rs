@@ -25,6 +25,7 @@ fn learning(c: &mut Criterion) {
             seed: 1,
             perturbation_scale: 0.0,
             perturbation_batch: 1,
+            batch_mean: Default::default(),
             test: TestSet::NOMINAL,
             tracking: Default::default(),
         };

@@ -53,6 +53,7 @@ fn every_learner_cuts_the_cost_of_the_reach_by_three_quarters_in_400_rollouts() 
             seed: 3,
             perturbation_scale: 0.0,
             perturbation_batch: 1,
+            batch_mean: Default::default(),
             test: host_trainer::experiment::TestSet::NOMINAL,
             tracking: Default::default(),
         };
@@ -217,6 +218,7 @@ fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted
             seed: 9,
             perturbation_scale: 0.0,
             perturbation_batch: 1,
+            batch_mean: Default::default(),
             test: host_trainer::experiment::TestSet::NOMINAL,
             tracking: Default::default(),
         };
@@ -286,6 +288,7 @@ fn a_checkpoint_of_another_run_is_refused() {
         seed: 1,
         perturbation_scale: 0.0,
         perturbation_batch: 1,
+        batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
     };
@@ -349,4 +352,61 @@ fn comparisons_are_the_same_whatever_the_thread_count() {
         })
     };
     assert_eq!(run(1), run(3));
+}
+
+/// The exploration PoWER draws with after `updates` updates on a return of
+/// the distance from `θ*` (the initial mean), as the RMS over the weights
+/// of 200 draws, in units of the initial σ.
+fn exploration_after(updates: usize, adapt: bool, reward: impl Fn(&[f64]) -> f64) -> f64 {
+    let init = small_reach_policy(10);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let sigma = 2.0;
+    let settings = Settings {
+        sigma,
+        batch: 1,
+        memory: 10,
+        adapt_variance: adapt,
+        ..Settings::default()
+    };
+    let start: Vec<f64> = init.dofs[0].weights.iter().map(|&w| f64::from(w)).collect();
+    let mut learner =
+        AnyLearner::new(Algorithm::Power, space, settings, RewardTransform::None, 5).unwrap();
+    let offsets = |c: &host_trainer::learn::Candidate, from: &[f64]| -> Vec<f64> {
+        c.params.dofs[0].weights[..10]
+            .iter()
+            .zip(from)
+            .map(|(&w, s)| f64::from(w) - s)
+            .collect()
+    };
+    for _ in 0..updates {
+        let candidate = learner.ask().remove(0);
+        let mut rewards = vec![0.0; 700];
+        rewards[699] = reward(&offsets(&candidate, &start));
+        learner.tell(&[Feedback::rewards(rewards)]).unwrap();
+    }
+    let mean: Vec<f64> = learner.mean().dofs[0].weights[..10]
+        .iter()
+        .map(|&w| f64::from(w))
+        .collect();
+    let draws: Vec<f64> = (0..200)
+        .flat_map(|_| offsets(&learner.ask()[0], &mean))
+        .collect();
+    (draws.iter().map(|d| d * d).sum::<f64>() / draws.len() as f64).sqrt() / sigma
+}
+
+#[test]
+fn issue_12_power_shrinks_its_exploration_once_the_mean_is_where_the_reward_is() {
+    // The reward peaks at the start: the better rollouts are those that
+    // explored least, so the exploration shrinks, here to its floor.
+    let peak = |d: &[f64]| (-d.iter().map(|x| x * x).sum::<f64>() / 20.0).exp();
+    let fixed = exploration_after(300, false, peak);
+    let adapted = exploration_after(300, true, peak);
+    assert!((fixed - 1.0).abs() < 0.1, "{fixed}");
+    assert!(adapted < 0.3, "{adapted}");
+    // A reward that keeps rising along one direction, far from its peak:
+    // the better rollouts are those that explored that way, as far as
+    // any, and the exploration keeps most of its size (0.85–1 along the run).
+    let slope = |d: &[f64]| (d.iter().sum::<f64>() / 10.0).exp();
+    let climbing = exploration_after(300, true, slope);
+    assert!(climbing > 0.8, "{climbing}");
 }

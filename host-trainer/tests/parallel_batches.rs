@@ -20,6 +20,7 @@ fn run(task: TaskId, algorithm: Algorithm, batch: usize, threads: usize) -> Lear
         seed: 5,
         perturbation_scale: if batch > 1 { 1.0 } else { 0.0 },
         perturbation_batch: batch,
+        batch_mean: Default::default(),
         test: TestSet {
             trials: 4,
             perturbation_scale: if batch > 1 { 1.0 } else { 0.0 },

@@ -6,7 +6,7 @@
 use std::sync::Mutex;
 
 use firmware_core::{HostPolicy, ParamKind};
-use host_trainer::experiment::{Averaging, CurvePoint, Executor, ExperimentError};
+use host_trainer::experiment::{Averaging, BatchMean, CurvePoint, Executor, ExperimentError};
 use host_trainer::learn::{
     Algorithm, AnyLearner, Candidate, Feedback, Learner, ParamKindSet, ParamSpace, Settings,
 };
@@ -42,6 +42,8 @@ fn averaging_runs_each_candidate_on_fresh_rollouts_and_averages_per_step() {
     let averaging = Averaging {
         inner: &recorder,
         perturbations: 3,
+        mean: BatchMean::Arithmetic,
+        transform: RewardTransform::None,
     };
     let params = cup_policy().to_params().unwrap();
     let candidate = Candidate {
@@ -58,6 +60,69 @@ fn averaging_runs_each_candidate_on_fresh_rollouts_and_averages_per_step() {
     assert_eq!(feedback[1].rewards, vec![10.0, 1.0]);
     // Success only when every rollout of the candidate succeeded.
     assert_eq!(feedback[0].success, Some(false));
+}
+
+/// Rewards `exp(−α d²)` at tick 1 with `d²` = the rollout's number / 10,
+/// or nothing at all for rollout 9.
+struct Catches;
+
+impl Executor for Catches {
+    fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
+        Ok((first..first + batch.len() as u64)
+            .map(|n| {
+                let r = if n == 9 {
+                    0.0
+                } else {
+                    (-(n as f64) / 10.0).exp()
+                };
+                Feedback::rewards(vec![0.0, r, 0.0])
+            })
+            .collect())
+    }
+}
+
+#[test]
+fn issue_12_log_domain_batches_score_exp_of_the_mean_squared_distance() {
+    let candidate = Candidate {
+        params: cup_policy().to_params().unwrap(),
+        exploration: None,
+    };
+    let batch = [candidate.clone(), candidate.clone(), candidate];
+    let run = |mean, transform| {
+        Averaging {
+            inner: &Catches,
+            perturbations: 3,
+            mean,
+            transform,
+        }
+        .execute(&batch, 1)
+        .unwrap()
+    };
+    let log = run(BatchMean::LogDomain, RewardTransform::None);
+    // Rollouts 1, 2, 3: exp(−mean d²) = exp(−0.2), at the tick it was earned.
+    assert!((log[0].rewards[1] - (-0.2f64).exp()).abs() < 1e-15);
+    assert_eq!((log[0].rewards[0], log[0].rewards[2]), (0.0, 0.0));
+    let arithmetic = run(BatchMean::Arithmetic, RewardTransform::None);
+    let mean = ((-0.1f64).exp() + (-0.2f64).exp() + (-0.3f64).exp()) / 3.0;
+    assert!((arithmetic[0].rewards[1] - mean).abs() < 1e-15);
+    assert!(log[0].rewards[1] < arithmetic[0].rewards[1]);
+    // A rollout that earned nothing (9, in the third candidate) counts as
+    // the smallest positive double, exp(−708.4): the candidate's score is
+    // exp((−0.7 − 0.8 − 708.4) / 3), not 0.
+    let floor = f64::MIN_POSITIVE.ln();
+    let expected = ((-0.7 - 0.8 + floor) / 3.0).exp();
+    assert!(
+        (log[2].rewards[1] / expected - 1.0).abs() < 1e-9,
+        "{:?}",
+        log[2]
+    );
+    assert!(log[2].rewards[1] < 1e-100 && arithmetic[2].rewards[1] > 0.1);
+    // With returns made positive as exp(R), the rewards' mean is already
+    // the log domain's: both means agree.
+    assert_eq!(
+        run(BatchMean::LogDomain, RewardTransform::ExpOfReturn),
+        run(BatchMean::Arithmetic, RewardTransform::ExpOfReturn)
+    );
 }
 
 #[test]

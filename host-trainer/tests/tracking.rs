@@ -94,6 +94,7 @@ fn config(tracking: Tracking, rollouts: usize) -> LearnConfig {
         seed: 5,
         perturbation_scale: 0.0,
         perturbation_batch: 1,
+        batch_mean: Default::default(),
         test: TestSet::NOMINAL,
         tracking,
     }
@@ -118,9 +119,13 @@ fn a_checkpoint_records_its_plant_and_one_without_loads_as_ideal() {
     let file = dir.join("checkpoint.json");
     let mut state: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
-    assert_eq!(state["version"], 4);
+    assert_eq!(state["version"], 5);
     assert_eq!(state["config"]["tracking"], "ideal");
     state["config"].as_object_mut().unwrap().remove("tracking");
+    state["config"]
+        .as_object_mut()
+        .unwrap()
+        .remove("batch_mean");
     state["version"] = 3.into();
     let old = serde_json::to_string(&state).unwrap();
     std::fs::write(&file, &old).unwrap();
@@ -137,7 +142,7 @@ fn a_checkpoint_records_its_plant_and_one_without_loads_as_ideal() {
     assert_eq!(resumed, straight);
     let rewritten: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
-    assert_eq!(rewritten["version"], 4);
+    assert_eq!(rewritten["version"], 5);
     assert_eq!(rewritten["config"]["tracking"], "ideal");
 
     // The same checkpoint is not a run on the realistic plant.

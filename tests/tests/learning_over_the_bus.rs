@@ -50,6 +50,7 @@ fn power_and_enac_on_reach_learn_the_same_over_the_bus() {
             seed: 5,
             perturbation_scale: 0.0,
             perturbation_batch: 1,
+            batch_mean: Default::default(),
             test: host_trainer::experiment::TestSet::NOMINAL,
             tracking: Default::default(),
         };
@@ -85,6 +86,7 @@ fn coupling_gains_learned_with_perturbed_balls_and_200_hz_vision_are_the_same_ov
         seed: 11,
         perturbation_scale: 1.0,
         perturbation_batch: 1,
+        batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
     };
@@ -118,6 +120,7 @@ fn a_policy_that_starts_and_ends_moving_learns_the_same_over_the_bus() {
         seed: 3,
         perturbation_scale: 0.0,
         perturbation_batch: 1,
+        batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
     };

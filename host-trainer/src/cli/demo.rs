@@ -50,6 +50,9 @@ pub struct Args {
     /// PoWER's exploration σ on the coupling gains.
     #[arg(long, value_parser = values::POSITIVE, value_name = "SIGMA")]
     coupling_sigma: Option<f64>,
+    /// Coupling kernels per dof (13 in §4.5).
+    #[arg(long, value_parser = values::coupling_kernels, value_name = "N")]
+    coupling_kernels: Option<u16>,
     /// Learn every coupling gain, not only x→x, y→y, z→z.
     #[arg(long)]
     full_coupling: bool,
@@ -59,6 +62,31 @@ pub struct Args {
     /// Start the coupling's learning from zero gains instead of the hand-tuned ones.
     #[arg(long)]
     coupling_from_zero: bool,
+    /// How a coupling candidate's perturbations are averaged: `log-domain`
+    /// (`exp(−α · mean d²)`) or `arithmetic` (the mean of `exp(−α d²)`).
+    #[arg(long, value_parser = values::batch_mean, value_name = "MEAN")]
+    batch_mean: Option<host_trainer::experiment::BatchMean>,
+    /// PoWER on the gains: best rollouts each update reuses.
+    #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "N")]
+    coupling_memory: Option<usize>,
+    /// PoWER on the gains: forget rollouts older than the last N (0: never).
+    #[arg(long, value_name = "N")]
+    coupling_window: Option<usize>,
+    /// PoWER on the gains: adapt the exploration variance.
+    #[arg(long, value_name = "BOOL")]
+    coupling_adapt_variance: Option<bool>,
+    /// PoWER's exploration σ on the shape weights.
+    #[arg(long, value_parser = values::POSITIVE, value_name = "SIGMA")]
+    shape_sigma: Option<f64>,
+    /// PoWER on the shape: best rollouts each update reuses.
+    #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "N")]
+    shape_memory: Option<usize>,
+    /// PoWER on the shape: forget rollouts older than the last N (0: never).
+    #[arg(long, value_name = "N")]
+    shape_window: Option<usize>,
+    /// PoWER on the shape: adapt the exploration variance.
+    #[arg(long, value_name = "BOOL")]
+    shape_adapt_variance: Option<bool>,
     /// The ball-in-cup plant: `realistic` (the WAM's controller and
     /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
     /// commanded). Default: ideal.
@@ -70,7 +98,19 @@ impl Args {
     /// `config` with this command line's overrides of the coupling stage.
     fn adjust(&self, mut config: PipelineConfig) -> PipelineConfig {
         config.tracking = self.tracking.unwrap_or(config.tracking);
+        config.shape_sigma = self.shape_sigma.unwrap_or(config.shape_sigma);
+        let p = &mut config.shape_power;
+        p.memory = self.shape_memory.unwrap_or(p.memory);
+        p.window = self.shape_window.unwrap_or(p.window);
+        p.adapt_variance = self.shape_adapt_variance.unwrap_or(p.adapt_variance);
         if let Some(c) = config.coupling.as_mut() {
+            c.batch_mean = self.batch_mean.unwrap_or(c.batch_mean);
+            c.kernels = self.coupling_kernels.unwrap_or(c.kernels);
+            c.power.memory = self.coupling_memory.unwrap_or(c.power.memory);
+            c.power.window = self.coupling_window.unwrap_or(c.power.window);
+            c.power.adapt_variance = self
+                .coupling_adapt_variance
+                .unwrap_or(c.power.adapt_variance);
             c.rollouts = self.coupling_rollouts.unwrap_or(c.rollouts);
             c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);
             c.sigma = self.coupling_sigma.unwrap_or(c.sigma);

@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use host_trainer::can::BusExecutor;
 use host_trainer::experiment::{
-    curve_csv, learn, rollouts_csv, Executor, LearnConfig, LearnOutcome, SimExecutor, TestSet,
+    curve_csv, learn, rollouts_csv, BatchMean, Executor, LearnConfig, LearnOutcome, SimExecutor,
+    TestSet,
 };
 use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace, Settings};
 use host_trainer::PolicyFile;
@@ -51,6 +52,11 @@ pub struct Args {
     /// rewards are averaged (§3.4); --rollouts counts every one.
     #[arg(long, default_value_t = 1, value_parser = values::AT_LEAST_ONE, value_name = "K")]
     perturbation_batch: usize,
+    /// How a candidate's --perturbation-batch rollouts combine:
+    /// `log-domain` (the mean of the logarithms of the positive returns, for
+    /// the ball-in-cup `exp(−α · mean d²)`) or `arithmetic`.
+    #[arg(long, default_value = "log-domain", value_parser = values::batch_mean, value_name = "MEAN")]
+    batch_mean: BatchMean,
     /// Score the learning curve on this many fixed perturbed initial states
     /// (at --test-scale) instead of the nominal one.
     #[arg(long, default_value_t = 1, value_parser = values::AT_LEAST_ONE, value_name = "N")]
@@ -70,6 +76,12 @@ pub struct Args {
     /// PoWER: adapt the exploration variance from the best rollouts (overrides the table).
     #[arg(long)]
     adapt_variance: Option<bool>,
+    /// PoWER: best rollouts each update reuses (overrides the table).
+    #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "N")]
+    memory: Option<usize>,
+    /// PoWER: forget rollouts older than the last N (0: never; overrides the table).
+    #[arg(long, value_name = "N")]
+    window: Option<usize>,
     /// Where to write the learned policy; curve.csv goes next to it.
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -96,6 +108,8 @@ impl Args {
         settings.learning_rate = self.learning_rate.unwrap_or(settings.learning_rate);
         settings.batch = self.batch.unwrap_or(settings.batch);
         settings.adapt_variance = self.adapt_variance.unwrap_or(settings.adapt_variance);
+        settings.memory = self.memory.unwrap_or(settings.memory);
+        settings.window = self.window.unwrap_or(settings.window);
         settings
     }
 
@@ -123,6 +137,7 @@ impl Args {
             seed: self.seed,
             perturbation_scale: self.perturbation_scale,
             perturbation_batch: self.perturbation_batch,
+            batch_mean: self.batch_mean,
             test: TestSet {
                 trials: self.test_trials,
                 perturbation_scale: self.test_scale,

@@ -116,6 +116,23 @@ pub fn tracking(s: &str) -> Result<Tracking, String> {
         .map_err(|e: sim_harness::tasks::ball_in_cup::UnknownTracking| e.to_string())
 }
 
+/// Coupling kernels per dof of a coupled policy: 2 to the host capacity.
+pub fn coupling_kernels(s: &str) -> Result<u16, String> {
+    let max = firmware_core::HOST_COUPLING_KERNELS;
+    match s.trim().parse::<u16>() {
+        Ok(n) if (2..=max).contains(&usize::from(n)) => Ok(n),
+        _ => Err(format!(
+            "`{s}` is not a coupling kernel count from 2 to {max}"
+        )),
+    }
+}
+
+/// How a candidate's perturbations are averaged.
+pub fn batch_mean(s: &str) -> Result<host_trainer::experiment::BatchMean, String> {
+    s.parse()
+        .map_err(|e: host_trainer::experiment::UnknownBatchMean| e.to_string())
+}
+
 /// A kernel count, or `auto`.
 pub fn basis(s: &str) -> Result<BasisChoice, String> {
     if s.eq_ignore_ascii_case("auto") {

@@ -8,7 +8,7 @@ use sim_harness::{Task, TaskId};
 use super::curve::CurvePoint;
 use super::error::ExperimentError;
 use super::evaluate::TestSet;
-use super::executor::SimExecutor;
+use super::executor::{BatchMean, SimExecutor};
 use super::run::{learn, LearnConfig};
 use super::seeds::comparison_run_seed;
 use crate::learn::{Algorithm, ParamKindSet, Settings};
@@ -212,6 +212,7 @@ pub fn compare(
                 seed,
                 perturbation_scale: config.perturbation_scale,
                 perturbation_batch: 1,
+                batch_mean: BatchMean::default(),
                 test: TestSet::NOMINAL,
                 tracking: config.tracking,
             };

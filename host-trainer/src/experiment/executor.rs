@@ -6,10 +6,12 @@
 //!   in parallel (the results do not depend on the thread count: each
 //!   rollout's environment seed is a function of its number);
 //! - [`Averaging`]: wraps any executor and scores each candidate on several
-//!   freshly drawn perturbations (§3.4).
+//!   freshly drawn perturbations (§3.4), averaging in the log domain of the
+//!   return the learners weight by ([`BatchMean`]).
 
 use rayon::prelude::*;
-use sim_harness::{RolloutOptions, Task, VisionModel};
+use serde::{Deserialize, Serialize};
+use sim_harness::{RewardTransform, RolloutOptions, Task, VisionModel};
 
 use super::error::ExperimentError;
 use super::policies::run_rollout;
@@ -102,13 +104,107 @@ pub struct Averaging<'a> {
     pub inner: &'a dyn Executor,
     /// Rollouts per candidate (1: no averaging).
     pub perturbations: usize,
+    /// How the rollouts of one candidate combine into its score.
+    pub mean: BatchMean,
+    /// How the task makes its returns positive for the learners.
+    pub transform: RewardTransform,
+}
+
+/// How the rollouts of one candidate, each on its own perturbation, combine
+/// into the feedback its learner is told.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BatchMean {
+    /// The per-step rewards averaged over the rollouts: their returns'
+    /// arithmetic mean.
+    Arithmetic,
+    /// The mean in the log domain of the positive return the learner weights
+    /// by. With returns made positive as `exp(R)` that is [`Self::Arithmetic`]
+    /// over the rewards again (`exp` of the mean `R`). With positive returns
+    /// used as they are, such as the ball-in-a-cup's `exp(−α d²)` (eq. 4.18),
+    /// it is their geometric mean, `exp(−α · mean d²)`: the arithmetic mean
+    /// of such near-binary rewards is dominated by the one perturbation
+    /// that happened to go in, and tells a candidate that handles every
+    /// perturbation a little better from one that got lucky once, poorly.
+    /// The per-step rewards keep their arithmetic mean's timing, scaled so
+    /// that they sum to the geometric mean. A rollout that earned nothing
+    /// (the ball never crossed the rim, or `exp(−α d²)` underflowed) counts
+    /// as the smallest positive double, `exp(−708)`, so a candidate is not
+    /// scored 0 for one such rollout and a batch of them still ranks by the
+    /// others; a batch with a negative return is averaged arithmetically.
+    #[default]
+    LogDomain,
 }
 
 impl std::fmt::Debug for Averaging<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Averaging")
             .field("perturbations", &self.perturbations)
+            .field("mean", &self.mean)
             .finish()
+    }
+}
+
+impl BatchMean {
+    /// Both, in the order the command line lists them.
+    pub const ALL: [Self; 2] = [Self::LogDomain, Self::Arithmetic];
+
+    /// The name on the command line and in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Arithmetic => "arithmetic",
+            Self::LogDomain => "log-domain",
+        }
+    }
+
+    /// The feedback of one candidate from those of its rollouts.
+    fn combine(self, group: &[Feedback], transform: RewardTransform) -> Feedback {
+        let k = group.len().max(1) as f64;
+        let ticks = group.iter().map(|f| f.rewards.len()).max().unwrap_or(0);
+        let mut rewards = vec![0.0; ticks];
+        for f in group {
+            for (sum, r) in rewards.iter_mut().zip(&f.rewards) {
+                *sum += r / k;
+            }
+        }
+        if self == BatchMean::LogDomain && transform == RewardTransform::None {
+            let returns: Vec<f64> = group.iter().map(|f| f.rewards.iter().sum()).collect();
+            if returns.iter().all(|r| *r >= 0.0) {
+                let arithmetic: f64 = returns.iter().sum::<f64>() / k;
+                let logs = returns.iter().map(|r| libm::log(r.max(f64::MIN_POSITIVE)));
+                let geometric = libm::exp(logs.sum::<f64>() / k);
+                let scale = if arithmetic > 0.0 {
+                    geometric / arithmetic
+                } else {
+                    0.0
+                };
+                for r in &mut rewards {
+                    *r *= scale;
+                }
+            }
+        }
+        let success = group
+            .iter()
+            .map(|f| f.success)
+            .collect::<Option<Vec<bool>>>()
+            .map(|s| s.iter().all(|x| *x));
+        Feedback { rewards, success }
+    }
+}
+
+/// A batch mean that is neither `log-domain` nor `arithmetic`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown batch mean `{0}` (log-domain, arithmetic)")]
+pub struct UnknownBatchMean(pub String);
+
+impl std::str::FromStr for BatchMean {
+    type Err = UnknownBatchMean;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == s.trim())
+            .ok_or_else(|| UnknownBatchMean(s.to_string()))
     }
 }
 
@@ -132,21 +228,7 @@ impl Averaging<'_> {
         let all = self.inner.execute(&repeated, first)?;
         let averaged = all
             .chunks(k)
-            .map(|group| {
-                let ticks = group.iter().map(|f| f.rewards.len()).max().unwrap_or(0);
-                let mut rewards = vec![0.0; ticks];
-                for f in group {
-                    for (sum, r) in rewards.iter_mut().zip(&f.rewards) {
-                        *sum += r / k as f64;
-                    }
-                }
-                let success = group
-                    .iter()
-                    .map(|f| f.success)
-                    .collect::<Option<Vec<bool>>>()
-                    .map(|s| s.iter().all(|x| *x));
-                Feedback { rewards, success }
-            })
+            .map(|group| self.mean.combine(group, self.transform))
             .collect();
         Ok((averaged, all))
     }

@@ -29,7 +29,7 @@ pub use compare::{compare, near_optimum, summary_csv, CompareConfig, Comparison,
 pub use curve::{curve_csv, CurvePoint};
 pub use error::{CheckpointError, ExperimentError};
 pub use evaluate::{evaluate, wilson_interval, Evaluation, TestSet};
-pub use executor::{Averaging, Executor, SimExecutor};
+pub use executor::{Averaging, BatchMean, Executor, SimExecutor, UnknownBatchMean};
 pub use rollouts::{rollouts_csv, RolloutRecord};
 pub use run::{checkpoint_tracking, learn, new_learner, LearnConfig, LearnOutcome, RunState};
 pub use seeds::{derive_seed, Stream, Trials};

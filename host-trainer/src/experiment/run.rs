@@ -12,7 +12,7 @@ use sim_harness::{RewardTransform, Task, TaskId, VisionModel};
 use super::curve::CurvePoint;
 use super::error::{CheckpointError, ExperimentError};
 use super::evaluate::{evaluate, TestSet};
-use super::executor::{Averaging, Executor};
+use super::executor::{Averaging, BatchMean, Executor};
 use super::rollouts::RolloutRecord;
 use super::seeds::{Stream, Trials};
 use crate::learn::{Algorithm, AnyLearner, Learner, ParamKindSet, ParamSpace, Settings};
@@ -39,6 +39,9 @@ pub struct LearnConfig {
     /// averaged ([`Averaging`]); `rollouts` counts every one of them.
     #[serde(default = "one")]
     pub perturbation_batch: usize,
+    /// How a candidate's rollouts on its perturbations combine.
+    #[serde(default = "arithmetic")]
+    pub batch_mean: BatchMean,
     /// How the learning curve scores the mean policy.
     #[serde(default)]
     pub test: TestSet,
@@ -50,6 +53,11 @@ pub struct LearnConfig {
 
 fn one() -> usize {
     1
+}
+
+/// What checkpoints before version 5 averaged by.
+fn arithmetic() -> BatchMean {
+    BatchMean::Arithmetic
 }
 
 /// A learning run's state: what a checkpoint holds.
@@ -85,13 +93,34 @@ pub struct LearnOutcome {
 /// The checkpoint layout this build writes (2: PoWER's memory keeps
 /// per-parameter weights instead of reward-to-go; 3: every exploratory
 /// rollout is recorded, not just each candidate's success; 4: the
-/// configuration names the plant, [`LearnConfig::tracking`]).
-const CHECKPOINT_VERSION: u32 = 4;
+/// configuration names the plant, [`LearnConfig::tracking`]; 5: it names
+/// the batch mean, PoWER may forget by age and its memory records each
+/// rollout's exploration as drawn).
+const CHECKPOINT_VERSION: u32 = 5;
 
-/// The oldest layout this build still reads: version 3 is version 4
-/// without the plant, which was then always the ideal one (the field's
-/// default), so it resumes as such and is rewritten as version 4.
+/// The oldest layout this build still reads: versions 3 and 4 are version
+/// 5 without what it added, whose defaults are what those builds did (the
+/// ideal plant, arithmetic batch means, a memory that never forgets), so
+/// they resume as such and are rewritten as version 5. A run of theirs
+/// that adapted PoWER's variance is refused: the rule has changed.
 const OLDEST_READABLE_CHECKPOINT: u32 = 3;
+
+/// Whether a checkpoint of layout `version` resumes `config`'s run.
+/// A candidate of one rollout has no batch to average, so its batch mean,
+/// which older checkpoints do not name, does not tell runs apart.
+fn resumes(state: &RunState, config: &LearnConfig) -> bool {
+    let changed_rule = state.version < 5 && state.config.settings.adapt_variance;
+    let canonical = |c: &LearnConfig| {
+        let mut c = c.clone();
+        if c.perturbation_batch <= 1 {
+            c.batch_mean = BatchMean::default();
+        }
+        c
+    };
+    canonical(&state.config) == canonical(config)
+        && (OLDEST_READABLE_CHECKPOINT..=CHECKPOINT_VERSION).contains(&state.version)
+        && !changed_rule
+}
 
 /// The plant of the run checkpointed in `dir`, if there is a checkpoint:
 /// what a resumed run without an explicit plant keeps.
@@ -174,11 +203,9 @@ pub fn learn(
         None => None,
     };
     let mut state = match resumed {
-        Some(mut s)
-            if s.config == *config
-                && (OLDEST_READABLE_CHECKPOINT..=CHECKPOINT_VERSION).contains(&s.version) =>
-        {
+        Some(mut s) if resumes(&s, config) => {
             s.version = CHECKPOINT_VERSION;
+            s.config = config.clone();
             s
         }
         Some(_) => {
@@ -210,6 +237,8 @@ pub fn learn(
     let averaging = Averaging {
         inner: executor,
         perturbations: per_candidate,
+        mean: config.batch_mean,
+        transform: info.reward_transform,
     };
     loop {
         let batch = state.learner.ask();

@@ -48,37 +48,89 @@ pub struct Remembered {
     pub weights: Vec<f64>,
     /// Its (positive) return.
     pub value: f64,
+    /// Its exploration as drawn, `θ − θ̄` with `θ̄` the mean it was drawn
+    /// around (empty for a learner that does not adapt its variance).
+    #[serde(default)]
+    pub explored: Vec<f64>,
 }
 
-/// The best rollouts seen so far, at most `capacity`, best first.
+/// The rollouts a reusing learner draws on: the best `capacity` of those
+/// seen so far or, with a `window`, of the last `window` offered.
+///
+/// Kept forever, a rollout that was lucky once (a candidate that drew five
+/// easy perturbations) stays ahead of every later one and new candidates
+/// rarely enter; forgotten by age, each rollout is reused for as many
+/// updates as the window lasts and is never run again.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BestRollouts {
     capacity: usize,
+    /// Rollouts offered before the last `window` are forgotten (0: never).
+    #[serde(default)]
+    window: usize,
+    /// Rollouts offered so far.
+    #[serde(default)]
+    offered: u64,
+    /// With a window, every rollout of it, best first, each with the number
+    /// it was offered as; without one, the best `capacity`.
     entries: Vec<Remembered>,
+    #[serde(default)]
+    born: Vec<u64>,
 }
 
 impl BestRollouts {
-    /// An empty memory of `capacity` rollouts.
+    /// An empty memory of the best `capacity` rollouts ever offered.
     pub fn new(capacity: usize) -> Self {
+        Self::forgetting(capacity, 0)
+    }
+
+    /// An empty memory of the best `capacity` of the last `window` rollouts
+    /// offered (`window` 0: never forget). A window shorter than the
+    /// capacity is the capacity.
+    pub fn forgetting(capacity: usize, window: usize) -> Self {
+        let capacity = capacity.max(1);
         Self {
-            capacity: capacity.max(1),
+            capacity,
+            window: if window == 0 { 0 } else { window.max(capacity) },
+            offered: 0,
             entries: Vec::new(),
+            born: Vec::new(),
         }
     }
 
     /// Offers a rollout; it is kept if it is among the best. Among equal
     /// returns the older one stays ahead, so the order is deterministic.
     pub fn offer(&mut self, rollout: Remembered) {
+        self.offered += 1;
+        if self.window > 0 {
+            let oldest = self.offered.saturating_sub(self.window as u64);
+            let mut k = 0;
+            self.entries.retain(|_| {
+                let keep = self.born.get(k).is_some_and(|&b| b > oldest);
+                k += 1;
+                keep
+            });
+            self.born.retain(|&b| b > oldest);
+        }
         let at = self.entries.partition_point(|e| e.value >= rollout.value);
-        if at < self.capacity {
+        let limit = if self.window > 0 {
+            self.window
+        } else {
+            self.capacity
+        };
+        if at < limit {
             self.entries.insert(at, rollout);
-            self.entries.truncate(self.capacity);
+            self.entries.truncate(limit);
+            if self.window > 0 {
+                self.born.insert(at, self.offered);
+                self.born.truncate(limit);
+            }
         }
     }
 
-    /// The kept rollouts, best first.
+    /// The rollouts an update reuses, best first.
     pub fn entries(&self) -> &[Remembered] {
-        &self.entries
+        let n = self.entries.len().min(self.capacity);
+        self.entries.get(..n).unwrap_or(&[])
     }
 
     /// The best return kept.
@@ -180,10 +232,36 @@ mod tests {
                 theta: vec![i as f64],
                 weights: vec![],
                 value: v,
+                explored: vec![],
             });
         }
         let kept: Vec<(f64, f64)> = m.entries().iter().map(|e| (e.value, e.theta[0])).collect();
         assert_eq!(kept, vec![(0.9, 1.0), (0.9, 4.0), (0.7, 5.0)]);
+    }
+
+    #[test]
+    fn a_window_forgets_the_lucky_old_rollout_and_lets_later_ones_in() {
+        // Best 2 of the last 4: the 0.95 of rollout 0 is reused while it is
+        // among the last four offered, then the best of the newer ones are.
+        let mut m = BestRollouts::forgetting(2, 4);
+        let kept =
+            |m: &BestRollouts| -> Vec<f64> { m.entries().iter().map(|e| e.theta[0]).collect() };
+        let mut seen = Vec::new();
+        for (i, v) in [0.95, 0.2, 0.5, 0.3, 0.4, 0.1, 0.6].into_iter().enumerate() {
+            m.offer(Remembered {
+                theta: vec![i as f64],
+                weights: vec![],
+                value: v,
+                explored: vec![],
+            });
+            seen.push(kept(&m));
+        }
+        assert_eq!(seen[3], vec![0.0, 2.0]);
+        // Rollout 0 left with rollout 4; rollout 1 (0.2), rejected from
+        // the best two when it came, is still in the window's record.
+        assert_eq!(seen[4], vec![2.0, 4.0]);
+        assert_eq!(seen[5], vec![2.0, 4.0]);
+        assert_eq!(seen[6], vec![6.0, 4.0]);
     }
 
     #[test]

@@ -116,6 +116,10 @@ pub struct Settings {
     pub batch: usize,
     /// PoWER: best rollouts reused by importance sampling.
     pub memory: usize,
+    /// PoWER: the memory draws on the last `window` rollouts only, older
+    /// ones are forgotten (0: the best ever seen are kept forever).
+    #[serde(default)]
+    pub window: usize,
     /// PoWER: adapt the exploration variance from the best rollouts.
     pub adapt_variance: bool,
     /// PI^BB and CMA-ES: per-update decay of the exploration (1 = none).
@@ -136,6 +140,7 @@ impl Default for Settings {
             learning_rate: 0.1,
             batch: 10,
             memory: 10,
+            window: 0,
             adapt_variance: false,
             decay: 1.0,
             remember_initial: false,

@@ -17,8 +17,18 @@
 //! the rollout is offered to the memory, so an update costs
 //! `memory × parameters`, not `memory × parameters × ticks`.
 //! Optionally the exploration variance is re-estimated from the same
-//! weighted rollouts, `σᵢ² = Σ aᵢ Q (εᵢ)² / Σ aᵢ Q`, floored at 5 % of its
-//! initial value. Each parameter's σ is the setting times its unit
+//! weighted rollouts, `c² = Σᵢ Σ aᵢ Q (εᵢ/σ₀ᵢ)² / Σᵢ Σ aᵢ Q` and
+//! `σᵢ = c σ₀ᵢ` with `c` kept in [[`VARIANCE_FLOOR`], 1], where `εᵢ` is each
+//! rollout's exploration *as drawn* (from the mean it was drawn around) and
+//! `σ₀` the initial σ. Measured from the updated mean instead (as Kober's
+//! published sample does), the best rollout's `ε` is nearly zero right after
+//! the mean moved to it, and σ collapses before anything succeeds. As
+//! drawn, `c` stays near 1 while better rollouts are those that explored in
+//! the right direction, and shrinks once they are those that explored
+//! least, i.e. once the mean sits where the reward is. One `c` pools every
+//! parameter: per parameter, the estimate from the few rollouts that carry
+//! the weight is one squared draw (median 0.45 σ²), and σ would shrink from
+//! noise alone. Each parameter's σ is the setting times its unit
 //! ([`ParamSpace::unit`]: 1 but for coupling gains explored in physical units).
 
 use firmware_core::HostParams;
@@ -32,6 +42,10 @@ use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Sett
 use super::sampling::{gaussian_around, parameter_candidate};
 use super::space::ParamSpace;
 
+/// The smallest exploration the variance adaptation shrinks to, as a
+/// fraction of the initial σ (Kober's published sample clips at 0.1).
+pub const VARIANCE_FLOOR: f64 = 0.1;
+
 /// The PoWER learner.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Power {
@@ -44,6 +58,10 @@ pub struct Power {
     rng: ChaCha8Rng,
     memory: BestRollouts,
     pending: Vec<Vec<f64>>,
+    /// The mean each pending candidate was drawn around (empty for the
+    /// unexplored start, which is no draw of the exploration).
+    #[serde(default)]
+    drawn_around: Vec<Vec<f64>>,
 }
 
 impl Power {
@@ -63,8 +81,9 @@ impl Power {
             settings,
             transform,
             rng: ChaCha8Rng::seed_from_u64(seed),
-            memory: BestRollouts::new(settings.memory),
+            memory: BestRollouts::forgetting(settings.memory, settings.window),
             pending: Vec::new(),
+            drawn_around: Vec::new(),
         }
     }
 
@@ -89,24 +108,32 @@ impl Power {
             RewardTransform::None => 1.0,
         };
         let factors: Vec<f64> = entries.iter().map(|e| factor(e.value)).collect();
-        for (i, (theta, sigma)) in self.theta.iter_mut().zip(&mut self.sigma).enumerate() {
-            let (mut num, mut den, mut var) = (0.0, 0.0, 0.0);
+        // The variance's estimate pools every parameter, each exploration
+        // in units of its initial σ, so it is not one rollout's noise.
+        let (mut var, mut var_den) = (0.0, 0.0);
+        for (i, theta) in self.theta.iter_mut().enumerate() {
+            let start = self.initial_sigma * self.space.unit(i);
+            let (mut num, mut den) = (0.0, 0.0);
             for (e, &q) in entries.iter().zip(&factors) {
                 let (Some(&t), Some(&w)) = (e.theta.get(i), e.weights.get(i)) else {
                     continue;
                 };
-                let eps = t - *theta;
                 let weight = q * w;
-                num += eps * weight;
+                num += (t - *theta) * weight;
                 den += weight;
-                var += eps * eps * weight;
+                if let Some(&drawn) = e.explored.get(i) {
+                    var += (drawn / start) * (drawn / start) * weight;
+                    var_den += weight;
+                }
             }
             if den > 0.0 && den.is_finite() {
                 *theta += num / den;
-                if self.settings.adapt_variance {
-                    let floor = 0.05 * self.initial_sigma * self.space.unit(i);
-                    *sigma = (var / den).sqrt().max(floor);
-                }
+            }
+        }
+        if self.settings.adapt_variance && var_den > 0.0 && var_den.is_finite() {
+            let scale = (var / var_den).sqrt().clamp(VARIANCE_FLOOR, 1.0);
+            for (i, sigma) in self.sigma.iter_mut().enumerate() {
+                *sigma = scale * self.initial_sigma * self.space.unit(i);
             }
         }
     }
@@ -142,8 +169,10 @@ impl Learner for Power {
         self.pending = (0..self.settings.batch)
             .map(|_| gaussian_around(&self.theta, |k| sigma[k], &mut self.rng))
             .collect();
+        self.drawn_around = vec![self.theta.clone(); self.pending.len()];
         if first && self.settings.remember_initial {
             self.pending.insert(0, self.theta.clone());
+            self.drawn_around.insert(0, Vec::new());
         }
         self.pending
             .iter()
@@ -168,13 +197,21 @@ impl Learner for Power {
             }
         }
         let pending = std::mem::take(&mut self.pending);
-        for (theta, f) in pending.into_iter().zip(feedback) {
+        let around = std::mem::take(&mut self.drawn_around);
+        for (k, (theta, f)) in pending.into_iter().zip(feedback).enumerate() {
             let value = f.rewards.iter().sum();
             let weights = self.weights(&f.rewards);
+            let explored = match around.get(k) {
+                Some(mean) if self.settings.adapt_variance => {
+                    theta.iter().zip(mean).map(|(t, m)| t - m).collect()
+                }
+                _ => Vec::new(),
+            };
             self.memory.offer(Remembered {
                 theta,
                 weights,
                 value,
+                explored,
             });
         }
         self.update();

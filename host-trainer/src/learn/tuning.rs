@@ -22,6 +22,14 @@ use super::learner::{Algorithm, Settings};
 /// deviation, `ParamSpace::unit`); swept 3/10/30 over 20 runs (`docs/tuning.md`).
 pub const COUPLING_SIGMA: f64 = 10.0;
 
+/// PoWER's memory, forgetting and variance rule on the coupling gains
+/// (`docs/tuning.md`).
+pub const COUPLING_POWER: crate::pipeline::PowerChoices = crate::pipeline::PowerChoices {
+    memory: 10,
+    window: 0,
+    adapt_variance: false,
+};
+
 /// The settings of `algorithm` on `task`, with `dims` learned parameters.
 pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
     let regression_batch = dims + 5;
@@ -69,6 +77,7 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         learning_rate,
         batch,
         memory,
+        window: 0,
         adapt_variance: adapt,
         decay,
         remember_initial: false,

@@ -4,6 +4,7 @@
 use sim_harness::tasks::ball_in_cup::{BallInCup, Tracking, ALPHA_COUPLING};
 use sim_harness::TaskId;
 
+use crate::experiment::BatchMean;
 use crate::imitation::DEFAULT_COUPLING_KERNELS;
 use crate::learn::tuning::{self, COUPLING_SIGMA};
 use crate::learn::Algorithm;
@@ -19,6 +20,8 @@ pub struct PipelineConfig {
     pub shape_rollouts: usize,
     /// PoWER's exploration σ on the shape weights.
     pub shape_sigma: f64,
+    /// PoWER's other settings on the shape weights.
+    pub shape_power: PowerChoices,
     /// The coupling stage, if run.
     pub coupling: Option<CouplingConfig>,
     /// Rollouts of each held-out evaluation.
@@ -36,9 +39,13 @@ pub struct CouplingConfig {
     pub rollouts: usize,
     /// Perturbations each candidate is averaged over.
     pub perturbation_batch: usize,
+    /// How they are averaged.
+    pub batch_mean: BatchMean,
     /// PoWER's exploration σ on the gains, in units of cup acceleration per
     /// deviation (1/s² per m, see `ParamSpace::unit`).
     pub sigma: f64,
+    /// PoWER's other settings on the gains.
+    pub power: PowerChoices,
     /// Fixed perturbations the learning curve is scored on.
     pub test_trials: usize,
     /// Learn only the gains from each external axis to the cup axis of the
@@ -55,6 +62,37 @@ pub struct CouplingConfig {
     pub from_hand_tuned: bool,
 }
 
+/// The PoWER settings a pipeline stage can choose besides σ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PowerChoices {
+    /// Best rollouts each update reuses.
+    pub memory: usize,
+    /// Rollouts older than the last `window` are forgotten (0: never).
+    pub window: usize,
+    /// Adapt the exploration variance.
+    pub adapt_variance: bool,
+}
+
+impl PowerChoices {
+    /// The tuned choices of PoWER on `task` (`learn::tuning`).
+    pub fn tuned(task: TaskId) -> Self {
+        let s = tuning::settings(task, Algorithm::Power, 1);
+        Self {
+            memory: s.memory,
+            window: s.window,
+            adapt_variance: s.adapt_variance,
+        }
+    }
+
+    /// `settings` with these choices.
+    pub fn apply(self, mut settings: crate::learn::Settings) -> crate::learn::Settings {
+        settings.memory = self.memory;
+        settings.window = self.window;
+        settings.adapt_variance = self.adapt_variance;
+        settings
+    }
+}
+
 impl PipelineConfig {
     /// The full pipeline on the Cartesian task (§4.5).
     pub fn cartesian(seed: u64) -> Self {
@@ -63,6 +101,7 @@ impl PipelineConfig {
             seed,
             shape_rollouts: 150,
             shape_sigma: tuning::settings(TaskId::BallInCup, Algorithm::Power, 1).sigma,
+            shape_power: PowerChoices::tuned(TaskId::BallInCup),
             coupling: Some(CouplingConfig::default()),
             evaluation_trials: 200,
             tracking: Tracking::default(),
@@ -79,6 +118,7 @@ impl PipelineConfig {
             seed,
             shape_rollouts: 150,
             shape_sigma: tuning::settings(TaskId::BallInCupJoint, Algorithm::Power, 1).sigma,
+            shape_power: PowerChoices::tuned(TaskId::BallInCupJoint),
             coupling: Some(CouplingConfig {
                 diagonal: false,
                 test_trials: 10,
@@ -96,7 +136,9 @@ impl Default for CouplingConfig {
             kernels: DEFAULT_COUPLING_KERNELS,
             rollouts: 1000,
             perturbation_batch: 5,
+            batch_mean: BatchMean::default(),
             sigma: COUPLING_SIGMA,
+            power: tuning::COUPLING_POWER,
             test_trials: 20,
             diagonal: true,
             alpha: ALPHA_COUPLING,

@@ -6,13 +6,15 @@
 //!    ball goes in (the learning curve scores the mean policy after every
 //!    update).
 //! 3. Perceptual coupling: `ȳ` fitted to the learned motion
-//!    ([`expected`]), then PoWER on the gains `κ`, `δ` with the ball's
-//!    initial state perturbed at 1× σ, every candidate's reward averaged over
-//!    a small batch of freshly drawn perturbations; the learning curve scores
-//!    the mean policy on a fixed test set of perturbations.
-//! 4. The hand-tuned coupling ([`hand_tuned`]) as the baseline.
-//! 5. Evaluation on perturbations never seen in training or tuning, at 1×
-//!    and 2× σ: no coupling, hand-tuned, learned.
+//!    ([`expected`]), then PoWER on the gains `κ`, `δ` from zero (as
+//!    imitation leaves them, §3.4; from the hand-tuned gains on request)
+//!    with the ball's initial state perturbed at 1× σ, every candidate
+//!    scored over a small batch of freshly drawn perturbations in the log
+//!    domain; the learning curve scores the mean policy on a fixed test set
+//!    of perturbations.
+//! 4. The hand-tuned coupling ([`hand_tuned`]) as the baseline to beat.
+//! 5. Evaluation on perturbations never seen in training or tuning, at 1×,
+//!    2× and 3× σ: no coupling, hand-tuned, learned.
 //!
 //! Both tasks run every step: the Cartesian one learns the same-axis gains
 //! (x→x, y→y, z→z), the joint-space one every gain from the ball's three
@@ -37,7 +39,7 @@ pub mod run;
 pub mod study;
 pub mod swing_up;
 
-pub use config::{coupling_task, coupling_task_on, CouplingConfig, PipelineConfig};
+pub use config::{coupling_task, coupling_task_on, CouplingConfig, PipelineConfig, PowerChoices};
 pub use error::PipelineError;
 pub use progress::Progress;
 pub use run::{converged_after, run, CouplingStage, PipelineRun, Robustness, ShapeStage};

@@ -8,6 +8,7 @@ use super::error::PipelineError;
 use super::progress::{reporter, Progress};
 use super::{expected, hand_tuned};
 use crate::experiment::seeds::{Stream, Trials};
+use crate::experiment::BatchMean;
 use crate::experiment::{
     evaluate, learn, CurvePoint, Evaluation, LearnConfig, LearnOutcome, SimExecutor, TestSet,
 };
@@ -110,6 +111,12 @@ pub fn converged_after(curve: &[CurvePoint]) -> Option<usize> {
         .map(|(_, p)| p.rollout)
 }
 
+/// The perturbation scales the held-out evaluation runs at: 1× σ is the
+/// training's, 2× σ §4.5's robustness test, and 3× σ where the learned
+/// coupling must "push the limits of the canceled perturbations
+/// significantly further" than the hand-tuned one (§4.5).
+pub const HELD_OUT_SCALES: [f64; 3] = [1.0, 2.0, 3.0];
+
 /// The held-out evaluation of one policy at one perturbation scale.
 #[derive(Debug, Clone)]
 pub struct Robustness {
@@ -162,13 +169,13 @@ pub fn run(config: &PipelineConfig, progress: &dyn Progress) -> Result<PipelineR
         perturbation_scale: scale,
         seed: Stream::HeldOut.of(config.seed),
     };
-    let evaluations = if coupling.is_some() { 6 } else { 2 };
+    let evaluations = HELD_OUT_SCALES.len() * if coupling.is_some() { 3 } else { 1 };
     // With coupling, evaluated under the coupling stage's reward scaling.
     let eval_task: Box<dyn Task> = match config.coupling {
         Some(c) => Box::new(c.task(config.task, config.tracking)),
         None => task,
     };
-    for scale in [1.0, 2.0] {
+    for scale in HELD_OUT_SCALES {
         let mut policies: Vec<(&'static str, &PolicyFile)> = vec![("none", &shape.learning.policy)];
         if let Some(c) = &coupling {
             policies.push(("hand-tuned", &c.hand_tuned.policy));
@@ -217,7 +224,10 @@ fn shape_stage(
     )?
     .curve_point(0);
     let space = ParamSpace::new(&imitated, ParamKindSet::WEIGHTS)?;
-    let mut settings = tuning::settings(config.task, Algorithm::Power, space.len());
+    let mut settings =
+        config
+            .shape_power
+            .apply(tuning::settings(config.task, Algorithm::Power, space.len()));
     settings.sigma = config.shape_sigma;
     let learn_config = LearnConfig {
         task: config.task,
@@ -228,6 +238,7 @@ fn shape_stage(
         seed: Stream::ShapeStage.of(config.seed),
         perturbation_scale: 0.0,
         perturbation_batch: 1,
+        batch_mean: BatchMean::default(),
         test: TestSet::NOMINAL,
         tracking: config.tracking,
     };
@@ -279,7 +290,10 @@ fn coupling_stage(
         &uncoupled
     };
     let space = ParamSpace::new(start, kinds)?;
-    let mut settings = tuning::settings(config.task, Algorithm::Power, space.len());
+    let mut settings =
+        coupling
+            .power
+            .apply(tuning::settings(config.task, Algorithm::Power, space.len()));
     settings.sigma = coupling.sigma;
     settings.remember_initial = coupling.from_hand_tuned;
     let learn_config = LearnConfig {
@@ -291,6 +305,7 @@ fn coupling_stage(
         seed: Stream::CouplingStage.of(config.seed),
         perturbation_scale: 1.0,
         perturbation_batch: coupling.perturbation_batch,
+        batch_mean: coupling.batch_mean,
         test,
         tracking: config.tracking,
     };

@@ -212,7 +212,7 @@ fn coupling_rows(row: &mut impl FnMut(&str, &str, String), task: &str, runs: &[P
             ),
         );
     }
-    for scale in [1.0, 2.0] {
+    for scale in super::run::HELD_OUT_SCALES {
         let labels: &[&str] = if coupled.is_empty() {
             &["none"]
         } else {
@@ -233,9 +233,10 @@ fn coupling_rows(row: &mut impl FnMut(&str, &str, String), task: &str, runs: &[P
                 mean_std(&rates).map_or("—".into(), |(m, s)| format!("{m:.0} ± {s:.0} %"))
             })
             .collect();
-        let thesis = match (cartesian, scale == 1.0) {
-            (true, true) => "hand-tuned copes with small perturbations",
-            (true, false) => "learned works at 2× σ",
+        let thesis = match (cartesian, scale) {
+            (true, s) if s <= 1.0 => "hand-tuned copes with small perturbations",
+            (true, s) if s <= 2.0 => "learned works at 2× σ",
+            (true, _) => "learned pushes the limits significantly further",
             (false, _) => "learned works, worse than Cartesian",
         };
         row(

@@ -12,6 +12,7 @@ use sim_harness::TaskId;
 use super::error::PipelineError;
 use super::progress::{reporter, Progress};
 use crate::experiment::seeds::{Stream, Trials};
+use crate::experiment::BatchMean;
 use crate::experiment::{
     evaluate, learn, CurvePoint, LearnConfig, LearnOutcome, SimExecutor, TestSet,
 };
@@ -62,6 +63,7 @@ pub fn run(
         seed: Stream::SwingUp.of(seed),
         perturbation_scale: 0.0,
         perturbation_batch: 1,
+        batch_mean: BatchMean::default(),
         test: TestSet::NOMINAL,
         tracking: Tracking::Ideal,
     };

@@ -172,6 +172,7 @@ fn learning_matches_in_process(iface: &str) -> Result<(), String> {
         seed: 3,
         perturbation_scale: 1.0,
         perturbation_batch: 1,
+        batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
     };
