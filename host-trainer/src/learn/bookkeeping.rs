@@ -99,7 +99,8 @@ impl BestRollouts {
 
     /// Offers a rollout; it is kept if it is among the best. Among equal
     /// returns the older one stays ahead, so the order is deterministic.
-    pub fn offer(&mut self, rollout: Remembered) {
+    /// Whether it is among those an update reuses.
+    pub fn offer(&mut self, rollout: Remembered) -> bool {
         self.offered += 1;
         if self.window > 0 {
             let oldest = self.offered.saturating_sub(self.window as u64);
@@ -125,6 +126,7 @@ impl BestRollouts {
                 self.born.truncate(limit);
             }
         }
+        at < self.capacity
     }
 
     /// The rollouts an update reuses, best first.

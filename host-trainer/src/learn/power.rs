@@ -17,18 +17,21 @@
 //! the rollout is offered to the memory, so an update costs
 //! `memory × parameters`, not `memory × parameters × ticks`.
 //! Optionally the exploration variance is re-estimated from the same
-//! weighted rollouts, `c² = Σᵢ Σ aᵢ Q (εᵢ/σ₀ᵢ)² / Σᵢ Σ aᵢ Q` and
-//! `σᵢ = c σ₀ᵢ` with `c` kept in [[`VARIANCE_FLOOR`], 1], where `εᵢ` is each
-//! rollout's exploration *as drawn* (from the mean it was drawn around) and
-//! `σ₀` the initial σ. Measured from the updated mean instead (as Kober's
-//! published sample does), the best rollout's `ε` is nearly zero right after
-//! the mean moved to it, and σ collapses before anything succeeds. As
-//! drawn, `c` stays near 1 while better rollouts are those that explored in
-//! the right direction, and shrinks once they are those that explored
-//! least, i.e. once the mean sits where the reward is. One `c` pools every
-//! parameter: per parameter, the estimate from the few rollouts that carry
-//! the weight is one squared draw (median 0.45 σ²), and σ would shrink from
-//! noise alone. Each parameter's σ is the setting times its unit
+//! weighted rollouts, per group `G` of parameters (one dof's parameters of
+//! one kind: its shape weights, its `κ`, its `δ`, …):
+//! `c_G² = Σ_{i∈G} Σ aᵢ Q (εᵢ/σ₀ᵢ)² / Σ_{i∈G} Σ aᵢ Q` and `σᵢ = c_G σ₀ᵢ`,
+//! with `c_G` kept in [[`VARIANCE_FLOOR`], 1], `εᵢ` each rollout's
+//! exploration *as drawn* (from the mean it was drawn around) and `σ₀` the
+//! initial σ. Measured from the updated mean instead (as Kober's published
+//! sample does), the best rollout's `ε` is nearly zero right after the mean
+//! moved to it, and σ collapses before anything succeeds. As drawn, `c`
+//! stays near 1 while better rollouts are those that explored in the right
+//! direction, and shrinks once they are those that explored least, i.e.
+//! once the mean sits where the reward is. Pooling a group keeps the
+//! estimate from being one rollout's noise: per parameter, the estimate
+//! from the few rollouts that carry the weight is about one squared draw
+//! (median 0.45 σ²), and σ would shrink from noise alone.
+//! Each parameter's σ is the setting times its unit
 //! ([`ParamSpace::unit`]: 1 but for coupling gains explored in physical units).
 
 use firmware_core::HostParams;
@@ -108,12 +111,19 @@ impl Power {
             RewardTransform::None => 1.0,
         };
         let factors: Vec<f64> = entries.iter().map(|e| factor(e.value)).collect();
-        // The variance's estimate pools every parameter, each exploration
-        // in units of its initial σ, so it is not one rollout's noise.
-        let (mut var, mut var_den) = (0.0, 0.0);
+        // The variance's estimate pools the parameters of each group (a
+        // dof's parameters of one kind), each exploration in units of its
+        // initial σ, so it is not one rollout's noise.
+        let group = |space: &ParamSpace, i: usize| -> usize {
+            let index = space.index(i);
+            usize::from(index.dof) * 16 + index.kind as usize
+        };
+        let mut pooled: Vec<(usize, f64, f64)> = Vec::new();
         for (i, theta) in self.theta.iter_mut().enumerate() {
             let start = self.initial_sigma * self.space.unit(i);
+            let key = group(&self.space, i);
             let (mut num, mut den) = (0.0, 0.0);
+            let (mut var, mut var_den) = (0.0, 0.0);
             for (e, &q) in entries.iter().zip(&factors) {
                 let (Some(&t), Some(&w)) = (e.theta.get(i), e.weights.get(i)) else {
                     continue;
@@ -129,11 +139,24 @@ impl Power {
             if den > 0.0 && den.is_finite() {
                 *theta += num / den;
             }
+            match pooled.iter_mut().find(|g| g.0 == key) {
+                Some(g) => {
+                    g.1 += var;
+                    g.2 += var_den;
+                }
+                None => pooled.push((key, var, var_den)),
+            }
         }
-        if self.settings.adapt_variance && var_den > 0.0 && var_den.is_finite() {
-            let scale = (var / var_den).sqrt().clamp(VARIANCE_FLOOR, 1.0);
-            for (i, sigma) in self.sigma.iter_mut().enumerate() {
-                *sigma = scale * self.initial_sigma * self.space.unit(i);
+        if !self.settings.adapt_variance {
+            return;
+        }
+        for (i, sigma) in self.sigma.iter_mut().enumerate() {
+            let key = group(&self.space, i);
+            if let Some(&(_, var, den)) = pooled.iter().find(|g| g.0 == key) {
+                if den > 0.0 && den.is_finite() {
+                    let scale = (var / den).sqrt().clamp(VARIANCE_FLOOR, 1.0);
+                    *sigma = scale * self.initial_sigma * self.space.unit(i);
+                }
             }
         }
     }
