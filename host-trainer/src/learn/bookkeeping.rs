@@ -99,8 +99,7 @@ impl BestRollouts {
 
     /// Offers a rollout; it is kept if it is among the best. Among equal
     /// returns the older one stays ahead, so the order is deterministic.
-    /// Whether it is among those an update reuses.
-    pub fn offer(&mut self, rollout: Remembered) -> bool {
+    pub fn offer(&mut self, rollout: Remembered) {
         self.offered += 1;
         if self.window > 0 {
             let oldest = self.offered.saturating_sub(self.window as u64);
@@ -126,7 +125,6 @@ impl BestRollouts {
                 self.born.truncate(limit);
             }
         }
-        at < self.capacity
     }
 
     /// The rollouts an update reuses, best first.
