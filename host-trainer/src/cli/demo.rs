@@ -59,9 +59,10 @@ pub struct Args {
     /// Reward scaling α of the coupling stage (eq. 4.18; 10000 in §4.5).
     #[arg(long, value_parser = values::POSITIVE, value_name = "A")]
     coupling_alpha: Option<f64>,
-    /// Start the coupling's learning from zero gains instead of the hand-tuned ones.
+    /// Start the coupling's learning from the hand-tuned gains instead of
+    /// zero gains (κ = δ = 0, as imitation leaves them).
     #[arg(long)]
-    coupling_from_zero: bool,
+    coupling_from_hand_tuned: bool,
     /// How a coupling candidate's perturbations are averaged: `log-domain`
     /// (`exp(−α · mean d²)`) or `arithmetic` (the mean of `exp(−α d²)`).
     #[arg(long, value_parser = values::batch_mean, value_name = "MEAN")]
@@ -115,7 +116,7 @@ impl Args {
             c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);
             c.sigma = self.coupling_sigma.unwrap_or(c.sigma);
             c.diagonal = !self.full_coupling;
-            c.from_hand_tuned = !self.coupling_from_zero;
+            c.from_hand_tuned = self.coupling_from_hand_tuned;
             c.alpha = self.coupling_alpha.unwrap_or(c.alpha);
         }
         config

@@ -104,6 +104,11 @@ pub fn comparison_run_seed(seed: u64, learner: usize, run: usize) -> u64 {
     derive_seed(derive_seed(seed, learner as u64), run as u64)
 }
 
+/// The experiment seed the sweeps of `docs/tuning.md` ran the pipeline and
+/// `learn` with (`--seed 1001`, and `learn --seed 1001` to `1008`): never
+/// the seed the README's figures are reported with (1, the default).
+pub const TUNING_SEED: u64 = 1001;
+
 /// The seed of run `run` of a study (many runs of the pipeline) with seed `seed`.
 pub fn study_run_seed(seed: u64, run: usize) -> u64 {
     derive_seed(seed, run as u64)
@@ -112,6 +117,36 @@ pub fn study_run_seed(seed: u64, run: usize) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn issue_12_tuning_seeds_never_meet_the_reported_runs() {
+        // The demo's runs under the reported seed 1 and under the tuning
+        // seed, and every stream each run derives, are disjoint; so are the
+        // seeds `learn` was swept with and the reported runs' streams.
+        let streams = [
+            Stream::Learner,
+            Stream::ShapeStage,
+            Stream::HandTuning,
+            Stream::CouplingTest,
+            Stream::CouplingStage,
+            Stream::HeldOut,
+        ];
+        let derived = |seed: u64| -> std::collections::HashSet<u64> {
+            (0..100)
+                .map(|r| study_run_seed(seed, r))
+                .flat_map(|run| {
+                    std::iter::once(run).chain(streams.iter().map(move |s| s.of(run)))
+                })
+                .collect()
+        };
+        let reported = derived(1);
+        let tuning = derived(TUNING_SEED);
+        assert!(reported.is_disjoint(&tuning));
+        let swept: Vec<u64> = (TUNING_SEED..TUNING_SEED + 8)
+            .flat_map(|s| [s, Stream::Learner.of(s)])
+            .collect();
+        assert!(swept.iter().all(|s| !reported.contains(s)));
+    }
 
     #[test]
     fn evaluation_seeds_never_meet_training_seeds() {

@@ -20,16 +20,25 @@ use sim_harness::TaskId;
 
 use super::learner::{Algorithm, Baseline, Settings};
 
-/// PoWER's exploration σ on the coupling gains `κ`, `δ` of the Cartesian
-/// ball-in-a-cup, in physical units (1/s² of cup acceleration per metre of
-/// deviation, `ParamSpace::unit`); swept 3/10/30 over 20 runs (`docs/tuning.md`).
-pub const COUPLING_SIGMA: f64 = 10.0;
+/// PoWER's exploration σ on the coupling gains `κ`, `δ` of the ball-in-a-cup,
+/// in physical units (1/s² of cup acceleration per metre of deviation,
+/// `ParamSpace::unit`), learned from zero gains; swept with the memory, the
+/// window and the coupling kernels on tuning seeds (`docs/tuning.md`).
+pub const COUPLING_SIGMA: f64 = 20.0;
+
+/// Coupling kernels per dof the pipeline learns from zero gains: §3.3's "it
+/// can be useful to set N > M"; 2 beat 3, 4, 7 and 13 in the sweep
+/// (`docs/tuning.md`). Imitation's own default stays 13 (§4.5).
+pub const COUPLING_KERNELS: u16 = 2;
 
 /// PoWER's memory, forgetting and variance rule on the coupling gains
-/// (`docs/tuning.md`).
+/// (`docs/tuning.md`): the best 10 of the last 50 rollouts, so that a
+/// candidate that drew easy perturbations once is not reused forever, and
+/// a fixed σ (adapted per dof, each dof's two gains per kernel are too few
+/// to pool and σ shrank from noise).
 pub const COUPLING_POWER: crate::pipeline::PowerChoices = crate::pipeline::PowerChoices {
     memory: 10,
-    window: 0,
+    window: 50,
     adapt_variance: false,
 };
 
@@ -67,10 +76,11 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         (TaskId::SwingUp, Algorithm::Pibb) => (100.0, 1.0, regression_batch, 1, false, 0.98),
         // Ball-in-a-cup, PoWER on the shape weights: swept 10/30/100/300
         // on 6 (Cartesian) and 4 (joint) seeds, 200 rollouts each, for the
-        // earliest constant success (docs/tuning.md). The other learners are
-        // not tuned on these tasks.
-        (TaskId::BallInCup, Algorithm::Power) => (100.0, 1.0, 1, 10, false, 1.0),
-        (TaskId::BallInCupJoint, Algorithm::Power) => (30.0, 1.0, 1, 10, false, 1.0),
+        // earliest constant success, then the variance adaptation on for
+        // fewer failed explorations once the ball goes in (docs/tuning.md).
+        // The other learners are not tuned on these tasks.
+        (TaskId::BallInCup, Algorithm::Power) => (100.0, 1.0, 1, 10, true, 1.0),
+        (TaskId::BallInCupJoint, Algorithm::Power) => (30.0, 1.0, 1, 10, true, 1.0),
         (_, Algorithm::Pibb) => (30.0, 1.0, regression_batch, 1, false, 0.98),
         (_, Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
         (_, Algorithm::Fdg) => (10.0, 3.0e4, regression_batch, 1, false, 1.0),
@@ -85,7 +95,7 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         window: 0,
         adapt_variance: adapt,
         decay,
-        remember_initial: false,
+        remember_initial: true,
         // Swept on `reach` only; elsewhere VPG keeps the plain step its
         // learning rate was swept with.
         fisher_step: matches!((task, algorithm), (TaskId::Reach, Algorithm::Vpg)),

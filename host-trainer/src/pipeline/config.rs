@@ -5,7 +5,6 @@ use sim_harness::tasks::ball_in_cup::{BallInCup, Tracking, ALPHA_COUPLING};
 use sim_harness::TaskId;
 
 use crate::experiment::BatchMean;
-use crate::imitation::DEFAULT_COUPLING_KERNELS;
 use crate::learn::tuning::{self, COUPLING_SIGMA};
 use crate::learn::Algorithm;
 
@@ -33,7 +32,7 @@ pub struct PipelineConfig {
 /// The perceptual-coupling stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CouplingConfig {
-    /// Coupling kernels per dof (13 in §4.5).
+    /// Coupling kernels per dof (13 in §4.5; 2 here, `tuning::COUPLING_KERNELS`).
     pub kernels: u16,
     /// Rollouts, counting every perturbation of every candidate.
     pub rollouts: usize,
@@ -54,11 +53,8 @@ pub struct CouplingConfig {
     /// Reward scaling `α` of eq. 4.18 while learning and evaluating the
     /// coupling (10⁴ in §4.5).
     pub alpha: f64,
-    /// Start from the hand-tuned gains (the default) instead of zero gains.
-    /// From zero, PoWER did not find a working coupling in our simulation
-    /// (see the README): with zero gains 5 % of perturbed rollouts succeed, so
-    /// nearly every exploratory rollout earns `exp(−α d²) ≈ 0` and the
-    /// reward-weighted update has no direction to follow.
+    /// Start from the hand-tuned gains instead of zero gains (the default:
+    /// κ = δ = 0 as imitation leaves them, §3.4).
     pub from_hand_tuned: bool,
 }
 
@@ -122,6 +118,7 @@ impl PipelineConfig {
             coupling: Some(CouplingConfig {
                 diagonal: false,
                 test_trials: 10,
+                from_hand_tuned: true,
                 ..CouplingConfig::default()
             }),
             evaluation_trials: 200,
@@ -133,7 +130,7 @@ impl PipelineConfig {
 impl Default for CouplingConfig {
     fn default() -> Self {
         Self {
-            kernels: DEFAULT_COUPLING_KERNELS,
+            kernels: tuning::COUPLING_KERNELS,
             rollouts: 1000,
             perturbation_batch: 5,
             batch_mean: BatchMean::default(),
@@ -142,7 +139,7 @@ impl Default for CouplingConfig {
             test_trials: 20,
             diagonal: true,
             alpha: ALPHA_COUPLING,
-            from_hand_tuned: true,
+            from_hand_tuned: false,
         }
     }
 }

@@ -295,7 +295,6 @@ fn coupling_stage(
             .power
             .apply(tuning::settings(config.task, Algorithm::Power, space.len()));
     settings.sigma = coupling.sigma;
-    settings.remember_initial = coupling.from_hand_tuned;
     let learn_config = LearnConfig {
         task: config.task,
         algorithm: Algorithm::Power,
