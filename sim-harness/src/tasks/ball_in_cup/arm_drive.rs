@@ -12,7 +12,7 @@
 use firmware_core::DesiredState;
 use nalgebra::Vector3;
 
-use super::dynamics::{Arm, Articulated, Frames, JointVector, TipLoad, DOFS};
+use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, TipLoad, DOFS};
 use super::joint_control::{JointControl, JointTarget, WAM_JOINT_CONTROL};
 use super::operational_space::{CupTarget, OperationalSpace, GAINS};
 use super::physics::{CupMotion, Vec3};
@@ -68,14 +68,17 @@ pub struct ArmDrive {
     arm: Arm,
     law: Law,
     q: JointVector,
-    /// The chain's frames at `q`, shared by the controller, the dynamics
-    /// and the cup's pose until `q` changes.
-    frames: Frames,
+    /// The joints' rotations and the tool's pose at `q`, shared by the
+    /// controller, the dynamics and the cup's pose until `q` changes.
+    posture: Posture,
     /// The articulated-body inertias at `q`, shared by the
     /// operational-space law and the physics step; valid if
     /// `articulated_ok` (not at a non-finite posture).
     articulated: Box<Articulated>,
     articulated_ok: bool,
+    /// The links' velocities and bias forces at `q, q̇`, shared the same
+    /// way (and by the cup's motion).
+    motion: Box<Motion>,
     qd: JointVector,
     qdd: JointVector,
     tau: JointVector,
@@ -90,17 +93,20 @@ pub struct ArmDrive {
 impl ArmDrive {
     fn new(law: Law, q: JointVector) -> Self {
         let arm = Arm::wam().with_payload(CUP_MASS, [0.0; 3]);
-        let frames = arm.frames(&q);
+        let posture = arm.posture(&q);
         let mut articulated = Box::new(Articulated::EMPTY);
-        let articulated_ok = arm.articulated_into(&frames, &mut articulated);
+        let articulated_ok = arm.articulated_into(&posture, &mut articulated);
+        let qd = JointVector::zeros();
+        let motion = Box::new(arm.motion(&posture, &qd));
         Self {
             articulated,
             articulated_ok,
-            frames,
+            motion,
+            posture,
             arm,
             law,
             q,
-            qd: JointVector::zeros(),
+            qd,
             qdd: JointVector::zeros(),
             tau: JointVector::zeros(),
             failed_periods: 0,
@@ -142,7 +148,9 @@ impl ArmDrive {
     /// The cup's motion now, in the task's coordinates (the Cartesian
     /// task's relative to [`CARTESIAN_ORIGIN`]).
     pub fn cup(&self) -> CupMotion {
-        let m = self.arm.tool_motion_in(&self.frames, &self.qd, &self.qdd);
+        let m = self
+            .arm
+            .tool_motion_in(&self.posture, &self.motion, &self.qdd);
         let origin = match self.law {
             Law::Joint(_) => Vector3::zeros(),
             Law::Cartesian(_) => Vector3::from(CARTESIAN_ORIGIN),
@@ -189,8 +197,16 @@ impl ArmDrive {
                 let a = &self.articulated;
                 self.articulated_ok
                     .then(|| {
-                        law.torque_in(&self.arm, &self.frames, a, &self.q, &self.qd, &target)
-                            .ok()
+                        law.torque_in(
+                            &self.arm,
+                            &self.posture,
+                            a,
+                            &self.motion,
+                            &self.q,
+                            &self.qd,
+                            &target,
+                        )
+                        .ok()
                     })
                     .flatten()
             }
@@ -214,27 +230,34 @@ impl ArmDrive {
             force: pull,
             moment: Vector3::zeros(),
         };
-        let qdd = self
-            .articulated
-            .accelerations(&self.qd, &self.tau, 1.0, &tip);
+        let qdd = self.arm.accelerations(
+            &self.posture,
+            &self.articulated,
+            &self.motion,
+            &self.tau,
+            1.0,
+            &tip,
+        );
         let qd = self.qd + qdd * dt;
         let q = self.q + qd * dt;
         let sane = qdd.iter().all(|v| v.is_finite())
             && qd.iter().all(|v| v.abs() <= SAFETY_SPEED)
             && q.iter().all(|v| v.is_finite());
-        let frames = self.arm.frames(&q);
-        if sane && self.arm.articulated_into(&frames, &mut self.articulated) {
-            (self.q, self.qd, self.qdd, self.frames) = (q, qd, qdd, frames);
+        let posture = self.arm.posture(&q);
+        if sane && self.arm.articulated_into(&posture, &mut self.articulated) {
+            (self.q, self.qd, self.qdd, self.posture) = (q, qd, qdd, posture);
         } else {
             // The inertias may be half overwritten: refresh them at the
             // posture the arm stops in (finite, so they exist).
             self.articulated_ok = self
                 .arm
-                .articulated_into(&self.frames, &mut self.articulated);
+                .articulated_into(&self.posture, &mut self.articulated);
             self.qd = JointVector::zeros();
             self.qdd = JointVector::zeros();
             self.stopped = true;
         }
+        self.arm
+            .motion_into(&self.posture, &self.qd, &mut self.motion);
     }
 }
 

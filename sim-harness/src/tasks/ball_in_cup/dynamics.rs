@@ -1,8 +1,8 @@
-//! Rigid-body dynamics of the 7-DOF Barrett WAM: inverse dynamics by the
-//! recursive Newton–Euler algorithm, the joint-space mass matrix by the
-//! composite-rigid-body algorithm, and forward dynamics by Featherstone's
-//! articulated-body algorithm (O(n), what the plant runs at 1 kHz) with the
-//! mass matrix's Cholesky factor as its independent check.
+//! Rigid-body dynamics of the 7-DOF Barrett WAM, what the realistic plant
+//! runs at 1 kHz: forward dynamics by Featherstone's articulated-body
+//! algorithm, inverse dynamics by the recursive Newton–Euler algorithm, the
+//! tool's motion, and the tool's response to a wrench (`M⁻¹ Jᵀ` and
+//! `J M⁻¹ Jᵀ` for operational-space control), all O(n).
 //!
 //! The kinematics are Barrett's standard Denavit–Hartenberg table and the
 //! inertial parameters Barrett's inertial specification of September 2008,
@@ -14,16 +14,29 @@
 //! along the base z axis. Motor friction and rotor inertia are not modelled
 //! (the published figures do not give them).
 //!
-//! Everything uses fixed-size `nalgebra` types, so a step allocates nothing:
-//! the plant runs this at 1 kHz inside every rollout. The Newton–Euler
-//! recursions work in link frames; the articulated-body algorithm works in
-//! spatial vectors about the base origin in base axes, where every link's
-//! joint axis and inertia are read off the chain's frames and the
-//! articulated inertias pass from child to parent by a plain sum (no
-//! spatial transforms between links), which costs the fewest operations for
-//! a chain this short.
+//! The recursions work in each link's body frame with the spatial algebra
+//! of [`super::spatial`], specialised to the WAM's twists `α ∈ {0, ±π/2}`:
+//! the joint axis is every body frame's own z axis, the step between
+//! neighbours a signed permutation, a rotation about z and (for three of
+//! the seven joints) a translation, and the links' inertias are constants
+//! of their body frames. The work is split by what it depends on, so each
+//! part is computed once and shared: [`Posture`] (the joints' sines and
+//! cosines and the tool's pose) and [`Articulated`] (the articulated
+//! inertias) depend on `q` only, [`Motion`] (the links' velocities, their
+//! velocity-product accelerations and bias forces) on `q, q̇`. The physics
+//! step and the operational-space law at the same posture use the same
+//! ones. Fixed-size arrays throughout: a step allocates nothing.
+//!
+//! The general algorithms these were first written as (Newton–Euler in
+//! link frames, the composite-rigid-body mass matrix and its Cholesky
+//! factor) are kept in the tests as their independent reference.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+use super::spatial::{
+    add, cross, mul, mul_t, scale, sub, Geom, Inertia, Mat3, Passed, Rigid, Spatial, Sym3, Trig,
+    Turn, V3,
+};
 
 /// Degrees of freedom.
 pub const DOFS: usize = 7;
@@ -163,13 +176,13 @@ pub const WAM_LINKS: [Link; DOFS] = [
         ],
     },
 ];
-
-/// A link's inertial parameters as used by the recursions.
+/// A link's inertial parameters in its DH frame (what a payload merges into).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Body {
     mass: f64,
-    com: Vector3<f64>,
-    inertia: Matrix3<f64>,
+    com: V3,
+    /// About the centre of mass, `[xx, yy, zz, xy, xz, yz]`.
+    inertia: Sym3,
 }
 
 /// The tool frame's pose and motion in the base frame.
@@ -189,15 +202,6 @@ pub struct ToolMotion {
     pub angular_acceleration: Vector3<f64>,
 }
 
-/// The arm's model: its links with an optional point payload on the tool.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Arm {
-    links: [Link; DOFS],
-    bodies: [Body; DOFS],
-    /// `(sin α, cos α)` per link: constants, computed once.
-    alpha_trig: [(f64, f64); DOFS],
-}
-
 /// What the environment does to the tool: a force and a moment about the
 /// tool frame's origin, both in the base frame (N, N·m).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -208,28 +212,209 @@ pub struct TipLoad {
     pub moment: Vector3<f64>,
 }
 
+/// A DH table the specialised dynamics cannot run: some twist `α` is not
+/// 0 or ±π/2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("link {link}: the dynamics support DH twists α of 0 and ±π/2 only")]
+pub struct UnsupportedTwist {
+    /// The link, 1 to 7.
+    pub link: usize,
+}
+
+/// The twists of `links` as turns, if all are supported.
+const fn turns_of(links: &[Link; DOFS]) -> Option<[Turn; DOFS]> {
+    let mut turns = [Turn::Zero; DOFS];
+    let mut i = 0;
+    while i < DOFS {
+        match Turn::of(links[i].alpha) {
+            Some(t) => turns[i] = t,
+            None => return None,
+        }
+        i += 1;
+    }
+    Some(turns)
+}
+
+/// The WAM's twists, checked when the crate is compiled.
+const WAM_TURNS: [Turn; DOFS] = match turns_of(&WAM_LINKS) {
+    Some(t) => t,
+    None => panic!("the WAM's DH twists are 0 or ±π/2"),
+};
+
+/// The arm's model: its links with an optional point payload on the tool,
+/// and the constants the recursions use.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Arm {
+    links: [Link; DOFS],
+    turns: [Turn; DOFS],
+    bodies: [Body; DOFS],
+    /// Into each link's body frame from its parent's (the base for link 1).
+    geom: [Geom; DOFS],
+    /// Each link's inertia in its body frame.
+    rigid: [Rigid; DOFS],
+    /// The same as general spatial inertias.
+    rigid_inertia: [Inertia; DOFS],
+    /// Link 7 has no child: its articulated inertia is its own, split once
+    /// ([`Inertia::split`]); `None` for a massless link 7.
+    last: Option<(Spatial, f64, Passed)>,
+    /// The tool frame's origin in link 7's body frame.
+    tool_offset: V3,
+}
+
+/// The posture-only part shared by everything at one `q`: each joint's
+/// rotation and the tool's pose ([`Arm::posture`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Posture {
+    trig: [Trig; DOFS],
+    /// Link 7's body frame's axes in the base frame.
+    rot: Mat3,
+    /// The tool frame's axes in the base frame.
+    tool_rot: Mat3,
+    /// The tool frame's origin in the base frame.
+    tool: V3,
+}
+
+/// The velocity part at one `q, q̇` ([`Arm::motion_into`]), each link's in
+/// its body frame: velocity `v_i`, velocity-product acceleration
+/// `c_i = v_i × S q̇_i` and bias force `p_i = v_i ×* I_i v_i`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    velocity: [Spatial; DOFS],
+    product: [Spatial; DOFS],
+    bias: [Spatial; DOFS],
+}
+
+impl Motion {
+    /// Nothing yet: what [`Arm::motion_into`] fills.
+    pub const EMPTY: Self = Self {
+        velocity: [Spatial::ZERO; DOFS],
+        product: [Spatial::ZERO; DOFS],
+        bias: [Spatial::ZERO; DOFS],
+    };
+}
+
+/// The articulated-body algorithm's inertias at one posture
+/// ([`Arm::articulated_into`]): forward dynamics there for any velocity,
+/// torque and tip load in two O(n) passes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Articulated {
+    /// `U_i = I^A_i S_i`, the articulated inertia's z column.
+    u: [Spatial; DOFS],
+    /// `1 / D_i`, `D_i = S_iᵀ U_i`.
+    inv_d: [f64; DOFS],
+    /// `I^a_i = I^A_i − U_i U_iᵀ / D_i`, what link `i` passes to its parent.
+    passed: [Passed; DOFS],
+}
+
+impl Articulated {
+    /// Nothing yet: what [`Arm::articulated_into`] fills.
+    pub const EMPTY: Self = Self {
+        u: [Spatial::ZERO; DOFS],
+        inv_d: [0.0; DOFS],
+        passed: [Passed::ZERO; DOFS],
+    };
+}
+
+/// The arm's response, at rest and without gravity, to a wrench on the tool
+/// ([`Arm::tool_response`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Response {
+    /// Joint accelerations, `M⁻¹ Jᵀ w`.
+    pub qdd: JointVector,
+    /// The tool origin's acceleration, base frame (the first rows of
+    /// `J M⁻¹ Jᵀ w`).
+    pub linear: Vector3<f64>,
+    /// The tool's angular acceleration, base frame (the last rows).
+    pub angular: Vector3<f64>,
+}
+
+/// The base accelerating upwards at `g` instead of gravity pulling down.
+/// Joint 1 turns about the base's z axis, so this is also link 1's.
+fn base_acceleration(gravity: f64) -> Spatial {
+    Spatial {
+        ang: [0.0; 3],
+        lin: [0.0, 0.0, GRAVITY * gravity],
+    }
+}
+
+fn vector(v: V3) -> Vector3<f64> {
+    Vector3::from(v)
+}
+
+fn matrix(m: &Mat3) -> Matrix3<f64> {
+    Matrix3::from_fn(|r, c| m[c][r])
+}
+
+/// `m (|r|² 1 − r rᵀ)`: the parallel-axis term.
+fn shift(m: f64, r: V3) -> Sym3 {
+    let [x, y, z] = r;
+    [
+        m * (y * y + z * z),
+        m * (x * x + z * z),
+        m * (x * x + y * y),
+        -m * x * y,
+        -m * x * z,
+        -m * y * z,
+    ]
+}
+
 impl Arm {
     /// The bare WAM of [`WAM_LINKS`].
     pub fn wam() -> Self {
-        Self::new(WAM_LINKS)
+        Self::build(WAM_LINKS, WAM_TURNS)
     }
 
-    /// An arm of these links.
-    pub fn new(links: [Link; DOFS]) -> Self {
-        let bodies = links.map(|l| {
-            let [xx, yy, zz, xy, xz, yz] = l.inertia;
-            Body {
-                mass: l.mass,
-                com: Vector3::from(l.com),
-                inertia: Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
-            }
-        });
-        let alpha_trig = links.map(|l| (libm::sin(l.alpha), libm::cos(l.alpha)));
-        Self {
-            links,
-            bodies,
-            alpha_trig,
+    /// An arm of these links; their twists must be 0 or ±π/2.
+    pub fn new(links: [Link; DOFS]) -> Result<Self, UnsupportedTwist> {
+        let mut turns = [Turn::Zero; DOFS];
+        for (i, (t, l)) in turns.iter_mut().zip(&links).enumerate() {
+            *t = Turn::of(l.alpha).ok_or(UnsupportedTwist { link: i + 1 })?;
         }
+        Ok(Self::build(links, turns))
+    }
+
+    fn build(links: [Link; DOFS], turns: [Turn; DOFS]) -> Self {
+        let bodies = links.map(|l| Body {
+            mass: l.mass,
+            com: l.com,
+            inertia: l.inertia,
+        });
+        let mut arm = Self {
+            links,
+            turns,
+            bodies,
+            geom: [Geom::BASE; DOFS],
+            rigid: [Rigid::new(0.0, [0.0; 3], &[0.0; 6]); DOFS],
+            rigid_inertia: [Rigid::new(0.0, [0.0; 3], &[0.0; 6]).inertia(); DOFS],
+            last: None,
+            tool_offset: [0.0; 3],
+        };
+        arm.derive();
+        arm
+    }
+
+    /// The constants of the recursions, from the links and bodies.
+    fn derive(&mut self) {
+        for i in 0..DOFS {
+            let (link, turn, body) = (&self.links[i], self.turns[i], &self.bodies[i]);
+            // Link i's DH frame in its body frame: (a, 0, d), then Rx(α).
+            let origin = [link.a, 0.0, link.d];
+            let com = add(origin, turn.apply(body.com));
+            let about_com = turn.sym(&body.inertia);
+            self.rigid[i] = Rigid::new(body.mass, com, &about_com);
+            self.rigid_inertia[i] = self.rigid[i].inertia();
+            if let Some(next) = self.geom.get_mut(i + 1) {
+                *next = Geom {
+                    a: link.a,
+                    d: link.d,
+                    turn,
+                    shifted: link.a != 0.0 || link.d != 0.0,
+                };
+            } else {
+                self.tool_offset = origin;
+            }
+        }
+        self.last = self.rigid_inertia[DOFS - 1].split();
     }
 
     /// This arm with a point mass of `mass` kg fixed at `at` (m, link 7's
@@ -238,18 +423,16 @@ impl Arm {
     /// inertia about the new centre of mass.
     pub fn with_payload(mut self, mass: f64, at: [f64; 3]) -> Self {
         if let Some(b) = self.bodies.last_mut() {
-            let at = Vector3::from(at);
             let total = b.mass + mass;
             if total > 0.0 {
-                let com = (b.com * b.mass + at * mass) / total;
-                let shift = |m: f64, r: Vector3<f64>| {
-                    (Matrix3::identity() * r.dot(&r) - r * r.transpose()) * m
-                };
-                b.inertia = b.inertia + shift(b.mass, b.com - com) + shift(mass, at - com);
+                let com = scale(add(scale(b.com, b.mass), scale(at, mass)), 1.0 / total);
+                let (own, load) = (shift(b.mass, sub(b.com, com)), shift(mass, sub(at, com)));
+                b.inertia = core::array::from_fn(|k| b.inertia[k] + own[k] + load[k]);
                 b.com = com;
                 b.mass = total;
             }
         }
+        self.derive();
         self
     }
 
@@ -258,30 +441,192 @@ impl Arm {
         &self.links
     }
 
-    /// Every frame of the chain at `q`: what all the algorithms below
-    /// share, computed once per posture (the trigonometry is most of a
-    /// pass's cost).
-    pub fn frames(&self, q: &JointVector) -> Frames {
-        let mut f = Frames {
-            local: [Matrix3::identity(); DOFS],
-            offset: [Vector3::zeros(); DOFS],
-            rot: [Matrix3::identity(); DOFS + 1],
-            origin: [Vector3::zeros(); DOFS + 1],
-        };
-        for i in 0..DOFS {
-            let (sa, ca) = self.alpha_trig[i];
-            let (a, d) = (self.links[i].a, self.links[i].d);
-            // One argument reduction for both: the same bits as `sin`, `cos`.
-            let (st, ct) = libm::sincos(q[i]);
-            // R_i^{i−1} and the origin of frame i seen from frame i − 1's, in frame i.
-            let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
-            let p = Vector3::new(a, d * sa, d * ca);
-            f.local[i] = r;
-            f.offset[i] = p;
-            f.rot[i + 1] = f.rot[i] * r;
-            f.origin[i + 1] = f.origin[i] + f.rot[i + 1] * p;
+    /// The posture-only quantities at `q`: each joint's sine and cosine
+    /// (one `sincos` each, most of this pass's cost) and the tool's pose,
+    /// by the chain of body frames from the base.
+    pub fn posture(&self, q: &JointVector) -> Posture {
+        let mut trig = [Trig::IDENTITY; DOFS];
+        let mut r: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut o = [0.0; 3];
+        for (i, (t, g)) in trig.iter_mut().zip(&self.geom).enumerate() {
+            if g.shifted {
+                o = add(o, add(scale(r[0], g.a), scale(r[2], g.d)));
+            }
+            *t = Trig::of(q[i]);
+            r = t.columns(&g.turn.columns(&r));
         }
-        f
+        let tool = add(o, mul(&r, self.tool_offset));
+        // Link 7's DH frame turns by its α, the tool plate by +π/2 more.
+        let tool_rot = Turn::Plus.columns(&self.turns[DOFS - 1].columns(&r));
+        Posture {
+            trig,
+            rot: r,
+            tool_rot,
+            tool,
+        }
+    }
+
+    /// The velocity pass at `posture` with joint velocities `qd`, into
+    /// `out`: `v_i = X_i v_{i−1} + S q̇_i`, `c_i = v_i × S q̇_i` and
+    /// `p_i = v_i ×* I_i v_i` (the environment's load is added where it is
+    /// known, in the passes that use these).
+    pub fn motion_into(&self, posture: &Posture, qd: &JointVector, out: &mut Motion) {
+        let mut v = Spatial::ZERO;
+        for i in 0..DOFS {
+            if i > 0 {
+                v = self.geom[i].motion_in(&posture.trig[i], &v);
+            }
+            v.ang[2] += qd[i];
+            out.velocity[i] = v;
+            out.product[i] = v.cross_joint(qd[i]);
+            out.bias[i] = v.cross_force(&self.rigid[i].apply(&v));
+        }
+    }
+
+    /// [`Arm::motion_into`] into a new value.
+    pub fn motion(&self, posture: &Posture, qd: &JointVector) -> Motion {
+        let mut out = Motion::EMPTY;
+        self.motion_into(posture, qd, &mut out);
+        out
+    }
+
+    /// The articulated-body algorithm's inward pass over the inertias at
+    /// `posture`, into `f` in place (the plant refreshes its copy every
+    /// physics step): `I^A_i = I_i + X_{i+1}ᵀ I^a_{i+1} X_{i+1}`,
+    /// `U_i = I^A_i S`, `D_i = Sᵀ U_i`, `I^a_i = I^A_i − U_i U_iᵀ / D_i`.
+    /// Computed once per posture, it serves every forward-dynamics solve
+    /// there: the physics step's and the operational-space law's. `false`,
+    /// with `f` not to be used, if some `D_i` is not positive, which only a
+    /// non-finite posture gives.
+    pub fn articulated_into(&self, posture: &Posture, f: &mut Articulated) -> bool {
+        let Some((u, inv_d, passed)) = self.last else {
+            return false;
+        };
+        let last = DOFS - 1;
+        (f.u[last], f.inv_d[last], f.passed[last]) = (u, inv_d, passed);
+        let mut carried = passed.to_parent(&self.geom[last], &posture.trig[last]);
+        for i in (0..last).rev() {
+            let mut inertia = self.rigid_inertia[i];
+            inertia.add(&carried);
+            let Some((u, inv_d, passed)) = inertia.split() else {
+                return false;
+            };
+            (f.u[i], f.inv_d[i], f.passed[i]) = (u, inv_d, passed);
+            if i > 0 {
+                carried = passed.to_parent(&self.geom[i], &posture.trig[i]);
+            }
+        }
+        true
+    }
+
+    /// [`Arm::articulated_into`] into a new value; `None` where it fails.
+    pub fn articulated(&self, posture: &Posture) -> Option<Articulated> {
+        let mut f = Articulated::EMPTY;
+        self.articulated_into(posture, &mut f).then_some(f)
+    }
+
+    /// The environment's load on the tool as a force on link 7 in its body
+    /// frame, about its origin.
+    fn tip_wrench(&self, posture: &Posture, tip: &TipLoad) -> Spatial {
+        let force = mul_t(&posture.rot, tip.force.into());
+        let moment = mul_t(&posture.rot, tip.moment.into());
+        Spatial {
+            ang: add(moment, cross(self.tool_offset, force)),
+            lin: force,
+        }
+    }
+
+    /// Joint accelerations under `tau` at `posture`, `motion`, with gravity
+    /// scaled by `gravity` and `tip` acting on the tool: the
+    /// articulated-body algorithm's last two passes.
+    ///
+    /// 1. Inwards: `p^A_i = p_i + X_{i+1}ᵀ p^a_{i+1}` (less the tip load on
+    ///    link 7), `u_i = τ_i − Sᵀ p^A_i`,
+    ///    `p^a_i = p^A_i + I^a_i c_i + U_i u_i / D_i`.
+    /// 2. Outwards from the base accelerating upwards at `g` (gravity):
+    ///    `a'_i = X_i a_{i−1} + c_i`, `q̈_i = (u_i − U_iᵀ a'_i) / D_i`,
+    ///    `a_i = a'_i + S q̈_i`.
+    pub fn accelerations(
+        &self,
+        posture: &Posture,
+        articulated: &Articulated,
+        motion: &Motion,
+        tau: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> JointVector {
+        let wrench = self.tip_wrench(posture, tip);
+        let f = articulated;
+        let mut u = [0.0; DOFS];
+        let mut carried = Spatial::ZERO;
+        for i in (0..DOFS).rev() {
+            let mut p = motion.bias[i].plus(&carried);
+            if i == DOFS - 1 {
+                p = p.minus(&wrench);
+            }
+            let torque = tau[i] - p.ang[2];
+            u[i] = torque;
+            if i > 0 {
+                let passed = p
+                    .plus(&f.passed[i].apply_product(&motion.product[i]))
+                    .plus(&f.u[i].scaled(torque * f.inv_d[i]));
+                carried = self.geom[i].force_out(&posture.trig[i], &passed);
+            }
+        }
+        let mut a = base_acceleration(gravity);
+        let mut qdd = JointVector::zeros();
+        for i in 0..DOFS {
+            if i > 0 {
+                a = self.geom[i].motion_in(&posture.trig[i], &a);
+            }
+            a = a.plus(&motion.product[i]);
+            let acc = (u[i] - f.u[i].dot(&a)) * f.inv_d[i];
+            a.ang[2] += acc;
+            qdd[i] = acc;
+        }
+        qdd
+    }
+
+    /// The joint accelerations and the tool's acceleration that the
+    /// wrench `tip` on the tool gives the arm at rest without gravity at
+    /// `posture`: `M⁻¹ Jᵀ w` and `J M⁻¹ Jᵀ w` by the articulated-body
+    /// algorithm's two last passes without the velocity terms (O(n), no
+    /// mass matrix). The operational-space law takes its `M⁻¹ Jᵀ` and
+    /// `Λ⁻¹` column by column from this.
+    pub fn tool_response(
+        &self,
+        posture: &Posture,
+        articulated: &Articulated,
+        tip: &TipLoad,
+    ) -> Response {
+        let f = articulated;
+        let mut u = [0.0; DOFS];
+        let mut carried = Spatial::ZERO.minus(&self.tip_wrench(posture, tip));
+        for i in (0..DOFS).rev() {
+            let torque = -carried.ang[2];
+            u[i] = torque;
+            if i > 0 {
+                let passed = carried.plus(&f.u[i].scaled(torque * f.inv_d[i]));
+                carried = self.geom[i].force_out(&posture.trig[i], &passed);
+            }
+        }
+        let mut a = Spatial::ZERO;
+        let mut qdd = JointVector::zeros();
+        for i in 0..DOFS {
+            if i > 0 {
+                a = self.geom[i].motion_in(&posture.trig[i], &a);
+            }
+            let acc = (u[i] - f.u[i].dot(&a)) * f.inv_d[i];
+            a.ang[2] += acc;
+            qdd[i] = acc;
+        }
+        // At rest the tool point's acceleration is the field's there.
+        let linear = add(a.lin, cross(a.ang, self.tool_offset));
+        Response {
+            qdd,
+            linear: vector(mul(&posture.rot, linear)),
+            angular: vector(mul(&posture.rot, a.ang)),
+        }
     }
 
     /// Joint torques that give the accelerations `qdd` at `q, qd` under
@@ -295,111 +640,52 @@ impl Arm {
         gravity: f64,
         tip: &TipLoad,
     ) -> JointVector {
-        self.inverse_dynamics_in(&self.frames(q), qd, qdd, gravity, tip)
+        let posture = self.posture(q);
+        let motion = self.motion(&posture, qd);
+        self.inverse_dynamics_in(&posture, &motion, qdd, gravity, tip)
     }
 
-    /// [`Arm::inverse_dynamics`] at the posture of `frames`.
+    /// [`Arm::inverse_dynamics`] at `posture`, `motion`: outwards
+    /// `a_i = X_i a_{i−1} + c_i + S q̈_i`, `f_i = I_i a_i + p_i`, inwards
+    /// `f_{i−1} += X_iᵀ f_i`, `τ_i = Sᵀ f_i`.
     pub fn inverse_dynamics_in(
         &self,
-        frames: &Frames,
-        qd: &JointVector,
+        posture: &Posture,
+        motion: &Motion,
         qdd: &JointVector,
         gravity: f64,
         tip: &TipLoad,
     ) -> JointVector {
-        let z = Vector3::z();
-        let mut w = [Vector3::zeros(); DOFS];
-        let mut wd = [Vector3::zeros(); DOFS];
-        let mut acc_com = [Vector3::zeros(); DOFS];
-        // The base accelerates upwards instead of gravity pulling down.
-        let (mut w_prev, mut wd_prev) = (Vector3::zeros(), Vector3::zeros());
-        let mut a_prev = Vector3::new(0.0, 0.0, GRAVITY * gravity);
-        for i in 0..DOFS {
-            let (r, p) = (&frames.local[i], &frames.offset[i]);
-            let rt = r.transpose();
-            let wi = rt * (w_prev + z * qd[i]);
-            let wdi = rt * (wd_prev + z * qdd[i] + w_prev.cross(&(z * qd[i])));
-            let ai = rt * a_prev + wdi.cross(p) + wi.cross(&wi.cross(p));
-            let c = self.bodies[i].com;
-            acc_com[i] = ai + wdi.cross(&c) + wi.cross(&wi.cross(&c));
-            (w[i], wd[i]) = (wi, wdi);
-            (w_prev, wd_prev, a_prev) = (wi, wdi, ai);
+        let mut a = base_acceleration(gravity);
+        let mut force = [Spatial::ZERO; DOFS];
+        for (i, f) in force.iter_mut().enumerate() {
+            if i > 0 {
+                a = self.geom[i].motion_in(&posture.trig[i], &a);
+            }
+            a = a.plus(&motion.product[i]);
+            a.ang[2] += qdd[i];
+            *f = self.rigid[i].apply(&a).plus(&motion.bias[i]);
         }
-        let to_tip = frames.rot[DOFS].transpose();
-        // What link 7 exerts on the environment, in its frame.
-        let mut f_next = -(to_tip * tip.force);
-        let mut n_next = -(to_tip * tip.moment);
+        if let Some(last) = force.last_mut() {
+            *last = last.minus(&self.tip_wrench(posture, tip));
+        }
         let mut tau = JointVector::zeros();
+        let mut carried = Spatial::ZERO;
         for i in (0..DOFS).rev() {
-            let b = &self.bodies[i];
-            // f_next, n_next are in frame i: the tip's above, the outer
-            // link's rotated in from frame i + 1 below.
-            let f = f_next + acc_com[i] * b.mass;
-            let n = n_next - b.com.cross(&f_next)
-                + (frames.offset[i] + b.com).cross(&f)
-                + b.inertia * wd[i]
-                + w[i].cross(&(b.inertia * w[i]));
-            // Joint i turns about frame i − 1's z axis: row 2 of R_i^{i−1}.
-            let r = &frames.local[i];
-            tau[i] = n.dot(&Vector3::new(r[(2, 0)], r[(2, 1)], r[(2, 2)]));
-            f_next = r * f;
-            n_next = r * n;
+            let f = force[i].plus(&carried);
+            tau[i] = f.ang[2];
+            if i > 0 {
+                carried = self.geom[i].force_out(&posture.trig[i], &f);
+            }
         }
         tau
     }
 
-    /// The joint-space mass matrix `M(q)` by the composite-rigid-body
-    /// algorithm: symmetric and positive definite.
-    pub fn mass_matrix(&self, q: &JointVector) -> JointMatrix {
-        self.mass_matrix_in(&self.frames(q))
-    }
-
-    /// [`Arm::mass_matrix`] at the posture of `frames`.
-    pub fn mass_matrix_in(&self, frames: &Frames) -> JointMatrix {
-        let (rot, origin) = (&frames.rot, &frames.origin);
-        // Composite bodies, outermost first, in the base frame: mass, first
-        // moment (mass · centre of mass) and inertia about the base origin.
-        let mut mass = [0.0; DOFS];
-        let mut first = [Vector3::zeros(); DOFS];
-        let mut second = [Matrix3::zeros(); DOFS];
-        let (mut m_acc, mut h_acc, mut i_acc) = (0.0, Vector3::zeros(), Matrix3::zeros());
-        for i in (0..DOFS).rev() {
-            let b = &self.bodies[i];
-            let r = &rot[i + 1];
-            let c = origin[i + 1] + r * b.com;
-            let about_com = r * b.inertia * r.transpose();
-            m_acc += b.mass;
-            h_acc += c * b.mass;
-            i_acc += about_com + (Matrix3::identity() * c.dot(&c) - c * c.transpose()) * b.mass;
-            (mass[i], first[i], second[i]) = (m_acc, h_acc, i_acc);
-        }
-        // Joint j's axis through origin[j] along z of frame j − 1 (rot[j]).
-        let axis = |j: usize| rot[j].column(2).into_owned();
-        let mut m = JointMatrix::zeros();
-        for j in 0..DOFS {
-            let (s, o) = (axis(j), origin[j]);
-            // The spatial force the composite body j.. needs for a unit
-            // acceleration of joint j: force and moment about the base
-            // origin, whose material point moves with v = o × s, ω = s.
-            let (cm, h, inertia) = (mass[j], first[j], second[j]);
-            let v = o.cross(&s);
-            let force = v * cm + s.cross(&h);
-            let moment = inertia * s + h.cross(&v);
-            for i in 0..=j {
-                let (si, oi) = (axis(i), origin[i]);
-                // Joint i's axis as a spatial motion, dotted with the force.
-                let value = si.dot(&moment) + oi.cross(&si).dot(&force);
-                m[(i, j)] = value;
-                m[(j, i)] = value;
-            }
-        }
-        m
-    }
-
     /// Joint accelerations under `tau` at `q, qd` with gravity scaled by
-    /// `gravity` and `tip` acting on the tool: `M(q)⁻¹ (τ − h(q, q̇))`, where
-    /// `h` is the inverse dynamics at zero acceleration. `None` if the mass
-    /// matrix is not positive definite (non-finite input).
+    /// `gravity` and `tip` acting on the tool: the articulated-body
+    /// algorithm ([`Arm::articulated_into`], [`Arm::accelerations`]).
+    /// `None` if an articulated inertia is not positive along its joint's
+    /// axis, which only a non-finite posture gives.
     pub fn forward_dynamics(
         &self,
         q: &JointVector,
@@ -408,437 +694,62 @@ impl Arm {
         gravity: f64,
         tip: &TipLoad,
     ) -> Option<JointVector> {
-        self.forward_dynamics_in(&self.frames(q), qd, tau, gravity, tip)
-    }
-
-    /// The forward dynamics as `M(q)⁻¹ (τ − h(q, q̇))`: the mass matrix of
-    /// [`Arm::mass_matrix_in`], its Cholesky factor and the bias torques of
-    /// the inverse dynamics at zero acceleration. O(n³) and slower than the
-    /// articulated-body algorithm, but made of independent parts: the check
-    /// that the fast algorithm computes the same accelerations.
-    pub fn forward_dynamics_crba_in(
-        &self,
-        frames: &Frames,
-        qd: &JointVector,
-        tau: &JointVector,
-        gravity: f64,
-        tip: &TipLoad,
-    ) -> Option<JointVector> {
-        let bias = self.inverse_dynamics_in(frames, qd, &JointVector::zeros(), gravity, tip);
-        self.mass_matrix_in(frames)
-            .cholesky()
-            .map(|c| c.solve(&(tau - bias)))
-    }
-
-    /// [`Arm::forward_dynamics`] at the posture of `frames`: Featherstone's
-    /// articulated-body algorithm, [`Arm::articulated`] and
-    /// [`Articulated::accelerations`]. `None` if an articulated inertia is
-    /// not positive along its joint's axis, which only a non-finite posture
-    /// gives.
-    pub fn forward_dynamics_in(
-        &self,
-        frames: &Frames,
-        qd: &JointVector,
-        tau: &JointVector,
-        gravity: f64,
-        tip: &TipLoad,
-    ) -> Option<JointVector> {
-        Some(
-            self.articulated(frames)?
-                .accelerations(qd, tau, gravity, tip),
-        )
-    }
-
-    /// The part of the articulated-body algorithm that depends on the
-    /// posture alone (its inward pass over the inertias), in spatial
-    /// vectors about the base origin: each link's rigid-body inertia `I_i`,
-    /// its articulated inertia `I^A_i = I_i + Σ_children I^a_child`,
-    /// `U_i = I^A_i S_i` (`S_i` joint `i`'s axis as a unit twist),
-    /// `D_i = S_iᵀ U_i` and what it passes to its parent,
-    /// `I^a_i = I^A_i − U_i U_iᵀ / D_i`. Computed once per posture, it
-    /// serves every forward-dynamics solve there: the physics step's and
-    /// the operational-space law's `M⁻¹ Jᵀ`. `None` if some `D_i` is not
-    /// positive, which only a non-finite posture gives.
-    pub fn articulated(&self, frames: &Frames) -> Option<Articulated> {
-        let mut f = Articulated::EMPTY;
-        self.articulated_into(frames, &mut f).then_some(f)
-    }
-
-    /// [`Arm::articulated`] into `f`, overwriting it in place (the plant
-    /// refreshes its copy every physics step; a fresh one costs a fill and
-    /// a move of its 3 KiB). `false`, with `f` not to be used, where
-    /// [`Arm::articulated`] gives `None`.
-    pub fn articulated_into(&self, frames: &Frames, f: &mut Articulated) -> bool {
-        f.tool = frames.origin[DOFS];
-        let mut child = SpatialInertia::ZERO;
-        for i in (0..DOFS).rev() {
-            let body = &self.bodies[i];
-            let r = &frames.rot[i + 1];
-            let com = frames.origin[i + 1] + r * body.com;
-            let about_com = r * body.inertia * r.transpose();
-            let z = frames.rot[i].column(2).into_owned();
-            let s = Twist {
-                angular: z,
-                linear: frames.origin[i].cross(&z),
-            };
-            let mut inertia = SpatialInertia::rigid(body.mass, &com, &about_com);
-            inertia.add(&child);
-            let u = inertia.apply(&s);
-            let d = s.dot(&u);
-            if !(d > 0.0 && d.is_finite()) {
-                return false;
-            }
-            let inv_d = 1.0 / d;
-            inertia.subtract_outer(&u, inv_d);
-            child = inertia;
-            (f.axis[i], f.u[i], f.inv_d[i], f.passed[i]) = (s, u, inv_d, inertia);
-            (f.mass[i], f.com[i], f.about_com[i]) = (body.mass, com, about_com);
-        }
-        true
-    }
-
-    /// Kinetic energy `½ Σ (m v_c² + ωᵀ I ω)`, from the links' velocities
-    /// (not from the mass matrix, so it checks it).
-    pub fn kinetic_energy(&self, q: &JointVector, qd: &JointVector) -> f64 {
-        let frames = self.frames(q);
-        let z = Vector3::z();
-        let (mut w_prev, mut v_prev) = (Vector3::zeros(), Vector3::zeros());
-        let mut energy = 0.0;
-        for i in 0..DOFS {
-            let rt = frames.local[i].transpose();
-            let w = rt * (w_prev + z * qd[i]);
-            let v = rt * v_prev + w.cross(&frames.offset[i]);
-            let b = &self.bodies[i];
-            let vc = v + w.cross(&b.com);
-            energy += 0.5 * (b.mass * vc.dot(&vc) + w.dot(&(b.inertia * w)));
-            (w_prev, v_prev) = (w, v);
-        }
-        energy
-    }
-
-    /// Potential energy of the links in gravity, zero at the base's height.
-    pub fn potential_energy(&self, q: &JointVector) -> f64 {
-        let frames = self.frames(q);
-        (0..DOFS)
-            .map(|i| {
-                let b = &self.bodies[i];
-                b.mass * GRAVITY * (frames.origin[i + 1] + frames.rot[i + 1] * b.com).z
-            })
-            .sum()
+        let posture = self.posture(q);
+        let articulated = self.articulated(&posture)?;
+        let motion = self.motion(&posture, qd);
+        Some(self.accelerations(&posture, &articulated, &motion, tau, gravity, tip))
     }
 
     /// The tool's pose and motion when the joints move with `q, q̇, q̈`:
-    /// the forward recursion of the inverse dynamics without gravity, in
-    /// the base frame, so the acceleration includes the velocity product
-    /// `J̇ q̇` exactly (no finite differences).
+    /// the forward recursion of the inverse dynamics without gravity, so
+    /// the acceleration includes the velocity product `J̇ q̇` exactly (no
+    /// finite differences).
     pub fn tool_motion(&self, q: &JointVector, qd: &JointVector, qdd: &JointVector) -> ToolMotion {
-        self.tool_motion_in(&self.frames(q), qd, qdd)
+        let posture = self.posture(q);
+        self.tool_motion_in(&posture, &self.motion(&posture, qd), qdd)
     }
 
-    /// [`Arm::tool_motion`] at the posture of `frames`.
+    /// [`Arm::tool_motion`] at `posture`, `motion`.
     pub fn tool_motion_in(
         &self,
-        frames: &Frames,
-        qd: &JointVector,
+        posture: &Posture,
+        motion: &Motion,
         qdd: &JointVector,
     ) -> ToolMotion {
-        let (mut w, mut wd) = (Vector3::zeros(), Vector3::zeros());
-        let (mut v, mut a) = (Vector3::zeros(), Vector3::zeros());
+        let mut a = Spatial::ZERO;
         for i in 0..DOFS {
-            // In the base frame: joint i turns about z of frame i − 1.
-            let axis = frames.rot[i].column(2).into_owned();
-            let w_next = w + axis * qd[i];
-            let wd_next = wd + axis * qdd[i] + w.cross(&(axis * qd[i]));
-            let step = frames.origin[i + 1] - frames.origin[i];
-            let v_next = v + w_next.cross(&step);
-            let a_next = a + wd_next.cross(&step) + w_next.cross(&w_next.cross(&step));
-            (w, wd, v, a) = (w_next, wd_next, v_next, a_next);
-        }
-        // The tool plate turns the frame by α = +π/2 about x, in place.
-        let plate = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
-        ToolMotion {
-            position: frames.origin[DOFS],
-            velocity: v,
-            acceleration: a,
-            rotation: frames.rot[DOFS] * plate,
-            angular_velocity: w,
-            angular_acceleration: wd,
-        }
-    }
-
-    /// The tool's geometric Jacobian at `q`: rows 0–2 map q̇ to the tool
-    /// origin's velocity, rows 3–5 to its angular velocity, base frame.
-    pub fn tool_jacobian(&self, q: &JointVector) -> SMatrix<f64, 6, DOFS> {
-        self.tool_jacobian_in(&self.frames(q))
-    }
-
-    /// [`Arm::tool_jacobian`] at the posture of `frames`.
-    pub fn tool_jacobian_in(&self, frames: &Frames) -> SMatrix<f64, 6, DOFS> {
-        let tool = frames.origin[DOFS];
-        let mut j = SMatrix::<f64, 6, DOFS>::zeros();
-        for i in 0..DOFS {
-            let axis = frames.rot[i].column(2).into_owned();
-            let linear = axis.cross(&(tool - frames.origin[i]));
-            for k in 0..3 {
-                j[(k, i)] = linear[k];
-                j[(k + 3, i)] = axis[k];
+            if i > 0 {
+                a = self.geom[i].motion_in(&posture.trig[i], &a);
             }
+            a = a.plus(&motion.product[i]);
+            a.ang[2] += qdd[i];
         }
-        j
+        let v = motion.velocity[DOFS - 1];
+        let r = self.tool_offset;
+        // The tool point's velocity and (classical) acceleration from the
+        // body's spatial velocity and acceleration at link 7's origin.
+        let velocity = add(v.lin, cross(v.ang, r));
+        let acceleration = add(add(a.lin, cross(a.ang, r)), cross(v.ang, velocity));
+        let rot = &posture.rot;
+        ToolMotion {
+            position: vector(posture.tool),
+            velocity: vector(mul(rot, velocity)),
+            acceleration: vector(mul(rot, acceleration)),
+            rotation: matrix(&posture.tool_rot),
+            angular_velocity: vector(mul(rot, v.ang)),
+            angular_acceleration: vector(mul(rot, a.ang)),
+        }
     }
 
     /// The tool frame's origin in the base frame.
     pub fn tool_position(&self, q: &JointVector) -> Vector3<f64> {
-        self.frames(q).origin[DOFS]
+        vector(self.posture(q).tool)
     }
-}
-
-/// A spatial vector about the base origin in base axes: a motion
-/// (angular velocity, velocity of the body point at the origin) or a force
-/// (moment about the origin, force), which of the two each use says.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Twist {
-    angular: Vector3<f64>,
-    linear: Vector3<f64>,
-}
-
-impl Twist {
-    const ZERO: Self = Self {
-        angular: Vector3::new(0.0, 0.0, 0.0),
-        linear: Vector3::new(0.0, 0.0, 0.0),
-    };
-
-    fn plus(&self, o: &Self) -> Self {
-        Self {
-            angular: self.angular + o.angular,
-            linear: self.linear + o.linear,
-        }
-    }
-
-    fn scaled(&self, k: f64) -> Self {
-        Self {
-            angular: self.angular * k,
-            linear: self.linear * k,
-        }
-    }
-
-    /// A motion paired with a force (or a force with a motion): power.
-    fn dot(&self, o: &Self) -> f64 {
-        self.angular.dot(&o.angular) + self.linear.dot(&o.linear)
-    }
-
-    /// The motion cross product `self × m` of two motions.
-    fn cross_motion(&self, m: &Self) -> Self {
-        Self {
-            angular: self.angular.cross(&m.angular),
-            linear: self.angular.cross(&m.linear) + self.linear.cross(&m.angular),
-        }
-    }
-
-    /// The force cross product `self ×* f` of a motion and a force.
-    fn cross_force(&self, f: &Self) -> Self {
-        Self {
-            angular: self.angular.cross(&f.angular) + self.linear.cross(&f.linear),
-            linear: self.angular.cross(&f.linear),
-        }
-    }
-}
-
-/// A spatial inertia about the base origin, `[[A, B], [Bᵀ, C]]`: the force
-/// `(A ω + B v, Bᵀ ω + C v)` it takes to accelerate by the motion `(ω, v)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct SpatialInertia {
-    a: Matrix3<f64>,
-    b: Matrix3<f64>,
-    c: Matrix3<f64>,
-}
-
-impl SpatialInertia {
-    const ZERO: Self = Self {
-        a: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-        b: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-        c: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    };
-
-    /// A rigid body of `mass` with its centre of mass at `com` and the
-    /// inertia `about_com` about it (base axes).
-    fn rigid(mass: f64, com: &Vector3<f64>, about_com: &Matrix3<f64>) -> Self {
-        // A = I_c + m [c]×[c]×ᵀ, with [c]×[c]×ᵀ = |c|² 1 − c cᵀ.
-        let shift = Matrix3::from_diagonal_element(com.dot(com)) - com * com.transpose();
-        Self {
-            a: about_com + shift * mass,
-            b: com.cross_matrix() * mass,
-            c: Matrix3::from_diagonal_element(mass),
-        }
-    }
-
-    fn apply(&self, m: &Twist) -> Twist {
-        Twist {
-            angular: self.a * m.angular + self.b * m.linear,
-            linear: self.b.tr_mul(&m.angular) + self.c * m.linear,
-        }
-    }
-
-    /// `self −= k u uᵀ` for a force `u`.
-    fn subtract_outer(&mut self, u: &Twist, k: f64) {
-        let (top, bottom) = (u.angular * k, u.linear * k);
-        self.a -= top * u.angular.transpose();
-        self.b -= top * u.linear.transpose();
-        self.c -= bottom * u.linear.transpose();
-    }
-
-    fn add(&mut self, o: &Self) {
-        self.a += o.a;
-        self.b += o.b;
-        self.c += o.c;
-    }
-}
-
-/// The articulated-body algorithm's inertias at one posture
-/// ([`Arm::articulated`]): forward dynamics at that posture for any
-/// velocity, torque and tip load in two O(n) passes.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Articulated {
-    /// Joint axes as unit twists.
-    axis: [Twist; DOFS],
-    /// `U_i = I^A_i S_i`.
-    u: [Twist; DOFS],
-    /// `1 / D_i`.
-    inv_d: [f64; DOFS],
-    /// `I^a_i`, what link `i` passes to its parent.
-    passed: [SpatialInertia; DOFS],
-    /// Each link's mass, centre of mass and inertia about it (base axes):
-    /// for the velocity-product forces.
-    mass: [f64; DOFS],
-    com: [Vector3<f64>; DOFS],
-    about_com: [Matrix3<f64>; DOFS],
-    /// The tool frame's origin, where the tip load acts.
-    tool: Vector3<f64>,
-}
-
-impl Articulated {
-    /// Nothing yet: what [`Arm::articulated_into`] fills.
-    pub const EMPTY: Self = Self {
-        axis: [Twist::ZERO; DOFS],
-        u: [Twist::ZERO; DOFS],
-        inv_d: [0.0; DOFS],
-        passed: [SpatialInertia::ZERO; DOFS],
-        mass: [0.0; DOFS],
-        com: [Vector3::new(0.0, 0.0, 0.0); DOFS],
-        about_com: [Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0); DOFS],
-        tool: Vector3::new(0.0, 0.0, 0.0),
-    };
-
-    /// Joint accelerations under `tau` at joint velocities `qd`, with
-    /// gravity scaled by `gravity` and `tip` acting on the tool: the
-    /// algorithm's velocity pass and its last two passes.
-    ///
-    /// 1. Outwards: `v_i = v_{i−1} + S_i q̇_i`, the velocity-product
-    ///    acceleration `c_i = v_i × S_i q̇_i` and the bias force
-    ///    `p_i = v_i ×* I_i v_i` (less the tip load on the last link).
-    /// 2. Inwards: `u_i = τ_i − S_iᵀ p^A_i`; the parent's bias gains
-    ///    `p^A_i + I^a_i c_i + U_i u_i / D_i`.
-    /// 3. Outwards from the base accelerating upwards at `g` (gravity):
-    ///    `q̈_i = (u_i − U_iᵀ (a_{i−1} + c_i)) / D_i`,
-    ///    `a_i = a_{i−1} + c_i + S_i q̈_i`.
-    pub fn accelerations(
-        &self,
-        qd: &JointVector,
-        tau: &JointVector,
-        gravity: f64,
-        tip: &TipLoad,
-    ) -> JointVector {
-        let mut product = [Twist::ZERO; DOFS];
-        let mut bias = [Twist::ZERO; DOFS];
-        let mut v = Twist::ZERO;
-        for i in 0..DOFS {
-            let joint = self.axis[i].scaled(qd[i]);
-            v = v.plus(&joint);
-            product[i] = v.cross_motion(&joint);
-            // The link's momentum about the base origin, from its centre
-            // of mass's velocity: cheaper than the 6 × 6 product.
-            let (m, c) = (self.mass[i], &self.com[i]);
-            let linear = (v.linear + v.angular.cross(c)) * m;
-            let momentum = Twist {
-                angular: self.about_com[i] * v.angular + c.cross(&linear),
-                linear,
-            };
-            bias[i] = v.cross_force(&momentum);
-        }
-        if let Some(last) = bias.last_mut() {
-            // The environment's force on the tool, as a moment about the base origin.
-            last.angular -= tip.moment + self.tool.cross(&tip.force);
-            last.linear -= tip.force;
-        }
-        let mut u = [0.0; DOFS];
-        let mut carried = Twist::ZERO;
-        for i in (0..DOFS).rev() {
-            let p = bias[i].plus(&carried);
-            let torque = tau[i] - self.axis[i].dot(&p);
-            carried = p
-                .plus(&self.passed[i].apply(&product[i]))
-                .plus(&self.u[i].scaled(torque * self.inv_d[i]));
-            u[i] = torque;
-        }
-        self.outwards(
-            &u,
-            Twist {
-                angular: Vector3::zeros(),
-                linear: Vector3::new(0.0, 0.0, GRAVITY * gravity),
-            },
-            Some(&product),
-        )
-    }
-
-    /// `M(q)⁻¹ τ`: the accelerations `τ` gives the arm at rest without
-    /// gravity (the passes of [`Articulated::accelerations`] without the
-    /// velocity terms).
-    pub fn solve(&self, tau: &JointVector) -> JointVector {
-        let mut u = [0.0; DOFS];
-        let mut carried = Twist::ZERO;
-        for i in (0..DOFS).rev() {
-            let torque = tau[i] - self.axis[i].dot(&carried);
-            carried = carried.plus(&self.u[i].scaled(torque * self.inv_d[i]));
-            u[i] = torque;
-        }
-        self.outwards(&u, Twist::ZERO, None)
-    }
-
-    /// The last, outward pass from the base's acceleration `base`.
-    fn outwards(
-        &self,
-        u: &[f64; DOFS],
-        base: Twist,
-        product: Option<&[Twist; DOFS]>,
-    ) -> JointVector {
-        let mut a = base;
-        let mut qdd = JointVector::zeros();
-        for i in 0..DOFS {
-            if let Some(c) = product {
-                a = a.plus(&c[i]);
-            }
-            qdd[i] = (u[i] - self.u[i].dot(&a)) * self.inv_d[i];
-            a = a.plus(&self.axis[i].scaled(qdd[i]));
-        }
-        qdd
-    }
-}
-
-/// The chain's frames at one posture ([`Arm::frames`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Frames {
-    /// `R_i^{i−1}` per joint.
-    local: [Matrix3<f64>; DOFS],
-    /// The origin of frame `i` seen from frame `i − 1`'s, in frame `i`.
-    offset: [Vector3<f64>; DOFS],
-    /// Frame `i`'s orientation in the base frame (`rot[0]` the base's).
-    rot: [Matrix3<f64>; DOFS + 1],
-    /// Frame `i`'s origin in the base frame.
-    origin: [Vector3<f64>; DOFS + 1],
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::reference::General;
     use super::*;
 
     /// Barrett's home posture (its 3.14 is a rounded π, not π).
@@ -863,28 +774,53 @@ mod tests {
         JointVector::from_fn(|i, _| ((i * 7 + k * 3) % 11) as f64 / 5.0 - 1.0)
     }
 
+    /// Random states: posture, velocity, torque, tip load.
+    fn states(seed: u32, n: usize) -> Vec<(JointVector, JointVector, JointVector, TipLoad)> {
+        let mut x = seed;
+        let mut draw = |scale: f64| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (f64::from(x) / f64::from(u32::MAX) - 0.5) * 2.0 * scale
+        };
+        (0..n)
+            .map(|_| {
+                let q = JointVector::from_fn(|_, _| draw(3.0));
+                let qd = JointVector::from_fn(|_, _| draw(4.0));
+                let tau = JointVector::from_fn(|_, _| draw(20.0));
+                let tip = TipLoad {
+                    force: Vector3::from_fn(|_, _| draw(2.0)),
+                    moment: Vector3::from_fn(|_, _| draw(0.1)),
+                };
+                (q, qd, tau, tip)
+            })
+            .collect()
+    }
+
+    fn arms() -> [(Arm, General); 2] {
+        let (m, at) = (0.05, [0.01, 0.0, 0.05]);
+        [
+            (Arm::wam(), General::wam()),
+            (
+                Arm::wam().with_payload(m, at),
+                General::wam().with_payload(m, at),
+            ),
+        ]
+    }
+
     #[test]
-    fn the_mass_matrix_is_symmetric_positive_definite_and_gives_the_kinetic_energy() {
-        let arm = Arm::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
-        for (k, q) in postures().iter().enumerate() {
-            let m = arm.mass_matrix(q);
-            assert!((m - m.transpose()).abs().max() < 1e-15);
-            assert!(m.cholesky().is_some(), "posture {k}");
-            let qd = velocity(k);
-            let from_m = 0.5 * qd.dot(&(m * qd));
-            let from_links = arm.kinetic_energy(q, &qd);
-            assert!(
-                (from_m - from_links).abs() < 1e-12 * from_links.max(1.0),
-                "posture {k}: {from_m} vs {from_links}"
-            );
-        }
+    fn only_twists_of_zero_and_a_right_angle_are_accepted() {
+        assert_eq!(Arm::new(WAM_LINKS), Ok(Arm::wam()));
+        let mut links = WAM_LINKS;
+        links[3].alpha = 0.3;
+        assert_eq!(Arm::new(links), Err(UnsupportedTwist { link: 4 }));
     }
 
     #[test]
     fn inverse_dynamics_is_the_columns_of_the_mass_matrix_at_rest_without_gravity() {
-        let arm = Arm::wam();
+        let (arm, general) = (Arm::wam(), General::wam());
         for q in postures() {
-            let m = arm.mass_matrix(&q);
+            let m = general.mass_matrix(&q);
             for j in 0..DOFS {
                 let mut e = JointVector::zeros();
                 e[j] = 1.0;
@@ -896,8 +832,22 @@ mod tests {
     }
 
     #[test]
+    fn inverse_dynamics_agrees_with_newton_euler_in_link_frames() {
+        for (arm, general) in arms() {
+            for (k, (q, qd, qdd, tip)) in states(0x51ed_270b, 200).into_iter().enumerate() {
+                let gravity = if k % 2 == 0 { 1.0 } else { 0.0 };
+                let fast = arm.inverse_dynamics(&q, &qd, &qdd, gravity, &tip);
+                let check = general.inverse_dynamics(&q, &qd, &qdd, gravity, &tip);
+                let relative = (fast - check).norm() / check.norm();
+                assert!(relative < 1e-12, "state {k}: {relative:e}");
+            }
+        }
+    }
+
+    #[test]
     fn gravity_torques_are_the_gradient_of_the_potential_energy() {
         let arm = Arm::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
+        let general = General::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
         let h = 1e-6;
         for q in postures() {
             let tau = arm.inverse_dynamics(
@@ -911,7 +861,8 @@ mod tests {
                 let (mut plus, mut minus) = (q, q);
                 plus[j] += h;
                 minus[j] -= h;
-                let grad = (arm.potential_energy(&plus) - arm.potential_energy(&minus)) / (2.0 * h);
+                let grad = (general.potential_energy(&plus) - general.potential_energy(&minus))
+                    / (2.0 * h);
                 assert!(
                     (tau[j] - grad).abs() < 1e-7,
                     "joint {j}: {} vs {grad}",
@@ -943,31 +894,14 @@ mod tests {
     #[test]
     fn the_articulated_body_algorithm_gives_the_mass_matrix_solution() {
         // Random postures, velocities, torques and tip loads, with and
-        // without the payload: the O(n) recursion and M⁻¹ (τ − h) agree to
-        // round-off.
-        let mut x = 0x9e37_79b9_u32;
-        let mut draw = |scale: f64| {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            (f64::from(x) / f64::from(u32::MAX) - 0.5) * 2.0 * scale
-        };
-        for arm in [Arm::wam(), Arm::wam().with_payload(0.05, [0.01, 0.0, 0.05])] {
-            for k in 0..200 {
-                let q = JointVector::from_fn(|_, _| draw(3.0));
-                let qd = JointVector::from_fn(|_, _| draw(4.0));
-                let tau = JointVector::from_fn(|_, _| draw(20.0));
-                let tip = TipLoad {
-                    force: Vector3::from_fn(|_, _| draw(2.0)),
-                    moment: Vector3::from_fn(|_, _| draw(0.1)),
-                };
-                let frames = arm.frames(&q);
+        // without the payload: the O(n) recursion in body frames and
+        // M⁻¹ (τ − h) from the general algorithms agree to round-off.
+        for (arm, general) in arms() {
+            for (k, (q, qd, tau, tip)) in states(0x9e37_79b9, 200).into_iter().enumerate() {
                 let gravity = if k % 2 == 0 { 1.0 } else { 0.0 };
-                let fast = arm
-                    .forward_dynamics_in(&frames, &qd, &tau, gravity, &tip)
-                    .unwrap();
-                let check = arm
-                    .forward_dynamics_crba_in(&frames, &qd, &tau, gravity, &tip)
+                let fast = arm.forward_dynamics(&q, &qd, &tau, gravity, &tip).unwrap();
+                let check = general
+                    .forward_dynamics(&q, &qd, &tau, gravity, &tip)
                     .unwrap();
                 let relative = (fast - check).norm() / check.norm();
                 assert!(relative < 1e-9, "state {k}: {relative:e}\n{fast}\n{check}");
@@ -976,22 +910,54 @@ mod tests {
     }
 
     #[test]
+    fn the_tool_response_is_the_mass_matrix_solution_of_the_jacobian_transpose() {
+        for (arm, general) in arms() {
+            for (k, (q, _, _, tip)) in states(0x0bad_cafe, 50).into_iter().enumerate() {
+                let posture = arm.posture(&q);
+                let articulated = arm.articulated(&posture).unwrap();
+                let r = arm.tool_response(&posture, &articulated, &tip);
+                let j = general.tool_jacobian(&q);
+                let wrench = SVector::<f64, 6>::from_fn(|i, _| {
+                    if i < 3 {
+                        tip.force[i]
+                    } else {
+                        tip.moment[i - 3]
+                    }
+                });
+                let m = general.mass_matrix(&q);
+                let check = m.cholesky().unwrap().solve(&(j.transpose() * wrench));
+                assert!((r.qdd - check).norm() < 1e-9 * check.norm(), "state {k}");
+                let tool = j * check;
+                let got =
+                    SVector::<f64, 6>::from_fn(
+                        |i, _| {
+                            if i < 3 {
+                                r.linear[i]
+                            } else {
+                                r.angular[i - 3]
+                            }
+                        },
+                    );
+                assert!((got - tool).norm() < 1e-9 * tool.norm(), "state {k}");
+            }
+        }
+    }
+
+    #[test]
     fn the_articulated_body_algorithm_refuses_a_non_finite_state() {
         let arm = Arm::wam();
-        let frames = arm.frames(&JointVector::from(HOME));
         let mut qd = JointVector::zeros();
         qd[2] = f64::NAN;
-        let fd = arm.forward_dynamics_in(
-            &frames,
+        let fd = arm.forward_dynamics(
+            &JointVector::from(HOME),
             &qd,
             &JointVector::zeros(),
             1.0,
             &TipLoad::default(),
         );
         assert!(fd.is_none_or(|a| a.iter().any(|v| v.is_nan())));
-        let frames = arm.frames(&JointVector::from_element(f64::INFINITY));
-        let fd = arm.forward_dynamics_in(
-            &frames,
+        let fd = arm.forward_dynamics(
+            &JointVector::from_element(f64::INFINITY),
             &JointVector::zeros(),
             &JointVector::zeros(),
             1.0,
@@ -1066,10 +1032,12 @@ mod tests {
     /// the home posture, integrated by classical Runge–Kutta with step `dt`.
     fn energy_drift(dt: f64) -> f64 {
         let arm = Arm::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
+        let general = General::wam().with_payload(0.05, [0.0, 0.0, 0.05]);
         let mut q = JointVector::from(HOME);
         let mut qd = JointVector::from_fn(|i, _| 0.8 - 0.2 * i as f64);
-        let energy =
-            |q: &JointVector, qd: &JointVector| arm.kinetic_energy(q, qd) + arm.potential_energy(q);
+        let energy = |q: &JointVector, qd: &JointVector| {
+            general.kinetic_energy(q, qd) + general.potential_energy(q)
+        };
         let start = energy(&q, &qd);
         let tau = JointVector::zeros();
         let accel = |q: &JointVector, qd: &JointVector| {
@@ -1110,13 +1078,17 @@ mod tests {
 
     #[test]
     fn tool_motion_agrees_with_the_jacobian_and_with_differences_of_the_position() {
-        let arm = Arm::wam();
+        let (arm, general) = (Arm::wam(), General::wam());
         let h = 1e-5;
         for (k, q) in postures().iter().enumerate() {
             let (qd, qdd) = (velocity(k), velocity(k + 3) * 2.0);
             let m = arm.tool_motion(q, &qd, &qdd);
-            assert!((m.position - arm.tool_position(q)).norm() < 1e-14);
-            let j = arm.tool_jacobian(q);
+            let reference = general.tool_motion(q, &qd, &qdd);
+            assert!((m.position - reference.position).norm() < 1e-14);
+            assert!((m.acceleration - reference.acceleration).norm() < 1e-12);
+            assert!((m.angular_acceleration - reference.angular_acceleration).norm() < 1e-12);
+            assert!((m.rotation - reference.rotation).norm() < 1e-14);
+            let j = general.tool_jacobian(q);
             let twist = j * qd;
             assert!((twist.fixed_rows::<3>(0) - m.velocity).norm() < 1e-12);
             assert!((twist.fixed_rows::<3>(3) - m.angular_velocity).norm() < 1e-12);

@@ -7,6 +7,9 @@ pub mod dynamics;
 pub mod joint_control;
 pub mod operational_space;
 pub mod physics;
+#[cfg(test)]
+mod reference;
+mod spatial;
 pub mod task;
 pub mod wam;
 

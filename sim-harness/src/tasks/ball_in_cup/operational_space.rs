@@ -22,7 +22,7 @@
 
 use nalgebra::{SMatrix, Vector3};
 
-use super::dynamics::{Arm, Articulated, Frames, JointVector, TipLoad, DOFS};
+use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, TipLoad, DOFS};
 
 /// Rows of the task: cup position and tilt.
 const TASK: usize = 5;
@@ -91,28 +91,33 @@ impl OperationalSpace {
         qd: &JointVector,
         target: &CupTarget,
     ) -> Result<JointVector, Singular> {
-        let frames = arm.frames(q);
-        let articulated = arm.articulated(&frames).ok_or(Singular)?;
-        self.torque_in(arm, &frames, &articulated, q, qd, target)
+        let posture = arm.posture(q);
+        let articulated = arm.articulated(&posture).ok_or(Singular)?;
+        let motion = arm.motion(&posture, qd);
+        self.torque_in(arm, &posture, &articulated, &motion, q, qd, target)
     }
 
-    /// [`OperationalSpace::torque`] with the chain's `frames` at `q` and
-    /// the articulated-body inertias there already computed (the physics
-    /// step at the same posture uses them too).
+    /// [`OperationalSpace::torque`] with the arm's `posture`, its
+    /// articulated-body inertias and its `motion` at `q, q̇` already
+    /// computed (the physics step at the same state uses them too).
+    #[allow(clippy::too_many_arguments)]
     pub fn torque_in(
         &self,
         arm: &Arm,
-        frames: &Frames,
+        posture: &Posture,
         articulated: &Articulated,
+        motion: &Motion,
         q: &JointVector,
         qd: &JointVector,
         target: &CupTarget,
     ) -> Result<JointVector, Singular> {
         let g = &self.gains;
-        // At q̈ = 0 the tool's accelerations are the velocity products J̇ q̇.
-        let now = arm.tool_motion_in(frames, qd, &JointVector::zeros());
-        let full = arm.tool_jacobian_in(frames);
-        let j = SMatrix::<f64, TASK, DOFS>::from_fn(|r, c| full[(r, c)]);
+        // With J̄ = M⁻¹ Jᵀ Λ, J̄ (ẍ* − J̇ q̇) + (I − J̄ J) q̈₀
+        // = q̈₀ + M⁻¹ Jᵀ Λ (ẍ* − J̇ q̇ − J q̈₀): one solve with Λ⁻¹'s factor,
+        // no inverse and no null-space matrix. The tool's motion at
+        // q̈ = q̈₀ gives J̇ q̇ + J q̈₀ in one pass.
+        let posture_acc = (self.rest - q) * g.kp_posture - qd * g.kd_posture;
+        let now = arm.tool_motion_in(posture, motion, &posture_acc);
         let axis = now.rotation.column(2).into_owned();
         let tilt = axis.cross(&Vector3::z());
         let position = target.acceleration
@@ -123,23 +128,41 @@ impl OperationalSpace {
         let desired = SMatrix::<f64, TASK, 1>::from_column_slice(&[
             position.x, position.y, position.z, turn.x, turn.y,
         ]);
-        // M⁻¹ Jᵀ column by column from the articulated-body inertias (O(n)
-        // each, no mass matrix); J M⁻¹ Jᵀ = Λ⁻¹ is symmetric positive
-        // definite away from singularities. With J̄ = M⁻¹ Jᵀ Λ,
-        // J̄ ẍ* + (I − J̄ J) q̈₀ = q̈₀ + M⁻¹ Jᵀ Λ (ẍ* − J q̈₀): one solve
-        // with Λ⁻¹'s factor, no inverse and no null-space matrix.
+        // Row r of J is the tool's response to a unit wrench along row r
+        // (a force at the tool along a base axis, or a moment about the
+        // base's x or y axis): M⁻¹ Jᵀ and Λ⁻¹ = J M⁻¹ Jᵀ column by column
+        // from the articulated-body inertias (O(n) each, no mass matrix);
+        // Λ⁻¹ is symmetric positive definite away from singularities.
         let mut m_inv_jt = SMatrix::<f64, DOFS, TASK>::zeros();
+        let mut lambda_inv = SMatrix::<f64, TASK, TASK>::zeros();
         for r in 0..TASK {
-            let row = JointVector::from_fn(|c, _| j[(r, c)]);
-            m_inv_jt.set_column(r, &articulated.solve(&row));
+            let mut unit = Vector3::zeros();
+            unit[r % 3] = 1.0;
+            let tip = if r < 3 {
+                TipLoad {
+                    force: unit,
+                    moment: Vector3::zeros(),
+                }
+            } else {
+                TipLoad {
+                    force: Vector3::zeros(),
+                    moment: unit,
+                }
+            };
+            let response = arm.tool_response(posture, articulated, &tip);
+            m_inv_jt.set_column(r, &response.qdd);
+            let column = [
+                response.linear.x,
+                response.linear.y,
+                response.linear.z,
+                response.angular.x,
+                response.angular.y,
+            ];
+            lambda_inv.set_column(r, &SMatrix::<f64, TASK, 1>::from_column_slice(&column));
         }
-        let posture = (self.rest - q) * g.kp_posture - qd * g.kd_posture;
-        let z = (j * m_inv_jt)
-            .cholesky()
-            .ok_or(Singular)?
-            .solve(&(desired - j * posture));
-        let qdd = posture + m_inv_jt * z;
-        let tau = arm.inverse_dynamics_in(frames, qd, &qdd, 1.0, &TipLoad::default());
+        let z = lambda_inv.cholesky().ok_or(Singular)?.solve(&desired);
+        let qdd = posture_acc + m_inv_jt * z;
+        let tau = arm.inverse_dynamics_in(posture, motion, &qdd, 1.0, &TipLoad::default());
         if tau.iter().all(|t| t.is_finite()) {
             Ok(tau)
         } else {
