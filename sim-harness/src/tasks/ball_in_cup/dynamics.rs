@@ -587,20 +587,24 @@ impl Arm {
         qdd
     }
 
-    /// The joint accelerations and the tool's acceleration that the
-    /// wrench `tip` on the tool gives the arm at rest without gravity at
-    /// `posture`: `M⁻¹ Jᵀ w` and `J M⁻¹ Jᵀ w` by the articulated-body
-    /// algorithm's two last passes without the velocity terms (O(n), no
-    /// mass matrix). The operational-space law takes its `M⁻¹ Jᵀ` and
-    /// `Λ⁻¹` column by column from this.
-    pub fn tool_response(
+    /// The articulated-body algorithm's inward pass for the wrench `tip`
+    /// on the tool with the arm at rest without gravity: the
+    /// "innovations" `ε = L Jᵀ w` of the factorisation
+    /// `M⁻¹ = Lᵀ D⁻¹ L` the algorithm computes (`u_i` of
+    /// [`Arm::accelerations`] for this load alone). Linear in `w`; so for
+    /// two wrenches `w₁ᵀ J M⁻¹ Jᵀ w₂ = Σ_i ε₁_i ε₂_i / D_i`
+    /// ([`Arm::innovation_product`]) and `M⁻¹ Jᵀ w` is
+    /// [`Arm::accelerations_of_innovations`] of `ε`: the operational-space
+    /// law gets `Λ⁻¹` from inward passes alone and `M⁻¹ Jᵀ z` from one
+    /// outward pass.
+    pub fn tool_innovations(
         &self,
         posture: &Posture,
         articulated: &Articulated,
         tip: &TipLoad,
-    ) -> Response {
+    ) -> JointVector {
         let f = articulated;
-        let mut u = [0.0; DOFS];
+        let mut u = JointVector::zeros();
         let mut carried = Spatial::ZERO.minus(&self.tip_wrench(posture, tip));
         for i in (0..DOFS).rev() {
             let torque = -carried.ang[2];
@@ -610,6 +614,41 @@ impl Arm {
                 carried = self.geom[i].force_out(&posture.trig[i], &passed);
             }
         }
+        u
+    }
+
+    /// `Σ_i a_i b_i / D_i` for two innovations ([`Arm::tool_innovations`]):
+    /// the bilinear form of `J M⁻¹ Jᵀ` between their wrenches.
+    pub fn innovation_product(
+        articulated: &Articulated,
+        a: &JointVector,
+        b: &JointVector,
+    ) -> f64 {
+        (0..DOFS)
+            .map(|i| a[i] * b[i] * articulated.inv_d[i])
+            .sum()
+    }
+
+    /// The joint accelerations of the innovations `u` at rest without
+    /// gravity: the articulated-body algorithm's outward pass,
+    /// `q̈_i = (u_i − U_iᵀ X_i a_{i−1}) / D_i`, `a_i = X_i a_{i−1} + S q̈_i`.
+    pub fn accelerations_of_innovations(
+        &self,
+        posture: &Posture,
+        articulated: &Articulated,
+        u: &JointVector,
+    ) -> JointVector {
+        self.outwards_at_rest(posture, articulated, u).0
+    }
+
+    /// [`Arm::accelerations_of_innovations`] and link 7's acceleration.
+    fn outwards_at_rest(
+        &self,
+        posture: &Posture,
+        articulated: &Articulated,
+        u: &JointVector,
+    ) -> (JointVector, Spatial) {
+        let f = articulated;
         let mut a = Spatial::ZERO;
         let mut qdd = JointVector::zeros();
         for i in 0..DOFS {
@@ -620,6 +659,22 @@ impl Arm {
             a.ang[2] += acc;
             qdd[i] = acc;
         }
+        (qdd, a)
+    }
+
+    /// The joint accelerations and the tool's acceleration that the
+    /// wrench `tip` on the tool gives the arm at rest without gravity at
+    /// `posture`: `M⁻¹ Jᵀ w` and `J M⁻¹ Jᵀ w`, by the articulated-body
+    /// algorithm's two last passes without the velocity terms (O(n), no
+    /// mass matrix).
+    pub fn tool_response(
+        &self,
+        posture: &Posture,
+        articulated: &Articulated,
+        tip: &TipLoad,
+    ) -> Response {
+        let u = self.tool_innovations(posture, articulated, tip);
+        let (qdd, a) = self.outwards_at_rest(posture, articulated, &u);
         // At rest the tool point's acceleration is the field's there.
         let linear = add(a.lin, cross(a.ang, self.tool_offset));
         Response {
@@ -939,6 +994,30 @@ mod tests {
                         },
                     );
                 assert!((got - tool).norm() < 1e-9 * tool.norm(), "state {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_innovations_give_the_operational_space_inverse_inertia_and_its_solve() {
+        for (arm, _) in arms() {
+            for (k, pair) in states(0x1357_9bdf, 40).chunks(2).enumerate() {
+                let [(q, _, _, w1), (_, _, _, w2)] = pair else {
+                    continue;
+                };
+                let posture = arm.posture(q);
+                let articulated = arm.articulated(&posture).unwrap();
+                let (e1, e2) = (
+                    arm.tool_innovations(&posture, &articulated, w1),
+                    arm.tool_innovations(&posture, &articulated, w2),
+                );
+                let r2 = arm.tool_response(&posture, &articulated, w2);
+                // w₁ᵀ (J M⁻¹ Jᵀ w₂) from the response's tool acceleration.
+                let direct = w1.force.dot(&r2.linear) + w1.moment.dot(&r2.angular);
+                let product = Arm::innovation_product(&articulated, &e1, &e2);
+                assert!((product - direct).abs() < 1e-9 * direct.abs().max(1e-3), "{k}");
+                let qdd = arm.accelerations_of_innovations(&posture, &articulated, &e2);
+                assert!((qdd - r2.qdd).norm() < 1e-12 * r2.qdd.norm(), "{k}");
             }
         }
     }

@@ -22,7 +22,7 @@
 
 use nalgebra::{SMatrix, Vector3};
 
-use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, TipLoad, DOFS};
+use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, TipLoad};
 
 /// Rows of the task: cup position and tilt.
 const TASK: usize = 5;
@@ -128,14 +128,15 @@ impl OperationalSpace {
         let desired = SMatrix::<f64, TASK, 1>::from_column_slice(&[
             position.x, position.y, position.z, turn.x, turn.y,
         ]);
-        // Row r of J is the tool's response to a unit wrench along row r
-        // (a force at the tool along a base axis, or a moment about the
-        // base's x or y axis): M⁻¹ Jᵀ and Λ⁻¹ = J M⁻¹ Jᵀ column by column
-        // from the articulated-body inertias (O(n) each, no mass matrix);
-        // Λ⁻¹ is symmetric positive definite away from singularities.
-        let mut m_inv_jt = SMatrix::<f64, DOFS, TASK>::zeros();
-        let mut lambda_inv = SMatrix::<f64, TASK, TASK>::zeros();
-        for r in 0..TASK {
+        // Row r of J pairs with a unit wrench along row r (a force at the
+        // tool along a base axis, or a moment about the base's x or y
+        // axis). The articulated-body algorithm's inward pass gives each
+        // one's innovations ε_r (O(n), no mass matrix), and with them
+        // Λ⁻¹ = J M⁻¹ Jᵀ entry by entry, Σ_i ε_r,i ε_s,i / D_i (symmetric
+        // positive definite away from singularities), and M⁻¹ Jᵀ z as one
+        // outward pass over Σ_r z_r ε_r.
+        let mut innovations = [JointVector::zeros(); TASK];
+        for (r, e) in innovations.iter_mut().enumerate() {
             let mut unit = Vector3::zeros();
             unit[r % 3] = 1.0;
             let tip = if r < 3 {
@@ -149,19 +150,22 @@ impl OperationalSpace {
                     moment: unit,
                 }
             };
-            let response = arm.tool_response(posture, articulated, &tip);
-            m_inv_jt.set_column(r, &response.qdd);
-            let column = [
-                response.linear.x,
-                response.linear.y,
-                response.linear.z,
-                response.angular.x,
-                response.angular.y,
-            ];
-            lambda_inv.set_column(r, &SMatrix::<f64, TASK, 1>::from_column_slice(&column));
+            *e = arm.tool_innovations(posture, articulated, &tip);
+        }
+        let mut lambda_inv = SMatrix::<f64, TASK, TASK>::zeros();
+        for r in 0..TASK {
+            for s in 0..=r {
+                let v = Arm::innovation_product(articulated, &innovations[r], &innovations[s]);
+                lambda_inv[(r, s)] = v;
+                lambda_inv[(s, r)] = v;
+            }
         }
         let z = lambda_inv.cholesky().ok_or(Singular)?.solve(&desired);
-        let qdd = posture_acc + m_inv_jt * z;
+        let combined = innovations
+            .iter()
+            .zip(z.iter())
+            .fold(JointVector::zeros(), |acc, (e, k)| acc + e * *k);
+        let qdd = posture_acc + arm.accelerations_of_innovations(posture, articulated, &combined);
         let tau = arm.inverse_dynamics_in(posture, motion, &qdd, 1.0, &TipLoad::default());
         if tau.iter().all(|t| t.is_finite()) {
             Ok(tau)
