@@ -282,6 +282,9 @@ pub struct Motion {
     velocity: [Spatial; DOFS],
     product: [Spatial; DOFS],
     bias: [Spatial; DOFS],
+    /// Link 7's acceleration without gravity, where the pass was given
+    /// the joints' (zero otherwise).
+    acceleration: Spatial,
 }
 
 impl Motion {
@@ -290,6 +293,7 @@ impl Motion {
         velocity: [Spatial::ZERO; DOFS],
         product: [Spatial::ZERO; DOFS],
         bias: [Spatial::ZERO; DOFS],
+        acceleration: Spatial::ZERO,
     };
 }
 
@@ -471,16 +475,50 @@ impl Arm {
     /// `p_i = v_i ×* I_i v_i` (the environment's load is added where it is
     /// known, in the passes that use these).
     pub fn motion_into(&self, posture: &Posture, qd: &JointVector, out: &mut Motion) {
+        self.velocity_pass(posture, qd, None, out);
+    }
+
+    /// [`Arm::motion_into`] with the joints accelerating at `qdd`: the same
+    /// pass also carries the links' accelerations, so
+    /// [`Arm::tool_motion_of`] has the tool's motion without another pass
+    /// (what the plant's cup needs after every physics step).
+    pub fn motion_with_acceleration_into(
+        &self,
+        posture: &Posture,
+        qd: &JointVector,
+        qdd: &JointVector,
+        out: &mut Motion,
+    ) {
+        self.velocity_pass(posture, qd, Some(qdd), out);
+    }
+
+    fn velocity_pass(
+        &self,
+        posture: &Posture,
+        qd: &JointVector,
+        qdd: Option<&JointVector>,
+        out: &mut Motion,
+    ) {
         let mut v = Spatial::ZERO;
+        let mut a = Spatial::ZERO;
         for i in 0..DOFS {
             if i > 0 {
                 v = self.geom[i].motion_in(&posture.trig[i], &v);
             }
             v.ang[2] += qd[i];
+            let product = v.cross_joint(qd[i]);
+            if let Some(qdd) = qdd {
+                if i > 0 {
+                    a = self.geom[i].motion_in(&posture.trig[i], &a);
+                }
+                a = a.plus(&product);
+                a.ang[2] += qdd[i];
+            }
             out.velocity[i] = v;
-            out.product[i] = v.cross_joint(qd[i]);
+            out.product[i] = product;
             out.bias[i] = v.cross_force(&self.rigid[i].apply(&v));
         }
+        out.acceleration = a;
     }
 
     /// [`Arm::motion_into`] into a new value.
@@ -508,13 +546,19 @@ impl Arm {
         for i in (0..last).rev() {
             let mut inertia = self.rigid_inertia[i];
             inertia.add(&carried);
+            if i == 0 {
+                // Link 1 passes nothing on: the fixed base takes it.
+                let Some((u, inv_d)) = inertia.axis() else {
+                    return false;
+                };
+                (f.u[i], f.inv_d[i]) = (u, inv_d);
+                break;
+            }
             let Some((u, inv_d, passed)) = inertia.split() else {
                 return false;
             };
             (f.u[i], f.inv_d[i], f.passed[i]) = (u, inv_d, passed);
-            if i > 0 {
-                carried = passed.to_parent(&self.geom[i], &posture.trig[i]);
-            }
+            carried = passed.to_parent(&self.geom[i], &posture.trig[i]);
         }
         true
     }
@@ -528,6 +572,10 @@ impl Arm {
     /// The environment's load on the tool as a force on link 7 in its body
     /// frame, about its origin.
     fn tip_wrench(&self, posture: &Posture, tip: &TipLoad) -> Spatial {
+        if *tip == TipLoad::default() {
+            // The controllers' models carry no load: skip the rotations.
+            return Spatial::ZERO;
+        }
         let force = mul_t(&posture.rot, tip.force.into());
         let moment = mul_t(&posture.rot, tip.moment.into());
         Spatial {
@@ -603,15 +651,30 @@ impl Arm {
         articulated: &Articulated,
         tip: &TipLoad,
     ) -> JointVector {
+        let [u] = self.tool_innovations_of(posture, articulated, &[*tip]);
+        u
+    }
+
+    /// [`Arm::tool_innovations`] of several wrenches in one pass (the
+    /// links' constants loaded once for all).
+    pub fn tool_innovations_of<const N: usize>(
+        &self,
+        posture: &Posture,
+        articulated: &Articulated,
+        tips: &[TipLoad; N],
+    ) -> [JointVector; N] {
         let f = articulated;
-        let mut u = JointVector::zeros();
-        let mut carried = Spatial::ZERO.minus(&self.tip_wrench(posture, tip));
+        let mut u = [JointVector::zeros(); N];
+        let mut carried = tips.map(|tip| Spatial::ZERO.minus(&self.tip_wrench(posture, &tip)));
         for i in (0..DOFS).rev() {
-            let torque = -carried.ang[2];
-            u[i] = torque;
-            if i > 0 {
-                let passed = carried.plus(&f.u[i].scaled(torque * f.inv_d[i]));
-                carried = self.geom[i].force_out(&posture.trig[i], &passed);
+            let (geom, trig, axis, inv_d) = (&self.geom[i], &posture.trig[i], &f.u[i], f.inv_d[i]);
+            for (c, u) in carried.iter_mut().zip(u.iter_mut()) {
+                let torque = -c.ang[2];
+                u[i] = torque;
+                if i > 0 {
+                    let passed = c.plus(&axis.scaled(torque * inv_d));
+                    *c = geom.force_out(trig, &passed);
+                }
             }
         }
         u
@@ -619,14 +682,8 @@ impl Arm {
 
     /// `Σ_i a_i b_i / D_i` for two innovations ([`Arm::tool_innovations`]):
     /// the bilinear form of `J M⁻¹ Jᵀ` between their wrenches.
-    pub fn innovation_product(
-        articulated: &Articulated,
-        a: &JointVector,
-        b: &JointVector,
-    ) -> f64 {
-        (0..DOFS)
-            .map(|i| a[i] * b[i] * articulated.inv_d[i])
-            .sum()
+    pub fn innovation_product(articulated: &Articulated, a: &JointVector, b: &JointVector) -> f64 {
+        (0..DOFS).map(|i| a[i] * b[i] * articulated.inv_d[i]).sum()
     }
 
     /// The joint accelerations of the innovations `u` at rest without
@@ -779,6 +836,18 @@ impl Arm {
             a = a.plus(&motion.product[i]);
             a.ang[2] += qdd[i];
         }
+        self.tool_motion_from(posture, motion, &a)
+    }
+
+    /// The tool's motion at the accelerations `motion` was made with
+    /// ([`Arm::motion_with_acceleration_into`]).
+    pub fn tool_motion_of(&self, posture: &Posture, motion: &Motion) -> ToolMotion {
+        self.tool_motion_from(posture, motion, &motion.acceleration)
+    }
+
+    /// The tool's motion from link 7's velocity in `motion` and its
+    /// acceleration `a`.
+    fn tool_motion_from(&self, posture: &Posture, motion: &Motion, a: &Spatial) -> ToolMotion {
         let v = motion.velocity[DOFS - 1];
         let r = self.tool_offset;
         // The tool point's velocity and (classical) acceleration from the
@@ -1015,7 +1084,10 @@ mod tests {
                 // w₁ᵀ (J M⁻¹ Jᵀ w₂) from the response's tool acceleration.
                 let direct = w1.force.dot(&r2.linear) + w1.moment.dot(&r2.angular);
                 let product = Arm::innovation_product(&articulated, &e1, &e2);
-                assert!((product - direct).abs() < 1e-9 * direct.abs().max(1e-3), "{k}");
+                assert!(
+                    (product - direct).abs() < 1e-9 * direct.abs().max(1e-3),
+                    "{k}"
+                );
                 let qdd = arm.accelerations_of_innovations(&posture, &articulated, &e2);
                 assert!((qdd - r2.qdd).norm() < 1e-12 * r2.qdd.norm(), "{k}");
             }
@@ -1162,6 +1234,14 @@ mod tests {
         for (k, q) in postures().iter().enumerate() {
             let (qd, qdd) = (velocity(k), velocity(k + 3) * 2.0);
             let m = arm.tool_motion(q, &qd, &qdd);
+            let posture = arm.posture(q);
+            let mut motion = Motion::EMPTY;
+            arm.motion_with_acceleration_into(&posture, &qd, &qdd, &mut motion);
+            assert_eq!(
+                arm.tool_motion_of(&posture, &motion),
+                m,
+                "one pass, the same bits"
+            );
             let reference = general.tool_motion(q, &qd, &qdd);
             assert!((m.position - reference.position).norm() < 1e-14);
             assert!((m.acceleration - reference.acceleration).norm() < 1e-12);

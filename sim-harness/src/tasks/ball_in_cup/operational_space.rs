@@ -135,23 +135,23 @@ impl OperationalSpace {
         // Λ⁻¹ = J M⁻¹ Jᵀ entry by entry, Σ_i ε_r,i ε_s,i / D_i (symmetric
         // positive definite away from singularities), and M⁻¹ Jᵀ z as one
         // outward pass over Σ_r z_r ε_r.
-        let mut innovations = [JointVector::zeros(); TASK];
-        for (r, e) in innovations.iter_mut().enumerate() {
-            let mut unit = Vector3::zeros();
-            unit[r % 3] = 1.0;
-            let tip = if r < 3 {
+        let unit = |r: usize| {
+            let mut e = Vector3::zeros();
+            e[r % 3] = 1.0;
+            if r < 3 {
                 TipLoad {
-                    force: unit,
+                    force: e,
                     moment: Vector3::zeros(),
                 }
             } else {
                 TipLoad {
                     force: Vector3::zeros(),
-                    moment: unit,
+                    moment: e,
                 }
-            };
-            *e = arm.tool_innovations(posture, articulated, &tip);
-        }
+            }
+        };
+        let tips: [TipLoad; TASK] = core::array::from_fn(unit);
+        let innovations = arm.tool_innovations_of(posture, articulated, &tips);
         let mut lambda_inv = SMatrix::<f64, TASK, TASK>::zeros();
         for r in 0..TASK {
             for s in 0..=r {

@@ -412,13 +412,9 @@ impl Inertia {
     /// `I − U Uᵀ / D` with `D = Sᵀ U`, whose z row and column are zero:
     /// `None` if `D` is not positive (a non-finite posture).
     pub(crate) fn split(&self) -> Option<(Spatial, f64, Passed)> {
-        let [xx, yy, zz, xy, xz, yz] = self.a;
+        let [xx, yy, _, xy, xz, yz] = self.a;
         let [b0, b1, b2] = self.b;
-        let d = zz;
-        if !(d > 0.0 && d.is_finite()) {
-            return None;
-        }
-        let inv_d = 1.0 / d;
+        let (u, inv_d) = self.axis()?;
         let (kx, ky) = (xz * inv_d, yz * inv_d);
         let kb = scale(b2, inv_d);
         let [c_xx, c_yy, c_zz, c_xy, c_xz, c_yz] = self.c;
@@ -434,11 +430,22 @@ impl Inertia {
                 c_yz - kb[1] * b2[2],
             ],
         };
+        Some((u, inv_d, passed))
+    }
+
+    /// `U = I S` and `1 / D` alone ([`Inertia::split`] without what is
+    /// passed on).
+    pub(crate) fn axis(&self) -> Option<(Spatial, f64)> {
+        let [_, _, zz, _, xz, yz] = self.a;
+        let d = zz;
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
         let u = Spatial {
             ang: [xz, yz, zz],
-            lin: b2,
+            lin: self.b[2],
         };
-        Some((u, inv_d, passed))
+        Some((u, 1.0 / d))
     }
 }
 
