@@ -148,7 +148,9 @@ impl ArmDrive {
     /// The cup's motion now, in the task's coordinates (the Cartesian
     /// task's relative to [`CARTESIAN_ORIGIN`]).
     pub fn cup(&self) -> CupMotion {
-        let m = self.arm.tool_motion_of(&self.posture, &self.motion);
+        let m = self
+            .arm
+            .tool_motion_in(&self.posture, &self.motion, &self.qdd);
         let origin = match self.law {
             Law::Joint(_) => Vector3::zeros(),
             Law::Cartesian(_) => Vector3::from(CARTESIAN_ORIGIN),
@@ -254,12 +256,8 @@ impl ArmDrive {
             self.qdd = JointVector::zeros();
             self.stopped = true;
         }
-        self.arm.motion_with_acceleration_into(
-            &self.posture,
-            &self.qd,
-            &self.qdd,
-            &mut self.motion,
-        );
+        self.arm
+            .motion_into(&self.posture, &self.qd, &mut self.motion);
     }
 }
 

@@ -282,9 +282,6 @@ pub struct Motion {
     velocity: [Spatial; DOFS],
     product: [Spatial; DOFS],
     bias: [Spatial; DOFS],
-    /// Link 7's acceleration without gravity, where the pass was given
-    /// the joints' (zero otherwise).
-    acceleration: Spatial,
 }
 
 impl Motion {
@@ -293,7 +290,6 @@ impl Motion {
         velocity: [Spatial::ZERO; DOFS],
         product: [Spatial::ZERO; DOFS],
         bias: [Spatial::ZERO; DOFS],
-        acceleration: Spatial::ZERO,
     };
 }
 
@@ -475,50 +471,16 @@ impl Arm {
     /// `p_i = v_i ×* I_i v_i` (the environment's load is added where it is
     /// known, in the passes that use these).
     pub fn motion_into(&self, posture: &Posture, qd: &JointVector, out: &mut Motion) {
-        self.velocity_pass(posture, qd, None, out);
-    }
-
-    /// [`Arm::motion_into`] with the joints accelerating at `qdd`: the same
-    /// pass also carries the links' accelerations, so
-    /// [`Arm::tool_motion_of`] has the tool's motion without another pass
-    /// (what the plant's cup needs after every physics step).
-    pub fn motion_with_acceleration_into(
-        &self,
-        posture: &Posture,
-        qd: &JointVector,
-        qdd: &JointVector,
-        out: &mut Motion,
-    ) {
-        self.velocity_pass(posture, qd, Some(qdd), out);
-    }
-
-    fn velocity_pass(
-        &self,
-        posture: &Posture,
-        qd: &JointVector,
-        qdd: Option<&JointVector>,
-        out: &mut Motion,
-    ) {
         let mut v = Spatial::ZERO;
-        let mut a = Spatial::ZERO;
         for i in 0..DOFS {
             if i > 0 {
                 v = self.geom[i].motion_in(&posture.trig[i], &v);
             }
             v.ang[2] += qd[i];
-            let product = v.cross_joint(qd[i]);
-            if let Some(qdd) = qdd {
-                if i > 0 {
-                    a = self.geom[i].motion_in(&posture.trig[i], &a);
-                }
-                a = a.plus(&product);
-                a.ang[2] += qdd[i];
-            }
             out.velocity[i] = v;
-            out.product[i] = product;
+            out.product[i] = v.cross_joint(qd[i]);
             out.bias[i] = v.cross_force(&self.rigid[i].apply(&v));
         }
-        out.acceleration = a;
     }
 
     /// [`Arm::motion_into`] into a new value.
@@ -837,12 +799,6 @@ impl Arm {
             a.ang[2] += qdd[i];
         }
         self.tool_motion_from(posture, motion, &a)
-    }
-
-    /// The tool's motion at the accelerations `motion` was made with
-    /// ([`Arm::motion_with_acceleration_into`]).
-    pub fn tool_motion_of(&self, posture: &Posture, motion: &Motion) -> ToolMotion {
-        self.tool_motion_from(posture, motion, &motion.acceleration)
     }
 
     /// The tool's motion from link 7's velocity in `motion` and its
@@ -1234,14 +1190,6 @@ mod tests {
         for (k, q) in postures().iter().enumerate() {
             let (qd, qdd) = (velocity(k), velocity(k + 3) * 2.0);
             let m = arm.tool_motion(q, &qd, &qdd);
-            let posture = arm.posture(q);
-            let mut motion = Motion::EMPTY;
-            arm.motion_with_acceleration_into(&posture, &qd, &qdd, &mut motion);
-            assert_eq!(
-                arm.tool_motion_of(&posture, &motion),
-                m,
-                "one pass, the same bits"
-            );
             let reference = general.tool_motion(q, &qd, &qdd);
             assert!((m.position - reference.position).norm() < 1e-14);
             assert!((m.acceleration - reference.acceleration).norm() < 1e-12);
