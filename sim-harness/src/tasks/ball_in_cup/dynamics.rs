@@ -504,10 +504,13 @@ impl Arm {
         };
         let last = DOFS - 1;
         (f.u[last], f.inv_d[last], f.passed[last]) = (u, inv_d, passed);
-        let mut carried = passed.to_parent(&self.geom[last], &posture.trig[last]);
+        let mut child = passed;
         for i in (0..last).rev() {
+            // The child's articulated inertia summed straight into this
+            // link's own (one call site, so it is inlined and the 21
+            // entries stay out of memory).
             let mut inertia = self.rigid_inertia[i];
-            inertia.add(&carried);
+            child.add_to_parent(&self.geom[i + 1], &posture.trig[i + 1], &mut inertia);
             if i == 0 {
                 // Link 1 passes nothing on: the fixed base takes it.
                 let Some((u, inv_d)) = inertia.axis() else {
@@ -520,7 +523,7 @@ impl Arm {
                 return false;
             };
             (f.u[i], f.inv_d[i], f.passed[i]) = (u, inv_d, passed);
-            carried = passed.to_parent(&self.geom[i], &posture.trig[i]);
+            child = passed;
         }
         true
     }

@@ -486,6 +486,12 @@ impl Passed {
         }
     }
 
+    /// Adds this inertia of the child body frame, turned by `t`, to its
+    /// `parent`'s ([`Passed::to_parent`]).
+    pub(crate) fn add_to_parent(&self, g: &Geom, t: &Trig, parent: &mut Inertia) {
+        parent.add(&self.to_parent(g, t));
+    }
+
     /// This inertia of the child body frame, turned by `t`, in the parent's
     /// (`Xᵀ I X`): rotated by `Rz(θ)` exploiting the zero row and column,
     /// permuted by the turn, then moved to the parent's origin.
