@@ -471,10 +471,15 @@ impl Arm {
     /// `p_i = v_i ×* I_i v_i` (the environment's load is added where it is
     /// known, in the passes that use these).
     pub fn motion_into(&self, posture: &Posture, qd: &JointVector, out: &mut Motion) {
+        self.velocity_pass(&posture.trig, qd, out);
+    }
+
+    /// [`Arm::motion_into`] from the joints' rotations alone.
+    fn velocity_pass(&self, trig: &[Trig; DOFS], qd: &JointVector, out: &mut Motion) {
         let mut v = Spatial::ZERO;
         for i in 0..DOFS {
             if i > 0 {
-                v = self.geom[i].motion_in(&posture.trig[i], &v);
+                v = self.geom[i].motion_in(&trig[i], &v);
             }
             v.ang[2] += qd[i];
             out.velocity[i] = v;
@@ -717,6 +722,17 @@ impl Arm {
         gravity: f64,
         tip: &TipLoad,
     ) -> JointVector {
+        if *tip == TipLoad::default() {
+            // Without a load on the tool the passes need the joints'
+            // rotations only, not the tool's pose (the joint controller's
+            // model at the desired posture).
+            let trig = core::array::from_fn(|i| Trig::of(q[i]));
+            let mut motion = Motion::EMPTY;
+            self.velocity_pass(&trig, qd, &mut motion);
+            return self
+                .newton_euler(&trig, &motion, qdd, gravity, &Spatial::ZERO)
+                .0;
+        }
         let posture = self.posture(q);
         let motion = self.motion(&posture, qd);
         self.inverse_dynamics_in(&posture, &motion, qdd, gravity, tip)
@@ -733,18 +749,56 @@ impl Arm {
         gravity: f64,
         tip: &TipLoad,
     ) -> JointVector {
+        let wrench = self.tip_wrench(posture, tip);
+        self.newton_euler(&posture.trig, motion, qdd, gravity, &wrench)
+            .0
+    }
+
+    /// [`Arm::inverse_dynamics_in`] and the tool's motion at those
+    /// accelerations, which its outward pass carries
+    /// ([`Arm::tool_motion_in`] without a pass of its own).
+    pub fn inverse_dynamics_with_tool(
+        &self,
+        posture: &Posture,
+        motion: &Motion,
+        qdd: &JointVector,
+        gravity: f64,
+        tip: &TipLoad,
+    ) -> (JointVector, ToolMotion) {
+        let wrench = self.tip_wrench(posture, tip);
+        let (tau, a) = self.newton_euler(&posture.trig, motion, qdd, gravity, &wrench);
+        // Link 7's acceleration less the base's upward one (a uniform
+        // field, the same at every point): the kinematic acceleration.
+        let up = mul_t(&posture.rot, base_acceleration(gravity).lin);
+        let a = Spatial {
+            ang: a.ang,
+            lin: sub(a.lin, up),
+        };
+        (tau, self.tool_motion_from(posture, motion, &a))
+    }
+
+    /// The recursive Newton–Euler algorithm with the environment's wrench
+    /// on link 7 (its body frame): the torques and link 7's acceleration.
+    fn newton_euler(
+        &self,
+        trig: &[Trig; DOFS],
+        motion: &Motion,
+        qdd: &JointVector,
+        gravity: f64,
+        wrench: &Spatial,
+    ) -> (JointVector, Spatial) {
         let mut a = base_acceleration(gravity);
         let mut force = [Spatial::ZERO; DOFS];
         for (i, f) in force.iter_mut().enumerate() {
             if i > 0 {
-                a = self.geom[i].motion_in(&posture.trig[i], &a);
+                a = self.geom[i].motion_in(&trig[i], &a);
             }
             a = a.plus(&motion.product[i]);
             a.ang[2] += qdd[i];
             *f = self.rigid[i].apply(&a).plus(&motion.bias[i]);
         }
         if let Some(last) = force.last_mut() {
-            *last = last.minus(&self.tip_wrench(posture, tip));
+            *last = last.minus(wrench);
         }
         let mut tau = JointVector::zeros();
         let mut carried = Spatial::ZERO;
@@ -752,7 +806,21 @@ impl Arm {
             let f = force[i].plus(&carried);
             tau[i] = f.ang[2];
             if i > 0 {
-                carried = self.geom[i].force_out(&posture.trig[i], &f);
+                carried = self.geom[i].force_out(&trig[i], &f);
+            }
+        }
+        (tau, a)
+    }
+
+    /// `Jᵀ w`: the joint torques that balance nothing but the wrench `tip`
+    /// applied by the arm at the tool (the inward force pass alone).
+    pub fn jacobian_transpose(&self, posture: &Posture, tip: &TipLoad) -> JointVector {
+        let mut tau = JointVector::zeros();
+        let mut carried = self.tip_wrench(posture, tip);
+        for i in (0..DOFS).rev() {
+            tau[i] = carried.ang[2];
+            if i > 0 {
+                carried = self.geom[i].force_out(&posture.trig[i], &carried);
             }
         }
         tau
@@ -1049,6 +1117,40 @@ mod tests {
                 );
                 let qdd = arm.accelerations_of_innovations(&posture, &articulated, &e2);
                 assert!((qdd - r2.qdd).norm() < 1e-12 * r2.qdd.norm(), "{k}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_jacobian_transpose_and_the_tool_motion_of_the_newton_euler_pass() {
+        for (arm, general) in arms() {
+            for (k, (q, qd, qdd, tip)) in states(0x2468_ace0, 50).into_iter().enumerate() {
+                let posture = arm.posture(&q);
+                let j = general.tool_jacobian(&q);
+                let wrench = SVector::<f64, 6>::from_fn(|i, _| {
+                    if i < 3 {
+                        tip.force[i]
+                    } else {
+                        tip.moment[i - 3]
+                    }
+                });
+                let check = j.transpose() * wrench;
+                let got = arm.jacobian_transpose(&posture, &tip);
+                assert!((got - check).norm() < 1e-12 * check.norm(), "state {k}");
+                let motion = arm.motion(&posture, &qd);
+                let (tau, tool) =
+                    arm.inverse_dynamics_with_tool(&posture, &motion, &qdd, 1.0, &tip);
+                assert_eq!(
+                    tau,
+                    arm.inverse_dynamics_in(&posture, &motion, &qdd, 1.0, &tip)
+                );
+                let alone = arm.tool_motion_in(&posture, &motion, &qdd);
+                assert!(
+                    (tool.acceleration - alone.acceleration).norm() < 1e-12,
+                    "{k}"
+                );
+                assert_eq!(tool.velocity, alone.velocity);
+                assert_eq!(tool.angular_acceleration, alone.angular_acceleration);
             }
         }
     }

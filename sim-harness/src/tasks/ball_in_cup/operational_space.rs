@@ -115,9 +115,13 @@ impl OperationalSpace {
         // With J̄ = M⁻¹ Jᵀ Λ, J̄ (ẍ* − J̇ q̇) + (I − J̄ J) q̈₀
         // = q̈₀ + M⁻¹ Jᵀ Λ (ẍ* − J̇ q̇ − J q̈₀): one solve with Λ⁻¹'s factor,
         // no inverse and no null-space matrix. The tool's motion at
-        // q̈ = q̈₀ gives J̇ q̇ + J q̈₀ in one pass.
+        // q̈ = q̈₀ gives J̇ q̇ + J q̈₀.
         let posture_acc = (self.rest - q) * g.kp_posture - qd * g.kd_posture;
-        let now = arm.tool_motion_in(posture, motion, &posture_acc);
+        // The model's torque for q̈₀, τ₀ = M q̈₀ + h, and the tool's motion
+        // at q̈₀ come from one Newton–Euler pass; the task's part is then
+        // τ = τ₀ + Jᵀ z (= M (q̈₀ + M⁻¹ Jᵀ z) + h).
+        let (tau_posture, now) =
+            arm.inverse_dynamics_with_tool(posture, motion, &posture_acc, 1.0, &TipLoad::default());
         let axis = now.rotation.column(2).into_owned();
         let tilt = axis.cross(&Vector3::z());
         let position = target.acceleration
@@ -133,8 +137,7 @@ impl OperationalSpace {
         // axis). The articulated-body algorithm's inward pass gives each
         // one's innovations ε_r (O(n), no mass matrix), and with them
         // Λ⁻¹ = J M⁻¹ Jᵀ entry by entry, Σ_i ε_r,i ε_s,i / D_i (symmetric
-        // positive definite away from singularities), and M⁻¹ Jᵀ z as one
-        // outward pass over Σ_r z_r ε_r.
+        // positive definite away from singularities).
         let unit = |r: usize| {
             let mut e = Vector3::zeros();
             e[r % 3] = 1.0;
@@ -161,12 +164,11 @@ impl OperationalSpace {
             }
         }
         let z = lambda_inv.cholesky().ok_or(Singular)?.solve(&desired);
-        let combined = innovations
-            .iter()
-            .zip(z.iter())
-            .fold(JointVector::zeros(), |acc, (e, k)| acc + e * *k);
-        let qdd = posture_acc + arm.accelerations_of_innovations(posture, articulated, &combined);
-        let tau = arm.inverse_dynamics_in(posture, motion, &qdd, 1.0, &TipLoad::default());
+        let task = TipLoad {
+            force: Vector3::new(z[0], z[1], z[2]),
+            moment: Vector3::new(z[3], z[4], 0.0),
+        };
+        let tau = tau_posture + arm.jacobian_transpose(posture, &task);
         if tau.iter().all(|t| t.is_finite()) {
             Ok(tau)
         } else {
