@@ -542,14 +542,21 @@ impl Arm {
     /// The environment's load on the tool as a force on link 7 in its body
     /// frame, about its origin.
     fn tip_wrench(&self, posture: &Posture, tip: &TipLoad) -> Spatial {
-        if *tip == TipLoad::default() {
-            // The controllers' models carry no load: skip the rotations.
-            return Spatial::ZERO;
+        // The controllers' models carry no load, the string pulls without
+        // a moment, the law's unit wrenches are one or the other: skip
+        // the rotations of what is zero.
+        let zero = Vector3::zeros();
+        let force = if tip.force == zero {
+            [0.0; 3]
+        } else {
+            mul_t(&posture.rot, tip.force.into())
+        };
+        let mut moment = cross(self.tool_offset, force);
+        if tip.moment != zero {
+            moment = add(moment, mul_t(&posture.rot, tip.moment.into()));
         }
-        let force = mul_t(&posture.rot, tip.force.into());
-        let moment = mul_t(&posture.rot, tip.moment.into());
         Spatial {
-            ang: add(moment, cross(self.tool_offset, force)),
+            ang: moment,
             lin: force,
         }
     }
