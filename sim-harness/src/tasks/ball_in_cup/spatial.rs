@@ -487,15 +487,15 @@ impl Passed {
     }
 
     /// Adds this inertia of the child body frame, turned by `t`, to its
-    /// `parent`'s ([`Passed::to_parent`]).
+    /// `parent`'s ([`Passed::in_parent`]).
     pub(crate) fn add_to_parent(&self, g: &Geom, t: &Trig, parent: &mut Inertia) {
-        parent.add(&self.to_parent(g, t));
+        parent.add(&self.in_parent(g, t));
     }
 
     /// This inertia of the child body frame, turned by `t`, in the parent's
     /// (`Xᵀ I X`): rotated by `Rz(θ)` exploiting the zero row and column,
     /// permuted by the turn, then moved to the parent's origin.
-    pub(crate) fn to_parent(&self, g: &Geom, t: &Trig) -> Inertia {
+    pub(crate) fn in_parent(&self, g: &Geom, t: &Trig) -> Inertia {
         let (axx, ayy, axy) = t.block(self.a[0], self.a[1], self.a[2]);
         let [b0, b1] = self.b;
         // B's xy block: the mean and the antisymmetric part are
@@ -628,7 +628,7 @@ mod tests {
                     turn,
                     shifted: a != 0.0 || d != 0.0,
                 };
-                let parent = full(&passed.to_parent(&g, &t));
+                let parent = full(&passed.in_parent(&g, &t));
                 let child = full(&Inertia {
                     a: [passed.a[0], passed.a[1], 0.0, passed.a[2], 0.0, 0.0],
                     b: [passed.b[0], passed.b[1], [0.0; 3]],
