@@ -15,7 +15,7 @@
 //! (the published figures do not give them).
 //!
 //! The recursions work in each link's body frame with the spatial algebra
-//! of [`super::spatial`], specialised to the WAM's twists `α ∈ {0, ±π/2}`:
+//! of the `spatial` module, specialised to the WAM's twists `α ∈ {0, ±π/2}`:
 //! the joint axis is every body frame's own z axis, the step between
 //! neighbours a signed permutation, a rotation about z and (for three of
 //! the seven joints) a translation, and the links' inertias are constants
