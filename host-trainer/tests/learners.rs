@@ -166,6 +166,208 @@ fn enac_recovers_the_gradient_of_a_linear_return_exactly() {
 }
 
 #[test]
+fn enac_and_vpg_subtract_the_baseline_they_are_given() {
+    // Returns R^h = 5 + ψ^h_0: eNAC without a baseline fits the 5 into the
+    // gradient (its regression has no constant column), with the batch's mean
+    // or its own fitted constant it does not; VPG's step with baseline b is
+    // (1/H) Σ_h ψ^h (R^h − b), so "none" and "mean" differ by b (1/H) Σ_h ψ^h.
+    use host_trainer::learn::Baseline;
+    let init = small_reach_policy(4);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let ticks = 701;
+    let mut features_space = space.clone();
+    let features = features_space.action_features(ticks).to_vec();
+    let run = |algorithm: Algorithm, baseline: Baseline| {
+        let settings = Settings {
+            sigma: 2.0,
+            learning_rate: 1.0,
+            batch: 9,
+            baseline,
+            ..Settings::default()
+        };
+        let mut learner =
+            AnyLearner::new(algorithm, space.clone(), settings, RewardTransform::None, 5).unwrap();
+        let before = learner.mean().dofs[0].weights;
+        let candidates = learner.ask();
+        let psis: Vec<Vec<f64>> = candidates
+            .iter()
+            .map(|c| {
+                host_trainer::learn::bookkeeping::eligibilities(
+                    &features,
+                    &[0, 0, 0, 0],
+                    c.exploration.unwrap(),
+                    1,
+                    ticks,
+                )
+            })
+            .collect();
+        let feedback: Vec<Feedback> = psis
+            .iter()
+            .map(|psi| {
+                let mut rewards = vec![0.0; ticks];
+                rewards[0] = 5.0 + psi[0];
+                Feedback::rewards(rewards)
+            })
+            .collect();
+        learner.tell(&feedback).unwrap();
+        let after = learner.mean().dofs[0].weights;
+        let step: Vec<f64> = (0..4)
+            .map(|i| f64::from(after[i]) - f64::from(before[i]))
+            .collect();
+        (step, psis)
+    };
+    let (own, _) = run(Algorithm::Enac, Baseline::Optimal);
+    assert!((own[0] - 1.0).abs() < 1e-4 && own[1..].iter().all(|s| s.abs() < 1e-4));
+    let (none, _) = run(Algorithm::Enac, Baseline::None);
+    assert!(
+        (none[0] - 1.0).abs() > 1e-3,
+        "the constant leaks into the gradient"
+    );
+    let (vpg_none, psis) = run(Algorithm::Vpg, Baseline::None);
+    let (vpg_mean, _) = run(Algorithm::Vpg, Baseline::Mean);
+    let h = psis.len() as f64;
+    let returns: Vec<f64> = psis.iter().map(|p| 5.0 + p[0]).collect();
+    let mean = returns.iter().sum::<f64>() / h;
+    for n in 0..4 {
+        let shift = mean * psis.iter().map(|p| p[n]).sum::<f64>() / h;
+        let got = vpg_none[n] - vpg_mean[n];
+        assert!(
+            (got - shift).abs() < 1e-3 * shift.abs().max(1.0),
+            "weight {n}: {got} vs {shift}"
+        );
+    }
+}
+
+#[test]
+fn the_exact_fisher_diagonal_is_the_mean_squared_eligibility() {
+    // E[(ψ^n)²] = Σ_t φ_n(t)² / σ² for independent per-tick noise; the
+    // sample mean over 2,000 rollouts has a relative error of √(2/2000) ≈ 3 %.
+    let init = small_reach_policy(4);
+    let mut space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let sigma = 3.0;
+    let settings = Settings {
+        sigma,
+        ..Settings::default()
+    };
+    let ticks = 701;
+    let mut explorer = host_trainer::learn::action::ActionExplorer::new(space.clone(), settings, 1);
+    let exact = explorer.fisher_diagonal(ticks);
+    let features = space.action_features(ticks).to_vec();
+    let runs = 2000;
+    let mut mean_square = [0.0; 4];
+    for seed in 0..runs {
+        let psi = host_trainer::learn::bookkeeping::eligibilities(
+            &features,
+            &[0, 0, 0, 0],
+            firmware_core::Exploration {
+                seed,
+                sigma: sigma as f32,
+            },
+            1,
+            ticks,
+        );
+        for (m, p) in mean_square.iter_mut().zip(&psi) {
+            *m += p * p / runs as f64;
+        }
+    }
+    for n in 0..4 {
+        let ratio = mean_square[n] / exact[n];
+        assert!(
+            (ratio - 1.0).abs() < 0.1,
+            "weight {n}: mean ψ² {} vs F_nn {}",
+            mean_square[n],
+            exact[n]
+        );
+    }
+}
+
+#[test]
+fn a_batch_of_rollouts_of_different_lengths_has_their_mean_fisher_diagonal() {
+    let init = small_reach_policy(4);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let mut explorer =
+        host_trainer::learn::action::ActionExplorer::new(space, Settings::default(), 1);
+    let long = explorer.fisher_diagonal(701);
+    let short = explorer.fisher_diagonal(301);
+    assert!(short.iter().zip(&long).all(|(s, l)| s < l));
+    let batch = [
+        Feedback::rewards(vec![0.0; 701]),
+        Feedback::rewards(vec![0.0; 301]),
+    ];
+    let mean = explorer.batch_fisher_diagonal(&batch);
+    for n in 0..4 {
+        let expected = (long[n] + short[n]) / 2.0;
+        assert!((mean[n] - expected).abs() < 1e-12 * expected, "weight {n}");
+    }
+    let same = explorer.batch_fisher_diagonal(&[batch[0].clone(), batch[0].clone()]);
+    assert_eq!(same, long);
+}
+
+#[test]
+fn vpg_with_the_fisher_step_divides_each_parameter_step_by_its_fisher_information() {
+    // The same batch and returns told to VPG with and without the scaled
+    // step: parameter n moves by α g_n and by α g_n / F_nn.
+    let init = small_reach_policy(4);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let plain = Settings {
+        sigma: 2.0,
+        learning_rate: 0.5,
+        batch: 6,
+        ..Settings::default()
+    };
+    let scaled = Settings {
+        fisher_step: true,
+        ..plain
+    };
+    let ticks = 701;
+    let fisher = host_trainer::learn::action::ActionExplorer::new(space.clone(), plain, 1)
+        .fisher_diagonal(ticks);
+    let mut steps = Vec::new();
+    for settings in [plain, scaled] {
+        let mut learner = AnyLearner::new(
+            Algorithm::Vpg,
+            space.clone(),
+            settings,
+            RewardTransform::None,
+            5,
+        )
+        .unwrap();
+        let before = learner.mean().dofs[0].weights;
+        let candidates = learner.ask();
+        // Returns that depend on the noise: the sum of the first dozen deviates.
+        let feedback: Vec<Feedback> = candidates
+            .iter()
+            .map(|c| {
+                let eps = host_trainer::learn::bookkeeping::replay_noise(
+                    c.exploration.unwrap(),
+                    1,
+                    ticks,
+                );
+                let mut rewards = vec![0.0; ticks];
+                rewards[0] = (0..12).map(|t| eps.at(t, 0)).sum::<f64>();
+                Feedback::rewards(rewards)
+            })
+            .collect();
+        learner.tell(&feedback).unwrap();
+        let after = learner.mean().dofs[0].weights;
+        steps.push(
+            (0..4)
+                .map(|i| f64::from(after[i]) - f64::from(before[i]))
+                .collect::<Vec<f64>>(),
+        );
+    }
+    for n in 0..4 {
+        let expected = steps[0][n] / fisher[n];
+        assert!(steps[0][n].abs() > 1e-3, "weight {n} did not move");
+        assert!(
+            (steps[1][n] - expected).abs() < 1e-3 * expected.abs().max(1e-3),
+            "weight {n}: {} vs {expected}",
+            steps[1][n]
+        );
+    }
+}
+
+#[test]
 fn fdg_recovers_the_gradient_of_a_linear_return_exactly() {
     let init = small_reach_policy(3);
     let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
@@ -204,7 +406,12 @@ fn fdg_recovers_the_gradient_of_a_linear_return_exactly() {
 fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted_one() {
     let task = Benchmark::reach();
     let init = small_reach_policy(6);
-    for algorithm in [Algorithm::Power, Algorithm::Enac, Algorithm::Cmaes] {
+    for algorithm in [
+        Algorithm::Power,
+        Algorithm::Enac,
+        Algorithm::Vpg,
+        Algorithm::Cmaes,
+    ] {
         let config = LearnConfig {
             task: sim_harness::TaskId::Reach,
             algorithm,

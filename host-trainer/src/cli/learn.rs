@@ -9,7 +9,7 @@ use host_trainer::experiment::{
     curve_csv, learn, rollouts_csv, BatchMean, Executor, LearnConfig, LearnOutcome, SimExecutor,
     TestSet,
 };
-use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace, Settings};
+use host_trainer::learn::{tuning, Algorithm, Baseline, ParamKindSet, ParamSpace, Settings};
 use host_trainer::PolicyFile;
 use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{Task, TaskId, VisionModel};
@@ -76,6 +76,15 @@ pub struct Args {
     /// PoWER: adapt the exploration variance from the best rollouts (overrides the table).
     #[arg(long)]
     adapt_variance: Option<bool>,
+    /// VPG: scale each parameter's step by the inverse of its Fisher
+    /// information (overrides the table).
+    #[arg(long)]
+    fisher_step: Option<bool>,
+    /// eNAC and VPG: `optimal` (the algorithm's own: eNAC's fitted constant,
+    /// VPG's per-parameter optimal baseline), `mean` (the batch's mean return)
+    /// or `none` (overrides the table).
+    #[arg(long, value_parser = values::baseline, value_name = "B")]
+    baseline: Option<Baseline>,
     /// PoWER: best rollouts each update reuses (overrides the table).
     #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "N")]
     memory: Option<usize>,
@@ -108,6 +117,8 @@ impl Args {
         settings.learning_rate = self.learning_rate.unwrap_or(settings.learning_rate);
         settings.batch = self.batch.unwrap_or(settings.batch);
         settings.adapt_variance = self.adapt_variance.unwrap_or(settings.adapt_variance);
+        settings.fisher_step = self.fisher_step.unwrap_or(settings.fisher_step);
+        settings.baseline = self.baseline.unwrap_or(settings.baseline);
         settings.memory = self.memory.unwrap_or(settings.memory);
         settings.window = self.window.unwrap_or(settings.window);
         settings

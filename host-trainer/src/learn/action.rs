@@ -80,6 +80,37 @@ impl ActionExplorer {
             .collect()
     }
 
+    /// The diagonal of the Fisher information of a rollout of `ticks` ticks,
+    /// `F_nn = Σ_t φ_n(t)² / σ²`: the expected square of the eligibility
+    /// `ψ^n` (the noise is independent per tick), known exactly from the
+    /// features, so it adds no sampling noise to the step.
+    pub fn fisher_diagonal(&mut self, ticks: usize) -> Vec<f64> {
+        let sigma2 = self.settings.sigma * self.settings.sigma;
+        self.space
+            .action_features(ticks)
+            .iter()
+            .map(|phi| phi.iter().map(|p| p * p).sum::<f64>() / sigma2)
+            .collect()
+    }
+
+    /// The Fisher diagonal of the batch `feedback` answers: that of its
+    /// rollouts' length, averaged over the rollouts when their lengths differ
+    /// (a rollout stopped early carries less information).
+    pub fn batch_fisher_diagonal(&mut self, feedback: &[Feedback]) -> Vec<f64> {
+        let first = feedback.first().map_or(0, |f| f.rewards.len());
+        if feedback.iter().all(|f| f.rewards.len() == first) {
+            return self.fisher_diagonal(first);
+        }
+        let h = feedback.len() as f64;
+        let mut mean = vec![0.0; self.space.len()];
+        for f in feedback {
+            for (m, v) in mean.iter_mut().zip(self.fisher_diagonal(f.rewards.len())) {
+                *m += v / h;
+            }
+        }
+        mean
+    }
+
     /// `θ ← θ + α g`.
     pub fn step(&mut self, gradient: &[f64]) {
         for (t, g) in self.theta.iter_mut().zip(gradient) {

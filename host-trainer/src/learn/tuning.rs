@@ -11,11 +11,14 @@
 //! rollout per update reusing the 10 best, the regression learners the
 //! parameter count plus 5, CMA-ES Hansen's default λ). The sweeps and their
 //! results are in `docs/tuning.md`; every cell there is a `host-trainer learn`
-//! command with `--sigma` or `--learning-rate`.
+//! command with `--sigma` or `--learning-rate`. eNAC and VPG on `reach` got
+//! more: σ, learning rate and batch swept together on tuning seeds (VPG also
+//! with and without its Fisher-scaled step), then the baseline, the same grid
+//! for both.
 
 use sim_harness::TaskId;
 
-use super::learner::{Algorithm, Settings};
+use super::learner::{Algorithm, Baseline, Settings};
 
 /// PoWER's exploration σ on the coupling gains `κ`, `δ` of the Cartesian
 /// ball-in-a-cup, in physical units (1/s² of cup acceleration per metre of
@@ -38,8 +41,10 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
     // sweep that chose each value is in `docs/tuning.md`.
     let (sigma, learning_rate, batch, memory, adapt, decay) = match (task, algorithm) {
         (TaskId::Reach, Algorithm::Power) => (10.0, 1.0, 1, 10, false, 1.0),
-        (TaskId::Reach, Algorithm::Enac) => (30.0, 0.003, regression_batch, 1, false, 1.0),
-        (TaskId::Reach, Algorithm::Vpg) => (30.0, 0.3, regression_batch, 1, false, 1.0),
+        // eNAC and VPG on reach: σ, learning rate and batch swept together
+        // (VPG with its step scaled by the Fisher diagonal, `fisher_step`).
+        (TaskId::Reach, Algorithm::Enac) => (1.0, 3.6, regression_batch, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Vpg) => (1.0, 3.6, 20, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Rwr) => (10.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Cmaes) => (100.0, 1.0, cmaes_lambda, 1, false, 1.0),
@@ -81,5 +86,11 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         adapt_variance: adapt,
         decay,
         remember_initial: false,
+        // Swept on `reach` only; elsewhere VPG keeps the plain step its
+        // learning rate was swept with.
+        fisher_step: matches!((task, algorithm), (TaskId::Reach, Algorithm::Vpg)),
+        // Each algorithm's own baseline; on `reach` the batch's mean return
+        // tied with it and no baseline diverged (docs/tuning.md).
+        baseline: Baseline::Optimal,
     }
 }

@@ -2,7 +2,11 @@
 //!
 //! Same exploration and eligibilities as eNAC; per parameter the baseline
 //! `b_n = Σ_h (ψ^{h,n})² R^h / Σ_h (ψ^{h,n})²` and the gradient
-//! `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b_n)`; `θ ← θ + α g`.
+//! `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b_n)`; `θ ← θ + α g`, or with
+//! [`Settings::fisher_step`] `θ_n ← θ_n + α g_n / F_nn`, a learning rate per
+//! parameter scaled by the parameter's Fisher information (see there why).
+//! [`Baseline::Mean`] and [`Baseline::None`] replace `b_n` by the batch's
+//! mean return or nothing, for the sweep that compares them (`docs/tuning.md`).
 
 use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
@@ -10,7 +14,7 @@ use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
 use super::bookkeeping::positive_returns;
-use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
 /// The VPG learner.
@@ -31,6 +35,21 @@ impl Vpg {
             explorer: ActionExplorer::new(space, settings, seed),
         }
     }
+}
+
+/// `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b)` with one baseline `b` for every parameter.
+pub fn gradient_with_baseline(psi: &[Vec<f64>], returns: &[f64], baseline: f64) -> Vec<f64> {
+    let n = psi.first().map_or(0, Vec::len);
+    let h = psi.len().max(1) as f64;
+    (0..n)
+        .map(|i| {
+            psi.iter()
+                .zip(returns)
+                .map(|(p, r)| p.get(i).copied().unwrap_or(0.0) * (r - baseline))
+                .sum::<f64>()
+                / h
+        })
+        .collect()
 }
 
 /// The per-parameter optimal baselines and the resulting gradient.
@@ -56,6 +75,14 @@ pub fn gradient_with_optimal_baseline(psi: &[Vec<f64>], returns: &[f64]) -> (Vec
     (gradient, baseline)
 }
 
+/// `g_n ← g_n / d_n`; a parameter without information (`d_n = 0`, its
+/// kernel never active) gets no step rather than an infinite one.
+fn scale_by_inverse(gradient: &mut [f64], diagonal: &[f64]) {
+    for (g, &d) in gradient.iter_mut().zip(diagonal) {
+        *g = if d > 0.0 { *g / d } else { 0.0 };
+    }
+}
+
 impl Learner for Vpg {
     fn algorithm(&self) -> Algorithm {
         Algorithm::Vpg
@@ -69,7 +96,18 @@ impl Learner for Vpg {
         let explorations = self.explorer.take_batch(feedback)?;
         let returns = positive_returns("VPG", feedback, RewardTransform::None, false)?;
         let psi = self.explorer.eligibilities(&explorations, feedback);
-        let (g, _) = gradient_with_optimal_baseline(&psi, &returns);
+        let mut g = match self.explorer.settings.baseline {
+            Baseline::Optimal => gradient_with_optimal_baseline(&psi, &returns).0,
+            Baseline::Mean => {
+                let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
+                gradient_with_baseline(&psi, &returns, mean)
+            }
+            Baseline::None => gradient_with_baseline(&psi, &returns, 0.0),
+        };
+        if self.explorer.settings.fisher_step {
+            let fisher = self.explorer.batch_fisher_diagonal(feedback);
+            scale_by_inverse(&mut g, &fisher);
+        }
         self.explorer.step(&g);
         Ok(())
     }
@@ -92,5 +130,21 @@ mod tests {
         assert!((b[1] - (0.0 + 2.0 + 36.0) / 10.0).abs() < 1e-12);
         let g0 = (1.0 * (1.0 - b[0]) + 2.0 * (2.0 - b[0]) - (4.0 - b[0])) / 3.0;
         assert!((g[0] - g0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn one_baseline_for_all_parameters_is_subtracted_from_every_return() {
+        let psi = vec![vec![1.0, 0.0], vec![2.0, 1.0], vec![-1.0, 3.0]];
+        let returns = [1.0, 2.0, 4.0];
+        let g = gradient_with_baseline(&psi, &returns, 2.0);
+        assert!((g[0] - (-1.0 + 0.0 - 2.0) / 3.0).abs() < 1e-12);
+        assert!((g[1] - (0.0 + 0.0 + 6.0) / 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_parameter_without_information_gets_no_step() {
+        let mut g = vec![2.0, -3.0, 5.0];
+        scale_by_inverse(&mut g, &[4.0, 0.0, 0.5]);
+        assert_eq!(g, vec![0.5, 0.0, 10.0]);
     }
 }
