@@ -59,10 +59,11 @@ pub struct Args {
     /// Reward scaling α of the coupling stage (eq. 4.18; 10000 in §4.5).
     #[arg(long, value_parser = values::POSITIVE, value_name = "A")]
     coupling_alpha: Option<f64>,
-    /// Start the coupling's learning from the hand-tuned gains instead of
-    /// zero gains (κ = δ = 0, as imitation leaves them).
-    #[arg(long)]
-    coupling_from_hand_tuned: bool,
+    /// Where the coupling's learning starts: `zero` (κ = δ = 0, as imitation
+    /// leaves them; the Cartesian task's default) or `hand-tuned` (the
+    /// hand-tuned gains; the joint-space task's default).
+    #[arg(long, value_parser = ["zero", "hand-tuned"], value_name = "START")]
+    coupling_start: Option<String>,
     /// How a coupling candidate's perturbations are averaged: `log-domain`
     /// (`exp(−α · mean d²)`) or `arithmetic` (the mean of `exp(−α d²)`).
     #[arg(long, value_parser = values::batch_mean, value_name = "MEAN")]
@@ -116,7 +117,9 @@ impl Args {
             c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);
             c.sigma = self.coupling_sigma.unwrap_or(c.sigma);
             c.diagonal = !self.full_coupling;
-            c.from_hand_tuned = self.coupling_from_hand_tuned;
+            if let Some(start) = &self.coupling_start {
+                c.from_hand_tuned = start == "hand-tuned";
+            }
             c.alpha = self.coupling_alpha.unwrap_or(c.alpha);
         }
         config

@@ -88,6 +88,9 @@ pub struct Args {
     /// PoWER: best rollouts each update reuses (overrides the table).
     #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "N")]
     memory: Option<usize>,
+    /// PoWER: run the initial policy unexplored first, so it enters the memory (overrides the table).
+    #[arg(long, value_name = "BOOL")]
+    remember_initial: Option<bool>,
     /// PoWER: forget rollouts older than the last N (0: never; overrides the table).
     #[arg(long, value_name = "N")]
     window: Option<usize>,
@@ -121,6 +124,7 @@ impl Args {
         settings.baseline = self.baseline.unwrap_or(settings.baseline);
         settings.memory = self.memory.unwrap_or(settings.memory);
         settings.window = self.window.unwrap_or(settings.window);
+        settings.remember_initial = self.remember_initial.unwrap_or(settings.remember_initial);
         settings
     }
 

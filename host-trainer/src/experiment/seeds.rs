@@ -134,9 +134,7 @@ mod tests {
         let derived = |seed: u64| -> std::collections::HashSet<u64> {
             (0..100)
                 .map(|r| study_run_seed(seed, r))
-                .flat_map(|run| {
-                    std::iter::once(run).chain(streams.iter().map(move |s| s.of(run)))
-                })
+                .flat_map(|run| std::iter::once(run).chain(streams.iter().map(move |s| s.of(run))))
                 .collect()
         };
         let reported = derived(1);

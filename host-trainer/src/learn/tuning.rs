@@ -24,7 +24,7 @@ use super::learner::{Algorithm, Baseline, Settings};
 /// in physical units (1/s² of cup acceleration per metre of deviation,
 /// `ParamSpace::unit`), learned from zero gains; swept with the memory, the
 /// window and the coupling kernels on tuning seeds (`docs/tuning.md`).
-pub const COUPLING_SIGMA: f64 = 20.0;
+pub const COUPLING_SIGMA: f64 = 30.0;
 
 /// Coupling kernels per dof the pipeline learns from zero gains: §3.3's "it
 /// can be useful to set N > M"; 2 beat 3, 4, 7 and 13 in the sweep
@@ -40,6 +40,19 @@ pub const COUPLING_POWER: crate::pipeline::PowerChoices = crate::pipeline::Power
     memory: 10,
     window: 50,
     adapt_variance: false,
+};
+
+/// PoWER's σ on the joint-space coupling gains (every gain from the ball's
+/// three axes to the seven joints), which start from the hand-tuned PD
+/// mapped through the WAM's Jacobian: 30 drifts away from that start and
+/// loses success, 10 keeps it (`docs/tuning.md`).
+pub const JOINT_COUPLING_SIGMA: f64 = 10.0;
+
+/// PoWER's memory on the joint-space coupling gains: the best ever seen, so
+/// the hand-tuned start is not forgotten after 50 rollouts.
+pub const JOINT_COUPLING_POWER: crate::pipeline::PowerChoices = crate::pipeline::PowerChoices {
+    window: 0,
+    ..COUPLING_POWER
 };
 
 /// The settings of `algorithm` on `task`, with `dims` learned parameters.
@@ -92,7 +105,13 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         learning_rate,
         batch,
         memory,
-        window: 0,
+        // Ball-in-a-cup's shape: forgetting what is older than the last 50
+        // changes no success of the mean and lets the variance adaptation
+        // shrink further (docs/tuning.md); elsewhere the best are kept.
+        window: match (task, algorithm) {
+            (TaskId::BallInCup | TaskId::BallInCupJoint, Algorithm::Power) => 50,
+            _ => 0,
+        },
         adapt_variance: adapt,
         decay,
         remember_initial: true,

@@ -119,6 +119,8 @@ impl PipelineConfig {
                 diagonal: false,
                 test_trials: 10,
                 from_hand_tuned: true,
+                sigma: tuning::JOINT_COUPLING_SIGMA,
+                power: tuning::JOINT_COUPLING_POWER,
                 ..CouplingConfig::default()
             }),
             evaluation_trials: 200,
