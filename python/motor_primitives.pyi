@@ -142,11 +142,15 @@ class Learner:
         remember_initial: Optional[bool] = None,
         fisher_step: Optional[bool] = None,
         baseline: Optional[Literal["optimal", "mean", "none"]] = None,
+        window: Optional[int] = None,
     ) -> None:
         """`params`: kinds learned, any of "weights", "goals", "amplitudes",
         "kappa", "delta", "coupling", "diagonal", "physical" (default weights).
         `remember_initial` (PoWER): the start also runs unexplored in the
-        first batch, so the first update cannot throw it away.
+        first batch, so the first update cannot throw it away. `window`
+        (PoWER): the `memory` best of only the last `window` rollouts are
+        reused (0: the best ever seen). `adapt_variance` (PoWER): σ per dof
+        and kind from the remembered rollouts' explorations as drawn.
         `fisher_step` (VPG): each parameter's step divided by its Fisher
         information `F_nn = Σ_t φ_n(t)² / σ²`. `baseline` (eNAC, VPG):
         "optimal" (the algorithm's own: eNAC's fitted constant, VPG's

@@ -534,10 +534,22 @@ COUPLING_PARAMS = "coupling,diagonal,physical"
 
 def learner(policy, params: str, sigma: float, seed: int, remember_initial: bool = False):
     """PoWER with the project's settings for the Cartesian ball-in-a-cup
-    (`task=` picks host-trainer's tuning table: one new rollout per update,
-    the 10 best reused), exploring with `sigma`."""
-    options = {"remember_initial": True} if remember_initial else {}
-    return mp.Learner("power", policy, params=params, sigma=sigma, seed=seed, task=mp.Task("ball-in-cup"), **options)
+    (`task=` picks host-trainer's tuning table: one new rollout per update),
+    exploring with `sigma`, as the pipeline ran before it learned the
+    coupling from zero gains: the 10 best rollouts ever seen reused, σ fixed,
+    the start remembered only when asked (the README's MuJoCo figures)."""
+    return mp.Learner(
+        "power",
+        policy,
+        params=params,
+        sigma=sigma,
+        seed=seed,
+        task=mp.Task("ball-in-cup"),
+        memory=10,
+        window=0,
+        adapt_variance=False,
+        remember_initial=remember_initial,
+    )
 
 
 def ask_batch(learner) -> list:

@@ -150,7 +150,7 @@ impl PyLearner {
     /// transform the task's (as `host-trainer learn --task`); any setting
     /// given here overrides them.
     #[new]
-    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None, fisher_step=None, baseline=None))]
+    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None, fisher_step=None, baseline=None, window=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -168,6 +168,7 @@ impl PyLearner {
         remember_initial: Option<bool>,
         fisher_step: Option<bool>,
         baseline: Option<&str>,
+        window: Option<usize>,
     ) -> PyResult<Self> {
         let algo = Algorithm::from_name(algorithm).ok_or_else(|| {
             let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
@@ -190,11 +191,12 @@ impl PyLearner {
         settings.batch = batch.unwrap_or(settings.batch);
         settings.learning_rate = learning_rate.unwrap_or(settings.learning_rate);
         settings.memory = memory.unwrap_or(settings.memory);
+        // PoWER: the memory draws on the last `window` rollouts only.
+        settings.window = window.unwrap_or(settings.window);
         settings.adapt_variance = adapt_variance.unwrap_or(settings.adapt_variance);
         settings.decay = decay.unwrap_or(settings.decay);
         // PoWER: the start also runs unexplored in the first batch, so the
-        // first update cannot throw a good start away (the pipeline's
-        // coupling stage starts from the hand-tuned gains this way).
+        // first update cannot throw a good start away.
         settings.remember_initial = remember_initial.unwrap_or(settings.remember_initial);
         // VPG: each parameter's step divided by its Fisher information.
         settings.fisher_step = fisher_step.unwrap_or(settings.fisher_step);
@@ -303,6 +305,7 @@ impl PyLearner {
         d.set_item("learning_rate", s.learning_rate)?;
         d.set_item("batch", s.batch)?;
         d.set_item("memory", s.memory)?;
+        d.set_item("window", s.window)?;
         d.set_item("adapt_variance", s.adapt_variance)?;
         d.set_item("decay", s.decay)?;
         d.set_item("fisher_step", s.fisher_step)?;
