@@ -178,9 +178,21 @@ class Task:
     ball-in-cup-joint; thesis section 4.2-4.5), the core in the loop at
     500 Hz with the 200 Hz vision model."""
 
-    def __init__(self, name: str, alpha: Optional[float] = None) -> None: ...
+    def __init__(
+        self,
+        name: str,
+        alpha: Optional[float] = None,
+        tracking: Optional[Literal["ideal", "realistic"]] = None,
+    ) -> None:
+        """`alpha`: eq. 4.18's reward scaling of the ball-in-cup tasks;
+        `tracking`: their plant, "ideal" (default) or "realistic" (the WAM's
+        controller and rigid-body dynamics at 1 kHz, as `--tracking`); a
+        plant for a task without an arm is a ValueError."""
     @property
     def name(self) -> str: ...
+    @property
+    def tracking(self) -> str:
+        """The plant: "ideal" or "realistic"."""
     @property
     def summary(self) -> str: ...
     @property

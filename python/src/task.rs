@@ -7,6 +7,7 @@ use host_trainer::experiment::policies::run_rollout;
 use host_trainer::experiment::{evaluate as evaluate_set, TestSet, Trials};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
+use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{RewardTransform, RolloutOptions, Task, TaskId, TaskInfo, VisionModel};
 
 use crate::arrays::output;
@@ -18,6 +19,7 @@ use crate::policy::PyPolicy;
 #[pyclass(module = "motor_primitives", name = "Task")]
 pub struct PyTask {
     pub id: TaskId,
+    pub tracking: Tracking,
     pub task: Box<dyn Task>,
     pub info: TaskInfo,
 }
@@ -42,14 +44,32 @@ fn scale(value: f64) -> PyResult<f64> {
 #[pymethods]
 impl PyTask {
     /// The task called `name`; `alpha` is the reward scaling of eq. 4.18 for
-    /// the ball-in-cup tasks (default 100).
+    /// the ball-in-cup tasks (default 100), `tracking` their plant,
+    /// `"ideal"` (the default) or `"realistic"` (as `--tracking`).
     #[new]
-    #[pyo3(signature = (name, alpha=None))]
-    fn new(name: &str, alpha: Option<f64>) -> PyResult<Self> {
+    #[pyo3(signature = (name, alpha=None, tracking=None))]
+    fn new(name: &str, alpha: Option<f64>, tracking: Option<&str>) -> PyResult<Self> {
         let id: TaskId = name.parse().or_value_error()?;
-        let task = host_trainer::tasks::select(id, alpha).or_value_error()?;
+        let asked = match tracking {
+            Some(t) => Some(t.parse::<Tracking>().or_value_error()?),
+            None => None,
+        };
+        let tracking = host_trainer::tasks::tracking(id, asked).or_value_error()?;
+        let task = host_trainer::tasks::select_on(id, alpha, asked).or_value_error()?;
         let info = task.info();
-        Ok(Self { id, task, info })
+        Ok(Self {
+            id,
+            tracking,
+            task,
+            info,
+        })
+    }
+
+    /// The plant the task runs on: `"ideal"` or `"realistic"` (tasks without
+    /// an arm are `"ideal"`).
+    #[getter]
+    fn tracking(&self) -> &'static str {
+        self.tracking.name()
     }
 
     /// The task's name.

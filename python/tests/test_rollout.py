@@ -155,3 +155,24 @@ def test_a_demonstration_that_ends_moving_gives_final_velocities():
     assert moving.to_image()[0] == 2 and fixed.to_image()[0] == 1
     with pytest.raises(ValueError):
         moving.final_velocities = np.array([np.nan])
+
+
+def test_issue_12_a_task_on_the_realistic_plant_is_the_cli_rollout_with_tracking_realistic(tmp_path, host_trainer):
+    task = mp.Task("ball-in-cup", tracking="realistic")
+    assert task.tracking == "realistic" and mp.Task("ball-in-cup").tracking == "ideal"
+    policy = task.initial_policy()
+    policy.save(tmp_path / "p.json")
+    run(host_trainer, "rollout", "--task", "ball-in-cup", "--tracking", "realistic", "--policy",
+        str(tmp_path / "p.json"), "-o", str(tmp_path / "trace.csv"), "--seed", "3", "--perturbation-scale", "1")
+    header, rows = read_csv(tmp_path / "trace.csv")
+    _, _, trace = task.rollout(policy, seed=3, perturbation_scale=1.0)
+    cli = np.array(rows, dtype=np.float64)
+    for c, name in enumerate(header):
+        assert np.array_equal(trace[name], cli[:, c]), name
+    # The plants differ: the realistic cup does not follow the command exactly.
+    _, _, ideal = mp.Task("ball-in-cup").rollout(policy, seed=3, perturbation_scale=1.0)
+    assert not np.array_equal(ideal["cup_x"], trace["cup_x"])
+    with pytest.raises(ValueError, match="tracking"):
+        mp.Task("reach", tracking="realistic")
+    with pytest.raises(ValueError, match="unknown tracking"):
+        mp.Task("ball-in-cup", tracking="perfect")

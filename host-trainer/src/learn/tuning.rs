@@ -36,11 +36,42 @@ pub const COUPLING_KERNELS: u16 = 2;
 /// candidate that drew easy perturbations once is not reused forever, and
 /// a fixed σ (adapted per dof, each dof's two gains per kernel are too few
 /// to pool and σ shrank from noise).
-pub const COUPLING_POWER: crate::pipeline::PowerChoices = crate::pipeline::PowerChoices {
+pub const COUPLING_POWER: PowerChoices = PowerChoices {
     memory: 10,
     window: 50,
     adapt_variance: false,
 };
+
+/// The PoWER settings a pipeline stage can choose besides σ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PowerChoices {
+    /// Best rollouts each update reuses.
+    pub memory: usize,
+    /// Rollouts older than the last `window` are forgotten (0: never).
+    pub window: usize,
+    /// Adapt the exploration variance.
+    pub adapt_variance: bool,
+}
+
+impl PowerChoices {
+    /// The tuned choices of PoWER on `task` (`learn::tuning`).
+    pub fn tuned(task: TaskId) -> Self {
+        let s = settings(task, Algorithm::Power, 1);
+        Self {
+            memory: s.memory,
+            window: s.window,
+            adapt_variance: s.adapt_variance,
+        }
+    }
+
+    /// `settings` with these choices.
+    pub fn apply(self, mut settings: Settings) -> Settings {
+        settings.memory = self.memory;
+        settings.window = self.window;
+        settings.adapt_variance = self.adapt_variance;
+        settings
+    }
+}
 
 /// PoWER's σ on the joint-space coupling gains (every gain from the ball's
 /// three axes to the seven joints), which start from the hand-tuned PD
@@ -50,7 +81,7 @@ pub const JOINT_COUPLING_SIGMA: f64 = 10.0;
 
 /// PoWER's memory on the joint-space coupling gains: the best ever seen, so
 /// the hand-tuned start is not forgotten after 50 rollouts.
-pub const JOINT_COUPLING_POWER: crate::pipeline::PowerChoices = crate::pipeline::PowerChoices {
+pub const JOINT_COUPLING_POWER: PowerChoices = PowerChoices {
     window: 0,
     ..COUPLING_POWER
 };

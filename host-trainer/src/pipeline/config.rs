@@ -5,7 +5,7 @@ use sim_harness::tasks::ball_in_cup::{BallInCup, Tracking, ALPHA_COUPLING};
 use sim_harness::TaskId;
 
 use crate::experiment::BatchMean;
-use crate::learn::tuning::{self, COUPLING_SIGMA};
+use crate::learn::tuning::{self, PowerChoices, COUPLING_SIGMA};
 use crate::learn::Algorithm;
 
 /// Which variant of the task, and how much of the pipeline.
@@ -56,37 +56,6 @@ pub struct CouplingConfig {
     /// Start from the hand-tuned gains instead of zero gains (the default:
     /// κ = δ = 0 as imitation leaves them, §3.4).
     pub from_hand_tuned: bool,
-}
-
-/// The PoWER settings a pipeline stage can choose besides σ.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PowerChoices {
-    /// Best rollouts each update reuses.
-    pub memory: usize,
-    /// Rollouts older than the last `window` are forgotten (0: never).
-    pub window: usize,
-    /// Adapt the exploration variance.
-    pub adapt_variance: bool,
-}
-
-impl PowerChoices {
-    /// The tuned choices of PoWER on `task` (`learn::tuning`).
-    pub fn tuned(task: TaskId) -> Self {
-        let s = tuning::settings(task, Algorithm::Power, 1);
-        Self {
-            memory: s.memory,
-            window: s.window,
-            adapt_variance: s.adapt_variance,
-        }
-    }
-
-    /// `settings` with these choices.
-    pub fn apply(self, mut settings: crate::learn::Settings) -> crate::learn::Settings {
-        settings.memory = self.memory;
-        settings.window = self.window;
-        settings.adapt_variance = self.adapt_variance;
-        settings
-    }
 }
 
 impl PipelineConfig {

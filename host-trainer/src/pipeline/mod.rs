@@ -39,7 +39,8 @@ pub mod run;
 pub mod study;
 pub mod swing_up;
 
-pub use config::{coupling_task, coupling_task_on, CouplingConfig, PipelineConfig, PowerChoices};
+pub use crate::learn::tuning::PowerChoices;
+pub use config::{coupling_task, coupling_task_on, CouplingConfig, PipelineConfig};
 pub use error::PipelineError;
 pub use progress::Progress;
 pub use run::{converged_after, run, CouplingStage, PipelineRun, Robustness, ShapeStage};
