@@ -397,9 +397,11 @@ fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
     let curve = std::fs::read_to_string(dir.join("reach").join("curve.csv")).unwrap();
     let lines: Vec<&str> = curve.lines().collect();
     assert_eq!(lines[0], "rollout,return,success,success_rate");
-    assert_eq!(lines.len(), 41, "one row per update of a batch-1 learner");
+    // One row per update of a batch-1 learner; PoWER's first update also
+    // runs its unexplored start, so 39 updates of 40 rollouts.
+    assert_eq!(lines.len(), 40, "one row per update of a batch-1 learner");
     assert!(
-        lines[1].starts_with("1,-") && lines[1].ends_with(','),
+        lines[1].starts_with("2,-") && lines[1].ends_with(','),
         "{}",
         lines[1]
     );
@@ -435,7 +437,8 @@ fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let returns = std::fs::read_to_string(cmp.join("returns.csv")).unwrap();
-    assert!(returns.starts_with("algorithm,run,rollout,return\npower,0,1,"));
+    // PoWER's first update runs its unexplored start and one candidate.
+    assert!(returns.starts_with("algorithm,run,rollout,return\npower,0,2,"));
     assert!(returns.contains("\nfdg,1,"));
     let summary = std::fs::read_to_string(cmp.join("summary.csv")).unwrap();
     assert!(
@@ -616,10 +619,14 @@ fn demo_runs_the_pipeline_and_writes_policies_curves_plots_replay_and_table() {
         let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
         assert!(size > 100, "{} is missing or empty", path.display());
     }
-    // The learned policy is a valid policy file, coupled with 13 kernels.
+    // The learned policy is a valid policy file, coupled with the
+    // pipeline's coupling kernels.
     let learned = std::fs::read_to_string(dir.join("ball-in-cup/coupled-learned.json")).unwrap();
     let policy = host_trainer::PolicyFile::from_json(&learned).unwrap();
-    assert_eq!(policy.coupling_kernels, 13);
+    assert_eq!(
+        policy.coupling_kernels,
+        host_trainer::learn::tuning::COUPLING_KERNELS
+    );
     let replay = std::fs::read_to_string(dir.join("ball-in-cup/replay.html")).unwrap();
     assert!(replay.contains("learned coupling") && replay.contains("no coupling"));
 
