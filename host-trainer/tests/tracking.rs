@@ -112,9 +112,14 @@ fn run(config: &LearnConfig, dir: Option<&std::path::Path>) -> host_trainer::Pol
 #[test]
 fn a_checkpoint_records_its_plant_and_one_without_loads_as_ideal() {
     // A version-3 checkpoint: what a run of this build writes, less the
-    // plant, with the old version number.
+    // plant, with the old version number, of a run with a fixed σ (a run
+    // that adapted it cannot resume: the rule changed in version 5).
     let dir = scratch("v3");
-    let short = config(Tracking::Ideal, 3);
+    let fixed = |mut c: LearnConfig| {
+        c.settings.adapt_variance = false;
+        c
+    };
+    let short = fixed(config(Tracking::Ideal, 3));
     run(&short, Some(&dir));
     let file = dir.join("checkpoint.json");
     let mut state: serde_json::Value =
@@ -135,7 +140,7 @@ fn a_checkpoint_records_its_plant_and_one_without_loads_as_ideal() {
     // is rewritten in the current layout.
     // (A resumed run's configuration is its checkpoint's, rollouts
     // included: the old checkpoint is made one of a 6-rollout run.)
-    let longer = config(Tracking::Ideal, 6);
+    let longer = fixed(config(Tracking::Ideal, 6));
     let straight = run(&longer, None);
     std::fs::write(&file, old.replace("\"rollouts\":3", "\"rollouts\":6")).unwrap();
     let resumed = run(&longer, Some(&dir));
@@ -145,10 +150,25 @@ fn a_checkpoint_records_its_plant_and_one_without_loads_as_ideal() {
     assert_eq!(rewritten["version"], 5);
     assert_eq!(rewritten["config"]["tracking"], "ideal");
 
+    // An old checkpoint of a run that adapted its variance is refused.
+    let adapting = old
+        .replace("\"rollouts\":3", "\"rollouts\":6")
+        .replace("\"adapt_variance\":false", "\"adapt_variance\":true");
+    assert_ne!(adapting, old.replace("\"rollouts\":3", "\"rollouts\":6"));
+    std::fs::write(&file, adapting).unwrap();
+    let init = tasks::initial_policy(TaskId::BallInCup).unwrap();
+    let task = tasks::on_plant(TaskId::BallInCup, Tracking::Ideal);
+    let adapts = config(Tracking::Ideal, 6);
+    let executor = SimExecutor::serial(task.as_ref(), 0.0, adapts.seed);
+    let refused = learn(task.as_ref(), &init, &adapts, &executor, Some(&dir), |_| {});
+    assert!(matches!(
+        refused,
+        Err(host_trainer::experiment::ExperimentError::CheckpointOfOtherRun { .. })
+    ));
+
     // The same checkpoint is not a run on the realistic plant.
     std::fs::write(&file, old.replace("\"rollouts\":3", "\"rollouts\":6")).unwrap();
-    let init = tasks::initial_policy(TaskId::BallInCup).unwrap();
-    let realistic = config(Tracking::Realistic, 6);
+    let realistic = fixed(config(Tracking::Realistic, 6));
     let task = tasks::on_plant(TaskId::BallInCup, Tracking::Realistic);
     let executor = SimExecutor::serial(task.as_ref(), 0.0, realistic.seed);
     let refused = learn(
