@@ -10,7 +10,9 @@ fn reduced(seed: u64) -> PipelineConfig {
     config.shape_rollouts = 100;
     config.evaluation_trials = 60;
     if let Some(c) = config.coupling.as_mut() {
-        c.rollouts = 250;
+        // From zero gains the coupling needs more than half the pipeline's
+        // 1,000 rollouts to hold the ball.
+        c.rollouts = 600;
         c.test_trials = 10;
     }
     config
@@ -22,7 +24,7 @@ fn success_rate(run: &PipelineRun, coupling: &str, scale: f64) -> f64 {
         .iter()
         .find(|r| r.coupling == coupling && r.scale == scale)
         .map(|r| &r.evaluation)
-        .expect("every coupling is evaluated at 1× and 2× σ");
+        .expect("every coupling is evaluated at 1×, 2× and 3× σ");
     e.successes.expect("ball-in-cup has success") as f64 / e.trials as f64
 }
 
@@ -41,12 +43,24 @@ fn imitation_misses_power_catches_and_learned_coupling_beats_none() {
     let coupling = run.coupling.as_ref().unwrap();
     // With zero gains the coupled policy is the learned swing exactly.
     assert_eq!(coupling.uncoupled.dofs, run.shape.learning.policy.dofs);
-    assert_eq!(coupling.uncoupled.coupling_kernels, 13);
+    assert_eq!(
+        coupling.uncoupled.coupling_kernels,
+        host_trainer::learn::tuning::COUPLING_KERNELS
+    );
+    // It learns from zero gains, the pipeline's default.
+    assert!(coupling
+        .uncoupled
+        .kappa
+        .iter()
+        .flatten()
+        .flatten()
+        .all(|k| *k == 0.0));
     for scale in [1.0, 2.0] {
         let (none, learned) = (
             success_rate(&run, "none", scale),
             success_rate(&run, "learned", scale),
         );
+        println!("{scale}× σ: learned {learned:.2}, none {none:.2}");
         assert!(
             learned > none + 0.3,
             "at {scale}× σ learned coupling succeeds in {learned:.2}, none in {none:.2}"
