@@ -34,7 +34,7 @@
 //! Each parameter's σ is the setting times its unit
 //! ([`ParamSpace::unit`]: 1 but for coupling gains explored in physical units).
 
-use firmware_core::HostParams;
+use firmware_core::{HostParams, ParamKind};
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -114,11 +114,11 @@ impl Power {
         // The variance's estimate pools the parameters of each group (a
         // dof's parameters of one kind), each exploration in units of its
         // initial σ, so it is not one rollout's noise.
-        let group = |space: &ParamSpace, i: usize| -> usize {
+        let group = |space: &ParamSpace, i: usize| {
             let index = space.index(i);
-            usize::from(index.dof) * 16 + index.kind as usize
+            (index.dof, index.kind)
         };
-        let mut pooled: Vec<(usize, f64, f64)> = Vec::new();
+        let mut pooled: Vec<((u8, ParamKind), f64, f64)> = Vec::new();
         for (i, theta) in self.theta.iter_mut().enumerate() {
             let start = self.initial_sigma * self.space.unit(i);
             let key = group(&self.space, i);
