@@ -564,18 +564,10 @@ fn profile_parts(node: &McuNode, per_million: u32) {
     else {
         return;
     };
-    let (mut total, mut worst) = (0u64, 0u32);
-    for _ in 0..ROLLOUT_TICKS {
-        let before = SYST::get_current();
-        let out = policy.tick(None);
-        let counts = elapsed(before, SYST::get_current());
-        core::hint::black_box(&out);
-        total += u64::from(counts);
-        worst = worst.max(counts);
-    }
+    let (mean, worst) = rollout_tick_counts(&mut policy, None);
     hprintln!(
         "profile: bare policy tick mean {} worst {}",
-        instructions((total / u64::from(ROLLOUT_TICKS)) as u32),
+        instructions(mean),
         instructions(worst)
     );
     let message = protocol::message::Message::JointCommand {
@@ -676,20 +668,31 @@ fn profile_parts(node: &McuNode, per_million: u32) {
     );
     let o = firmware_core::coupling::Observation::new([0.1, 0.2, 0.3], [-0.1, 0.0, 0.4]);
     policy.reset();
+    let (mean, worst) = rollout_tick_counts(&mut policy, Some(&o));
+    hprintln!(
+        "profile: policy tick with an observation mean {} worst {}",
+        instructions(mean),
+        instructions(worst)
+    );
+}
+
+/// Mean and worst SysTick counts of `policy`'s ticks over a rollout, each
+/// with `observation`.
+#[cfg(feature = "tick-log")]
+fn rollout_tick_counts(
+    policy: &mut firmware_core::Policy<7, 32, 16, 3>,
+    observation: Option<&firmware_core::coupling::Observation<3>>,
+) -> (u32, u32) {
     let (mut total, mut worst) = (0u64, 0u32);
     for _ in 0..ROLLOUT_TICKS {
         let before = SYST::get_current();
-        let out = policy.tick(Some(&o));
+        let out = policy.tick(observation);
         let counts = elapsed(before, SYST::get_current());
         core::hint::black_box(&out);
         total += u64::from(counts);
         worst = worst.max(counts);
     }
-    hprintln!(
-        "profile: policy tick with an observation mean {} worst {}",
-        instructions((total / u64::from(ROLLOUT_TICKS)) as u32),
-        instructions(worst)
-    );
+    ((total / u64::from(ROLLOUT_TICKS)) as u32, worst)
 }
 
 /// What the linker placed, from `cortex-m-rt`'s section symbols.

@@ -62,8 +62,8 @@ pub struct Args {
     /// Where the coupling's learning starts: `zero` (κ = δ = 0, as imitation
     /// leaves them; the Cartesian task's default) or `hand-tuned` (the
     /// hand-tuned gains; the joint-space task's default).
-    #[arg(long, value_parser = ["zero", "hand-tuned"], value_name = "START")]
-    coupling_start: Option<String>,
+    #[arg(long, value_enum, value_name = "START")]
+    coupling_start: Option<CouplingStart>,
     /// How a coupling candidate's perturbations are averaged: `log-domain`
     /// (`exp(−α · mean d²)`) or `arithmetic` (the mean of `exp(−α d²)`).
     #[arg(long, value_parser = values::batch_mean, value_name = "MEAN")]
@@ -96,6 +96,15 @@ pub struct Args {
     tracking: Option<Tracking>,
 }
 
+/// Where the coupling stage's learning starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum CouplingStart {
+    /// κ = δ = 0, as imitation leaves them.
+    Zero,
+    /// The hand-tuned gains.
+    HandTuned,
+}
+
 impl Args {
     /// `config` with this command line's overrides of the coupling stage.
     fn adjust(&self, mut config: PipelineConfig) -> PipelineConfig {
@@ -117,8 +126,8 @@ impl Args {
             c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);
             c.sigma = self.coupling_sigma.unwrap_or(c.sigma);
             c.diagonal = !self.full_coupling;
-            if let Some(start) = &self.coupling_start {
-                c.from_hand_tuned = start == "hand-tuned";
+            if let Some(start) = self.coupling_start {
+                c.from_hand_tuned = start == CouplingStart::HandTuned;
             }
             c.alpha = self.coupling_alpha.unwrap_or(c.alpha);
         }

@@ -52,6 +52,10 @@ pub struct Remembered {
     /// around (empty for a learner that does not adapt its variance).
     #[serde(default)]
     pub explored: Vec<f64>,
+    /// The number the memory offered it as (1 for the first), which a
+    /// memory with a window forgets it by; set by [`BestRollouts::offer`].
+    #[serde(default)]
+    pub offered: u64,
 }
 
 /// The rollouts a reusing learner draws on: the best `capacity` of those
@@ -70,11 +74,9 @@ pub struct BestRollouts {
     /// Rollouts offered so far.
     #[serde(default)]
     offered: u64,
-    /// With a window, every rollout of it, best first, each with the number
-    /// it was offered as; without one, the best `capacity`.
+    /// With a window, every rollout of it, best first; without one, the
+    /// best `capacity`.
     entries: Vec<Remembered>,
-    #[serde(default)]
-    born: Vec<u64>,
 }
 
 impl BestRollouts {
@@ -93,37 +95,25 @@ impl BestRollouts {
             window: if window == 0 { 0 } else { window.max(capacity) },
             offered: 0,
             entries: Vec::new(),
-            born: Vec::new(),
         }
     }
 
     /// Offers a rollout; it is kept if it is among the best. Among equal
     /// returns the older one stays ahead, so the order is deterministic.
-    pub fn offer(&mut self, rollout: Remembered) {
+    pub fn offer(&mut self, mut rollout: Remembered) {
         self.offered += 1;
-        if self.window > 0 {
-            let oldest = self.offered.saturating_sub(self.window as u64);
-            let mut k = 0;
-            self.entries.retain(|_| {
-                let keep = self.born.get(k).is_some_and(|&b| b > oldest);
-                k += 1;
-                keep
-            });
-            self.born.retain(|&b| b > oldest);
-        }
-        let at = self.entries.partition_point(|e| e.value >= rollout.value);
+        rollout.offered = self.offered;
         let limit = if self.window > 0 {
+            let oldest = self.offered.saturating_sub(self.window as u64);
+            self.entries.retain(|e| e.offered > oldest);
             self.window
         } else {
             self.capacity
         };
+        let at = self.entries.partition_point(|e| e.value >= rollout.value);
         if at < limit {
             self.entries.insert(at, rollout);
             self.entries.truncate(limit);
-            if self.window > 0 {
-                self.born.insert(at, self.offered);
-                self.born.truncate(limit);
-            }
         }
     }
 
@@ -233,6 +223,7 @@ mod tests {
                 weights: vec![],
                 value: v,
                 explored: vec![],
+                offered: 0,
             });
         }
         let kept: Vec<(f64, f64)> = m.entries().iter().map(|e| (e.value, e.theta[0])).collect();
@@ -253,6 +244,7 @@ mod tests {
                 weights: vec![],
                 value: v,
                 explored: vec![],
+                offered: 0,
             });
             seen.push(kept(&m));
         }
@@ -305,23 +297,27 @@ mod tests {
 /// estimates the reference return. Solved by SVD, so a rank-deficient batch
 /// gives the minimum-norm solution instead of failing.
 pub fn regression_with_offset(rows: &[Vec<f64>], returns: &[f64]) -> Option<(Vec<f64>, f64)> {
-    let h = rows.len();
-    let n = rows.first()?.len();
-    let x =
-        nalgebra::DMatrix::<f64>::from_fn(h, n + 1, |r, c| if c < n { rows[r][c] } else { 1.0 });
-    let y = nalgebra::DVector::<f64>::from_column_slice(returns);
-    let solution = x.svd(true, true).solve(&y, 1e-12).ok()?;
-    let g: Vec<f64> = solution.iter().take(n).copied().collect();
-    let offset = solution[n];
-    g.iter().all(|v| v.is_finite()).then_some((g, offset))
+    let mut solution = least_squares(rows, returns, true)?;
+    let offset = solution.pop()?;
+    Some((solution, offset))
 }
 
 /// Least squares `g = (XᵀX)⁻¹ Xᵀ R` without a constant column (eNAC with a
 /// baseline other than its own), by SVD as [`regression_with_offset`].
 pub fn regression(rows: &[Vec<f64>], returns: &[f64]) -> Option<Vec<f64>> {
+    least_squares(rows, returns, false)
+}
+
+/// The minimum-norm least-squares solution of `X g = R` by SVD, `X` the
+/// `rows` with a column of ones appended if `offset`; `None` if it is not
+/// finite.
+fn least_squares(rows: &[Vec<f64>], returns: &[f64], offset: bool) -> Option<Vec<f64>> {
     let h = rows.len();
     let n = rows.first()?.len();
-    let x = nalgebra::DMatrix::<f64>::from_fn(h, n, |r, c| {
+    let x = nalgebra::DMatrix::<f64>::from_fn(h, n + usize::from(offset), |r, c| {
+        if c == n {
+            return 1.0;
+        }
         rows.get(r)
             .and_then(|row| row.get(c))
             .copied()
@@ -331,6 +327,12 @@ pub fn regression(rows: &[Vec<f64>], returns: &[f64]) -> Option<Vec<f64>> {
     let solution = x.svd(true, true).solve(&y, 1e-12).ok()?;
     let g: Vec<f64> = solution.iter().copied().collect();
     g.iter().all(|v| v.is_finite()).then_some(g)
+}
+
+/// The mean of a batch's returns (0 for none): what
+/// [`super::learner::Baseline::Mean`] subtracts.
+pub fn mean_return(returns: &[f64]) -> f64 {
+    returns.iter().sum::<f64>() / returns.len().max(1) as f64
 }
 
 /// Eligibilities `ψ^n = Σ_t ε_{t,k(n)} φ_n(t) / σ²` of a rollout run with

@@ -14,7 +14,7 @@ use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
 use super::bookkeeping::positive_returns;
-use super::bookkeeping::{regression, regression_with_offset};
+use super::bookkeeping::{mean_return, regression, regression_with_offset};
 use super::learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
@@ -54,7 +54,7 @@ impl Learner for Enac {
         let gradient = match self.explorer.settings.baseline {
             Baseline::Optimal => regression_with_offset(&psi, &returns).map(|(g, _reference)| g),
             Baseline::Mean => {
-                let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
+                let mean = mean_return(&returns);
                 let centred: Vec<f64> = returns.iter().map(|r| r - mean).collect();
                 regression(&psi, &centred)
             }

@@ -61,10 +61,11 @@ pub struct Power {
     rng: ChaCha8Rng,
     memory: BestRollouts,
     pending: Vec<Vec<f64>>,
-    /// The mean each pending candidate was drawn around (empty for the
-    /// unexplored start, which is no draw of the exploration).
+    /// Whether the first pending candidate is the unexplored start, which
+    /// is no draw of the exploration (the others were drawn around `theta`,
+    /// which does not move before they are told).
     #[serde(default)]
-    drawn_around: Vec<Vec<f64>>,
+    pending_unexplored: bool,
 }
 
 impl Power {
@@ -86,7 +87,7 @@ impl Power {
             rng: ChaCha8Rng::seed_from_u64(seed),
             memory: BestRollouts::forgetting(settings.memory, settings.window),
             pending: Vec::new(),
-            drawn_around: Vec::new(),
+            pending_unexplored: false,
         }
     }
 
@@ -100,30 +101,25 @@ impl Power {
         &self.theta
     }
 
-    fn update(&mut self) {
+    /// The factors `Q` of the remembered rollouts' weights, best first: for
+    /// returns `exp(R)`, `exp(R − R_best)`.
+    fn factors(&self) -> Vec<f64> {
         let entries = self.memory.entries();
-        let Some(best) = entries.first().map(|e| e.value) else {
-            return;
-        };
-        let transform = self.transform;
-        let factor = |value: f64| match transform {
-            RewardTransform::ExpOfReturn => libm::exp(value - best),
-            RewardTransform::None => 1.0,
-        };
-        let factors: Vec<f64> = entries.iter().map(|e| factor(e.value)).collect();
-        // The variance's estimate pools the parameters of each group (a
-        // dof's parameters of one kind), each exploration in units of its
-        // initial σ, so it is not one rollout's noise.
-        let group = |space: &ParamSpace, i: usize| {
-            let index = space.index(i);
-            (index.dof, index.kind)
-        };
-        let mut pooled: Vec<((u8, ParamKind), f64, f64)> = Vec::new();
+        let best = entries.first().map_or(0.0, |e| e.value);
+        entries
+            .iter()
+            .map(|e| match self.transform {
+                RewardTransform::ExpOfReturn => libm::exp(e.value - best),
+                RewardTransform::None => 1.0,
+            })
+            .collect()
+    }
+
+    fn update(&mut self) {
+        let factors = self.factors();
+        let entries = self.memory.entries();
         for (i, theta) in self.theta.iter_mut().enumerate() {
-            let start = self.initial_sigma * self.space.unit(i);
-            let key = group(&self.space, i);
             let (mut num, mut den) = (0.0, 0.0);
-            let (mut var, mut var_den) = (0.0, 0.0);
             for (e, &q) in entries.iter().zip(&factors) {
                 let (Some(&t), Some(&w)) = (e.theta.get(i), e.weights.get(i)) else {
                     continue;
@@ -131,24 +127,45 @@ impl Power {
                 let weight = q * w;
                 num += (t - *theta) * weight;
                 den += weight;
-                if let Some(&drawn) = e.explored.get(i) {
-                    var += (drawn / start) * (drawn / start) * weight;
-                    var_den += weight;
-                }
             }
             if den > 0.0 && den.is_finite() {
                 *theta += num / den;
             }
+        }
+        if self.settings.adapt_variance {
+            self.adapt_variance(&factors);
+        }
+    }
+
+    /// `σᵢ = c_G σ₀ᵢ` from the remembered rollouts' explorations as drawn,
+    /// pooled over each group `G` (a dof's parameters of one kind), each in
+    /// units of its initial σ, so the estimate is not one rollout's noise.
+    fn adapt_variance(&mut self, factors: &[f64]) {
+        let group = |space: &ParamSpace, i: usize| {
+            let index = space.index(i);
+            (index.dof, index.kind)
+        };
+        let entries = self.memory.entries();
+        let mut pooled: Vec<((u8, ParamKind), f64, f64)> = Vec::new();
+        for i in 0..self.theta.len() {
+            let start = self.initial_sigma * self.space.unit(i);
+            let (mut var, mut den) = (0.0, 0.0);
+            for (e, &q) in entries.iter().zip(factors) {
+                let (Some(&drawn), Some(&w)) = (e.explored.get(i), e.weights.get(i)) else {
+                    continue;
+                };
+                let weight = q * w;
+                var += (drawn / start) * (drawn / start) * weight;
+                den += weight;
+            }
+            let key = group(&self.space, i);
             match pooled.iter_mut().find(|g| g.0 == key) {
                 Some(g) => {
                     g.1 += var;
-                    g.2 += var_den;
+                    g.2 += den;
                 }
-                None => pooled.push((key, var, var_den)),
+                None => pooled.push((key, var, den)),
             }
-        }
-        if !self.settings.adapt_variance {
-            return;
         }
         for (i, sigma) in self.sigma.iter_mut().enumerate() {
             let key = group(&self.space, i);
@@ -192,10 +209,9 @@ impl Learner for Power {
         self.pending = (0..self.settings.batch)
             .map(|_| gaussian_around(&self.theta, |k| sigma[k], &mut self.rng))
             .collect();
-        self.drawn_around = vec![self.theta.clone(); self.pending.len()];
-        if first && self.settings.remember_initial {
+        self.pending_unexplored = first && self.settings.remember_initial;
+        if self.pending_unexplored {
             self.pending.insert(0, self.theta.clone());
-            self.drawn_around.insert(0, Vec::new());
         }
         self.pending
             .iter()
@@ -220,21 +236,22 @@ impl Learner for Power {
             }
         }
         let pending = std::mem::take(&mut self.pending);
-        let around = std::mem::take(&mut self.drawn_around);
+        let unexplored = std::mem::take(&mut self.pending_unexplored);
         for (k, (theta, f)) in pending.into_iter().zip(feedback).enumerate() {
             let value = f.rewards.iter().sum();
             let weights = self.weights(&f.rewards);
-            let explored = match around.get(k) {
-                Some(mean) if self.settings.adapt_variance => {
-                    theta.iter().zip(mean).map(|(t, m)| t - m).collect()
-                }
-                _ => Vec::new(),
+            let drawn = self.settings.adapt_variance && !(unexplored && k == 0);
+            let explored = if drawn {
+                theta.iter().zip(&self.theta).map(|(t, m)| t - m).collect()
+            } else {
+                Vec::new()
             };
             self.memory.offer(Remembered {
                 theta,
                 weights,
                 value,
                 explored,
+                offered: 0,
             });
         }
         self.update();

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
-use super::bookkeeping::positive_returns;
+use super::bookkeeping::{mean_return, positive_returns};
 use super::learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
@@ -98,10 +98,7 @@ impl Learner for Vpg {
         let psi = self.explorer.eligibilities(&explorations, feedback);
         let mut g = match self.explorer.settings.baseline {
             Baseline::Optimal => gradient_with_optimal_baseline(&psi, &returns).0,
-            Baseline::Mean => {
-                let mean = returns.iter().sum::<f64>() / returns.len().max(1) as f64;
-                gradient_with_baseline(&psi, &returns, mean)
-            }
+            Baseline::Mean => gradient_with_baseline(&psi, &returns, mean_return(&returns)),
             Baseline::None => gradient_with_baseline(&psi, &returns, 0.0),
         };
         if self.explorer.settings.fisher_step {
