@@ -83,6 +83,8 @@
 //! - [`exploration`]: replayable per-step Gaussian exploration noise.
 //! - [`params`]: raw parameters, their canonical order and the policy image.
 //! - [`policy`]: validation and the tick.
+//! - [`phase_table`]: every tick's activations, computed once and replayed
+//!   by a host that runs many rollouts of one shape.
 //! - [`limits`]: per-joint safety limits on every command.
 //! - [`auth`]: the node's end of authenticated control (SecOC-style MACs,
 //!   freshness and sessions; insecure, keyed and key-less modes).
@@ -122,6 +124,7 @@ mod moving_goal;
 pub mod node;
 mod outbox;
 pub mod params;
+pub mod phase_table;
 pub mod policy;
 pub mod stopping;
 pub mod storage;
@@ -134,6 +137,7 @@ pub use params::{
     default_constants, DmpConstants, DofParams, ImageLoadError, ParamIndex, ParamKind,
     PolicyParams, PolicyShape,
 };
+pub use phase_table::{PhaseEntry, PhaseTable, PhaseTableError};
 pub use policy::{
     Constant, HostParams, HostPolicy, Policy, PolicyError, TickOutput, HOST_COUPLING_KERNELS,
     HOST_DOFS, HOST_EXT_DIMS, HOST_KERNELS, PARAMETER_LIMIT,

@@ -323,6 +323,65 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
         clean
     }
 
+    /// Makes `self` what `source.clone()` followed by
+    /// [`clear_inactive`](Self::clear_inactive) would make it, copying only
+    /// the active entries when both have the same shape and `self` is
+    /// already zero outside it (as after `clear_inactive`): a host that
+    /// loads thousands of candidates of one small shape into a policy of
+    /// the host capacity then copies a few hundred bytes each, not the
+    /// whole capacity.
+    pub(crate) fn assign_active(&mut self, source: &Self) {
+        if self.shape != source.shape {
+            self.clone_from(source);
+            self.clear_inactive();
+            return;
+        }
+        let Self {
+            shape,
+            constants,
+            dofs: source_dofs,
+            expected: source_expected,
+            kappa,
+            delta,
+        } = source;
+        let (dofs, kernels, coupling, ext) = (
+            usize::from(shape.dofs),
+            usize::from(shape.kernels),
+            usize::from(shape.coupling_kernels),
+            usize::from(shape.ext_dims),
+        );
+        self.constants = *constants;
+        let copy_systems = |to: &mut [DofParams<N>], from: &[DofParams<N>], active: usize| {
+            for (to, from) in to.iter_mut().zip(from).take(active) {
+                // Destructured, so a new field cannot be forgotten here.
+                let DofParams {
+                    start,
+                    goal,
+                    amplitude,
+                    weights,
+                    start_velocity,
+                    final_velocity,
+                } = from;
+                (to.start, to.goal, to.amplitude) = (*start, *goal, *amplitude);
+                (to.start_velocity, to.final_velocity) = (*start_velocity, *final_velocity);
+                for (to, &from) in to.weights.iter_mut().zip(weights).take(kernels) {
+                    *to = from;
+                }
+            }
+        };
+        copy_systems(&mut self.dofs, source_dofs, dofs);
+        copy_systems(&mut self.expected, source_expected, ext);
+        for (to, from) in [(&mut self.kappa, kappa), (&mut self.delta, delta)] {
+            for (to, from) in to.iter_mut().zip(from).take(coupling) {
+                for (to, from) in to.iter_mut().zip(from).take(ext) {
+                    for (to, &from) in to.iter_mut().zip(from).take(dofs) {
+                        *to = from;
+                    }
+                }
+            }
+        }
+    }
+
     /// Sets every entry outside the active shape to zero, in place (no
     /// second copy of the parameters: on a microcontroller they are a
     /// large part of its RAM).

@@ -14,6 +14,7 @@ use crate::coupling::{Deviation, Observation, ObservationStatus};
 use crate::exploration::{Exploration, GaussianNoise};
 use crate::moving_goal::{self, MovingGoals};
 use crate::params::{DmpConstants, DofParams, ParamIndex, ParamKind, PolicyParams, PolicyShape};
+use crate::phase_table::{PhaseEntry, PhaseKey, PhaseTable};
 use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
 
 /// Largest magnitude accepted for any parameter (positions, weights, gains).
@@ -307,8 +308,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     pub fn load(&mut self, params: &PolicyParams<D, N, M, E>) -> Result<(), PolicyError> {
         Self::validate(params)?;
         let (shape, c) = (params.shape, params.constants);
-        self.params.clone_from(params);
-        self.params.clear_inactive();
+        // `self.params` is zero outside its shape (`new` and `load` clear it).
+        self.params.assign_active(params);
         for (k, p) in self.dof_constants.iter_mut().zip(&self.params.dofs) {
             *k = TransformConstants::of(p);
         }
@@ -537,14 +538,75 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// `observation` is the external variable at this tick, or `None` when
     /// there is none; it is ignored by an uncoupled policy.
     pub fn tick(&mut self, observation: Option<&Observation<E>>) -> TickOutput<D> {
-        let shape = self.params.shape;
-        let (dofs, ext) = (usize::from(shape.dofs), usize::from(shape.ext_dims));
         let z = self.phase.phase();
         let active = self.basis.active_activations(z, &mut self.psi);
-        let psi = self.psi.get(active.clone()).unwrap_or(&[]);
+        let coupling_active = if self.params.shape.ext_dims > 0 {
+            self.coupling_basis
+                .active_activations(z, &mut self.psi_coupling)
+        } else {
+            0..0
+        };
+        self.advance(
+            z,
+            Activations::Scratch(active),
+            Activations::Scratch(coupling_active),
+            observation,
+        )
+    }
+
+    /// [`Policy::tick`] with the kernels' activations taken from `table`
+    /// when it holds this tick's for this policy (see
+    /// [`crate::phase_table`]), computed otherwise: the same output, bit
+    /// for bit, for any table.
+    #[inline]
+    pub fn tick_replaying<V, I>(
+        &mut self,
+        observation: Option<&Observation<E>>,
+        table: &PhaseTable<V, I>,
+    ) -> TickOutput<D>
+    where
+        V: AsRef<[f32]>,
+        I: AsRef<[PhaseEntry]>,
+    {
+        let z = self.phase.phase();
+        let Some(replayed) = table.at(&self.phase_key(), self.ticks, z) else {
+            return self.tick(observation);
+        };
+        self.advance(
+            z,
+            Activations::Table(replayed.shape, replayed.shape_values),
+            Activations::Table(replayed.coupling, replayed.coupling_values),
+            observation,
+        )
+    }
+
+    /// What a [`PhaseTable`] of this policy depends on.
+    pub(crate) fn phase_key(&self) -> PhaseKey {
+        let ext = self.params.shape.ext_dims > 0;
+        PhaseKey {
+            kernels: self.basis.len(),
+            coupling_kernels: if ext { self.coupling_basis.len() } else { 0 },
+            alpha_z: self.alpha_z.to_bits(),
+            dt_tau: self.gains.dt_tau.to_bits(),
+        }
+    }
+
+    /// The tick after its activations: the shape basis's and the coupling
+    /// basis's at phase `z`.
+    #[inline(always)]
+    fn advance(
+        &mut self,
+        z: f32,
+        shape_activations: Activations<'_>,
+        coupling_activations: Activations<'_>,
+        observation: Option<&Observation<E>>,
+    ) -> TickOutput<D> {
+        let shape = self.params.shape;
+        let (dofs, ext) = (usize::from(shape.dofs), usize::from(shape.ext_dims));
+        let (active, psi) = shape_activations.window(&self.psi);
+        let (coupling_active, psi_coupling) = coupling_activations.window(&self.psi_coupling);
 
         let mut status = ObservationStatus::Uncoupled;
-        let mut coupling_active = 0..0;
         if ext > 0 {
             let mut expected = [0.0; E];
             let mut expected_velocity = [0.0; E];
@@ -575,16 +637,13 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             status = self
                 .deviation
                 .update(observation, &expected, &expected_velocity, ext);
-            coupling_active = self
-                .coupling_basis
-                .active_activations(z, &mut self.psi_coupling);
         }
 
         // The coupling term and a moving goal's push both add to the forcing
         // value; a policy with neither adds nothing (see below).
         let mut coupled = [0.0; D];
         if ext > 0 {
-            self.coupling_terms(coupling_active, &mut coupled);
+            self.coupling_terms(coupling_active, psi_coupling, &mut coupled);
         }
         if self.dof_goals.any() {
             self.dof_goals.add_to(self.ticks, &mut coupled);
@@ -628,9 +687,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// whole dof capacity with no dependency between its lanes and compiles to
     /// vector instructions; entries outside the shape are zero.
     #[inline]
-    fn coupling_terms(&self, active: Range<usize>, out: &mut [f32; D]) {
+    fn coupling_terms(&self, active: Range<usize>, psi: &[f32], out: &mut [f32; D]) {
         let ext = usize::from(self.params.shape.ext_dims);
-        let psi = self.psi_coupling.get(active.clone()).unwrap_or(&[]);
         let kappa = self.params.kappa.get(active.clone()).unwrap_or(&[]);
         let delta = self.params.delta.get(active).unwrap_or(&[]);
         for ((&p, kappa_j), delta_j) in psi.iter().zip(kappa).zip(delta) {
@@ -647,6 +705,30 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                     *o += a * k + b * d;
                 }
             }
+        }
+    }
+}
+
+/// Where a tick's activations of one basis are: the window of kernels that
+/// can be non-zero and their values, in the policy's scratch (computed this
+/// tick) or in a phase table (computed once).
+enum Activations<'t> {
+    Scratch(Range<usize>),
+    Table(Range<usize>, &'t [f32]),
+}
+
+impl<'t> Activations<'t> {
+    #[inline(always)]
+    fn window<'a>(self, scratch: &'a [f32]) -> (Range<usize>, &'a [f32])
+    where
+        't: 'a,
+    {
+        match self {
+            Self::Scratch(active) => {
+                let values = scratch.get(active.clone()).unwrap_or(&[]);
+                (active, values)
+            }
+            Self::Table(active, values) => (active, values),
         }
     }
 }

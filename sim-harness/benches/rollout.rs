@@ -2,7 +2,9 @@
 //! with 3 × 31 shape kernels and 13 coupling kernels per dof, (c) the same
 //! with 91 shape kernels, (d) `ball-in-cup-joint` with 7 × 31; (e), (f) the
 //! two ball-in-cup tasks of (b) and (d) on the realistic plant (the WAM's
-//! dynamics and controller at 1 kHz).
+//! dynamics and controller at 1 kHz). The `replayed` variants of (a), (b)
+//! and (d) take the kernels' activations from a phase table kept between
+//! rollouts (`sim_harness::PhaseCache`), as the trainer runs its candidates.
 //! Run: `cargo bench -p sim-harness --bench rollout`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -10,7 +12,7 @@ use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
 use sim_harness::optimum::benchmark_params;
 use sim_harness::tasks::ball_in_cup::{demo, BallInCup, Tracking};
 use sim_harness::tasks::reach::Benchmark;
-use sim_harness::{rollout, RolloutOptions, Task};
+use sim_harness::{rollout, rollout_cached, PhaseCache, RolloutOptions, Task};
 
 /// A policy of `task`'s shape that starts where the bundled demonstration
 /// starts and ends where it ends, with shape weights and coupling gains set.
@@ -85,6 +87,21 @@ fn rollouts(c: &mut Criterion) {
     let mut policy = policy_for(&realistic, &joint_demo, 31, 0);
     group.bench_function("f_ball_in_cup_joint_realistic_7x31", |b| {
         b.iter(|| black_box(rollout(&realistic, &mut policy, &options).unwrap()))
+    });
+
+    let mut policy = HostPolicy::new(benchmark_params(&reach)).unwrap();
+    let mut cache = PhaseCache::new();
+    group.bench_function("a_reach_replayed", |b| {
+        b.iter(|| black_box(rollout_cached(&reach, &mut policy, &mut cache, &options).unwrap()))
+    });
+    let mut policy = policy_for(&cup, &cartesian, 31, 13);
+    group.bench_function("b_ball_in_cup_3x31_13c_replayed", |b| {
+        b.iter(|| black_box(rollout_cached(&cup, &mut policy, &mut cache, &options).unwrap()))
+    });
+    let joint = BallInCup::joint();
+    let mut policy = policy_for(&joint, &joint_demo, 31, 0);
+    group.bench_function("d_ball_in_cup_joint_7x31_replayed", |b| {
+        b.iter(|| black_box(rollout_cached(&joint, &mut policy, &mut cache, &options).unwrap()))
     });
     group.finish();
 }

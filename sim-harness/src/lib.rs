@@ -31,7 +31,10 @@ pub mod task;
 pub mod tasks;
 
 pub use demo::{Channel, DemoError, DemoErrorKind, Demonstration, WriteOptions};
-pub use rollout::{rollout, RolloutError, RolloutOptions, RolloutResult, Trace, VisionModel, DT};
+pub use rollout::{
+    rollout, rollout_cached, PhaseCache, RolloutError, RolloutOptions, RolloutResult, Trace,
+    VisionModel, DT,
+};
 pub use task::{
     ticks_for, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter,
 };

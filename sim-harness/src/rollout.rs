@@ -13,7 +13,7 @@
 //! [`RolloutOptions::exploration`], noise the core itself draws from a seed
 //! (see `firmware_core::exploration`), which a trainer can replay exactly.
 
-use firmware_core::{Exploration, HostPolicy, Observation};
+use firmware_core::{Exploration, HostPolicy, Observation, PhaseEntry, PhaseTable};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -231,10 +231,64 @@ impl Vision {
     }
 }
 
+/// A [`PhaseTable`] at the host capacity, kept between rollouts: built for
+/// the first policy run through it and again only when a policy's bases or
+/// phase differ (`firmware_core::phase_table`). A trainer that runs
+/// thousands of candidates of one shape then evaluates the kernels once,
+/// not once per rollout, with the same results bit for bit.
+#[derive(Debug, Clone, Default)]
+pub struct PhaseCache {
+    table: Option<HostPhaseTable>,
+}
+
+type HostPhaseTable = PhaseTable<Vec<f32>, Vec<PhaseEntry>>;
+
+impl PhaseCache {
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The table for `policy`'s movement of `ticks` ticks, built if the one
+    /// held does not fit.
+    fn table_for(&mut self, policy: &HostPolicy, ticks: usize) -> Option<&HostPhaseTable> {
+        let fits = self
+            .table
+            .as_ref()
+            .is_some_and(|t| t.fits(policy) && t.ticks() >= ticks);
+        if !fits {
+            let values = vec![0.0; firmware_core::phase_table::values_needed(policy, ticks)];
+            self.table = PhaseTable::new(policy, vec![PhaseEntry::default(); ticks], values).ok();
+        }
+        self.table.as_ref()
+    }
+}
+
 /// Runs `policy` (from the start of its movement) on a fresh plant of `task`.
 pub fn rollout(
     task: &dyn Task,
     policy: &mut HostPolicy,
+    options: &RolloutOptions,
+) -> Result<RolloutResult, RolloutError> {
+    run(task, policy, None, options)
+}
+
+/// [`rollout`] with the kernels' activations replayed from `cache`: the
+/// same result, bit for bit, for a fraction of the tick's cost when many
+/// policies of one shape are run.
+pub fn rollout_cached(
+    task: &dyn Task,
+    policy: &mut HostPolicy,
+    cache: &mut PhaseCache,
+    options: &RolloutOptions,
+) -> Result<RolloutResult, RolloutError> {
+    run(task, policy, Some(cache), options)
+}
+
+fn run(
+    task: &dyn Task,
+    policy: &mut HostPolicy,
+    cache: Option<&mut PhaseCache>,
     options: &RolloutOptions,
 ) -> Result<RolloutResult, RolloutError> {
     let info = task.info();
@@ -270,6 +324,7 @@ pub fn rollout(
     plant.begin(start.get(..dofs).unwrap_or(&[]));
     let mut vision = Vision::new(options.vision, options.seed);
     let ticks = info.ticks();
+    let table = cache.and_then(|c| c.table_for(policy, ticks));
     let mut rewards = Vec::with_capacity(ticks);
     let mut history = Vec::with_capacity(if ext > 0 { ticks } else { 0 });
     let mut trace = options.record.then(|| {
@@ -304,7 +359,10 @@ pub fn rollout(
         } else {
             None
         };
-        let out = policy.tick(observation.as_ref());
+        let out = match table {
+            Some(table) => policy.tick_replaying(observation.as_ref(), table),
+            None => policy.tick(observation.as_ref()),
+        };
         let commands = out.desired.get(..dofs).unwrap_or(&[]);
         if let Some(trace) = trace.as_mut() {
             state.clear();

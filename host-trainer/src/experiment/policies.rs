@@ -5,17 +5,52 @@
 //! [`with_policy`] loads the next parameters into it
 //! (`firmware_core::Policy::load`, which validates them exactly as `new`
 //! does and resets the movement), so a rollout's result does not depend on
-//! which thread ran it or what ran there before.
+//! which thread ran it or what ran there before. With the policy each
+//! thread keeps the phase table of its movement (`sim_harness::PhaseCache`):
+//! the candidates of a run share their bases, so the kernels' activations
+//! are computed once per thread, not once per tick of every rollout.
 
 use std::cell::RefCell;
 
 use firmware_core::{HostParams, HostPolicy, PolicyError};
-use sim_harness::{rollout, RolloutOptions, RolloutResult, Task};
+use sim_harness::{rollout_cached, PhaseCache, RolloutOptions, RolloutResult, Task};
 
 use super::error::ExperimentError;
 
+/// A thread's policy and the phase table its rollouts replay.
+struct Slot {
+    policy: Box<HostPolicy>,
+    phases: PhaseCache,
+}
+
 thread_local! {
-    static POLICY: RefCell<Option<Box<HostPolicy>>> = const { RefCell::new(None) };
+    static SLOT: RefCell<Option<Slot>> = const { RefCell::new(None) };
+}
+
+/// Runs `f` with this thread's policy loaded with `params`, and the phase
+/// table kept with it.
+fn with_slot<T>(
+    params: &HostParams,
+    f: impl FnOnce(&mut HostPolicy, &mut PhaseCache) -> T,
+) -> Result<T, PolicyError> {
+    SLOT.with(|cell| {
+        // A nested call (f running another rollout) gets a policy of its own.
+        let Ok(mut slot) = cell.try_borrow_mut() else {
+            let mut own = Box::new(HostPolicy::new(params.clone())?);
+            return Ok(f(&mut own, &mut PhaseCache::new()));
+        };
+        let slot = match slot.as_mut() {
+            Some(s) => {
+                s.policy.load(params)?;
+                s
+            }
+            None => slot.insert(Slot {
+                policy: Box::new(HostPolicy::new(params.clone())?),
+                phases: PhaseCache::new(),
+            }),
+        };
+        Ok(f(&mut slot.policy, &mut slot.phases))
+    })
 }
 
 /// Runs `f` with this thread's policy loaded with `params`.
@@ -23,38 +58,26 @@ pub fn with_policy<T>(
     params: &HostParams,
     f: impl FnOnce(&mut HostPolicy) -> T,
 ) -> Result<T, PolicyError> {
-    POLICY.with(|cell| {
-        // A nested call (f running another rollout) gets a policy of its own.
-        let Ok(mut slot) = cell.try_borrow_mut() else {
-            let mut own = Box::new(HostPolicy::new(params.clone())?);
-            return Ok(f(&mut own));
-        };
-        let policy = match slot.as_mut() {
-            Some(p) => {
-                p.load(params)?;
-                p
-            }
-            None => slot.insert(Box::new(HostPolicy::new(params.clone())?)),
-        };
-        Ok(f(policy))
-    })
+    with_slot(params, |policy, _| f(policy))
 }
 
 /// Rollout `number` of `params` on `task` with `options`, on this thread's
-/// policy, its failures as the experiment's errors.
+/// policy and its phase table, its failures as the experiment's errors.
 pub fn run_rollout(
     task: &dyn Task,
     params: &HostParams,
     options: &RolloutOptions,
     number: u64,
 ) -> Result<RolloutResult, ExperimentError> {
-    with_policy(params, |policy| rollout(task, policy, options))
-        .map_err(|source| ExperimentError::InvalidCandidate {
-            rollout: number,
-            source,
-        })?
-        .map_err(|source| ExperimentError::Rollout {
-            rollout: number,
-            source,
-        })
+    with_slot(params, |policy, phases| {
+        rollout_cached(task, policy, phases, options)
+    })
+    .map_err(|source| ExperimentError::InvalidCandidate {
+        rollout: number,
+        source,
+    })?
+    .map_err(|source| ExperimentError::Rollout {
+        rollout: number,
+        source,
+    })
 }

@@ -1,0 +1,259 @@
+//! The phase and the kernels' activations of every tick of a movement,
+//! computed once and replayed by [`Policy::tick_replaying`].
+//!
+//! A policy's phase `z` depends only on the tick count and on `Δt·τ` and
+//! `α_z` (the canonical system is not coupled to anything), and its bases
+//! only on their kernel counts and `α_z`. So every rollout of the same
+//! shape evaluates the same Gaussians at the same phases: a trainer that
+//! runs thousands of candidates repeats that work in every tick, and it is
+//! most of a tick's cost. A [`PhaseTable`] holds what
+//! [`Basis::active_activations`](crate::basis::Basis::active_activations)
+//! returns at each tick, the window of non-zero kernels and their values,
+//! for the shape basis and, if the policy is coupled, the coupling basis.
+//!
+//! Replaying is the same computation, not an approximation: the table is
+//! built only here, by the tick's own functions, and a replayed tick first
+//! checks that the table was built for this policy's bases and constants and
+//! that the entry's phase has the bits of the policy's own. Otherwise it
+//! computes the tick as [`Policy::tick`] does. Either way the output has the
+//! same bits (tested over random policies, and by the trainer's golden
+//! learning curves).
+//!
+//! Storage is the caller's (`V` for the values, `I` for one [`PhaseEntry`]
+//! per tick), so the table works without an allocator: a host passes
+//! `Vec`s sized by [`values_needed`], a target fixed arrays.
+
+use core::ops::Range;
+
+use crate::basis::Basis;
+use crate::canonical::CanonicalSystem;
+use crate::policy::Policy;
+
+/// What a table's activations depend on: both bases and the phase's
+/// constants, as the bits of the policy that built it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct PhaseKey {
+    pub(crate) kernels: usize,
+    /// Zero for a policy without external dimensions, whose tick does not
+    /// evaluate its coupling basis.
+    pub(crate) coupling_kernels: usize,
+    pub(crate) alpha_z: u32,
+    pub(crate) dt_tau: u32,
+}
+
+/// One tick's entry: its phase and where its two windows' values are.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PhaseEntry {
+    z: f32,
+    shape: Window,
+    coupling: Window,
+}
+
+/// A run of non-zero activations: the first kernel, how many, and where the
+/// values start in the table's value storage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+struct Window {
+    first: u32,
+    len: u32,
+    offset: u32,
+}
+
+impl Window {
+    fn kernels(&self) -> Range<usize> {
+        let first = self.first as usize;
+        first..first + self.len as usize
+    }
+
+    fn values<'a>(&self, values: &'a [f32]) -> Option<&'a [f32]> {
+        let offset = self.offset as usize;
+        values.get(offset..offset + self.len as usize)
+    }
+}
+
+/// Why a table could not be built in the storage given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum PhaseTableError {
+    /// The value storage holds fewer values than the ticks' windows need.
+    ValuesTooShort {
+        /// Values the windows need ([`values_needed`]).
+        needed: usize,
+        /// Values the storage holds.
+        available: usize,
+    },
+}
+
+impl core::fmt::Display for PhaseTableError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::ValuesTooShort { needed, available } => write!(
+                f,
+                "a phase table needs {needed} activation values, the storage holds {available}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for PhaseTableError {}
+
+/// The activations of `ticks` ticks of `policy`'s movement, replayed by
+/// [`Policy::tick_replaying`]; see the module docs.
+#[derive(Debug, Clone)]
+pub struct PhaseTable<V, I> {
+    key: PhaseKey,
+    entries: I,
+    values: V,
+}
+
+/// Calls `f` with every tick's phase and windows, as the tick computes them.
+fn walk<const D: usize, const N: usize, const M: usize, const E: usize>(
+    policy: &Policy<D, N, M, E>,
+    ticks: usize,
+    mut f: impl FnMut(usize, f32, Range<usize>, &[f32], Range<usize>, &[f32]),
+) {
+    let key = policy.phase_key();
+    let (alpha_z, dt_tau) = (f32::from_bits(key.alpha_z), f32::from_bits(key.dt_tau));
+    let basis: &Basis<N> = policy.basis();
+    let coupling: &Basis<M> = policy.coupling_basis();
+    let mut psi = [0.0f32; N];
+    let mut psi_coupling = [0.0f32; M];
+    let mut phase = CanonicalSystem::new();
+    for tick in 0..ticks {
+        let z = phase.phase();
+        let shape = basis.active_activations(z, &mut psi);
+        let coupled = if key.coupling_kernels > 0 {
+            coupling.active_activations(z, &mut psi_coupling)
+        } else {
+            0..0
+        };
+        f(
+            tick,
+            z,
+            shape.clone(),
+            psi.get(shape).unwrap_or(&[]),
+            coupled.clone(),
+            psi_coupling.get(coupled).unwrap_or(&[]),
+        );
+        phase.step(dt_tau, alpha_z);
+    }
+}
+
+/// How many activation values a table of `ticks` ticks of `policy` holds:
+/// the size its value storage must have at least.
+pub fn values_needed<const D: usize, const N: usize, const M: usize, const E: usize>(
+    policy: &Policy<D, N, M, E>,
+    ticks: usize,
+) -> usize {
+    let mut needed = 0;
+    walk(policy, ticks, |_, _, _, shape, _, coupling| {
+        needed += shape.len() + coupling.len();
+    });
+    needed
+}
+
+impl<V, I> PhaseTable<V, I>
+where
+    V: AsRef<[f32]> + AsMut<[f32]>,
+    I: AsRef<[PhaseEntry]> + AsMut<[PhaseEntry]>,
+{
+    /// The table of `policy`'s movement, one tick per entry of `entries`,
+    /// built in the storage given (whose contents are overwritten).
+    pub fn new<const D: usize, const N: usize, const M: usize, const E: usize>(
+        policy: &Policy<D, N, M, E>,
+        mut entries: I,
+        mut values: V,
+    ) -> Result<Self, PhaseTableError> {
+        let ticks = entries.as_ref().len();
+        let needed = values_needed(policy, ticks);
+        let available = values.as_ref().len();
+        if needed > available || u32::try_from(needed).is_err() {
+            return Err(PhaseTableError::ValuesTooShort { needed, available });
+        }
+        let (slots, storage) = (entries.as_mut(), values.as_mut());
+        let mut offset = 0usize;
+        let mut window = |kernels: Range<usize>, from: &[f32], storage: &mut [f32]| {
+            let start = offset;
+            if let Some(to) = storage.get_mut(start..start + from.len()) {
+                to.copy_from_slice(from);
+            }
+            offset += from.len();
+            Window {
+                first: kernels.start as u32,
+                len: from.len() as u32,
+                offset: start as u32,
+            }
+        };
+        walk(
+            policy,
+            ticks,
+            |tick, z, shape, psi, coupled, psi_coupling| {
+                let shape = window(shape, psi, storage);
+                let coupling = window(coupled, psi_coupling, storage);
+                if let Some(slot) = slots.get_mut(tick) {
+                    *slot = PhaseEntry { z, shape, coupling };
+                }
+            },
+        );
+        Ok(Self {
+            key: policy.phase_key(),
+            entries,
+            values,
+        })
+    }
+}
+
+impl<V: AsRef<[f32]>, I: AsRef<[PhaseEntry]>> PhaseTable<V, I> {
+    /// Ticks the table covers.
+    pub fn ticks(&self) -> usize {
+        self.entries.as_ref().len()
+    }
+
+    /// Whether the table holds the activations of `policy`'s bases and
+    /// phase (the same kernel counts and constants), so that replaying it
+    /// saves the work; a table that does not fit is still safe to pass.
+    pub fn fits<const D: usize, const N: usize, const M: usize, const E: usize>(
+        &self,
+        policy: &Policy<D, N, M, E>,
+    ) -> bool {
+        self.key == policy.phase_key()
+    }
+
+    /// Whether `policy`'s next tick would be replayed from this table
+    /// rather than computed.
+    pub fn replays_next_tick<const D: usize, const N: usize, const M: usize, const E: usize>(
+        &self,
+        policy: &Policy<D, N, M, E>,
+    ) -> bool {
+        self.at(&policy.phase_key(), policy.ticks(), policy.phase())
+            .is_some()
+    }
+
+    /// The windows of tick `tick` if the table holds them for a policy of
+    /// `key` whose phase is `z` now: the shape window's kernels and values,
+    /// then the coupling window's.
+    #[inline]
+    pub(crate) fn at(&self, key: &PhaseKey, tick: u32, z: f32) -> Option<Replayed<'_>> {
+        if *key != self.key {
+            return None;
+        }
+        let entry = self.entries.as_ref().get(tick as usize)?;
+        if entry.z.to_bits() != z.to_bits() {
+            return None;
+        }
+        let values = self.values.as_ref();
+        Some(Replayed {
+            shape: entry.shape.kernels(),
+            shape_values: entry.shape.values(values)?,
+            coupling: entry.coupling.kernels(),
+            coupling_values: entry.coupling.values(values)?,
+        })
+    }
+}
+
+/// One tick's windows as a table holds them.
+pub(crate) struct Replayed<'a> {
+    pub(crate) shape: Range<usize>,
+    pub(crate) shape_values: &'a [f32],
+    pub(crate) coupling: Range<usize>,
+    pub(crate) coupling_values: &'a [f32],
+}

@@ -1,0 +1,171 @@
+//! A tick replayed from a phase table is the tick, bit for bit, whatever the
+//! table; and loading parameters of the same shape copies only what is active.
+
+use core_fixtures::{noise, params, perturbed_observation, Fixture, FixtureParams};
+use firmware_core::phase_table::values_needed;
+use firmware_core::{Exploration, PhaseEntry, PhaseTable, PhaseTableError, TickOutput};
+use proptest::prelude::*;
+
+type Table = PhaseTable<Vec<f32>, Vec<PhaseEntry>>;
+
+fn table(policy: &Fixture, ticks: usize) -> Table {
+    let values = vec![0.0; values_needed(policy, ticks)];
+    PhaseTable::new(policy, vec![PhaseEntry::default(); ticks], values).unwrap()
+}
+
+fn bits<const D: usize>(out: &TickOutput<D>) -> Vec<u32> {
+    let mut b = vec![out.phase.to_bits()];
+    for d in &out.desired {
+        b.extend([
+            d.position.to_bits(),
+            d.velocity.to_bits(),
+            d.acceleration.to_bits(),
+        ]);
+    }
+    b
+}
+
+/// Ticks `live` as it is and `replayed` from `table` side by side, with the
+/// same perturbed observations, and checks every output bit; returns how
+/// many ticks were replayed rather than computed.
+fn same_ticks(mut live: Fixture, mut replayed: Fixture, table: &Table, ticks: u32) -> u32 {
+    let coupled = live.shape().ext_dims > 0;
+    let mut from_table = 0;
+    for t in 0..ticks {
+        from_table += u32::from(table.replays_next_tick(&replayed));
+        let o = coupled.then(|| perturbed_observation(&live, t));
+        let a = live.tick(o.as_ref());
+        let b = replayed.tick_replaying(o.as_ref(), table);
+        assert_eq!(bits(&a), bits(&b), "tick {t}");
+        assert_eq!(a.observation, b.observation, "tick {t}");
+    }
+    from_table
+}
+
+fn shaped(dofs: u8, kernels: u16, coupling: u16, ext: u8, duration: f32) -> FixtureParams {
+    params(dofs, kernels, coupling, ext, duration)
+}
+
+#[test]
+fn a_coupled_seven_dof_movement_replays_bit_for_bit() {
+    let p = shaped(7, 31, 13, 3, 1.5);
+    let policy = Fixture::new(p.clone()).unwrap();
+    let t = table(&policy, 750);
+    assert!(t.fits(&policy));
+    assert_eq!(same_ticks(policy.clone(), policy, &t, 750), 750);
+}
+
+#[test]
+fn past_the_end_of_the_table_the_tick_computes_its_own() {
+    let policy = Fixture::new(shaped(2, 12, 0, 0, 1.0)).unwrap();
+    let t = table(&policy, 100);
+    assert_eq!(same_ticks(policy.clone(), policy, &t, 900), 100);
+}
+
+#[test]
+fn a_table_of_another_policy_is_ignored() {
+    let other = Fixture::new(shaped(2, 12, 0, 0, 1.0)).unwrap();
+    let t = table(&other, 600);
+    let mut alpha = shaped(2, 12, 0, 0, 1.0);
+    alpha.constants.alpha_z *= 1.5;
+    for p in [
+        shaped(2, 13, 0, 0, 1.0), // kernels
+        shaped(2, 12, 0, 0, 1.1), // τ
+        shaped(2, 12, 4, 2, 1.0), // coupled
+        alpha,
+    ] {
+        let policy = Fixture::new(p).unwrap();
+        assert!(!t.fits(&policy));
+        assert_eq!(same_ticks(policy.clone(), policy, &t, 600), 0);
+    }
+    // Other dofs and weights have the same bases: the table fits.
+    let policy = Fixture::new(shaped(3, 12, 0, 0, 1.0)).unwrap();
+    assert!(t.fits(&policy));
+    assert_eq!(same_ticks(policy.clone(), policy, &t, 600), 600);
+}
+
+#[test]
+fn exploration_noise_is_drawn_as_in_the_live_tick() {
+    let mut policy = Fixture::new(shaped(3, 20, 0, 0, 1.0)).unwrap();
+    assert!(policy.set_exploration(Some(Exploration {
+        sigma: 3.0,
+        seed: 17
+    })));
+    policy.reset();
+    let t = table(&policy, 500);
+    assert_eq!(same_ticks(policy.clone(), policy, &t, 500), 500);
+}
+
+#[test]
+fn storage_too_small_for_the_windows_is_refused() {
+    let policy = Fixture::new(shaped(1, 10, 0, 0, 1.0)).unwrap();
+    let needed = values_needed(&policy, 500);
+    let err = Table::new(
+        &policy,
+        vec![PhaseEntry::default(); 500],
+        vec![0.0; needed - 1],
+    );
+    assert_eq!(
+        err.unwrap_err(),
+        PhaseTableError::ValuesTooShort {
+            needed,
+            available: needed - 1
+        }
+    );
+}
+
+#[test]
+fn loading_a_shape_again_copies_its_active_parameters_only() {
+    let p = shaped(2, 10, 3, 2, 1.0);
+    let mut policy = Fixture::new(p.clone()).unwrap();
+    // A candidate of the same shape, with garbage outside it that `load`
+    // must not take over.
+    let mut next = p.clone();
+    next.dofs[0].weights[3] = 7.5;
+    next.dofs[1].goal = 0.25;
+    next.kappa[1][1][0] = -2.0;
+    next.dofs[0].weights[50] = 1.0e3;
+    next.dofs[5].goal = 9.0;
+    next.kappa[20][4][6] = 4.0;
+    next.expected[4].weights[0] = 3.0;
+    policy.load(&next).unwrap();
+    assert_eq!(policy.params(), &next.active_only());
+    // Another shape, then back: each time what `new` would hold.
+    let small = shaped(1, 10, 0, 0, 1.0);
+    policy.load(&small).unwrap();
+    assert_eq!(policy.params(), &small.active_only());
+    policy.load(&next).unwrap();
+    assert_eq!(policy.params(), &next.active_only());
+    let fresh = Fixture::new(next.clone()).unwrap();
+    assert_eq!(policy.params(), fresh.params());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn random_policies_replay_bit_for_bit(
+        dofs in 1u8..=4,
+        kernels in 2u16..=40,
+        coupling in prop_oneof![Just(0u16), 2u16..=16],
+        ext in 1u8..=3,
+        duration in 0.5f32..2.0,
+        moving in any::<bool>(),
+        seed in any::<u32>(),
+    ) {
+        let ext = if coupling == 0 { 0 } else { ext };
+        let mut p = shaped(dofs, kernels, coupling, ext, duration);
+        for (k, d) in p.dofs.iter_mut().take(usize::from(dofs)).enumerate() {
+            d.goal += noise(seed.wrapping_add(k as u32));
+            if moving {
+                d.final_velocity = 0.3 * noise(seed ^ k as u32);
+                d.start_velocity = 0.2 * noise(seed.wrapping_mul(3) ^ k as u32);
+            }
+        }
+        let policy = Fixture::new(p).unwrap();
+        let ticks = (duration / 0.002) as usize + 50;
+        let t = table(&policy, ticks);
+        let replayed = same_ticks(policy.clone(), policy, &t, ticks as u32 + 20);
+        prop_assert_eq!(replayed as usize, ticks);
+    }
+}
