@@ -617,3 +617,49 @@ fn issue_12_power_shrinks_its_exploration_once_the_mean_is_where_the_reward_is()
     let climbing = exploration_after(300, true, slope);
     assert!(climbing > 0.8, "{climbing}");
 }
+
+#[test]
+fn the_activation_weighted_sums_have_the_bits_of_the_plain_sums() {
+    // Weights, a goal and an amplitude: kernels active over part of the
+    // movement only, and parameters active over all of it.
+    let kinds = ParamKindSet {
+        goals: true,
+        amplitudes: true,
+        ..ParamKindSet::WEIGHTS
+    };
+    let mut space = ParamSpace::new(&small_reach_policy(12), kinds).unwrap();
+    let ticks = 700;
+    let activations: Vec<Vec<f64>> = space.activations(ticks).to_vec();
+    let plain = |q: &[f64]| -> Vec<f64> {
+        activations
+            .iter()
+            .map(|a| a.iter().zip(q).map(|(a, q)| a * q).sum())
+            .collect()
+    };
+    let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+    let mut state = 7u64;
+    let mut draw = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    // A ball-in-cup reward-to-go (zero after the catch), dense positive
+    // values, all zeros, and a `−0.0` and a negative value that must take
+    // the plain path.
+    let mut cases: Vec<Vec<f64>> = vec![
+        (0..ticks)
+            .map(|t| if t < 400 { 0.3 } else { 0.0 })
+            .collect(),
+        (0..ticks).map(|_| draw() * 5.0).collect(),
+        vec![0.0; ticks],
+    ];
+    let mut signed: Vec<f64> = (0..ticks).map(|_| draw()).collect();
+    signed[650] = -0.0;
+    cases.push(signed.clone());
+    signed[10] = -1.5;
+    cases.push(signed);
+    for q in &cases {
+        assert_eq!(bits(space.activation_weighted_sums(q)), bits(plain(q)));
+    }
+}

@@ -188,11 +188,7 @@ impl Power {
             RewardTransform::ExpOfReturn => self.space.activation_sums(ticks).to_vec(),
             RewardTransform::None => {
                 let q = reward_to_go(rewards, RewardTransform::None);
-                self.space
-                    .activations(ticks)
-                    .iter()
-                    .map(|a| a.iter().zip(&q).map(|(a, q)| a * q).sum())
-                    .collect()
+                self.space.activation_weighted_sums(&q)
             }
         }
     }

@@ -11,6 +11,8 @@
 //! - the *feature* `φ(t)` of the action-space learners: the forcing term is
 //!   `f_k = Σ_i z_t ψ_i(z_t) w_ki + ε`, so a weight's feature is `z_t ψ_i(z_t)`.
 
+use std::ops::Range;
+
 use firmware_core::basis::Basis;
 use firmware_core::canonical::CanonicalSystem;
 use firmware_core::{HostParams, ParamIndex, ParamKind, HOST_KERNELS};
@@ -133,6 +135,9 @@ struct Features {
     /// `Σ_t activation[i][t]`, summed in tick order once: PoWER's weight of
     /// a rollout with returns `exp(R)` (the same for every rollout).
     activation_sum: Vec<f64>,
+    /// The ticks from the first to the last where `activation[i]` is not
+    /// zero: a kernel is active over a short part of the movement only.
+    support: Vec<Range<usize>>,
 }
 
 impl PartialEq for ParamSpace {
@@ -287,6 +292,7 @@ impl ParamSpace {
             activation: Vec::new(),
             feature: Vec::new(),
             activation_sum: Vec::new(),
+            support: Vec::new(),
         })
     }
 
@@ -325,17 +331,65 @@ impl ParamSpace {
             canonical.step(c.dt * c.tau, c.alpha_z);
         }
         let activation_sum = activation.iter().map(|a| a.iter().sum()).collect();
+        let support = activation
+            .iter()
+            .map(|a| {
+                let first = a.iter().position(|&v| v != 0.0).unwrap_or(0);
+                let end = a.iter().rposition(|&v| v != 0.0).map_or(0, |last| last + 1);
+                first.min(end)..end
+            })
+            .collect();
         Features {
             ticks,
             activation,
             feature,
             activation_sum,
+            support,
         }
     }
 
     /// PoWER's weighting of parameter `i` at every tick of a rollout of `ticks` ticks.
     pub fn activations(&mut self, ticks: usize) -> &[Vec<f64>] {
         &self.features(ticks).activation
+    }
+
+    /// `Σ_t aᵢ(t) q(t)` per parameter `i` over the `q.len()` ticks, with
+    /// the bits of the plain sum in tick order (`Iterator::sum` of the
+    /// products) but only over the ticks where `aᵢ` is not zero: outside
+    /// them every product is `+0.0` when every `q(t)` is finite and not
+    /// negative or `−0.0`, and adding `+0.0` any number of times is adding
+    /// it once. Any other `q` gets the plain sum.
+    pub fn activation_weighted_sums(&mut self, q: &[f64]) -> Vec<f64> {
+        let ticks = q.len();
+        let plain = !q.iter().all(|v| v.is_sign_positive() && v.is_finite());
+        let features = self.features(ticks);
+        let empty: f64 = std::iter::empty::<f64>().sum();
+        features
+            .activation
+            .iter()
+            .zip(&features.support)
+            .map(|(a, support)| {
+                if plain {
+                    return a.iter().zip(q).map(|(a, q)| a * q).sum();
+                }
+                let (Some(a_in), Some(q_in)) = (a.get(support.clone()), q.get(support.clone()))
+                else {
+                    return a.iter().zip(q).map(|(a, q)| a * q).sum();
+                };
+                let mut sum = if support.start > 0 {
+                    empty + 0.0
+                } else {
+                    empty
+                };
+                for (a, q) in a_in.iter().zip(q_in) {
+                    sum += a * q;
+                }
+                if support.end < ticks {
+                    sum += 0.0;
+                }
+                sum
+            })
+            .collect()
     }
 
     /// `Σ_t` of [`ParamSpace::activations`] per parameter, in tick order.

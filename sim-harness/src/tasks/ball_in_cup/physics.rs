@@ -214,7 +214,22 @@ impl Ball {
     /// velocity; `before` is its previous position in the cup frame, which
     /// tells which side of the thin wall it is on.
     fn resolve_contacts(&mut self, cup: &CupMotion, c: &BallCupConstants, before: Vec3) -> bool {
-        let mut local = cup.to_local(self.position);
+        let local = cup.to_local(self.position);
+        if clear_of_the_cup(before, local, c) {
+            return false;
+        }
+        self.resolve_contacts_near(cup, c, before, local)
+    }
+
+    /// [`Ball::resolve_contacts`] for a ball at `local` in the cup frame
+    /// that may be near it.
+    fn resolve_contacts_near(
+        &mut self,
+        cup: &CupMotion,
+        c: &BallCupConstants,
+        before: Vec3,
+        mut local: Vec3,
+    ) -> bool {
         let r = c.ball_radius;
         let (radius, height) = (c.cup_radius, c.cup_height);
         let rho = libm::hypot(local[0], local[1]);
@@ -279,6 +294,34 @@ impl Ball {
     }
 }
 
+/// Whether the ball, at its local positions `before` and `now`, is so far
+/// from the cup (more than a ball diameter) that [`Ball::resolve_contacts`]
+/// cannot find a contact, decided without its square roots: most steps of a
+/// swing are spent far from the cup, and the roots were half of a step.
+/// Each case is one where every branch of the full test is known to find
+/// nothing, with a margin of a ball radius over the few ulps its roots and
+/// these squares differ by, so skipping it changes no bit of a rollout:
+/// - below the bottom then and now: not inside; beside needs `z ≥ 0` and
+///   below needs `z > −r`; both edges are more than `2r` away in `z`;
+/// - above the rim now and not below the bottom before: inside needs
+///   `z < height`, beside too, below needs `z < 0` before; both edges are
+///   more than `2r` away in `z`;
+/// - outside the cylinder of radius `R + 2r` then and now: beside, with
+///   `ρ ≥ R + r`; both edges are more than `r` away in `ρ`.
+fn clear_of_the_cup(before: Vec3, now: Vec3, c: &BallCupConstants) -> bool {
+    let (r, radius, height) = (c.ball_radius, c.cup_radius, c.cup_height);
+    if !(r > 0.0 && radius >= 0.0 && height >= 0.0) {
+        return false;
+    }
+    let margin = 2.0 * r;
+    let below = before[2] < -margin && now[2] < -margin;
+    let above = before[2] >= 0.0 && now[2] > height + margin;
+    let far = (radius + margin) * (radius + margin);
+    let rho2 = |p: Vec3| p[0] * p[0] + p[1] * p[1];
+    let outside = rho2(before) > far && rho2(now) > far;
+    below || above || outside
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -287,6 +330,44 @@ mod tests {
 
     fn still_cup() -> CupMotion {
         CupMotion::upright([0.0; 3], [0.0; 3], [0.0; 3])
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(20_000))]
+
+        /// Wherever the shortcut skips the contact test, the full test finds
+        /// nothing and changes nothing.
+        #[test]
+        fn a_ball_clear_of_the_cup_has_no_contact(
+            before in proptest::array::uniform3(-0.12f64..0.18),
+            now in proptest::array::uniform3(-0.12f64..0.18),
+            velocity in proptest::array::uniform3(-3.0f64..3.0),
+        ) {
+            let cup = still_cup();
+            if clear_of_the_cup(before, now, &TOY) {
+                let mut ball = Ball { position: now, velocity };
+                proptest::prop_assert!(!ball.resolve_contacts_near(&cup, &TOY, before, now));
+                proptest::prop_assert_eq!(ball.position, now);
+                proptest::prop_assert_eq!(ball.velocity, velocity);
+            }
+        }
+    }
+
+    #[test]
+    fn the_contact_shortcut_keeps_the_cases_near_the_cup() {
+        let (r, radius, height) = (TOY.ball_radius, TOY.cup_radius, TOY.cup_height);
+        // Just outside every margin: clear; just inside: the full test runs.
+        let clear = |before: Vec3, now: Vec3| clear_of_the_cup(before, now, &TOY);
+        assert!(clear([0.0, 0.0, -2.01 * r], [0.0, 0.0, -2.01 * r]));
+        assert!(!clear([0.0, 0.0, -1.99 * r], [0.0, 0.0, -2.01 * r]));
+        assert!(clear([0.0, 0.0, 0.0], [0.0, 0.0, height + 2.01 * r]));
+        assert!(!clear([0.0, 0.0, -0.001], [0.0, 0.0, height + 2.01 * r]));
+        let side = radius + 2.01 * r;
+        assert!(clear([side, 0.0, 0.05], [0.0, side, 0.05]));
+        assert!(!clear([side, 0.0, 0.05], [radius + 1.99 * r, 0.0, 0.05]));
+        let mut odd = TOY;
+        odd.ball_radius = 0.0;
+        assert!(!clear_of_the_cup([1.0; 3], [1.0; 3], &odd));
     }
 
     #[test]
