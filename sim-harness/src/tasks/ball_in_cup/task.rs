@@ -372,7 +372,7 @@ impl Plant for BallInCupPlant {
     }
 
     fn step(&mut self, command: &[DesiredState], dt: f64, _tick: usize) -> f64 {
-        let toy = self.task.toy;
+        let toy = &self.task.toy;
         let Some(ball) = self.ball.as_mut() else {
             return 0.0;
         };
@@ -388,7 +388,7 @@ impl Plant for BallInCupPlant {
                 // Contacts are resolved against the cup where it will be at the end of the step.
                 let mut ahead = self.cup;
                 ahead.position = add(ahead.position, scale(ahead.velocity, dt));
-                note(&ball.step(&ahead, &toy, dt));
+                note(&ball.step(&ahead, toy, dt));
             }
             Some(drive) => {
                 // The robot's controller reads the arm once per period; the
@@ -399,7 +399,7 @@ impl Plant for BallInCupPlant {
                 for _ in 0..SUBSTEPS {
                     drive.step(h, self.string);
                     self.cup = drive.cup();
-                    let events = ball.step(&self.cup, &toy, h);
+                    let events = ball.step(&self.cup, toy, h);
                     self.string = events.string_acceleration;
                     note(&events);
                 }
