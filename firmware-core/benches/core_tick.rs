@@ -11,14 +11,15 @@
 
 use core_fixtures::Fixture;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use firmware_core::phase_table::values_needed;
 use firmware_core::{PhaseEntry, PhaseTable};
 
 type Table = PhaseTable<Vec<f32>, Vec<PhaseEntry>>;
 
 fn table(policy: &Fixture) -> Table {
-    let values = vec![0.0; values_needed(policy, 750)];
-    PhaseTable::new(policy, vec![PhaseEntry::default(); 750], values).unwrap()
+    let values = vec![0.0; policy.phase_table_values(750)];
+    policy
+        .phase_table(vec![PhaseEntry::default(); 750], values)
+        .unwrap()
 }
 
 fn tick(c: &mut Criterion) {

@@ -1,6 +1,9 @@
 //! The phase and the kernels' activations of every tick of a movement,
 //! computed once and replayed by [`Policy::tick_replaying`].
 //!
+//! [`Policy::tick_replaying`]: crate::Policy::tick_replaying
+//! [`Policy::tick`]: crate::Policy::tick
+//!
 //! A policy's phase `z` depends only on the tick count and on `Δt·τ` and
 //! `α_z` (the canonical system is not coupled to anything), and its bases
 //! only on their kernel counts and `α_z`. So every rollout of the same
@@ -21,13 +24,16 @@
 //!
 //! Storage is the caller's (`V` for the values, `I` for one [`PhaseEntry`]
 //! per tick), so the table works without an allocator: a host passes
-//! `Vec`s sized by [`values_needed`], a target fixed arrays.
+//! `Vec`s sized by [`Policy::phase_table_values`], a target fixed arrays;
+//! [`Policy::phase_table`] builds it.
+//!
+//! [`Policy::phase_table_values`]: crate::Policy::phase_table_values
+//! [`Policy::phase_table`]: crate::Policy::phase_table
 
 use core::ops::Range;
 
 use crate::basis::Basis;
 use crate::canonical::CanonicalSystem;
-use crate::policy::Policy;
 
 /// What a table's activations depend on: both bases and the phase's
 /// constants, as the bits of the policy that built it.
@@ -76,7 +82,8 @@ impl Window {
 pub enum PhaseTableError {
     /// The value storage holds fewer values than the ticks' windows need.
     ValuesTooShort {
-        /// Values the windows need ([`values_needed`]).
+        /// Values the windows need
+        /// ([`Policy::phase_table_values`](crate::Policy::phase_table_values)).
         needed: usize,
         /// Values the storage holds.
         available: usize,
@@ -96,8 +103,9 @@ impl core::fmt::Display for PhaseTableError {
 
 impl core::error::Error for PhaseTableError {}
 
-/// The activations of `ticks` ticks of `policy`'s movement, replayed by
-/// [`Policy::tick_replaying`]; see the module docs.
+/// The activations of a policy's movement, one entry per tick, replayed by
+/// [`Policy::tick_replaying`](crate::Policy::tick_replaying); see the
+/// module docs.
 #[derive(Debug, Clone)]
 pub struct PhaseTable<V, I> {
     key: PhaseKey,
@@ -105,50 +113,53 @@ pub struct PhaseTable<V, I> {
     values: V,
 }
 
-/// Calls `f` with every tick's phase and windows, as the tick computes them.
-fn walk<const D: usize, const N: usize, const M: usize, const E: usize>(
-    policy: &Policy<D, N, M, E>,
-    ticks: usize,
-    mut f: impl FnMut(usize, f32, Range<usize>, &[f32], Range<usize>, &[f32]),
-) {
-    let key = policy.phase_key();
-    let (alpha_z, dt_tau) = (f32::from_bits(key.alpha_z), f32::from_bits(key.dt_tau));
-    let basis: &Basis<N> = policy.basis();
-    let coupling: &Basis<M> = policy.coupling_basis();
-    let mut psi = [0.0f32; N];
-    let mut psi_coupling = [0.0f32; M];
-    let mut phase = CanonicalSystem::new();
-    for tick in 0..ticks {
-        let z = phase.phase();
-        let shape = basis.active_activations(z, &mut psi);
-        let coupled = if key.coupling_kernels > 0 {
-            coupling.active_activations(z, &mut psi_coupling)
-        } else {
-            0..0
-        };
-        f(
-            tick,
-            z,
-            shape.clone(),
-            psi.get(shape).unwrap_or(&[]),
-            coupled.clone(),
-            psi_coupling.get(coupled).unwrap_or(&[]),
-        );
-        phase.step(dt_tau, alpha_z);
-    }
+/// What a table is built from: a policy's bases and phase constants.
+pub(crate) struct Source<'a, const N: usize, const M: usize> {
+    pub(crate) key: PhaseKey,
+    pub(crate) basis: &'a Basis<N>,
+    pub(crate) coupling: &'a Basis<M>,
 }
 
-/// How many activation values a table of `ticks` ticks of `policy` holds:
-/// the size its value storage must have at least.
-pub fn values_needed<const D: usize, const N: usize, const M: usize, const E: usize>(
-    policy: &Policy<D, N, M, E>,
-    ticks: usize,
-) -> usize {
-    let mut needed = 0;
-    walk(policy, ticks, |_, _, _, shape, _, coupling| {
-        needed += shape.len() + coupling.len();
-    });
-    needed
+impl<const N: usize, const M: usize> Source<'_, N, M> {
+    /// Calls `f` with every tick's phase and windows, as the tick computes them.
+    fn walk(
+        &self,
+        ticks: usize,
+        mut f: impl FnMut(usize, f32, Range<usize>, &[f32], Range<usize>, &[f32]),
+    ) {
+        let key = self.key;
+        let (alpha_z, dt_tau) = (f32::from_bits(key.alpha_z), f32::from_bits(key.dt_tau));
+        let mut psi = [0.0f32; N];
+        let mut psi_coupling = [0.0f32; M];
+        let mut phase = CanonicalSystem::new();
+        for tick in 0..ticks {
+            let z = phase.phase();
+            let shape = self.basis.active_activations(z, &mut psi);
+            let coupled = if key.coupling_kernels > 0 {
+                self.coupling.active_activations(z, &mut psi_coupling)
+            } else {
+                0..0
+            };
+            f(
+                tick,
+                z,
+                shape.clone(),
+                psi.get(shape).unwrap_or(&[]),
+                coupled.clone(),
+                psi_coupling.get(coupled).unwrap_or(&[]),
+            );
+            phase.step(dt_tau, alpha_z);
+        }
+    }
+
+    /// How many activation values a table of `ticks` ticks holds.
+    pub(crate) fn values_needed(&self, ticks: usize) -> usize {
+        let mut needed = 0;
+        self.walk(ticks, |_, _, _, shape, _, coupling| {
+            needed += shape.len() + coupling.len();
+        });
+        needed
+    }
 }
 
 impl<V, I> PhaseTable<V, I>
@@ -156,15 +167,15 @@ where
     V: AsRef<[f32]> + AsMut<[f32]>,
     I: AsRef<[PhaseEntry]> + AsMut<[PhaseEntry]>,
 {
-    /// The table of `policy`'s movement, one tick per entry of `entries`,
-    /// built in the storage given (whose contents are overwritten).
-    pub fn new<const D: usize, const N: usize, const M: usize, const E: usize>(
-        policy: &Policy<D, N, M, E>,
+    /// The table of `source`, one tick per entry of `entries`, in the
+    /// storage given (whose contents are overwritten).
+    pub(crate) fn build<const N: usize, const M: usize>(
+        source: &Source<'_, N, M>,
         mut entries: I,
         mut values: V,
     ) -> Result<Self, PhaseTableError> {
         let ticks = entries.as_ref().len();
-        let needed = values_needed(policy, ticks);
+        let needed = source.values_needed(ticks);
         let available = values.as_ref().len();
         if needed > available || u32::try_from(needed).is_err() {
             return Err(PhaseTableError::ValuesTooShort { needed, available });
@@ -183,19 +194,15 @@ where
                 offset: start as u32,
             }
         };
-        walk(
-            policy,
-            ticks,
-            |tick, z, shape, psi, coupled, psi_coupling| {
-                let shape = window(shape, psi, storage);
-                let coupling = window(coupled, psi_coupling, storage);
-                if let Some(slot) = slots.get_mut(tick) {
-                    *slot = PhaseEntry { z, shape, coupling };
-                }
-            },
-        );
+        source.walk(ticks, |tick, z, shape, psi, coupled, psi_coupling| {
+            let shape = window(shape, psi, storage);
+            let coupling = window(coupled, psi_coupling, storage);
+            if let Some(slot) = slots.get_mut(tick) {
+                *slot = PhaseEntry { z, shape, coupling };
+            }
+        });
         Ok(Self {
-            key: policy.phase_key(),
+            key: source.key,
             entries,
             values,
         })
@@ -208,24 +215,9 @@ impl<V: AsRef<[f32]>, I: AsRef<[PhaseEntry]>> PhaseTable<V, I> {
         self.entries.as_ref().len()
     }
 
-    /// Whether the table holds the activations of `policy`'s bases and
-    /// phase (the same kernel counts and constants), so that replaying it
-    /// saves the work; a table that does not fit is still safe to pass.
-    pub fn fits<const D: usize, const N: usize, const M: usize, const E: usize>(
-        &self,
-        policy: &Policy<D, N, M, E>,
-    ) -> bool {
-        self.key == policy.phase_key()
-    }
-
-    /// Whether `policy`'s next tick would be replayed from this table
-    /// rather than computed.
-    pub fn replays_next_tick<const D: usize, const N: usize, const M: usize, const E: usize>(
-        &self,
-        policy: &Policy<D, N, M, E>,
-    ) -> bool {
-        self.at(&policy.phase_key(), policy.ticks(), policy.phase())
-            .is_some()
+    /// Whether the table was built for a policy of `key`.
+    pub(crate) fn is_for(&self, key: &PhaseKey) -> bool {
+        self.key == *key
     }
 
     /// The windows of tick `tick` if the table holds them for a policy of

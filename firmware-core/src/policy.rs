@@ -14,7 +14,7 @@ use crate::coupling::{Deviation, Observation, ObservationStatus};
 use crate::exploration::{Exploration, GaussianNoise};
 use crate::moving_goal::{self, MovingGoals};
 use crate::params::{DmpConstants, DofParams, ParamIndex, ParamKind, PolicyParams, PolicyShape};
-use crate::phase_table::{PhaseEntry, PhaseKey, PhaseTable};
+use crate::phase_table::{PhaseEntry, PhaseKey, PhaseTable, PhaseTableError, Source};
 use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
 
 /// Largest magnitude accepted for any parameter (positions, weights, gains).
@@ -578,6 +578,56 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             Activations::Table(replayed.coupling, replayed.coupling_values),
             observation,
         )
+    }
+
+    /// How many activation values a [`PhaseTable`] of `ticks` ticks of this
+    /// policy's movement holds: the least size of its value storage.
+    pub fn phase_table_values(&self, ticks: usize) -> usize {
+        self.phase_source().values_needed(ticks)
+    }
+
+    /// The [`PhaseTable`] of this policy's movement, one tick per entry of
+    /// `entries`, built in the storage given (its contents are overwritten);
+    /// `values` must hold [`Policy::phase_table_values`] of them.
+    pub fn phase_table<V, I>(
+        &self,
+        entries: I,
+        values: V,
+    ) -> Result<PhaseTable<V, I>, PhaseTableError>
+    where
+        V: AsRef<[f32]> + AsMut<[f32]>,
+        I: AsRef<[PhaseEntry]> + AsMut<[PhaseEntry]>,
+    {
+        PhaseTable::build(&self.phase_source(), entries, values)
+    }
+
+    /// Whether `table` holds the activations of this policy's bases and
+    /// phase (the same kernel counts and constants), so that replaying it
+    /// saves the work; a table that does not fit is still safe to pass.
+    pub fn fits_phase_table<V: AsRef<[f32]>, I: AsRef<[PhaseEntry]>>(
+        &self,
+        table: &PhaseTable<V, I>,
+    ) -> bool {
+        table.is_for(&self.phase_key())
+    }
+
+    /// Whether the next tick would be replayed from `table` rather than
+    /// computed.
+    pub fn replays_next_tick<V: AsRef<[f32]>, I: AsRef<[PhaseEntry]>>(
+        &self,
+        table: &PhaseTable<V, I>,
+    ) -> bool {
+        table
+            .at(&self.phase_key(), self.ticks, self.phase.phase())
+            .is_some()
+    }
+
+    fn phase_source(&self) -> Source<'_, N, M> {
+        Source {
+            key: self.phase_key(),
+            basis: &self.basis,
+            coupling: &self.coupling_basis,
+        }
     }
 
     /// What a [`PhaseTable`] of this policy depends on.

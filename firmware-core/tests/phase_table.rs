@@ -2,15 +2,16 @@
 //! table; and loading parameters of the same shape copies only what is active.
 
 use core_fixtures::{noise, params, perturbed_observation, Fixture, FixtureParams};
-use firmware_core::phase_table::values_needed;
 use firmware_core::{Exploration, PhaseEntry, PhaseTable, PhaseTableError, TickOutput};
 use proptest::prelude::*;
 
 type Table = PhaseTable<Vec<f32>, Vec<PhaseEntry>>;
 
 fn table(policy: &Fixture, ticks: usize) -> Table {
-    let values = vec![0.0; values_needed(policy, ticks)];
-    PhaseTable::new(policy, vec![PhaseEntry::default(); ticks], values).unwrap()
+    let values = vec![0.0; policy.phase_table_values(ticks)];
+    policy
+        .phase_table(vec![PhaseEntry::default(); ticks], values)
+        .unwrap()
 }
 
 fn bits<const D: usize>(out: &TickOutput<D>) -> Vec<u32> {
@@ -32,7 +33,7 @@ fn same_ticks(mut live: Fixture, mut replayed: Fixture, table: &Table, ticks: u3
     let coupled = live.shape().ext_dims > 0;
     let mut from_table = 0;
     for t in 0..ticks {
-        from_table += u32::from(table.replays_next_tick(&replayed));
+        from_table += u32::from(replayed.replays_next_tick(table));
         let o = coupled.then(|| perturbed_observation(&live, t));
         let a = live.tick(o.as_ref());
         let b = replayed.tick_replaying(o.as_ref(), table);
@@ -51,7 +52,7 @@ fn a_coupled_seven_dof_movement_replays_bit_for_bit() {
     let p = shaped(7, 31, 13, 3, 1.5);
     let policy = Fixture::new(p.clone()).unwrap();
     let t = table(&policy, 750);
-    assert!(t.fits(&policy));
+    assert!(policy.fits_phase_table(&t));
     assert_eq!(same_ticks(policy.clone(), policy, &t, 750), 750);
 }
 
@@ -75,12 +76,12 @@ fn a_table_of_another_policy_is_ignored() {
         alpha,
     ] {
         let policy = Fixture::new(p).unwrap();
-        assert!(!t.fits(&policy));
+        assert!(!policy.fits_phase_table(&t));
         assert_eq!(same_ticks(policy.clone(), policy, &t, 600), 0);
     }
     // Other dofs and weights have the same bases: the table fits.
     let policy = Fixture::new(shaped(3, 12, 0, 0, 1.0)).unwrap();
-    assert!(t.fits(&policy));
+    assert!(policy.fits_phase_table(&t));
     assert_eq!(same_ticks(policy.clone(), policy, &t, 600), 600);
 }
 
@@ -99,12 +100,8 @@ fn exploration_noise_is_drawn_as_in_the_live_tick() {
 #[test]
 fn storage_too_small_for_the_windows_is_refused() {
     let policy = Fixture::new(shaped(1, 10, 0, 0, 1.0)).unwrap();
-    let needed = values_needed(&policy, 500);
-    let err = Table::new(
-        &policy,
-        vec![PhaseEntry::default(); 500],
-        vec![0.0; needed - 1],
-    );
+    let needed = policy.phase_table_values(500);
+    let err = policy.phase_table(vec![PhaseEntry::default(); 500], vec![0.0; needed - 1]);
     assert_eq!(
         err.unwrap_err(),
         PhaseTableError::ValuesTooShort {

@@ -255,10 +255,12 @@ impl PhaseCache {
         let fits = self
             .table
             .as_ref()
-            .is_some_and(|t| t.fits(policy) && t.ticks() >= ticks);
+            .is_some_and(|t| policy.fits_phase_table(t) && t.ticks() >= ticks);
         if !fits {
-            let values = vec![0.0; firmware_core::phase_table::values_needed(policy, ticks)];
-            self.table = PhaseTable::new(policy, vec![PhaseEntry::default(); ticks], values).ok();
+            let values = vec![0.0; policy.phase_table_values(ticks)];
+            self.table = policy
+                .phase_table(vec![PhaseEntry::default(); ticks], values)
+                .ok();
         }
         self.table.as_ref()
     }
