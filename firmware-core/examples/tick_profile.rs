@@ -9,7 +9,10 @@
 //!
 //! `a`: 1 dof × 10 kernels; `b`: 7 dofs × 31 kernels; `c`: the same with
 //! 13 coupling kernels over a 3-D external variable (the benchmark's three,
-//! at the host capacity); `a1`: `a` at exactly its own capacity.
+//! at the host capacity); `a1`: `a` at exactly its own capacity. With
+//! `--replay` after the tick count, `a`, `b` and `c` tick from a phase
+//! table built before the loop (`Policy::tick_replaying`), as the trainer's
+//! rollouts do.
 
 use std::hint::black_box;
 use std::process::ExitCode;
@@ -20,7 +23,9 @@ fn main() -> ExitCode {
     let ticks: u32 = args.next().and_then(|n| n.parse().ok()).unwrap_or(100_000);
     // `--time`: print the wall time per tick too (for scripts/bench-peers.sh;
     // the README's figures are criterion's, `cargo bench --bench core_tick`).
-    let timed = args.next().as_deref() == Some("--time");
+    let flags: Vec<String> = args.collect();
+    let timed = flags.iter().any(|f| f == "--time");
+    let replay = flags.iter().any(|f| f == "--replay");
     let start = std::time::Instant::now();
     let report = |which: &str, sum: f32| {
         println!("{ticks} ticks of configuration {which}: checksum {sum}");
@@ -55,13 +60,22 @@ fn main() -> ExitCode {
         }
     };
     let observations = core_fixtures::coupled_7dof_observations(750);
+    let table = replay.then(|| {
+        let values = vec![0.0; policy.phase_table_values(750)];
+        policy
+            .phase_table(vec![firmware_core::PhaseEntry::default(); 750], values)
+            .expect("storage of the size asked for")
+    });
     let mut sum = 0.0f32;
     for _ in 0..ticks {
         if policy.ticks() == 750 {
             policy.reset();
         }
         let o = observations.get(policy.ticks() as usize);
-        let out = policy.tick(black_box(o));
+        let out = match &table {
+            Some(t) => policy.tick_replaying(black_box(o), t),
+            None => policy.tick(black_box(o)),
+        };
         sum += out.desired[0].acceleration;
     }
     report(&which, sum);
