@@ -66,18 +66,49 @@ fn main() -> ExitCode {
             .phase_table(vec![firmware_core::PhaseEntry::default(); 750], values)
             .expect("storage of the size asked for")
     });
+    let sum = match &table {
+        Some(table) => replayed(&mut policy, &observations, table, ticks),
+        None => live(&mut policy, &observations, ticks),
+    };
+    report(&which, sum);
+    ExitCode::SUCCESS
+}
+
+type Table = firmware_core::PhaseTable<Vec<f32>, Vec<firmware_core::PhaseEntry>>;
+
+// Each loop in a function of its own, compiled as the one loop of the
+// example was before there were two, so neither's count includes the other.
+#[inline(never)]
+fn live(
+    policy: &mut core_fixtures::Fixture,
+    observations: &[firmware_core::Observation<6>],
+    ticks: u32,
+) -> f32 {
     let mut sum = 0.0f32;
     for _ in 0..ticks {
         if policy.ticks() == 750 {
             policy.reset();
         }
         let o = observations.get(policy.ticks() as usize);
-        let out = match &table {
-            Some(t) => policy.tick_replaying(black_box(o), t),
-            None => policy.tick(black_box(o)),
-        };
-        sum += out.desired[0].acceleration;
+        sum += policy.tick(black_box(o)).desired[0].acceleration;
     }
-    report(&which, sum);
-    ExitCode::SUCCESS
+    sum
+}
+
+#[inline(never)]
+fn replayed(
+    policy: &mut core_fixtures::Fixture,
+    observations: &[firmware_core::Observation<6>],
+    table: &Table,
+    ticks: u32,
+) -> f32 {
+    let mut sum = 0.0f32;
+    for _ in 0..ticks {
+        if policy.ticks() == 750 {
+            policy.reset();
+        }
+        let o = observations.get(policy.ticks() as usize);
+        sum += policy.tick_replaying(black_box(o), table).desired[0].acceleration;
+    }
+    sum
 }
