@@ -202,8 +202,14 @@ impl Ball {
         }
         self.velocity = add(self.velocity, scale(acceleration, dt));
         self.position = add(self.position, scale(self.velocity, dt));
-        events.contact = self.resolve_contacts(cup, c, before);
-        let after = cup.to_local(self.position);
+        let (contact, local) = self.resolve_contacts(cup, c, before);
+        events.contact = contact;
+        // Without a contact the ball has not moved since `local` was taken.
+        let after = if contact {
+            cup.to_local(self.position)
+        } else {
+            local
+        };
         if before[2] > c.cup_height && after[2] <= c.cup_height {
             events.crossed_rim_downwards = Some([after[0], after[1]]);
         }
@@ -212,13 +218,20 @@ impl Ball {
 
     /// Pushes the ball out of any wall it entered and reflects its relative
     /// velocity; `before` is its previous position in the cup frame, which
-    /// tells which side of the thin wall it is on.
-    fn resolve_contacts(&mut self, cup: &CupMotion, c: &BallCupConstants, before: Vec3) -> bool {
+    /// tells which side of the thin wall it is on. Returns whether there was
+    /// a contact, and the ball's position in the cup frame before it was
+    /// resolved.
+    fn resolve_contacts(
+        &mut self,
+        cup: &CupMotion,
+        c: &BallCupConstants,
+        before: Vec3,
+    ) -> (bool, Vec3) {
         let local = cup.to_local(self.position);
         if clear_of_the_cup(before, local, c) {
-            return false;
+            return (false, local);
         }
-        self.resolve_contacts_near(cup, c, before, local)
+        (self.resolve_contacts_near(cup, c, before, local), local)
     }
 
     /// [`Ball::resolve_contacts`] for a ball at `local` in the cup frame
