@@ -25,7 +25,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::arm_drive::{ArmDrive, SUBSTEPS};
-use super::physics::{add, scale, sub, Ball, BallCupConstants, CupMotion, StepEvents, Vec3, TOY};
+use super::physics::{
+    add, scale, sub, Ball, BallCupConstants, CupMotion, StepEvents, Vec3, IDENTITY, TOY,
+};
 use super::wam;
 use crate::task::TaskId;
 use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
@@ -317,12 +319,23 @@ fn vec3(d: &[DesiredState], f: impl Fn(&DesiredState) -> f32) -> Vec3 {
 
 impl BallInCupPlant {
     fn cup_motion(variant: Variant, command: &[DesiredState]) -> CupMotion {
+        let mut cup = CupMotion::upright([0.0; 3], [0.0; 3], [0.0; 3]);
+        Self::set_cup_motion(variant, command, &mut cup);
+        cup
+    }
+
+    /// [`Self::cup_motion`] written into `cup` (once a tick: built and moved
+    /// into place, its 168 bytes were copied every tick).
+    #[inline]
+    fn set_cup_motion(variant: Variant, command: &[DesiredState], cup: &mut CupMotion) {
         match variant {
-            Variant::Cartesian => CupMotion::upright(
-                vec3(command, |s| s.position),
-                vec3(command, |s| s.velocity),
-                vec3(command, |s| s.acceleration),
-            ),
+            Variant::Cartesian => {
+                cup.position = vec3(command, |s| s.position);
+                cup.velocity = vec3(command, |s| s.velocity);
+                cup.acceleration = vec3(command, |s| s.acceleration);
+                cup.rotation = IDENTITY;
+                cup.angular_velocity = [0.0; 3];
+            }
             Variant::Joint => {
                 let mut q = [0.0; 7];
                 let mut qd = [0.0; 7];
@@ -332,7 +345,7 @@ impl BallInCupPlant {
                     qd[j] = f64::from(s.velocity);
                     qdd[j] = f64::from(s.acceleration);
                 }
-                wam::cup_motion(&q, &qd, &qdd)
+                *cup = wam::cup_motion(&q, &qd, &qdd);
             }
         }
     }
@@ -384,11 +397,14 @@ impl Plant for BallInCupPlant {
         };
         match self.drive.as_mut() {
             None => {
-                self.cup = Self::cup_motion(self.task.variant, command);
-                // Contacts are resolved against the cup where it will be at the end of the step.
-                let mut ahead = self.cup;
-                ahead.position = add(ahead.position, scale(ahead.velocity, dt));
-                note(&ball.step(&ahead, toy, dt));
+                Self::set_cup_motion(self.task.variant, command, &mut self.cup);
+                // Contacts are resolved against the cup where it will be at
+                // the end of the step: its position moved there for the
+                // ball's step and back (in place: the motion is 168 bytes).
+                let now = self.cup.position;
+                self.cup.position = add(now, scale(self.cup.velocity, dt));
+                note(&ball.step(&self.cup, toy, dt));
+                self.cup.position = now;
             }
             Some(drive) => {
                 // The robot's controller reads the arm once per period; the
