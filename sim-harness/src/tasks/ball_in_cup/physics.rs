@@ -327,12 +327,16 @@ fn clear_of_the_cup(before: Vec3, now: Vec3, c: &BallCupConstants) -> bool {
         return false;
     }
     let margin = 2.0 * r;
-    let below = before[2] < -margin && now[2] < -margin;
-    let above = before[2] >= 0.0 && now[2] > height + margin;
+    // Cheapest first: hanging below the cup is most of a swing.
+    if before[2] < -margin && now[2] < -margin {
+        return true;
+    }
+    if before[2] >= 0.0 && now[2] > height + margin {
+        return true;
+    }
     let far = (radius + margin) * (radius + margin);
     let rho2 = |p: Vec3| p[0] * p[0] + p[1] * p[1];
-    let outside = rho2(before) > far && rho2(now) > far;
-    below || above || outside
+    rho2(now) > far && rho2(before) > far
 }
 
 #[cfg(test)]

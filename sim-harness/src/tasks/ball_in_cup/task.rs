@@ -25,9 +25,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::arm_drive::{ArmDrive, SUBSTEPS};
-use super::physics::{
-    add, scale, sub, Ball, BallCupConstants, CupMotion, StepEvents, Vec3, IDENTITY, TOY,
-};
+use super::physics::{add, scale, sub, Ball, BallCupConstants, CupMotion, StepEvents, Vec3, TOY};
 use super::wam;
 use crate::task::TaskId;
 use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
@@ -324,8 +322,10 @@ impl BallInCupPlant {
         cup
     }
 
-    /// [`Self::cup_motion`] written into `cup` (once a tick: built and moved
-    /// into place, its 168 bytes were copied every tick).
+    /// [`Self::cup_motion`] written into `cup`, once a tick (built and moved
+    /// into place, its 168 bytes were copied every tick). The Cartesian cup
+    /// is upright: only its translation is written, over a `cup` that is
+    /// already upright, as [`Self::cup_motion`] and `begin` leave it.
     #[inline]
     fn set_cup_motion(variant: Variant, command: &[DesiredState], cup: &mut CupMotion) {
         match variant {
@@ -333,8 +333,6 @@ impl BallInCupPlant {
                 cup.position = vec3(command, |s| s.position);
                 cup.velocity = vec3(command, |s| s.velocity);
                 cup.acceleration = vec3(command, |s| s.acceleration);
-                cup.rotation = IDENTITY;
-                cup.angular_velocity = [0.0; 3];
             }
             Variant::Joint => {
                 let mut q = [0.0; 7];
