@@ -310,9 +310,20 @@ struct BallInCupPlant {
     rewarded: bool,
 }
 
-fn vec3(d: &[DesiredState], f: impl Fn(&DesiredState) -> f32) -> Vec3 {
-    let v = |i: usize| d.get(i).map_or(0.0, |s| f64::from(f(s)));
-    [v(0), v(1), v(2)]
+/// The first three commands (x, y, z; a missing one as zero).
+fn xyz(d: &[DesiredState]) -> [DesiredState; 3] {
+    match d {
+        [x, y, z, ..] => [*x, *y, *z],
+        _ => {
+            let s = |i: usize| d.get(i).copied().unwrap_or_default();
+            [s(0), s(1), s(2)]
+        }
+    }
+}
+
+/// One quantity of the three commands as a vector.
+fn vec3(d: &[DesiredState; 3], f: impl Fn(&DesiredState) -> f32) -> Vec3 {
+    [f64::from(f(&d[0])), f64::from(f(&d[1])), f64::from(f(&d[2]))]
 }
 
 impl BallInCupPlant {
@@ -330,9 +341,10 @@ impl BallInCupPlant {
     fn set_cup_motion(variant: Variant, command: &[DesiredState], cup: &mut CupMotion) {
         match variant {
             Variant::Cartesian => {
-                cup.position = vec3(command, |s| s.position);
-                cup.velocity = vec3(command, |s| s.velocity);
-                cup.acceleration = vec3(command, |s| s.acceleration);
+                let d = xyz(command);
+                cup.position = vec3(&d, |s| s.position);
+                cup.velocity = vec3(&d, |s| s.velocity);
+                cup.acceleration = vec3(&d, |s| s.acceleration);
             }
             Variant::Joint => {
                 let mut q = [0.0; 7];
