@@ -323,7 +323,11 @@ fn xyz(d: &[DesiredState]) -> [DesiredState; 3] {
 
 /// One quantity of the three commands as a vector.
 fn vec3(d: &[DesiredState; 3], f: impl Fn(&DesiredState) -> f32) -> Vec3 {
-    [f64::from(f(&d[0])), f64::from(f(&d[1])), f64::from(f(&d[2]))]
+    [
+        f64::from(f(&d[0])),
+        f64::from(f(&d[1])),
+        f64::from(f(&d[2])),
+    ]
 }
 
 impl BallInCupPlant {
