@@ -76,8 +76,8 @@ fn main() -> ExitCode {
 
 type Table = firmware_core::PhaseTable<Vec<f32>, Vec<firmware_core::PhaseEntry>>;
 
-// Each loop in a function of its own, compiled as the one loop of the
-// example was before there were two, so neither's count includes the other.
+// Each loop in a function of its own, so each count includes only its own
+// loop's code.
 #[inline(never)]
 fn live(
     policy: &mut core_fixtures::Fixture,

@@ -23,7 +23,8 @@
 //! learning curves).
 //!
 //! Storage is the caller's (`V` for the values, `I` for one [`PhaseEntry`]
-//! per tick), so the table works without an allocator: a host passes
+//! per tick, each a type whose `AsRef` and `AsMut` show the same buffer, as
+//! `Vec`s, arrays and slices do), so the table works without an allocator: a host passes
 //! `Vec`s sized by [`Policy::phase_table_values`], a target fixed arrays;
 //! [`Policy::phase_table`] builds it.
 //!

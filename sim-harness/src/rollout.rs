@@ -233,7 +233,8 @@ impl Vision {
 
 /// A [`PhaseTable`] at the host capacity, kept between rollouts: built for
 /// the first policy run through it and again only when a policy's bases or
-/// phase differ (`firmware_core::phase_table`). A trainer that runs
+/// phase differ or its movement is longer than the table
+/// (`firmware_core::phase_table`). A trainer that runs
 /// thousands of candidates of one shape then evaluates the kernels once,
 /// not once per rollout, with the same results bit for bit.
 #[derive(Debug, Clone, Default)]
@@ -287,6 +288,9 @@ pub fn rollout_cached(
     run(task, policy, Some(cache), options)
 }
 
+// Never inlined into its two callers, so a profiler can count a rollout's
+// loop by this one name (`--toggle-collect='sim_harness::rollout::run'`).
+#[inline(never)]
 fn run(
     task: &dyn Task,
     policy: &mut HostPolicy,

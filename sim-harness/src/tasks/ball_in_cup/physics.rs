@@ -308,8 +308,8 @@ impl Ball {
 }
 
 /// Whether the ball, at its local positions `before` and `now`, is so far
-/// from the cup (more than a ball diameter) that [`Ball::resolve_contacts`]
-/// cannot find a contact, decided without its square roots: most steps of a
+/// from the cup (more than a ball diameter) that the full contact test
+/// (`Ball::resolve_contacts_near`) cannot find a contact, decided without its square roots: most steps of a
 /// swing are spent far from the cup, and the roots were half of a step.
 /// Each case is one where every branch of the full test is known to find
 /// nothing, with a margin of a ball radius over the few ulps its roots and

@@ -25,7 +25,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::arm_drive::{ArmDrive, SUBSTEPS};
-use super::physics::{add, scale, sub, Ball, BallCupConstants, CupMotion, StepEvents, Vec3, TOY};
+use super::physics::{
+    add, scale, sub, Ball, BallCupConstants, CupMotion, StepEvents, Vec3, IDENTITY, TOY,
+};
 use super::wam;
 use crate::task::TaskId;
 use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
@@ -337,14 +339,15 @@ impl BallInCupPlant {
         cup
     }
 
-    /// [`Self::cup_motion`] written into `cup`, once a tick (built and moved
-    /// into place, its 168 bytes were copied every tick). The Cartesian cup
-    /// is upright: only its translation is written, over a `cup` that is
+    /// [`Self::cup_motion`] written into `cup`, in place, so the 168-byte
+    /// motion is not built and copied every tick. The Cartesian cup is
+    /// upright: only its translation is written, over a `cup` that is
     /// already upright, as [`Self::cup_motion`] and `begin` leave it.
     #[inline]
     fn set_cup_motion(variant: Variant, command: &[DesiredState], cup: &mut CupMotion) {
         match variant {
             Variant::Cartesian => {
+                debug_assert_eq!(cup.rotation, IDENTITY, "the Cartesian cup is upright");
                 let d = xyz(command);
                 cup.position = vec3(&d, |s| s.position);
                 cup.velocity = vec3(&d, |s| s.velocity);
@@ -413,8 +416,8 @@ impl Plant for BallInCupPlant {
             None => {
                 Self::set_cup_motion(self.task.variant, command, &mut self.cup);
                 // Contacts are resolved against the cup where it will be at
-                // the end of the step: its position moved there for the
-                // ball's step and back (in place: the motion is 168 bytes).
+                // the end of the step: its position is moved there for the
+                // ball's step and back, so the 168-byte motion is not copied.
                 let now = self.cup.position;
                 self.cup.position = add(now, scale(self.cup.velocity, dt));
                 note(&ball.step(&self.cup, toy, dt));
