@@ -67,22 +67,26 @@ fn main() -> ExitCode {
             .expect("storage of the size asked for")
     });
     let sum = match &table {
-        Some(table) => replayed(&mut policy, &observations, table, ticks),
-        None => live(&mut policy, &observations, ticks),
+        Some(table) => run(&mut policy, &observations, ticks, |p, o| {
+            p.tick_replaying(o, table)
+        }),
+        None => run(&mut policy, &observations, ticks, |p, o| p.tick(o)),
     };
     report(&which, sum);
     ExitCode::SUCCESS
 }
 
-type Table = firmware_core::PhaseTable<Vec<f32>, Vec<firmware_core::PhaseEntry>>;
-
-// Each loop in a function of its own, so each count includes only its own
-// loop's code.
+// Never inlined, and a copy per `tick` closure, so each count includes only
+// its own loop's code.
 #[inline(never)]
-fn live(
+fn run(
     policy: &mut core_fixtures::Fixture,
     observations: &[firmware_core::Observation<6>],
     ticks: u32,
+    mut tick: impl FnMut(
+        &mut core_fixtures::Fixture,
+        Option<&firmware_core::Observation<6>>,
+    ) -> firmware_core::TickOutput<8>,
 ) -> f32 {
     let mut sum = 0.0f32;
     for _ in 0..ticks {
@@ -90,25 +94,7 @@ fn live(
             policy.reset();
         }
         let o = observations.get(policy.ticks() as usize);
-        sum += policy.tick(black_box(o)).desired[0].acceleration;
-    }
-    sum
-}
-
-#[inline(never)]
-fn replayed(
-    policy: &mut core_fixtures::Fixture,
-    observations: &[firmware_core::Observation<6>],
-    table: &Table,
-    ticks: u32,
-) -> f32 {
-    let mut sum = 0.0f32;
-    for _ in 0..ticks {
-        if policy.ticks() == 750 {
-            policy.reset();
-        }
-        let o = observations.get(policy.ticks() as usize);
-        sum += policy.tick_replaying(black_box(o), table).desired[0].acceleration;
+        sum += tick(policy, black_box(o)).desired[0].acceleration;
     }
     sum
 }
