@@ -179,6 +179,8 @@ pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize
     psi_coupling: [f32; M],
     exploration: Option<Exploration>,
     noise: Option<GaussianNoise>,
+    /// The exploration deviates the last tick added, per dof (while exploring).
+    deviates: [f32; D],
 }
 
 /// Degrees of freedom of the host tools' capacity ([`HostPolicy`]).
@@ -296,6 +298,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             psi_coupling: [0.0; M],
             exploration: None,
             noise: None,
+            deviates: [0.0; D],
             params,
         })
     }
@@ -515,6 +518,17 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         self.exploration
     }
 
+    /// The exploration deviates the last tick added to each dof's forcing
+    /// term, while the policy explores: what a learner would otherwise
+    /// replay from the exploration's seed (the same values, drawn in the
+    /// same order).
+    pub fn last_deviates(&self) -> Option<&[f32]> {
+        let dofs = usize::from(self.params.shape.dofs);
+        self.noise
+            .as_ref()
+            .map(|_| self.deviates.get(..dofs).unwrap_or(&[]))
+    }
+
     /// The expected external state `(ȳ, ȳ̇)` at the coming tick, for the first
     /// `ext_dims` dimensions (the rest zero).
     pub fn expected_external(&self) -> Observation<E> {
@@ -705,9 +719,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             .zip(&self.dof_constants)
             .zip(&self.params.dofs)
             .zip(&coupled)
-            .zip(desired.iter_mut())
+            .zip(desired.iter_mut().zip(self.deviates.iter_mut()))
             .take(dofs);
-        for ((((state, constants), p), &c), out) in systems {
+        for ((((state, constants), p), &c), (out, deviate)) in systems {
             let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
             // Skipping an exact zero keeps a coupled policy bit-identical to the
             // plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
@@ -715,7 +729,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 f += c;
             }
             if let Some(noise) = self.noise.as_mut() {
-                f += noise.next_deviate();
+                *deviate = noise.next_deviate();
+                f += *deviate;
             }
             *out = state.step(constants, &self.gains, f);
         }

@@ -663,3 +663,51 @@ fn the_activation_weighted_sums_have_the_bits_of_the_plain_sums() {
         assert_eq!(bits(space.activation_weighted_sums(q)), bits(plain(q)));
     }
 }
+
+#[test]
+fn the_noise_an_executor_reports_is_the_noise_a_learner_would_replay() {
+    use firmware_core::Exploration;
+    use host_trainer::experiment::Executor;
+    use host_trainer::learn::bookkeeping::{replay_noise, rollout_noise};
+    use host_trainer::learn::Candidate;
+
+    let task = Benchmark::reach();
+    let params = sim_harness::optimum::benchmark_params(&task);
+    let exploration = Exploration {
+        seed: 42,
+        sigma: 3.0,
+    };
+    let candidate = Candidate {
+        params: params.clone(),
+        exploration: Some(exploration),
+    };
+    let feedback = executor(&task, 5).execute(&[candidate], 0).unwrap();
+    let f = &feedback[0];
+    let ticks = f.rewards.len();
+    let drawn = f
+        .exploration_noise
+        .as_deref()
+        .expect("an in-process rollout reports its noise");
+    assert_eq!(drawn.len(), ticks);
+    let replayed = replay_noise(exploration, 1, ticks);
+    for (t, &d) in drawn.iter().enumerate() {
+        assert_eq!(
+            f64::from(d).to_bits(),
+            replayed.at(t, 0).to_bits(),
+            "tick {t}"
+        );
+    }
+    // Reported noise of the wrong length is not trusted: the seed is replayed.
+    let short = rollout_noise(exploration, 1, ticks, Some(&drawn[..ticks - 1]));
+    assert_eq!(
+        short.at(ticks - 1, 0).to_bits(),
+        replayed.at(ticks - 1, 0).to_bits()
+    );
+    // Without exploration there is nothing to report.
+    let plain = Candidate {
+        params,
+        exploration: None,
+    };
+    let feedback = executor(&task, 5).execute(&[plain], 0).unwrap();
+    assert!(feedback[0].exploration_noise.is_none());
+}

@@ -154,6 +154,10 @@ pub struct RolloutResult {
     pub transform: RewardTransform,
     /// Every tick, when asked for.
     pub trace: Option<Trace>,
+    /// With [`RolloutOptions::exploration`]: the deviates the core added to
+    /// each dof's forcing term, tick by tick (`ticks × dofs`, dof-innermost),
+    /// the values a learner would otherwise replay from the seed.
+    pub exploration_noise: Option<Vec<f32>>,
 }
 
 impl RolloutResult {
@@ -358,6 +362,9 @@ fn run(
         }
     });
     let mut state = Vec::new();
+    let mut noise = options
+        .exploration
+        .map(|_| Vec::with_capacity(ticks * dofs));
     for tick in 0..ticks {
         let observation = if ext > 0 {
             history.push(plant.external().unwrap_or_default());
@@ -370,6 +377,9 @@ fn run(
             None => policy.tick(observation.as_ref()),
         };
         let commands = out.desired.get(..dofs).unwrap_or(&[]);
+        if let (Some(noise), Some(drawn)) = (noise.as_mut(), policy.last_deviates()) {
+            noise.extend_from_slice(drawn);
+        }
         if let Some(trace) = trace.as_mut() {
             state.clear();
             plant.state(&mut state);
@@ -399,6 +409,7 @@ fn run(
         outcome: plant.outcome(),
         transform: info.reward_transform,
         trace,
+        exploration_noise: noise,
     })
 }
 

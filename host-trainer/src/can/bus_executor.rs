@@ -420,6 +420,7 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
         Ok(Feedback {
             rewards,
             success: outcome.success,
+            exploration_noise: None,
         })
     }
 }

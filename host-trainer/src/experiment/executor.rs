@@ -71,6 +71,7 @@ impl<'a> SimExecutor<'a> {
         Ok(Feedback {
             rewards: result.rewards,
             success: result.outcome.success,
+            exploration_noise: result.exploration_noise,
         })
     }
 }
@@ -188,7 +189,11 @@ impl BatchMean {
             .map(|f| f.success)
             .collect::<Option<Vec<bool>>>()
             .map(|s| s.iter().all(|x| *x));
-        Feedback { rewards, success }
+        Feedback {
+            rewards,
+            success,
+            exploration_noise: None,
+        }
     }
 }
 

@@ -57,6 +57,7 @@ mod tests {
                 &Feedback {
                     rewards: vec![0.25, 0.5],
                     success: Some(false),
+                    exploration_noise: None,
                 },
             ),
             RolloutRecord::of(2, &Feedback::rewards(vec![1.0])),

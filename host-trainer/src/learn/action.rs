@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::bookkeeping::eligibilities;
+use super::bookkeeping::{eligibilities_of, rollout_noise};
 use super::learner::{Candidate, Feedback, LearnerError, Settings};
 use super::space::ParamSpace;
 
@@ -75,7 +75,8 @@ impl ActionExplorer {
             .map(|(&e, f)| {
                 let ticks = f.rewards.len();
                 let features = self.space.action_features(ticks);
-                eligibilities(features, &dof_of, e, dofs, ticks)
+                let eps = rollout_noise(e, dofs, ticks, f.exploration_noise.as_deref());
+                eligibilities_of(features, &dof_of, &eps, e.sigma)
             })
             .collect()
     }

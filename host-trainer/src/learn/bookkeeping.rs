@@ -154,6 +154,26 @@ impl Noise {
     }
 }
 
+/// The per-step noise of a rollout run with `exploration` over `ticks`
+/// ticks of `dofs` dofs: the deviates its executor saw the core add
+/// ([`super::learner::Feedback::exploration_noise`]) when they are there for
+/// exactly these ticks and dofs, else replayed from the seed. Both are the
+/// same values; reading them saves drawing the stream a second time.
+pub fn rollout_noise(
+    exploration: Exploration,
+    dofs: usize,
+    ticks: usize,
+    recorded: Option<&[f32]>,
+) -> Noise {
+    match recorded {
+        Some(drawn) if drawn.len() == ticks * dofs => Noise {
+            dofs,
+            values: drawn.iter().map(|&x| f64::from(x)).collect(),
+        },
+        _ => replay_noise(exploration, dofs, ticks),
+    }
+}
+
 /// The per-step noise the core drew for `exploration`: one deviate per dof
 /// per tick, dof 0 first, exactly as `firmware_core::Policy::tick` draws.
 pub fn replay_noise(exploration: Exploration, dofs: usize, ticks: usize) -> Noise {
@@ -336,7 +356,8 @@ pub fn mean_return(returns: &[f64]) -> f64 {
 }
 
 /// Eligibilities `ψ^n = Σ_t ε_{t,k(n)} φ_n(t) / σ²` of a rollout run with
-/// `exploration` (Alg. 2.2 and 2.3), one per learned weight.
+/// `exploration` (Alg. 2.2 and 2.3), one per learned weight, its noise
+/// replayed from the seed.
 pub fn eligibilities(
     features: &[Vec<f64>],
     dof_of: &[usize],
@@ -345,7 +366,17 @@ pub fn eligibilities(
     ticks: usize,
 ) -> Vec<f64> {
     let eps = replay_noise(exploration, dofs, ticks);
-    let sigma2 = f64::from(exploration.sigma) * f64::from(exploration.sigma);
+    eligibilities_of(features, dof_of, &eps, exploration.sigma)
+}
+
+/// [`eligibilities`] of the rollout noise `eps` drawn with `σ = sigma`.
+pub fn eligibilities_of(
+    features: &[Vec<f64>],
+    dof_of: &[usize],
+    eps: &Noise,
+    sigma: f32,
+) -> Vec<f64> {
+    let sigma2 = f64::from(sigma) * f64::from(sigma);
     features
         .iter()
         .zip(dof_of)

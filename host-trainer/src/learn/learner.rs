@@ -35,6 +35,12 @@ pub struct Feedback {
     /// tell (the learners do not read it; experiments count it).
     #[serde(default)]
     pub success: Option<bool>,
+    /// The per-step exploration deviates the core added (`ticks × dofs`,
+    /// dof-innermost), where the executor can see them (in process): an
+    /// action-space learner then reads them instead of replaying the
+    /// exploration's seed, which gives the same values. Not stored.
+    #[serde(skip)]
+    pub exploration_noise: Option<Vec<f32>>,
 }
 
 impl Feedback {
@@ -43,6 +49,7 @@ impl Feedback {
         Self {
             rewards,
             success: None,
+            exploration_noise: None,
         }
     }
 }

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
-use super::bookkeeping::replay_noise;
+use super::bookkeeping::rollout_noise;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
@@ -86,11 +86,9 @@ impl Learner for Rwr {
         let ticks = feedback.first().map_or(0, |f| f.rewards.len());
         // The return-weighted mean noise per tick and dof.
         let mut mean_eps = vec![vec![0.0; dofs]; ticks];
-        for (e, w) in explorations.iter().zip(&weights) {
-            for (acc, eps) in mean_eps
-                .iter_mut()
-                .zip(replay_noise(*e, dofs, ticks).ticks())
-            {
+        for ((e, w), f) in explorations.iter().zip(&weights).zip(feedback) {
+            let noise = rollout_noise(*e, dofs, ticks, f.exploration_noise.as_deref());
+            for (acc, eps) in mean_eps.iter_mut().zip(noise.ticks()) {
                 for (a, x) in acc.iter_mut().zip(eps) {
                     *a += w / total * x;
                 }
