@@ -499,6 +499,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         self.deviation = Deviation::new();
         self.ticks = 0;
         self.noise = self.exploration.map(GaussianNoise::new);
+        self.deviates = [0.0; D];
     }
 
     /// Per-step exploration noise on every dof's forcing term from the next
@@ -519,9 +520,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     }
 
     /// The exploration deviates the last tick added to each dof's forcing
-    /// term, while the policy explores: what a learner would otherwise
-    /// replay from the exploration's seed (the same values, drawn in the
-    /// same order).
+    /// term (zeros before the movement's first tick), while the policy
+    /// explores: what a learner would otherwise replay from the
+    /// exploration's seed (the same values, drawn in the same order).
     pub fn last_deviates(&self) -> Option<&[f32]> {
         let dofs = usize::from(self.params.shape.dofs);
         self.noise

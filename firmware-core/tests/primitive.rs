@@ -602,3 +602,30 @@ fn loading_parameters_gives_the_policy_new_builds_and_a_refused_load_changes_not
     reused.load(&first).unwrap();
     assert_eq!(run(&mut reused), run(&mut Fixture::new(first).unwrap()));
 }
+
+#[test]
+fn an_exploring_policy_reports_the_deviates_it_added_in_the_order_they_were_drawn() {
+    let mut policy = Fixture::new(params(3, 12, 0, 0, 1.0)).unwrap();
+    assert!(policy.last_deviates().is_none(), "not exploring");
+    let exploration = firmware_core::Exploration {
+        seed: 9,
+        sigma: 2.5,
+    };
+    assert!(policy.set_exploration(Some(exploration)));
+    policy.reset();
+    assert_eq!(policy.last_deviates(), Some(&[0.0f32; 3][..]));
+    let mut stream = firmware_core::GaussianNoise::new(exploration);
+    for _ in 0..200 {
+        policy.tick(None);
+        let drawn = policy.last_deviates().unwrap();
+        for d in drawn {
+            assert_eq!(d.to_bits(), stream.next_deviate().to_bits());
+        }
+    }
+    policy.reset();
+    assert_eq!(
+        policy.last_deviates(),
+        Some(&[0.0f32; 3][..]),
+        "a new movement"
+    );
+}
