@@ -9,85 +9,69 @@
 //! Run: `cargo bench -p firmware-core --bench core_tick` (add
 //! `--features micromath` for the other backend).
 
-use core_fixtures::Fixture;
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use firmware_core::{PhaseEntry, PhaseTable};
+use core_fixtures::{phase_table, Fixture, FixtureTable};
+use criterion::measurement::WallTime;
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkGroup, Criterion};
+use firmware_core::Observation;
 
-type Table = PhaseTable<Vec<f32>, Vec<PhaseEntry>>;
-
-fn table(policy: &Fixture) -> Table {
-    let values = vec![0.0; policy.phase_table_values(750)];
-    policy
-        .phase_table(vec![PhaseEntry::default(); 750], values)
-        .unwrap()
+/// One tick of `policy` per iteration, its movement restarted every 750
+/// ticks; fed `observations` if given; from `table` if given.
+fn bench_ticks(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    mut policy: Fixture,
+    observations: Option<&[Observation<6>]>,
+    table: Option<&FixtureTable>,
+) {
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            if policy.ticks() == 750 {
+                policy.reset();
+            }
+            let o = observations.and_then(|o| o.get(policy.ticks() as usize));
+            let o = black_box(o);
+            match table {
+                Some(t) => black_box(policy.tick_replaying(o, t)),
+                None => black_box(policy.tick(o)),
+            }
+        })
+    });
 }
 
 fn tick(c: &mut Criterion) {
     let mut group = c.benchmark_group(format!("core_tick/{}", firmware_core::math::BACKEND));
-
-    let mut small = core_fixtures::Fixture::new(core_fixtures::params(1, 10, 0, 0, 1.5)).unwrap();
-    group.bench_function("a_1dof_10k", |b| {
-        b.iter(|| {
-            if small.ticks() == 750 {
-                small.reset();
-            }
-            black_box(small.tick(None))
-        })
-    });
-
-    let mut plain = core_fixtures::plain_7dof();
-    group.bench_function("b_7dof_31k", |b| {
-        b.iter(|| {
-            if plain.ticks() == 750 {
-                plain.reset();
-            }
-            black_box(plain.tick(None))
-        })
-    });
-
-    let mut coupled = core_fixtures::coupled_7dof();
+    let small = || Fixture::new(core_fixtures::params(1, 10, 0, 0, 1.5)).unwrap();
     let observations = core_fixtures::coupled_7dof_observations(750);
-    group.bench_function("c_7dof_31k_13c_3d", |b| {
-        b.iter(|| {
-            if coupled.ticks() == 750 {
-                coupled.reset();
-            }
-            let o = &observations[coupled.ticks() as usize];
-            black_box(coupled.tick(Some(black_box(o))))
-        })
-    });
+    let coupled = Some(observations.as_slice());
 
-    let mut small = core_fixtures::Fixture::new(core_fixtures::params(1, 10, 0, 0, 1.5)).unwrap();
-    let t = table(&small);
-    group.bench_function("a_1dof_10k_replayed", |b| {
-        b.iter(|| {
-            if small.ticks() == 750 {
-                small.reset();
-            }
-            black_box(small.tick_replaying(None, &t))
-        })
-    });
-    let mut plain = core_fixtures::plain_7dof();
-    let t = table(&plain);
-    group.bench_function("b_7dof_31k_replayed", |b| {
-        b.iter(|| {
-            if plain.ticks() == 750 {
-                plain.reset();
-            }
-            black_box(plain.tick_replaying(None, &t))
-        })
-    });
-    let mut coupled = core_fixtures::coupled_7dof();
-    let t = table(&coupled);
-    group.bench_function("c_7dof_31k_13c_3d_replayed", |b| {
-        b.iter(|| {
-            if coupled.ticks() == 750 {
-                coupled.reset();
-            }
-            let o = &observations[coupled.ticks() as usize];
-            black_box(coupled.tick_replaying(Some(black_box(o)), &t))
-        })
-    });
+    bench_ticks(&mut group, "a_1dof_10k", small(), None, None);
+    bench_ticks(
+        &mut group,
+        "b_7dof_31k",
+        core_fixtures::plain_7dof(),
+        None,
+        None,
+    );
+    bench_ticks(
+        &mut group,
+        "c_7dof_31k_13c_3d",
+        core_fixtures::coupled_7dof(),
+        coupled,
+        None,
+    );
+
+    for (name, policy, observations) in [
+        ("a_1dof_10k_replayed", small(), None),
+        ("b_7dof_31k_replayed", core_fixtures::plain_7dof(), None),
+        (
+            "c_7dof_31k_13c_3d_replayed",
+            core_fixtures::coupled_7dof(),
+            coupled,
+        ),
+    ] {
+        let t = phase_table(&policy, 750);
+        bench_ticks(&mut group, name, policy, observations, Some(&t));
+    }
     group.finish();
 }
 

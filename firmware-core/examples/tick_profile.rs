@@ -60,12 +60,7 @@ fn main() -> ExitCode {
         }
     };
     let observations = core_fixtures::coupled_7dof_observations(750);
-    let table = replay.then(|| {
-        let values = vec![0.0; policy.phase_table_values(750)];
-        policy
-            .phase_table(vec![firmware_core::PhaseEntry::default(); 750], values)
-            .expect("storage of the size asked for")
-    });
+    let table = replay.then(|| core_fixtures::phase_table(&policy, 750));
     let sum = match &table {
         Some(table) => run(&mut policy, &observations, ticks, |p, o| {
             p.tick_replaying(o, table)

@@ -2,16 +2,13 @@
 //! table; and loading parameters of the same shape copies only what is active.
 
 use core_fixtures::{noise, params, perturbed_observation, Fixture, FixtureParams};
-use firmware_core::{Exploration, PhaseEntry, PhaseTable, PhaseTableError, TickOutput};
+use firmware_core::{Exploration, PhaseEntry, PhaseTableError, TickOutput};
 use proptest::prelude::*;
 
-type Table = PhaseTable<Vec<f32>, Vec<PhaseEntry>>;
+type Table = core_fixtures::FixtureTable;
 
 fn table(policy: &Fixture, ticks: usize) -> Table {
-    let values = vec![0.0; policy.phase_table_values(ticks)];
-    policy
-        .phase_table(vec![PhaseEntry::default(); ticks], values)
-        .unwrap()
+    core_fixtures::phase_table(policy, ticks)
 }
 
 fn bits<const D: usize>(out: &TickOutput<D>) -> Vec<u32> {

@@ -364,18 +364,19 @@ impl ParamSpace {
         let plain = !q.iter().all(|v| v.is_sign_positive() && v.is_finite());
         let features = self.features(ticks);
         let empty: f64 = std::iter::empty::<f64>().sum();
+        let plain_sum = |a: &[f64]| a.iter().zip(q).map(|(a, q)| a * q).sum();
         features
             .activation
             .iter()
             .zip(&features.support)
             .map(|(a, support)| {
-                if plain {
-                    return a.iter().zip(q).map(|(a, q)| a * q).sum();
-                }
                 let (Some(a_in), Some(q_in)) = (a.get(support.clone()), q.get(support.clone()))
                 else {
-                    return a.iter().zip(q).map(|(a, q)| a * q).sum();
+                    return plain_sum(a);
                 };
+                if plain {
+                    return plain_sum(a);
+                }
                 let mut sum = if support.start > 0 {
                     empty + 0.0
                 } else {
