@@ -122,6 +122,26 @@ pub struct PolicyParams<const D: usize, const N: usize, const M: usize, const E:
     pub delta: [[[f32; D]; E]; M],
 }
 
+/// Whether two sets of constants have the same bits.
+fn same_constant_bits(a: &DmpConstants, b: &DmpConstants) -> bool {
+    let DmpConstants {
+        alpha_g,
+        beta_g,
+        alpha_z,
+        tau,
+        dt,
+    } = *b;
+    [
+        (a.alpha_g, alpha_g),
+        (a.beta_g, beta_g),
+        (a.alpha_z, alpha_z),
+        (a.tau, tau),
+        (a.dt, dt),
+    ]
+    .iter()
+    .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 /// Defaults of the reference motor-primitive code the thesis used, for a movement of
 /// duration `duration` seconds at the 2 ms step.
 pub fn default_constants(duration: f32) -> DmpConstants {
@@ -380,6 +400,60 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
                 }
             }
         }
+    }
+
+    /// Whether `self` and `other` have the same shape and the same bits in
+    /// their constants and every active entry: then a policy loaded with
+    /// either runs the same ticks, bit for bit (entries outside the shape
+    /// are never read). Bits, not `==`: `0.0` and `−0.0` differ here.
+    pub fn same_active_bits(&self, other: &Self) -> bool {
+        let Self {
+            shape,
+            constants,
+            dofs: other_dofs,
+            expected: other_expected,
+            kappa,
+            delta,
+        } = other;
+        if self.shape != *shape || !same_constant_bits(&self.constants, constants) {
+            return false;
+        }
+        let (dofs, kernels, coupling, ext) = (
+            usize::from(shape.dofs),
+            usize::from(shape.kernels),
+            usize::from(shape.coupling_kernels),
+            usize::from(shape.ext_dims),
+        );
+        let same = |a: &f32, b: &f32| a.to_bits() == b.to_bits();
+        let same_systems = |ours: &[DofParams<N>], theirs: &[DofParams<N>], active: usize| {
+            ours.iter().zip(theirs).take(active).all(|(a, b)| {
+                let DofParams {
+                    start,
+                    goal,
+                    amplitude,
+                    weights,
+                    start_velocity,
+                    final_velocity,
+                } = b;
+                same(&a.start, start)
+                    && same(&a.goal, goal)
+                    && same(&a.amplitude, amplitude)
+                    && same(&a.start_velocity, start_velocity)
+                    && same(&a.final_velocity, final_velocity)
+                    && a.weights.iter().zip(weights).take(kernels).all(|(a, b)| same(a, b))
+            })
+        };
+        let same_gains = |ours: &[[[f32; D]; E]; M], theirs: &[[[f32; D]; E]; M]| {
+            ours.iter().zip(theirs).take(coupling).all(|(a, b)| {
+                a.iter().zip(b).take(ext).all(|(a, b)| {
+                    a.iter().zip(b).take(dofs).all(|(a, b)| same(a, b))
+                })
+            })
+        };
+        same_systems(&self.dofs, other_dofs, dofs)
+            && same_systems(&self.expected, other_expected, ext)
+            && same_gains(&self.kappa, kappa)
+            && same_gains(&self.delta, delta)
     }
 
     /// Sets every entry outside the active shape to zero, in place (no
@@ -653,6 +727,45 @@ mod tests {
         // Inactive entries stay untouched.
         assert_eq!(p.dofs[2].start, 0.0);
         assert_eq!(p.dofs[0].weights[5], 0.0);
+    }
+
+    #[test]
+    fn same_active_bits_sees_every_active_entry_and_ignores_the_rest() {
+        let p = numbered();
+        assert!(p.same_active_bits(&p.clone()));
+        // Outside the shape: never read by a policy, so not a difference.
+        let mut outside = p.clone();
+        outside.dofs[0].weights[6] = 9.0;
+        outside.dofs[2].goal = 9.0;
+        outside.kappa[3][0][0] = 9.0;
+        assert!(p.same_active_bits(&outside));
+        let mut changed: std::vec::Vec<P> = std::vec::Vec::new();
+        for n in 0..P::param_count(&p.shape) {
+            let mut q = p.clone();
+            let i = P::param_index(&q.shape, n).unwrap();
+            *q.get_mut(i).unwrap() += 0.5;
+            changed.push(q);
+        }
+        let mut q = p.clone();
+        q.dofs[1].start_velocity = 0.25;
+        changed.push(q);
+        let mut q = p.clone();
+        q.expected[1].final_velocity = 0.25;
+        changed.push(q);
+        let mut q = p.clone();
+        q.constants.tau = -q.constants.tau;
+        changed.push(q);
+        let mut q = p.clone();
+        q.shape.kernels -= 1;
+        changed.push(q);
+        for q in &changed {
+            assert!(!p.same_active_bits(q) && !q.same_active_bits(&p));
+        }
+        // Bits, not `==`.
+        let (mut zero, mut negative) = (p.clone(), p.clone());
+        zero.delta[0][0][0] = 0.0;
+        negative.delta[0][0][0] = -0.0;
+        assert!(zero == negative && !zero.same_active_bits(&negative));
     }
 
     #[test]

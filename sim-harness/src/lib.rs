@@ -36,6 +36,6 @@ pub use rollout::{
     VisionModel, DT,
 };
 pub use task::{
-    ticks_for, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter,
+    ticks_for, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter,
 };
 pub use tasks::TaskId;

@@ -301,22 +301,22 @@ fn run(
     cache: Option<&mut PhaseCache>,
     options: &RolloutOptions,
 ) -> Result<RolloutResult, RolloutError> {
-    let info = task.info();
+    let layout = task.layout();
     let shape = policy.shape();
     let dofs = usize::from(shape.dofs);
-    if dofs != info.dofs.len() {
+    if dofs != layout.dofs {
         return Err(RolloutError::DofMismatch {
-            task: info.id,
+            task: layout.id,
             policy: dofs,
-            expected: info.dofs.len(),
+            expected: layout.dofs,
         });
     }
     let ext = usize::from(shape.ext_dims);
-    if ext > info.ext_dims {
+    if ext > layout.ext_dims {
         return Err(RolloutError::ExternalMismatch {
-            task: info.id,
+            task: layout.id,
             policy: ext,
-            available: info.ext_dims,
+            available: layout.ext_dims,
         });
     }
     if !policy.set_exploration(options.exploration) {
@@ -333,13 +333,14 @@ fn run(
     }
     plant.begin(start.get(..dofs).unwrap_or(&[]));
     let mut vision = Vision::new(options.vision, options.seed);
-    let ticks = info.ticks();
+    let ticks = layout.ticks();
+    let recorded_dims = layout.ext_dims.min(3);
     let table = cache.and_then(|c| c.table_for(policy, ticks));
     let mut rewards = Vec::with_capacity(ticks);
     let mut history = Vec::with_capacity(if ext > 0 { ticks } else { 0 });
     let mut trace = options.record.then(|| {
         let mut columns = vec!["t".to_string()];
-        for name in &info.dofs {
+        for name in &task.info().dofs {
             columns.extend([
                 format!("{name}.cmd"),
                 format!("{name}.cmd_vel"),
@@ -349,10 +350,10 @@ fn run(
         columns.extend(plant.state_columns());
         // The true external state the vision model samples (ball relative
         // to cup): what the expected-state primitive `ȳ` is fitted to.
-        for e in 0..info.ext_dims.min(3) {
+        for e in 0..recorded_dims {
             columns.push(format!("ext{e}"));
         }
-        for e in 0..info.ext_dims.min(3) {
+        for e in 0..recorded_dims {
             columns.push(format!("ext{e}.vel"));
         }
         columns.push("reward".into());
@@ -393,9 +394,8 @@ fn run(
             }
             row.extend(&state);
             let truth = plant.external().unwrap_or_default();
-            let dims = info.ext_dims.min(3);
-            row.extend(truth.position.iter().take(dims));
-            row.extend(truth.velocity.iter().take(dims));
+            row.extend(truth.position.iter().take(recorded_dims));
+            row.extend(truth.velocity.iter().take(recorded_dims));
             trace.rows.push(row);
         }
         let reward = plant.step(commands, DT, tick);
@@ -407,7 +407,7 @@ fn run(
     Ok(RolloutResult {
         rewards,
         outcome: plant.outcome(),
-        transform: info.reward_transform,
+        transform: layout.reward_transform,
         trace,
         exploration_noise: noise,
     })

@@ -72,6 +72,36 @@ pub struct TaskInfo {
 }
 
 impl TaskInfo {
+    /// The info of a task of `layout`, its dofs called `dofs`.
+    pub fn new(
+        layout: TaskLayout,
+        summary: &'static str,
+        section: &'static str,
+        dofs: Vec<String>,
+        parameters: Vec<TaskParameter>,
+    ) -> Self {
+        debug_assert_eq!(dofs.len(), layout.dofs, "{:?}", layout.id);
+        let TaskLayout {
+            id,
+            dofs: _,
+            ext_dims,
+            duration,
+            kernels,
+            reward_transform,
+        } = layout;
+        Self {
+            id,
+            summary,
+            section,
+            dofs,
+            ext_dims,
+            duration,
+            kernels,
+            reward_transform,
+            parameters,
+        }
+    }
+
     /// Name as selected by `--task`.
     pub const fn name(&self) -> &'static str {
         self.id.name()
@@ -90,9 +120,37 @@ pub fn ticks_for(duration: f64, dt: f64) -> usize {
     (duration / dt).round() as usize + 1
 }
 
+/// What a rollout needs to know of a task, without the strings of
+/// [`TaskInfo`]: asked once per rollout, so it costs nothing to make.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskLayout {
+    /// Which task.
+    pub id: TaskId,
+    /// Commanded degrees of freedom.
+    pub dofs: usize,
+    /// Dimensions of the perceived external variable (0 when the task has none).
+    pub ext_dims: usize,
+    /// Rollout duration in seconds.
+    pub duration: f64,
+    /// Shape kernels per dof of the task's primitive.
+    pub kernels: u16,
+    /// How the return is made positive.
+    pub reward_transform: RewardTransform,
+}
+
+impl TaskLayout {
+    /// Control ticks of one rollout (see [`ticks_for`]).
+    pub fn ticks(&self) -> usize {
+        ticks_for(self.duration, DT)
+    }
+}
+
 /// A simulated task.
 pub trait Task: Send + Sync {
-    /// What the task is.
+    /// What a rollout needs to know of the task; [`Task::info`] agrees with it.
+    fn layout(&self) -> TaskLayout;
+
+    /// What the task is, for people.
     fn info(&self) -> TaskInfo;
 
     /// A fresh plant for one rollout, its initial state perturbed with `rng`

@@ -133,7 +133,7 @@ pub struct BusExecutor<'a, P: Can<Frame = CanFrame> = BusPort> {
 impl<P: Can<Frame = CanFrame>> std::fmt::Debug for BusExecutor<'_, P> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("BusExecutor")
-            .field("task", &self.task.info().id)
+            .field("task", &self.task.layout().id)
             .finish()
     }
 }
@@ -351,7 +351,7 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
         link.upload(CORE, &image, upload, UploadPolicy::DEFAULT, || {
             world.step(None)
         })?;
-        let ticks = self.task.info().ticks();
+        let ticks = self.task.layout().ticks();
         *rollout_id = rollout_id.wrapping_add(1);
         let (seed, sigma) = candidate
             .exploration

@@ -138,7 +138,7 @@ pub fn evaluate(
         .filter_map(|r| r.outcome.miss_distance)
         .collect();
     misses.sort_by(f64::total_cmp);
-    let never_crossed = if task.info().id.is_ball_in_cup() {
+    let never_crossed = if task.layout().id.is_ball_in_cup() {
         results.len() - misses.len()
     } else {
         0

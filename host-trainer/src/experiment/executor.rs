@@ -41,7 +41,7 @@ pub struct SimExecutor<'a> {
 impl std::fmt::Debug for SimExecutor<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SimExecutor")
-            .field("task", &self.task.info().id)
+            .field("task", &self.task.layout().id)
             .finish()
     }
 }

@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
 use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{RewardTransform, Task, TaskId, VisionModel};
@@ -190,7 +191,7 @@ pub fn learn(
     checkpoint: Option<&Path>,
     mut progress: impl FnMut(usize),
 ) -> Result<LearnOutcome, ExperimentError> {
-    let info = task.info();
+    let layout = task.layout();
     let file = checkpoint.map(|dir| dir.join("checkpoint.json"));
     if let Some(dir) = checkpoint {
         std::fs::create_dir_all(dir).map_err(|e| ExperimentError::Checkpoint {
@@ -219,7 +220,7 @@ pub fn learn(
                 config.algorithm,
                 config.kinds,
                 config.settings,
-                info.reward_transform,
+                layout.reward_transform,
                 config.seed,
             )?;
             RunState {
@@ -238,8 +239,14 @@ pub fn learn(
         inner: executor,
         perturbations: per_candidate,
         mean: config.batch_mean,
-        transform: info.reward_transform,
+        transform: layout.reward_transform,
     };
+    // The curve's test set runs in process, without exploration, from
+    // fixed initial states: its score is a function of the mean's bits. An
+    // update that leaves the mean as it was (PoWER's, when the new rollout
+    // does not enter its memory) keeps the last score instead of running
+    // the same rollouts again.
+    let mut scored: Option<(HostParams, CurvePoint)> = None;
     loop {
         let batch = state.learner.ask();
         let rollouts = batch.len() * per_candidate;
@@ -255,14 +262,23 @@ pub fn learn(
                 .map(|(i, f)| RolloutRecord::of(done + i + 1, f)),
         );
         state.rollouts_done += rollouts;
-        let score = evaluate(
-            task,
-            &state.learner.mean(),
-            VisionModel::default(),
-            &config.test,
-            Trials::LearningCurve,
-        )?;
-        state.curve.push(score.curve_point(state.rollouts_done));
+        let mean = state.learner.mean();
+        let point = match &scored {
+            Some((last, point)) if last.same_active_bits(&mean) => *point,
+            _ => evaluate(
+                task,
+                &mean,
+                VisionModel::default(),
+                &config.test,
+                Trials::LearningCurve,
+            )?
+            .curve_point(0),
+        };
+        state.curve.push(CurvePoint {
+            rollout: state.rollouts_done,
+            ..point
+        });
+        scored = Some((mean, point));
         if let Some(f) = &file {
             write_checkpoint(f, &state)?;
         }

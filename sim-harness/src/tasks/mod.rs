@@ -32,4 +32,24 @@ mod tests {
         }
         assert!("juggling".parse::<TaskId>().is_err());
     }
+
+    #[test]
+    fn every_task_layout_agrees_with_its_info() {
+        use crate::tasks::ball_in_cup::{BallInCup, Tracking};
+        let mut tasks: Vec<Box<dyn Task>> = TaskId::ALL.iter().map(|id| id.task()).collect();
+        for tracking in [Tracking::Ideal, Tracking::Realistic] {
+            tasks.push(Box::new(BallInCup::cartesian().with_tracking(tracking)));
+            tasks.push(Box::new(BallInCup::joint().with_tracking(tracking)));
+        }
+        for task in &tasks {
+            let (layout, info) = (task.layout(), task.info());
+            assert_eq!(layout.id, info.id);
+            assert_eq!(layout.dofs, info.dofs.len(), "{}", info.id);
+            assert_eq!(layout.ext_dims, info.ext_dims, "{}", info.id);
+            assert_eq!(layout.duration.to_bits(), info.duration.to_bits());
+            assert_eq!(layout.kernels, info.kernels, "{}", info.id);
+            assert_eq!(layout.reward_transform, info.reward_transform);
+            assert_eq!(layout.ticks(), info.ticks());
+        }
+    }
 }

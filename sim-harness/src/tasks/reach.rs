@@ -24,7 +24,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::demo::{Channel, Demonstration};
 use crate::synthetic::{minimum_jerk_profile, sample_times};
 use crate::task::TaskId;
-use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
+use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter};
 
 /// The constants of both benchmark tasks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,6 +107,17 @@ impl Benchmark {
 }
 
 impl Task for Benchmark {
+    fn layout(&self) -> TaskLayout {
+        TaskLayout {
+            id: self.id,
+            dofs: 1,
+            ext_dims: 0,
+            duration: self.constants.duration,
+            kernels: self.constants.kernels,
+            reward_transform: RewardTransform::ExpOfReturn,
+        }
+    }
+
     fn info(&self) -> TaskInfo {
         let c = &self.constants;
         let mut parameters = vec![
@@ -155,21 +166,17 @@ impl Task for Benchmark {
             value: format!("{}", c.kernels),
             source: "our choice (the thesis does not say)",
         });
-        TaskInfo {
-            id: self.id,
-            summary: if c.c3 > 0.0 {
+        TaskInfo::new(
+            self.layout(),
+            if c.c3 > 0.0 {
                 "1-DOF point mass through a via point to a goal with minimum squared acceleration"
             } else {
                 "1-DOF point mass to a goal with minimum squared acceleration"
             },
-            section: "§4.2",
-            dofs: vec!["q".into()],
-            ext_dims: 0,
-            duration: c.duration,
-            kernels: c.kernels,
-            reward_transform: RewardTransform::ExpOfReturn,
+            "§4.2",
+            vec!["q".into()],
             parameters,
-        }
+        )
     }
 
     fn plant(&self, _rng: &mut ChaCha8Rng, _perturbation_scale: f64) -> Box<dyn Plant> {

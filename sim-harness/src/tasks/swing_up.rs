@@ -27,7 +27,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::demo::{Channel, Demonstration};
 use crate::synthetic::{minimum_jerk_profile, sample_times};
 use crate::task::TaskId;
-use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
+use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter};
 
 /// The constants of the swing-up.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -151,6 +151,17 @@ impl Default for SwingUp {
 }
 
 impl Task for SwingUp {
+    fn layout(&self) -> TaskLayout {
+        TaskLayout {
+            id: TaskId::SwingUp,
+            dofs: 1,
+            ext_dims: 0,
+            duration: self.constants.duration,
+            kernels: self.constants.kernels,
+            reward_transform: RewardTransform::ExpOfReturn,
+        }
+    }
+
     fn info(&self) -> TaskInfo {
         let c = &self.constants;
         let p = |name, value: String, source| TaskParameter {
@@ -158,16 +169,12 @@ impl Task for SwingUp {
             value,
             source,
         };
-        TaskInfo {
-            id: TaskId::SwingUp,
-            summary: "underactuated pendulum swing-up under a torque limit, one joint primitive",
-            section: "§4.3",
-            dofs: vec!["phi".into()],
-            ext_dims: 0,
-            duration: c.duration,
-            kernels: c.kernels,
-            reward_transform: RewardTransform::ExpOfReturn,
-            parameters: vec![
+        TaskInfo::new(
+            self.layout(),
+            "underactuated pendulum swing-up under a torque limit, one joint primitive",
+            "§4.3",
+            vec!["phi".into()],
+            vec![
                 p("m", format!("{} kg", c.mass), "Fig. 4.7"),
                 p("l", format!("{} m", c.length), "Fig. 4.7"),
                 p("g", format!("{} m/s^2", c.gravity), "Fig. 4.7"),
@@ -202,7 +209,7 @@ impl Task for SwingUp {
                 p("T", format!("{} s", c.duration), "our choice"),
                 p("kernels", format!("{} + goal", c.kernels), "§4.3"),
             ],
-        }
+        )
     }
 
     fn plant(&self, _rng: &mut ChaCha8Rng, _perturbation_scale: f64) -> Box<dyn Plant> {

@@ -30,7 +30,9 @@ use super::physics::{
 };
 use super::wam;
 use crate::task::TaskId;
-use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskParameter};
+use crate::task::{
+    ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter,
+};
 
 /// Reward scaling `α` of eq. 4.18 in §4.4.
 pub const ALPHA_JOINT: f64 = 100.0;
@@ -221,6 +223,21 @@ const LINK_NAMES: [&str; 7] = [
 ];
 
 impl Task for BallInCup {
+    fn layout(&self) -> TaskLayout {
+        let (id, dofs) = match self.variant {
+            Variant::Cartesian => (TaskId::BallInCup, 3),
+            Variant::Joint => (TaskId::BallInCupJoint, 7),
+        };
+        TaskLayout {
+            id,
+            dofs,
+            ext_dims: 3,
+            duration: self.duration,
+            kernels: 31,
+            reward_transform: RewardTransform::None,
+        }
+    }
+
     fn info(&self) -> TaskInfo {
         let t = &self.toy;
         let p = |name, value: String, source| TaskParameter {
@@ -228,38 +245,30 @@ impl Task for BallInCup {
             value,
             source,
         };
-        let (id, summary, section, dofs, kernels) = match self.variant {
+        let (summary, section, dofs) = match self.variant {
             Variant::Cartesian => (
-                TaskId::BallInCup,
                 match self.tracking {
                     Tracking::Ideal => "ball on a string caught in a cup moved by x, y, z primitives (ideal tracking)",
                     Tracking::Realistic => "ball on a string caught in a cup moved by x, y, z primitives through a WAM under operational-space control",
                 },
                 "§4.1.2, §4.5",
                 vec!["cup_x".to_string(), "cup_y".into(), "cup_z".into()],
-                31,
             ),
             Variant::Joint => (
-                TaskId::BallInCupJoint,
                 match self.tracking {
                     Tracking::Ideal => "ball on a string caught in a cup on a Barrett WAM moved by 7 joint primitives (ideal tracking)",
                     Tracking::Realistic => "ball on a string caught in a cup on a Barrett WAM moved by 7 joint primitives through its joint controller and dynamics",
                 },
                 "§4.1.2, §4.4",
                 (1..=7).map(|j| format!("j{j}")).collect(),
-                31,
             ),
         };
-        TaskInfo {
-            id,
+        TaskInfo::new(
+            self.layout(),
             summary,
             section,
             dofs,
-            ext_dims: 3,
-            duration: self.duration,
-            kernels,
-            reward_transform: RewardTransform::None,
-            parameters: vec![
+            vec![
                 p("l0", format!("{} m", t.string_length), "§4.4 (40 cm string)"),
                 p("K", format!("{} 1/s^2", t.stiffness), "our choice (eq. 4.2; thesis tuned to motion capture)"),
                 p("D", format!("{} 1/s", t.damping), "our choice (eq. 4.2)"),
@@ -273,7 +282,7 @@ impl Task for BallInCup {
             .into_iter()
             .chain(self.tracking_parameters())
             .collect(),
-        }
+        )
     }
 
     fn plant(&self, rng: &mut ChaCha8Rng, perturbation_scale: f64) -> Box<dyn Plant> {
