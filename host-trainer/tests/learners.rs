@@ -665,6 +665,49 @@ fn the_activation_weighted_sums_have_the_bits_of_the_plain_sums() {
 }
 
 #[test]
+fn the_feature_noise_sums_have_the_bits_of_the_plain_sums() {
+    use firmware_core::Exploration;
+    use host_trainer::learn::bookkeeping::rollout_noise;
+    let mut space = ParamSpace::new(&small_reach_policy(12), ParamKindSet::WEIGHTS).unwrap();
+    let ticks = 700;
+    let features: Vec<Vec<f64>> = space.action_features(ticks).to_vec();
+    let dof_of = vec![0; features.len()];
+    let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+    let exploration = Exploration {
+        seed: 3,
+        sigma: 1.0,
+    };
+    let mut cases: Vec<Vec<f32>> = vec![
+        // Noise as the core draws it, of both signs.
+        (0..ticks).map(|t| ((t * 37 % 101) as f32 - 50.0) * 0.01).collect(),
+        // Zero everywhere, of either sign: zero sums whose sign the ticks
+        // outside each kernel decide.
+        vec![-0.0; ticks],
+        vec![0.0; ticks],
+        (0..ticks).map(|t| if t < 350 { -0.0 } else { 0.0 }).collect(),
+    ];
+    let mut bad = cases[0].clone();
+    bad[699] = f32::NAN;
+    cases.push(bad);
+    let mut infinite = cases[0].clone();
+    infinite[0] = f32::INFINITY;
+    cases.push(infinite);
+    for recorded in &cases {
+        let eps = rollout_noise(exploration, 1, ticks, Some(recorded));
+        let plain: Vec<f64> = features
+            .iter()
+            .map(|phi| {
+                phi.iter()
+                    .zip(recorded)
+                    .map(|(p, &e)| p * f64::from(e))
+                    .sum()
+            })
+            .collect();
+        assert_eq!(bits(space.feature_noise_sums(&eps, &dof_of)), bits(plain));
+    }
+}
+
+#[test]
 fn the_noise_an_executor_reports_is_the_noise_a_learner_would_replay() {
     use firmware_core::Exploration;
     use host_trainer::experiment::Executor;

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::bookkeeping::{eligibilities_of, rollout_noise};
+use super::bookkeeping::rollout_noise;
 use super::learner::{Candidate, Feedback, LearnerError, Settings};
 use super::space::ParamSpace;
 
@@ -74,9 +74,10 @@ impl ActionExplorer {
             .zip(feedback)
             .map(|(&e, f)| {
                 let ticks = f.rewards.len();
-                let features = self.space.action_features(ticks);
                 let eps = rollout_noise(e, dofs, ticks, f.exploration_noise.as_deref());
-                eligibilities_of(features, &dof_of, &eps, e.sigma)
+                let sigma2 = f64::from(e.sigma) * f64::from(e.sigma);
+                let sums = self.space.feature_noise_sums(&eps, &dof_of);
+                sums.into_iter().map(|s| s / sigma2).collect()
             })
             .collect()
     }

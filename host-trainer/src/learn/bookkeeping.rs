@@ -148,6 +148,21 @@ impl Noise {
             .unwrap_or(0.0)
     }
 
+    /// Ticks of noise.
+    pub fn len(&self) -> usize {
+        self.values.len() / self.dofs.max(1)
+    }
+
+    /// Whether there is no tick of noise.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Whether every deviate is finite.
+    pub fn all_finite(&self) -> bool {
+        self.values.iter().all(|v| v.is_finite())
+    }
+
     /// Every tick's deviates, one per dof.
     pub fn ticks(&self) -> impl Iterator<Item = &[f64]> {
         self.values.chunks_exact(self.dofs.max(1))

@@ -18,6 +18,7 @@ use firmware_core::canonical::CanonicalSystem;
 use firmware_core::{HostParams, ParamIndex, ParamKind, HOST_KERNELS};
 use serde::{Deserialize, Serialize};
 
+use super::bookkeeping::Noise;
 use crate::policy::{PolicyFile, PolicyFileError};
 
 /// Which kinds of parameters are learned.
@@ -355,40 +356,35 @@ impl ParamSpace {
 
     /// `Σ_t aᵢ(t) q(t)` per parameter `i` over the `q.len()` ticks, with
     /// the bits of the plain sum in tick order (`Iterator::sum` of the
-    /// products) but only over the ticks where `aᵢ` is not zero: outside
-    /// them every product is `+0.0` when every `q(t)` is finite and not
-    /// negative or `−0.0`, and adding `+0.0` any number of times is adding
-    /// it once. Any other `q` gets the plain sum.
+    /// products) but computed over the ticks where `aᵢ` is not zero only
+    /// ([`sum_on_support`]).
     pub fn activation_weighted_sums(&mut self, q: &[f64]) -> Vec<f64> {
         let ticks = q.len();
-        let plain = !q.iter().all(|v| v.is_sign_positive() && v.is_finite());
+        let finite = q.iter().all(|v| v.is_finite());
         let features = self.features(ticks);
-        let empty: f64 = std::iter::empty::<f64>().sum();
-        let plain_sum = |a: &[f64]| a.iter().zip(q).map(|(a, q)| a * q).sum();
         features
             .activation
             .iter()
             .zip(&features.support)
-            .map(|(a, support)| {
-                let (Some(a_in), Some(q_in)) = (a.get(support.clone()), q.get(support.clone()))
-                else {
-                    return plain_sum(a);
-                };
-                if plain {
-                    return plain_sum(a);
-                }
-                let mut sum = if support.start > 0 {
-                    empty + 0.0
-                } else {
-                    empty
-                };
-                for (a, q) in a_in.iter().zip(q_in) {
-                    sum += a * q;
-                }
-                if support.end < ticks {
-                    sum += 0.0;
-                }
-                sum
+            .map(|(a, support)| sum_on_support(a, |t| q[t], support, ticks, finite))
+            .collect()
+    }
+
+    /// `Σ_t φᵢ(t) εₖ(t)` per parameter `i` of dof `k = dof_of[i]`, over the
+    /// ticks of `eps`: the eligibility numerators of the action-space
+    /// learners, with the bits of the plain sum in tick order but computed
+    /// over the ticks where the kernel is active only ([`sum_on_support`]).
+    pub fn feature_noise_sums(&mut self, eps: &Noise, dof_of: &[usize]) -> Vec<f64> {
+        let ticks = eps.len();
+        let finite = eps.all_finite();
+        let features = self.features(ticks);
+        features
+            .feature
+            .iter()
+            .zip(&features.support)
+            .zip(dof_of)
+            .map(|((phi, support), &k)| {
+                sum_on_support(phi, |t| eps.at(t, k), support, ticks, finite)
             })
             .collect()
     }
@@ -401,6 +397,41 @@ impl ParamSpace {
     /// The action-space feature `φ_i(t)` at every tick.
     pub fn action_features(&mut self, ticks: usize) -> &[Vec<f64>] {
         &self.features(ticks).feature
+    }
+}
+
+/// `Σ_t a(t) x(t)` over `0..ticks` with the bits of the plain sum
+/// (`Iterator::sum` of the products in tick order), computed over `support`
+/// only: `a` is `+0.0` outside it, so there, with every `x(t)` finite
+/// (`finite`), each product is `±0.0`.
+///
+/// Why the bits agree: from the first non-zero product on, a sum does not
+/// depend on which zero it started from, and adding `±0.0` to a non-zero
+/// sum leaves it as it is. So a non-zero sum over the support is the plain
+/// sum. A zero sum is `−0.0` only if it started at `−0.0` and every product
+/// was `−0.0` (round to nearest gives `+0.0` for `x + (−x)` and for
+/// `+0.0 + −0.0`); over the support that is known from the support's sum,
+/// outside it from the sign of `x`, as `a` is `+0.0` there.
+fn sum_on_support(
+    a: &[f64],
+    x: impl Fn(usize) -> f64,
+    support: &Range<usize>,
+    ticks: usize,
+    finite: bool,
+) -> f64 {
+    let plain = || (0..ticks).map(|t| a.get(t).copied().unwrap_or(0.0) * x(t)).sum();
+    if !finite || support.end > ticks.min(a.len()) {
+        return plain();
+    }
+    let sum: f64 = support.clone().map(|t| a[t] * x(t)).sum();
+    if sum != 0.0 {
+        return sum;
+    }
+    let outside = (0..support.start).chain(support.end..ticks);
+    if sum.is_sign_negative() && outside.clone().all(|t| x(t).is_sign_negative()) {
+        -0.0
+    } else {
+        0.0
     }
 }
 
