@@ -440,14 +440,19 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> PolicyParam
                     && same(&a.amplitude, amplitude)
                     && same(&a.start_velocity, start_velocity)
                     && same(&a.final_velocity, final_velocity)
-                    && a.weights.iter().zip(weights).take(kernels).all(|(a, b)| same(a, b))
+                    && a.weights
+                        .iter()
+                        .zip(weights)
+                        .take(kernels)
+                        .all(|(a, b)| same(a, b))
             })
         };
         let same_gains = |ours: &[[[f32; D]; E]; M], theirs: &[[[f32; D]; E]; M]| {
             ours.iter().zip(theirs).take(coupling).all(|(a, b)| {
-                a.iter().zip(b).take(ext).all(|(a, b)| {
-                    a.iter().zip(b).take(dofs).all(|(a, b)| same(a, b))
-                })
+                a.iter()
+                    .zip(b)
+                    .take(ext)
+                    .all(|(a, b)| a.iter().zip(b).take(dofs).all(|(a, b)| same(a, b)))
             })
         };
         same_systems(&self.dofs, other_dofs, dofs)

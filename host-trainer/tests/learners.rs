@@ -679,12 +679,16 @@ fn the_feature_noise_sums_have_the_bits_of_the_plain_sums() {
     };
     let mut cases: Vec<Vec<f32>> = vec![
         // Noise as the core draws it, of both signs.
-        (0..ticks).map(|t| ((t * 37 % 101) as f32 - 50.0) * 0.01).collect(),
+        (0..ticks)
+            .map(|t| ((t * 37 % 101) as f32 - 50.0) * 0.01)
+            .collect(),
         // Zero everywhere, of either sign: zero sums whose sign the ticks
         // outside each kernel decide.
         vec![-0.0; ticks],
         vec![0.0; ticks],
-        (0..ticks).map(|t| if t < 350 { -0.0 } else { 0.0 }).collect(),
+        (0..ticks)
+            .map(|t| if t < 350 { -0.0 } else { 0.0 })
+            .collect(),
     ];
     let mut bad = cases[0].clone();
     bad[699] = f32::NAN;
@@ -721,7 +725,7 @@ fn the_noise_an_executor_reports_is_the_noise_a_learner_would_replay() {
         sigma: 3.0,
     };
     let candidate = Candidate {
-        params: params.clone(),
+        params: params.clone().into(),
         exploration: Some(exploration),
     };
     let feedback = executor(&task, 5).execute(&[candidate], 0).unwrap();
@@ -748,7 +752,7 @@ fn the_noise_an_executor_reports_is_the_noise_a_learner_would_replay() {
     );
     // Without exploration there is nothing to report.
     let plain = Candidate {
-        params,
+        params: params.into(),
         exploration: None,
     };
     let feedback = executor(&task, 5).execute(&[plain], 0).unwrap();

@@ -48,7 +48,7 @@ fn averaging_runs_each_candidate_on_fresh_rollouts_and_averages_per_step() {
     };
     let params = cup_policy().to_params().unwrap();
     let candidate = Candidate {
-        params,
+        params: params.into(),
         exploration: None,
     };
     let feedback = averaging
@@ -85,7 +85,7 @@ impl Executor for Catches {
 #[test]
 fn issue_12_log_domain_batches_score_exp_of_the_mean_squared_distance() {
     let candidate = Candidate {
-        params: cup_policy().to_params().unwrap(),
+        params: cup_policy().to_params().unwrap().into(),
         exploration: None,
     };
     let batch = [candidate.clone(), candidate.clone(), candidate];

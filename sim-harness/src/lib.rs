@@ -36,6 +36,7 @@ pub use rollout::{
     VisionModel, DT,
 };
 pub use task::{
-    ticks_for, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter,
+    ticks_for, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout,
+    TaskParameter,
 };
 pub use tasks::TaskId;

@@ -137,7 +137,7 @@ fn bus_load_of_one_500_hz_rollout() {
     let task = BallInCup::joint();
     let init = host_trainer::tasks::initial_policy(sim_harness::TaskId::BallInCupJoint).unwrap();
     let candidate = Candidate {
-        params: init.to_params().unwrap(),
+        params: init.to_params().unwrap().into(),
         exploration: None,
     };
     // Unauthenticated (version 1) and secured (version 2: MACs on the

@@ -2,6 +2,8 @@
 //! VPG, RWR): the mean `θ`, the noise seeds of the batch in flight, the
 //! candidates they make, and the eligibilities of the replayed noise.
 
+use std::sync::Arc;
+
 use firmware_core::{Exploration, HostParams};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
@@ -43,11 +45,11 @@ impl ActionExplorer {
                 sigma,
             })
             .collect();
-        let params = self.space.params(&self.theta);
+        let params = Arc::new(self.space.params(&self.theta));
         self.pending
             .iter()
             .map(|&e| Candidate {
-                params: params.clone(),
+                params: Arc::clone(&params),
                 exploration: Some(e),
             })
             .collect()

@@ -2,6 +2,8 @@
 //! they earned. Its values: a [`Candidate`], its [`Feedback`], the learner's
 //! [`Algorithm`] and [`Settings`], and [`LearnerError`].
 
+use std::sync::Arc;
+
 use firmware_core::{Exploration, HostParams};
 use serde::{Deserialize, Serialize};
 
@@ -20,8 +22,10 @@ pub trait Learner {
 /// One policy to try.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Candidate {
-    /// The policy's parameters.
-    pub params: HostParams,
+    /// The policy's parameters, shared: the candidates of an action-space
+    /// batch are one policy explored with different noise seeds, and a
+    /// policy of the host's capacity is 20 KB.
+    pub params: Arc<HostParams>,
     /// Per-step exploration noise the core adds, if the learner explores in action space.
     pub exploration: Option<Exploration>,
 }

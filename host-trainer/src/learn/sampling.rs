@@ -2,6 +2,8 @@
 //! deviates from a portable generator with `libm`, so a learner draws the
 //! same numbers on every platform, and parameter-space candidates.
 
+use std::sync::Arc;
+
 use rand_chacha::ChaCha8Rng;
 use rand_core::RngCore;
 
@@ -34,7 +36,7 @@ pub(crate) fn gaussian_around(
 /// The candidate of a learner that explores in parameter space only.
 pub(crate) fn parameter_candidate(space: &ParamSpace, theta: &[f64]) -> Candidate {
     Candidate {
-        params: space.params(theta),
+        params: Arc::new(space.params(theta)),
         exploration: None,
     }
 }

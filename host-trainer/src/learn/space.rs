@@ -419,7 +419,11 @@ fn sum_on_support(
     ticks: usize,
     finite: bool,
 ) -> f64 {
-    let plain = || (0..ticks).map(|t| a.get(t).copied().unwrap_or(0.0) * x(t)).sum();
+    let plain = || {
+        (0..ticks)
+            .map(|t| a.get(t).copied().unwrap_or(0.0) * x(t))
+            .sum()
+    };
     if !finite || support.end > ticks.min(a.len()) {
         return plain();
     }
