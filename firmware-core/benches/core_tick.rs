@@ -6,6 +6,8 @@
 //! `replayed` variants are the same ticks with the kernels' activations
 //! taken from a phase table (`firmware_core::phase_table`), as a trainer
 //! runs its rollouts: the same output bits, without the basis's work.
+//! `node_script`: the node's whole tick (frames in, policy, command encoding
+//! and segmentation) over the Cortex-M4F's frame script, computed and replayed.
 //! Run: `cargo bench -p firmware-core --bench core_tick` (add
 //! `--features micromath` for the other backend).
 
@@ -75,5 +77,57 @@ fn tick(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, tick);
+/// The node on the frame script the Cortex-M4F replays (`tests/frame-script.bin`:
+/// an upload, arming, and a 1,500-tick coupled 7-dof rollout over classic
+/// CAN), one whole script per iteration: its ticks computed as a
+/// microcontroller does, or replayed from the active policy's phase table
+/// as the Linux `core-runner` does (the same frames, tested).
+fn node(c: &mut Criterion) {
+    use core_fixtures::frame_script::{bench_config, BenchNode, Replay, Script};
+    use firmware_core::phase_table::{PhaseEntry, PhaseTable};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/frame-script.bin");
+    let bytes = std::fs::read(path).expect("the frame script is committed");
+    let script = Script::parse(&bytes).expect("the committed script is well formed");
+    // The table is built once, between ticks, when the policy is armed: a
+    // cost of the upload, not of the rollout's ticks, so it is built here,
+    // from the script's policy, outside the measurement.
+    let mut armed = Box::new(BenchNode::new(bench_config()));
+    let mut replay = Replay::new(&script);
+    let mut table: Option<PhaseTable<Vec<f32>, Vec<PhaseEntry>>> = None;
+    for t in 0..script.ticks() {
+        replay.step(&mut armed, t);
+        if let (None, Some(p)) = (&table, armed.active_policy()) {
+            let values = vec![0.0; p.phase_table_values(1600)];
+            table = p
+                .phase_table(vec![PhaseEntry::default(); 1600], values)
+                .ok();
+        }
+    }
+    let table = table.expect("the script arms a policy");
+    let mut group = c.benchmark_group("node_script");
+    group.throughput(criterion::Throughput::Elements(u64::from(script.ticks())));
+    for replayed in [false, true] {
+        let name = if replayed { "b_replayed" } else { "a_computed" };
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut node = Box::new(BenchNode::new(bench_config()));
+                let mut replay = Replay::new(&script);
+                for t in 0..script.ticks() {
+                    replay.deliver(&mut node, t);
+                    let tick = if replayed {
+                        node.tick_replaying(t, &table)
+                    } else {
+                        node.tick(t)
+                    };
+                    replay.record(&node, &tick);
+                    Replay::take_frames(&mut node);
+                }
+                black_box(replay.frame_hash)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, tick, node);
 criterion_main!(benches);

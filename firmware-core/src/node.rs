@@ -55,7 +55,8 @@ use crate::limits::{JointLimits, LimitAction};
 pub use crate::outbox::OutFrame;
 use crate::outbox::Outbox;
 use crate::params::PolicyParams;
-use crate::policy::Policy;
+use crate::phase_table::{PhaseEntry, PhaseTable};
+use crate::policy::{Policy, TickOutput};
 use crate::stopping;
 use crate::storage::{NoStorage, PolicyStore, StorageError, StoredPolicy};
 use crate::transform::DesiredState;
@@ -1019,6 +1020,33 @@ impl<
 
     /// One control period at tick `now`.
     pub fn tick(&mut self, now: u32) -> NodeTick<D> {
+        self.tick_with(now, |policy, seen| policy.tick(seen))
+    }
+
+    /// [`Node::tick`] with the active policy's kernel activations replayed
+    /// from `table` where it holds them for this policy
+    /// ([`Policy::tick_replaying`]): the same commands and frames, bit for
+    /// bit, for any table; [`Node::active_policy`] builds one, outside the
+    /// tick (a Linux core, whose memory holds a movement's table).
+    pub fn tick_replaying<V, I>(&mut self, now: u32, table: &PhaseTable<V, I>) -> NodeTick<D>
+    where
+        V: AsRef<[f32]>,
+        I: AsRef<[PhaseEntry]>,
+    {
+        self.tick_with(now, |policy, seen| policy.tick_replaying(seen, table))
+    }
+
+    /// The policy a rollout runs, once one is armed.
+    pub fn active_policy(&self) -> Option<&Policy<D, N, M, E>> {
+        self.active.as_ref()
+    }
+
+    #[inline(always)]
+    fn tick_with(
+        &mut self,
+        now: u32,
+        step: impl FnOnce(&mut Policy<D, N, M, E>, Option<&Observation<E>>) -> TickOutput<D>,
+    ) -> NodeTick<D> {
         use ControllerState as S;
         for r in self.reassembly.iter_mut() {
             r.expire(now, self.config.reassembly_timeout);
@@ -1051,7 +1079,7 @@ impl<
                     .as_ref()
                     .filter(|(_, at)| now.wrapping_sub(*at) <= timeout)
                     .map(|(o, _)| o);
-                let out = policy.tick(seen);
+                let out = step(policy, seen);
                 let dofs = usize::from(policy.shape().dofs);
                 for c in command.iter_mut().skip(dofs) {
                     c.velocity = 0.0;

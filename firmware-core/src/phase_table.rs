@@ -210,6 +210,14 @@ where
     }
 }
 
+impl<V, I> PhaseTable<V, I> {
+    /// The table's storage back, for the next table to be built in without
+    /// a new allocation: the entries, then the values.
+    pub fn into_storage(self) -> (I, V) {
+        (self.entries, self.values)
+    }
+}
+
 impl<V: AsRef<[f32]>, I: AsRef<[PhaseEntry]>> PhaseTable<V, I> {
     /// Ticks the table covers.
     pub fn ticks(&self) -> usize {

@@ -33,6 +33,54 @@ fn the_committed_script_is_current() {
 }
 
 #[test]
+fn a_node_that_replays_a_phase_table_sends_the_same_frames() {
+    use firmware_core::phase_table::{PhaseEntry, PhaseTable};
+    let bytes = std::fs::read(SCRIPT).expect("the frame script is committed");
+    let script = Script::parse(&bytes).expect("the committed script is well formed");
+    let mut plain_node = Box::new(BenchNode::new(bench_config()));
+    let mut plain = Replay::new(&script);
+    for t in 0..script.ticks() {
+        plain.step(&mut plain_node, t);
+    }
+    // The table is built between ticks once a policy is armed, as a Linux
+    // core builds it, then every rollout tick replays it.
+    let mut node = Box::new(BenchNode::new(bench_config()));
+    let mut replay = Replay::new(&script);
+    let mut table: Option<PhaseTable<Vec<f32>, Vec<PhaseEntry>>> = None;
+    let mut replayed_ticks = 0;
+    for t in 0..script.ticks() {
+        replay.deliver(&mut node, t);
+        let tick = match &table {
+            Some(table) => {
+                let replays = node
+                    .active_policy()
+                    .is_some_and(|p| p.replays_next_tick(table));
+                let tick = node.tick_replaying(t, table);
+                replayed_ticks += usize::from(replays && tick.ran_policy);
+                tick
+            }
+            None => node.tick(t),
+        };
+        replay.record(&node, &tick);
+        Replay::take_frames(&mut node);
+        if let (None, Some(policy)) = (&table, node.active_policy()) {
+            let ticks = 2000;
+            let values = vec![0.0; policy.phase_table_values(ticks)];
+            table = policy
+                .phase_table(vec![PhaseEntry::default(); ticks], values)
+                .ok();
+        }
+    }
+    assert_eq!(
+        (replay.frame_hash, replay.command_hash, replay.frames_out),
+        (plain.frame_hash, plain.command_hash, plain.frames_out)
+    );
+    assert_eq!(node.stats(), plain_node.stats());
+    assert_eq!(replayed_ticks, replay.policy_ticks as usize);
+    assert!(replayed_ticks > 1000, "{replayed_ticks}");
+}
+
+#[test]
 fn replayed_through_the_node_the_script_gives_the_golden_hashes() {
     let bytes = std::fs::read(SCRIPT).expect("the frame script is committed");
     let script = Script::parse(&bytes).expect("the committed script is well formed");

@@ -9,9 +9,12 @@
 //!   `CLOCK_MONOTONIC` with `TIMER_ABSTIME`), missed release points counted,
 //!   not drifted; `SCHED_FIFO` and `mlockall` on request;
 //! - [`keys`]: the key file of authenticated control and the entropy of the
-//!   core's session numbers.
+//!   core's session numbers;
+//! - [`replay`]: the active policy's phase table, so that the node's ticks
+//!   replay the kernel activations a microcontroller has to compute.
 
 pub mod clock;
 #[cfg(unix)]
 pub mod keys;
 pub mod period;
+pub mod replay;

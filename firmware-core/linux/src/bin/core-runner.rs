@@ -13,6 +13,7 @@ use can_ports::socketcan::SocketCanPort;
 use clap::Parser;
 use core_linux::clock::{go_realtime, Release};
 use core_linux::period::PeriodStats;
+use core_linux::replay::ReplayTable;
 use embedded_can::nb::Can;
 use firmware_core::node::{HostNode, NodeConfig, Security};
 use protocol::can::CanFrame;
@@ -62,9 +63,33 @@ struct Args {
     /// without --key the core refuses every secured command.
     #[arg(long)]
     insecure: bool,
+    /// Ticks of the active policy's movement whose kernel activations are
+    /// computed once, when the policy is armed, and replayed by every
+    /// rollout (the same commands, bit for bit; later ticks are computed).
+    /// 0 computes every tick.
+    #[arg(long, value_name = "TICKS", default_value_t = 2500)]
+    phase_table_ticks: usize,
 }
 
 type Core = HostNode<32768>;
+
+/// One control period: the node's tick, replayed where `replay` holds the
+/// active policy's table; its frames sent; the table rebuilt, after the
+/// frames, if a policy of other bases was armed.
+fn period(
+    node: &mut Core,
+    replay: &mut ReplayTable,
+    tick: u32,
+    port: &mut SocketCanPort,
+    dropped: &mut u64,
+) {
+    match replay.table() {
+        Some(table) => node.tick_replaying(tick, table),
+        None => node.tick(tick),
+    };
+    send_all(node, port, dropped);
+    replay.refresh(node.active_policy());
+}
 
 fn send_all(node: &mut Core, port: &mut SocketCanPort, dropped: &mut u64) {
     while let Some(out) = node.pop_frame() {
@@ -129,6 +154,7 @@ fn run() -> Result<()> {
         }
     };
     let mut node = Box::new(Core::with_security(config, security));
+    let mut replay = ReplayTable::new(args.phase_table_ticks);
     let mut stats = PeriodStats::new();
     let mut release = Release::new(period_ns);
     let mut dropped = 0u64;
@@ -137,7 +163,8 @@ fn run() -> Result<()> {
         "core-runner: node {} on {} at {} µs",
         args.node, args.can, args.period_us
     );
-    // The loop allocates nothing: the node, the statistics and the port are set up above.
+    // The loop allocates nothing: the node, the statistics, the phase
+    // table's storage and the port are set up above.
     while !STOP.load(Ordering::SeqCst) && args.ticks.is_none_or(|n| tick < n) {
         let wake = release.wait();
         if let Some(p) = wake.period_ns {
@@ -152,16 +179,14 @@ fn run() -> Result<()> {
         if tick % 250 == 0 {
             node.set_timing(stats.report());
         }
-        node.tick(tick as u32);
-        send_all(&mut node, &mut port, &mut dropped);
+        period(&mut node, &mut replay, tick as u32, &mut port, &mut dropped);
         tick += 1;
     }
     // A clean stop holds position first.
     node.hold();
     for _ in 0..10 {
         release.wait();
-        node.tick(tick as u32);
-        send_all(&mut node, &mut port, &mut dropped);
+        period(&mut node, &mut replay, tick as u32, &mut port, &mut dropped);
         tick += 1;
     }
     let r = stats.report();
