@@ -215,16 +215,16 @@ impl std::str::FromStr for BatchMean {
 
 impl Averaging<'_> {
     /// [`Executor::execute`], and the feedback of every single rollout
-    /// behind the averages, in order.
+    /// behind the averages, in order, when there is more than one rollout
+    /// per candidate (`None`: the rollouts are the candidates' feedback).
     pub fn execute_each(
         &self,
         batch: &[Candidate],
         first: u64,
-    ) -> Result<(Vec<Feedback>, Vec<Feedback>), ExperimentError> {
+    ) -> Result<(Vec<Feedback>, Option<Vec<Feedback>>), ExperimentError> {
         let k = self.perturbations.max(1);
         if k == 1 {
-            let all = self.inner.execute(batch, first)?;
-            return Ok((all.clone(), all));
+            return Ok((self.inner.execute(batch, first)?, None));
         }
         let repeated: Vec<Candidate> = batch
             .iter()
@@ -235,7 +235,7 @@ impl Averaging<'_> {
             .chunks(k)
             .map(|group| self.mean.combine(group, self.transform))
             .collect();
-        Ok((averaged, all))
+        Ok((averaged, Some(all)))
     }
 }
 

@@ -254,6 +254,7 @@ pub fn learn(
             break;
         }
         let (feedback, each) = averaging.execute_each(&batch, state.rollouts_done as u64)?;
+        let each = each.as_ref().unwrap_or(&feedback);
         state.learner.tell(&feedback)?;
         let done = state.rollouts_done;
         state.rollout_log.extend(

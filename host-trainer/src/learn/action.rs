@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::bookkeeping::rollout_noise;
 use super::learner::{Candidate, Feedback, LearnerError, Settings};
+use super::sampling::CandidatePool;
 use super::space::ParamSpace;
 
 /// The mean policy and the batch in flight of an action-space learner.
@@ -22,6 +23,9 @@ pub struct ActionExplorer {
     rng: ChaCha8Rng,
     #[serde(with = "super::bookkeeping::exploration_list")]
     pending: Vec<Exploration>,
+    /// The candidates' parameters, reused from batch to batch.
+    #[serde(skip)]
+    candidates: CandidatePool,
 }
 
 impl ActionExplorer {
@@ -33,6 +37,7 @@ impl ActionExplorer {
             settings,
             rng: ChaCha8Rng::seed_from_u64(seed),
             pending: Vec::new(),
+            candidates: CandidatePool::default(),
         }
     }
 
@@ -45,7 +50,7 @@ impl ActionExplorer {
                 sigma,
             })
             .collect();
-        let params = Arc::new(self.space.params(&self.theta));
+        let params = self.candidates.params(0, &self.space, &self.theta);
         self.pending
             .iter()
             .map(|&e| Candidate {

@@ -16,7 +16,7 @@ use sim_harness::RewardTransform;
 
 use super::bookkeeping::positive_returns;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{normal, parameter_candidate};
+use super::sampling::{normal, CandidatePool};
 use super::space::ParamSpace;
 
 /// The CMA-ES learner.
@@ -34,6 +34,9 @@ pub struct CmaEs {
     rng: ChaCha8Rng,
     /// The `y = B D z` of the last batch.
     pending: Vec<Vec<f64>>,
+    /// The candidates' parameters, reused from batch to batch.
+    #[serde(skip)]
+    candidates: CandidatePool,
 }
 
 struct Constants {
@@ -73,6 +76,7 @@ impl CmaEs {
             lambda: settings.batch.max(2),
             rng: ChaCha8Rng::seed_from_u64(seed),
             pending: Vec::new(),
+            candidates: CandidatePool::default(),
         }
     }
 
@@ -138,14 +142,15 @@ impl Learner for CmaEs {
             .collect();
         self.pending
             .iter()
-            .map(|y| {
+            .enumerate()
+            .map(|(k, y)| {
                 let x: Vec<f64> = self
                     .mean
                     .iter()
                     .zip(y)
                     .map(|(m, y)| m + self.sigma * y)
                     .collect();
-                parameter_candidate(&self.space, &x)
+                self.candidates.candidate(k, &self.space, &x)
             })
             .collect()
     }

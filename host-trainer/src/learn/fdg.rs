@@ -13,7 +13,7 @@ use sim_harness::RewardTransform;
 use super::bookkeeping::positive_returns;
 use super::bookkeeping::regression_with_offset;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{parameter_candidate, uniform_symmetric};
+use super::sampling::{uniform_symmetric, CandidatePool};
 use super::space::ParamSpace;
 
 /// The FDG learner.
@@ -24,6 +24,9 @@ pub struct Fdg {
     settings: Settings,
     rng: ChaCha8Rng,
     pending: Vec<Vec<f64>>,
+    /// The candidates' parameters, reused from batch to batch.
+    #[serde(skip)]
+    candidates: CandidatePool,
 }
 
 impl Fdg {
@@ -40,6 +43,7 @@ impl Fdg {
             settings,
             rng: ChaCha8Rng::seed_from_u64(seed),
             pending: Vec::new(),
+            candidates: CandidatePool::default(),
         }
     }
 }
@@ -61,9 +65,10 @@ impl Learner for Fdg {
             .collect();
         self.pending
             .iter()
-            .map(|d| {
+            .enumerate()
+            .map(|(k, d)| {
                 let theta: Vec<f64> = self.theta.iter().zip(d).map(|(t, d)| t + d).collect();
-                parameter_candidate(&self.space, &theta)
+                self.candidates.candidate(k, &self.space, &theta)
             })
             .collect()
     }

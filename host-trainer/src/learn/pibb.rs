@@ -11,7 +11,7 @@ use sim_harness::RewardTransform;
 
 use super::bookkeeping::positive_returns;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{gaussian_around, parameter_candidate};
+use super::sampling::{gaussian_around, CandidatePool};
 use super::space::ParamSpace;
 
 /// The eliteness parameter `h` of PI^BB.
@@ -26,6 +26,9 @@ pub struct PiBB {
     settings: Settings,
     rng: ChaCha8Rng,
     pending: Vec<Vec<f64>>,
+    /// The candidates' parameters, reused from batch to batch.
+    #[serde(skip)]
+    candidates: CandidatePool,
 }
 
 impl PiBB {
@@ -43,6 +46,7 @@ impl PiBB {
             settings,
             rng: ChaCha8Rng::seed_from_u64(seed),
             pending: Vec::new(),
+            candidates: CandidatePool::default(),
         }
     }
 }
@@ -60,7 +64,8 @@ impl Learner for PiBB {
             .collect();
         self.pending
             .iter()
-            .map(|theta| parameter_candidate(&self.space, theta))
+            .enumerate()
+            .map(|(k, theta)| self.candidates.candidate(k, &self.space, theta))
             .collect()
     }
 

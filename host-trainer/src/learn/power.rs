@@ -42,7 +42,7 @@ use sim_harness::RewardTransform;
 
 use super::bookkeeping::{reward_to_go, BestRollouts, Remembered};
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{gaussian_around, parameter_candidate};
+use super::sampling::{gaussian_around, CandidatePool};
 use super::space::ParamSpace;
 
 /// The smallest exploration the variance adaptation shrinks to, as a
@@ -66,6 +66,9 @@ pub struct Power {
     /// which does not move before they are told).
     #[serde(default)]
     pending_unexplored: bool,
+    /// The candidates' parameters, reused from batch to batch.
+    #[serde(skip)]
+    candidates: CandidatePool,
 }
 
 impl Power {
@@ -88,6 +91,7 @@ impl Power {
             memory: BestRollouts::forgetting(settings.memory, settings.window),
             pending: Vec::new(),
             pending_unexplored: false,
+            candidates: CandidatePool::default(),
         }
     }
 
@@ -211,7 +215,8 @@ impl Learner for Power {
         }
         self.pending
             .iter()
-            .map(|theta| parameter_candidate(&self.space, theta))
+            .enumerate()
+            .map(|(k, theta)| self.candidates.candidate(k, &self.space, theta))
             .collect()
     }
 

@@ -7,6 +7,8 @@ use std::sync::Arc;
 use rand_chacha::ChaCha8Rng;
 use rand_core::RngCore;
 
+use firmware_core::HostParams;
+
 use super::learner::Candidate;
 use super::space::ParamSpace;
 
@@ -33,11 +35,43 @@ pub(crate) fn gaussian_around(
         .collect()
 }
 
-/// The candidate of a learner that explores in parameter space only.
-pub(crate) fn parameter_candidate(space: &ParamSpace, theta: &[f64]) -> Candidate {
-    Candidate {
-        params: Arc::new(space.params(theta)),
-        exploration: None,
+/// The parameters of a learner's candidates, kept from one batch to the
+/// next. A candidate's policy (20 KB at the host's capacity) is written in
+/// place, `θ`'s entries over the space's base, in a slot the executor has
+/// let go of, so a batch neither allocates nor copies it; a slot someone
+/// still holds is left to them and replaced. Either way the candidate is
+/// `space.params(θ)`, bit for bit.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CandidatePool {
+    slots: Vec<Arc<HostParams>>,
+}
+
+impl CandidatePool {
+    /// The policy `θ` of `space`, in slot `k`.
+    pub(crate) fn params(
+        &mut self,
+        k: usize,
+        space: &ParamSpace,
+        theta: &[f64],
+    ) -> Arc<HostParams> {
+        match self.slots.get_mut(k) {
+            Some(slot) => match Arc::get_mut(slot) {
+                Some(params) => space.write_params(theta, params),
+                None => *slot = Arc::new(space.params(theta)),
+            },
+            None => self.slots.push(Arc::new(space.params(theta))),
+        }
+        self.slots
+            .get(k)
+            .map_or_else(|| Arc::new(space.params(theta)), Arc::clone)
+    }
+
+    /// The candidate `θ` of a learner that explores in parameter space only.
+    pub(crate) fn candidate(&mut self, k: usize, space: &ParamSpace, theta: &[f64]) -> Candidate {
+        Candidate {
+            params: self.params(k, space, theta),
+            exploration: None,
+        }
     }
 }
 

@@ -264,12 +264,19 @@ impl ParamSpace {
     /// The base policy with `θ` in place.
     pub fn params(&self, theta: &[f64]) -> HostParams {
         let mut params = self.base_params().clone();
+        self.write_params(theta, &mut params);
+        params
+    }
+
+    /// Writes `θ` into `params`, a policy of this space's base (as
+    /// [`ParamSpace::params`] made it, with any `θ`): it is then
+    /// `self.params(theta)`, having written only the learned entries.
+    pub fn write_params(&self, theta: &[f64], params: &mut HostParams) {
         for (i, &v) in theta.iter().enumerate() {
             if let Some(slot) = params.get_mut(self.index(i)) {
                 *slot = v as f32;
             }
         }
-        params
     }
 
     /// The policy file of `θ`.
@@ -305,8 +312,9 @@ impl ParamSpace {
         let mut psi = [0.0f32; HOST_KERNELS];
         let mut psi_c = [0.0f32; 32];
         let n = self.len();
-        let mut activation = vec![Vec::with_capacity(ticks); n];
-        let mut feature = vec![Vec::with_capacity(ticks); n];
+        // Not `vec![Vec::with_capacity(ticks); n]`: its clones have no capacity.
+        let mut activation: Vec<Vec<f64>> = (0..n).map(|_| Vec::with_capacity(ticks)).collect();
+        let mut feature: Vec<Vec<f64>> = (0..n).map(|_| Vec::with_capacity(ticks)).collect();
         let indices: Vec<ParamIndex> = (0..n).map(|i| self.index(i)).collect();
         for _ in 0..ticks {
             let z = canonical.phase();
