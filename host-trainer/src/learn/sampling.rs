@@ -79,3 +79,33 @@ impl CandidatePool {
 pub(crate) fn uniform_symmetric(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::ParamKindSet;
+
+    #[test]
+    fn pooled_candidates_are_the_space_params_and_never_overwrite_a_held_one() {
+        let init = crate::tasks::initial_policy(sim_harness::TaskId::Reach).unwrap();
+        let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+        let theta = |x: f64| -> Vec<f64> { (0..space.len()).map(|i| x * i as f64 - 3.0).collect() };
+        let mut pool = CandidatePool::default();
+        let first = pool.candidate(0, &space, &theta(1.0));
+        assert!(first.params.same_active_bits(&space.params(&theta(1.0))));
+        let address = Arc::as_ptr(&first.params);
+        drop(first);
+        // Let go of: written in place, and all of it is the space's policy.
+        let again = pool.candidate(0, &space, &theta(2.5));
+        assert_eq!(Arc::as_ptr(&again.params), address);
+        assert_eq!(*again.params, space.params(&theta(2.5)));
+        // Still held: the holder's policy stays, the slot gets a new one.
+        let next = pool.candidate(0, &space, &theta(-4.0));
+        assert_eq!(*again.params, space.params(&theta(2.5)));
+        assert_eq!(*next.params, space.params(&theta(-4.0)));
+        assert_ne!(Arc::as_ptr(&next.params), address);
+        // More slots than before grow the pool.
+        let other = pool.candidate(3, &space, &theta(0.5));
+        assert_eq!(*other.params, space.params(&theta(0.5)));
+    }
+}
