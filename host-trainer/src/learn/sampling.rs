@@ -54,16 +54,19 @@ impl CandidatePool {
         space: &ParamSpace,
         theta: &[f64],
     ) -> Arc<HostParams> {
-        match self.slots.get_mut(k) {
-            Some(slot) => match Arc::get_mut(slot) {
+        if let Some(slot) = self.slots.get_mut(k) {
+            match Arc::get_mut(slot) {
                 Some(params) => space.write_params(theta, params),
                 None => *slot = Arc::new(space.params(theta)),
-            },
-            None => self.slots.push(Arc::new(space.params(theta))),
+            }
+            return Arc::clone(slot);
         }
-        self.slots
-            .get(k)
-            .map_or_else(|| Arc::new(space.params(theta)), Arc::clone)
+        let params = Arc::new(space.params(theta));
+        // Slots are filled in order; one asked out of order is not kept.
+        if k == self.slots.len() {
+            self.slots.push(Arc::clone(&params));
+        }
+        params
     }
 
     /// The candidate `θ` of a learner that explores in parameter space only.
@@ -104,8 +107,15 @@ mod tests {
         assert_eq!(*again.params, space.params(&theta(2.5)));
         assert_eq!(*next.params, space.params(&theta(-4.0)));
         assert_ne!(Arc::as_ptr(&next.params), address);
-        // More slots than before grow the pool.
-        let other = pool.candidate(3, &space, &theta(0.5));
-        assert_eq!(*other.params, space.params(&theta(0.5)));
+        // The next slot grows the pool; one out of order is not kept.
+        let second = pool.candidate(1, &space, &theta(0.5));
+        assert_eq!(*second.params, space.params(&theta(0.5)));
+        let address = Arc::as_ptr(&second.params);
+        drop(second);
+        let reused = pool.candidate(1, &space, &theta(0.7));
+        assert_eq!(Arc::as_ptr(&reused.params), address);
+        let far = pool.candidate(5, &space, &theta(0.5));
+        assert_eq!(*far.params, space.params(&theta(0.5)));
+        assert_eq!(pool.slots.len(), 2);
     }
 }
