@@ -6,6 +6,10 @@
 //! rollout, per dof `θ_k ← θ_k + (ΦᵀΦ)⁻¹ Φᵀ (Σ_h R^h ε^h / Σ_h R^h)`. The
 //! returns must be positive; with `exp(R)` they are used as `exp(R − R_max)`,
 //! the same weights up to a common factor.
+//!
+//! `Φ` depends only on the rollout's length, so its singular value
+//! decomposition is computed once per length and every update solves with
+//! it: the same bits as decomposing again, at a fraction of an update's cost.
 
 use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
@@ -21,6 +25,45 @@ use super::space::ParamSpace;
 pub struct Rwr {
     explorer: ActionExplorer,
     transform: RewardTransform,
+    /// The decompositions of the features, for rollouts of one length.
+    #[serde(skip)]
+    fits: Option<FeatureFits>,
+}
+
+/// Per dof, its learned parameters and the SVD of their features `Φ` over
+/// `ticks` ticks (`None` for a dof with none).
+#[derive(Debug, Clone)]
+struct FeatureFits {
+    ticks: usize,
+    per_dof: Vec<
+        Option<(
+            Vec<usize>,
+            nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+        )>,
+    >,
+}
+
+impl FeatureFits {
+    fn new(space: &mut ParamSpace, ticks: usize) -> Self {
+        let dof_of: Vec<usize> = (0..space.len())
+            .map(|i| usize::from(space.index(i).dof))
+            .collect();
+        let dofs = space.dofs();
+        let features = space.action_features(ticks);
+        let per_dof = (0..dofs)
+            .map(|k| {
+                let mine: Vec<usize> = (0..dof_of.len()).filter(|&i| dof_of[i] == k).collect();
+                if mine.is_empty() {
+                    return None;
+                }
+                let phi = nalgebra::DMatrix::<f64>::from_fn(ticks, mine.len(), |t, c| {
+                    features[mine[c]][t]
+                });
+                Some((mine, phi.svd(true, true)))
+            })
+            .collect();
+        Self { ticks, per_dof }
+    }
 }
 
 impl Rwr {
@@ -34,6 +77,7 @@ impl Rwr {
         Self {
             explorer: ActionExplorer::new(space, settings, seed),
             transform,
+            fits: None,
         }
     }
 }
@@ -84,29 +128,28 @@ impl Learner for Rwr {
         let space = &mut self.explorer.space;
         let dofs = space.dofs();
         let ticks = feedback.first().map_or(0, |f| f.rewards.len());
-        // The return-weighted mean noise per tick and dof.
-        let mut mean_eps = vec![vec![0.0; dofs]; ticks];
+        // The return-weighted mean noise per tick and dof, dof innermost.
+        let mut mean_eps = vec![0.0; ticks * dofs];
         for ((e, w), f) in explorations.iter().zip(&weights).zip(feedback) {
             let noise = rollout_noise(*e, dofs, ticks, f.exploration_noise.as_deref());
-            for (acc, eps) in mean_eps.iter_mut().zip(noise.ticks()) {
+            for (acc, eps) in mean_eps.chunks_exact_mut(dofs.max(1)).zip(noise.ticks()) {
                 for (a, x) in acc.iter_mut().zip(eps) {
                     *a += w / total * x;
                 }
             }
         }
-        let dof_of: Vec<usize> = (0..space.len())
-            .map(|i| usize::from(space.index(i).dof))
-            .collect();
-        let features = space.action_features(ticks).to_vec();
-        for k in 0..dofs {
-            let mine: Vec<usize> = (0..dof_of.len()).filter(|&i| dof_of[i] == k).collect();
-            if mine.is_empty() {
+        if self.fits.as_ref().map(|f| f.ticks) != Some(ticks) {
+            self.fits = Some(FeatureFits::new(space, ticks));
+        }
+        let Some(fits) = &self.fits else {
+            return Ok(());
+        };
+        for (k, fit) in fits.per_dof.iter().enumerate() {
+            let Some((mine, svd)) = fit else {
                 continue;
-            }
-            let phi =
-                nalgebra::DMatrix::<f64>::from_fn(ticks, mine.len(), |t, c| features[mine[c]][t]);
-            let target = nalgebra::DVector::<f64>::from_fn(ticks, |t, _| mean_eps[t][k]);
-            if let Ok(step) = phi.svd(true, true).solve(&target, 1e-12) {
+            };
+            let target = nalgebra::DVector::<f64>::from_fn(ticks, |t, _| mean_eps[t * dofs + k]);
+            if let Ok(step) = svd.solve(&target, 1e-12) {
                 for (c, &i) in mine.iter().enumerate() {
                     if step[c].is_finite() {
                         self.explorer.theta[i] += step[c];
