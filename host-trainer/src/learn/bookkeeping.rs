@@ -148,6 +148,12 @@ impl Noise {
             .unwrap_or(0.0)
     }
 
+    /// Every tick's deviates of `dof` (the values, dof innermost, and the
+    /// stride between ticks), if the noise has that dof.
+    pub fn column(&self, dof: usize) -> Option<(&[f64], usize)> {
+        (dof < self.dofs).then_some((self.values.as_slice(), self.dofs))
+    }
+
     /// Ticks of noise.
     pub fn len(&self) -> usize {
         self.values.len() / self.dofs.max(1)

@@ -370,11 +370,16 @@ impl ParamSpace {
         let ticks = q.len();
         let finite = q.iter().all(|v| v.is_finite());
         let features = self.features(ticks);
+        let q = Column {
+            values: q,
+            stride: 1,
+            offset: 0,
+        };
         features
             .activation
             .iter()
             .zip(&features.support)
-            .map(|(a, support)| sum_on_support(a, |t| q[t], support, ticks, finite))
+            .map(|(a, support)| sum_on_support(a, q, support, ticks, finite))
             .collect()
     }
 
@@ -391,8 +396,17 @@ impl ParamSpace {
             .iter()
             .zip(&features.support)
             .zip(dof_of)
-            .map(|((phi, support), &k)| {
-                sum_on_support(phi, |t| eps.at(t, k), support, ticks, finite)
+            .map(|((phi, support), &k)| match eps.column(k) {
+                Some((values, stride)) => {
+                    let column = Column {
+                        values,
+                        stride,
+                        offset: k,
+                    };
+                    sum_on_support(phi, column, support, ticks, finite)
+                }
+                // No noise on that dof: every product is `φ · 0.0`.
+                None => phi.iter().take(ticks).map(|p| p * 0.0).sum(),
             })
             .collect()
     }
@@ -422,28 +436,58 @@ impl ParamSpace {
 /// outside it from the sign of `x`, as `a` is `+0.0` there.
 fn sum_on_support(
     a: &[f64],
-    x: impl Fn(usize) -> f64,
+    x: Column<'_>,
     support: &Range<usize>,
     ticks: usize,
     finite: bool,
 ) -> f64 {
     let plain = || {
         (0..ticks)
-            .map(|t| a.get(t).copied().unwrap_or(0.0) * x(t))
+            .map(|t| a.get(t).copied().unwrap_or(0.0) * x.get(t))
             .sum()
     };
-    if !finite || support.end > ticks.min(a.len()) {
+    let (Some(a_in), Some(x_in)) = (
+        a.get(support.clone()),
+        x.values.get(support.start * x.stride + x.offset..),
+    ) else {
+        return plain();
+    };
+    if !finite || support.end > ticks || x.values.len() < ticks * x.stride || x.stride == 0 {
         return plain();
     }
-    let sum: f64 = support.clone().map(|t| a[t] * x(t)).sum();
+    // `x_in` holds the support's values at every `stride`-th place, and
+    // more: `zip` stops at the support's end.
+    let sum: f64 = a_in
+        .iter()
+        .zip(x_in.iter().step_by(x.stride))
+        .map(|(a, x)| a * x)
+        .sum();
     if sum != 0.0 {
         return sum;
     }
     let outside = (0..support.start).chain(support.end..ticks);
-    if sum.is_sign_negative() && outside.clone().all(|t| x(t).is_sign_negative()) {
+    if sum.is_sign_negative() && outside.clone().all(|t| x.get(t).is_sign_negative()) {
         -0.0
     } else {
         0.0
+    }
+}
+
+/// A column of a row-major table: `x(t) = values[t · stride + offset]`,
+/// `0.0` past the end (a tick of noise per row, a dof per column).
+#[derive(Clone, Copy)]
+struct Column<'a> {
+    values: &'a [f64],
+    stride: usize,
+    offset: usize,
+}
+
+impl Column<'_> {
+    fn get(&self, t: usize) -> f64 {
+        self.values
+            .get(t * self.stride + self.offset)
+            .copied()
+            .unwrap_or(0.0)
     }
 }
 
