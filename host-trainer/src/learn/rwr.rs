@@ -30,17 +30,18 @@ pub struct Rwr {
     fits: Option<FeatureFits>,
 }
 
-/// Per dof, its learned parameters and the SVD of their features `Φ` over
-/// `ticks` ticks (`None` for a dof with none).
+/// One dof's learned parameters and the SVD of their features `Φ`.
+type DofFit = (
+    Vec<usize>,
+    nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+);
+
+/// Per dof, its [`DofFit`] over `ticks` ticks (`None` for a dof with no
+/// learned parameter).
 #[derive(Debug, Clone)]
 struct FeatureFits {
     ticks: usize,
-    per_dof: Vec<
-        Option<(
-            Vec<usize>,
-            nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
-        )>,
-    >,
+    per_dof: Vec<Option<DofFit>>,
 }
 
 impl FeatureFits {
