@@ -712,6 +712,54 @@ fn the_feature_noise_sums_have_the_bits_of_the_plain_sums() {
 }
 
 #[test]
+fn the_feature_noise_sums_of_a_three_dof_policy_read_each_dofs_noise() {
+    use firmware_core::Exploration;
+    use host_trainer::learn::bookkeeping::rollout_noise;
+    let init = host_trainer::tasks::initial_policy(sim_harness::TaskId::BallInCup).unwrap();
+    let mut space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let dofs = space.dofs();
+    assert_eq!(dofs, 3);
+    let ticks = 500;
+    let features: Vec<Vec<f64>> = space.action_features(ticks).to_vec();
+    let dof_of: Vec<usize> = (0..space.len())
+        .map(|i| usize::from(space.index(i).dof))
+        .collect();
+    let exploration = Exploration {
+        seed: 3,
+        sigma: 1.0,
+    };
+    // Dof-innermost noise whose dofs differ in sign and size, and one
+    // dof all `−0.0`.
+    let recorded: Vec<f32> = (0..ticks * dofs)
+        .map(|n| match n % dofs {
+            0 => ((n * 37 % 101) as f32 - 50.0) * 0.01,
+            1 => -0.0,
+            _ => (n % 7) as f32 * 1e-3,
+        })
+        .collect();
+    let eps = rollout_noise(exploration, dofs, ticks, Some(&recorded));
+    let plain: Vec<f64> = features
+        .iter()
+        .zip(&dof_of)
+        .map(|(phi, &k)| {
+            phi.iter()
+                .enumerate()
+                .map(|(t, p)| p * f64::from(recorded[t * dofs + k]))
+                .sum()
+        })
+        .collect();
+    let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+    assert_eq!(bits(space.feature_noise_sums(&eps, &dof_of)), bits(plain));
+    // A dof the noise does not have: zero sums, as the plain ones.
+    let beyond = vec![dofs; dof_of.len()];
+    let zero: Vec<f64> = features
+        .iter()
+        .map(|phi| phi.iter().map(|p| p * 0.0).sum())
+        .collect();
+    assert_eq!(bits(space.feature_noise_sums(&eps, &beyond)), bits(zero));
+}
+
+#[test]
 fn the_noise_an_executor_reports_is_the_noise_a_learner_would_replay() {
     use firmware_core::Exploration;
     use host_trainer::experiment::Executor;

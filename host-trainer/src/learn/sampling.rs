@@ -114,6 +114,18 @@ mod tests {
         drop(second);
         let reused = pool.candidate(1, &space, &theta(0.7));
         assert_eq!(Arc::as_ptr(&reused.params), address);
+        // A θ of the wrong length, as from a damaged checkpoint: in place
+        // it is still what `params` makes of it.
+        drop(reused);
+        let short = pool.candidate(1, &space, &theta(9.0)[..3]);
+        assert_eq!(Arc::as_ptr(&short.params), address);
+        assert_eq!(*short.params, space.params(&theta(9.0)[..3]));
+        assert_eq!(
+            *short.params,
+            space.params(&[&theta(9.0)[..3], &space.initial()[3..]].concat())
+        );
+        let long = [theta(9.0), vec![1e6; 4]].concat();
+        assert_eq!(space.params(&long), space.params(&theta(9.0)));
         let far = pool.candidate(5, &space, &theta(0.5));
         assert_eq!(*far.params, space.params(&theta(0.5)));
         assert_eq!(pool.slots.len(), 2);

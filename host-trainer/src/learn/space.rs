@@ -261,7 +261,8 @@ impl ParamSpace {
             .collect()
     }
 
-    /// The base policy with `θ` in place.
+    /// The base policy with `θ` in place (entries of `θ` past the
+    /// space's parameters are ignored; missing ones keep the base's value).
     pub fn params(&self, theta: &[f64]) -> HostParams {
         let mut params = self.base_params().clone();
         self.write_params(theta, &mut params);
@@ -270,11 +271,21 @@ impl ParamSpace {
 
     /// Writes `θ` into `params`, a policy of this space's base (as
     /// [`ParamSpace::params`] made it, with any `θ`): it is then
-    /// `self.params(theta)`, having written only the learned entries.
+    /// `self.params(theta)`, having written only the learned entries (a
+    /// `θ` shorter than the space leaves the rest at the base's values, as
+    /// `params` does).
     pub fn write_params(&self, theta: &[f64], params: &mut HostParams) {
-        for (i, &v) in theta.iter().enumerate() {
-            if let Some(slot) = params.get_mut(self.index(i)) {
-                *slot = v as f32;
+        for i in 0..self.len() {
+            let index = self.index(i);
+            let value = match theta.get(i) {
+                Some(&v) => v as f32,
+                None => match self.base_params().get(index) {
+                    Some(v) => v,
+                    None => continue,
+                },
+            };
+            if let Some(slot) = params.get_mut(index) {
+                *slot = value;
             }
         }
     }
