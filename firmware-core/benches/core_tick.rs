@@ -6,6 +6,8 @@
 //! `replayed` variants are the same ticks with the kernels' activations
 //! taken from a phase table (`firmware_core::phase_table`), as a trainer
 //! runs its rollouts: the same output bits, without the basis's work.
+//! `phase_table_build`: building a coupled 7-dof policy's table, a Linux
+//! core's per-period share (250 ticks) and all 2,500 ticks.
 //! `node_script`: the node's whole tick (frames in, policy, command encoding
 //! and segmentation) over the Cortex-M4F's frame script, computed and replayed.
 //! Run: `cargo bench -p firmware-core --bench core_tick` (add
@@ -104,6 +106,26 @@ fn node(c: &mut Criterion) {
         }
     }
     let table = table.expect("the script arms a policy");
+    // A Linux core's per-period share of building a table (250 ticks of
+    // its 2,500) and the whole table at once, for the coupled 7-dof policy.
+    let policy = core_fixtures::coupled_7dof();
+    let values = policy.phase_table_values(2500);
+    let mut build = c.benchmark_group("phase_table_build");
+    for (name, ticks) in [
+        ("a_250_ticks_7dof_31k_13c", 250),
+        ("b_2500_ticks_7dof_31k_13c", 2500),
+    ] {
+        build.bench_function(name, |b| {
+            let mut storage = Some((vec![PhaseEntry::default(); 2500], vec![0.0f32; values]));
+            b.iter(|| {
+                let (entries, values) = storage.take().unwrap_or_default();
+                let mut t = policy.start_phase_table(entries, values);
+                black_box(policy.extend_phase_table(&mut t, ticks));
+                storage = Some(t.into_storage());
+            })
+        });
+    }
+    build.finish();
     let mut group = c.benchmark_group("node_script");
     group.throughput(criterion::Throughput::Elements(u64::from(script.ticks())));
     for replayed in [false, true] {

@@ -15,6 +15,12 @@ impl CanonicalSystem {
         Self { z: 1.0 }
     }
 
+    /// A phase of `z`, where a movement's phase already is (a table built
+    /// in parts goes on from its last tick's).
+    pub(crate) const fn at(z: f32) -> Self {
+        Self { z }
+    }
+
     /// The current phase.
     pub const fn phase(&self) -> f32 {
         self.z

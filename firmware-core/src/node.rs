@@ -1026,8 +1026,9 @@ impl<
     /// [`Node::tick`] with the active policy's kernel activations replayed
     /// from `table` where it holds them for this policy
     /// ([`Policy::tick_replaying`]): the same commands and frames, bit for
-    /// bit, for any table; [`Node::active_policy`] builds one, outside the
-    /// tick (a Linux core, whose memory holds a movement's table).
+    /// bit, for any table. The table is built outside the tick from
+    /// [`Node::active_policy`] with [`Policy::phase_table`] (on a Linux
+    /// core, whose memory holds a movement's table).
     pub fn tick_replaying<V, I>(&mut self, now: u32, table: &PhaseTable<V, I>) -> NodeTick<D>
     where
         V: AsRef<[f32]>,

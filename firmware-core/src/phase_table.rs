@@ -112,6 +112,13 @@ pub struct PhaseTable<V, I> {
     key: PhaseKey,
     entries: I,
     values: V,
+    /// Ticks built so far, from the first: a table may be built a few
+    /// ticks at a time ([`crate::Policy::extend_phase_table`]).
+    built: usize,
+    /// The phase of tick `built`, where building goes on.
+    next_z: f32,
+    /// Values used so far.
+    used: usize,
 }
 
 /// What a table is built from: a policy's bases and phase constants.
@@ -126,14 +133,26 @@ impl<const N: usize, const M: usize> Source<'_, N, M> {
     fn walk(
         &self,
         ticks: usize,
-        mut f: impl FnMut(usize, f32, Range<usize>, &[f32], Range<usize>, &[f32]),
-    ) {
+        f: impl FnMut(usize, f32, Range<usize>, &[f32], Range<usize>, &[f32]) -> bool,
+    ) -> f32 {
+        self.walk_from(0, CanonicalSystem::new(), ticks, f)
+    }
+
+    /// [`Source::walk`] from tick `first`, whose phase is `phase`'s, for
+    /// `ticks` ticks or until `f` says stop (returns `false`); the phase of
+    /// the tick after the last one `f` took.
+    fn walk_from(
+        &self,
+        first: usize,
+        mut phase: CanonicalSystem,
+        ticks: usize,
+        mut f: impl FnMut(usize, f32, Range<usize>, &[f32], Range<usize>, &[f32]) -> bool,
+    ) -> f32 {
         let key = self.key;
         let (alpha_z, dt_tau) = (f32::from_bits(key.alpha_z), f32::from_bits(key.dt_tau));
         let mut psi = [0.0f32; N];
         let mut psi_coupling = [0.0f32; M];
-        let mut phase = CanonicalSystem::new();
-        for tick in 0..ticks {
+        for tick in first..first.saturating_add(ticks) {
             let z = phase.phase();
             let shape = self.basis.active_activations(z, &mut psi);
             let coupled = if key.coupling_kernels > 0 {
@@ -141,7 +160,7 @@ impl<const N: usize, const M: usize> Source<'_, N, M> {
             } else {
                 0..0
             };
-            f(
+            let took = f(
                 tick,
                 z,
                 shape.clone(),
@@ -149,8 +168,12 @@ impl<const N: usize, const M: usize> Source<'_, N, M> {
                 coupled.clone(),
                 psi_coupling.get(coupled).unwrap_or(&[]),
             );
+            if !took {
+                break;
+            }
             phase.step(dt_tau, alpha_z);
         }
+        phase.phase()
     }
 
     /// How many activation values a table of `ticks` ticks holds.
@@ -158,6 +181,7 @@ impl<const N: usize, const M: usize> Source<'_, N, M> {
         let mut needed = 0;
         self.walk(ticks, |_, _, _, shape, _, coupling| {
             needed += shape.len() + coupling.len();
+            true
         });
         needed
     }
@@ -172,8 +196,8 @@ where
     /// storage given (whose contents are overwritten).
     pub(crate) fn build<const N: usize, const M: usize>(
         source: &Source<'_, N, M>,
-        mut entries: I,
-        mut values: V,
+        entries: I,
+        values: V,
     ) -> Result<Self, PhaseTableError> {
         let ticks = entries.as_ref().len();
         let needed = source.values_needed(ticks);
@@ -181,32 +205,77 @@ where
         if needed > available || u32::try_from(needed).is_err() {
             return Err(PhaseTableError::ValuesTooShort { needed, available });
         }
-        let (slots, storage) = (entries.as_mut(), values.as_mut());
-        let mut offset = 0usize;
-        let mut window = |kernels: Range<usize>, from: &[f32], storage: &mut [f32]| {
-            let start = offset;
-            if let Some(to) = storage.get_mut(start..start + from.len()) {
-                to.copy_from_slice(from);
-            }
-            offset += from.len();
-            Window {
-                first: kernels.start as u32,
-                len: from.len() as u32,
-                offset: start as u32,
-            }
-        };
-        source.walk(ticks, |tick, z, shape, psi, coupled, psi_coupling| {
-            let shape = window(shape, psi, storage);
-            let coupling = window(coupled, psi_coupling, storage);
-            if let Some(slot) = slots.get_mut(tick) {
-                *slot = PhaseEntry { z, shape, coupling };
-            }
-        });
-        Ok(Self {
+        let mut table = Self::start(source, entries, values);
+        table.extend(source, ticks);
+        Ok(table)
+    }
+
+    /// A table of `source` with no tick built yet, in the storage given.
+    pub(crate) fn start<const N: usize, const M: usize>(
+        source: &Source<'_, N, M>,
+        entries: I,
+        values: V,
+    ) -> Self {
+        Self {
             key: source.key,
             entries,
             values,
-        })
+            built: 0,
+            next_z: CanonicalSystem::new().phase(),
+            used: 0,
+        }
+    }
+
+    /// Builds up to `ticks` more ticks of `source` (which must be the one
+    /// the table was started with), as many as its entries and values hold;
+    /// returns how many.
+    pub(crate) fn extend<const N: usize, const M: usize>(
+        &mut self,
+        source: &Source<'_, N, M>,
+        ticks: usize,
+    ) -> usize {
+        if source.key != self.key {
+            return 0;
+        }
+        let (slots, storage) = (self.entries.as_mut(), self.values.as_mut());
+        let room = slots.len().saturating_sub(self.built).min(ticks);
+        let (mut used, mut added) = (self.used, 0);
+        let next = source.walk_from(
+            self.built,
+            CanonicalSystem::at(self.next_z),
+            room,
+            |tick, z, shape, psi, coupled, psi_coupling| {
+                let end = used + psi.len() + psi_coupling.len();
+                let (Some(slot), Some(to), Ok(_)) = (
+                    slots.get_mut(tick),
+                    storage.get_mut(used..end),
+                    u32::try_from(end),
+                ) else {
+                    return false;
+                };
+                let (to_shape, to_coupling) = to.split_at_mut(psi.len());
+                to_shape.copy_from_slice(psi);
+                to_coupling.copy_from_slice(psi_coupling);
+                let window = |kernels: Range<usize>, len: usize, offset: usize| Window {
+                    first: kernels.start as u32,
+                    len: len as u32,
+                    offset: offset as u32,
+                };
+                *slot = PhaseEntry {
+                    z,
+                    shape: window(shape, psi.len(), used),
+                    coupling: window(coupled, psi_coupling.len(), used + psi.len()),
+                };
+                used = end;
+                added += 1;
+                true
+            },
+        );
+        // The walk ends at the phase of the first tick it did not take.
+        self.next_z = next;
+        self.built += added;
+        self.used = used;
+        added
     }
 }
 
@@ -219,9 +288,16 @@ impl<V, I> PhaseTable<V, I> {
 }
 
 impl<V: AsRef<[f32]>, I: AsRef<[PhaseEntry]>> PhaseTable<V, I> {
-    /// Ticks the table covers.
+    /// Ticks the table covers once built (its entries).
     pub fn ticks(&self) -> usize {
         self.entries.as_ref().len()
+    }
+
+    /// Ticks built so far, from the first: all of [`PhaseTable::ticks`]
+    /// for a table [`crate::Policy::phase_table`] built, fewer while one
+    /// is built a few ticks at a time.
+    pub fn built(&self) -> usize {
+        self.built
     }
 
     /// Whether the table was built for a policy of `key`.
@@ -235,6 +311,9 @@ impl<V: AsRef<[f32]>, I: AsRef<[PhaseEntry]>> PhaseTable<V, I> {
     #[inline]
     pub(crate) fn at(&self, key: &PhaseKey, tick: u32, z: f32) -> Option<Replayed<'_>> {
         if *key != self.key {
+            return None;
+        }
+        if tick as usize >= self.built {
             return None;
         }
         let entry = self.entries.as_ref().get(tick as usize)?;

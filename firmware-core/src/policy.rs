@@ -616,6 +616,31 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         PhaseTable::build(&self.phase_source(), entries, values)
     }
 
+    /// A [`PhaseTable`] of this policy's movement with no tick built yet,
+    /// one entry per tick of `entries`, values in `values`: built a few
+    /// ticks at a time with [`Policy::extend_phase_table`], so that no
+    /// control period pays for a whole movement's. Its built ticks replay
+    /// as a whole table's do; the others are computed.
+    pub fn start_phase_table<V, I>(&self, entries: I, values: V) -> PhaseTable<V, I>
+    where
+        V: AsRef<[f32]> + AsMut<[f32]>,
+        I: AsRef<[PhaseEntry]> + AsMut<[PhaseEntry]>,
+    {
+        PhaseTable::start(&self.phase_source(), entries, values)
+    }
+
+    /// Builds up to `ticks` more ticks of `table`, which this policy's
+    /// bases and constants started ([`Policy::start_phase_table`]; another
+    /// policy's table is left as it is), as many as its storage holds;
+    /// returns how many.
+    pub fn extend_phase_table<V, I>(&self, table: &mut PhaseTable<V, I>, ticks: usize) -> usize
+    where
+        V: AsRef<[f32]> + AsMut<[f32]>,
+        I: AsRef<[PhaseEntry]> + AsMut<[PhaseEntry]>,
+    {
+        table.extend(&self.phase_source(), ticks)
+    }
+
     /// Whether `table` holds the activations of this policy's bases and
     /// phase (the same kernel counts and constants), so that replaying it
     /// saves the work; a table that does not fit is still safe to pass.

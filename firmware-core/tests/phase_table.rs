@@ -95,6 +95,43 @@ fn exploration_noise_is_drawn_as_in_the_live_tick() {
 }
 
 #[test]
+fn a_table_built_a_few_ticks_at_a_time_replays_as_a_whole_one() {
+    let policy = Fixture::new(shaped(7, 31, 13, 3, 1.5)).unwrap();
+    let ticks = 750;
+    let values = policy.phase_table_values(ticks);
+    let mut parts = policy.start_phase_table(vec![PhaseEntry::default(); ticks], vec![0.0; values]);
+    assert_eq!((parts.built(), parts.ticks()), (0, ticks));
+    // Not yet built: every tick is computed, the same bits.
+    assert_eq!(same_ticks(policy.clone(), policy.clone(), &parts, 50), 0);
+    let mut built = 0;
+    for chunk in [1, 7, 0, 100, 250, 1000] {
+        built += policy.extend_phase_table(&mut parts, chunk);
+        assert_eq!(parts.built(), built.min(ticks));
+        // Built so far: replayed; the rest computed.
+        assert_eq!(
+            same_ticks(policy.clone(), policy.clone(), &parts, 800) as usize,
+            parts.built()
+        );
+    }
+    assert_eq!(built, ticks);
+    assert_eq!(policy.extend_phase_table(&mut parts, 10), 0);
+    // Another policy's bases do not extend it.
+    let other = Fixture::new(shaped(7, 20, 13, 3, 1.5)).unwrap();
+    let mut foreign = policy.start_phase_table(vec![PhaseEntry::default(); 10], vec![0.0; 1000]);
+    assert_eq!(other.extend_phase_table(&mut foreign, 10), 0);
+    // Values for part of the movement only: it stops where they run out.
+    let short = policy.phase_table_values(300);
+    let mut partial =
+        policy.start_phase_table(vec![PhaseEntry::default(); ticks], vec![0.0; short]);
+    assert_eq!(policy.extend_phase_table(&mut partial, ticks), 300);
+    assert_eq!(policy.extend_phase_table(&mut partial, ticks), 0);
+    assert_eq!(
+        same_ticks(policy.clone(), policy, &partial, ticks as u32),
+        300
+    );
+}
+
+#[test]
 fn storage_too_small_for_the_windows_is_refused() {
     let policy = Fixture::new(shaped(1, 10, 0, 0, 1.0)).unwrap();
     let needed = policy.phase_table_values(500);

@@ -64,18 +64,20 @@ struct Args {
     #[arg(long)]
     insecure: bool,
     /// Ticks of the active policy's movement whose kernel activations are
-    /// computed once, when the policy is armed, and replayed by every
-    /// rollout (the same commands, bit for bit; later ticks are computed).
-    /// 0 computes every tick.
-    #[arg(long, value_name = "TICKS", default_value_t = 2500)]
-    phase_table_ticks: usize,
+    /// computed once, 250 a period from when the policy is armed, and
+    /// replayed by every rollout (the same commands, bit for bit; the other
+    /// ticks are computed). 640 bytes a tick, allocated at start; 0
+    /// computes every tick.
+    #[arg(long, value_name = "TICKS", default_value_t = 2500,
+          value_parser = clap::value_parser!(u32).range(0..=100_000))]
+    phase_table_ticks: u32,
 }
 
 type Core = HostNode<32768>;
 
 /// One control period: the node's tick, replayed where `replay` holds the
-/// active policy's table; its frames sent; the table rebuilt, after the
-/// frames, if a policy of other bases was armed.
+/// active policy's table; its frames sent; then, after the frames, a
+/// period's share of the table of a newly armed policy built.
 fn period(
     node: &mut Core,
     replay: &mut ReplayTable,
@@ -154,7 +156,8 @@ fn run() -> Result<()> {
         }
     };
     let mut node = Box::new(Core::with_security(config, security));
-    let mut replay = ReplayTable::new(args.phase_table_ticks);
+    let mut replay = ReplayTable::new(args.phase_table_ticks as usize)
+        .context("cannot allocate the phase table's storage (--phase-table-ticks)")?;
     let mut stats = PeriodStats::new();
     let mut release = Release::new(period_ns);
     let mut dropped = 0u64;
