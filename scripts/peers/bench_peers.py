@@ -167,7 +167,9 @@ def main():
     final = numpy_power()
     our_time = best_of(our_power, 5)
     ticks = 2 * 1000 * TICKS
-    rows.append(("PoWER on reach, 1,000 rollouts (+1,000 scored means), per simulated tick",
+    # The job, not the ticks each side simulates: ours keeps the score of a
+    # mean whose parameters did not change instead of running it again.
+    rows.append(("PoWER on reach, 1,000 rollouts and the mean scored after each update, per tick of the job (2,000 rollouts' worth)",
                  f"{peer_time / ticks * 1e9:,.0f} ns", f"{our_time / ticks * 1e9:,.1f} ns",
                  peer_time / our_time))
 
