@@ -24,8 +24,14 @@ pub const TICKS_PER_PERIOD: usize = 250;
 #[derive(Debug)]
 pub struct ReplayTable {
     ticks: usize,
-    table: Option<PhaseTable<Vec<f32>, Vec<PhaseEntry>>>,
-    storage: Option<(Vec<PhaseEntry>, Vec<f32>)>,
+    state: State,
+}
+
+/// The storage, before the first policy is armed, then its table.
+#[derive(Debug)]
+enum State {
+    Storage(Vec<PhaseEntry>, Vec<f32>),
+    Table(PhaseTable<Vec<f32>, Vec<PhaseEntry>>),
 }
 
 impl ReplayTable {
@@ -42,8 +48,7 @@ impl ReplayTable {
         storage.resize(values, 0.0);
         Ok(Self {
             ticks,
-            table: None,
-            storage: Some((entries, storage)),
+            state: State::Storage(entries, storage),
         })
     }
 
@@ -64,32 +69,29 @@ impl ReplayTable {
         if self.ticks == 0 {
             return 0;
         }
-        if !self
-            .table
-            .as_ref()
-            .is_some_and(|t| policy.fits_phase_table(t))
-        {
-            let storage = self
-                .table
-                .take()
-                .map(PhaseTable::into_storage)
-                .or_else(|| self.storage.take());
-            let Some((entries, values)) = storage else {
-                return 0;
+        let fits = matches!(&self.state, State::Table(t) if policy.fits_phase_table(t));
+        if !fits {
+            let empty = State::Storage(Vec::new(), Vec::new());
+            let (entries, values) = match std::mem::replace(&mut self.state, empty) {
+                State::Storage(entries, values) => (entries, values),
+                State::Table(table) => table.into_storage(),
             };
-            self.table = Some(policy.start_phase_table(entries, values));
+            self.state = State::Table(policy.start_phase_table(entries, values));
         }
-        match self.table.as_mut() {
-            Some(table) if table.built() < table.ticks() => {
+        match &mut self.state {
+            State::Table(table) if table.built() < table.ticks() => {
                 policy.extend_phase_table(table, TICKS_PER_PERIOD)
             }
             _ => 0,
         }
     }
 
-    /// The table, as far as it is built.
+    /// The table, as far as it is built (none before a policy is armed).
     pub fn table(&self) -> Option<&PhaseTable<Vec<f32>, Vec<PhaseEntry>>> {
-        self.table.as_ref()
+        match &self.state {
+            State::Table(table) => Some(table),
+            State::Storage(..) => None,
+        }
     }
 }
 
