@@ -806,3 +806,68 @@ fn the_noise_an_executor_reports_is_the_noise_a_learner_would_replay() {
     let feedback = executor(&task, 5).execute(&[plain], 0).unwrap();
     assert!(feedback[0].exploration_noise.is_none());
 }
+
+#[test]
+fn an_update_that_leaves_the_mean_as_it_was_runs_no_test_rollout() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    /// The reach task, counting the plants its rollouts get.
+    struct Counting {
+        inner: Benchmark,
+        plants: AtomicUsize,
+    }
+    impl sim_harness::Task for Counting {
+        fn layout(&self) -> sim_harness::TaskLayout {
+            self.inner.layout()
+        }
+        fn info(&self) -> sim_harness::TaskInfo {
+            self.inner.info()
+        }
+        fn plant(
+            &self,
+            rng: &mut rand_chacha::ChaCha8Rng,
+            scale: f64,
+        ) -> Box<dyn sim_harness::Plant> {
+            self.plants.fetch_add(1, Ordering::Relaxed);
+            self.inner.plant(rng, scale)
+        }
+    }
+    let task = Counting {
+        inner: Benchmark::reach(),
+        plants: AtomicUsize::new(0),
+    };
+    let init = host_trainer::tasks::initial_policy(sim_harness::TaskId::Reach).unwrap();
+    let config = LearnConfig {
+        task: sim_harness::TaskId::Reach,
+        algorithm: Algorithm::Power,
+        settings: host_trainer::learn::tuning::settings(
+            sim_harness::TaskId::Reach,
+            Algorithm::Power,
+            10,
+        ),
+        kinds: ParamKindSet::WEIGHTS,
+        rollouts: 300,
+        seed: 1,
+        perturbation_scale: 0.0,
+        perturbation_batch: 1,
+        batch_mean: Default::default(),
+        test: host_trainer::experiment::TestSet::NOMINAL,
+        tracking: Default::default(),
+    };
+    let executor = SimExecutor::serial(&task, 0.0, 1);
+    let outcome = learn(&task, &init, &config, &executor, None, |_| {}).unwrap();
+    let curve = &outcome.curve;
+    // A changed score means a changed mean, which was scored anew.
+    let changes = curve
+        .windows(2)
+        .filter(|w| w[0].value != w[1].value)
+        .count();
+    let plants = task.plants.load(Ordering::Relaxed);
+    assert!(plants >= outcome.rollouts + 1 + changes, "{plants}");
+    // Most of PoWER's updates keep its mean on reach: far fewer test
+    // rollouts than updates.
+    assert!(
+        plants < outcome.rollouts + curve.len() / 2,
+        "{plants} for {} updates",
+        curve.len()
+    );
+}
