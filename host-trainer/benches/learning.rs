@@ -28,6 +28,7 @@ fn learning(c: &mut Criterion) {
             batch_mean: Default::default(),
             test: TestSet::NOMINAL,
             tracking: Default::default(),
+            vision_latency: 0.0,
         };
         let executor = SimExecutor::serial(task.as_ref(), 0.0, 1);
         b.iter(|| learn(task.as_ref(), &init, &config, &executor, None, |_| {}).unwrap())

@@ -56,6 +56,7 @@ fn every_learner_cuts_the_cost_of_the_reach_by_three_quarters_in_400_rollouts() 
             batch_mean: Default::default(),
             test: host_trainer::experiment::TestSet::NOMINAL,
             tracking: Default::default(),
+            vision_latency: 0.0,
         };
         let outcome = learn(&task, &init, &config, &executor(&task, 3), None, |_| {}).unwrap();
         let end = outcome.curve.last().unwrap().value;
@@ -428,6 +429,7 @@ fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted
             batch_mean: Default::default(),
             test: host_trainer::experiment::TestSet::NOMINAL,
             tracking: Default::default(),
+            vision_latency: 0.0,
         };
         let straight = learn(&task, &init, &config, &executor(&task, 9), None, |_| {}).unwrap();
         let dir = std::env::temp_dir().join(format!(
@@ -498,6 +500,7 @@ fn a_checkpoint_of_another_run_is_refused() {
         batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
+        vision_latency: 0.0,
     };
     learn(
         &task,
@@ -852,6 +855,7 @@ fn an_update_that_leaves_the_mean_as_it_was_runs_no_test_rollout() {
         batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
+        vision_latency: 0.0,
     };
     let executor = SimExecutor::serial(&task, 0.0, 1);
     let outcome = learn(&task, &init, &config, &executor, None, |_| {}).unwrap();

@@ -27,6 +27,7 @@ fn run(task: TaskId, algorithm: Algorithm, batch: usize, threads: usize) -> Lear
             seed: 5,
         },
         tracking: Default::default(),
+        vision_latency: 0.0,
     };
     let executor = SimExecutor {
         task: t.as_ref(),

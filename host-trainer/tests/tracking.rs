@@ -97,6 +97,7 @@ fn config(tracking: Tracking, rollouts: usize) -> LearnConfig {
         batch_mean: Default::default(),
         test: TestSet::NOMINAL,
         tracking,
+        vision_latency: 0.0,
     }
 }
 
@@ -131,6 +132,13 @@ fn a_checkpoint_records_its_plant_and_one_without_loads_as_ideal() {
         .as_object_mut()
         .unwrap()
         .remove("batch_mean");
+    // Nor did any checkpoint written before the vision's latency was part
+    // of the run: those had none.
+    assert_eq!(state["config"]["vision_latency"], 0.0);
+    state["config"]
+        .as_object_mut()
+        .unwrap()
+        .remove("vision_latency");
     state["version"] = 3.into();
     let old = serde_json::to_string(&state).unwrap();
     std::fs::write(&file, &old).unwrap();
@@ -161,6 +169,19 @@ fn a_checkpoint_records_its_plant_and_one_without_loads_as_ideal() {
     let adapts = config(Tracking::Ideal, 6);
     let executor = SimExecutor::serial(task.as_ref(), 0.0, adapts.seed);
     let refused = learn(task.as_ref(), &init, &adapts, &executor, Some(&dir), |_| {});
+    assert!(matches!(
+        refused,
+        Err(host_trainer::experiment::ExperimentError::CheckpointOfOtherRun { .. })
+    ));
+
+    // Nor a run whose camera is late.
+    std::fs::write(&file, old.replace("\"rollouts\":3", "\"rollouts\":6")).unwrap();
+    let late = LearnConfig {
+        vision_latency: 0.01,
+        ..fixed(config(Tracking::Ideal, 6))
+    };
+    let executor = SimExecutor::serial(task.as_ref(), 0.0, late.seed);
+    let refused = learn(task.as_ref(), &init, &late, &executor, Some(&dir), |_| {});
     assert!(matches!(
         refused,
         Err(host_trainer::experiment::ExperimentError::CheckpointOfOtherRun { .. })

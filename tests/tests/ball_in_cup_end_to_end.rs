@@ -85,3 +85,41 @@ fn the_same_seed_replays_the_same_pipeline() {
     let other = pipeline::run(&PipelineConfig { seed: 4, ..config }, &()).unwrap();
     assert_ne!(a.final_policy(), other.final_policy());
 }
+
+#[test]
+fn the_vision_latency_reaches_every_coupled_rollout_and_nothing_else() {
+    let mut config = reduced(5);
+    config.shape_rollouts = 40;
+    config.evaluation_trials = 10;
+    if let Some(c) = config.coupling.as_mut() {
+        c.rollouts = 50;
+    }
+    let late = PipelineConfig {
+        vision_latency: 0.01,
+        ..config
+    };
+    let (a, b) = (
+        pipeline::run(&config, &()).unwrap(),
+        pipeline::run(&late, &()).unwrap(),
+    );
+    // The shape stage's policies read no observation: the same run.
+    assert_eq!(a.shape.learning.curve, b.shape.learning.curve);
+    let (ca, cb) = (a.coupling.as_ref().unwrap(), b.coupling.as_ref().unwrap());
+    assert_eq!(ca.uncoupled, cb.uncoupled);
+    assert_eq!(
+        ca.uncoupled_test, cb.uncoupled_test,
+        "zero gains ignore the vision"
+    );
+    // The hand tuning, the coupling's learning and its evaluations see the
+    // late observations.
+    assert_ne!(ca.hand_tuned.tuning, cb.hand_tuned.tuning);
+    assert_ne!(ca.learning.curve, cb.learning.curve);
+    let returns = |run: &PipelineRun| -> Vec<f64> {
+        run.robustness
+            .iter()
+            .filter(|r| r.coupling == "hand-tuned")
+            .map(|r| r.evaluation.mean_return)
+            .collect()
+    };
+    assert_ne!(returns(&a), returns(&b));
+}

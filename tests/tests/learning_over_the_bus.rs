@@ -53,6 +53,7 @@ fn power_and_enac_on_reach_learn_the_same_over_the_bus() {
             batch_mean: Default::default(),
             test: host_trainer::experiment::TestSet::NOMINAL,
             tracking: Default::default(),
+            vision_latency: 0.0,
         };
         let (a, b) = both(&task, &init, &config);
         assert_eq!(a, b, "{}", algorithm.name());
@@ -89,6 +90,7 @@ fn coupling_gains_learned_with_perturbed_balls_and_200_hz_vision_are_the_same_ov
         batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
+        vision_latency: 0.0,
     };
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);
@@ -123,6 +125,7 @@ fn a_policy_that_starts_and_ends_moving_learns_the_same_over_the_bus() {
         batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
+        vision_latency: 0.0,
     };
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);

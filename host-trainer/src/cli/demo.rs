@@ -94,6 +94,11 @@ pub struct Args {
     /// commanded). Default: ideal.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
     tracking: Option<Tracking>,
+    /// Vision: delay from a 200 Hz sample of the ball to its use, seconds,
+    /// in every stage's rollouts, the hand tuning and the evaluations (a
+    /// real camera's is one or two samples, 0.005–0.01).
+    #[arg(long, default_value_t = 0.0, value_parser = values::NON_NEGATIVE, value_name = "S")]
+    vision_latency: f64,
 }
 
 /// Where the coupling stage's learning starts.
@@ -109,6 +114,7 @@ impl Args {
     /// `config` with this command line's overrides of the coupling stage.
     fn adjust(&self, mut config: PipelineConfig) -> PipelineConfig {
         config.tracking = self.tracking.unwrap_or(config.tracking);
+        config.vision_latency = self.vision_latency;
         config.shape_sigma = self.shape_sigma.unwrap_or(config.shape_sigma);
         let p = &mut config.shape_power;
         p.memory = self.shape_memory.unwrap_or(p.memory);
@@ -192,8 +198,13 @@ pub fn run(args: &Args) -> Result<()> {
     let written = host_trainer::report::artifacts::write(&study, swing.as_ref(), &args.output)?;
     let table = study.table();
     say!("{}", pipeline::study::markdown(&table));
+    let camera = if args.vision_latency > 0.0 {
+        format!(", vision {} ms late", args.vision_latency * 1000.0)
+    } else {
+        String::new()
+    };
     say!(
-        "{} run(s) on the {} plant in {:.1} s; wrote {} files to {}",
+        "{} run(s) on the {} plant{camera} in {:.1} s; wrote {} files to {}",
         args.runs,
         args.tracking.unwrap_or_default(),
         start.elapsed().as_secs_f64(),

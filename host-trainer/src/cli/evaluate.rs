@@ -39,6 +39,9 @@ pub struct Args {
     /// commanded). Default: ideal.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
     tracking: Option<Tracking>,
+    /// Vision: delay from a 200 Hz sample of the ball to its use, seconds.
+    #[arg(long, default_value_t = 0.0, value_parser = values::NON_NEGATIVE, value_name = "S")]
+    vision_latency: f64,
 }
 
 pub fn run(args: &Args) -> Result<()> {
@@ -52,7 +55,10 @@ pub fn run(args: &Args) -> Result<()> {
     let e = evaluate(
         task.as_ref(),
         &policy.to_params()?,
-        VisionModel::default(),
+        VisionModel {
+            latency: args.vision_latency,
+            ..VisionModel::default()
+        },
         &set,
         Trials::HeldOut,
     )?;

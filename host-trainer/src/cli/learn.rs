@@ -110,6 +110,11 @@ pub struct Args {
     /// commanded). Default: ideal; a resumed run keeps its checkpoint's.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
     tracking: Option<Tracking>,
+    /// Vision: delay from a 200 Hz sample of the ball to its use, seconds,
+    /// in the training rollouts and the learning curve's (recorded in the
+    /// checkpoint; a resumed run must give the same).
+    #[arg(long, default_value_t = 0.0, value_parser = values::NON_NEGATIVE, value_name = "S")]
+    vision_latency: f64,
 }
 
 impl Args {
@@ -159,6 +164,7 @@ impl Args {
                 seed: self.seed,
             },
             tracking,
+            vision_latency: self.vision_latency,
         })
     }
 }
@@ -181,7 +187,7 @@ pub fn run(args: &Args) -> Result<()> {
             let executor = SimExecutor {
                 task: task.as_ref(),
                 perturbation_scale: args.perturbation_scale,
-                vision: VisionModel::default(),
+                vision: config.vision(),
                 seed: args.seed,
                 parallel: true,
             };
@@ -191,14 +197,14 @@ pub fn run(args: &Args) -> Result<()> {
             let executor = BusExecutor::new(
                 task.as_ref(),
                 args.perturbation_scale,
-                VisionModel::default(),
+                config.vision(),
                 args.seed,
                 can_ports::bus::FaultModel::default(),
             );
             run_with(args, task.as_ref(), &init, &config, &executor)?
         }
         Transport::SocketCan(iface) => {
-            let executor = socketcan_executor(task.as_ref(), args, iface)?;
+            let executor = socketcan_executor(task.as_ref(), args, config.vision(), iface)?;
             run_with(args, task.as_ref(), &init, &config, executor.as_ref())?
         }
     };
@@ -256,16 +262,11 @@ fn run_with(
 fn socketcan_executor<'a>(
     task: &'a dyn Task,
     args: &Args,
+    vision: VisionModel,
     iface: &str,
 ) -> Result<Box<dyn Executor + 'a>> {
-    let executor = BusExecutor::socketcan(
-        task,
-        args.perturbation_scale,
-        VisionModel::default(),
-        args.seed,
-        iface,
-    )
-    .with_context(|| format!("cannot open SocketCAN interface {iface}"))?;
+    let executor = BusExecutor::socketcan(task, args.perturbation_scale, vision, args.seed, iface)
+        .with_context(|| format!("cannot open SocketCAN interface {iface}"))?;
     Ok(Box::new(executor))
 }
 
@@ -273,6 +274,7 @@ fn socketcan_executor<'a>(
 fn socketcan_executor<'a>(
     _task: &'a dyn Task,
     _args: &Args,
+    _vision: VisionModel,
     _iface: &str,
 ) -> Result<Box<dyn Executor + 'a>> {
     anyhow::bail!("the socketcan transport needs SocketCAN, which only Linux has")

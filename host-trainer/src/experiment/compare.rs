@@ -215,6 +215,7 @@ pub fn compare(
                 batch_mean: BatchMean::default(),
                 test: TestSet::NOMINAL,
                 tracking: config.tracking,
+                vision_latency: 0.0,
             };
             let executor = SimExecutor::serial(task, config.perturbation_scale, seed);
             let outcome = learn(task, init, &run, &executor, None, |_| {}).map_err(|e| {

@@ -50,6 +50,22 @@ pub struct LearnConfig {
     /// others). Checkpoints before version 4 have none: they were ideal.
     #[serde(default)]
     pub tracking: Tracking,
+    /// Seconds from a 200 Hz vision sample to the core, in every rollout of
+    /// the run: the executor's (which its caller builds with
+    /// [`LearnConfig::vision`]) and the learning curve's. Checkpoints
+    /// before it have none: they had no latency.
+    #[serde(default)]
+    pub vision_latency: f64,
+}
+
+impl LearnConfig {
+    /// The vision model of the run's rollouts.
+    pub fn vision(&self) -> VisionModel {
+        VisionModel {
+            latency: self.vision_latency,
+            ..VisionModel::default()
+        }
+    }
 }
 
 fn one() -> usize {
@@ -96,7 +112,9 @@ pub struct LearnOutcome {
 /// rollout is recorded, not just each candidate's success; 4: the
 /// configuration names the plant, [`LearnConfig::tracking`]; 5: it names
 /// the batch mean, PoWER may forget by age and its memory records each
-/// rollout's exploration as drawn).
+/// rollout's exploration as drawn; later version-5 checkpoints also name
+/// the vision's latency, [`LearnConfig::vision_latency`], and one without
+/// it had none).
 const CHECKPOINT_VERSION: u32 = 5;
 
 /// The oldest layout this build still reads: versions 3 and 4 are version
@@ -269,7 +287,7 @@ pub fn learn(
             _ => evaluate(
                 task,
                 &mean,
-                VisionModel::default(),
+                config.vision(),
                 &config.test,
                 Trials::LearningCurve,
             )?

@@ -2,7 +2,7 @@
 //! stage, and the coupling stage's settings.
 
 use sim_harness::tasks::ball_in_cup::{BallInCup, Tracking, ALPHA_COUPLING};
-use sim_harness::TaskId;
+use sim_harness::{TaskId, VisionModel};
 
 use crate::experiment::BatchMean;
 use crate::learn::tuning::{self, PowerChoices, COUPLING_SIGMA};
@@ -27,6 +27,9 @@ pub struct PipelineConfig {
     pub evaluation_trials: usize,
     /// The plant every stage runs on.
     pub tracking: Tracking,
+    /// Seconds from a 200 Hz vision sample to the core, in every stage's
+    /// rollouts and evaluations (0: none, the default).
+    pub vision_latency: f64,
 }
 
 /// The perceptual-coupling stage.
@@ -70,6 +73,7 @@ impl PipelineConfig {
             coupling: Some(CouplingConfig::default()),
             evaluation_trials: 200,
             tracking: Tracking::default(),
+            vision_latency: 0.0,
         }
     }
 
@@ -94,6 +98,15 @@ impl PipelineConfig {
             }),
             evaluation_trials: 200,
             tracking: Tracking::default(),
+            vision_latency: 0.0,
+        }
+    }
+
+    /// The vision model of every rollout of the pipeline.
+    pub fn vision(&self) -> VisionModel {
+        VisionModel {
+            latency: self.vision_latency,
+            ..VisionModel::default()
         }
     }
 }

@@ -172,6 +172,7 @@ pub fn tune(
     task: &BallInCup,
     coupled: &PolicyFile,
     scale: f64,
+    vision: VisionModel,
     seed: u64,
 ) -> Result<HandTuned, PipelineError> {
     let shape = structure(task, coupled)?;
@@ -187,7 +188,7 @@ pub fn tune(
             let score = evaluate(
                 task,
                 &policy.to_params()?,
-                VisionModel::default(),
+                vision,
                 &states,
                 Trials::LearningCurve,
             )?

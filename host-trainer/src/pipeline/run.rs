@@ -1,7 +1,7 @@
 //! One run of the pipeline: the stages in order, their results, and the
 //! held-out evaluation.
 
-use sim_harness::{Task, VisionModel};
+use sim_harness::Task;
 
 use super::config::{CouplingConfig, PipelineConfig};
 use super::error::PipelineError;
@@ -185,7 +185,7 @@ pub fn run(config: &PipelineConfig, progress: &dyn Progress) -> Result<PipelineR
             let evaluation = evaluate(
                 eval_task.as_ref(),
                 &policy.to_params()?,
-                VisionModel::default(),
+                config.vision(),
                 &held_out(scale),
                 Trials::HeldOut,
             )?;
@@ -218,7 +218,7 @@ fn shape_stage(
     let imitated_score = evaluate(
         task,
         &imitated.to_params()?,
-        VisionModel::default(),
+        config.vision(),
         &TestSet::NOMINAL,
         Trials::LearningCurve,
     )?
@@ -241,8 +241,12 @@ fn shape_stage(
         batch_mean: BatchMean::default(),
         test: TestSet::NOMINAL,
         tracking: config.tracking,
+        vision_latency: config.vision_latency,
     };
-    let executor = SimExecutor::serial(task, 0.0, learn_config.seed);
+    let executor = SimExecutor {
+        vision: learn_config.vision(),
+        ..SimExecutor::serial(task, 0.0, learn_config.seed)
+    };
     let total = config.shape_rollouts;
     let report = reporter(progress, format!("{}: shape", config.task), total);
     let learning = learn(task, &imitated, &learn_config, &executor, None, report)?;
@@ -261,7 +265,13 @@ fn coupling_stage(
 ) -> Result<CouplingStage, PipelineError> {
     let task = coupling.task(config.task, config.tracking);
     let uncoupled = expected::couple_to_own_motion(&task, learned, coupling.kernels)?;
-    let hand_tuned = hand_tuned::tune(&task, &uncoupled, 1.0, Stream::HandTuning.of(config.seed))?;
+    let hand_tuned = hand_tuned::tune(
+        &task,
+        &uncoupled,
+        1.0,
+        config.vision(),
+        Stream::HandTuning.of(config.seed),
+    )?;
     let test = TestSet {
         trials: coupling.test_trials,
         perturbation_scale: 1.0,
@@ -271,7 +281,7 @@ fn coupling_stage(
         Ok(evaluate(
             &task,
             &p.to_params()?,
-            VisionModel::default(),
+            config.vision(),
             &test,
             Trials::LearningCurve,
         )?
@@ -307,8 +317,12 @@ fn coupling_stage(
         batch_mean: coupling.batch_mean,
         test,
         tracking: config.tracking,
+        vision_latency: config.vision_latency,
     };
-    let executor = SimExecutor::serial(&task, 1.0, learn_config.seed);
+    let executor = SimExecutor {
+        vision: learn_config.vision(),
+        ..SimExecutor::serial(&task, 1.0, learn_config.seed)
+    };
     let total = coupling.rollouts;
     let report = reporter(progress, format!("{}: coupling", config.task), total);
     let learning = learn(&task, start, &learn_config, &executor, None, report)?;

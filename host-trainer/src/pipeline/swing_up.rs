@@ -66,6 +66,7 @@ pub fn run(
         batch_mean: BatchMean::default(),
         test: TestSet::NOMINAL,
         tracking: Tracking::Ideal,
+        vision_latency: 0.0,
     };
     let executor = SimExecutor::serial(task.as_ref(), 0.0, config.seed);
     let report = reporter(progress, format!("{TASK}: shape"), rollouts);

@@ -175,6 +175,7 @@ fn learning_matches_in_process(iface: &str) -> Result<(), String> {
         batch_mean: Default::default(),
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
+        vision_latency: 0.0,
     };
     let local = SimExecutor {
         task: &task,
