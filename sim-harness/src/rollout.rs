@@ -38,6 +38,16 @@ pub struct VisionModel {
     pub velocity_noise: f64,
 }
 
+impl VisionModel {
+    /// The default camera with its samples `latency` seconds late.
+    pub fn late(latency: f64) -> Self {
+        Self {
+            latency,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for VisionModel {
     /// 200 Hz as in the thesis, no latency, no noise.
     fn default() -> Self {

@@ -55,10 +55,7 @@ pub fn run(args: &Args) -> Result<()> {
     let e = evaluate(
         task.as_ref(),
         &policy.to_params()?,
-        VisionModel {
-            latency: args.vision_latency,
-            ..VisionModel::default()
-        },
+        VisionModel::late(args.vision_latency),
         &set,
         Trials::HeldOut,
     )?;

@@ -61,10 +61,7 @@ pub struct LearnConfig {
 impl LearnConfig {
     /// The vision model of the run's rollouts.
     pub fn vision(&self) -> VisionModel {
-        VisionModel {
-            latency: self.vision_latency,
-            ..VisionModel::default()
-        }
+        VisionModel::late(self.vision_latency)
     }
 }
 

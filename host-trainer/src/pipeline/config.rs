@@ -104,10 +104,7 @@ impl PipelineConfig {
 
     /// The vision model of every rollout of the pipeline.
     pub fn vision(&self) -> VisionModel {
-        VisionModel {
-            latency: self.vision_latency,
-            ..VisionModel::default()
-        }
+        VisionModel::late(self.vision_latency)
     }
 }
 
