@@ -16,6 +16,29 @@ fn small_reach_policy(kernels: u16) -> PolicyFile {
     PolicyFile::from_params(&params, &["q".to_string()], &[])
 }
 
+/// A run of `algorithm` with its tuned settings for `kernels` weights on
+/// `reach`, from the nominal start, scored on the nominal state.
+fn reach_config(algorithm: Algorithm, kernels: usize, rollouts: usize, seed: u64) -> LearnConfig {
+    LearnConfig {
+        task: sim_harness::TaskId::Reach,
+        algorithm,
+        settings: host_trainer::learn::tuning::settings(
+            sim_harness::TaskId::Reach,
+            algorithm,
+            kernels,
+        ),
+        kinds: ParamKindSet::WEIGHTS,
+        rollouts,
+        seed,
+        perturbation_scale: 0.0,
+        perturbation_batch: 1,
+        batch_mean: Default::default(),
+        test: host_trainer::experiment::TestSet::NOMINAL,
+        tracking: Default::default(),
+        vision_latency: 0.0,
+    }
+}
+
 fn raw_return(params: &HostParams) -> f64 {
     let mut policy = HostPolicy::new(params.clone()).unwrap();
     rollout(&Benchmark::reach(), &mut policy, &RolloutOptions::default())
@@ -40,24 +63,7 @@ fn every_learner_cuts_the_cost_of_the_reach_by_three_quarters_in_400_rollouts() 
     let init = small_reach_policy(10);
     let start = raw_return(&init.to_params().unwrap());
     for algorithm in Algorithm::ALL {
-        let config = LearnConfig {
-            task: sim_harness::TaskId::Reach,
-            algorithm,
-            settings: host_trainer::learn::tuning::settings(
-                sim_harness::TaskId::Reach,
-                algorithm,
-                10,
-            ),
-            kinds: ParamKindSet::WEIGHTS,
-            rollouts: 400,
-            seed: 3,
-            perturbation_scale: 0.0,
-            perturbation_batch: 1,
-            batch_mean: Default::default(),
-            test: host_trainer::experiment::TestSet::NOMINAL,
-            tracking: Default::default(),
-            vision_latency: 0.0,
-        };
+        let config = reach_config(algorithm, 10, 400, 3);
         let outcome = learn(&task, &init, &config, &executor(&task, 3), None, |_| {}).unwrap();
         let end = outcome.curve.last().unwrap().value;
         println!("{:>6}: {start:.1} -> {end:.1}", algorithm.name());
@@ -413,24 +419,7 @@ fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted
         Algorithm::Vpg,
         Algorithm::Cmaes,
     ] {
-        let config = LearnConfig {
-            task: sim_harness::TaskId::Reach,
-            algorithm,
-            settings: host_trainer::learn::tuning::settings(
-                sim_harness::TaskId::Reach,
-                algorithm,
-                6,
-            ),
-            kinds: ParamKindSet::WEIGHTS,
-            rollouts: 120,
-            seed: 9,
-            perturbation_scale: 0.0,
-            perturbation_batch: 1,
-            batch_mean: Default::default(),
-            test: host_trainer::experiment::TestSet::NOMINAL,
-            tracking: Default::default(),
-            vision_latency: 0.0,
-        };
+        let config = reach_config(algorithm, 6, 120, 9);
         let straight = learn(&task, &init, &config, &executor(&task, 9), None, |_| {}).unwrap();
         let dir = std::env::temp_dir().join(format!(
             "ht-ckpt-{}-{}",
@@ -484,24 +473,7 @@ fn a_checkpoint_of_another_run_is_refused() {
     let init = small_reach_policy(4);
     let dir = std::env::temp_dir().join(format!("ht-ckpt-other-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut config = LearnConfig {
-        task: sim_harness::TaskId::Reach,
-        algorithm: Algorithm::Power,
-        settings: host_trainer::learn::tuning::settings(
-            sim_harness::TaskId::Reach,
-            Algorithm::Power,
-            4,
-        ),
-        kinds: ParamKindSet::WEIGHTS,
-        rollouts: 5,
-        seed: 1,
-        perturbation_scale: 0.0,
-        perturbation_batch: 1,
-        batch_mean: Default::default(),
-        test: host_trainer::experiment::TestSet::NOMINAL,
-        tracking: Default::default(),
-        vision_latency: 0.0,
-    };
+    let mut config = reach_config(Algorithm::Power, 4, 5, 1);
     learn(
         &task,
         &init,
@@ -839,24 +811,7 @@ fn an_update_that_leaves_the_mean_as_it_was_runs_no_test_rollout() {
         plants: AtomicUsize::new(0),
     };
     let init = host_trainer::tasks::initial_policy(sim_harness::TaskId::Reach).unwrap();
-    let config = LearnConfig {
-        task: sim_harness::TaskId::Reach,
-        algorithm: Algorithm::Power,
-        settings: host_trainer::learn::tuning::settings(
-            sim_harness::TaskId::Reach,
-            Algorithm::Power,
-            10,
-        ),
-        kinds: ParamKindSet::WEIGHTS,
-        rollouts: 300,
-        seed: 1,
-        perturbation_scale: 0.0,
-        perturbation_batch: 1,
-        batch_mean: Default::default(),
-        test: host_trainer::experiment::TestSet::NOMINAL,
-        tracking: Default::default(),
-        vision_latency: 0.0,
-    };
+    let config = reach_config(Algorithm::Power, 10, 300, 1);
     let executor = SimExecutor::serial(&task, 0.0, 1);
     let outcome = learn(&task, &init, &config, &executor, None, |_| {}).unwrap();
     let curve = &outcome.curve;

@@ -18,6 +18,17 @@ fn reduced(seed: u64) -> PipelineConfig {
     config
 }
 
+/// [`reduced`] smaller still, for tests that compare whole runs.
+fn small(seed: u64) -> PipelineConfig {
+    let mut config = reduced(seed);
+    config.shape_rollouts = 40;
+    config.evaluation_trials = 10;
+    if let Some(c) = config.coupling.as_mut() {
+        c.rollouts = 50;
+    }
+    config
+}
+
 fn success_rate(run: &PipelineRun, coupling: &str, scale: f64) -> f64 {
     let e = run
         .robustness
@@ -70,12 +81,7 @@ fn imitation_misses_power_catches_and_learned_coupling_beats_none() {
 
 #[test]
 fn the_same_seed_replays_the_same_pipeline() {
-    let mut config = reduced(3);
-    config.shape_rollouts = 40;
-    config.evaluation_trials = 10;
-    if let Some(c) = config.coupling.as_mut() {
-        c.rollouts = 50;
-    }
+    let config = small(3);
     let (a, b) = (
         pipeline::run(&config, &()).unwrap(),
         pipeline::run(&config, &()).unwrap(),
@@ -88,12 +94,7 @@ fn the_same_seed_replays_the_same_pipeline() {
 
 #[test]
 fn the_vision_latency_reaches_every_coupled_rollout_and_nothing_else() {
-    let mut config = reduced(5);
-    config.shape_rollouts = 40;
-    config.evaluation_trials = 10;
-    if let Some(c) = config.coupling.as_mut() {
-        c.rollouts = 50;
-    }
+    let config = small(5);
     let late = PipelineConfig {
         vision_latency: 0.01,
         ..config
