@@ -77,32 +77,16 @@ impl<const E: usize> Deviation<E> {
         expected_velocity: &[f32; E],
         dims: usize,
     ) -> ObservationStatus {
-        let accepted = observation.filter(|o| {
-            o.position
-                .iter()
-                .take(dims)
-                .chain(o.velocity.iter().take(dims))
-                .all(|v| v.is_finite() && v.abs() <= OBSERVATION_LIMIT)
-        });
+        let accepted = observation
+            .filter(|o| within_limit(&o.position, dims) & within_limit(&o.velocity, dims));
         match accepted {
             Some(o) => {
-                let pairs = self
-                    .position
-                    .iter_mut()
-                    .zip(&o.position)
-                    .zip(expected)
-                    .take(dims);
-                for ((d, &y), &ybar) in pairs {
+                let positions = self.position.iter_mut().zip(&o.position).zip(expected);
+                let velocities = self.velocity.iter_mut().zip(&o.velocity);
+                let dims = positions.zip(velocities.zip(expected_velocity)).take(dims);
+                for (((d, &y), &ybar), ((dv, &yd), &ybard)) in dims {
                     *d = y - ybar;
-                }
-                let pairs = self
-                    .velocity
-                    .iter_mut()
-                    .zip(&o.velocity)
-                    .zip(expected_velocity)
-                    .take(dims);
-                for ((d, &y), &ybar) in pairs {
-                    *d = y - ybar;
+                    *dv = yd - ybard;
                 }
                 self.seen = true;
                 self.age = 0;
@@ -118,6 +102,18 @@ impl<const E: usize> Deviation<E> {
             }
         }
     }
+}
+
+/// Whether the first `dims` components are finite and within
+/// [`OBSERVATION_LIMIT`]: one comparison each, since a NaN or an infinity
+/// fails `|v| ≤ limit` too; all are compared, without an early exit.
+#[inline(always)]
+fn within_limit<const E: usize>(values: &[f32; E], dims: usize) -> bool {
+    let mut ok = true;
+    for v in values.iter().take(dims) {
+        ok &= v.abs() <= OBSERVATION_LIMIT;
+    }
+    ok
 }
 
 #[cfg(test)]

@@ -774,29 +774,83 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// The coupling term `Σ_j ψ̂_j (κ_jkᵀ (y − ȳ) + δ_jkᵀ (ẏ − ȳ̇))` of eq. 3.13
     /// for every dof `k` at once, over the coupling kernels in `active`.
     ///
-    /// The gains are stored dof-innermost, so the innermost loop runs over the
-    /// whole dof capacity with no dependency between its lanes and compiles to
-    /// vector instructions; entries outside the shape are zero.
+    /// The gains are stored dof-innermost, so on a target with vectors
+    /// ([`crate::basis::VECTOR`]) the innermost loop runs over a fixed number
+    /// of lanes with no dependency between them and compiles to vector
+    /// instructions: four when the shape has at most four dofs (ball-in-a-cup's
+    /// three Cartesian ones), else the whole capacity, whose entries outside
+    /// the shape are zero. Elsewhere it runs over the shape's dofs. Each
+    /// dof's sum takes its terms in the same order on every path, so the
+    /// bits do not depend on the lanes.
     #[inline]
     fn coupling_terms(&self, active: Range<usize>, psi: &[f32], out: &mut [f32; D]) {
+        let dofs = usize::from(self.params.shape.dofs);
+        if crate::basis::VECTOR {
+            if dofs <= 4 {
+                if let Some(lanes) = out.first_chunk_mut::<4>() {
+                    return self.coupling_terms_on_lanes(active, psi, lanes);
+                }
+            }
+            return self.coupling_terms_on_lanes(active, psi, out);
+        }
         let ext = usize::from(self.params.shape.ext_dims);
         let kappa = self.params.kappa.get(active.clone()).unwrap_or(&[]);
         let delta = self.params.delta.get(active).unwrap_or(&[]);
         for ((&p, kappa_j), delta_j) in psi.iter().zip(kappa).zip(delta) {
-            let deviations = self
-                .deviation
-                .position
-                .iter()
-                .zip(&self.deviation.velocity)
-                .zip(kappa_j.iter().zip(delta_j))
-                .take(ext);
+            let deviations = self.deviations(kappa_j, delta_j, ext);
             for ((&dy, &dyd), (kappa_je, delta_je)) in deviations {
+                let (a, b) = (p * dy, p * dyd);
+                let lanes = out.iter_mut().zip(kappa_je).zip(delta_je);
+                for ((o, &k), &d) in lanes.take(dofs) {
+                    *o += a * k + b * d;
+                }
+            }
+        }
+    }
+
+    /// [`Self::coupling_terms`] for the first `L` dofs, `L` a compile-time
+    /// lane count (at most `D`).
+    #[inline(always)]
+    fn coupling_terms_on_lanes<const L: usize>(
+        &self,
+        active: Range<usize>,
+        psi: &[f32],
+        out: &mut [f32; L],
+    ) {
+        let ext = usize::from(self.params.shape.ext_dims);
+        let kappa = self.params.kappa.get(active.clone()).unwrap_or(&[]);
+        let delta = self.params.delta.get(active).unwrap_or(&[]);
+        for ((&p, kappa_j), delta_j) in psi.iter().zip(kappa).zip(delta) {
+            let deviations = self.deviations(kappa_j, delta_j, ext);
+            for ((&dy, &dyd), (kappa_je, delta_je)) in deviations {
+                let (Some(kappa_je), Some(delta_je)) =
+                    (kappa_je.first_chunk::<L>(), delta_je.first_chunk::<L>())
+                else {
+                    return;
+                };
                 let (a, b) = (p * dy, p * dyd);
                 for ((o, &k), &d) in out.iter_mut().zip(kappa_je).zip(delta_je) {
                     *o += a * k + b * d;
                 }
             }
         }
+    }
+
+    /// The first `ext` position and velocity deviations, each with its
+    /// kernel's gains for that external dimension.
+    #[inline(always)]
+    fn deviations<'a>(
+        &'a self,
+        kappa_j: &'a [[f32; D]; E],
+        delta_j: &'a [[f32; D]; E],
+        ext: usize,
+    ) -> impl Iterator<Item = ((&'a f32, &'a f32), (&'a [f32; D], &'a [f32; D]))> + 'a {
+        self.deviation
+            .position
+            .iter()
+            .zip(&self.deviation.velocity)
+            .zip(kappa_j.iter().zip(delta_j))
+            .take(ext)
     }
 }
 

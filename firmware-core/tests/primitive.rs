@@ -2,8 +2,8 @@
 
 use core_fixtures::{coupled_7dof, noise, params, perturbed_observation, plain_7dof, Fixture};
 use firmware_core::{
-    default_constants, Constant, Observation, ObservationStatus, ParamKind, PolicyError,
-    PolicyShape,
+    default_constants, Constant, Observation, ObservationStatus, ParamKind, Policy, PolicyError,
+    PolicyParams, PolicyShape,
 };
 
 fn one_dof(start: f32, goal: f32, amplitude: f32, weight: f32, duration: f32) -> Fixture {
@@ -628,4 +628,74 @@ fn an_exploring_policy_reports_the_deviates_it_added_in_the_order_they_were_draw
         Some(&[0.0f32; 3][..]),
         "a new movement"
     );
+}
+
+/// The commands of a coupled movement of `dofs` dofs over `ext` external
+/// dimensions at capacity `D`, perturbed every tick, as bits per dof.
+fn coupled_bits<const D: usize>(params: PolicyParams<D, 32, 16, 6>) -> Vec<Vec<u32>> {
+    let dofs = usize::from(params.shape.dofs);
+    let mut policy = Policy::<D, 32, 16, 6>::new(params).expect("valid shape");
+    let mut bits = vec![Vec::new(); dofs];
+    for t in 0..300 {
+        let o = core_fixtures::perturbed(&policy, t);
+        let out = policy.tick(Some(&o));
+        for (b, d) in bits.iter_mut().zip(&out.desired) {
+            b.extend([
+                d.position.to_bits(),
+                d.velocity.to_bits(),
+                d.acceleration.to_bits(),
+            ]);
+        }
+    }
+    bits
+}
+
+fn coupled_at<const D: usize>(dofs: u8, ext: u8) -> Vec<Vec<u32>> {
+    coupled_bits(core_fixtures::params_in::<D, 32, 16, 6>(
+        dofs, 12, 7, ext, 0.6,
+    ))
+}
+
+/// The coupling terms run over four vector lanes for shapes of up to four
+/// dofs and over the whole capacity otherwise (on targets with vectors):
+/// a dof's commands must not depend on which, nor on the capacity, nor on
+/// the other dofs. Each dof of a shape is checked against a one-dof policy
+/// with its parameters alone.
+#[test]
+fn a_coupled_dof_moves_the_same_whatever_the_capacity_and_the_other_dofs() {
+    for ext in 1..=3u8 {
+        for dofs in 1..=7u8 {
+            let params = core_fixtures::params_in::<8, 32, 16, 6>(dofs, 12, 7, ext, 0.6);
+            let host = coupled_bits(params.clone());
+            let at = |k| format!("{dofs} dofs, {ext} ext, {k}");
+            assert!(host == coupled_at::<7>(dofs, ext), "{}", at("capacity 7"));
+            let exact = match dofs {
+                1 => coupled_at::<1>(dofs, ext),
+                2 => coupled_at::<2>(dofs, ext),
+                3 => coupled_at::<3>(dofs, ext),
+                4 => coupled_at::<4>(dofs, ext),
+                5 => coupled_at::<5>(dofs, ext),
+                6 => coupled_at::<6>(dofs, ext),
+                _ => coupled_at::<7>(dofs, ext),
+            };
+            assert!(host == exact, "{}", at("capacity of the shape"));
+            for (k, dof_bits) in host.iter().enumerate() {
+                let mut alone = params.clone();
+                alone.shape.dofs = 1;
+                alone.dofs[0] = params.dofs[k];
+                for gains in [&mut alone.kappa, &mut alone.delta] {
+                    for lanes in gains.iter_mut().flatten() {
+                        let own = lanes[k];
+                        *lanes = [0.0; 8];
+                        lanes[0] = own;
+                    }
+                }
+                for (j, lanes) in params.kappa.iter().enumerate() {
+                    assert_eq!(alone.kappa[j][0][0], lanes[0][k]);
+                }
+                let same = coupled_bits(alone)[0] == *dof_bits;
+                assert!(same, "{}", at(&format!("dof {k} alone")));
+            }
+        }
+    }
 }
