@@ -844,7 +844,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         kappa_j: &'a [[f32; D]; E],
         delta_j: &'a [[f32; D]; E],
         ext: usize,
-    ) -> impl Iterator<Item = ((&'a f32, &'a f32), (&'a [f32; D], &'a [f32; D]))> + 'a {
+    ) -> impl Iterator<Item = DeviationGains<'a, D>> + 'a {
         self.deviation
             .position
             .iter()
@@ -853,6 +853,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             .take(ext)
     }
 }
+
+/// A deviation `(y_e − ȳ_e, ẏ_e − ȳ̇_e)` with one kernel's gains `(κ_je, δ_je)`
+/// for it, dof-innermost.
+type DeviationGains<'a, const D: usize> = ((&'a f32, &'a f32), (&'a [f32; D], &'a [f32; D]));
 
 /// Where a tick's activations of one basis are: the window of kernels that
 /// can be non-zero and their values, in the policy's scratch (computed this
