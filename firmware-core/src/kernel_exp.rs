@@ -55,13 +55,10 @@ const ROUNDER: f32 = 12_582_912.0;
 
 /// `e^{−x}` for `x` in `[0, 40]` (clamped into it).
 #[inline]
-#[allow(
-    clippy::manual_clamp,
-    reason = "`clamp` keeps a NaN; `max` then `min` turn it into 0"
-)]
 pub fn exp_neg(x: f32) -> f32 {
-    // `max`/`min` with a NaN operand return the other one: NaN becomes 0.
-    let x = x.max(0.0).min(MAX_ARGUMENT);
+    // `max`/`min` with a NaN operand return the other one: NaN becomes 0
+    // (`clamp` would keep it).
+    let x = crate::math::min(crate::math::max(x, 0.0), MAX_ARGUMENT);
     // n = round(x log₂e) by the rounder (no float-to-integer conversion, so
     // the loops that call this vectorise): the sum's low bits are n.
     let shifted = x * LOG2_E + ROUNDER;

@@ -81,6 +81,36 @@ pub fn cos(x: f32) -> f32 {
     }
 }
 
+/// The larger of `x` and `y`, as the Cortex-M4F's `fmaxf` gives it: `y`
+/// when `x < y` or `x` is NaN, else `x` (so equal values, `±0` among them,
+/// give `x`).
+///
+/// Written as comparisons rather than `f32::max`, which a target without a
+/// `max` instruction (the Cortex-M4F) calls as a function: the limits clamp
+/// every command with a dozen of them per dof, and each kernel's
+/// exponential clamps its argument. Inlined, with the same result there and
+/// the same on every target.
+#[inline]
+pub fn max(x: f32, y: f32) -> f32 {
+    if x < y || x.is_nan() {
+        y
+    } else {
+        x
+    }
+}
+
+/// The smaller of `x` and `y`, as the Cortex-M4F's `fminf` gives it: `x`
+/// when `x < y` or `y` is NaN, else `y` (so equal values give `y`). See
+/// [`max`].
+#[inline]
+pub fn min(x: f32, y: f32) -> f32 {
+    if x < y || y.is_nan() {
+        x
+    } else {
+        y
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -117,5 +147,40 @@ mod tests {
         assert!(ln_err < ln_bound, "ln error {ln_err}");
         assert!(sqrt_err < sqrt_bound, "sqrt error {sqrt_err}");
         assert!(cos_err < cos_bound, "cos error {cos_err}");
+    }
+
+    #[test]
+    fn max_and_min_are_the_comparisons_of_fmaxf_and_fminf() {
+        let specials = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            1.0e-45,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            40.0,
+        ];
+        for &x in &specials {
+            for &y in &specials {
+                let (mx, mn) = (super::max(x, y), super::min(x, y));
+                if x.is_nan() || y.is_nan() {
+                    let other = if x.is_nan() { y } else { x };
+                    assert_eq!(mx.to_bits(), other.to_bits(), "max({x}, {y})");
+                    assert_eq!(mn.to_bits(), other.to_bits(), "min({x}, {y})");
+                } else if x == y {
+                    assert_eq!(mx.to_bits(), x.to_bits(), "max({x}, {y})");
+                    assert_eq!(mn.to_bits(), y.to_bits(), "min({x}, {y})");
+                } else {
+                    assert_eq!(mx.to_bits(), x.max(y).to_bits(), "max({x}, {y})");
+                    assert_eq!(mn.to_bits(), x.min(y).to_bits(), "min({x}, {y})");
+                }
+            }
+        }
     }
 }
