@@ -218,19 +218,31 @@ impl Vision {
         let t = tick as f64 * DT;
         // Index of the newest sample available now; the epsilon keeps sample
         // times that fall on a tick from flickering with rounding.
-        let k = ((t - self.model.latency) * self.model.rate_hz + 1e-9).floor() as i64;
+        let k = floor_to_i64((t - self.model.latency) * self.model.rate_hz + 1e-9);
         if k < 0 {
             return None;
         }
         if self.current.map(|c| c.0) != Some(k) {
             let sample_time = k as f64 / self.model.rate_hz;
-            let at =
-                ((sample_time / DT + 1e-9).floor() as usize).min(history.len().saturating_sub(1));
+            // A float's conversion to `usize` saturates at 0, so it is its
+            // floor's for every value.
+            let at = ((sample_time / DT + 1e-9) as usize).min(history.len().saturating_sub(1));
             let truth = history.get(at)?;
             let mut o = Observation::new([0.0; 6], [0.0; 6]);
+            let noisy = self.model.position_noise > 0.0 || self.model.velocity_noise > 0.0;
             for e in 0..dims.min(3) {
-                o.position[e] = (truth.position[e] + self.noise(self.model.position_noise)) as f32;
-                o.velocity[e] = (truth.velocity[e] + self.noise(self.model.velocity_noise)) as f32;
+                // Without noise nothing is drawn; `+ 0.0` keeps what adding
+                // a zero draw did to a `−0.0`.
+                let (p, v) = if noisy {
+                    (
+                        self.noise(self.model.position_noise),
+                        self.noise(self.model.velocity_noise),
+                    )
+                } else {
+                    (0.0, 0.0)
+                };
+                o.position[e] = (truth.position[e] + p) as f32;
+                o.velocity[e] = (truth.velocity[e] + v) as f32;
             }
             self.current = Some((k, o));
         }
@@ -242,6 +254,19 @@ impl Vision {
             Ok(n) if sigma > 0.0 => n.sample(&mut self.rng),
             _ => 0.0,
         }
+    }
+}
+
+/// `x.floor() as i64`, exactly, for every `x` (NaN gives 0, out-of-range
+/// values saturate), without the library call `floor` is on a baseline
+/// x86-64: the conversion truncates toward zero, which is the floor but for
+/// negative non-integers, one above it.
+fn floor_to_i64(x: f64) -> i64 {
+    let truncated = x as i64;
+    if truncated as f64 > x {
+        truncated.saturating_sub(1)
+    } else {
+        truncated
     }
 }
 
@@ -434,6 +459,43 @@ mod tests {
                 velocity: [0.0; 3],
             })
             .collect()
+    }
+
+    #[test]
+    fn the_floors_without_floor_are_the_floors() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.0 - f64::EPSILON,
+            -1.0 + f64::EPSILON / 2.0,
+            2f64.powi(52) + 0.5,
+            2f64.powi(53),
+            -(2f64.powi(53)),
+            2f64.powi(63),
+            -(2f64.powi(63)),
+            2f64.powi(63) - 1024.0,
+            1e300,
+            -1e300,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..100_000 {
+            let bits = rand::RngCore::next_u64(&mut rng);
+            values.push(f64::from_bits(bits));
+            values.push((bits >> 11) as f64 / 2f64.powi(40) - 4096.0);
+        }
+        for x in values {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x:e}");
+            assert_eq!(x as usize, x.floor() as usize, "{x:e}");
+        }
     }
 
     #[test]
