@@ -32,8 +32,8 @@ pub mod tasks;
 
 pub use demo::{Channel, DemoError, DemoErrorKind, Demonstration, WriteOptions};
 pub use rollout::{
-    rollout, rollout_cached, PhaseCache, RolloutError, RolloutOptions, RolloutResult, Trace,
-    VisionModel, DT,
+    rollout, rollout_cached, rollout_cached_into, PhaseCache, RolloutBuffers, RolloutError,
+    RolloutOptions, RolloutResult, RolloutSummary, Trace, VisionModel, DT,
 };
 pub use task::{
     ticks_for, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout,

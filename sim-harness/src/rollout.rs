@@ -18,7 +18,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::task::{ExternalState, Outcome, RewardTransform, Task};
+use crate::task::{ExternalState, Outcome, Plant, RewardTransform, Task};
 
 pub use crate::task::DT;
 
@@ -312,7 +312,9 @@ pub fn rollout(
     policy: &mut HostPolicy,
     options: &RolloutOptions,
 ) -> Result<RolloutResult, RolloutError> {
-    run(task, policy, None, options)
+    let mut buffers = RolloutBuffers::default();
+    let ran = run(task, policy, None, options, &mut buffers)?;
+    Ok(ran.into_result(buffers))
 }
 
 /// [`rollout`] with the kernels' activations replayed from `cache`: the
@@ -324,7 +326,74 @@ pub fn rollout_cached(
     cache: &mut PhaseCache,
     options: &RolloutOptions,
 ) -> Result<RolloutResult, RolloutError> {
-    run(task, policy, Some(cache), options)
+    let mut buffers = RolloutBuffers::default();
+    let ran = run(task, policy, Some(cache), options, &mut buffers)?;
+    Ok(ran.into_result(buffers))
+}
+
+/// [`rollout_cached`] into `buffers`: the rewards and the exploration's
+/// deviates are written over the buffers' last contents, in the capacity
+/// they already have, so a loop that hands back the buffers of its last
+/// rollout allocates nothing for them. The same values, bit for bit.
+pub fn rollout_cached_into(
+    task: &dyn Task,
+    policy: &mut HostPolicy,
+    cache: &mut PhaseCache,
+    options: &RolloutOptions,
+    buffers: &mut RolloutBuffers,
+) -> Result<RolloutSummary, RolloutError> {
+    run(task, policy, Some(cache), options, buffers)
+}
+
+/// What a rollout fills, tick by tick, and the plant it steps: kept from one
+/// rollout to the next by [`rollout_cached_into`]'s caller.
+#[derive(Default)]
+pub struct RolloutBuffers {
+    /// The reward of every step, as the task's equation gives it.
+    pub rewards: Vec<f64>,
+    /// With [`RolloutOptions::exploration`]: the deviates the core added to
+    /// each dof's forcing term, tick by tick (`ticks × dofs`,
+    /// dof-innermost); left empty otherwise.
+    pub exploration_noise: Vec<f32>,
+    /// The true external state of every tick, which the vision samples.
+    external: Vec<ExternalState>,
+    /// The last rollout's plant, rewritten for the next ([`Task::plant_in`]).
+    plant: Option<Box<dyn Plant>>,
+}
+
+impl std::fmt::Debug for RolloutBuffers {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RolloutBuffers")
+            .field("rewards", &self.rewards.len())
+            .field("exploration_noise", &self.exploration_noise.len())
+            .finish_non_exhaustive()
+    }
+}
+
+/// A rollout's result besides the buffers it filled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RolloutSummary {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// How the task makes returns positive.
+    pub transform: RewardTransform,
+    /// Every tick, when asked for.
+    pub trace: Option<Trace>,
+    /// Whether it explored, so that [`RolloutBuffers::exploration_noise`]
+    /// holds its deviates.
+    pub explored: bool,
+}
+
+impl RolloutSummary {
+    fn into_result(self, buffers: RolloutBuffers) -> RolloutResult {
+        RolloutResult {
+            rewards: buffers.rewards,
+            outcome: self.outcome,
+            transform: self.transform,
+            trace: self.trace,
+            exploration_noise: self.explored.then_some(buffers.exploration_noise),
+        }
+    }
 }
 
 // Never inlined into its two callers, so a profiler can count a rollout's
@@ -335,7 +404,8 @@ fn run(
     policy: &mut HostPolicy,
     cache: Option<&mut PhaseCache>,
     options: &RolloutOptions,
-) -> Result<RolloutResult, RolloutError> {
+    buffers: &mut RolloutBuffers,
+) -> Result<RolloutSummary, RolloutError> {
     let layout = task.layout();
     let shape = policy.shape();
     let dofs = usize::from(shape.dofs);
@@ -361,7 +431,13 @@ fn run(
     policy.reset();
 
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let mut plant = task.plant(&mut rng, options.perturbation_scale);
+    let RolloutBuffers {
+        rewards,
+        exploration_noise: noise,
+        external: history,
+        plant,
+    } = buffers;
+    let plant = task.plant_in(&mut rng, options.perturbation_scale, plant);
     let mut start = [firmware_core::DesiredState::default(); 8];
     for (s, p) in start.iter_mut().zip(&policy.params().dofs).take(dofs) {
         s.position = p.start;
@@ -371,8 +447,13 @@ fn run(
     let ticks = layout.ticks();
     let recorded_dims = layout.ext_dims.min(3);
     let table = cache.and_then(|c| c.table_for(policy, ticks));
-    let mut rewards = Vec::with_capacity(ticks);
-    let mut history = Vec::with_capacity(if ext > 0 { ticks } else { 0 });
+    rewards.clear();
+    rewards.reserve(ticks);
+    noise.clear();
+    history.clear();
+    if ext > 0 {
+        history.reserve(ticks);
+    }
     let mut trace = options.record.then(|| {
         let mut columns = vec!["t".to_string()];
         for name in &task.info().dofs {
@@ -398,13 +479,14 @@ fn run(
         }
     });
     let mut state = Vec::new();
-    let mut noise = options
-        .exploration
-        .map(|_| Vec::with_capacity(ticks * dofs));
+    let explored = options.exploration.is_some();
+    if explored {
+        noise.reserve(ticks * dofs);
+    }
     for tick in 0..ticks {
         let observation = if ext > 0 {
             history.push(plant.external().unwrap_or_default());
-            vision.observe(tick, &history, ext)
+            vision.observe(tick, history, ext)
         } else {
             None
         };
@@ -413,7 +495,7 @@ fn run(
             None => policy.tick(observation.as_ref()),
         };
         let commands = out.desired.get(..dofs).unwrap_or(&[]);
-        if let (Some(noise), Some(drawn)) = (noise.as_mut(), policy.last_deviates()) {
+        if let Some(drawn) = policy.last_deviates() {
             noise.extend_from_slice(drawn);
         }
         if let Some(trace) = trace.as_mut() {
@@ -439,12 +521,11 @@ fn run(
         }
         rewards.push(reward);
     }
-    Ok(RolloutResult {
-        rewards,
+    Ok(RolloutSummary {
         outcome: plant.outcome(),
         transform: layout.reward_transform,
         trace,
-        exploration_noise: noise,
+        explored,
     })
 }
 

@@ -157,6 +157,39 @@ pub trait Task: Send + Sync {
     /// at `perturbation_scale` times the task's nominal perturbation (0 for
     /// the nominal initial state).
     fn plant(&self, rng: &mut ChaCha8Rng, perturbation_scale: f64) -> Box<dyn Plant>;
+
+    /// [`Task::plant`] in `slot`: the same plant, drawn the same way, written
+    /// over the one the slot holds when that is of the task's kind (every
+    /// task here), so a loop of rollouts does not allocate one each.
+    fn plant_in<'s>(
+        &self,
+        rng: &mut ChaCha8Rng,
+        perturbation_scale: f64,
+        slot: &'s mut Option<Box<dyn Plant>>,
+    ) -> &'s mut dyn Plant {
+        slot.insert(self.plant(rng, perturbation_scale)).as_mut()
+    }
+}
+
+/// `fresh` in `slot`, in the box it holds if that holds a plant of the same
+/// kind, for [`Task::plant_in`].
+pub(crate) fn plant_in_place<P: Plant + 'static>(
+    slot: &mut Option<Box<dyn Plant>>,
+    fresh: P,
+) -> &mut dyn Plant {
+    let reusable = slot.as_mut().is_some_and(|old| old.as_any_mut().is::<P>());
+    if !reusable {
+        return slot.insert(Box::new(fresh)).as_mut();
+    }
+    match slot {
+        Some(old) => {
+            if let Some(same) = old.as_any_mut().downcast_mut::<P>() {
+                *same = fresh;
+            }
+            old.as_mut()
+        }
+        None => slot.insert(Box::new(fresh)).as_mut(),
+    }
 }
 
 /// One rollout's plant: the physics and the reward, stepped once per control tick.
@@ -181,6 +214,9 @@ pub trait Plant {
 
     /// The plant state now, in the order of [`Plant::state_columns`].
     fn state(&self, out: &mut Vec<f64>);
+
+    /// The plant as [`std::any::Any`], for [`Task::plant_in`] to tell its kind.
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any;
 }
 
 /// Which task: the identity every tool selects tasks by (`--task NAME` on

@@ -1,5 +1,7 @@
 //! A learning curve: the mean policy's score after every update.
 
+use std::fmt::Write as _;
+
 use serde::{Deserialize, Serialize};
 
 /// The mean policy's performance after an update.
@@ -28,8 +30,12 @@ pub fn curve_csv(curve: &[CurvePoint]) -> String {
             Some(false) => "0",
             None => "",
         };
-        let rate = p.success_rate.map_or(String::new(), |r| format!("{r}"));
-        out.push_str(&format!("{},{},{},{}\n", p.rollout, p.value, success, rate));
+        // Written into the string itself: no string per row.
+        let _ = write!(out, "{},{},{},", p.rollout, p.value, success);
+        if let Some(rate) = p.success_rate {
+            let _ = write!(out, "{rate}");
+        }
+        out.push('\n');
     }
     out
 }

@@ -5,7 +5,9 @@
 //! [`evaluate`] runs the set's rollouts, each from its own initial state
 //! drawn from the set's seed and purpose ([`Trials`]), and summarises: the
 //! success rate with a 95 % Wilson score interval, the mean return, and the
-//! distribution of the miss distance where the task has one.
+//! distribution of the miss distance where the task has one. [`curve_point`]
+//! is its learning-curve point alone, which a learning run takes after every
+//! update: the same figures without keeping every rollout.
 
 use firmware_core::HostParams;
 use rayon::prelude::*;
@@ -14,7 +16,7 @@ use sim_harness::{RolloutOptions, RolloutResult, Task, VisionModel};
 
 use super::curve::CurvePoint;
 use super::error::ExperimentError;
-use super::policies::run_rollout;
+use super::policies::{run_rollout, with_rollout};
 use super::seeds::Trials;
 
 /// A set of evaluation rollouts.
@@ -100,6 +102,61 @@ pub fn wilson_interval(k: usize, n: usize) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
+/// The options of rollout `number` of `set`, drawn for `purpose`.
+fn trial_options(
+    set: &TestSet,
+    purpose: Trials,
+    vision: VisionModel,
+    number: u64,
+) -> RolloutOptions {
+    RolloutOptions {
+        seed: purpose.seed(set.seed, number, set.perturbation_scale),
+        perturbation_scale: set.perturbation_scale,
+        vision,
+        ..RolloutOptions::default()
+    }
+}
+
+/// `evaluate(..).curve_point(0)`, bit for bit, without keeping the
+/// rollouts: each one's return and success are read from the thread's
+/// rollout buffers, so a set of one rollout allocates nothing.
+pub fn curve_point(
+    task: &dyn Task,
+    params: &HostParams,
+    vision: VisionModel,
+    set: &TestSet,
+    purpose: Trials,
+) -> Result<CurvePoint, ExperimentError> {
+    let run = |i: usize| {
+        let number = i as u64;
+        let options = trial_options(set, purpose, vision, number);
+        with_rollout(task, params, &options, number, |summary, buffers| {
+            (buffers.rewards.iter().sum::<f64>(), summary.outcome.success)
+        })
+    };
+    let trials = set.trials.max(1);
+    // The returns summed in rollout order, as `evaluate` sums them.
+    let (sum, successes) = if trials > 1 {
+        let each: Vec<(f64, Option<bool>)> = (0..trials)
+            .into_par_iter()
+            .map(run)
+            .collect::<Result<_, _>>()?;
+        let successes = each
+            .iter()
+            .try_fold(0, |k, (_, s)| s.map(|s| k + usize::from(s)));
+        (each.iter().map(|(r, _)| r).sum::<f64>(), successes)
+    } else {
+        let (r, success) = run(0)?;
+        ([r].iter().sum::<f64>(), success.map(usize::from))
+    };
+    Ok(CurvePoint {
+        rollout: 0,
+        value: sum / trials as f64,
+        success: successes.map(|k| k == trials),
+        success_rate: successes.map(|k| k as f64 / trials as f64),
+    })
+}
+
 /// Runs `params` on `task` without exploration on every rollout of `set`,
 /// their initial states drawn for `purpose`, with `vision`.
 pub fn evaluate(
@@ -111,12 +168,7 @@ pub fn evaluate(
 ) -> Result<Evaluation, ExperimentError> {
     let run = |i: usize| {
         let number = i as u64;
-        let options = RolloutOptions {
-            seed: purpose.seed(set.seed, number, set.perturbation_scale),
-            perturbation_scale: set.perturbation_scale,
-            vision,
-            ..RolloutOptions::default()
-        };
+        let options = trial_options(set, purpose, vision, number);
         run_rollout(task, params, &options, number)
     };
     let trials = set.trials.max(1);
@@ -158,6 +210,45 @@ pub fn evaluate(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_curve_point_is_the_evaluations_bit_for_bit() {
+        use sim_harness::TaskId;
+        let sets = [
+            TestSet::NOMINAL,
+            TestSet {
+                trials: 6,
+                perturbation_scale: 1.0,
+                seed: 11,
+            },
+        ];
+        for id in [TaskId::Reach, TaskId::BallInCup] {
+            let task = id.task();
+            let params = crate::tasks::initial_policy(id)
+                .unwrap()
+                .to_params()
+                .unwrap();
+            for set in &sets {
+                for purpose in [Trials::LearningCurve, Trials::HeldOut] {
+                    let vision = VisionModel::late(0.005);
+                    let full = evaluate(task.as_ref(), &params, vision, set, purpose).unwrap();
+                    let point = curve_point(task.as_ref(), &params, vision, set, purpose).unwrap();
+                    let expected = full.curve_point(0);
+                    assert_eq!(
+                        point.value.to_bits(),
+                        expected.value.to_bits(),
+                        "{id:?} {set:?}"
+                    );
+                    assert_eq!(point.success, expected.success, "{id:?} {set:?}");
+                    assert_eq!(
+                        point.success_rate.map(f64::to_bits),
+                        expected.success_rate.map(f64::to_bits),
+                        "{id:?} {set:?}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn wilson_interval_matches_known_values() {

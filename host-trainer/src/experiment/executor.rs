@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use sim_harness::{RewardTransform, RolloutOptions, Task, VisionModel};
 
 use super::error::ExperimentError;
-use super::policies::run_rollout;
+use super::policies::{run_rollout, with_rollout};
 use super::seeds::rollout_seed;
 use crate::learn::{Candidate, Feedback};
 
@@ -22,6 +22,20 @@ use crate::learn::{Candidate, Feedback};
 pub trait Executor {
     /// Runs `batch`, whose first rollout has number `first` in the run.
     fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError>;
+
+    /// [`Executor::execute`] into `feedback`, whose entries it overwrites:
+    /// an executor that can (the in-process one) writes each rollout's
+    /// rewards into the storage of the last batch's, allocating nothing
+    /// once it has their size. The same feedback either way.
+    fn execute_into(
+        &self,
+        batch: &[Candidate],
+        first: u64,
+        feedback: &mut Vec<Feedback>,
+    ) -> Result<(), ExperimentError> {
+        *feedback = self.execute(batch, first)?;
+        Ok(())
+    }
 }
 
 /// Runs candidates in this process on a simulated task, several at once.
@@ -59,14 +73,18 @@ impl<'a> SimExecutor<'a> {
         }
     }
 
-    fn run_one(&self, candidate: &Candidate, number: u64) -> Result<Feedback, ExperimentError> {
-        let options = RolloutOptions {
+    fn options(&self, candidate: &Candidate, number: u64) -> RolloutOptions {
+        RolloutOptions {
             seed: rollout_seed(self.seed, number),
             perturbation_scale: self.perturbation_scale,
             exploration: candidate.exploration,
             vision: self.vision,
             record: false,
-        };
+        }
+    }
+
+    fn run_one(&self, candidate: &Candidate, number: u64) -> Result<Feedback, ExperimentError> {
+        let options = self.options(candidate, number);
         let result = run_rollout(self.task, &candidate.params, &options, number)?;
         Ok(Feedback {
             rewards: result.rewards,
@@ -74,9 +92,59 @@ impl<'a> SimExecutor<'a> {
             exploration_noise: result.exploration_noise,
         })
     }
+
+    /// [`Self::run_one`] into `slot`: the rollout fills this thread's
+    /// buffers, which then trade places with the slot's vectors.
+    fn run_one_into(
+        &self,
+        candidate: &Candidate,
+        number: u64,
+        slot: &mut Feedback,
+    ) -> Result<(), ExperimentError> {
+        let options = self.options(candidate, number);
+        with_rollout(
+            self.task,
+            &candidate.params,
+            &options,
+            number,
+            |summary, buffers| {
+                std::mem::swap(&mut slot.rewards, &mut buffers.rewards);
+                slot.success = summary.outcome.success;
+                slot.exploration_noise = if summary.explored {
+                    let mut noise = slot.exploration_noise.take().unwrap_or_default();
+                    std::mem::swap(&mut noise, &mut buffers.exploration_noise);
+                    Some(noise)
+                } else {
+                    None
+                };
+            },
+        )
+    }
 }
 
 impl Executor for SimExecutor<'_> {
+    fn execute_into(
+        &self,
+        batch: &[Candidate],
+        first: u64,
+        feedback: &mut Vec<Feedback>,
+    ) -> Result<(), ExperimentError> {
+        feedback.truncate(batch.len());
+        feedback.resize_with(batch.len(), Feedback::default);
+        let run = |(i, (slot, c)): (usize, (&mut Feedback, &Candidate))| {
+            self.run_one_into(c, first + i as u64, slot)
+        };
+        if self.parallel && batch.len() > 1 {
+            feedback
+                .par_iter_mut()
+                .zip(batch.par_iter())
+                .enumerate()
+                .try_for_each(run)
+        } else {
+            feedback.iter_mut().zip(batch).enumerate().try_for_each(run)
+        }
+    }
+
     fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
         if self.parallel && batch.len() > 1 {
             batch
@@ -237,11 +305,38 @@ impl Averaging<'_> {
             .collect();
         Ok((averaged, Some(all)))
     }
+
+    /// [`Self::execute_each`] with the candidates' feedback written into
+    /// `feedback` ([`Executor::execute_into`]); with one rollout per
+    /// candidate that is the inner executor's, into the same storage.
+    pub fn execute_each_into(
+        &self,
+        batch: &[Candidate],
+        first: u64,
+        feedback: &mut Vec<Feedback>,
+    ) -> Result<Option<Vec<Feedback>>, ExperimentError> {
+        if self.perturbations.max(1) == 1 {
+            self.inner.execute_into(batch, first, feedback)?;
+            return Ok(None);
+        }
+        let (averaged, each) = self.execute_each(batch, first)?;
+        *feedback = averaged;
+        Ok(each)
+    }
 }
 
 impl Executor for Averaging<'_> {
     fn execute(&self, batch: &[Candidate], first: u64) -> Result<Vec<Feedback>, ExperimentError> {
         self.execute_each(batch, first)
             .map(|(averaged, _)| averaged)
+    }
+
+    fn execute_into(
+        &self,
+        batch: &[Candidate],
+        first: u64,
+        feedback: &mut Vec<Feedback>,
+    ) -> Result<(), ExperimentError> {
+        self.execute_each_into(batch, first, feedback).map(|_| ())
     }
 }

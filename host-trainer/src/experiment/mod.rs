@@ -28,7 +28,7 @@ pub mod seeds;
 pub use compare::{compare, near_optimum, summary_csv, CompareConfig, Comparison, Summary};
 pub use curve::{curve_csv, CurvePoint};
 pub use error::{CheckpointError, ExperimentError};
-pub use evaluate::{evaluate, wilson_interval, Evaluation, TestSet};
+pub use evaluate::{curve_point, evaluate, wilson_interval, Evaluation, TestSet};
 pub use executor::{Averaging, BatchMean, Executor, SimExecutor, UnknownBatchMean};
 pub use rollouts::{rollouts_csv, RolloutRecord};
 pub use run::{checkpoint_tracking, learn, new_learner, LearnConfig, LearnOutcome, RunState};

@@ -8,19 +8,27 @@
 //! which thread ran it or what ran there before. With the policy each
 //! thread keeps the phase table of its movement (`sim_harness::PhaseCache`):
 //! the candidates of a run share their bases, so the kernels' activations
-//! are computed once per thread, not once per tick of every rollout.
+//! are computed once per thread, not once per tick of every rollout, and
+//! the buffers its rollouts fill (`sim_harness::RolloutBuffers`), which the
+//! executor trades for those of the feedback it overwrites
+//! ([`with_rollout`]), so the rollouts allocate nothing for their rewards.
 
 use std::cell::RefCell;
 
 use firmware_core::{HostParams, HostPolicy, PolicyError};
-use sim_harness::{rollout_cached, PhaseCache, RolloutOptions, RolloutResult, Task};
+use sim_harness::{
+    rollout_cached, rollout_cached_into, PhaseCache, RolloutBuffers, RolloutOptions, RolloutResult,
+    RolloutSummary, Task,
+};
 
 use super::error::ExperimentError;
 
-/// A thread's policy and the phase table its rollouts replay.
+/// A thread's policy, the phase table its rollouts replay and the buffers
+/// they fill.
 struct Slot {
     policy: Box<HostPolicy>,
     phases: PhaseCache,
+    buffers: RolloutBuffers,
 }
 
 thread_local! {
@@ -31,13 +39,14 @@ thread_local! {
 /// table kept with it.
 fn with_slot<T>(
     params: &HostParams,
-    f: impl FnOnce(&mut HostPolicy, &mut PhaseCache) -> T,
+    f: impl FnOnce(&mut HostPolicy, &mut PhaseCache, &mut RolloutBuffers) -> T,
 ) -> Result<T, PolicyError> {
     SLOT.with(|cell| {
         // A nested call (f running another rollout) gets a policy of its own.
         let Ok(mut slot) = cell.try_borrow_mut() else {
             let mut own = Box::new(HostPolicy::new(params.clone())?);
-            return Ok(f(&mut own, &mut PhaseCache::new()));
+            let mut buffers = RolloutBuffers::default();
+            return Ok(f(&mut own, &mut PhaseCache::new(), &mut buffers));
         };
         let slot = match slot.as_mut() {
             Some(s) => {
@@ -47,9 +56,10 @@ fn with_slot<T>(
             None => slot.insert(Slot {
                 policy: Box::new(HostPolicy::new(params.clone())?),
                 phases: PhaseCache::new(),
+                buffers: RolloutBuffers::default(),
             }),
         };
-        Ok(f(&mut slot.policy, &mut slot.phases))
+        Ok(f(&mut slot.policy, &mut slot.phases, &mut slot.buffers))
     })
 }
 
@@ -58,7 +68,7 @@ pub fn with_policy<T>(
     params: &HostParams,
     f: impl FnOnce(&mut HostPolicy) -> T,
 ) -> Result<T, PolicyError> {
-    with_slot(params, |policy, _| f(policy))
+    with_slot(params, |policy, _, _| f(policy))
 }
 
 /// Rollout `number` of `params` on `task` with `options`, on this thread's
@@ -69,8 +79,31 @@ pub fn run_rollout(
     options: &RolloutOptions,
     number: u64,
 ) -> Result<RolloutResult, ExperimentError> {
-    with_slot(params, |policy, phases| {
+    with_slot(params, |policy, phases, _| {
         rollout_cached(task, policy, phases, options)
+    })
+    .map_err(|source| ExperimentError::InvalidCandidate {
+        rollout: number,
+        source,
+    })?
+    .map_err(|source| ExperimentError::Rollout {
+        rollout: number,
+        source,
+    })
+}
+
+/// [`run_rollout`] into this thread's buffers, which `take` reads (or
+/// trades for its own) after the rollout: the same values, and no
+/// allocation once the buffers have the rollouts' size.
+pub fn with_rollout<T>(
+    task: &dyn Task,
+    params: &HostParams,
+    options: &RolloutOptions,
+    number: u64,
+    take: impl FnOnce(RolloutSummary, &mut RolloutBuffers) -> T,
+) -> Result<T, ExperimentError> {
+    with_slot(params, |policy, phases, buffers| {
+        rollout_cached_into(task, policy, phases, options, buffers).map(|s| take(s, buffers))
     })
     .map_err(|source| ExperimentError::InvalidCandidate {
         rollout: number,

@@ -3,6 +3,8 @@
 //! next to `curve.csv`, and the pipeline counts the failures of exploration
 //! from it.
 
+use std::fmt::Write as _;
+
 use serde::{Deserialize, Serialize};
 
 use crate::learn::Feedback;
@@ -40,7 +42,8 @@ pub fn rollouts_csv(records: &[RolloutRecord]) -> String {
             Some(false) => "0",
             None => "",
         };
-        out.push_str(&format!("{},{},{}\n", r.rollout, r.value, success));
+        // Written into the string itself: no string per row.
+        let _ = writeln!(out, "{},{},{}", r.rollout, r.value, success);
     }
     out
 }

@@ -12,7 +12,7 @@ use sim_harness::{RewardTransform, Task, TaskId, VisionModel};
 
 use super::curve::CurvePoint;
 use super::error::{CheckpointError, ExperimentError};
-use super::evaluate::{evaluate, TestSet};
+use super::evaluate::{curve_point, TestSet};
 use super::executor::{Averaging, BatchMean, Executor};
 use super::rollouts::RolloutRecord;
 use super::seeds::{Stream, Trials};
@@ -262,13 +262,18 @@ pub fn learn(
     // does not enter its memory) keeps the last score instead of running
     // the same rollouts again.
     let mut scored: Option<(HostParams, CurvePoint)> = None;
+    // The batch and its feedback are kept from one update to the next, so
+    // that the candidates and the rewards are written into the storage of
+    // the last ones.
+    let (mut batch, mut feedback) = (Vec::new(), Vec::new());
     loop {
-        let batch = state.learner.ask();
+        state.learner.ask_into(&mut batch);
         let rollouts = batch.len() * per_candidate;
         if batch.is_empty() || state.rollouts_done + rollouts > config.rollouts {
             break;
         }
-        let (feedback, each) = averaging.execute_each(&batch, state.rollouts_done as u64)?;
+        let each =
+            averaging.execute_each_into(&batch, state.rollouts_done as u64, &mut feedback)?;
         let each = each.as_ref().unwrap_or(&feedback);
         state.learner.tell(&feedback)?;
         let done = state.rollouts_done;
@@ -281,14 +286,13 @@ pub fn learn(
         let mean = state.learner.mean();
         let point = match &scored {
             Some((last, point)) if last.same_active_bits(&mean) => *point,
-            _ => evaluate(
+            _ => curve_point(
                 task,
                 &mean,
                 config.vision(),
                 &config.test,
                 Trials::LearningCurve,
-            )?
-            .curve_point(0),
+            )?,
         };
         state.curve.push(CurvePoint {
             rollout: state.rollouts_done,

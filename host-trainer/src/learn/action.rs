@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::bookkeeping::rollout_noise;
+use super::bookkeeping::{rollout_noise_into, Noise};
 use super::learner::{Candidate, Feedback, LearnerError, Settings};
 use super::sampling::CandidatePool;
 use super::space::ParamSpace;
@@ -26,6 +26,13 @@ pub struct ActionExplorer {
     /// The candidates' parameters, reused from batch to batch.
     #[serde(skip)]
     candidates: CandidatePool,
+    /// A rollout's noise, rewritten for each (never part of a result).
+    #[serde(skip)]
+    pub(crate) noise: Noise,
+    /// The eligibilities' storage, handed out by [`Self::eligibilities`]
+    /// and back by [`Self::give_back`].
+    #[serde(skip)]
+    eligibilities: Vec<Vec<f64>>,
 }
 
 impl ActionExplorer {
@@ -38,6 +45,8 @@ impl ActionExplorer {
             rng: ChaCha8Rng::seed_from_u64(seed),
             pending: Vec::new(),
             candidates: CandidatePool::default(),
+            noise: Noise::default(),
+            eligibilities: Vec::new(),
         }
     }
 
@@ -66,7 +75,8 @@ impl ActionExplorer {
         Ok(std::mem::take(&mut self.pending))
     }
 
-    /// Eligibilities `ψ^{h,n}` of every rollout of the batch.
+    /// Eligibilities `ψ^{h,n}` of every rollout of the batch, in the
+    /// storage the last ones were handed back in ([`Self::give_back`]).
     pub fn eligibilities(
         &mut self,
         explorations: &[Exploration],
@@ -76,17 +86,27 @@ impl ActionExplorer {
         let dof_of: Vec<usize> = (0..self.space.len())
             .map(|i| usize::from(self.space.index(i).dof))
             .collect();
-        explorations
-            .iter()
-            .zip(feedback)
-            .map(|(&e, f)| {
-                let ticks = f.rewards.len();
-                let eps = rollout_noise(e, dofs, ticks, f.exploration_noise.as_deref());
-                let sigma2 = f64::from(e.sigma) * f64::from(e.sigma);
-                let sums = self.space.feature_noise_sums(&eps, &dof_of);
-                sums.into_iter().map(|s| s / sigma2).collect()
-            })
-            .collect()
+        let mut psi = std::mem::take(&mut self.eligibilities);
+        let rollouts = explorations.len().min(feedback.len());
+        psi.truncate(rollouts);
+        psi.resize_with(rollouts, Vec::new);
+        for ((&e, f), psi) in explorations.iter().zip(feedback).zip(&mut psi) {
+            let ticks = f.rewards.len();
+            let recorded = f.exploration_noise.as_deref();
+            rollout_noise_into(e, dofs, ticks, recorded, &mut self.noise);
+            let sigma2 = f64::from(e.sigma) * f64::from(e.sigma);
+            self.space
+                .feature_noise_sums_into(&self.noise, &dof_of, psi);
+            for s in psi.iter_mut() {
+                *s /= sigma2;
+            }
+        }
+        psi
+    }
+
+    /// The eligibilities' storage back, for the next batch's.
+    pub fn give_back(&mut self, eligibilities: Vec<Vec<f64>>) {
+        self.eligibilities = eligibilities;
     }
 
     /// The diagonal of the Fisher information of a rollout of `ticks` ticks,

@@ -89,6 +89,9 @@ impl Learner for AnyLearner {
     fn ask(&mut self) -> Vec<Candidate> {
         self.inner().ask()
     }
+    fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        self.inner().ask_into(batch)
+    }
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         self.inner().tell(feedback)
     }

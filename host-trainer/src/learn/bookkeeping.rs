@@ -22,17 +22,26 @@ pub fn transformed_return(rewards: &[f64], transform: RewardTransform) -> f64 {
 /// no positive counterpart; the transformed return is then the one terminal
 /// reward and `Q(t) = exp(R)` at every tick.
 pub fn reward_to_go(rewards: &[f64], transform: RewardTransform) -> Vec<f64> {
+    let mut q = Vec::with_capacity(rewards.len());
+    reward_to_go_into(rewards, transform, &mut q);
+    q
+}
+
+/// [`reward_to_go`] written over `q`, in the storage it has.
+pub fn reward_to_go_into(rewards: &[f64], transform: RewardTransform, q: &mut Vec<f64>) {
+    q.clear();
     match transform {
         RewardTransform::None => {
-            let mut q = vec![0.0; rewards.len()];
+            q.resize(rewards.len(), 0.0);
             let mut acc = 0.0;
             for (slot, r) in q.iter_mut().zip(rewards).rev() {
                 acc += r;
                 *slot = acc;
             }
-            q
         }
-        RewardTransform::ExpOfReturn => vec![transformed_return(rewards, transform); rewards.len()],
+        RewardTransform::ExpOfReturn => {
+            q.resize(rewards.len(), transformed_return(rewards, transform));
+        }
     }
 }
 
@@ -100,12 +109,27 @@ impl BestRollouts {
 
     /// Offers a rollout; it is kept if it is among the best. Among equal
     /// returns the older one stays ahead, so the order is deterministic.
-    pub fn offer(&mut self, mut rollout: Remembered) {
+    pub fn offer(&mut self, rollout: Remembered) {
+        self.offer_returning(rollout, &mut Vec::new());
+    }
+
+    /// [`Self::offer`], with every rollout the memory lets go of (forgotten,
+    /// pushed out, or the one offered when it is not kept) added to
+    /// `released`, so their storage can hold later ones.
+    pub fn offer_returning(&mut self, mut rollout: Remembered, released: &mut Vec<Remembered>) {
         self.offered += 1;
         rollout.offered = self.offered;
         let limit = if self.window > 0 {
             let oldest = self.offered.saturating_sub(self.window as u64);
-            self.entries.retain(|e| e.offered > oldest);
+            // In order, as `retain` would keep the rest (a few entries).
+            let mut i = 0;
+            while let Some(entry) = self.entries.get(i) {
+                if entry.offered <= oldest {
+                    released.push(self.entries.remove(i));
+                } else {
+                    i += 1;
+                }
+            }
             self.window
         } else {
             self.capacity
@@ -113,7 +137,11 @@ impl BestRollouts {
         let at = self.entries.partition_point(|e| e.value >= rollout.value);
         if at < limit {
             self.entries.insert(at, rollout);
-            self.entries.truncate(limit);
+            if self.entries.len() > limit {
+                released.extend(self.entries.drain(limit..));
+            }
+        } else {
+            released.push(rollout);
         }
     }
 
@@ -130,7 +158,7 @@ impl BestRollouts {
 }
 
 /// The per-step noise `ε[t][k]` of one rollout, tick by tick, in one buffer.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Noise {
     dofs: usize,
     values: Vec<f64>,
@@ -186,25 +214,37 @@ pub fn rollout_noise(
     ticks: usize,
     recorded: Option<&[f32]>,
 ) -> Noise {
+    let mut noise = Noise::default();
+    rollout_noise_into(exploration, dofs, ticks, recorded, &mut noise);
+    noise
+}
+
+/// [`rollout_noise`] written over `noise`, in the storage it has.
+pub fn rollout_noise_into(
+    exploration: Exploration,
+    dofs: usize,
+    ticks: usize,
+    recorded: Option<&[f32]>,
+    noise: &mut Noise,
+) {
+    noise.dofs = dofs;
+    noise.values.clear();
     match recorded {
-        Some(drawn) if drawn.len() == ticks * dofs => Noise {
-            dofs,
-            values: drawn.iter().map(|&x| f64::from(x)).collect(),
-        },
-        _ => replay_noise(exploration, dofs, ticks),
+        Some(drawn) if drawn.len() == ticks * dofs => {
+            noise.values.extend(drawn.iter().map(|&x| f64::from(x)));
+        }
+        _ => {
+            let mut stream = GaussianNoise::new(exploration);
+            let deviates = (0..ticks * dofs).map(|_| f64::from(stream.next_deviate()));
+            noise.values.extend(deviates);
+        }
     }
 }
 
 /// The per-step noise the core drew for `exploration`: one deviate per dof
 /// per tick, dof 0 first, exactly as `firmware_core::Policy::tick` draws.
 pub fn replay_noise(exploration: Exploration, dofs: usize, ticks: usize) -> Noise {
-    let mut noise = GaussianNoise::new(exploration);
-    Noise {
-        dofs,
-        values: (0..ticks * dofs)
-            .map(|_| f64::from(noise.next_deviate()))
-            .collect(),
-    }
+    rollout_noise(exploration, dofs, ticks, None)
 }
 
 /// The feedback of a `tell` must answer the candidates of the last `ask`.
@@ -295,6 +335,40 @@ mod tests {
         assert_eq!(seen[4], vec![2.0, 4.0]);
         assert_eq!(seen[5], vec![2.0, 4.0]);
         assert_eq!(seen[6], vec![6.0, 4.0]);
+    }
+
+    #[test]
+    fn a_memory_releases_every_rollout_it_lets_go_of_and_keeps_what_offer_keeps() {
+        let values = [0.95, 0.2, 0.5, 0.3, 0.4, 0.1, 0.6, 0.6, 0.05, 0.8];
+        for (capacity, window) in [(3, 0), (2, 4), (1, 1), (4, 6)] {
+            let (mut plain, mut returning) = (
+                BestRollouts::forgetting(capacity, window),
+                BestRollouts::forgetting(capacity, window),
+            );
+            let mut released = Vec::new();
+            for (i, &v) in values.iter().enumerate() {
+                let rollout = Remembered {
+                    theta: vec![i as f64],
+                    weights: vec![v],
+                    value: v,
+                    explored: vec![],
+                    offered: 0,
+                };
+                plain.offer(rollout.clone());
+                returning.offer_returning(rollout, &mut released);
+                assert_eq!(plain, returning, "capacity {capacity}, window {window}");
+                // Every rollout offered is held or released, once.
+                let mut seen: Vec<f64> = returning
+                    .entries
+                    .iter()
+                    .chain(&released)
+                    .map(|r| r.theta[0])
+                    .collect();
+                seen.sort_by(f64::total_cmp);
+                let offered: Vec<f64> = (0..=i).map(|k| k as f64).collect();
+                assert_eq!(seen, offered, "capacity {capacity}, window {window}");
+            }
+        }
     }
 
     #[test]

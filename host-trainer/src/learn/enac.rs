@@ -60,6 +60,7 @@ impl Learner for Enac {
             }
             Baseline::None => regression(&psi, &returns),
         };
+        self.explorer.give_back(psi);
         if let Some(g) = gradient {
             self.explorer.step(&g);
         }

@@ -13,6 +13,14 @@ pub trait Learner {
     fn algorithm(&self) -> Algorithm;
     /// The next batch of candidates.
     fn ask(&mut self) -> Vec<Candidate>;
+    /// [`Learner::ask`] into `batch`, whose last candidates it replaces: a
+    /// learner that keeps its candidates' storage (PoWER) writes them there
+    /// without allocating; the same candidates either way.
+    fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        // The last batch is let go of first, so its policies can be reused.
+        batch.clear();
+        batch.append(&mut self.ask());
+    }
     /// The per-step rewards of each candidate of the last batch, in order.
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError>;
     /// The current mean policy.
@@ -31,7 +39,7 @@ pub struct Candidate {
 }
 
 /// What one candidate earned: its per-step rewards as the task gives them.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Feedback {
     /// Reward of every control tick.
     pub rewards: Vec<f64>,

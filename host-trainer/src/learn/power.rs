@@ -40,9 +40,9 @@ use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::bookkeeping::{reward_to_go, BestRollouts, Remembered};
+use super::bookkeeping::{reward_to_go_into, BestRollouts, Remembered};
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{gaussian_around, CandidatePool};
+use super::sampling::{gaussian_around_into, CandidatePool};
 use super::space::ParamSpace;
 
 /// The smallest exploration the variance adaptation shrinks to, as a
@@ -69,6 +69,60 @@ pub struct Power {
     /// The candidates' parameters, reused from batch to batch.
     #[serde(skip)]
     candidates: CandidatePool,
+    /// Storage the learner reuses from rollout to rollout, so that asking
+    /// and telling allocate nothing once it is warm; what it holds never
+    /// reaches a result.
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+/// [`Power`]'s reusable storage.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    /// Rollouts the memory let go of: their vectors hold the next ones.
+    released: Vec<Remembered>,
+    /// Parameter vectors for the next candidates.
+    thetas: Vec<Vec<f64>>,
+    /// The remembered rollouts' factors `Q` at an update.
+    factors: Vec<f64>,
+    /// A rollout's reward-to-go.
+    reward_to_go: Vec<f64>,
+    /// The variance adaptation's sums per group.
+    pooled: Vec<((u8, ParamKind), f64, f64)>,
+}
+
+impl Scratch {
+    /// Storage for a candidate's `θ`: a spare one, or a released rollout's.
+    fn theta(&mut self) -> Vec<f64> {
+        if let Some(theta) = self.thetas.pop() {
+            return theta;
+        }
+        self.released
+            .iter_mut()
+            .rev()
+            .find(|r| r.theta.capacity() > 0)
+            .map(|r| std::mem::take(&mut r.theta))
+            .unwrap_or_default()
+    }
+
+    /// The rollout of `theta` to be remembered, in a released rollout's
+    /// storage (whose own `θ` is kept as a spare) or in a new one.
+    fn rollout(&mut self, theta: Vec<f64>) -> Remembered {
+        let Some(mut rollout) = self.released.pop() else {
+            return Remembered {
+                theta,
+                weights: Vec::new(),
+                value: 0.0,
+                explored: Vec::new(),
+                offered: 0,
+            };
+        };
+        let spare = std::mem::replace(&mut rollout.theta, theta);
+        if spare.capacity() > 0 {
+            self.thetas.push(spare);
+        }
+        rollout
+    }
 }
 
 impl Power {
@@ -92,6 +146,7 @@ impl Power {
             pending: Vec::new(),
             pending_unexplored: false,
             candidates: CandidatePool::default(),
+            scratch: Scratch::default(),
         }
     }
 
@@ -107,20 +162,19 @@ impl Power {
 
     /// The factors `Q` of the remembered rollouts' weights, best first: for
     /// returns `exp(R)`, `exp(R − R_best)`.
-    fn factors(&self) -> Vec<f64> {
+    fn factors(&self, factors: &mut Vec<f64>) {
         let entries = self.memory.entries();
         let best = entries.first().map_or(0.0, |e| e.value);
-        entries
-            .iter()
-            .map(|e| match self.transform {
-                RewardTransform::ExpOfReturn => libm::exp(e.value - best),
-                RewardTransform::None => 1.0,
-            })
-            .collect()
+        factors.clear();
+        factors.extend(entries.iter().map(|e| match self.transform {
+            RewardTransform::ExpOfReturn => libm::exp(e.value - best),
+            RewardTransform::None => 1.0,
+        }));
     }
 
     fn update(&mut self) {
-        let factors = self.factors();
+        let mut factors = std::mem::take(&mut self.scratch.factors);
+        self.factors(&mut factors);
         let entries = self.memory.entries();
         for (i, theta) in self.theta.iter_mut().enumerate() {
             let (mut num, mut den) = (0.0, 0.0);
@@ -139,6 +193,7 @@ impl Power {
         if self.settings.adapt_variance {
             self.adapt_variance(&factors);
         }
+        self.scratch.factors = factors;
     }
 
     /// `σᵢ = c_G σ₀ᵢ` from the remembered rollouts' explorations as drawn,
@@ -150,7 +205,8 @@ impl Power {
             (index.dof, index.kind)
         };
         let entries = self.memory.entries();
-        let mut pooled: Vec<((u8, ParamKind), f64, f64)> = Vec::new();
+        let mut pooled = std::mem::take(&mut self.scratch.pooled);
+        pooled.clear();
         for i in 0..self.theta.len() {
             let start = self.initial_sigma * self.space.unit(i);
             let (mut var, mut den) = (0.0, 0.0);
@@ -180,19 +236,26 @@ impl Power {
                 }
             }
         }
+        self.scratch.pooled = pooled;
     }
 
-    /// `Wᵢ = Σ_t aᵢ(t) Q(t)` of a rollout with `rewards`, per parameter.
-    fn weights(&mut self, rewards: &[f64]) -> Vec<f64> {
+    /// `Wᵢ = Σ_t aᵢ(t) Q(t)` of a rollout with `rewards`, per parameter,
+    /// written over `weights`.
+    fn weights(&mut self, rewards: &[f64], weights: &mut Vec<f64>) {
         let ticks = rewards.len();
         match self.transform {
             // Q(t) = exp(R) at every tick: the factor is applied at the
             // update, and `Σ_t aᵢ(t)` is the same for every rollout, summed
             // once with the features.
-            RewardTransform::ExpOfReturn => self.space.activation_sums(ticks).to_vec(),
+            RewardTransform::ExpOfReturn => {
+                weights.clear();
+                weights.extend_from_slice(self.space.activation_sums(ticks));
+            }
             RewardTransform::None => {
-                let q = reward_to_go(rewards, RewardTransform::None);
-                self.space.activation_weighted_sums(&q)
+                let mut q = std::mem::take(&mut self.scratch.reward_to_go);
+                reward_to_go_into(rewards, RewardTransform::None, &mut q);
+                self.space.activation_weighted_sums_into(&q, weights);
+                self.scratch.reward_to_go = q;
             }
         }
     }
@@ -204,20 +267,36 @@ impl Learner for Power {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let sigma = &self.sigma;
+        let mut batch = Vec::new();
+        self.ask_into(&mut batch);
+        batch
+    }
+
+    fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        // Let go of the last batch first, so its policies are rewritten in
+        // place; a pending θ not yet told is released the same way.
+        batch.clear();
+        self.scratch.thetas.append(&mut self.pending);
         let first = self.memory.entries().is_empty();
-        self.pending = (0..self.settings.batch)
-            .map(|_| gaussian_around(&self.theta, |k| sigma[k], &mut self.rng))
-            .collect();
         self.pending_unexplored = first && self.settings.remember_initial;
         if self.pending_unexplored {
-            self.pending.insert(0, self.theta.clone());
+            let mut theta = self.scratch.theta();
+            theta.clear();
+            theta.extend_from_slice(&self.theta);
+            self.pending.push(theta);
         }
-        self.pending
-            .iter()
-            .enumerate()
-            .map(|(k, theta)| self.candidates.candidate(k, &self.space, theta))
-            .collect()
+        for _ in 0..self.settings.batch {
+            let mut theta = self.scratch.theta();
+            let sigma = &self.sigma;
+            gaussian_around_into(&self.theta, |k| sigma[k], &mut self.rng, &mut theta);
+            self.pending.push(theta);
+        }
+        batch.extend(
+            self.pending
+                .iter()
+                .enumerate()
+                .map(|(k, theta)| self.candidates.candidate(k, &self.space, theta)),
+        );
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
@@ -236,25 +315,23 @@ impl Learner for Power {
                 }
             }
         }
-        let pending = std::mem::take(&mut self.pending);
+        let mut pending = std::mem::take(&mut self.pending);
         let unexplored = std::mem::take(&mut self.pending_unexplored);
-        for (k, (theta, f)) in pending.into_iter().zip(feedback).enumerate() {
-            let value = f.rewards.iter().sum();
-            let weights = self.weights(&f.rewards);
+        for (k, (theta, f)) in pending.drain(..).zip(feedback).enumerate() {
+            let mut rollout = self.scratch.rollout(theta);
+            rollout.value = f.rewards.iter().sum();
+            self.weights(&f.rewards, &mut rollout.weights);
+            rollout.explored.clear();
             let drawn = self.settings.adapt_variance && !(unexplored && k == 0);
-            let explored = if drawn {
-                theta.iter().zip(&self.theta).map(|(t, m)| t - m).collect()
-            } else {
-                Vec::new()
-            };
-            self.memory.offer(Remembered {
-                theta,
-                weights,
-                value,
-                explored,
-                offered: 0,
-            });
+            if drawn {
+                let explored = rollout.theta.iter().zip(&self.theta).map(|(t, m)| t - m);
+                rollout.explored.extend(explored);
+            }
+            self.memory
+                .offer_returning(rollout, &mut self.scratch.released);
         }
+        // The batch's outer vector too is kept for the next.
+        self.pending = pending;
         self.update();
         Ok(())
     }

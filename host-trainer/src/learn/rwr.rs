@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
-use super::bookkeeping::rollout_noise;
+use super::bookkeeping::rollout_noise_into;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
@@ -127,12 +127,13 @@ impl Learner for Rwr {
             return Ok(());
         }
         let space = &mut self.explorer.space;
+        let noise = &mut self.explorer.noise;
         let dofs = space.dofs();
         let ticks = feedback.first().map_or(0, |f| f.rewards.len());
         // The return-weighted mean noise per tick and dof, dof innermost.
         let mut mean_eps = vec![0.0; ticks * dofs];
         for ((e, w), f) in explorations.iter().zip(&weights).zip(feedback) {
-            let noise = rollout_noise(*e, dofs, ticks, f.exploration_noise.as_deref());
+            rollout_noise_into(*e, dofs, ticks, f.exploration_noise.as_deref(), noise);
             for (acc, eps) in mean_eps.chunks_exact_mut(dofs.max(1)).zip(noise.ticks()) {
                 for (a, x) in acc.iter_mut().zip(eps) {
                     *a += w / total * x;

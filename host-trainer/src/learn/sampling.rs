@@ -28,11 +28,25 @@ pub(crate) fn gaussian_around(
     sigma: impl Fn(usize) -> f64,
     rng: &mut ChaCha8Rng,
 ) -> Vec<f64> {
-    theta
-        .iter()
-        .enumerate()
-        .map(|(k, t)| t + sigma(k) * normal(rng))
-        .collect()
+    let mut drawn = Vec::with_capacity(theta.len());
+    gaussian_around_into(theta, sigma, rng, &mut drawn);
+    drawn
+}
+
+/// [`gaussian_around`] written over `drawn`, in the storage it has.
+pub(crate) fn gaussian_around_into(
+    theta: &[f64],
+    sigma: impl Fn(usize) -> f64,
+    rng: &mut ChaCha8Rng,
+    drawn: &mut Vec<f64>,
+) {
+    drawn.clear();
+    drawn.extend(
+        theta
+            .iter()
+            .enumerate()
+            .map(|(k, t)| t + sigma(k) * normal(rng)),
+    );
 }
 
 /// The parameters of a learner's candidates, kept from one batch to the

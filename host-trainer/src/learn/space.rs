@@ -378,6 +378,14 @@ impl ParamSpace {
     /// products) but computed over the ticks where `aᵢ` is not zero only
     /// ([`sum_on_support`]).
     pub fn activation_weighted_sums(&mut self, q: &[f64]) -> Vec<f64> {
+        let mut sums = Vec::new();
+        self.activation_weighted_sums_into(q, &mut sums);
+        sums
+    }
+
+    /// [`ParamSpace::activation_weighted_sums`] written over `sums`, in the
+    /// storage it has.
+    pub fn activation_weighted_sums_into(&mut self, q: &[f64], sums: &mut Vec<f64>) {
         let ticks = q.len();
         let finite = q.iter().all(|v| v.is_finite());
         let features = self.features(ticks);
@@ -386,12 +394,14 @@ impl ParamSpace {
             stride: 1,
             offset: 0,
         };
-        features
-            .activation
-            .iter()
-            .zip(&features.support)
-            .map(|(a, support)| sum_on_support(a, q, support, ticks, finite))
-            .collect()
+        sums.clear();
+        sums.extend(
+            features
+                .activation
+                .iter()
+                .zip(&features.support)
+                .map(|(a, support)| sum_on_support(a, q, support, ticks, finite)),
+        );
     }
 
     /// `Σ_t φᵢ(t) εₖ(t)` per parameter `i` of dof `k = dof_of[i]`, over the
@@ -399,10 +409,19 @@ impl ParamSpace {
     /// learners, with the bits of the plain sum in tick order but computed
     /// over the ticks where the kernel is active only ([`sum_on_support`]).
     pub fn feature_noise_sums(&mut self, eps: &Noise, dof_of: &[usize]) -> Vec<f64> {
+        let mut sums = Vec::new();
+        self.feature_noise_sums_into(eps, dof_of, &mut sums);
+        sums
+    }
+
+    /// [`ParamSpace::feature_noise_sums`] written over `sums`, in the
+    /// storage it has.
+    pub fn feature_noise_sums_into(&mut self, eps: &Noise, dof_of: &[usize], sums: &mut Vec<f64>) {
         let ticks = eps.len();
         let finite = eps.all_finite();
         let features = self.features(ticks);
-        features
+        sums.clear();
+        let each = features
             .feature
             .iter()
             .zip(&features.support)
@@ -418,8 +437,8 @@ impl ParamSpace {
                 }
                 // No noise on that dof: every product is `φ · 0.0`.
                 None => phi.iter().take(ticks).map(|p| p * 0.0).sum(),
-            })
-            .collect()
+            });
+        sums.extend(each);
     }
 
     /// `Σ_t` of [`ParamSpace::activations`] per parameter, in tick order.

@@ -101,6 +101,7 @@ impl Learner for Vpg {
             Baseline::Mean => gradient_with_baseline(&psi, &returns, mean_return(&returns)),
             Baseline::None => gradient_with_baseline(&psi, &returns, 0.0),
         };
+        self.explorer.give_back(psi);
         if self.explorer.settings.fisher_step {
             let fisher = self.explorer.batch_fisher_diagonal(feedback);
             scale_by_inverse(&mut g, &fisher);

@@ -24,7 +24,9 @@ use rand_chacha::ChaCha8Rng;
 use crate::demo::{Channel, Demonstration};
 use crate::synthetic::{minimum_jerk_profile, sample_times};
 use crate::task::TaskId;
-use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter};
+use crate::task::{
+    plant_in_place, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter,
+};
 
 /// The constants of both benchmark tasks.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -180,15 +182,30 @@ impl Task for Benchmark {
     }
 
     fn plant(&self, _rng: &mut ChaCha8Rng, _perturbation_scale: f64) -> Box<dyn Plant> {
+        Box::new(self.point_mass())
+    }
+
+    fn plant_in<'s>(
+        &self,
+        _rng: &mut ChaCha8Rng,
+        _perturbation_scale: f64,
+        slot: &'s mut Option<Box<dyn Plant>>,
+    ) -> &'s mut dyn Plant {
+        plant_in_place(slot, self.point_mass())
+    }
+}
+
+impl Benchmark {
+    fn point_mass(&self) -> PointMass {
         let n = self.ticks() - 1;
-        Box::new(PointMass {
+        PointMass {
             constants: self.constants,
             half: n / 2,
             via_tick: (self.constants.via_time * n as f64).round() as usize,
             q: 0.0,
             qd: 0.0,
             qdd: 0.0,
-        })
+        }
     }
 }
 
@@ -238,6 +255,10 @@ impl Plant for PointMass {
 
     fn state(&self, out: &mut Vec<f64>) {
         out.extend([self.q, self.qd, self.qdd]);
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
     }
 }
 

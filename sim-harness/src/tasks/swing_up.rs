@@ -27,7 +27,9 @@ use rand_chacha::ChaCha8Rng;
 use crate::demo::{Channel, Demonstration};
 use crate::synthetic::{minimum_jerk_profile, sample_times};
 use crate::task::TaskId;
-use crate::task::{Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter};
+use crate::task::{
+    plant_in_place, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter,
+};
 
 /// The constants of the swing-up.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -213,10 +215,25 @@ impl Task for SwingUp {
     }
 
     fn plant(&self, _rng: &mut ChaCha8Rng, _perturbation_scale: f64) -> Box<dyn Plant> {
-        Box::new(SwingUpPlant {
+        Box::new(self.hanging())
+    }
+
+    fn plant_in<'s>(
+        &self,
+        _rng: &mut ChaCha8Rng,
+        _perturbation_scale: f64,
+        slot: &'s mut Option<Box<dyn Plant>>,
+    ) -> &'s mut dyn Plant {
+        plant_in_place(slot, self.hanging())
+    }
+}
+
+impl SwingUp {
+    fn hanging(&self) -> SwingUpPlant {
+        SwingUpPlant {
             pendulum: Pendulum::hanging(self.constants),
             torque: 0.0,
-        })
+        }
     }
 }
 
@@ -270,6 +287,10 @@ impl Plant for SwingUpPlant {
 
     fn state(&self, out: &mut Vec<f64>) {
         out.extend([self.pendulum.angle, self.pendulum.velocity, self.torque]);
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
     }
 }
 

@@ -31,7 +31,8 @@ use super::physics::{
 use super::wam;
 use crate::task::TaskId;
 use crate::task::{
-    ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout, TaskParameter,
+    plant_in_place, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout,
+    TaskParameter,
 };
 
 /// Reward scaling `α` of eq. 4.18 in §4.4.
@@ -286,13 +287,29 @@ impl Task for BallInCup {
     }
 
     fn plant(&self, rng: &mut ChaCha8Rng, perturbation_scale: f64) -> Box<dyn Plant> {
+        Box::new(self.perturbed(rng, perturbation_scale))
+    }
+
+    fn plant_in<'s>(
+        &self,
+        rng: &mut ChaCha8Rng,
+        perturbation_scale: f64,
+        slot: &'s mut Option<Box<dyn Plant>>,
+    ) -> &'s mut dyn Plant {
+        plant_in_place(slot, self.perturbed(rng, perturbation_scale))
+    }
+}
+
+impl BallInCup {
+    /// The plant of one rollout, its initial state drawn from `rng`.
+    fn perturbed(&self, rng: &mut ChaCha8Rng, perturbation_scale: f64) -> BallInCupPlant {
         let mut draw = |sigma: f64| match Normal::new(0.0, sigma * perturbation_scale) {
             Ok(n) if sigma * perturbation_scale > 0.0 => n.sample(rng),
             _ => 0.0,
         };
         let perturbation = [draw(POSITION_PERTURBATION), draw(POSITION_PERTURBATION)];
         let velocity = [draw(VELOCITY_PERTURBATION), draw(VELOCITY_PERTURBATION)];
-        Box::new(BallInCupPlant {
+        BallInCupPlant {
             task: *self,
             perturbation,
             initial_velocity: velocity,
@@ -302,7 +319,7 @@ impl Task for BallInCup {
             cup: CupMotion::upright([0.0; 3], [0.0; 3], [0.0; 3]),
             crossing: None,
             rewarded: false,
-        })
+        }
     }
 }
 
@@ -480,6 +497,10 @@ impl Plant for BallInCupPlant {
             Some(b) => out.extend(b.position),
             None => out.extend([f64::NAN; 3]),
         }
+    }
+
+    fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
+        self
     }
 }
 

@@ -1,0 +1,87 @@
+//! PoWER's learning loop allocates nothing per rollout once it is warm: the
+//! candidates are written into the policies of the last batch, the rollouts
+//! into the buffers and the plant of the last, and the remembered rollouts
+//! into the storage of those the memory let go of. A counting global
+//! allocator compares a long run with a short one.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use host_trainer::experiment::{learn, LearnConfig, SimExecutor, TestSet};
+use host_trainer::learn::{tuning, Algorithm, ParamKindSet};
+use sim_harness::tasks::reach::Benchmark;
+use sim_harness::{TaskId, VisionModel};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+#[allow(unsafe_code)]
+// SAFETY: forwards to the system allocator unchanged; only counts calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations of a PoWER run of `rollouts` rollouts on the reach, on this
+/// thread only (the executor runs its batch of one serially).
+fn allocations_of_a_run(rollouts: usize) -> usize {
+    let task = Benchmark::reach();
+    let init = host_trainer::tasks::initial_policy(TaskId::Reach).expect("the reach's start");
+    let config = LearnConfig {
+        task: TaskId::Reach,
+        algorithm: Algorithm::Power,
+        settings: tuning::settings(TaskId::Reach, Algorithm::Power, 10),
+        kinds: ParamKindSet::WEIGHTS,
+        rollouts,
+        seed: 5,
+        perturbation_scale: 0.0,
+        perturbation_batch: 1,
+        batch_mean: Default::default(),
+        test: TestSet::NOMINAL,
+        tracking: Default::default(),
+        vision_latency: 0.0,
+    };
+    let executor = SimExecutor {
+        task: &task,
+        perturbation_scale: 0.0,
+        vision: VisionModel::default(),
+        seed: 5,
+        parallel: false,
+    };
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let outcome = learn(&task, &init, &config, &executor, None, |_| {}).expect("a run");
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(outcome.rollouts, rollouts);
+    after - before
+}
+
+#[test]
+fn power_allocates_nothing_per_rollout_once_warm() {
+    // Warms this thread's policy, phase table and rollout buffers.
+    allocations_of_a_run(50);
+    let short = allocations_of_a_run(200);
+    let long = allocations_of_a_run(1200);
+    // The curve and the rollout log grow by doubling: about ten more
+    // reallocations each for the thousand rollouts, and nothing per rollout.
+    let extra = long.saturating_sub(short);
+    assert!(
+        extra <= 40,
+        "{extra} more allocations for 1,000 more rollouts ({short} for 200, {long} for 1,200)"
+    );
+}
