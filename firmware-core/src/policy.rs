@@ -738,19 +738,14 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         if self.dof_goals.any() {
             self.dof_goals.add_to(self.ticks, &mut coupled);
         }
-        // Built where it is returned, so the commands are not copied.
-        let mut output = TickOutput {
-            desired: [DesiredState::default(); D],
-            phase: z,
-            observation: status,
-        };
+        let mut desired = [DesiredState::default(); D];
         let systems = self
             .dofs
             .iter_mut()
             .zip(&self.dof_constants)
             .zip(&self.params.dofs)
             .zip(&coupled)
-            .zip(output.desired.iter_mut().zip(self.deviates.iter_mut()))
+            .zip(desired.iter_mut().zip(self.deviates.iter_mut()))
             .take(dofs);
         for ((((state, constants), p), &c), (out, deviate)) in systems {
             let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
@@ -767,7 +762,11 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         }
         self.phase.step(self.gains.dt_tau, self.alpha_z);
         self.ticks = self.ticks.saturating_add(1);
-        output
+        TickOutput {
+            desired,
+            phase: z,
+            observation: status,
+        }
     }
 }
 

@@ -431,13 +431,7 @@ fn run(
     policy.reset();
 
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let RolloutBuffers {
-        rewards,
-        exploration_noise: noise,
-        external: history,
-        plant,
-    } = buffers;
-    let plant = task.plant_in(&mut rng, options.perturbation_scale, plant);
+    let plant = task.plant_in(&mut rng, options.perturbation_scale, &mut buffers.plant);
     let mut start = [firmware_core::DesiredState::default(); 8];
     for (s, p) in start.iter_mut().zip(&policy.params().dofs).take(dofs) {
         s.position = p.start;
@@ -447,6 +441,11 @@ fn run(
     let ticks = layout.ticks();
     let recorded_dims = layout.ext_dims.min(3);
     let table = cache.and_then(|c| c.table_for(policy, ticks));
+    // The buffers' vectors as locals for the loop (a vector behind a
+    // reference reloads its length at every push), handed back after it.
+    let mut rewards = std::mem::take(&mut buffers.rewards);
+    let mut noise = std::mem::take(&mut buffers.exploration_noise);
+    let mut history = std::mem::take(&mut buffers.external);
     rewards.clear();
     rewards.reserve(ticks);
     noise.clear();
@@ -486,7 +485,7 @@ fn run(
     for tick in 0..ticks {
         let observation = if ext > 0 {
             history.push(plant.external().unwrap_or_default());
-            vision.observe(tick, history, ext)
+            vision.observe(tick, &history, ext)
         } else {
             None
         };
@@ -521,6 +520,9 @@ fn run(
         }
         rewards.push(reward);
     }
+    buffers.rewards = rewards;
+    buffers.exploration_noise = noise;
+    buffers.external = history;
     Ok(RolloutSummary {
         outcome: plant.outcome(),
         transform: layout.reward_transform,
