@@ -17,8 +17,8 @@ use std::cell::RefCell;
 
 use firmware_core::{HostParams, HostPolicy, PolicyError};
 use sim_harness::{
-    rollout_cached, rollout_cached_into, PhaseCache, RolloutBuffers, RolloutOptions, RolloutResult,
-    RolloutSummary, Task,
+    rollout_cached, rollout_cached_into, PhaseCache, RolloutBuffers, RolloutError, RolloutOptions,
+    RolloutResult, RolloutSummary, Task,
 };
 
 use super::error::ExperimentError;
@@ -79,17 +79,10 @@ pub fn run_rollout(
     options: &RolloutOptions,
     number: u64,
 ) -> Result<RolloutResult, ExperimentError> {
-    with_slot(params, |policy, phases, _| {
+    let ran = with_slot(params, |policy, phases, _| {
         rollout_cached(task, policy, phases, options)
-    })
-    .map_err(|source| ExperimentError::InvalidCandidate {
-        rollout: number,
-        source,
-    })?
-    .map_err(|source| ExperimentError::Rollout {
-        rollout: number,
-        source,
-    })
+    });
+    as_experiment_error(ran, number)
 }
 
 /// [`run_rollout`] into this thread's buffers, which `take` reads (or
@@ -102,10 +95,19 @@ pub fn with_rollout<T>(
     number: u64,
     take: impl FnOnce(RolloutSummary, &mut RolloutBuffers) -> T,
 ) -> Result<T, ExperimentError> {
-    with_slot(params, |policy, phases, buffers| {
+    let ran = with_slot(params, |policy, phases, buffers| {
         rollout_cached_into(task, policy, phases, options, buffers).map(|s| take(s, buffers))
-    })
-    .map_err(|source| ExperimentError::InvalidCandidate {
+    });
+    as_experiment_error(ran, number)
+}
+
+/// A rollout's two ways to fail, a policy the core refuses or a rollout
+/// the task cannot run, as rollout `number`'s experiment error.
+fn as_experiment_error<T>(
+    ran: Result<Result<T, RolloutError>, PolicyError>,
+    number: u64,
+) -> Result<T, ExperimentError> {
+    ran.map_err(|source| ExperimentError::InvalidCandidate {
         rollout: number,
         source,
     })?
