@@ -86,10 +86,11 @@ pub fn cos(x: f32) -> f32 {
 /// give `x`).
 ///
 /// Written as comparisons rather than `f32::max`, which a target without a
-/// `max` instruction (the Cortex-M4F) calls as a function: the limits clamp
-/// every command with a dozen of them per dof, and each kernel's
-/// exponential clamps its argument. Inlined, with the same result there and
-/// the same on every target.
+/// `max` instruction (the Cortex-M4F) calls as a function: each kernel's
+/// exponential clamps its argument with one of each. Inlined, with the same
+/// result there and the same on every target. (The joint limits keep
+/// `f32::max`/`min`: inlined there, the dozen clamps per dof cost more flash
+/// than the secured firmware has for 20 fewer instructions a tick.)
 #[inline]
 pub fn max(x: f32, y: f32) -> f32 {
     if x < y || x.is_nan() {

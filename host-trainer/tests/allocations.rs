@@ -38,8 +38,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Allocations of a PoWER run of `rollouts` rollouts on the reach, on this
-/// thread only (the executor runs its batch of one serially).
+/// Allocations of a PoWER run of `rollouts` rollouts on the reach (the
+/// executor runs its batch of one serially, on this thread; the counter is
+/// the process's, and this file holds one test).
 fn allocations_of_a_run(rollouts: usize) -> usize {
     let task = Benchmark::reach();
     let init = host_trainer::tasks::initial_policy(TaskId::Reach).expect("the reach's start");

@@ -26,7 +26,9 @@ pub trait Executor {
     /// [`Executor::execute`] into `feedback`, whose entries it overwrites:
     /// an executor that can (the in-process one) writes each rollout's
     /// rewards into the storage of the last batch's, allocating nothing
-    /// once it has their size. The same feedback either way.
+    /// once it has their size. The same feedback either way; after an
+    /// error its contents are unspecified (some entries may be this
+    /// batch's, some the last one's).
     fn execute_into(
         &self,
         batch: &[Candidate],
