@@ -1,16 +1,17 @@
 //! PoWER's learning loop allocates nothing per rollout once it is warm: the
 //! candidates are written into the policies of the last batch, the rollouts
 //! into the buffers and the plant of the last, and the remembered rollouts
-//! into the storage of those the memory let go of. A counting global
-//! allocator compares a long run with a short one.
+//! into the storage of those the memory let go of; with several perturbed
+//! rollouts per candidate (§3.4) their average is written into the last
+//! batch's feedback too. A counting global allocator compares a long run
+//! with a short one.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use host_trainer::experiment::{learn, LearnConfig, SimExecutor, TestSet};
 use host_trainer::learn::{tuning, Algorithm, ParamKindSet};
-use sim_harness::tasks::reach::Benchmark;
-use sim_harness::{TaskId, VisionModel};
+use sim_harness::{Task, TaskId, VisionModel};
 
 struct Counting;
 
@@ -38,35 +39,37 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Allocations of a PoWER run of `rollouts` rollouts on the reach (the
-/// executor runs its batch of one serially, on this thread; the counter is
-/// the process's, and this file holds one test).
-fn allocations_of_a_run(rollouts: usize) -> usize {
-    let task = Benchmark::reach();
-    let init = host_trainer::tasks::initial_policy(TaskId::Reach).expect("the reach's start");
+/// Allocations of a PoWER run of `rollouts` rollouts on `id`, each
+/// candidate scored on `perturbations` perturbed rollouts (the executor runs
+/// serially, on this thread; the counter is the process's, and this file
+/// holds one test).
+fn allocations_of_a_run(id: TaskId, perturbations: usize, rollouts: usize) -> usize {
+    let task = id.task();
+    let init = host_trainer::tasks::initial_policy(id).expect("the task's start");
+    let scale = if perturbations > 1 { 1.0 } else { 0.0 };
     let config = LearnConfig {
-        task: TaskId::Reach,
+        task: id,
         algorithm: Algorithm::Power,
-        settings: tuning::settings(TaskId::Reach, Algorithm::Power, 10),
+        settings: tuning::settings(id, Algorithm::Power, 10),
         kinds: ParamKindSet::WEIGHTS,
         rollouts,
         seed: 5,
-        perturbation_scale: 0.0,
-        perturbation_batch: 1,
+        perturbation_scale: scale,
+        perturbation_batch: perturbations,
         batch_mean: Default::default(),
         test: TestSet::NOMINAL,
         tracking: Default::default(),
         vision_latency: 0.0,
     };
     let executor = SimExecutor {
-        task: &task,
-        perturbation_scale: 0.0,
+        task: task.as_ref() as &dyn Task,
+        perturbation_scale: scale,
         vision: VisionModel::default(),
         seed: 5,
         parallel: false,
     };
     let before = ALLOCATIONS.load(Ordering::SeqCst);
-    let outcome = learn(&task, &init, &config, &executor, None, |_| {}).expect("a run");
+    let outcome = learn(task.as_ref(), &init, &config, &executor, None, |_| {}).expect("a run");
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     assert_eq!(outcome.rollouts, rollouts);
     after - before
@@ -75,14 +78,26 @@ fn allocations_of_a_run(rollouts: usize) -> usize {
 #[test]
 fn power_allocates_nothing_per_rollout_once_warm() {
     // Warms this thread's policy, phase table and rollout buffers.
-    allocations_of_a_run(50);
-    let short = allocations_of_a_run(200);
-    let long = allocations_of_a_run(1200);
+    allocations_of_a_run(TaskId::Reach, 1, 50);
+    let short = allocations_of_a_run(TaskId::Reach, 1, 200);
+    let long = allocations_of_a_run(TaskId::Reach, 1, 1200);
     // The curve and the rollout log grow by doubling: about ten more
     // reallocations each for the thousand rollouts, and nothing per rollout.
     let extra = long.saturating_sub(short);
     assert!(
         extra <= 40,
         "{extra} more allocations for 1,000 more rollouts ({short} for 200, {long} for 1,200)"
+    );
+
+    // Ball-in-a-cup, each candidate on three perturbations: the batch of
+    // repeated candidates is one vector an update (100 updates more), and
+    // nothing per rollout. Both runs outlast the memory's window of 50
+    // candidates, which allocates its rollouts while it fills.
+    let short = allocations_of_a_run(TaskId::BallInCup, 3, 210);
+    let long = allocations_of_a_run(TaskId::BallInCup, 3, 510);
+    let extra = long.saturating_sub(short);
+    assert!(
+        extra <= 100 + 40,
+        "{extra} more allocations for 300 more perturbed rollouts ({short} for 210, {long} for 510)"
     );
 }

@@ -230,40 +230,45 @@ impl BatchMean {
 
     /// The feedback of one candidate from those of its rollouts.
     fn combine(self, group: &[Feedback], transform: RewardTransform) -> Feedback {
+        let mut combined = Feedback::default();
+        self.combine_into(group, transform, &mut combined);
+        combined
+    }
+
+    /// [`Self::combine`] written over `combined`, in the storage it has.
+    fn combine_into(self, group: &[Feedback], transform: RewardTransform, combined: &mut Feedback) {
         let k = group.len().max(1) as f64;
         let ticks = group.iter().map(|f| f.rewards.len()).max().unwrap_or(0);
-        let mut rewards = vec![0.0; ticks];
+        let rewards = &mut combined.rewards;
+        rewards.clear();
+        rewards.resize(ticks, 0.0);
         for f in group {
             for (sum, r) in rewards.iter_mut().zip(&f.rewards) {
                 *sum += r / k;
             }
         }
         if self == BatchMean::LogDomain && transform == RewardTransform::None {
-            let returns: Vec<f64> = group.iter().map(|f| f.rewards.iter().sum()).collect();
-            if returns.iter().all(|r| *r >= 0.0) {
-                let arithmetic: f64 = returns.iter().sum::<f64>() / k;
-                let logs = returns.iter().map(|r| libm::log(r.max(f64::MIN_POSITIVE)));
+            // Each rollout's return, summed again where it is needed: the
+            // same sums, in the same order, without a vector of them.
+            let returns = || group.iter().map(|f| f.rewards.iter().sum::<f64>());
+            if returns().all(|r| r >= 0.0) {
+                let arithmetic: f64 = returns().sum::<f64>() / k;
+                let logs = returns().map(|r| libm::log(r.max(f64::MIN_POSITIVE)));
                 let geometric = libm::exp(logs.sum::<f64>() / k);
                 let scale = if arithmetic > 0.0 {
                     geometric / arithmetic
                 } else {
                     0.0
                 };
-                for r in &mut rewards {
+                for r in rewards.iter_mut() {
                     *r *= scale;
                 }
             }
         }
-        let success = group
+        combined.success = group
             .iter()
-            .map(|f| f.success)
-            .collect::<Option<Vec<bool>>>()
-            .map(|s| s.iter().all(|x| *x));
-        Feedback {
-            rewards,
-            success,
-            exploration_noise: None,
-        }
+            .try_fold(true, |all, f| f.success.map(|s| all && s));
+        combined.exploration_noise = None;
     }
 }
 
@@ -309,21 +314,36 @@ impl Averaging<'_> {
     }
 
     /// [`Self::execute_each`] with the candidates' feedback written into
-    /// `feedback` ([`Executor::execute_into`]); with one rollout per
-    /// candidate that is the inner executor's, into the same storage.
+    /// `feedback` ([`Executor::execute_into`]) and, with more than one
+    /// rollout per candidate, every rollout's into `each` (then `true`);
+    /// both in the storage of the last batch's. With one rollout per
+    /// candidate the feedback is the inner executor's and `each` is left
+    /// alone (`false`).
     pub fn execute_each_into(
         &self,
         batch: &[Candidate],
         first: u64,
         feedback: &mut Vec<Feedback>,
-    ) -> Result<Option<Vec<Feedback>>, ExperimentError> {
-        if self.perturbations.max(1) == 1 {
+        each: &mut Vec<Feedback>,
+    ) -> Result<bool, ExperimentError> {
+        let k = self.perturbations.max(1);
+        if k == 1 {
             self.inner.execute_into(batch, first, feedback)?;
-            return Ok(None);
+            return Ok(false);
         }
-        let (averaged, each) = self.execute_each(batch, first)?;
-        *feedback = averaged;
-        Ok(each)
+        // One vector an update, of its size (the candidates' policies are
+        // shared, not copied).
+        let mut repeated = Vec::with_capacity(batch.len() * k);
+        for c in batch {
+            repeated.extend(std::iter::repeat_n(c, k).cloned());
+        }
+        self.inner.execute_into(&repeated, first, each)?;
+        feedback.truncate(batch.len());
+        feedback.resize_with(batch.len(), Feedback::default);
+        for (combined, group) in feedback.iter_mut().zip(each.chunks(k)) {
+            self.mean.combine_into(group, self.transform, combined);
+        }
+        Ok(true)
     }
 }
 
@@ -339,6 +359,7 @@ impl Executor for Averaging<'_> {
         first: u64,
         feedback: &mut Vec<Feedback>,
     ) -> Result<(), ExperimentError> {
-        self.execute_each_into(batch, first, feedback).map(|_| ())
+        self.execute_each_into(batch, first, feedback, &mut Vec::new())
+            .map(|_| ())
     }
 }

@@ -265,16 +265,16 @@ pub fn learn(
     // The batch and its feedback are kept from one update to the next, so
     // that the candidates and the rewards are written into the storage of
     // the last ones.
-    let (mut batch, mut feedback) = (Vec::new(), Vec::new());
+    let (mut batch, mut feedback, mut each) = (Vec::new(), Vec::new(), Vec::new());
     loop {
         state.learner.ask_into(&mut batch);
         let rollouts = batch.len() * per_candidate;
         if batch.is_empty() || state.rollouts_done + rollouts > config.rollouts {
             break;
         }
-        let each =
-            averaging.execute_each_into(&batch, state.rollouts_done as u64, &mut feedback)?;
-        let each = each.as_ref().unwrap_or(&feedback);
+        let first = state.rollouts_done as u64;
+        let averaged = averaging.execute_each_into(&batch, first, &mut feedback, &mut each)?;
+        let each = if averaged { &each } else { &feedback };
         state.learner.tell(&feedback)?;
         let done = state.rollouts_done;
         state.rollout_log.extend(
