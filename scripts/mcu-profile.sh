@@ -20,14 +20,9 @@ fail() { echo "mcu-profile: $*" >&2; exit 1; }
 lines=${1:-40}
 blocks=${2:-15}
 
-if ! command -v qemu-system-arm >/dev/null 2>&1; then
-  command -v apt-get >/dev/null 2>&1 || fail "qemu-system-arm is missing and apt-get is not available"
-  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq qemu-system-arm) >/dev/null \
-    || fail "could not install qemu-system-arm (apt-get failed)"
-fi
-if ! grep -qx thumbv7em-none-eabihf <<<"$(rustup target list --installed)"; then
-  rustup target add thumbv7em-none-eabihf
-fi
+# shellcheck source=scripts/mcu-tools.sh
+source scripts/mcu-tools.sh
+ensure_mcu_tools
 command -v python3 >/dev/null 2>&1 || fail "python3 is needed to sum the log"
 addr2line=$(command -v llvm-addr2line || command -v addr2line) || fail "addr2line is needed"
 
