@@ -1020,7 +1020,9 @@ impl<
 
     /// One control period at tick `now`.
     pub fn tick(&mut self, now: u32) -> NodeTick<D> {
-        self.tick_with(now, |policy, seen| policy.tick(seen))
+        self.tick_with(now, |policy, seen, out| {
+            policy.tick_into(seen, None::<&PhaseTable<&[f32], &[PhaseEntry]>>, out)
+        })
     }
 
     /// [`Node::tick`] with the active policy's kernel activations replayed
@@ -1034,7 +1036,9 @@ impl<
         V: AsRef<[f32]>,
         I: AsRef<[PhaseEntry]>,
     {
-        self.tick_with(now, |policy, seen| policy.tick_replaying(seen, table))
+        self.tick_with(now, |policy, seen, out| {
+            policy.tick_into(seen, Some(table), out)
+        })
     }
 
     /// The policy a rollout runs, once one is armed.
@@ -1046,7 +1050,7 @@ impl<
     fn tick_with(
         &mut self,
         now: u32,
-        step: impl FnOnce(&mut Policy<D, N, M, E>, Option<&Observation<E>>) -> TickOutput<D>,
+        step: impl FnOnce(&mut Policy<D, N, M, E>, Option<&Observation<E>>, &mut TickOutput<D>),
     ) -> NodeTick<D> {
         use ControllerState as S;
         for r in self.reassembly.iter_mut() {
@@ -1080,7 +1084,8 @@ impl<
                     .as_ref()
                     .filter(|(_, at)| now.wrapping_sub(*at) <= timeout)
                     .map(|(o, _)| o);
-                let out = step(policy, seen);
+                let mut out = TickOutput::default();
+                step(policy, seen, &mut out);
                 let dofs = usize::from(policy.shape().dofs);
                 for c in command.iter_mut().skip(dofs) {
                     c.velocity = 0.0;

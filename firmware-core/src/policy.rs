@@ -157,6 +157,18 @@ pub struct TickOutput<const D: usize> {
     pub observation: ObservationStatus,
 }
 
+impl<const D: usize> Default for TickOutput<D> {
+    /// Every desired state zero, phase zero, uncoupled: storage for
+    /// [`Policy::tick_into`].
+    fn default() -> Self {
+        Self {
+            desired: [DesiredState::default(); D],
+            phase: 0.0,
+            observation: ObservationStatus::Uncoupled,
+        }
+    }
+}
+
 /// A validated motor-primitive policy of capacity `D` dofs, `N` shape kernels,
 /// `M` coupling kernels and `E` external dimensions, with its movement state.
 #[derive(Debug, Clone)]
@@ -553,7 +565,34 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// `observation` is the external variable at this tick, or `None` when
     /// there is none; it is ignored by an uncoupled policy.
     pub fn tick(&mut self, observation: Option<&Observation<E>>) -> TickOutput<D> {
+        let mut out = TickOutput::default();
         let z = self.phase.phase();
+        self.compute_into(z, observation, &mut out);
+        out
+    }
+
+    /// The tick at phase `z` with its kernels computed, written into `out`
+    /// as [`Policy::tick_into`] does.
+    fn compute_into(
+        &mut self,
+        z: f32,
+        observation: Option<&Observation<E>>,
+        out: &mut TickOutput<D>,
+    ) {
+        let (active, coupling_active) = self.compute_activations(z);
+        self.advance_into(
+            z,
+            Activations::Scratch(active),
+            Activations::Scratch(coupling_active),
+            observation,
+            out,
+        );
+    }
+
+    /// The shape and coupling bases' active kernels at phase `z`, computed
+    /// into the policy's scratch activations.
+    #[inline(always)]
+    fn compute_activations(&mut self, z: f32) -> (Range<usize>, Range<usize>) {
         let active = self.basis.active_activations(z, &mut self.psi);
         let coupling_active = if self.params.shape.ext_dims > 0 {
             self.coupling_basis
@@ -561,12 +600,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         } else {
             0..0
         };
-        self.advance(
-            z,
-            Activations::Scratch(active),
-            Activations::Scratch(coupling_active),
-            observation,
-        )
+        (active, coupling_active)
     }
 
     /// [`Policy::tick`] with the kernels' activations taken from `table`
@@ -583,15 +617,40 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         V: AsRef<[f32]>,
         I: AsRef<[PhaseEntry]>,
     {
+        let mut out = TickOutput::default();
+        self.tick_into(observation, Some(table), &mut out);
+        out
+    }
+
+    /// [`Policy::tick_replaying`] (with a table) or [`Policy::tick`]
+    /// (without) written into `out`, for a loop that keeps one output: the
+    /// same bits as theirs in the desired states of the policy's dofs, the
+    /// phase and the observation status; the desired states past the
+    /// policy's dofs are left as they are (zero in a
+    /// [`TickOutput::default`]). Returning the output instead costs a copy
+    /// of the capacity's whole array every tick, which a wide load then
+    /// reads back from the narrow stores that just wrote it.
+    #[inline]
+    pub fn tick_into<V, I>(
+        &mut self,
+        observation: Option<&Observation<E>>,
+        table: Option<&PhaseTable<V, I>>,
+        out: &mut TickOutput<D>,
+    ) where
+        V: AsRef<[f32]>,
+        I: AsRef<[PhaseEntry]>,
+    {
         let z = self.phase.phase();
-        let Some(replayed) = table.at(&self.phase_key(), self.ticks, z) else {
-            return self.tick(observation);
+        let replayed = table.and_then(|t| t.at(&self.phase_key(), self.ticks, z));
+        let Some(replayed) = replayed else {
+            return self.compute_into(z, observation, out);
         };
-        self.advance(
+        self.advance_into(
             z,
             Activations::Table(replayed.shape, replayed.shape_values),
             Activations::Table(replayed.coupling, replayed.coupling_values),
             observation,
+            out,
         )
     }
 
@@ -681,16 +740,19 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         }
     }
 
-    /// The tick after its activations: the shape basis's and the coupling
-    /// basis's at phase `z`.
+    /// The tick after its activations (the shape basis's and the coupling
+    /// basis's at phase `z`), written into `output`: the desired states of
+    /// the policy's dofs, the phase and the observation status; the desired
+    /// states past the dofs are left as they are.
     #[inline(always)]
-    fn advance(
+    fn advance_into(
         &mut self,
         z: f32,
         shape_activations: Activations<'_>,
         coupling_activations: Activations<'_>,
         observation: Option<&Observation<E>>,
-    ) -> TickOutput<D> {
+        output: &mut TickOutput<D>,
+    ) {
         let shape = self.params.shape;
         let (dofs, ext) = (usize::from(shape.dofs), usize::from(shape.ext_dims));
         let (active, psi) = shape_activations.window(&self.psi);
@@ -738,14 +800,13 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         if self.dof_goals.any() {
             self.dof_goals.add_to(self.ticks, &mut coupled);
         }
-        let mut desired = [DesiredState::default(); D];
         let systems = self
             .dofs
             .iter_mut()
             .zip(&self.dof_constants)
             .zip(&self.params.dofs)
             .zip(&coupled)
-            .zip(desired.iter_mut().zip(self.deviates.iter_mut()))
+            .zip(output.desired.iter_mut().zip(self.deviates.iter_mut()))
             .take(dofs);
         for ((((state, constants), p), &c), (out, deviate)) in systems {
             let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
@@ -762,11 +823,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         }
         self.phase.step(self.gains.dt_tau, self.alpha_z);
         self.ticks = self.ticks.saturating_add(1);
-        TickOutput {
-            desired,
-            phase: z,
-            observation: status,
-        }
+        output.phase = z;
+        output.observation = status;
     }
 }
 

@@ -24,10 +24,13 @@ fn bits<const D: usize>(out: &TickOutput<D>) -> Vec<u32> {
 }
 
 /// Ticks `live` as it is and `replayed` from `table` side by side, with the
-/// same perturbed observations, and checks every output bit; returns how
-/// many ticks were replayed rather than computed.
+/// same perturbed observations, and checks every output bit; so do copies
+/// of each ticking into one kept output (`tick_into`, with the table and
+/// without). Returns how many ticks were replayed rather than computed.
 fn same_ticks(mut live: Fixture, mut replayed: Fixture, table: &Table, ticks: u32) -> u32 {
     let coupled = live.shape().ext_dims > 0;
+    let (mut live_into, mut replayed_into) = (live.clone(), replayed.clone());
+    let (mut out_live, mut out_replayed) = (TickOutput::default(), TickOutput::default());
     let mut from_table = 0;
     for t in 0..ticks {
         from_table += u32::from(replayed.replays_next_tick(table));
@@ -36,6 +39,12 @@ fn same_ticks(mut live: Fixture, mut replayed: Fixture, table: &Table, ticks: u3
         let b = replayed.tick_replaying(o.as_ref(), table);
         assert_eq!(bits(&a), bits(&b), "tick {t}");
         assert_eq!(a.observation, b.observation, "tick {t}");
+        live_into.tick_into(o.as_ref(), None::<&Table>, &mut out_live);
+        replayed_into.tick_into(o.as_ref(), Some(table), &mut out_replayed);
+        for into in [&out_live, &out_replayed] {
+            assert_eq!(bits(&a), bits(into), "tick {t}, into");
+            assert_eq!(a.observation, into.observation, "tick {t}, into");
+        }
     }
     from_table
 }
@@ -51,6 +60,20 @@ fn a_coupled_seven_dof_movement_replays_bit_for_bit() {
     let t = table(&policy, 750);
     assert!(policy.fits_phase_table(&t));
     assert_eq!(same_ticks(policy.clone(), policy, &t, 750), 750);
+}
+
+#[test]
+fn ticking_into_an_output_leaves_the_states_past_the_dofs_as_they_are() {
+    let mut policy = Fixture::new(shaped(2, 12, 0, 0, 1.0)).unwrap();
+    let t = table(&policy, 100);
+    let mut out = TickOutput::default();
+    for d in &mut out.desired {
+        d.position = 7.0;
+    }
+    policy.tick_into(None, Some(&t), &mut out);
+    let fresh = Fixture::new(shaped(2, 12, 0, 0, 1.0)).unwrap().tick(None);
+    assert_eq!(out.desired[..2], fresh.desired[..2]);
+    assert!(out.desired[2..].iter().all(|d| d.position == 7.0));
 }
 
 #[test]

@@ -13,7 +13,7 @@
 //! [`RolloutOptions::exploration`], noise the core itself draws from a seed
 //! (see `firmware_core::exploration`), which a trainer can replay exactly.
 
-use firmware_core::{Exploration, HostPolicy, Observation, PhaseEntry, PhaseTable};
+use firmware_core::{Exploration, HostPolicy, Observation, PhaseEntry, PhaseTable, TickOutput};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -482,6 +482,7 @@ fn run(
     if explored {
         noise.reserve(ticks * dofs);
     }
+    let mut out = TickOutput::default();
     for tick in 0..ticks {
         let observation = if ext > 0 {
             history.push(plant.external().unwrap_or_default());
@@ -489,10 +490,7 @@ fn run(
         } else {
             None
         };
-        let out = match table {
-            Some(table) => policy.tick_replaying(observation.as_ref(), table),
-            None => policy.tick(observation.as_ref()),
-        };
+        policy.tick_into(observation.as_ref(), table, &mut out);
         let commands = out.desired.get(..dofs).unwrap_or(&[]);
         if let Some(drawn) = policy.last_deviates() {
             noise.extend_from_slice(drawn);
