@@ -11,7 +11,7 @@
 use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
 use nalgebra::{DMatrix, DVector};
 
-use crate::rollout::{rollout, RolloutOptions};
+use crate::rollout::{rollout_cached_into, PhaseCache, RolloutBuffers, RolloutOptions};
 use crate::tasks::reach::Benchmark;
 
 /// The optimum of a benchmark task over its shape weights.
@@ -39,11 +39,51 @@ pub fn benchmark_params(task: &Benchmark) -> HostParams {
     p
 }
 
-fn evaluate(task: &Benchmark, params: &HostParams) -> f64 {
-    match HostPolicy::new(params.clone()) {
-        Ok(mut policy) => rollout(task, &mut policy, &RolloutOptions::default())
-            .map_or(f64::NEG_INFINITY, |r| r.raw_return()),
-        Err(_) => f64::NEG_INFINITY,
+/// Rollouts of the benchmark primitive with other shape weights, all in one
+/// policy, one phase table and one set of buffers (a few hundred rollouts per
+/// Newton step): the returns of fresh rollouts, bit for bit.
+struct Evaluator<'a> {
+    task: &'a Benchmark,
+    params: HostParams,
+    policy: Option<HostPolicy>,
+    cache: PhaseCache,
+    buffers: RolloutBuffers,
+}
+
+impl<'a> Evaluator<'a> {
+    fn new(task: &'a Benchmark) -> Self {
+        Self {
+            task,
+            params: benchmark_params(task),
+            policy: None,
+            cache: PhaseCache::new(),
+            buffers: RolloutBuffers::default(),
+        }
+    }
+
+    /// The return `Σ rₜ` with weights `w`, −∞ for weights the core refuses.
+    fn value(&mut self, w: &DVector<f64>) -> f64 {
+        for (slot, v) in self.params.dofs[0].weights.iter_mut().zip(w.iter()) {
+            *slot = *v as f32;
+        }
+        let policy = match self.policy.as_mut() {
+            Some(policy) => policy.load(&self.params).map(|()| policy),
+            None => HostPolicy::new(self.params.clone()).map(|p| self.policy.insert(p)),
+        };
+        let Ok(policy) = policy else {
+            return f64::NEG_INFINITY;
+        };
+        let options = RolloutOptions::default();
+        match rollout_cached_into(
+            self.task,
+            policy,
+            &mut self.cache,
+            &options,
+            &mut self.buffers,
+        ) {
+            Ok(_) => self.buffers.rewards.iter().sum(),
+            Err(_) => f64::NEG_INFINITY,
+        }
     }
 }
 
@@ -60,13 +100,14 @@ pub fn benchmark_optimum(task: &Benchmark) -> Optimum {
     let base = benchmark_params(task);
     let n = usize::from(task.constants().kernels);
     let mut w = DVector::<f64>::zeros(n);
-    let mut best = evaluate(task, &base);
+    let mut evaluator = Evaluator::new(task);
+    let mut best = evaluator.value(&w);
     let mut iterations = 0;
     // The return is quadratic, so differences are exact up to the core's f32
     // rounding; a large step keeps that rounding small next to the curvature.
     let h = 20.0;
     for _ in 0..20 {
-        let r = |x: &DVector<f64>| evaluate(task, &with_weights(&base, x));
+        let mut r = |x: &DVector<f64>| evaluator.value(x);
         let unit = |i: usize| DVector::<f64>::from_fn(n, |k, _| if k == i { h } else { 0.0 });
         let r0 = r(&w);
         let plus: Vec<f64> = (0..n).map(|i| r(&(&w + unit(i)))).collect();
