@@ -493,7 +493,11 @@ fn run(
         policy.tick_into(observation.as_ref(), table, &mut out);
         let commands = out.desired.get(..dofs).unwrap_or(&[]);
         if let Some(drawn) = policy.last_deviates() {
-            noise.extend_from_slice(drawn);
+            // A push per dof: `extend_from_slice` calls `memcpy` for the
+            // tick's one to eight values.
+            for &d in drawn {
+                noise.push(d);
+            }
         }
         if let Some(trace) = trace.as_mut() {
             state.clear();

@@ -261,7 +261,10 @@ pub fn learn(
     // update that leaves the mean as it was (PoWER's, when the new rollout
     // does not enter its memory) keeps the last score instead of running
     // the same rollouts again.
-    let mut scored: Option<(HostParams, CurvePoint)> = None;
+    let mut scored: Option<(Box<HostParams>, CurvePoint)> = None;
+    // The mean is written over the one before the last (`mean_into`), and
+    // the two change places by pointer: no 20 KB policy built or moved.
+    let mut mean = Box::new(state.learner.mean());
     // The batch and its feedback are kept from one update to the next, so
     // that the candidates and the rewards are written into the storage of
     // the last ones.
@@ -283,7 +286,7 @@ pub fn learn(
                 .map(|(i, f)| RolloutRecord::of(done + i + 1, f)),
         );
         state.rollouts_done += rollouts;
-        let mean = state.learner.mean();
+        state.learner.mean_into(&mut mean);
         let point = match &scored {
             Some((last, point)) if last.same_active_bits(&mean) => *point,
             _ => curve_point(
@@ -298,7 +301,11 @@ pub fn learn(
             rollout: state.rollouts_done,
             ..point
         });
-        scored = Some((mean, point));
+        let last = match scored.take() {
+            Some((last, _)) => std::mem::replace(&mut mean, last),
+            None => mean.clone(),
+        };
+        scored = Some((last, point));
         if let Some(f) = &file {
             write_checkpoint(f, &state)?;
         }

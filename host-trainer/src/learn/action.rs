@@ -151,4 +151,9 @@ impl ActionExplorer {
     pub fn mean(&self) -> HostParams {
         self.space.params(&self.theta)
     }
+
+    /// [`Learner::mean_into`] of the learners that explore with this.
+    pub fn mean_into(&self, params: &mut HostParams) {
+        self.space.write_params(&self.theta, params)
+    }
 }

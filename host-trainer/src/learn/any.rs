@@ -98,4 +98,7 @@ impl Learner for AnyLearner {
     fn mean(&self) -> HostParams {
         self.inner_ref().mean()
     }
+    fn mean_into(&self, params: &mut HostParams) {
+        self.inner_ref().mean_into(params)
+    }
 }

@@ -203,4 +203,8 @@ impl Learner for CmaEs {
     fn mean(&self) -> HostParams {
         self.space.params(&self.mean)
     }
+
+    fn mean_into(&self, params: &mut HostParams) {
+        self.space.write_params(&self.mean, params)
+    }
 }

@@ -70,4 +70,8 @@ impl Learner for Enac {
     fn mean(&self) -> HostParams {
         self.explorer.mean()
     }
+
+    fn mean_into(&self, params: &mut HostParams) {
+        self.explorer.mean_into(params)
+    }
 }

@@ -88,4 +88,8 @@ impl Learner for Fdg {
     fn mean(&self) -> HostParams {
         self.space.params(&self.theta)
     }
+
+    fn mean_into(&self, params: &mut HostParams) {
+        self.space.write_params(&self.theta, params)
+    }
 }

@@ -25,6 +25,14 @@ pub trait Learner {
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError>;
     /// The current mean policy.
     fn mean(&self) -> HostParams;
+    /// [`Learner::mean`] written over `params`, which holds an earlier mean
+    /// of this learner (from `mean` or `mean_into`): a learner whose mean
+    /// is its space's base with `θ` in place rewrites only the learned
+    /// entries ([`super::ParamSpace::write_params`]), instead of building
+    /// and moving a 20 KB policy every update.
+    fn mean_into(&self, params: &mut HostParams) {
+        *params = self.mean();
+    }
 }
 
 /// One policy to try.

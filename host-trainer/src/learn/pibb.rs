@@ -97,4 +97,8 @@ impl Learner for PiBB {
     fn mean(&self) -> HostParams {
         self.space.params(&self.theta)
     }
+
+    fn mean_into(&self, params: &mut HostParams) {
+        self.space.write_params(&self.theta, params)
+    }
 }

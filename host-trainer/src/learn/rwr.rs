@@ -165,4 +165,8 @@ impl Learner for Rwr {
     fn mean(&self) -> HostParams {
         self.explorer.mean()
     }
+
+    fn mean_into(&self, params: &mut HostParams) {
+        self.explorer.mean_into(params)
+    }
 }

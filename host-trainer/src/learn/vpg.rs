@@ -113,6 +113,10 @@ impl Learner for Vpg {
     fn mean(&self) -> HostParams {
         self.explorer.mean()
     }
+
+    fn mean_into(&self, params: &mut HostParams) {
+        self.explorer.mean_into(params)
+    }
 }
 
 #[cfg(test)]
