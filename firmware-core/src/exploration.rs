@@ -33,21 +33,41 @@ pub struct Exploration {
 }
 
 /// A stream of `N(0, σ²)` deviates.
+///
+/// Each Box–Muller pair is drawn one call ahead: the call that hands out a
+/// pair's second deviate draws the next pair, whose result that call does
+/// not return. The values and their order are those of drawing each pair
+/// when its first deviate is asked for; what changes is that a tick adding
+/// the deviate to its forcing term no longer waits for the pair's `ln`,
+/// `sqrt` and `cos` (about a hundred cycles of latency on the host), which
+/// the processor runs beside the tick instead.
 #[derive(Debug, Clone)]
 pub struct GaussianNoise {
     rng: Pcg32,
     sigma: f32,
-    spare: Option<f32>,
+    /// The drawn pair: its radius and first cosine, kept apart so the first
+    /// deviate is `σ · r · cos θ` in that order, and its second deviate,
+    /// `r · sin θ`.
+    radius: f32,
+    cosine: f32,
+    second: f32,
+    /// Whether the pair's first deviate was handed out.
+    first_taken: bool,
 }
 
 impl GaussianNoise {
     /// The stream named by `exploration`.
     pub fn new(exploration: Exploration) -> Self {
-        Self {
+        let mut noise = Self {
             rng: Pcg32::new(exploration.seed, STREAM),
             sigma: exploration.sigma,
-            spare: None,
-        }
+            radius: 0.0,
+            cosine: 0.0,
+            second: 0.0,
+            first_taken: false,
+        };
+        noise.draw_pair();
+        noise
     }
 
     /// A uniform deviate in `(0, 1]`, from the top 24 bits.
@@ -55,18 +75,28 @@ impl GaussianNoise {
         ((self.rng.next_u32() >> 8) + 1) as f32 * (1.0 / 16_777_216.0)
     }
 
-    /// The next deviate, `σ` times a standard normal one.
-    pub fn next_deviate(&mut self) -> f32 {
-        if let Some(z) = self.spare.take() {
-            return self.sigma * z;
-        }
+    /// The next Box–Muller pair, from the next two uniform deviates.
+    fn draw_pair(&mut self) {
         let u1 = self.uniform();
         let u2 = self.uniform();
         let radius = math::sqrt(-2.0 * math::ln(u1));
         let angle = core::f32::consts::TAU * u2;
+        self.radius = radius;
+        self.cosine = math::cos(angle);
         // sin(θ) = cos(θ − π/2) keeps the backend to one trigonometric function.
-        self.spare = Some(radius * math::cos(angle - core::f32::consts::FRAC_PI_2));
-        self.sigma * radius * math::cos(angle)
+        self.second = radius * math::cos(angle - core::f32::consts::FRAC_PI_2);
+        self.first_taken = false;
+    }
+
+    /// The next deviate, `σ` times a standard normal one.
+    pub fn next_deviate(&mut self) -> f32 {
+        if !self.first_taken {
+            self.first_taken = true;
+            return self.sigma * self.radius * self.cosine;
+        }
+        let z = self.sigma * self.second;
+        self.draw_pair();
+        z
     }
 }
 
@@ -90,6 +120,45 @@ mod tests {
             differs |= x != z;
         }
         assert!(differs);
+    }
+
+    /// The stream as it drew each pair when its first deviate was asked for.
+    struct DrawnWhenAsked {
+        rng: Pcg32,
+        sigma: f32,
+        spare: Option<f32>,
+    }
+
+    impl DrawnWhenAsked {
+        fn next(&mut self) -> f32 {
+            if let Some(z) = self.spare.take() {
+                return self.sigma * z;
+            }
+            let mut uniform = || ((self.rng.next_u32() >> 8) + 1) as f32 * (1.0 / 16_777_216.0);
+            let u1 = uniform();
+            let u2 = uniform();
+            let radius = math::sqrt(-2.0 * math::ln(u1));
+            let angle = core::f32::consts::TAU * u2;
+            self.spare = Some(radius * math::cos(angle - core::f32::consts::FRAC_PI_2));
+            self.sigma * radius * math::cos(angle)
+        }
+    }
+
+    #[test]
+    fn drawing_ahead_hands_out_the_same_bits() {
+        for (seed, sigma) in [(0, 1.0), (42, 2.5), (u64::MAX, 1e-3), (7, 30.0)] {
+            let e = Exploration { seed, sigma };
+            let mut ahead = GaussianNoise::new(e);
+            let mut asked = DrawnWhenAsked {
+                rng: Pcg32::new(seed, STREAM),
+                sigma,
+                spare: None,
+            };
+            for i in 0..10_001 {
+                let (a, b) = (ahead.next_deviate(), asked.next());
+                assert_eq!(a.to_bits(), b.to_bits(), "seed {seed}, deviate {i}");
+            }
+        }
     }
 
     #[test]
