@@ -854,6 +854,14 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let ext = usize::from(self.params.shape.ext_dims);
         let kappa = self.params.kappa.get(active.clone()).unwrap_or(&[]);
         let delta = self.params.delta.get(active).unwrap_or(&[]);
+        if ext == 3 {
+            if let (Some(y), Some(yd)) = (
+                self.deviation.position.first_chunk::<3>(),
+                self.deviation.velocity.first_chunk::<3>(),
+            ) {
+                return Self::coupling_terms_in_3d(psi, kappa, delta, (y, yd), dofs, out);
+            }
+        }
         for ((&p, kappa_j), delta_j) in psi.iter().zip(kappa).zip(delta) {
             let deviations = self.deviations(kappa_j, delta_j, ext);
             for ((&dy, &dyd), (kappa_je, delta_je)) in deviations {
@@ -862,6 +870,47 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 for ((o, &k), &d) in lanes.take(dofs) {
                     *o += a * k + b * d;
                 }
+            }
+        }
+    }
+
+    /// [`Self::coupling_terms`] without vectors for a three-dimensional
+    /// external variable (ball-in-a-cup's): each dof's sum is kept in a
+    /// register over a kernel's three dimensions, and each kernel's six
+    /// products `ψ̂_j (y_e − ȳ_e)`, `ψ̂_j (ẏ_e − ȳ̇_e)` over its dofs, instead of
+    /// every term loading and storing the sum. The terms are added in the
+    /// same order (kernel, then dimension), so the bits are the general
+    /// loop's.
+    #[inline]
+    fn coupling_terms_in_3d(
+        psi: &[f32],
+        kappa: &[[[f32; D]; E]],
+        delta: &[[[f32; D]; E]],
+        (y, yd): (&[f32; 3], &[f32; 3]),
+        dofs: usize,
+        out: &mut [f32; D],
+    ) {
+        for ((&p, kappa_j), delta_j) in psi.iter().zip(kappa).zip(delta) {
+            let (Some([k0, k1, k2]), Some([d0, d1, d2])) =
+                (kappa_j.first_chunk::<3>(), delta_j.first_chunk::<3>())
+            else {
+                return;
+            };
+            let ([y0, y1, y2], [v0, v1, v2]) = (*y, *yd);
+            let (a0, a1, a2) = (p * y0, p * y1, p * y2);
+            let (b0, b1, b2) = (p * v0, p * v1, p * v2);
+            let lanes = out
+                .iter_mut()
+                .zip(k0.iter().zip(d0))
+                .zip(k1.iter().zip(d1))
+                .zip(k2.iter().zip(d2))
+                .take(dofs);
+            for (((o, (&k0, &d0)), (&k1, &d1)), (&k2, &d2)) in lanes {
+                let mut sum = *o;
+                sum += a0 * k0 + b0 * d0;
+                sum += a1 * k1 + b1 * d1;
+                sum += a2 * k2 + b2 * d2;
+                *o = sum;
             }
         }
     }
