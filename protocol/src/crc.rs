@@ -37,11 +37,26 @@ impl Crc32 {
     }
 
     /// Adds `bytes`.
+    ///
+    /// Four bytes at a time where it can: for a reflected CRC, XORing a
+    /// little-endian word into the register and then taking four table
+    /// steps is the four byte steps (each step consumes the low byte, and
+    /// the word's later bytes only move down with the register), with one
+    /// load and no loop control per byte: about four instructions a byte
+    /// on the Cortex-M4F instead of seven, with the same 1 KiB table.
     #[allow(clippy::indexing_slicing, reason = "the index is masked to 0..=255")]
     pub fn update(&mut self, bytes: &[u8]) {
+        let step = |c: u32| TABLE[(c & 0xFF) as usize] ^ (c >> 8);
         let mut c = self.0;
-        for &b in bytes {
-            c = TABLE[((c ^ u32::from(b)) & 0xFF) as usize] ^ (c >> 8);
+        let mut words = bytes.chunks_exact(4);
+        for word in &mut words {
+            let mut w = [0u8; 4];
+            w.copy_from_slice(word);
+            c ^= u32::from_le_bytes(w);
+            c = step(step(step(step(c))));
+        }
+        for &b in words.remainder() {
+            c = step(c ^ u32::from(b));
         }
         self.0 = c;
     }
@@ -83,6 +98,29 @@ pub fn crc32(bytes: &[u8]) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The CRC a byte at a time, as `crc32_const` computes it.
+    fn bytewise(bytes: &[u8]) -> u32 {
+        crc32_const(bytes)
+    }
+
+    #[test]
+    fn four_bytes_at_a_time_is_the_bytewise_crc() {
+        let data: [u8; 67] = core::array::from_fn(|i| (i as u8).wrapping_mul(151).wrapping_add(7));
+        for start in 0..5 {
+            for end in start..data.len() {
+                let bytes = &data[start..end];
+                assert_eq!(crc32(bytes), bytewise(bytes), "{start}..{end}");
+                // Split anywhere, the increments give the same CRC.
+                for cut in 0..bytes.len() {
+                    let mut c = Crc32::new();
+                    c.update(&bytes[..cut]);
+                    c.update(&bytes[cut..]);
+                    assert_eq!(c.finish(), bytewise(bytes), "{start}..{end} cut at {cut}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn check_value() {
