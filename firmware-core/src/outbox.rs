@@ -83,10 +83,10 @@ impl<const C: usize> Outbox<C> {
         let h = head.len().min(FD_MTU);
         let n = body.len().min(FD_MTU - h);
         if let (Some(dst), Some(src)) = (frame.data.get_mut(..h), head.get(..h)) {
-            dst.copy_from_slice(src);
+            copy_bytes(dst, src);
         }
         if let (Some(dst), Some(src)) = (frame.data.get_mut(h..h + n), body.get(..n)) {
-            dst.copy_from_slice(src);
+            copy_bytes(dst, src);
         }
         frame.id = id;
         frame.len = (h + n) as u8;
@@ -147,9 +147,45 @@ impl<const C: usize> Outbox<C> {
     }
 }
 
+/// `dst.copy_from_slice(src)` for the few bytes of a frame's part (the
+/// lengths are equal): a word at a time, then the last one to three bytes.
+/// A copy of a length known only at run time is otherwise a call to the
+/// byte-wise `memcpy` of the Cortex-M4F's compiler builtins, whose call and
+/// byte loop cost more than the bytes, twice a frame.
+#[inline]
+fn copy_bytes(dst: &mut [u8], src: &[u8]) {
+    let mut to = dst.chunks_exact_mut(4);
+    let mut from = src.chunks_exact(4);
+    for (d, s) in (&mut to).zip(&mut from) {
+        let mut word = [0u8; 4];
+        word.copy_from_slice(s);
+        d.copy_from_slice(&word);
+    }
+    match (to.into_remainder(), from.remainder()) {
+        ([d0], [s0]) => *d0 = *s0,
+        ([d0, d1], [s0, s1]) => (*d0, *d1) = (*s0, *s1),
+        ([d0, d1, d2], [s0, s1, s2]) => (*d0, *d1, *d2) = (*s0, *s1, *s2),
+        _ => {}
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn copying_a_part_copies_every_byte_of_any_length() {
+        let src: [u8; 70] = core::array::from_fn(|i| (i as u8).wrapping_mul(37) ^ 0x5a);
+        for start in 0..4 {
+            for len in 0..=(src.len() - start) {
+                let mut dst = [0xeeu8; 72];
+                copy_bytes(&mut dst[1..1 + len], &src[start..start + len]);
+                assert_eq!(&dst[1..1 + len], &src[start..start + len], "{start}, {len}");
+                assert_eq!(dst[0], 0xee);
+                assert!(dst[1 + len..].iter().all(|&b| b == 0xee), "{start}, {len}");
+            }
+        }
+    }
 
     #[test]
     fn frames_come_out_in_order_and_a_full_outbox_drops_its_oldest() {
