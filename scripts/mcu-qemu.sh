@@ -101,16 +101,16 @@ expected_frames=$secured_frames
 # 500 instructions a block on the M4F, against about 2,000 for the
 # bitsliced `aes` crate) and the CMAC subkeys computed once per key
 # (protocol/cmac/src/cmac128.rs), its blocks XORed a word at a time, the
-# worst secured tick measures 9,140 instructions (tick 700: a heartbeat's
+# worst secured tick measures 8,160 instructions (tick 700: a heartbeat's
 # and an observation's MAC with the policy near its costliest; 11,460
 # before the frames were written straight into the outbox and the
 # heartbeat period's messages were encoded in the idle time before their
 # tick, 10,040 with the CMAC's XOR byte by byte, 9,880 before the
 # observation check and the kernels' clamp were cut): the default build's
-# worst (6,840) plus about 2,300 for the 4 blocks and the trailers. That
+# worst (5,860) plus about 2,300 for the 4 blocks and the trailers. That
 # is within the 10,000-instruction budget (2.7 % of the 336,000-cycle
-# period at 168 MHz) by 860 (counts vary by 20 from run to run). Flash:
-# 65,020 bytes, within 64 KiB by 516. RAM: the default build's 36 KiB
+# period at 168 MHz) by 1,840 (counts vary by 20 from run to run). Flash:
+# 65,092 bytes, within 64 KiB by 444. RAM: the default build's 36 KiB
 # holds.
 tick_budget=10000
 CARGO_TARGET_THUMBV7EM_NONE_EABIHF_RUNNER="qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic -semihosting-config enable=on,target=native -icount shift=0 -device loader,file=$PWD/firmware-core/tests/test-keys.bin,addr=0x003FF000 -kernel" \
