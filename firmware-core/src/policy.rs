@@ -1054,4 +1054,57 @@ mod tests {
             );
         }
     }
+
+    /// The scalar coupling term of a 3-D external variable, which only the
+    /// Cortex-M4F runs, has the general loop's bits: the terms of each dof
+    /// added kernel by kernel, dimension by dimension, onto its sum.
+    #[test]
+    fn the_3d_coupling_term_in_registers_has_the_general_loops_bits() {
+        type P = super::Policy<7, 32, 16, 4>;
+        let mut x = 0x9e37_79b9u32;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (x >> 8) as f32 / (1u32 << 20) as f32 - 8.0
+        };
+        for kernels in [0usize, 1, 5, 16] {
+            for dofs in 0..=7usize {
+                let psi: [f32; 16] = core::array::from_fn(|_| next());
+                let kappa: [[[f32; 7]; 4]; 16] = core::array::from_fn(|_| {
+                    core::array::from_fn(|_| core::array::from_fn(|_| next()))
+                });
+                let delta: [[[f32; 7]; 4]; 16] = core::array::from_fn(|_| {
+                    core::array::from_fn(|_| core::array::from_fn(|_| next()))
+                });
+                let y = [next(), next(), next()];
+                let yd = [next(), next(), next()];
+                let start: [f32; 7] =
+                    core::array::from_fn(|k| if k % 2 == 0 { 0.0 } else { next() });
+                let mut general = start;
+                for j in 0..kernels {
+                    for e in 0..3 {
+                        let (a, b) = (psi[j] * y[e], psi[j] * yd[e]);
+                        for k in 0..dofs {
+                            general[k] += a * kappa[j][e][k] + b * delta[j][e][k];
+                        }
+                    }
+                }
+                let mut in_registers = start;
+                P::coupling_terms_in_3d(
+                    &psi[..kernels],
+                    &kappa[..kernels],
+                    &delta[..kernels],
+                    (&y, &yd),
+                    dofs,
+                    &mut in_registers,
+                );
+                assert_eq!(
+                    in_registers.map(f32::to_bits),
+                    general.map(f32::to_bits),
+                    "{kernels} kernels, {dofs} dofs"
+                );
+            }
+        }
+    }
 }
