@@ -63,9 +63,7 @@ impl<'a> Evaluator<'a> {
 
     /// The return `Σ rₜ` with weights `w`, −∞ for weights the core refuses.
     fn value(&mut self, w: &DVector<f64>) -> f64 {
-        for (slot, v) in self.params.dofs[0].weights.iter_mut().zip(w.iter()) {
-            *slot = *v as f32;
-        }
+        write_weights(&mut self.params, w);
         let policy = match self.policy.as_mut() {
             Some(policy) => policy.load(&self.params).map(|()| policy),
             None => HostPolicy::new(self.params.clone()).map(|p| self.policy.insert(p)),
@@ -89,10 +87,15 @@ impl<'a> Evaluator<'a> {
 
 fn with_weights(base: &HostParams, w: &DVector<f64>) -> HostParams {
     let mut p = base.clone();
-    for (slot, v) in p.dofs[0].weights.iter_mut().zip(w.iter()) {
+    write_weights(&mut p, w);
+    p
+}
+
+/// The primitive's shape weights set to `w`.
+fn write_weights(params: &mut HostParams, w: &DVector<f64>) {
+    for (slot, v) in params.dofs[0].weights.iter_mut().zip(w.iter()) {
         *slot = *v as f32;
     }
-    p
 }
 
 /// Maximises the return of `task` over the shape weights of its primitive.
