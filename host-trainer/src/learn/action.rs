@@ -33,6 +33,16 @@ pub struct ActionExplorer {
     /// and back by [`Self::give_back`].
     #[serde(skip)]
     eligibilities: Vec<Vec<f64>>,
+    /// The storage of the last batch's explorations, handed back by
+    /// [`Self::give_back_batch`] for the next batch's.
+    #[serde(skip)]
+    spare_batch: Vec<Exploration>,
+    /// The dof of every learned parameter (the space's, computed once).
+    #[serde(skip)]
+    dof_of: Vec<usize>,
+    /// An update's returns (scratch).
+    #[serde(skip)]
+    pub(crate) returns: Vec<f64>,
 }
 
 impl ActionExplorer {
@@ -47,32 +57,53 @@ impl ActionExplorer {
             candidates: CandidatePool::default(),
             noise: Noise::default(),
             eligibilities: Vec::new(),
+            spare_batch: Vec::new(),
+            dof_of: Vec::new(),
+            returns: Vec::new(),
         }
     }
 
     /// The mean policy with a fresh noise seed per candidate.
     pub fn ask(&mut self) -> Vec<Candidate> {
+        let mut batch = Vec::new();
+        self.ask_into(&mut batch);
+        batch
+    }
+
+    /// [`Self::ask`] into `batch`, whose candidates it replaces, in the
+    /// storage of the last batch: the same candidates, no allocation.
+    pub fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        // The last batch's candidates let go of the policy first, so it is
+        // rewritten in place.
+        batch.clear();
         let sigma = self.settings.sigma as f32;
-        self.pending = (0..self.settings.batch)
-            .map(|_| Exploration {
+        if self.pending.capacity() < self.spare_batch.capacity() {
+            std::mem::swap(&mut self.pending, &mut self.spare_batch);
+        }
+        self.pending.clear();
+        for _ in 0..self.settings.batch {
+            self.pending.push(Exploration {
                 seed: self.rng.next_u64(),
                 sigma,
-            })
-            .collect();
+            });
+        }
         let params = self.candidates.params(0, &self.space, &self.theta);
-        self.pending
-            .iter()
-            .map(|&e| Candidate {
-                params: Arc::clone(&params),
-                exploration: Some(e),
-            })
-            .collect()
+        batch.extend(self.pending.iter().map(|&e| Candidate {
+            params: Arc::clone(&params),
+            exploration: Some(e),
+        }));
     }
 
     /// The explorations of the batch `feedback` answers, checked and taken.
     pub fn take_batch(&mut self, feedback: &[Feedback]) -> Result<Vec<Exploration>, LearnerError> {
         super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
         Ok(std::mem::take(&mut self.pending))
+    }
+
+    /// The storage of the explorations [`Self::take_batch`] gave, back for
+    /// the next batch's.
+    pub fn give_back_batch(&mut self, explorations: Vec<Exploration>) {
+        self.spare_batch = explorations;
     }
 
     /// Eligibilities `ψ^{h,n}` of every rollout of the batch, in the
@@ -83,9 +114,11 @@ impl ActionExplorer {
         feedback: &[Feedback],
     ) -> Vec<Vec<f64>> {
         let dofs = self.space.dofs();
-        let dof_of: Vec<usize> = (0..self.space.len())
-            .map(|i| usize::from(self.space.index(i).dof))
-            .collect();
+        if self.dof_of.len() != self.space.len() {
+            self.dof_of = (0..self.space.len())
+                .map(|i| usize::from(self.space.index(i).dof))
+                .collect();
+        }
         let mut psi = std::mem::take(&mut self.eligibilities);
         let rollouts = explorations.len().min(feedback.len());
         psi.truncate(rollouts);
@@ -96,7 +129,7 @@ impl ActionExplorer {
             rollout_noise_into(e, dofs, ticks, recorded, &mut self.noise);
             let sigma2 = f64::from(e.sigma) * f64::from(e.sigma);
             self.space
-                .feature_noise_sums_into(&self.noise, &dof_of, psi);
+                .feature_noise_sums_into(&self.noise, &self.dof_of, psi);
             for s in psi.iter_mut() {
                 *s /= sigma2;
             }

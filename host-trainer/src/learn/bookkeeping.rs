@@ -256,31 +256,31 @@ pub(crate) fn check_batch(asked: usize, told: usize) -> Result<(), LearnerError>
     }
 }
 
-/// Returns of a batch made positive as the task prescribes, checked.
-pub(crate) fn positive_returns(
+/// Returns of a batch made positive as the task prescribes, checked,
+/// written over `returns` in the storage it has (an update's scratch).
+pub(crate) fn positive_returns_into(
     learner: &'static str,
     feedback: &[Feedback],
     transform: RewardTransform,
     require_positive: bool,
-) -> Result<Vec<f64>, LearnerError> {
-    feedback
-        .iter()
-        .enumerate()
-        .map(|(i, f)| {
-            if f.rewards.iter().any(|r| !r.is_finite()) {
-                return Err(LearnerError::NonFiniteReward(i));
-            }
-            let r = transformed_return(&f.rewards, transform);
-            if require_positive && r.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-                return Err(LearnerError::NonPositiveReturn {
-                    learner,
-                    candidate: i,
-                    value: r,
-                });
-            }
-            Ok(r)
-        })
-        .collect()
+    returns: &mut Vec<f64>,
+) -> Result<(), LearnerError> {
+    returns.clear();
+    for (i, f) in feedback.iter().enumerate() {
+        if f.rewards.iter().any(|r| !r.is_finite()) {
+            return Err(LearnerError::NonFiniteReward(i));
+        }
+        let r = transformed_return(&f.rewards, transform);
+        if require_positive && r.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return Err(LearnerError::NonPositiveReturn {
+                learner,
+                candidate: i,
+                value: r,
+            });
+        }
+        returns.push(r);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -14,9 +14,9 @@ use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::bookkeeping::positive_returns;
+use super::bookkeeping::positive_returns_into;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{normal, CandidatePool};
+use super::sampling::{normal, CandidatePool, SpareRows};
 use super::space::ParamSpace;
 
 /// The CMA-ES learner.
@@ -37,6 +37,37 @@ pub struct CmaEs {
     /// The candidates' parameters, reused from batch to batch.
     #[serde(skip)]
     candidates: CandidatePool,
+    /// What a batch and its update rewrite, kept from one to the next.
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+/// The storage a batch and its update rewrite.
+#[derive(Debug, Clone)]
+struct Scratch {
+    /// The rows of the last batch, once read.
+    rows: SpareRows,
+    /// A candidate's standard normal draw `z` and its `y = B D z`.
+    z: DVector<f64>,
+    y: DVector<f64>,
+    /// A candidate's `m + σ y`, written before its policy is.
+    trial: Vec<f64>,
+    /// The batch's returns and their order, best first.
+    returns: Vec<f64>,
+    order: Vec<usize>,
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Self {
+            rows: SpareRows::default(),
+            z: DVector::zeros(0),
+            y: DVector::zeros(0),
+            trial: Vec::new(),
+            returns: Vec::new(),
+            order: Vec::new(),
+        }
+    }
 }
 
 struct Constants {
@@ -77,6 +108,7 @@ impl CmaEs {
             rng: ChaCha8Rng::seed_from_u64(seed),
             pending: Vec::new(),
             candidates: CandidatePool::default(),
+            scratch: Scratch::default(),
         }
     }
 
@@ -132,40 +164,61 @@ impl Learner for CmaEs {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
+        let mut batch = Vec::new();
+        self.ask_into(&mut batch);
+        batch
+    }
+
+    fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        batch.clear();
         let n = self.mean.len();
         let (bd, _) = self.factors();
-        self.pending = (0..self.lambda)
-            .map(|_| {
-                let z = DVector::from_fn(n, |_, _| normal(&mut self.rng));
-                (&bd * z).iter().copied().collect()
-            })
-            .collect();
-        self.pending
-            .iter()
-            .enumerate()
-            .map(|(k, y)| {
-                let x: Vec<f64> = self
-                    .mean
+        let scratch = &mut self.scratch;
+        scratch.rows.give_back(&mut self.pending);
+        if scratch.z.len() != n {
+            scratch.z = DVector::zeros(n);
+            scratch.y = DVector::zeros(n);
+        }
+        for _ in 0..self.lambda {
+            // In row order, as `DVector::from_fn` draws them.
+            for z in scratch.z.iter_mut() {
+                *z = normal(&mut self.rng);
+            }
+            // `&bd * z`: the same product (`gemm` with β = 0).
+            bd.mul_to(&scratch.z, &mut scratch.y);
+            let mut row = scratch.rows.take();
+            row.extend(scratch.y.iter().copied());
+            self.pending.push(row);
+        }
+        for (k, y) in self.pending.iter().enumerate() {
+            scratch.trial.clear();
+            scratch.trial.extend(
+                self.mean
                     .iter()
                     .zip(y)
-                    .map(|(m, y)| m + self.sigma * y)
-                    .collect();
-                self.candidates.candidate(k, &self.space, &x)
-            })
-            .collect()
+                    .map(|(m, y)| m + self.sigma * y),
+            );
+            batch.push(self.candidates.candidate(k, &self.space, &scratch.trial));
+        }
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
-        let returns = positive_returns("CMA-ES", feedback, RewardTransform::None, false)?;
+        let mut returns = std::mem::take(&mut self.scratch.returns);
+        positive_returns_into("CMA-ES", feedback, RewardTransform::None, false, &mut returns)?;
         let k = self.constants();
         let n = self.mean.len();
-        let mut order: Vec<usize> = (0..returns.len()).collect();
+        let mut order = std::mem::take(&mut self.scratch.order);
+        order.clear();
+        order.extend(0..returns.len());
         order.sort_by(|&a, &b| returns[b].total_cmp(&returns[a]).then(a.cmp(&b)));
-        let ys = std::mem::take(&mut self.pending);
+        let ys = &self.pending;
         let mut y_w = DVector::<f64>::zeros(n);
         for (w, &i) in k.weights.iter().zip(order.iter().take(k.mu)) {
-            y_w += DVector::from_column_slice(&ys[i]) * *w;
+            // `y_w += y · w`, entry by entry.
+            for (acc, y) in y_w.iter_mut().zip(&ys[i]) {
+                *acc += y * *w;
+            }
         }
         for (m, y) in self.mean.iter_mut().zip(y_w.iter()) {
             *m += self.sigma * y;
@@ -188,8 +241,14 @@ impl Learner for CmaEs {
                 + self.covariance_matrix() * ((1.0 - h_sigma) * k.c_c * (2.0 - k.c_c)))
                 * k.c_1;
         for (w, &i) in k.weights.iter().zip(order.iter().take(k.mu)) {
-            let y = DVector::from_column_slice(&ys[i]);
-            c += (&y * y.transpose()) * (k.c_mu * w);
+            // `c += (y yᵀ) · (c_μ w)`: each entry of `y yᵀ` is `y_r y_c`
+            // exactly (`gemm` of an `n × 1` by a `1 × n` is one product).
+            let (y, scale) = (&self.pending[i], k.c_mu * w);
+            for (col, &y_col) in y.iter().enumerate() {
+                for (row, &y_row) in y.iter().enumerate() {
+                    c[(row, col)] += (y_row * y_col) * scale;
+                }
+            }
         }
         // Keep C exactly symmetric against rounding.
         let c = (&c + c.transpose()) * 0.5;
@@ -197,6 +256,9 @@ impl Learner for CmaEs {
         self.covariance = c.transpose().iter().copied().collect();
         self.path_sigma = ps.iter().copied().collect();
         self.path_c = pc.iter().copied().collect();
+        self.scratch.rows.give_back(&mut self.pending);
+        self.scratch.returns = returns;
+        self.scratch.order = order;
         Ok(())
     }
 

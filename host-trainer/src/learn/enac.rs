@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
-use super::bookkeeping::positive_returns;
+use super::bookkeeping::positive_returns_into;
 use super::bookkeeping::{mean_return, regression, regression_with_offset};
 use super::learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
@@ -47,9 +47,14 @@ impl Learner for Enac {
         self.explorer.ask()
     }
 
+    fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        self.explorer.ask_into(batch)
+    }
+
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         let explorations = self.explorer.take_batch(feedback)?;
-        let returns = positive_returns("eNAC", feedback, RewardTransform::None, false)?;
+        let mut returns = std::mem::take(&mut self.explorer.returns);
+        positive_returns_into("eNAC", feedback, RewardTransform::None, false, &mut returns)?;
         let psi = self.explorer.eligibilities(&explorations, feedback);
         let gradient = match self.explorer.settings.baseline {
             Baseline::Optimal => regression_with_offset(&psi, &returns).map(|(g, _reference)| g),
@@ -61,6 +66,8 @@ impl Learner for Enac {
             Baseline::None => regression(&psi, &returns),
         };
         self.explorer.give_back(psi);
+        self.explorer.give_back_batch(explorations);
+        self.explorer.returns = returns;
         if let Some(g) = gradient {
             self.explorer.step(&g);
         }

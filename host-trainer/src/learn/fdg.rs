@@ -10,10 +10,10 @@ use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::bookkeeping::positive_returns;
+use super::bookkeeping::positive_returns_into;
 use super::bookkeeping::regression_with_offset;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{uniform_symmetric, CandidatePool};
+use super::sampling::{uniform_symmetric, CandidatePool, SpareRows};
 use super::space::ParamSpace;
 
 /// The FDG learner.
@@ -27,6 +27,32 @@ pub struct Fdg {
     /// The candidates' parameters, reused from batch to batch.
     #[serde(skip)]
     candidates: CandidatePool,
+    /// What a batch and its update rewrite, kept from one to the next.
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+/// The storage a batch and its update rewrite.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scratch {
+    /// The rows of the last batch, once read.
+    pub(crate) rows: SpareRows,
+    /// The space's units (computed once).
+    pub(crate) units: Vec<f64>,
+    /// A candidate's `θ`, written before its policy is.
+    pub(crate) trial: Vec<f64>,
+    /// The batch's returns.
+    pub(crate) returns: Vec<f64>,
+}
+
+impl Scratch {
+    /// The units of `space`, computed the first time.
+    pub(crate) fn units(&mut self, space: &ParamSpace) -> &[f64] {
+        if self.units.len() != space.len() {
+            self.units = space.units();
+        }
+        &self.units
+    }
 }
 
 impl Fdg {
@@ -44,6 +70,7 @@ impl Fdg {
             rng: ChaCha8Rng::seed_from_u64(seed),
             pending: Vec::new(),
             candidates: CandidatePool::default(),
+            scratch: Scratch::default(),
         }
     }
 }
@@ -54,34 +81,45 @@ impl Learner for Fdg {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
-        let units = self.space.units();
-        self.pending = (0..self.settings.batch)
-            .map(|_| {
-                units
+        let mut batch = Vec::new();
+        self.ask_into(&mut batch);
+        batch
+    }
+
+    fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        batch.clear();
+        let scratch = &mut self.scratch;
+        scratch.rows.give_back(&mut self.pending);
+        scratch.units(&self.space);
+        for _ in 0..self.settings.batch {
+            let mut row = scratch.rows.take();
+            row.extend(
+                scratch
+                    .units
                     .iter()
-                    .map(|u| self.settings.sigma * u * uniform_symmetric(&mut self.rng))
-                    .collect()
-            })
-            .collect();
-        self.pending
-            .iter()
-            .enumerate()
-            .map(|(k, d)| {
-                let theta: Vec<f64> = self.theta.iter().zip(d).map(|(t, d)| t + d).collect();
-                self.candidates.candidate(k, &self.space, &theta)
-            })
-            .collect()
+                    .map(|u| self.settings.sigma * u * uniform_symmetric(&mut self.rng)),
+            );
+            self.pending.push(row);
+        }
+        for (k, d) in self.pending.iter().enumerate() {
+            scratch.trial.clear();
+            scratch
+                .trial
+                .extend(self.theta.iter().zip(d).map(|(t, d)| t + d));
+            batch.push(self.candidates.candidate(k, &self.space, &scratch.trial));
+        }
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
-        let returns = positive_returns("FDG", feedback, RewardTransform::None, false)?;
-        if let Some((g, _reference)) = regression_with_offset(&self.pending, &returns) {
+        let returns = &mut self.scratch.returns;
+        positive_returns_into("FDG", feedback, RewardTransform::None, false, returns)?;
+        if let Some((g, _reference)) = regression_with_offset(&self.pending, returns) {
             for (t, gi) in self.theta.iter_mut().zip(&g) {
                 *t += self.settings.learning_rate * gi;
             }
         }
-        self.pending.clear();
+        self.scratch.rows.give_back(&mut self.pending);
         Ok(())
     }
 

@@ -9,9 +9,10 @@ use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::bookkeeping::positive_returns;
+use super::bookkeeping::positive_returns_into;
+use super::fdg::Scratch;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{gaussian_around, CandidatePool};
+use super::sampling::{gaussian_around_into, CandidatePool};
 use super::space::ParamSpace;
 
 /// The eliteness parameter `h` of PI^BB.
@@ -29,6 +30,9 @@ pub struct PiBB {
     /// The candidates' parameters, reused from batch to batch.
     #[serde(skip)]
     candidates: CandidatePool,
+    /// What a batch and its update rewrite, kept from one to the next.
+    #[serde(skip)]
+    scratch: Scratch,
 }
 
 impl PiBB {
@@ -47,6 +51,7 @@ impl PiBB {
             rng: ChaCha8Rng::seed_from_u64(seed),
             pending: Vec::new(),
             candidates: CandidatePool::default(),
+            scratch: Scratch::default(),
         }
     }
 }
@@ -57,39 +62,60 @@ impl Learner for PiBB {
     }
 
     fn ask(&mut self) -> Vec<Candidate> {
+        let mut batch = Vec::new();
+        self.ask_into(&mut batch);
+        batch
+    }
+
+    fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        batch.clear();
         let sigma = self.sigma;
-        let units = self.space.units();
-        self.pending = (0..self.settings.batch)
-            .map(|_| gaussian_around(&self.theta, |k| sigma * units[k], &mut self.rng))
-            .collect();
-        self.pending
-            .iter()
-            .enumerate()
-            .map(|(k, theta)| self.candidates.candidate(k, &self.space, theta))
-            .collect()
+        let scratch = &mut self.scratch;
+        scratch.rows.give_back(&mut self.pending);
+        scratch.units(&self.space);
+        let units = &scratch.units;
+        for _ in 0..self.settings.batch {
+            let mut row = scratch.rows.take();
+            gaussian_around_into(&self.theta, |k| sigma * units[k], &mut self.rng, &mut row);
+            self.pending.push(row);
+        }
+        batch.extend(
+            self.pending
+                .iter()
+                .enumerate()
+                .map(|(k, theta)| self.candidates.candidate(k, &self.space, theta)),
+        );
     }
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
-        let returns = positive_returns("PI^BB", feedback, RewardTransform::None, false)?;
-        let costs: Vec<f64> = returns.iter().map(|r| -r).collect();
+        // The returns, made costs `S = −R` in place, then the weights.
+        let costs = &mut self.scratch.returns;
+        positive_returns_into("PI^BB", feedback, RewardTransform::None, false, costs)?;
+        for c in costs.iter_mut() {
+            *c = -*c;
+        }
         let lo = costs.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = costs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let span = (hi - lo).max(1e-300);
-        let weights: Vec<f64> = costs
-            .iter()
-            .map(|s| libm::exp(-ELITENESS * (s - lo) / span))
-            .collect();
+        let weights = &mut self.scratch.trial;
+        weights.clear();
+        weights.extend(
+            costs
+                .iter()
+                .map(|s| libm::exp(-ELITENESS * (s - lo) / span)),
+        );
         let total: f64 = weights.iter().sum();
-        let thetas = std::mem::take(&mut self.pending);
+        let thetas = &self.pending;
         for (i, t) in self.theta.iter_mut().enumerate() {
             *t = thetas
                 .iter()
-                .zip(&weights)
+                .zip(weights.iter())
                 .map(|(th, w)| w * th[i])
                 .sum::<f64>()
                 / total;
         }
+        self.scratch.rows.give_back(&mut self.pending);
         self.sigma *= self.settings.decay;
         Ok(())
     }

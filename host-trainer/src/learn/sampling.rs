@@ -20,20 +20,10 @@ pub(crate) fn normal(rng: &mut ChaCha8Rng) -> f64 {
     libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * core::f64::consts::PI * u2)
 }
 
-/// A parameter vector drawn around `theta`, component `k` with standard
-/// deviation `sigma(k)`, one deviate per component in order (the draw order
-/// is part of a run's replayable identity).
-pub(crate) fn gaussian_around(
-    theta: &[f64],
-    sigma: impl Fn(usize) -> f64,
-    rng: &mut ChaCha8Rng,
-) -> Vec<f64> {
-    let mut drawn = Vec::with_capacity(theta.len());
-    gaussian_around_into(theta, sigma, rng, &mut drawn);
-    drawn
-}
-
-/// [`gaussian_around`] written over `drawn`, in the storage it has.
+/// A parameter vector drawn around `theta` over `drawn`, in the storage
+/// it has: component `k` with standard deviation `sigma(k)`, one deviate
+/// per component in order (the draw order is part of a run's replayable
+/// identity).
 pub(crate) fn gaussian_around_into(
     theta: &[f64],
     sigma: impl Fn(usize) -> f64,
@@ -89,6 +79,28 @@ impl CandidatePool {
             params: self.params(k, space, theta),
             exploration: None,
         }
+    }
+}
+
+/// The storage of a batch's rows (each candidate's perturbation or draw),
+/// kept from batch to batch: the update hands the rows back once it has
+/// read them ([`SpareRows::give_back`]) and the next batch is written there
+/// ([`SpareRows::take`]), so a batch allocates no row.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SpareRows(Vec<Vec<f64>>);
+
+impl SpareRows {
+    /// An empty row, in the storage of one handed back if there is one.
+    pub(crate) fn take(&mut self) -> Vec<f64> {
+        let mut row = self.0.pop().unwrap_or_default();
+        row.clear();
+        row
+    }
+
+    /// Every row of `rows` back, which leaves `rows` empty (its own
+    /// storage kept too).
+    pub(crate) fn give_back(&mut self, rows: &mut Vec<Vec<f64>>) {
+        self.0.append(rows);
     }
 }
 

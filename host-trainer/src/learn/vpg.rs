@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
-use super::bookkeeping::{mean_return, positive_returns};
+use super::bookkeeping::{mean_return, positive_returns_into};
 use super::learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
@@ -92,9 +92,14 @@ impl Learner for Vpg {
         self.explorer.ask()
     }
 
+    fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
+        self.explorer.ask_into(batch)
+    }
+
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         let explorations = self.explorer.take_batch(feedback)?;
-        let returns = positive_returns("VPG", feedback, RewardTransform::None, false)?;
+        let mut returns = std::mem::take(&mut self.explorer.returns);
+        positive_returns_into("VPG", feedback, RewardTransform::None, false, &mut returns)?;
         let psi = self.explorer.eligibilities(&explorations, feedback);
         let mut g = match self.explorer.settings.baseline {
             Baseline::Optimal => gradient_with_optimal_baseline(&psi, &returns).0,
@@ -102,6 +107,8 @@ impl Learner for Vpg {
             Baseline::None => gradient_with_baseline(&psi, &returns, 0.0),
         };
         self.explorer.give_back(psi);
+        self.explorer.give_back_batch(explorations);
+        self.explorer.returns = returns;
         if self.explorer.settings.fisher_step {
             let fisher = self.explorer.batch_fisher_diagonal(feedback);
             scale_by_inverse(&mut g, &fisher);
