@@ -1,10 +1,11 @@
-//! PoWER's learning loop allocates nothing per rollout once it is warm: the
+//! The learning loop allocates nothing per rollout once it is warm: the
 //! candidates are written into the policies of the last batch, the rollouts
-//! into the buffers and the plant of the last, and the remembered rollouts
-//! into the storage of those the memory let go of; with several perturbed
-//! rollouts per candidate (§3.4) their average is written into the last
-//! batch's feedback too. A counting global allocator compares a long run
-//! with a short one.
+//! into the buffers and the plant of the last, PoWER's remembered rollouts
+//! into the storage of those the memory let go of, and every other
+//! learner's batch and update into the storage of the last; with several
+//! perturbed rollouts per candidate (§3.4) their average is written into
+//! the last batch's feedback too. A counting global allocator compares a
+//! long run with a short one.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -44,13 +45,29 @@ static GLOBAL: Counting = Counting;
 /// serially, on this thread; the counter is the process's, and this file
 /// holds one test).
 fn allocations_of_a_run(id: TaskId, perturbations: usize, rollouts: usize) -> usize {
+    allocations_of(Algorithm::Power, None, id, perturbations, rollouts)
+}
+
+/// Allocations of a run of `algorithm` (with `batch` rollouts per update,
+/// if given) as [`allocations_of_a_run`].
+fn allocations_of(
+    algorithm: Algorithm,
+    batch: Option<usize>,
+    id: TaskId,
+    perturbations: usize,
+    rollouts: usize,
+) -> usize {
     let task = id.task();
     let init = host_trainer::tasks::initial_policy(id).expect("the task's start");
     let scale = if perturbations > 1 { 1.0 } else { 0.0 };
+    let mut settings = tuning::settings(id, algorithm, 10);
+    if let Some(batch) = batch {
+        settings.batch = batch;
+    }
     let config = LearnConfig {
         task: id,
-        algorithm: Algorithm::Power,
-        settings: tuning::settings(id, Algorithm::Power, 10),
+        algorithm,
+        settings,
         kinds: ParamKindSet::WEIGHTS,
         rollouts,
         seed: 5,
@@ -75,7 +92,55 @@ fn allocations_of_a_run(id: TaskId, perturbations: usize, rollouts: usize) -> us
     after - before
 }
 
+/// What one update of `algorithm` may allocate, whatever its batch: the
+/// decompositions inside `nalgebra` (eNAC's and FDG's least squares by SVD,
+/// CMA-ES's eigendecomposition and its matrix algebra), and VPG's gradient
+/// and Fisher diagonal. Measured 17, 17, 50 and 3.
+fn per_update_bound(algorithm: Algorithm) -> usize {
+    match algorithm {
+        Algorithm::Enac | Algorithm::Fdg => 20,
+        Algorithm::Cmaes => 60,
+        Algorithm::Vpg => 5,
+        _ => 1,
+    }
+}
+
 #[test]
+fn learning_allocates_nothing_per_rollout_once_warm() {
+    power_allocates_nothing_per_rollout_once_warm();
+    the_other_learners_allocate_per_update_only();
+}
+
+/// Every other learner on `reach`: 20 updates more cost the same with
+/// batches of 15 and of 30 rollouts (so nothing is allocated per rollout),
+/// and no more than the learner's per-update bound.
+fn the_other_learners_allocate_per_update_only() {
+    use Algorithm::*;
+    for algorithm in [Enac, Vpg, Fdg, Rwr, Cmaes, Pibb] {
+        let mut extra = Vec::new();
+        for batch in [15, 30] {
+            let run = |updates: usize| {
+                allocations_of(algorithm, Some(batch), TaskId::Reach, 1, batch * updates)
+            };
+            // Warms the candidates' policies and the update's storage.
+            run(3);
+            extra.push(run(40).saturating_sub(run(20)));
+        }
+        let (small, large) = (extra[0], extra[1]);
+        // The curve and the rollout log grow by doubling: a few
+        // reallocations more for the larger batch's longer log.
+        assert!(
+            large <= small + 8,
+            "{algorithm:?}: 20 more updates cost {small} allocations with 15 rollouts each, {large} with 30"
+        );
+        let bound = 20 * per_update_bound(algorithm) + 20;
+        assert!(
+            large <= bound,
+            "{algorithm:?}: {large} allocations for 20 more updates of 30 rollouts (at most {bound})"
+        );
+    }
+}
+
 fn power_allocates_nothing_per_rollout_once_warm() {
     // Warms this thread's policy, phase table and rollout buffers.
     allocations_of_a_run(TaskId::Reach, 1, 50);

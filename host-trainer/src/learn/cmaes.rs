@@ -192,12 +192,9 @@ impl Learner for CmaEs {
         }
         for (k, y) in self.pending.iter().enumerate() {
             scratch.trial.clear();
-            scratch.trial.extend(
-                self.mean
-                    .iter()
-                    .zip(y)
-                    .map(|(m, y)| m + self.sigma * y),
-            );
+            scratch
+                .trial
+                .extend(self.mean.iter().zip(y).map(|(m, y)| m + self.sigma * y));
             batch.push(self.candidates.candidate(k, &self.space, &scratch.trial));
         }
     }
@@ -205,7 +202,13 @@ impl Learner for CmaEs {
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
         let mut returns = std::mem::take(&mut self.scratch.returns);
-        positive_returns_into("CMA-ES", feedback, RewardTransform::None, false, &mut returns)?;
+        positive_returns_into(
+            "CMA-ES",
+            feedback,
+            RewardTransform::None,
+            false,
+            &mut returns,
+        )?;
         let k = self.constants();
         let n = self.mean.len();
         let mut order = std::mem::take(&mut self.scratch.order);
