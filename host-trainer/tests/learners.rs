@@ -4,7 +4,8 @@
 use firmware_core::{HostParams, HostPolicy};
 use host_trainer::experiment::{compare, learn, CompareConfig, LearnConfig, SimExecutor};
 use host_trainer::learn::{
-    Algorithm, AnyLearner, Feedback, Learner, ParamKindSet, ParamSpace, Settings,
+    Algorithm, AnyLearner, Feedback, Learner, ParamKindSet, ParamSpace, Settings, SuccessCriterion,
+    SuccessRule, VarianceRule,
 };
 use host_trainer::PolicyFile;
 use sim_harness::tasks::reach::Benchmark;
@@ -829,4 +830,221 @@ fn an_update_that_leaves_the_mean_as_it_was_runs_no_test_rollout() {
         "{plants} for {} updates",
         curve.len()
     );
+}
+
+/// PoWER (without the `AnyLearner` wrapper, so its σ and the success
+/// rule's factor can be read) on 10 weights of the small `reach` policy,
+/// σ = 2, one rollout per update, told `outcome(offsets from the start)`
+/// (its terminal reward and the task's success) for `updates` updates.
+fn power_after(
+    updates: usize,
+    settings: Settings,
+    outcome: impl Fn(&[f64]) -> (f64, Option<bool>),
+) -> host_trainer::learn::power::Power {
+    let init = small_reach_policy(10);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    let start: Vec<f64> = init.dofs[0].weights.iter().map(|&w| f64::from(w)).collect();
+    let mut learner =
+        host_trainer::learn::power::Power::new(space, settings, RewardTransform::None, 5);
+    for _ in 0..updates {
+        let batch = learner.ask();
+        let feedback: Vec<Feedback> = batch
+            .iter()
+            .map(|c| {
+                let offsets: Vec<f64> = c.params.dofs[0].weights[..10]
+                    .iter()
+                    .zip(&start)
+                    .map(|(&w, s)| f64::from(w) - s)
+                    .collect();
+                let (reward, success) = outcome(&offsets);
+                let mut rewards = vec![0.0; 700];
+                rewards[699] = reward;
+                Feedback {
+                    success,
+                    ..Feedback::rewards(rewards)
+                }
+            })
+            .collect();
+        learner.tell(&feedback).unwrap();
+    }
+    learner
+}
+
+fn power_settings() -> Settings {
+    Settings {
+        sigma: 2.0,
+        batch: 1,
+        memory: 10,
+        window: 50,
+        adapt_variance: true,
+        ..Settings::default()
+    }
+}
+
+/// A near-binary reward like the ball-in-cup's: 1 inside a ball of radius²
+/// `r2` around the start, 0.5 outside, and the task's success inside.
+fn plateau(r2: f64) -> impl Fn(&[f64]) -> (f64, Option<bool>) {
+    move |d: &[f64]| {
+        let inside = d.iter().map(|x| x * x).sum::<f64>() < r2;
+        (if inside { 1.0 } else { 0.5 }, Some(inside))
+    }
+}
+
+#[test]
+fn the_new_power_options_are_off_by_default_and_leave_the_settings_json_as_it_was() {
+    let s = Settings::default();
+    assert_eq!(s.variance_rule, VarianceRule::Pooled);
+    assert_eq!(s.success_rule, None);
+    assert_eq!(s.sharpness, 0.0);
+    let json = serde_json::to_string(&s).unwrap();
+    for key in ["variance_rule", "success_rule", "sharpness"] {
+        assert!(!json.contains(key), "{json}");
+    }
+    // Without them PoWER never scales its σ.
+    let learner = power_after(200, power_settings(), plateau(40.0));
+    assert_eq!(learner.scale(), 1.0);
+}
+
+#[test]
+fn the_success_rule_shrinks_the_exploration_once_the_memory_is_all_near_the_best() {
+    // About half the draws at σ = 2 land inside (E|ε|² = 40): the memory
+    // fills with returns of 1, and each miss after that shrinks σ.
+    let rule = SuccessRule {
+        target: 0.9,
+        ratio: 0.9,
+        step: 0.5,
+        quorum: 0,
+        criterion: SuccessCriterion::Return,
+    };
+    // σ fixed but for the rule (the pooled adaptation alone would shrink
+    // it until nearly every draw lands inside).
+    let fixed = Settings {
+        adapt_variance: false,
+        ..power_settings()
+    };
+    let settings = Settings {
+        success_rule: Some(rule),
+        ..fixed
+    };
+    let learner = power_after(300, settings, plateau(40.0));
+    assert!(learner.scale() < 0.7, "{}", learner.scale());
+    // On the task's success the same.
+    let settings = Settings {
+        success_rule: Some(SuccessRule {
+            criterion: SuccessCriterion::Task,
+            ..rule
+        }),
+        ..fixed
+    };
+    let learner = power_after(300, settings, plateau(40.0));
+    assert!(learner.scale() < 0.7, "{}", learner.scale());
+    // A return that never clusters near the best (a smooth peak far wider
+    // than the draws' spread is not: use a steep one) leaves it at 1, as
+    // do rollouts whose success the task never reports.
+    let steep = |d: &[f64]| ((-d.iter().map(|x| x * x).sum::<f64>()).exp(), None);
+    let learner = power_after(
+        300,
+        Settings {
+            success_rule: Some(rule),
+            ..fixed
+        },
+        steep,
+    );
+    assert_eq!(learner.scale(), 1.0);
+    let learner = power_after(
+        300,
+        Settings {
+            success_rule: Some(SuccessRule {
+                criterion: SuccessCriterion::Task,
+                ..rule
+            }),
+            ..fixed
+        },
+        |d: &[f64]| (plateau(40.0)(d).0, None),
+    );
+    assert_eq!(learner.scale(), 1.0);
+}
+
+#[test]
+fn the_diagonal_variance_rule_shrinks_the_direction_the_reward_depends_on() {
+    // Only the first weight matters: the remembered rollouts are those that
+    // explored it least, the others are as drawn.
+    let first = |d: &[f64]| ((-d[0] * d[0] / 2.0).exp(), None);
+    let diagonal = Settings {
+        variance_rule: VarianceRule::Diagonal { prior: 0.0 },
+        ..power_settings()
+    };
+    let learner = power_after(300, diagonal, first);
+    let sigma = learner.sigma();
+    let rest = sigma[1..].iter().sum::<f64>() / 9.0;
+    assert!(sigma[0] < 0.5 * rest, "{sigma:?}");
+    // With an overwhelming prior it is the pooled rule.
+    let pooled = power_after(100, power_settings(), first);
+    let shrunk = power_after(
+        100,
+        Settings {
+            variance_rule: VarianceRule::Diagonal { prior: 1e12 },
+            ..power_settings()
+        },
+        first,
+    );
+    for (a, b) in pooled.sigma().iter().zip(shrunk.sigma()) {
+        assert!((a - b).abs() < 1e-6 * a, "{a} {b}");
+    }
+}
+
+#[test]
+fn sharpness_moves_the_mean_toward_the_best_remembered_rollout() {
+    // Two rollouts, returns 1 and 0.5: plain PoWER moves to their
+    // return-weighted mean, a sharp one nearly onto the better one.
+    let mean_after = |sharpness: f64| {
+        let init = small_reach_policy(10);
+        let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+        let settings = Settings {
+            sigma: 2.0,
+            batch: 2,
+            memory: 10,
+            sharpness,
+            ..Settings::default()
+        };
+        let mut learner =
+            host_trainer::learn::power::Power::new(space, settings, RewardTransform::None, 3);
+        let batch = learner.ask();
+        let w = |k: usize| -> Vec<f64> {
+            batch[k].params.dofs[0].weights[..10]
+                .iter()
+                .map(|&w| f64::from(w))
+                .collect()
+        };
+        let (good, bad) = (w(0), w(1));
+        let feedback: Vec<Feedback> = [1.0, 0.5]
+            .iter()
+            .map(|&r| {
+                let mut rewards = vec![0.0; 700];
+                rewards[699] = r;
+                Feedback::rewards(rewards)
+            })
+            .collect();
+        learner.tell(&feedback).unwrap();
+        (learner.theta()[..10].to_vec(), good, bad)
+    };
+    let (plain, good, bad) = mean_after(0.0);
+    for k in 0..10 {
+        let expected = (good[k] + 0.5 * bad[k]) / 1.5;
+        assert!(
+            (plain[k] - expected).abs() < 1e-3,
+            "{} {}",
+            plain[k],
+            expected
+        );
+    }
+    let (sharp, good, _) = mean_after(40.0);
+    for k in 0..10 {
+        assert!(
+            (sharp[k] - good[k]).abs() < 1e-3,
+            "{} {}",
+            sharp[k],
+            good[k]
+        );
+    }
 }

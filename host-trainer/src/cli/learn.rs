@@ -9,7 +9,10 @@ use host_trainer::experiment::{
     curve_csv, learn, rollouts_csv, BatchMean, Executor, LearnConfig, LearnOutcome, SimExecutor,
     TestSet,
 };
-use host_trainer::learn::{tuning, Algorithm, Baseline, ParamKindSet, ParamSpace, Settings};
+use host_trainer::learn::{
+    tuning, Algorithm, Baseline, ParamKindSet, ParamSpace, Settings, SuccessCriterion, SuccessRule,
+    VarianceRule,
+};
 use host_trainer::PolicyFile;
 use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::{Task, TaskId, VisionModel};
@@ -94,6 +97,37 @@ pub struct Args {
     /// PoWER: forget rollouts older than the last N (0: never; overrides the table).
     #[arg(long, value_name = "N")]
     window: Option<usize>,
+    /// PoWER with --adapt-variance: `pooled` (one σ per group of parameters,
+    /// the default) or `diagonal:PRIOR` (one σ per parameter, shrunk toward
+    /// the pooled one with PRIOR pseudo-rollouts).
+    #[arg(long, value_parser = values::variance_rule, value_name = "RULE")]
+    variance_rule: Option<VarianceRule>,
+    /// PoWER: turn on the success rule on σ with this target fraction of
+    /// exploratory rollouts near the best (once every remembered rollout
+    /// is; off by default).
+    #[arg(long, value_parser = values::FRACTION, value_name = "P")]
+    success_target: Option<f64>,
+    /// PoWER's success rule: "near the best" is a return of at least this
+    /// ratio of the best remembered.
+    #[arg(long, default_value_t = 0.9, value_parser = values::RATIO, value_name = "R")]
+    success_ratio: f64,
+    /// PoWER's success rule: log of the factor σ shrinks by per rollout
+    /// that is not near the best.
+    #[arg(long, default_value_t = 0.5, value_parser = values::POSITIVE, value_name = "D")]
+    success_step: f64,
+    /// PoWER's success rule: how many of the best remembered rollouts must
+    /// be near the best for it to act (0: all of the memory).
+    #[arg(long, default_value_t = 0, value_name = "K")]
+    success_quorum: usize,
+    /// PoWER's success rule: what counts as good, `return` (at least
+    /// --success-ratio of the best remembered) or `task` (the task's own
+    /// success; --success-quorum then counts remembered successes).
+    #[arg(long, default_value = "return", value_parser = values::success_criterion, value_name = "C")]
+    success_criterion: SuccessCriterion,
+    /// PoWER on returns used as they are: also weigh each remembered rollout
+    /// by exp(B (R − R_best)) (0: off).
+    #[arg(long, value_parser = values::NON_NEGATIVE, value_name = "B")]
+    sharpness: Option<f64>,
     /// Where to write the learned policy; curve.csv goes next to it.
     #[arg(short, long, value_name = "FILE")]
     output: PathBuf,
@@ -130,6 +164,17 @@ impl Args {
         settings.memory = self.memory.unwrap_or(settings.memory);
         settings.window = self.window.unwrap_or(settings.window);
         settings.remember_initial = self.remember_initial.unwrap_or(settings.remember_initial);
+        settings.variance_rule = self.variance_rule.unwrap_or(settings.variance_rule);
+        settings.sharpness = self.sharpness.unwrap_or(settings.sharpness);
+        if let Some(target) = self.success_target {
+            settings.success_rule = Some(SuccessRule {
+                target,
+                ratio: self.success_ratio,
+                step: self.success_step,
+                quorum: self.success_quorum,
+                criterion: self.success_criterion,
+            });
+        }
         settings
     }
 

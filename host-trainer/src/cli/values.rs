@@ -6,7 +6,7 @@ use std::ffi::OsStr;
 
 use clap::builder::TypedValueParser;
 use clap::error::ErrorKind;
-use host_trainer::learn::{Algorithm, Baseline, ParamKindSet};
+use host_trainer::learn::{Algorithm, Baseline, ParamKindSet, SuccessCriterion, VarianceRule};
 use host_trainer::BasisChoice;
 use sim_harness::tasks::ball_in_cup::Tracking;
 
@@ -109,6 +109,46 @@ pub fn baseline(s: &str) -> Result<Baseline, String> {
     let s = s.trim();
     Baseline::from_name(s).ok_or_else(|| format!("unknown baseline `{s}` (optimal, mean, none)"))
 }
+
+/// PoWER's variance rule: `pooled` (one σ per group) or `diagonal:PRIOR`
+/// (one σ per parameter, shrunk toward the pooled one with PRIOR
+/// pseudo-rollouts; `diagonal` alone is `diagonal:0`).
+pub fn variance_rule(s: &str) -> Result<VarianceRule, String> {
+    let s = s.trim();
+    let bad = || format!("unknown variance rule `{s}` (pooled, diagonal, diagonal:PRIOR)");
+    match s.split_once(':') {
+        None if s == "pooled" => Ok(VarianceRule::Pooled),
+        None if s == "diagonal" => Ok(VarianceRule::Diagonal { prior: 0.0 }),
+        Some(("diagonal", prior)) => match prior.trim().parse::<f64>() {
+            Ok(prior) if prior.is_finite() && prior >= 0.0 => Ok(VarianceRule::Diagonal { prior }),
+            _ => Err(bad()),
+        },
+        _ => Err(bad()),
+    }
+}
+
+/// What PoWER's success rule counts as good: `return` or `task`.
+pub fn success_criterion(s: &str) -> Result<SuccessCriterion, String> {
+    match s.trim() {
+        "return" => Ok(SuccessCriterion::Return),
+        "task" => Ok(SuccessCriterion::Task),
+        other => Err(format!(
+            "unknown success criterion `{other}` (return, task)"
+        )),
+    }
+}
+
+/// A fraction strictly between 0 and 1.
+pub const FRACTION: Checked<f64> = Checked {
+    accept: |x| *x > 0.0 && *x < 1.0,
+    rule: "must be a number between 0 and 1 (exclusive)",
+};
+
+/// A ratio in (0, 1].
+pub const RATIO: Checked<f64> = Checked {
+    accept: |x| *x > 0.0 && *x <= 1.0,
+    rule: "must be a number in (0, 1]",
+};
 
 /// Which parameters a learner adapts.
 pub fn kinds(s: &str) -> Result<ParamKindSet, String> {

@@ -65,6 +65,10 @@ pub struct Remembered {
     /// memory with a window forgets it by; set by [`BestRollouts::offer`].
     #[serde(default)]
     pub offered: u64,
+    /// Whether the task counted it a success, where a learner keeps that
+    /// (PoWER's success rule on the task's success); `None` otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success: Option<bool>,
 }
 
 /// The rollouts a reusing learner draws on: the best `capacity` of those
@@ -305,6 +309,7 @@ mod tests {
                 value: v,
                 explored: vec![],
                 offered: 0,
+                success: None,
             });
         }
         let kept: Vec<(f64, f64)> = m.entries().iter().map(|e| (e.value, e.theta[0])).collect();
@@ -326,6 +331,7 @@ mod tests {
                 value: v,
                 explored: vec![],
                 offered: 0,
+                success: None,
             });
             seen.push(kept(&m));
         }
@@ -353,6 +359,7 @@ mod tests {
                     value: v,
                     explored: vec![],
                     offered: 0,
+                    success: None,
                 };
                 plain.offer(rollout.clone());
                 returning.offer_returning(rollout, &mut released);

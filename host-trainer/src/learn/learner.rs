@@ -169,6 +169,92 @@ pub struct Settings {
     /// eNAC and VPG: what is subtracted from the returns.
     #[serde(default)]
     pub baseline: Baseline,
+    /// PoWER with `adapt_variance`: how σ is estimated from the remembered
+    /// rollouts (default: pooled per group of parameters).
+    #[serde(default, skip_serializing_if = "VarianceRule::is_pooled")]
+    pub variance_rule: VarianceRule,
+    /// PoWER: a success rule on the exploration's size once the remembered
+    /// rollouts are all near the best (`None`: off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_rule: Option<SuccessRule>,
+    /// PoWER on returns used as they are (no `exp(R)`): each remembered
+    /// rollout's weight is also multiplied by `exp(β (R − R_best))`, a
+    /// selection pressure of `β` per unit of return (0: off, Alg. 2.5 as
+    /// it is). The task's reward is unchanged; only how sharply the update
+    /// prefers the best of the remembered rollouts.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub sharpness: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// How PoWER's variance adaptation estimates each parameter's σ from the
+/// remembered rollouts' explorations as drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VarianceRule {
+    /// One σ per group (a dof's parameters of one kind), pooled over it.
+    #[default]
+    Pooled,
+    /// One σ per parameter, its weighted mean square shrunk toward the
+    /// group's pooled one with `prior` pseudo-rollouts:
+    /// `c_i² = (n v_i + prior c_G²) / (n + prior)`, `n` the effective number
+    /// of remembered rollouts (`1 / Σ ω²` of their normalised weights).
+    Diagonal {
+        /// Pseudo-rollouts of the pooled estimate (0: per parameter alone).
+        prior: f64,
+    },
+}
+
+impl VarianceRule {
+    /// Whether it is the default, pooled rule.
+    pub fn is_pooled(&self) -> bool {
+        *self == VarianceRule::Pooled
+    }
+}
+
+/// PoWER's success rule: once the memory is full of rollouts whose returns
+/// are all within `ratio` of the best (for returns made positive as
+/// `exp(R)`, `exp(R − R_best) ≥ ratio`), every new exploratory rollout that
+/// is as good grows the exploration by `exp(step (1 − target) /
+/// target)` and every one that is not shrinks it by `exp(−step)`, so that at
+/// equilibrium a fraction `target` of the rollouts stays near the best
+/// (Rechenberg's 1/5 rule with a target of `target`). The factor multiplies
+/// σ, in [[`super::power::VARIANCE_FLOOR`], 1]; before the memory is full of
+/// near-best rollouts it does not move.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SuccessRule {
+    /// The fraction of exploratory rollouts near the best it aims at, in (0, 1).
+    pub target: f64,
+    /// What "near the best" is: a return of at least `ratio` times the best.
+    pub ratio: f64,
+    /// The logarithm of the factor a rollout that is not near the best
+    /// shrinks the exploration by.
+    pub step: f64,
+    /// How many of the best remembered rollouts must be near the best for
+    /// the rule to act (0: all the memory holds); with
+    /// [`SuccessCriterion::Task`], how many remembered rollouts must have
+    /// succeeded.
+    #[serde(default)]
+    pub quorum: usize,
+    /// What counts as a rollout near the best.
+    #[serde(default)]
+    pub criterion: SuccessCriterion,
+}
+
+/// What PoWER's success rule counts as a good rollout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SuccessCriterion {
+    /// A return of at least the rule's ratio times the best remembered.
+    #[default]
+    Return,
+    /// The task's own success ([`Feedback::success`]; a rollout whose
+    /// success is not known does not move the rule). The returns alone
+    /// cannot tell a cluster of near misses from one of catches.
+    Task,
 }
 
 /// The baseline of the gradient learners eNAC and VPG.
@@ -218,6 +304,9 @@ impl Default for Settings {
             remember_initial: false,
             fisher_step: false,
             baseline: Baseline::Optimal,
+            variance_rule: VarianceRule::Pooled,
+            success_rule: None,
+            sharpness: 0.0,
         }
     }
 }
@@ -251,6 +340,25 @@ fn check(s: Settings) -> Result<(), LearnerError> {
     }
     if !(s.decay.is_finite() && s.decay > 0.0 && s.decay <= 1.0) {
         return bad("decay", s.decay, "in (0, 1]");
+    }
+    if !(s.sharpness.is_finite() && s.sharpness >= 0.0) {
+        return bad("sharpness", s.sharpness, "finite and non-negative");
+    }
+    if let VarianceRule::Diagonal { prior } = s.variance_rule {
+        if !(prior.is_finite() && prior >= 0.0) {
+            return bad("variance_rule.prior", prior, "finite and non-negative");
+        }
+    }
+    if let Some(r) = s.success_rule {
+        if !(r.target > 0.0 && r.target < 1.0) {
+            return bad("success_rule.target", r.target, "in (0, 1)");
+        }
+        if !(r.ratio > 0.0 && r.ratio <= 1.0) {
+            return bad("success_rule.ratio", r.ratio, "in (0, 1]");
+        }
+        if !(r.step.is_finite() && r.step > 0.0) {
+            return bad("success_rule.step", r.step, "finite and positive");
+        }
     }
     Ok(())
 }

@@ -34,5 +34,8 @@ pub mod tuning;
 pub mod vpg;
 
 pub use any::AnyLearner;
-pub use learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
+pub use learner::{
+    Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings, SuccessCriterion,
+    SuccessRule, VarianceRule,
+};
 pub use space::{ParamKindSet, ParamSpace};

@@ -41,7 +41,10 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::bookkeeping::{reward_to_go_into, BestRollouts, Remembered};
-use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::learner::{
+    Algorithm, Candidate, Feedback, Learner, LearnerError, Settings, SuccessCriterion, SuccessRule,
+    VarianceRule,
+};
 use super::sampling::{gaussian_around_into, CandidatePool};
 use super::space::ParamSpace;
 
@@ -66,6 +69,9 @@ pub struct Power {
     /// which does not move before they are told).
     #[serde(default)]
     pending_unexplored: bool,
+    /// The success rule's factor on σ ([`Settings::success_rule`]; 1 without it).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    scale: f64,
     /// The candidates' parameters, reused from batch to batch.
     #[serde(skip)]
     candidates: CandidatePool,
@@ -74,6 +80,14 @@ pub struct Power {
     /// reaches a result.
     #[serde(skip)]
     scratch: Scratch,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 /// [`Power`]'s reusable storage.
@@ -115,6 +129,7 @@ impl Scratch {
                 value: 0.0,
                 explored: Vec::new(),
                 offered: 0,
+                success: None,
             };
         };
         let spare = std::mem::replace(&mut rollout.theta, theta);
@@ -145,14 +160,21 @@ impl Power {
             memory: BestRollouts::forgetting(settings.memory, settings.window),
             pending: Vec::new(),
             pending_unexplored: false,
+            scale: 1.0,
             candidates: CandidatePool::default(),
             scratch: Scratch::default(),
         }
     }
 
-    /// The current exploration standard deviations.
+    /// The current exploration standard deviations, before the success
+    /// rule's factor ([`Self::scale`]).
     pub fn sigma(&self) -> &[f64] {
         &self.sigma
+    }
+
+    /// The success rule's factor on σ (1 without the rule).
+    pub fn scale(&self) -> f64 {
+        self.scale
     }
 
     /// The current mean `θ`.
@@ -161,13 +183,16 @@ impl Power {
     }
 
     /// The factors `Q` of the remembered rollouts' weights, best first: for
-    /// returns `exp(R)`, `exp(R − R_best)`.
+    /// returns `exp(R)`, `exp(R − R_best)`; for returns as they are, 1, or
+    /// `exp(β (R − R_best))` with a sharpness `β` ([`Settings::sharpness`]).
     fn factors(&self, factors: &mut Vec<f64>) {
         let entries = self.memory.entries();
         let best = entries.first().map_or(0.0, |e| e.value);
         factors.clear();
+        let sharpness = self.settings.sharpness;
         factors.extend(entries.iter().map(|e| match self.transform {
             RewardTransform::ExpOfReturn => libm::exp(e.value - best),
+            RewardTransform::None if sharpness > 0.0 => libm::exp(sharpness * (e.value - best)),
             RewardTransform::None => 1.0,
         }));
     }
@@ -227,16 +252,115 @@ impl Power {
                 None => pooled.push((key, var, den)),
             }
         }
-        for (i, sigma) in self.sigma.iter_mut().enumerate() {
+        for i in 0..self.sigma.len() {
             let key = group(&self.space, i);
-            if let Some(&(_, var, den)) = pooled.iter().find(|g| g.0 == key) {
-                if den > 0.0 && den.is_finite() {
-                    let scale = (var / den).sqrt().clamp(VARIANCE_FLOOR, 1.0);
-                    *sigma = scale * self.initial_sigma * self.space.unit(i);
+            let Some(&(_, var, den)) = pooled.iter().find(|g| g.0 == key) else {
+                continue;
+            };
+            if !(den > 0.0 && den.is_finite()) {
+                continue;
+            }
+            let pooled_var = var / den;
+            let estimate = match self.settings.variance_rule {
+                VarianceRule::Pooled => pooled_var,
+                VarianceRule::Diagonal { prior } => {
+                    self.diagonal_variance(i, factors, pooled_var, prior)
                 }
+            };
+            let scale = estimate.sqrt().clamp(VARIANCE_FLOOR, 1.0);
+            if let Some(sigma) = self.sigma.get_mut(i) {
+                *sigma = scale * self.initial_sigma * self.space.unit(i);
             }
         }
         self.scratch.pooled = pooled;
+    }
+
+    /// Parameter `i`'s `c_i² = (n v_i + prior c_G²) / (n + prior)`: its own
+    /// weighted mean square `v_i` of the explorations as drawn (in units of
+    /// the initial σ) from `n = 1 / Σ ω²` effective rollouts, shrunk toward
+    /// the group's pooled `c_G²` with `prior` pseudo-rollouts.
+    fn diagonal_variance(&self, i: usize, factors: &[f64], pooled: f64, prior: f64) -> f64 {
+        let start = self.initial_sigma * self.space.unit(i);
+        let (mut var, mut den, mut squares) = (0.0, 0.0, 0.0);
+        for (e, &q) in self.memory.entries().iter().zip(factors) {
+            let (Some(&drawn), Some(&w)) = (e.explored.get(i), e.weights.get(i)) else {
+                continue;
+            };
+            let weight = q * w;
+            var += (drawn / start) * (drawn / start) * weight;
+            den += weight;
+            squares += weight * weight;
+        }
+        if !(den > 0.0 && den.is_finite() && squares > 0.0) {
+            return pooled;
+        }
+        let own = var / den;
+        let n = den * den / squares;
+        (n * own + prior * pooled) / (n + prior)
+    }
+
+    /// The success rule after rollouts returning `values` were remembered: once
+    /// the memory is full and every remembered rollout is within the rule's
+    /// ratio of the best, each rollout near the best grows the factor on σ
+    /// and each one that is not shrinks it.
+    fn success_rule(&mut self, rule: SuccessRule, values: impl Iterator<Item = f64>) {
+        let transform = self.transform;
+        let entries = self.memory.entries();
+        let Some(best) = entries.first().map(|e| e.value) else {
+            return;
+        };
+        let relative = move |value: f64| match transform {
+            RewardTransform::ExpOfReturn => libm::exp(value - best),
+            RewardTransform::None if best > 0.0 => value / best,
+            RewardTransform::None => 1.0,
+        };
+        let quorum = match rule.quorum {
+            0 => self.settings.memory,
+            k => k.min(self.settings.memory),
+        };
+        let mut near = entries.iter().take(quorum);
+        if !(entries.len() >= quorum && near.all(|e| relative(e.value) >= rule.ratio)) {
+            return;
+        }
+        let grow = rule.step * (1.0 - rule.target) / rule.target;
+        for v in values {
+            let step = if relative(v) >= rule.ratio {
+                grow
+            } else {
+                -rule.step
+            };
+            self.scale = (self.scale * libm::exp(step)).clamp(VARIANCE_FLOOR, 1.0);
+        }
+    }
+
+    /// The success rule on the task's own success, after rollouts that
+    /// succeeded or not (`successes`) were remembered: once at least the
+    /// rule's quorum of the remembered rollouts succeeded (the whole memory
+    /// for a quorum of 0), each successful rollout grows the factor on σ and
+    /// each failed one shrinks it; one whose success is unknown does not.
+    fn task_success_rule(
+        &mut self,
+        rule: SuccessRule,
+        successes: impl Iterator<Item = Option<bool>>,
+    ) {
+        let quorum = match rule.quorum {
+            0 => self.settings.memory,
+            k => k,
+        };
+        let entries = self.memory.entries();
+        let succeeded = entries.iter().filter(|e| e.success == Some(true)).count();
+        if succeeded < quorum {
+            return;
+        }
+        let grow = rule.step * (1.0 - rule.target) / rule.target;
+        for success in successes {
+            let step = match success {
+                Some(true) => grow,
+                Some(false) => -rule.step,
+                None => continue,
+            };
+            self.scale = (self.scale * libm::exp(step)).clamp(VARIANCE_FLOOR, 1.0);
+        }
     }
 
     /// `Wᵢ = Σ_t aᵢ(t) Q(t)` of a rollout with `rewards`, per parameter,
@@ -287,8 +411,8 @@ impl Learner for Power {
         }
         for _ in 0..self.settings.batch {
             let mut theta = self.scratch.theta();
-            let sigma = &self.sigma;
-            gaussian_around_into(&self.theta, |k| sigma[k], &mut self.rng, &mut theta);
+            let (sigma, scale) = (&self.sigma, self.scale);
+            gaussian_around_into(&self.theta, |k| sigma[k] * scale, &mut self.rng, &mut theta);
             self.pending.push(theta);
         }
         batch.extend(
@@ -317,6 +441,9 @@ impl Learner for Power {
         }
         let mut pending = std::mem::take(&mut self.pending);
         let unexplored = std::mem::take(&mut self.pending_unexplored);
+        // The exploration as drawn is recorded before the success rule's
+        // factor, so the variance adaptation estimates what it would draw.
+        let scale = self.scale;
         for (k, (theta, f)) in pending.drain(..).zip(feedback).enumerate() {
             let mut rollout = self.scratch.rollout(theta);
             rollout.value = f.rewards.iter().sum();
@@ -324,15 +451,32 @@ impl Learner for Power {
             rollout.explored.clear();
             let drawn = self.settings.adapt_variance && !(unexplored && k == 0);
             if drawn {
-                let explored = rollout.theta.iter().zip(&self.theta).map(|(t, m)| t - m);
+                let explored = rollout
+                    .theta
+                    .iter()
+                    .zip(&self.theta)
+                    .map(|(t, m)| (t - m) / scale);
                 rollout.explored.extend(explored);
             }
+            rollout.success = match self.settings.success_rule {
+                Some(r) if r.criterion == SuccessCriterion::Task => f.success,
+                _ => None,
+            };
             self.memory
                 .offer_returning(rollout, &mut self.scratch.released);
         }
         // The batch's outer vector too is kept for the next.
         self.pending = pending;
         self.update();
+        if let Some(rule) = self.settings.success_rule {
+            let explored = feedback.iter().skip(usize::from(unexplored));
+            match rule.criterion {
+                SuccessCriterion::Return => {
+                    self.success_rule(rule, explored.map(|f| f.rewards.iter().sum()))
+                }
+                SuccessCriterion::Task => self.task_success_rule(rule, explored.map(|f| f.success)),
+            }
+        }
         Ok(())
     }
 

@@ -18,7 +18,7 @@
 
 use sim_harness::TaskId;
 
-use super::learner::{Algorithm, Baseline, Settings};
+use super::learner::{Algorithm, Baseline, Settings, VarianceRule};
 
 /// PoWER's exploration σ on the coupling gains `κ`, `δ` of the ball-in-a-cup,
 /// in physical units (1/s² of cup acceleration per metre of deviation,
@@ -152,5 +152,8 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         // Each algorithm's own baseline; on `reach` the batch's mean return
         // tied with it and no baseline diverged (docs/tuning.md).
         baseline: Baseline::Optimal,
+        variance_rule: VarianceRule::Pooled,
+        success_rule: None,
+        sharpness: 0.0,
     }
 }
