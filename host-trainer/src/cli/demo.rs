@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 
 use anyhow::Result;
+use host_trainer::learn::tuning;
 use host_trainer::pipeline::{self, PipelineConfig};
 use sim_harness::tasks::ball_in_cup::Tracking;
 
@@ -89,6 +90,10 @@ pub struct Args {
     /// PoWER on the shape: adapt the exploration variance.
     #[arg(long, value_name = "BOOL")]
     shape_adapt_variance: Option<bool>,
+    /// PoWER on the shape: shrink the exploration once the swing succeeds
+    /// (the success rule, `learn --success-rule`).
+    #[arg(long, value_name = "BOOL")]
+    shape_success_rule: Option<bool>,
     /// The ball-in-cup plant: `realistic` (the WAM's controller and
     /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
     /// commanded). Default: ideal.
@@ -120,6 +125,13 @@ impl Args {
         p.memory = self.shape_memory.unwrap_or(p.memory);
         p.window = self.shape_window.unwrap_or(p.window);
         p.adapt_variance = self.shape_adapt_variance.unwrap_or(p.adapt_variance);
+        match self.shape_success_rule {
+            Some(false) => p.success_rule = None,
+            Some(true) => {
+                p.success_rule = p.success_rule.or(Some(tuning::SHAPE_SUCCESS_RULE));
+            }
+            None => {}
+        }
         if let Some(c) = config.coupling.as_mut() {
             c.batch_mean = self.batch_mean.unwrap_or(c.batch_mean);
             c.kernels = self.coupling_kernels.unwrap_or(c.kernels);

@@ -102,28 +102,32 @@ pub struct Args {
     /// the pooled one with PRIOR pseudo-rollouts).
     #[arg(long, value_parser = values::variance_rule, value_name = "RULE")]
     variance_rule: Option<VarianceRule>,
-    /// PoWER: turn on the success rule on σ with this target fraction of
-    /// exploratory rollouts near the best (once every remembered rollout
-    /// is; off by default).
+    /// PoWER: the success rule on σ, on or off (overrides the table; on for
+    /// the ball-in-cup shapes). Any --success-* value below turns it on,
+    /// unless this is `false`.
+    #[arg(long, value_name = "BOOL")]
+    success_rule: Option<bool>,
+    /// PoWER's success rule: the fraction of exploratory rollouts near the
+    /// best it aims at, in (0, 1) [tuned: 0.95].
     #[arg(long, value_parser = values::FRACTION, value_name = "P")]
     success_target: Option<f64>,
     /// PoWER's success rule: "near the best" is a return of at least this
-    /// ratio of the best remembered.
-    #[arg(long, default_value_t = 0.9, value_parser = values::RATIO, value_name = "R")]
-    success_ratio: f64,
+    /// ratio of the best remembered [tuned: 0.97].
+    #[arg(long, value_parser = values::RATIO, value_name = "R")]
+    success_ratio: Option<f64>,
     /// PoWER's success rule: log of the factor σ shrinks by per rollout
-    /// that is not near the best.
-    #[arg(long, default_value_t = 0.5, value_parser = values::POSITIVE, value_name = "D")]
-    success_step: f64,
+    /// that is not near the best [tuned: 0.5].
+    #[arg(long, value_parser = values::POSITIVE, value_name = "D")]
+    success_step: Option<f64>,
     /// PoWER's success rule: how many of the best remembered rollouts must
-    /// be near the best for it to act (0: all of the memory).
-    #[arg(long, default_value_t = 0, value_name = "K")]
-    success_quorum: usize,
+    /// be near the best for it to act (0: all of the memory) [tuned: 0].
+    #[arg(long, value_name = "K")]
+    success_quorum: Option<usize>,
     /// PoWER's success rule: what counts as good, `return` (at least
     /// --success-ratio of the best remembered) or `task` (the task's own
-    /// success; --success-quorum then counts remembered successes).
-    #[arg(long, default_value = "return", value_parser = values::success_criterion, value_name = "C")]
-    success_criterion: SuccessCriterion,
+    /// success; --success-quorum then counts remembered successes) [tuned: return].
+    #[arg(long, value_parser = values::success_criterion, value_name = "C")]
+    success_criterion: Option<SuccessCriterion>,
     /// PoWER on returns used as they are: also weigh each remembered rollout
     /// by exp(B (R − R_best)) (0: off).
     #[arg(long, value_parser = values::NON_NEGATIVE, value_name = "B")]
@@ -166,16 +170,32 @@ impl Args {
         settings.remember_initial = self.remember_initial.unwrap_or(settings.remember_initial);
         settings.variance_rule = self.variance_rule.unwrap_or(settings.variance_rule);
         settings.sharpness = self.sharpness.unwrap_or(settings.sharpness);
-        if let Some(target) = self.success_target {
-            settings.success_rule = Some(SuccessRule {
-                target,
-                ratio: self.success_ratio,
-                step: self.success_step,
-                quorum: self.success_quorum,
-                criterion: self.success_criterion,
-            });
-        }
+        settings.success_rule = self.success_rule(settings.success_rule);
         settings
+    }
+
+    /// The success rule: the table's (`tuned`), with what the command line
+    /// changes; a value given without a tuned rule starts from the
+    /// ball-in-cup shapes' ([`tuning::SHAPE_SUCCESS_RULE`]).
+    fn success_rule(&self, tuned: Option<SuccessRule>) -> Option<SuccessRule> {
+        let changed = self.success_target.is_some()
+            || self.success_ratio.is_some()
+            || self.success_step.is_some()
+            || self.success_quorum.is_some()
+            || self.success_criterion.is_some();
+        match self.success_rule {
+            Some(false) => return None,
+            None if !changed => return tuned,
+            _ => {}
+        }
+        let base = tuned.unwrap_or(tuning::SHAPE_SUCCESS_RULE);
+        Some(SuccessRule {
+            target: self.success_target.unwrap_or(base.target),
+            ratio: self.success_ratio.unwrap_or(base.ratio),
+            step: self.success_step.unwrap_or(base.step),
+            quorum: self.success_quorum.unwrap_or(base.quorum),
+            criterion: self.success_criterion.unwrap_or(base.criterion),
+        })
     }
 
     /// The plant: the one asked for, else the checkpoint's (so a resumed

@@ -18,7 +18,7 @@
 
 use sim_harness::TaskId;
 
-use super::learner::{Algorithm, Baseline, Settings, VarianceRule};
+use super::learner::{Algorithm, Baseline, Settings, SuccessCriterion, SuccessRule, VarianceRule};
 
 /// PoWER's exploration σ on the coupling gains `κ`, `δ` of the ball-in-a-cup,
 /// in physical units (1/s² of cup acceleration per metre of deviation,
@@ -40,10 +40,26 @@ pub const COUPLING_POWER: PowerChoices = PowerChoices {
     memory: 10,
     window: 50,
     adapt_variance: false,
+    success_rule: None,
+};
+
+/// PoWER's success rule on the ball-in-cup shapes: once the 10 remembered
+/// rollouts all return at least 97 % of the best (a catch; a ball on the
+/// rim returns 65–78 %, so the rule waits for the swing to succeed), σ
+/// shrinks until 95 % of the explorations are as good. Swept on the tuning
+/// seeds (`docs/tuning.md`): failed explorations among rollouts 101–150
+/// fall from 54 % to 0.8 % (Cartesian) and from 21 % to 0.4 % (joint
+/// space) with the same first and constant success of every run.
+pub const SHAPE_SUCCESS_RULE: SuccessRule = SuccessRule {
+    target: 0.95,
+    ratio: 0.97,
+    step: 0.5,
+    quorum: 0,
+    criterion: SuccessCriterion::Return,
 };
 
 /// The PoWER settings a pipeline stage can choose besides σ.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PowerChoices {
     /// Best rollouts each update reuses.
     pub memory: usize,
@@ -51,6 +67,8 @@ pub struct PowerChoices {
     pub window: usize,
     /// Adapt the exploration variance.
     pub adapt_variance: bool,
+    /// The success rule on σ, if any.
+    pub success_rule: Option<SuccessRule>,
 }
 
 impl PowerChoices {
@@ -61,6 +79,7 @@ impl PowerChoices {
             memory: s.memory,
             window: s.window,
             adapt_variance: s.adapt_variance,
+            success_rule: s.success_rule,
         }
     }
 
@@ -69,6 +88,7 @@ impl PowerChoices {
         settings.memory = self.memory;
         settings.window = self.window;
         settings.adapt_variance = self.adapt_variance;
+        settings.success_rule = self.success_rule;
         settings
     }
 }
@@ -153,7 +173,14 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         // tied with it and no baseline diverged (docs/tuning.md).
         baseline: Baseline::Optimal,
         variance_rule: VarianceRule::Pooled,
-        success_rule: None,
+        // Ball-in-a-cup's shape: exploration shrinks once the swing
+        // succeeds (`SHAPE_SUCCESS_RULE`); elsewhere not swept.
+        success_rule: match (task, algorithm) {
+            (TaskId::BallInCup | TaskId::BallInCupJoint, Algorithm::Power) => {
+                Some(SHAPE_SUCCESS_RULE)
+            }
+            _ => None,
+        },
         sharpness: 0.0,
     }
 }
