@@ -184,3 +184,40 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         sharpness: 0.0,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_success_rule_is_on_for_the_ball_in_cup_shapes_and_off_for_their_coupling() {
+        for task in [TaskId::BallInCup, TaskId::BallInCupJoint] {
+            let shape = PowerChoices::tuned(task);
+            assert_eq!(shape.success_rule, Some(SHAPE_SUCCESS_RULE));
+            assert_eq!(
+                shape
+                    .apply(settings(task, Algorithm::Power, 3))
+                    .success_rule,
+                Some(SHAPE_SUCCESS_RULE)
+            );
+            // The coupling stage starts from the same table but not its rule.
+            for coupling in [COUPLING_POWER, JOINT_COUPLING_POWER] {
+                let s = coupling.apply(settings(task, Algorithm::Power, 3));
+                assert_eq!(s.success_rule, None);
+            }
+        }
+        for task in [TaskId::Reach, TaskId::ViaPoint, TaskId::SwingUp] {
+            for algorithm in Algorithm::ALL {
+                assert_eq!(settings(task, algorithm, 10).success_rule, None);
+            }
+        }
+        for algorithm in Algorithm::ALL {
+            if algorithm != Algorithm::Power {
+                assert_eq!(
+                    settings(TaskId::BallInCup, algorithm, 10).success_rule,
+                    None
+                );
+            }
+        }
+    }
+}
