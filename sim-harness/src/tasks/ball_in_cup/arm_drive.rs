@@ -41,6 +41,18 @@ pub const SAFETY_SPEED: f64 = 1_000.0;
 /// stretch the arm into its singularity).
 pub const CARTESIAN_ORIGIN: [f64; 3] = [0.45, 0.0, -0.1];
 
+/// Where the inverse kinematics of the Cartesian task's start starts: the
+/// posture that holds the cup upright at [`CARTESIAN_ORIGIN`] with the
+/// wrist farthest from its singularity (`|sin q₆|` = 0.76, the best of 78
+/// solutions from 180 seeds). The solution in the arm's vertical plane,
+/// which [`wam::REST`] leads to, has `q₆` = −3.58, 0.44 rad from the
+/// folded wrist where joints 5 and 7 are coaxial: a fast swing took the
+/// wrist through it, joints 5 and 7 spun up to the safety stop (718 and
+/// 909 rad/s), and PoWER's Cartesian shape stage never succeeded on 2 of
+/// 20 tuning seeds, 30.2 % of its explorations 101–150 failing; from this
+/// posture every seed succeeds and 1.2 % fail (`docs/tuning.md`).
+pub const CARTESIAN_SEED: [f64; DOFS] = [-0.44, 1.41, 0.71, 2.33, -2.12, -2.28, 0.0];
+
 /// How the robot turns the core's commands into torques.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Law {
@@ -267,7 +279,7 @@ fn cup_position(start: &[DesiredState]) -> Vec3 {
 }
 
 /// The posture holding the cup upright at `p` (task coordinates), by
-/// inverse kinematics from the rest posture. Every rollout of a policy
+/// inverse kinematics from [`CARTESIAN_SEED`]. Every rollout of a policy
 /// starts at the same place, so the last answer is kept per thread: the
 /// solve costs more than a whole rollout.
 fn start_posture(p: Vec3) -> Result<[f64; DOFS], wam::IkError> {
@@ -286,7 +298,27 @@ fn start_posture(p: Vec3) -> Result<[f64; DOFS], wam::IkError> {
         p[1] + CARTESIAN_ORIGIN[1],
         p[2] + CARTESIAN_ORIGIN[2],
     ];
-    let q = wam::inverse(target, [0.0, 0.0, 1.0], &wam::REST)?;
+    let q = wam::inverse(target, [0.0, 0.0, 1.0], &CARTESIAN_SEED)?;
     LAST.with(|c| c.set(Some((key, q))));
     Ok(q)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cartesian_start_holds_the_cup_upright_with_the_wrist_away_from_its_singularity() {
+        let q = start_posture([0.0; 3]).unwrap();
+        // Joints 5 and 7 are coaxial at q₆ = 0 and ±π.
+        assert!(q[5].sin().abs() > 0.7, "q₆ = {}", q[5]);
+        let (p, r) = wam::forward(&q);
+        for (p, o) in p.iter().zip(CARTESIAN_ORIGIN) {
+            assert!((p - o).abs() < 1e-9, "{p} {o}");
+        }
+        assert!(wam::axis(&r)[2] > 1.0 - 1e-9, "the cup is upright");
+        // The in-plane solution the rest posture leads to is not.
+        let planar = wam::inverse(CARTESIAN_ORIGIN, [0.0, 0.0, 1.0], &wam::REST).unwrap();
+        assert!(planar[5].sin().abs() < 0.5, "q₆ = {}", planar[5]);
+    }
 }

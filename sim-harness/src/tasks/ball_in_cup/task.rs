@@ -161,7 +161,7 @@ impl BallInCup {
     /// How the cup follows the commands, and the constants of the arm when
     /// it is simulated, each with its source.
     fn tracking_parameters(&self) -> Vec<TaskParameter> {
-        use super::arm_drive::{BALL_MASS, CARTESIAN_ORIGIN, CUP_MASS};
+        use super::arm_drive::{BALL_MASS, CARTESIAN_ORIGIN, CARTESIAN_SEED, CUP_MASS};
         use super::joint_control::WAM_JOINT_CONTROL as C;
         use super::operational_space::GAINS as G;
         let p = |name, value: String, source| TaskParameter {
@@ -210,6 +210,7 @@ impl BallInCup {
                         p("cup control", "acceleration-based operational space (cup position + tilt, yaw free), inertia-weighted pseudo-inverse, null-space posture term towards the start posture, at 500 Hz; model without the ball".into(), "Nakanishi et al. 2007"),
                         p("gains", format!("kp {} 1/s^2, kd {} 1/s; tilt {} / {}; posture {} / {}", G.kp, G.kd, G.kp_tilt, G.kd_tilt, G.kp_posture, G.kd_posture), "our choice: critically damped, 20 rad/s"),
                         p("origin", format!("{CARTESIAN_ORIGIN:?} m in the WAM's base frame"), "our choice: the swing stays inside the reach"),
+                        p("start posture", format!("inverse kinematics from {CARTESIAN_SEED:?} rad, the cup upright at the origin"), "our choice: the wrist 0.86 rad from its singularity (q6 = 0, ±π), not 0.44 rad as in the arm's vertical plane"),
                     ],
                 });
                 out
