@@ -185,8 +185,8 @@ class Task:
         tracking: Optional[Literal["ideal", "realistic"]] = None,
     ) -> None:
         """`alpha`: eq. 4.18's reward scaling of the ball-in-cup tasks;
-        `tracking`: their plant, "ideal" (default) or "realistic" (the WAM's
-        controller and rigid-body dynamics at 1 kHz, as `--tracking`); a
+        `tracking`: their plant, "realistic" (default: the WAM's controller
+        and rigid-body dynamics at 1 kHz, as `--tracking`) or "ideal"; a
         plant for a task without an arm is a ValueError."""
     @property
     def name(self) -> str: ...

@@ -291,7 +291,8 @@ fn closed_loop_rollout_of_the_imitated_swing_reports_the_miss_and_draws_it() {
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(stdout.contains("success: no"), "{stdout}");
         assert!(
-            stdout.contains("miss distance at the rim plane: 93.5 mm"),
+            // On the default, realistic plant (93.5 mm with `--tracking ideal`).
+            stdout.contains("miss distance at the rim plane: 92.2 mm"),
             "{stdout}"
         );
         let header = std::fs::read_to_string(&csv)

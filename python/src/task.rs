@@ -45,7 +45,7 @@ fn scale(value: f64) -> PyResult<f64> {
 impl PyTask {
     /// The task called `name`; `alpha` is the reward scaling of eq. 4.18 for
     /// the ball-in-cup tasks (default 100), `tracking` their plant,
-    /// `"ideal"` (the default) or `"realistic"` (as `--tracking`).
+    /// `"realistic"` (the default) or `"ideal"` (as `--tracking`).
     #[new]
     #[pyo3(signature = (name, alpha=None, tracking=None))]
     fn new(name: &str, alpha: Option<f64>, tracking: Option<&str>) -> PyResult<Self> {

@@ -159,7 +159,8 @@ def test_a_demonstration_that_ends_moving_gives_final_velocities():
 
 def test_issue_12_a_task_on_the_realistic_plant_is_the_cli_rollout_with_tracking_realistic(tmp_path, host_trainer):
     task = mp.Task("ball-in-cup", tracking="realistic")
-    assert task.tracking == "realistic" and mp.Task("ball-in-cup").tracking == "ideal"
+    assert task.tracking == "realistic" and mp.Task("ball-in-cup").tracking == "realistic"
+    assert mp.Task("ball-in-cup", tracking="ideal").tracking == "ideal"
     policy = task.initial_policy()
     policy.save(tmp_path / "p.json")
     run(host_trainer, "rollout", "--task", "ball-in-cup", "--tracking", "realistic", "--policy",
@@ -170,7 +171,7 @@ def test_issue_12_a_task_on_the_realistic_plant_is_the_cli_rollout_with_tracking
     for c, name in enumerate(header):
         assert np.array_equal(trace[name], cli[:, c]), name
     # The plants differ: the realistic cup does not follow the command exactly.
-    _, _, ideal = mp.Task("ball-in-cup").rollout(policy, seed=3, perturbation_scale=1.0)
+    _, _, ideal = mp.Task("ball-in-cup", tracking="ideal").rollout(policy, seed=3, perturbation_scale=1.0)
     assert not np.array_equal(ideal["cup_x"], trace["cup_x"])
     with pytest.raises(ValueError, match="tracking"):
         mp.Task("reach", tracking="realistic")

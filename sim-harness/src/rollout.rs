@@ -135,6 +135,34 @@ impl Trace {
         Some(self.rows.iter().map(|r| r[c]).collect())
     }
 
+    /// The largest and the RMS distance, m, between the cup of this trace
+    /// and of `other` (columns `cup_x`, `cup_y`, `cup_z`), over the ticks
+    /// both have; `None` without a cup or a tick. The ball-in-cup tracking
+    /// error: a realistic rollout against the ideal one of the same policy
+    /// and seed, whose cup moves exactly as commanded.
+    pub fn cup_distance(&self, other: &Trace) -> Option<(f64, f64)> {
+        let cup = |t: &Trace| -> Option<Vec<[f64; 3]>> {
+            let [x, y, z] = ["cup_x", "cup_y", "cup_z"].map(|n| t.column(n));
+            let (x, y, z) = (x?, y?, z?);
+            Some((0..x.len()).map(|k| [x[k], y[k], z[k]]).collect())
+        };
+        let (a, b) = (cup(self)?, cup(other)?);
+        let d: Vec<f64> = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| {
+                let e = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+                (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
+            })
+            .collect();
+        if d.is_empty() {
+            return None;
+        }
+        let worst = d.iter().copied().fold(0.0, f64::max);
+        let rms = (d.iter().map(|e| e * e).sum::<f64>() / d.len() as f64).sqrt();
+        Some((worst, rms))
+    }
+
     /// The trace as CSV with a header row.
     pub fn to_csv(&self) -> String {
         use std::fmt::Write as _;

@@ -7,31 +7,7 @@
 
 use host_trainer::{imitate, BasisChoice, ImitationOptions};
 use sim_harness::tasks::ball_in_cup::{BallInCup, Tracking};
-use sim_harness::{bundled, rollout, RolloutOptions, TaskId, Trace};
-
-/// Largest and RMS distance between the cup of two traces, m.
-fn cup_error(a: &Trace, b: &Trace) -> (f64, f64) {
-    let cup = |t: &Trace| -> Vec<[f64; 3]> {
-        let c: Vec<Vec<f64>> = ["cup_x", "cup_y", "cup_z"]
-            .iter()
-            .map(|n| t.column(n).unwrap())
-            .collect();
-        (0..c[0].len())
-            .map(|k| [c[0][k], c[1][k], c[2][k]])
-            .collect()
-    };
-    let (pa, pb) = (cup(a), cup(b));
-    let d: Vec<f64> = pa
-        .iter()
-        .zip(&pb)
-        .map(|(x, y)| {
-            ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt()
-        })
-        .collect();
-    let worst = d.iter().copied().fold(0.0, f64::max);
-    let rms = (d.iter().map(|e| e * e).sum::<f64>() / d.len() as f64).sqrt();
-    (worst, rms)
-}
+use sim_harness::{bundled, rollout, RolloutOptions, TaskId};
 
 fn check(id: TaskId, task: BallInCup) {
     let demo = bundled::teach_in(id).unwrap();
@@ -51,7 +27,12 @@ fn check(id: TaskId, task: BallInCup) {
     let realistic_task = task.with_tracking(Tracking::Realistic);
     let real = rollout(&realistic_task, &mut policy, &run).unwrap();
     let again = rollout(&realistic_task, &mut policy, &run).unwrap();
-    let (worst, rms) = cup_error(ideal.trace.as_ref().unwrap(), real.trace.as_ref().unwrap());
+    let (worst, rms) = ideal
+        .trace
+        .as_ref()
+        .unwrap()
+        .cup_distance(real.trace.as_ref().unwrap())
+        .unwrap();
     println!(
         "{}: realistic cup vs commanded (ideal) cup: worst {:.1} mm, RMS {:.1} mm",
         id.name(),

@@ -44,7 +44,7 @@ pub struct Args {
     init: Option<PathBuf>,
     /// The ball-in-cup plant: `realistic` (the WAM's controller and
     /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
-    /// commanded). Default: ideal.
+    /// commanded). Default: realistic.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
     tracking: Option<Tracking>,
     /// Output directory.

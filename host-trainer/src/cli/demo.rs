@@ -13,7 +13,9 @@ use super::io::{progress_bar, say};
 use super::values;
 
 pub const HELP: &str = "Examples:
-  host-trainer demo                      # 20 runs of each task, figures and table in out/demo
+  host-trainer demo                      # 10 runs of each task on the realistic WAM, figures and table in out/demo
+  host-trainer demo --runs 20            # the README's 20-run table (about 2 minutes on 2 cores)
+  host-trainer demo --tracking ideal     # the cup moving exactly as commanded, for comparison
   host-trainer demo --quick              # the Cartesian task only
   host-trainer demo --runs 3 --seed 7 -o out/seven
 
@@ -36,8 +38,9 @@ pub struct Args {
     #[arg(long)]
     quick: bool,
     /// Independent runs for the table (the policies and trajectories come
-    /// from the first; the learning curves are over all).
-    #[arg(long, default_value_t = 20, value_parser = values::AT_LEAST_ONE)]
+    /// from the first; the learning curves are over all). 10 keep the demo
+    /// within a minute on two cores on the realistic plant.
+    #[arg(long, default_value_t = 10, value_parser = values::AT_LEAST_ONE)]
     runs: usize,
     /// Seed of everything.
     #[arg(long, default_value_t = 1)]
@@ -96,7 +99,7 @@ pub struct Args {
     shape_success_rule: Option<bool>,
     /// The ball-in-cup plant: `realistic` (the WAM's controller and
     /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
-    /// commanded). Default: ideal.
+    /// commanded). Default: realistic.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
     tracking: Option<Tracking>,
     /// Vision: delay from a 200 Hz sample of the ball to its use, seconds,

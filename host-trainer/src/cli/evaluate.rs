@@ -36,7 +36,7 @@ pub struct Args {
     alpha: Option<f64>,
     /// The ball-in-cup plant: `realistic` (the WAM's controller and
     /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
-    /// commanded). Default: ideal.
+    /// commanded). Default: realistic.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
     tracking: Option<Tracking>,
     /// Vision: delay from a 200 Hz sample of the ball to its use, seconds.

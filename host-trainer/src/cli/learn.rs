@@ -145,7 +145,7 @@ pub struct Args {
     transport: Transport,
     /// The ball-in-cup plant: `realistic` (the WAM's controller and
     /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
-    /// commanded). Default: ideal; a resumed run keeps its checkpoint's.
+    /// commanded). Default: realistic; a resumed run keeps its checkpoint's.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
     tracking: Option<Tracking>,
     /// Vision: delay from a 200 Hz sample of the ball to its use, seconds,

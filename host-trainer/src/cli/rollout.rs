@@ -55,7 +55,7 @@ pub struct Args {
     alpha: Option<f64>,
     /// The ball-in-cup plant: `realistic` (the WAM's controller and
     /// rigid-body dynamics at 1 kHz) or `ideal` (the cup moves exactly as
-    /// commanded). Default: ideal.
+    /// commanded). Default: realistic.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT", requires = "task")]
     tracking: Option<Tracking>,
     /// Vision: samples per second of the ball observation.
@@ -148,6 +148,20 @@ fn closed_loop(args: &Args, task: TaskId, policy: &PolicyFile) -> Result<()> {
         match result.outcome.miss_distance {
             Some(d) => say!("miss distance at the rim plane: {:.1} mm", d * 1000.0),
             None => say!("the ball never came down through the rim plane"),
+        }
+    }
+    // How well the arm followed: the same rollout with the cup moving
+    // exactly as commanded.
+    if host_trainer::tasks::tracking(info.id, args.tracking)? == Tracking::Realistic {
+        let ideal = host_trainer::tasks::select_on(info.id, args.alpha, Some(Tracking::Ideal))?;
+        let mut core = policy.to_policy()?;
+        let commanded = sim_harness::rollout(ideal.as_ref(), &mut core, &options)?;
+        if let Some((worst, rms)) = commanded.trace.as_ref().and_then(|c| c.cup_distance(trace)) {
+            say!(
+                "cup against the command (the ideal plant's cup): worst {:.1} mm, RMS {:.1} mm",
+                worst * 1000.0,
+                rms * 1000.0
+            );
         }
     }
     if let Some(plot) = &args.plot {

@@ -48,7 +48,7 @@ pub struct LearnConfig {
     pub test: TestSet,
     /// The plant the task runs on (the ball-in-cup tasks'; `ideal` for the
     /// others). Checkpoints before version 4 have none: they were ideal.
-    #[serde(default)]
+    #[serde(default = "ideal")]
     pub tracking: Tracking,
     /// Seconds from a 200 Hz vision sample to the core, in every rollout of
     /// the run: the executor's (which its caller builds with
@@ -63,6 +63,11 @@ impl LearnConfig {
     pub fn vision(&self) -> VisionModel {
         VisionModel::late(self.vision_latency)
     }
+}
+
+/// What a checkpoint without a plant ran on.
+fn ideal() -> Tracking {
+    Tracking::Ideal
 }
 
 fn one() -> usize {

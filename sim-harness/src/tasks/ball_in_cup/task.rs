@@ -59,11 +59,13 @@ pub enum Variant {
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum Tracking {
-    /// Perfectly: the cup (or the joints) move exactly as commanded.
-    #[default]
+    /// Perfectly: the cup (or the joints) move exactly as commanded (for
+    /// comparison and fast tests; the task's constructors start here).
     Ideal,
     /// Through the WAM's controller and rigid-body dynamics at 1 kHz, with
-    /// the string pulling on the cup ([`super::arm_drive`]).
+    /// the string pulling on the cup ([`super::arm_drive`]): the plant the
+    /// command line and the pipeline use unless told otherwise.
+    #[default]
     Realistic,
 }
 
@@ -519,7 +521,7 @@ mod tests {
             "perfect".parse::<Tracking>(),
             Err(UnknownTracking("perfect".into()))
         );
-        assert_eq!(Tracking::default(), Tracking::Ideal);
+        assert_eq!(Tracking::default(), Tracking::Realistic);
         assert_eq!(BallInCup::cartesian().tracking, Tracking::Ideal);
         assert_eq!(BallInCup::joint().tracking, Tracking::Ideal);
     }
