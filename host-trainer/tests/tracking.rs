@@ -32,9 +32,9 @@ fn host_trainer(args: &[&str]) -> String {
 }
 
 #[test]
-fn ideal_is_the_default_and_only_the_ball_in_cup_tasks_have_a_choice() {
+fn realistic_is_the_default_and_only_the_ball_in_cup_tasks_have_a_choice() {
     for id in [TaskId::BallInCup, TaskId::BallInCupJoint] {
-        assert_eq!(tasks::tracking(id, None), Ok(Tracking::Ideal));
+        assert_eq!(tasks::tracking(id, None), Ok(Tracking::Realistic));
         for t in Tracking::ALL {
             assert_eq!(tasks::tracking(id, Some(t)), Ok(t));
             let params = tasks::on_plant(id, t).info().parameters;
@@ -226,19 +226,20 @@ fn learn_keeps_the_plant_of_the_checkpoint_it_resumes() {
     let with = |extra: &[&str]| -> Vec<String> {
         base.iter().chain(extra).map(|s| s.to_string()).collect()
     };
-    let args = with(&["--rollouts", "2", "--tracking", "realistic"]);
+    let args = with(&["--rollouts", "2", "--tracking", "ideal"]);
     let first = host_trainer(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(first.contains("(realistic tracking)"), "{first}");
+    assert!(first.contains("(ideal tracking)"), "{first}");
     assert_eq!(
         checkpoint_tracking(std::path::Path::new(checkpoint)).unwrap(),
-        Some(Tracking::Realistic)
+        Some(Tracking::Ideal)
     );
-    // Rerun without the flag: it resumes on the realistic plant.
+    // Rerun without the flag: it resumes on the checkpoint's ideal plant,
+    // not on the default, realistic one.
     let args = with(&["--rollouts", "2"]);
     let again = host_trainer(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(again.contains("(realistic tracking)"), "{again}");
+    assert!(again.contains("(ideal tracking)"), "{again}");
     // Asked for the other plant, the checkpoint is another run's.
-    let args = with(&["--rollouts", "2", "--tracking", "ideal"]);
+    let args = with(&["--rollouts", "2", "--tracking", "realistic"]);
     let out = Command::new(env!("CARGO_BIN_EXE_host-trainer"))
         .args(&args)
         .output()
