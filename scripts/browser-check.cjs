@@ -33,20 +33,24 @@ const FLAGS = [
 
 // Per canvas, in the page: how many pixels differ from the white
 // background, how many are the cup's blue and the ball's red (a canvas
-// with only its captions is as good as blank), and a fingerprint.
+// with only its captions is as good as blank), how many the rim-plane
+// marker's green or orange (once the ball is in the cup, the marker and
+// its labels can cover most of the cup's rim in the top view), and a
+// fingerprint.
 function canvasStats() {
   const near = (d, i, [r, g, b]) => Math.abs(d[i] - r) + Math.abs(d[i + 1] - g) + Math.abs(d[i + 2] - b) < 60;
   return [...document.querySelectorAll('canvas')].map((c) => {
     const g = c.getContext('2d');
     const d = g.getImageData(0, 0, c.width, c.height).data;
-    let ink = 0, cup = 0, ball = 0, hash = 0;
+    let ink = 0, cup = 0, ball = 0, marker = 0, hash = 0;
     for (let i = 0; i < d.length; i += 4) {
       if (d[i] < 245 || d[i + 1] < 245 || d[i + 2] < 245) ink++;
       if (near(d, i, [31, 119, 180])) cup++;
       if (near(d, i, [214, 39, 40])) ball++;
+      if (near(d, i, [26, 127, 55]) || near(d, i, [179, 89, 0])) marker++;
       hash = (hash * 31 + d[i] + 7 * d[i + 1] + 13 * d[i + 2]) | 0;
     }
-    return { id: c.id, ink, cup, ball, hash };
+    return { id: c.id, ink, cup, ball, marker, hash };
   });
 }
 
@@ -92,8 +96,8 @@ async function checkPage(browser, file, out, problems) {
     at[t] = { shot, stats };
     for (const c of info.canvases) {
       const s = stats.find((x) => x.id === c.id);
-      if (!s || s.ink < 500 || s.cup + s.ball < 40) {
-        fail(`canvas ${c.id} is blank at t = ${t.toFixed(2)} s (${s ? `${s.ink} pixels drawn, ${s.cup} of the cup's colour, ${s.ball} of the ball's` : 'no canvas'})`);
+      if (!s || s.ink < 500 || s.cup + s.ball + s.marker < 40) {
+        fail(`canvas ${c.id} is blank at t = ${t.toFixed(2)} s (${s ? `${s.ink} pixels drawn, ${s.cup} of the cup's colour, ${s.ball} of the ball's, ${s.marker} of the marker's` : 'no canvas'})`);
       }
       const mine = shot.objects.filter((o) => o.canvas === c.id);
       if (!mine.some((o) => o.name === 'ball')) fail(`canvas ${c.id} draws no ball at t = ${t.toFixed(2)} s`);

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates every picture the README shows into docs/, as listed in
-# docs/figures.txt: the demo (20 runs), the three comparisons whose commands
+# docs/figures.txt: the demo (20 runs, `demo --runs 20`), the three comparisons whose commands
 # the README gives, the imitated swing's rollout, and screenshots of the
 # replay pages in headless Chromium (scripts/browser-check.sh, which also
 # checks them). Pictures in docs/ that the list no longer names are removed.
@@ -22,8 +22,8 @@ rm -rf "$OUT"
 mkdir -p "$OUT"
 
 # Each source of docs/figures.txt, named as in its second column.
-step "demo (20 runs of each task, the swing-up)"
-"$HT" demo -o "$OUT/demo" | tail -n 1
+step "demo (20 runs of each task on the realistic plant, the swing-up)"
+"$HT" demo --runs 20 -o "$OUT/demo" | tail -n 1
 LEARNERS=power,enac,vpg,fdg,rwr
 for spec in reach:1000 via-point:1000 swing-up:300; do
   task=${spec%%:*} rollouts=${spec#*:}
