@@ -15,7 +15,7 @@ use super::values;
 pub const HELP: &str = "Examples:
   host-trainer demo                      # 10 runs of each task on the realistic WAM, figures and table in out/demo
   host-trainer demo --runs 20            # the README's 20-run table (about 2 minutes on 2 cores)
-  host-trainer demo --tracking ideal     # the cup moving exactly as commanded, for comparison
+  host-trainer demo --tracking ideal --vision-latency 0   # the cup moving exactly as commanded, the ball seen at once
   host-trainer demo --quick              # the Cartesian task only
   host-trainer demo --runs 3 --seed 7 -o out/seven
 
@@ -104,8 +104,8 @@ pub struct Args {
     tracking: Option<Tracking>,
     /// Vision: delay from a 200 Hz sample of the ball to its use, seconds,
     /// in every stage's rollouts, the hand tuning and the evaluations (a
-    /// real camera's is one or two samples, 0.005–0.01).
-    #[arg(long, default_value_t = 0.0, value_parser = values::NON_NEGATIVE, value_name = "S")]
+    /// real camera's is one or two samples, 0.005–0.01; 0: none).
+    #[arg(long, default_value_t = host_trainer::pipeline::config::CAMERA_LATENCY, value_parser = values::NON_NEGATIVE, value_name = "S")]
     vision_latency: f64,
 }
 

@@ -28,9 +28,15 @@ pub struct PipelineConfig {
     /// The plant every stage runs on.
     pub tracking: Tracking,
     /// Seconds from a 200 Hz vision sample to the core, in every stage's
-    /// rollouts and evaluations (0: none, the default).
+    /// rollouts and evaluations ([`CAMERA_LATENCY`] by default).
     pub vision_latency: f64,
 }
+
+/// The pipeline's camera: each 200 Hz sample of the ball reaches the core
+/// one sample (5 ms) late, the least a real camera's frame takes to be
+/// exposed, read out and located (the "one or two samples"; two,
+/// `--vision-latency 0.01`, is in the README's table too).
+pub const CAMERA_LATENCY: f64 = 0.005;
 
 /// The perceptual-coupling stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,7 +79,7 @@ impl PipelineConfig {
             coupling: Some(CouplingConfig::default()),
             evaluation_trials: 200,
             tracking: Tracking::default(),
-            vision_latency: 0.0,
+            vision_latency: CAMERA_LATENCY,
         }
     }
 
@@ -98,7 +104,7 @@ impl PipelineConfig {
             }),
             evaluation_trials: 200,
             tracking: Tracking::default(),
-            vision_latency: 0.0,
+            vision_latency: CAMERA_LATENCY,
         }
     }
 
