@@ -13,7 +13,7 @@ use sim_harness::RewardTransform;
 use super::bookkeeping::positive_returns_into;
 use super::bookkeeping::regression_with_offset;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{uniform_symmetric, CandidatePool, SpareRows};
+use super::sampling::{uniform_symmetric, CandidatePool, Scratch};
 use super::space::ParamSpace;
 
 /// The FDG learner.
@@ -30,29 +30,6 @@ pub struct Fdg {
     /// What a batch and its update rewrite, kept from one to the next.
     #[serde(skip)]
     scratch: Scratch,
-}
-
-/// The storage a batch and its update rewrite.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Scratch {
-    /// The rows of the last batch, once read.
-    pub(crate) rows: SpareRows,
-    /// The space's units (computed once).
-    pub(crate) units: Vec<f64>,
-    /// A candidate's `θ`, written before its policy is.
-    pub(crate) trial: Vec<f64>,
-    /// The batch's returns.
-    pub(crate) returns: Vec<f64>,
-}
-
-impl Scratch {
-    /// The units of `space`, computed the first time.
-    pub(crate) fn units(&mut self, space: &ParamSpace) -> &[f64] {
-        if self.units.len() != space.len() {
-            self.units = space.units();
-        }
-        &self.units
-    }
 }
 
 impl Fdg {

@@ -10,9 +10,8 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::bookkeeping::positive_returns_into;
-use super::fdg::Scratch;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
-use super::sampling::{gaussian_around_into, CandidatePool};
+use super::sampling::{gaussian_around_into, CandidatePool, Scratch};
 use super::space::ParamSpace;
 
 /// The eliteness parameter `h` of PI^BB.

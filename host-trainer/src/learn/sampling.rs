@@ -104,6 +104,30 @@ impl SpareRows {
     }
 }
 
+/// The storage a parameter-space learner's batch and update rewrite (FDG's
+/// and PI^BB's).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scratch {
+    /// The rows of the last batch, once read.
+    pub(crate) rows: SpareRows,
+    /// The space's units (computed once).
+    pub(crate) units: Vec<f64>,
+    /// A candidate's `θ`, written before its policy is.
+    pub(crate) trial: Vec<f64>,
+    /// The batch's returns.
+    pub(crate) returns: Vec<f64>,
+}
+
+impl Scratch {
+    /// The units of `space`, computed the first time.
+    pub(crate) fn units(&mut self, space: &ParamSpace) -> &[f64] {
+        if self.units.len() != space.len() {
+            self.units = space.units();
+        }
+        &self.units
+    }
+}
+
 /// A uniform deviate in `[-1, 1)`.
 pub(crate) fn uniform_symmetric(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
