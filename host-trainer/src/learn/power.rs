@@ -322,15 +322,21 @@ impl Power {
         if !(entries.len() >= quorum && near.all(|e| relative(e.value) >= rule.ratio)) {
             return;
         }
-        let grow = rule.step * (1.0 - rule.target) / rule.target;
         for v in values {
-            let step = if relative(v) >= rule.ratio {
-                grow
-            } else {
-                -rule.step
-            };
-            self.scale = (self.scale * libm::exp(step)).clamp(VARIANCE_FLOOR, 1.0);
+            self.count_towards_rule(rule, relative(v) >= rule.ratio);
         }
+    }
+
+    /// One exploratory rollout of the success rule: a good one grows the
+    /// factor on σ by `exp(step (1 − target) / target)`, any other shrinks
+    /// it by `exp(−step)`, so it settles where a fraction `target` are good.
+    fn count_towards_rule(&mut self, rule: SuccessRule, good: bool) {
+        let step = if good {
+            rule.step * (1.0 - rule.target) / rule.target
+        } else {
+            -rule.step
+        };
+        self.scale = (self.scale * libm::exp(step)).clamp(VARIANCE_FLOOR, 1.0);
     }
 
     /// The success rule on the task's own success, after rollouts that
@@ -352,14 +358,8 @@ impl Power {
         if succeeded < quorum {
             return;
         }
-        let grow = rule.step * (1.0 - rule.target) / rule.target;
-        for success in successes {
-            let step = match success {
-                Some(true) => grow,
-                Some(false) => -rule.step,
-                None => continue,
-            };
-            self.scale = (self.scale * libm::exp(step)).clamp(VARIANCE_FLOOR, 1.0);
+        for success in successes.flatten() {
+            self.count_towards_rule(rule, success);
         }
     }
 
