@@ -1,7 +1,8 @@
 //! The pieces the ball-in-a-cup pipeline is built from, each checked on its
 //! own: perturbation-batch averaging, the diagonal and physical-unit coupling
 //! parameters, `ȳ` from the learned motion, the hand-tuned gains, the
-//! convergence measure and PoWER remembering its initial policy.
+//! convergence measure, PoWER remembering its initial policy and the
+//! perturbations the coupling learns on.
 
 use std::sync::Mutex;
 
@@ -333,5 +334,18 @@ fn parameter_space_learners_explore_coupling_gains_in_physical_units() {
             "{}: x explores {ratio:.2} times wider than z, expected {expected_ratio:.2}",
             algorithm.name()
         );
+    }
+}
+
+#[test]
+fn the_coupling_learns_and_the_hand_tuned_gains_are_picked_on_the_theses_perturbations() {
+    use host_trainer::learn::tuning::COUPLING_TRAINING_SCALE;
+    use host_trainer::pipeline::PipelineConfig;
+    for config in [PipelineConfig::cartesian(1), PipelineConfig::joint(1)] {
+        let coupling = config.coupling.unwrap();
+        assert_eq!(coupling.training_scale, COUPLING_TRAINING_SCALE);
+        // The baseline stays the thesis's: gains that cope with small
+        // perturbations.
+        assert_eq!(coupling.hand_tuning_scale, 1.0);
     }
 }

@@ -107,6 +107,14 @@ pub struct Args {
     /// real camera's is one or two samples, 0.005–0.01; 0: none).
     #[arg(long, default_value_t = host_trainer::pipeline::config::CAMERA_LATENCY, value_parser = values::NON_NEGATIVE, value_name = "S")]
     vision_latency: f64,
+    /// Scale of the ball's perturbations the coupling learns on, in units
+    /// of §4.5's σ ("according to the desired stability region").
+    #[arg(long, default_value_t = host_trainer::learn::tuning::COUPLING_TRAINING_SCALE, value_parser = values::POSITIVE, value_name = "S")]
+    coupling_training_scale: f64,
+    /// Scale of the perturbations the hand-tuned gains are picked on, in
+    /// units of §4.5's σ.
+    #[arg(long, default_value_t = 1.0, value_parser = values::POSITIVE, value_name = "S")]
+    hand_tuning_scale: f64,
 }
 
 /// Where the coupling stage's learning starts.
@@ -151,6 +159,8 @@ impl Args {
                 c.from_hand_tuned = start == CouplingStart::HandTuned;
             }
             c.alpha = self.coupling_alpha.unwrap_or(c.alpha);
+            c.training_scale = self.coupling_training_scale;
+            c.hand_tuning_scale = self.hand_tuning_scale;
         }
         config
     }

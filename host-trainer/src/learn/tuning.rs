@@ -26,6 +26,13 @@ use super::learner::{Algorithm, Baseline, Settings, SuccessCriterion, SuccessRul
 /// window and the coupling kernels on tuning seeds (`docs/tuning.md`).
 pub const COUPLING_SIGMA: f64 = 30.0;
 
+/// Scale of the ball's perturbations, in units of §4.5's σ, that the
+/// coupling learns on: §4.5's own σ. The thesis sets them "according to the
+/// desired stability region", and the held-out tests go to 3× σ, but
+/// learning on 1.5× or 2× σ did not hold more at 3× σ over 20 runs of each
+/// of two tuning seeds (`docs/tuning.md`).
+pub const COUPLING_TRAINING_SCALE: f64 = 1.0;
+
 /// Coupling kernels per dof the pipeline learns from zero gains: §3.3's "it
 /// can be useful to set N > M"; 2 beat 3, 4, 7 and 13 in the sweep
 /// (`docs/tuning.md`). Imitation's own default stays 13 (§4.5).

@@ -65,6 +65,15 @@ pub struct CouplingConfig {
     /// Start from the hand-tuned gains instead of zero gains (the default:
     /// κ = δ = 0 as imitation leaves them, §3.4).
     pub from_hand_tuned: bool,
+    /// Scale of the ball's initial-condition perturbations the coupling
+    /// learns on, in units of §4.5's σ: the thesis sets their variances
+    /// "according to the desired stability region"
+    /// ([`tuning::COUPLING_TRAINING_SCALE`]).
+    pub training_scale: f64,
+    /// Scale of the perturbations the hand-tuned baseline's gains are picked
+    /// on (1: §4.5's σ, the "small perturbations" hand-tuned factors cope
+    /// with).
+    pub hand_tuning_scale: f64,
 }
 
 impl PipelineConfig {
@@ -127,6 +136,8 @@ impl Default for CouplingConfig {
             diagonal: true,
             alpha: ALPHA_COUPLING,
             from_hand_tuned: false,
+            training_scale: tuning::COUPLING_TRAINING_SCALE,
+            hand_tuning_scale: 1.0,
         }
     }
 }

@@ -73,6 +73,10 @@ pub struct CouplingStage {
     pub uncoupled_test: CurvePoint,
     /// The learning run on the gains.
     pub learning: LearnOutcome,
+    /// The perturbations' scale the gains were learned on, in units of σ.
+    pub training_scale: f64,
+    /// The perturbations' scale the hand-tuned gains were picked on.
+    pub hand_tuning_scale: f64,
 }
 
 impl CouplingStage {
@@ -268,7 +272,7 @@ fn coupling_stage(
     let hand_tuned = hand_tuned::tune(
         &task,
         &uncoupled,
-        1.0,
+        coupling.hand_tuning_scale,
         config.vision(),
         Stream::HandTuning.of(config.seed),
     )?;
@@ -312,7 +316,7 @@ fn coupling_stage(
         kinds,
         rollouts: coupling.rollouts,
         seed: Stream::CouplingStage.of(config.seed),
-        perturbation_scale: 1.0,
+        perturbation_scale: coupling.training_scale,
         perturbation_batch: coupling.perturbation_batch,
         batch_mean: coupling.batch_mean,
         test,
@@ -321,7 +325,7 @@ fn coupling_stage(
     };
     let executor = SimExecutor {
         vision: learn_config.vision(),
-        ..SimExecutor::serial(&task, 1.0, learn_config.seed)
+        ..SimExecutor::serial(&task, coupling.training_scale, learn_config.seed)
     };
     let total = coupling.rollouts;
     let report = reporter(progress, format!("{}: coupling", config.task), total);
@@ -332,5 +336,7 @@ fn coupling_stage(
         hand_tuned_test,
         uncoupled_test,
         learning,
+        training_scale: coupling.training_scale,
+        hand_tuning_scale: coupling.hand_tuning_scale,
     })
 }

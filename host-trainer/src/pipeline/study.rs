@@ -186,7 +186,16 @@ fn coupling_rows(row: &mut impl FnMut(&str, &str, String), task: &str, runs: &[P
     }
     let cartesian = task == "Cartesian";
     let coupled: Vec<&CouplingStage> = runs.iter().filter_map(|r| r.coupling.as_ref()).collect();
-    if !coupled.is_empty() {
+    if let Some(c) = coupled.first() {
+        row(
+            &format!("{task} coupling: perturbations learned on / hand-tuned on"),
+            if cartesian {
+                "the desired stability region / small"
+            } else {
+                "—"
+            },
+            format!("{}× σ / {}× σ", c.training_scale, c.hand_tuning_scale),
+        );
         row(
             &format!("{task} coupling: rollouts to converge (test return within 5 % of final)"),
             if cartesian { "600–800" } else { "—" },
