@@ -630,6 +630,26 @@ fn demo_runs_the_pipeline_and_writes_policies_curves_plots_replay_and_table() {
     );
     let replay = std::fs::read_to_string(dir.join("ball-in-cup/replay.html")).unwrap();
     assert!(replay.contains("learned coupling") && replay.contains("no coupling"));
+    // One row of figures per run behind the table, each held-out rate a
+    // percentage.
+    let runs = std::fs::read_to_string(dir.join("ball-in-cup/runs.csv")).unwrap();
+    let lines: Vec<&str> = runs.lines().collect();
+    assert_eq!(lines.len(), 2, "{runs}");
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let row: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(header.len(), row.len());
+    assert_eq!((header[0], row[0]), ("run", "0"));
+    for (name, value) in header
+        .iter()
+        .zip(&row)
+        .filter(|(n, _)| n.starts_with("success_"))
+    {
+        let rate: f64 = value
+            .parse()
+            .unwrap_or_else(|_| panic!("{name} = `{value}`"));
+        assert!((0.0..=100.0).contains(&rate), "{name} = {rate}");
+    }
+    assert!(dir.join("ball-in-cup-joint/runs.csv").exists());
 
     let bad = host_trainer(&["demo", "--runs", "0", "-o", dir.to_str().unwrap()]);
     assert!(!bad.status.success());

@@ -23,8 +23,8 @@ Imitates the bundled swing, learns its shape with PoWER until the ball goes in, 
 expected ball motion to the learned swing, learns the coupling gains on perturbed initial states
 and evaluates no, hand-tuned and learned coupling on perturbations never seen in training.
 Writes to DIR: the policies, learning curves (CSV, SVG, PNG), trajectories with and without
-coupling under one perturbation, an animated replay (HTML), the swing-up end to end, and
-summary.md with the table of results.";
+coupling under one perturbation, an animated replay (HTML), the swing-up end to end,
+summary.md with the table of results, and per task runs.csv with each run's figures.";
 
 /// Rollouts of the swing-up's PoWER in the demo (its tuning budget, docs/tuning.md).
 const SWING_UP_ROLLOUTS: usize = 300;

@@ -259,6 +259,56 @@ fn coupling_rows(row: &mut impl FnMut(&str, &str, String), task: &str, runs: &[P
     }
 }
 
+/// The figures the table summarises, one row per run: the run's seed,
+/// the shape stage's first and constant success and its failed
+/// explorations after 100 rollouts, the coupling stage's convergence and
+/// when it beat the hand-tuned gains (empty where never, or without a
+/// coupling stage), and the held-out success rate, %, of each coupling at
+/// each scale of σ (the seed is the run's own, derived from the study's).
+/// It is what `demo` writes as `<task>/runs.csv`, so the runs that pull a
+/// mean down can be found.
+pub fn runs_csv(runs: &[PipelineRun]) -> String {
+    let labels = ["none", "hand-tuned", "learned"];
+    let mut out = String::from(
+        "run,seed,first_success,constant_success,failed_after_100,explored_after_100,\
+         coupling_converged,beats_hand_tuned",
+    );
+    for scale in super::run::HELD_OUT_SCALES {
+        for label in labels {
+            out.push_str(&format!(",success_{label}_{scale}x"));
+        }
+    }
+    out.push('\n');
+    let cell = |v: Option<usize>| v.map_or(String::new(), |v| v.to_string());
+    for (r, run) in runs.iter().enumerate() {
+        let (failed, explored) = run.shape.failures_after(100);
+        let coupling = run.coupling.as_ref();
+        out.push_str(&format!(
+            "{r},{},{},{},{failed},{explored},{},{}",
+            run.config.seed,
+            cell(run.shape.first_success()),
+            cell(run.shape.constant_success()),
+            cell(coupling.and_then(CouplingStage::converged_after)),
+            cell(coupling.and_then(CouplingStage::beats_hand_tuned_after)),
+        ));
+        for scale in super::run::HELD_OUT_SCALES {
+            for label in labels {
+                let rate = run
+                    .robustness
+                    .iter()
+                    .find(|e| e.coupling == label && e.scale == scale)
+                    .and_then(|e| {
+                        let k = e.evaluation.successes?;
+                        Some(100.0 * k as f64 / e.evaluation.trials.max(1) as f64)
+                    });
+                out.push_str(&rate.map_or(",".into(), |v| format!(",{v}")));
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
 /// The table as Markdown.
 pub fn markdown(rows: &[Row]) -> String {
     let mut out = String::from("| result | thesis | ours |\n|---|---|---|\n");

@@ -1,7 +1,8 @@
 //! What `host-trainer demo` writes: per task the policies of every stage,
 //! the learning curves (CSV, SVG, PNG), the trajectories with and without
 //! coupling under one perturbation, an animated replay, the swing-up end to
-//! end, and `summary.md` with the table of results.
+//! end, `summary.md` with the table of results and, per task, `runs.csv`
+//! with each run's figures behind it.
 
 use std::path::{Path, PathBuf};
 
@@ -18,7 +19,7 @@ use super::trajectories::Column;
 use crate::experiment::seeds::{derive_seed, Stream};
 use crate::experiment::{curve_csv, CurvePoint};
 use crate::learn::Algorithm;
-use crate::pipeline::study::{markdown, mean_curve, Study};
+use crate::pipeline::study::{markdown, mean_curve, runs_csv, Study};
 use crate::pipeline::swing_up::SwingUpRun;
 use crate::pipeline::{coupling_task_on, CouplingStage, PipelineError, PipelineRun};
 use crate::policy::PolicyFile;
@@ -391,6 +392,9 @@ pub fn write(
     ] {
         write_shape(&mut w, task.name(), runs)?;
         write_coupling(&mut w, task.name(), runs)?;
+        if !runs.is_empty() {
+            w.file(&format!("{}/runs.csv", task.name()), &runs_csv(runs))?;
+        }
     }
     if let Some(swing) = swing {
         write_swing_up(&mut w, swing)?;
