@@ -115,8 +115,9 @@ pub fn converged_after(curve: &[CurvePoint]) -> Option<usize> {
         .map(|(_, p)| p.rollout)
 }
 
-/// The perturbation scales the held-out evaluation runs at: 1× σ is the
-/// training's, 2× σ §4.5's robustness test, and 3× σ where the learned
+/// The perturbation scales the held-out evaluation runs at: 1× σ is
+/// §4.5's training perturbations (the pipeline trains on them by
+/// default), 2× σ §4.5's robustness test, and 3× σ where the learned
 /// coupling must "push the limits of the canceled perturbations
 /// significantly further" than the hand-tuned one (§4.5).
 pub const HELD_OUT_SCALES: [f64; 3] = [1.0, 2.0, 3.0];
@@ -126,7 +127,7 @@ pub const HELD_OUT_SCALES: [f64; 3] = [1.0, 2.0, 3.0];
 pub struct Robustness {
     /// `none`, `hand-tuned` or `learned`.
     pub coupling: &'static str,
-    /// Multiple of the training perturbation's σ.
+    /// Multiple of §4.5's σ of the perturbations.
     pub scale: f64,
     /// The result.
     pub evaluation: Evaluation,
@@ -325,7 +326,7 @@ fn coupling_stage(
     };
     let executor = SimExecutor {
         vision: learn_config.vision(),
-        ..SimExecutor::serial(&task, coupling.training_scale, learn_config.seed)
+        ..SimExecutor::serial(&task, learn_config.perturbation_scale, learn_config.seed)
     };
     let total = coupling.rollouts;
     let report = reporter(progress, format!("{}: coupling", config.task), total);
