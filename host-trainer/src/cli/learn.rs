@@ -10,7 +10,7 @@ use host_trainer::experiment::{
     TestSet,
 };
 use host_trainer::learn::{
-    tuning, Algorithm, Baseline, ParamKindSet, ParamSpace, Settings, SuccessCriterion, SuccessRule,
+    tuning, Algorithm, Baseline, Covariance, ParamKindSet, ParamSpace, Settings, SuccessCriterion, SuccessRule,
     VarianceRule,
 };
 use host_trainer::PolicyFile;
@@ -128,6 +128,12 @@ pub struct Args {
     /// success; --success-quorum then counts remembered successes) [tuned: return].
     #[arg(long, value_parser = values::success_criterion, value_name = "C")]
     success_criterion: Option<SuccessCriterion>,
+    /// PoWER: explore with a covariance learned from the remembered rollouts,
+    /// `off` (the default), `full:RATE` (Σ ← (1 − RATE) Σ + RATE Σ_w, its
+    /// size learned too) or `shape:RATE` (the same, rescaled to its initial
+    /// determinant: the size stays σ's, times the success rule's factor).
+    #[arg(long, value_parser = values::covariance, value_name = "C")]
+    covariance: Option<Covariance>,
     /// PoWER on returns used as they are: also weigh each remembered rollout
     /// by exp(B (R − R_best)) (0: off).
     #[arg(long, value_parser = values::NON_NEGATIVE, value_name = "B")]
@@ -170,6 +176,7 @@ impl Args {
         settings.remember_initial = self.remember_initial.unwrap_or(settings.remember_initial);
         settings.variance_rule = self.variance_rule.unwrap_or(settings.variance_rule);
         settings.sharpness = self.sharpness.unwrap_or(settings.sharpness);
+        settings.covariance = self.covariance.unwrap_or(settings.covariance);
         settings.success_rule = self.success_rule(settings.success_rule);
         settings
     }

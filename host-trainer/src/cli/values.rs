@@ -6,7 +6,9 @@ use std::ffi::OsStr;
 
 use clap::builder::TypedValueParser;
 use clap::error::ErrorKind;
-use host_trainer::learn::{Algorithm, Baseline, ParamKindSet, SuccessCriterion, VarianceRule};
+use host_trainer::learn::{
+    Algorithm, Baseline, Covariance, ParamKindSet, SuccessCriterion, VarianceRule,
+};
 use host_trainer::BasisChoice;
 use sim_harness::tasks::ball_in_cup::Tracking;
 
@@ -123,6 +125,26 @@ pub fn variance_rule(s: &str) -> Result<VarianceRule, String> {
             Ok(prior) if prior.is_finite() && prior >= 0.0 => Ok(VarianceRule::Diagonal { prior }),
             _ => Err(bad()),
         },
+        _ => Err(bad()),
+    }
+}
+
+/// PoWER's exploration covariance: `off`, `full:RATE` (learned, its size
+/// too) or `shape:RATE` (learned, its determinant kept), RATE in (0, 1].
+pub fn covariance(s: &str) -> Result<Covariance, String> {
+    let s = s.trim();
+    let bad = || format!("unknown covariance `{s}` (off, full:RATE, shape:RATE with RATE in (0, 1])");
+    if s == "off" {
+        return Ok(Covariance::Off);
+    }
+    let (kind, rate) = s.split_once(':').ok_or_else(bad)?;
+    let rate = match rate.trim().parse::<f64>() {
+        Ok(rate) if rate > 0.0 && rate <= 1.0 => rate,
+        _ => return Err(bad()),
+    };
+    match kind {
+        "full" => Ok(Covariance::Full { rate }),
+        "shape" => Ok(Covariance::Shape { rate }),
         _ => Err(bad()),
     }
 }

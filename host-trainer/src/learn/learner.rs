@@ -184,6 +184,10 @@ pub struct Settings {
     /// prefers the best of the remembered rollouts.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub sharpness: f64,
+    /// PoWER: explore with a full covariance learned from the remembered
+    /// rollouts (default: off, each parameter's own σ).
+    #[serde(default, skip_serializing_if = "Covariance::is_off")]
+    pub covariance: Covariance,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -212,6 +216,49 @@ impl VarianceRule {
     /// Whether it is the default, pooled rule.
     pub fn is_pooled(&self) -> bool {
         *self == VarianceRule::Pooled
+    }
+}
+
+/// PoWER's exploration covariance: `θ + s L z`, `z` standard normal, `L`
+/// the Cholesky factor of a covariance `Σ` that starts as `diag(σᵢ²)` and
+/// after every update moves toward the reward-weighted estimate from the
+/// remembered rollouts' explorations as drawn (each relative to the mean it
+/// was drawn around, before the success rule's factor `s`),
+/// `Σ_w = Σ_m Q^m ε^m ε^mᵀ / Σ_m Q^m`, by `Σ ← (1 − η) Σ + η Σ_w` (the
+/// thesis's σᵢⱼ "meta-parameters of the exploration that can also be
+/// optimized", §2.3; PI²-CMA's update, Stulp & Sigaud 2012).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Covariance {
+    /// No covariance: each parameter explored with its own σ.
+    #[default]
+    Off,
+    /// `Σ` learned, its size too.
+    Full {
+        /// The rate `η` in (0, 1].
+        rate: f64,
+    },
+    /// `Σ` learned, rescaled after every update to the determinant it
+    /// started with: its shape only; the size stays the initial σ's (times
+    /// the success rule's factor, if on).
+    Shape {
+        /// The rate `η` in (0, 1].
+        rate: f64,
+    },
+}
+
+impl Covariance {
+    /// Whether it is off, the default.
+    pub fn is_off(&self) -> bool {
+        *self == Covariance::Off
+    }
+
+    /// Its rate `η`, if on.
+    pub fn rate(&self) -> Option<f64> {
+        match *self {
+            Covariance::Off => None,
+            Covariance::Full { rate } | Covariance::Shape { rate } => Some(rate),
+        }
     }
 }
 
@@ -307,6 +354,7 @@ impl Default for Settings {
             variance_rule: VarianceRule::Pooled,
             success_rule: None,
             sharpness: 0.0,
+            covariance: Covariance::Off,
         }
     }
 }
@@ -347,6 +395,11 @@ fn check(s: Settings) -> Result<(), LearnerError> {
     if let VarianceRule::Diagonal { prior } = s.variance_rule {
         if !(prior.is_finite() && prior >= 0.0) {
             return bad("variance_rule.prior", prior, "finite and non-negative");
+        }
+    }
+    if let Some(rate) = s.covariance.rate() {
+        if !(rate > 0.0 && rate <= 1.0) {
+            return bad("covariance.rate", rate, "in (0, 1]");
         }
     }
     if let Some(r) = s.success_rule {

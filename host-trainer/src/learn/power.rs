@@ -42,10 +42,10 @@ use sim_harness::RewardTransform;
 
 use super::bookkeeping::{reward_to_go_into, BestRollouts, Remembered};
 use super::learner::{
-    Algorithm, Candidate, Feedback, Learner, LearnerError, Settings, SuccessCriterion, SuccessRule,
+    Algorithm, Candidate, Covariance, Feedback, Learner, LearnerError, Settings, SuccessCriterion, SuccessRule,
     VarianceRule,
 };
-use super::sampling::{gaussian_around_into, CandidatePool};
+use super::sampling::{gaussian_around_into, normal, CandidatePool};
 use super::space::ParamSpace;
 
 /// The smallest exploration the variance adaptation shrinks to, as a
@@ -72,6 +72,9 @@ pub struct Power {
     /// The success rule's factor on σ ([`Settings::success_rule`]; 1 without it).
     #[serde(default = "one", skip_serializing_if = "is_one")]
     scale: f64,
+    /// The learned exploration covariance ([`Settings::covariance`]; none without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    covariance: Option<Exploration>,
     /// The candidates' parameters, reused from batch to batch.
     #[serde(skip)]
     candidates: CandidatePool,
@@ -103,6 +106,91 @@ struct Scratch {
     reward_to_go: Vec<f64>,
     /// The variance adaptation's sums per group.
     pooled: Vec<((u8, ParamKind), f64, f64)>,
+    /// A draw's standard normal deviates, with a learned covariance.
+    deviates: Vec<f64>,
+    /// The covariance's reward-weighted estimate, and the covariance before
+    /// an update (kept if the update's factorisation fails).
+    estimate: Vec<f64>,
+    previous: Vec<f64>,
+}
+
+/// A learned exploration covariance `Σ` (`n × n`, row-major) and its
+/// lower Cholesky factor `L`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Exploration {
+    n: usize,
+    covariance: Vec<f64>,
+    factor: Vec<f64>,
+    /// `log det Σ` at the start, which [`Covariance::Shape`] keeps.
+    log_det: f64,
+}
+
+impl Exploration {
+    /// `diag(σᵢ²)`.
+    fn diagonal(sigma: &[f64]) -> Self {
+        let n = sigma.len();
+        let mut covariance = vec![0.0; n * n];
+        let mut factor = vec![0.0; n * n];
+        for (i, s) in sigma.iter().enumerate() {
+            covariance[i * n + i] = s * s;
+            factor[i * n + i] = *s;
+        }
+        let log_det = sigma.iter().map(|s| 2.0 * libm::log(*s)).sum();
+        Self {
+            n,
+            covariance,
+            factor,
+            log_det,
+        }
+    }
+
+    /// `θ + s L z` over `drawn`, `z` the next `n` deviates of `rng` (the
+    /// same draws, in the same order, as a diagonal exploration's).
+    fn draw_into(
+        &self,
+        theta: &[f64],
+        scale: f64,
+        rng: &mut ChaCha8Rng,
+        deviates: &mut Vec<f64>,
+        drawn: &mut Vec<f64>,
+    ) {
+        let n = self.n;
+        deviates.clear();
+        deviates.extend((0..n).map(|_| normal(rng)));
+        drawn.clear();
+        drawn.extend(theta.iter().enumerate().map(|(i, t)| {
+            let row = &self.factor[i * n..i * n + i + 1];
+            let offset: f64 = row.iter().zip(deviates.iter()).map(|(l, z)| l * z).sum();
+            t + scale * offset
+        }));
+    }
+
+    /// `L` of `Σ` in place (lower, row-major), its `log det Σ`; `None` if
+    /// `Σ` is not positive definite.
+    fn factorise(covariance: &[f64], n: usize, factor: &mut [f64]) -> Option<f64> {
+        let mut log_det = 0.0;
+        for i in 0..n {
+            for j in 0..=i {
+                let mut sum = covariance[i * n + j];
+                for k in 0..j {
+                    sum -= factor[i * n + k] * factor[j * n + k];
+                }
+                if i == j {
+                    if !(sum > 0.0 && sum.is_finite()) {
+                        return None;
+                    }
+                    factor[i * n + i] = sum.sqrt();
+                    log_det += libm::log(sum);
+                } else {
+                    factor[i * n + j] = sum / factor[j * n + j];
+                }
+            }
+            for j in (i + 1)..n {
+                factor[i * n + j] = 0.0;
+            }
+        }
+        Some(log_det)
+    }
 }
 
 impl Scratch {
@@ -149,8 +237,10 @@ impl Power {
         seed: u64,
     ) -> Self {
         let theta = space.initial();
+        let sigma: Vec<f64> = space.units().iter().map(|u| settings.sigma * u).collect();
+        let covariance = (!settings.covariance.is_off()).then(|| Exploration::diagonal(&sigma));
         Self {
-            sigma: space.units().iter().map(|u| settings.sigma * u).collect(),
+            sigma,
             initial_sigma: settings.sigma,
             theta,
             space,
@@ -161,6 +251,7 @@ impl Power {
             pending: Vec::new(),
             pending_unexplored: false,
             scale: 1.0,
+            covariance,
             candidates: CandidatePool::default(),
             scratch: Scratch::default(),
         }
@@ -218,7 +309,69 @@ impl Power {
         if self.settings.adapt_variance {
             self.adapt_variance(&factors);
         }
+        self.learn_covariance(&factors);
         self.scratch.factors = factors;
+    }
+
+    /// With a learned covariance, `Σ ← (1 − η) Σ + η Σ_w` from the remembered
+    /// rollouts' explorations as drawn (the unexplored start has none),
+    /// each weighted by `Q^m` times its mean `Wᵢ^m` ([`Settings::covariance`]).
+    fn learn_covariance(&mut self, factors: &[f64]) {
+        let Some(rate) = self.settings.covariance.rate() else {
+            return;
+        };
+        let Some(cov) = self.covariance.as_mut() else {
+            return;
+        };
+        let n = cov.n;
+        let mut estimate = std::mem::take(&mut self.scratch.estimate);
+        estimate.clear();
+        estimate.resize(n * n, 0.0);
+        let mut den = 0.0;
+        for (e, &q) in self.memory.entries().iter().zip(factors) {
+            if e.explored.len() != n || e.weights.is_empty() {
+                continue;
+            }
+            let w = q * e.weights.iter().sum::<f64>() / e.weights.len() as f64;
+            if !(w > 0.0 && w.is_finite()) {
+                continue;
+            }
+            den += w;
+            for (i, a) in e.explored.iter().enumerate() {
+                for (j, b) in e.explored[..=i].iter().enumerate() {
+                    estimate[i * n + j] += w * a * b;
+                }
+            }
+        }
+        if den > 0.0 && den.is_finite() {
+            let mut previous = std::mem::take(&mut self.scratch.previous);
+            previous.clear();
+            previous.extend_from_slice(&cov.covariance);
+            for i in 0..n {
+                for j in 0..=i {
+                    let v = (1.0 - rate) * cov.covariance[i * n + j] + rate * estimate[i * n + j] / den;
+                    cov.covariance[i * n + j] = v;
+                    cov.covariance[j * n + i] = v;
+                }
+            }
+            match Exploration::factorise(&cov.covariance, n, &mut cov.factor) {
+                Some(log_det) => {
+                    if let Covariance::Shape { .. } = self.settings.covariance {
+                        let c = libm::exp((cov.log_det - log_det) / n as f64);
+                        cov.covariance.iter_mut().for_each(|v| *v *= c);
+                        let root = c.sqrt();
+                        cov.factor.iter_mut().for_each(|v| *v *= root);
+                    }
+                }
+                None => {
+                    cov.covariance.copy_from_slice(&previous);
+                    // The old Σ factorised before.
+                    let _ = Exploration::factorise(&cov.covariance, n, &mut cov.factor);
+                }
+            }
+            self.scratch.previous = previous;
+        }
+        self.scratch.estimate = estimate;
     }
 
     /// `σᵢ = c_G σ₀ᵢ` from the remembered rollouts' explorations as drawn,
@@ -412,7 +565,21 @@ impl Learner for Power {
         for _ in 0..self.settings.batch {
             let mut theta = self.scratch.theta();
             let (sigma, scale) = (&self.sigma, self.scale);
-            gaussian_around_into(&self.theta, |k| sigma[k] * scale, &mut self.rng, &mut theta);
+            match &self.covariance {
+                Some(cov) => cov.draw_into(
+                    &self.theta,
+                    scale,
+                    &mut self.rng,
+                    &mut self.scratch.deviates,
+                    &mut theta,
+                ),
+                None => gaussian_around_into(
+                    &self.theta,
+                    |k| sigma[k] * scale,
+                    &mut self.rng,
+                    &mut theta,
+                ),
+            }
             self.pending.push(theta);
         }
         batch.extend(
@@ -449,7 +616,8 @@ impl Learner for Power {
             rollout.value = f.rewards.iter().sum();
             self.weights(&f.rewards, &mut rollout.weights);
             rollout.explored.clear();
-            let drawn = self.settings.adapt_variance && !(unexplored && k == 0);
+            let drawn = (self.settings.adapt_variance || self.covariance.is_some())
+                && !(unexplored && k == 0);
             if drawn {
                 let explored = rollout
                     .theta

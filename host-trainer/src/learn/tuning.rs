@@ -18,7 +18,7 @@
 
 use sim_harness::TaskId;
 
-use super::learner::{Algorithm, Baseline, Settings, SuccessCriterion, SuccessRule, VarianceRule};
+use super::learner::{Algorithm, Baseline, Covariance, Settings, SuccessCriterion, SuccessRule, VarianceRule};
 
 /// PoWER's exploration σ on the coupling gains `κ`, `δ` of the ball-in-a-cup,
 /// in physical units (1/s² of cup acceleration per metre of deviation,
@@ -189,6 +189,7 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
             _ => None,
         },
         sharpness: 0.0,
+        covariance: Covariance::Off,
     }
 }
 
