@@ -130,21 +130,35 @@ pub fn variance_rule(s: &str) -> Result<VarianceRule, String> {
 }
 
 /// PoWER's exploration covariance: `off`, `full:RATE` (learned, its size
-/// too) or `shape:RATE` (learned, its determinant kept), RATE in (0, 1].
+/// too) or `shape:RATE` (learned, its determinant kept), RATE in (0, 1];
+/// `:rank` after either weighs the remembered rollouts by rank.
 pub fn covariance(s: &str) -> Result<Covariance, String> {
     let s = s.trim();
-    let bad = || format!("unknown covariance `{s}` (off, full:RATE, shape:RATE with RATE in (0, 1])");
+    let bad = || {
+        format!("unknown covariance `{s}` (off, full:RATE, shape:RATE, with RATE in (0, 1], then optionally :rank)")
+    };
     if s == "off" {
         return Ok(Covariance::Off);
     }
-    let (kind, rate) = s.split_once(':').ok_or_else(bad)?;
+    let mut parts = s.split(':');
+    let (Some(kind), Some(rate)) = (parts.next(), parts.next()) else {
+        return Err(bad());
+    };
+    let ranked = match parts.next() {
+        None => false,
+        Some("rank") => true,
+        Some(_) => return Err(bad()),
+    };
+    if parts.next().is_some() {
+        return Err(bad());
+    }
     let rate = match rate.trim().parse::<f64>() {
         Ok(rate) if rate > 0.0 && rate <= 1.0 => rate,
         _ => return Err(bad()),
     };
     match kind {
-        "full" => Ok(Covariance::Full { rate }),
-        "shape" => Ok(Covariance::Shape { rate }),
+        "full" => Ok(Covariance::Full { rate, ranked }),
+        "shape" => Ok(Covariance::Shape { rate, ranked }),
         _ => Err(bad()),
     }
 }

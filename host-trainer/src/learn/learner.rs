@@ -190,6 +190,10 @@ pub struct Settings {
     pub covariance: Covariance,
 }
 
+fn is_false(x: &bool) -> bool {
+    !*x
+}
+
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
@@ -237,6 +241,12 @@ pub enum Covariance {
     Full {
         /// The rate `η` in (0, 1].
         rate: f64,
+        /// Weigh the remembered rollouts by rank instead of by `Q`:
+        /// `log(μ + ½) − log k` for the `k`-th best of the `μ` explored ones
+        /// (CMA-ES's weights), so that the one best rollout does not carry
+        /// the estimate alone.
+        #[serde(default, skip_serializing_if = "is_false")]
+        ranked: bool,
     },
     /// `Σ` learned, rescaled after every update to the determinant it
     /// started with: its shape only; the size stays the initial σ's (times
@@ -244,6 +254,9 @@ pub enum Covariance {
     Shape {
         /// The rate `η` in (0, 1].
         rate: f64,
+        /// As [`Covariance::Full`]'s.
+        #[serde(default, skip_serializing_if = "is_false")]
+        ranked: bool,
     },
 }
 
@@ -257,7 +270,15 @@ impl Covariance {
     pub fn rate(&self) -> Option<f64> {
         match *self {
             Covariance::Off => None,
-            Covariance::Full { rate } | Covariance::Shape { rate } => Some(rate),
+            Covariance::Full { rate, .. } | Covariance::Shape { rate, .. } => Some(rate),
+        }
+    }
+
+    /// Whether the estimate weighs the rollouts by rank.
+    pub fn ranked(&self) -> bool {
+        match *self {
+            Covariance::Off => false,
+            Covariance::Full { ranked, .. } | Covariance::Shape { ranked, .. } => ranked,
         }
     }
 }

@@ -328,11 +328,24 @@ impl Power {
         estimate.clear();
         estimate.resize(n * n, 0.0);
         let mut den = 0.0;
+        let ranked = self.settings.covariance.ranked();
+        let explored = self
+            .memory
+            .entries()
+            .iter()
+            .filter(|e| e.explored.len() == n && !e.weights.is_empty())
+            .count();
+        let mut rank = 0;
         for (e, &q) in self.memory.entries().iter().zip(factors) {
             if e.explored.len() != n || e.weights.is_empty() {
                 continue;
             }
-            let w = q * e.weights.iter().sum::<f64>() / e.weights.len() as f64;
+            rank += 1;
+            let w = if ranked {
+                libm::log(explored as f64 + 0.5) - libm::log(rank as f64)
+            } else {
+                q * e.weights.iter().sum::<f64>() / e.weights.len() as f64
+            };
             if !(w > 0.0 && w.is_finite()) {
                 continue;
             }
