@@ -131,7 +131,10 @@ pub struct Args {
     /// PoWER: explore with a covariance learned from the remembered rollouts,
     /// `off` (the default), `full:RATE` (Σ ← (1 − RATE) Σ + RATE Σ_w, its
     /// size learned too) or `shape:RATE` (the same, rescaled to its initial
-    /// determinant: the size stays σ's, times the success rule's factor).
+    /// determinant: the size stays σ's, times the success rule's factor),
+    /// each with `:rank` to weigh the remembered rollouts by rank; or
+    /// `quadratic` (the shape from a quadratic model fitted to the recent
+    /// rollouts' returns, the size from the (1+1)-ES success rule).
     #[arg(long, value_parser = values::covariance, value_name = "C")]
     covariance: Option<Covariance>,
     /// PoWER on returns used as they are: also weigh each remembered rollout

@@ -131,14 +131,17 @@ pub fn variance_rule(s: &str) -> Result<VarianceRule, String> {
 
 /// PoWER's exploration covariance: `off`, `full:RATE` (learned, its size
 /// too) or `shape:RATE` (learned, its determinant kept), RATE in (0, 1];
-/// `:rank` after either weighs the remembered rollouts by rank.
+/// `:rank` after either weighs the remembered rollouts by rank; or
+/// `quadratic` (its shape from a quadratic model of the return).
 pub fn covariance(s: &str) -> Result<Covariance, String> {
     let s = s.trim();
     let bad = || {
-        format!("unknown covariance `{s}` (off, full:RATE, shape:RATE, with RATE in (0, 1], then optionally :rank)")
+        format!("unknown covariance `{s}` (off, quadratic, full:RATE, shape:RATE, with RATE in (0, 1], then optionally :rank)")
     };
-    if s == "off" {
-        return Ok(Covariance::Off);
+    match s {
+        "off" => return Ok(Covariance::Off),
+        "quadratic" => return Ok(Covariance::Quadratic),
+        _ => {}
     }
     let mut parts = s.split(':');
     let (Some(kind), Some(rate)) = (parts.next(), parts.next()) else {

@@ -258,6 +258,21 @@ pub enum Covariance {
         #[serde(default, skip_serializing_if = "is_false")]
         ranked: bool,
     },
+    /// `Σ`'s shape from a quadratic model of the return, fitted by least
+    /// squares to the last `3/2 · (n + 1)(n + 2)/2` rollouts (refitted every
+    /// `n/2` updates once `(n + 1)(n + 2)/2 + n` have run; until then `diag(σᵢ²)`):
+    /// `Σ ∝ A⁻¹` with `A = −∇²R̂` (its eigenvalues kept at least 10⁻⁶ of the
+    /// largest), at the determinant `Π σᵢ²` it started with. With returns
+    /// made positive as `exp(R)` and `R` quadratic, `A⁻¹` is the shape of
+    /// the reward-weighted EM's covariance `(Σ⁻¹ + A)⁻¹` once it has
+    /// converged, computed from the model instead of from the few rollouts
+    /// that carry the weights. Its size is a factor on `Σ` set by the
+    /// (1+1)-ES success rule (Rechenberg's 1/5 rule as in the (1+1)-CMA-ES,
+    /// Igel et al. 2006): target 2/11 of the explored rollouts the new best,
+    /// damping `1 + n/2`; nothing to tune. A model of the return: meant for
+    /// returns close to quadratic in the learned parameters (the benchmarks,
+    /// whose trajectory is linear in the weights and whose cost is quadratic).
+    Quadratic,
 }
 
 impl Covariance {
@@ -269,7 +284,7 @@ impl Covariance {
     /// Its rate `η`, if on.
     pub fn rate(&self) -> Option<f64> {
         match *self {
-            Covariance::Off => None,
+            Covariance::Off | Covariance::Quadratic => None,
             Covariance::Full { rate, .. } | Covariance::Shape { rate, .. } => Some(rate),
         }
     }
@@ -277,7 +292,7 @@ impl Covariance {
     /// Whether the estimate weighs the rollouts by rank.
     pub fn ranked(&self) -> bool {
         match *self {
-            Covariance::Off => false,
+            Covariance::Off | Covariance::Quadratic => false,
             Covariance::Full { ranked, .. } | Covariance::Shape { ranked, .. } => ranked,
         }
     }

@@ -123,6 +123,147 @@ pub struct Exploration {
     factor: Vec<f64>,
     /// `log det Σ` at the start, which [`Covariance::Shape`] keeps.
     log_det: f64,
+    /// [`Covariance::Quadratic`]'s model of the return.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    model: Option<Model>,
+}
+
+/// The success rule's target, the fraction of explored rollouts that are
+/// the new best ([`Covariance::Quadratic`]).
+const MODEL_TARGET: f64 = 2.0 / 11.0;
+
+/// [`Covariance::Quadratic`]'s state: the last rollouts, and the factor on
+/// `Σ` the success rule sets once the model's shape is in use.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Model {
+    /// The last rollouts' `θ` (`n` each) and returns, a ring of `capacity`.
+    thetas: Vec<f64>,
+    values: Vec<f64>,
+    /// Where the next rollout goes once the ring is full.
+    next: usize,
+    capacity: usize,
+    /// Updates since the last fit.
+    since_fit: usize,
+    /// Whether `Σ` is the model's shape yet.
+    shaped: bool,
+    /// The success rule's factor on `Σ` (1 until it is shaped).
+    size: f64,
+}
+
+impl Model {
+    /// Coefficients of a quadratic in `n` variables.
+    fn terms(n: usize) -> usize {
+        (n + 1) * (n + 2) / 2
+    }
+
+    fn new(n: usize) -> Self {
+        let capacity = 3 * Self::terms(n) / 2;
+        Self {
+            thetas: Vec::with_capacity(capacity * n),
+            values: Vec::with_capacity(capacity),
+            next: 0,
+            capacity,
+            since_fit: 0,
+            shaped: false,
+            size: 1.0,
+        }
+    }
+
+    /// Remembers the rollout of `theta`, which returned `value`, over the oldest.
+    fn push(&mut self, theta: &[f64], value: f64) {
+        let n = theta.len();
+        if self.values.len() < self.capacity {
+            self.thetas.extend_from_slice(theta);
+            self.values.push(value);
+            return;
+        }
+        let at = self.next;
+        if let Some(slot) = self.thetas.get_mut(at * n..(at + 1) * n) {
+            slot.copy_from_slice(theta);
+        }
+        if let Some(slot) = self.values.get_mut(at) {
+            *slot = value;
+        }
+        self.next = (at + 1) % self.capacity;
+    }
+
+    /// One explored rollout of the success rule, `best` whether it is the new best.
+    fn count(&mut self, best: bool, n: usize) {
+        if !self.shaped {
+            return;
+        }
+        let damping = 1.0 + n as f64 / 2.0;
+        let step = if best {
+            1.0 / damping
+        } else {
+            -MODEL_TARGET / (damping * (1.0 - MODEL_TARGET))
+        };
+        self.size = (self.size * libm::exp(step)).clamp(1e-9, 1e3);
+    }
+
+    /// `Σ ∝ A⁻¹` (row-major) with `det Σ = Π σᵢ²`, `A = −∇²R̂` of the
+    /// least-squares quadratic in `uᵢ = (θᵢ − meanᵢ) / σᵢ`; `None` if the
+    /// model has no curvature to go by.
+    fn shape(&self, mean: &[f64], sigma: &[f64]) -> Option<Vec<f64>> {
+        use nalgebra::{DMatrix, DVector, SymmetricEigen};
+        let n = mean.len();
+        let rows = self.values.len();
+        let terms = Self::terms(n);
+        let mut design = DMatrix::<f64>::zeros(rows, terms);
+        for r in 0..rows {
+            let theta = self.thetas.get(r * n..(r + 1) * n)?;
+            let u: Vec<f64> = (0..n).map(|i| (theta[i] - mean[i]) / sigma[i]).collect();
+            design[(r, 0)] = 1.0;
+            let mut c = 1;
+            for i in 0..n {
+                design[(r, c)] = u[i];
+                c += 1;
+            }
+            for i in 0..n {
+                for j in i..n {
+                    design[(r, c)] = u[i] * u[j];
+                    c += 1;
+                }
+            }
+        }
+        let values = DVector::from_column_slice(&self.values);
+        let coefficients = design.svd(true, true).solve(&values, 1e-12).ok()?;
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        let mut c = 1 + n;
+        for i in 0..n {
+            for j in i..n {
+                let h = coefficients[c];
+                if i == j {
+                    a[(i, i)] = -2.0 * h;
+                } else {
+                    a[(i, j)] = -h;
+                    a[(j, i)] = -h;
+                }
+                c += 1;
+            }
+        }
+        let eigen = SymmetricEigen::new(a);
+        let largest = eigen.eigenvalues.max();
+        if !(largest > 0.0 && largest.is_finite()) {
+            return None;
+        }
+        let clipped: Vec<f64> = eigen
+            .eigenvalues
+            .iter()
+            .map(|l| l.max(1e-6 * largest))
+            .collect();
+        // det Σ_u = 1: Σ_u = g V diag(1/λ) Vᵀ, g the λ's geometric mean.
+        let g = libm::exp(clipped.iter().map(|l| libm::log(*l)).sum::<f64>() / n as f64);
+        let v = &eigen.eigenvectors;
+        let mut out = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let su: f64 = (0..n).map(|k| v[(i, k)] * v[(j, k)] * g / clipped[k]).sum();
+                out[i * n + j] = sigma[i] * sigma[j] * su;
+            }
+        }
+        out.iter().all(|x| x.is_finite()).then_some(out)
+    }
 }
 
 impl Exploration {
@@ -141,6 +282,7 @@ impl Exploration {
             covariance,
             factor,
             log_det,
+            model: None,
         }
     }
 
@@ -155,6 +297,7 @@ impl Exploration {
         drawn: &mut Vec<f64>,
     ) {
         let n = self.n;
+        let scale = scale * self.model.as_ref().map_or(1.0, |m| m.size);
         deviates.clear();
         deviates.extend((0..n).map(|_| normal(rng)));
         drawn.clear();
@@ -238,7 +381,13 @@ impl Power {
     ) -> Self {
         let theta = space.initial();
         let sigma: Vec<f64> = space.units().iter().map(|u| settings.sigma * u).collect();
-        let covariance = (!settings.covariance.is_off()).then(|| Exploration::diagonal(&sigma));
+        let covariance = (!settings.covariance.is_off()).then(|| {
+            let mut exploration = Exploration::diagonal(&sigma);
+            if settings.covariance == Covariance::Quadratic {
+                exploration.model = Some(Model::new(sigma.len()));
+            }
+            exploration
+        });
         Self {
             sigma,
             initial_sigma: settings.sigma,
@@ -311,6 +460,43 @@ impl Power {
         }
         self.learn_covariance(&factors);
         self.scratch.factors = factors;
+        self.fit_model();
+    }
+
+    /// [`Covariance::Quadratic`]: every `n/2` updates once enough rollouts
+    /// ran, `Σ` from the model fitted around the current mean.
+    fn fit_model(&mut self) {
+        let sigma: Vec<f64>;
+        {
+            let Some(model) = self.covariance.as_mut().and_then(|c| c.model.as_mut()) else {
+                return;
+            };
+            let n = self.theta.len();
+            model.since_fit += 1;
+            if model.values.len() < Model::terms(n) + n || model.since_fit < (n / 2).max(1) {
+                return;
+            }
+            model.since_fit = 0;
+            sigma = (0..n)
+                .map(|i| self.initial_sigma * self.space.unit(i))
+                .collect();
+        }
+        let Some(cov) = self.covariance.as_mut() else {
+            return;
+        };
+        let Some(model) = cov.model.as_mut() else {
+            return;
+        };
+        let Some(shape) = model.shape(&self.theta, &sigma) else {
+            return;
+        };
+        let n = cov.n;
+        let mut factor = vec![0.0; n * n];
+        if Exploration::factorise(&shape, n, &mut factor).is_some() {
+            cov.covariance = shape;
+            cov.factor = factor;
+            model.shaped = true;
+        }
     }
 
     /// With a learned covariance, `Σ ← (1 − η) Σ + η Σ_w` from the remembered
@@ -627,6 +813,14 @@ impl Learner for Power {
         for (k, (theta, f)) in pending.drain(..).zip(feedback).enumerate() {
             let mut rollout = self.scratch.rollout(theta);
             rollout.value = f.rewards.iter().sum();
+            if let Some(model) = self.covariance.as_mut().and_then(|c| c.model.as_mut()) {
+                model.push(&rollout.theta, rollout.value);
+                if !(unexplored && k == 0) {
+                    let best = self.memory.entries().first().map(|e| e.value);
+                    let n = rollout.theta.len();
+                    model.count(best.is_none_or(|b| rollout.value >= b), n);
+                }
+            }
             self.weights(&f.rewards, &mut rollout.weights);
             rollout.explored.clear();
             let drawn = (self.settings.adapt_variance || self.covariance.is_some())
