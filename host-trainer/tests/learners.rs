@@ -4,7 +4,7 @@
 use firmware_core::{HostParams, HostPolicy};
 use host_trainer::experiment::{compare, learn, CompareConfig, LearnConfig, SimExecutor};
 use host_trainer::learn::{
-    Algorithm, AnyLearner, Feedback, Learner, ParamKindSet, ParamSpace, Settings, SuccessCriterion,
+    Algorithm, AnyLearner, Covariance, Feedback, Learner, ParamKindSet, ParamSpace, Settings, SuccessCriterion,
     SuccessRule, VarianceRule,
 };
 use host_trainer::PolicyFile;
@@ -897,7 +897,8 @@ fn the_new_power_options_are_off_by_default_and_leave_the_settings_json_as_it_wa
     assert_eq!(s.success_rule, None);
     assert_eq!(s.sharpness, 0.0);
     let json = serde_json::to_string(&s).unwrap();
-    for key in ["variance_rule", "success_rule", "sharpness"] {
+    assert_eq!(s.covariance, Covariance::Off);
+    for key in ["variance_rule", "success_rule", "sharpness", "covariance"] {
         assert!(!json.contains(key), "{json}");
     }
     // Without them PoWER never scales its σ.
@@ -1047,4 +1048,124 @@ fn sharpness_moves_the_mean_toward_the_best_remembered_rollout() {
             good[k]
         );
     }
+}
+
+#[test]
+fn a_learned_covariance_starts_as_the_diagonal_exploration() {
+    // Before anything is learned, Σ = diag(σ²): the same first draws.
+    let init = small_reach_policy(10);
+    let space = ParamSpace::new(&init, ParamKindSet::WEIGHTS).unwrap();
+    for covariance in [
+        Covariance::Full {
+            rate: 0.01,
+            ranked: false,
+        },
+        Covariance::Shape {
+            rate: 0.1,
+            ranked: true,
+        },
+        Covariance::Quadratic,
+    ] {
+        let settings = Settings {
+            sigma: 10.0,
+            batch: 3,
+            remember_initial: true,
+            covariance,
+            ..Settings::default()
+        };
+        settings.check().unwrap();
+        let plain = Settings {
+            covariance: Covariance::Off,
+            ..settings
+        };
+        let new = |s| {
+            host_trainer::learn::power::Power::new(
+                space.clone(),
+                s,
+                RewardTransform::ExpOfReturn,
+                7,
+            )
+        };
+        assert_eq!(new(plain).ask(), new(settings).ask(), "{covariance:?}");
+    }
+    let bad = Settings {
+        covariance: Covariance::Full {
+            rate: 0.0,
+            ranked: false,
+        },
+        ..Settings::default()
+    };
+    assert!(bad.check().is_err());
+}
+
+#[test]
+fn a_learned_covariance_is_deterministic_and_resumes_bit_for_bit() {
+    let task = Benchmark::reach();
+    let init = small_reach_policy(10);
+    for covariance in [
+        Covariance::Full {
+            rate: 0.01,
+            ranked: true,
+        },
+        Covariance::Quadratic,
+    ] {
+        let mut config = reach_config(Algorithm::Power, 10, 300, 9);
+        config.settings.covariance = covariance;
+        let straight = learn(&task, &init, &config, &executor(&task, 9), None, |_| {}).unwrap();
+        let again = learn(&task, &init, &config, &executor(&task, 9), None, |_| {}).unwrap();
+        assert_eq!(straight.curve, again.curve);
+        let dir = std::env::temp_dir().join(format!(
+            "ht-ckpt-cov-{}-{}",
+            std::process::id(),
+            covariance.rate().is_some()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        // "Kill" the run after its 150th update, once the quadratic model's
+        // shape is in use.
+        let mut updates = 0;
+        let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            learn(
+                &task,
+                &init,
+                &config,
+                &executor(&task, 9),
+                Some(&dir),
+                |done| {
+                    if done > 0 {
+                        updates += 1;
+                    }
+                    if updates == 150 {
+                        panic!("killed");
+                    }
+                },
+            )
+        }));
+        assert!(killed.is_err());
+        let resumed = learn(
+            &task,
+            &init,
+            &config,
+            &executor(&task, 9),
+            Some(&dir),
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(resumed.policy.to_json(), straight.policy.to_json());
+        assert_eq!(resumed.curve, straight.curve);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn the_quadratic_covariance_gets_within_one_percent_of_the_reach_optimum() {
+    // The return is quadratic in the weights: once the model's shape is in
+    // use the search is well conditioned (the fixed σ ends 11 % above).
+    let task = Benchmark::reach();
+    let init = small_reach_policy(10);
+    let optimum = sim_harness::optimum::benchmark_optimum(&task).raw_return;
+    let mut config = reach_config(Algorithm::Power, 10, 500, 4);
+    config.settings.covariance = Covariance::Quadratic;
+    let outcome = learn(&task, &init, &config, &executor(&task, 4), None, |_| {}).unwrap();
+    let last = outcome.curve.last().unwrap().value;
+    assert!(last > 1.01 * optimum, "{last} against {optimum}");
 }
