@@ -4,8 +4,8 @@
 use firmware_core::{HostParams, HostPolicy};
 use host_trainer::experiment::{compare, learn, CompareConfig, LearnConfig, SimExecutor};
 use host_trainer::learn::{
-    Algorithm, AnyLearner, Covariance, Feedback, Learner, ParamKindSet, ParamSpace, Settings, SuccessCriterion,
-    SuccessRule, VarianceRule,
+    Algorithm, AnyLearner, Covariance, Feedback, Learner, ParamKindSet, ParamSpace, Settings,
+    SuccessCriterion, SuccessRule, VarianceRule,
 };
 use host_trainer::PolicyFile;
 use sim_harness::tasks::reach::Benchmark;

@@ -10,8 +10,8 @@ use host_trainer::experiment::{
     TestSet,
 };
 use host_trainer::learn::{
-    tuning, Algorithm, Baseline, Covariance, ParamKindSet, ParamSpace, Settings, SuccessCriterion, SuccessRule,
-    VarianceRule,
+    tuning, Algorithm, Baseline, Covariance, ParamKindSet, ParamSpace, Settings, SuccessCriterion,
+    SuccessRule, VarianceRule,
 };
 use host_trainer::PolicyFile;
 use sim_harness::tasks::ball_in_cup::Tracking;

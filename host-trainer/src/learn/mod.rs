@@ -35,7 +35,7 @@ pub mod vpg;
 
 pub use any::AnyLearner;
 pub use learner::{
-    Algorithm, Baseline, Candidate, Covariance, Feedback, Learner, LearnerError, Settings, SuccessCriterion,
-    SuccessRule, VarianceRule,
+    Algorithm, Baseline, Candidate, Covariance, Feedback, Learner, LearnerError, Settings,
+    SuccessCriterion, SuccessRule, VarianceRule,
 };
 pub use space::{ParamKindSet, ParamSpace};

@@ -42,8 +42,8 @@ use sim_harness::RewardTransform;
 
 use super::bookkeeping::{reward_to_go_into, BestRollouts, Remembered};
 use super::learner::{
-    Algorithm, Candidate, Covariance, Feedback, Learner, LearnerError, Settings, SuccessCriterion, SuccessRule,
-    VarianceRule,
+    Algorithm, Candidate, Covariance, Feedback, Learner, LearnerError, Settings, SuccessCriterion,
+    SuccessRule, VarianceRule,
 };
 use super::sampling::{gaussian_around_into, normal, CandidatePool};
 use super::space::ParamSpace;
@@ -212,16 +212,20 @@ impl Model {
         let mut design = DMatrix::<f64>::zeros(rows, terms);
         for r in 0..rows {
             let theta = self.thetas.get(r * n..(r + 1) * n)?;
-            let u: Vec<f64> = (0..n).map(|i| (theta[i] - mean[i]) / sigma[i]).collect();
+            let u: Vec<f64> = theta
+                .iter()
+                .zip(mean)
+                .zip(sigma)
+                .map(|((t, m), s)| (t - m) / s)
+                .collect();
             design[(r, 0)] = 1.0;
-            let mut c = 1;
-            for i in 0..n {
-                design[(r, c)] = u[i];
-                c += 1;
+            for (i, x) in u.iter().enumerate() {
+                design[(r, 1 + i)] = *x;
             }
-            for i in 0..n {
-                for j in i..n {
-                    design[(r, c)] = u[i] * u[j];
+            let mut c = 1 + n;
+            for (i, x) in u.iter().enumerate() {
+                for y in &u[i..] {
+                    design[(r, c)] = x * y;
                     c += 1;
                 }
             }
@@ -548,7 +552,8 @@ impl Power {
             previous.extend_from_slice(&cov.covariance);
             for i in 0..n {
                 for j in 0..=i {
-                    let v = (1.0 - rate) * cov.covariance[i * n + j] + rate * estimate[i * n + j] / den;
+                    let v =
+                        (1.0 - rate) * cov.covariance[i * n + j] + rate * estimate[i * n + j] / den;
                     cov.covariance[i * n + j] = v;
                     cov.covariance[j * n + i] = v;
                 }

@@ -18,7 +18,9 @@
 
 use sim_harness::TaskId;
 
-use super::learner::{Algorithm, Baseline, Covariance, Settings, SuccessCriterion, SuccessRule, VarianceRule};
+use super::learner::{
+    Algorithm, Baseline, Covariance, Settings, SuccessCriterion, SuccessRule, VarianceRule,
+};
 
 /// PoWER's exploration σ on the coupling gains `κ`, `δ` of the ball-in-a-cup,
 /// in physical units (1/s² of cup acceleration per metre of deviation,
