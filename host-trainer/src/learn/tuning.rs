@@ -191,7 +191,15 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
             _ => None,
         },
         sharpness: 0.0,
-        covariance: Covariance::Off,
+        // PoWER on the benchmarks, whose return is quadratic in the weights
+        // (condition numbers 3.5e3 on `reach`, 1.9e4 on `via-point`): the
+        // exploration's shape from a quadratic model of the returns ends
+        // within 1 % of the optimum in 20 of 20 tuning runs on both, where
+        // the fixed σ ends 11 % above in all (docs/tuning.md).
+        covariance: match (task, algorithm) {
+            (TaskId::Reach | TaskId::ViaPoint, Algorithm::Power) => Covariance::Quadratic,
+            _ => Covariance::Off,
+        },
     }
 }
 
