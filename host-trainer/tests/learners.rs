@@ -812,7 +812,10 @@ fn an_update_that_leaves_the_mean_as_it_was_runs_no_test_rollout() {
         plants: AtomicUsize::new(0),
     };
     let init = host_trainer::tasks::initial_policy(sim_harness::TaskId::Reach).unwrap();
-    let config = reach_config(Algorithm::Power, 10, 300, 1);
+    let mut config = reach_config(Algorithm::Power, 10, 300, 1);
+    // With its fixed σ (the quadratic covariance, tuned on reach, moves the
+    // mean after about a third of the updates).
+    config.settings.covariance = Covariance::Off;
     let executor = SimExecutor::serial(&task, 0.0, 1);
     let outcome = learn(&task, &init, &config, &executor, None, |_| {}).unwrap();
     let curve = &outcome.curve;

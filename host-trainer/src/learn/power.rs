@@ -148,6 +148,8 @@ struct Model {
     shaped: bool,
     /// The success rule's factor on `Σ` (1 until it is shaped).
     size: f64,
+    #[serde(skip)]
+    work: ModelWork,
 }
 
 impl Model {
@@ -166,6 +168,7 @@ impl Model {
             since_fit: 0,
             shaped: false,
             size: 1.0,
+            work: ModelWork::default(),
         }
     }
 
@@ -201,72 +204,213 @@ impl Model {
         self.size = (self.size * libm::exp(step)).clamp(1e-9, 1e3);
     }
 
-    /// `Σ ∝ A⁻¹` (row-major) with `det Σ = Π σᵢ²`, `A = −∇²R̂` of the
-    /// least-squares quadratic in `uᵢ = (θᵢ − meanᵢ) / σᵢ`; `None` if the
-    /// model has no curvature to go by.
-    fn shape(&self, mean: &[f64], sigma: &[f64]) -> Option<Vec<f64>> {
-        use nalgebra::{DMatrix, DVector, SymmetricEigen};
+    /// `Σ ∝ A⁻¹` (row-major, into `self.work.shape`) with `det Σ = Π σᵢ²`,
+    /// `A = −∇²R̂` of the least-squares quadratic in `uᵢ = (θᵢ − meanᵢ) / σᵢ`
+    /// (Householder QR of the design, the eigenvectors of `A` by cyclic
+    /// Jacobi, all in storage kept from fit to fit); `false` if the model
+    /// has no curvature to go by.
+    fn shape(&mut self, mean: &[f64], sigma: &[f64]) -> bool {
         let n = mean.len();
         let rows = self.values.len();
         let terms = Self::terms(n);
-        let mut design = DMatrix::<f64>::zeros(rows, terms);
+        let w = &mut self.work;
+        w.design.clear();
+        w.design.resize(rows * terms, 0.0);
+        w.rhs.clear();
+        w.rhs.extend_from_slice(&self.values);
         for r in 0..rows {
-            let theta = self.thetas.get(r * n..(r + 1) * n)?;
-            let u: Vec<f64> = theta
-                .iter()
-                .zip(mean)
-                .zip(sigma)
-                .map(|((t, m), s)| (t - m) / s)
-                .collect();
-            design[(r, 0)] = 1.0;
-            for (i, x) in u.iter().enumerate() {
-                design[(r, 1 + i)] = *x;
-            }
+            let (Some(theta), Some(row)) = (
+                self.thetas.get(r * n..(r + 1) * n),
+                w.design.get_mut(r * terms..(r + 1) * terms),
+            ) else {
+                return false;
+            };
+            w.u.clear();
+            w.u.extend(
+                theta
+                    .iter()
+                    .zip(mean)
+                    .zip(sigma)
+                    .map(|((t, m), s)| (t - m) / s),
+            );
+            row[0] = 1.0;
+            row[1..=n].copy_from_slice(&w.u);
             let mut c = 1 + n;
-            for (i, x) in u.iter().enumerate() {
-                for y in &u[i..] {
-                    design[(r, c)] = x * y;
+            for (i, x) in w.u.iter().enumerate() {
+                for y in &w.u[i..] {
+                    row[c] = x * y;
                     c += 1;
                 }
             }
         }
-        let values = DVector::from_column_slice(&self.values);
-        let coefficients = design.svd(true, true).solve(&values, 1e-12).ok()?;
-        let mut a = DMatrix::<f64>::zeros(n, n);
+        if !least_squares(
+            &mut w.design,
+            &mut w.rhs,
+            rows,
+            terms,
+            &mut w.diagonal,
+            &mut w.coefficients,
+        ) {
+            return false;
+        }
+        w.a.clear();
+        w.a.resize(n * n, 0.0);
         let mut c = 1 + n;
         for i in 0..n {
             for j in i..n {
-                let h = coefficients[c];
+                let h = w.coefficients[c];
                 if i == j {
-                    a[(i, i)] = -2.0 * h;
+                    w.a[i * n + i] = -2.0 * h;
                 } else {
-                    a[(i, j)] = -h;
-                    a[(j, i)] = -h;
+                    w.a[i * n + j] = -h;
+                    w.a[j * n + i] = -h;
                 }
                 c += 1;
             }
         }
-        let eigen = SymmetricEigen::new(a);
-        let largest = eigen.eigenvalues.max();
+        symmetric_eigen(&mut w.a, &mut w.vectors, n);
+        let largest = (0..n)
+            .map(|k| w.a[k * n + k])
+            .fold(f64::NEG_INFINITY, f64::max);
         if !(largest > 0.0 && largest.is_finite()) {
-            return None;
+            return false;
         }
-        let clipped: Vec<f64> = eigen
-            .eigenvalues
-            .iter()
-            .map(|l| l.max(1e-6 * largest))
-            .collect();
+        w.values.clear();
+        w.values
+            .extend((0..n).map(|k| w.a[k * n + k].max(1e-6 * largest)));
         // det Σ_u = 1: Σ_u = g V diag(1/λ) Vᵀ, g the λ's geometric mean.
-        let g = libm::exp(clipped.iter().map(|l| libm::log(*l)).sum::<f64>() / n as f64);
-        let v = &eigen.eigenvectors;
-        let mut out = vec![0.0; n * n];
+        let g = libm::exp(w.values.iter().map(|l| libm::log(*l)).sum::<f64>() / n as f64);
+        w.shape.clear();
+        w.shape.resize(n * n, 0.0);
         for i in 0..n {
             for j in 0..n {
-                let su: f64 = (0..n).map(|k| v[(i, k)] * v[(j, k)] * g / clipped[k]).sum();
-                out[i * n + j] = sigma[i] * sigma[j] * su;
+                let su: f64 = (0..n)
+                    .map(|k| w.vectors[i * n + k] * w.vectors[j * n + k] * g / w.values[k])
+                    .sum();
+                w.shape[i * n + j] = sigma[i] * sigma[j] * su;
             }
         }
-        out.iter().all(|x| x.is_finite()).then_some(out)
+        w.shape.iter().all(|x| x.is_finite())
+    }
+}
+
+/// [`Model`]'s storage, kept from fit to fit (what it holds is rewritten
+/// by every fit and never reaches a result).
+#[derive(Debug, Clone, Default)]
+struct ModelWork {
+    design: Vec<f64>,
+    rhs: Vec<f64>,
+    diagonal: Vec<f64>,
+    coefficients: Vec<f64>,
+    u: Vec<f64>,
+    a: Vec<f64>,
+    vectors: Vec<f64>,
+    values: Vec<f64>,
+    sigma: Vec<f64>,
+    shape: Vec<f64>,
+    factor: Vec<f64>,
+}
+
+/// The least-squares `c` of `x c ≈ y` (`x` row-major, `m × p`, `m ≥ p`) by
+/// Householder QR, overwriting `x` and `y`; `false` if `x` is rank deficient.
+fn least_squares(
+    x: &mut [f64],
+    y: &mut [f64],
+    m: usize,
+    p: usize,
+    diagonal: &mut Vec<f64>,
+    c: &mut Vec<f64>,
+) -> bool {
+    if m < p || x.len() != m * p || y.len() != m {
+        return false;
+    }
+    diagonal.clear();
+    for k in 0..p {
+        let norm = (k..m)
+            .map(|r| x[r * p + k] * x[r * p + k])
+            .sum::<f64>()
+            .sqrt();
+        let alpha = if x[k * p + k] > 0.0 { -norm } else { norm };
+        diagonal.push(alpha);
+        // v = x[k.., k] − α e₁ in column k; H = I − 2 v vᵀ / vᵀv.
+        x[k * p + k] -= alpha;
+        let vv: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + k]).sum();
+        if !(vv > 0.0) {
+            continue;
+        }
+        for j in (k + 1)..p {
+            let dot: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + j]).sum();
+            let f = 2.0 * dot / vv;
+            for r in k..m {
+                x[r * p + j] -= f * x[r * p + k];
+            }
+        }
+        let dot: f64 = (k..m).map(|r| x[r * p + k] * y[r]).sum();
+        let f = 2.0 * dot / vv;
+        for r in k..m {
+            y[r] -= f * x[r * p + k];
+        }
+    }
+    let largest = diagonal.iter().fold(0.0_f64, |a, d| a.max(d.abs()));
+    if !(largest > 0.0 && largest.is_finite())
+        || diagonal.iter().any(|d| d.abs() <= 1e-12 * largest)
+    {
+        return false;
+    }
+    c.clear();
+    c.resize(p, 0.0);
+    for i in (0..p).rev() {
+        let s: f64 = ((i + 1)..p).map(|j| x[i * p + j] * c[j]).sum();
+        c[i] = (y[i] - s) / diagonal[i];
+    }
+    c.iter().all(|v| v.is_finite())
+}
+
+/// The eigen-decomposition of the symmetric `a` (`n × n`, row-major) by
+/// cyclic Jacobi rotations: `a` ends diagonal (the eigenvalues), the
+/// columns of `v` its eigenvectors.
+fn symmetric_eigen(a: &mut [f64], v: &mut Vec<f64>, n: usize) {
+    v.clear();
+    v.resize(n * n, 0.0);
+    for i in 0..n {
+        v[i * n + i] = 1.0;
+    }
+    let scale: f64 = a.iter().map(|x| x * x).sum();
+    for _ in 0..100 {
+        let off: f64 = (0..n)
+            .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
+            .map(|(i, j)| a[i * n + j] * a[i * n + j])
+            .sum();
+        if !(off > 1e-30 * scale) {
+            break;
+        }
+        for p in 0..n {
+            for q in (p + 1)..n {
+                let apq = a[p * n + q];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
+                    a[k * n + p] = c * akp - s * akq;
+                    a[k * n + q] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
+                    a[p * n + k] = c * apk - s * aqk;
+                    a[q * n + k] = s * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
+                    v[k * n + p] = c * vkp - s * vkq;
+                    v[k * n + q] = s * vkp + c * vkq;
+                }
+            }
+        }
     }
 }
 
@@ -470,35 +614,32 @@ impl Power {
     /// [`Covariance::Quadratic`]: every `n/2` updates once enough rollouts
     /// ran, `Σ` from the model fitted around the current mean.
     fn fit_model(&mut self) {
-        let sigma: Vec<f64>;
-        {
-            let Some(model) = self.covariance.as_mut().and_then(|c| c.model.as_mut()) else {
-                return;
-            };
-            let n = self.theta.len();
-            model.since_fit += 1;
-            if model.values.len() < Model::terms(n) + n || model.since_fit < (n / 2).max(1) {
-                return;
-            }
-            model.since_fit = 0;
-            sigma = (0..n)
-                .map(|i| self.initial_sigma * self.space.unit(i))
-                .collect();
-        }
+        let n = self.theta.len();
         let Some(cov) = self.covariance.as_mut() else {
             return;
         };
         let Some(model) = cov.model.as_mut() else {
             return;
         };
-        let Some(shape) = model.shape(&self.theta, &sigma) else {
+        model.since_fit += 1;
+        if model.values.len() < Model::terms(n) + n || model.since_fit < (n / 2).max(1) {
             return;
-        };
-        let n = cov.n;
-        let mut factor = vec![0.0; n * n];
-        if Exploration::factorise(&shape, n, &mut factor).is_some() {
-            cov.covariance = shape;
-            cov.factor = factor;
+        }
+        model.since_fit = 0;
+        let mut sigma = std::mem::take(&mut model.work.sigma);
+        sigma.clear();
+        sigma.extend((0..n).map(|i| self.initial_sigma * self.space.unit(i)));
+        let shaped = model.shape(&self.theta, &sigma);
+        model.work.sigma = sigma;
+        if !shaped || cov.n != n {
+            return;
+        }
+        let work = &mut model.work;
+        work.factor.clear();
+        work.factor.resize(n * n, 0.0);
+        if Exploration::factorise(&work.shape, n, &mut work.factor).is_some() {
+            cov.covariance.copy_from_slice(&work.shape);
+            cov.factor.copy_from_slice(&work.factor);
             model.shaped = true;
         }
     }
