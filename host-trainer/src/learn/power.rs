@@ -335,7 +335,7 @@ fn least_squares(
         // v = x[k.., k] − α e₁ in column k; H = I − 2 v vᵀ / vᵀv.
         x[k * p + k] -= alpha;
         let vv: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + k]).sum();
-        if !(vv > 0.0) {
+        if vv.is_nan() || vv <= 0.0 {
             continue;
         }
         for j in (k + 1)..p {
@@ -381,7 +381,7 @@ fn symmetric_eigen(a: &mut [f64], v: &mut Vec<f64>, n: usize) {
             .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
             .map(|(i, j)| a[i * n + j] * a[i * n + j])
             .sum();
-        if !(off > 1e-30 * scale) {
+        if off.is_nan() || off <= 1e-30 * scale {
             break;
         }
         for p in 0..n {
