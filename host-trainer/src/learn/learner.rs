@@ -260,7 +260,7 @@ pub enum Covariance {
     },
     /// `Σ`'s shape from a quadratic model of the return, fitted by least
     /// squares to the last `3/2 · (n + 1)(n + 2)/2` rollouts (refitted every
-    /// `n/2` updates once `(n + 1)(n + 2)/2 + n` have run; until then `diag(σᵢ²)`):
+    /// `2n` updates once `(n + 1)(n + 2)/2 + n` have run; until then `diag(σᵢ²)`):
     /// `Σ ∝ A⁻¹` with `A = −∇²R̂` (its eigenvalues kept at least 10⁻⁶ of the
     /// largest), at the determinant `Π σᵢ²` it started with. With returns
     /// made positive as `exp(R)` and `R` quadratic, `A⁻¹` is the shape of

@@ -611,7 +611,7 @@ impl Power {
         self.fit_model();
     }
 
-    /// [`Covariance::Quadratic`]: every `n/2` updates once enough rollouts
+    /// [`Covariance::Quadratic`]: every `2n` updates once enough rollouts
     /// ran, `Σ` from the model fitted around the current mean.
     fn fit_model(&mut self) {
         let n = self.theta.len();
@@ -622,7 +622,7 @@ impl Power {
             return;
         };
         model.since_fit += 1;
-        if model.values.len() < Model::terms(n) + n || model.since_fit < (n / 2).max(1) {
+        if model.values.len() < Model::terms(n) + n || model.since_fit < (2 * n).max(1) {
             return;
         }
         model.since_fit = 0;
