@@ -23,6 +23,7 @@ pub mod any;
 pub mod bookkeeping;
 pub mod cmaes;
 pub mod enac;
+mod exploration;
 pub mod fdg;
 pub mod learner;
 pub mod pibb;

@@ -1,0 +1,382 @@
+//! PoWER's learned exploration covariance (`learn --covariance`): `Σ` and
+//! its Cholesky factor, the draws `θ + L z`, and the quadratic model of the
+//! recent returns whose curvature shapes `Σ` for [`Covariance::Quadratic`](super::learner::Covariance::Quadratic)
+//! (least squares by Householder QR, the curvature's eigenvectors by cyclic
+//! Jacobi), all in storage kept from update to update so that nothing is
+//! allocated per rollout once warm. [`super::power`] decides when they are
+//! updated from its remembered rollouts.
+
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::sampling::normal;
+
+/// A learned exploration covariance `Σ` (`n × n`, row-major) and its
+/// lower Cholesky factor `L`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Exploration {
+    pub(super) n: usize,
+    pub(super) covariance: Vec<f64>,
+    pub(super) factor: Vec<f64>,
+    /// `log det Σ` at the start, which [`Covariance::Shape`](super::learner::Covariance::Shape) keeps.
+    pub(super) log_det: f64,
+    /// [`Covariance::Quadratic`](super::learner::Covariance::Quadratic)'s model of the return.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) model: Option<Model>,
+}
+
+/// The success rule's target, the fraction of explored rollouts that are
+/// the new best ([`Covariance::Quadratic`](super::learner::Covariance::Quadratic)).
+pub(super) const MODEL_TARGET: f64 = 2.0 / 11.0;
+
+/// [`Covariance::Quadratic`](super::learner::Covariance::Quadratic)'s state: the last rollouts, and the factor on
+/// `Σ` the success rule sets once the model's shape is in use.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(super) struct Model {
+    /// The last rollouts' `θ` (`n` each) and returns, a ring of `capacity`.
+    pub(super) thetas: Vec<f64>,
+    pub(super) values: Vec<f64>,
+    /// Where the next rollout goes once the ring is full.
+    pub(super) next: usize,
+    pub(super) capacity: usize,
+    /// Updates since the last fit.
+    pub(super) since_fit: usize,
+    /// Whether `Σ` is the model's shape yet.
+    pub(super) shaped: bool,
+    /// The success rule's factor on `Σ` (1 until it is shaped).
+    pub(super) size: f64,
+    #[serde(skip)]
+    pub(super) work: ModelWork,
+}
+
+impl Model {
+    /// Coefficients of a quadratic in `n` variables.
+    pub(super) fn terms(n: usize) -> usize {
+        (n + 1) * (n + 2) / 2
+    }
+
+    pub(super) fn new(n: usize) -> Self {
+        let capacity = 3 * Self::terms(n) / 2;
+        Self {
+            thetas: Vec::with_capacity(capacity * n),
+            values: Vec::with_capacity(capacity),
+            next: 0,
+            capacity,
+            since_fit: 0,
+            shaped: false,
+            size: 1.0,
+            work: ModelWork::default(),
+        }
+    }
+
+    /// Remembers the rollout of `theta`, which returned `value`, over the oldest.
+    pub(super) fn push(&mut self, theta: &[f64], value: f64) {
+        let n = theta.len();
+        if self.values.len() < self.capacity {
+            self.thetas.extend_from_slice(theta);
+            self.values.push(value);
+            return;
+        }
+        let at = self.next;
+        if let Some(slot) = self.thetas.get_mut(at * n..(at + 1) * n) {
+            slot.copy_from_slice(theta);
+        }
+        if let Some(slot) = self.values.get_mut(at) {
+            *slot = value;
+        }
+        self.next = (at + 1) % self.capacity;
+    }
+
+    /// One explored rollout of the success rule, `best` whether it is the new best.
+    pub(super) fn count(&mut self, best: bool, n: usize) {
+        if !self.shaped {
+            return;
+        }
+        let damping = 1.0 + n as f64 / 2.0;
+        let step = if best {
+            1.0 / damping
+        } else {
+            -MODEL_TARGET / (damping * (1.0 - MODEL_TARGET))
+        };
+        self.size = (self.size * libm::exp(step)).clamp(1e-9, 1e3);
+    }
+
+    /// `Σ ∝ A⁻¹` (row-major, into `self.work.shape`) with `det Σ = Π σᵢ²`,
+    /// `A = −∇²R̂` of the least-squares quadratic in `uᵢ = (θᵢ − meanᵢ) / σᵢ`
+    /// (Householder QR of the design, the eigenvectors of `A` by cyclic
+    /// Jacobi, all in storage kept from fit to fit); `false` if the model
+    /// has no curvature to go by.
+    pub(super) fn shape(&mut self, mean: &[f64], sigma: &[f64]) -> bool {
+        let n = mean.len();
+        let rows = self.values.len();
+        let terms = Self::terms(n);
+        let w = &mut self.work;
+        w.design.clear();
+        w.design.resize(rows * terms, 0.0);
+        w.rhs.clear();
+        w.rhs.extend_from_slice(&self.values);
+        for r in 0..rows {
+            let (Some(theta), Some(row)) = (
+                self.thetas.get(r * n..(r + 1) * n),
+                w.design.get_mut(r * terms..(r + 1) * terms),
+            ) else {
+                return false;
+            };
+            w.u.clear();
+            w.u.extend(
+                theta
+                    .iter()
+                    .zip(mean)
+                    .zip(sigma)
+                    .map(|((t, m), s)| (t - m) / s),
+            );
+            row[0] = 1.0;
+            row[1..=n].copy_from_slice(&w.u);
+            let mut c = 1 + n;
+            for (i, x) in w.u.iter().enumerate() {
+                for y in &w.u[i..] {
+                    row[c] = x * y;
+                    c += 1;
+                }
+            }
+        }
+        if !least_squares(
+            &mut w.design,
+            &mut w.rhs,
+            rows,
+            terms,
+            &mut w.diagonal,
+            &mut w.coefficients,
+        ) {
+            return false;
+        }
+        w.a.clear();
+        w.a.resize(n * n, 0.0);
+        let mut c = 1 + n;
+        for i in 0..n {
+            for j in i..n {
+                let h = w.coefficients[c];
+                if i == j {
+                    w.a[i * n + i] = -2.0 * h;
+                } else {
+                    w.a[i * n + j] = -h;
+                    w.a[j * n + i] = -h;
+                }
+                c += 1;
+            }
+        }
+        symmetric_eigen(&mut w.a, &mut w.vectors, n);
+        let largest = (0..n)
+            .map(|k| w.a[k * n + k])
+            .fold(f64::NEG_INFINITY, f64::max);
+        if !(largest > 0.0 && largest.is_finite()) {
+            return false;
+        }
+        w.values.clear();
+        w.values
+            .extend((0..n).map(|k| w.a[k * n + k].max(1e-6 * largest)));
+        // det Σ_u = 1: Σ_u = g V diag(1/λ) Vᵀ, g the λ's geometric mean.
+        let g = libm::exp(w.values.iter().map(|l| libm::log(*l)).sum::<f64>() / n as f64);
+        w.shape.clear();
+        w.shape.resize(n * n, 0.0);
+        for i in 0..n {
+            for j in 0..n {
+                let su: f64 = (0..n)
+                    .map(|k| w.vectors[i * n + k] * w.vectors[j * n + k] * g / w.values[k])
+                    .sum();
+                w.shape[i * n + j] = sigma[i] * sigma[j] * su;
+            }
+        }
+        w.shape.iter().all(|x| x.is_finite())
+    }
+}
+
+/// [`Model`]'s storage, kept from fit to fit (what it holds is rewritten
+/// by every fit and never reaches a result).
+#[derive(Debug, Clone, Default)]
+pub(super) struct ModelWork {
+    pub(super) design: Vec<f64>,
+    pub(super) rhs: Vec<f64>,
+    pub(super) diagonal: Vec<f64>,
+    pub(super) coefficients: Vec<f64>,
+    pub(super) u: Vec<f64>,
+    pub(super) a: Vec<f64>,
+    pub(super) vectors: Vec<f64>,
+    pub(super) values: Vec<f64>,
+    pub(super) sigma: Vec<f64>,
+    pub(super) shape: Vec<f64>,
+    pub(super) factor: Vec<f64>,
+}
+
+/// The least-squares `c` of `x c ≈ y` (`x` row-major, `m × p`, `m ≥ p`) by
+/// Householder QR, overwriting `x` and `y`; `false` if `x` is rank deficient.
+fn least_squares(
+    x: &mut [f64],
+    y: &mut [f64],
+    m: usize,
+    p: usize,
+    diagonal: &mut Vec<f64>,
+    c: &mut Vec<f64>,
+) -> bool {
+    if m < p || x.len() != m * p || y.len() != m {
+        return false;
+    }
+    diagonal.clear();
+    for k in 0..p {
+        let norm = (k..m)
+            .map(|r| x[r * p + k] * x[r * p + k])
+            .sum::<f64>()
+            .sqrt();
+        let alpha = if x[k * p + k] > 0.0 { -norm } else { norm };
+        diagonal.push(alpha);
+        // v = x[k.., k] − α e₁ in column k; H = I − 2 v vᵀ / vᵀv.
+        x[k * p + k] -= alpha;
+        let vv: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + k]).sum();
+        if vv.is_nan() || vv <= 0.0 {
+            continue;
+        }
+        for j in (k + 1)..p {
+            let dot: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + j]).sum();
+            let f = 2.0 * dot / vv;
+            for r in k..m {
+                x[r * p + j] -= f * x[r * p + k];
+            }
+        }
+        let dot: f64 = (k..m).map(|r| x[r * p + k] * y[r]).sum();
+        let f = 2.0 * dot / vv;
+        for r in k..m {
+            y[r] -= f * x[r * p + k];
+        }
+    }
+    let largest = diagonal.iter().fold(0.0_f64, |a, d| a.max(d.abs()));
+    if !(largest > 0.0 && largest.is_finite())
+        || diagonal.iter().any(|d| d.abs() <= 1e-12 * largest)
+    {
+        return false;
+    }
+    c.clear();
+    c.resize(p, 0.0);
+    for i in (0..p).rev() {
+        let s: f64 = ((i + 1)..p).map(|j| x[i * p + j] * c[j]).sum();
+        c[i] = (y[i] - s) / diagonal[i];
+    }
+    c.iter().all(|v| v.is_finite())
+}
+
+/// The eigen-decomposition of the symmetric `a` (`n × n`, row-major) by
+/// cyclic Jacobi rotations: `a` ends diagonal (the eigenvalues), the
+/// columns of `v` its eigenvectors.
+fn symmetric_eigen(a: &mut [f64], v: &mut Vec<f64>, n: usize) {
+    v.clear();
+    v.resize(n * n, 0.0);
+    for i in 0..n {
+        v[i * n + i] = 1.0;
+    }
+    let scale: f64 = a.iter().map(|x| x * x).sum();
+    for _ in 0..100 {
+        let off: f64 = (0..n)
+            .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
+            .map(|(i, j)| a[i * n + j] * a[i * n + j])
+            .sum();
+        if off.is_nan() || off <= 1e-30 * scale {
+            break;
+        }
+        for p in 0..n {
+            for q in (p + 1)..n {
+                let apq = a[p * n + q];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
+                    a[k * n + p] = c * akp - s * akq;
+                    a[k * n + q] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
+                    a[p * n + k] = c * apk - s * aqk;
+                    a[q * n + k] = s * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
+                    v[k * n + p] = c * vkp - s * vkq;
+                    v[k * n + q] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+}
+
+impl Exploration {
+    /// `diag(σᵢ²)`.
+    pub(super) fn diagonal(sigma: &[f64]) -> Self {
+        let n = sigma.len();
+        let mut covariance = vec![0.0; n * n];
+        let mut factor = vec![0.0; n * n];
+        for (i, s) in sigma.iter().enumerate() {
+            covariance[i * n + i] = s * s;
+            factor[i * n + i] = *s;
+        }
+        let log_det = sigma.iter().map(|s| 2.0 * libm::log(*s)).sum();
+        Self {
+            n,
+            covariance,
+            factor,
+            log_det,
+            model: None,
+        }
+    }
+
+    /// `θ + s L z` over `drawn`, `z` the next `n` deviates of `rng` (the
+    /// same draws, in the same order, as a diagonal exploration's).
+    pub(super) fn draw_into(
+        &self,
+        theta: &[f64],
+        scale: f64,
+        rng: &mut ChaCha8Rng,
+        deviates: &mut Vec<f64>,
+        drawn: &mut Vec<f64>,
+    ) {
+        let n = self.n;
+        let scale = scale * self.model.as_ref().map_or(1.0, |m| m.size);
+        deviates.clear();
+        deviates.extend((0..n).map(|_| normal(rng)));
+        drawn.clear();
+        drawn.extend(theta.iter().enumerate().map(|(i, t)| {
+            let row = &self.factor[i * n..i * n + i + 1];
+            let offset: f64 = row.iter().zip(deviates.iter()).map(|(l, z)| l * z).sum();
+            t + scale * offset
+        }));
+    }
+
+    /// `L` of `Σ` in place (lower, row-major), its `log det Σ`; `None` if
+    /// `Σ` is not positive definite.
+    pub(super) fn factorise(covariance: &[f64], n: usize, factor: &mut [f64]) -> Option<f64> {
+        let mut log_det = 0.0;
+        for i in 0..n {
+            for j in 0..=i {
+                let mut sum = covariance[i * n + j];
+                for k in 0..j {
+                    sum -= factor[i * n + k] * factor[j * n + k];
+                }
+                if i == j {
+                    if !(sum > 0.0 && sum.is_finite()) {
+                        return None;
+                    }
+                    factor[i * n + i] = sum.sqrt();
+                    log_det += libm::log(sum);
+                } else {
+                    factor[i * n + j] = sum / factor[j * n + j];
+                }
+            }
+            for j in (i + 1)..n {
+                factor[i * n + j] = 0.0;
+            }
+        }
+        Some(log_det)
+    }
+}
