@@ -410,6 +410,32 @@ fn fdg_recovers_the_gradient_of_a_linear_return_exactly() {
     }
 }
 
+/// The run of `config` on `task` killed after its `kill_after`-th update
+/// (a panic in the progress callback, with a checkpoint in `dir`) and
+/// resumed from that checkpoint.
+fn killed_and_resumed(
+    task: &Benchmark,
+    init: &PolicyFile,
+    config: &LearnConfig,
+    dir: &std::path::Path,
+    kill_after: usize,
+) -> host_trainer::experiment::LearnOutcome {
+    let _ = std::fs::remove_dir_all(dir);
+    let mut updates = 0;
+    let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        learn(task, init, config, &executor(task, 9), Some(dir), |done| {
+            if done > 0 {
+                updates += 1;
+            }
+            if updates == kill_after {
+                panic!("killed");
+            }
+        })
+    }));
+    assert!(killed.is_err());
+    learn(task, init, config, &executor(task, 9), Some(dir), |_| {}).unwrap()
+}
+
 #[test]
 fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted_one() {
     let task = Benchmark::reach();
@@ -427,36 +453,8 @@ fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted
             std::process::id(),
             algorithm.name()
         ));
-        let _ = std::fs::remove_dir_all(&dir);
         // "Kill" the run after its third update.
-        let mut updates = 0;
-        let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            learn(
-                &task,
-                &init,
-                &config,
-                &executor(&task, 9),
-                Some(&dir),
-                |done| {
-                    if done > 0 {
-                        updates += 1;
-                    }
-                    if updates == 3 {
-                        panic!("killed");
-                    }
-                },
-            )
-        }));
-        assert!(killed.is_err());
-        let resumed = learn(
-            &task,
-            &init,
-            &config,
-            &executor(&task, 9),
-            Some(&dir),
-            |_| {},
-        )
-        .unwrap();
+        let resumed = killed_and_resumed(&task, &init, &config, &dir, 3);
         assert_eq!(
             resumed.policy.to_json(),
             straight.policy.to_json(),
@@ -1122,37 +1120,9 @@ fn a_learned_covariance_is_deterministic_and_resumes_bit_for_bit() {
             std::process::id(),
             covariance.rate().is_some()
         ));
-        let _ = std::fs::remove_dir_all(&dir);
         // "Kill" the run after its 150th update, once the quadratic model's
         // shape is in use.
-        let mut updates = 0;
-        let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            learn(
-                &task,
-                &init,
-                &config,
-                &executor(&task, 9),
-                Some(&dir),
-                |done| {
-                    if done > 0 {
-                        updates += 1;
-                    }
-                    if updates == 150 {
-                        panic!("killed");
-                    }
-                },
-            )
-        }));
-        assert!(killed.is_err());
-        let resumed = learn(
-            &task,
-            &init,
-            &config,
-            &executor(&task, 9),
-            Some(&dir),
-            |_| {},
-        )
-        .unwrap();
+        let resumed = killed_and_resumed(&task, &init, &config, &dir, 150);
         assert_eq!(resumed.policy.to_json(), straight.policy.to_json());
         assert_eq!(resumed.curve, straight.curve);
         let _ = std::fs::remove_dir_all(&dir);
