@@ -10,7 +10,7 @@ peers (numpy, movement_primitives) in a throw-away virtualenv.
 2. 1,000 rollouts of PoWER on the reach benchmark (thesis §4.2, eq. 4.14):
    a numpy PoWER written as the thesis's Algorithm 2.5, the basis
    precomputed over time, against `host-trainer learn --task reach --algo
-   power --rollouts 1000`. Both run the same primitive (10 kernels, 2 ms
+   power --rollouts 1000 --covariance off`. Both run the same primitive (10 kernels, 2 ms
    ticks, T = 1.4 s: 701 ticks), the same plant and reward, σ = 10, the 10
    best rollouts reused, and both score the mean policy after every update
    (one more rollout), so both simulate 2,000 rollouts; compared per
@@ -150,8 +150,10 @@ def numpy_power(rollouts=1000, sigma=10.0, memory=10, seed=1):
 def our_power():
     exe = os.path.join(RELEASE, "host-trainer")
     out_dir = os.path.join(ROOT, "target", "bench-peers")
+    # Algorithm 2.5 with its fixed σ, as the numpy PoWER (the task's default
+    # also learns the exploration's shape, `--covariance quadratic`).
     cmd = [exe, "learn", "--task", "reach", "--algo", "power", "--rollouts", "1000",
-           "--seed", "1", "-o", os.path.join(out_dir, "learned.json")]
+           "--covariance", "off", "--seed", "1", "-o", os.path.join(out_dir, "learned.json")]
     subprocess.run(cmd, check=True, capture_output=True)
 
 
