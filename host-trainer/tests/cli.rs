@@ -656,6 +656,60 @@ fn demo_runs_the_pipeline_and_writes_policies_curves_plots_replay_and_table() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--runs must be at least 1"));
 }
 
+#[test]
+fn compare_sets_powers_covariance_and_refuses_an_unknown_one() {
+    let dir = scratch("compare-covariance");
+    let out = dir.to_str().unwrap();
+    let fixed = run_ok(&[
+        "compare",
+        "--task",
+        "reach",
+        "--algos",
+        "power",
+        "--runs",
+        "2",
+        "--rollouts",
+        "30",
+        "--power-covariance",
+        "off",
+        "-o",
+        out,
+    ]);
+    let tuned = run_ok(&[
+        "compare",
+        "--task",
+        "reach",
+        "--algos",
+        "power",
+        "--runs",
+        "2",
+        "--rollouts",
+        "30",
+        "-o",
+        out,
+    ]);
+    assert!(
+        fixed.contains("power") && tuned.contains("power"),
+        "{fixed}"
+    );
+    let err = run_err(&[
+        "compare",
+        "--task",
+        "reach",
+        "--algos",
+        "power",
+        "--runs",
+        "2",
+        "--rollouts",
+        "30",
+        "--power-covariance",
+        "diagonal",
+        "-o",
+        out,
+    ]);
+    assert!(err.contains("--power-covariance"), "{err}");
+}
+
 fn run_ok(args: &[&str]) -> String {
     let out = host_trainer(args);
     assert!(

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use host_trainer::experiment::{compare, summary_csv, CompareConfig};
-use host_trainer::learn::{tuning, Algorithm, ParamKindSet, ParamSpace};
+use host_trainer::learn::{tuning, Algorithm, Covariance, ParamKindSet, ParamSpace};
 use sim_harness::tasks::ball_in_cup::Tracking;
 use sim_harness::TaskId;
 
@@ -47,6 +47,10 @@ pub struct Args {
     /// commanded). Default: realistic.
     #[arg(long, value_parser = values::tracking, value_name = "PLANT")]
     tracking: Option<Tracking>,
+    /// PoWER's exploration covariance, as `learn --covariance` (e.g. `off`
+    /// for Algorithm 2.5's fixed σ) [default: the tuned one].
+    #[arg(long, value_parser = values::covariance, value_name = "C")]
+    power_covariance: Option<Covariance>,
     /// Output directory.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
@@ -62,7 +66,13 @@ pub fn run(args: &Args) -> Result<()> {
         learners: args
             .algos
             .iter()
-            .map(|&a| (a, tuning::settings(args.task, a, dims)))
+            .map(|&a| {
+                let mut settings = tuning::settings(args.task, a, dims);
+                if a == Algorithm::Power {
+                    settings.covariance = args.power_covariance.unwrap_or(settings.covariance);
+                }
+                (a, settings)
+            })
             .collect(),
         kinds: args.params,
         runs: args.runs,

@@ -128,8 +128,8 @@ pub struct Args {
     /// success; --success-quorum then counts remembered successes) [tuned: return].
     #[arg(long, value_parser = values::success_criterion, value_name = "C")]
     success_criterion: Option<SuccessCriterion>,
-    /// PoWER: explore with a covariance learned from the remembered rollouts,
-    /// `off` (the default), `full:RATE` (Σ ← (1 − RATE) Σ + RATE Σ_w, its
+    /// PoWER: explore with a learned covariance [tuned: `quadratic` on reach
+    /// and via-point, `off` elsewhere]: `off` (σ fixed), `full:RATE` (Σ ← (1 − RATE) Σ + RATE Σ_w, its
     /// size learned too) or `shape:RATE` (the same, rescaled to its initial
     /// determinant: the size stays σ's, times the success rule's factor),
     /// each with `:rank` to weigh the remembered rollouts by rank; or
