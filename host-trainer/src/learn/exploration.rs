@@ -12,8 +12,10 @@ use serde::{Deserialize, Serialize};
 use super::sampling::normal;
 
 /// A learned exploration covariance `Σ` (`n × n`, row-major) and its
-/// lower Cholesky factor `L`.
+/// lower Cholesky factor `L`. Read back from a checkpoint, its sizes are
+/// checked, so a damaged file is refused rather than indexed out of bounds.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "ExplorationRecord")]
 pub struct Exploration {
     pub(super) n: usize,
     pub(super) covariance: Vec<f64>,
@@ -23,6 +25,55 @@ pub struct Exploration {
     /// [`Covariance::Quadratic`](super::learner::Covariance::Quadratic)'s model of the return.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(super) model: Option<Model>,
+}
+
+/// [`Exploration`] as a checkpoint holds it, before its sizes are checked.
+#[derive(Deserialize)]
+struct ExplorationRecord {
+    n: usize,
+    covariance: Vec<f64>,
+    factor: Vec<f64>,
+    log_det: f64,
+    #[serde(default)]
+    model: Option<Model>,
+}
+
+impl TryFrom<ExplorationRecord> for Exploration {
+    type Error = String;
+
+    fn try_from(r: ExplorationRecord) -> Result<Self, Self::Error> {
+        let square = r.n.checked_mul(r.n);
+        if square != Some(r.covariance.len()) || square != Some(r.factor.len()) {
+            return Err(format!(
+                "a learned covariance of {} parameters holds {} and {} entries",
+                r.n,
+                r.covariance.len(),
+                r.factor.len()
+            ));
+        }
+        if let Some(m) = &r.model {
+            let ring = m.values.len() <= m.capacity
+                && Some(m.thetas.len()) == m.values.len().checked_mul(r.n)
+                && (m.next < m.capacity || m.next == 0);
+            if !ring {
+                return Err(format!(
+                    "a quadratic model of {} parameters holds {} rollouts of {} values in a ring of {} at {}",
+                    r.n,
+                    m.values.len(),
+                    m.thetas.len(),
+                    m.capacity,
+                    m.next
+                ));
+            }
+        }
+        Ok(Self {
+            n: r.n,
+            covariance: r.covariance,
+            factor: r.factor,
+            log_det: r.log_det,
+            model: r.model,
+        })
+    }
 }
 
 /// The success rule's target, the fraction of explored rollouts that are
@@ -347,7 +398,9 @@ impl Exploration {
         deviates.extend((0..n).map(|_| normal(rng)));
         drawn.clear();
         drawn.extend(theta.iter().enumerate().map(|(i, t)| {
-            let row = &self.factor[i * n..i * n + i + 1];
+            // A θ longer than Σ (a checkpoint of another run) explores
+            // nothing past it rather than reading out of bounds.
+            let row = self.factor.get(i * n..i * n + i + 1).unwrap_or(&[]);
             let offset: f64 = row.iter().zip(deviates.iter()).map(|(l, z)| l * z).sum();
             t + scale * offset
         }));
@@ -378,5 +431,23 @@ impl Exploration {
             }
         }
         Some(log_det)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_checkpointed_covariance_of_the_wrong_size_is_refused() {
+        let good = Exploration::diagonal(&[1.0, 2.0]);
+        let text = serde_json::to_string(&good).unwrap();
+        let back: Exploration = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.covariance, good.covariance);
+        let damaged = text.replace("\"n\":2", "\"n\":3");
+        let err = serde_json::from_str::<Exploration>(&damaged).unwrap_err();
+        assert!(err.to_string().contains("3 parameters holds 4"), "{err}");
+        let overflow = text.replace("\"n\":2", &format!("\"n\":{}", usize::MAX));
+        assert!(serde_json::from_str::<Exploration>(&overflow).is_err());
     }
 }
