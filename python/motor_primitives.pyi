@@ -143,6 +143,7 @@ class Learner:
         fisher_step: Optional[bool] = None,
         baseline: Optional[Literal["optimal", "mean", "none"]] = None,
         window: Optional[int] = None,
+        covariance: Optional[str] = None,
     ) -> None:
         """`params`: kinds learned, any of "weights", "goals", "amplitudes",
         "kappa", "delta", "coupling", "diagonal", "physical" (default weights).
@@ -155,7 +156,11 @@ class Learner:
         information `F_nn = Σ_t φ_n(t)² / σ²`. `baseline` (eNAC, VPG):
         "optimal" (the algorithm's own: eNAC's fitted constant, VPG's
         per-parameter optimal baseline), "mean" (the batch's mean return) or
-        "none"."""
+        "none". `covariance` (PoWER): the exploration's covariance, as
+        `host-trainer learn --covariance`: "off" (σ fixed, Alg. 2.5),
+        "quadratic" (shaped by a quadratic model of the recent returns; the
+        tuned choice on reach and via-point), "full:RATE" or "shape:RATE"
+        (learned from the remembered rollouts), optionally then ":rank"."""
     def ask(self) -> Policy:
         """The next candidate, carrying its own exploration."""
     def tell(self, candidate: Policy, rewards: Union[ArrayLike, float]) -> None:

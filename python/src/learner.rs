@@ -150,7 +150,7 @@ impl PyLearner {
     /// transform the task's (as `host-trainer learn --task`); any setting
     /// given here overrides them.
     #[new]
-    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None, fisher_step=None, baseline=None, window=None))]
+    #[pyo3(signature = (algorithm, policy, params=None, sigma=None, seed=1, task=None, batch=None, learning_rate=None, memory=None, adapt_variance=None, decay=None, reward_transform=None, remember_initial=None, fisher_step=None, baseline=None, window=None, covariance=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         algorithm: &str,
@@ -169,6 +169,7 @@ impl PyLearner {
         fisher_step: Option<bool>,
         baseline: Option<&str>,
         window: Option<usize>,
+        covariance: Option<&str>,
     ) -> PyResult<Self> {
         let algo = Algorithm::from_name(algorithm).ok_or_else(|| {
             let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
@@ -200,6 +201,12 @@ impl PyLearner {
         settings.remember_initial = remember_initial.unwrap_or(settings.remember_initial);
         // VPG: each parameter's step divided by its Fisher information.
         settings.fisher_step = fisher_step.unwrap_or(settings.fisher_step);
+        // PoWER: the exploration's covariance, learned (`learn --covariance`).
+        if let Some(name) = covariance {
+            settings.covariance = name
+                .parse()
+                .map_err(|e: host_trainer::learn::UnknownCovariance| invalid(e.to_string()))?;
+        }
         if let Some(name) = baseline {
             settings.baseline = Baseline::from_name(name).ok_or_else(|| {
                 invalid(format!(
@@ -310,6 +317,7 @@ impl PyLearner {
         d.set_item("decay", s.decay)?;
         d.set_item("fisher_step", s.fisher_step)?;
         d.set_item("baseline", s.baseline.name())?;
+        d.set_item("covariance", s.covariance.to_string())?;
         d.set_item("reward_transform", transform_name(self.transform))?;
         Ok(d)
     }

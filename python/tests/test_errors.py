@@ -168,6 +168,10 @@ def test_learners_refuse_bad_settings_and_misused_candidates():
         mp.Learner("power", base, params=["kappa"])
     with pytest.raises(ValueError, match="reward_transform"):
         mp.Learner("power", base, reward_transform="log")
+    with pytest.raises(ValueError, match="unknown covariance `full:2`"):
+        mp.Learner("power", base, covariance="full:2")
+    assert mp.Learner("power", base, covariance="shape:0.01:rank").settings["covariance"] == "shape:0.01:rank"
+    assert mp.Learner("power", base, task=mp.Task("reach")).settings["covariance"] == "quadratic"
 
     learner = mp.Learner("power", base, batch=2, sigma=1.0)
     other = mp.Learner("power", base, batch=2, sigma=1.0)

@@ -134,36 +134,8 @@ pub fn variance_rule(s: &str) -> Result<VarianceRule, String> {
 /// `:rank` after either weighs the remembered rollouts by rank; or
 /// `quadratic` (its shape from a quadratic model of the return).
 pub fn covariance(s: &str) -> Result<Covariance, String> {
-    let s = s.trim();
-    let bad = || {
-        format!("unknown covariance `{s}` (off, quadratic, full:RATE, shape:RATE, with RATE in (0, 1], then optionally :rank)")
-    };
-    match s {
-        "off" => return Ok(Covariance::Off),
-        "quadratic" => return Ok(Covariance::Quadratic),
-        _ => {}
-    }
-    let mut parts = s.split(':');
-    let (Some(kind), Some(rate)) = (parts.next(), parts.next()) else {
-        return Err(bad());
-    };
-    let ranked = match parts.next() {
-        None => false,
-        Some("rank") => true,
-        Some(_) => return Err(bad()),
-    };
-    if parts.next().is_some() {
-        return Err(bad());
-    }
-    let rate = match rate.trim().parse::<f64>() {
-        Ok(rate) if rate > 0.0 && rate <= 1.0 => rate,
-        _ => return Err(bad()),
-    };
-    match kind {
-        "full" => Ok(Covariance::Full { rate, ranked }),
-        "shape" => Ok(Covariance::Shape { rate, ranked }),
-        _ => Err(bad()),
-    }
+    s.parse()
+        .map_err(|e: host_trainer::learn::UnknownCovariance| e.to_string())
 }
 
 /// What PoWER's success rule counts as good: `return` or `task`.

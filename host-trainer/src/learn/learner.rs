@@ -298,6 +298,62 @@ impl Covariance {
     }
 }
 
+/// A covariance name that is not `off`, `quadratic`, `full:RATE` or
+/// `shape:RATE` (RATE in (0, 1], optionally then `:rank`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown covariance `{0}` (off, quadratic, full:RATE, shape:RATE, with RATE in (0, 1], then optionally :rank)")]
+pub struct UnknownCovariance(pub String);
+
+impl std::str::FromStr for Covariance {
+    type Err = UnknownCovariance;
+
+    /// `off`, `quadratic`, `full:RATE` or `shape:RATE`, each of the last
+    /// two optionally followed by `:rank`.
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let s = text.trim();
+        let bad = || UnknownCovariance(s.to_string());
+        match s {
+            "off" => return Ok(Covariance::Off),
+            "quadratic" => return Ok(Covariance::Quadratic),
+            _ => {}
+        }
+        let mut parts = s.split(':');
+        let (Some(kind), Some(rate)) = (parts.next(), parts.next()) else {
+            return Err(bad());
+        };
+        let ranked = match parts.next() {
+            None => false,
+            Some("rank") => true,
+            Some(_) => return Err(bad()),
+        };
+        if parts.next().is_some() {
+            return Err(bad());
+        }
+        let rate = match rate.trim().parse::<f64>() {
+            Ok(rate) if rate > 0.0 && rate <= 1.0 => rate,
+            _ => return Err(bad()),
+        };
+        match kind {
+            "full" => Ok(Covariance::Full { rate, ranked }),
+            "shape" => Ok(Covariance::Shape { rate, ranked }),
+            _ => Err(bad()),
+        }
+    }
+}
+
+impl std::fmt::Display for Covariance {
+    /// The name [`Covariance::from_str`](std::str::FromStr) reads back.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (kind, rate, ranked) = match *self {
+            Covariance::Off => return f.write_str("off"),
+            Covariance::Quadratic => return f.write_str("quadratic"),
+            Covariance::Full { rate, ranked } => ("full", rate, ranked),
+            Covariance::Shape { rate, ranked } => ("shape", rate, ranked),
+        };
+        write!(f, "{kind}:{rate}{}", if ranked { ":rank" } else { "" })
+    }
+}
+
 /// PoWER's success rule: once the memory is full of rollouts whose returns
 /// are all within `ratio` of the best (for returns made positive as
 /// `exp(R)`, `exp(R − R_best) ≥ ratio`), every new exploratory rollout that
@@ -493,4 +549,47 @@ pub enum LearnerError {
         /// What is allowed.
         expected: &'static str,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_covariance_reads_back_what_it_prints_and_refuses_what_is_not_one() {
+        let all = [
+            Covariance::Off,
+            Covariance::Quadratic,
+            Covariance::Full {
+                rate: 0.01,
+                ranked: false,
+            },
+            Covariance::Shape {
+                rate: 1.0,
+                ranked: true,
+            },
+        ];
+        for c in all {
+            assert_eq!(c.to_string().parse::<Covariance>(), Ok(c), "{c}");
+        }
+        for bad in [
+            "",
+            "full",
+            "full:",
+            "full:0",
+            "full:1.5",
+            "full:nan",
+            "shape:-1",
+            "full:0.1:rnk",
+            "full:0.1:rank:x",
+            "quadratic:2",
+            "diagonal",
+        ] {
+            let err = bad.parse::<Covariance>().unwrap_err();
+            assert!(
+                err.to_string().contains("unknown covariance"),
+                "{bad}: {err}"
+            );
+        }
+    }
 }

@@ -37,6 +37,6 @@ pub mod vpg;
 pub use any::AnyLearner;
 pub use learner::{
     Algorithm, Baseline, Candidate, Covariance, Feedback, Learner, LearnerError, Settings,
-    SuccessCriterion, SuccessRule, VarianceRule,
+    SuccessCriterion, SuccessRule, UnknownCovariance, VarianceRule,
 };
 pub use space::{ParamKindSet, ParamSpace};
