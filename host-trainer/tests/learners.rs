@@ -1142,3 +1142,44 @@ fn the_quadratic_covariance_gets_within_one_percent_of_the_reach_optimum() {
     let last = outcome.curve.last().unwrap().value;
     assert!(last > 1.01 * optimum, "{last} against {optimum}");
 }
+
+#[test]
+fn the_quadratic_covariance_refuses_more_parameters_than_it_can_model() {
+    use host_trainer::learn::learner::QUADRATIC_MAX_PARAMETERS;
+    let settings = Settings {
+        covariance: Covariance::Quadratic,
+        ..Settings::default()
+    };
+    let new = |kernels: usize| {
+        let space =
+            ParamSpace::new(&small_reach_policy(kernels as u16), ParamKindSet::WEIGHTS).unwrap();
+        AnyLearner::new(
+            Algorithm::Power,
+            space,
+            settings,
+            RewardTransform::ExpOfReturn,
+            1,
+        )
+    };
+    assert!(new(QUADRATIC_MAX_PARAMETERS).is_ok());
+    let err = new(QUADRATIC_MAX_PARAMETERS + 1).err().unwrap().to_string();
+    assert!(err.contains("at most 100 parameters, here 101"), "{err}");
+    assert!(err.contains("5253 coefficients"), "{err}");
+    // The other covariances have no such limit.
+    let space = ParamSpace::new(&small_reach_policy(120), ParamKindSet::WEIGHTS).unwrap();
+    let full = Settings {
+        covariance: Covariance::Full {
+            rate: 0.01,
+            ranked: false,
+        },
+        ..Settings::default()
+    };
+    assert!(AnyLearner::new(
+        Algorithm::Power,
+        space,
+        full,
+        RewardTransform::ExpOfReturn,
+        1
+    )
+    .is_ok());
+}

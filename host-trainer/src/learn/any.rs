@@ -5,7 +5,10 @@ use firmware_core::HostParams;
 use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
-use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::learner::{
+    Algorithm, Candidate, Covariance, Feedback, Learner, LearnerError, Settings,
+    QUADRATIC_MAX_PARAMETERS,
+};
 use super::space::ParamSpace;
 use super::{cmaes, enac, fdg, pibb, power, rwr, vpg};
 
@@ -46,6 +49,15 @@ impl AnyLearner {
             return Err(LearnerError::WeightsOnly(algorithm.name()));
         }
         settings.check()?;
+        let quadratic =
+            algorithm == Algorithm::Power && settings.covariance == Covariance::Quadratic;
+        if quadratic && space.len() > QUADRATIC_MAX_PARAMETERS {
+            let n = space.len();
+            return Err(LearnerError::TooManyForQuadratic {
+                parameters: n,
+                coefficients: (n + 1) * (n + 2) / 2,
+            });
+        }
         Ok(match algorithm {
             Algorithm::Power => Self::Power(power::Power::new(space, settings, transform, seed)),
             Algorithm::Enac => Self::Enac(enac::Enac::new(space, settings, transform, seed)),

@@ -298,6 +298,12 @@ impl Covariance {
     }
 }
 
+/// The most parameters [`Covariance::Quadratic`] models: a quadratic in
+/// 100 has 5,151 coefficients, fitted from the last 7,726 rollouts (6 MB of
+/// them kept); the benchmarks have 10, the Cartesian ball-in-a-cup's shape
+/// 93, the joint-space one's 217 (23,871 coefficients).
+pub const QUADRATIC_MAX_PARAMETERS: usize = 100;
+
 /// A covariance name that is not `off`, `quadratic`, `full:RATE` or
 /// `shape:RATE` (RATE in (0, 1], optionally then `:rank`).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -539,6 +545,14 @@ pub enum LearnerError {
     /// Nothing to learn.
     #[error("the parameter selection is empty for this policy")]
     NoParameters,
+    /// PoWER's quadratic covariance over more parameters than it can model.
+    #[error("PoWER's quadratic covariance models at most {QUADRATIC_MAX_PARAMETERS} parameters, here {parameters}: a quadratic in them has {coefficients} coefficients to fit from as many rollouts; choose --covariance off or full:RATE")]
+    TooManyForQuadratic {
+        /// The parameters learned.
+        parameters: usize,
+        /// The coefficients of a quadratic in them.
+        coefficients: usize,
+    },
     /// An open parameter is out of range.
     #[error("{name} = {value} is out of range: {expected}")]
     BadSetting {
