@@ -659,54 +659,37 @@ fn demo_runs_the_pipeline_and_writes_policies_curves_plots_replay_and_table() {
 #[test]
 fn compare_sets_powers_covariance_and_refuses_an_unknown_one() {
     let dir = scratch("compare-covariance");
-    let out = dir.to_str().unwrap();
-    let fixed = run_ok(&[
-        "compare",
-        "--task",
-        "reach",
-        "--algos",
-        "power",
-        "--runs",
-        "2",
-        "--rollouts",
-        "30",
-        "--power-covariance",
-        "off",
-        "-o",
-        out,
-    ]);
-    let tuned = run_ok(&[
-        "compare",
-        "--task",
-        "reach",
-        "--algos",
-        "power",
-        "--runs",
-        "2",
-        "--rollouts",
-        "30",
-        "-o",
-        out,
-    ]);
-    assert!(
-        fixed.contains("power") && tuned.contains("power"),
-        "{fixed}"
+    let out = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    // Past the quadratic model's first fit (76 rollouts), so it matters.
+    let args = |covariance: &[&'static str], to: &str| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "compare",
+            "--task",
+            "reach",
+            "--algos",
+            "power",
+            "--runs",
+            "2",
+            "--rollouts",
+            "200",
+        ]
+        .map(String::from)
+        .to_vec();
+        a.extend(covariance.iter().map(|s| s.to_string()));
+        a.extend(["-o".to_string(), to.to_string()]);
+        a
+    };
+    let run = |a: &[String]| run_ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    run(&args(&["--power-covariance", "off"], &out("fixed")));
+    run(&args(&[], &out("tuned")));
+    let returns = |name: &str| std::fs::read_to_string(dir.join(name).join("returns.csv")).unwrap();
+    assert_ne!(
+        returns("fixed"),
+        returns("tuned"),
+        "reach's default is not the fixed σ"
     );
-    let err = run_err(&[
-        "compare",
-        "--task",
-        "reach",
-        "--algos",
-        "power",
-        "--runs",
-        "2",
-        "--rollouts",
-        "30",
-        "--power-covariance",
-        "diagonal",
-        "-o",
-        out,
-    ]);
+    let bad = args(&["--power-covariance", "diagonal"], &out("bad"));
+    let err = run_err(&bad.iter().map(String::as_str).collect::<Vec<_>>());
     assert!(err.contains("--power-covariance"), "{err}");
 }
 
