@@ -406,6 +406,64 @@ impl Exploration {
         }));
     }
 
+    /// `Σ ← (1 − rate) Σ + rate · estimate / den` (`estimate`'s lower
+    /// triangle, row-major) and its factor; with `keep_determinant`
+    /// rescaled to the determinant it started with
+    /// ([`Covariance::Shape`](super::learner::Covariance::Shape)). A blend
+    /// that does not factorise leaves `Σ` as it was (kept in `previous`).
+    pub(super) fn blend(
+        &mut self,
+        estimate: &[f64],
+        den: f64,
+        rate: f64,
+        keep_determinant: bool,
+        previous: &mut Vec<f64>,
+    ) {
+        let n = self.n;
+        previous.clear();
+        previous.extend_from_slice(&self.covariance);
+        for i in 0..n {
+            for j in 0..=i {
+                let v =
+                    (1.0 - rate) * self.covariance[i * n + j] + rate * estimate[i * n + j] / den;
+                self.covariance[i * n + j] = v;
+                self.covariance[j * n + i] = v;
+            }
+        }
+        match Self::factorise(&self.covariance, n, &mut self.factor) {
+            Some(log_det) => {
+                if keep_determinant {
+                    let c = libm::exp((self.log_det - log_det) / n as f64);
+                    self.covariance.iter_mut().for_each(|v| *v *= c);
+                    let root = c.sqrt();
+                    self.factor.iter_mut().for_each(|v| *v *= root);
+                }
+            }
+            None => {
+                self.covariance.copy_from_slice(previous);
+                // The old Σ factorised before.
+                let _ = Self::factorise(&self.covariance, n, &mut self.factor);
+            }
+        }
+    }
+
+    /// `Σ` from the quadratic model's last fit (its `work.shape`), if that
+    /// factorises; from then on the model's success rule sizes it.
+    pub(super) fn adopt_model_shape(&mut self) {
+        let n = self.n;
+        let Some(model) = self.model.as_mut() else {
+            return;
+        };
+        let work = &mut model.work;
+        work.factor.clear();
+        work.factor.resize(n * n, 0.0);
+        if Self::factorise(&work.shape, n, &mut work.factor).is_some() {
+            self.covariance.copy_from_slice(&work.shape);
+            self.factor.copy_from_slice(&work.factor);
+            model.shaped = true;
+        }
+    }
+
     /// `L` of `Σ` in place (lower, row-major), its `log det Σ`; `None` if
     /// `Σ` is not positive definite.
     pub(super) fn factorise(covariance: &[f64], n: usize, factor: &mut [f64]) -> Option<f64> {

@@ -265,14 +265,7 @@ impl Power {
         if !shaped || cov.n != n {
             return;
         }
-        let work = &mut model.work;
-        work.factor.clear();
-        work.factor.resize(n * n, 0.0);
-        if Exploration::factorise(&work.shape, n, &mut work.factor).is_some() {
-            cov.covariance.copy_from_slice(&work.shape);
-            cov.factor.copy_from_slice(&work.factor);
-            model.shaped = true;
-        }
+        cov.adopt_model_shape();
     }
 
     /// With a learned covariance, `Σ ← (1 − η) Σ + η Σ_w` from the remembered
@@ -319,33 +312,14 @@ impl Power {
             }
         }
         if den > 0.0 && den.is_finite() {
-            let mut previous = std::mem::take(&mut self.scratch.previous);
-            previous.clear();
-            previous.extend_from_slice(&cov.covariance);
-            for i in 0..n {
-                for j in 0..=i {
-                    let v =
-                        (1.0 - rate) * cov.covariance[i * n + j] + rate * estimate[i * n + j] / den;
-                    cov.covariance[i * n + j] = v;
-                    cov.covariance[j * n + i] = v;
-                }
-            }
-            match Exploration::factorise(&cov.covariance, n, &mut cov.factor) {
-                Some(log_det) => {
-                    if let Covariance::Shape { .. } = self.settings.covariance {
-                        let c = libm::exp((cov.log_det - log_det) / n as f64);
-                        cov.covariance.iter_mut().for_each(|v| *v *= c);
-                        let root = c.sqrt();
-                        cov.factor.iter_mut().for_each(|v| *v *= root);
-                    }
-                }
-                None => {
-                    cov.covariance.copy_from_slice(&previous);
-                    // The old Σ factorised before.
-                    let _ = Exploration::factorise(&cov.covariance, n, &mut cov.factor);
-                }
-            }
-            self.scratch.previous = previous;
+            let keep_determinant = matches!(self.settings.covariance, Covariance::Shape { .. });
+            cov.blend(
+                &estimate,
+                den,
+                rate,
+                keep_determinant,
+                &mut self.scratch.previous,
+            );
         }
         self.scratch.estimate = estimate;
     }

@@ -153,6 +153,18 @@ impl PipelineRun {
             .as_ref()
             .map_or(&self.shape.learning.policy, |c| &c.learning.policy)
     }
+
+    /// The held-out success rate, %, of the `coupling` (`none`,
+    /// `hand-tuned` or `learned`) at `scale` × σ, where evaluated and the
+    /// task tells success.
+    pub fn success_percent(&self, coupling: &str, scale: f64) -> Option<f64> {
+        let e = self
+            .robustness
+            .iter()
+            .find(|e| e.coupling == coupling && e.scale == scale)?;
+        let k = e.evaluation.successes?;
+        Some(100.0 * k as f64 / e.evaluation.trials.max(1) as f64)
+    }
 }
 
 /// Runs the pipeline of `config`.

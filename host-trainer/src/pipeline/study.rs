@@ -232,12 +232,7 @@ fn coupling_rows(row: &mut impl FnMut(&str, &str, String), task: &str, runs: &[P
             .map(|label| {
                 let rates: Vec<f64> = runs
                     .iter()
-                    .flat_map(|r| &r.robustness)
-                    .filter(|e| e.coupling == *label && e.scale == scale)
-                    .filter_map(|e| {
-                        let k = e.evaluation.successes?;
-                        Some(100.0 * k as f64 / e.evaluation.trials.max(1) as f64)
-                    })
+                    .filter_map(|r| r.success_percent(label, scale))
                     .collect();
                 mean_std(&rates).map_or("—".into(), |(m, s)| format!("{m:.0} ± {s:.0} %"))
             })
@@ -293,14 +288,7 @@ pub fn runs_csv(runs: &[PipelineRun]) -> String {
         ));
         for scale in super::run::HELD_OUT_SCALES {
             for label in labels {
-                let rate = run
-                    .robustness
-                    .iter()
-                    .find(|e| e.coupling == label && e.scale == scale)
-                    .and_then(|e| {
-                        let k = e.evaluation.successes?;
-                        Some(100.0 * k as f64 / e.evaluation.trials.max(1) as f64)
-                    });
+                let rate = run.success_percent(label, scale);
                 out.push_str(&rate.map_or(",".into(), |v| format!(",{v}")));
             }
         }
