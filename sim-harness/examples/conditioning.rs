@@ -4,31 +4,15 @@
 //!
 //! `cargo run --release -p sim-harness --example conditioning`
 
-use firmware_core::{HostParams, HostPolicy};
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
-use sim_harness::optimum::{benchmark_optimum, benchmark_params};
-use sim_harness::rollout::{rollout, RolloutOptions};
+use nalgebra::{DVector, SymmetricEigen};
+use sim_harness::optimum::{benchmark_hessian, benchmark_optimum, benchmark_return};
 use sim_harness::tasks::reach::Benchmark;
-
-fn value(task: &Benchmark, base: &HostParams, w: &DVector<f64>) -> f64 {
-    let mut p = base.clone();
-    for (slot, v) in p.dofs[0].weights.iter_mut().zip(w.iter()) {
-        *slot = *v as f32;
-    }
-    let mut policy = HostPolicy::new(p).expect("policy");
-    rollout(task, &mut policy, &RolloutOptions::default())
-        .expect("rollout")
-        .rewards
-        .iter()
-        .sum()
-}
 
 fn main() {
     for (name, task) in [
         ("reach", Benchmark::reach()),
         ("via-point", Benchmark::via_point()),
     ] {
-        let base = benchmark_params(&task);
         let n = usize::from(task.constants().kernels);
         let opt = benchmark_optimum(&task);
         let w: DVector<f64> = DVector::from_iterator(
@@ -39,29 +23,15 @@ fn main() {
                 .take(n)
                 .map(|&x| f64::from(x)),
         );
-        let h = 20.0;
-        let unit = |i: usize| DVector::<f64>::from_fn(n, |k, _| if k == i { h } else { 0.0 });
-        let r = |x: &DVector<f64>| value(&task, &base, x);
-        let r0 = r(&w);
-        let mut hess = DMatrix::<f64>::zeros(n, n);
-        for i in 0..n {
-            hess[(i, i)] = (r(&(&w + unit(i))) - 2.0 * r0 + r(&(&w - unit(i)))) / (h * h);
-            for j in (i + 1)..n {
-                let (ei, ej) = (unit(i), unit(j));
-                let v = (r(&(&w + &ei + &ej)) - r(&(&w + &ei - &ej)) - r(&(&w - &ei + &ej))
-                    + r(&(&w - &ei - &ej)))
-                    / (4.0 * h * h);
-                hess[(i, j)] = v;
-                hess[(j, i)] = v;
-            }
-        }
+        let r0 = benchmark_return(&task, &w);
+        let hess = benchmark_hessian(&task, &w, 20.0);
         // Curvature of the cost J = −R: A = −H, J(θ) = J* + ½ δᵀ A δ.
         let a = -hess;
         let eig = SymmetricEigen::new(a.clone());
         let mut ev: Vec<f64> = eig.eigenvalues.iter().copied().collect();
         ev.sort_by(|x, y| y.partial_cmp(x).unwrap());
         let zero = DVector::<f64>::zeros(n);
-        let start = r(&zero);
+        let start = benchmark_return(&task, &zero);
         println!(
             "{name}: optimum {:.4} (rollout at the optimum {:.4}), start (θ = 0) {:.4}",
             opt.raw_return, r0, start

@@ -98,6 +98,49 @@ fn write_weights(params: &mut HostParams, w: &DVector<f64>) {
     }
 }
 
+/// The gradient and Hessian of `r` at `w` by central differences of step
+/// `h` along each axis.
+fn central_differences(
+    r: &mut impl FnMut(&DVector<f64>) -> f64,
+    w: &DVector<f64>,
+    h: f64,
+) -> (DVector<f64>, DMatrix<f64>) {
+    let n = w.len();
+    let unit = |i: usize| DVector::<f64>::from_fn(n, |k, _| if k == i { h } else { 0.0 });
+    let r0 = r(w);
+    let plus: Vec<f64> = (0..n).map(|i| r(&(w + unit(i)))).collect();
+    let minus: Vec<f64> = (0..n).map(|i| r(&(w - unit(i)))).collect();
+    let gradient = DVector::from_fn(n, |i, _| (plus[i] - minus[i]) / (2.0 * h));
+    let mut hessian = DMatrix::<f64>::zeros(n, n);
+    for i in 0..n {
+        hessian[(i, i)] = (plus[i] - 2.0 * r0 + minus[i]) / (h * h);
+        for j in (i + 1)..n {
+            let (ei, ej) = (unit(i), unit(j));
+            let v = (r(&(w + &ei + &ej)) - r(&(w + &ei - &ej)) - r(&(w - &ei + &ej))
+                + r(&(w - &ei - &ej)))
+                / (4.0 * h * h);
+            hessian[(i, j)] = v;
+            hessian[(j, i)] = v;
+        }
+    }
+    (gradient, hessian)
+}
+
+/// `task`'s return `Σ rₜ` with its primitive's shape weights `w` (−∞ for
+/// weights the core refuses).
+pub fn benchmark_return(task: &Benchmark, w: &DVector<f64>) -> f64 {
+    Evaluator::new(task).value(w)
+}
+
+/// The Hessian of `task`'s return in its primitive's shape weights at `w`,
+/// by central differences of rollouts with step `h` (the return is
+/// quadratic in them, so `h` only has to be large next to the core's f32
+/// rounding): how ill-conditioned the benchmark is for a learner.
+pub fn benchmark_hessian(task: &Benchmark, w: &DVector<f64>, h: f64) -> DMatrix<f64> {
+    let mut evaluator = Evaluator::new(task);
+    central_differences(&mut |x| evaluator.value(x), w, h).1
+}
+
 /// Maximises the return of `task` over the shape weights of its primitive.
 pub fn benchmark_optimum(task: &Benchmark) -> Optimum {
     let base = benchmark_params(task);
@@ -111,23 +154,7 @@ pub fn benchmark_optimum(task: &Benchmark) -> Optimum {
     let h = 20.0;
     for _ in 0..20 {
         let mut r = |x: &DVector<f64>| evaluator.value(x);
-        let unit = |i: usize| DVector::<f64>::from_fn(n, |k, _| if k == i { h } else { 0.0 });
-        let r0 = r(&w);
-        let plus: Vec<f64> = (0..n).map(|i| r(&(&w + unit(i)))).collect();
-        let minus: Vec<f64> = (0..n).map(|i| r(&(&w - unit(i)))).collect();
-        let gradient = DVector::from_fn(n, |i, _| (plus[i] - minus[i]) / (2.0 * h));
-        let mut hessian = DMatrix::<f64>::zeros(n, n);
-        for i in 0..n {
-            hessian[(i, i)] = (plus[i] - 2.0 * r0 + minus[i]) / (h * h);
-            for j in (i + 1)..n {
-                let (ei, ej) = (unit(i), unit(j));
-                let v = (r(&(&w + &ei + &ej)) - r(&(&w + &ei - &ej)) - r(&(&w - &ei + &ej))
-                    + r(&(&w - &ei - &ej)))
-                    / (4.0 * h * h);
-                hessian[(i, j)] = v;
-                hessian[(j, i)] = v;
-            }
-        }
+        let (gradient, hessian) = central_differences(&mut r, &w, h);
         let Some(step) = hessian.clone().lu().solve(&(-&gradient)) else {
             break;
         };
