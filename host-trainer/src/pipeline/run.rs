@@ -73,10 +73,6 @@ pub struct CouplingStage {
     pub uncoupled_test: CurvePoint,
     /// The learning run on the gains.
     pub learning: LearnOutcome,
-    /// The perturbations' scale the gains were learned on, in units of σ.
-    pub training_scale: f64,
-    /// The perturbations' scale the hand-tuned gains were picked on.
-    pub hand_tuning_scale: f64,
 }
 
 impl CouplingStage {
@@ -349,7 +345,5 @@ fn coupling_stage(
         hand_tuned_test,
         uncoupled_test,
         learning,
-        training_scale: coupling.training_scale,
-        hand_tuning_scale: coupling.hand_tuning_scale,
     })
 }

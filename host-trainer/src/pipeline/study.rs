@@ -186,7 +186,11 @@ fn coupling_rows(row: &mut impl FnMut(&str, &str, String), task: &str, runs: &[P
     }
     let cartesian = task == "Cartesian";
     let coupled: Vec<&CouplingStage> = runs.iter().filter_map(|r| r.coupling.as_ref()).collect();
-    if let Some(c) = coupled.first() {
+    // The coupling configuration of a run that ran its coupling stage.
+    let configured = runs
+        .iter()
+        .find_map(|r| r.coupling.as_ref().and(r.config.coupling.as_ref()));
+    if let Some(c) = configured {
         row(
             &format!("{task} coupling: perturbations learned on / hand-tuned on"),
             if cartesian {
