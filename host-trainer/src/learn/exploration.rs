@@ -197,6 +197,7 @@ impl Model {
             rows,
             terms,
             &mut w.diagonal,
+            &mut w.dots,
             &mut w.coefficients,
         ) {
             return false;
@@ -249,6 +250,7 @@ pub(super) struct ModelWork {
     pub(super) design: Vec<f64>,
     pub(super) rhs: Vec<f64>,
     pub(super) diagonal: Vec<f64>,
+    pub(super) dots: Vec<f64>,
     pub(super) coefficients: Vec<f64>,
     pub(super) u: Vec<f64>,
     pub(super) a: Vec<f64>,
@@ -261,12 +263,19 @@ pub(super) struct ModelWork {
 
 /// The least-squares `c` of `x c ≈ y` (`x` row-major, `m × p`, `m ≥ p`) by
 /// Householder QR, overwriting `x` and `y`; `false` if `x` is rank deficient.
+///
+/// Each reflection runs over the rows, so its dot products with the columns
+/// right of `k` and its updates of them are contiguous runs the compiler
+/// vectorises; every sum still adds its terms in row order from `−0.0`, as
+/// `Iterator::sum` does, so the bits are those of the column-at-a-time QR
+/// (tested against it).
 fn least_squares(
     x: &mut [f64],
     y: &mut [f64],
     m: usize,
     p: usize,
     diagonal: &mut Vec<f64>,
+    dots: &mut Vec<f64>,
     c: &mut Vec<f64>,
 ) -> bool {
     if m < p || x.len() != m * p || y.len() != m {
@@ -286,17 +295,27 @@ fn least_squares(
         if vv.is_nan() || vv <= 0.0 {
             continue;
         }
-        for j in (k + 1)..p {
-            let dot: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + j]).sum();
-            let f = 2.0 * dot / vv;
-            for r in k..m {
-                x[r * p + j] -= f * x[r * p + k];
+        dots.clear();
+        dots.resize(p - k - 1, -0.0);
+        let mut dot_y = -0.0;
+        for (row, yr) in x.chunks_exact(p).zip(y.iter()).skip(k) {
+            let v = row[k];
+            for (d, xj) in dots.iter_mut().zip(&row[k + 1..]) {
+                *d += v * xj;
             }
+            dot_y += v * yr;
         }
-        let dot: f64 = (k..m).map(|r| x[r * p + k] * y[r]).sum();
-        let f = 2.0 * dot / vv;
-        for r in k..m {
-            y[r] -= f * x[r * p + k];
+        for f in dots.iter_mut() {
+            *f = 2.0 * *f / vv;
+        }
+        let f_y = 2.0 * dot_y / vv;
+        for (row, yr) in x.chunks_exact_mut(p).zip(y.iter_mut()).skip(k) {
+            let (head, tail) = row.split_at_mut(k + 1);
+            let v = head[k];
+            for (xj, f) in tail.iter_mut().zip(dots.iter()) {
+                *xj -= f * v;
+            }
+            *yr -= f_y * v;
         }
     }
     let largest = diagonal.iter().fold(0.0_f64, |a, d| a.max(d.abs()));
@@ -507,5 +526,86 @@ mod tests {
         assert!(err.to_string().contains("3 parameters holds 4"), "{err}");
         let overflow = text.replace("\"n\":2", &format!("\"n\":{}", usize::MAX));
         assert!(serde_json::from_str::<Exploration>(&overflow).is_err());
+    }
+
+    /// The column-at-a-time Householder QR the row-wise one must match bit for bit.
+    fn column_least_squares(x: &mut [f64], y: &mut [f64], m: usize, p: usize) -> Option<Vec<f64>> {
+        let mut diagonal = Vec::new();
+        for k in 0..p {
+            let norm = (k..m)
+                .map(|r| x[r * p + k] * x[r * p + k])
+                .sum::<f64>()
+                .sqrt();
+            let alpha = if x[k * p + k] > 0.0 { -norm } else { norm };
+            diagonal.push(alpha);
+            x[k * p + k] -= alpha;
+            let vv: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + k]).sum();
+            if vv.is_nan() || vv <= 0.0 {
+                continue;
+            }
+            for j in (k + 1)..p {
+                let dot: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + j]).sum();
+                let f = 2.0 * dot / vv;
+                for r in k..m {
+                    x[r * p + j] -= f * x[r * p + k];
+                }
+            }
+            let dot: f64 = (k..m).map(|r| x[r * p + k] * y[r]).sum();
+            let f = 2.0 * dot / vv;
+            for r in k..m {
+                y[r] -= f * x[r * p + k];
+            }
+        }
+        let largest = diagonal.iter().fold(0.0_f64, |a, d| a.max(d.abs()));
+        if !(largest > 0.0 && largest.is_finite())
+            || diagonal.iter().any(|d| d.abs() <= 1e-12 * largest)
+        {
+            return None;
+        }
+        let mut c = vec![0.0; p];
+        for i in (0..p).rev() {
+            let s: f64 = ((i + 1)..p).map(|j| x[i * p + j] * c[j]).sum();
+            c[i] = (y[i] - s) / diagonal[i];
+        }
+        c.iter().all(|v| v.is_finite()).then_some(c)
+    }
+
+    #[test]
+    fn the_row_wise_qr_gives_the_bits_of_the_column_wise_one() {
+        let mut state = 7_u64;
+        // SplitMix64, uniform in [0, 1).
+        let mut uniform = move || {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            (z ^ (z >> 31)) as f64 / 2f64.powi(64)
+        };
+        let (mut diagonal, mut dots, mut c) = (Vec::new(), Vec::new(), Vec::new());
+        for (m, p) in [(1, 1), (5, 3), (30, 21), (99, 66), (12, 12)] {
+            for sparse in [false, true] {
+                let mut x: Vec<f64> = (0..m * p)
+                    .map(|_| {
+                        let v = 6.0 * uniform() - 3.0;
+                        match uniform() {
+                            u if sparse && u < 0.3 => 0.0,
+                            u if sparse && u < 0.6 => -0.0,
+                            _ => v,
+                        }
+                    })
+                    .collect();
+                let mut y: Vec<f64> = (0..m).map(|_| 10.0 * uniform() - 5.0).collect();
+                let (mut x_ref, mut y_ref) = (x.clone(), y.clone());
+                let reference = column_least_squares(&mut x_ref, &mut y_ref, m, p);
+                let solved = least_squares(&mut x, &mut y, m, p, &mut diagonal, &mut dots, &mut c);
+                assert_eq!(solved, reference.is_some(), "{m} × {p}, sparse {sparse}");
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&x), bits(&x_ref), "{m} × {p}");
+                assert_eq!(bits(&y), bits(&y_ref), "{m} × {p}");
+                if let Some(reference) = reference {
+                    assert_eq!(bits(&c), bits(&reference), "{m} × {p}");
+                }
+            }
+        }
     }
 }
