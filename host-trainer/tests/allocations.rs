@@ -92,29 +92,17 @@ fn allocations_of(
     after - before
 }
 
-/// What one update of `algorithm` may allocate, whatever its batch: the
-/// decompositions inside `nalgebra` (eNAC's and FDG's least squares by SVD,
-/// CMA-ES's eigendecomposition and its matrix algebra), and VPG's gradient
-/// and Fisher diagonal. Measured 17, 17, 50 and 3.
-fn per_update_bound(algorithm: Algorithm) -> usize {
-    match algorithm {
-        Algorithm::Enac | Algorithm::Fdg => 20,
-        Algorithm::Cmaes => 60,
-        Algorithm::Vpg => 5,
-        _ => 1,
-    }
-}
-
 #[test]
 fn learning_allocates_nothing_per_rollout_once_warm() {
     power_allocates_nothing_per_rollout_once_warm();
-    the_other_learners_allocate_per_update_only();
+    the_other_learners_allocate_nothing_per_update_once_warm();
 }
 
 /// Every other learner on `reach`: 20 updates more cost the same with
 /// batches of 15 and of 30 rollouts (so nothing is allocated per rollout),
-/// and no more than the learner's per-update bound.
-fn the_other_learners_allocate_per_update_only() {
+/// and no more than the curve's and the rollout log's growth (so nothing
+/// per update either: the decompositions run in kept storage).
+fn the_other_learners_allocate_nothing_per_update_once_warm() {
     use Algorithm::*;
     for algorithm in [Enac, Vpg, Fdg, Rwr, Cmaes, Pibb] {
         let mut extra = Vec::new();
@@ -133,10 +121,9 @@ fn the_other_learners_allocate_per_update_only() {
             large <= small + 8,
             "{algorithm:?}: 20 more updates cost {small} allocations with 15 rollouts each, {large} with 30"
         );
-        let bound = 20 * per_update_bound(algorithm) + 20;
         assert!(
-            large <= bound,
-            "{algorithm:?}: {large} allocations for 20 more updates of 30 rollouts (at most {bound})"
+            large <= 20,
+            "{algorithm:?}: {large} allocations for 20 more updates of 30 rollouts (at most 20, the logs' growth)"
         );
     }
 }

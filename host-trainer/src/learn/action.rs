@@ -43,6 +43,11 @@ pub struct ActionExplorer {
     /// An update's returns (scratch).
     #[serde(skip)]
     pub(crate) returns: Vec<f64>,
+    /// A batch's Fisher diagonal and one rollout's (scratch).
+    #[serde(skip)]
+    fisher: Vec<f64>,
+    #[serde(skip)]
+    fisher_one: Vec<f64>,
 }
 
 impl ActionExplorer {
@@ -60,6 +65,8 @@ impl ActionExplorer {
             spare_batch: Vec::new(),
             dof_of: Vec::new(),
             returns: Vec::new(),
+            fisher: Vec::new(),
+            fisher_one: Vec::new(),
         }
     }
 
@@ -147,30 +154,51 @@ impl ActionExplorer {
     /// `ψ^n` (the noise is independent per tick), known exactly from the
     /// features, so it adds no sampling noise to the step.
     pub fn fisher_diagonal(&mut self, ticks: usize) -> Vec<f64> {
+        let mut diagonal = Vec::new();
+        self.fisher_diagonal_into(ticks, &mut diagonal);
+        diagonal
+    }
+
+    /// [`Self::fisher_diagonal`] into `out`'s storage.
+    fn fisher_diagonal_into(&mut self, ticks: usize, out: &mut Vec<f64>) {
         let sigma2 = self.settings.sigma * self.settings.sigma;
-        self.space
-            .action_features(ticks)
-            .iter()
-            .map(|phi| phi.iter().map(|p| p * p).sum::<f64>() / sigma2)
-            .collect()
+        out.clear();
+        out.extend(
+            self.space
+                .action_features(ticks)
+                .iter()
+                .map(|phi| phi.iter().map(|p| p * p).sum::<f64>() / sigma2),
+        );
     }
 
     /// The Fisher diagonal of the batch `feedback` answers: that of its
     /// rollouts' length, averaged over the rollouts when their lengths differ
     /// (a rollout stopped early carries less information).
     pub fn batch_fisher_diagonal(&mut self, feedback: &[Feedback]) -> Vec<f64> {
+        self.batch_fisher_diagonal_in_place(feedback).to_vec()
+    }
+
+    /// [`Self::batch_fisher_diagonal`] in storage kept from batch to batch.
+    pub fn batch_fisher_diagonal_in_place(&mut self, feedback: &[Feedback]) -> &[f64] {
+        let mut mean = std::mem::take(&mut self.fisher);
         let first = feedback.first().map_or(0, |f| f.rewards.len());
         if feedback.iter().all(|f| f.rewards.len() == first) {
-            return self.fisher_diagonal(first);
-        }
-        let h = feedback.len() as f64;
-        let mut mean = vec![0.0; self.space.len()];
-        for f in feedback {
-            for (m, v) in mean.iter_mut().zip(self.fisher_diagonal(f.rewards.len())) {
-                *m += v / h;
+            self.fisher_diagonal_into(first, &mut mean);
+        } else {
+            let mut one = std::mem::take(&mut self.fisher_one);
+            let h = feedback.len() as f64;
+            mean.clear();
+            mean.resize(self.space.len(), 0.0);
+            for f in feedback {
+                self.fisher_diagonal_into(f.rewards.len(), &mut one);
+                for (m, v) in mean.iter_mut().zip(&one) {
+                    *m += v / h;
+                }
             }
+            self.fisher_one = one;
         }
-        mean
+        self.fisher = mean;
+        &self.fisher
     }
 
     /// `θ ← θ + α g`.

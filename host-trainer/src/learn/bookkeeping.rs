@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::learner::{Feedback, LearnerError};
+use super::linalg::MinNormLeastSquares;
 
 /// The return of `rewards` made positive as `transform` prescribes.
 pub fn transformed_return(rewards: &[f64], transform: RewardTransform) -> f64 {
@@ -413,42 +414,29 @@ mod tests {
     }
 }
 
-/// Least squares `[g; R_ref] = (XᵀX)⁻¹ Xᵀ R` with `X = [rows, 1]`: the
-/// gradient estimate of FDG (Alg. 2.1, rows are perturbations) and eNAC
-/// (Alg. 2.3, rows are eligibilities), with the constant column that
-/// estimates the reference return. Solved by SVD, so a rank-deficient batch
-/// gives the minimum-norm solution instead of failing.
-pub fn regression_with_offset(rows: &[Vec<f64>], returns: &[f64]) -> Option<(Vec<f64>, f64)> {
-    let mut solution = least_squares(rows, returns, true)?;
-    let offset = solution.pop()?;
-    Some((solution, offset))
+/// The least-squares gradient estimate of FDG (Alg. 2.1, rows are
+/// perturbations) and eNAC (Alg. 2.3, rows are eligibilities), in storage
+/// kept from update to update. The minimum-norm solution, so a
+/// rank-deficient batch gives a step instead of failing.
+#[derive(Debug, Clone, Default)]
+pub struct Regression {
+    solver: MinNormLeastSquares,
 }
 
-/// Least squares `g = (XᵀX)⁻¹ Xᵀ R` without a constant column (eNAC with a
-/// baseline other than its own), by SVD as [`regression_with_offset`].
-pub fn regression(rows: &[Vec<f64>], returns: &[f64]) -> Option<Vec<f64>> {
-    least_squares(rows, returns, false)
-}
+impl Regression {
+    /// `[g; R_ref] = (XᵀX)⁻¹ Xᵀ R` with `X = [rows, 1]`: the gradient and
+    /// the reference return its constant column estimates; `None` if the
+    /// rows do not fit `returns` or the solution is not finite.
+    pub fn with_offset(&mut self, rows: &[Vec<f64>], returns: &[f64]) -> Option<(&[f64], f64)> {
+        let (offset, g) = self.solver.solve(rows, returns, true)?.split_last()?;
+        Some((g, *offset))
+    }
 
-/// The minimum-norm least-squares solution of `X g = R` by SVD, `X` the
-/// `rows` with a column of ones appended if `offset`; `None` if it is not
-/// finite.
-fn least_squares(rows: &[Vec<f64>], returns: &[f64], offset: bool) -> Option<Vec<f64>> {
-    let h = rows.len();
-    let n = rows.first()?.len();
-    let x = nalgebra::DMatrix::<f64>::from_fn(h, n + usize::from(offset), |r, c| {
-        if c == n {
-            return 1.0;
-        }
-        rows.get(r)
-            .and_then(|row| row.get(c))
-            .copied()
-            .unwrap_or(0.0)
-    });
-    let y = nalgebra::DVector::<f64>::from_column_slice(returns);
-    let solution = x.svd(true, true).solve(&y, 1e-12).ok()?;
-    let g: Vec<f64> = solution.iter().copied().collect();
-    g.iter().all(|v| v.is_finite()).then_some(g)
+    /// `g = (XᵀX)⁻¹ Xᵀ R` without the constant column (eNAC with a baseline
+    /// other than its own).
+    pub fn without_offset(&mut self, rows: &[Vec<f64>], returns: &[f64]) -> Option<&[f64]> {
+        self.solver.solve(rows, returns, false)
+    }
 }
 
 /// The mean of a batch's returns (0 for none): what
@@ -511,7 +499,8 @@ mod regression_tests {
         .map(|r| r.to_vec())
         .collect();
         let returns: Vec<f64> = rows.iter().map(|r| 3.0 + 2.0 * r[0] - r[1]).collect();
-        let (g, offset) = regression_with_offset(&rows, &returns).unwrap();
+        let mut regression = Regression::default();
+        let (g, offset) = regression.with_offset(&rows, &returns).unwrap();
         assert!(
             (g[0] - 2.0).abs() < 1e-12
                 && (g[1] + 1.0).abs() < 1e-12
@@ -526,7 +515,8 @@ mod regression_tests {
             .map(|r| r.to_vec())
             .collect();
         let returns: Vec<f64> = rows.iter().map(|r| 2.0 * r[0] - r[1]).collect();
-        let g = regression(&rows, &returns).unwrap();
+        let mut regression = Regression::default();
+        let g = regression.without_offset(&rows, &returns).unwrap();
         assert!((g[0] - 2.0).abs() < 1e-12 && (g[1] + 1.0).abs() < 1e-12);
     }
 }

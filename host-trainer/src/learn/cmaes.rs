@@ -6,9 +6,11 @@
 //! recombination weights; all other constants are Hansen's defaults.
 //! Logarithms, powers and exponentials go through `libm`, as everywhere a
 //! replayable run is computed, so a run gives the same bits on every platform.
+//! The eigendecomposition of `C` is the cyclic Jacobi of [`super::linalg`],
+//! once a generation, and all vectors and matrices are kept from one
+//! generation to the next: an update allocates nothing once warm.
 
 use firmware_core::HostParams;
-use nalgebra::{DMatrix, DVector};
 use rand_chacha::ChaCha8Rng;
 use rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -16,6 +18,7 @@ use sim_harness::RewardTransform;
 
 use super::bookkeeping::positive_returns_into;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
+use super::linalg::symmetric_eigen;
 use super::sampling::{normal, CandidatePool, SpareRows};
 use super::space::ParamSpace;
 
@@ -43,33 +46,67 @@ pub struct CmaEs {
 }
 
 /// The storage a batch and its update rewrite.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct Scratch {
     /// The rows of the last batch, once read.
     rows: SpareRows,
-    /// A candidate's standard normal draw `z` and its `y = B D z`.
-    z: DVector<f64>,
-    y: DVector<f64>,
+    /// A candidate's standard normal draw `z`.
+    z: Vec<f64>,
     /// A candidate's `m + σ y`, written before its policy is.
     trial: Vec<f64>,
     /// The batch's returns and their order, best first.
     returns: Vec<f64>,
     order: Vec<usize>,
+    /// The constants, which depend on `n` and λ only.
+    constants: Option<Constants>,
+    /// `B D` and `C^{-1/2}` (row-major `n × n`) of the current `C`, and
+    /// whether they are of it (false after an update and a resume).
+    bd: Vec<f64>,
+    inv_sqrt: Vec<f64>,
+    factors_current: bool,
+    /// The eigendecomposition's working copy of `C` and its eigenvectors
+    /// (columns), `D`'s diagonal.
+    eigen: Vec<f64>,
+    vectors: Vec<f64>,
+    d: Vec<f64>,
+    /// An update's `y_w`, `C^{-1/2} y_w` and new `C`.
+    y_w: Vec<f64>,
+    whitened: Vec<f64>,
+    next_covariance: Vec<f64>,
 }
 
-impl Default for Scratch {
-    fn default() -> Self {
-        Self {
-            rows: SpareRows::default(),
-            z: DVector::zeros(0),
-            y: DVector::zeros(0),
-            trial: Vec::new(),
-            returns: Vec::new(),
-            order: Vec::new(),
+impl Scratch {
+    /// `B D` and `C^{-1/2}` of `covariance` (`n × n`, row-major), unless
+    /// they are current.
+    fn factors(&mut self, covariance: &[f64], n: usize) {
+        if self.factors_current && self.bd.len() == n * n {
+            return;
         }
+        self.eigen.clear();
+        self.eigen.extend_from_slice(covariance);
+        symmetric_eigen(&mut self.eigen, &mut self.vectors, n);
+        self.d.clear();
+        self.d
+            .extend((0..n).map(|k| self.eigen[k * n + k].max(1e-20).sqrt()));
+        self.bd.clear();
+        self.bd.resize(n * n, 0.0);
+        self.inv_sqrt.clear();
+        self.inv_sqrt.resize(n * n, 0.0);
+        for i in 0..n {
+            for k in 0..n {
+                self.bd[i * n + k] = self.vectors[i * n + k] * self.d[k];
+            }
+            for j in 0..n {
+                self.inv_sqrt[i * n + j] = (0..n)
+                    .map(|k| self.vectors[i * n + k] * self.vectors[j * n + k] / self.d[k])
+                    .sum();
+            }
+        }
+        self.factors_current = true;
     }
 }
 
+#[derive(Debug, Clone)]
 struct Constants {
     mu: usize,
     weights: Vec<f64>,
@@ -111,50 +148,35 @@ impl CmaEs {
             scratch: Scratch::default(),
         }
     }
+}
 
-    fn constants(&self) -> Constants {
-        let n = self.mean.len() as f64;
-        let mu = self.lambda / 2;
-        let raw: Vec<f64> = (1..=mu)
-            .map(|i| libm::log((mu as f64) + 0.5) - libm::log(i as f64))
-            .collect();
-        let sum: f64 = raw.iter().sum();
-        let weights: Vec<f64> = raw.iter().map(|w| w / sum).collect();
-        let mu_eff = 1.0 / weights.iter().map(|w| w * w).sum::<f64>();
-        let c_sigma = (mu_eff + 2.0) / (n + mu_eff + 5.0);
-        let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (n + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
-        let c_c = (4.0 + mu_eff / n) / (n + 4.0 + 2.0 * mu_eff / n);
-        let c_1 = 2.0 / ((n + 1.3) * (n + 1.3) + mu_eff);
-        let c_mu =
-            (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((n + 2.0) * (n + 2.0) + mu_eff));
-        let chi_n = n.sqrt() * (1.0 - 1.0 / (4.0 * n) + 1.0 / (21.0 * n * n));
-        Constants {
-            mu,
-            weights,
-            mu_eff,
-            c_sigma,
-            d_sigma,
-            c_c,
-            c_1,
-            c_mu,
-            chi_n,
-        }
-    }
-
-    fn covariance_matrix(&self) -> DMatrix<f64> {
-        let n = self.mean.len();
-        DMatrix::from_row_slice(n, n, &self.covariance)
-    }
-
-    /// `B D` and `C^{-1/2}` from the eigendecomposition of `C`.
-    fn factors(&self) -> (DMatrix<f64>, DMatrix<f64>) {
-        let c = self.covariance_matrix();
-        let eigen = c.symmetric_eigen();
-        let d: DVector<f64> = eigen.eigenvalues.map(|v| v.max(1e-20).sqrt());
-        let b = eigen.eigenvectors;
-        let bd = &b * DMatrix::from_diagonal(&d);
-        let inv_sqrt = &b * DMatrix::from_diagonal(&d.map(|v| 1.0 / v)) * b.transpose();
-        (bd, inv_sqrt)
+/// Hansen's default constants for `n` parameters and λ = `lambda`.
+fn constants(n: usize, lambda: usize) -> Constants {
+    let mu = lambda / 2;
+    let n = n as f64;
+    let raw: Vec<f64> = (1..=mu)
+        .map(|i| libm::log((mu as f64) + 0.5) - libm::log(i as f64))
+        .collect();
+    let sum: f64 = raw.iter().sum();
+    let weights: Vec<f64> = raw.iter().map(|w| w / sum).collect();
+    let mu_eff = 1.0 / weights.iter().map(|w| w * w).sum::<f64>();
+    let c_sigma = (mu_eff + 2.0) / (n + mu_eff + 5.0);
+    let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (n + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
+    let c_c = (4.0 + mu_eff / n) / (n + 4.0 + 2.0 * mu_eff / n);
+    let c_1 = 2.0 / ((n + 1.3) * (n + 1.3) + mu_eff);
+    let c_mu =
+        (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((n + 2.0) * (n + 2.0) + mu_eff));
+    let chi_n = n.sqrt() * (1.0 - 1.0 / (4.0 * n) + 1.0 / (21.0 * n * n));
+    Constants {
+        mu,
+        weights,
+        mu_eff,
+        c_sigma,
+        d_sigma,
+        c_c,
+        c_1,
+        c_mu,
+        chi_n,
     }
 }
 
@@ -172,22 +194,22 @@ impl Learner for CmaEs {
     fn ask_into(&mut self, batch: &mut Vec<Candidate>) {
         batch.clear();
         let n = self.mean.len();
-        let (bd, _) = self.factors();
         let scratch = &mut self.scratch;
+        scratch.factors(&self.covariance, n);
         scratch.rows.give_back(&mut self.pending);
-        if scratch.z.len() != n {
-            scratch.z = DVector::zeros(n);
-            scratch.y = DVector::zeros(n);
-        }
+        scratch.z.clear();
+        scratch.z.resize(n, 0.0);
         for _ in 0..self.lambda {
-            // In row order, as `DVector::from_fn` draws them.
             for z in scratch.z.iter_mut() {
                 *z = normal(&mut self.rng);
             }
-            // `&bd * z`: the same product (`gemm` with β = 0).
-            bd.mul_to(&scratch.z, &mut scratch.y);
             let mut row = scratch.rows.take();
-            row.extend(scratch.y.iter().copied());
+            row.extend(
+                scratch
+                    .bd
+                    .chunks_exact(n.max(1))
+                    .map(|bd_i| bd_i.iter().zip(&scratch.z).map(|(b, z)| b * z).sum::<f64>()),
+            );
             self.pending.push(row);
         }
         for (k, y) in self.pending.iter().enumerate() {
@@ -201,24 +223,23 @@ impl Learner for CmaEs {
 
     fn tell(&mut self, feedback: &[Feedback]) -> Result<(), LearnerError> {
         super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
-        let mut returns = std::mem::take(&mut self.scratch.returns);
-        positive_returns_into(
-            "CMA-ES",
-            feedback,
-            RewardTransform::None,
-            false,
-            &mut returns,
-        )?;
-        let k = self.constants();
+        let scratch = &mut self.scratch;
+        let returns = &mut scratch.returns;
+        positive_returns_into("CMA-ES", feedback, RewardTransform::None, false, returns)?;
         let n = self.mean.len();
-        let mut order = std::mem::take(&mut self.scratch.order);
+        let k = scratch
+            .constants
+            .take()
+            .unwrap_or_else(|| constants(n, self.lambda));
+        let order = &mut scratch.order;
         order.clear();
         order.extend(0..returns.len());
         order.sort_by(|&a, &b| returns[b].total_cmp(&returns[a]).then(a.cmp(&b)));
         let ys = &self.pending;
-        let mut y_w = DVector::<f64>::zeros(n);
+        let y_w = &mut scratch.y_w;
+        y_w.clear();
+        y_w.resize(n, 0.0);
         for (w, &i) in k.weights.iter().zip(order.iter().take(k.mu)) {
-            // `y_w += y · w`, entry by entry.
             for (acc, y) in y_w.iter_mut().zip(&ys[i]) {
                 *acc += y * *w;
             }
@@ -226,42 +247,57 @@ impl Learner for CmaEs {
         for (m, y) in self.mean.iter_mut().zip(y_w.iter()) {
             *m += self.sigma * y;
         }
-        let (_, inv_sqrt) = self.factors();
-        let ps = DVector::from_column_slice(&self.path_sigma) * (1.0 - k.c_sigma)
-            + (&inv_sqrt * &y_w) * (k.c_sigma * (2.0 - k.c_sigma) * k.mu_eff).sqrt();
+        scratch.factors(&self.covariance, n);
+        let y_w = &scratch.y_w;
+        scratch.whitened.clear();
+        scratch.whitened.extend(
+            scratch
+                .inv_sqrt
+                .chunks_exact(n.max(1))
+                .map(|row| row.iter().zip(y_w).map(|(a, y)| a * y).sum::<f64>()),
+        );
+        let c_s = (k.c_sigma * (2.0 - k.c_sigma) * k.mu_eff).sqrt();
+        for (p, w) in self.path_sigma.iter_mut().zip(&scratch.whitened) {
+            *p = *p * (1.0 - k.c_sigma) + w * c_s;
+        }
         self.generation += 1;
-        let norm = ps.norm();
+        let norm = self.path_sigma.iter().map(|p| p * p).sum::<f64>().sqrt();
         let denom = (1.0 - libm::pow(1.0 - k.c_sigma, 2.0 * self.generation as f64)).sqrt();
         let h_sigma = if norm / denom < (1.4 + 2.0 / (n as f64 + 1.0)) * k.chi_n {
             1.0
         } else {
             0.0
         };
-        let pc = DVector::from_column_slice(&self.path_c) * (1.0 - k.c_c)
-            + &y_w * (h_sigma * (k.c_c * (2.0 - k.c_c) * k.mu_eff).sqrt());
-        let mut c = self.covariance_matrix() * (1.0 - k.c_1 - k.c_mu)
-            + (&pc * pc.transpose()
-                + self.covariance_matrix() * ((1.0 - h_sigma) * k.c_c * (2.0 - k.c_c)))
-                * k.c_1;
-        for (w, &i) in k.weights.iter().zip(order.iter().take(k.mu)) {
-            // `c += (y yᵀ) · (c_μ w)`: each entry of `y yᵀ` is `y_r y_c`
-            // exactly (`gemm` of an `n × 1` by a `1 × n` is one product).
+        let c_p = h_sigma * (k.c_c * (2.0 - k.c_c) * k.mu_eff).sqrt();
+        for (p, y) in self.path_c.iter_mut().zip(y_w) {
+            *p = *p * (1.0 - k.c_c) + y * c_p;
+        }
+        let pc = &self.path_c;
+        let keep = (1.0 - h_sigma) * k.c_c * (2.0 - k.c_c);
+        let c = &mut scratch.next_covariance;
+        c.clear();
+        c.extend(self.covariance.iter().enumerate().map(|(at, &old)| {
+            let (row, col) = (at / n, at % n);
+            old * (1.0 - k.c_1 - k.c_mu) + (pc[row] * pc[col] + old * keep) * k.c_1
+        }));
+        for (w, &i) in k.weights.iter().zip(scratch.order.iter().take(k.mu)) {
             let (y, scale) = (&self.pending[i], k.c_mu * w);
-            for (col, &y_col) in y.iter().enumerate() {
-                for (row, &y_row) in y.iter().enumerate() {
-                    c[(row, col)] += (y_row * y_col) * scale;
+            for (row, &y_row) in y.iter().enumerate() {
+                for (col, &y_col) in y.iter().enumerate() {
+                    c[row * n + col] += (y_row * y_col) * scale;
                 }
             }
         }
         // Keep C exactly symmetric against rounding.
-        let c = (&c + c.transpose()) * 0.5;
+        for row in 0..n {
+            for col in 0..n {
+                self.covariance[row * n + col] = (c[row * n + col] + c[col * n + row]) * 0.5;
+            }
+        }
+        scratch.factors_current = false;
         self.sigma *= libm::exp((k.c_sigma / k.d_sigma) * (norm / k.chi_n - 1.0));
-        self.covariance = c.transpose().iter().copied().collect();
-        self.path_sigma = ps.iter().copied().collect();
-        self.path_c = pc.iter().copied().collect();
-        self.scratch.rows.give_back(&mut self.pending);
-        self.scratch.returns = returns;
-        self.scratch.order = order;
+        scratch.constants = Some(k);
+        scratch.rows.give_back(&mut self.pending);
         Ok(())
     }
 

@@ -14,7 +14,7 @@ use sim_harness::RewardTransform;
 
 use super::action::ActionExplorer;
 use super::bookkeeping::positive_returns_into;
-use super::bookkeeping::{mean_return, regression, regression_with_offset};
+use super::bookkeeping::{mean_return, Regression};
 use super::learner::{Algorithm, Baseline, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::space::ParamSpace;
 
@@ -22,6 +22,11 @@ use super::space::ParamSpace;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Enac {
     explorer: ActionExplorer,
+    /// The regression's storage, and the mean baseline's centred returns.
+    #[serde(skip)]
+    regression: Regression,
+    #[serde(skip)]
+    centred: Vec<f64>,
 }
 
 impl Enac {
@@ -34,6 +39,8 @@ impl Enac {
     ) -> Self {
         Self {
             explorer: ActionExplorer::new(space, settings, seed),
+            regression: Regression::default(),
+            centred: Vec::new(),
         }
     }
 }
@@ -56,21 +63,25 @@ impl Learner for Enac {
         let mut returns = std::mem::take(&mut self.explorer.returns);
         positive_returns_into("eNAC", feedback, RewardTransform::None, false, &mut returns)?;
         let psi = self.explorer.eligibilities(&explorations, feedback);
+        let regression = &mut self.regression;
         let gradient = match self.explorer.settings.baseline {
-            Baseline::Optimal => regression_with_offset(&psi, &returns).map(|(g, _reference)| g),
+            Baseline::Optimal => regression
+                .with_offset(&psi, &returns)
+                .map(|(g, _reference)| g),
             Baseline::Mean => {
                 let mean = mean_return(&returns);
-                let centred: Vec<f64> = returns.iter().map(|r| r - mean).collect();
-                regression(&psi, &centred)
+                self.centred.clear();
+                self.centred.extend(returns.iter().map(|r| r - mean));
+                regression.without_offset(&psi, &self.centred)
             }
-            Baseline::None => regression(&psi, &returns),
+            Baseline::None => regression.without_offset(&psi, &returns),
         };
+        if let Some(g) = gradient {
+            self.explorer.step(g);
+        }
         self.explorer.give_back(psi);
         self.explorer.give_back_batch(explorations);
         self.explorer.returns = returns;
-        if let Some(g) = gradient {
-            self.explorer.step(&g);
-        }
         Ok(())
     }
 

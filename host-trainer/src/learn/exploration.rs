@@ -9,6 +9,7 @@
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::linalg::{householder_least_squares, symmetric_eigen};
 use super::sampling::normal;
 
 /// A learned exploration covariance `Σ` (`n × n`, row-major) and its
@@ -191,7 +192,7 @@ impl Model {
                 }
             }
         }
-        if !least_squares(
+        if !householder_least_squares(
             &mut w.design,
             &mut w.rhs,
             rows,
@@ -259,126 +260,6 @@ pub(super) struct ModelWork {
     pub(super) sigma: Vec<f64>,
     pub(super) shape: Vec<f64>,
     pub(super) factor: Vec<f64>,
-}
-
-/// The least-squares `c` of `x c ≈ y` (`x` row-major, `m × p`, `m ≥ p`) by
-/// Householder QR, overwriting `x` and `y`; `false` if `x` is rank deficient.
-///
-/// Each reflection runs over the rows, so its dot products with the columns
-/// right of `k` and its updates of them are contiguous runs the compiler
-/// vectorises; every sum still adds its terms in row order from `−0.0`, as
-/// `Iterator::sum` does, so the bits are those of the column-at-a-time QR
-/// (tested against it).
-fn least_squares(
-    x: &mut [f64],
-    y: &mut [f64],
-    m: usize,
-    p: usize,
-    diagonal: &mut Vec<f64>,
-    dots: &mut Vec<f64>,
-    c: &mut Vec<f64>,
-) -> bool {
-    if m < p || x.len() != m * p || y.len() != m {
-        return false;
-    }
-    diagonal.clear();
-    for k in 0..p {
-        let norm = (k..m)
-            .map(|r| x[r * p + k] * x[r * p + k])
-            .sum::<f64>()
-            .sqrt();
-        let alpha = if x[k * p + k] > 0.0 { -norm } else { norm };
-        diagonal.push(alpha);
-        // v = x[k.., k] − α e₁ in column k; H = I − 2 v vᵀ / vᵀv.
-        x[k * p + k] -= alpha;
-        let vv: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + k]).sum();
-        if vv.is_nan() || vv <= 0.0 {
-            continue;
-        }
-        dots.clear();
-        dots.resize(p - k - 1, -0.0);
-        let mut dot_y = -0.0;
-        for (row, yr) in x.chunks_exact(p).zip(y.iter()).skip(k) {
-            let v = row[k];
-            for (d, xj) in dots.iter_mut().zip(&row[k + 1..]) {
-                *d += v * xj;
-            }
-            dot_y += v * yr;
-        }
-        for f in dots.iter_mut() {
-            *f = 2.0 * *f / vv;
-        }
-        let f_y = 2.0 * dot_y / vv;
-        for (row, yr) in x.chunks_exact_mut(p).zip(y.iter_mut()).skip(k) {
-            let (head, tail) = row.split_at_mut(k + 1);
-            let v = head[k];
-            for (xj, f) in tail.iter_mut().zip(dots.iter()) {
-                *xj -= f * v;
-            }
-            *yr -= f_y * v;
-        }
-    }
-    let largest = diagonal.iter().fold(0.0_f64, |a, d| a.max(d.abs()));
-    if !(largest > 0.0 && largest.is_finite())
-        || diagonal.iter().any(|d| d.abs() <= 1e-12 * largest)
-    {
-        return false;
-    }
-    c.clear();
-    c.resize(p, 0.0);
-    for i in (0..p).rev() {
-        let s: f64 = ((i + 1)..p).map(|j| x[i * p + j] * c[j]).sum();
-        c[i] = (y[i] - s) / diagonal[i];
-    }
-    c.iter().all(|v| v.is_finite())
-}
-
-/// The eigen-decomposition of the symmetric `a` (`n × n`, row-major) by
-/// cyclic Jacobi rotations: `a` ends diagonal (the eigenvalues), the
-/// columns of `v` its eigenvectors.
-fn symmetric_eigen(a: &mut [f64], v: &mut Vec<f64>, n: usize) {
-    v.clear();
-    v.resize(n * n, 0.0);
-    for i in 0..n {
-        v[i * n + i] = 1.0;
-    }
-    let scale: f64 = a.iter().map(|x| x * x).sum();
-    for _ in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
-            .map(|(i, j)| a[i * n + j] * a[i * n + j])
-            .sum();
-        if off.is_nan() || off <= 1e-30 * scale {
-            break;
-        }
-        for p in 0..n {
-            for q in (p + 1)..n {
-                let apq = a[p * n + q];
-                if apq == 0.0 {
-                    continue;
-                }
-                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
-                    v[k * n + p] = c * vkp - s * vkq;
-                    v[k * n + q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
 }
 
 impl Exploration {
@@ -526,86 +407,5 @@ mod tests {
         assert!(err.to_string().contains("3 parameters holds 4"), "{err}");
         let overflow = text.replace("\"n\":2", &format!("\"n\":{}", usize::MAX));
         assert!(serde_json::from_str::<Exploration>(&overflow).is_err());
-    }
-
-    /// The column-at-a-time Householder QR the row-wise one must match bit for bit.
-    fn column_least_squares(x: &mut [f64], y: &mut [f64], m: usize, p: usize) -> Option<Vec<f64>> {
-        let mut diagonal = Vec::new();
-        for k in 0..p {
-            let norm = (k..m)
-                .map(|r| x[r * p + k] * x[r * p + k])
-                .sum::<f64>()
-                .sqrt();
-            let alpha = if x[k * p + k] > 0.0 { -norm } else { norm };
-            diagonal.push(alpha);
-            x[k * p + k] -= alpha;
-            let vv: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + k]).sum();
-            if vv.is_nan() || vv <= 0.0 {
-                continue;
-            }
-            for j in (k + 1)..p {
-                let dot: f64 = (k..m).map(|r| x[r * p + k] * x[r * p + j]).sum();
-                let f = 2.0 * dot / vv;
-                for r in k..m {
-                    x[r * p + j] -= f * x[r * p + k];
-                }
-            }
-            let dot: f64 = (k..m).map(|r| x[r * p + k] * y[r]).sum();
-            let f = 2.0 * dot / vv;
-            for r in k..m {
-                y[r] -= f * x[r * p + k];
-            }
-        }
-        let largest = diagonal.iter().fold(0.0_f64, |a, d| a.max(d.abs()));
-        if !(largest > 0.0 && largest.is_finite())
-            || diagonal.iter().any(|d| d.abs() <= 1e-12 * largest)
-        {
-            return None;
-        }
-        let mut c = vec![0.0; p];
-        for i in (0..p).rev() {
-            let s: f64 = ((i + 1)..p).map(|j| x[i * p + j] * c[j]).sum();
-            c[i] = (y[i] - s) / diagonal[i];
-        }
-        c.iter().all(|v| v.is_finite()).then_some(c)
-    }
-
-    #[test]
-    fn the_row_wise_qr_gives_the_bits_of_the_column_wise_one() {
-        let mut state = 7_u64;
-        // SplitMix64, uniform in [0, 1).
-        let mut uniform = move || {
-            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            (z ^ (z >> 31)) as f64 / 2f64.powi(64)
-        };
-        let (mut diagonal, mut dots, mut c) = (Vec::new(), Vec::new(), Vec::new());
-        for (m, p) in [(1, 1), (5, 3), (30, 21), (99, 66), (12, 12)] {
-            for sparse in [false, true] {
-                let mut x: Vec<f64> = (0..m * p)
-                    .map(|_| {
-                        let v = 6.0 * uniform() - 3.0;
-                        match uniform() {
-                            u if sparse && u < 0.3 => 0.0,
-                            u if sparse && u < 0.6 => -0.0,
-                            _ => v,
-                        }
-                    })
-                    .collect();
-                let mut y: Vec<f64> = (0..m).map(|_| 10.0 * uniform() - 5.0).collect();
-                let (mut x_ref, mut y_ref) = (x.clone(), y.clone());
-                let reference = column_least_squares(&mut x_ref, &mut y_ref, m, p);
-                let solved = least_squares(&mut x, &mut y, m, p, &mut diagonal, &mut dots, &mut c);
-                assert_eq!(solved, reference.is_some(), "{m} × {p}, sparse {sparse}");
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&x), bits(&x_ref), "{m} × {p}");
-                assert_eq!(bits(&y), bits(&y_ref), "{m} × {p}");
-                if let Some(reference) = reference {
-                    assert_eq!(bits(&c), bits(&reference), "{m} × {p}");
-                }
-            }
-        }
     }
 }

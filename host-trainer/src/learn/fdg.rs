@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use sim_harness::RewardTransform;
 
 use super::bookkeeping::positive_returns_into;
-use super::bookkeeping::regression_with_offset;
+use super::bookkeeping::Regression;
 use super::learner::{Algorithm, Candidate, Feedback, Learner, LearnerError, Settings};
 use super::sampling::{uniform_symmetric, CandidatePool, Scratch};
 use super::space::ParamSpace;
@@ -30,6 +30,9 @@ pub struct Fdg {
     /// What a batch and its update rewrite, kept from one to the next.
     #[serde(skip)]
     scratch: Scratch,
+    /// The regression's storage.
+    #[serde(skip)]
+    regression: Regression,
 }
 
 impl Fdg {
@@ -48,6 +51,7 @@ impl Fdg {
             pending: Vec::new(),
             candidates: CandidatePool::default(),
             scratch: Scratch::default(),
+            regression: Regression::default(),
         }
     }
 }
@@ -91,8 +95,8 @@ impl Learner for Fdg {
         super::bookkeeping::check_batch(self.pending.len(), feedback.len())?;
         let returns = &mut self.scratch.returns;
         positive_returns_into("FDG", feedback, RewardTransform::None, false, returns)?;
-        if let Some((g, _reference)) = regression_with_offset(&self.pending, returns) {
-            for (t, gi) in self.theta.iter_mut().zip(&g) {
+        if let Some((g, _reference)) = self.regression.with_offset(&self.pending, returns) {
+            for (t, gi) in self.theta.iter_mut().zip(g) {
                 *t += self.settings.learning_rate * gi;
             }
         }

@@ -12,7 +12,8 @@
 //! - [`space`]: which parameters are learned and their per-tick features.
 //! - [`action`]: what the action-space learners (eNAC, VPG, RWR) share.
 //! - [`bookkeeping`]: returns, reward-to-go and the best-rollout memory, shared.
-//! - [`sampling`]: the random draws, the same on every platform.
+//! - [`sampling`]: the random draws, the same on every platform; `linalg`:
+//!   the per-update decompositions, in kept storage.
 //! - [`tuning`]: every learner's open parameters on every task, in one table.
 //! - one file per learner: [`power`] (Alg. 2.5), [`enac`] (Alg. 2.3),
 //!   [`vpg`] (Alg. 2.2), [`fdg`] (Alg. 2.1), [`rwr`] (Alg. 2.4), and beyond
@@ -26,6 +27,7 @@ pub mod enac;
 mod exploration;
 pub mod fdg;
 pub mod learner;
+mod linalg;
 pub mod pibb;
 pub mod power;
 pub mod rwr;

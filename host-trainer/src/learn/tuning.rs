@@ -129,14 +129,14 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         (TaskId::Reach, Algorithm::Vpg) => (1.0, 3.6, 20, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Rwr) => (10.0, 1.0, regression_batch, 1, false, 1.0),
-        (TaskId::Reach, Algorithm::Cmaes) => (100.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Cmaes) => (10.0, 1.0, cmaes_lambda, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
         (TaskId::ViaPoint, Algorithm::Power) => (3.0, 1.0, 1, 10, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Enac) => (30.0, 0.01, regression_batch, 1, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Vpg) => (30.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Fdg) => (10.0, 3.0, regression_batch, 1, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Rwr) => (30.0, 1.0, regression_batch, 1, false, 1.0),
-        (TaskId::ViaPoint, Algorithm::Cmaes) => (10.0, 1.0, cmaes_lambda, 1, false, 1.0),
+        (TaskId::ViaPoint, Algorithm::Cmaes) => (3.0, 1.0, cmaes_lambda, 1, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
         // Swing-up: weights O(10-100), returns O(-1), so the gradient
         // learners need large rates.

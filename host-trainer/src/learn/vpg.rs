@@ -21,6 +21,11 @@ use super::space::ParamSpace;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Vpg {
     explorer: ActionExplorer,
+    /// An update's gradient and baselines, rewritten by each.
+    #[serde(skip)]
+    gradient: Vec<f64>,
+    #[serde(skip)]
+    baseline: Vec<f64>,
 }
 
 impl Vpg {
@@ -33,31 +38,58 @@ impl Vpg {
     ) -> Self {
         Self {
             explorer: ActionExplorer::new(space, settings, seed),
+            gradient: Vec::new(),
+            baseline: Vec::new(),
         }
     }
 }
 
 /// `g_n = (1/H) Σ_h ψ^{h,n} (R^h − b)` with one baseline `b` for every parameter.
 pub fn gradient_with_baseline(psi: &[Vec<f64>], returns: &[f64], baseline: f64) -> Vec<f64> {
+    let mut gradient = Vec::new();
+    gradient_with_baseline_into(psi, returns, baseline, &mut gradient);
+    gradient
+}
+
+/// [`gradient_with_baseline`] into `gradient`'s storage.
+fn gradient_with_baseline_into(
+    psi: &[Vec<f64>],
+    returns: &[f64],
+    baseline: f64,
+    gradient: &mut Vec<f64>,
+) {
     let n = psi.first().map_or(0, Vec::len);
     let h = psi.len().max(1) as f64;
-    (0..n)
-        .map(|i| {
-            psi.iter()
-                .zip(returns)
-                .map(|(p, r)| p.get(i).copied().unwrap_or(0.0) * (r - baseline))
-                .sum::<f64>()
-                / h
-        })
-        .collect()
+    gradient.clear();
+    gradient.extend((0..n).map(|i| {
+        psi.iter()
+            .zip(returns)
+            .map(|(p, r)| p.get(i).copied().unwrap_or(0.0) * (r - baseline))
+            .sum::<f64>()
+            / h
+    }));
 }
 
 /// The per-parameter optimal baselines and the resulting gradient.
 pub fn gradient_with_optimal_baseline(psi: &[Vec<f64>], returns: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let (mut gradient, mut baseline) = (Vec::new(), Vec::new());
+    gradient_with_optimal_baseline_into(psi, returns, &mut gradient, &mut baseline);
+    (gradient, baseline)
+}
+
+/// [`gradient_with_optimal_baseline`] into `gradient`'s and `baseline`'s storage.
+fn gradient_with_optimal_baseline_into(
+    psi: &[Vec<f64>],
+    returns: &[f64],
+    gradient: &mut Vec<f64>,
+    baseline: &mut Vec<f64>,
+) {
     let n = psi.first().map_or(0, Vec::len);
     let h = psi.len().max(1) as f64;
-    let mut baseline = vec![0.0; n];
-    let mut gradient = vec![0.0; n];
+    baseline.clear();
+    baseline.resize(n, 0.0);
+    gradient.clear();
+    gradient.resize(n, 0.0);
     for i in 0..n {
         let (mut num, mut den) = (0.0, 0.0);
         for (p, r) in psi.iter().zip(returns) {
@@ -72,7 +104,6 @@ pub fn gradient_with_optimal_baseline(psi: &[Vec<f64>], returns: &[f64]) -> (Vec
             .sum::<f64>()
             / h;
     }
-    (gradient, baseline)
 }
 
 /// `g_n ← g_n / d_n`; a parameter without information (`d_n = 0`, its
@@ -101,19 +132,21 @@ impl Learner for Vpg {
         let mut returns = std::mem::take(&mut self.explorer.returns);
         positive_returns_into("VPG", feedback, RewardTransform::None, false, &mut returns)?;
         let psi = self.explorer.eligibilities(&explorations, feedback);
-        let mut g = match self.explorer.settings.baseline {
-            Baseline::Optimal => gradient_with_optimal_baseline(&psi, &returns).0,
-            Baseline::Mean => gradient_with_baseline(&psi, &returns, mean_return(&returns)),
-            Baseline::None => gradient_with_baseline(&psi, &returns, 0.0),
-        };
+        let g = &mut self.gradient;
+        match self.explorer.settings.baseline {
+            Baseline::Optimal => {
+                gradient_with_optimal_baseline_into(&psi, &returns, g, &mut self.baseline)
+            }
+            Baseline::Mean => gradient_with_baseline_into(&psi, &returns, mean_return(&returns), g),
+            Baseline::None => gradient_with_baseline_into(&psi, &returns, 0.0, g),
+        }
         self.explorer.give_back(psi);
         self.explorer.give_back_batch(explorations);
         self.explorer.returns = returns;
         if self.explorer.settings.fisher_step {
-            let fisher = self.explorer.batch_fisher_diagonal(feedback);
-            scale_by_inverse(&mut g, &fisher);
+            scale_by_inverse(g, self.explorer.batch_fisher_diagonal_in_place(feedback));
         }
-        self.explorer.step(&g);
+        self.explorer.step(g);
         Ok(())
     }
 
