@@ -80,7 +80,8 @@
 //! - [`math`]: the one math backend; [`kernel_exp`]: the kernels' exponential.
 //! - [`canonical`], [`basis`], [`transform`]: the three parts of a primitive.
 //! - [`coupling`]: observations, their validation and the hold-last-valid rule.
-//! - [`exploration`]: replayable per-step Gaussian exploration noise.
+//! - [`exploration`]: replayable per-step Gaussian exploration noise, its
+//!   normal deviates by the ziggurat method (`ziggurat`).
 //! - [`params`]: raw parameters, their canonical order and the policy image.
 //! - [`policy`]: validation and the tick.
 //! - [`phase_table`]: every tick's activations, computed once and replayed
@@ -130,6 +131,7 @@ pub mod stopping;
 pub mod storage;
 pub mod transform;
 pub mod transmit;
+mod ziggurat;
 
 pub use coupling::{Observation, ObservationStatus, OBSERVATION_LIMIT};
 pub use exploration::{Exploration, GaussianNoise};
