@@ -20,7 +20,6 @@
 
 use rand_pcg::Pcg32;
 
-
 /// The generator's stream, fixed so that a seed alone names a sequence.
 const STREAM: u64 = 0x6d70_5f6e_6f69_7365; // "mp_noise"
 

@@ -125,14 +125,14 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         (TaskId::Reach, Algorithm::Power) => (10.0, 1.0, 1, 10, false, 1.0),
         // eNAC and VPG on reach: σ, learning rate and batch swept together
         // (VPG with its step scaled by the Fisher diagonal, `fisher_step`).
-        (TaskId::Reach, Algorithm::Enac) => (1.0, 3.6, regression_batch, 1, false, 1.0),
-        (TaskId::Reach, Algorithm::Vpg) => (1.0, 3.6, 20, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Enac) => (1.0, 3.6, 20, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Vpg) => (1.0, 3.6, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Fdg) => (10.0, 1.0, regression_batch, 1, false, 1.0),
-        (TaskId::Reach, Algorithm::Rwr) => (10.0, 1.0, regression_batch, 1, false, 1.0),
+        (TaskId::Reach, Algorithm::Rwr) => (30.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Cmaes) => (10.0, 1.0, cmaes_lambda, 1, false, 1.0),
         (TaskId::Reach, Algorithm::Pibb) => (10.0, 1.0, regression_batch, 1, false, 0.98),
         (TaskId::ViaPoint, Algorithm::Power) => (3.0, 1.0, 1, 10, false, 1.0),
-        (TaskId::ViaPoint, Algorithm::Enac) => (30.0, 0.01, regression_batch, 1, false, 1.0),
+        (TaskId::ViaPoint, Algorithm::Enac) => (30.0, 0.03, regression_batch, 1, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Vpg) => (30.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Fdg) => (10.0, 3.0, regression_batch, 1, false, 1.0),
         (TaskId::ViaPoint, Algorithm::Rwr) => (30.0, 1.0, regression_batch, 1, false, 1.0),
@@ -141,10 +141,10 @@ pub fn settings(task: TaskId, algorithm: Algorithm, dims: usize) -> Settings {
         // Swing-up: weights O(10-100), returns O(-1), so the gradient
         // learners need large rates.
         (TaskId::SwingUp, Algorithm::Power) => (100.0, 1.0, 1, 10, false, 1.0),
-        (TaskId::SwingUp, Algorithm::Enac) => (30.0, 3.0e5, regression_batch, 1, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Enac) => (30.0, 1.0e4, regression_batch, 1, false, 1.0),
         (TaskId::SwingUp, Algorithm::Vpg) => (30.0, 1.0e5, regression_batch, 1, false, 1.0),
         (TaskId::SwingUp, Algorithm::Fdg) => (10.0, 3.0e5, regression_batch, 1, false, 1.0),
-        (TaskId::SwingUp, Algorithm::Rwr) => (3000.0, 1.0, regression_batch, 1, false, 1.0),
+        (TaskId::SwingUp, Algorithm::Rwr) => (1000.0, 1.0, regression_batch, 1, false, 1.0),
         (TaskId::SwingUp, Algorithm::Cmaes) => (30.0, 1.0, cmaes_lambda, 1, false, 1.0),
         (TaskId::SwingUp, Algorithm::Pibb) => (100.0, 1.0, regression_batch, 1, false, 0.98),
         // Ball-in-a-cup, PoWER on the shape weights: swept 10/30/100/300
