@@ -29,14 +29,15 @@ GRID_SEEDS = [101, 102, 103]
 SWEEP_SEEDS = [1, 2, 3]
 FINALIST_SEEDS = list(range(101, 121))
 
-# (task, learner, swept option, values, rollouts): the one-parameter rows.
+# (task, learner, swept option, values, rollouts): the one-parameter rows,
+# each grid extended once past its edge where its best value sat there.
 ROWS = [
-    ("reach", "rwr", "sigma", [1, 3, 10, 30], 1000),
+    ("reach", "rwr", "sigma", [1, 3, 10, 30, 100], 1000),
     ("via-point", "rwr", "sigma", [3, 10, 30, 100], 1000),
-    ("via-point", "enac", "learning-rate", [0.0003, 0.001, 0.003, 0.01, 0.03], 1000),
+    ("via-point", "enac", "learning-rate", [0.0003, 0.001, 0.003, 0.01, 0.03, 0.1], 1000),
     ("via-point", "vpg", "learning-rate", [0.03, 0.1, 0.3, 1, 3], 1000),
-    ("swing-up", "rwr", "sigma", [1000, 3000, 10000], 300),
-    ("swing-up", "enac", "learning-rate", [30000, 100000, 300000, 1000000], 300),
+    ("swing-up", "rwr", "sigma", [300, 1000, 3000, 10000], 300),
+    ("swing-up", "enac", "learning-rate", [10000, 30000, 100000, 300000, 1000000], 300),
     ("swing-up", "vpg", "learning-rate", [10000, 30000, 100000, 300000], 300),
 ]
 
@@ -179,6 +180,12 @@ def main():
              [("sigma", 1), ("learning-rate", 3.6), ("batch", 20), ("fisher-step", "true")]),
             ("vpg (Fisher step)", "vpg", 1, 3.6, 15,
              [("sigma", 1), ("learning-rate", 3.6), ("batch", 15), ("fisher-step", "true")]),
+            ("vpg (Fisher step), mean baseline", "vpg", 1, 3.6, 15,
+             [("sigma", 1), ("learning-rate", 3.6), ("batch", 15), ("fisher-step", "true"),
+              ("baseline", "mean")]),
+            ("vpg (Fisher step), mean baseline", "vpg", 1, 3.6, 20,
+             [("sigma", 1), ("learning-rate", 3.6), ("batch", 20), ("fisher-step", "true"),
+              ("baseline", "mean")]),
         ]
     ]
     rows = [
