@@ -67,9 +67,10 @@
 //!
 //! micromath buys no time on the host (x86-64, both within noise of each
 //! other) and moves the commanded accelerations by up to 0.16 %; its `ln`
-//! (up to 0.12 off on (0, 10]) and `sqrt` (6 % relative) also inflate the
-//! exploration noise's σ by about 6 % ([`exploration`]). So `libm` is the
-//! default. Its `expf` is correctly rounded in practice (relative error
+//! is up to 0.12 off on (0, 10] and its `sqrt` 6 % relative (when the
+//! exploration noise was Box–Muller's, they inflated its σ by about 6 %; the
+//! ziggurat's rare wedge and tail draws, [`exploration`], leave it within
+//! 0.5 %). So `libm` is the default. Its `expf` is correctly rounded in practice (relative error
 //! below 10⁻⁷) and, being plain Rust, gives the same bits on every target.
 //! Reproduce with
 //! `cargo run --release -p firmware-core --example backend_trajectory -- write /tmp/libm.bin`,
