@@ -22,8 +22,11 @@ use super::linalg::symmetric_eigen;
 use super::sampling::{normal, CandidatePool, SpareRows};
 use super::space::ParamSpace;
 
-/// The CMA-ES learner.
+/// The CMA-ES learner. Read back from a checkpoint, its sizes are checked
+/// against its space, so a damaged file is refused rather than indexed out
+/// of bounds.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "CmaEsRecord")]
 pub struct CmaEs {
     space: ParamSpace,
     mean: Vec<f64>,
@@ -43,6 +46,59 @@ pub struct CmaEs {
     /// What a batch and its update rewrite, kept from one to the next.
     #[serde(skip)]
     scratch: Scratch,
+}
+
+/// [`CmaEs`] as a checkpoint holds it, before its sizes are checked.
+#[derive(Deserialize)]
+struct CmaEsRecord {
+    space: ParamSpace,
+    mean: Vec<f64>,
+    sigma: f64,
+    covariance: Vec<f64>,
+    path_sigma: Vec<f64>,
+    path_c: Vec<f64>,
+    generation: u64,
+    lambda: usize,
+    rng: ChaCha8Rng,
+    pending: Vec<Vec<f64>>,
+}
+
+impl TryFrom<CmaEsRecord> for CmaEs {
+    type Error = String;
+
+    fn try_from(r: CmaEsRecord) -> Result<Self, Self::Error> {
+        let n = r.space.len();
+        let fits = r.mean.len() == n
+            && Some(r.covariance.len()) == n.checked_mul(n)
+            && r.path_sigma.len() == n
+            && r.path_c.len() == n
+            && r.pending.iter().all(|y| y.len() == n)
+            && r.lambda >= 2;
+        if !fits {
+            return Err(format!(
+                "a CMA-ES state of {n} parameters holds a mean of {}, a covariance of {}, paths of {} and {} entries, λ = {}",
+                r.mean.len(),
+                r.covariance.len(),
+                r.path_sigma.len(),
+                r.path_c.len(),
+                r.lambda
+            ));
+        }
+        Ok(Self {
+            space: r.space,
+            mean: r.mean,
+            sigma: r.sigma,
+            covariance: r.covariance,
+            path_sigma: r.path_sigma,
+            path_c: r.path_c,
+            generation: r.generation,
+            lambda: r.lambda,
+            rng: r.rng,
+            pending: r.pending,
+            candidates: CandidatePool::default(),
+            scratch: Scratch::default(),
+        })
+    }
 }
 
 /// The storage a batch and its update rewrite.
@@ -307,5 +363,33 @@ impl Learner for CmaEs {
 
     fn mean_into(&self, params: &mut HostParams) {
         self.space.write_params(&self.mean, params)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_checkpointed_state_of_the_wrong_size_is_refused() {
+        let init = crate::tasks::initial_policy(sim_harness::TaskId::Reach).unwrap();
+        let space = ParamSpace::new(&init, crate::learn::ParamKindSet::WEIGHTS).unwrap();
+        let settings = super::super::tuning::settings(
+            sim_harness::TaskId::Reach,
+            Algorithm::Cmaes,
+            space.len(),
+        );
+        let mut learner = CmaEs::new(space, settings, RewardTransform::None, 3);
+        let _ = learner.ask();
+        let text = serde_json::to_string(&learner).unwrap();
+        let back: CmaEs = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.covariance, learner.covariance);
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value["covariance"].as_array_mut().unwrap().pop();
+        let err = serde_json::from_value::<CmaEs>(value).unwrap_err();
+        assert!(err.to_string().contains("a covariance of 99"), "{err}");
+        let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        value["pending"][0].as_array_mut().unwrap().push(1.0.into());
+        assert!(serde_json::from_value::<CmaEs>(value).is_err());
     }
 }
