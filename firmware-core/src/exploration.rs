@@ -100,4 +100,31 @@ mod tests {
         assert!(mean.abs() < 0.005, "mean {mean}");
         assert!((std - 0.5).abs() < tolerance, "std {std}");
     }
+
+    /// The stream a seed names is part of the protocol: a learner replays
+    /// it from a `StartRollout`'s seed, and `protocol::message::SCHEMA_HASH`
+    /// describes the generator so that a host and a core that draw
+    /// different streams refuse each other at `Hello`. A change that fails
+    /// this test changes what a seed means: change that description with it.
+    #[test]
+    fn the_stream_of_a_seed_is_pinned() {
+        let mut n = GaussianNoise::new(Exploration {
+            seed: 1,
+            sigma: 1.0,
+        });
+        let drawn: [u32; 8] = core::array::from_fn(|_| n.next_deviate().to_bits());
+        assert_eq!(
+            drawn,
+            [
+                0x3f29_5bbc,
+                0xbea2_9e66,
+                0x3ef6_9834,
+                0x3dea_a130,
+                0xbf25_f930,
+                0x3f8f_b239,
+                0xbc79_ce4f,
+                0xbf85_7b34
+            ]
+        );
+    }
 }

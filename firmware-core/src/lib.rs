@@ -49,13 +49,19 @@
 //! velocities stayed bit-identical and the accelerations moved by at most
 //! 4.8·10⁻⁷ (2.1·10⁻⁸ of their range); the golden hashes were re-pinned
 //! (commands `efffed7f752414b3` → `2c17391d1716703e`, frames
-//! `3ebf621cd632d8cb` → `ad99ee63f0e41622`). Where a tick's instructions go:
+//! `3ebf621cd632d8cb` → `ad99ee63f0e41622`). The frames' hash changed again
+//! when the exploration noise moved to the ziggurat method (issue 16): the
+//! protocol's schema hash names the noise's generator, so the `HelloAck`'s
+//! four bytes of it changed (frames `c2e8c59f72726e51` → `051d2710244f5da7`,
+//! secured `2742c7c5cd69e4ff` → `b7a4797aa7754dc2`; the commands' hash
+//! stayed, the frame scripts differ in their `Hello` only). Where a tick's instructions go:
 //! `cargo build --release -p firmware-core --example tick_profile`, then
 //! `valgrind --tool=callgrind target/release/examples/tick_profile c`.
 //!
 //! # Math backend
 //! Every other transcendental call goes through [`math`] (the basis's centers,
-//! once per policy, and the exploration noise's `ln`, `sqrt`, `cos`). The default backend
+//! once per policy, and the exploration noise's `exp` and `ln` in the
+//! ziggurat's wedges and tail). The default backend
 //! is `libm`; the `micromath` feature swaps in micromath. Measured on this
 //! project's 7-DOF, 1.5 s trajectory (31 kernels per dof, 13 coupling kernels
 //! over a 3-D external variable) and on the tick benchmark:

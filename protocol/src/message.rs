@@ -247,7 +247,12 @@ pub enum Message<'a> {
 pub const POLICY_CHUNK: usize = 48;
 
 /// Hash of the message schema: CRC-32 of a description of every message and
-/// field, in order. Any change to the set changes it.
+/// field, in order, and of what a [`Message::StartRollout`]'s `seed` names:
+/// the exploration noise the core draws and a learner replays from that
+/// seed (PCG32 on the stream `"mp_noise"`, normal deviates by a 128-layer
+/// ziggurat with a 24-bit magnitude, `firmware_core::exploration`). Any
+/// change to either changes it, so a host that would replay another stream
+/// than the core draws is refused at Hello.
 pub const SCHEMA_HASH: u32 = crate::crc::crc32_const(
     b"Hello{protocol:u16,schema:u32};HelloAck{protocol:u16,schema:u32,capacity:PolicyShape{dofs:u8,kernels:u16,coupling_kernels:u16,ext_dims:u8},\
 stored:Option<StoredPolicy{sequence:u32,image_crc:u32}>};\
@@ -260,7 +265,8 @@ Status{counter:u8,state:ControllerState,tick:u32,overruns:u32,last_fault:FaultCo
 RolloutReport{rollout:u32,ticks:u32,faults:u32,overruns:u32};Fault{code:FaultCode,detail:u32};\
 Timing{counter:u8,min_us:u32,mean_us:u32,max_us:u32,p99_us:u32,overruns:u32};\
 ControllerState{Idle,Loading,Armed,Running,Hold,Fault};FaultCode{None,HeartbeatLost,LimitExceeded,NonFinite,\
-UnexpectedMessage,BadMessage,UploadCrc,UploadInvalid,UploadIncomplete,VersionMismatch,StorageFailed}",
+UnexpectedMessage,BadMessage,UploadCrc,UploadInvalid,UploadIncomplete,VersionMismatch,StorageFailed};\
+StartRollout.seed:Pcg32(seed,0x6d705f6e6f697365)->ziggurat(layers:128,magnitude:24,tail:3.442619855899)",
 );
 
 /// Why bytes are not a message of the expected kind.
@@ -519,5 +525,13 @@ mod tests {
                 let _ = Message::decode(kind, &bytes);
             }
         }
+    }
+
+    /// The hash names the exploration noise's generator besides the
+    /// messages (see [`SCHEMA_HASH`]): re-pinned knowingly, with the
+    /// generator's test in `firmware_core::exploration`.
+    #[test]
+    fn the_schema_hash_is_pinned() {
+        assert_eq!(SCHEMA_HASH, 0xbb85_f0e1);
     }
 }
