@@ -151,5 +151,25 @@ fn node(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, tick, node);
+/// The exploration noise: 1,000 deviates of one stream (a 7-dof rollout
+/// of 1.5 s draws 5,250).
+fn noise(c: &mut Criterion) {
+    let mut group = c.benchmark_group("exploration");
+    group.bench_function("gaussian_noise_1000_deviates", |b| {
+        b.iter(|| {
+            let mut noise = firmware_core::GaussianNoise::new(firmware_core::Exploration {
+                seed: black_box(7),
+                sigma: 1.0,
+            });
+            let mut sum = 0.0_f32;
+            for _ in 0..1000 {
+                sum += noise.next_deviate();
+            }
+            black_box(sum)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, tick, node, noise);
 criterion_main!(benches);

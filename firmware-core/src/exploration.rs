@@ -13,10 +13,12 @@
 //! Draw order: one deviate per active dof per tick, dof 0 first.
 //!
 //! Until issue 16 the deviates came from the Box–Muller transform (an `ln`,
-//! a `sqrt` and two `cos` for every two deviates): 15.4 ns a deviate on the
-//! host against the ziggurat's few, which was a quarter of an action-space
-//! learner's run. The stream of a seed changed with it, so a rollout
-//! explored with an earlier core replays only with that core.
+//! a `sqrt` and two `cos` for every two deviates): 12.3 ns a deviate on the
+//! host against the ziggurat's 4.2 ns (`cargo bench -p firmware-core --bench
+//! core_tick -- exploration`, both in one session), where the noise had been
+//! a quarter of an action-space learner's run. The stream of a seed changed
+//! with it, and with it the protocol's schema hash, so a core and a trainer
+//! on either side of the change refuse each other.
 
 use rand_pcg::Pcg32;
 
