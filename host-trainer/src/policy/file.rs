@@ -286,9 +286,14 @@ impl PolicyFile {
     }
 
     /// A policy file from core parameters and the names of its systems.
+    ///
+    /// A shape past the host capacity (which no validated policy has) is
+    /// written as far as the capacity holds values, under the shape it
+    /// declares, so reading the file back is a typed length error rather
+    /// than a panic here.
     pub fn from_params(params: &HostParams, dof_names: &[String], ext_names: &[String]) -> Self {
         let shape = params.shape;
-        let kernels = usize::from(shape.kernels);
+        let kernels = usize::from(shape.kernels).min(HOST_KERNELS);
         let entries = |systems: &[DofParams<HOST_KERNELS>], names: &[String], count: usize| {
             systems
                 .iter()
@@ -306,9 +311,9 @@ impl PolicyFile {
                 .collect()
         };
         let (dofs, coupled, ext) = (
-            usize::from(shape.dofs),
-            usize::from(shape.coupling_kernels),
-            usize::from(shape.ext_dims),
+            usize::from(shape.dofs).min(HOST_DOFS),
+            usize::from(shape.coupling_kernels).min(HOST_COUPLING_KERNELS),
+            usize::from(shape.ext_dims).min(HOST_EXT_DIMS),
         );
         let gains =
             |g: &[[[f32; HOST_DOFS]; HOST_EXT_DIMS]; HOST_COUPLING_KERNELS]| -> Vec<Vec<Vec<f32>>> {
@@ -360,6 +365,30 @@ fn check_len(field: &str, found: usize, expected: usize) -> Result<(), PolicyFil
 pub(crate) mod tests {
     use super::*;
     use firmware_core::default_constants;
+
+    #[test]
+    fn parameters_of_a_shape_past_the_capacity_are_written_without_panic_and_refused_on_reading() {
+        let shape = PolicyShape {
+            dofs: 2,
+            kernels: 4,
+            coupling_kernels: 3,
+            ext_dims: 2,
+        };
+        let mut params = HostParams::zeroed(shape, default_constants(1.3));
+        params.shape = PolicyShape {
+            dofs: 200,
+            kernels: 1000,
+            coupling_kernels: 500,
+            ext_dims: 100,
+        };
+        let file = PolicyFile::from_params(&params, &[], &[]);
+        assert_eq!(file.kernels, 1000);
+        assert_eq!(
+            file.dofs.first().map(|d| d.weights.len()),
+            Some(HOST_KERNELS)
+        );
+        assert!(file.to_params().is_err());
+    }
 
     pub(crate) fn sample() -> PolicyFile {
         let shape = PolicyShape {
