@@ -113,7 +113,7 @@ impl<const N: usize> Basis<N> {
     /// count, see the module docs).
     ///
     /// Two implementations with the same bits (tested against each other):
-    /// on a target with vectors ([`VECTOR`]) every pass runs over
+    /// on a target with vectors (`VECTOR`) every pass runs over
     /// fixed-width chunks of four kernels with no dependency between their
     /// lanes, so it compiles to vector instructions without bounds checks:
     /// the exponents and their smallest (exact in any order), the window's

@@ -69,7 +69,7 @@ impl<const C: usize> Outbox<C> {
         self.push_parts(id, data, &[])
     }
 
-    /// [`Outbox::push`] of the frame `head` then `body`, written straight
+    /// Appends the frame `head` then `body` (as the tests' `push` does one slice), written straight
     /// into its slot: what [`protocol::framing::segment_in_place`] hands out.
     pub(crate) fn push_parts(&mut self, id: u16, head: &[u8], body: &[u8]) -> bool {
         let dropped = self.len == C;

@@ -5,7 +5,7 @@
 //! - [`task`]: what a task is (a plant the core drives, its reward, its
 //!   constants for people); [`tasks`]: the tasks by [`tasks::TaskId`]
 //!   (`reach`, `via-point`, `swing-up`, `ball-in-cup`, `ball-in-cup-joint`).
-//! - [`rollout`]: the closed loop, one 2 ms tick at a time, with the 200 Hz
+//! - [`rollout`](mod@rollout): the closed loop, one 2 ms tick at a time, with the 200 Hz
 //!   vision model; a rollout is a function of its seed.
 //! - [`optimum`]: the best return the benchmark tasks' primitive can represent.
 //! - [`robot`]: the simulated robot and its camera as a node on a CAN bus

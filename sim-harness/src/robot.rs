@@ -5,7 +5,7 @@
 //! messages when a new one is taken (200 Hz by default), applies every
 //! `JointCommand` it receives to the task's plant, answers with
 //! `JointState`, and records the rewards. With the same seed and options it
-//! produces exactly the rollout [`crate::rollout`] produces in process.
+//! produces exactly the rollout [`crate::rollout`](mod@crate::rollout) produces in process.
 //!
 //! On a secured bus ([`protocol::secoc`]) the camera and the joint sensors
 //! each sign with their own key ([`SensorAuth`]) and join the session that

@@ -2,7 +2,7 @@
 //!
 //! - [`link`]: messages out and in over any `embedded_can::nb::Can` port,
 //!   and the policy upload with retries ([`link::UploadPolicy`]);
-//! - [`deploy`]: the handshake and upload of `host-trainer deploy`;
+//! - [`deploy`](mod@deploy): the handshake and upload of `host-trainer deploy`;
 //! - [`bus_executor`]: candidates run on a core node over a bus, with the
 //!   simulated robot and camera on it, as a learning run's executor;
 //! - [`candump`]: `candump -L` logs decoded;

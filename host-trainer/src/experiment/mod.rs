@@ -2,9 +2,9 @@
 //!
 //! - [`executor`]: where candidates run (the trait, the in-process
 //!   simulation, averaging over perturbations);
-//! - [`run`]: one learning run, resumable from a checkpoint;
-//! - [`compare`]: many runs of several learners, summarised;
-//! - [`evaluate`]: a policy scored without exploration on a set of rollouts;
+//! - [`run`](mod@run): one learning run, resumable from a checkpoint;
+//! - [`compare`](mod@compare): many runs of several learners, summarised;
+//! - [`evaluate`](mod@evaluate): a policy scored without exploration on a set of rollouts;
 //! - [`curve`]: the learning curve;
 //! - [`policies`]: one reusable core policy per thread;
 //! - [`seeds`]: every seed, derived from the user's by name;

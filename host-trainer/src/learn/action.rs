@@ -213,7 +213,7 @@ impl ActionExplorer {
         self.space.params(&self.theta)
     }
 
-    /// [`Learner::mean_into`] of the learners that explore with this.
+    /// [`Learner::mean_into`](super::learner::Learner::mean_into) of the learners that explore with this.
     pub fn mean_into(&self, params: &mut HostParams) {
         self.space.write_params(&self.theta, params)
     }

@@ -6,7 +6,7 @@
 //! recombination weights; all other constants are Hansen's defaults.
 //! Logarithms, powers and exponentials go through `libm`, as everywhere a
 //! replayable run is computed, so a run gives the same bits on every platform.
-//! The eigendecomposition of `C` is the cyclic Jacobi of [`super::linalg`],
+//! The eigendecomposition of `C` is the cyclic Jacobi of `learn::linalg`,
 //! once a generation, and all vectors and matrices are kept from one
 //! generation to the next: an update allocates nothing once warm.
 

@@ -376,7 +376,7 @@ impl ParamSpace {
     /// `Σ_t aᵢ(t) q(t)` per parameter `i` over the `q.len()` ticks, with
     /// the bits of the plain sum in tick order (`Iterator::sum` of the
     /// products) but computed over the ticks where `aᵢ` is not zero only
-    /// ([`sum_on_support`]).
+    /// (`sum_on_support`).
     pub fn activation_weighted_sums(&mut self, q: &[f64]) -> Vec<f64> {
         let mut sums = Vec::new();
         self.activation_weighted_sums_into(q, &mut sums);
@@ -407,7 +407,7 @@ impl ParamSpace {
     /// `Σ_t φᵢ(t) εₖ(t)` per parameter `i` of dof `k = dof_of[i]`, over the
     /// ticks of `eps`: the eligibility numerators of the action-space
     /// learners, with the bits of the plain sum in tick order but computed
-    /// over the ticks where the kernel is active only ([`sum_on_support`]).
+    /// over the ticks where the kernel is active only (`sum_on_support`).
     pub fn feature_noise_sums(&mut self, eps: &Noise, dof_of: &[usize]) -> Vec<f64> {
         let mut sums = Vec::new();
         self.feature_noise_sums_into(eps, dof_of, &mut sums);

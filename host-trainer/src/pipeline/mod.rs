@@ -21,7 +21,7 @@
 //! axes to the seven joints (perception in task space, action in joint
 //! space, §4.5). Every stage is a function of the seed.
 //!
-//! - [`config`]: what a run is; [`run`]: the stages and their results.
+//! - [`config`]: what a run is; [`run`](mod@run): the stages and their results.
 //! - [`expected`]: `ȳ` from the learned motion.
 //! - [`hand_tuned`]: the hand-tuned coupling.
 //! - [`study`]: many runs of the pipeline and the table of the thesis's figures.

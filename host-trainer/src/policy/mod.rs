@@ -1,6 +1,6 @@
 //! A policy as the host tools keep it: the versioned JSON file users read and
-//! write ([`file`]), its wire image for the core's upload ([`image`]), and its
-//! open-loop reproduction by the core ([`reproduce`]).
+//! write ([`file`](mod@file)), its wire image for the core's upload ([`image`]), and its
+//! open-loop reproduction by the core ([`reproduce`](mod@reproduce)).
 //!
 //! In memory a policy is `firmware_core::HostParams` at the host capacity
 //! (`firmware_core::HostPolicy`: 8 dofs, 128 kernels, 32 coupling kernels, 6

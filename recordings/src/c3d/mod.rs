@@ -13,7 +13,7 @@
 //! Dropouts of a marker are interpolated linearly between its neighbouring
 //! samples and reported ([`Gap`]); a dropout longer than
 //! [`MAX_GAP_SECONDS`], or one at the start or end, is an error. Processors:
-//! Intel and DEC (see [`format`]). Frames in errors are the file's own frame
+//! Intel and DEC (see [`format`](mod@format)). Frames in errors are the file's own frame
 //! numbers (from the header's first frame).
 
 pub mod format;
