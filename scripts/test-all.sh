@@ -37,6 +37,9 @@ python3 scripts/module-cycles.py host-trainer/src sim-harness/src can-ports/src 
 step "cargo clippy"
 cargo clippy --workspace --all-targets -- -D warnings
 
+step "cargo doc: every crate's documentation, private items included, without a broken link"
+RUSTDOCFLAGS="-D warnings" cargo doc --quiet --workspace --no-deps --document-private-items
+
 step "cargo test (workspace)"
 cargo test --workspace
 
