@@ -368,13 +368,7 @@ pub(crate) mod tests {
 
     #[test]
     fn parameters_of_a_shape_past_the_capacity_are_written_without_panic_and_refused_on_reading() {
-        let shape = PolicyShape {
-            dofs: 2,
-            kernels: 4,
-            coupling_kernels: 3,
-            ext_dims: 2,
-        };
-        let mut params = HostParams::zeroed(shape, default_constants(1.3));
+        let mut params = sample().to_params().unwrap();
         params.shape = PolicyShape {
             dofs: 200,
             kernels: 1000,
