@@ -57,7 +57,8 @@ pub struct Args {
     /// Coupling kernels per dof (13 in §4.5).
     #[arg(long, value_parser = values::coupling_kernels, value_name = "N")]
     coupling_kernels: Option<u16>,
-    /// Learn every coupling gain, not only x→x, y→y, z→z.
+    /// Learn every coupling gain on the Cartesian task too, not only x→x,
+    /// y→y, z→z (the joint-space task always learns every gain).
     #[arg(long)]
     full_coupling: bool,
     /// Reward scaling α of the coupling stage (eq. 4.18; 10000 in §4.5).
@@ -154,7 +155,13 @@ impl Args {
             c.rollouts = self.coupling_rollouts.unwrap_or(c.rollouts);
             c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);
             c.sigma = self.coupling_sigma.unwrap_or(c.sigma);
-            c.diagonal = !self.full_coupling;
+            // Only a request for every gain overrides the task's choice: the
+            // joint-space task learns them all already, and an unconditional
+            // `diagonal = true` left it the three gains x→joint 1, y→joint 2,
+            // z→joint 3, which mean nothing for an arm.
+            if self.full_coupling {
+                c.diagonal = false;
+            }
             if let Some(start) = self.coupling_start {
                 c.from_hand_tuned = start == CouplingStart::HandTuned;
             }
