@@ -34,6 +34,7 @@ fn learning(c: &mut Criterion) {
         test: TestSet::NOMINAL,
         tracking: Default::default(),
         vision_latency: 0.0,
+        gain_map: None,
     };
     let executor = SimExecutor::serial(task.as_ref(), 0.0, 1);
     for (name, covariance) in [

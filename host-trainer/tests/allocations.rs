@@ -77,6 +77,7 @@ fn allocations_of(
         test: TestSet::NOMINAL,
         tracking: Default::default(),
         vision_latency: 0.0,
+        gain_map: None,
     };
     let executor = SimExecutor {
         task: task.as_ref() as &dyn Task,

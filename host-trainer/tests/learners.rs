@@ -37,6 +37,7 @@ fn reach_config(algorithm: Algorithm, kernels: usize, rollouts: usize, seed: u64
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
         vision_latency: 0.0,
+        gain_map: None,
     }
 }
 

@@ -347,5 +347,130 @@ fn the_coupling_learns_and_the_hand_tuned_gains_are_picked_on_the_theses_perturb
         // The baseline stays the thesis's: gains that cope with small
         // perturbations.
         assert_eq!(coupling.hand_tuning_scale, 1.0);
+        // Both learn from zero gains, as imitation leaves them (§3.4).
+        assert!(!coupling.from_hand_tuned);
     }
+    // The joint-space task learns Cartesian gains through the arm's
+    // Jacobian; learned one by one, its gains start from the hand-tuned ones.
+    use host_trainer::pipeline::config::CouplingConfig;
+    assert!(CouplingConfig::joint().cartesian_gains);
+    assert!(!CouplingConfig::joint().diagonal);
+    let every = CouplingConfig::joint_every_gain();
+    assert!(!every.cartesian_gains && !every.diagonal && every.from_hand_tuned);
+}
+
+/// The joint-space task's coupled policy (2 coupling kernels) and its
+/// Jacobian structure along the imitated motion.
+fn joint_coupled() -> (PolicyFile, host_trainer::learn::GainMap) {
+    let task = sim_harness::tasks::ball_in_cup::BallInCup::joint();
+    let policy = host_trainer::tasks::initial_policy(sim_harness::TaskId::BallInCupJoint).unwrap();
+    let coupled = expected::couple_to_own_motion(&task, &policy, 2).unwrap();
+    let map = hand_tuned::structure(&task, &coupled).unwrap();
+    (coupled, map)
+}
+
+#[test]
+fn joint_space_gains_learned_as_cartesian_ones_move_every_joint_along_the_jacobian() {
+    use firmware_core::ParamIndex;
+    let (coupled, map) = joint_coupled();
+    let space =
+        ParamSpace::through(&coupled, ParamKindSet::parse("coupling").unwrap(), &map).unwrap();
+    // κ and δ, of x, y, z, around 2 kernels: 12 instead of 84.
+    assert_eq!(space.len(), 2 * 3 * 2);
+    assert!(space.initial().iter().all(|&g| g == 0.0));
+    let base = coupled.to_params().unwrap();
+    assert_eq!(
+        space.params(&space.initial()),
+        base,
+        "θ = 0 is the base policy"
+    );
+    for i in 0..space.len() {
+        let index = space.index(i);
+        let want = match index.kind {
+            ParamKind::Kappa => 1.0,
+            ParamKind::Delta => host_trainer::learn::space::VELOCITY_GAIN_TIME,
+            other => panic!("{other:?} is not a coupling gain"),
+        };
+        assert_eq!(
+            space.unit(i),
+            want,
+            "already in units of the cup's acceleration"
+        );
+    }
+    // The hand-tuned PD is the point of this space with the horizontal
+    // gains K_p and K_d around every kernel and no vertical ones.
+    let (kp, kd) = (25.0, 5.0);
+    let theta: Vec<f64> = (0..space.len())
+        .map(|i| {
+            let index = space.index(i);
+            match (index.kind, index.ext) {
+                (_, 2) => 0.0,
+                (ParamKind::Kappa, _) => kp,
+                _ => kd,
+            }
+        })
+        .collect();
+    let mapped = space.params(&theta);
+    let tuned = hand_tuned::with_gains(&coupled, &map, kp, kd)
+        .unwrap()
+        .to_params()
+        .unwrap();
+    let mut moved = 0;
+    for kind in [ParamKind::Kappa, ParamKind::Delta] {
+        for dof in 0..7u8 {
+            for kernel in 0..2u16 {
+                for ext in 0..3u8 {
+                    let at = ParamIndex {
+                        kind,
+                        dof,
+                        kernel,
+                        ext,
+                    };
+                    let (a, b) = (mapped.get(at).unwrap(), tuned.get(at).unwrap());
+                    assert!((a - b).abs() <= 1e-6 * b.abs(), "{at:?}: {a} against {b}");
+                    moved += usize::from(a != 0.0);
+                }
+            }
+        }
+    }
+    assert!(
+        moved > 2 * 2 * 2 * 3,
+        "one Cartesian gain moves several joints: {moved}"
+    );
+    // What the rest of the policy holds is the base's.
+    assert_eq!(mapped.dofs, base.dofs);
+    // A checkpoint keeps the mapping.
+    let again: ParamSpace = serde_json::from_str(&serde_json::to_string(&space).unwrap()).unwrap();
+    assert_eq!(again, space);
+    assert_eq!(again.params(&theta), mapped);
+}
+
+#[test]
+fn a_gain_map_of_another_shape_or_not_finite_is_refused() {
+    use host_trainer::learn::{GainMap, SpaceError};
+    let (coupled, map) = joint_coupled();
+    let kinds = ParamKindSet::parse("coupling").unwrap();
+    let short = GainMap(map.0[..6].to_vec());
+    assert!(matches!(
+        ParamSpace::through(&coupled, kinds, &short),
+        Err(SpaceError::Shape {
+            map_dofs: 6,
+            dofs: 7,
+            ..
+        })
+    ));
+    let mut three_kernels = map.clone();
+    for row in &mut three_kernels.0 {
+        row.push([0.0; 3]);
+    }
+    assert!(matches!(
+        ParamSpace::through(&coupled, kinds, &three_kernels),
+        Err(SpaceError::Shape { kernels: 2, .. })
+    ));
+    let mut nan = map;
+    nan.0[3][1][2] = f64::NAN;
+    assert!(matches!(
+        ParamSpace::through(&coupled, kinds, &nan),
+        Err(SpaceError::NotFinite { dof: 3, kernel: 1 })
+    ));
 }

@@ -98,6 +98,7 @@ fn config(tracking: Tracking, rollouts: usize) -> LearnConfig {
         test: TestSet::NOMINAL,
         tracking,
         vision_latency: 0.0,
+        gain_map: None,
     }
 }
 

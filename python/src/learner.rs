@@ -219,7 +219,8 @@ impl PyLearner {
             (None, Some(t)) => t.info.reward_transform,
             (None, None) => RewardTransform::None,
         };
-        let inner = new_learner(&base, algo, kinds, settings, transform, seed).or_value_error()?;
+        let inner =
+            new_learner(&base, algo, kinds, None, settings, transform, seed).or_value_error()?;
         Ok(Self {
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             inner,

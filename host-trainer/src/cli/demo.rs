@@ -6,8 +6,10 @@ use std::sync::Mutex;
 
 use anyhow::Result;
 use host_trainer::learn::tuning;
+use host_trainer::pipeline::config::CouplingConfig;
 use host_trainer::pipeline::{self, PipelineConfig};
 use sim_harness::tasks::ball_in_cup::Tracking;
+use sim_harness::TaskId;
 
 use super::io::{progress_bar, say};
 use super::values;
@@ -65,10 +67,18 @@ pub struct Args {
     #[arg(long, value_parser = values::POSITIVE, value_name = "A")]
     coupling_alpha: Option<f64>,
     /// Where the coupling's learning starts: `zero` (κ = δ = 0, as imitation
-    /// leaves them; the Cartesian task's default) or `hand-tuned` (the
-    /// hand-tuned gains; the joint-space task's default).
+    /// leaves them; the default, but with `--joint-coupling every-gain`) or
+    /// `hand-tuned` (the hand-tuned gains).
     #[arg(long, value_enum, value_name = "START")]
     coupling_start: Option<CouplingStart>,
+    /// What the joint-space coupling stage learns: `cartesian` (the
+    /// Cartesian same-axis gains x→x, y→y, z→z, carried to the seven joints
+    /// through the WAM's Jacobian along the learned motion; from zero gains)
+    /// or `every-gain` (each gain from the ball's three axes to the seven
+    /// joints on its own; from the hand-tuned gains, with its own σ and
+    /// memory). The other coupling options apply on top.
+    #[arg(long, value_enum, default_value_t = JointCoupling::Cartesian, value_name = "GAINS")]
+    joint_coupling: JointCoupling,
     /// How a coupling candidate's perturbations are averaged: `log-domain`
     /// (`exp(−α · mean d²)`) or `arithmetic` (the mean of `exp(−α d²)`).
     #[arg(long, value_parser = values::batch_mean, value_name = "MEAN")]
@@ -118,6 +128,15 @@ pub struct Args {
     hand_tuning_scale: f64,
 }
 
+/// What the joint-space coupling stage learns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum JointCoupling {
+    /// Cartesian same-axis gains through the arm's Jacobian.
+    Cartesian,
+    /// Every gain from the ball's axes to the joints.
+    EveryGain,
+}
+
 /// Where the coupling stage's learning starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum CouplingStart {
@@ -143,6 +162,12 @@ impl Args {
                 p.success_rule = p.success_rule.or(Some(tuning::SHAPE_SUCCESS_RULE));
             }
             None => {}
+        }
+        if config.task == TaskId::BallInCupJoint && self.joint_coupling == JointCoupling::EveryGain
+        {
+            if let Some(c) = config.coupling.as_mut() {
+                *c = CouplingConfig::joint_every_gain();
+            }
         }
         if let Some(c) = config.coupling.as_mut() {
             c.batch_mean = self.batch_mean.unwrap_or(c.batch_mean);

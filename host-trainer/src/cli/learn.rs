@@ -240,6 +240,7 @@ impl Args {
             },
             tracking,
             vision_latency: self.vision_latency,
+            gain_map: None,
         })
     }
 }

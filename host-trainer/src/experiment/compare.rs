@@ -216,6 +216,7 @@ pub fn compare(
                 test: TestSet::NOMINAL,
                 tracking: config.tracking,
                 vision_latency: 0.0,
+                gain_map: None,
             };
             let executor = SimExecutor::serial(task, config.perturbation_scale, seed);
             let outcome = learn(task, init, &run, &executor, None, |_| {}).map_err(|e| {

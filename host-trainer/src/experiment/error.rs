@@ -54,6 +54,9 @@ pub enum ExperimentError {
     /// The initial policy is unusable.
     #[error(transparent)]
     Policy(#[from] PolicyFileError),
+    /// The learned parameters cannot be laid out (a gain map of another shape).
+    #[error(transparent)]
+    Space(#[from] crate::learn::SpaceError),
     /// The checkpoint directory holds the checkpoint of another run.
     #[error("checkpoint {path}: it belongs to a different run (task, learner, settings, rollouts or seed differ); use another directory")]
     CheckpointOfOtherRun {

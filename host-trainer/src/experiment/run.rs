@@ -16,7 +16,7 @@ use super::evaluate::{curve_point, TestSet};
 use super::executor::{Averaging, BatchMean, Executor};
 use super::rollouts::RolloutRecord;
 use super::seeds::{Stream, Trials};
-use crate::learn::{Algorithm, AnyLearner, Learner, ParamKindSet, ParamSpace, Settings};
+use crate::learn::{Algorithm, AnyLearner, GainMap, Learner, ParamKindSet, ParamSpace, Settings};
 use crate::policy::PolicyFile;
 
 /// What one learning run is.
@@ -56,6 +56,10 @@ pub struct LearnConfig {
     /// before it have none: they had no latency.
     #[serde(default)]
     pub vision_latency: f64,
+    /// The coupling gains learned as Cartesian same-axis gains through
+    /// this map ([`ParamSpace::through`]) instead of one by one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain_map: Option<GainMap>,
 }
 
 impl LearnConfig {
@@ -176,17 +180,22 @@ fn write_checkpoint(path: &Path, state: &RunState) -> Result<(), ExperimentError
 
 /// The fresh learner a run with seed `seed` starts with: `algorithm` over
 /// the `kinds` of `init`, its draws from the run's learner stream
-/// ([`Stream::Learner`]). Anything that drives a learner itself (the Python
-/// package's ask/tell) starts from this one to get the run's bits.
+/// ([`Stream::Learner`]); with a `gain_map`, the coupling gains learned
+/// through it. Anything that drives a learner itself (the Python package's
+/// ask/tell) starts from this one to get the run's bits.
 pub fn new_learner(
     init: &PolicyFile,
     algorithm: Algorithm,
     kinds: ParamKindSet,
+    gain_map: Option<&GainMap>,
     settings: Settings,
     transform: RewardTransform,
     seed: u64,
 ) -> Result<AnyLearner, ExperimentError> {
-    let space = ParamSpace::new(init, kinds)?;
+    let space = match gain_map {
+        Some(map) => ParamSpace::through(init, kinds, map)?,
+        None => ParamSpace::new(init, kinds)?,
+    };
     Ok(AnyLearner::new(
         algorithm,
         space,
@@ -239,6 +248,7 @@ pub fn learn(
                 init,
                 config.algorithm,
                 config.kinds,
+                config.gain_map.as_ref(),
                 config.settings,
                 layout.reward_transform,
                 config.seed,

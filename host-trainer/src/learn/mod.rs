@@ -9,7 +9,8 @@
 //!
 //! - [`learner`]: the ask/tell trait and its values; [`any`]: any learner
 //!   as one value, for runs and checkpoints.
-//! - [`space`]: which parameters are learned and their per-tick features.
+//! - [`space`]: which parameters are learned and their per-tick features;
+//!   [`gain_map`]: a joint-space coupling learned as Cartesian gains.
 //! - [`action`]: what the action-space learners (eNAC, VPG, RWR) share.
 //! - [`bookkeeping`]: returns, reward-to-go and the best-rollout memory, shared.
 //! - [`sampling`]: the random draws, the same on every platform; `linalg`:
@@ -26,6 +27,7 @@ pub mod cmaes;
 pub mod enac;
 mod exploration;
 pub mod fdg;
+pub mod gain_map;
 pub mod learner;
 mod linalg;
 pub mod pibb;
@@ -37,6 +39,7 @@ pub mod tuning;
 pub mod vpg;
 
 pub use any::AnyLearner;
+pub use gain_map::{GainMap, SpaceError};
 pub use learner::{
     Algorithm, Baseline, Candidate, Covariance, Feedback, Learner, LearnerError, Settings,
     SuccessCriterion, SuccessRule, UnknownCovariance, VarianceRule,

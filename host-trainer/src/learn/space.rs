@@ -10,6 +10,10 @@
 //!   gain, 1 for a goal or amplitude;
 //! - the *feature* `φ(t)` of the action-space learners: the forcing term is
 //!   `f_k = Σ_i z_t ψ_i(z_t) w_ki + ε`, so a weight's feature is `z_t ψ_i(z_t)`.
+//!
+//! A space made [`ParamSpace::through`] a [`GainMap`] learns a joint-space
+//! policy's coupling gains as Cartesian same-axis gains instead, each moving
+//! several of the policy's gains ([`super::gain_map`]).
 
 use std::ops::Range;
 
@@ -19,6 +23,7 @@ use firmware_core::{HostParams, ParamIndex, ParamKind, HOST_KERNELS};
 use serde::{Deserialize, Serialize};
 
 use super::bookkeeping::Noise;
+use super::gain_map::{GainMap, MappedGain, SpaceError};
 use crate::policy::{PolicyFile, PolicyFileError};
 
 /// Which kinds of parameters are learned.
@@ -119,6 +124,9 @@ pub struct ParamSpace {
     /// Canonical positions (see `firmware_core::PolicyParams::param_index`).
     selected: Vec<usize>,
     kinds: ParamKindSet,
+    /// The coupling gains learned through a [`GainMap`], after `selected`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    mapped: Vec<MappedGain>,
     #[serde(skip)]
     cache: Option<Features>,
     /// `base` in the core's layout, made once (not once per candidate).
@@ -143,7 +151,10 @@ struct Features {
 
 impl PartialEq for ParamSpace {
     fn eq(&self, other: &Self) -> bool {
-        self.base == other.base && self.selected == other.selected && self.kinds == other.kinds
+        self.base == other.base
+            && self.selected == other.selected
+            && self.kinds == other.kinds
+            && self.mapped == other.mapped
     }
 }
 
@@ -161,24 +172,53 @@ impl ParamSpace {
             base: base.clone(),
             selected,
             kinds,
+            mapped: Vec::new(),
             cache: None,
             base_params: params.into(),
         })
     }
 
+    /// The parameters of `base` of the kinds in `kinds`, but the coupling
+    /// gains (`kappa`, `delta`) learned through `map`: per axis of the
+    /// external variable, coupling kernel and kind, one Cartesian gain in
+    /// the units of the cup acceleration it causes, added to the base's
+    /// gains along the map ([`super::gain_map`]). `diagonal` and
+    /// `physical_units` do not apply to them. Its `θ` starts at zero.
+    pub fn through(
+        base: &PolicyFile,
+        kinds: ParamKindSet,
+        map: &GainMap,
+    ) -> Result<Self, SpaceError> {
+        let mapped = map.gains(base, kinds.kappa, kinds.delta)?;
+        let others = ParamKindSet {
+            kappa: false,
+            delta: false,
+            ..kinds
+        };
+        let mut space = Self::new(base, others)?;
+        space.kinds = kinds;
+        space.mapped = mapped;
+        Ok(space)
+    }
+
     /// Number of learned parameters.
     pub fn len(&self) -> usize {
-        self.selected.len()
+        self.selected.len() + self.mapped.len()
     }
 
     /// Whether nothing is learned.
     pub fn is_empty(&self) -> bool {
-        self.selected.is_empty()
+        self.len() == 0
+    }
+
+    /// The mapped gain that is learned parameter `i`, if it is one.
+    fn mapped(&self, i: usize) -> Option<&MappedGain> {
+        self.mapped.get(i.checked_sub(self.selected.len())?)
     }
 
     /// Whether only shape weights are learned.
     pub fn weights_only(&self) -> bool {
-        self.kinds == ParamKindSet::WEIGHTS
+        self.kinds == ParamKindSet::WEIGHTS && self.mapped.is_empty()
     }
 
     /// The base policy.
@@ -196,8 +236,12 @@ impl ParamSpace {
         })
     }
 
-    /// Where the `i`-th learned parameter sits.
+    /// Where the `i`-th learned parameter sits (a gain learned through a
+    /// [`GainMap`]: its kind and kernel, with its axis as its dof).
     pub fn index(&self, i: usize) -> ParamIndex {
+        if let Some(gain) = self.mapped(i) {
+            return gain.index();
+        }
         let shape = self.base.shape().unwrap_or(firmware_core::PolicyShape {
             dofs: 0,
             kernels: 0,
@@ -222,7 +266,17 @@ impl ParamSpace {
     /// alike, where in raw units a dof with a large `s` would get most of it.
     /// PoWER, PI^BB and FDG scale their exploration by it; CMA-ES adapts its
     /// own covariance and does not.
+    ///
+    /// A gain learned through a [`GainMap`] is in those units already: its
+    /// unit is 1, or [`VELOCITY_GAIN_TIME`] for a velocity gain.
     pub fn unit(&self, i: usize) -> f64 {
+        if let Some(gain) = self.mapped(i) {
+            return if gain.velocity {
+                VELOCITY_GAIN_TIME
+            } else {
+                1.0
+            };
+        }
         let index = self.index(i);
         let velocity = match index.kind {
             ParamKind::Kappa => false,
@@ -253,12 +307,13 @@ impl ParamSpace {
         (0..self.len()).map(|i| self.unit(i)).collect()
     }
 
-    /// `θ` of the base policy.
+    /// `θ` of the base policy (zero for the gains learned through a
+    /// [`GainMap`], which add to the base's).
     pub fn initial(&self) -> Vec<f64> {
         let params = self.base_params();
-        (0..self.len())
-            .map(|i| params.get(self.index(i)).map_or(0.0, f64::from))
-            .collect()
+        let own =
+            (0..self.selected.len()).map(|i| params.get(self.index(i)).map_or(0.0, f64::from));
+        own.chain(self.mapped.iter().map(|_| 0.0)).collect()
     }
 
     /// The base policy with `θ` in place (entries of `θ` past the
@@ -275,7 +330,20 @@ impl ParamSpace {
     /// `θ` shorter than the space leaves the rest at the base's values, as
     /// `params` does).
     pub fn write_params(&self, theta: &[f64], params: &mut HostParams) {
-        for i in 0..self.len() {
+        let own = self.selected.len();
+        for (m, gain) in self.mapped.iter().enumerate() {
+            let g = theta.get(own + m).copied().unwrap_or(0.0);
+            for &(dof, coefficient) in &gain.slots {
+                let index = gain.slot_index(dof);
+                let Some(base) = self.base_params().get(index) else {
+                    continue;
+                };
+                if let Some(slot) = params.get_mut(index) {
+                    *slot = (f64::from(base) + g * coefficient) as f32;
+                }
+            }
+        }
+        for i in 0..own {
             let index = self.index(i);
             let value = match theta.get(i) {
                 Some(&v) => v as f32,

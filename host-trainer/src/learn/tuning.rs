@@ -102,15 +102,32 @@ impl PowerChoices {
     }
 }
 
-/// PoWER's σ on the joint-space coupling gains (every gain from the ball's
-/// three axes to the seven joints), which start from the hand-tuned PD
-/// mapped through the WAM's Jacobian: 30 drifts away from that start and
-/// loses success, 10 keeps it (`docs/tuning.md`).
-pub const JOINT_COUPLING_SIGMA: f64 = 10.0;
+/// PoWER's σ on the joint-space coupling's Cartesian same-axis gains
+/// (`learn::GainMap`), in the Cartesian task's units (`docs/tuning.md`).
+pub const JOINT_COUPLING_SIGMA: f64 = COUPLING_SIGMA;
 
-/// PoWER's memory on the joint-space coupling gains: the best ever seen, so
-/// the hand-tuned start is not forgotten after 50 rollouts.
-pub const JOINT_COUPLING_POWER: PowerChoices = PowerChoices {
+/// PoWER's other choices on the joint-space coupling's Cartesian gains
+/// (`docs/tuning.md`).
+pub const JOINT_COUPLING_POWER: PowerChoices = COUPLING_POWER;
+
+/// Perturbations each joint-space coupling candidate is scored on: 3, so
+/// that the budget holds more candidates (5, the Cartesian stage's, learns
+/// more slowly; `docs/tuning.md`).
+pub const JOINT_COUPLING_BATCH: usize = 3;
+
+/// Rollouts of the joint-space coupling stage, every perturbation counted:
+/// at 1,000 it is still learning (`docs/tuning.md`).
+pub const JOINT_COUPLING_ROLLOUTS: usize = 2000;
+
+/// PoWER's σ on the joint-space coupling when every gain from the ball's
+/// three axes to the seven joints is learned on its own, from the
+/// hand-tuned PD mapped through the WAM's Jacobian: 30 drifts away from
+/// that start and loses success, 10 keeps it (`docs/tuning.md`).
+pub const JOINT_EVERY_GAIN_SIGMA: f64 = 10.0;
+
+/// PoWER's memory on every joint-space gain: the best ever seen, so the
+/// hand-tuned start is not forgotten after 50 rollouts.
+pub const JOINT_EVERY_GAIN_POWER: PowerChoices = PowerChoices {
     window: 0,
     ..COUPLING_POWER
 };

@@ -65,6 +65,13 @@ pub struct CouplingConfig {
     /// Start from the hand-tuned gains instead of zero gains (the default:
     /// κ = δ = 0 as imitation leaves them, §3.4).
     pub from_hand_tuned: bool,
+    /// On the joint-space task, learn the gains as Cartesian same-axis ones
+    /// (x→x, y→y, z→z per coupling kernel and kind, 12 with two kernels)
+    /// carried to the seven joints through the WAM's Jacobian along the
+    /// learned motion ([`crate::learn::GainMap`]), instead of every gain
+    /// from the ball's three axes to the joints on its own (84). No effect
+    /// on the Cartesian task, whose gains are Cartesian already.
+    pub cartesian_gains: bool,
     /// Scale of the ball's initial-condition perturbations the coupling
     /// learns on, in units of §4.5's σ: the thesis sets their variances
     /// "according to the desired stability region"
@@ -93,9 +100,10 @@ impl PipelineConfig {
     }
 
     /// The full pipeline on the joint-space task (§4.4, and the joint-space
-    /// coupling of §4.5): every gain from the three external dimensions to
-    /// the seven joints is learned, and the learning curve is scored on 10
-    /// test states to keep the 7-DOF rollouts' cost down.
+    /// coupling of §4.5): the coupling is learned from zero gains as
+    /// Cartesian same-axis gains carried to the seven joints through the
+    /// arm's Jacobian ([`CouplingConfig::joint`]), and the learning curve is
+    /// scored on 10 test states to keep the 7-DOF rollouts' cost down.
     pub fn joint(seed: u64) -> Self {
         Self {
             task: TaskId::BallInCupJoint,
@@ -103,14 +111,7 @@ impl PipelineConfig {
             shape_rollouts: 150,
             shape_sigma: tuning::settings(TaskId::BallInCupJoint, Algorithm::Power, 1).sigma,
             shape_power: PowerChoices::tuned(TaskId::BallInCupJoint),
-            coupling: Some(CouplingConfig {
-                diagonal: false,
-                test_trials: 10,
-                from_hand_tuned: true,
-                sigma: tuning::JOINT_COUPLING_SIGMA,
-                power: tuning::JOINT_COUPLING_POWER,
-                ..CouplingConfig::default()
-            }),
+            coupling: Some(CouplingConfig::joint()),
             evaluation_trials: 200,
             tracking: Tracking::default(),
             vision_latency: CAMERA_LATENCY,
@@ -136,8 +137,44 @@ impl Default for CouplingConfig {
             diagonal: true,
             alpha: ALPHA_COUPLING,
             from_hand_tuned: false,
+            cartesian_gains: false,
             training_scale: tuning::COUPLING_TRAINING_SCALE,
             hand_tuning_scale: 1.0,
+        }
+    }
+}
+
+impl CouplingConfig {
+    /// The joint-space coupling stage: from zero gains, the Cartesian
+    /// same-axis gains through the arm's Jacobian, with the Cartesian
+    /// stage's σ (in the same units of cup acceleration) and memory, each
+    /// candidate on 3 perturbations and 2,000 rollouts
+    /// ([`tuning::JOINT_COUPLING_BATCH`], [`tuning::JOINT_COUPLING_ROLLOUTS`]).
+    pub fn joint() -> Self {
+        Self {
+            diagonal: false,
+            test_trials: 10,
+            cartesian_gains: true,
+            perturbation_batch: tuning::JOINT_COUPLING_BATCH,
+            rollouts: tuning::JOINT_COUPLING_ROLLOUTS,
+            sigma: tuning::JOINT_COUPLING_SIGMA,
+            power: tuning::JOINT_COUPLING_POWER,
+            ..Self::default()
+        }
+    }
+
+    /// The joint-space coupling stage with every gain from the ball's three
+    /// axes to the seven joints learned on its own, from the hand-tuned
+    /// gains (from zero they do not learn, `docs/tuning.md`).
+    pub fn joint_every_gain() -> Self {
+        Self {
+            cartesian_gains: false,
+            from_hand_tuned: true,
+            sigma: tuning::JOINT_EVERY_GAIN_SIGMA,
+            power: tuning::JOINT_EVERY_GAIN_POWER,
+            perturbation_batch: Self::default().perturbation_batch,
+            rollouts: Self::default().rollouts,
+            ..Self::joint()
         }
     }
 }

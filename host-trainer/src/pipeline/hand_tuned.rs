@@ -9,7 +9,7 @@
 //! coupling. The coupling term reaches dof `k`'s acceleration as `τ² s_k f`
 //! (eq. 3.3 with 3.13), so `κ_jk,e = K_p G_jk,e / (τ² s_k)` and likewise `δ`
 //! with `K_d`, where `G_jk,e` is how much dof `k` must accelerate per unit of
-//! cup acceleration along axis `e` around coupling kernel `j` ([`Structure`]):
+//! cup acceleration along axis `e` around coupling kernel `j` ([`GainMap`]):
 //! 1 for the same Cartesian axis; for the WAM the pseudo-inverse of its
 //! Jacobian along the learned motion, weighted by the kernel's activation
 //! (the thesis could not hand-tune joint-space gains, §4.5; this is the
@@ -29,6 +29,7 @@ use sim_harness::{rollout, RolloutOptions, VisionModel};
 use super::error::PipelineError;
 use crate::experiment::seeds::Trials;
 use crate::experiment::{evaluate, CurvePoint, TestSet};
+use crate::learn::GainMap;
 use crate::policy::PolicyFile;
 
 /// Position gains tried, 1/s².
@@ -51,23 +52,25 @@ pub struct HandTuned {
     pub tuning: CurvePoint,
 }
 
-/// `G[dof][coupling kernel][axis]`: the acceleration of each dof per unit
-/// of cup acceleration along the horizontal world axes, per coupling kernel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Structure(pub Vec<Vec<[f64; 2]>>);
+/// The world axes a person couples by hand: the horizontal ones, x and y.
+const HORIZONTAL: usize = 2;
 
-/// The [`Structure`] of `task` for `coupled`'s learned motion.
-pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<Structure, PipelineError> {
+/// `G[dof][coupling kernel][axis]` of `task` for `coupled`'s learned motion:
+/// the acceleration of each dof per unit of cup acceleration along the
+/// world axes x, y, z, per coupling kernel ([`GainMap`]). The hand-tuned
+/// coupling uses its horizontal axes; the joint-space coupling stage learns
+/// through all three.
+pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<GainMap, PipelineError> {
     let dofs = coupled.dofs.len();
     let kernels = usize::from(coupled.coupling_kernels);
     if kernels == 0 {
         return Err(PipelineError::Uncoupled);
     }
     match task.variant() {
-        Variant::Cartesian => Ok(Structure(
+        Variant::Cartesian => Ok(GainMap(
             (0..dofs)
                 .map(|k| {
-                    let mut row = [0.0; 2];
+                    let mut row = [0.0; 3];
                     if let Some(v) = row.get_mut(k) {
                         *v = 1.0;
                     }
@@ -95,7 +98,7 @@ pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<Structure, Pi
             let basis = Basis::<HOST_COUPLING_KERNELS>::new(kernels, c.alpha_z);
             let mut canonical = CanonicalSystem::new();
             let mut psi = [0.0f32; HOST_COUPLING_KERNELS];
-            let mut sum = vec![vec![[0.0; 2]; kernels]; dofs];
+            let mut sum = vec![vec![[0.0; 3]; kernels]; dofs];
             let mut weight = vec![0.0; kernels];
             for t in 0..trace.rows.len() {
                 basis.activations(canonical.phase(), &mut psi);
@@ -109,7 +112,7 @@ pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<Structure, Pi
                     let p = f64::from(p);
                     weight[j] += p;
                     for (k, row) in sum.iter_mut().enumerate() {
-                        for e in 0..2 {
+                        for e in 0..3 {
                             row[j][e] += p * m.get(k).map_or(0.0, |r| r[e]);
                         }
                     }
@@ -118,12 +121,13 @@ pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<Structure, Pi
             for row in &mut sum {
                 for (cell, &w) in row.iter_mut().zip(&weight) {
                     if w > 0.0 {
-                        cell[0] /= w;
-                        cell[1] /= w;
+                        for g in cell.iter_mut() {
+                            *g /= w;
+                        }
                     }
                 }
             }
-            Ok(Structure(sum))
+            Ok(GainMap(sum))
         }
     }
 }
@@ -133,7 +137,7 @@ pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<Structure, Pi
 /// ball's horizontal deviation, distributed over the dofs by `structure`.
 pub fn with_gains(
     coupled: &PolicyFile,
-    structure: &Structure,
+    structure: &GainMap,
     position_gain: f64,
     velocity_gain: f64,
 ) -> Result<PolicyFile, PipelineError> {
@@ -156,7 +160,7 @@ pub fn with_gains(
         }
         let rows = structure.0.get(dof).ok_or(PipelineError::Uncoupled)?;
         for ((k, d), g) in kappa.iter_mut().zip(delta.iter_mut()).zip(rows) {
-            for ((k, d), &g) in k.iter_mut().zip(d.iter_mut()).zip(g) {
+            for ((k, d), &g) in k.iter_mut().zip(d.iter_mut()).zip(&g[..HORIZONTAL]) {
                 let per = |gain: f64| (gain * g / (tau * tau * scale)) as f32;
                 *k = per(position_gain);
                 *d = per(velocity_gain);
@@ -167,15 +171,17 @@ pub fn with_gains(
     Ok(policy)
 }
 
-/// Tries every gain pair on [`TUNING_TRIALS`] states at `scale` drawn from `seed`.
+/// Tries every gain pair, distributed by `structure` (of `task` and
+/// `coupled`, [`structure`]), on [`TUNING_TRIALS`] states at `scale`
+/// drawn from `seed`.
 pub fn tune(
     task: &BallInCup,
     coupled: &PolicyFile,
+    structure: &GainMap,
     scale: f64,
     vision: VisionModel,
     seed: u64,
 ) -> Result<HandTuned, PipelineError> {
-    let shape = structure(task, coupled)?;
     let states = TestSet {
         trials: TUNING_TRIALS,
         perturbation_scale: scale,
@@ -184,7 +190,7 @@ pub fn tune(
     let mut best: Option<HandTuned> = None;
     for &kp in &POSITION_GAINS {
         for &kd in &VELOCITY_GAINS {
-            let policy = with_gains(coupled, &shape, kp, kd)?;
+            let policy = with_gains(coupled, structure, kp, kd)?;
             let score = evaluate(
                 task,
                 &policy.to_params()?,

@@ -1,17 +1,17 @@
 //! One run of the pipeline: the stages in order, their results, and the
 //! held-out evaluation.
 
-use sim_harness::Task;
+use sim_harness::{Task, TaskId};
 
 use super::config::{CouplingConfig, PipelineConfig};
 use super::error::PipelineError;
 use super::progress::{reporter, Progress};
 use super::{expected, hand_tuned};
 use crate::experiment::seeds::{Stream, Trials};
-use crate::experiment::BatchMean;
 use crate::experiment::{
     evaluate, learn, CurvePoint, Evaluation, LearnConfig, LearnOutcome, SimExecutor, TestSet,
 };
+use crate::experiment::{BatchMean, ExperimentError};
 use crate::learn::{tuning, Algorithm, ParamKindSet, ParamSpace};
 use crate::policy::PolicyFile;
 
@@ -255,6 +255,7 @@ fn shape_stage(
         test: TestSet::NOMINAL,
         tracking: config.tracking,
         vision_latency: config.vision_latency,
+        gain_map: None,
     };
     let executor = SimExecutor {
         vision: learn_config.vision(),
@@ -278,9 +279,11 @@ fn coupling_stage(
 ) -> Result<CouplingStage, PipelineError> {
     let task = coupling.task(config.task, config.tracking);
     let uncoupled = expected::couple_to_own_motion(&task, learned, coupling.kernels)?;
+    let structure = hand_tuned::structure(&task, &uncoupled)?;
     let hand_tuned = hand_tuned::tune(
         &task,
         &uncoupled,
+        &structure,
         coupling.hand_tuning_scale,
         config.vision(),
         Stream::HandTuning.of(config.seed),
@@ -312,7 +315,12 @@ fn coupling_stage(
     } else {
         &uncoupled
     };
-    let space = ParamSpace::new(start, kinds)?;
+    let gain_map =
+        (coupling.cartesian_gains && config.task == TaskId::BallInCupJoint).then_some(structure);
+    let space = match &gain_map {
+        Some(map) => ParamSpace::through(start, kinds, map).map_err(ExperimentError::from)?,
+        None => ParamSpace::new(start, kinds)?,
+    };
     let mut settings =
         coupling
             .power
@@ -331,6 +339,7 @@ fn coupling_stage(
         test,
         tracking: config.tracking,
         vision_latency: config.vision_latency,
+        gain_map,
     };
     let executor = SimExecutor {
         vision: learn_config.vision(),

@@ -67,6 +67,7 @@ pub fn run(
         test: TestSet::NOMINAL,
         tracking: Tracking::Ideal,
         vision_latency: 0.0,
+        gain_map: None,
     };
     let executor = SimExecutor::serial(task.as_ref(), 0.0, config.seed);
     let report = reporter(progress, format!("{TASK}: shape"), rollouts);

@@ -176,6 +176,7 @@ fn learning_matches_in_process(iface: &str) -> Result<(), String> {
         test: host_trainer::experiment::TestSet::NOMINAL,
         tracking: Default::default(),
         vision_latency: 0.0,
+        gain_map: None,
     };
     let local = SimExecutor {
         task: &task,

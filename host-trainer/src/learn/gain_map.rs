@@ -1,0 +1,172 @@
+//! A joint-space policy's coupling gains learned as Cartesian same-axis
+//! gains: what a [`GainMap`] is, and the learned parameters it gives a
+//! [`super::ParamSpace`].
+//!
+//! The joint-space coupling has a gain from each of the ball's three axes
+//! to each of the seven joints, per coupling kernel and kind (`κ`, `δ`):
+//! 84 with two kernels. The Cartesian task learns three of its own (x→x,
+//! y→y, z→z) per kernel and kind, 12 in all, and that is what cancels a
+//! perturbation: the cup follows the ball along the same world axis. A gain
+//! map carries that structure to the arm. `G[dof][kernel][axis]` is how
+//! much the dof must accelerate per unit of cup acceleration along the
+//! world axis, around the coupling kernel (for the WAM, the pseudo-inverse
+//! of its Jacobian along the learned motion, weighted by the kernel's
+//! activation: `pipeline::hand_tuned::structure`). A learned parameter is
+//! then one Cartesian gain `g` of an axis, a kernel and a kind, in the
+//! units of the cup acceleration it causes (1/s² per metre; a velocity
+//! gain's exploration scaled by [`super::space::VELOCITY_GAIN_TIME`], as
+//! with [`super::ParamKindSet::physical_units`]), and it moves the seven
+//! joint gains of that axis, kernel and kind together:
+//! `κ_k = κ⁰_k + g · G_k / (τ² s_k)` (the coupling term reaches dof `k`'s
+//! acceleration as `τ² s_k f`, eq. 3.3 with 3.13). The start `κ⁰` is the
+//! base policy's: zero gains, or the hand-tuned ones.
+//!
+//! The core still runs the joint-space coupling with all its gains; only
+//! the learner's search is confined to the 12 directions the arm's
+//! kinematics give, which is what lets it start from zero gains.
+
+use firmware_core::{ParamIndex, ParamKind};
+use serde::{Deserialize, Serialize};
+
+use crate::policy::{PolicyFile, PolicyFileError};
+
+/// `G[dof][coupling kernel][axis]`: each dof's acceleration per unit of
+/// cup acceleration along the world axes x, y, z, per coupling kernel
+/// (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GainMap(pub Vec<Vec<[f64; 3]>>);
+
+/// Why a gain map cannot shape a policy's parameters.
+#[derive(Debug, thiserror::Error)]
+pub enum SpaceError {
+    /// The base policy is not valid.
+    #[error(transparent)]
+    Policy(#[from] PolicyFileError),
+    /// The map is not of the policy's shape.
+    #[error("the gain map is for {map_dofs} dofs × {map_kernels} coupling kernels, the policy has {dofs} × {kernels}")]
+    Shape {
+        /// Dofs of the map.
+        map_dofs: usize,
+        /// Coupling kernels of the map (of its first dof).
+        map_kernels: usize,
+        /// Dofs of the policy.
+        dofs: usize,
+        /// Coupling kernels of the policy.
+        kernels: usize,
+    },
+    /// An entry of the map is NaN or infinite.
+    #[error("the gain map holds a value that is not finite (dof {dof}, kernel {kernel})")]
+    NotFinite {
+        /// Where.
+        dof: usize,
+        /// Where.
+        kernel: usize,
+    },
+}
+
+/// One learned parameter of a mapped space: the Cartesian gain of `axis`
+/// around coupling kernel `kernel` (`κ`, or `δ` if `velocity`), and the
+/// joint-space gains it moves.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(super) struct MappedGain {
+    pub(super) velocity: bool,
+    pub(super) axis: u8,
+    pub(super) kernel: u16,
+    /// `(dof, coefficient)`: that dof's gain from `axis` around `kernel`
+    /// is the base's plus `θ · coefficient`.
+    pub(super) slots: Vec<(u8, f64)>,
+}
+
+impl MappedGain {
+    /// Where the learned parameter sits, for the learners' bookkeeping:
+    /// its kind and kernel, with the axis as its dof (PoWER pools its
+    /// variance per dof and kind, here per axis and kind).
+    pub(super) fn index(&self) -> ParamIndex {
+        ParamIndex {
+            kind: if self.velocity {
+                ParamKind::Delta
+            } else {
+                ParamKind::Kappa
+            },
+            dof: self.axis,
+            kernel: self.kernel,
+            ext: self.axis,
+        }
+    }
+
+    /// The core's index of the gain of `dof` this parameter moves.
+    pub(super) fn slot_index(&self, dof: u8) -> ParamIndex {
+        ParamIndex {
+            dof,
+            ..self.index()
+        }
+    }
+}
+
+impl GainMap {
+    /// The learned parameters this map gives `base`: for each kind asked
+    /// for (`kappa`, then `delta`), each axis the policy's external
+    /// variable has (at most three) and each coupling kernel.
+    pub(super) fn gains(
+        &self,
+        base: &PolicyFile,
+        kappa: bool,
+        delta: bool,
+    ) -> Result<Vec<MappedGain>, SpaceError> {
+        base.to_params()?;
+        let dofs = base.dofs.len();
+        let kernels = usize::from(base.coupling_kernels);
+        let map_kernels = self.0.first().map_or(0, Vec::len);
+        if self.0.len() != dofs || self.0.iter().any(|row| row.len() != kernels) {
+            return Err(SpaceError::Shape {
+                map_dofs: self.0.len(),
+                map_kernels,
+                dofs,
+                kernels,
+            });
+        }
+        for (dof, row) in self.0.iter().enumerate() {
+            if let Some(kernel) = row.iter().position(|g| !g.iter().all(|v| v.is_finite())) {
+                return Err(SpaceError::NotFinite { dof, kernel });
+            }
+        }
+        let tau = f64::from(base.constants.tau);
+        // `1/(τ² s_k)`: the gain that accelerates dof k by 1 per unit of
+        // deviation; a dof that does not move (s = 0) is not coupled.
+        let per_unit: Vec<f64> = base
+            .dofs
+            .iter()
+            .map(|d| {
+                let scale = f64::from(d.goal - d.start + d.amplitude);
+                if scale == 0.0 || tau == 0.0 {
+                    0.0
+                } else {
+                    1.0 / (tau * tau * scale)
+                }
+            })
+            .collect();
+        let axes = base.external.len().min(3);
+        let kinds = [(kappa, false), (delta, true)];
+        let mut gains = Vec::new();
+        for velocity in kinds.iter().filter(|(on, _)| *on).map(|&(_, v)| v) {
+            for axis in 0..axes {
+                for kernel in 0..kernels {
+                    let slots = self
+                        .0
+                        .iter()
+                        .zip(&per_unit)
+                        .enumerate()
+                        .map(|(dof, (row, &unit))| (dof as u8, row[kernel][axis] * unit))
+                        .collect();
+                    gains.push(MappedGain {
+                        velocity,
+                        axis: axis as u8,
+                        kernel: kernel as u16,
+                        slots,
+                    });
+                }
+            }
+        }
+        Ok(gains)
+    }
+}
