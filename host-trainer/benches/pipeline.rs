@@ -1,8 +1,9 @@
 //! One whole ball-in-a-cup pipeline run per iteration, as `host-trainer
 //! demo` runs it (10 times per task by default; on the realistic plant
-//! with the camera one sample late, the pipeline's defaults): (a) Cartesian (150 shape rollouts, 1,000
-//! coupling rollouts, 6 × 200 held-out evaluations), (b) joint-space (150
-//! shape rollouts, 2 × 200 evaluations), (c) the swing-up (300 rollouts).
+//! with the camera one sample late, the pipeline's defaults): (a) Cartesian
+//! (150 shape rollouts, 1,000 coupling rollouts, 9 × 200 held-out
+//! evaluations), (b) joint-space (150 shape rollouts, 2,000 coupling
+//! rollouts, 9 × 200 evaluations), (c) the swing-up (300 rollouts).
 //! Single-threaded per run; the demo runs its runs two at a time here.
 //! Run: `cargo bench -p host-trainer --bench pipeline`.
 
