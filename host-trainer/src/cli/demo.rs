@@ -41,7 +41,7 @@ pub struct Args {
     quick: bool,
     /// Independent runs for the table (the policies and trajectories come
     /// from the first; the learning curves are over all). 10 keep the demo
-    /// within a minute on two cores on the realistic plant.
+    /// within two minutes on two cores on the realistic plant.
     #[arg(long, default_value_t = 10, value_parser = values::AT_LEAST_ONE)]
     runs: usize,
     /// Seed of everything.
