@@ -35,6 +35,7 @@ fn learning(c: &mut Criterion) {
         tracking: Default::default(),
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     };
     let executor = SimExecutor::serial(task.as_ref(), 0.0, 1);
     for (name, covariance) in [

@@ -78,6 +78,7 @@ fn allocations_of(
         tracking: Default::default(),
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     };
     let executor = SimExecutor {
         task: task.as_ref() as &dyn Task,

@@ -38,6 +38,7 @@ fn reach_config(algorithm: Algorithm, kernels: usize, rollouts: usize, seed: u64
         tracking: Default::default(),
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     }
 }
 
@@ -465,6 +466,52 @@ fn a_killed_run_resumed_from_its_checkpoint_ends_bit_for_bit_as_an_uninterrupted
         assert_eq!(resumed.curve, straight.curve);
         let _ = std::fs::remove_dir_all(&dir);
     }
+}
+
+#[test]
+fn a_sparser_learning_curve_learns_the_same_and_scores_a_subset_of_the_points() {
+    let task = Benchmark::reach();
+    let init = small_reach_policy(6);
+    // eNAC: a batch of candidates per update, so updates come every few rollouts.
+    let every = reach_config(Algorithm::Enac, 6, 600, 4);
+    let sparse = LearnConfig {
+        score_every: 100,
+        ..every.clone()
+    };
+    let dense = learn(&task, &init, &every, &executor(&task, 4), None, |_| {}).unwrap();
+    let run = learn(&task, &init, &sparse, &executor(&task, 4), None, |_| {}).unwrap();
+    assert_eq!(
+        run.policy.to_json(),
+        dense.policy.to_json(),
+        "the curve does not steer the learning"
+    );
+    assert_eq!(run.rollout_log, dense.rollout_log);
+    // The first update, one past each multiple of 100, and the last.
+    let mut want = Vec::new();
+    for p in &dense.curve {
+        let first = want.is_empty();
+        let crossed = want
+            .last()
+            .is_some_and(|l: &host_trainer::experiment::CurvePoint| {
+                p.rollout / 100 > l.rollout / 100
+            });
+        if first || crossed || Some(p) == dense.curve.last() {
+            want.push(*p);
+        }
+    }
+    assert!(
+        want.len() < dense.curve.len() / 2,
+        "{} of {}",
+        want.len(),
+        dense.curve.len()
+    );
+    assert_eq!(run.curve, want);
+    // Killed and resumed, it scores the same points.
+    let dir = std::env::temp_dir().join(format!("ht-ckpt-sparse-{}", std::process::id()));
+    let resumed = killed_and_resumed(&task, &init, &sparse, &dir, 7);
+    assert_eq!(resumed.curve, run.curve);
+    assert_eq!(resumed.policy.to_json(), run.policy.to_json());
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

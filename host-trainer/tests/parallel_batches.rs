@@ -29,6 +29,7 @@ fn run(task: TaskId, algorithm: Algorithm, batch: usize, threads: usize) -> Lear
         tracking: Default::default(),
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     };
     let executor = SimExecutor {
         task: t.as_ref(),

@@ -99,6 +99,7 @@ fn config(tracking: Tracking, rollouts: usize) -> LearnConfig {
         tracking,
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     }
 }
 

@@ -55,6 +55,7 @@ fn power_and_enac_on_reach_learn_the_same_over_the_bus() {
             tracking: Default::default(),
             vision_latency: 0.0,
             gain_map: None,
+            score_every: 1,
         };
         let (a, b) = both(&task, &init, &config);
         assert_eq!(a, b, "{}", algorithm.name());
@@ -93,6 +94,7 @@ fn coupling_gains_learned_with_perturbed_balls_and_200_hz_vision_are_the_same_ov
         tracking: Default::default(),
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     };
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);
@@ -129,6 +131,7 @@ fn a_policy_that_starts_and_ends_moving_learns_the_same_over_the_bus() {
         tracking: Default::default(),
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     };
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);

@@ -83,6 +83,10 @@ pub struct Args {
     /// (`exp(−α · mean d²)`) or `arithmetic` (the mean of `exp(−α d²)`).
     #[arg(long, value_parser = values::batch_mean, value_name = "MEAN")]
     batch_mean: Option<host_trainer::experiment::BatchMean>,
+    /// Rollouts between the coupling's learning-curve scores (1: after
+    /// every update; the Cartesian stage's default, 30 joint-space).
+    #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "N")]
+    coupling_score_every: Option<usize>,
     /// PoWER on the gains: best rollouts each update reuses.
     #[arg(long, value_parser = values::AT_LEAST_ONE, value_name = "N")]
     coupling_memory: Option<usize>,
@@ -178,6 +182,7 @@ impl Args {
                 .coupling_adapt_variance
                 .unwrap_or(c.power.adapt_variance);
             c.rollouts = self.coupling_rollouts.unwrap_or(c.rollouts);
+            c.score_every = self.coupling_score_every.unwrap_or(c.score_every);
             c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);
             c.sigma = self.coupling_sigma.unwrap_or(c.sigma);
             // Only a request for every gain overrides the task's choice: the

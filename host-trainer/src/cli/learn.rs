@@ -241,6 +241,7 @@ impl Args {
             tracking,
             vision_latency: self.vision_latency,
             gain_map: None,
+            score_every: 1,
         })
     }
 }

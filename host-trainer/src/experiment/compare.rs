@@ -217,6 +217,7 @@ pub fn compare(
                 tracking: config.tracking,
                 vision_latency: 0.0,
                 gain_map: None,
+                score_every: 1,
             };
             let executor = SimExecutor::serial(task, config.perturbation_scale, seed);
             let outcome = learn(task, init, &run, &executor, None, |_| {}).map_err(|e| {

@@ -60,6 +60,14 @@ pub struct LearnConfig {
     /// this map ([`ParamSpace::through`]) instead of one by one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain_map: Option<GainMap>,
+    /// Rollouts between the learning curve's scores: the mean is scored
+    /// after the first update, after each update that passes a multiple of
+    /// `score_every` rollouts, and after the last (1, the default: after
+    /// every update). The learning does not depend on it; a stage whose
+    /// updates come every few rollouts would otherwise spend most of its
+    /// rollouts on the curve.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub score_every: usize,
 }
 
 impl LearnConfig {
@@ -76,6 +84,10 @@ fn ideal() -> Tracking {
 
 fn one() -> usize {
     1
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 /// What checkpoints before version 5 averaged by.
@@ -300,7 +312,15 @@ pub fn learn(
                 .enumerate()
                 .map(|(i, f)| RolloutRecord::of(done + i + 1, f)),
         );
+        let last_scored = state.curve.last().map(|p| p.rollout);
         state.rollouts_done += rollouts;
+        if !curve_due(last_scored, state.rollouts_done, rollouts, config) {
+            if let Some(f) = &file {
+                write_checkpoint(f, &state)?;
+            }
+            progress(state.rollouts_done);
+            continue;
+        }
         state.learner.mean_into(&mut mean);
         let point = match &scored {
             Some((last, point)) if last.same_active_bits(&mean) => *point,
@@ -334,4 +354,18 @@ pub fn learn(
         rollouts: state.rollouts_done,
         rollout_log: state.rollout_log,
     })
+}
+
+/// Whether the update that brought the run to `done` rollouts (with a
+/// batch of `batch`) is scored on the curve ([`LearnConfig::score_every`]):
+/// the first, one that passes a multiple of `score_every` rollouts since
+/// the last score (`last_scored`, the curve's last point: a resumed run
+/// decides as the uninterrupted one did), and the last, after which a batch
+/// of the same size would not fit.
+fn curve_due(last_scored: Option<usize>, done: usize, batch: usize, config: &LearnConfig) -> bool {
+    let every = config.score_every.max(1);
+    match last_scored {
+        None => true,
+        Some(last) => done / every > last / every || done + batch > config.rollouts,
+    }
 }

@@ -116,8 +116,14 @@ pub const JOINT_COUPLING_POWER: PowerChoices = COUPLING_POWER;
 pub const JOINT_COUPLING_BATCH: usize = 3;
 
 /// Rollouts of the joint-space coupling stage, every perturbation counted:
-/// at 1,000 it is still learning (`docs/tuning.md`).
-pub const JOINT_COUPLING_ROLLOUTS: usize = 2000;
+/// at 1,000 and 2,000 it is still learning, 4,000 hold what 3,000 do
+/// (`docs/tuning.md`).
+pub const JOINT_COUPLING_ROLLOUTS: usize = 3000;
+
+/// Rollouts between the joint-space coupling's learning-curve scores: with
+/// a candidate every 3 rollouts, scoring every update on 10 test states
+/// would cost three times the learning.
+pub const JOINT_COUPLING_SCORE_EVERY: usize = 30;
 
 /// PoWER's σ on the joint-space coupling when every gain from the ball's
 /// three axes to the seven joints is learned on its own, from the

@@ -56,6 +56,9 @@ pub struct CouplingConfig {
     pub power: PowerChoices,
     /// Fixed perturbations the learning curve is scored on.
     pub test_trials: usize,
+    /// Rollouts between the learning curve's scores (1: after every
+    /// update; `LearnConfig::score_every`).
+    pub score_every: usize,
     /// Learn only the gains from each external axis to the cup axis of the
     /// same name (x→x, y→y, z→z): 13 `κ` and 13 `δ` per dof instead of 39 each.
     pub diagonal: bool,
@@ -134,6 +137,7 @@ impl Default for CouplingConfig {
             sigma: COUPLING_SIGMA,
             power: tuning::COUPLING_POWER,
             test_trials: 20,
+            score_every: 1,
             diagonal: true,
             alpha: ALPHA_COUPLING,
             from_hand_tuned: false,
@@ -148,8 +152,9 @@ impl CouplingConfig {
     /// The joint-space coupling stage: from zero gains, the Cartesian
     /// same-axis gains through the arm's Jacobian, with the Cartesian
     /// stage's σ (in the same units of cup acceleration) and memory, each
-    /// candidate on 3 perturbations and 2,000 rollouts
-    /// ([`tuning::JOINT_COUPLING_BATCH`], [`tuning::JOINT_COUPLING_ROLLOUTS`]).
+    /// candidate on 3 perturbations and 3,000 rollouts, the learning curve
+    /// scored every 30 rollouts ([`tuning::JOINT_COUPLING_BATCH`],
+    /// [`tuning::JOINT_COUPLING_ROLLOUTS`], [`tuning::JOINT_COUPLING_SCORE_EVERY`]).
     pub fn joint() -> Self {
         Self {
             diagonal: false,
@@ -157,6 +162,7 @@ impl CouplingConfig {
             cartesian_gains: true,
             perturbation_batch: tuning::JOINT_COUPLING_BATCH,
             rollouts: tuning::JOINT_COUPLING_ROLLOUTS,
+            score_every: tuning::JOINT_COUPLING_SCORE_EVERY,
             sigma: tuning::JOINT_COUPLING_SIGMA,
             power: tuning::JOINT_COUPLING_POWER,
             ..Self::default()
@@ -174,6 +180,7 @@ impl CouplingConfig {
             power: tuning::JOINT_EVERY_GAIN_POWER,
             perturbation_batch: Self::default().perturbation_batch,
             rollouts: Self::default().rollouts,
+            score_every: Self::default().score_every,
             ..Self::joint()
         }
     }

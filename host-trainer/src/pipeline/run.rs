@@ -256,6 +256,7 @@ fn shape_stage(
         tracking: config.tracking,
         vision_latency: config.vision_latency,
         gain_map: None,
+        score_every: 1,
     };
     let executor = SimExecutor {
         vision: learn_config.vision(),
@@ -340,6 +341,7 @@ fn coupling_stage(
         tracking: config.tracking,
         vision_latency: config.vision_latency,
         gain_map,
+        score_every: coupling.score_every,
     };
     let executor = SimExecutor {
         vision: learn_config.vision(),

@@ -68,6 +68,7 @@ pub fn run(
         tracking: Tracking::Ideal,
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     };
     let executor = SimExecutor::serial(task.as_ref(), 0.0, config.seed);
     let report = reporter(progress, format!("{TASK}: shape"), rollouts);

@@ -177,6 +177,7 @@ fn learning_matches_in_process(iface: &str) -> Result<(), String> {
         tracking: Default::default(),
         vision_latency: 0.0,
         gain_map: None,
+        score_every: 1,
     };
     let local = SimExecutor {
         task: &task,
