@@ -314,33 +314,28 @@ pub fn learn(
         );
         let last_scored = state.curve.last().map(|p| p.rollout);
         state.rollouts_done += rollouts;
-        if !curve_due(last_scored, state.rollouts_done, rollouts, config) {
-            if let Some(f) = &file {
-                write_checkpoint(f, &state)?;
-            }
-            progress(state.rollouts_done);
-            continue;
+        if curve_due(last_scored, state.rollouts_done, rollouts, config) {
+            state.learner.mean_into(&mut mean);
+            let point = match &scored {
+                Some((last, point)) if last.same_active_bits(&mean) => *point,
+                _ => curve_point(
+                    task,
+                    &mean,
+                    config.vision(),
+                    &config.test,
+                    Trials::LearningCurve,
+                )?,
+            };
+            state.curve.push(CurvePoint {
+                rollout: state.rollouts_done,
+                ..point
+            });
+            let last = match scored.take() {
+                Some((last, _)) => std::mem::replace(&mut mean, last),
+                None => mean.clone(),
+            };
+            scored = Some((last, point));
         }
-        state.learner.mean_into(&mut mean);
-        let point = match &scored {
-            Some((last, point)) if last.same_active_bits(&mean) => *point,
-            _ => curve_point(
-                task,
-                &mean,
-                config.vision(),
-                &config.test,
-                Trials::LearningCurve,
-            )?,
-        };
-        state.curve.push(CurvePoint {
-            rollout: state.rollouts_done,
-            ..point
-        });
-        let last = match scored.take() {
-            Some((last, _)) => std::mem::replace(&mut mean, last),
-            None => mean.clone(),
-        };
-        scored = Some((last, point));
         if let Some(f) = &file {
             write_checkpoint(f, &state)?;
         }
