@@ -204,10 +204,7 @@ pub fn new_learner(
     transform: RewardTransform,
     seed: u64,
 ) -> Result<AnyLearner, ExperimentError> {
-    let space = match gain_map {
-        Some(map) => ParamSpace::through(init, kinds, map)?,
-        None => ParamSpace::new(init, kinds)?,
-    };
+    let space = ParamSpace::of(init, kinds, gain_map)?;
     Ok(AnyLearner::new(
         algorithm,
         space,

@@ -130,20 +130,9 @@ impl GainMap {
                 return Err(SpaceError::NotFinite { dof, kernel });
             }
         }
-        let tau = f64::from(base.constants.tau);
-        // `1/(τ² s_k)`: the gain that accelerates dof k by 1 per unit of
-        // deviation; a dof that does not move (s = 0) is not coupled.
-        let per_unit: Vec<f64> = base
-            .dofs
-            .iter()
-            .map(|d| {
-                let scale = f64::from(d.goal - d.start + d.amplitude);
-                if scale == 0.0 || tau == 0.0 {
-                    0.0
-                } else {
-                    1.0 / (tau * tau * scale)
-                }
-            })
+        // A dof that does not move (s = 0) is not coupled.
+        let per_unit: Vec<f64> = (0..dofs)
+            .map(|k| unit_gain(base, k).unwrap_or(0.0))
             .collect();
         let axes = base.external.len().min(3);
         let kinds = [(kappa, false), (delta, true)];
@@ -169,4 +158,15 @@ impl GainMap {
         }
         Ok(gains)
     }
+}
+
+/// The coupling gain `1/(τ² s_k)` that accelerates dof `k` of `base` by 1
+/// per unit of deviation (its sign is that of `s_k = g_k − q⁰_k + a_k`),
+/// or `None` for a dof that is missing or does not move (`s_k = 0`, or
+/// `τ = 0`).
+pub(super) fn unit_gain(base: &PolicyFile, k: usize) -> Option<f64> {
+    let tau = f64::from(base.constants.tau);
+    let dof = base.dofs.get(k)?;
+    let scale = f64::from(dof.goal - dof.start + dof.amplitude);
+    (scale != 0.0 && tau != 0.0).then(|| 1.0 / (tau * tau * scale))
 }

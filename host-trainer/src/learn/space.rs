@@ -23,7 +23,7 @@ use firmware_core::{HostParams, ParamIndex, ParamKind, HOST_KERNELS};
 use serde::{Deserialize, Serialize};
 
 use super::bookkeeping::Noise;
-use super::gain_map::{GainMap, MappedGain, SpaceError};
+use super::gain_map::{unit_gain, GainMap, MappedGain, SpaceError};
 use crate::policy::{PolicyFile, PolicyFileError};
 
 /// Which kinds of parameters are learned.
@@ -201,6 +201,18 @@ impl ParamSpace {
         Ok(space)
     }
 
+    /// [`ParamSpace::through`] `map` if there is one, else [`ParamSpace::new`].
+    pub fn of(
+        base: &PolicyFile,
+        kinds: ParamKindSet,
+        map: Option<&GainMap>,
+    ) -> Result<Self, SpaceError> {
+        match map {
+            Some(map) => Self::through(base, kinds, map),
+            None => Ok(Self::new(base, kinds)?),
+        }
+    }
+
     /// Number of learned parameters.
     pub fn len(&self) -> usize {
         self.selected.len() + self.mapped.len()
@@ -286,15 +298,10 @@ impl ParamSpace {
         if !self.kinds.physical_units {
             return 1.0;
         }
-        let tau = f64::from(self.base.constants.tau);
-        let Some(dof) = self.base.dofs.get(usize::from(index.dof)) else {
+        let Some(unit) = unit_gain(&self.base, usize::from(index.dof)) else {
             return 1.0;
         };
-        let scale = f64::from(dof.goal - dof.start + dof.amplitude).abs();
-        if scale == 0.0 || tau == 0.0 {
-            return 1.0;
-        }
-        let unit = 1.0 / (tau * tau * scale);
+        let unit = unit.abs();
         if velocity {
             unit * VELOCITY_GAIN_TIME
         } else {

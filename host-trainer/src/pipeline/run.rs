@@ -318,10 +318,7 @@ fn coupling_stage(
     };
     let gain_map =
         (coupling.cartesian_gains && config.task == TaskId::BallInCupJoint).then_some(structure);
-    let space = match &gain_map {
-        Some(map) => ParamSpace::through(start, kinds, map).map_err(ExperimentError::from)?,
-        None => ParamSpace::new(start, kinds)?,
-    };
+    let space = ParamSpace::of(start, kinds, gain_map.as_ref()).map_err(ExperimentError::from)?;
     let mut settings =
         coupling
             .power
