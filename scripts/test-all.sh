@@ -7,7 +7,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 TARGET=thumbv7em-none-eabihf
-step() { printf '\n==> %s\n' "$*"; }
+# Each step's header says how long the run has taken so far, so a slow step
+# shows in the log.
+step() { printf '\n==> %s   [%d min %02d s in]\n' "$*" $((SECONDS / 60)) $((SECONDS % 60)); }
 
 step "toolchain"
 if ! command -v rustup >/dev/null 2>&1; then

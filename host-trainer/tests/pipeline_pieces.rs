@@ -226,8 +226,14 @@ fn joint_space_hand_tuned_gains_go_through_the_wam_jacobian() {
     let policy = host_trainer::tasks::initial_policy(sim_harness::TaskId::BallInCupJoint).unwrap();
     let coupled = expected::couple_to_own_motion(&task, &policy, 13).unwrap();
     let structure = hand_tuned::structure(&task, &coupled).unwrap();
-    assert_eq!(structure.0.len(), 7);
-    let all: Vec<f64> = structure.0.iter().flatten().flatten().copied().collect();
+    assert_eq!(structure.gains.len(), 7);
+    let all: Vec<f64> = structure
+        .gains
+        .iter()
+        .flatten()
+        .flatten()
+        .copied()
+        .collect();
     assert!(all.iter().all(|g| g.is_finite()));
     // Moving the cup sideways takes several joints, and some of them a lot.
     assert!(all.iter().filter(|g| g.abs() > 0.1).count() > 13);
@@ -450,7 +456,7 @@ fn a_gain_map_of_another_shape_or_not_finite_is_refused() {
     use host_trainer::learn::{GainMap, SpaceError};
     let (coupled, map) = joint_coupled();
     let kinds = ParamKindSet::parse("coupling").unwrap();
-    let short = GainMap(map.0[..6].to_vec());
+    let short = GainMap::per_kernel(map.gains[..6].to_vec());
     assert!(matches!(
         ParamSpace::through(&coupled, kinds, &short),
         Err(SpaceError::Shape {
@@ -460,17 +466,106 @@ fn a_gain_map_of_another_shape_or_not_finite_is_refused() {
         })
     ));
     let mut three_kernels = map.clone();
-    for row in &mut three_kernels.0 {
+    for row in &mut three_kernels.gains {
         row.push([0.0; 3]);
     }
     assert!(matches!(
         ParamSpace::through(&coupled, kinds, &three_kernels),
         Err(SpaceError::Shape { kernels: 2, .. })
     ));
+    for learned in [0, 3] {
+        let spans = GainMap {
+            learned: Some(learned),
+            ..map.clone()
+        };
+        assert!(matches!(
+            ParamSpace::through(&coupled, kinds, &spans),
+            Err(SpaceError::Learned { kernels: 2, .. })
+        ));
+    }
     let mut nan = map;
-    nan.0[3][1][2] = f64::NAN;
+    nan.gains[3][1][2] = f64::NAN;
     assert!(matches!(
         ParamSpace::through(&coupled, kinds, &nan),
         Err(SpaceError::NotFinite { dof: 3, kernel: 1 })
     ));
+}
+
+#[test]
+fn a_learned_gain_spans_a_run_of_coupling_kernels_each_along_its_own_jacobian() {
+    use firmware_core::ParamIndex;
+    let task = sim_harness::tasks::ball_in_cup::BallInCup::joint();
+    let policy = host_trainer::tasks::initial_policy(sim_harness::TaskId::BallInCupJoint).unwrap();
+    let coupled = expected::couple_to_own_motion(&task, &policy, 5).unwrap();
+    let per_kernel = hand_tuned::structure(&task, &coupled).unwrap();
+    let kinds = ParamKindSet::parse("coupling").unwrap();
+    let map = host_trainer::learn::GainMap {
+        learned: Some(2),
+        ..per_kernel.clone()
+    };
+    let mut space = ParamSpace::through(&coupled, kinds, &map).unwrap();
+    let mut fine = ParamSpace::through(&coupled, kinds, &per_kernel).unwrap();
+    // κ and δ of x, y, z, over 2 runs of the 5 kernels (0–2 and 3–4).
+    assert_eq!(space.len(), 2 * 3 * 2);
+    assert_eq!(fine.len(), 2 * 3 * 5);
+    assert_eq!(space.params(&space.initial()), coupled.to_params().unwrap());
+    // One learned gain is the per-kernel space's gains of its run, all at
+    // the same value: the same joint gains to the bit.
+    let runs = 2;
+    for i in 0..space.len() {
+        let index = space.index(i);
+        let mut theta = vec![0.0; space.len()];
+        theta[i] = 7.5;
+        let mut same = vec![0.0; fine.len()];
+        for (j, slot) in same.iter_mut().enumerate() {
+            let f = fine.index(j);
+            let run = usize::from(f.kernel) * runs / 5;
+            if f.kind == index.kind && f.ext == index.ext && run == usize::from(index.kernel) {
+                *slot = 7.5;
+            }
+        }
+        assert_eq!(space.params(&theta), fine.params(&same), "parameter {i}");
+        let moved = space.params(&theta);
+        let kernels_moved: std::collections::BTreeSet<u16> = (0..5u16)
+            .filter(|&kernel| {
+                (0..7u8).any(|dof| {
+                    let at = ParamIndex {
+                        kind: index.kind,
+                        dof,
+                        kernel,
+                        ext: index.ext,
+                    };
+                    moved.get(at) != coupled.to_params().unwrap().get(at)
+                })
+            })
+            .collect();
+        let want: Vec<u16> = if index.kernel == 0 {
+            vec![0, 1, 2]
+        } else {
+            vec![3, 4]
+        };
+        assert_eq!(kernels_moved.into_iter().collect::<Vec<_>>(), want);
+    }
+    // PoWER weights a learned gain by the activations of its run's kernels.
+    let ticks = 400;
+    let a = space.activations(ticks).to_vec();
+    let f = fine.activations(ticks).to_vec();
+    for (i, row) in a.iter().enumerate() {
+        let index = space.index(i);
+        for t in 0..ticks {
+            let want: f64 = (0..fine.len())
+                .filter(|&j| {
+                    let g = fine.index(j);
+                    g.kind == index.kind
+                        && g.ext == index.ext
+                        && usize::from(g.kernel) * runs / 5 == usize::from(index.kernel)
+                })
+                .map(|j| f[j][t])
+                .sum();
+            assert!((row[t] - want).abs() <= 1e-12, "parameter {i}, tick {t}");
+        }
+    }
+    // A checkpoint keeps the runs.
+    let again: ParamSpace = serde_json::from_str(&serde_json::to_string(&space).unwrap()).unwrap();
+    assert_eq!(again, space);
 }

@@ -59,6 +59,11 @@ pub struct Args {
     /// Coupling kernels per dof (13 in §4.5).
     #[arg(long, value_parser = values::coupling_kernels, value_name = "N")]
     coupling_kernels: Option<u16>,
+    /// With `--joint-coupling cartesian`: learned Cartesian gains per axis
+    /// and kind, each spanning a run of the coupling kernels (default: one
+    /// per coupling kernel).
+    #[arg(long, value_parser = values::learned_kernels, value_name = "N")]
+    learned_kernels: Option<u16>,
     /// Learn every coupling gain on the Cartesian task too, not only x→x,
     /// y→y, z→z (the joint-space task always learns every gain).
     #[arg(long)]
@@ -176,6 +181,7 @@ impl Args {
         if let Some(c) = config.coupling.as_mut() {
             c.batch_mean = self.batch_mean.unwrap_or(c.batch_mean);
             c.kernels = self.coupling_kernels.unwrap_or(c.kernels);
+            c.learned_kernels = self.learned_kernels.or(c.learned_kernels);
             c.power.memory = self.coupling_memory.unwrap_or(c.power.memory);
             c.power.window = self.coupling_window.unwrap_or(c.power.window);
             c.power.adapt_variance = self

@@ -184,6 +184,19 @@ pub fn coupling_kernels(s: &str) -> Result<u16, String> {
     }
 }
 
+/// Learned gains per axis and kind of a joint-space coupling: 1 up to the
+/// core's coupling kernels (the coupling kernels of the run are checked
+/// when the gain map is made).
+pub fn learned_kernels(s: &str) -> Result<u16, String> {
+    let max = firmware_core::HOST_COUPLING_KERNELS;
+    match s.trim().parse::<u16>() {
+        Ok(n) if (1..=max).contains(&usize::from(n)) => Ok(n),
+        _ => Err(format!(
+            "`{s}` is not a learned kernel count from 1 to {max}"
+        )),
+    }
+}
+
 /// How a candidate's perturbations are averaged.
 pub fn batch_mean(s: &str) -> Result<host_trainer::experiment::BatchMean, String> {
     s.parse()

@@ -24,17 +24,32 @@
 //! The core still runs the joint-space coupling with all its gains; only
 //! the learner's search is confined to the 12 directions the arm's
 //! kinematics give, which is what lets it start from zero gains.
+//!
+//! The map can be finer than what is learned: with `learned` set, the core
+//! runs more coupling kernels than the learner has gains, and one learned
+//! gain of an axis and kind spans a run of consecutive kernels, each of
+//! which carries it to the joints along its own `G_k`. The Jacobian then
+//! follows the swing kernel by kernel while the learner still searches 12
+//! directions.
 
 use firmware_core::{ParamIndex, ParamKind};
 use serde::{Deserialize, Serialize};
 
 use crate::policy::{PolicyFile, PolicyFileError};
 
-/// `G[dof][coupling kernel][axis]`: each dof's acceleration per unit of
-/// cup acceleration along the world axes x, y, z, per coupling kernel
-/// (see the module docs).
+/// How the coupling gains are learned as Cartesian gains (see the module
+/// docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GainMap(pub Vec<Vec<[f64; 3]>>);
+pub struct GainMap {
+    /// `G[dof][coupling kernel][axis]`: each dof's acceleration per unit of
+    /// cup acceleration along the world axes x, y, z, per coupling kernel.
+    pub gains: Vec<Vec<[f64; 3]>>,
+    /// Learned gains per axis and kind, each spanning a run of consecutive
+    /// coupling kernels (the `i`-th of `n` the kernels `k` with
+    /// `⌊k n / kernels⌋ = i`); `None`: one per coupling kernel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learned: Option<u16>,
+}
 
 /// Why a gain map cannot shape a policy's parameters.
 #[derive(Debug, thiserror::Error)]
@@ -54,6 +69,14 @@ pub enum SpaceError {
         /// Coupling kernels of the policy.
         kernels: usize,
     },
+    /// More learned gains per axis and kind than coupling kernels, or none.
+    #[error("{learned} learned gains per axis and kind cannot span {kernels} coupling kernels")]
+    Learned {
+        /// Learned gains asked for.
+        learned: u16,
+        /// Coupling kernels of the policy.
+        kernels: usize,
+    },
     /// An entry of the map is NaN or infinite.
     #[error("the gain map holds a value that is not finite (dof {dof}, kernel {kernel})")]
     NotFinite {
@@ -65,16 +88,16 @@ pub enum SpaceError {
 }
 
 /// One learned parameter of a mapped space: the Cartesian gain of `axis`
-/// around coupling kernel `kernel` (`κ`, or `δ` if `velocity`), and the
-/// joint-space gains it moves.
+/// around the `kernel`-th run of coupling kernels (`κ`, or `δ` if
+/// `velocity`), and the joint-space gains it moves.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(super) struct MappedGain {
     pub(super) velocity: bool,
     pub(super) axis: u8,
     pub(super) kernel: u16,
-    /// `(dof, coefficient)`: that dof's gain from `axis` around `kernel`
-    /// is the base's plus `θ · coefficient`.
-    pub(super) slots: Vec<(u8, f64)>,
+    /// `(dof, coupling kernel, coefficient)`: that dof's gain from `axis`
+    /// around that kernel is the base's plus `θ · coefficient`.
+    pub(super) slots: Vec<(u8, u16, f64)>,
 }
 
 impl MappedGain {
@@ -94,19 +117,38 @@ impl MappedGain {
         }
     }
 
-    /// The core's index of the gain of `dof` this parameter moves.
-    pub(super) fn slot_index(&self, dof: u8) -> ParamIndex {
+    /// The core's index of the gain of `dof` around coupling kernel
+    /// `kernel` this parameter moves.
+    pub(super) fn slot_index(&self, dof: u8, kernel: u16) -> ParamIndex {
         ParamIndex {
             dof,
+            kernel,
             ..self.index()
         }
+    }
+
+    /// The coupling kernels this parameter spans, in order.
+    pub(super) fn kernels(&self) -> impl Iterator<Item = u16> + '_ {
+        let mut last = None;
+        self.slots
+            .iter()
+            .map(|&(_, k, _)| k)
+            .filter(move |&k| last.replace(k) != Some(k))
     }
 }
 
 impl GainMap {
+    /// The map of one learned gain per axis, kind and coupling kernel.
+    pub fn per_kernel(gains: Vec<Vec<[f64; 3]>>) -> Self {
+        Self {
+            gains,
+            learned: None,
+        }
+    }
+
     /// The learned parameters this map gives `base`: for each kind asked
     /// for (`kappa`, then `delta`), each axis the policy's external
-    /// variable has (at most three) and each coupling kernel.
+    /// variable has (at most three) and each run of coupling kernels.
     pub(super) fn gains(
         &self,
         base: &PolicyFile,
@@ -116,16 +158,21 @@ impl GainMap {
         base.to_params()?;
         let dofs = base.dofs.len();
         let kernels = usize::from(base.coupling_kernels);
-        let map_kernels = self.0.first().map_or(0, Vec::len);
-        if self.0.len() != dofs || self.0.iter().any(|row| row.len() != kernels) {
+        let map_kernels = self.gains.first().map_or(0, Vec::len);
+        if self.gains.len() != dofs || self.gains.iter().any(|row| row.len() != kernels) {
             return Err(SpaceError::Shape {
-                map_dofs: self.0.len(),
+                map_dofs: self.gains.len(),
                 map_kernels,
                 dofs,
                 kernels,
             });
         }
-        for (dof, row) in self.0.iter().enumerate() {
+        let runs = match self.learned {
+            None => kernels,
+            Some(n) if n >= 1 && usize::from(n) <= kernels => usize::from(n),
+            Some(learned) => return Err(SpaceError::Learned { learned, kernels }),
+        };
+        for (dof, row) in self.gains.iter().enumerate() {
             if let Some(kernel) = row.iter().position(|g| !g.iter().all(|v| v.is_finite())) {
                 return Err(SpaceError::NotFinite { dof, kernel });
             }
@@ -139,18 +186,21 @@ impl GainMap {
         let mut gains = Vec::new();
         for velocity in kinds.iter().filter(|(on, _)| *on).map(|&(_, v)| v) {
             for axis in 0..axes {
-                for kernel in 0..kernels {
-                    let slots = self
-                        .0
-                        .iter()
-                        .zip(&per_unit)
-                        .enumerate()
-                        .map(|(dof, (row, &unit))| (dof as u8, row[kernel][axis] * unit))
+                for run in 0..runs {
+                    let slots = (0..kernels)
+                        .filter(|k| k * runs / kernels == run)
+                        .flat_map(|k| {
+                            self.gains.iter().zip(&per_unit).enumerate().map(
+                                move |(dof, (row, &unit))| {
+                                    (dof as u8, k as u16, row[k][axis] * unit)
+                                },
+                            )
+                        })
                         .collect();
                     gains.push(MappedGain {
                         velocity,
                         axis: axis as u8,
-                        kernel: kernel as u16,
+                        kernel: run as u16,
                         slots,
                     });
                 }

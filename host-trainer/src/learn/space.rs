@@ -340,8 +340,8 @@ impl ParamSpace {
         let own = self.selected.len();
         for (m, gain) in self.mapped.iter().enumerate() {
             let g = theta.get(own + m).copied().unwrap_or(0.0);
-            for &(dof, coefficient) in &gain.slots {
-                let index = gain.slot_index(dof);
+            for &(dof, kernel, coefficient) in &gain.slots {
+                let index = gain.slot_index(dof, kernel);
                 let Some(base) = self.base_params().get(index) else {
                     continue;
                 };
@@ -402,22 +402,34 @@ impl ParamSpace {
         let mut activation: Vec<Vec<f64>> = (0..n).map(|_| Vec::with_capacity(ticks)).collect();
         let mut feature: Vec<Vec<f64>> = (0..n).map(|_| Vec::with_capacity(ticks)).collect();
         let indices: Vec<ParamIndex> = (0..n).map(|i| self.index(i)).collect();
+        // A gain learned through a map is weighted by the activations of
+        // every coupling kernel it spans.
+        let spans: Vec<Option<Vec<usize>>> = (0..n)
+            .map(|i| {
+                self.mapped(i)
+                    .map(|g| g.kernels().map(usize::from).collect())
+            })
+            .collect();
         for _ in 0..ticks {
             let z = canonical.phase();
             basis.activations(z, &mut psi);
             if !coupling.is_empty() {
                 coupling.activations(z, &mut psi_c);
             }
-            for (i, idx) in indices.iter().enumerate() {
+            for (i, (idx, span)) in indices.iter().zip(&spans).enumerate() {
                 let k = usize::from(idx.kernel);
+                let coupling_activation =
+                    |k: usize| f64::from(psi_c.get(k).copied().unwrap_or(0.0));
                 let (a, f) = match idx.kind {
+                    ParamKind::Kappa | ParamKind::Delta if span.is_some() => {
+                        let kernels = span.iter().flatten();
+                        (kernels.map(|&k| coupling_activation(k)).sum(), 0.0)
+                    }
                     ParamKind::Weight => {
                         let p = f64::from(psi.get(k).copied().unwrap_or(0.0));
                         (p, f64::from(z) * p)
                     }
-                    ParamKind::Kappa | ParamKind::Delta => {
-                        (f64::from(psi_c.get(k).copied().unwrap_or(0.0)), 0.0)
-                    }
+                    ParamKind::Kappa | ParamKind::Delta => (coupling_activation(k), 0.0),
                     _ => (1.0, 0.0),
                 };
                 activation[i].push(a);

@@ -75,6 +75,10 @@ pub struct CouplingConfig {
     /// from the ball's three axes to the joints on its own (84). No effect
     /// on the Cartesian task, whose gains are Cartesian already.
     pub cartesian_gains: bool,
+    /// With `cartesian_gains`, the learned Cartesian gains per axis and
+    /// kind, each spanning a run of consecutive coupling kernels; `None`:
+    /// one per coupling kernel ([`crate::learn::GainMap::learned`]).
+    pub learned_kernels: Option<u16>,
     /// Scale of the ball's initial-condition perturbations the coupling
     /// learns on, in units of §4.5's σ: the thesis sets their variances
     /// "according to the desired stability region"
@@ -142,6 +146,7 @@ impl Default for CouplingConfig {
             alpha: ALPHA_COUPLING,
             from_hand_tuned: false,
             cartesian_gains: false,
+            learned_kernels: None,
             training_scale: tuning::COUPLING_TRAINING_SCALE,
             hand_tuning_scale: 1.0,
         }

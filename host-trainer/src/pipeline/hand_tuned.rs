@@ -67,7 +67,7 @@ pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<GainMap, Pipe
         return Err(PipelineError::Uncoupled);
     }
     match task.variant() {
-        Variant::Cartesian => Ok(GainMap(
+        Variant::Cartesian => Ok(GainMap::per_kernel(
             (0..dofs)
                 .map(|k| {
                     let mut row = [0.0; 3];
@@ -127,7 +127,7 @@ pub fn structure(task: &BallInCup, coupled: &PolicyFile) -> Result<GainMap, Pipe
                     }
                 }
             }
-            Ok(GainMap(sum))
+            Ok(GainMap::per_kernel(sum))
         }
     }
 }
@@ -158,7 +158,7 @@ pub fn with_gains(
         if scale == 0.0 {
             continue;
         }
-        let rows = structure.0.get(dof).ok_or(PipelineError::Uncoupled)?;
+        let rows = structure.gains.get(dof).ok_or(PipelineError::Uncoupled)?;
         for ((k, d), g) in kappa.iter_mut().zip(delta.iter_mut()).zip(rows) {
             for ((k, d), &g) in k.iter_mut().zip(d.iter_mut()).zip(&g[..HORIZONTAL]) {
                 let per = |gain: f64| (gain * g / (tau * tau * scale)) as f32;

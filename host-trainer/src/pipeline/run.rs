@@ -12,7 +12,7 @@ use crate::experiment::{
     evaluate, learn, CurvePoint, Evaluation, LearnConfig, LearnOutcome, SimExecutor, TestSet,
 };
 use crate::experiment::{BatchMean, ExperimentError};
-use crate::learn::{tuning, Algorithm, ParamKindSet, ParamSpace};
+use crate::learn::{tuning, Algorithm, GainMap, ParamKindSet, ParamSpace};
 use crate::policy::PolicyFile;
 
 /// What the shape stage did.
@@ -317,7 +317,10 @@ fn coupling_stage(
         &uncoupled
     };
     let gain_map =
-        (coupling.cartesian_gains && config.task == TaskId::BallInCupJoint).then_some(structure);
+        (coupling.cartesian_gains && config.task == TaskId::BallInCupJoint).then_some(GainMap {
+            learned: coupling.learned_kernels,
+            ..structure
+        });
     let space = ParamSpace::of(start, kinds, gain_map.as_ref()).map_err(ExperimentError::from)?;
     let mut settings =
         coupling
