@@ -175,25 +175,22 @@ pub fn tracking(s: &str) -> Result<Tracking, String> {
 
 /// Coupling kernels per dof of a coupled policy: 2 to the host capacity.
 pub fn coupling_kernels(s: &str) -> Result<u16, String> {
-    let max = firmware_core::HOST_COUPLING_KERNELS;
-    match s.trim().parse::<u16>() {
-        Ok(n) if (2..=max).contains(&usize::from(n)) => Ok(n),
-        _ => Err(format!(
-            "`{s}` is not a coupling kernel count from 2 to {max}"
-        )),
-    }
+    kernel_count(s, 2, "coupling kernel")
 }
 
 /// Learned gains per axis and kind of a joint-space coupling: 1 up to the
 /// core's coupling kernels (the coupling kernels of the run are checked
 /// when the gain map is made).
 pub fn learned_kernels(s: &str) -> Result<u16, String> {
+    kernel_count(s, 1, "learned kernel")
+}
+
+/// A count of `what` from `min` to the core's coupling kernels.
+fn kernel_count(s: &str, min: u16, what: &str) -> Result<u16, String> {
     let max = firmware_core::HOST_COUPLING_KERNELS;
     match s.trim().parse::<u16>() {
-        Ok(n) if (1..=max).contains(&usize::from(n)) => Ok(n),
-        _ => Err(format!(
-            "`{s}` is not a learned kernel count from 1 to {max}"
-        )),
+        Ok(n) if n >= min && usize::from(n) <= max => Ok(n),
+        _ => Err(format!("`{s}` is not a {what} count from {min} to {max}")),
     }
 }
 
@@ -237,6 +234,30 @@ mod tests {
         }
         let e = baseline("median").unwrap_err();
         assert!(e.contains("optimal, mean, none"), "{e}");
+    }
+
+    #[test]
+    fn kernel_counts_parse_within_their_bounds_or_say_them() {
+        let max = firmware_core::HOST_COUPLING_KERNELS;
+        assert_eq!(coupling_kernels(" 2"), Ok(2));
+        assert_eq!(coupling_kernels(&max.to_string()), Ok(max as u16));
+        assert_eq!(learned_kernels("1"), Ok(1));
+        assert_eq!(
+            coupling_kernels("1"),
+            Err(format!(
+                "`1` is not a coupling kernel count from 2 to {max}"
+            ))
+        );
+        let over = (max + 1).to_string();
+        assert_eq!(
+            learned_kernels(&over),
+            Err(format!(
+                "`{over}` is not a learned kernel count from 1 to {max}"
+            ))
+        );
+        for bad in ["0", "-3", "two", ""] {
+            assert!(learned_kernels(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]
