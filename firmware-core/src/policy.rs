@@ -927,6 +927,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let ext = usize::from(self.params.shape.ext_dims);
         let kappa = self.params.kappa.get(active.clone()).unwrap_or(&[]);
         let delta = self.params.delta.get(active).unwrap_or(&[]);
+        if ext == 3 && self.coupling_terms_on_lanes_in::<L, 3>(psi, kappa, delta, out) {
+            return;
+        }
         for ((&p, kappa_j), delta_j) in psi.iter().zip(kappa).zip(delta) {
             let deviations = self.deviations(kappa_j, delta_j, ext);
             for ((&dy, &dyd), (kappa_je, delta_je)) in deviations {
@@ -941,6 +944,49 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 }
             }
         }
+    }
+
+    /// [`Self::coupling_terms_on_lanes`] for `X` external dimensions, `X`
+    /// known at compile time (ball-in-a-cup's three): the sums stay in
+    /// registers over every kernel and dimension, and the dimensions' loop
+    /// is unrolled. The terms are added in the same order, so the bits are
+    /// the general loop's. `false`, with `out` untouched, when the
+    /// capacity holds fewer than `X` dimensions or `L` lanes.
+    #[inline(always)]
+    fn coupling_terms_on_lanes_in<const L: usize, const X: usize>(
+        &self,
+        psi: &[f32],
+        kappa: &[[[f32; D]; E]],
+        delta: &[[[f32; D]; E]],
+        out: &mut [f32; L],
+    ) -> bool {
+        let (Some(y), Some(yd)) = (
+            self.deviation.position.first_chunk::<X>(),
+            self.deviation.velocity.first_chunk::<X>(),
+        ) else {
+            return false;
+        };
+        if X > E || L > D {
+            return false;
+        }
+        let mut sums = *out;
+        for ((&p, kappa_j), delta_j) in psi.iter().zip(kappa).zip(delta) {
+            for ((kappa_je, delta_je), (&dy, &dyd)) in
+                kappa_j.iter().zip(delta_j).zip(y.iter().zip(yd))
+            {
+                let (Some(kappa_je), Some(delta_je)) =
+                    (kappa_je.first_chunk::<L>(), delta_je.first_chunk::<L>())
+                else {
+                    return false;
+                };
+                let (a, b) = (p * dy, p * dyd);
+                for ((sum, &k), &d) in sums.iter_mut().zip(kappa_je).zip(delta_je) {
+                    *sum += a * k + b * d;
+                }
+            }
+        }
+        *out = sums;
+        true
     }
 
     /// The first `ext` position and velocity deviations, each with its
