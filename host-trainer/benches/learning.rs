@@ -36,6 +36,7 @@ fn learning(c: &mut Criterion) {
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     };
     let executor = SimExecutor::serial(task.as_ref(), 0.0, 1);
     for (name, covariance) in [

@@ -79,6 +79,7 @@ fn allocations_of(
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     };
     let executor = SimExecutor {
         task: task.as_ref() as &dyn Task,

@@ -39,6 +39,7 @@ fn reach_config(algorithm: Algorithm, kernels: usize, rollouts: usize, seed: u64
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     }
 }
 
@@ -511,6 +512,55 @@ fn a_sparser_learning_curve_learns_the_same_and_scores_a_subset_of_the_points() 
     let resumed = killed_and_resumed(&task, &init, &sparse, &dir, 7);
     assert_eq!(resumed.curve, run.curve);
     assert_eq!(resumed.policy.to_json(), run.policy.to_json());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// With `keep_best_scored` the run also hands back the mean at its curve's
+/// best point (the highest return here, `reach` has no success; the
+/// earliest of equals), whose policy scores that point again; keeping it
+/// does not steer the learning, and it survives a kill and a resume.
+#[test]
+fn the_best_scored_mean_is_the_curves_best_point_and_survives_a_resume() {
+    let task = Benchmark::reach();
+    let init = small_reach_policy(6);
+    let plain = reach_config(Algorithm::Power, 6, 300, 5);
+    let config = LearnConfig {
+        keep_best_scored: true,
+        ..plain.clone()
+    };
+    let without = learn(&task, &init, &plain, &executor(&task, 9), None, |_| {}).unwrap();
+    assert!(without.best_scored.is_none(), "kept only when asked");
+    let run = learn(&task, &init, &config, &executor(&task, 9), None, |_| {}).unwrap();
+    assert_eq!(run.policy.to_json(), without.policy.to_json());
+    assert_eq!(run.curve, without.curve);
+    let best = run.best_scored.as_ref().expect("a curve has a best point");
+    let top = run
+        .curve
+        .iter()
+        .map(|p| p.value)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let first_top = run.curve.iter().find(|p| p.value == top).unwrap();
+    assert_eq!(best.point, *first_top);
+    assert!(
+        best.point.rollout < run.rollouts,
+        "on this seed the curve's best point is not its last, so the kept \
+         mean is not the final one"
+    );
+    let again = host_trainer::experiment::curve_point(
+        &task,
+        &best.policy.to_params().unwrap(),
+        config.vision(),
+        &config.test,
+        host_trainer::experiment::Trials::LearningCurve,
+    )
+    .unwrap();
+    assert_eq!(again.value.to_bits(), best.point.value.to_bits());
+
+    let dir = std::env::temp_dir().join(format!("ht-ckpt-best-{}", std::process::id()));
+    let resumed = killed_and_resumed(&task, &init, &config, &dir, 40);
+    let kept = resumed.best_scored.expect("kept across the resume");
+    assert_eq!(kept.point, best.point);
+    assert_eq!(kept.policy.to_json(), best.policy.to_json());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -30,6 +30,7 @@ fn run(task: TaskId, algorithm: Algorithm, batch: usize, threads: usize) -> Lear
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     };
     let executor = SimExecutor {
         task: t.as_ref(),

@@ -100,6 +100,7 @@ fn config(tracking: Tracking, rollouts: usize) -> LearnConfig {
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     }
 }
 

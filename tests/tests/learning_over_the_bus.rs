@@ -56,6 +56,7 @@ fn power_and_enac_on_reach_learn_the_same_over_the_bus() {
             vision_latency: 0.0,
             gain_map: None,
             score_every: 1,
+            keep_best_scored: false,
         };
         let (a, b) = both(&task, &init, &config);
         assert_eq!(a, b, "{}", algorithm.name());
@@ -95,6 +96,7 @@ fn coupling_gains_learned_with_perturbed_balls_and_200_hz_vision_are_the_same_ov
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     };
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);
@@ -132,6 +134,7 @@ fn a_policy_that_starts_and_ends_moving_learns_the_same_over_the_bus() {
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     };
     let (a, b) = both(&task, &init, &config);
     assert_eq!(a, b);

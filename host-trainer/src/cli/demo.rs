@@ -101,6 +101,12 @@ pub struct Args {
     /// PoWER on the gains: adapt the exploration variance.
     #[arg(long, value_name = "BOOL")]
     coupling_adapt_variance: Option<bool>,
+    /// The coupling stage's result is the mean that scored best on its
+    /// learning curve (its own test states, not the evaluation's) instead of
+    /// the last mean (the joint-space stage's default; `false` there keeps
+    /// the last).
+    #[arg(long, value_name = "BOOL")]
+    coupling_keep_best: Option<bool>,
     /// PoWER's exploration σ on the shape weights.
     #[arg(long, value_parser = values::POSITIVE, value_name = "SIGMA")]
     shape_sigma: Option<f64>,
@@ -188,6 +194,7 @@ impl Args {
                 .coupling_adapt_variance
                 .unwrap_or(c.power.adapt_variance);
             c.rollouts = self.coupling_rollouts.unwrap_or(c.rollouts);
+            c.keep_best_scored = self.coupling_keep_best.unwrap_or(c.keep_best_scored);
             c.score_every = self.coupling_score_every.unwrap_or(c.score_every);
             c.perturbation_batch = self.perturbation_batch.unwrap_or(c.perturbation_batch);
             c.sigma = self.coupling_sigma.unwrap_or(c.sigma);

@@ -242,6 +242,7 @@ impl Args {
             vision_latency: self.vision_latency,
             gain_map: None,
             score_every: 1,
+            keep_best_scored: false,
         })
     }
 }

@@ -218,6 +218,7 @@ pub fn compare(
                 vision_latency: 0.0,
                 gain_map: None,
                 score_every: 1,
+                keep_best_scored: false,
             };
             let executor = SimExecutor::serial(task, config.perturbation_scale, seed);
             let outcome = learn(task, init, &run, &executor, None, |_| {}).map_err(|e| {

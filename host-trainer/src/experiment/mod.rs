@@ -31,5 +31,7 @@ pub use error::{CheckpointError, ExperimentError};
 pub use evaluate::{curve_point, evaluate, wilson_interval, Evaluation, TestSet};
 pub use executor::{Averaging, BatchMean, Executor, SimExecutor, UnknownBatchMean};
 pub use rollouts::{rollouts_csv, RolloutRecord};
-pub use run::{checkpoint_tracking, learn, new_learner, LearnConfig, LearnOutcome, RunState};
+pub use run::{
+    checkpoint_tracking, learn, new_learner, BestScored, LearnConfig, LearnOutcome, RunState,
+};
 pub use seeds::{derive_seed, Stream, Trials};

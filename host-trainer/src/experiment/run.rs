@@ -68,6 +68,11 @@ pub struct LearnConfig {
     /// rollouts on the curve.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub score_every: usize,
+    /// Keep the mean policy that scored best on the learning curve
+    /// ([`LearnOutcome::best_scored`]); off, the run keeps none (it costs a
+    /// policy file each time the curve improves).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub keep_best_scored: bool,
 }
 
 impl LearnConfig {
@@ -110,6 +115,31 @@ pub struct RunState {
     pub curve: Vec<CurvePoint>,
     /// Every exploratory rollout so far.
     pub rollout_log: Vec<RolloutRecord>,
+    /// The mean policy that scored best on the learning curve so far
+    /// ([`BestScored`]). Checkpoints before it have none: a run resumed from
+    /// one takes the best of the points it scores itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_scored: Option<BestScored>,
+}
+
+/// The mean policy at the learning curve's best point: the most test
+/// rollouts succeeded, then the highest return; the earliest of equals.
+/// The curve's test set is the run's own (never the held-out evaluation's),
+/// so choosing by it is choosing on validation data.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BestScored {
+    /// The point it scored.
+    pub point: CurvePoint,
+    /// The policy.
+    pub policy: PolicyFile,
+}
+
+impl BestScored {
+    /// Whether `point` scores better than this one.
+    fn beaten_by(&self, point: &CurvePoint) -> bool {
+        let key = |p: &CurvePoint| (p.success_rate.unwrap_or(0.0), p.value);
+        key(point) > key(&self.point)
+    }
 }
 
 /// The result of a learning run.
@@ -123,6 +153,8 @@ pub struct LearnOutcome {
     pub rollouts: usize,
     /// Every exploratory rollout: its number, return and success.
     pub rollout_log: Vec<RolloutRecord>,
+    /// The mean policy that scored best on the curve, and its point.
+    pub best_scored: Option<BestScored>,
 }
 
 /// The checkpoint layout this build writes (2: PoWER's memory keeps
@@ -269,10 +301,13 @@ pub fn learn(
                 learner,
                 curve: Vec::new(),
                 rollout_log: Vec::new(),
+                best_scored: None,
             }
         }
     };
     progress(state.rollouts_done);
+    let names: Vec<String> = init.dofs.iter().map(|d| d.name.clone()).collect();
+    let ext: Vec<String> = init.external.iter().map(|d| d.name.clone()).collect();
     let per_candidate = config.perturbation_batch.max(1);
     let averaging = Averaging {
         inner: executor,
@@ -323,14 +358,26 @@ pub fn learn(
                     Trials::LearningCurve,
                 )?,
             };
-            state.curve.push(CurvePoint {
+            let at = CurvePoint {
                 rollout: state.rollouts_done,
                 ..point
-            });
+            };
+            state.curve.push(at);
             let last = match scored.take() {
                 Some((last, _)) => std::mem::replace(&mut mean, last),
                 None => mean.clone(),
             };
+            if config.keep_best_scored
+                && state
+                    .best_scored
+                    .as_ref()
+                    .is_none_or(|best| best.beaten_by(&at))
+            {
+                state.best_scored = Some(BestScored {
+                    point: at,
+                    policy: PolicyFile::from_params(&last, &names, &ext),
+                });
+            }
             scored = Some((last, point));
         }
         if let Some(f) = &file {
@@ -338,13 +385,12 @@ pub fn learn(
         }
         progress(state.rollouts_done);
     }
-    let names: Vec<String> = init.dofs.iter().map(|d| d.name.clone()).collect();
-    let ext: Vec<String> = init.external.iter().map(|d| d.name.clone()).collect();
     Ok(LearnOutcome {
         policy: PolicyFile::from_params(&state.learner.mean(), &names, &ext),
         curve: state.curve,
         rollouts: state.rollouts_done,
         rollout_log: state.rollout_log,
+        best_scored: state.best_scored,
     })
 }
 

@@ -125,6 +125,13 @@ pub const JOINT_COUPLING_ROLLOUTS: usize = 3000;
 /// would cost three times the learning.
 pub const JOINT_COUPLING_SCORE_EVERY: usize = 30;
 
+/// The joint-space coupling stage's result is the mean that scored best on
+/// its learning curve (10 test states of its own), not the last mean: on
+/// both tuning seeds it holds 1–2 points more at 2× and 3× σ, where the last
+/// mean has often wandered off a better one (`docs/tuning.md`). The
+/// Cartesian stage ties with and without it and keeps the last mean.
+pub const JOINT_COUPLING_KEEP_BEST: bool = true;
+
 /// PoWER's σ on the joint-space coupling when every gain from the ball's
 /// three axes to the seven joints is learned on its own, from the
 /// hand-tuned PD mapped through the WAM's Jacobian: 30 drifts away from

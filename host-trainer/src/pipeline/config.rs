@@ -88,6 +88,9 @@ pub struct CouplingConfig {
     /// on (1: §4.5's σ, the "small perturbations" hand-tuned factors cope
     /// with).
     pub hand_tuning_scale: f64,
+    /// The stage's result is the mean that scored best on its learning
+    /// curve (`LearnConfig::keep_best_scored`) instead of the last mean.
+    pub keep_best_scored: bool,
 }
 
 impl PipelineConfig {
@@ -149,6 +152,7 @@ impl Default for CouplingConfig {
             learned_kernels: None,
             training_scale: tuning::COUPLING_TRAINING_SCALE,
             hand_tuning_scale: 1.0,
+            keep_best_scored: false,
         }
     }
 }
@@ -158,8 +162,9 @@ impl CouplingConfig {
     /// same-axis gains through the arm's Jacobian, with the Cartesian
     /// stage's σ (in the same units of cup acceleration) and memory, each
     /// candidate on 3 perturbations and 3,000 rollouts, the learning curve
-    /// scored every 30 rollouts ([`tuning::JOINT_COUPLING_BATCH`],
-    /// [`tuning::JOINT_COUPLING_ROLLOUTS`], [`tuning::JOINT_COUPLING_SCORE_EVERY`]).
+    /// scored every 30 rollouts and its best-scored mean kept as the result
+    /// ([`tuning::JOINT_COUPLING_BATCH`], [`tuning::JOINT_COUPLING_ROLLOUTS`],
+    /// [`tuning::JOINT_COUPLING_SCORE_EVERY`], [`tuning::JOINT_COUPLING_KEEP_BEST`]).
     pub fn joint() -> Self {
         Self {
             diagonal: false,
@@ -168,6 +173,7 @@ impl CouplingConfig {
             perturbation_batch: tuning::JOINT_COUPLING_BATCH,
             rollouts: tuning::JOINT_COUPLING_ROLLOUTS,
             score_every: tuning::JOINT_COUPLING_SCORE_EVERY,
+            keep_best_scored: tuning::JOINT_COUPLING_KEEP_BEST,
             sigma: tuning::JOINT_COUPLING_SIGMA,
             power: tuning::JOINT_COUPLING_POWER,
             ..Self::default()
@@ -186,6 +192,7 @@ impl CouplingConfig {
             perturbation_batch: Self::default().perturbation_batch,
             rollouts: Self::default().rollouts,
             score_every: Self::default().score_every,
+            keep_best_scored: Self::default().keep_best_scored,
             ..Self::joint()
         }
     }

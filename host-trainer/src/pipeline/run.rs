@@ -257,6 +257,7 @@ fn shape_stage(
         vision_latency: config.vision_latency,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     };
     let executor = SimExecutor {
         vision: learn_config.vision(),
@@ -342,6 +343,7 @@ fn coupling_stage(
         vision_latency: config.vision_latency,
         gain_map,
         score_every: coupling.score_every,
+        keep_best_scored: coupling.keep_best_scored,
     };
     let executor = SimExecutor {
         vision: learn_config.vision(),
@@ -349,7 +351,10 @@ fn coupling_stage(
     };
     let total = coupling.rollouts;
     let report = reporter(progress, format!("{}: coupling", config.task), total);
-    let learning = learn(&task, start, &learn_config, &executor, None, report)?;
+    let mut learning = learn(&task, start, &learn_config, &executor, None, report)?;
+    if let Some(best) = learning.best_scored.take() {
+        learning.policy = best.policy;
+    }
     Ok(CouplingStage {
         uncoupled,
         hand_tuned,

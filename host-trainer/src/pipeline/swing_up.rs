@@ -69,6 +69,7 @@ pub fn run(
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     };
     let executor = SimExecutor::serial(task.as_ref(), 0.0, config.seed);
     let report = reporter(progress, format!("{TASK}: shape"), rollouts);

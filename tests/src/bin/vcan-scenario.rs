@@ -178,6 +178,7 @@ fn learning_matches_in_process(iface: &str) -> Result<(), String> {
         vision_latency: 0.0,
         gain_map: None,
         score_every: 1,
+        keep_best_scored: false,
     };
     let local = SimExecutor {
         task: &task,
