@@ -363,6 +363,12 @@ fn the_coupling_learns_and_the_hand_tuned_gains_are_picked_on_the_theses_perturb
     assert!(!CouplingConfig::joint().diagonal);
     let every = CouplingConfig::joint_every_gain();
     assert!(!every.cartesian_gains && !every.diagonal && every.from_hand_tuned);
+    // The joint-space stage's result is its best-scored mean, as swept on
+    // the tuning seeds; the Cartesian stage (a tie) and every gain on its
+    // own (not swept with it) keep the last mean.
+    assert!(CouplingConfig::joint().keep_best_scored);
+    assert!(!CouplingConfig::default().keep_best_scored);
+    assert!(!every.keep_best_scored);
 }
 
 /// The joint-space task's coupled policy (2 coupling kernels) and its
