@@ -454,6 +454,59 @@ fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
         .contains("PoWER"));
 }
 
+/// `learn --keep-best` writes the mean at the curve's best point: its
+/// return, scored again by `evaluate` on the same test state, is the
+/// curve's best, and the curve is the plain run's.
+#[test]
+fn learn_keep_best_writes_the_curves_best_mean() {
+    let dir = scratch("learn-keep-best");
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name).join("learned.json");
+        let mut args = vec![
+            "learn",
+            "--task",
+            "reach",
+            "--algo",
+            "power",
+            "--rollouts",
+            "300",
+            "--seed",
+            "5",
+            "-o",
+        ];
+        let path = out.to_str().unwrap().to_string();
+        args.push(&path);
+        args.extend_from_slice(extra);
+        let o = host_trainer(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let curve = std::fs::read_to_string(dir.join(name).join("curve.csv")).unwrap();
+        (out, curve, String::from_utf8_lossy(&o.stdout).into_owned())
+    };
+    let (last, plain_curve, _) = run("last", &[]);
+    let (best, curve, said) = run("best", &["--keep-best"]);
+    assert_eq!(curve, plain_curve, "the learning does not change");
+    let returns: Vec<f64> = curve
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    let top = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    assert!(said.contains("the best-scored mean: after"), "{said}");
+    let score = |policy: &std::path::Path| -> f64 {
+        let p = host_trainer::PolicyFile::from_json(&std::fs::read_to_string(policy).unwrap())
+            .unwrap()
+            .to_params()
+            .unwrap();
+        let mut policy = firmware_core::HostPolicy::new(p).unwrap();
+        let task = sim_harness::tasks::reach::Benchmark::reach();
+        sim_harness::rollout(&task, &mut policy, &Default::default())
+            .unwrap()
+            .raw_return()
+    };
+    assert_eq!(score(&best).to_bits(), top.to_bits());
+    assert!(score(&best) >= score(&last));
+}
+
 #[test]
 fn learn_refuses_bad_requests_clearly() {
     let o = host_trainer(&[

@@ -25,7 +25,8 @@ pub const HELP: &str = "Example:
 
 Writes the learned policy and, next to it, curve.csv (rollout,return,success,success_rate): the return of the
 mean policy without exploration after every update, and rollouts.csv (rollout,return,success): every
-exploratory rollout. With --checkpoint DIR the run can be killed
+exploratory rollout. With --keep-best the policy written is the mean that scored best on that curve, not
+the last one. With --checkpoint DIR the run can be killed
 and rerun with the same arguments: it resumes and ends with the same policy, bit for bit.";
 
 #[derive(Debug, clap::Args)]
@@ -147,6 +148,12 @@ pub struct Args {
     /// Save the run's state here after every update and resume from it.
     #[arg(long, value_name = "DIR")]
     checkpoint: Option<PathBuf>,
+    /// Write the mean that scored best on the learning curve (on the
+    /// --test-trials states; the most successes, then the highest return,
+    /// the earliest of equals) instead of the last mean. The learning and
+    /// curve.csv are the same either way.
+    #[arg(long)]
+    keep_best: bool,
     /// Where candidates run: `inprocess`; `loopback` (a core node and the
     /// simulated robot on an in-memory CAN bus, CAN FD frames); or
     /// `socketcan:IFACE` (the same on a SocketCAN interface with MTU 72).
@@ -242,7 +249,7 @@ impl Args {
             vision_latency: self.vision_latency,
             gain_map: None,
             score_every: 1,
-            keep_best_scored: false,
+            keep_best_scored: self.keep_best,
         })
     }
 }
@@ -286,7 +293,18 @@ pub fn run(args: &Args) -> Result<()> {
             run_with(args, task.as_ref(), &init, &config, executor.as_ref())?
         }
     };
-    write(&args.output, &outcome.policy.to_json())?;
+    let policy = match &outcome.best_scored {
+        Some(best) => {
+            say!(
+                "the best-scored mean: after {} rollouts, return {:.6}",
+                best.point.rollout,
+                best.point.value
+            );
+            &best.policy
+        }
+        None => &outcome.policy,
+    };
+    write(&args.output, &policy.to_json())?;
     let curve_path = args.output.with_file_name("curve.csv");
     write(&curve_path, &curve_csv(&outcome.curve))?;
     let rollouts_path = args.output.with_file_name("rollouts.csv");
