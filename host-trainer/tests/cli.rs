@@ -455,7 +455,7 @@ fn learn_writes_a_policy_and_a_curve_and_compare_writes_tables_and_plots() {
 }
 
 /// `learn --keep-best` writes the mean at the curve's best point: its
-/// return, scored again by `evaluate` on the same test state, is the
+/// return, rolled out again from the curve's nominal test state, is the
 /// curve's best, and the curve is the plain run's.
 #[test]
 fn learn_keep_best_writes_the_curves_best_mean() {
