@@ -313,6 +313,13 @@ impl<V: AsRef<[f32]>, I: AsRef<[PhaseEntry]>> PhaseTable<V, I> {
         if *key != self.key {
             return None;
         }
+        self.at_built(tick, z)
+    }
+
+    /// [`Self::at`] for a caller that has checked the key ([`Self::is_for`])
+    /// once for many ticks.
+    #[inline]
+    pub(crate) fn at_built(&self, tick: u32, z: f32) -> Option<Replayed<'_>> {
         if tick as usize >= self.built {
             return None;
         }

@@ -17,6 +17,8 @@ use crate::params::{DmpConstants, DofParams, ParamIndex, ParamKind, PolicyParams
 use crate::phase_table::{PhaseEntry, PhaseKey, PhaseTable, PhaseTableError, Source};
 use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
 
+mod open_loop;
+
 /// Largest magnitude accepted for any parameter (positions, weights, gains).
 pub const PARAMETER_LIMIT: f32 = 1.0e7;
 

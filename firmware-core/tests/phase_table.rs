@@ -2,7 +2,7 @@
 //! table; and loading parameters of the same shape copies only what is active.
 
 use core_fixtures::{noise, params, perturbed_observation, Fixture, FixtureParams};
-use firmware_core::{Exploration, PhaseEntry, PhaseTableError, TickOutput};
+use firmware_core::{DesiredState, Exploration, PhaseEntry, PhaseTableError, TickOutput};
 use proptest::prelude::*;
 
 type Table = core_fixtures::FixtureTable;
@@ -47,6 +47,42 @@ fn same_ticks(mut live: Fixture, mut replayed: Fixture, table: &Table, ticks: u3
         }
     }
     from_table
+}
+
+/// Ticks `policy` without observations one tick at a time (`tick_into`
+/// with `None`) and all at once (`ticks_open_loop_into`) for `ticks` ticks,
+/// with `table` or without, and checks every command's and deviate's bits,
+/// and that both policies go on the same.
+fn same_open_loop(policy: &Fixture, table: Option<&Table>, ticks: usize) {
+    let dofs = usize::from(policy.shape().dofs);
+    let (mut one, mut all) = (policy.clone(), policy.clone());
+    let mut out = TickOutput::default();
+    let (mut expected, mut expected_deviates) = (Vec::new(), Vec::new());
+    for _ in 0..ticks {
+        one.tick_into(None, table, &mut out);
+        expected.extend_from_slice(&out.desired[..dofs]);
+        if let Some(d) = one.last_deviates() {
+            expected_deviates.extend_from_slice(d);
+        }
+    }
+    let mut commands = vec![DesiredState::default(); ticks * dofs];
+    let mut deviates = vec![f32::NAN; expected_deviates.len()];
+    assert_eq!(
+        all.ticks_open_loop_into(table, &mut commands, &mut deviates),
+        ticks
+    );
+    let state_bits = |d: &[DesiredState]| -> Vec<u32> {
+        d.iter()
+            .flat_map(|s| [s.position, s.velocity, s.acceleration])
+            .map(f32::to_bits)
+            .collect()
+    };
+    assert_eq!(state_bits(&commands), state_bits(&expected));
+    let deviate_bits = |d: &[f32]| -> Vec<u32> { d.iter().map(|v| v.to_bits()).collect() };
+    assert_eq!(deviate_bits(&deviates), deviate_bits(&expected_deviates));
+    assert_eq!(one.last_deviates(), all.last_deviates());
+    let (a, b) = (one.tick(None), all.tick(None));
+    assert_eq!(bits(&a), bits(&b), "the tick after");
 }
 
 fn shaped(dofs: u8, kernels: u16, coupling: u16, ext: u8, duration: f32) -> FixtureParams {
@@ -103,6 +139,58 @@ fn a_table_of_another_policy_is_ignored() {
     let policy = Fixture::new(shaped(3, 12, 0, 0, 1.0)).unwrap();
     assert!(policy.fits_phase_table(&t));
     assert_eq!(same_ticks(policy.clone(), policy, &t, 600), 600);
+}
+
+#[test]
+fn the_open_loop_ticks_are_the_ticks_with_and_without_a_table() {
+    for (dofs, coupling, ext) in [(1, 0, 0), (3, 0, 0), (4, 0, 0), (6, 0, 0), (3, 13, 3)] {
+        let mut policy = Fixture::new(shaped(dofs, 10, coupling, ext, 1.4)).unwrap();
+        let t = table(&policy, 701);
+        // The whole movement from the table, past its end, and without it.
+        for ticks in [0, 1, 701, 760] {
+            same_open_loop(&policy, Some(&t), ticks);
+            same_open_loop(&policy, None, ticks);
+        }
+        // Exploring; and from the middle of a movement.
+        assert!(policy.set_exploration(Some(Exploration {
+            sigma: 2.0,
+            seed: 5
+        })));
+        policy.reset();
+        same_open_loop(&policy, Some(&t), 701);
+        for _ in 0..100 {
+            policy.tick(None);
+        }
+        same_open_loop(&policy, Some(&t), 650);
+    }
+    // A table of another movement is not replayed, and the ticks stay the same.
+    let policy = Fixture::new(shaped(2, 10, 0, 0, 1.4)).unwrap();
+    let other = table(&Fixture::new(shaped(2, 12, 0, 0, 1.4)).unwrap(), 701);
+    same_open_loop(&policy, Some(&other), 701);
+}
+
+#[test]
+fn the_open_loop_ticks_stop_where_the_rows_end() {
+    let mut policy = Fixture::new(shaped(2, 10, 0, 0, 1.0)).unwrap();
+    let t = table(&policy, 500);
+    let mut commands = vec![DesiredState::default(); 7];
+    // Three whole rows of two dofs.
+    assert_eq!(
+        policy.ticks_open_loop_into(Some(&t), &mut commands, &mut []),
+        3
+    );
+    assert!(policy.set_exploration(Some(Exploration {
+        sigma: 1.0,
+        seed: 1
+    })));
+    policy.reset();
+    let mut commands = vec![DesiredState::default(); 20];
+    let mut deviates = [0.0; 5];
+    // While exploring, the deviates' two whole rows.
+    assert_eq!(
+        policy.ticks_open_loop_into(Some(&t), &mut commands, &mut deviates),
+        2
+    );
 }
 
 #[test]
@@ -219,6 +307,7 @@ proptest! {
         let policy = Fixture::new(p).unwrap();
         let ticks = (duration / 0.002) as usize + 50;
         let t = table(&policy, ticks);
+        same_open_loop(&policy, Some(&t), ticks + 20);
         let replayed = same_ticks(policy.clone(), policy, &t, ticks as u32 + 20);
         prop_assert_eq!(replayed as usize, ticks);
     }

@@ -385,6 +385,9 @@ pub struct RolloutBuffers {
     pub exploration_noise: Vec<f32>,
     /// The true external state of every tick, which the vision samples.
     external: Vec<ExternalState>,
+    /// An open-loop rollout's commands, every tick's before the plant's
+    /// first step (`ticks × dofs`, dof-innermost).
+    commands: Vec<firmware_core::DesiredState>,
     /// The last rollout's plant, rewritten for the next ([`Task::plant_in`]).
     plant: Option<Box<dyn Plant>>,
 }
@@ -422,6 +425,28 @@ impl RolloutSummary {
             exploration_noise: self.explored.then_some(buffers.exploration_noise),
         }
     }
+}
+
+/// The ticks of a policy that reads no observation, all of them first
+/// ([`firmware_core::Policy::ticks_open_loop_into`]: the same commands and
+/// deviates as ticking it step by step), then the plant's steps over them:
+/// an uncoupled policy's commands do not depend on the plant.
+#[inline]
+fn run_open_loop(
+    plant: &mut dyn Plant,
+    policy: &mut HostPolicy,
+    table: Option<&HostPhaseTable>,
+    (ticks, dofs, explored): (usize, usize, bool),
+    commands: &mut Vec<firmware_core::DesiredState>,
+    noise: &mut Vec<f32>,
+    rewards: &mut Vec<f64>,
+) {
+    // Every row is written over; the last rollout's length is kept rather
+    // than zeroed again.
+    commands.resize(ticks * dofs, firmware_core::DesiredState::default());
+    noise.resize(if explored { ticks * dofs } else { 0 }, 0.0);
+    policy.ticks_open_loop_into(table, commands, noise);
+    plant.step_all(commands, dofs, DT, rewards);
 }
 
 // Never inlined into its two callers, so a profiler can count a rollout's
@@ -476,7 +501,6 @@ fn run(
     let mut history = std::mem::take(&mut buffers.external);
     rewards.clear();
     rewards.reserve(ticks);
-    noise.clear();
     history.clear();
     if ext > 0 {
         history.reserve(ticks);
@@ -507,48 +531,63 @@ fn run(
     });
     let mut state = Vec::new();
     let explored = options.exploration.is_some();
-    if explored {
-        noise.reserve(ticks * dofs);
-    }
-    let mut out = TickOutput::default();
-    for tick in 0..ticks {
-        let observation = if ext > 0 {
-            history.push(plant.external().unwrap_or_default());
-            vision.observe(tick, &history, ext)
-        } else {
-            None
-        };
-        policy.tick_into(observation.as_ref(), table, &mut out);
-        let commands = out.desired.get(..dofs).unwrap_or(&[]);
-        if let Some(drawn) = policy.last_deviates() {
-            // A push per dof: `extend_from_slice` calls `memcpy` for the
-            // tick's one to eight values.
-            for &d in drawn {
-                noise.push(d);
+    if ext == 0 && trace.is_none() {
+        let mut commands = std::mem::take(&mut buffers.commands);
+        run_open_loop(
+            plant,
+            policy,
+            table,
+            (ticks, dofs, explored),
+            &mut commands,
+            &mut noise,
+            &mut rewards,
+        );
+        buffers.commands = commands;
+    } else {
+        noise.clear();
+        if explored {
+            noise.reserve(ticks * dofs);
+        }
+        let mut out = TickOutput::default();
+        for tick in 0..ticks {
+            let observation = if ext > 0 {
+                history.push(plant.external().unwrap_or_default());
+                vision.observe(tick, &history, ext)
+            } else {
+                None
+            };
+            policy.tick_into(observation.as_ref(), table, &mut out);
+            let commands = out.desired.get(..dofs).unwrap_or(&[]);
+            if let Some(drawn) = policy.last_deviates() {
+                // A push per dof: `extend_from_slice` calls `memcpy` for the
+                // tick's one to eight values.
+                for &d in drawn {
+                    noise.push(d);
+                }
             }
-        }
-        if let Some(trace) = trace.as_mut() {
-            state.clear();
-            plant.state(&mut state);
-            let mut row = vec![tick as f64 * DT];
-            for d in commands {
-                row.extend([
-                    f64::from(d.position),
-                    f64::from(d.velocity),
-                    f64::from(d.acceleration),
-                ]);
+            if let Some(trace) = trace.as_mut() {
+                state.clear();
+                plant.state(&mut state);
+                let mut row = vec![tick as f64 * DT];
+                for d in commands {
+                    row.extend([
+                        f64::from(d.position),
+                        f64::from(d.velocity),
+                        f64::from(d.acceleration),
+                    ]);
+                }
+                row.extend(&state);
+                let truth = plant.external().unwrap_or_default();
+                row.extend(truth.position.iter().take(recorded_dims));
+                row.extend(truth.velocity.iter().take(recorded_dims));
+                trace.rows.push(row);
             }
-            row.extend(&state);
-            let truth = plant.external().unwrap_or_default();
-            row.extend(truth.position.iter().take(recorded_dims));
-            row.extend(truth.velocity.iter().take(recorded_dims));
-            trace.rows.push(row);
+            let reward = plant.step(commands, DT, tick);
+            if let Some(row) = trace.as_mut().and_then(|t| t.rows.last_mut()) {
+                row.push(reward);
+            }
+            rewards.push(reward);
         }
-        let reward = plant.step(commands, DT, tick);
-        if let Some(row) = trace.as_mut().and_then(|t| t.rows.last_mut()) {
-            row.push(reward);
-        }
-        rewards.push(reward);
     }
     buffers.rewards = rewards;
     buffers.exploration_noise = noise;

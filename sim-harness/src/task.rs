@@ -206,6 +206,23 @@ pub trait Plant {
     /// `tick` counts from 0.
     fn step(&mut self, command: &[DesiredState], dt: f64, tick: usize) -> f64;
 
+    /// [`Plant::step`] over a whole movement whose commands are known before
+    /// it starts (an uncoupled policy's): `commands` holds a row of `dofs`
+    /// per tick from tick 0, and each step's reward is pushed onto
+    /// `rewards`. The same as stepping row by row, which the default does;
+    /// a plant may run it as one loop that keeps its state in registers.
+    fn step_all(
+        &mut self,
+        commands: &[DesiredState],
+        dofs: usize,
+        dt: f64,
+        rewards: &mut Vec<f64>,
+    ) {
+        for (tick, row) in commands.chunks_exact(dofs.max(1)).enumerate() {
+            rewards.push(self.step(row, dt, tick));
+        }
+    }
+
     /// How the rollout ended (called after the last step).
     fn outcome(&self) -> Outcome;
 

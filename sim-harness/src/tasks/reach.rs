@@ -219,6 +219,36 @@ struct PointMass {
     qdd: f64,
 }
 
+impl PointMass {
+    /// One step of eq. 4.14 / 4.15 from `(q, q̇, q̈)`: the reward of the
+    /// state it starts from and the commanded acceleration, then the
+    /// semi-implicit Euler step.
+    #[inline(always)]
+    fn advance(
+        &self,
+        (q, qd, qdd): &mut (f64, f64, f64),
+        acceleration: f64,
+        dt: f64,
+        tick: usize,
+    ) -> f64 {
+        let c = &self.constants;
+        let mut reward = if tick <= self.half {
+            -c.c1 * acceleration * acceleration
+        } else {
+            let e = *q - c.goal;
+            -c.c2 * (e * e + *qd * *qd)
+        };
+        if c.c3 > 0.0 && tick == self.via_tick {
+            let e = *q - c.via_point;
+            reward -= c.c3 * e * e;
+        }
+        *qdd = acceleration;
+        *qd += dt * acceleration;
+        *q += dt * *qd;
+        reward
+    }
+}
+
 impl Plant for PointMass {
     fn begin(&mut self, _start: &[DesiredState]) {}
 
@@ -227,22 +257,26 @@ impl Plant for PointMass {
     }
 
     fn step(&mut self, command: &[DesiredState], dt: f64, tick: usize) -> f64 {
-        let c = &self.constants;
         let acceleration = command.first().map_or(0.0, |d| f64::from(d.acceleration));
-        let mut reward = if tick <= self.half {
-            -c.c1 * acceleration * acceleration
-        } else {
-            let e = self.q - c.goal;
-            -c.c2 * (e * e + self.qd * self.qd)
-        };
-        if c.c3 > 0.0 && tick == self.via_tick {
-            let e = self.q - c.via_point;
-            reward -= c.c3 * e * e;
-        }
-        self.qdd = acceleration;
-        self.qd += dt * acceleration;
-        self.q += dt * self.qd;
+        let mut state = (self.q, self.qd, self.qdd);
+        let reward = self.advance(&mut state, acceleration, dt, tick);
+        (self.q, self.qd, self.qdd) = state;
         reward
+    }
+
+    fn step_all(
+        &mut self,
+        commands: &[DesiredState],
+        dofs: usize,
+        dt: f64,
+        rewards: &mut Vec<f64>,
+    ) {
+        let mut state = (self.q, self.qd, self.qdd);
+        for (tick, row) in commands.chunks_exact(dofs.max(1)).enumerate() {
+            let acceleration = row.first().map_or(0.0, |d| f64::from(d.acceleration));
+            rewards.push(self.advance(&mut state, acceleration, dt, tick));
+        }
+        (self.q, self.qd, self.qdd) = state;
     }
 
     fn outcome(&self) -> Outcome {

@@ -1,0 +1,153 @@
+//! A whole movement's ticks at once, for a loop whose commands do not depend
+//! on what the plant does: an uncoupled policy, or any policy ticked
+//! without observations.
+//!
+//! [`Policy::ticks_open_loop_into`] is [`Policy::tick_into`] with no
+//! observation, tick after tick, bit for bit. What it saves is the tick's
+//! bookkeeping: a replayed tick checks its table's key, walks the host
+//! capacity's arrays for a number of dofs known only at run time and writes
+//! the whole [`TickOutput`], every tick; the transformation systems' own
+//! arithmetic is a chain of nine dependent operations a tick and a few
+//! more for the forcing term. For an uncoupled policy without a moving goal
+//! and with a table that fits, the key is checked once, the loop over the
+//! dofs has a length fixed at compile time (one instance per dof count up
+//! to four, the trainer's tasks), and the systems' states stay in
+//! registers over the movement. Everything else ticks one tick at a time.
+
+use super::{dot, Policy, TickOutput};
+use crate::phase_table::{PhaseEntry, PhaseTable};
+use crate::transform::DesiredState;
+
+impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N, M, E> {
+    /// Ticks the policy without an observation into `commands`, one row of
+    /// the policy's dofs a tick, as many ticks as it holds rows; while the
+    /// policy explores, also the deviates each tick added into the same
+    /// row of `deviates`, and then only as many ticks as that holds rows
+    /// too. Returns the number of ticks.
+    ///
+    /// Each row holds the bits of [`Policy::tick_into`]'s desired states
+    /// with `None` for the observation and the same `table`, and the policy
+    /// ends where as many of those ticks leave it (its state, phase, tick
+    /// count, noise and [`Policy::last_deviates`]).
+    pub fn ticks_open_loop_into<V, I>(
+        &mut self,
+        table: Option<&PhaseTable<V, I>>,
+        commands: &mut [DesiredState],
+        deviates: &mut [f32],
+    ) -> usize
+    where
+        V: AsRef<[f32]>,
+        I: AsRef<[PhaseEntry]>,
+    {
+        let dofs = usize::from(self.params.shape.dofs).max(1);
+        let mut ticks = commands.len() / dofs;
+        let exploring = self.noise.is_some();
+        if exploring {
+            ticks = ticks.min(deviates.len() / dofs);
+        }
+        let plain = self.params.shape.ext_dims == 0 && !self.dof_goals.any();
+        let fitting = table.filter(|t| plain && t.is_for(&self.phase_key()));
+        let done = match fitting {
+            Some(t) => match dofs {
+                1 => self.replay_open_loop::<1, V, I>(t, commands, deviates, ticks),
+                2 => self.replay_open_loop::<2, V, I>(t, commands, deviates, ticks),
+                3 => self.replay_open_loop::<3, V, I>(t, commands, deviates, ticks),
+                4 => self.replay_open_loop::<4, V, I>(t, commands, deviates, ticks),
+                _ => 0,
+            },
+            None => 0,
+        };
+        // Whatever the fast loop did not do: past the table's built ticks,
+        // without a table, or for a policy it does not cover.
+        let mut out = TickOutput::default();
+        let rows = commands.chunks_exact_mut(dofs).take(ticks).skip(done);
+        let mut deviate_rows = deviates.chunks_exact_mut(dofs).skip(done);
+        for row in rows {
+            self.tick_into(None, table, &mut out);
+            for (c, d) in row.iter_mut().zip(&out.desired) {
+                *c = *d;
+            }
+            if exploring {
+                if let Some(r) = deviate_rows.next() {
+                    for (r, d) in r.iter_mut().zip(&self.deviates) {
+                        *r = *d;
+                    }
+                }
+            }
+        }
+        ticks
+    }
+
+    /// The ticks of an uncoupled policy of `K` dofs without a moving goal
+    /// from `table`, whose key fits, into the first `ticks` rows of
+    /// `commands` (and `deviates` while exploring), until the table has no
+    /// entry for the tick or its phase differs; returns how many.
+    fn replay_open_loop<const K: usize, V, I>(
+        &mut self,
+        table: &PhaseTable<V, I>,
+        commands: &mut [DesiredState],
+        deviates: &mut [f32],
+        ticks: usize,
+    ) -> usize
+    where
+        V: AsRef<[f32]>,
+        I: AsRef<[PhaseEntry]>,
+    {
+        let (Some(states), Some(constants), Some(params)) = (
+            self.dofs.first_chunk_mut::<K>(),
+            self.dof_constants.first_chunk::<K>(),
+            self.params.dofs.first_chunk::<K>(),
+        ) else {
+            return 0;
+        };
+        let gains = self.gains;
+        let (dt_tau, alpha_z) = (gains.dt_tau, self.alpha_z);
+        let mut systems = *states;
+        let mut phase = self.phase;
+        let mut tick = self.ticks;
+        let mut noise = self.noise.as_mut();
+        let mut drawn = [0.0f32; K];
+        let mut deviate_rows = deviates.chunks_exact_mut(K);
+        let mut done = 0;
+        for row in commands.chunks_exact_mut(K).take(ticks) {
+            let z = phase.phase();
+            let Some(replayed) = table.at_built(tick, z) else {
+                break;
+            };
+            let (active, psi) = (replayed.shape, replayed.shape_values);
+            for ((((system, c), p), out), d) in systems
+                .iter_mut()
+                .zip(constants)
+                .zip(params)
+                .zip(row.iter_mut())
+                .zip(drawn.iter_mut())
+            {
+                let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
+                if let Some(n) = noise.as_deref_mut() {
+                    *d = n.next_deviate();
+                    f += *d;
+                }
+                *out = system.step(c, &gains, f);
+            }
+            if noise.is_some() {
+                if let Some(r) = deviate_rows.next() {
+                    for (r, d) in r.iter_mut().zip(&drawn) {
+                        *r = *d;
+                    }
+                }
+            }
+            phase.step(dt_tau, alpha_z);
+            tick = tick.saturating_add(1);
+            done += 1;
+        }
+        *states = systems;
+        self.phase = phase;
+        self.ticks = tick;
+        if done > 0 && self.noise.is_some() {
+            if let Some(last) = self.deviates.first_chunk_mut::<K>() {
+                *last = drawn;
+            }
+        }
+        done
+    }
+}
