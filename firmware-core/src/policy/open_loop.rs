@@ -47,15 +47,22 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         }
         let plain = self.params.shape.ext_dims == 0 && !self.dof_goals.any();
         let fitting = table.filter(|t| plain && t.is_for(&self.phase_key()));
-        let done = match fitting {
-            Some(t) => match dofs {
-                1 => self.replay_open_loop::<1, V, I>(t, commands, deviates, ticks),
-                2 => self.replay_open_loop::<2, V, I>(t, commands, deviates, ticks),
-                3 => self.replay_open_loop::<3, V, I>(t, commands, deviates, ticks),
-                4 => self.replay_open_loop::<4, V, I>(t, commands, deviates, ticks),
+        let done = match (fitting, exploring) {
+            (Some(t), false) => match dofs {
+                1 => self.replay_open_loop::<1, false, V, I>(t, commands, deviates, ticks),
+                2 => self.replay_open_loop::<2, false, V, I>(t, commands, deviates, ticks),
+                3 => self.replay_open_loop::<3, false, V, I>(t, commands, deviates, ticks),
+                4 => self.replay_open_loop::<4, false, V, I>(t, commands, deviates, ticks),
                 _ => 0,
             },
-            None => 0,
+            (Some(t), true) => match dofs {
+                1 => self.replay_open_loop::<1, true, V, I>(t, commands, deviates, ticks),
+                2 => self.replay_open_loop::<2, true, V, I>(t, commands, deviates, ticks),
+                3 => self.replay_open_loop::<3, true, V, I>(t, commands, deviates, ticks),
+                4 => self.replay_open_loop::<4, true, V, I>(t, commands, deviates, ticks),
+                _ => 0,
+            },
+            (None, _) => 0,
         };
         // Whatever the fast loop did not do: past the table's built ticks,
         // without a table, or for a policy it does not cover.
@@ -80,9 +87,17 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
 
     /// The ticks of an uncoupled policy of `K` dofs without a moving goal
     /// from `table`, whose key fits, into the first `ticks` rows of
-    /// `commands` (and `deviates` while exploring), until the table has no
-    /// entry for the tick or its phase differs; returns how many.
-    fn replay_open_loop<const K: usize, V, I>(
+    /// `commands` (and `deviates` if `EXPLORE`, which says whether the
+    /// policy explores), until the table has no entry for the tick or its
+    /// phase differs; returns how many.
+    ///
+    /// A tick draws its dofs' deviates before their forcing terms: they do
+    /// not depend on each other, and the draws come in the same order, so
+    /// the values are the same; but no call then sits between a forcing
+    /// term's sum and its use, which would keep the sum in memory (every
+    /// vector register is the caller's to save). Without exploration the
+    /// loop has no call at all.
+    fn replay_open_loop<const K: usize, const EXPLORE: bool, V, I>(
         &mut self,
         table: &PhaseTable<V, I>,
         commands: &mut [DesiredState],
@@ -114,22 +129,28 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             let Some(replayed) = table.at_built(tick, z) else {
                 break;
             };
+            if EXPLORE {
+                if let Some(n) = noise.as_deref_mut() {
+                    for d in drawn.iter_mut() {
+                        *d = n.next_deviate();
+                    }
+                }
+            }
             let (active, psi) = (replayed.shape, replayed.shape_values);
             for ((((system, c), p), out), d) in systems
                 .iter_mut()
                 .zip(constants)
                 .zip(params)
                 .zip(row.iter_mut())
-                .zip(drawn.iter_mut())
+                .zip(&drawn)
             {
                 let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
-                if let Some(n) = noise.as_deref_mut() {
-                    *d = n.next_deviate();
+                if EXPLORE {
                     f += *d;
                 }
                 *out = system.step(c, &gains, f);
             }
-            if noise.is_some() {
+            if EXPLORE {
                 if let Some(r) = deviate_rows.next() {
                     for (r, d) in r.iter_mut().zip(&drawn) {
                         *r = *d;
@@ -143,7 +164,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         *states = systems;
         self.phase = phase;
         self.ticks = tick;
-        if done > 0 && self.noise.is_some() {
+        if done > 0 && EXPLORE {
             if let Some(last) = self.deviates.first_chunk_mut::<K>() {
                 *last = drawn;
             }
