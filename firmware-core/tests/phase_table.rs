@@ -158,6 +158,9 @@ fn the_open_loop_ticks_are_the_ticks_with_and_without_a_table() {
         })));
         policy.reset();
         same_open_loop(&policy, Some(&t), 701);
+        // Past the table's end the noise goes on from the last replayed tick.
+        same_open_loop(&policy, Some(&t), 760);
+        same_open_loop(&policy, None, 30);
         for _ in 0..100 {
             policy.tick(None);
         }
