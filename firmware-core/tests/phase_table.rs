@@ -143,7 +143,14 @@ fn a_table_of_another_policy_is_ignored() {
 
 #[test]
 fn the_open_loop_ticks_are_the_ticks_with_and_without_a_table() {
-    for (dofs, coupling, ext) in [(1, 0, 0), (3, 0, 0), (4, 0, 0), (6, 0, 0), (3, 13, 3)] {
+    for (dofs, coupling, ext) in [
+        (1, 0, 0),
+        (3, 0, 0),
+        (4, 0, 0),
+        (7, 0, 0),
+        (8, 0, 0),
+        (3, 13, 3),
+    ] {
         let mut policy = Fixture::new(shaped(dofs, 10, coupling, ext, 1.4)).unwrap();
         let t = table(&policy, 701);
         // The whole movement from the table, past its end, and without it.

@@ -11,8 +11,9 @@
 //! more for the forcing term. For an uncoupled policy without a moving goal
 //! and with a table that fits, the key is checked once, the loop over the
 //! dofs has a length fixed at compile time (one instance per dof count up
-//! to four, the trainer's tasks), and the systems' states stay in
-//! registers over the movement. Everything else ticks one tick at a time.
+//! to eight, the host's capacity), and the systems' states stay in
+//! registers over the movement where they fit. Everything else ticks one
+//! tick at a time.
 
 use super::{dot, Policy, TickOutput};
 use crate::phase_table::{PhaseEntry, PhaseTable};
@@ -53,6 +54,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 2 => self.replay_open_loop::<2, false, V, I>(t, commands, deviates, ticks),
                 3 => self.replay_open_loop::<3, false, V, I>(t, commands, deviates, ticks),
                 4 => self.replay_open_loop::<4, false, V, I>(t, commands, deviates, ticks),
+                5 => self.replay_open_loop::<5, false, V, I>(t, commands, deviates, ticks),
+                6 => self.replay_open_loop::<6, false, V, I>(t, commands, deviates, ticks),
+                7 => self.replay_open_loop::<7, false, V, I>(t, commands, deviates, ticks),
+                8 => self.replay_open_loop::<8, false, V, I>(t, commands, deviates, ticks),
                 _ => 0,
             },
             (Some(t), true) => match dofs {
@@ -60,6 +65,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 2 => self.replay_open_loop::<2, true, V, I>(t, commands, deviates, ticks),
                 3 => self.replay_open_loop::<3, true, V, I>(t, commands, deviates, ticks),
                 4 => self.replay_open_loop::<4, true, V, I>(t, commands, deviates, ticks),
+                5 => self.replay_open_loop::<5, true, V, I>(t, commands, deviates, ticks),
+                6 => self.replay_open_loop::<6, true, V, I>(t, commands, deviates, ticks),
+                7 => self.replay_open_loop::<7, true, V, I>(t, commands, deviates, ticks),
+                8 => self.replay_open_loop::<8, true, V, I>(t, commands, deviates, ticks),
                 _ => 0,
             },
             (None, _) => 0,
