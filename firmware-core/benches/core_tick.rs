@@ -8,6 +8,10 @@
 //! runs its rollouts: the same output bits, without the basis's work.
 //! `phase_table_build`: building a coupled 7-dof policy's table, a Linux
 //! core's per-period share (250 ticks) and all 2,500 ticks.
+//! `open_loop`: a whole 750-tick movement per iteration, ticked at once
+//! from a phase table (`Policy::ticks_open_loop_into`) as the trainer runs
+//! an uncoupled policy's rollout; criterion's throughput is ticks per
+//! second, the time per tick the median over 750.
 //! `node_script`: the node's whole tick (frames in, policy, command encoding
 //! and segmentation) over the Cortex-M4F's frame script, computed and replayed.
 //! Run: `cargo bench -p firmware-core --bench core_tick` (add
@@ -16,7 +20,7 @@
 use core_fixtures::{phase_table, Fixture, FixtureTable};
 use criterion::measurement::WallTime;
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkGroup, Criterion};
-use firmware_core::Observation;
+use firmware_core::{DesiredState, Observation};
 
 /// One tick of `policy` per iteration, its movement restarted every 750
 /// ticks; fed `observations` if given; from `table` if given.
@@ -75,6 +79,29 @@ fn tick(c: &mut Criterion) {
     ] {
         let t = phase_table(&policy, 750);
         bench_ticks(&mut group, name, policy, observations, Some(&t));
+    }
+    group.finish();
+}
+
+/// A whole movement of 750 ticks per iteration, ticked at once from its
+/// phase table, for the uncoupled configurations (a) and (b).
+fn open_loop(c: &mut Criterion) {
+    let mut group = c.benchmark_group("open_loop");
+    group.throughput(criterion::Throughput::Elements(750));
+    let small = Fixture::new(core_fixtures::params(1, 10, 0, 0, 1.5)).unwrap();
+    for (name, mut policy) in [
+        ("a_1dof_10k_750_ticks", small),
+        ("b_7dof_31k_750_ticks", core_fixtures::plain_7dof()),
+    ] {
+        let t = phase_table(&policy, 750);
+        let dofs = usize::from(policy.shape().dofs);
+        let mut commands = vec![DesiredState::default(); 750 * dofs];
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                policy.reset();
+                black_box(policy.ticks_open_loop_into(Some(&t), &mut commands, &mut []))
+            })
+        });
     }
     group.finish();
 }
@@ -171,5 +198,5 @@ fn noise(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, tick, node, noise);
+criterion_group!(benches, tick, open_loop, node, noise);
 criterion_main!(benches);
