@@ -62,14 +62,21 @@ pub fn link_chain(q: &Joints) -> [Vec3; 8] {
     points
 }
 
+/// `(sin α, cos α)` of each joint's twist in [`DH`], computed once: the
+/// chain runs three times a control tick on the ideal plant (the cup's
+/// motion by central differences), and these were half its trigonometry.
+static TWISTS: std::sync::LazyLock<[(f64, f64); 7]> =
+    std::sync::LazyLock::new(|| DH.map(|(_, alpha, _)| (libm::sin(alpha), libm::cos(alpha))));
+
 /// The DH chain, calling `visit` with each frame's origin and orientation
 /// in the base frame, joint 1's first; the tool frame's at the end.
 fn chain(q: &Joints, mut visit: impl FnMut(&Vec3, &Mat3)) -> (Vec3, Mat3) {
     let mut r: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     let mut p: Vec3 = [0.0; 3];
-    for (&(a, alpha, d), &theta) in DH.iter().zip(q) {
-        let (st, ct) = (libm::sin(theta), libm::cos(theta));
-        let (sa, ca) = (libm::sin(alpha), libm::cos(alpha));
+    for ((&(a, _, d), &(sa, ca)), &theta) in DH.iter().zip(TWISTS.iter()).zip(q) {
+        // One argument reduction for both, with `sin`'s and `cos`'s bits
+        // (libm's `sincos` runs their kernels on the same reduction; tested).
+        let (st, ct) = libm::sincos(theta);
         let local: Mat3 = [
             [ct, -st * ca, st * sa],
             [st, ct * ca, -ct * sa],
@@ -271,6 +278,60 @@ pub fn to_cup_frame(r: &Mat3, v: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sincos_has_the_bits_of_sin_and_cos() {
+        let same = |x: f64| {
+            let (s, c) = libm::sincos(x);
+            let (s0, c0) = (libm::sin(x), libm::cos(x));
+            assert!(
+                s.to_bits() == s0.to_bits() || (s.is_nan() && s0.is_nan()),
+                "sin {x:e}"
+            );
+            assert!(
+                c.to_bits() == c0.to_bits() || (c.is_nan() && c0.is_nan()),
+                "cos {x:e}"
+            );
+        };
+        // Joint angles well past any joint's range, densely.
+        let n = 400_000;
+        for i in -n..=n {
+            same(f64::from(i) * (4.0 * core::f64::consts::PI / f64::from(n)));
+        }
+        // Every branch of the reduction: tiny (the two small-angle cut-offs
+        // differ), near the octants' edges, large, and not finite.
+        let mut x: f64 = 1e-300;
+        while x < 1e300 {
+            for v in [x, -x, x * (1.0 + 1e-15), x.next_up(), x.next_down()] {
+                same(v);
+            }
+            x *= 1.37;
+        }
+        for k in -64..=64 {
+            let edge = f64::from(k) * core::f64::consts::FRAC_PI_4;
+            for v in [edge, edge.next_up(), edge.next_down()] {
+                same(v);
+            }
+        }
+        for v in [
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MAX,
+        ] {
+            same(v);
+        }
+    }
+
+    #[test]
+    fn the_twists_are_libms_sines_and_cosines_of_the_dh_alphas() {
+        for (&(_, alpha, _), &(s, c)) in DH.iter().zip(TWISTS.iter()) {
+            assert_eq!(s.to_bits(), libm::sin(alpha).to_bits());
+            assert_eq!(c.to_bits(), libm::cos(alpha).to_bits());
+        }
+    }
 
     #[test]
     fn cartesian_to_joint_moves_the_cup_along_the_asked_axis_without_tilting_it() {
