@@ -436,11 +436,13 @@ fn run_open_loop(
     plant: &mut dyn Plant,
     policy: &mut HostPolicy,
     table: Option<&HostPhaseTable>,
-    (ticks, dofs, explored): (usize, usize, bool),
+    ticks: usize,
     commands: &mut Vec<firmware_core::DesiredState>,
     noise: &mut Vec<f32>,
     rewards: &mut Vec<f64>,
 ) {
+    let dofs = usize::from(policy.shape().dofs);
+    let explored = policy.exploration().is_some();
     // Every row is written over; the last rollout's length is kept rather
     // than zeroed again.
     commands.resize(ticks * dofs, firmware_core::DesiredState::default());
@@ -532,17 +534,16 @@ fn run(
     let mut state = Vec::new();
     let explored = options.exploration.is_some();
     if ext == 0 && trace.is_none() {
-        let mut commands = std::mem::take(&mut buffers.commands);
+        let commands = &mut buffers.commands;
         run_open_loop(
             plant,
             policy,
             table,
-            (ticks, dofs, explored),
-            &mut commands,
+            ticks,
+            commands,
             &mut noise,
             &mut rewards,
         );
-        buffers.commands = commands;
     } else {
         noise.clear();
         if explored {

@@ -49,28 +49,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let plain = self.params.shape.ext_dims == 0 && !self.dof_goals.any();
         let fitting = table.filter(|t| plain && t.is_for(&self.phase_key()));
         let done = match (fitting, exploring) {
-            (Some(t), false) => match dofs {
-                1 => self.replay_open_loop::<1, false, V, I>(t, commands, deviates, ticks),
-                2 => self.replay_open_loop::<2, false, V, I>(t, commands, deviates, ticks),
-                3 => self.replay_open_loop::<3, false, V, I>(t, commands, deviates, ticks),
-                4 => self.replay_open_loop::<4, false, V, I>(t, commands, deviates, ticks),
-                5 => self.replay_open_loop::<5, false, V, I>(t, commands, deviates, ticks),
-                6 => self.replay_open_loop::<6, false, V, I>(t, commands, deviates, ticks),
-                7 => self.replay_open_loop::<7, false, V, I>(t, commands, deviates, ticks),
-                8 => self.replay_open_loop::<8, false, V, I>(t, commands, deviates, ticks),
-                _ => 0,
-            },
-            (Some(t), true) => match dofs {
-                1 => self.replay_open_loop::<1, true, V, I>(t, commands, deviates, ticks),
-                2 => self.replay_open_loop::<2, true, V, I>(t, commands, deviates, ticks),
-                3 => self.replay_open_loop::<3, true, V, I>(t, commands, deviates, ticks),
-                4 => self.replay_open_loop::<4, true, V, I>(t, commands, deviates, ticks),
-                5 => self.replay_open_loop::<5, true, V, I>(t, commands, deviates, ticks),
-                6 => self.replay_open_loop::<6, true, V, I>(t, commands, deviates, ticks),
-                7 => self.replay_open_loop::<7, true, V, I>(t, commands, deviates, ticks),
-                8 => self.replay_open_loop::<8, true, V, I>(t, commands, deviates, ticks),
-                _ => 0,
-            },
+            (Some(t), false) => {
+                self.replay_open_loop_of::<false, V, I>(t, commands, deviates, ticks)
+            }
+            (Some(t), true) => self.replay_open_loop_of::<true, V, I>(t, commands, deviates, ticks),
             (None, _) => 0,
         };
         // Whatever the fast loop did not do: past the table's built ticks,
@@ -92,6 +74,33 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             }
         }
         ticks
+    }
+
+    /// [`Self::replay_open_loop`] with `K` the policy's dofs; 0 for a
+    /// policy of more dofs than it has instances for.
+    fn replay_open_loop_of<const EXPLORE: bool, V, I>(
+        &mut self,
+        table: &PhaseTable<V, I>,
+        commands: &mut [DesiredState],
+        deviates: &mut [f32],
+        ticks: usize,
+    ) -> usize
+    where
+        V: AsRef<[f32]>,
+        I: AsRef<[PhaseEntry]>,
+    {
+        let (c, d, t) = (commands, deviates, ticks);
+        match self.params.shape.dofs {
+            1 => self.replay_open_loop::<1, EXPLORE, V, I>(table, c, d, t),
+            2 => self.replay_open_loop::<2, EXPLORE, V, I>(table, c, d, t),
+            3 => self.replay_open_loop::<3, EXPLORE, V, I>(table, c, d, t),
+            4 => self.replay_open_loop::<4, EXPLORE, V, I>(table, c, d, t),
+            5 => self.replay_open_loop::<5, EXPLORE, V, I>(table, c, d, t),
+            6 => self.replay_open_loop::<6, EXPLORE, V, I>(table, c, d, t),
+            7 => self.replay_open_loop::<7, EXPLORE, V, I>(table, c, d, t),
+            8 => self.replay_open_loop::<8, EXPLORE, V, I>(table, c, d, t),
+            _ => 0,
+        }
     }
 
     /// The ticks of an uncoupled policy of `K` dofs without a moving goal

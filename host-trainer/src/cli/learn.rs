@@ -267,7 +267,7 @@ pub fn run(args: &Args) -> Result<()> {
     let task = host_trainer::tasks::on_plant(args.task, tracking);
     let init = initial(args.task, args.init.as_deref())?;
     let config = args.config(&init, tracking)?;
-    let outcome = match &args.transport {
+    let mut outcome = match &args.transport {
         Transport::InProcess => {
             let executor = SimExecutor {
                 task: task.as_ref(),
@@ -293,18 +293,14 @@ pub fn run(args: &Args) -> Result<()> {
             run_with(args, task.as_ref(), &init, &config, executor.as_ref())?
         }
     };
-    let policy = match &outcome.best_scored {
-        Some(best) => {
-            say!(
-                "the best-scored mean: after {} rollouts, return {:.6}",
-                best.point.rollout,
-                best.point.value
-            );
-            &best.policy
-        }
-        None => &outcome.policy,
-    };
-    write(&args.output, &policy.to_json())?;
+    if let Some(best) = outcome.keep_best_as_policy() {
+        say!(
+            "the best-scored mean: after {} rollouts, return {:.6}",
+            best.rollout,
+            best.value
+        );
+    }
+    write(&args.output, &outcome.policy.to_json())?;
     let curve_path = args.output.with_file_name("curve.csv");
     write(&curve_path, &curve_csv(&outcome.curve))?;
     let rollouts_path = args.output.with_file_name("rollouts.csv");

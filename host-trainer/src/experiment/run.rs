@@ -157,6 +157,17 @@ pub struct LearnOutcome {
     pub best_scored: Option<BestScored>,
 }
 
+impl LearnOutcome {
+    /// Makes the best-scored mean the run's policy, if the run kept one
+    /// ([`LearnConfig::keep_best_scored`]), and returns the point it scored;
+    /// otherwise the last mean stays the policy.
+    pub fn keep_best_as_policy(&mut self) -> Option<CurvePoint> {
+        let best = self.best_scored.take()?;
+        self.policy = best.policy;
+        Some(best.point)
+    }
+}
+
 /// The checkpoint layout this build writes (2: PoWER's memory keeps
 /// per-parameter weights instead of reward-to-go; 3: every exploratory
 /// rollout is recorded, not just each candidate's success; 4: the

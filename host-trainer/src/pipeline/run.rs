@@ -352,9 +352,7 @@ fn coupling_stage(
     let total = coupling.rollouts;
     let report = reporter(progress, format!("{}: coupling", config.task), total);
     let mut learning = learn(&task, start, &learn_config, &executor, None, report)?;
-    if let Some(best) = learning.best_scored.take() {
-        learning.policy = best.policy;
-    }
+    learning.keep_best_as_policy();
     Ok(CouplingStage {
         uncoupled,
         hand_tuned,
