@@ -12,7 +12,10 @@
 //! at the host capacity); `a1`: `a` at exactly its own capacity. With
 //! `--replay` after the tick count, `a`, `b` and `c` tick from a phase
 //! table built before the loop (`Policy::tick_replaying`), as the trainer's
-//! rollouts do.
+//! rollouts do. With `--open-loop` instead, `a` and `b` tick whole
+//! 750-tick movements from that table at once
+//! (`Policy::ticks_open_loop_into`, the trainer's uncoupled rollouts), with
+//! `--explore` exploring as the action-space learners do.
 
 use std::hint::black_box;
 use std::process::ExitCode;
@@ -25,7 +28,8 @@ fn main() -> ExitCode {
     // the README's figures are criterion's, `cargo bench --bench core_tick`).
     let flags: Vec<String> = args.collect();
     let timed = flags.iter().any(|f| f == "--time");
-    let replay = flags.iter().any(|f| f == "--replay");
+    let has = |flag: &str| flags.iter().any(|f| f == flag);
+    let replay = has("--replay");
     let start = std::time::Instant::now();
     let report = |which: &str, sum: f32| {
         println!("{ticks} ticks of configuration {which}: checksum {sum}");
@@ -59,6 +63,11 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
+    if has("--open-loop") {
+        let sum = open_loop(&mut policy, ticks, has("--explore"));
+        report(&which, sum);
+        return ExitCode::SUCCESS;
+    }
     let observations = core_fixtures::coupled_7dof_observations(750);
     let table = replay.then(|| core_fixtures::phase_table(&policy, 750));
     let sum = match &table {
@@ -90,6 +99,28 @@ fn run(
         }
         let o = observations.get(policy.ticks() as usize);
         sum += tick(policy, black_box(o)).desired[0].acceleration;
+    }
+    sum
+}
+
+/// `ticks` ticks of `policy` as whole movements from its phase table,
+/// exploring or not.
+#[inline(never)]
+fn open_loop(policy: &mut core_fixtures::Fixture, ticks: u32, explore: bool) -> f32 {
+    let table = core_fixtures::phase_table(policy, 750);
+    let dofs = usize::from(policy.shape().dofs);
+    policy.set_exploration(explore.then_some(firmware_core::Exploration {
+        seed: 7,
+        sigma: 0.5,
+    }));
+    let mut commands = vec![firmware_core::DesiredState::default(); 750 * dofs];
+    let mut deviates = vec![0.0f32; 750 * dofs];
+    let mut sum = 0.0f32;
+    let mut done = 0;
+    while done < ticks as usize {
+        policy.reset();
+        done += black_box(policy.ticks_open_loop_into(Some(&table), &mut commands, &mut deviates));
+        sum += commands[749 * dofs].acceleration;
     }
     sum
 }

@@ -33,6 +33,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
+use super::lanes::Lane;
 use super::spatial::{
     add, cross, mul, mul_t, scale, sub, Geom, Inertia, Mat3, Passed, Rigid, Spatial, Sym3, Trig,
     Turn, V3,
@@ -244,47 +245,53 @@ const WAM_TURNS: [Turn; DOFS] = match turns_of(&WAM_LINKS) {
 /// The arm's model: its links with an optional point payload on the tool,
 /// and the constants the recursions use.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Arm {
+///
+/// `Arm` is the model in `f64`; the plant that runs two rollouts at once
+/// holds its constants in the lanes of a vector ([`Arm::splat`]), and the
+/// recursions are the same generic code for both.
+pub struct Arm<S = f64> {
     links: [Link; DOFS],
     turns: [Turn; DOFS],
     bodies: [Body; DOFS],
     /// Into each link's body frame from its parent's (the base for link 1).
-    geom: [Geom; DOFS],
+    geom: [Geom<S>; DOFS],
     /// Each link's inertia in its body frame.
-    rigid: [Rigid; DOFS],
+    rigid: [Rigid<S>; DOFS],
     /// The same as general spatial inertias.
-    rigid_inertia: [Inertia; DOFS],
+    rigid_inertia: [Inertia<S>; DOFS],
     /// Link 7 has no child: its articulated inertia is its own, split once
     /// ([`Inertia::split`]); `None` for a massless link 7.
-    last: Option<(Spatial, f64, Passed)>,
+    last: Option<(Spatial<S>, S, Passed<S>)>,
     /// The tool frame's origin in link 7's body frame.
-    tool_offset: V3,
+    tool_offset: V3<S>,
 }
 
 /// The posture-only part shared by everything at one `q`: each joint's
 /// rotation and the tool's pose ([`Arm::posture`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Posture {
-    trig: [Trig; DOFS],
+pub struct Posture<S = f64> {
+    trig: [Trig<S>; DOFS],
     /// Link 7's body frame's axes in the base frame.
-    rot: Mat3,
+    rot: Mat3<S>,
     /// The tool frame's axes in the base frame.
-    tool_rot: Mat3,
+    tool_rot: Mat3<S>,
     /// The tool frame's origin in the base frame.
-    tool: V3,
+    tool: V3<S>,
 }
 
 /// The velocity part at one `q, q̇` ([`Arm::motion_into`]), each link's in
 /// its body frame: velocity `v_i`, velocity-product acceleration
 /// `c_i = v_i × S q̇_i` and bias force `p_i = v_i ×* I_i v_i`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Motion {
-    velocity: [Spatial; DOFS],
-    product: [Spatial; DOFS],
-    bias: [Spatial; DOFS],
+pub struct Motion<S = f64> {
+    velocity: [Spatial<S>; DOFS],
+    product: [Spatial<S>; DOFS],
+    bias: [Spatial<S>; DOFS],
 }
 
-impl Motion {
+// The scalar is the crate's own business: outside it these are `f64`.
+#[allow(private_bounds)]
+impl<S: Lane> Motion<S> {
     /// Nothing yet: what [`Arm::motion_into`] fills.
     pub const EMPTY: Self = Self {
         velocity: [Spatial::ZERO; DOFS],
@@ -297,20 +304,22 @@ impl Motion {
 /// ([`Arm::articulated_into`]): forward dynamics there for any velocity,
 /// torque and tip load in two O(n) passes.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Articulated {
+pub struct Articulated<S = f64> {
     /// `U_i = I^A_i S_i`, the articulated inertia's z column.
-    u: [Spatial; DOFS],
+    u: [Spatial<S>; DOFS],
     /// `1 / D_i`, `D_i = S_iᵀ U_i`.
-    inv_d: [f64; DOFS],
+    inv_d: [S; DOFS],
     /// `I^a_i = I^A_i − U_i U_iᵀ / D_i`, what link `i` passes to its parent.
-    passed: [Passed; DOFS],
+    passed: [Passed<S>; DOFS],
 }
 
-impl Articulated {
+// The scalar is the crate's own business: outside it these are `f64`.
+#[allow(private_bounds)]
+impl<S: Lane> Articulated<S> {
     /// Nothing yet: what [`Arm::articulated_into`] fills.
     pub const EMPTY: Self = Self {
         u: [Spatial::ZERO; DOFS],
-        inv_d: [0.0; DOFS],
+        inv_d: [S::ZERO; DOFS],
         passed: [Passed::ZERO; DOFS],
     };
 }
@@ -330,10 +339,10 @@ pub struct Response {
 
 /// The base accelerating upwards at `g` instead of gravity pulling down.
 /// Joint 1 turns about the base's z axis, so this is also link 1's.
-fn base_acceleration(gravity: f64) -> Spatial {
+fn base_acceleration<S: Lane>(gravity: f64) -> Spatial<S> {
     Spatial {
-        ang: [0.0; 3],
-        lin: [0.0, 0.0, GRAVITY * gravity],
+        ang: [S::ZERO; 3],
+        lin: [S::ZERO, S::ZERO, S::splat(GRAVITY * gravity)],
     }
 }
 
@@ -445,25 +454,7 @@ impl Arm {
     /// (one `sincos` each, most of this pass's cost) and the tool's pose,
     /// by the chain of body frames from the base.
     pub fn posture(&self, q: &JointVector) -> Posture {
-        let mut trig = [Trig::IDENTITY; DOFS];
-        let mut r: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        let mut o = [0.0; 3];
-        for (i, (t, g)) in trig.iter_mut().zip(&self.geom).enumerate() {
-            if g.shifted {
-                o = add(o, add(scale(r[0], g.a), scale(r[2], g.d)));
-            }
-            *t = Trig::of(q[i]);
-            r = t.columns(&g.turn.columns(&r));
-        }
-        let tool = add(o, mul(&r, self.tool_offset));
-        // Link 7's DH frame turns by its α, the tool plate by +π/2 more.
-        let tool_rot = Turn::Plus.columns(&self.turns[DOFS - 1].columns(&r));
-        Posture {
-            trig,
-            rot: r,
-            tool_rot,
-            tool,
-        }
+        self.posture_of(&(*q).into())
     }
 
     /// The velocity pass at `posture` with joint velocities `qd`, into
@@ -471,21 +462,7 @@ impl Arm {
     /// `p_i = v_i ×* I_i v_i` (the environment's load is added where it is
     /// known, in the passes that use these).
     pub fn motion_into(&self, posture: &Posture, qd: &JointVector, out: &mut Motion) {
-        self.velocity_pass(&posture.trig, qd, out);
-    }
-
-    /// [`Arm::motion_into`] from the joints' rotations alone.
-    fn velocity_pass(&self, trig: &[Trig; DOFS], qd: &JointVector, out: &mut Motion) {
-        let mut v = Spatial::ZERO;
-        for i in 0..DOFS {
-            if i > 0 {
-                v = self.geom[i].motion_in(&trig[i], &v);
-            }
-            v.ang[2] += qd[i];
-            out.velocity[i] = v;
-            out.product[i] = v.cross_joint(qd[i]);
-            out.bias[i] = v.cross_force(&self.rigid[i].apply(&v));
-        }
+        self.velocity_pass(&posture.trig, &(*qd).into(), out);
     }
 
     /// [`Arm::motion_into`] into a new value.
@@ -504,33 +481,7 @@ impl Arm {
     /// with `f` not to be used, if some `D_i` is not positive, which only a
     /// non-finite posture gives.
     pub fn articulated_into(&self, posture: &Posture, f: &mut Articulated) -> bool {
-        let Some((u, inv_d, passed)) = self.last else {
-            return false;
-        };
-        let last = DOFS - 1;
-        (f.u[last], f.inv_d[last], f.passed[last]) = (u, inv_d, passed);
-        let mut child = passed;
-        for i in (0..last).rev() {
-            // The child's articulated inertia summed straight into this
-            // link's own (one call site, so it is inlined and the 21
-            // entries stay out of memory).
-            let mut inertia = self.rigid_inertia[i];
-            child.add_to_parent(&self.geom[i + 1], &posture.trig[i + 1], &mut inertia);
-            if i == 0 {
-                // Link 1 passes nothing on: the fixed base takes it.
-                let Some((u, inv_d)) = inertia.axis() else {
-                    return false;
-                };
-                (f.u[i], f.inv_d[i]) = (u, inv_d);
-                break;
-            }
-            let Some((u, inv_d, passed)) = inertia.split() else {
-                return false;
-            };
-            (f.u[i], f.inv_d[i], f.passed[i]) = (u, inv_d, passed);
-            child = passed;
-        }
-        true
+        self.articulated_of_into(posture, f)
     }
 
     /// [`Arm::articulated_into`] into a new value; `None` where it fails.
@@ -581,35 +532,8 @@ impl Arm {
         tip: &TipLoad,
     ) -> JointVector {
         let wrench = self.tip_wrench(posture, tip);
-        let f = articulated;
-        let mut u = [0.0; DOFS];
-        let mut carried = Spatial::ZERO;
-        for i in (0..DOFS).rev() {
-            let mut p = motion.bias[i].plus(&carried);
-            if i == DOFS - 1 {
-                p = p.minus(&wrench);
-            }
-            let torque = tau[i] - p.ang[2];
-            u[i] = torque;
-            if i > 0 {
-                let passed = p
-                    .plus(&f.passed[i].apply_product(&motion.product[i]))
-                    .plus(&f.u[i].scaled(torque * f.inv_d[i]));
-                carried = self.geom[i].force_out(&posture.trig[i], &passed);
-            }
-        }
-        let mut a = base_acceleration(gravity);
-        let mut qdd = JointVector::zeros();
-        for i in 0..DOFS {
-            if i > 0 {
-                a = self.geom[i].motion_in(&posture.trig[i], &a);
-            }
-            a = a.plus(&motion.product[i]);
-            let acc = (u[i] - f.u[i].dot(&a)) * f.inv_d[i];
-            a.ang[2] += acc;
-            qdd[i] = acc;
-        }
-        qdd
+        let tau = (*tau).into();
+        JointVector::from(self.accelerations_of(posture, articulated, motion, &tau, gravity, &wrench))
     }
 
     /// The articulated-body algorithm's inward pass for the wrench `tip`
@@ -735,10 +659,12 @@ impl Arm {
             // model at the desired posture).
             let trig = core::array::from_fn(|i| Trig::of(q[i]));
             let mut motion = Motion::EMPTY;
-            self.velocity_pass(&trig, qd, &mut motion);
-            return self
-                .newton_euler(&trig, &motion, qdd, gravity, &Spatial::ZERO)
-                .0;
+            self.velocity_pass(&trig, &(*qd).into(), &mut motion);
+            let qdd = (*qdd).into();
+            return JointVector::from(
+                self.newton_euler(&trig, &motion, &qdd, gravity, &Spatial::ZERO)
+                    .0,
+            );
         }
         let posture = self.posture(q);
         let motion = self.motion(&posture, qd);
@@ -757,8 +683,11 @@ impl Arm {
         tip: &TipLoad,
     ) -> JointVector {
         let wrench = self.tip_wrench(posture, tip);
-        self.newton_euler(&posture.trig, motion, qdd, gravity, &wrench)
-            .0
+        let qdd = (*qdd).into();
+        JointVector::from(
+            self.newton_euler(&posture.trig, motion, &qdd, gravity, &wrench)
+                .0,
+        )
     }
 
     /// [`Arm::inverse_dynamics_in`] and the tool's motion at those
@@ -773,7 +702,9 @@ impl Arm {
         tip: &TipLoad,
     ) -> (JointVector, ToolMotion) {
         let wrench = self.tip_wrench(posture, tip);
-        let (tau, a) = self.newton_euler(&posture.trig, motion, qdd, gravity, &wrench);
+        let qdd = (*qdd).into();
+        let (tau, a) = self.newton_euler(&posture.trig, motion, &qdd, gravity, &wrench);
+        let tau = JointVector::from(tau);
         // Link 7's acceleration less the base's upward one (a uniform
         // field, the same at every point): the kinematic acceleration.
         let up = mul_t(&posture.rot, base_acceleration(gravity).lin);
@@ -782,41 +713,6 @@ impl Arm {
             lin: sub(a.lin, up),
         };
         (tau, self.tool_motion_from(posture, motion, &a))
-    }
-
-    /// The recursive Newton–Euler algorithm with the environment's wrench
-    /// on link 7 (its body frame): the torques and link 7's acceleration.
-    fn newton_euler(
-        &self,
-        trig: &[Trig; DOFS],
-        motion: &Motion,
-        qdd: &JointVector,
-        gravity: f64,
-        wrench: &Spatial,
-    ) -> (JointVector, Spatial) {
-        let mut a = base_acceleration(gravity);
-        let mut force = [Spatial::ZERO; DOFS];
-        for (i, f) in force.iter_mut().enumerate() {
-            if i > 0 {
-                a = self.geom[i].motion_in(&trig[i], &a);
-            }
-            a = a.plus(&motion.product[i]);
-            a.ang[2] += qdd[i];
-            *f = self.rigid[i].apply(&a).plus(&motion.bias[i]);
-        }
-        if let Some(last) = force.last_mut() {
-            *last = last.minus(wrench);
-        }
-        let mut tau = JointVector::zeros();
-        let mut carried = Spatial::ZERO;
-        for i in (0..DOFS).rev() {
-            let f = force[i].plus(&carried);
-            tau[i] = f.ang[2];
-            if i > 0 {
-                carried = self.geom[i].force_out(&trig[i], &f);
-            }
-        }
-        (tau, a)
     }
 
     /// `Jᵀ w`: the joint torques that balance nothing but the wrench `tip`
@@ -868,20 +764,255 @@ impl Arm {
         motion: &Motion,
         qdd: &JointVector,
     ) -> ToolMotion {
+        self.tool_kinematics(posture, motion, &(*qdd).into()).into()
+    }
+
+    /// The tool's motion from link 7's velocity in `motion` and its
+    /// acceleration `a`.
+    fn tool_motion_from(&self, posture: &Posture, motion: &Motion, a: &Spatial) -> ToolMotion {
+        self.tool_kinematics_from(posture, motion, a).into()
+    }
+
+    /// The tool frame's origin in the base frame.
+    pub fn tool_position(&self, q: &JointVector) -> Vector3<f64> {
+        vector(self.posture(q).tool)
+    }
+}
+
+/// The tool's pose and motion in the base frame, in the scalar of the
+/// recursions ([`ToolMotion`] in `f64`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ToolKinematics<S> {
+    pub(crate) position: V3<S>,
+    pub(crate) velocity: V3<S>,
+    pub(crate) acceleration: V3<S>,
+    /// By columns: the tool frame's axes.
+    pub(crate) rotation: Mat3<S>,
+    pub(crate) angular_velocity: V3<S>,
+    pub(crate) angular_acceleration: V3<S>,
+}
+
+impl From<ToolKinematics<f64>> for ToolMotion {
+    fn from(k: ToolKinematics<f64>) -> Self {
+        Self {
+            position: vector(k.position),
+            velocity: vector(k.velocity),
+            acceleration: vector(k.acceleration),
+            rotation: matrix(&k.rotation),
+            angular_velocity: vector(k.angular_velocity),
+            angular_acceleration: vector(k.angular_acceleration),
+        }
+    }
+}
+
+impl Arm {
+    /// This arm's constants in every lane of `S`: the model of a plant
+    /// that runs several rollouts at once.
+    pub(crate) fn splat<S: Lane>(&self) -> Arm<S> {
+        let geom = self.geom.map(|g| Geom {
+            a: S::splat(g.a),
+            d: S::splat(g.d),
+            turn: g.turn,
+            shifted: g.shifted,
+        });
+        let rigid = self.rigid.map(|r| r.splat::<S>());
+        Arm {
+            links: self.links,
+            turns: self.turns,
+            bodies: self.bodies,
+            geom,
+            rigid,
+            rigid_inertia: rigid.map(|r| r.inertia()),
+            last: self
+                .last
+                .map(|(u, inv_d, passed)| (u.splat(), S::splat(inv_d), passed.splat())),
+            tool_offset: self.tool_offset.map(S::splat),
+        }
+    }
+}
+
+/// The recursions, in one rollout's `f64` or in lanes ([`Lane`]); the
+/// `f64` methods above are these with `nalgebra`'s types at the edges.
+// The scalar is the crate's own business: outside it these are `f64`.
+#[allow(private_bounds)]
+impl<S: Lane> Arm<S> {
+    /// [`Arm::posture`].
+    pub(crate) fn posture_of(&self, q: &[S; DOFS]) -> Posture<S> {
+        let (one, zero) = (S::ONE, S::ZERO);
+        let mut trig = [Trig::IDENTITY; DOFS];
+        let mut r: Mat3<S> = [[one, zero, zero], [zero, one, zero], [zero, zero, one]];
+        let mut o = [zero; 3];
+        for (i, (t, g)) in trig.iter_mut().zip(&self.geom).enumerate() {
+            if g.shifted {
+                o = add(o, add(scale(r[0], g.a), scale(r[2], g.d)));
+            }
+            *t = Trig::of(q[i]);
+            r = t.columns(&g.turn.columns(&r));
+        }
+        let tool = add(o, mul(&r, self.tool_offset));
+        // Link 7's DH frame turns by its α, the tool plate by +π/2 more.
+        let tool_rot = Turn::Plus.columns(&self.turns[DOFS - 1].columns(&r));
+        Posture {
+            trig,
+            rot: r,
+            tool_rot,
+            tool,
+        }
+    }
+
+    /// [`Arm::motion_into`] from the joints' rotations alone.
+    pub(crate) fn velocity_pass(
+        &self,
+        trig: &[Trig<S>; DOFS],
+        qd: &[S; DOFS],
+        out: &mut Motion<S>,
+    ) {
+        let mut v = Spatial::ZERO;
+        for i in 0..DOFS {
+            if i > 0 {
+                v = self.geom[i].motion_in(&trig[i], &v);
+            }
+            v.ang[2] = v.ang[2] + qd[i];
+            out.velocity[i] = v;
+            out.product[i] = v.cross_joint(qd[i]);
+            out.bias[i] = v.cross_force(&self.rigid[i].apply(&v));
+        }
+    }
+
+    /// [`Arm::articulated_into`].
+    pub(crate) fn articulated_of_into(&self, posture: &Posture<S>, f: &mut Articulated<S>) -> bool {
+        let Some((u, inv_d, passed)) = self.last else {
+            return false;
+        };
+        let last = DOFS - 1;
+        (f.u[last], f.inv_d[last], f.passed[last]) = (u, inv_d, passed);
+        let mut child = passed;
+        for i in (0..last).rev() {
+            // The child's articulated inertia summed straight into this
+            // link's own (one call site, so it is inlined and the 21
+            // entries stay out of memory).
+            let mut inertia = self.rigid_inertia[i];
+            child.add_to_parent(&self.geom[i + 1], &posture.trig[i + 1], &mut inertia);
+            if i == 0 {
+                // Link 1 passes nothing on: the fixed base takes it.
+                let Some((u, inv_d)) = inertia.axis() else {
+                    return false;
+                };
+                (f.u[i], f.inv_d[i]) = (u, inv_d);
+                break;
+            }
+            let Some((u, inv_d, passed)) = inertia.split() else {
+                return false;
+            };
+            (f.u[i], f.inv_d[i], f.passed[i]) = (u, inv_d, passed);
+            child = passed;
+        }
+        true
+    }
+
+    /// [`Arm::accelerations`] with the environment's load on link 7 as
+    /// `wrench` in its body frame.
+    pub(crate) fn accelerations_of(
+        &self,
+        posture: &Posture<S>,
+        articulated: &Articulated<S>,
+        motion: &Motion<S>,
+        tau: &[S; DOFS],
+        gravity: f64,
+        wrench: &Spatial<S>,
+    ) -> [S; DOFS] {
+        let f = articulated;
+        let mut u = [S::ZERO; DOFS];
+        let mut carried = Spatial::ZERO;
+        for i in (0..DOFS).rev() {
+            let mut p = motion.bias[i].plus(&carried);
+            if i == DOFS - 1 {
+                p = p.minus(wrench);
+            }
+            let torque = tau[i] - p.ang[2];
+            u[i] = torque;
+            if i > 0 {
+                let passed = p
+                    .plus(&f.passed[i].apply_product(&motion.product[i]))
+                    .plus(&f.u[i].scaled(torque * f.inv_d[i]));
+                carried = self.geom[i].force_out(&posture.trig[i], &passed);
+            }
+        }
+        let mut a = base_acceleration(gravity);
+        let mut qdd = [S::ZERO; DOFS];
+        for i in 0..DOFS {
+            if i > 0 {
+                a = self.geom[i].motion_in(&posture.trig[i], &a);
+            }
+            a = a.plus(&motion.product[i]);
+            let acc = (u[i] - f.u[i].dot(&a)) * f.inv_d[i];
+            a.ang[2] = a.ang[2] + acc;
+            qdd[i] = acc;
+        }
+        qdd
+    }
+
+    /// The recursive Newton–Euler algorithm with the environment's wrench
+    /// on link 7 (its body frame): the torques and link 7's acceleration.
+    pub(crate) fn newton_euler(
+        &self,
+        trig: &[Trig<S>; DOFS],
+        motion: &Motion<S>,
+        qdd: &[S; DOFS],
+        gravity: f64,
+        wrench: &Spatial<S>,
+    ) -> ([S; DOFS], Spatial<S>) {
+        let mut a = base_acceleration(gravity);
+        let mut force = [Spatial::ZERO; DOFS];
+        for (i, f) in force.iter_mut().enumerate() {
+            if i > 0 {
+                a = self.geom[i].motion_in(&trig[i], &a);
+            }
+            a = a.plus(&motion.product[i]);
+            a.ang[2] = a.ang[2] + qdd[i];
+            *f = self.rigid[i].apply(&a).plus(&motion.bias[i]);
+        }
+        if let Some(last) = force.last_mut() {
+            *last = last.minus(wrench);
+        }
+        let mut tau = [S::ZERO; DOFS];
+        let mut carried = Spatial::ZERO;
+        for i in (0..DOFS).rev() {
+            let f = force[i].plus(&carried);
+            tau[i] = f.ang[2];
+            if i > 0 {
+                carried = self.geom[i].force_out(&trig[i], &f);
+            }
+        }
+        (tau, a)
+    }
+
+    /// [`Arm::tool_motion_in`].
+    pub(crate) fn tool_kinematics(
+        &self,
+        posture: &Posture<S>,
+        motion: &Motion<S>,
+        qdd: &[S; DOFS],
+    ) -> ToolKinematics<S> {
         let mut a = Spatial::ZERO;
         for i in 0..DOFS {
             if i > 0 {
                 a = self.geom[i].motion_in(&posture.trig[i], &a);
             }
             a = a.plus(&motion.product[i]);
-            a.ang[2] += qdd[i];
+            a.ang[2] = a.ang[2] + qdd[i];
         }
-        self.tool_motion_from(posture, motion, &a)
+        self.tool_kinematics_from(posture, motion, &a)
     }
 
     /// The tool's motion from link 7's velocity in `motion` and its
     /// acceleration `a`.
-    fn tool_motion_from(&self, posture: &Posture, motion: &Motion, a: &Spatial) -> ToolMotion {
+    pub(crate) fn tool_kinematics_from(
+        &self,
+        posture: &Posture<S>,
+        motion: &Motion<S>,
+        a: &Spatial<S>,
+    ) -> ToolKinematics<S> {
         let v = motion.velocity[DOFS - 1];
         let r = self.tool_offset;
         // The tool point's velocity and (classical) acceleration from the
@@ -889,19 +1020,14 @@ impl Arm {
         let velocity = add(v.lin, cross(v.ang, r));
         let acceleration = add(add(a.lin, cross(a.ang, r)), cross(v.ang, velocity));
         let rot = &posture.rot;
-        ToolMotion {
-            position: vector(posture.tool),
-            velocity: vector(mul(rot, velocity)),
-            acceleration: vector(mul(rot, acceleration)),
-            rotation: matrix(&posture.tool_rot),
-            angular_velocity: vector(mul(rot, v.ang)),
-            angular_acceleration: vector(mul(rot, a.ang)),
+        ToolKinematics {
+            position: posture.tool,
+            velocity: mul(rot, velocity),
+            acceleration: mul(rot, acceleration),
+            rotation: posture.tool_rot,
+            angular_velocity: mul(rot, v.ang),
+            angular_acceleration: mul(rot, a.ang),
         }
-    }
-
-    /// The tool frame's origin in the base frame.
-    pub fn tool_position(&self, q: &JointVector) -> Vector3<f64> {
-        vector(self.posture(q).tool)
     }
 }
 

@@ -5,6 +5,7 @@ pub mod arm_drive;
 pub mod demo;
 pub mod dynamics;
 pub mod joint_control;
+mod lanes;
 pub mod operational_space;
 pub mod physics;
 #[cfg(test)]

@@ -20,25 +20,37 @@
 //! Conventions: a spatial vector is `(angular, linear)` about the frame's
 //! origin; a matrix is stored by columns (`m[k]` is column `k`); a
 //! symmetric 3 × 3 matrix is `[xx, yy, zz, xy, xz, yz]`.
+//!
+//! Everything is generic over the scalar ([`Lane`]): one rollout's `f64`,
+//! or two rollouts side by side ([`super::lanes::F64x2`]) with each lane's
+//! bits those of its rollout alone. The geometry (which twist, whether a
+//! step translates) is the arm's, the same in every lane.
+
+use super::lanes::Lane;
 
 /// A 3-vector.
-pub(crate) type V3 = [f64; 3];
+pub(crate) type V3<S = f64> = [S; 3];
 /// A 3 × 3 matrix by columns.
-pub(crate) type Mat3 = [V3; 3];
+pub(crate) type Mat3<S = f64> = [V3<S>; 3];
 
-pub(crate) fn add(a: V3, b: V3) -> V3 {
+#[inline(always)]
+pub(crate) fn add<S: Lane>(a: V3<S>, b: V3<S>) -> V3<S> {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
-pub(crate) fn sub(a: V3, b: V3) -> V3 {
+#[inline(always)]
+pub(crate) fn sub<S: Lane>(a: V3<S>, b: V3<S>) -> V3<S> {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
-pub(crate) fn scale(a: V3, k: f64) -> V3 {
+#[inline(always)]
+pub(crate) fn scale<S: Lane>(a: V3<S>, k: S) -> V3<S> {
     [a[0] * k, a[1] * k, a[2] * k]
 }
-pub(crate) fn dot(a: V3, b: V3) -> f64 {
+#[inline(always)]
+pub(crate) fn dot<S: Lane>(a: V3<S>, b: V3<S>) -> S {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
-pub(crate) fn cross(a: V3, b: V3) -> V3 {
+#[inline(always)]
+pub(crate) fn cross<S: Lane>(a: V3<S>, b: V3<S>) -> V3<S> {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
@@ -46,26 +58,28 @@ pub(crate) fn cross(a: V3, b: V3) -> V3 {
     ]
 }
 /// `m v`.
-pub(crate) fn mul(m: &Mat3, v: V3) -> V3 {
+#[inline(always)]
+pub(crate) fn mul<S: Lane>(m: &Mat3<S>, v: V3<S>) -> V3<S> {
     add(add(scale(m[0], v[0]), scale(m[1], v[1])), scale(m[2], v[2]))
 }
 /// `mᵀ v`.
-pub(crate) fn mul_t(m: &Mat3, v: V3) -> V3 {
+#[inline(always)]
+pub(crate) fn mul_t<S: Lane>(m: &Mat3<S>, v: V3<S>) -> V3<S> {
     [dot(m[0], v), dot(m[1], v), dot(m[2], v)]
 }
 
 /// A spatial motion (angular velocity, velocity of the body point at the
 /// origin) or force (moment about the origin, force).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Spatial {
-    pub(crate) ang: V3,
-    pub(crate) lin: V3,
+pub(crate) struct Spatial<S = f64> {
+    pub(crate) ang: V3<S>,
+    pub(crate) lin: V3<S>,
 }
 
-impl Spatial {
+impl<S: Lane> Spatial<S> {
     pub(crate) const ZERO: Self = Self {
-        ang: [0.0; 3],
-        lin: [0.0; 3],
+        ang: [S::ZERO; 3],
+        lin: [S::ZERO; 3],
     };
 
     pub(crate) fn plus(&self, o: &Self) -> Self {
@@ -82,7 +96,7 @@ impl Spatial {
         }
     }
 
-    pub(crate) fn scaled(&self, k: f64) -> Self {
+    pub(crate) fn scaled(&self, k: S) -> Self {
         Self {
             ang: scale(self.ang, k),
             lin: scale(self.lin, k),
@@ -90,7 +104,7 @@ impl Spatial {
     }
 
     /// A motion paired with a force: power.
-    pub(crate) fn dot(&self, o: &Self) -> f64 {
+    pub(crate) fn dot(&self, o: &Self) -> S {
         dot(self.ang, o.ang) + dot(self.lin, o.lin)
     }
 
@@ -105,10 +119,20 @@ impl Spatial {
     /// The velocity-product acceleration `self × (S q̇)` of a body moving
     /// with `self` whose joint turns about z at `qd`: only x and y
     /// components.
-    pub(crate) fn cross_joint(&self, qd: f64) -> Self {
+    pub(crate) fn cross_joint(&self, qd: S) -> Self {
         Self {
-            ang: [self.ang[1] * qd, -self.ang[0] * qd, 0.0],
-            lin: [self.lin[1] * qd, -self.lin[0] * qd, 0.0],
+            ang: [self.ang[1] * qd, -self.ang[0] * qd, S::ZERO],
+            lin: [self.lin[1] * qd, -self.lin[0] * qd, S::ZERO],
+        }
+    }
+}
+
+impl Spatial {
+    /// This vector in every lane.
+    pub(crate) fn splat<S: Lane>(&self) -> Spatial<S> {
+        Spatial {
+            ang: self.ang.map(S::splat),
+            lin: self.lin.map(S::splat),
         }
     }
 }
@@ -141,7 +165,7 @@ impl Turn {
     }
 
     /// `Rx(α) v`.
-    pub(crate) fn apply(self, v: V3) -> V3 {
+    pub(crate) fn apply<S: Lane>(self, v: V3<S>) -> V3<S> {
         match self {
             Self::Zero => v,
             Self::Plus => [v[0], -v[2], v[1]],
@@ -150,7 +174,7 @@ impl Turn {
     }
 
     /// `Rx(α)ᵀ v`.
-    pub(crate) fn undo(self, v: V3) -> V3 {
+    pub(crate) fn undo<S: Lane>(self, v: V3<S>) -> V3<S> {
         match self {
             Self::Zero => v,
             Self::Plus => [v[0], v[2], -v[1]],
@@ -159,8 +183,8 @@ impl Turn {
     }
 
     /// `m Rx(α)`: the columns permuted.
-    pub(crate) fn columns(self, m: &Mat3) -> Mat3 {
-        let neg = |v: V3| [-v[0], -v[1], -v[2]];
+    pub(crate) fn columns<S: Lane>(self, m: &Mat3<S>) -> Mat3<S> {
+        let neg = |v: V3<S>| [-v[0], -v[1], -v[2]];
         match self {
             Self::Zero => *m,
             Self::Plus => [m[0], m[2], neg(m[1])],
@@ -169,7 +193,7 @@ impl Turn {
     }
 
     /// `Rx m Rxᵀ` for a symmetric `m`.
-    pub(crate) fn sym(self, m: &Sym3) -> Sym3 {
+    pub(crate) fn sym<S: Lane>(self, m: &Sym3<S>) -> Sym3<S> {
         let [xx, yy, zz, xy, xz, yz] = *m;
         match self {
             Self::Zero => *m,
@@ -179,7 +203,7 @@ impl Turn {
     }
 
     /// `Rx m Rxᵀ` for `m` by rows (`m[r][c]`).
-    fn rows(self, m: &[V3; 3]) -> [V3; 3] {
+    fn rows<S: Lane>(self, m: &[V3<S>; 3]) -> [V3<S>; 3] {
         let [[b00, b01, b02], [b10, b11, b12], [b20, b21, b22]] = *m;
         match self {
             Self::Zero => *m,
@@ -192,31 +216,32 @@ impl Turn {
 /// The constant part of the step from a link's parent body frame into its
 /// own: the parent's DH translation `(a, 0, d)` and turn `Rx(α)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Geom {
-    pub(crate) a: f64,
-    pub(crate) d: f64,
+pub(crate) struct Geom<S = f64> {
+    pub(crate) a: S,
+    pub(crate) d: S,
     pub(crate) turn: Turn,
     /// `a` or `d` is not zero (the WAM has three such steps).
     pub(crate) shifted: bool,
 }
 
-impl Geom {
+impl<S: Lane> Geom<S> {
     /// The base into link 1's body frame: nothing but `Rz(θ₁)`.
     pub(crate) const BASE: Self = Self {
-        a: 0.0,
-        d: 0.0,
+        a: S::ZERO,
+        d: S::ZERO,
         turn: Turn::Zero,
         shifted: false,
     };
 
     /// `p × v` for `p = (a, 0, d)`.
-    fn p_cross(&self, v: V3) -> V3 {
+    #[inline(always)]
+    fn p_cross(&self, v: V3<S>) -> V3<S> {
         let (a, d) = (self.a, self.d);
         [-d * v[1], d * v[0] - a * v[2], a * v[1]]
     }
 
     /// A motion of the parent body frame in the child's, turned by `t`.
-    pub(crate) fn motion_in(&self, t: &Trig, m: &Spatial) -> Spatial {
+    pub(crate) fn motion_in(&self, t: &Trig<S>, m: &Spatial<S>) -> Spatial<S> {
         let mut v = m.lin;
         if self.shifted {
             // The velocity of the point at the child's origin: v − p × ω.
@@ -229,7 +254,7 @@ impl Geom {
     }
 
     /// A force of the child body frame, turned by `t`, in the parent's.
-    pub(crate) fn force_out(&self, t: &Trig, f: &Spatial) -> Spatial {
+    pub(crate) fn force_out(&self, t: &Trig<S>, f: &Spatial<S>) -> Spatial<S> {
         let lin = self.turn.apply(t.apply(f.lin));
         let mut ang = self.turn.apply(t.apply(f.ang));
         if self.shifted {
@@ -241,34 +266,35 @@ impl Geom {
 
 /// One joint's angle: `Rz(θ)` and the double angle an inertia turns by.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Trig {
-    pub(crate) c: f64,
-    pub(crate) s: f64,
-    c2: f64,
-    s2: f64,
+pub(crate) struct Trig<S = f64> {
+    pub(crate) c: S,
+    pub(crate) s: S,
+    c2: S,
+    s2: S,
 }
 
-impl Trig {
+impl<S: Lane> Trig<S> {
     pub(crate) const IDENTITY: Self = Self {
-        c: 1.0,
-        s: 0.0,
-        c2: 1.0,
-        s2: 0.0,
+        c: S::ONE,
+        s: S::ZERO,
+        c2: S::ONE,
+        s2: S::ZERO,
     };
 
-    pub(crate) fn of(theta: f64) -> Self {
+    pub(crate) fn of(theta: S) -> Self {
         // One argument reduction for both: the same bits as `sin`, `cos`.
-        let (s, c) = libm::sincos(theta);
+        let (s, c) = theta.sincos();
         Self {
             c,
             s,
             c2: c * c - s * s,
-            s2: 2.0 * s * c,
+            s2: S::splat(2.0) * s * c,
         }
     }
 
     /// `Rz(θ) v`.
-    pub(crate) fn apply(&self, v: V3) -> V3 {
+    #[inline(always)]
+    pub(crate) fn apply(&self, v: V3<S>) -> V3<S> {
         [
             self.c * v[0] - self.s * v[1],
             self.s * v[0] + self.c * v[1],
@@ -277,7 +303,8 @@ impl Trig {
     }
 
     /// `Rz(θ)ᵀ v`.
-    pub(crate) fn undo(&self, v: V3) -> V3 {
+    #[inline(always)]
+    pub(crate) fn undo(&self, v: V3<S>) -> V3<S> {
         [
             self.c * v[0] + self.s * v[1],
             self.c * v[1] - self.s * v[0],
@@ -286,7 +313,7 @@ impl Trig {
     }
 
     /// `m Rz(θ)`: columns 0 and 1 mixed.
-    pub(crate) fn columns(&self, m: &Mat3) -> Mat3 {
+    pub(crate) fn columns(&self, m: &Mat3<S>) -> Mat3<S> {
         [
             add(scale(m[0], self.c), scale(m[1], self.s)),
             sub(scale(m[1], self.c), scale(m[0], self.s)),
@@ -296,26 +323,28 @@ impl Trig {
 
     /// The xy block of `Rz m Rzᵀ` for a symmetric block `(xx, yy, xy)`:
     /// its mean is invariant, its traceless part turns by `2θ`.
-    fn block(&self, xx: f64, yy: f64, xy: f64) -> (f64, f64, f64) {
-        let (mean, dif) = (0.5 * (xx + yy), 0.5 * (xx - yy));
+    fn block(&self, xx: S, yy: S, xy: S) -> (S, S, S) {
+        let half = S::splat(0.5);
+        let (mean, dif) = (half * (xx + yy), half * (xx - yy));
         let dif2 = dif * self.c2 - xy * self.s2;
         let xy2 = dif * self.s2 + xy * self.c2;
         (mean + dif2, mean - dif2, xy2)
     }
 
     /// `Rz m Rzᵀ` for a symmetric `m`.
-    fn sym(&self, m: &Sym3) -> Sym3 {
+    fn sym(&self, m: &Sym3<S>) -> Sym3<S> {
         let [xx, yy, zz, xy, xz, yz] = *m;
         let (xx, yy, xy) = self.block(xx, yy, xy);
-        let [xz, yz, _] = self.apply([xz, yz, 0.0]);
+        let [xz, yz, _] = self.apply([xz, yz, S::ZERO]);
         [xx, yy, zz, xy, xz, yz]
     }
 }
 
 /// A symmetric 3 × 3 matrix, `[xx, yy, zz, xy, xz, yz]`.
-pub(crate) type Sym3 = [f64; 6];
+pub(crate) type Sym3<S = f64> = [S; 6];
 
-fn sym_mul(m: &Sym3, v: V3) -> V3 {
+#[inline(always)]
+fn sym_mul<S: Lane>(m: &Sym3<S>, v: V3<S>) -> V3<S> {
     let [xx, yy, zz, xy, xz, yz] = *m;
     [
         xx * v[0] + xy * v[1] + xz * v[2],
@@ -324,7 +353,8 @@ fn sym_mul(m: &Sym3, v: V3) -> V3 {
     ]
 }
 
-fn sym_add(a: &Sym3, b: &Sym3) -> Sym3 {
+#[inline(always)]
+fn sym_add<S: Lane>(a: &Sym3<S>, b: &Sym3<S>) -> Sym3<S> {
     [
         a[0] + b[0],
         a[1] + b[1],
@@ -337,12 +367,12 @@ fn sym_add(a: &Sym3, b: &Sym3) -> Sym3 {
 
 /// A rigid body's inertia in its body frame, as the recursions use it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Rigid {
-    pub(crate) mass: f64,
+pub(crate) struct Rigid<S = f64> {
+    pub(crate) mass: S,
     /// First moment, mass times the centre of mass.
-    pub(crate) first: V3,
+    pub(crate) first: V3<S>,
     /// Inertia about the frame's origin.
-    pub(crate) about_origin: Sym3,
+    pub(crate) about_origin: Sym3<S>,
 }
 
 impl Rigid {
@@ -366,9 +396,21 @@ impl Rigid {
         }
     }
 
+    /// This body in every lane.
+    pub(crate) fn splat<S: Lane>(&self) -> Rigid<S> {
+        Rigid {
+            mass: S::splat(self.mass),
+            first: self.first.map(S::splat),
+            about_origin: self.about_origin.map(S::splat),
+        }
+    }
+}
+
+impl<S: Lane> Rigid<S> {
     /// The force it takes to accelerate the body by the motion `m` (also
     /// its momentum at the velocity `m`).
-    pub(crate) fn apply(&self, m: &Spatial) -> Spatial {
+    #[inline(always)]
+    pub(crate) fn apply(&self, m: &Spatial<S>) -> Spatial<S> {
         Spatial {
             ang: add(sym_mul(&self.about_origin, m.ang), cross(self.first, m.lin)),
             lin: sub(scale(m.lin, self.mass), cross(self.first, m.ang)),
@@ -376,14 +418,14 @@ impl Rigid {
     }
 
     /// As a general spatial inertia.
-    pub(crate) fn inertia(&self) -> Inertia {
+    pub(crate) fn inertia(&self) -> Inertia<S> {
         let [hx, hy, hz] = self.first;
-        let m = self.mass;
+        let (m, zero) = (self.mass, S::ZERO);
         Inertia {
             a: self.about_origin,
             // B = [h]×, by rows.
-            b: [[0.0, -hz, hy], [hz, 0.0, -hx], [-hy, hx, 0.0]],
-            c: [m, m, m, 0.0, 0.0, 0.0],
+            b: [[zero, -hz, hy], [hz, zero, -hx], [-hy, hx, zero]],
+            c: [m, m, m, zero, zero, zero],
         }
     }
 }
@@ -392,13 +434,14 @@ impl Rigid {
 /// rows): the force `(A ω + B v, Bᵀ ω + C v)` it takes to accelerate by
 /// the motion `(ω, v)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Inertia {
-    pub(crate) a: Sym3,
-    pub(crate) b: [V3; 3],
-    pub(crate) c: Sym3,
+pub(crate) struct Inertia<S = f64> {
+    pub(crate) a: Sym3<S>,
+    pub(crate) b: [V3<S>; 3],
+    pub(crate) c: Sym3<S>,
 }
 
-impl Inertia {
+impl<S: Lane> Inertia<S> {
+    #[inline(always)]
     pub(crate) fn add(&mut self, o: &Self) {
         self.a = sym_add(&self.a, &o.a);
         self.c = sym_add(&self.c, &o.c);
@@ -411,7 +454,7 @@ impl Inertia {
     /// `U = I S` (its z column) and what the body passes to its parent,
     /// `I − U Uᵀ / D` with `D = Sᵀ U`, whose z row and column are zero:
     /// `None` if `D` is not positive (a non-finite posture).
-    pub(crate) fn split(&self) -> Option<(Spatial, f64, Passed)> {
+    pub(crate) fn split(&self) -> Option<(Spatial<S>, S, Passed<S>)> {
         let [xx, yy, _, xy, xz, yz] = self.a;
         let [b0, b1, b2] = self.b;
         let (u, inv_d) = self.axis()?;
@@ -435,39 +478,51 @@ impl Inertia {
 
     /// `U = I S` and `1 / D` alone ([`Inertia::split`] without what is
     /// passed on).
-    pub(crate) fn axis(&self) -> Option<(Spatial, f64)> {
+    pub(crate) fn axis(&self) -> Option<(Spatial<S>, S)> {
         let [_, _, zz, _, xz, yz] = self.a;
         let d = zz;
-        if !(d > 0.0 && d.is_finite()) {
+        if !d.all_positive_finite() {
             return None;
         }
         let u = Spatial {
             ang: [xz, yz, zz],
             lin: self.b[2],
         };
-        Some((u, 1.0 / d))
+        Some((u, S::ONE / d))
     }
 }
 
 /// An articulated inertia with zero z row and column (what a link passes to
 /// its parent): `A`'s xy block `[xx, yy, xy]`, `B`'s rows 0 and 1, `C`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Passed {
-    a: [f64; 3],
-    b: [V3; 2],
-    c: Sym3,
+pub(crate) struct Passed<S = f64> {
+    a: [S; 3],
+    b: [V3<S>; 2],
+    c: Sym3<S>,
 }
 
 impl Passed {
+    /// This inertia in every lane.
+    pub(crate) fn splat<S: Lane>(&self) -> Passed<S> {
+        Passed {
+            a: self.a.map(S::splat),
+            b: self.b.map(|r| r.map(S::splat)),
+            c: self.c.map(S::splat),
+        }
+    }
+}
+
+impl<S: Lane> Passed<S> {
     pub(crate) const ZERO: Self = Self {
-        a: [0.0; 3],
-        b: [[0.0; 3]; 2],
-        c: [0.0; 6],
+        a: [S::ZERO; 3],
+        b: [[S::ZERO; 3]; 2],
+        c: [S::ZERO; 6],
     };
 
     /// `self m` for a velocity-product acceleration `m` (zero z
     /// components, [`Spatial::cross_joint`]).
-    pub(crate) fn apply_product(&self, m: &Spatial) -> Spatial {
+    #[inline(always)]
+    pub(crate) fn apply_product(&self, m: &Spatial<S>) -> Spatial<S> {
         let [xx, yy, xy] = self.a;
         let [b0, b1] = self.b;
         let [c_xx, c_yy, _, c_xy, c_xz, c_yz] = self.c;
@@ -476,7 +531,7 @@ impl Passed {
             ang: [
                 xx * w0 + xy * w1 + b0[0] * v0 + b0[1] * v1,
                 xy * w0 + yy * w1 + b1[0] * v0 + b1[1] * v1,
-                0.0,
+                S::ZERO,
             ],
             lin: [
                 b0[0] * w0 + b1[0] * w1 + c_xx * v0 + c_xy * v1,
@@ -488,30 +543,33 @@ impl Passed {
 
     /// Adds this inertia of the child body frame, turned by `t`, to its
     /// `parent`'s ([`Passed::in_parent`]).
-    pub(crate) fn add_to_parent(&self, g: &Geom, t: &Trig, parent: &mut Inertia) {
+    #[inline(always)]
+    pub(crate) fn add_to_parent(&self, g: &Geom<S>, t: &Trig<S>, parent: &mut Inertia<S>) {
         parent.add(&self.in_parent(g, t));
     }
 
     /// This inertia of the child body frame, turned by `t`, in the parent's
     /// (`Xᵀ I X`): rotated by `Rz(θ)` exploiting the zero row and column,
     /// permuted by the turn, then moved to the parent's origin.
-    pub(crate) fn in_parent(&self, g: &Geom, t: &Trig) -> Inertia {
+    #[inline(always)]
+    pub(crate) fn in_parent(&self, g: &Geom<S>, t: &Trig<S>) -> Inertia<S> {
         let (axx, ayy, axy) = t.block(self.a[0], self.a[1], self.a[2]);
         let [b0, b1] = self.b;
         // B's xy block: the mean and the antisymmetric part are
         // invariant, the traceless symmetric part turns by 2θ.
-        let mean = 0.5 * (b0[0] + b1[1]);
-        let anti = 0.5 * (b0[1] - b1[0]);
-        let (dif, sym) = (0.5 * (b0[0] - b1[1]), 0.5 * (b0[1] + b1[0]));
+        let (half, zero) = (S::splat(0.5), S::ZERO);
+        let mean = half * (b0[0] + b1[1]);
+        let anti = half * (b0[1] - b1[0]);
+        let (dif, sym) = (half * (b0[0] - b1[1]), half * (b0[1] + b1[0]));
         let dif2 = dif * t.c2 - sym * t.s2;
         let sym2 = dif * t.s2 + sym * t.c2;
-        let [b02, b12, _] = t.apply([b0[2], b1[2], 0.0]);
+        let [b02, b12, _] = t.apply([b0[2], b1[2], zero]);
         let b = [
             [mean + dif2, sym2 + anti, b02],
             [sym2 - anti, mean - dif2, b12],
-            [0.0; 3],
+            [zero; 3],
         ];
-        let a = [axx, ayy, 0.0, axy, 0.0, 0.0];
+        let a = [axx, ayy, zero, axy, zero, zero];
         let c = t.sym(&self.c);
         let mut out = Inertia {
             a: g.turn.sym(&a),
@@ -525,10 +583,11 @@ impl Passed {
     }
 }
 
-impl Inertia {
+impl<S: Lane> Inertia<S> {
     /// Moves the reference point from `p = (a, 0, d)` to the origin:
     /// `A' = A + Z + Zᵀ − p× C p×` with `Z = p× Bᵀ`, `B' = B + p× C`.
-    fn translate(&mut self, a: f64, d: f64) {
+    #[inline(always)]
+    fn translate(&mut self, a: S, d: S) {
         let [c_xx, c_yy, c_zz, c_xy, c_xz, c_yz] = self.c;
         let rows_c = [[c_xx, c_xy, c_xz], [c_xy, c_yy, c_yz], [c_xz, c_yz, c_zz]];
         // W = p× C by rows: p× = [[0, −d, 0], [d, 0, −a], [0, a, 0]].
@@ -540,6 +599,7 @@ impl Inertia {
         let [b0, b1, b2] = self.b;
         // Z = p× Bᵀ by rows (the rows of Bᵀ are B's columns).
         let col = |k: usize| [b0[k], b1[k], b2[k]];
+        let two = S::splat(2.0);
         let z = [
             scale(col(1), -d),
             sub(scale(col(0), d), scale(col(2), a)),
@@ -555,9 +615,9 @@ impl Inertia {
         let wp_yz = -a * w[1][1];
         let [xx, yy, zz, xy, xz, yz] = self.a;
         self.a = [
-            xx + 2.0 * z[0][0] - wp_xx,
-            yy + 2.0 * z[1][1] - wp_yy,
-            zz + 2.0 * z[2][2] - wp_zz,
+            xx + two * z[0][0] - wp_xx,
+            yy + two * z[1][1] - wp_yy,
+            zz + two * z[2][2] - wp_zz,
             xy + z[0][1] + z[1][0] - wp_xy,
             xz + z[0][2] + z[2][0] - wp_xz,
             yz + z[1][2] + z[2][1] - wp_yz,
