@@ -12,7 +12,10 @@ use firmware_core::{default_constants, HostParams, HostPolicy, PolicyShape};
 use sim_harness::optimum::benchmark_params;
 use sim_harness::tasks::ball_in_cup::{demo, BallInCup, Tracking};
 use sim_harness::tasks::reach::Benchmark;
-use sim_harness::{rollout, rollout_cached, PhaseCache, RolloutOptions, Task};
+use sim_harness::{
+    rollout, rollout_cached, rollout_cached_into, rollout_pair_cached_into, PhaseCache,
+    RolloutBuffers, RolloutOptions, Task,
+};
 
 /// A policy of `task`'s shape that starts where the bundled demonstration
 /// starts and ends where it ends, with shape weights and coupling gains set.
@@ -106,5 +109,61 @@ fn rollouts(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rollouts);
+/// The realistic plant's rollouts as the trainer runs them, kernels
+/// replayed: one at a time, and two at a time
+/// (`rollout_pair_cached_into`: the joint-space arms in the lanes of one
+/// vector; the Cartesian law has no lanes yet, so its pairs run one after
+/// the other). Throughput is rollouts per second.
+fn realistic_pairs(c: &mut Criterion) {
+    let mut group = c.benchmark_group("realistic");
+    let options = |seed: u64| RolloutOptions {
+        seed,
+        perturbation_scale: 1.0,
+        ..RolloutOptions::default()
+    };
+    let (o1, o2) = (options(1), options(2));
+    let cases = [
+        (
+            "e_ball_in_cup_3x31_13c",
+            BallInCup::cartesian().with_tracking(Tracking::Realistic),
+            demo::cartesian(),
+            13,
+        ),
+        (
+            "f_ball_in_cup_joint_7x31",
+            BallInCup::joint().with_tracking(Tracking::Realistic),
+            demo::joint().unwrap(),
+            0,
+        ),
+    ];
+    for (name, task, demo, coupling) in cases {
+        let mut cache = PhaseCache::new();
+        let (mut pa, mut pb) = (
+            policy_for(&task, &demo, 31, coupling),
+            policy_for(&task, &demo, 31, coupling),
+        );
+        let (mut ba, mut bb) = (RolloutBuffers::default(), RolloutBuffers::default());
+        group.throughput(criterion::Throughput::Elements(1));
+        group.bench_function(format!("{name}_replayed"), |b| {
+            b.iter(|| {
+                black_box(rollout_cached_into(&task, &mut pa, &mut cache, &o1, &mut ba).unwrap())
+            })
+        });
+        group.throughput(criterion::Throughput::Elements(2));
+        group.bench_function(format!("{name}_replayed_pairs"), |b| {
+            b.iter(|| {
+                black_box(rollout_pair_cached_into(
+                    &task,
+                    [&mut pa, &mut pb],
+                    &mut cache,
+                    [&o1, &o2],
+                    [&mut ba, &mut bb],
+                ))
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, rollouts, realistic_pairs);
 criterion_main!(benches);

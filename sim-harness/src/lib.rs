@@ -32,11 +32,12 @@ pub mod tasks;
 
 pub use demo::{Channel, DemoError, DemoErrorKind, Demonstration, WriteOptions};
 pub use rollout::{
-    rollout, rollout_cached, rollout_cached_into, PhaseCache, RolloutBuffers, RolloutError,
-    RolloutOptions, RolloutResult, RolloutSummary, Trace, VisionModel, DT,
+    rollout, rollout_cached, rollout_cached_into, rollout_pair_cached_into, PhaseCache,
+    RolloutBuffers, RolloutError, RolloutOptions, RolloutResult, RolloutSummary, Trace,
+    VisionModel, DT,
 };
 pub use task::{
-    ticks_for, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout,
-    TaskParameter,
+    ticks_for, ExternalState, Outcome, Plant, PlantPair, RewardTransform, Task, TaskInfo,
+    TaskLayout, TaskParameter,
 };
 pub use tasks::TaskId;

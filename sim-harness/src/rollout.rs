@@ -427,40 +427,45 @@ impl RolloutSummary {
     }
 }
 
-/// The ticks of a policy that reads no observation, all of them first
-/// ([`firmware_core::Policy::ticks_open_loop_into`]: the same commands and
-/// deviates as ticking it step by step), then the plant's steps over them:
-/// an uncoupled policy's commands do not depend on the plant.
-#[inline]
-fn run_open_loop(
-    plant: &mut dyn Plant,
-    policy: &mut HostPolicy,
-    table: Option<&HostPhaseTable>,
-    ticks: usize,
-    commands: &mut Vec<firmware_core::DesiredState>,
-    noise: &mut Vec<f32>,
-    rewards: &mut Vec<f64>,
-) {
-    let dofs = usize::from(policy.shape().dofs);
-    let explored = policy.exploration().is_some();
-    // Every row is written over; the last rollout's length is kept rather
-    // than zeroed again.
-    commands.resize(ticks * dofs, firmware_core::DesiredState::default());
-    noise.resize(if explored { ticks * dofs } else { 0 }, 0.0);
-    policy.ticks_open_loop_into(table, commands, noise);
-    plant.step_all(commands, dofs, DT, rewards);
+/// A rollout set up to run: its policy at the start of its movement, its
+/// plant placed, its vision model, its phase table and the vectors it
+/// fills taken out of its buffers (a vector behind a reference reloads its
+/// length at every push), handed back by [`Prepared::finish`].
+struct Prepared<'a> {
+    plant: &'a mut dyn Plant,
+    core: Core<'a>,
 }
 
-// Never inlined into its two callers, so a profiler can count a rollout's
-// loop by this one name (`--toggle-collect='sim_harness::rollout::run'`).
-#[inline(never)]
-fn run(
+/// Everything of a [`Prepared`] rollout but its plant.
+struct Core<'a> {
+    policy: &'a mut HostPolicy,
+    table: Option<&'a HostPhaseTable>,
+    vision: Vision,
+    dofs: usize,
+    ext: usize,
+    ticks: usize,
+    explored: bool,
+    transform: RewardTransform,
+    rewards: Vec<f64>,
+    noise: Vec<f32>,
+    history: Vec<ExternalState>,
+    commands: &'a mut Vec<firmware_core::DesiredState>,
+    slots: (
+        &'a mut Vec<f64>,
+        &'a mut Vec<f32>,
+        &'a mut Vec<ExternalState>,
+    ),
+}
+
+/// Checks `policy` against `task`, sets its exploration, resets it and
+/// places a fresh plant from `options`' seed in `buffers`.
+fn prepare<'a>(
     task: &dyn Task,
-    policy: &mut HostPolicy,
-    cache: Option<&mut PhaseCache>,
+    policy: &'a mut HostPolicy,
+    table: Option<&'a HostPhaseTable>,
     options: &RolloutOptions,
-    buffers: &mut RolloutBuffers,
-) -> Result<RolloutSummary, RolloutError> {
+    buffers: &'a mut RolloutBuffers,
+) -> Result<Prepared<'a>, RolloutError> {
     let layout = task.layout();
     let shape = policy.shape();
     let dofs = usize::from(shape.dofs);
@@ -485,28 +490,130 @@ fn run(
     }
     policy.reset();
 
+    let RolloutBuffers {
+        rewards: rewards_slot,
+        exploration_noise: noise_slot,
+        external: history_slot,
+        commands,
+        plant,
+    } = buffers;
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let plant = task.plant_in(&mut rng, options.perturbation_scale, &mut buffers.plant);
+    let plant = task.plant_in(&mut rng, options.perturbation_scale, plant);
     let mut start = [firmware_core::DesiredState::default(); 8];
     for (s, p) in start.iter_mut().zip(&policy.params().dofs).take(dofs) {
         s.position = p.start;
     }
     plant.begin(start.get(..dofs).unwrap_or(&[]));
-    let mut vision = Vision::new(options.vision, options.seed);
     let ticks = layout.ticks();
-    let recorded_dims = layout.ext_dims.min(3);
-    let table = cache.and_then(|c| c.table_for(policy, ticks));
-    // The buffers' vectors as locals for the loop (a vector behind a
-    // reference reloads its length at every push), handed back after it.
-    let mut rewards = std::mem::take(&mut buffers.rewards);
-    let mut noise = std::mem::take(&mut buffers.exploration_noise);
-    let mut history = std::mem::take(&mut buffers.external);
+    let mut rewards = std::mem::take(rewards_slot);
+    let noise = std::mem::take(noise_slot);
+    let mut history = std::mem::take(history_slot);
     rewards.clear();
     rewards.reserve(ticks);
     history.clear();
     if ext > 0 {
         history.reserve(ticks);
     }
+    Ok(Prepared {
+        plant,
+        core: Core {
+            policy,
+            table,
+            vision: Vision::new(options.vision, options.seed),
+            dofs,
+            ext,
+            ticks,
+            explored: options.exploration.is_some(),
+            transform: layout.reward_transform,
+            rewards,
+            noise,
+            history,
+            commands,
+            slots: (rewards_slot, noise_slot, history_slot),
+        },
+    })
+}
+
+impl Core<'_> {
+    /// Whether the policy's commands do not depend on the plant.
+    fn open_loop(&self) -> bool {
+        self.ext == 0
+    }
+
+    /// The whole movement's commands (and deviates) of an open-loop
+    /// policy, into the buffers.
+    fn tick_open_loop(&mut self) {
+        let (dofs, ticks) = (self.dofs, self.ticks);
+        // Every row is written over; the last rollout's length is kept
+        // rather than zeroed again.
+        self.commands
+            .resize(ticks * dofs, firmware_core::DesiredState::default());
+        let noise = if self.explored { ticks * dofs } else { 0 };
+        self.noise.resize(noise, 0.0);
+        self.policy
+            .ticks_open_loop_into(self.table, self.commands, &mut self.noise);
+    }
+
+    /// The closed loop's start: no deviates yet.
+    fn start_closed_loop(&mut self) {
+        self.noise.clear();
+        if self.explored {
+            self.noise.reserve(self.ticks * self.dofs);
+        }
+    }
+
+    /// The core's tick `tick` of the closed loop into `out`, the vision's
+    /// observation of `external` (the plant's external state now) first.
+    fn tick(&mut self, tick: usize, external: Option<ExternalState>, out: &mut TickOutput<8>) {
+        let observation = if self.ext > 0 {
+            self.history.push(external.unwrap_or_default());
+            self.vision.observe(tick, &self.history, self.ext)
+        } else {
+            None
+        };
+        self.policy.tick_into(observation.as_ref(), self.table, out);
+        if let Some(drawn) = self.policy.last_deviates() {
+            // A push per dof: `extend_from_slice` calls `memcpy` for the
+            // tick's one to eight values.
+            for &d in drawn {
+                self.noise.push(d);
+            }
+        }
+    }
+}
+
+impl Prepared<'_> {
+    /// The vectors back into the buffers; the summary.
+    fn finish(self, trace: Option<Trace>) -> RolloutSummary {
+        let c = self.core;
+        let (rewards, noise, history) = c.slots;
+        *rewards = c.rewards;
+        *noise = c.noise;
+        *history = c.history;
+        RolloutSummary {
+            outcome: self.plant.outcome(),
+            transform: c.transform,
+            trace,
+            explored: c.explored,
+        }
+    }
+}
+
+// Never inlined into its two callers, so a profiler can count a rollout's
+// loop by this one name (`--toggle-collect='sim_harness::rollout::run'`).
+#[inline(never)]
+fn run(
+    task: &dyn Task,
+    policy: &mut HostPolicy,
+    cache: Option<&mut PhaseCache>,
+    options: &RolloutOptions,
+    buffers: &mut RolloutBuffers,
+) -> Result<RolloutSummary, RolloutError> {
+    let ticks = task.layout().ticks();
+    let table = cache.and_then(|c| c.table_for(policy, ticks));
+    let Prepared { plant, mut core } = prepare(task, policy, table, options, buffers)?;
+    let layout = task.layout();
+    let recorded_dims = layout.ext_dims.min(3);
     let mut trace = options.record.then(|| {
         let mut columns = vec!["t".to_string()];
         for name in &task.info().dofs {
@@ -532,40 +639,16 @@ fn run(
         }
     });
     let mut state = Vec::new();
-    let explored = options.exploration.is_some();
-    if ext == 0 && trace.is_none() {
-        let commands = &mut buffers.commands;
-        run_open_loop(
-            plant,
-            policy,
-            table,
-            ticks,
-            commands,
-            &mut noise,
-            &mut rewards,
-        );
+    if core.open_loop() && trace.is_none() {
+        core.tick_open_loop();
+        plant.step_all(core.commands, core.dofs, DT, &mut core.rewards);
     } else {
-        noise.clear();
-        if explored {
-            noise.reserve(ticks * dofs);
-        }
+        core.start_closed_loop();
         let mut out = TickOutput::default();
         for tick in 0..ticks {
-            let observation = if ext > 0 {
-                history.push(plant.external().unwrap_or_default());
-                vision.observe(tick, &history, ext)
-            } else {
-                None
-            };
-            policy.tick_into(observation.as_ref(), table, &mut out);
-            let commands = out.desired.get(..dofs).unwrap_or(&[]);
-            if let Some(drawn) = policy.last_deviates() {
-                // A push per dof: `extend_from_slice` calls `memcpy` for the
-                // tick's one to eight values.
-                for &d in drawn {
-                    noise.push(d);
-                }
-            }
+            let external = if core.ext > 0 { plant.external() } else { None };
+            core.tick(tick, external, &mut out);
+            let commands = out.desired.get(..core.dofs).unwrap_or(&[]);
             if let Some(trace) = trace.as_mut() {
                 state.clear();
                 plant.state(&mut state);
@@ -587,18 +670,128 @@ fn run(
             if let Some(row) = trace.as_mut().and_then(|t| t.rows.last_mut()) {
                 row.push(reward);
             }
-            rewards.push(reward);
+            core.rewards.push(reward);
         }
     }
-    buffers.rewards = rewards;
-    buffers.exploration_noise = noise;
-    buffers.external = history;
-    Ok(RolloutSummary {
-        outcome: plant.outcome(),
-        transform: layout.reward_transform,
-        trace,
-        explored,
-    })
+    Ok(Prepared { plant, core }.finish(trace))
+}
+
+/// [`rollout_cached_into`] of two rollouts on `task`, `policies[l]` with
+/// `options[l]` into `buffers[l]`: the same two results, bit for bit, as
+/// one call each. Where the task's plant can run two rollouts at once
+/// ([`Plant::with_pair`]: the realistic ball-in-cup arm, in the lanes of a
+/// vector) and both policies replay the same phase table, the two run tick
+/// by tick together; otherwise one after the other.
+pub fn rollout_pair_cached_into(
+    task: &dyn Task,
+    policies: [&mut HostPolicy; 2],
+    cache: &mut PhaseCache,
+    options: [&RolloutOptions; 2],
+    buffers: [&mut RolloutBuffers; 2],
+) -> [Result<RolloutSummary, RolloutError>; 2] {
+    let [pa, pb] = policies;
+    let [ba, bb] = buffers;
+    let alone = |pa: &mut HostPolicy, pb: &mut HostPolicy, cache: &mut PhaseCache, ba, bb| {
+        [
+            run(task, pa, Some(&mut *cache), options[0], ba),
+            run(task, pb, Some(cache), options[1], bb),
+        ]
+    };
+    let ticks = task.layout().ticks();
+    if options.iter().any(|o| o.record) {
+        return alone(pa, pb, cache, ba, bb);
+    }
+    let Some(table) = cache.table_for(pa, ticks) else {
+        return alone(pa, pb, cache, ba, bb);
+    };
+    if !pb.fits_phase_table(table) {
+        return alone(pa, pb, cache, ba, bb);
+    }
+    let (ra, rb) = (
+        prepare(task, pa, Some(table), options[0], ba),
+        prepare(task, pb, Some(table), options[1], bb),
+    );
+    let (mut ra, mut rb) = match (ra, rb) {
+        (Ok(a), Ok(b)) => (a, b),
+        (a, b) => {
+            // A rollout its task refuses fails before it starts, alone; the
+            // other runs alone too.
+            return [a, b].map(|r| r.map(|p| p.run_alone()));
+        }
+    };
+    let paired = run_together(&mut ra, &mut rb);
+    if !paired {
+        return [Ok(ra.run_alone()), Ok(rb.run_alone())];
+    }
+    [Ok(ra.finish(None)), Ok(rb.finish(None))]
+}
+
+impl Prepared<'_> {
+    /// The rest of [`run`] for a rollout without a trace.
+    fn run_alone(self) -> RolloutSummary {
+        let Prepared { plant, mut core } = self;
+        let c = &mut core;
+        if c.open_loop() {
+            c.tick_open_loop();
+            plant.step_all(c.commands, c.dofs, DT, &mut c.rewards);
+        } else {
+            c.start_closed_loop();
+            let mut out = TickOutput::default();
+            for tick in 0..c.ticks {
+                let external = if c.ext > 0 { plant.external() } else { None };
+                c.tick(tick, external, &mut out);
+                let commands = out.desired.get(..c.dofs).unwrap_or(&[]);
+                let reward = plant.step(commands, DT, tick);
+                c.rewards.push(reward);
+            }
+        }
+        Prepared { plant, core }.finish(None)
+    }
+}
+
+/// Two prepared rollouts of one task, their plants stepped together
+/// ([`Plant::with_pair`]); `false`, with neither run, if the plants cannot
+/// be paired.
+// Never inlined, so a profiler counts the paired loop by this name.
+#[inline(never)]
+fn run_together(a: &mut Prepared<'_>, b: &mut Prepared<'_>) -> bool {
+    let (ca, cb) = (&mut a.core, &mut b.core);
+    let ticks = ca.ticks.min(cb.ticks);
+    let open = ca.open_loop() && cb.open_loop();
+    let mut outs = [TickOutput::default(), TickOutput::default()];
+    let mut steps = |pair: &mut dyn crate::task::PlantPair| {
+        // Nothing is ticked before the plants are paired: unpaired, each
+        // rollout runs alone from its start.
+        if open {
+            ca.tick_open_loop();
+            cb.tick_open_loop();
+        } else {
+            ca.start_closed_loop();
+            cb.start_closed_loop();
+        }
+        let (da, db) = (ca.dofs.max(1), cb.dofs.max(1));
+        for tick in 0..ticks {
+            let rewards = if open {
+                let (ra, rb) = (
+                    ca.commands.get(tick * da..(tick + 1) * da).unwrap_or(&[]),
+                    cb.commands.get(tick * db..(tick + 1) * db).unwrap_or(&[]),
+                );
+                pair.step([ra, rb], DT, tick)
+            } else {
+                let [oa, ob] = &mut outs;
+                ca.tick(tick, pair.external(0), oa);
+                cb.tick(tick, pair.external(1), ob);
+                let commands = [
+                    oa.desired.get(..ca.dofs).unwrap_or(&[]),
+                    ob.desired.get(..cb.dofs).unwrap_or(&[]),
+                ];
+                pair.step(commands, DT, tick)
+            };
+            ca.rewards.push(rewards[0]);
+            cb.rewards.push(rewards[1]);
+        }
+    };
+    a.plant.with_pair(&mut *b.plant, &mut steps)
 }
 
 #[cfg(test)]

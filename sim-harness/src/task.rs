@@ -234,6 +234,28 @@ pub trait Plant {
 
     /// The plant as [`std::any::Any`], for [`Task::plant_in`] to tell its kind.
     fn as_any_mut(&mut self) -> &mut dyn std::any::Any;
+
+    /// Runs `f` with this plant and `other`, another rollout's plant of
+    /// the same task, stepped together ([`PlantPair`]), if this plant can
+    /// run two rollouts at once, and returns whether it did. Each plant
+    /// then steps as it would alone, bit for bit, and after `f` each is
+    /// whole again (its [`Plant::outcome`] and [`Plant::state`] as
+    /// alone). The default cannot: the realistic ball-in-cup plants can,
+    /// running the two arms in the lanes of a vector.
+    fn with_pair(&mut self, other: &mut dyn Plant, f: &mut dyn FnMut(&mut dyn PlantPair)) -> bool {
+        let _ = (other, f);
+        false
+    }
+}
+
+/// Two rollouts' plants stepped together ([`Plant::with_pair`]); plant 0
+/// is the one `with_pair` was called on.
+pub trait PlantPair {
+    /// [`Plant::external`] of plant `lane`.
+    fn external(&self, lane: usize) -> Option<ExternalState>;
+
+    /// [`Plant::step`] of both, `commands[l]` to plant `l`: their rewards.
+    fn step(&mut self, commands: [&[DesiredState]; 2], dt: f64, tick: usize) -> [f64; 2];
 }
 
 /// Which task: the identity every tool selects tasks by (`--task NAME` on

@@ -12,7 +12,9 @@
 use firmware_core::DesiredState;
 use nalgebra::Vector3;
 
-use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, TipLoad, DOFS};
+use super::dynamics::{
+    Arm, Articulated, JointVector, Motion, Posture, TipLoad, ToolKinematics, DOFS,
+};
 use super::joint_control::{JointControl, JointTarget, WAM_JOINT_CONTROL};
 use super::operational_space::{CupTarget, OperationalSpace, GAINS};
 use super::physics::{CupMotion, Vec3};
@@ -55,12 +57,48 @@ pub const CARTESIAN_SEED: [f64; DOFS] = [-0.44, 1.41, 0.71, 2.33, -2.12, -2.28, 
 
 /// How the robot turns the core's commands into torques.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Law {
+pub(super) enum Law {
     /// The WAM's joint controller; the commands are joint states.
     Joint(JointControl),
     /// Operational-space control; the commands are cup states relative to
     /// [`CARTESIAN_ORIGIN`].
     Cartesian(OperationalSpace),
+}
+
+impl Law {
+    /// The cup's motion in the task's coordinates from the tool's.
+    pub(super) fn cup_motion(&self, m: &ToolKinematics<f64>) -> CupMotion {
+        let origin = match self {
+            Law::Joint(_) => [0.0; 3],
+            Law::Cartesian(_) => CARTESIAN_ORIGIN,
+        };
+        // The tool's rotation is by columns, the cup's by rows.
+        let r = |i: usize, j: usize| m.rotation[j][i];
+        CupMotion {
+            position: core::array::from_fn(|k| m.position[k] - origin[k]),
+            velocity: m.velocity,
+            acceleration: m.acceleration,
+            rotation: [
+                [r(0, 0), r(0, 1), r(0, 2)],
+                [r(1, 0), r(1, 1), r(1, 2)],
+                [r(2, 0), r(2, 1), r(2, 2)],
+            ],
+            angular_velocity: m.angular_velocity,
+        }
+    }
+}
+
+/// What an [`ArmDrive`] is, beside what follows from it (its posture,
+/// inertias and motion).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct DriveState {
+    pub(super) law: Law,
+    pub(super) q: JointVector,
+    pub(super) qd: JointVector,
+    pub(super) qdd: JointVector,
+    pub(super) tau: JointVector,
+    pub(super) failed_periods: u32,
+    pub(super) stopped: bool,
 }
 
 /// Why the arm cannot start.
@@ -152,6 +190,11 @@ impl ArmDrive {
         Ok(Self::new(Law::Cartesian(law), q))
     }
 
+    /// The rigid-body model the drive integrates.
+    pub(super) fn arm(&self) -> &Arm {
+        &self.arm
+    }
+
     /// Joint positions.
     pub fn q(&self) -> &JointVector {
         &self.q
@@ -160,25 +203,38 @@ impl ArmDrive {
     /// The cup's motion now, in the task's coordinates (the Cartesian
     /// task's relative to [`CARTESIAN_ORIGIN`]).
     pub fn cup(&self) -> CupMotion {
-        let m = self
-            .arm
-            .tool_motion_in(&self.posture, &self.motion, &self.qdd);
-        let origin = match self.law {
-            Law::Joint(_) => Vector3::zeros(),
-            Law::Cartesian(_) => Vector3::from(CARTESIAN_ORIGIN),
-        };
-        let r = m.rotation;
-        CupMotion {
-            position: (m.position - origin).into(),
-            velocity: m.velocity.into(),
-            acceleration: m.acceleration.into(),
-            rotation: [
-                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-            ],
-            angular_velocity: m.angular_velocity.into(),
+        let qdd = self.qdd.into();
+        let m = self.arm.tool_kinematics(&self.posture, &self.motion, &qdd);
+        self.law.cup_motion(&m)
+    }
+
+    /// What the drive is, beside what follows from it.
+    pub(super) fn state(&self) -> DriveState {
+        DriveState {
+            law: self.law,
+            q: self.q,
+            qd: self.qd,
+            qdd: self.qdd,
+            tau: self.tau,
+            failed_periods: self.failed_periods,
+            stopped: self.stopped,
         }
+    }
+
+    /// The drive in `state`, with the posture, inertias and motion that
+    /// follow from it: those of the drive [`ArmDrive::state`] was taken
+    /// from, bit for bit (the same functions of the same values).
+    pub(super) fn from_state(state: DriveState) -> Self {
+        let mut drive = Self::new(state.law, state.q);
+        drive.qd = state.qd;
+        drive.qdd = state.qdd;
+        drive.tau = state.tau;
+        drive.failed_periods = state.failed_periods;
+        drive.stopped = state.stopped;
+        drive
+            .arm
+            .motion_into(&drive.posture, &drive.qd, &mut drive.motion);
+        drive
     }
 
     /// The controller's torque for this control period, from the core's
@@ -186,14 +242,7 @@ impl ArmDrive {
     pub fn command(&mut self, command: &[DesiredState]) {
         let tau = match &self.law {
             Law::Joint(control) => {
-                let f = |g: fn(&DesiredState) -> f32| {
-                    JointVector::from_fn(|j, _| command.get(j).map_or(0.0, |s| f64::from(g(s))))
-                };
-                let target = JointTarget {
-                    q: f(|s| s.position),
-                    qd: f(|s| s.velocity),
-                    qdd: f(|s| s.acceleration),
-                };
+                let target = joint_target(command);
                 Some(control.torque(&self.arm, &self.q, &self.qd, &target).tau)
             }
             Law::Cartesian(law) => {
@@ -237,11 +286,7 @@ impl ArmDrive {
         if self.stopped {
             return;
         }
-        let pull = -Vector3::from(string) * BALL_MASS;
-        let tip = TipLoad {
-            force: pull,
-            moment: Vector3::zeros(),
-        };
+        let tip = string_load(string);
         let qdd = self.arm.accelerations(
             &self.posture,
             &self.articulated,
@@ -252,9 +297,7 @@ impl ArmDrive {
         );
         let qd = self.qd + qdd * dt;
         let q = self.q + qd * dt;
-        let sane = qdd.iter().all(|v| v.is_finite())
-            && qd.iter().all(|v| v.abs() <= SAFETY_SPEED)
-            && q.iter().all(|v| v.is_finite());
+        let sane = sane_step(&qdd, &qd, &q);
         let posture = self.arm.posture(&q);
         if sane && self.arm.articulated_into(&posture, &mut self.articulated) {
             (self.q, self.qd, self.qdd, self.posture) = (q, qd, qdd, posture);
@@ -270,6 +313,35 @@ impl ArmDrive {
         }
         self.arm
             .motion_into(&self.posture, &self.qd, &mut self.motion);
+    }
+}
+
+/// Whether a physics step to `q, q̇` with `q̈` leaves the arm at a finite
+/// state with no joint faster than [`SAFETY_SPEED`].
+pub(super) fn sane_step(qdd: &JointVector, qd: &JointVector, q: &JointVector) -> bool {
+    qdd.iter().all(|v| v.is_finite())
+        && qd.iter().all(|v| v.abs() <= SAFETY_SPEED)
+        && q.iter().all(|v| v.is_finite())
+}
+
+/// The joint controller's target in the core's `command`.
+pub(super) fn joint_target(command: &[DesiredState]) -> JointTarget {
+    let f = |g: fn(&DesiredState) -> f32| {
+        JointVector::from_fn(|j, _| command.get(j).map_or(0.0, |s| f64::from(g(s))))
+    };
+    JointTarget {
+        q: f(|s| s.position),
+        qd: f(|s| s.velocity),
+        qdd: f(|s| s.acceleration),
+    }
+}
+
+/// The string's pull on the cup: the ball's mass times the acceleration
+/// the string gives the ball, the other way.
+pub(super) fn string_load(string: Vec3) -> TipLoad {
+    TipLoad {
+        force: -Vector3::from(string) * BALL_MASS,
+        moment: Vector3::zeros(),
     }
 }
 

@@ -493,23 +493,7 @@ impl Arm {
     /// The environment's load on the tool as a force on link 7 in its body
     /// frame, about its origin.
     fn tip_wrench(&self, posture: &Posture, tip: &TipLoad) -> Spatial {
-        // The controllers' models carry no load, the string pulls without
-        // a moment, the law's unit wrenches are one or the other: skip
-        // the rotations of what is zero.
-        let zero = Vector3::zeros();
-        let force = if tip.force == zero {
-            [0.0; 3]
-        } else {
-            mul_t(&posture.rot, tip.force.into())
-        };
-        let mut moment = cross(self.tool_offset, force);
-        if tip.moment != zero {
-            moment = add(moment, mul_t(&posture.rot, tip.moment.into()));
-        }
-        Spatial {
-            ang: moment,
-            lin: force,
-        }
+        self.tip_wrenches(posture, core::slice::from_ref(tip))
     }
 
     /// Joint accelerations under `tau` at `posture`, `motion`, with gravity
@@ -533,7 +517,14 @@ impl Arm {
     ) -> JointVector {
         let wrench = self.tip_wrench(posture, tip);
         let tau = (*tau).into();
-        JointVector::from(self.accelerations_of(posture, articulated, motion, &tau, gravity, &wrench))
+        JointVector::from(self.accelerations_of(
+            posture,
+            articulated,
+            motion,
+            &tau,
+            gravity,
+            &wrench,
+        ))
     }
 
     /// The articulated-body algorithm's inward pass for the wrench `tip`
@@ -657,14 +648,8 @@ impl Arm {
             // Without a load on the tool the passes need the joints'
             // rotations only, not the tool's pose (the joint controller's
             // model at the desired posture).
-            let trig = core::array::from_fn(|i| Trig::of(q[i]));
-            let mut motion = Motion::EMPTY;
-            self.velocity_pass(&trig, &(*qd).into(), &mut motion);
-            let qdd = (*qdd).into();
-            return JointVector::from(
-                self.newton_euler(&trig, &motion, &qdd, gravity, &Spatial::ZERO)
-                    .0,
-            );
+            let (q, qd, qdd) = ((*q).into(), (*qd).into(), (*qdd).into());
+            return JointVector::from(self.unloaded_inverse_dynamics(&q, &qd, &qdd, gravity));
         }
         let posture = self.posture(q);
         let motion = self.motion(&posture, qd);
@@ -792,6 +777,21 @@ pub(crate) struct ToolKinematics<S> {
     pub(crate) angular_acceleration: V3<S>,
 }
 
+impl<S: Lane> ToolKinematics<S> {
+    /// Lane `l`.
+    pub(crate) fn lane(&self, l: usize) -> ToolKinematics<f64> {
+        let v = |v: V3<S>| v.map(|x| x.lane(l));
+        ToolKinematics {
+            position: v(self.position),
+            velocity: v(self.velocity),
+            acceleration: v(self.acceleration),
+            rotation: self.rotation.map(v),
+            angular_velocity: v(self.angular_velocity),
+            angular_acceleration: v(self.angular_acceleration),
+        }
+    }
+}
+
 impl From<ToolKinematics<f64>> for ToolMotion {
     fn from(k: ToolKinematics<f64>) -> Self {
         Self {
@@ -860,6 +860,16 @@ impl<S: Lane> Arm<S> {
         }
     }
 
+    /// [`Arm::motion_into`].
+    pub(crate) fn velocity_pass_at(
+        &self,
+        posture: &Posture<S>,
+        qd: &[S; DOFS],
+        out: &mut Motion<S>,
+    ) {
+        self.velocity_pass(&posture.trig, qd, out);
+    }
+
     /// [`Arm::motion_into`] from the joints' rotations alone.
     pub(crate) fn velocity_pass(
         &self,
@@ -910,6 +920,41 @@ impl<S: Lane> Arm<S> {
         true
     }
 
+    /// [`Arm::tip_wrench`] of each lane's load (`tips[l]`; past its end,
+    /// none): lane by lane, because which rotation is skipped depends on
+    /// each load.
+    pub(crate) fn tip_wrenches(&self, posture: &Posture<S>, tips: &[TipLoad]) -> Spatial<S> {
+        let mut each = [Spatial::<f64>::ZERO; 2];
+        for (l, (w, tip)) in each.iter_mut().zip(tips).take(S::LANES).enumerate() {
+            let lane = |v: V3<S>| v.map(|x| x.lane(l));
+            let rot = posture.rot.map(lane);
+            // The controllers' models carry no load, the string pulls
+            // without a moment, the law's unit wrenches are one or the
+            // other: skip the rotations of what is zero.
+            let zero = Vector3::zeros();
+            let force = if tip.force == zero {
+                [0.0; 3]
+            } else {
+                mul_t(&rot, tip.force.into())
+            };
+            let mut moment = cross(lane(self.tool_offset), force);
+            if tip.moment != zero {
+                moment = add(moment, mul_t(&rot, tip.moment.into()));
+            }
+            *w = Spatial {
+                ang: moment,
+                lin: force,
+            };
+        }
+        let pack = |f: fn(&Spatial<f64>) -> V3| -> V3<S> {
+            core::array::from_fn(|k| S::from_fn(|l| each.get(l).map_or(0.0, |w| f(w)[k])))
+        };
+        Spatial {
+            ang: pack(|w| w.ang),
+            lin: pack(|w| w.lin),
+        }
+    }
+
     /// [`Arm::accelerations`] with the environment's load on link 7 as
     /// `wrench` in its body frame.
     pub(crate) fn accelerations_of(
@@ -940,16 +985,33 @@ impl<S: Lane> Arm<S> {
         }
         let mut a = base_acceleration(gravity);
         let mut qdd = [S::ZERO; DOFS];
-        for i in 0..DOFS {
+        for (i, qdd) in qdd.iter_mut().enumerate() {
             if i > 0 {
                 a = self.geom[i].motion_in(&posture.trig[i], &a);
             }
             a = a.plus(&motion.product[i]);
             let acc = (u[i] - f.u[i].dot(&a)) * f.inv_d[i];
             a.ang[2] = a.ang[2] + acc;
-            qdd[i] = acc;
+            *qdd = acc;
         }
         qdd
+    }
+
+    /// [`Arm::inverse_dynamics`] without a load on the tool: the passes
+    /// need the joints' rotations only, not the tool's pose (the joint
+    /// controller's model at the desired posture).
+    pub(crate) fn unloaded_inverse_dynamics(
+        &self,
+        q: &[S; DOFS],
+        qd: &[S; DOFS],
+        qdd: &[S; DOFS],
+        gravity: f64,
+    ) -> [S; DOFS] {
+        let trig = core::array::from_fn(|i| Trig::of(q[i]));
+        let mut motion = Motion::EMPTY;
+        self.velocity_pass(&trig, qd, &mut motion);
+        self.newton_euler(&trig, &motion, qdd, gravity, &Spatial::ZERO)
+            .0
     }
 
     /// The recursive Newton–Euler algorithm with the environment's wrench
@@ -995,12 +1057,12 @@ impl<S: Lane> Arm<S> {
         qdd: &[S; DOFS],
     ) -> ToolKinematics<S> {
         let mut a = Spatial::ZERO;
-        for i in 0..DOFS {
+        for (i, &qdd) in qdd.iter().enumerate() {
             if i > 0 {
                 a = self.geom[i].motion_in(&posture.trig[i], &a);
             }
             a = a.plus(&motion.product[i]);
-            a.ang[2] = a.ang[2] + qdd[i];
+            a.ang[2] = a.ang[2] + qdd;
         }
         self.tool_kinematics_from(posture, motion, &a)
     }

@@ -83,19 +83,31 @@ impl JointControl {
         qd: &JointVector,
         target: &JointTarget,
     ) -> Torque {
-        let none = Torque {
-            tau: JointVector::zeros(),
-            saturated: 0,
-        };
-        let finite = |v: &JointVector| v.iter().all(|x| x.is_finite());
-        if !(finite(&target.q) && finite(&target.qd) && finite(&target.qdd)) {
-            return none;
+        if !target.is_finite() {
+            return Torque::NONE;
         }
-        let (qd_ff, qdd_ff) = match self.feedforward {
+        let (qd_ff, qdd_ff) = self.feedforward_motion(target);
+        let model = arm.inverse_dynamics(&target.q, &qd_ff, &qdd_ff, 1.0, &TipLoad::default());
+        self.with_feedback(model, q, qd, target)
+    }
+
+    /// The desired velocity and acceleration the model's torque is of.
+    pub(crate) fn feedforward_motion(&self, target: &JointTarget) -> (JointVector, JointVector) {
+        match self.feedforward {
             Feedforward::ComputedTorque => (target.qd, target.qdd),
             Feedforward::Gravity => (JointVector::zeros(), JointVector::zeros()),
-        };
-        let mut tau = arm.inverse_dynamics(&target.q, &qd_ff, &qdd_ff, 1.0, &TipLoad::default());
+        }
+    }
+
+    /// The model's torque `model` for the finite `target` plus the
+    /// saturated PD feedback at `q, q̇`; no torque if the sum is not finite.
+    pub(crate) fn with_feedback(
+        &self,
+        mut tau: JointVector,
+        q: &JointVector,
+        qd: &JointVector,
+        target: &JointTarget,
+    ) -> Torque {
         let mut saturated = 0u8;
         for j in 0..DOFS {
             let feedback = self.kp[j] * (target.q[j] - q[j]) + self.kd[j] * (target.qd[j] - qd[j]);
@@ -106,12 +118,28 @@ impl JointControl {
             }
             tau[j] += clipped;
         }
-        if finite(&tau) {
+        if tau.iter().all(|x| x.is_finite()) {
             Torque { tau, saturated }
         } else {
-            none
+            Torque::NONE
         }
     }
+}
+
+impl JointTarget {
+    /// Whether every component is finite.
+    pub fn is_finite(&self) -> bool {
+        let finite = |v: &JointVector| v.iter().all(|x| x.is_finite());
+        finite(&self.q) && finite(&self.qd) && finite(&self.qdd)
+    }
+}
+
+impl Torque {
+    /// No torque on any joint.
+    pub const NONE: Self = Self {
+        tau: JointVector::from_array_storage(nalgebra::ArrayStorage([[0.0; DOFS]])),
+        saturated: 0,
+    };
 }
 
 /// The arm under its joint controller: state, the torque held for the

@@ -35,6 +35,10 @@ pub(crate) trait Lane:
     fn sincos(self) -> (Self, Self);
     /// Whether every lane is positive and finite.
     fn all_positive_finite(self) -> bool;
+    /// Lane `l` (the last for `l` past it).
+    fn lane(self, l: usize) -> f64;
+    /// The value whose lane `l` is `f(l)`.
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
 }
 
 impl Lane for f64 {
@@ -55,6 +59,16 @@ impl Lane for f64 {
     #[inline(always)]
     fn all_positive_finite(self) -> bool {
         self > 0.0 && self.is_finite()
+    }
+
+    #[inline(always)]
+    fn lane(self, _: usize) -> f64 {
+        self
+    }
+
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        f(0)
     }
 }
 
@@ -141,6 +155,21 @@ impl Lane for F64x2 {
     #[inline(always)]
     fn all_positive_finite(self) -> bool {
         self.lanes().iter().all(|x| *x > 0.0 && x.is_finite())
+    }
+
+    #[inline(always)]
+    fn lane(self, l: usize) -> f64 {
+        let [a, b] = self.lanes();
+        if l == 0 {
+            a
+        } else {
+            b
+        }
+    }
+
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        Self::new([f(0), f(1)])
     }
 }
 

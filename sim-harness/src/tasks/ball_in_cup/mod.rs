@@ -2,6 +2,7 @@
 //! the hand-designed demonstration.
 
 pub mod arm_drive;
+mod arm_pair;
 pub mod demo;
 pub mod dynamics;
 pub mod joint_control;

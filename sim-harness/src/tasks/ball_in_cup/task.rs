@@ -25,14 +25,15 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::arm_drive::{ArmDrive, SUBSTEPS};
+use super::arm_pair::ArmPair;
 use super::physics::{
     add, scale, sub, Ball, BallCupConstants, CupMotion, StepEvents, Vec3, IDENTITY, TOY,
 };
 use super::wam;
 use crate::task::TaskId;
 use crate::task::{
-    plant_in_place, ExternalState, Outcome, Plant, RewardTransform, Task, TaskInfo, TaskLayout,
-    TaskParameter,
+    plant_in_place, ExternalState, Outcome, Plant, PlantPair, RewardTransform, Task, TaskInfo,
+    TaskLayout, TaskParameter,
 };
 
 /// Reward scaling `α` of eq. 4.18 in §4.4.
@@ -361,7 +362,57 @@ fn vec3(d: &[DesiredState; 3], f: impl Fn(&DesiredState) -> f32) -> Vec3 {
     ]
 }
 
+/// The first rim crossing of a tick's physics steps.
+fn note(crossed: &mut Option<[f64; 2]>, events: &StepEvents) {
+    if crossed.is_none() {
+        *crossed = events.crossed_rim_downwards;
+    }
+}
+
+/// The ball's part of a physics step of `h` on the realistic plant,
+/// against the cup just moved: the string's pull kept in `string` for the
+/// arm's next step, a crossing of the rim noted.
+fn ball_substep(
+    ball: &mut Ball,
+    cup: &CupMotion,
+    toy: &BallCupConstants,
+    h: f64,
+    string: &mut Vec3,
+    crossed: &mut Option<[f64; 2]>,
+) {
+    let events = ball.step(cup, toy, h);
+    *string = events.string_acceleration;
+    note(crossed, &events);
+}
+
 impl BallInCupPlant {
+    /// [`ball_substep`] of this plant's ball against its cup.
+    fn ball_substep(&mut self, h: f64, crossed: &mut Option<[f64; 2]>) {
+        if let Some(ball) = self.ball.as_mut() {
+            ball_substep(
+                ball,
+                &self.cup,
+                &self.task.toy,
+                h,
+                &mut self.string,
+                crossed,
+            );
+        }
+    }
+
+    /// The reward of a tick in which the ball first crossed the rim
+    /// downwards at `crossed` (eq. 4.18, once a rollout).
+    fn reward(&mut self, crossed: Option<[f64; 2]>) -> f64 {
+        match crossed {
+            Some([x, y]) if !self.rewarded => {
+                self.rewarded = true;
+                self.crossing = Some([x, y]);
+                libm::exp(-self.task.alpha * (x * x + y * y))
+            }
+            _ => 0.0,
+        }
+    }
+
     fn cup_motion(variant: Variant, command: &[DesiredState]) -> CupMotion {
         let mut cup = CupMotion::upright([0.0; 3], [0.0; 3], [0.0; 3]);
         Self::set_cup_motion(variant, command, &mut cup);
@@ -436,11 +487,6 @@ impl Plant for BallInCupPlant {
             return 0.0;
         };
         let mut crossed = None;
-        let mut note = |events: &StepEvents| {
-            if crossed.is_none() {
-                crossed = events.crossed_rim_downwards;
-            }
-        };
         match self.drive.as_mut() {
             None => {
                 Self::set_cup_motion(self.task.variant, command, &mut self.cup);
@@ -449,7 +495,7 @@ impl Plant for BallInCupPlant {
                 // ball's step and back, so the 168-byte motion is not copied.
                 let now = self.cup.position;
                 self.cup.position = add(now, scale(self.cup.velocity, dt));
-                note(&ball.step(&self.cup, toy, dt));
+                note(&mut crossed, &ball.step(&self.cup, toy, dt));
                 self.cup.position = now;
             }
             Some(drive) => {
@@ -461,20 +507,11 @@ impl Plant for BallInCupPlant {
                 for _ in 0..SUBSTEPS {
                     drive.step(h, self.string);
                     self.cup = drive.cup();
-                    let events = ball.step(&self.cup, toy, h);
-                    self.string = events.string_acceleration;
-                    note(&events);
+                    ball_substep(ball, &self.cup, toy, h, &mut self.string, &mut crossed);
                 }
             }
         }
-        match crossed {
-            Some([x, y]) if !self.rewarded => {
-                self.rewarded = true;
-                self.crossing = Some([x, y]);
-                libm::exp(-self.task.alpha * (x * x + y * y))
-            }
-            _ => 0.0,
-        }
+        self.reward(crossed)
     }
 
     fn outcome(&self) -> Outcome {
@@ -504,6 +541,93 @@ impl Plant for BallInCupPlant {
 
     fn as_any_mut(&mut self) -> &mut dyn std::any::Any {
         self
+    }
+
+    fn with_pair(&mut self, other: &mut dyn Plant, f: &mut dyn FnMut(&mut dyn PlantPair)) -> bool {
+        let Some(other) = other.as_any_mut().downcast_mut::<BallInCupPlant>() else {
+            return false;
+        };
+        if self.ball.is_none() || other.ball.is_none() {
+            return false;
+        }
+        let Some(arms) = self
+            .drive
+            .as_ref()
+            .zip(other.drive.as_ref())
+            .and_then(|(a, b)| ArmPair::zip(a, b))
+        else {
+            return false;
+        };
+        // The drives are the pair's until it is split.
+        (self.drive, other.drive) = (None, None);
+        let mut pair = Paired {
+            plants: [self, other],
+            arms: Some(Box::new(arms)),
+        };
+        f(&mut pair);
+        pair.split();
+        true
+    }
+}
+
+/// Two realistic ball-in-cup plants whose arms run in lanes
+/// ([`ArmPair`]) until either would stop; then each on its own.
+struct Paired<'a> {
+    plants: [&'a mut BallInCupPlant; 2],
+    arms: Option<Box<ArmPair>>,
+}
+
+impl Paired<'_> {
+    /// The arms back to their plants, each as it would be alone.
+    fn split(&mut self) {
+        if let Some(arms) = self.arms.take() {
+            for (plant, drive) in self.plants.iter_mut().zip(arms.unzip()) {
+                plant.drive = Some(drive);
+            }
+        }
+    }
+}
+
+impl PlantPair for Paired<'_> {
+    fn external(&self, lane: usize) -> Option<ExternalState> {
+        self.plants.get(lane).and_then(|p| p.external())
+    }
+
+    fn step(&mut self, commands: [&[DesiredState]; 2], dt: f64, tick: usize) -> [f64; 2] {
+        let Some(arms) = self.arms.as_mut() else {
+            let [a, b] = &mut self.plants;
+            return [a.step(commands[0], dt, tick), b.step(commands[1], dt, tick)];
+        };
+        arms.command(commands);
+        let h = dt / SUBSTEPS as f64;
+        let mut crossed = [None, None];
+        for _ in 0..SUBSTEPS {
+            let strings = [self.plants[0].string, self.plants[1].string];
+            let stepped = self.arms.as_mut().is_some_and(|a| a.step(h, strings));
+            match self.arms.as_ref() {
+                Some(arms) if stepped => {
+                    for (plant, cup) in self.plants.iter_mut().zip(arms.cups()) {
+                        plant.cup = cup;
+                    }
+                }
+                _ => {
+                    // Either arm would stop: each takes the step alone,
+                    // and the rest of the rollout too.
+                    self.split();
+                    for plant in self.plants.iter_mut() {
+                        if let Some(drive) = plant.drive.as_mut() {
+                            drive.step(h, plant.string);
+                            plant.cup = drive.cup();
+                        }
+                    }
+                }
+            }
+            for (plant, crossed) in self.plants.iter_mut().zip(crossed.iter_mut()) {
+                plant.ball_substep(h, crossed);
+            }
+        }
+        let [a, b] = &mut self.plants;
+        [a.reward(crossed[0]), b.reward(crossed[1])]
     }
 }
 
