@@ -169,6 +169,13 @@ pub trait Task: Send + Sync {
     ) -> &'s mut dyn Plant {
         slot.insert(self.plant(rng, perturbation_scale)).as_mut()
     }
+
+    /// Whether two of this task's plants step together
+    /// ([`Plant::with_pair`]), so that running rollouts two at a time
+    /// (`rollout_pair_cached_into`) saves time; the default does not.
+    fn pairs_rollouts(&self) -> bool {
+        false
+    }
 }
 
 /// `fresh` in `slot`, in the box it holds if that holds a plant of the same

@@ -12,11 +12,13 @@
 use firmware_core::HostParams;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use sim_harness::{RolloutOptions, RolloutResult, Task, VisionModel};
+use sim_harness::{
+    RolloutBuffers, RolloutOptions, RolloutResult, RolloutSummary, Task, VisionModel,
+};
 
 use super::curve::CurvePoint;
 use super::error::ExperimentError;
-use super::policies::{run_rollout, with_rollout};
+use super::policies::{run_rollout, with_rollout, with_rollout_pair};
 use super::seeds::Trials;
 
 /// A set of evaluation rollouts.
@@ -127,20 +129,29 @@ pub fn curve_point(
     set: &TestSet,
     purpose: Trials,
 ) -> Result<CurvePoint, ExperimentError> {
+    let score = |summary: RolloutSummary, buffers: &mut RolloutBuffers| {
+        (buffers.rewards.iter().sum::<f64>(), summary.outcome.success)
+    };
     let run = |i: usize| {
         let number = i as u64;
         let options = trial_options(set, purpose, vision, number);
-        with_rollout(task, params, &options, number, |summary, buffers| {
-            (buffers.rewards.iter().sum::<f64>(), summary.outcome.success)
-        })
+        with_rollout(task, params, &options, number, score)
+    };
+    let pair = |i: usize| {
+        let numbers = [i as u64, i as u64 + 1];
+        let options = numbers.map(|n| trial_options(set, purpose, vision, n));
+        with_rollout_pair(
+            task,
+            [params; 2],
+            [&options[0], &options[1]],
+            numbers,
+            |_, s, b| score(s, b),
+        )
     };
     let trials = set.trials.max(1);
     // The returns summed in rollout order, as `evaluate` sums them.
     let (sum, successes) = if trials > 1 {
-        let each: Vec<(f64, Option<bool>)> = (0..trials)
-            .into_par_iter()
-            .map(run)
-            .collect::<Result<_, _>>()?;
+        let each: Vec<(f64, Option<bool>)> = every_trial(task, trials, run, pair)?;
         let successes = each
             .iter()
             .try_fold(0, |k, (_, s)| s.map(|s| k + usize::from(s)));
@@ -157,6 +168,34 @@ pub fn curve_point(
     })
 }
 
+/// Trials `0..trials` in order, in parallel: two at a time (`pair(i)` for
+/// trials `i` and `i + 1`) where the task's plants step two together and
+/// there are pairs enough for every core, one at a time (`one(i)`)
+/// otherwise; the same values either way.
+fn every_trial<T: Send>(
+    task: &dyn Task,
+    trials: usize,
+    one: impl Fn(usize) -> Result<T, ExperimentError> + Sync + Send,
+    pair: impl Fn(usize) -> [Result<T, ExperimentError>; 2] + Sync + Send,
+) -> Result<Vec<T>, ExperimentError> {
+    if !task.pairs_rollouts() || trials < 4 * rayon::current_num_threads() {
+        return (0..trials).into_par_iter().map(&one).collect();
+    }
+    let pairs: Vec<[Result<T, ExperimentError>; 2]> = (0..trials / 2)
+        .into_par_iter()
+        .map(|k| pair(2 * k))
+        .collect();
+    let mut out = Vec::with_capacity(trials);
+    for [a, b] in pairs {
+        out.push(a?);
+        out.push(b?);
+    }
+    if trials % 2 == 1 {
+        out.push(one(trials - 1)?);
+    }
+    Ok(out)
+}
+
 /// Runs `params` on `task` without exploration on every rollout of `set`,
 /// their initial states drawn for `purpose`, with `vision`.
 pub fn evaluate(
@@ -171,12 +210,26 @@ pub fn evaluate(
         let options = trial_options(set, purpose, vision, number);
         run_rollout(task, params, &options, number)
     };
+    let pair = |i: usize| {
+        let numbers = [i as u64, i as u64 + 1];
+        let options = numbers.map(|n| trial_options(set, purpose, vision, n));
+        with_rollout_pair(
+            task,
+            [params; 2],
+            [&options[0], &options[1]],
+            numbers,
+            |_, summary, buffers| RolloutResult {
+                rewards: buffers.rewards.clone(),
+                outcome: summary.outcome,
+                transform: summary.transform,
+                trace: summary.trace,
+                exploration_noise: summary.explored.then(|| buffers.exploration_noise.clone()),
+            },
+        )
+    };
     let trials = set.trials.max(1);
     let results: Vec<RolloutResult> = if trials > 1 {
-        (0..trials)
-            .into_par_iter()
-            .map(run)
-            .collect::<Result<_, _>>()?
+        every_trial(task, trials, run, pair)?
     } else {
         vec![run(0)?]
     };

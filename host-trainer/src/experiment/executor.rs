@@ -11,10 +11,12 @@
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use sim_harness::{RewardTransform, RolloutOptions, Task, VisionModel};
+use sim_harness::{
+    RewardTransform, RolloutBuffers, RolloutOptions, RolloutSummary, Task, VisionModel,
+};
 
 use super::error::ExperimentError;
-use super::policies::{run_rollout, with_rollout};
+use super::policies::{run_rollout, with_rollout, with_rollout_pair};
 use super::seeds::rollout_seed;
 use crate::learn::{Candidate, Feedback};
 
@@ -109,19 +111,57 @@ impl<'a> SimExecutor<'a> {
             &candidate.params,
             &options,
             number,
-            |summary, buffers| {
-                std::mem::swap(&mut slot.rewards, &mut buffers.rewards);
-                slot.success = summary.outcome.success;
-                slot.exploration_noise = if summary.explored {
-                    let mut noise = slot.exploration_noise.take().unwrap_or_default();
-                    std::mem::swap(&mut noise, &mut buffers.exploration_noise);
-                    Some(noise)
-                } else {
-                    None
-                };
-            },
+            |summary, buffers| trade(slot, &summary, buffers),
         )
     }
+
+    /// [`Self::run_one_into`] of up to two candidates (`candidates[l]` as
+    /// rollout `first + l` into `slots[l]`), run together where the task's
+    /// plant can ([`with_rollout_pair`]): the same feedback as one by one.
+    fn run_pair_into(
+        &self,
+        candidates: &[Candidate],
+        first: u64,
+        slots: &mut [Feedback],
+    ) -> Result<(), ExperimentError> {
+        let (Some([a, b]), Some([sa, sb])) =
+            (candidates.first_chunk::<2>(), slots.first_chunk_mut::<2>())
+        else {
+            return candidates
+                .iter()
+                .zip(slots)
+                .enumerate()
+                .try_for_each(|(i, (c, s))| self.run_one_into(c, first + i as u64, s));
+        };
+        let numbers = [first, first + 1];
+        let options = [self.options(a, numbers[0]), self.options(b, numbers[1])];
+        let mut slots = [sa, sb];
+        let [ra, rb] = with_rollout_pair(
+            self.task,
+            [&a.params, &b.params],
+            [&options[0], &options[1]],
+            numbers,
+            |l, summary, buffers| {
+                if let Some(slot) = slots.get_mut(l) {
+                    trade(slot, &summary, buffers);
+                }
+            },
+        );
+        ra.and(rb)
+    }
+}
+
+/// A rollout's feedback into `slot`, its vectors traded with `buffers`'.
+fn trade(slot: &mut Feedback, summary: &RolloutSummary, buffers: &mut RolloutBuffers) {
+    std::mem::swap(&mut slot.rewards, &mut buffers.rewards);
+    slot.success = summary.outcome.success;
+    slot.exploration_noise = if summary.explored {
+        let mut noise = slot.exploration_noise.take().unwrap_or_default();
+        std::mem::swap(&mut noise, &mut buffers.exploration_noise);
+        Some(noise)
+    } else {
+        None
+    };
 }
 
 impl Executor for SimExecutor<'_> {
@@ -133,17 +173,44 @@ impl Executor for SimExecutor<'_> {
     ) -> Result<(), ExperimentError> {
         feedback.truncate(batch.len());
         feedback.resize_with(batch.len(), Feedback::default);
-        let run = |(i, (slot, c)): (usize, (&mut Feedback, &Candidate))| {
-            self.run_one_into(c, first + i as u64, slot)
+        // Two rollouts at a time where the plant steps two together (the
+        // realistic joint-space arms in the lanes of one vector), with the
+        // feedback of one at a time; not where that would leave a core
+        // idle.
+        let threads = if self.parallel {
+            rayon::current_num_threads()
+        } else {
+            1
         };
-        if self.parallel && batch.len() > 1 {
+        if !self.task.pairs_rollouts() || batch.len() < 2 * threads {
+            let run = |(i, (slot, c)): (usize, (&mut Feedback, &Candidate))| {
+                self.run_one_into(c, first + i as u64, slot)
+            };
+            return if self.parallel && batch.len() > 1 {
+                feedback
+                    .par_iter_mut()
+                    .zip(batch.par_iter())
+                    .enumerate()
+                    .try_for_each(run)
+            } else {
+                feedback.iter_mut().zip(batch).enumerate().try_for_each(run)
+            };
+        }
+        let run = |(i, (slots, pair)): (usize, (&mut [Feedback], &[Candidate]))| {
+            self.run_pair_into(pair, first + 2 * i as u64, slots)
+        };
+        if self.parallel {
             feedback
-                .par_iter_mut()
-                .zip(batch.par_iter())
+                .par_chunks_mut(2)
+                .zip(batch.par_chunks(2))
                 .enumerate()
                 .try_for_each(run)
         } else {
-            feedback.iter_mut().zip(batch).enumerate().try_for_each(run)
+            feedback
+                .chunks_mut(2)
+                .zip(batch.chunks(2))
+                .enumerate()
+                .try_for_each(run)
         }
     }
 

@@ -12,13 +12,16 @@
 //! the buffers its rollouts fill (`sim_harness::RolloutBuffers`), which the
 //! executor trades for those of the feedback it overwrites
 //! ([`with_rollout`]), so the rollouts allocate nothing for their rewards.
+//! A second policy and buffers serve rollouts run two at a time
+//! ([`with_rollout_pair`]: on the realistic joint-space plant the two arms
+//! share one vector unit), with the same results as one at a time.
 
 use std::cell::RefCell;
 
 use firmware_core::{HostParams, HostPolicy, PolicyError};
 use sim_harness::{
-    rollout_cached, rollout_cached_into, PhaseCache, RolloutBuffers, RolloutError, RolloutOptions,
-    RolloutResult, RolloutSummary, Task,
+    rollout_cached, rollout_cached_into, rollout_pair_cached_into, PhaseCache, RolloutBuffers,
+    RolloutError, RolloutOptions, RolloutResult, RolloutSummary, Task,
 };
 
 use super::error::ExperimentError;
@@ -99,6 +102,79 @@ pub fn with_rollout<T>(
         rollout_cached_into(task, policy, phases, options, buffers).map(|s| take(s, buffers))
     });
     as_experiment_error(ran, number)
+}
+
+/// [`with_rollout`] of two rollouts, `params[l]` with `options[l]` as
+/// rollout `numbers[l]`, run together where the task's plant can
+/// (`sim_harness::rollout_pair_cached_into`): `take(l, …)` reads rollout
+/// `l`'s buffers. The same values as two calls of [`with_rollout`].
+pub fn with_rollout_pair<T>(
+    task: &dyn Task,
+    params: [&HostParams; 2],
+    options: [&RolloutOptions; 2],
+    numbers: [u64; 2],
+    mut take: impl FnMut(usize, RolloutSummary, &mut RolloutBuffers) -> T,
+) -> [Result<T, ExperimentError>; 2] {
+    let ran = with_slot(params[0], |first, phases, first_buffers| {
+        SECOND.with(|cell| {
+            let Ok(mut second) = cell.try_borrow_mut() else {
+                return None;
+            };
+            let (policy, buffers) = match second.as_mut() {
+                Some((p, b)) => {
+                    if let Err(e) = p.load(params[1]) {
+                        return Some(Err(e));
+                    }
+                    (p, b)
+                }
+                None => match HostPolicy::new(params[1].clone()) {
+                    Ok(p) => {
+                        let (p, b) = second.insert((Box::new(p), RolloutBuffers::default()));
+                        (p, b)
+                    }
+                    Err(e) => return Some(Err(e)),
+                },
+            };
+            let [a, b] = rollout_pair_cached_into(
+                task,
+                [first, policy],
+                phases,
+                options,
+                [&mut *first_buffers, &mut *buffers],
+            );
+            Some(Ok([
+                a.map(|s| take(0, s, first_buffers)),
+                b.map(|s| take(1, s, buffers)),
+            ]))
+        })
+    });
+    match ran {
+        Ok(Some(Ok([a, b]))) => [
+            as_experiment_error(Ok(a), numbers[0]),
+            as_experiment_error(Ok(b), numbers[1]),
+        ],
+        // The second policy refused its parameters: the first runs alone.
+        Ok(Some(Err(e))) => [
+            with_rollout(task, params[0], options[0], numbers[0], |s, b| {
+                take(0, s, b)
+            }),
+            as_experiment_error::<T>(Err(e), numbers[1]),
+        ],
+        // Nested in another pair (or the first refused): one at a time.
+        Ok(None) | Err(_) => [
+            with_rollout(task, params[0], options[0], numbers[0], |s, b| {
+                take(0, s, b)
+            }),
+            with_rollout(task, params[1], options[1], numbers[1], |s, b| {
+                take(1, s, b)
+            }),
+        ],
+    }
+}
+
+thread_local! {
+    /// The second policy and buffers of this thread's pairs.
+    static SECOND: RefCell<Option<(Box<HostPolicy>, RolloutBuffers)>> = const { RefCell::new(None) };
 }
 
 /// A rollout's two ways to fail, a policy the core refuses or a rollout

@@ -302,6 +302,13 @@ impl Task for BallInCup {
     ) -> &'s mut dyn Plant {
         plant_in_place(slot, self.perturbed(rng, perturbation_scale))
     }
+
+    /// The realistic joint-space arms run in lanes ([`ArmPair`]); the
+    /// operational-space law has no lanes yet, and the ideal plant has no
+    /// arm.
+    fn pairs_rollouts(&self) -> bool {
+        self.tracking == Tracking::Realistic && self.variant == Variant::Joint
+    }
 }
 
 impl BallInCup {
