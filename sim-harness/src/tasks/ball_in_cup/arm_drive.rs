@@ -190,6 +190,12 @@ impl ArmDrive {
         Ok(Self::new(Law::Cartesian(law), q))
     }
 
+    /// Whether the articulated inertias at the posture exist (the
+    /// operational-space law needs them).
+    pub(super) fn articulated_ok(&self) -> bool {
+        self.articulated_ok
+    }
+
     /// The rigid-body model the drive integrates.
     pub(super) fn arm(&self) -> &Arm {
         &self.arm
@@ -246,15 +252,7 @@ impl ArmDrive {
                 Some(control.torque(&self.arm, &self.q, &self.qd, &target).tau)
             }
             Law::Cartesian(law) => {
-                let origin = Vector3::from(CARTESIAN_ORIGIN);
-                let v = |g: fn(&DesiredState) -> f32| {
-                    Vector3::from_fn(|i, _| command.get(i).map_or(0.0, |s| f64::from(g(s))))
-                };
-                let target = CupTarget {
-                    position: v(|s| s.position) + origin,
-                    velocity: v(|s| s.velocity),
-                    acceleration: v(|s| s.acceleration),
-                };
+                let target = cup_target(command);
                 let a = &self.articulated;
                 self.articulated_ok
                     .then(|| {
@@ -333,6 +331,20 @@ pub(super) fn joint_target(command: &[DesiredState]) -> JointTarget {
         q: f(|s| s.position),
         qd: f(|s| s.velocity),
         qdd: f(|s| s.acceleration),
+    }
+}
+
+/// The operational-space law's target in the core's `command` (cup
+/// coordinates relative to [`CARTESIAN_ORIGIN`]), in the base frame.
+pub(super) fn cup_target(command: &[DesiredState]) -> CupTarget {
+    let origin = Vector3::from(CARTESIAN_ORIGIN);
+    let v = |g: fn(&DesiredState) -> f32| {
+        Vector3::from_fn(|i, _| command.get(i).map_or(0.0, |s| f64::from(g(s))))
+    };
+    CupTarget {
+        position: v(|s| s.position) + origin,
+        velocity: v(|s| s.velocity),
+        acceleration: v(|s| s.acceleration),
     }
 }
 

@@ -1,6 +1,6 @@
-//! Two rollouts' arms under the WAM's joint controller, side by side in the
-//! lanes of one vector ([`super::lanes::F64x2`]): what two [`ArmDrive`]s
-//! do, in about the time of one.
+//! Two rollouts' arms side by side in the lanes of one vector
+//! ([`super::lanes::F64x2`]): what two [`ArmDrive`]s do, in less time
+//! than one after the other.
 //!
 //! The arm's recursions are chains from link to link of 3-vector
 //! operations, which one rollout cannot fill the vector unit with; two
@@ -9,25 +9,32 @@
 //! operations that are the scalar ones; tested below). What differs
 //! between rollouts by branching rather than by arithmetic is done lane by
 //! lane in `f64` with the scalar code: which rotation the string's load
-//! skips, the controller's saturation and its checks. A step after which
+//! skips, the controller's saturation and its checks. The
+//! operational-space law of the Cartesian task has no lanes yet: its torque
+//! is computed lane by lane, each from its lane's posture, inertias and
+//! motion, by the scalar law. A step after which
 //! either arm would stop (a non-finite state, or a joint past the safety
 //! speed) is not taken: the pair is then split back into its two drives
 //! ([`ArmPair::unzip`]), which take the step on their own and go on.
 
 use firmware_core::DesiredState;
 
-use super::arm_drive::{joint_target, sane_step, string_load, ArmDrive, DriveState, Law};
+use super::arm_drive::{
+    cup_target, joint_target, sane_step, string_load, ArmDrive, DriveState, Law,
+};
 use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, DOFS};
-use super::joint_control::{JointControl, Torque};
+use super::joint_control::Torque;
 use super::lanes::{F64x2, Lane};
 use super::physics::{CupMotion, Vec3};
 
-/// Two arms under the same joint controller, in lanes.
+/// Two arms under the same kind of controller, in lanes.
 #[derive(Debug, Clone)]
 pub(crate) struct ArmPair {
-    /// The model, the same in both lanes.
+    /// The model, for the operational-space law's lanes.
+    model: Arm,
+    /// The same in both lanes.
     arm: Arm<F64x2>,
-    control: JointControl,
+    laws: [Law; 2],
     q: [F64x2; DOFS],
     qd: [F64x2; DOFS],
     qdd: [F64x2; DOFS],
@@ -50,14 +57,16 @@ fn lanes(a: &JointVector, b: &JointVector) -> [F64x2; DOFS] {
 
 impl ArmPair {
     /// `a` and `b` side by side: `None` unless both are under the same
-    /// joint controller and neither has stopped.
+    /// joint controller or both under operational-space control, and
+    /// neither has stopped.
     pub(crate) fn zip(a: &ArmDrive, b: &ArmDrive) -> Option<Self> {
         let (sa, sb) = (a.state(), b.state());
-        let control = match (sa.law, sb.law) {
-            (Law::Joint(x), Law::Joint(y)) if x == y => x,
-            _ => return None,
+        let alike = match (sa.law, sb.law) {
+            (Law::Joint(x), Law::Joint(y)) => x == y,
+            (Law::Cartesian(_), Law::Cartesian(_)) => a.articulated_ok() && b.articulated_ok(),
+            _ => false,
         };
-        if sa.stopped || sb.stopped {
+        if !alike || sa.stopped || sb.stopped {
             return None;
         }
         if a.arm() != b.arm() {
@@ -74,8 +83,9 @@ impl ArmPair {
         let mut motion = Box::new(Motion::EMPTY);
         arm.velocity_pass_at(&posture, &qd, &mut motion);
         Some(Self {
+            model: a.arm().clone(),
             arm,
-            control,
+            laws: [sa.law, sb.law],
             q,
             qd,
             qdd: lanes(&sa.qdd, &sb.qdd),
@@ -91,7 +101,7 @@ impl ArmPair {
     pub(crate) fn unzip(&self) -> [ArmDrive; 2] {
         [0, 1].map(|l| {
             ArmDrive::from_state(DriveState {
-                law: Law::Joint(self.control),
+                law: self.laws[l],
                 q: lane(&self.q, l),
                 qd: lane(&self.qd, l),
                 qdd: lane(&self.qdd, l),
@@ -102,12 +112,17 @@ impl ArmPair {
         })
     }
 
-    /// [`ArmDrive::command`] of both: the controller's model torque (the
-    /// inverse dynamics of the desired motion) in lanes, its feedback lane
-    /// by lane.
+    /// [`ArmDrive::command`] of both: under the joint controller its model
+    /// torque (the inverse dynamics of the desired motion) in lanes, its
+    /// feedback lane by lane; under operational-space control the law of
+    /// each lane alone.
     pub(crate) fn command(&mut self, commands: [&[DesiredState]; 2]) {
+        let control = match self.laws {
+            [Law::Joint(control), Law::Joint(_)] => control,
+            _ => return self.command_each(commands),
+        };
         let targets = commands.map(joint_target);
-        let [(qd_a, qdd_a), (qd_b, qdd_b)] = targets.map(|t| self.control.feedforward_motion(&t));
+        let [(qd_a, qdd_a), (qd_b, qdd_b)] = targets.map(|t| control.feedforward_motion(&t));
         let model = self.arm.unloaded_inverse_dynamics(
             &lanes(&targets[0].q, &targets[1].q),
             &lanes(&qd_a, &qd_b),
@@ -120,10 +135,37 @@ impl ArmPair {
                 return Torque::NONE;
             }
             let (q, qd) = (lane(&self.q, l), lane(&self.qd, l));
-            self.control.with_feedback(lane(&model, l), &q, &qd, target)
+            control.with_feedback(lane(&model, l), &q, &qd, target)
         };
         let (a, b) = (torque(0), torque(1));
         self.tau = lanes(&a.tau, &b.tau);
+    }
+
+    /// [`ArmDrive::command`] of each lane alone, from its posture,
+    /// inertias and motion: a period without a solution keeps that lane's
+    /// last torque.
+    fn command_each(&mut self, commands: [&[DesiredState]; 2]) {
+        let mut tau = [lane(&self.tau, 0), lane(&self.tau, 1)];
+        for (l, (tau, command)) in tau.iter_mut().zip(commands).enumerate() {
+            let Law::Cartesian(law) = self.laws[l] else {
+                continue;
+            };
+            let (q, qd) = (lane(&self.q, l), lane(&self.qd, l));
+            let solved = law.torque_in(
+                &self.model,
+                &self.posture.lane(l),
+                &self.articulated.lane(l),
+                &self.motion.lane(l),
+                &q,
+                &qd,
+                &cup_target(command),
+            );
+            match solved {
+                Ok(t) => *tau = t,
+                Err(_) => self.failed_periods[l] = self.failed_periods[l].saturating_add(1),
+            }
+        }
+        self.tau = lanes(&tau[0], &tau[1]);
     }
 
     /// [`ArmDrive::step`] of both, each with its ball's string: `true` if
@@ -166,8 +208,10 @@ impl ArmPair {
         let m = self
             .arm
             .tool_kinematics(&self.posture, &self.motion, &self.qdd);
-        let law = Law::Joint(self.control);
-        [law.cup_motion(&m.lane(0)), law.cup_motion(&m.lane(1))]
+        [
+            self.laws[0].cup_motion(&m.lane(0)),
+            self.laws[1].cup_motion(&m.lane(1)),
+        ]
     }
 }
 

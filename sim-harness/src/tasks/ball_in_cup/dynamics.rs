@@ -792,6 +792,47 @@ impl<S: Lane> ToolKinematics<S> {
     }
 }
 
+// The scalar is the crate's own business: outside it these are `f64`.
+#[allow(private_bounds)]
+impl<S: Lane> Posture<S> {
+    /// Lane `l`.
+    pub(crate) fn lane(&self, l: usize) -> Posture {
+        let v = |v: V3<S>| v.map(|x| x.lane(l));
+        Posture {
+            trig: self.trig.map(|t| t.lane(l)),
+            rot: self.rot.map(v),
+            tool_rot: self.tool_rot.map(v),
+            tool: v(self.tool),
+        }
+    }
+}
+
+// The scalar is the crate's own business: outside it these are `f64`.
+#[allow(private_bounds)]
+impl<S: Lane> Articulated<S> {
+    /// Lane `l`.
+    pub(crate) fn lane(&self, l: usize) -> Articulated {
+        Articulated {
+            u: self.u.map(|u| u.lane(l)),
+            inv_d: self.inv_d.map(|x| x.lane(l)),
+            passed: self.passed.map(|p| p.lane(l)),
+        }
+    }
+}
+
+// The scalar is the crate's own business: outside it these are `f64`.
+#[allow(private_bounds)]
+impl<S: Lane> Motion<S> {
+    /// Lane `l`.
+    pub(crate) fn lane(&self, l: usize) -> Motion {
+        Motion {
+            velocity: self.velocity.map(|v| v.lane(l)),
+            product: self.product.map(|v| v.lane(l)),
+            bias: self.bias.map(|v| v.lane(l)),
+        }
+    }
+}
+
 impl From<ToolKinematics<f64>> for ToolMotion {
     fn from(k: ToolKinematics<f64>) -> Self {
         Self {

@@ -303,11 +303,10 @@ impl Task for BallInCup {
         plant_in_place(slot, self.perturbed(rng, perturbation_scale))
     }
 
-    /// The realistic joint-space arms run in lanes ([`ArmPair`]); the
-    /// operational-space law has no lanes yet, and the ideal plant has no
-    /// arm.
+    /// The realistic plant's arms run in lanes ([`ArmPair`]); the ideal
+    /// plant has no arm.
     fn pairs_rollouts(&self) -> bool {
-        self.tracking == Tracking::Realistic && self.variant == Variant::Joint
+        self.tracking == Tracking::Realistic
     }
 }
 
