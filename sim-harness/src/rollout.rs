@@ -564,6 +564,7 @@ impl Core<'_> {
 
     /// The core's tick `tick` of the closed loop into `out`, the vision's
     /// observation of `external` (the plant's external state now) first.
+    #[inline(always)]
     fn tick(&mut self, tick: usize, external: Option<ExternalState>, out: &mut TickOutput<8>) {
         let observation = if self.ext > 0 {
             self.history.push(external.unwrap_or_default());
