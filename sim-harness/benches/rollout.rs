@@ -5,6 +5,9 @@
 //! dynamics and controller at 1 kHz). The `replayed` variants of (a), (b)
 //! and (d) take the kernels' activations from a phase table kept between
 //! rollouts (`sim_harness::PhaseCache`), as the trainer runs its candidates.
+//! The `realistic` group runs (e) and (f) replayed, one rollout at a time
+//! and two at a time (`sim_harness::rollout_pair_cached_into`, the arms in
+//! vector lanes), its throughput in rollouts per second.
 //! Run: `cargo bench -p sim-harness --bench rollout`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
