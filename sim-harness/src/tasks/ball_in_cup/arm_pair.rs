@@ -9,10 +9,8 @@
 //! operations that are the scalar ones; tested below). What differs
 //! between rollouts by branching rather than by arithmetic is done lane by
 //! lane in `f64` with the scalar code: which rotation the string's load
-//! skips, the controller's saturation and its checks. The
-//! operational-space law of the Cartesian task has no lanes yet: its torque
-//! is computed lane by lane, each from its lane's posture, inertias and
-//! motion, by the scalar law. A step after which
+//! skips, the controller's saturation and its checks, the Cholesky
+//! factor's pivots of the operational-space law. A step after which
 //! either arm would stop (a non-finite state, or a joint past the safety
 //! speed) is not taken: the pair is then split back into its two drives
 //! ([`ArmPair::unzip`]), which take the step on their own and go on.
@@ -24,14 +22,13 @@ use super::arm_drive::{
 };
 use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, DOFS};
 use super::joint_control::Torque;
+use super::operational_space::{torque_of, LawState};
 use super::lanes::{F64x2, Lane};
 use super::physics::{CupMotion, Vec3};
 
 /// Two arms under the same kind of controller, in lanes.
 #[derive(Debug, Clone)]
 pub(crate) struct ArmPair {
-    /// The model, for the operational-space law's lanes.
-    model: Arm,
     /// The same in both lanes.
     arm: Arm<F64x2>,
     laws: [Law; 2],
@@ -63,7 +60,9 @@ impl ArmPair {
         let (sa, sb) = (a.state(), b.state());
         let alike = match (sa.law, sb.law) {
             (Law::Joint(x), Law::Joint(y)) => x == y,
-            (Law::Cartesian(_), Law::Cartesian(_)) => a.articulated_ok() && b.articulated_ok(),
+            (Law::Cartesian(x), Law::Cartesian(y)) => {
+                x.gains == y.gains && a.articulated_ok() && b.articulated_ok()
+            }
             _ => false,
         };
         if !alike || sa.stopped || sb.stopped {
@@ -83,7 +82,6 @@ impl ArmPair {
         let mut motion = Box::new(Motion::EMPTY);
         arm.velocity_pass_at(&posture, &qd, &mut motion);
         Some(Self {
-            model: a.arm().clone(),
             arm,
             laws: [sa.law, sb.law],
             q,
@@ -141,31 +139,36 @@ impl ArmPair {
         self.tau = lanes(&a.tau, &b.tau);
     }
 
-    /// [`ArmDrive::command`] of each lane alone, from its posture,
-    /// inertias and motion: a period without a solution keeps that lane's
-    /// last torque.
+    /// [`ArmDrive::command`] of both under operational-space control, the
+    /// law in lanes ([`torque_of`]): a lane whose law has no solution this
+    /// period keeps its last torque.
     fn command_each(&mut self, commands: [&[DesiredState]; 2]) {
-        let mut tau = [lane(&self.tau, 0), lane(&self.tau, 1)];
-        for (l, (tau, command)) in tau.iter_mut().zip(commands).enumerate() {
-            let Law::Cartesian(law) = self.laws[l] else {
-                continue;
+        let [Law::Cartesian(a), Law::Cartesian(b)] = self.laws else {
+            return;
+        };
+        let state = LawState {
+            posture: &self.posture,
+            articulated: &self.articulated,
+            motion: &self.motion,
+            q: &self.q,
+            qd: &self.qd,
+        };
+        let rest = lanes(&a.rest, &b.rest);
+        let targets = commands.map(cup_target);
+        let (tau, solved) = torque_of(&a.gains, &rest, &self.arm, &state, &targets);
+        for l in 0..2 {
+            let keep = if solved & (1 << l) != 0 {
+                lane(&tau, l)
+            } else {
+                self.failed_periods[l] = self.failed_periods[l].saturating_add(1);
+                lane(&self.tau, l)
             };
-            let (q, qd) = (lane(&self.q, l), lane(&self.qd, l));
-            let solved = law.torque_in(
-                &self.model,
-                &self.posture.lane(l),
-                &self.articulated.lane(l),
-                &self.motion.lane(l),
-                &q,
-                &qd,
-                &cup_target(command),
-            );
-            match solved {
-                Ok(t) => *tau = t,
-                Err(_) => self.failed_periods[l] = self.failed_periods[l].saturating_add(1),
+            for (j, t) in self.tau.iter_mut().enumerate() {
+                let mut both = t.lanes();
+                both[l] = keep[j];
+                *t = F64x2::new(both);
             }
         }
-        self.tau = lanes(&tau[0], &tau[1]);
     }
 
     /// [`ArmDrive::step`] of both, each with its ball's string: `true` if

@@ -555,27 +555,15 @@ impl Arm {
         articulated: &Articulated,
         tips: &[TipLoad; N],
     ) -> [JointVector; N] {
-        let f = articulated;
-        let mut u = [JointVector::zeros(); N];
-        let mut carried = tips.map(|tip| Spatial::ZERO.minus(&self.tip_wrench(posture, &tip)));
-        for i in (0..DOFS).rev() {
-            let (geom, trig, axis, inv_d) = (&self.geom[i], &posture.trig[i], &f.u[i], f.inv_d[i]);
-            for (c, u) in carried.iter_mut().zip(u.iter_mut()) {
-                let torque = -c.ang[2];
-                u[i] = torque;
-                if i > 0 {
-                    let passed = c.plus(&axis.scaled(torque * inv_d));
-                    *c = geom.force_out(trig, &passed);
-                }
-            }
-        }
-        u
+        let wrenches = tips.map(|tip| self.tip_wrench(posture, &tip));
+        self.innovations_of(posture, articulated, &wrenches)
+            .map(JointVector::from)
     }
 
     /// `Σ_i a_i b_i / D_i` for two innovations ([`Arm::tool_innovations`]):
     /// the bilinear form of `J M⁻¹ Jᵀ` between their wrenches.
     pub fn innovation_product(articulated: &Articulated, a: &JointVector, b: &JointVector) -> f64 {
-        (0..DOFS).map(|i| a[i] * b[i] * articulated.inv_d[i]).sum()
+        Arm::innovation_product_of(articulated, &(*a).into(), &(*b).into())
     }
 
     /// The joint accelerations of the innovations `u` at rest without
@@ -703,15 +691,7 @@ impl Arm {
     /// `Jᵀ w`: the joint torques that balance nothing but the wrench `tip`
     /// applied by the arm at the tool (the inward force pass alone).
     pub fn jacobian_transpose(&self, posture: &Posture, tip: &TipLoad) -> JointVector {
-        let mut tau = JointVector::zeros();
-        let mut carried = self.tip_wrench(posture, tip);
-        for i in (0..DOFS).rev() {
-            tau[i] = carried.ang[2];
-            if i > 0 {
-                carried = self.geom[i].force_out(&posture.trig[i], &carried);
-            }
-        }
-        tau
+        JointVector::from(self.jacobian_transpose_of(posture, &self.tip_wrench(posture, tip)))
     }
 
     /// Joint accelerations under `tau` at `q, qd` with gravity scaled by
@@ -788,47 +768,6 @@ impl<S: Lane> ToolKinematics<S> {
             rotation: self.rotation.map(v),
             angular_velocity: v(self.angular_velocity),
             angular_acceleration: v(self.angular_acceleration),
-        }
-    }
-}
-
-// The scalar is the crate's own business: outside it these are `f64`.
-#[allow(private_bounds)]
-impl<S: Lane> Posture<S> {
-    /// Lane `l`.
-    pub(crate) fn lane(&self, l: usize) -> Posture {
-        let v = |v: V3<S>| v.map(|x| x.lane(l));
-        Posture {
-            trig: self.trig.map(|t| t.lane(l)),
-            rot: self.rot.map(v),
-            tool_rot: self.tool_rot.map(v),
-            tool: v(self.tool),
-        }
-    }
-}
-
-// The scalar is the crate's own business: outside it these are `f64`.
-#[allow(private_bounds)]
-impl<S: Lane> Articulated<S> {
-    /// Lane `l`.
-    pub(crate) fn lane(&self, l: usize) -> Articulated {
-        Articulated {
-            u: self.u.map(|u| u.lane(l)),
-            inv_d: self.inv_d.map(|x| x.lane(l)),
-            passed: self.passed.map(|p| p.lane(l)),
-        }
-    }
-}
-
-// The scalar is the crate's own business: outside it these are `f64`.
-#[allow(private_bounds)]
-impl<S: Lane> Motion<S> {
-    /// Lane `l`.
-    pub(crate) fn lane(&self, l: usize) -> Motion {
-        Motion {
-            velocity: self.velocity.map(|v| v.lane(l)),
-            product: self.product.map(|v| v.lane(l)),
-            bias: self.bias.map(|v| v.lane(l)),
         }
     }
 }
@@ -994,6 +933,76 @@ impl<S: Lane> Arm<S> {
             ang: pack(|w| w.ang),
             lin: pack(|w| w.lin),
         }
+    }
+
+    /// [`Arm::tool_innovations_of`] of the loads on link 7 `wrenches`
+    /// (its body frame).
+    pub(crate) fn innovations_of<const N: usize>(
+        &self,
+        posture: &Posture<S>,
+        articulated: &Articulated<S>,
+        wrenches: &[Spatial<S>; N],
+    ) -> [[S; DOFS]; N] {
+        let f = articulated;
+        let mut u = [[S::ZERO; DOFS]; N];
+        let mut carried = wrenches.map(|w| Spatial::ZERO.minus(&w));
+        for i in (0..DOFS).rev() {
+            let (geom, trig, axis, inv_d) = (&self.geom[i], &posture.trig[i], &f.u[i], f.inv_d[i]);
+            for (c, u) in carried.iter_mut().zip(u.iter_mut()) {
+                let torque = -c.ang[2];
+                u[i] = torque;
+                if i > 0 {
+                    let passed = c.plus(&axis.scaled(torque * inv_d));
+                    *c = geom.force_out(trig, &passed);
+                }
+            }
+        }
+        u
+    }
+
+    /// [`Arm::innovation_product`], summed as `Iterator::sum` sums.
+    pub(crate) fn innovation_product_of(
+        articulated: &Articulated<S>,
+        a: &[S; DOFS],
+        b: &[S; DOFS],
+    ) -> S {
+        (0..DOFS)
+            .map(|i| a[i] * b[i] * articulated.inv_d[i])
+            .fold(S::splat(-0.0), |sum, x| sum + x)
+    }
+
+    /// [`Arm::jacobian_transpose`] of the load on link 7 `wrench` (its
+    /// body frame).
+    pub(crate) fn jacobian_transpose_of(&self, posture: &Posture<S>, wrench: &Spatial<S>) -> [S; DOFS] {
+        let mut tau = [S::ZERO; DOFS];
+        let mut carried = *wrench;
+        for (i, tau) in tau.iter_mut().enumerate().rev() {
+            *tau = carried.ang[2];
+            if i > 0 {
+                carried = self.geom[i].force_out(&posture.trig[i], &carried);
+            }
+        }
+        tau
+    }
+
+    /// [`Arm::inverse_dynamics_with_tool`] without a load on the tool.
+    pub(crate) fn unloaded_inverse_dynamics_with_tool(
+        &self,
+        posture: &Posture<S>,
+        motion: &Motion<S>,
+        qdd: &[S; DOFS],
+        gravity: f64,
+    ) -> ([S; DOFS], ToolKinematics<S>) {
+        let wrench = self.tip_wrenches(posture, &[TipLoad::default(); 2]);
+        let (tau, a) = self.newton_euler(&posture.trig, motion, qdd, gravity, &wrench);
+        // Link 7's acceleration less the base's upward one (a uniform
+        // field, the same at every point): the kinematic acceleration.
+        let up = mul_t(&posture.rot, base_acceleration(gravity).lin);
+        let a = Spatial {
+            ang: a.ang,
+            lin: sub(a.lin, up),
+        };
+        (tau, self.tool_kinematics_from(posture, motion, &a))
     }
 
     /// [`Arm::accelerations`] with the environment's load on link 7 as

@@ -33,6 +33,8 @@ pub(crate) trait Lane:
     fn splat(x: f64) -> Self;
     /// Each lane's sine and cosine, with the bits of `libm::sincos`.
     fn sincos(self) -> (Self, Self);
+    /// Each lane's square root (correctly rounded, as `f64::sqrt`).
+    fn sqrt(self) -> Self;
     /// Whether every lane is positive and finite.
     fn all_positive_finite(self) -> bool;
     /// Lane `l` (the last for `l` past it).
@@ -54,6 +56,11 @@ impl Lane for f64 {
     #[inline(always)]
     fn sincos(self) -> (Self, Self) {
         libm::sincos(self)
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
     }
 
     #[inline(always)]
@@ -153,6 +160,11 @@ impl Lane for F64x2 {
     }
 
     #[inline(always)]
+    fn sqrt(self) -> Self {
+        Self(self.0.sqrt())
+    }
+
+    #[inline(always)]
     fn all_positive_finite(self) -> bool {
         self.lanes().iter().all(|x| *x > 0.0 && x.is_finite())
     }
@@ -226,6 +238,7 @@ mod tests {
                 same(x * y, a * b, c * a);
                 same(x / y, a / b, c / a);
                 same(-x, -a, -c);
+                same(x.sqrt(), a.sqrt(), c.sqrt());
                 let ((s, co), (sa, ca), (sc, cc)) = (x.sincos(), a.sincos(), c.sincos());
                 same(s, sa, sc);
                 same(co, ca, cc);

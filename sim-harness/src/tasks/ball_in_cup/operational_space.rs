@@ -20,9 +20,11 @@
 //! the string's pull is a disturbance the feedback has to reject, as on the
 //! robot.
 
-use nalgebra::{SMatrix, Vector3};
+use nalgebra::Vector3;
 
-use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, TipLoad};
+use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, TipLoad, DOFS};
+use super::lanes::Lane;
+use super::spatial::{cross, V3};
 
 /// Rows of the task: cup position and tilt.
 const TASK: usize = 5;
@@ -111,70 +113,160 @@ impl OperationalSpace {
         qd: &JointVector,
         target: &CupTarget,
     ) -> Result<JointVector, Singular> {
-        let g = &self.gains;
-        // With J̄ = M⁻¹ Jᵀ Λ, J̄ (ẍ* − J̇ q̇) + (I − J̄ J) q̈₀
-        // = q̈₀ + M⁻¹ Jᵀ Λ (ẍ* − J̇ q̇ − J q̈₀): one solve with Λ⁻¹'s factor,
-        // no inverse and no null-space matrix. The tool's motion at
-        // q̈ = q̈₀ gives J̇ q̇ + J q̈₀.
-        let posture_acc = (self.rest - q) * g.kp_posture - qd * g.kd_posture;
-        // The model's torque for q̈₀, τ₀ = M q̈₀ + h, and the tool's motion
-        // at q̈₀ come from one Newton–Euler pass; the task's part is then
-        // τ = τ₀ + Jᵀ z (= M (q̈₀ + M⁻¹ Jᵀ z) + h).
-        let (tau_posture, now) =
-            arm.inverse_dynamics_with_tool(posture, motion, &posture_acc, 1.0, &TipLoad::default());
-        let axis = now.rotation.column(2).into_owned();
-        let tilt = axis.cross(&Vector3::z());
-        let position = target.acceleration
-            + (target.velocity - now.velocity) * g.kd
-            + (target.position - now.position) * g.kp
-            - now.acceleration;
-        let turn = tilt * g.kp_tilt - now.angular_velocity * g.kd_tilt - now.angular_acceleration;
-        let desired = SMatrix::<f64, TASK, 1>::from_column_slice(&[
-            position.x, position.y, position.z, turn.x, turn.y,
-        ]);
-        // Row r of J pairs with a unit wrench along row r (a force at the
-        // tool along a base axis, or a moment about the base's x or y
-        // axis). The articulated-body algorithm's inward pass gives each
-        // one's innovations ε_r (O(n), no mass matrix), and with them
-        // Λ⁻¹ = J M⁻¹ Jᵀ entry by entry, Σ_i ε_r,i ε_s,i / D_i (symmetric
-        // positive definite away from singularities).
-        let unit = |r: usize| {
-            let mut e = Vector3::zeros();
-            e[r % 3] = 1.0;
-            if r < 3 {
-                TipLoad {
-                    force: e,
-                    moment: Vector3::zeros(),
-                }
-            } else {
-                TipLoad {
-                    force: Vector3::zeros(),
-                    moment: e,
-                }
-            }
+        let state = LawState {
+            posture,
+            articulated,
+            motion,
+            q: &(*q).into(),
+            qd: &(*qd).into(),
         };
-        let tips: [TipLoad; TASK] = core::array::from_fn(unit);
-        let innovations = arm.tool_innovations_of(posture, articulated, &tips);
-        let mut lambda_inv = SMatrix::<f64, TASK, TASK>::zeros();
-        for r in 0..TASK {
-            for s in 0..=r {
-                let v = Arm::innovation_product(articulated, &innovations[r], &innovations[s]);
-                lambda_inv[(r, s)] = v;
-                lambda_inv[(s, r)] = v;
-            }
-        }
-        let z = lambda_inv.cholesky().ok_or(Singular)?.solve(&desired);
-        let task = TipLoad {
-            force: Vector3::new(z[0], z[1], z[2]),
-            moment: Vector3::new(z[3], z[4], 0.0),
-        };
-        let tau = tau_posture + arm.jacobian_transpose(posture, &task);
-        if tau.iter().all(|t| t.is_finite()) {
-            Ok(tau)
+        let (tau, solved) = torque_of(&self.gains, &self.rest.into(), arm, &state, &[*target]);
+        if solved & 1 == 1 {
+            Ok(JointVector::from(tau))
         } else {
             Err(Singular)
         }
     }
+}
+
+/// The arm's state the law reads, in the scalar of the recursions.
+pub(crate) struct LawState<'a, S> {
+    pub(crate) posture: &'a Posture<S>,
+    pub(crate) articulated: &'a Articulated<S>,
+    pub(crate) motion: &'a Motion<S>,
+    pub(crate) q: &'a [S; DOFS],
+    pub(crate) qd: &'a [S; DOFS],
+}
+
+/// The law with `gains` and the rest posture `rest` in every lane of `S`
+/// (one rollout's `f64`, or two rollouts side by side), lane `l` towards
+/// `targets[l]`: the torques, and which lanes had a solution (bit `l`).
+/// Each lane's bits are those of the law alone; where the law branches (the
+/// Cholesky factor's pivots, the finite check) it does so lane by lane.
+///
+/// With `J̄ = M⁻¹ Jᵀ Λ`, `J̄ (ẍ* − J̇ q̇) + (I − J̄ J) q̈₀
+/// = q̈₀ + M⁻¹ Jᵀ Λ (ẍ* − J̇ q̇ − J q̈₀)`: one solve with `Λ⁻¹`'s factor, no
+/// inverse and no null-space matrix. The tool's motion at `q̈ = q̈₀` gives
+/// `J̇ q̇ + J q̈₀`, and the model's torque for `q̈₀`, `τ₀ = M q̈₀ + h`, comes
+/// from the same Newton–Euler pass; the task's part is then
+/// `τ = τ₀ + Jᵀ z` (`= M (q̈₀ + M⁻¹ Jᵀ z) + h`).
+pub(crate) fn torque_of<S: Lane>(
+    gains: &OperationalGains,
+    rest: &[S; DOFS],
+    arm: &Arm<S>,
+    state: &LawState<'_, S>,
+    targets: &[CupTarget],
+) -> ([S; DOFS], u32) {
+    let g = gains;
+    let k = S::splat;
+    let (q, qd) = (state.q, state.qd);
+    let posture_acc: [S; DOFS] =
+        core::array::from_fn(|j| (rest[j] - q[j]) * k(g.kp_posture) - qd[j] * k(g.kd_posture));
+    let (tau_posture, now) =
+        arm.unloaded_inverse_dynamics_with_tool(state.posture, state.motion, &posture_acc, 1.0);
+    // The cup's axis is the tool rotation's third column.
+    let tilt = cross(now.rotation[2], [S::ZERO, S::ZERO, S::ONE]);
+    let target = |f: fn(&CupTarget) -> Vector3<f64>| -> V3<S> {
+        core::array::from_fn(|c| S::from_fn(|l| targets.get(l).map_or(0.0, |t| f(t)[c])))
+    };
+    let (tp, tv, ta) = (
+        target(|t| t.position),
+        target(|t| t.velocity),
+        target(|t| t.acceleration),
+    );
+    let position: V3<S> = core::array::from_fn(|c| {
+        ta[c] + (tv[c] - now.velocity[c]) * k(g.kd) + (tp[c] - now.position[c]) * k(g.kp)
+            - now.acceleration[c]
+    });
+    let turn: V3<S> = core::array::from_fn(|c| {
+        tilt[c] * k(g.kp_tilt) - now.angular_velocity[c] * k(g.kd_tilt) - now.angular_acceleration[c]
+    });
+    let desired = [position[0], position[1], position[2], turn[0], turn[1]];
+    // Row r of J pairs with a unit wrench along row r (a force at the
+    // tool along a base axis, or a moment about the base's x or y axis).
+    // The articulated-body algorithm's inward pass gives each one's
+    // innovations ε_r (O(n), no mass matrix), and with them
+    // Λ⁻¹ = J M⁻¹ Jᵀ entry by entry, Σ_i ε_r,i ε_s,i / D_i (symmetric
+    // positive definite away from singularities).
+    let unit = |r: usize| {
+        let mut e = Vector3::zeros();
+        e[r % 3] = 1.0;
+        let (force, moment) = if r < 3 {
+            (e, Vector3::zeros())
+        } else {
+            (Vector3::zeros(), e)
+        };
+        arm.tip_wrenches(state.posture, &[TipLoad { force, moment }; 2])
+    };
+    let wrenches: [_; TASK] = core::array::from_fn(unit);
+    let innovations = arm.innovations_of(state.posture, state.articulated, &wrenches);
+    let mut lambda_inv = [[S::ZERO; TASK]; TASK];
+    for r in 0..TASK {
+        for s in 0..=r {
+            let v = Arm::innovation_product_of(state.articulated, &innovations[r], &innovations[s]);
+            lambda_inv[r][s] = v;
+            lambda_inv[s][r] = v;
+        }
+    }
+    let (z, mut solved) = cholesky_solve(lambda_inv, desired);
+    let task: [TipLoad; 2] = core::array::from_fn(|l| TipLoad {
+        force: Vector3::new(z[0].lane(l), z[1].lane(l), z[2].lane(l)),
+        moment: Vector3::new(z[3].lane(l), z[4].lane(l), 0.0),
+    });
+    let wrench = arm.tip_wrenches(state.posture, &task);
+    let jt = arm.jacobian_transpose_of(state.posture, &wrench);
+    let tau: [S; DOFS] = core::array::from_fn(|j| tau_posture[j] + jt[j]);
+    for l in 0..S::LANES {
+        if !tau.iter().all(|t| t.lane(l).is_finite()) {
+            solved &= !(1 << l);
+        }
+    }
+    (tau, solved)
+}
+
+/// `x` with `m x = b` for the symmetric positive definite `m` (its lower
+/// triangle read) by its Cholesky factor, in `nalgebra`'s order of
+/// operations (`Matrix::cholesky`, `Cholesky::solve`), so each lane has
+/// the bits `nalgebra` gives; and which lanes' factor exists (bit `l`: no
+/// pivot is zero, negative or not a number).
+fn cholesky_solve<S: Lane, const N: usize>(mut m: [[S; N]; N], mut b: [S; N]) -> ([S; N], u32) {
+    let mut solved = (1u32 << S::LANES) - 1;
+    for j in 0..N {
+        for k in 0..j {
+            // `axpy`: column j below the diagonal += −L_jk · column k.
+            let factor = -m[j][k];
+            for i in j..N {
+                m[i][j] = factor * m[i][k] + m[i][j];
+            }
+        }
+        let diag = m[j][j];
+        for l in 0..S::LANES {
+            let d = diag.lane(l);
+            // `try_sqrt` of a non-zero pivot: none for a negative or NaN one.
+            if d == 0.0 || !(d >= 0.0) {
+                solved &= !(1 << l);
+            }
+        }
+        let denom = diag.sqrt();
+        m[j][j] = denom;
+        for row in m.iter_mut().skip(j + 1) {
+            row[j] = row[j] / denom;
+        }
+    }
+    // L y = b, by columns.
+    for i in 0..N {
+        let coeff = b[i] / m[i][i];
+        b[i] = coeff;
+        for r in i + 1..N {
+            b[r] = -coeff * m[r][i] + b[r];
+        }
+    }
+    // Lᵀ x = y, each row's dot product summed from +0 in order.
+    for i in (0..N).rev() {
+        let dot = (i + 1..N).fold(S::ZERO, |sum, r| sum + m[r][i] * b[r]);
+        b[i] = (b[i] - dot) / m[i][i];
+    }
+    (b, solved)
 }
 
 #[cfg(test)]

@@ -127,16 +127,6 @@ impl<S: Lane> Spatial<S> {
     }
 }
 
-impl<S: Lane> Spatial<S> {
-    /// Lane `l`.
-    pub(crate) fn lane(&self, l: usize) -> Spatial {
-        Spatial {
-            ang: self.ang.map(|x| x.lane(l)),
-            lin: self.lin.map(|x| x.lane(l)),
-        }
-    }
-}
-
 impl Spatial {
     /// This vector in every lane.
     pub(crate) fn splat<S: Lane>(&self) -> Spatial<S> {
@@ -299,16 +289,6 @@ impl<S: Lane> Trig<S> {
             s,
             c2: c * c - s * s,
             s2: S::splat(2.0) * s * c,
-        }
-    }
-
-    /// Lane `l`.
-    pub(crate) fn lane(&self, l: usize) -> Trig {
-        Trig {
-            c: self.c.lane(l),
-            s: self.s.lane(l),
-            c2: self.c2.lane(l),
-            s2: self.s2.lane(l),
         }
     }
 
@@ -538,15 +518,6 @@ impl<S: Lane> Passed<S> {
         b: [[S::ZERO; 3]; 2],
         c: [S::ZERO; 6],
     };
-
-    /// Lane `l`.
-    pub(crate) fn lane(&self, l: usize) -> Passed {
-        Passed {
-            a: self.a.map(|x| x.lane(l)),
-            b: self.b.map(|r| r.map(|x| x.lane(l))),
-            c: self.c.map(|x| x.lane(l)),
-        }
-    }
 
     /// `self m` for a velocity-product acceleration `m` (zero z
     /// components, [`Spatial::cross_joint`]).
