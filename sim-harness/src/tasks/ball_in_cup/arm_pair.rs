@@ -22,8 +22,8 @@ use super::arm_drive::{
 };
 use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, DOFS};
 use super::joint_control::Torque;
-use super::operational_space::{torque_of, LawState};
 use super::lanes::{F64x2, Lane};
+use super::operational_space::{torque_of, LawState};
 use super::physics::{CupMotion, Vec3};
 
 /// Two arms under the same kind of controller, in lanes.

@@ -904,6 +904,32 @@ impl<S: Lane> Arm<S> {
     /// none): lane by lane, because which rotation is skipped depends on
     /// each load.
     pub(crate) fn tip_wrenches(&self, posture: &Posture<S>, tips: &[TipLoad]) -> Spatial<S> {
+        let zero = Vector3::zeros();
+        let skips = |t: &TipLoad| (t.force == zero, t.moment == zero);
+        let lanes = tips.get(..S::LANES).unwrap_or(&[]);
+        if let Some(first) = lanes.first() {
+            if lanes.iter().all(|t| skips(t) == skips(first)) {
+                // Every lane skips the same rotations: the same operations
+                // in lanes.
+                let (no_force, no_moment) = skips(first);
+                let pack = |f: fn(&TipLoad) -> Vector3<f64>| -> V3<S> {
+                    core::array::from_fn(|k| S::from_fn(|l| lanes.get(l).map_or(0.0, |t| f(t)[k])))
+                };
+                let force = if no_force {
+                    [S::ZERO; 3]
+                } else {
+                    mul_t(&posture.rot, pack(|t| t.force))
+                };
+                let mut moment = cross(self.tool_offset, force);
+                if !no_moment {
+                    moment = add(moment, mul_t(&posture.rot, pack(|t| t.moment)));
+                }
+                return Spatial {
+                    ang: moment,
+                    lin: force,
+                };
+            }
+        }
         let mut each = [Spatial::<f64>::ZERO; 2];
         for (l, (w, tip)) in each.iter_mut().zip(tips).take(S::LANES).enumerate() {
             let lane = |v: V3<S>| v.map(|x| x.lane(l));
@@ -973,7 +999,11 @@ impl<S: Lane> Arm<S> {
 
     /// [`Arm::jacobian_transpose`] of the load on link 7 `wrench` (its
     /// body frame).
-    pub(crate) fn jacobian_transpose_of(&self, posture: &Posture<S>, wrench: &Spatial<S>) -> [S; DOFS] {
+    pub(crate) fn jacobian_transpose_of(
+        &self,
+        posture: &Posture<S>,
+        wrench: &Spatial<S>,
+    ) -> [S; DOFS] {
         let mut tau = [S::ZERO; DOFS];
         let mut carried = *wrench;
         for (i, tau) in tau.iter_mut().enumerate().rev() {

@@ -20,6 +20,8 @@
 //! the string's pull is a disturbance the feedback has to reject, as on the
 //! robot.
 
+#[cfg(test)]
+use nalgebra::SMatrix;
 use nalgebra::Vector3;
 
 use super::dynamics::{Arm, Articulated, JointVector, Motion, Posture, TipLoad, DOFS};
@@ -179,7 +181,9 @@ pub(crate) fn torque_of<S: Lane>(
             - now.acceleration[c]
     });
     let turn: V3<S> = core::array::from_fn(|c| {
-        tilt[c] * k(g.kp_tilt) - now.angular_velocity[c] * k(g.kd_tilt) - now.angular_acceleration[c]
+        tilt[c] * k(g.kp_tilt)
+            - now.angular_velocity[c] * k(g.kd_tilt)
+            - now.angular_acceleration[c]
     });
     let desired = [position[0], position[1], position[2], turn[0], turn[1]];
     // Row r of J pairs with a unit wrench along row r (a force at the
@@ -229,6 +233,8 @@ pub(crate) fn torque_of<S: Lane>(
 /// operations (`Matrix::cholesky`, `Cholesky::solve`), so each lane has
 /// the bits `nalgebra` gives; and which lanes' factor exists (bit `l`: no
 /// pivot is zero, negative or not a number).
+// Indices as `nalgebra`'s loops have them, so the order is visibly theirs.
+#[allow(clippy::needless_range_loop)]
 fn cholesky_solve<S: Lane, const N: usize>(mut m: [[S; N]; N], mut b: [S; N]) -> ([S; N], u32) {
     let mut solved = (1u32 << S::LANES) - 1;
     for j in 0..N {
@@ -242,8 +248,9 @@ fn cholesky_solve<S: Lane, const N: usize>(mut m: [[S; N]; N], mut b: [S; N]) ->
         let diag = m[j][j];
         for l in 0..S::LANES {
             let d = diag.lane(l);
-            // `try_sqrt` of a non-zero pivot: none for a negative or NaN one.
-            if d == 0.0 || !(d >= 0.0) {
+            // `try_sqrt` of a non-zero pivot, none for a negative or NaN
+            // one: a factor only where the pivot is positive.
+            if d.partial_cmp(&0.0) != Some(core::cmp::Ordering::Greater) {
                 solved &= !(1 << l);
             }
         }
@@ -272,6 +279,76 @@ fn cholesky_solve<S: Lane, const N: usize>(mut m: [[S; N]; N], mut b: [S; N]) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tasks::ball_in_cup::lanes::F64x2;
+
+    /// Random symmetric 5 × 5 matrices, most positive definite, some not.
+    fn matrices() -> Vec<[[f64; TASK]; TASK]> {
+        let mut x = 0x9e37_79b9_u32;
+        let mut draw = || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            f64::from(x) / f64::from(u32::MAX) - 0.5
+        };
+        (0..400)
+            .map(|k| {
+                let a: [[f64; TASK]; TASK] =
+                    core::array::from_fn(|_| core::array::from_fn(|_| draw()));
+                // A Aᵀ plus a diagonal that is sometimes too negative.
+                let shift = if k % 7 == 0 { -2.0 } else { 1e-3 };
+                core::array::from_fn(|i| {
+                    core::array::from_fn(|j| {
+                        let dot: f64 = (0..TASK).map(|m| a[i][m] * a[j][m]).sum();
+                        dot + if i == j { shift } else { 0.0 }
+                    })
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_factor_and_solve_have_nalgebras_bits_in_every_lane() {
+        let ms = matrices();
+        let mut refused = 0;
+        for (k, m) in ms.iter().enumerate() {
+            let b = [1.0, -2.0, 0.5, 3.0, -0.25].map(|v| v * (k as f64 + 1.0));
+            let nalgebra = SMatrix::<f64, TASK, TASK>::from_fn(|i, j| m[i][j])
+                .cholesky()
+                .map(|c| c.solve(&SMatrix::<f64, TASK, 1>::from_column_slice(&b)));
+            let (x, solved) = cholesky_solve(*m, b);
+            match nalgebra {
+                Some(n) => {
+                    assert_eq!(solved, 1, "{k}");
+                    for i in 0..TASK {
+                        assert_eq!(x[i].to_bits(), n[i].to_bits(), "{k} {i}");
+                    }
+                }
+                None => {
+                    assert_eq!(solved, 0, "{k}");
+                    refused += 1;
+                }
+            }
+            // Two matrices side by side: each lane as alone.
+            let other = &ms[(k * 5 + 3) % ms.len()];
+            let pair = core::array::from_fn(|i| {
+                core::array::from_fn(|j| F64x2::new([m[i][j], other[i][j]]))
+            });
+            let bb = b.map(|v| F64x2::new([v, -v]));
+            let (xx, both) = cholesky_solve(pair, bb);
+            let (y, solved_other) = cholesky_solve(*other, b.map(|v| -v));
+            assert_eq!(both, solved | (solved_other << 1), "{k}");
+            for i in 0..TASK {
+                let [p, q] = xx[i].lanes();
+                if solved == 1 {
+                    assert_eq!(p.to_bits(), x[i].to_bits());
+                }
+                if solved_other == 1 {
+                    assert_eq!(q.to_bits(), y[i].to_bits());
+                }
+            }
+        }
+        assert!(refused > 10 && refused < ms.len() / 2, "{refused} refused");
+    }
     use crate::tasks::ball_in_cup::wam;
     use crate::{bundled, TaskId};
 
