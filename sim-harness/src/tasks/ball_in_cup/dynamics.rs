@@ -247,7 +247,7 @@ const WAM_TURNS: [Turn; DOFS] = match turns_of(&WAM_LINKS) {
 #[derive(Debug, Clone, PartialEq)]
 ///
 /// `Arm` is the model in `f64`; the plant that runs two rollouts at once
-/// holds its constants in the lanes of a vector ([`Arm::splat`]), and the
+/// holds its constants in the lanes of a vector (`Arm::splat`), and the
 /// recursions are the same generic code for both.
 pub struct Arm<S = f64> {
     links: [Link; DOFS],
@@ -811,7 +811,7 @@ impl Arm {
     }
 }
 
-/// The recursions, in one rollout's `f64` or in lanes ([`Lane`]); the
+/// The recursions, in one rollout's `f64` or in lanes (`Lane`); the
 /// `f64` methods above are these with `nalgebra`'s types at the edges.
 // The scalar is the crate's own business: outside it these are `f64`.
 #[allow(private_bounds)]

@@ -303,7 +303,7 @@ impl Task for BallInCup {
         plant_in_place(slot, self.perturbed(rng, perturbation_scale))
     }
 
-    /// The realistic plant's arms run in lanes ([`ArmPair`]); the ideal
+    /// The realistic plant's arms run in lanes (`ArmPair`); the ideal
     /// plant has no arm.
     fn pairs_rollouts(&self) -> bool {
         self.tracking == Tracking::Realistic
