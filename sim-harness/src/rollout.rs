@@ -612,10 +612,16 @@ fn run(
 ) -> Result<RolloutSummary, RolloutError> {
     let ticks = task.layout().ticks();
     let table = cache.and_then(|c| c.table_for(policy, ticks));
-    let Prepared { plant, mut core } = prepare(task, policy, table, options, buffers)?;
+    let prepared = prepare(task, policy, table, options, buffers)?;
+    if !options.record {
+        return Ok(prepared.run_alone());
+    }
+    let Prepared { plant, mut core } = prepared;
     let layout = task.layout();
     let recorded_dims = layout.ext_dims.min(3);
-    let mut trace = options.record.then(|| {
+    // A recorded rollout ticks step by step with the plant, whatever its
+    // policy, so that every row shows the plant's state at its tick.
+    let mut trace = {
         let mut columns = vec!["t".to_string()];
         for name in &task.info().dofs {
             columns.extend([
@@ -638,43 +644,34 @@ fn run(
             columns,
             rows: Vec::with_capacity(ticks),
         }
-    });
+    };
     let mut state = Vec::new();
-    if core.open_loop() && trace.is_none() {
-        core.tick_open_loop();
-        plant.step_all(core.commands, core.dofs, DT, &mut core.rewards);
-    } else {
-        core.start_closed_loop();
-        let mut out = TickOutput::default();
-        for tick in 0..ticks {
-            let external = if core.ext > 0 { plant.external() } else { None };
-            core.tick(tick, external, &mut out);
-            let commands = out.desired.get(..core.dofs).unwrap_or(&[]);
-            if let Some(trace) = trace.as_mut() {
-                state.clear();
-                plant.state(&mut state);
-                let mut row = vec![tick as f64 * DT];
-                for d in commands {
-                    row.extend([
-                        f64::from(d.position),
-                        f64::from(d.velocity),
-                        f64::from(d.acceleration),
-                    ]);
-                }
-                row.extend(&state);
-                let truth = plant.external().unwrap_or_default();
-                row.extend(truth.position.iter().take(recorded_dims));
-                row.extend(truth.velocity.iter().take(recorded_dims));
-                trace.rows.push(row);
-            }
-            let reward = plant.step(commands, DT, tick);
-            if let Some(row) = trace.as_mut().and_then(|t| t.rows.last_mut()) {
-                row.push(reward);
-            }
-            core.rewards.push(reward);
+    core.start_closed_loop();
+    let mut out = TickOutput::default();
+    for tick in 0..ticks {
+        let external = if core.ext > 0 { plant.external() } else { None };
+        core.tick(tick, external, &mut out);
+        let commands = out.desired.get(..core.dofs).unwrap_or(&[]);
+        state.clear();
+        plant.state(&mut state);
+        let mut row = vec![tick as f64 * DT];
+        for d in commands {
+            row.extend([
+                f64::from(d.position),
+                f64::from(d.velocity),
+                f64::from(d.acceleration),
+            ]);
         }
+        row.extend(&state);
+        let truth = plant.external().unwrap_or_default();
+        row.extend(truth.position.iter().take(recorded_dims));
+        row.extend(truth.velocity.iter().take(recorded_dims));
+        let reward = plant.step(commands, DT, tick);
+        row.push(reward);
+        trace.rows.push(row);
+        core.rewards.push(reward);
     }
-    Ok(Prepared { plant, core }.finish(trace))
+    Ok(Prepared { plant, core }.finish(Some(trace)))
 }
 
 /// [`rollout_cached_into`] of two rollouts on `task`, `policies[l]` with
@@ -728,22 +725,24 @@ pub fn rollout_pair_cached_into(
 }
 
 impl Prepared<'_> {
-    /// The rest of [`run`] for a rollout without a trace.
+    /// The rest of [`run`] for a rollout without a trace (inlined into its
+    /// two callers, so that a profiler counts a rollout's loop by
+    /// `sim_harness::rollout::run`).
+    #[inline(always)]
     fn run_alone(self) -> RolloutSummary {
         let Prepared { plant, mut core } = self;
-        let c = &mut core;
-        if c.open_loop() {
-            c.tick_open_loop();
-            plant.step_all(c.commands, c.dofs, DT, &mut c.rewards);
+        if core.open_loop() {
+            core.tick_open_loop();
+            plant.step_all(core.commands, core.dofs, DT, &mut core.rewards);
         } else {
-            c.start_closed_loop();
+            core.start_closed_loop();
             let mut out = TickOutput::default();
-            for tick in 0..c.ticks {
-                let external = if c.ext > 0 { plant.external() } else { None };
-                c.tick(tick, external, &mut out);
-                let commands = out.desired.get(..c.dofs).unwrap_or(&[]);
+            for tick in 0..core.ticks {
+                let external = if core.ext > 0 { plant.external() } else { None };
+                core.tick(tick, external, &mut out);
+                let commands = out.desired.get(..core.dofs).unwrap_or(&[]);
                 let reward = plant.step(commands, DT, tick);
-                c.rewards.push(reward);
+                core.rewards.push(reward);
             }
         }
         Prepared { plant, core }.finish(None)

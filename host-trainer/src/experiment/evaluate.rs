@@ -137,17 +137,7 @@ pub fn curve_point(
         let options = trial_options(set, purpose, vision, number);
         with_rollout(task, params, &options, number, score)
     };
-    let pair = |i: usize| {
-        let numbers = [i as u64, i as u64 + 1];
-        let options = numbers.map(|n| trial_options(set, purpose, vision, n));
-        with_rollout_pair(
-            task,
-            [params; 2],
-            [&options[0], &options[1]],
-            numbers,
-            |_, s, b| score(s, b),
-        )
-    };
+    let pair = |i: usize| trial_pair(task, params, set, (purpose, vision), i, score);
     let trials = set.trials.max(1);
     // The returns summed in rollout order, as `evaluate` sums them.
     let (sum, successes) = if trials > 1 {
@@ -166,6 +156,27 @@ pub fn curve_point(
         success: successes.map(|k| k == trials),
         success_rate: successes.map(|k| k as f64 / trials as f64),
     })
+}
+
+/// Trials `i` and `i + 1` of `set` for `purpose` together
+/// ([`with_rollout_pair`]), `take` reading each one's buffers.
+fn trial_pair<T>(
+    task: &dyn Task,
+    params: &HostParams,
+    set: &TestSet,
+    (purpose, vision): (Trials, VisionModel),
+    i: usize,
+    mut take: impl FnMut(RolloutSummary, &mut RolloutBuffers) -> T,
+) -> [Result<T, ExperimentError>; 2] {
+    let numbers = [i as u64, i as u64 + 1];
+    let options = numbers.map(|n| trial_options(set, purpose, vision, n));
+    with_rollout_pair(
+        task,
+        [params; 2],
+        [&options[0], &options[1]],
+        numbers,
+        |_, s, b| take(s, b),
+    )
 }
 
 /// Trials `0..trials` in order, in parallel: two at a time (`pair(i)` for
@@ -211,14 +222,13 @@ pub fn evaluate(
         run_rollout(task, params, &options, number)
     };
     let pair = |i: usize| {
-        let numbers = [i as u64, i as u64 + 1];
-        let options = numbers.map(|n| trial_options(set, purpose, vision, n));
-        with_rollout_pair(
+        trial_pair(
             task,
-            [params; 2],
-            [&options[0], &options[1]],
-            numbers,
-            |_, summary, buffers| RolloutResult {
+            params,
+            set,
+            (purpose, vision),
+            i,
+            |summary, buffers| RolloutResult {
                 rewards: buffers.rewards.clone(),
                 outcome: summary.outcome,
                 transform: summary.transform,
