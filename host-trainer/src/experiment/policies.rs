@@ -192,3 +192,68 @@ fn as_experiment_error<T>(
         source,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use firmware_core::{default_constants, PolicyShape};
+    use sim_harness::tasks::ball_in_cup::{BallInCup, Tracking};
+
+    /// A 7-dof policy that swings its joints a little about the rest
+    /// posture (`k` varies the swing).
+    fn params(task: &dyn Task, k: f32) -> HostParams {
+        let shape = PolicyShape {
+            dofs: 7,
+            kernels: 10,
+            coupling_kernels: 0,
+            ext_dims: 0,
+        };
+        let mut p = HostParams::zeroed(shape, default_constants(task.layout().duration as f32));
+        for (j, d) in p.dofs.iter_mut().enumerate() {
+            d.amplitude = 1.0;
+            for (i, w) in d.weights.iter_mut().take(10).enumerate() {
+                *w = k * ((i + j) as f32 * 0.7).sin();
+            }
+        }
+        p
+    }
+
+    #[test]
+    fn a_pair_is_its_two_rollouts_alone_and_each_fails_on_its_own() {
+        let task = BallInCup::joint().with_tracking(Tracking::Realistic);
+        let options = |seed| RolloutOptions {
+            seed,
+            perturbation_scale: 1.0,
+            ..RolloutOptions::default()
+        };
+        let (o1, o2) = (options(1), options(2));
+        let take = |_: usize, s: RolloutSummary, b: &mut RolloutBuffers| {
+            let rewards: Vec<u64> = b.rewards.iter().map(|r| r.to_bits()).collect();
+            (format!("{:?}", s.outcome), rewards)
+        };
+        let alone = |p: &HostParams, o: &RolloutOptions, n: u64| {
+            with_rollout(&task, p, o, n, |s, b| take(0, s, b)).expect("a rollout")
+        };
+        let (a, b) = (params(&task, 2.0), params(&task, -3.0));
+        let mut bad = a.clone();
+        bad.dofs[2].weights[3] = f32::NAN;
+
+        let [x, y] = with_rollout_pair(&task, [&a, &b], [&o1, &o2], [3, 4], take);
+        assert_eq!(x.expect("a rollout"), alone(&a, &o1, 3));
+        assert_eq!(y.expect("a rollout"), alone(&b, &o2, 4));
+
+        let [x, y] = with_rollout_pair(&task, [&a, &bad], [&o1, &o2], [5, 6], take);
+        assert_eq!(x.expect("a rollout"), alone(&a, &o1, 5));
+        assert!(
+            matches!(y, Err(ExperimentError::InvalidCandidate { rollout: 6, .. })),
+            "{y:?}"
+        );
+
+        let [x, y] = with_rollout_pair(&task, [&bad, &b], [&o1, &o2], [7, 8], take);
+        assert!(
+            matches!(x, Err(ExperimentError::InvalidCandidate { rollout: 7, .. })),
+            "{x:?}"
+        );
+        assert_eq!(y.expect("a rollout"), alone(&b, &o2, 8));
+    }
+}
