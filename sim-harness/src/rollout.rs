@@ -13,7 +13,9 @@
 //! [`RolloutOptions::exploration`], noise the core itself draws from a seed
 //! (see `firmware_core::exploration`), which a trainer can replay exactly.
 
-use firmware_core::{Exploration, HostPolicy, Observation, PhaseEntry, PhaseTable, TickOutput};
+use firmware_core::{
+    Exploration, HostPolicy, Observation, PhaseEntry, PhaseTable, TickOutput, HOST_DOFS,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -565,7 +567,12 @@ impl Core<'_> {
     /// The core's tick `tick` of the closed loop into `out`, the vision's
     /// observation of `external` (the plant's external state now) first.
     #[inline(always)]
-    fn tick(&mut self, tick: usize, external: Option<ExternalState>, out: &mut TickOutput<8>) {
+    fn tick(
+        &mut self,
+        tick: usize,
+        external: Option<ExternalState>,
+        out: &mut TickOutput<HOST_DOFS>,
+    ) {
         let observation = if self.ext > 0 {
             self.history.push(external.unwrap_or_default());
             self.vision.observe(tick, &self.history, self.ext)
@@ -779,8 +786,10 @@ fn run_together(a: &mut Prepared<'_>, b: &mut Prepared<'_>) -> bool {
                 pair.step([ra, rb], DT, tick)
             } else {
                 let [oa, ob] = &mut outs;
-                ca.tick(tick, pair.external(0), oa);
-                cb.tick(tick, pair.external(1), ob);
+                let external = |l: usize, ext: usize| (ext > 0).then(|| pair.external(l)).flatten();
+                let (ea, eb) = (external(0, ca.ext), external(1, cb.ext));
+                ca.tick(tick, ea, oa);
+                cb.tick(tick, eb, ob);
                 let commands = [
                     oa.desired.get(..ca.dofs).unwrap_or(&[]),
                     ob.desired.get(..cb.dofs).unwrap_or(&[]),

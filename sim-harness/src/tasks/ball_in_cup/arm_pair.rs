@@ -37,8 +37,8 @@ pub(crate) struct ArmPair {
     qdd: [F64x2; DOFS],
     tau: [F64x2; DOFS],
     posture: Posture<F64x2>,
-    articulated: Box<Articulated<F64x2>>,
-    motion: Box<Motion<F64x2>>,
+    articulated: Articulated<F64x2>,
+    motion: Motion<F64x2>,
     failed_periods: [u32; 2],
 }
 
@@ -75,11 +75,11 @@ impl ArmPair {
         let q = lanes(&sa.q, &sb.q);
         let qd = lanes(&sa.qd, &sb.qd);
         let posture = arm.posture_of(&q);
-        let mut articulated = Box::new(Articulated::EMPTY);
+        let mut articulated = Articulated::EMPTY;
         if !arm.articulated_of_into(&posture, &mut articulated) {
             return None;
         }
-        let mut motion = Box::new(Motion::EMPTY);
+        let mut motion = Motion::EMPTY;
         arm.velocity_pass_at(&posture, &qd, &mut motion);
         Some(Self {
             arm,
@@ -112,12 +112,12 @@ impl ArmPair {
 
     /// [`ArmDrive::command`] of both: under the joint controller its model
     /// torque (the inverse dynamics of the desired motion) in lanes, its
-    /// feedback lane by lane; under operational-space control the law of
-    /// each lane alone.
+    /// feedback lane by lane; under operational-space control the law in
+    /// lanes.
     pub(crate) fn command(&mut self, commands: [&[DesiredState]; 2]) {
         let control = match self.laws {
             [Law::Joint(control), Law::Joint(_)] => control,
-            _ => return self.command_each(commands),
+            _ => return self.command_cartesian(commands),
         };
         let targets = commands.map(joint_target);
         let [(qd_a, qdd_a), (qd_b, qdd_b)] = targets.map(|t| control.feedforward_motion(&t));
@@ -142,7 +142,7 @@ impl ArmPair {
     /// [`ArmDrive::command`] of both under operational-space control, the
     /// law in lanes ([`torque_of`]): a lane whose law has no solution this
     /// period keeps its last torque.
-    fn command_each(&mut self, commands: [&[DesiredState]; 2]) {
+    fn command_cartesian(&mut self, commands: [&[DesiredState]; 2]) {
         let [Law::Cartesian(a), Law::Cartesian(b)] = self.laws else {
             return;
         };
@@ -156,19 +156,15 @@ impl ArmPair {
         let rest = lanes(&a.rest, &b.rest);
         let targets = commands.map(cup_target);
         let (tau, solved) = torque_of(&a.gains, &rest, &self.arm, &state, &targets);
-        for l in 0..2 {
-            let keep = if solved & (1 << l) != 0 {
+        let held = [0, 1].map(|l| {
+            if solved & (1 << l) != 0 {
                 lane(&tau, l)
             } else {
                 self.failed_periods[l] = self.failed_periods[l].saturating_add(1);
                 lane(&self.tau, l)
-            };
-            for (j, t) in self.tau.iter_mut().enumerate() {
-                let mut both = t.lanes();
-                both[l] = keep[j];
-                *t = F64x2::new(both);
             }
-        }
+        });
+        self.tau = lanes(&held[0], &held[1]);
     }
 
     /// [`ArmDrive::step`] of both, each with its ball's string: `true` if

@@ -744,6 +744,25 @@ impl Arm {
     }
 }
 
+/// The load of `force` and `moment` on the tool (base frame; `None` for
+/// zero, whose rotation is skipped) as a force on link 7 in its body frame
+/// `rot`, about its origin, `tool_offset` from the tool's. The controllers'
+/// models carry no load, the string pulls without a moment, the law's unit
+/// wrenches are one or the other.
+fn wrench_in<T: Lane>(
+    rot: &Mat3<T>,
+    tool_offset: V3<T>,
+    force: Option<V3<T>>,
+    moment: Option<V3<T>>,
+) -> Spatial<T> {
+    let force = force.map_or([T::ZERO; 3], |f| mul_t(rot, f));
+    let mut ang = cross(tool_offset, force);
+    if let Some(m) = moment {
+        ang = add(ang, mul_t(rot, m));
+    }
+    Spatial { ang, lin: force }
+}
+
 /// The tool's pose and motion in the base frame, in the scalar of the
 /// recursions ([`ToolMotion`] in `f64`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -901,8 +920,8 @@ impl<S: Lane> Arm<S> {
     }
 
     /// [`Arm::tip_wrench`] of each lane's load (`tips[l]`; past its end,
-    /// none): lane by lane, because which rotation is skipped depends on
-    /// each load.
+    /// none). Which rotations are skipped depends on each load, so where
+    /// the lanes' loads skip differently each lane is done alone, in `f64`.
     pub(crate) fn tip_wrenches(&self, posture: &Posture<S>, tips: &[TipLoad]) -> Spatial<S> {
         let zero = Vector3::zeros();
         let skips = |t: &TipLoad| (t.force == zero, t.moment == zero);
@@ -915,42 +934,24 @@ impl<S: Lane> Arm<S> {
                 let pack = |f: fn(&TipLoad) -> Vector3<f64>| -> V3<S> {
                     core::array::from_fn(|k| S::from_fn(|l| lanes.get(l).map_or(0.0, |t| f(t)[k])))
                 };
-                let force = if no_force {
-                    [S::ZERO; 3]
-                } else {
-                    mul_t(&posture.rot, pack(|t| t.force))
-                };
-                let mut moment = cross(self.tool_offset, force);
-                if !no_moment {
-                    moment = add(moment, mul_t(&posture.rot, pack(|t| t.moment)));
-                }
-                return Spatial {
-                    ang: moment,
-                    lin: force,
-                };
+                return wrench_in(
+                    &posture.rot,
+                    self.tool_offset,
+                    (!no_force).then(|| pack(|t| t.force)),
+                    (!no_moment).then(|| pack(|t| t.moment)),
+                );
             }
         }
         let mut each = [Spatial::<f64>::ZERO; 2];
         for (l, (w, tip)) in each.iter_mut().zip(tips).take(S::LANES).enumerate() {
             let lane = |v: V3<S>| v.map(|x| x.lane(l));
-            let rot = posture.rot.map(lane);
-            // The controllers' models carry no load, the string pulls
-            // without a moment, the law's unit wrenches are one or the
-            // other: skip the rotations of what is zero.
-            let zero = Vector3::zeros();
-            let force = if tip.force == zero {
-                [0.0; 3]
-            } else {
-                mul_t(&rot, tip.force.into())
-            };
-            let mut moment = cross(lane(self.tool_offset), force);
-            if tip.moment != zero {
-                moment = add(moment, mul_t(&rot, tip.moment.into()));
-            }
-            *w = Spatial {
-                ang: moment,
-                lin: force,
-            };
+            let (no_force, no_moment) = skips(tip);
+            *w = wrench_in(
+                &posture.rot.map(lane),
+                lane(self.tool_offset),
+                (!no_force).then(|| tip.force.into()),
+                (!no_moment).then(|| tip.moment.into()),
+            );
         }
         let pack = |f: fn(&Spatial<f64>) -> V3| -> V3<S> {
             core::array::from_fn(|k| S::from_fn(|l| each.get(l).map_or(0.0, |w| f(w)[k])))

@@ -375,34 +375,26 @@ fn note(crossed: &mut Option<[f64; 2]>, events: &StepEvents) {
     }
 }
 
-/// The ball's part of a physics step of `h` on the realistic plant,
-/// against the cup just moved: the string's pull kept in `string` for the
-/// arm's next step, a crossing of the rim noted.
-fn ball_substep(
-    ball: &mut Ball,
-    cup: &CupMotion,
-    toy: &BallCupConstants,
-    h: f64,
-    string: &mut Vec3,
-    crossed: &mut Option<[f64; 2]>,
-) {
-    let events = ball.step(cup, toy, h);
-    *string = events.string_acceleration;
-    note(crossed, &events);
-}
-
 impl BallInCupPlant {
-    /// [`ball_substep`] of this plant's ball against its cup.
+    /// One physics step of `h` on the realistic plant: the arm's under the
+    /// string's pull of the step before, then the ball's against the cup
+    /// the arm moved.
+    fn realistic_substep(&mut self, h: f64, crossed: &mut Option<[f64; 2]>) {
+        if let Some(drive) = self.drive.as_mut() {
+            drive.step(h, self.string);
+            self.cup = drive.cup();
+        }
+        self.ball_substep(h, crossed);
+    }
+
+    /// The ball's part of a physics step of `h` on the realistic plant,
+    /// against the cup just moved: the string's pull kept for the arm's
+    /// next step, a crossing of the rim noted.
     fn ball_substep(&mut self, h: f64, crossed: &mut Option<[f64; 2]>) {
         if let Some(ball) = self.ball.as_mut() {
-            ball_substep(
-                ball,
-                &self.cup,
-                &self.task.toy,
-                h,
-                &mut self.string,
-                crossed,
-            );
+            let events = ball.step(&self.cup, &self.task.toy, h);
+            self.string = events.string_acceleration;
+            note(crossed, &events);
         }
     }
 
@@ -488,34 +480,31 @@ impl Plant for BallInCupPlant {
     }
 
     fn step(&mut self, command: &[DesiredState], dt: f64, _tick: usize) -> f64 {
-        let toy = &self.task.toy;
-        let Some(ball) = self.ball.as_mut() else {
+        if self.ball.is_none() {
             return 0.0;
-        };
+        }
         let mut crossed = None;
-        match self.drive.as_mut() {
-            None => {
-                Self::set_cup_motion(self.task.variant, command, &mut self.cup);
-                // Contacts are resolved against the cup where it will be at
-                // the end of the step: its position is moved there for the
-                // ball's step and back, so the 168-byte motion is not copied.
-                let now = self.cup.position;
-                self.cup.position = add(now, scale(self.cup.velocity, dt));
-                note(&mut crossed, &ball.step(&self.cup, toy, dt));
-                self.cup.position = now;
+        if let Some(drive) = self.drive.as_mut() {
+            // The robot's controller reads the arm once per period; the
+            // physics runs at 1 kHz, the string pulling on the cup with what
+            // it did to the ball in the step before.
+            drive.command(command);
+            let h = dt / SUBSTEPS as f64;
+            for _ in 0..SUBSTEPS {
+                self.realistic_substep(h, &mut crossed);
             }
-            Some(drive) => {
-                // The robot's controller reads the arm once per period; the
-                // physics runs at 1 kHz, the string pulling on the cup with
-                // what it did to the ball in the step before.
-                drive.command(command);
-                let h = dt / SUBSTEPS as f64;
-                for _ in 0..SUBSTEPS {
-                    drive.step(h, self.string);
-                    self.cup = drive.cup();
-                    ball_substep(ball, &self.cup, toy, h, &mut self.string, &mut crossed);
-                }
-            }
+        } else {
+            let Some(ball) = self.ball.as_mut() else {
+                return 0.0;
+            };
+            Self::set_cup_motion(self.task.variant, command, &mut self.cup);
+            // Contacts are resolved against the cup where it will be at the
+            // end of the step: its position is moved there for the ball's
+            // step and back, so the 168-byte motion is not copied.
+            let now = self.cup.position;
+            self.cup.position = add(now, scale(self.cup.velocity, dt));
+            note(&mut crossed, &ball.step(&self.cup, &self.task.toy, dt));
+            self.cup.position = now;
         }
         self.reward(crossed)
     }
@@ -568,7 +557,7 @@ impl Plant for BallInCupPlant {
         (self.drive, other.drive) = (None, None);
         let mut pair = Paired {
             plants: [self, other],
-            arms: Some(Box::new(arms)),
+            arms: Some(arms),
         };
         f(&mut pair);
         pair.split();
@@ -580,7 +569,7 @@ impl Plant for BallInCupPlant {
 /// ([`ArmPair`]) until either would stop; then each on its own.
 struct Paired<'a> {
     plants: [&'a mut BallInCupPlant; 2],
-    arms: Option<Box<ArmPair>>,
+    arms: Option<ArmPair>,
 }
 
 impl Paired<'_> {
@@ -620,12 +609,10 @@ impl PlantPair for Paired<'_> {
                     // Either arm would stop: each takes the step alone,
                     // and the rest of the rollout too.
                     self.split();
-                    for plant in self.plants.iter_mut() {
-                        if let Some(drive) = plant.drive.as_mut() {
-                            drive.step(h, plant.string);
-                            plant.cup = drive.cup();
-                        }
+                    for (plant, crossed) in self.plants.iter_mut().zip(crossed.iter_mut()) {
+                        plant.realistic_substep(h, crossed);
                     }
+                    continue;
                 }
             }
             for (plant, crossed) in self.plants.iter_mut().zip(crossed.iter_mut()) {
