@@ -737,6 +737,35 @@ fn the_activation_weighted_sums_have_the_bits_of_the_plain_sums() {
 }
 
 #[test]
+fn the_sums_of_every_group_size_have_the_bits_of_the_plain_sums() {
+    // The sums run four at a time over supports of different lengths:
+    // 1 to 9 kernels leave every remainder of a group, and a policy's
+    // goal parameter (active at every tick) sits among the kernels.
+    let kinds = ParamKindSet {
+        goals: true,
+        ..ParamKindSet::WEIGHTS
+    };
+    let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+    for kernels in 1..=9 {
+        let mut space = ParamSpace::new(&small_reach_policy(kernels), kinds).unwrap();
+        let ticks = 300 + 37 * usize::from(kernels);
+        let activations: Vec<Vec<f64>> = space.activations(ticks).to_vec();
+        let q: Vec<f64> = (0..ticks)
+            .map(|t| ((t * 7919 % 1009) as f64 - 300.0) * 1e-3)
+            .collect();
+        let plain: Vec<f64> = activations
+            .iter()
+            .map(|a| a.iter().zip(&q).map(|(a, q)| a * q).sum())
+            .collect();
+        assert_eq!(
+            bits(space.activation_weighted_sums(&q)),
+            bits(plain),
+            "{kernels} kernels"
+        );
+    }
+}
+
+#[test]
 fn the_feature_noise_sums_have_the_bits_of_the_plain_sums() {
     use firmware_core::Exploration;
     use host_trainer::learn::bookkeeping::rollout_noise;

@@ -463,7 +463,7 @@ impl ParamSpace {
     /// `Σ_t aᵢ(t) q(t)` per parameter `i` over the `q.len()` ticks, with
     /// the bits of the plain sum in tick order (`Iterator::sum` of the
     /// products) but computed over the ticks where `aᵢ` is not zero only
-    /// (`sum_on_support`).
+    /// (`sums_on_supports`).
     pub fn activation_weighted_sums(&mut self, q: &[f64]) -> Vec<f64> {
         let mut sums = Vec::new();
         self.activation_weighted_sums_into(q, &mut sums);
@@ -482,19 +482,22 @@ impl ParamSpace {
             offset: 0,
         };
         sums.clear();
-        sums.extend(
-            features
-                .activation
-                .iter()
-                .zip(&features.support)
-                .map(|(a, support)| sum_on_support(a, q, support, ticks, finite)),
-        );
+        let terms = features
+            .activation
+            .iter()
+            .zip(&features.support)
+            .map(|(a, support)| Term {
+                a,
+                x: Some(q),
+                support,
+            });
+        sums_on_supports(terms, ticks, finite, sums);
     }
 
     /// `Σ_t φᵢ(t) εₖ(t)` per parameter `i` of dof `k = dof_of[i]`, over the
     /// ticks of `eps`: the eligibility numerators of the action-space
     /// learners, with the bits of the plain sum in tick order but computed
-    /// over the ticks where the kernel is active only (`sum_on_support`).
+    /// over the ticks where the kernel is active only (`sums_on_supports`).
     pub fn feature_noise_sums(&mut self, eps: &Noise, dof_of: &[usize]) -> Vec<f64> {
         let mut sums = Vec::new();
         self.feature_noise_sums_into(eps, dof_of, &mut sums);
@@ -508,24 +511,21 @@ impl ParamSpace {
         let finite = eps.all_finite();
         let features = self.features(ticks);
         sums.clear();
-        let each = features
+        let terms = features
             .feature
             .iter()
             .zip(&features.support)
             .zip(dof_of)
-            .map(|((phi, support), &k)| match eps.column(k) {
-                Some((values, stride)) => {
-                    let column = Column {
-                        values,
-                        stride,
-                        offset: k,
-                    };
-                    sum_on_support(phi, column, support, ticks, finite)
-                }
-                // No noise on that dof: every product is `φ · 0.0`.
-                None => phi.iter().take(ticks).map(|p| p * 0.0).sum(),
+            .map(|((a, support), &k)| Term {
+                a,
+                x: eps.column(k).map(|(values, stride)| Column {
+                    values,
+                    stride,
+                    offset: k,
+                }),
+                support,
             });
-        sums.extend(each);
+        sums_on_supports(terms, ticks, finite, sums);
     }
 
     /// `Σ_t` of [`ParamSpace::activations`] per parameter, in tick order.
@@ -539,54 +539,228 @@ impl ParamSpace {
     }
 }
 
-/// `Σ_t a(t) x(t)` over `0..ticks` with the bits of the plain sum
-/// (`Iterator::sum` of the products in tick order), computed over `support`
-/// only: `a` is `+0.0` outside it, so there, with every `x(t)` finite
-/// (`finite`), each product is `±0.0`.
+/// `Iterator::sum` of `f64` folds from `−0.0`, so an empty sum is `−0.0`.
+const SUM_START: f64 = -0.0;
+
+/// One parameter's `Σ_t a(t) x(t)`: `x` is `None` for a dof without noise,
+/// where every product is `a · 0.0`.
+struct Term<'a> {
+    a: &'a [f64],
+    x: Option<Column<'a>>,
+    support: &'a Range<usize>,
+}
+
+/// Each term's `Σ_t a(t) x(t)` over `0..ticks` appended to `sums`, in
+/// order, with the bits of the plain sum (`Iterator::sum` of the products
+/// in tick order), but computed over the term's support only: `a` is
+/// `+0.0` outside it, so there, with every `x(t)` finite (`finite`), each
+/// product is `±0.0` ([`OnSupport::finish`] says why the bits agree).
 ///
-/// Why the bits agree: from the first non-zero product on, a sum does not
-/// depend on which zero it started from, and adding `±0.0` to a non-zero
-/// sum leaves it as it is. So a non-zero sum over the support is the plain
-/// sum. A zero sum is `−0.0` only if it started at `−0.0` and every product
-/// was `−0.0` (round to nearest gives `+0.0` for `x + (−x)` and for
-/// `+0.0 + −0.0`); over the support that is known from the support's sum,
-/// outside it from the sign of `x`, as `a` is `+0.0` there.
-fn sum_on_support(
-    a: &[f64],
-    x: Column<'_>,
+/// The sums run four at a time: each is a chain of dependent additions,
+/// so four chains side by side keep the adder busy, and each still adds
+/// its own products in tick order.
+fn sums_on_supports<'a>(
+    terms: impl Iterator<Item = Term<'a>>,
+    ticks: usize,
+    finite: bool,
+    sums: &mut Vec<f64>,
+) {
+    let mut group = [Lane::EMPTY; LANES];
+    let mut filled = 0;
+    for term in terms {
+        let lane = term.x.and_then(|x| {
+            on_support(term.a, x, term.support, ticks, finite).map(|on| Lane {
+                on,
+                x,
+                support: term.support,
+            })
+        });
+        match lane {
+            Some(lane) => {
+                group[filled] = lane;
+                filled += 1;
+                if filled == LANES {
+                    sum_group(&group, ticks, sums);
+                    filled = 0;
+                }
+            }
+            // A sum off the fast path keeps its place in `sums`: the group
+            // before it is summed first.
+            None => {
+                sum_group(&group[..filled], ticks, sums);
+                filled = 0;
+                sums.push(match term.x {
+                    Some(x) => plain_sum(term.a, x, ticks),
+                    None => term.a.iter().take(ticks).map(|p| p * 0.0).sum(),
+                });
+            }
+        }
+    }
+    sum_group(&group[..filled], ticks, sums);
+}
+
+/// How many sums [`sums_on_supports`] runs side by side.
+const LANES: usize = 4;
+
+/// A sum on the fast path, with what its sign needs where it is zero.
+#[derive(Clone, Copy)]
+struct Lane<'a> {
+    on: OnSupport<'a>,
+    x: Column<'a>,
+    support: &'a Range<usize>,
+}
+
+impl Lane<'_> {
+    /// A place in a group not filled yet.
+    const EMPTY: Lane<'static> = Lane {
+        on: OnSupport {
+            a: &[],
+            x: &[],
+            stride: 1,
+        },
+        x: Column {
+            values: &[],
+            stride: 1,
+            offset: 0,
+        },
+        support: &(0..0),
+    };
+}
+
+/// The group's sums appended to `sums`, in the group's order.
+///
+/// The sums are aligned at their ends: a kernel's support runs to the
+/// movement's end, so the longest sum runs alone until the next longest
+/// joins it, and so on, and the last stretch runs all of them.
+fn sum_group(lanes: &[Lane<'_>], ticks: usize, sums: &mut Vec<f64>) {
+    let longest = lanes.iter().map(|l| l.on.a.len()).max().unwrap_or(0);
+    // Longest first; a lane joins once the steps left equal its length.
+    let mut order: [usize; LANES] = std::array::from_fn(|m| m);
+    let order = &mut order[..lanes.len().min(LANES)];
+    order.sort_unstable_by_key(|&m| (std::cmp::Reverse(lanes[m].on.a.len()), m));
+    let mut acc = [SUM_START; LANES];
+    let mut done = 0;
+    for joined in 1..=order.len() {
+        let until = order
+            .get(joined)
+            .map_or(longest, |&m| longest - lanes[m].on.a.len());
+        let chain = Chain {
+            lanes,
+            order: &order[..joined],
+            from: done,
+            longest,
+        };
+        match joined {
+            1 => chain.run::<1>(until - done, &mut acc),
+            2 => chain.run::<2>(until - done, &mut acc),
+            3 => chain.run::<3>(until - done, &mut acc),
+            _ => chain.run::<4>(until - done, &mut acc),
+        }
+        done = until;
+    }
+    for (lane, acc) in lanes.iter().zip(acc) {
+        sums.push(lane.on.finish(acc, lane.x, lane.support, ticks));
+    }
+}
+
+/// One stretch of [`sum_group`]: the lanes `order` carried on from `from`
+/// steps after the longest lane's start.
+struct Chain<'g, 'a> {
+    lanes: &'g [Lane<'a>],
+    order: &'g [usize],
+    from: usize,
+    longest: usize,
+}
+
+impl Chain<'_, '_> {
+    /// `steps` more products added to each of the `M` lanes' sums in `acc`
+    /// (indexed by the lanes' places in the group).
+    fn run<const M: usize>(&self, steps: usize, acc: &mut [f64; LANES]) {
+        let on: [&OnSupport<'_>; M] = std::array::from_fn(|m| &self.lanes[self.order[m]].on);
+        let first: [usize; M] = std::array::from_fn(|m| self.from + on[m].a.len() - self.longest);
+        let mut sum: [f64; M] = std::array::from_fn(|m| acc[self.order[m]]);
+        for k in 0..steps {
+            for m in 0..M {
+                sum[m] += on[m].product(first[m] + k);
+            }
+        }
+        for (m, sum) in sum.into_iter().enumerate() {
+            acc[self.order[m]] = sum;
+        }
+    }
+}
+
+/// The plain sum in tick order, `x` and `a` read as `0.0` past their ends.
+fn plain_sum(a: &[f64], x: Column<'_>, ticks: usize) -> f64 {
+    (0..ticks)
+        .map(|t| a.get(t).copied().unwrap_or(0.0) * x.get(t))
+        .sum()
+}
+
+/// A sum that may be taken over its support: `a` and `x` over the
+/// support only.
+#[derive(Clone, Copy)]
+struct OnSupport<'a> {
+    a: &'a [f64],
+    x: &'a [f64],
+    stride: usize,
+}
+
+/// The support's slices of `a` and `x`, or `None` where only the plain sum
+/// has the right bits (a non-finite `x`) or the support does not fit.
+fn on_support<'a>(
+    a: &'a [f64],
+    x: Column<'a>,
     support: &Range<usize>,
     ticks: usize,
     finite: bool,
-) -> f64 {
-    let plain = || {
-        (0..ticks)
-            .map(|t| a.get(t).copied().unwrap_or(0.0) * x.get(t))
-            .sum()
-    };
-    let (Some(a_in), Some(x_in)) = (
-        a.get(support.clone()),
-        x.values.get(support.start * x.stride + x.offset..),
-    ) else {
-        return plain();
-    };
+) -> Option<OnSupport<'a>> {
     if !finite || support.end > ticks || x.values.len() < ticks * x.stride || x.stride == 0 {
-        return plain();
+        return None;
     }
-    // `x_in` holds the support's values at every `stride`-th place, and
-    // more: `zip` stops at the support's end.
-    let sum: f64 = a_in
-        .iter()
-        .zip(x_in.iter().step_by(x.stride))
-        .map(|(a, x)| a * x)
-        .sum();
-    if sum != 0.0 {
-        return sum;
+    let a = a.get(support.clone())?;
+    let x_in = match a.len() {
+        0 => &[][..],
+        // The support's last value sits `(len − 1) · stride` past its first.
+        len => {
+            let first = support.start * x.stride + x.offset;
+            x.values.get(first..=first + (len - 1) * x.stride)?
+        }
+    };
+    Some(OnSupport {
+        a,
+        x: x_in,
+        stride: x.stride,
+    })
+}
+
+impl OnSupport<'_> {
+    /// The support's `k`-th product.
+    #[inline(always)]
+    fn product(&self, k: usize) -> f64 {
+        self.a[k] * self.x[k * self.stride]
     }
-    let outside = (0..support.start).chain(support.end..ticks);
-    if sum.is_sign_negative() && outside.clone().all(|t| x.get(t).is_sign_negative()) {
-        -0.0
-    } else {
-        0.0
+
+    /// The sum of the support's products, with its sign where it is zero.
+    ///
+    /// Why the bits agree with the plain sum: from the first non-zero
+    /// product on, a sum does not depend on which zero it started from,
+    /// and adding `±0.0` to a non-zero sum leaves it as it is. So a
+    /// non-zero sum over the support is the plain sum. A zero sum is
+    /// `−0.0` only if it started at `−0.0` and every product was `−0.0`
+    /// (round to nearest gives `+0.0` for `x + (−x)` and for
+    /// `+0.0 + −0.0`); over the support that is known from the support's
+    /// sum, outside it from the sign of `x`, as `a` is `+0.0` there.
+    fn finish(&self, sum: f64, x: Column<'_>, support: &Range<usize>, ticks: usize) -> f64 {
+        if sum != 0.0 {
+            return sum;
+        }
+        let outside = (0..support.start).chain(support.end..ticks);
+        if sum.is_sign_negative() && outside.clone().all(|t| x.get(t).is_sign_negative()) {
+            -0.0
+        } else {
+            0.0
+        }
     }
 }
 
