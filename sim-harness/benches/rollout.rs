@@ -114,9 +114,9 @@ fn rollouts(c: &mut Criterion) {
 
 /// The realistic plant's rollouts as the trainer runs them, kernels
 /// replayed: one at a time, and two at a time
-/// (`rollout_pair_cached_into`: the joint-space arms in the lanes of one
-/// vector; the Cartesian law has no lanes yet, so its pairs run one after
-/// the other). Throughput is rollouts per second.
+/// (`rollout_pair_cached_into`: the two arms, their joint controller or
+/// operational-space law, in the lanes of one vector). Throughput is
+/// rollouts per second.
 fn realistic_pairs(c: &mut Criterion) {
     let mut group = c.benchmark_group("realistic");
     let options = |seed: u64| RolloutOptions {

@@ -189,14 +189,16 @@ impl ArmPair {
         if !sane {
             return false;
         }
-        let posture = self.arm.posture_of(&q);
+        // A failed step leaves the posture and inertias half written, and
+        // the pair is split from its joint state alone, which is not.
+        self.arm.posture_into(&q, &mut self.posture);
         if !self
             .arm
-            .articulated_of_into(&posture, &mut self.articulated)
+            .articulated_of_into(&self.posture, &mut self.articulated)
         {
             return false;
         }
-        (self.q, self.qd, self.qdd, self.posture) = (q, qd, qdd, posture);
+        (self.q, self.qd, self.qdd) = (q, qd, qdd);
         self.arm
             .velocity_pass_at(&self.posture, &self.qd, &mut self.motion);
         true

@@ -838,25 +838,34 @@ impl<S: Lane> Arm<S> {
     /// [`Arm::posture`].
     pub(crate) fn posture_of(&self, q: &[S; DOFS]) -> Posture<S> {
         let (one, zero) = (S::ONE, S::ZERO);
-        let mut trig = [Trig::IDENTITY; DOFS];
+        let identity = [[one, zero, zero], [zero, one, zero], [zero, zero, one]];
+        let mut posture = Posture {
+            trig: [Trig::IDENTITY; DOFS],
+            rot: identity,
+            tool_rot: identity,
+            tool: [zero; 3],
+        };
+        self.posture_into(q, &mut posture);
+        posture
+    }
+
+    /// [`Arm::posture_of`] written over `out`, where it already is (a
+    /// posture is most of a kilobyte in lanes, not worth a copy a step).
+    pub(crate) fn posture_into(&self, q: &[S; DOFS], out: &mut Posture<S>) {
+        let (one, zero) = (S::ONE, S::ZERO);
         let mut r: Mat3<S> = [[one, zero, zero], [zero, one, zero], [zero, zero, one]];
         let mut o = [zero; 3];
-        for (i, (t, g)) in trig.iter_mut().zip(&self.geom).enumerate() {
+        for (i, (t, g)) in out.trig.iter_mut().zip(&self.geom).enumerate() {
             if g.shifted {
                 o = add(o, add(scale(r[0], g.a), scale(r[2], g.d)));
             }
             *t = Trig::of(q[i]);
             r = t.columns(&g.turn.columns(&r));
         }
-        let tool = add(o, mul(&r, self.tool_offset));
+        out.tool = add(o, mul(&r, self.tool_offset));
         // Link 7's DH frame turns by its α, the tool plate by +π/2 more.
-        let tool_rot = Turn::Plus.columns(&self.turns[DOFS - 1].columns(&r));
-        Posture {
-            trig,
-            rot: r,
-            tool_rot,
-            tool,
-        }
+        out.tool_rot = Turn::Plus.columns(&self.turns[DOFS - 1].columns(&r));
+        out.rot = r;
     }
 
     /// [`Arm::motion_into`].

@@ -154,9 +154,7 @@ impl Lane for F64x2 {
 
     #[inline(always)]
     fn sincos(self) -> (Self, Self) {
-        let [a, b] = self.lanes();
-        let ((sa, ca), (sb, cb)) = (libm::sincos(a), libm::sincos(b));
-        (Self::new([sa, sb]), Self::new([ca, cb]))
+        super::lane_sincos::sincos(self)
     }
 
     #[inline(always)]

@@ -6,6 +6,7 @@ mod arm_pair;
 pub mod demo;
 pub mod dynamics;
 pub mod joint_control;
+mod lane_sincos;
 mod lanes;
 pub mod operational_space;
 pub mod physics;
