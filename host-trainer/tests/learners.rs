@@ -861,6 +861,69 @@ fn the_feature_noise_sums_of_a_three_dof_policy_read_each_dofs_noise() {
 }
 
 #[test]
+fn the_return_an_executor_reports_is_its_rewards_summed_and_every_learner_reads_it_alike() {
+    use firmware_core::Exploration;
+    use host_trainer::experiment::Executor;
+
+    let task = Benchmark::reach();
+    let init = small_reach_policy(10);
+    let kinds = ParamKindSet::WEIGHTS;
+    for algorithm in Algorithm::ALL {
+        let new = || {
+            let space = ParamSpace::new(&init, kinds).unwrap();
+            let settings = Settings {
+                sigma: 2.0,
+                ..Settings::default()
+            };
+            let transform = sim_harness::Task::info(&task).reward_transform;
+            AnyLearner::new(algorithm, space, settings, transform, 3).unwrap()
+        };
+        let (mut summed, mut unsummed) = (new(), new());
+        for update in 0..4u64 {
+            let batch = summed.ask();
+            let feedback = executor(&task, 5).execute(&batch, update * 100).unwrap();
+            for f in &feedback {
+                let sum: f64 = f.rewards.iter().sum();
+                assert_eq!(f.summed.map(f64::to_bits), Some(sum.to_bits()));
+                assert_eq!(f.total_return().to_bits(), sum.to_bits());
+            }
+            // The same rewards with the return left for the learner to sum.
+            let bare: Vec<Feedback> = feedback
+                .iter()
+                .map(|f| Feedback {
+                    summed: None,
+                    ..f.clone()
+                })
+                .collect();
+            assert_eq!(unsummed.ask().len(), batch.len());
+            summed.tell(&feedback).unwrap();
+            unsummed.tell(&bare).unwrap();
+            // (Not `assert_eq!`: a policy's `Debug` is thousands of zeros.)
+            assert!(
+                summed.mean() == unsummed.mean(),
+                "{algorithm:?}, update {update}"
+            );
+        }
+    }
+    // A batch the executor runs across threads reports the same sums.
+    let params = sim_harness::optimum::benchmark_params(&task);
+    let batch: Vec<host_trainer::learn::Candidate> = (0..6)
+        .map(|seed| host_trainer::learn::Candidate {
+            params: params.clone().into(),
+            exploration: Some(Exploration { seed, sigma: 2.0 }),
+        })
+        .collect();
+    let parallel = SimExecutor {
+        parallel: true,
+        ..executor(&task, 5)
+    };
+    for f in parallel.execute(&batch, 0).unwrap() {
+        let sum: f64 = f.rewards.iter().sum();
+        assert_eq!(f.summed.map(f64::to_bits), Some(sum.to_bits()));
+    }
+}
+
+#[test]
 fn the_noise_an_executor_reports_is_the_noise_a_learner_would_replay() {
     use firmware_core::Exploration;
     use host_trainer::experiment::Executor;

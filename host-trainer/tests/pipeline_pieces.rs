@@ -28,6 +28,7 @@ impl Executor for Recorder {
                     rewards: vec![(first + i) as f64, 1.0],
                     success: Some((first + i) % 2 == 0),
                     exploration_noise: None,
+                    summed: None,
                 }
             })
             .collect())

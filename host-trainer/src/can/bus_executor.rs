@@ -421,6 +421,7 @@ impl<'a, P: Can<Frame = CanFrame>> BusExecutor<'a, P> {
             rewards,
             success: outcome.success,
             exploration_noise: None,
+            summed: None,
         })
     }
 }

@@ -91,6 +91,7 @@ impl<'a> SimExecutor<'a> {
         let options = self.options(candidate, number);
         let result = run_rollout(self.task, &candidate.params, &options, number)?;
         Ok(Feedback {
+            summed: Some(result.rewards.iter().sum()),
             rewards: result.rewards,
             success: result.outcome.success,
             exploration_noise: result.exploration_noise,
@@ -154,6 +155,7 @@ impl<'a> SimExecutor<'a> {
 /// A rollout's feedback into `slot`, its vectors traded with `buffers`'.
 fn trade(slot: &mut Feedback, summary: &RolloutSummary, buffers: &mut RolloutBuffers) {
     std::mem::swap(&mut slot.rewards, &mut buffers.rewards);
+    slot.summed = Some(slot.rewards.iter().sum());
     slot.success = summary.outcome.success;
     slot.exploration_noise = if summary.explored {
         let mut noise = slot.exploration_noise.take().unwrap_or_default();
@@ -317,7 +319,7 @@ impl BatchMean {
         if self == BatchMean::LogDomain && transform == RewardTransform::None {
             // Each rollout's return, summed again where it is needed: the
             // same sums, in the same order, without a vector of them.
-            let returns = || group.iter().map(|f| f.rewards.iter().sum::<f64>());
+            let returns = || group.iter().map(Feedback::total_return);
             if returns().all(|r| r >= 0.0) {
                 let arithmetic: f64 = returns().sum::<f64>() / k;
                 let logs = returns().map(|r| libm::log(r.max(f64::MIN_POSITIVE)));
@@ -336,6 +338,7 @@ impl BatchMean {
             .iter()
             .try_fold(true, |all, f| f.success.map(|s| all && s));
         combined.exploration_noise = None;
+        combined.summed = None;
     }
 }
 

@@ -26,7 +26,7 @@ impl RolloutRecord {
     pub fn of(rollout: usize, feedback: &Feedback) -> Self {
         Self {
             rollout,
-            value: feedback.rewards.iter().sum(),
+            value: feedback.total_return(),
             success: feedback.success,
         }
     }
@@ -61,6 +61,7 @@ mod tests {
                     rewards: vec![0.25, 0.5],
                     success: Some(false),
                     exploration_noise: None,
+                    summed: None,
                 },
             ),
             RolloutRecord::of(2, &Feedback::rewards(vec![1.0])),

@@ -10,7 +10,11 @@ use super::linalg::MinNormLeastSquares;
 
 /// The return of `rewards` made positive as `transform` prescribes.
 pub fn transformed_return(rewards: &[f64], transform: RewardTransform) -> f64 {
-    let sum: f64 = rewards.iter().sum();
+    made_positive(rewards.iter().sum(), transform)
+}
+
+/// The return `sum` made positive as `transform` prescribes.
+fn made_positive(sum: f64, transform: RewardTransform) -> f64 {
     match transform {
         RewardTransform::None => sum,
         RewardTransform::ExpOfReturn => libm::exp(sum),
@@ -275,7 +279,7 @@ pub(crate) fn positive_returns_into(
         if f.rewards.iter().any(|r| !r.is_finite()) {
             return Err(LearnerError::NonFiniteReward(i));
         }
-        let r = transformed_return(&f.rewards, transform);
+        let r = made_positive(f.total_return(), transform);
         if require_positive && r.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return Err(LearnerError::NonPositiveReturn {
                 learner,

@@ -61,6 +61,13 @@ pub struct Feedback {
     /// exploration's seed, which gives the same values. Not stored.
     #[serde(skip)]
     pub exploration_noise: Option<Vec<f32>>,
+    /// The return, `rewards` summed in tick order as `Iterator::sum` sums
+    /// them, where the executor summed them already (in process, with the
+    /// rewards in its hands): the learners and the run's record read it
+    /// instead of summing a rollout's rewards once each. `None`: it is
+    /// summed where it is needed ([`Feedback::total_return`]). Not stored.
+    #[serde(skip)]
+    pub summed: Option<f64>,
 }
 
 impl Feedback {
@@ -70,7 +77,14 @@ impl Feedback {
             rewards,
             success: None,
             exploration_noise: None,
+            summed: None,
         }
+    }
+
+    /// The return, `Σ_t r_t` in tick order: [`Feedback::summed`] where the
+    /// executor has it, else the sum of `rewards`.
+    pub fn total_return(&self) -> f64 {
+        self.summed.unwrap_or_else(|| self.rewards.iter().sum())
     }
 }
 

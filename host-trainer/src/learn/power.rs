@@ -563,7 +563,7 @@ impl Learner for Power {
         let scale = self.scale;
         for (k, (theta, f)) in pending.drain(..).zip(feedback).enumerate() {
             let mut rollout = self.scratch.rollout(theta);
-            rollout.value = f.rewards.iter().sum();
+            rollout.value = f.total_return();
             if let Some(model) = self.covariance.as_mut().and_then(|c| c.model.as_mut()) {
                 model.push(&rollout.theta, rollout.value);
                 if !(unexplored && k == 0) {
@@ -598,7 +598,7 @@ impl Learner for Power {
             let explored = feedback.iter().skip(usize::from(unexplored));
             match rule.criterion {
                 SuccessCriterion::Return => {
-                    self.success_rule(rule, explored.map(|f| f.rewards.iter().sum()))
+                    self.success_rule(rule, explored.map(Feedback::total_return))
                 }
                 SuccessCriterion::Task => self.task_success_rule(rule, explored.map(|f| f.success)),
             }
