@@ -415,6 +415,10 @@ pub struct RolloutSummary {
     /// Whether it explored, so that [`RolloutBuffers::exploration_noise`]
     /// holds its deviates.
     pub explored: bool,
+    /// The return, `Σ r_t`: the rewards added as the rollout ran, in tick
+    /// order from `−0.0`, so the bits of `rewards.iter().sum()` without
+    /// another pass over them.
+    pub total: f64,
 }
 
 impl RolloutSummary {
@@ -449,6 +453,8 @@ struct Core<'a> {
     explored: bool,
     transform: RewardTransform,
     rewards: Vec<f64>,
+    /// `rewards` summed as they come ([`RolloutSummary::total`]).
+    total: f64,
     noise: Vec<f32>,
     history: Vec<ExternalState>,
     commands: &'a mut Vec<firmware_core::DesiredState>,
@@ -528,6 +534,7 @@ fn prepare<'a>(
             explored: options.exploration.is_some(),
             transform: layout.reward_transform,
             rewards,
+            total: -0.0,
             noise,
             history,
             commands,
@@ -537,6 +544,13 @@ fn prepare<'a>(
 }
 
 impl Core<'_> {
+    /// A step's reward, kept and added to the return.
+    #[inline(always)]
+    fn reward(&mut self, reward: f64) {
+        self.rewards.push(reward);
+        self.total += reward;
+    }
+
     /// Whether the policy's commands do not depend on the plant.
     fn open_loop(&self) -> bool {
         self.ext == 0
@@ -603,6 +617,7 @@ impl Prepared<'_> {
             transform: c.transform,
             trace,
             explored: c.explored,
+            total: c.total,
         }
     }
 }
@@ -676,7 +691,7 @@ fn run(
         let reward = plant.step(commands, DT, tick);
         row.push(reward);
         trace.rows.push(row);
-        core.rewards.push(reward);
+        core.reward(reward);
     }
     Ok(Prepared { plant, core }.finish(Some(trace)))
 }
@@ -740,7 +755,7 @@ impl Prepared<'_> {
         let Prepared { plant, mut core } = self;
         if core.open_loop() {
             core.tick_open_loop();
-            plant.step_all(core.commands, core.dofs, DT, &mut core.rewards);
+            core.total = plant.step_all(core.commands, core.dofs, DT, &mut core.rewards);
         } else {
             core.start_closed_loop();
             let mut out = TickOutput::default();
@@ -749,7 +764,7 @@ impl Prepared<'_> {
                 core.tick(tick, external, &mut out);
                 let commands = out.desired.get(..core.dofs).unwrap_or(&[]);
                 let reward = plant.step(commands, DT, tick);
-                core.rewards.push(reward);
+                core.reward(reward);
             }
         }
         Prepared { plant, core }.finish(None)
@@ -796,8 +811,8 @@ fn run_together(a: &mut Prepared<'_>, b: &mut Prepared<'_>) -> bool {
                 ];
                 pair.step(commands, DT, tick)
             };
-            ca.rewards.push(rewards[0]);
-            cb.rewards.push(rewards[1]);
+            ca.reward(rewards[0]);
+            cb.reward(rewards[1]);
         }
     };
     a.plant.with_pair(&mut *b.plant, &mut steps)

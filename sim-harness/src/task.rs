@@ -218,16 +218,23 @@ pub trait Plant {
     /// per tick from tick 0, and each step's reward is pushed onto
     /// `rewards`. The same as stepping row by row, which the default does;
     /// a plant may run it as one loop that keeps its state in registers.
+    /// Returns the pushed rewards' sum, added in tick order from `−0.0`
+    /// (the bits of `Iterator::sum`): a chain of additions that costs
+    /// nothing beside the steps, and a whole pass over the rewards after.
     fn step_all(
         &mut self,
         commands: &[DesiredState],
         dofs: usize,
         dt: f64,
         rewards: &mut Vec<f64>,
-    ) {
+    ) -> f64 {
+        let mut total = -0.0;
         for (tick, row) in commands.chunks_exact(dofs.max(1)).enumerate() {
-            rewards.push(self.step(row, dt, tick));
+            let reward = self.step(row, dt, tick);
+            rewards.push(reward);
+            total += reward;
         }
+        total
     }
 
     /// How the rollout ended (called after the last step).

@@ -52,8 +52,14 @@ fn policy_for(task: &dyn Task, seed: u32, coupled: bool, size: f32) -> HostPolic
     HostPolicy::new(params).expect("a valid policy")
 }
 
-/// A summary and its buffers as bits.
+/// A summary and its buffers as bits; the summary's return is the
+/// rewards' sum, bit for bit.
 fn bits(s: &RolloutSummary, b: &RolloutBuffers) -> (String, Vec<u64>, Vec<u32>) {
+    assert_eq!(
+        s.total.to_bits(),
+        b.rewards.iter().sum::<f64>().to_bits(),
+        "the return accumulated as the rollout ran"
+    );
     (
         format!("{:?}", s.outcome),
         b.rewards.iter().map(|r| r.to_bits()).collect(),

@@ -120,8 +120,9 @@ fn trial_options(
 }
 
 /// `evaluate(..).curve_point(0)`, bit for bit, without keeping the
-/// rollouts: each one's return and success are read from the thread's
-/// rollout buffers, so a set of one rollout allocates nothing.
+/// rollouts: each one's return and success are read from its summary
+/// (the rewards stay in the thread's rollout buffers), so a set of one
+/// rollout allocates nothing.
 pub fn curve_point(
     task: &dyn Task,
     params: &HostParams,
@@ -129,9 +130,8 @@ pub fn curve_point(
     set: &TestSet,
     purpose: Trials,
 ) -> Result<CurvePoint, ExperimentError> {
-    let score = |summary: RolloutSummary, buffers: &mut RolloutBuffers| {
-        (buffers.rewards.iter().sum::<f64>(), summary.outcome.success)
-    };
+    let score =
+        |summary: RolloutSummary, _: &mut RolloutBuffers| (summary.total, summary.outcome.success);
     let run = |i: usize| {
         let number = i as u64;
         let options = trial_options(set, purpose, vision, number);

@@ -155,7 +155,7 @@ impl<'a> SimExecutor<'a> {
 /// A rollout's feedback into `slot`, its vectors traded with `buffers`'.
 fn trade(slot: &mut Feedback, summary: &RolloutSummary, buffers: &mut RolloutBuffers) {
     std::mem::swap(&mut slot.rewards, &mut buffers.rewards);
-    slot.summed = Some(slot.rewards.iter().sum());
+    slot.summed = Some(summary.total);
     slot.success = summary.outcome.success;
     slot.exploration_noise = if summary.explored {
         let mut noise = slot.exploration_noise.take().unwrap_or_default();

@@ -270,13 +270,17 @@ impl Plant for PointMass {
         dofs: usize,
         dt: f64,
         rewards: &mut Vec<f64>,
-    ) {
+    ) -> f64 {
         let mut state = (self.q, self.qd, self.qdd);
+        let mut total = -0.0;
         for (tick, row) in commands.chunks_exact(dofs.max(1)).enumerate() {
             let acceleration = row.first().map_or(0.0, |d| f64::from(d.acceleration));
-            rewards.push(self.advance(&mut state, acceleration, dt, tick));
+            let reward = self.advance(&mut state, acceleration, dt, tick);
+            rewards.push(reward);
+            total += reward;
         }
         (self.q, self.qd, self.qdd) = state;
+        total
     }
 
     fn outcome(&self) -> Outcome {
