@@ -12,7 +12,7 @@
 //! next to a multiple of π/2 where it guards against cancellation, one past
 //! 9π/4, infinity, NaN) sends the pair to `libm::sincos` lane by lane.
 
-use super::lanes::{F64x2, Lane};
+use wide::f64x2;
 
 /// π/2's first 33 bits, and the rest of π/2 (libm's `PIO2_1`, `PIO2_1T`;
 /// libm's constants are given here by their bits, as libm's comments give them).
@@ -79,15 +79,17 @@ impl Quadrant {
     }
 }
 
-/// Each lane's `libm::sincos`.
+/// Each lane's `libm::sincos`. On `wide`'s vector (the lanes' own type
+/// wraps it), whose `+ − ×` are the IEEE operations; nothing here negates
+/// a vector (`wide`'s negation is `0 − x`).
 #[inline(always)]
-pub(crate) fn sincos(x: F64x2) -> (F64x2, F64x2) {
-    let [a, b] = x.lanes();
+pub(crate) fn sincos(x: f64x2) -> (f64x2, f64x2) {
+    let [a, b] = x.to_array();
     match (Quadrant::of(a), Quadrant::of(b)) {
         (Some(qa), Some(qb)) => in_lanes(x, [qa, qb]),
         _ => {
             let ((sa, ca), (sb, cb)) = (libm::sincos(a), libm::sincos(b));
-            (F64x2::new([sa, sb]), F64x2::new([ca, cb]))
+            (f64x2::new([sa, sb]), f64x2::new([ca, cb]))
         }
     }
 }
@@ -95,13 +97,13 @@ pub(crate) fn sincos(x: F64x2) -> (F64x2, F64x2) {
 /// The reduction and kernels in lanes, each lane's result then placed by
 /// its quadrant.
 #[inline(always)]
-fn in_lanes(x: F64x2, q: [Quadrant; 2]) -> (F64x2, F64x2) {
-    let splat = <F64x2 as Lane>::splat;
+fn in_lanes(x: f64x2, q: [Quadrant; 2]) -> (f64x2, f64x2) {
+    let splat = f64x2::splat;
     // libm: `z = x ∓ n·PIO2_1; y0 = z ∓ n·PIO2_1T; y1 = (z − y0) ∓ n·PIO2_1T`,
     // the sign by the angle's; `x + c` is `x − (−c)` bit for bit, and
     // `n · c` is the constant libm folds (exact for PIO2_1's 33 bits). For
     // `n = 0` this gives `y0 = x`, `y1 = +0`, what libm passes unreduced.
-    let n = F64x2::new([f64::from(q[0].n), f64::from(q[1].n)]);
+    let n = f64x2::new([f64::from(q[0].n), f64::from(q[1].n)]);
     let high = n * splat(PIO2_1);
     let low = n * splat(PIO2_1T);
     let z = x - high;
@@ -123,7 +125,11 @@ fn in_lanes(x: F64x2, q: [Quadrant; 2]) -> (F64x2, F64x2) {
     let w = splat(1.0) - hz;
     let cos = w + (((splat(1.0) - w) - hz) + (z * rc - x * y));
 
-    let (unreduced, reduced, cos) = (sin_unreduced.lanes(), sin_reduced.lanes(), cos.lanes());
+    let (unreduced, reduced, cos) = (
+        sin_unreduced.to_array(),
+        sin_reduced.to_array(),
+        cos.to_array(),
+    );
     let mut out = [(0.0, 0.0); 2];
     for l in 0..2 {
         let n = q[l].n;
@@ -137,8 +143,8 @@ fn in_lanes(x: F64x2, q: [Quadrant; 2]) -> (F64x2, F64x2) {
         };
     }
     (
-        F64x2::new([out[0].0, out[1].0]),
-        F64x2::new([out[0].1, out[1].1]),
+        f64x2::new([out[0].0, out[1].0]),
+        f64x2::new([out[0].1, out[1].1]),
     )
 }
 
@@ -147,18 +153,18 @@ mod tests {
     use super::*;
 
     fn same_as_libm(a: f64, b: f64) {
-        let (s, c) = sincos(F64x2::new([a, b]));
+        let (s, c) = sincos(f64x2::new([a, b]));
         let (sa, ca) = libm::sincos(a);
         let (sb, cb) = libm::sincos(b);
         let bits = |v: [f64; 2]| v.map(f64::to_bits);
         let nan_or = |x: f64, y: f64| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan());
-        let [s0, s1] = s.lanes();
-        let [c0, c1] = c.lanes();
+        let [s0, s1] = s.to_array();
+        let [c0, c1] = c.to_array();
         assert!(
             nan_or(s0, sa) && nan_or(s1, sb) && nan_or(c0, ca) && nan_or(c1, cb),
             "{a:e} {b:e}: {:x?} {:x?} against {:x?} {:x?}",
-            bits(s.lanes()),
-            bits(c.lanes()),
+            bits(s.to_array()),
+            bits(c.to_array()),
             [sa.to_bits(), sb.to_bits()],
             [ca.to_bits(), cb.to_bits()]
         );

@@ -154,7 +154,8 @@ impl Lane for F64x2 {
 
     #[inline(always)]
     fn sincos(self) -> (Self, Self) {
-        super::lane_sincos::sincos(self)
+        let (s, c) = super::lane_sincos::sincos(self.0);
+        (Self(s), Self(c))
     }
 
     #[inline(always)]
