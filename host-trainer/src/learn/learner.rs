@@ -84,6 +84,12 @@ impl Feedback {
     /// The return, `Σ_t r_t` in tick order: [`Feedback::summed`] where the
     /// executor has it, else the sum of `rewards`.
     pub fn total_return(&self) -> f64 {
+        // Every debug build (the tests) checks what an executor handed on.
+        debug_assert!(
+            self.summed
+                .is_none_or(|s| s.to_bits() == self.rewards.iter().sum::<f64>().to_bits()),
+            "a feedback's `summed` is not its rewards' sum"
+        );
         self.summed.unwrap_or_else(|| self.rewards.iter().sum())
     }
 }
