@@ -279,6 +279,17 @@ pub struct Posture<S = f64> {
     tool: V3<S>,
 }
 
+#[allow(private_bounds)]
+impl<S: Lane> Posture<S> {
+    /// Nothing yet: what [`Arm::posture_into`] fills.
+    pub(crate) const EMPTY: Self = Self {
+        trig: [Trig::IDENTITY; DOFS],
+        rot: [[S::ZERO; 3]; 3],
+        tool_rot: [[S::ZERO; 3]; 3],
+        tool: [S::ZERO; 3],
+    };
+}
+
 /// The velocity part at one `q, q̇` ([`Arm::motion_into`]), each link's in
 /// its body frame: velocity `v_i`, velocity-product acceleration
 /// `c_i = v_i × S q̇_i` and bias force `p_i = v_i ×* I_i v_i`.
@@ -837,14 +848,7 @@ impl Arm {
 impl<S: Lane> Arm<S> {
     /// [`Arm::posture`].
     pub(crate) fn posture_of(&self, q: &[S; DOFS]) -> Posture<S> {
-        let (one, zero) = (S::ONE, S::ZERO);
-        let identity = [[one, zero, zero], [zero, one, zero], [zero, zero, one]];
-        let mut posture = Posture {
-            trig: [Trig::IDENTITY; DOFS],
-            rot: identity,
-            tool_rot: identity,
-            tool: [zero; 3],
-        };
+        let mut posture = Posture::EMPTY;
         self.posture_into(q, &mut posture);
         posture
     }
