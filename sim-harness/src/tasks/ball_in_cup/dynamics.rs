@@ -975,6 +975,20 @@ impl<S: Lane> Arm<S> {
         }
     }
 
+    /// [`Arm::tip_wrenches`] of the same unit load in every lane: a unit
+    /// force along the base's axis `r` (0–2) or a unit moment about axis
+    /// `r − 3` (3–5). The same operations on the same values, without
+    /// finding out per lane which rotations the load skips.
+    pub(crate) fn unit_wrench(&self, posture: &Posture<S>, r: usize) -> Spatial<S> {
+        let unit: V3<S> = core::array::from_fn(|k| if k == r % 3 { S::ONE } else { S::ZERO });
+        let (force, moment) = if r < 3 {
+            (Some(unit), None)
+        } else {
+            (None, Some(unit))
+        };
+        wrench_in(&posture.rot, self.tool_offset, force, moment)
+    }
+
     /// [`Arm::tool_innovations_of`] of the loads on link 7 `wrenches`
     /// (its body frame).
     pub(crate) fn innovations_of<const N: usize>(
@@ -985,15 +999,16 @@ impl<S: Lane> Arm<S> {
     ) -> [[S; DOFS]; N] {
         let f = articulated;
         let mut u = [[S::ZERO; DOFS]; N];
-        let mut carried = wrenches.map(|w| Spatial::ZERO.minus(&w));
-        for i in (0..DOFS).rev() {
-            let (geom, trig, axis, inv_d) = (&self.geom[i], &posture.trig[i], &f.u[i], f.inv_d[i]);
-            for (c, u) in carried.iter_mut().zip(u.iter_mut()) {
+        // Wrench by wrench down the whole chain: one wrench's carried
+        // force stays in registers, where five side by side would not.
+        for (w, u) in wrenches.iter().zip(u.iter_mut()) {
+            let mut c = Spatial::ZERO.minus(w);
+            for i in (0..DOFS).rev() {
                 let torque = -c.ang[2];
                 u[i] = torque;
                 if i > 0 {
-                    let passed = c.plus(&axis.scaled(torque * inv_d));
-                    *c = geom.force_out(trig, &passed);
+                    let passed = c.plus(&f.u[i].scaled(torque * f.inv_d[i]));
+                    c = self.geom[i].force_out(&posture.trig[i], &passed);
                 }
             }
         }
@@ -1037,7 +1052,8 @@ impl<S: Lane> Arm<S> {
         qdd: &[S; DOFS],
         gravity: f64,
     ) -> ([S; DOFS], ToolKinematics<S>) {
-        let wrench = self.tip_wrenches(posture, &[TipLoad::default(); 2]);
+        // No load: `tip_wrenches` of it, which rotates neither part.
+        let wrench = wrench_in(&posture.rot, self.tool_offset, None, None);
         let (tau, a) = self.newton_euler(&posture.trig, motion, qdd, gravity, &wrench);
         // Link 7's acceleration less the base's upward one (a uniform
         // field, the same at every point): the kinematic acceleration.
@@ -1525,6 +1541,46 @@ mod tests {
                 let column = (arm.tool_position(&plus) - arm.tool_position(&minus)) / (2.0 * h);
                 // The environment pushes the tool: the joints must hold −JᵀF.
                 assert!((tau[j] + column.dot(&force)).abs() < 1e-8, "joint {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_unit_wrench_has_the_bits_of_its_tip_load_in_every_lane() {
+        use super::super::lanes::F64x2;
+        let bits =
+            |w: &Spatial<F64x2>| [w.ang, w.lin].map(|v| v.map(|x| x.lanes().map(f64::to_bits)));
+        let (arm, pair) = (Arm::wam(), Arm::wam().splat::<F64x2>());
+        let qs = postures();
+        for (k, a) in qs.iter().enumerate() {
+            let b = &qs[(k + 1) % qs.len()];
+            let q: [F64x2; DOFS] = core::array::from_fn(|j| F64x2::new([a[j], b[j]]));
+            let posture = pair.posture_of(&q);
+            let alone = arm.posture_of(&(*a).into());
+            for r in 0..6 {
+                let mut e = Vector3::zeros();
+                e[r % 3] = 1.0;
+                let tip = if r < 3 {
+                    TipLoad {
+                        force: e,
+                        moment: Vector3::zeros(),
+                    }
+                } else {
+                    TipLoad {
+                        force: Vector3::zeros(),
+                        moment: e,
+                    }
+                };
+                let unit = pair.unit_wrench(&posture, r);
+                assert_eq!(
+                    bits(&unit),
+                    bits(&pair.tip_wrenches(&posture, &[tip; 2])),
+                    "{k} {r}"
+                );
+                let one = |w: Spatial| [w.ang, w.lin].map(|v| v.map(f64::to_bits));
+                let expected = one(arm.tip_wrenches(&alone, &[tip]));
+                assert_eq!(one(arm.unit_wrench(&alone, r)), expected, "{k} {r}");
+                assert_eq!(bits(&unit).map(|v| v.map(|l| l[0])), expected, "{k} {r}");
             }
         }
     }

@@ -192,17 +192,7 @@ pub(crate) fn torque_of<S: Lane>(
     // innovations ε_r (O(n), no mass matrix), and with them
     // Λ⁻¹ = J M⁻¹ Jᵀ entry by entry, Σ_i ε_r,i ε_s,i / D_i (symmetric
     // positive definite away from singularities).
-    let unit = |r: usize| {
-        let mut e = Vector3::zeros();
-        e[r % 3] = 1.0;
-        let (force, moment) = if r < 3 {
-            (e, Vector3::zeros())
-        } else {
-            (Vector3::zeros(), e)
-        };
-        arm.tip_wrenches(state.posture, &[TipLoad { force, moment }; 2])
-    };
-    let wrenches: [_; TASK] = core::array::from_fn(unit);
+    let wrenches: [_; TASK] = core::array::from_fn(|r| arm.unit_wrench(state.posture, r));
     let innovations = arm.innovations_of(state.posture, state.articulated, &wrenches);
     let mut lambda_inv = [[S::ZERO; TASK]; TASK];
     for r in 0..TASK {
