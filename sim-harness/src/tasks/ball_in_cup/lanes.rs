@@ -165,7 +165,12 @@ impl Lane for F64x2 {
 
     #[inline(always)]
     fn all_positive_finite(self) -> bool {
-        self.lanes().iter().all(|x| *x > 0.0 && x.is_finite())
+        use wide::{CmpGt, CmpLt};
+        // Both compares are ordered (false for NaN): `0 < x < ∞` in each
+        // lane, without taking the lanes apart.
+        let within =
+            self.0.cmp_gt(wide::f64x2::ZERO) & self.0.cmp_lt(wide::f64x2::splat(f64::INFINITY));
+        within.move_mask() == 0b11
     }
 
     #[inline(always)]
