@@ -156,6 +156,10 @@ impl ArmPair {
         let rest = lanes(&a.rest, &b.rest);
         let targets = commands.map(cup_target);
         let (tau, solved) = torque_of(&a.gains, &rest, &self.arm, &state, &targets);
+        if solved == 0b11 {
+            self.tau = tau;
+            return;
+        }
         let held = [0, 1].map(|l| {
             if solved & (1 << l) != 0 {
                 lane(&tau, l)
