@@ -81,7 +81,7 @@ impl Quadrant {
 
 /// Each lane's `libm::sincos`. On `wide`'s vector (the lanes' own type
 /// wraps it), whose `+ − ×` are the IEEE operations; nothing here negates
-/// a vector (`wide`'s negation is `0 − x`).
+/// a vector (`wide`'s negation is `0 − x`; a sign flip is `x ^ −0.0`).
 #[inline(always)]
 pub(crate) fn sincos(x: f64x2) -> (f64x2, f64x2) {
     let [a, b] = x.to_array();
@@ -125,6 +125,19 @@ fn in_lanes(x: f64x2, q: [Quadrant; 2]) -> (f64x2, f64x2) {
     let w = splat(1.0) - hz;
     let cos = w + (((splat(1.0) - w) - hz) + (z * rc - x * y));
 
+    if q[0].n == q[1].n {
+        // Both lanes in one quadrant, as two rollouts of one swing mostly
+        // are: placed as vectors (a flip of the sign bit is `-x`).
+        let n = q[0].n;
+        let s = if n == 0 { sin_unreduced } else { sin_reduced };
+        let flip = |v: f64x2| v ^ splat(-0.0);
+        return match n & 3 {
+            0 => (s, cos),
+            1 => (cos, flip(s)),
+            2 => (flip(s), flip(cos)),
+            _ => (flip(cos), s),
+        };
+    }
     let (unreduced, reduced, cos) = (
         sin_unreduced.to_array(),
         sin_reduced.to_array(),
