@@ -197,7 +197,7 @@ impl BusRobot {
         }
         self.history.push(self.plant.external().unwrap_or_default());
         let tick = self.rewards.len();
-        let Some(o) = self.vision.observe(tick, &self.history, self.ext_dims) else {
+        let Some(&o) = self.vision.observe(tick, &self.history, self.ext_dims) else {
             return;
         };
         if self.vision.sample() == self.last_sample {

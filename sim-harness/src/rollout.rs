@@ -244,7 +244,7 @@ impl Vision {
         tick: usize,
         history: &[ExternalState],
         dims: usize,
-    ) -> Option<Observation<6>> {
+    ) -> Option<&Observation<6>> {
         let t = tick as f64 * DT;
         // Index of the newest sample available now; the epsilon keeps sample
         // times that fall on a tick from flickering with rounding.
@@ -276,7 +276,9 @@ impl Vision {
             }
             self.current = Some((k, o));
         }
-        self.current.map(|c| c.1)
+        // By reference: the core reads it where it is kept, rather than
+        // from a copy made each tick.
+        self.current.as_ref().map(|c| &c.1)
     }
 
     fn noise(&mut self, sigma: f64) -> f64 {
@@ -593,7 +595,7 @@ impl Core<'_> {
         } else {
             None
         };
-        self.policy.tick_into(observation.as_ref(), self.table, out);
+        self.policy.tick_into(observation, self.table, out);
         if let Some(drawn) = self.policy.last_deviates() {
             // A push per dof: `extend_from_slice` calls `memcpy` for the
             // tick's one to eight values.
@@ -909,15 +911,15 @@ mod tests {
             ..VisionModel::default()
         };
         let (mut a, mut b) = (Vision::new(model, 3), Vision::new(model, 3));
-        let first = a.observe(0, &h[..1], 3).unwrap();
+        let first = *a.observe(0, &h[..1], 3).unwrap();
         assert_eq!(
-            a.observe(1, &h[..2], 3).unwrap(),
+            *a.observe(1, &h[..2], 3).unwrap(),
             first,
             "held between samples"
         );
         assert_ne!(first.position[0], 0.0);
         assert_eq!(
-            b.observe(0, &h[..1], 3).unwrap(),
+            *b.observe(0, &h[..1], 3).unwrap(),
             first,
             "same seed, same noise"
         );
