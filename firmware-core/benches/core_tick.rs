@@ -5,7 +5,11 @@
 //! (1.5 s) so the measurement averages over the whole phase range. The
 //! `replayed` variants are the same ticks with the kernels' activations
 //! taken from a phase table (`firmware_core::phase_table`), as a trainer
-//! runs its rollouts: the same output bits, without the basis's work.
+//! runs its rollouts: the same output bits, without the basis's work. The
+//! `kept` variants write each tick into one output the loop keeps
+//! (`Policy::tick_into`) instead of returning it.
+//! `floor`: tick (a) against the same tick written for exactly its shape
+//! (`core_fixtures::fixed_tick`, the same bits).
 //! `phase_table_build`: building a coupled 7-dof policy's table, a Linux
 //! core's per-period share (250 ticks) and all 2,500 ticks.
 //! `open_loop`: a whole 750-tick movement per iteration, ticked at once
@@ -20,7 +24,20 @@
 use core_fixtures::{phase_table, Fixture, FixtureTable};
 use criterion::measurement::WallTime;
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkGroup, Criterion};
-use firmware_core::{DesiredState, Observation};
+use firmware_core::{DesiredState, Observation, TickOutput};
+
+/// How a benchmark's loop takes each tick's output.
+#[derive(Clone, Copy)]
+enum Output {
+    /// Written into one output the loop keeps (`Policy::tick_into`), as the
+    /// trainer's rollouts, the node and `core-runner` tick.
+    Kept,
+    /// Returned by value (`Policy::tick`, `Policy::tick_replaying`) and
+    /// moved whole into `black_box`: the 100-byte output is written by
+    /// narrow stores and copied by wide loads, which wait for the stores
+    /// to reach the cache (see `Policy::tick_into`).
+    Returned,
+}
 
 /// One tick of `policy` per iteration, its movement restarted every 750
 /// ticks; fed `observations` if given; from `table` if given.
@@ -30,7 +47,9 @@ fn bench_ticks(
     mut policy: Fixture,
     observations: Option<&[Observation<6>]>,
     table: Option<&FixtureTable>,
+    output: Output,
 ) {
+    let mut kept = TickOutput::default();
     group.bench_function(name, |b| {
         b.iter(|| {
             if policy.ticks() == 750 {
@@ -38,9 +57,17 @@ fn bench_ticks(
             }
             let o = observations.and_then(|o| o.get(policy.ticks() as usize));
             let o = black_box(o);
-            match table {
-                Some(t) => black_box(policy.tick_replaying(o, t)),
-                None => black_box(policy.tick(o)),
+            match (output, table) {
+                (Output::Kept, t) => {
+                    policy.tick_into(o, t, &mut kept);
+                    black_box(&kept);
+                }
+                (Output::Returned, Some(t)) => {
+                    black_box(policy.tick_replaying(o, t));
+                }
+                (Output::Returned, None) => {
+                    black_box(policy.tick(o));
+                }
             }
         })
     });
@@ -52,22 +79,21 @@ fn tick(c: &mut Criterion) {
     let observations = core_fixtures::coupled_7dof_observations(750);
     let coupled = Some(observations.as_slice());
 
-    bench_ticks(&mut group, "a_1dof_10k", small(), None, None);
-    bench_ticks(
-        &mut group,
-        "b_7dof_31k",
-        core_fixtures::plain_7dof(),
-        None,
-        None,
-    );
-    bench_ticks(
-        &mut group,
-        "c_7dof_31k_13c_3d",
-        core_fixtures::coupled_7dof(),
-        coupled,
-        None,
-    );
-
+    let computed = [
+        ("a_1dof_10k", small(), None),
+        ("b_7dof_31k", core_fixtures::plain_7dof(), None),
+        ("c_7dof_31k_13c_3d", core_fixtures::coupled_7dof(), coupled),
+    ];
+    for (name, policy, observations) in computed {
+        bench_ticks(
+            &mut group,
+            name,
+            policy,
+            observations,
+            None,
+            Output::Returned,
+        );
+    }
     for (name, policy, observations) in [
         ("a_1dof_10k_replayed", small(), None),
         ("b_7dof_31k_replayed", core_fixtures::plain_7dof(), None),
@@ -78,8 +104,76 @@ fn tick(c: &mut Criterion) {
         ),
     ] {
         let t = phase_table(&policy, 750);
-        bench_ticks(&mut group, name, policy, observations, Some(&t));
+        bench_ticks(
+            &mut group,
+            name,
+            policy,
+            observations,
+            Some(&t),
+            Output::Returned,
+        );
     }
+    // The same ticks written into one kept output, as the loops of the
+    // trainer, the node and `core-runner` tick: without the copy of the
+    // returned output (see `Output::Returned`).
+    for (name, policy, observations, replayed) in [
+        ("a_1dof_10k_kept", small(), None, false),
+        (
+            "c_7dof_31k_13c_3d_kept",
+            core_fixtures::coupled_7dof(),
+            coupled,
+            false,
+        ),
+        ("a_1dof_10k_replayed_kept", small(), None, true),
+        (
+            "c_7dof_31k_13c_3d_replayed_kept",
+            core_fixtures::coupled_7dof(),
+            coupled,
+            true,
+        ),
+    ] {
+        let t = replayed.then(|| phase_table(&policy, 750));
+        bench_ticks(
+            &mut group,
+            name,
+            policy,
+            observations,
+            t.as_ref(),
+            Output::Kept,
+        );
+    }
+    group.finish();
+}
+
+/// The computing tick (a) against the same tick written for its shape
+/// (`core_fixtures::fixed_tick`, the same bits): what a tick of one dof
+/// and ten kernels costs without the general tick's run-time lengths,
+/// windows and checks.
+fn floor(c: &mut Criterion) {
+    use core_fixtures::fixed_tick::FixedTick;
+    let mut group = c.benchmark_group("floor");
+    let params = core_fixtures::params(1, 10, 0, 0, 1.5);
+    let policy = Fixture::new(params.clone()).expect("valid fixture");
+    bench_ticks(
+        &mut group,
+        "a_1dof_10k_core",
+        policy,
+        None,
+        None,
+        Output::Kept,
+    );
+    let mut fixed = FixedTick::new(&params).expect("benchmark (a)'s shape");
+    let mut ticks = 0;
+    group.bench_function("a_1dof_10k_fixed_shape", |b| {
+        b.iter(|| {
+            if ticks == 750 {
+                fixed.reset();
+                ticks = 0;
+            }
+            ticks += 1;
+            black_box(fixed.tick())
+        })
+    });
     group.finish();
 }
 
@@ -198,5 +292,5 @@ fn noise(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, tick, open_loop, node, noise);
+criterion_group!(benches, tick, floor, open_loop, node, noise);
 criterion_main!(benches);

@@ -9,7 +9,9 @@
 //!
 //! `a`: 1 dof × 10 kernels; `b`: 7 dofs × 31 kernels; `c`: the same with
 //! 13 coupling kernels over a 3-D external variable (the benchmark's three,
-//! at the host capacity); `a1`: `a` at exactly its own capacity. With
+//! at the host capacity); `a1`: `a` at exactly its own capacity;
+//! `a-fixed`: `a` by the tick written for its shape, the same bits
+//! (`core_fixtures::fixed_tick`, the computing tick's floor). With
 //! `--replay` after the tick count, `a`, `b` and `c` tick from a phase
 //! table built before the loop (`Policy::tick_replaying`), as the trainer's
 //! rollouts do. With `--open-loop` instead, `a` and `b` tick whole
@@ -53,13 +55,27 @@ fn main() -> ExitCode {
         report("a1", sum);
         return ExitCode::SUCCESS;
     }
+    if which == "a-fixed" {
+        let params = core_fixtures::params(1, 10, 0, 0, 1.5);
+        let mut fixed =
+            core_fixtures::fixed_tick::FixedTick::new(&params).expect("benchmark (a)'s shape");
+        let mut sum = 0.0f32;
+        for t in 0..ticks {
+            if t % 750 == 0 {
+                fixed.reset();
+            }
+            sum += black_box(fixed.tick()).0.acceleration;
+        }
+        report("a-fixed", sum);
+        return ExitCode::SUCCESS;
+    }
     let mut policy = match which.as_str() {
         "a" => core_fixtures::Fixture::new(core_fixtures::params(1, 10, 0, 0, 1.5))
             .expect("a valid fixture"),
         "b" => core_fixtures::plain_7dof(),
         "c" => core_fixtures::coupled_7dof(),
         other => {
-            eprintln!("unknown configuration `{other}` (a, b or c)");
+            eprintln!("unknown configuration `{other}` (a, a1, a-fixed, b or c)");
             return ExitCode::FAILURE;
         }
     };
