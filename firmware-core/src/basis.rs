@@ -108,7 +108,8 @@ impl<const N: usize> Basis<N> {
 
     /// [`Basis::activations`] for a caller that reads only the returned
     /// range (the core's tick): entries of `out` outside it are left as they
-    /// were. Only the kernels from the first to the last whose shifted
+    /// were or, within the chunks of four that hold the range, overwritten
+    /// with values that mean nothing. Only the kernels from the first to the last whose shifted
     /// exponent is within [`CUTOFF`] are evaluated (about seven whatever the
     /// count, see the module docs).
     ///
@@ -130,6 +131,55 @@ impl<const N: usize> Basis<N> {
         }
     }
 
+    /// [`Basis::active_activations`] of this basis into `out` and of
+    /// `other` into `other_out`, at one phase: the same ranges and bits as
+    /// the two calls one after the other.
+    ///
+    /// On a target with vectors the two bases' passes alternate (both
+    /// exponents, both windows, then each one's exponentials and sum), so
+    /// that the processor runs the two independent chains side by side:
+    /// one basis's
+    /// passes are each waiting on the one before, and in sequence the
+    /// second basis's would start only once the first's had nearly retired
+    /// (a basis is a few hundred instructions, about as many as an
+    /// out-of-order core keeps in flight). A coupled policy computes its
+    /// shape and coupling bases this way. On a scalar FPU, which runs one
+    /// instruction after the other, they are the two calls.
+    #[inline]
+    pub fn active_activations_with<const M: usize>(
+        &self,
+        other: &Basis<M>,
+        z: f32,
+        out: &mut [f32; N],
+        other_out: &mut [f32; M],
+    ) -> (Range<usize>, Range<usize>) {
+        if !VECTOR {
+            return (self.plain(z, out), other.plain(z, other_out));
+        }
+        let (n, m) = (self.len, other.len);
+        let (Some(centers), Some(widths), Some(out)) = (
+            self.centers.get(..n),
+            self.widths.get(..n),
+            out.get_mut(..n),
+        ) else {
+            return (0..0, other.chunked(z, other_out));
+        };
+        let (Some(other_centers), Some(other_widths), Some(other_out)) = (
+            other.centers.get(..m),
+            other.widths.get(..m),
+            other_out.get_mut(..m),
+        ) else {
+            return (chunked_in(z, centers, widths, out), 0..0);
+        };
+        let smallest = exponents(z, centers, widths, out);
+        let other_smallest = exponents(z, other_centers, other_widths, other_out);
+        let active = window(out, smallest);
+        let other_active = window(other_out, other_smallest);
+        normalized_block(out, &active, smallest);
+        normalized_block(other_out, &other_active, other_smallest);
+        (active, other_active)
+    }
+
     /// [`Basis::active_activations`] in chunks of four kernels.
     #[inline(always)]
     fn chunked(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
@@ -141,16 +191,7 @@ impl<const N: usize> Basis<N> {
         ) else {
             return 0..0;
         };
-        let smallest = exponents(z, centers, widths, out);
-        let active = window(out, smallest);
-        let Some(window) = out.get_mut(active.clone()) else {
-            return 0..0;
-        };
-        shifted_exponentials(window, smallest);
-        // The nearest kernel contributes exp(0) = 1, so `sum >= 1` whenever n > 0.
-        let sum: f32 = window.iter().sum();
-        scale(window, 1.0 / sum);
-        active
+        chunked_in(z, centers, widths, out)
     }
 
     /// [`Basis::active_activations`] in plain loops.
@@ -194,6 +235,47 @@ impl<const N: usize> Basis<N> {
 /// scalar FPU such as the Cortex-M4F's, where a chunk's copies and every
 /// padding lane cost as much as real work.
 pub(crate) const VECTOR: bool = cfg!(any(target_arch = "x86_64", target_arch = "aarch64"));
+
+/// The chunked passes over one basis's kernels (`centers`, `widths`, and
+/// `out` of one length).
+#[inline(always)]
+fn chunked_in(z: f32, centers: &[f32], widths: &[f32], out: &mut [f32]) -> Range<usize> {
+    let smallest = exponents(z, centers, widths, out);
+    let active = window(out, smallest);
+    normalized_block(out, &active, smallest);
+    active
+}
+
+/// The window's activations from its exponents, normalised, in place.
+///
+/// Computed over the whole chunks that hold the window ([`block`]): the
+/// exponents were stored a chunk at a time, and a load of four that
+/// straddled two of those stores (a window starting inside a chunk) could
+/// not take its value from them and would wait until they reached the
+/// cache. The block's entries outside the window get values too, which
+/// no caller reads (the window's are the same either way).
+#[inline(always)]
+fn normalized_block(out: &mut [f32], active: &Range<usize>, smallest: f32) {
+    let block = block(active, out.len());
+    let Some(values) = out.get_mut(block.clone()) else {
+        return;
+    };
+    shifted_exponentials(values, smallest);
+    // The nearest kernel contributes exp(0) = 1, so `sum >= 1` whenever n > 0.
+    let sum: f32 = out.get(active.clone()).unwrap_or(&[]).iter().sum();
+    if let Some(values) = out.get_mut(block) {
+        scale(values, 1.0 / sum);
+    }
+}
+
+/// The whole chunks of [`LANES`] kernels that hold `window`, the last cut
+/// at `len` (`window` within `..len`).
+#[inline(always)]
+fn block(window: &Range<usize>, len: usize) -> Range<usize> {
+    let start = window.start - window.start % LANES;
+    let end = window.end.div_ceil(LANES).saturating_mul(LANES).min(len);
+    start.min(end)..end
+}
 
 /// The activation of a kernel of exponent `e` before normalisation:
 /// `e^{−(e − smallest)}`, zero beyond [`CUTOFF`].
@@ -301,13 +383,13 @@ fn window(exponents: &[f32], smallest: f32) -> Range<usize> {
 
 /// [`activation`] of every exponent in place, four at a time.
 #[inline(always)]
-fn shifted_exponentials(window: &mut [f32], smallest: f32) {
+fn shifted_exponentials(values: &mut [f32], smallest: f32) {
     let chunk = |e: &mut [f32; LANES]| {
         for e in e.iter_mut() {
             *e = activation(*e, smallest);
         }
     };
-    let mut chunks = window.chunks_exact_mut(LANES);
+    let mut chunks = values.chunks_exact_mut(LANES);
     for c in &mut chunks {
         let mut e = lanes(c);
         chunk(&mut e);
@@ -422,6 +504,29 @@ mod tests {
         // Degenerate widths (centers that round to one value): infinite and
         // NaN exponents take the plain loops' path too.
         same_bits_as_plain::<128>(128, 1e-9);
+    }
+
+    #[test]
+    fn two_bases_at_once_give_the_two_calls_ranges_and_bits() {
+        for (len, other_len) in [(31, 13), (10, 10), (2, 32), (128, 5), (7, 0), (0, 9)] {
+            let b = Basis::<128>::new(len, 25.0 / 3.0);
+            let o = Basis::<32>::new(other_len, 25.0 / 3.0);
+            let (mut one, mut other) = ([0.0; 128], [0.0; 32]);
+            let (mut both, mut both_other) = ([0.0; 128], [0.0; 32]);
+            let mut z = 1.0f32;
+            for _ in 0..3000 {
+                z -= 0.002 * z;
+                let a = b.active_activations(z, &mut one);
+                let c = o.active_activations(z, &mut other);
+                let (x, y) = b.active_activations_with(&o, z, &mut both, &mut both_other);
+                assert_eq!((a.clone(), c.clone()), (x, y), "{len}, {other_len}, z {z}");
+                let same = |p: &[f32], q: &[f32]| {
+                    p.len() == q.len() && p.iter().zip(q).all(|(p, q)| p.to_bits() == q.to_bits())
+                };
+                assert!(same(&one[a.clone()], &both[a]), "z {z}");
+                assert!(same(&other[c.clone()], &both_other[c]), "z {z}");
+            }
+        }
     }
 
     #[test]

@@ -595,14 +595,16 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// into the policy's scratch activations.
     #[inline(always)]
     fn compute_activations(&mut self, z: f32) -> (Range<usize>, Range<usize>) {
-        let active = self.basis.active_activations(z, &mut self.psi);
-        let coupling_active = if self.params.shape.ext_dims > 0 {
-            self.coupling_basis
-                .active_activations(z, &mut self.psi_coupling)
+        if self.params.shape.ext_dims > 0 {
+            self.basis.active_activations_with(
+                &self.coupling_basis,
+                z,
+                &mut self.psi,
+                &mut self.psi_coupling,
+            )
         } else {
-            0..0
-        };
-        (active, coupling_active)
+            (self.basis.active_activations(z, &mut self.psi), 0..0)
+        }
     }
 
     /// [`Policy::tick`] with the kernels' activations taken from `table`
