@@ -154,7 +154,10 @@ impl<const N: usize> Basis<N> {
         other_out: &mut [f32; M],
     ) -> (Range<usize>, Range<usize>) {
         if !VECTOR {
-            return (self.plain(z, out), other.plain(z, other_out));
+            return (
+                self.active_activations(z, out),
+                other.active_activations(z, other_out),
+            );
         }
         let (n, m) = (self.len, other.len);
         let (Some(centers), Some(widths), Some(out)) = (
