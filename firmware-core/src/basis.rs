@@ -109,8 +109,8 @@ impl<const N: usize> Basis<N> {
     /// [`Basis::activations`] for a caller that reads only the returned
     /// range (the core's tick): entries of `out` outside it are left as they
     /// were or, within the chunks of four that hold the range, overwritten
-    /// with values that mean nothing. Only the kernels from the first to the last whose shifted
-    /// exponent is within [`CUTOFF`] are evaluated (about seven whatever the
+    /// with values that mean nothing. Only the kernels from the first to the
+    /// last whose shifted exponent is within [`CUTOFF`] are evaluated (about seven whatever the
     /// count, see the module docs).
     ///
     /// Two implementations with the same bits (tested against each other):
@@ -137,11 +137,10 @@ impl<const N: usize> Basis<N> {
     ///
     /// On a target with vectors the two bases' passes alternate (both
     /// exponents, both windows, then each one's exponentials and sum), so
-    /// that the processor runs the two independent chains side by side:
-    /// one basis's
-    /// passes are each waiting on the one before, and in sequence the
-    /// second basis's would start only once the first's had nearly retired
-    /// (a basis is a few hundred instructions, about as many as an
+    /// that the processor runs the two independent chains side by side: one
+    /// basis's passes are each waiting on the one before, and in sequence
+    /// the second basis's would start only once the first's had nearly
+    /// retired (a basis is a few hundred instructions, about as many as an
     /// out-of-order core keeps in flight). A coupled policy computes its
     /// shape and coupling bases this way. On a scalar FPU, which runs one
     /// instruction after the other, they are the two calls.
@@ -159,19 +158,10 @@ impl<const N: usize> Basis<N> {
                 other.active_activations(z, other_out),
             );
         }
-        let (n, m) = (self.len, other.len);
-        let (Some(centers), Some(widths), Some(out)) = (
-            self.centers.get(..n),
-            self.widths.get(..n),
-            out.get_mut(..n),
-        ) else {
+        let Some((centers, widths, out)) = self.kernels(out) else {
             return (0..0, other.chunked(z, other_out));
         };
-        let (Some(other_centers), Some(other_widths), Some(other_out)) = (
-            other.centers.get(..m),
-            other.widths.get(..m),
-            other_out.get_mut(..m),
-        ) else {
+        let Some((other_centers, other_widths, other_out)) = other.kernels(other_out) else {
             return (chunked_in(z, centers, widths, out), 0..0);
         };
         let smallest = exponents(z, centers, widths, out);
@@ -183,15 +173,25 @@ impl<const N: usize> Basis<N> {
         (active, other_active)
     }
 
+    /// The basis's centers and widths and the first `len` entries of `out`
+    /// (`None` only if `len` exceeded the capacity, which `new` prevents).
+    #[inline(always)]
+    fn kernels<'a>(
+        &'a self,
+        out: &'a mut [f32; N],
+    ) -> Option<(&'a [f32], &'a [f32], &'a mut [f32])> {
+        let n = self.len;
+        Some((
+            self.centers.get(..n)?,
+            self.widths.get(..n)?,
+            out.get_mut(..n)?,
+        ))
+    }
+
     /// [`Basis::active_activations`] in chunks of four kernels.
     #[inline(always)]
     fn chunked(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
-        let n = self.len;
-        let (Some(centers), Some(widths), Some(out)) = (
-            self.centers.get(..n),
-            self.widths.get(..n),
-            out.get_mut(..n),
-        ) else {
+        let Some((centers, widths, out)) = self.kernels(out) else {
             return 0..0;
         };
         chunked_in(z, centers, widths, out)
@@ -200,12 +200,7 @@ impl<const N: usize> Basis<N> {
     /// [`Basis::active_activations`] in plain loops.
     #[inline(always)]
     fn plain(&self, z: f32, out: &mut [f32; N]) -> Range<usize> {
-        let n = self.len;
-        let (Some(centers), Some(widths), Some(out)) = (
-            self.centers.get(..n),
-            self.widths.get(..n),
-            out.get_mut(..n),
-        ) else {
+        let Some((centers, widths, out)) = self.kernels(out) else {
             return 0..0;
         };
         for ((e, &c), &h) in out.iter_mut().zip(centers).zip(widths) {
