@@ -17,7 +17,10 @@ use crate::params::{DmpConstants, DofParams, ParamIndex, ParamKind, PolicyParams
 use crate::phase_table::{PhaseEntry, PhaseKey, PhaseTable, PhaseTableError, Source};
 use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
 
+mod forcing_rows;
 mod open_loop;
+
+use forcing_rows::ForcingRows;
 
 /// Largest magnitude accepted for any parameter (positions, weights, gains).
 pub const PARAMETER_LIMIT: f32 = 1.0e7;
@@ -182,6 +185,10 @@ pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize
     coupling_basis: Basis<M>,
     dof_constants: [TransformConstants; D],
     expected_constants: [TransformConstants; E],
+    /// The dofs' and the expected systems' weights kernel-major, for their
+    /// forcing sums all at once.
+    dof_rows: ForcingRows<D, N>,
+    expected_rows: ForcingRows<E, N>,
     dof_goals: MovingGoals<D>,
     expected_goals: MovingGoals<E>,
     phase: CanonicalSystem,
@@ -285,6 +292,11 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         // Zero whatever lies outside the shape, so the tick may sum over the
         // whole capacity of a dimension without reading garbage.
         params.clear_inactive();
+        let kernels = usize::from(shape.kernels);
+        let mut dof_rows = ForcingRows::new();
+        dof_rows.assign(&params.dofs, kernels);
+        let mut expected_rows = ForcingRows::new();
+        expected_rows.assign(&params.expected, kernels);
         // Built at the start directly (what `reset` would do), so the policy
         // is written once, into the caller's slot, not built and then copied.
         let dofs = at_start(&params.dofs, c.tau);
@@ -303,6 +315,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             expected_goals: MovingGoals::of(&params.expected, &c),
             dof_constants,
             expected_constants,
+            dof_rows,
+            expected_rows,
             phase: CanonicalSystem::new(),
             dofs,
             expected,
@@ -327,6 +341,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let (shape, c) = (params.shape, params.constants);
         // `self.params` is zero outside its shape (`new` and `load` clear it).
         self.params.assign_active(params);
+        let kernels = usize::from(shape.kernels);
+        self.dof_rows.assign(&self.params.dofs, kernels);
+        self.expected_rows.assign(&self.params.expected, kernels);
         for (k, p) in self.dof_constants.iter_mut().zip(&self.params.dofs) {
             *k = TransformConstants::of(p);
         }
@@ -766,19 +783,29 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         if ext > 0 {
             let mut expected = [0.0; E];
             let mut expected_velocity = [0.0; E];
-            let systems = self
-                .expected
-                .iter_mut()
-                .zip(&self.expected_constants)
-                .zip(&self.params.expected)
+            let gains = &self.gains;
+            let outputs = expected.iter_mut().zip(expected_velocity.iter_mut());
+            let systems = (self.expected.iter_mut().zip(&self.expected_constants))
+                .zip(outputs)
                 .take(ext);
-            for (((state, constants), p), (y, yd)) in
-                systems.zip(expected.iter_mut().zip(expected_velocity.iter_mut()))
-            {
-                let f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
-                let now = state.step(constants, &self.gains, f);
+            let step = |((state, constants), (y, yd)): SystemOut<'_>, sum: f32| {
+                let now = state.step(constants, gains, z * sum);
                 *y = now.position;
                 *yd = now.velocity;
+            };
+            // Two loops, as the dofs' below.
+            let mut sums = [0.0; E];
+            if (self.expected_rows).sums_into(active.clone(), psi, ext, &mut sums) {
+                for (system, &sum) in systems.zip(&sums) {
+                    step(system, sum);
+                }
+            } else {
+                for (system, p) in systems.zip(&self.params.expected) {
+                    step(
+                        system,
+                        dot(psi, p.weights.get(active.clone()).unwrap_or(&[])),
+                    );
+                }
             }
             // A moving goal's push on ȳ, applied to the stepped state: only
             // the state of an expected system is read, not its acceleration,
@@ -804,26 +831,41 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         if self.dof_goals.any() {
             self.dof_goals.add_to(self.ticks, &mut coupled);
         }
+        let gains = &self.gains;
+        let noise = &mut self.noise;
+        let mut step =
+            |state: &mut TransformState, constants, sum: f32, c: f32, deviate: &mut f32| {
+                let mut f = z * sum;
+                // Skipping an exact zero keeps a coupled policy bit-identical to the
+                // plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
+                if c != 0.0 {
+                    f += c;
+                }
+                if let Some(noise) = noise.as_mut() {
+                    *deviate = noise.next_deviate();
+                    f += *deviate;
+                }
+                state.step(constants, gains, f)
+            };
         let systems = self
             .dofs
             .iter_mut()
             .zip(&self.dof_constants)
-            .zip(&self.params.dofs)
             .zip(&coupled)
             .zip(output.desired.iter_mut().zip(self.deviates.iter_mut()))
             .take(dofs);
-        for ((((state, constants), p), &c), (out, deviate)) in systems {
-            let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
-            // Skipping an exact zero keeps a coupled policy bit-identical to the
-            // plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
-            if c != 0.0 {
-                f += c;
+        // Two loops rather than a test in one: with the test, the loop kept
+        // both ways and cost up to 60 instructions a tick.
+        let mut sums = [0.0; D];
+        if (self.dof_rows).sums_into(active.clone(), psi, dofs, &mut sums) {
+            for ((((state, constants), &c), (out, deviate)), &sum) in systems.zip(&sums) {
+                *out = step(state, constants, sum, c, deviate);
             }
-            if let Some(noise) = self.noise.as_mut() {
-                *deviate = noise.next_deviate();
-                f += *deviate;
+        } else {
+            for ((((state, constants), &c), (out, deviate)), p) in systems.zip(&self.params.dofs) {
+                let sum = dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
+                *out = step(state, constants, sum, c, deviate);
             }
-            *out = state.step(constants, &self.gains, f);
         }
         self.phase.step(self.gains.dt_tau, self.alpha_z);
         self.ticks = self.ticks.saturating_add(1);
@@ -1014,6 +1056,13 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
 /// A deviation `(y_e − ȳ_e, ẏ_e − ȳ̇_e)` with one kernel's gains `(κ_je, δ_je)`
 /// for it, dof-innermost.
 type DeviationGains<'a, const D: usize> = ((&'a f32, &'a f32), (&'a [f32; D], &'a [f32; D]));
+
+/// An expected system's state and constants, with where its stepped
+/// position and velocity go.
+type SystemOut<'a> = (
+    (&'a mut TransformState, &'a TransformConstants),
+    (&'a mut f32, &'a mut f32),
+);
 
 /// Where a tick's activations of one basis are: the window of kernels that
 /// can be non-zero and their values, in the policy's scratch (computed this

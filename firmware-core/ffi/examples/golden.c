@@ -14,7 +14,7 @@
 
 #include "mpcore.h"
 
-static MpCore core; /* static storage: zero-initialised, 22 KiB */
+static MpCore core; /* static storage: zero-initialised, 30 KiB */
 
 /* The benchmark's portable noise (core_fixtures::noise). */
 static float noise(uint32_t seed) {

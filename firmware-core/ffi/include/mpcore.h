@@ -18,10 +18,12 @@
 // Dimensions of the external (coupled) variable.
 #define MP_MAX_EXT_DIMS 6
 
-// The size of [`MpCore`] in 8-byte words: 22 KiB, some 470 bytes more than
-// a policy at this capacity and its state need, so the layout can grow a
-// little without changing the ABI.
-#define MP_CORE_WORDS 2816
+// The size of [`MpCore`] in 8-byte words: 30 KiB, some 1,230 bytes more
+// than a policy at this capacity and its state need, so the layout can grow
+// a little without changing the ABI. (It was 22 KiB before the policy kept
+// its weights kernel-major too, for the forcing sums of all its dofs at
+// once.)
+#define MP_CORE_WORDS 3840
 
 // What a call did. `MP_STATUS_OK` is zero; every other value is an error,
 // and the call that returned it changed nothing.

@@ -39,10 +39,12 @@ pub const MP_MAX_KERNELS: usize = 128;
 pub const MP_MAX_COUPLING_KERNELS: usize = 32;
 /// Dimensions of the external (coupled) variable.
 pub const MP_MAX_EXT_DIMS: usize = 6;
-/// The size of [`MpCore`] in 8-byte words: 22 KiB, some 470 bytes more than
-/// a policy at this capacity and its state need, so the layout can grow a
-/// little without changing the ABI.
-pub const MP_CORE_WORDS: usize = 2816;
+/// The size of [`MpCore`] in 8-byte words: 30 KiB, some 1,230 bytes more
+/// than a policy at this capacity and its state need, so the layout can grow
+/// a little without changing the ABI. (It was 22 KiB before the policy kept
+/// its weights kernel-major too, for the forcing sums of all its dofs at
+/// once.)
+pub const MP_CORE_WORDS: usize = 3840;
 
 // cbindgen needs literals; these keep them the core's.
 const _: () = assert!(MP_MAX_DOFS == HOST_DOFS);

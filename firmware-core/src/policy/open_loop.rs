@@ -17,7 +17,7 @@
 
 use super::{dot, Policy, TickOutput};
 use crate::phase_table::{PhaseEntry, PhaseTable};
-use crate::transform::DesiredState;
+use crate::transform::{DesiredState, TransformState};
 
 impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N, M, E> {
     /// Ticks the policy without an observation into `commands`, one row of
@@ -134,6 +134,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             return 0;
         };
         let gains = self.gains;
+        let rows = &self.dof_rows;
         let (dt_tau, alpha_z) = (gains.dt_tau, self.alpha_z);
         let mut systems = *states;
         let mut phase = self.phase;
@@ -155,18 +156,29 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                 }
             }
             let (active, psi) = (replayed.shape, replayed.shape_values);
-            for ((((system, c), p), out), d) in systems
+            let step = |system: &mut TransformState, c, sum: f32, d: f32| {
+                let mut f = z * sum;
+                if EXPLORE {
+                    f += d;
+                }
+                system.step(c, &gains, f)
+            };
+            let dofs = systems
                 .iter_mut()
                 .zip(constants)
-                .zip(params)
                 .zip(row.iter_mut())
-                .zip(&drawn)
-            {
-                let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
-                if EXPLORE {
-                    f += *d;
+                .zip(&drawn);
+            // As in the tick: the sums of two or more dofs all at once.
+            let mut sums = [0.0f32; D];
+            if K > 1 && rows.sums_into(active.clone(), psi, K, &mut sums) {
+                for ((((system, c), out), &d), &sum) in dofs.zip(&sums) {
+                    *out = step(system, c, sum, d);
                 }
-                *out = system.step(c, &gains, f);
+            } else {
+                for ((((system, c), out), &d), p) in dofs.zip(params) {
+                    let sum = dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
+                    *out = step(system, c, sum, d);
+                }
             }
             if EXPLORE {
                 if let Some(r) = deviate_rows.next() {
