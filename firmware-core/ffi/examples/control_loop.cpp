@@ -45,7 +45,7 @@ class PrimitiveController {
     }
   }
 
-  std::unique_ptr<MpCore> core_;  // 22 KiB: on the heap, not the RT thread's stack
+  std::unique_ptr<MpCore> core_;  // 30 KiB: on the heap, not the RT thread's stack
   MpCoreInfo info_{};
   MpTickInfo tick_{};
   std::array<MpDesired, MP_MAX_DOFS> desired_{};
