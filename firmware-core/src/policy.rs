@@ -831,42 +831,47 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         if self.dof_goals.any() {
             self.dof_goals.add_to(self.ticks, &mut coupled);
         }
-        // Skipping an exact zero keeps a coupled policy bit-identical to the
-        // plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
-        let with_coupling = |f: f32, c: f32| if c != 0.0 { f + c } else { f };
         let gains = &self.gains;
         let noise = &mut self.noise;
-        let mut step = |state: &mut TransformState, constants, f: f32, deviate: &mut f32| {
-            let mut f = f;
-            if let Some(noise) = noise.as_mut() {
-                *deviate = noise.next_deviate();
-                f += *deviate;
-            }
-            state.step(constants, gains, f)
-        };
+        let mut step =
+            |state: &mut TransformState, constants, f: f32, c: f32, deviate: &mut f32| {
+                let mut f = f;
+                // Skipping an exact zero keeps a coupled policy bit-identical to the
+                // plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
+                if c != 0.0 {
+                    f += c;
+                }
+                if let Some(noise) = noise.as_mut() {
+                    *deviate = noise.next_deviate();
+                    f += *deviate;
+                }
+                state.step(constants, gains, f)
+            };
         let systems = self
             .dofs
             .iter_mut()
             .zip(&self.dof_constants)
+            .zip(&coupled)
             .zip(output.desired.iter_mut().zip(self.deviates.iter_mut()))
             .take(dofs);
         // Two loops rather than a test in one: with the test, the loop kept
         // both ways and cost up to 60 instructions a tick. With the sums in
-        // lanes, so are the forcing values before the noise: every lane of
-        // the capacity, a fixed count, so the loop compiles to vectors.
+        // lanes, so are the forcing values before the noise (the coupling
+        // term skipped where it is exactly zero, as `step` does it): every
+        // lane of the capacity, a fixed count, so the loop compiles to
+        // vectors, and `step` is given a zero to skip.
         let mut forcing = [0.0; D];
         if (self.dof_rows).sums_into(active.clone(), psi, dofs, &mut forcing) {
             for (f, &c) in forcing.iter_mut().zip(&coupled) {
-                *f = with_coupling(z * *f, c);
+                *f = if c != 0.0 { z * *f + c } else { z * *f };
             }
-            for (((state, constants), (out, deviate)), &f) in systems.zip(&forcing) {
-                *out = step(state, constants, f, deviate);
+            for ((((state, constants), _), (out, deviate)), &f) in systems.zip(&forcing) {
+                *out = step(state, constants, f, 0.0, deviate);
             }
         } else {
-            let each = systems.zip(&self.params.dofs).zip(&coupled);
-            for ((((state, constants), (out, deviate)), p), &c) in each {
+            for ((((state, constants), &c), (out, deviate)), p) in systems.zip(&self.params.dofs) {
                 let sum = dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
-                *out = step(state, constants, with_coupling(z * sum, c), deviate);
+                *out = step(state, constants, z * sum, c, deviate);
             }
         }
         self.phase.step(self.gains.dt_tau, self.alpha_z);
