@@ -20,6 +20,11 @@ use core::ops::Range;
 
 use crate::params::DofParams;
 
+// The rows exist exactly where the tick has vectors: the two spellings of
+// that set of targets stay one.
+const _: () =
+    assert!(crate::basis::VECTOR == cfg!(any(target_arch = "x86_64", target_arch = "aarch64")));
+
 /// The weights of `K` systems of `N` kernels, one row of the `K` systems'
 /// weights per kernel, on a target with vectors (those of
 /// [`crate::basis::VECTOR`]); nothing elsewhere.
