@@ -13,9 +13,9 @@ use crate::canonical::CanonicalSystem;
 use crate::coupling::{Deviation, Observation, ObservationStatus};
 use crate::exploration::{Exploration, GaussianNoise};
 use crate::moving_goal::{self, MovingGoals};
-use crate::params::{DmpConstants, DofParams, ParamIndex, ParamKind, PolicyParams, PolicyShape};
+use crate::params::{DmpConstants, ParamIndex, ParamKind, PolicyParams, PolicyShape};
 use crate::phase_table::{PhaseEntry, PhaseKey, PhaseTable, PhaseTableError, Source};
-use crate::transform::{DesiredState, Gains, TransformConstants, TransformState};
+use crate::transform::{DesiredState, Gains, SteppedLanes, TransformSystems};
 
 mod forcing_rows;
 mod open_loop;
@@ -183,8 +183,6 @@ pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize
     alpha_z: f32,
     basis: Basis<N>,
     coupling_basis: Basis<M>,
-    dof_constants: [TransformConstants; D],
-    expected_constants: [TransformConstants; E],
     /// The dofs' and the expected systems' weights kernel-major, for their
     /// forcing sums all at once.
     dof_rows: ForcingRows<D, N>,
@@ -192,8 +190,9 @@ pub struct Policy<const D: usize, const N: usize, const M: usize, const E: usize
     dof_goals: MovingGoals<D>,
     expected_goals: MovingGoals<E>,
     phase: CanonicalSystem,
-    dofs: [TransformState; D],
-    expected: [TransformState; E],
+    /// The dofs' and the expected systems' states and constants.
+    dofs: TransformSystems<D>,
+    expected: TransformSystems<E>,
     deviation: Deviation<E>,
     ticks: u32,
     psi: [f32; N],
@@ -219,25 +218,6 @@ pub type HostPolicy = Policy<HOST_DOFS, HOST_KERNELS, HOST_COUPLING_KERNELS, HOS
 
 /// Parameters of a [`HostPolicy`].
 pub type HostParams = PolicyParams<HOST_DOFS, HOST_KERNELS, HOST_COUPLING_KERNELS, HOST_EXT_DIMS>;
-
-/// Every system of `params` at its start, moving at its start velocity
-/// (`q̇ = τ v`, so `v = q̇⁰ / τ`; a zero start velocity gives `v = 0` exactly,
-/// the state at rest).
-fn at_start<const K: usize, const N: usize>(
-    params: &[DofParams<N>; K],
-    tau: f32,
-) -> [TransformState; K] {
-    let mut states = [TransformState::default(); K];
-    for (s, p) in states.iter_mut().zip(params) {
-        let v = if p.start_velocity == 0.0 {
-            0.0
-        } else {
-            p.start_velocity / tau
-        };
-        *s = TransformState { q: p.start, v };
-    }
-    states
-}
 
 fn check_constant(c: Constant, v: f32) -> Result<(), PolicyError> {
     if v.is_finite() && v > 0.0 {
@@ -281,14 +261,6 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         Self::validate(&params)?;
         let (shape, c) = (params.shape, params.constants);
         let dt_tau = c.dt * c.tau;
-        let mut dof_constants = [TransformConstants::default(); D];
-        for (k, p) in dof_constants.iter_mut().zip(&params.dofs) {
-            *k = TransformConstants::of(p);
-        }
-        let mut expected_constants = [TransformConstants::default(); E];
-        for (k, p) in expected_constants.iter_mut().zip(&params.expected) {
-            *k = TransformConstants::of(p);
-        }
         // Zero whatever lies outside the shape, so the tick may sum over the
         // whole capacity of a dimension without reading garbage.
         params.clear_inactive();
@@ -299,8 +271,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         expected_rows.assign(&params.expected, kernels);
         // Built at the start directly (what `reset` would do), so the policy
         // is written once, into the caller's slot, not built and then copied.
-        let dofs = at_start(&params.dofs, c.tau);
-        let expected = at_start(&params.expected, c.tau);
+        // The systems past the shape have zero constants and states, so
+        // they stay at rest when all of them step at once.
+        let dofs = TransformSystems::of(&params.dofs, c.tau);
+        let expected = TransformSystems::of(&params.expected, c.tau);
         Ok(Self {
             gains: Gains {
                 alpha_g: c.alpha_g,
@@ -313,8 +287,6 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             coupling_basis: Basis::new(usize::from(shape.coupling_kernels), c.alpha_z),
             dof_goals: MovingGoals::of(&params.dofs, &c),
             expected_goals: MovingGoals::of(&params.expected, &c),
-            dof_constants,
-            expected_constants,
             dof_rows,
             expected_rows,
             phase: CanonicalSystem::new(),
@@ -344,16 +316,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         let kernels = usize::from(shape.kernels);
         self.dof_rows.assign(&self.params.dofs, kernels);
         self.expected_rows.assign(&self.params.expected, kernels);
-        for (k, p) in self.dof_constants.iter_mut().zip(&self.params.dofs) {
-            *k = TransformConstants::of(p);
-        }
-        for (k, p) in self
-            .expected_constants
-            .iter_mut()
-            .zip(&self.params.expected)
-        {
-            *k = TransformConstants::of(p);
-        }
+        self.dofs.set_constants(&self.params.dofs);
+        self.expected.set_constants(&self.params.expected);
         self.gains = Gains {
             alpha_g: c.alpha_g,
             beta_g: c.beta_g,
@@ -525,8 +489,8 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     /// the initial state changes: a tick costs the same either way.
     pub fn reset(&mut self) {
         self.phase.reset();
-        self.dofs = at_start(&self.params.dofs, self.gains.tau);
-        self.expected = at_start(&self.params.expected, self.gains.tau);
+        self.dofs.start(&self.params.dofs, self.gains.tau);
+        self.expected.start(&self.params.expected, self.gains.tau);
         self.deviation = Deviation::new();
         self.ticks = 0;
         self.noise = self.exploration.map(GaussianNoise::new);
@@ -566,15 +530,12 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
     pub fn expected_external(&self) -> Observation<E> {
         let mut o = Observation::new([0.0; E], [0.0; E]);
         let dims = usize::from(self.params.shape.ext_dims);
-        for ((p, v), s) in o
-            .position
-            .iter_mut()
-            .zip(o.velocity.iter_mut())
-            .zip(&self.expected)
-            .take(dims)
-        {
-            *p = s.q;
-            *v = self.gains.tau * s.v;
+        let outputs = o.position.iter_mut().zip(o.velocity.iter_mut());
+        for (e, (p, v)) in outputs.enumerate().take(dims) {
+            if let Some(s) = self.expected.state(e) {
+                *p = s.q;
+                *v = self.gains.tau * s.v;
+            }
         }
         o
     }
@@ -784,37 +745,42 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             let mut expected = [0.0; E];
             let mut expected_velocity = [0.0; E];
             let gains = &self.gains;
-            let outputs = expected.iter_mut().zip(expected_velocity.iter_mut());
-            let systems = (self.expected.iter_mut().zip(&self.expected_constants))
-                .zip(outputs)
-                .take(ext);
-            let step = |((state, constants), (y, yd)): SystemOut<'_>, sum: f32| {
-                let now = state.step(constants, gains, z * sum);
-                *y = now.position;
-                *yd = now.velocity;
-            };
-            // Two loops, as the dofs' below.
+            // As the dofs' below: the sums, and with them the systems, all
+            // at once where the rows give them, one at a time elsewhere.
             let mut sums = [0.0; E];
-            if (self.expected_rows).sums_into(active.clone(), psi, ext, &mut sums) {
-                for (system, &sum) in systems.zip(&sums) {
-                    step(system, sum);
-                }
-            } else {
-                for (system, p) in systems.zip(&self.params.expected) {
-                    step(
-                        system,
-                        dot(psi, p.weights.get(active.clone()).unwrap_or(&[])),
-                    );
+            let in_lanes = (self.expected_rows).sums_into(active.clone(), psi, ext, &mut sums);
+            let stepped = in_lanes
+                && if ext <= 4 {
+                    (sums.first_chunk::<4>())
+                        .and_then(|sums| self.expected.step_first(gains, &sums.map(|s| z * s)))
+                        .map(|s| write_expected(&s, &mut expected, &mut expected_velocity))
+                        .is_some()
+                } else {
+                    let forcing = sums.map(|sum| z * sum);
+                    let s = self.expected.step_all(gains, &forcing);
+                    write_expected(&s, &mut expected, &mut expected_velocity);
+                    true
+                };
+            if !stepped {
+                let outputs = expected.iter_mut().zip(expected_velocity.iter_mut());
+                let systems = self
+                    .expected
+                    .each_mut()
+                    .zip(outputs)
+                    .zip(&self.params.expected);
+                for ((mut system, (y, yd)), p) in systems.take(ext) {
+                    let sum = dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
+                    let now = system.step(gains, z * sum);
+                    (*y, *yd) = (now.position, now.velocity);
                 }
             }
             // A moving goal's push on ȳ, applied to the stepped state: only
             // the state of an expected system is read, not its acceleration,
             // and outside the loop a fixed-goal policy's loop stays as it was.
             if self.expected_goals.any() {
-                let states = self.expected.iter_mut().zip(&self.expected_constants);
-                for (e, (state, constants)) in states.take(ext).enumerate() {
+                for (e, mut system) in self.expected.each_mut().enumerate().take(ext) {
                     let push = self.expected_goals.push(e, self.ticks);
-                    state.push(constants, &self.gains, push);
+                    system.push(&self.gains, push);
                 }
             }
             status = self
@@ -832,10 +798,46 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             self.dof_goals.add_to(self.ticks, &mut coupled);
         }
         let gains = &self.gains;
-        let noise = &mut self.noise;
-        let mut step =
-            |state: &mut TransformState, constants, f: f32, c: f32, deviate: &mut f32| {
-                let mut f = f;
+        // Two ways rather than a test in one loop: with the test, the loop
+        // kept both and cost up to 60 instructions a tick. With the sums in
+        // lanes, so are the forcing values and the systems' steps, over a
+        // fixed count of lanes (four, or the capacity): the coupling term is
+        // added where it is not exactly zero, as the loop below adds it, and
+        // an exploring policy's deviates are drawn first, in dof order. A
+        // single dof (whose sum is one `dot`) steps alone: it costs less
+        // than a lane.
+        let mut forcing = [0.0; D];
+        if (self.dof_rows).sums_into(active.clone(), psi, dofs, &mut forcing) {
+            for (f, &c) in forcing.iter_mut().zip(&coupled) {
+                *f = if c != 0.0 { z * *f + c } else { z * *f };
+            }
+            if let Some(noise) = self.noise.as_mut() {
+                let draws = forcing.iter_mut().zip(self.deviates.iter_mut());
+                for (f, deviate) in draws.take(dofs) {
+                    *deviate = noise.next_deviate();
+                    *f += *deviate;
+                }
+            }
+            let stepped = dofs <= 4
+                && (forcing.first_chunk::<4>())
+                    .and_then(|f| self.dofs.step_first(gains, f))
+                    .map(|s| write_desired(&s, &mut output.desired, dofs))
+                    .is_some();
+            if !stepped {
+                let s = self.dofs.step_all(gains, &forcing);
+                write_desired(&s, &mut output.desired, dofs);
+            }
+        } else {
+            let noise = &mut self.noise;
+            let systems = self
+                .dofs
+                .each_mut()
+                .zip(&coupled)
+                .zip(output.desired.iter_mut().zip(self.deviates.iter_mut()))
+                .zip(&self.params.dofs)
+                .take(dofs);
+            for (((mut system, &c), (out, deviate)), p) in systems {
+                let mut f = z * dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
                 // Skipping an exact zero keeps a coupled policy bit-identical to the
                 // plain one when y = ȳ (adding +0.0 would turn −0.0 into +0.0).
                 if c != 0.0 {
@@ -845,39 +847,46 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                     *deviate = noise.next_deviate();
                     f += *deviate;
                 }
-                state.step(constants, gains, f)
-            };
-        let systems = self
-            .dofs
-            .iter_mut()
-            .zip(&self.dof_constants)
-            .zip(&coupled)
-            .zip(output.desired.iter_mut().zip(self.deviates.iter_mut()))
-            .take(dofs);
-        // Two loops rather than a test in one: with the test, the loop kept
-        // both ways and cost up to 60 instructions a tick. With the sums in
-        // lanes, so are the forcing values before the noise (the coupling
-        // term skipped where it is exactly zero, as `step` does it): every
-        // lane of the capacity, a fixed count, so the loop compiles to
-        // vectors, and `step` is given a zero to skip.
-        let mut forcing = [0.0; D];
-        if (self.dof_rows).sums_into(active.clone(), psi, dofs, &mut forcing) {
-            for (f, &c) in forcing.iter_mut().zip(&coupled) {
-                *f = if c != 0.0 { z * *f + c } else { z * *f };
-            }
-            for ((((state, constants), _), (out, deviate)), &f) in systems.zip(&forcing) {
-                *out = step(state, constants, f, 0.0, deviate);
-            }
-        } else {
-            for ((((state, constants), &c), (out, deviate)), p) in systems.zip(&self.params.dofs) {
-                let sum = dot(psi, p.weights.get(active.clone()).unwrap_or(&[]));
-                *out = step(state, constants, z * sum, c, deviate);
+                *out = system.step(gains, f);
             }
         }
         self.phase.step(self.gains.dt_tau, self.alpha_z);
         self.ticks = self.ticks.saturating_add(1);
         output.phase = z;
         output.observation = status;
+    }
+}
+
+/// The expected systems' stepped positions and velocities into `y` and
+/// `yd`, as many as the lanes hold.
+#[inline(always)]
+fn write_expected<const L: usize, const E: usize>(
+    stepped: &SteppedLanes<L>,
+    y: &mut [f32; E],
+    yd: &mut [f32; E],
+) {
+    let lanes = y.iter_mut().zip(yd.iter_mut());
+    for ((y, yd), (&q, &qd)) in lanes.zip(stepped.position.iter().zip(&stepped.velocity)) {
+        (*y, *yd) = (q, qd);
+    }
+}
+
+/// The first `dofs` stepped systems' desired states into `desired`, the
+/// entries past them left as they are.
+#[inline(always)]
+fn write_desired<const L: usize>(
+    stepped: &SteppedLanes<L>,
+    desired: &mut [DesiredState],
+    dofs: usize,
+) {
+    let states = stepped.position.iter().zip(&stepped.velocity);
+    let lanes = states.zip(&stepped.acceleration);
+    for (out, ((&position, &velocity), &acceleration)) in desired.iter_mut().zip(lanes).take(dofs) {
+        *out = DesiredState {
+            position,
+            velocity,
+            acceleration,
+        };
     }
 }
 
@@ -1063,13 +1072,6 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
 /// A deviation `(y_e − ȳ_e, ẏ_e − ȳ̇_e)` with one kernel's gains `(κ_je, δ_je)`
 /// for it, dof-innermost.
 type DeviationGains<'a, const D: usize> = ((&'a f32, &'a f32), (&'a [f32; D], &'a [f32; D]));
-
-/// An expected system's state and constants, with where its stepped
-/// position and velocity go.
-type SystemOut<'a> = (
-    (&'a mut TransformState, &'a TransformConstants),
-    (&'a mut f32, &'a mut f32),
-);
 
 /// Where a tick's activations of one basis are: the window of kernels that
 /// can be non-zero and their values, in the policy's scratch (computed this

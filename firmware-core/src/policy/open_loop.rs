@@ -126,17 +126,14 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
         V: AsRef<[f32]>,
         I: AsRef<[PhaseEntry]>,
     {
-        let (Some(states), Some(constants), Some(params)) = (
-            self.dofs.first_chunk_mut::<K>(),
-            self.dof_constants.first_chunk::<K>(),
-            self.params.dofs.first_chunk::<K>(),
-        ) else {
+        let (Some((mut systems, constants)), Some(params)) =
+            (self.dofs.first::<K>(), self.params.dofs.first_chunk::<K>())
+        else {
             return 0;
         };
         let gains = self.gains;
         let rows = &self.dof_rows;
         let (dt_tau, alpha_z) = (gains.dt_tau, self.alpha_z);
-        let mut systems = *states;
         let mut phase = self.phase;
         let mut tick = self.ticks;
         let mut noise = self.noise.as_mut();
@@ -165,7 +162,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             };
             let dofs = systems
                 .iter_mut()
-                .zip(constants)
+                .zip(&constants)
                 .zip(row.iter_mut())
                 .zip(&drawn);
             // As in the tick: the sums of two or more dofs all at once.
@@ -191,7 +188,7 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             tick = tick.saturating_add(1);
             done += 1;
         }
-        *states = systems;
+        self.dofs.set_first(&systems);
         self.phase = phase;
         self.ticks = tick;
         if done > 0 && EXPLORE {
