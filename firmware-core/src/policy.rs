@@ -749,19 +749,21 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             // at once where the rows give them, one at a time elsewhere.
             let mut sums = [0.0; E];
             let in_lanes = (self.expected_rows).sums_into(active.clone(), psi, ext, &mut sums);
-            let stepped = in_lanes
-                && if ext <= 4 {
-                    (sums.first_chunk::<4>())
-                        .and_then(|sums| self.expected.step_first(gains, &sums.map(|s| z * s)))
-                        .map(|s| write_expected(&s, &mut expected, &mut expected_velocity))
-                        .is_some()
-                } else {
-                    let forcing = sums.map(|sum| z * sum);
-                    let s = self.expected.step_all(gains, &forcing);
-                    write_expected(&s, &mut expected, &mut expected_velocity);
-                    true
-                };
-            if !stepped {
+            if in_lanes {
+                // Four lanes where they hold the systems, else all of the
+                // capacity's (also when it is below four).
+                let four = (sums.first_chunk::<4>())
+                    .filter(|_| ext <= 4)
+                    .and_then(|sums| self.expected.step_first(gains, &sums.map(|s| z * s)));
+                match four {
+                    Some(s) => write_expected(&s, &mut expected, &mut expected_velocity),
+                    None => {
+                        let forcing = sums.map(|sum| z * sum);
+                        let s = self.expected.step_all(gains, &forcing);
+                        write_expected(&s, &mut expected, &mut expected_velocity);
+                    }
+                }
+            } else {
                 let outputs = expected.iter_mut().zip(expected_velocity.iter_mut());
                 let systems = self
                     .expected

@@ -368,8 +368,16 @@ mod tests {
             let (out_all, out_first) = (out_all.unwrap(), out_first.unwrap());
             for k in 0..8 {
                 let s = all.state(k).unwrap();
-                assert_eq!(s.q.to_bits(), alone[k].q.to_bits(), "seed {seed}, system {k}");
-                assert_eq!(s.v.to_bits(), alone[k].v.to_bits(), "seed {seed}, system {k}");
+                assert_eq!(
+                    s.q.to_bits(),
+                    alone[k].q.to_bits(),
+                    "seed {seed}, system {k}"
+                );
+                assert_eq!(
+                    s.v.to_bits(),
+                    alone[k].v.to_bits(),
+                    "seed {seed}, system {k}"
+                );
                 let outputs = [
                     out_all.position[k],
                     out_all.velocity[k],
@@ -380,7 +388,10 @@ mod tests {
             }
             for k in 0..4 {
                 assert_eq!(first.state(k), all.state(k));
-                assert_eq!(out_first.acceleration[k].to_bits(), last[k].acceleration.to_bits());
+                assert_eq!(
+                    out_first.acceleration[k].to_bits(),
+                    last[k].acceleration.to_bits()
+                );
             }
             // The systems past the four lanes did not move.
             let at_start = TransformSystems::of(&params, GAINS.tau);
