@@ -386,11 +386,11 @@ mod tests {
                 let expected = [last[k].position, last[k].velocity, last[k].acceleration];
                 assert_eq!(outputs.map(f32::to_bits), expected.map(f32::to_bits));
             }
-            for k in 0..4 {
+            for (k, last) in last.iter().enumerate().take(4) {
                 assert_eq!(first.state(k), all.state(k));
                 assert_eq!(
                     out_first.acceleration[k].to_bits(),
-                    last[k].acceleration.to_bits()
+                    last.acceleration.to_bits()
                 );
             }
             // The systems past the four lanes did not move.
