@@ -15,10 +15,10 @@
 //! `τ` and doubling `Δt` gives the same positions bit for bit: temporal scaling
 //! is exact, not approximate.
 //!
-//! A policy keeps its systems in [`TransformSystems`], one array per
+//! A policy keeps its systems in `TransformSystems`, one array per
 //! quantity, so that on a target with vectors every system steps at once in
-//! the lanes of a vector ([`TransformSystems::step_lanes`]), each lane with
-//! the bits of [`TransformState::step`].
+//! the lanes of a vector (`step_lanes`), each lane with the bits of one
+//! system's `TransformState::step`.
 
 use crate::params::DofParams;
 
@@ -104,8 +104,8 @@ pub(crate) struct TransformSystems<const K: usize> {
     scale: [f32; K],
 }
 
-/// The desired states of the systems a [`TransformSystems::step_lanes`]
-/// stepped, one array per quantity.
+/// The desired states of the systems that [`step_lanes`] stepped, one
+/// array per quantity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct SteppedLanes<const L: usize> {
     pub(crate) position: [f32; L],
