@@ -9,7 +9,9 @@
 //! `kept` variants write each tick into one output the loop keeps
 //! (`Policy::tick_into`) instead of returning it.
 //! `floor`: tick (a) against the same tick written for exactly its shape
-//! (`core_fixtures::fixed_tick`, the same bits).
+//! (`core_fixtures::fixed_tick`, the same bits), and against that tick with
+//! its sums split and its exponential by Estrin's scheme (other bits: what
+//! giving up the core's bits would buy).
 //! `phase_table_build`: building a coupled 7-dof policy's table, a Linux
 //! core's per-period share (250 ticks) and all 2,500 ticks.
 //! `open_loop`: a whole 750-tick movement per iteration, ticked at once
@@ -172,6 +174,20 @@ fn floor(c: &mut Criterion) {
             }
             ticks += 1;
             black_box(fixed.tick())
+        })
+    });
+    // The same shape with its sums split and its exponential by Estrin's
+    // scheme: what the tick costs once the core's bits are given up.
+    let mut other = FixedTick::new(&params).expect("benchmark (a)'s shape");
+    let mut ticks = 0;
+    group.bench_function("a_1dof_10k_fixed_shape_other_bits", |b| {
+        b.iter(|| {
+            if ticks == 750 {
+                other.reset();
+                ticks = 0;
+            }
+            ticks += 1;
+            black_box(other.tick_other_bits())
         })
     });
     group.finish();

@@ -11,7 +11,9 @@
 //! 13 coupling kernels over a 3-D external variable (the benchmark's three,
 //! at the host capacity); `a1`: `a` at exactly its own capacity;
 //! `a-fixed`: `a` by the tick written for its shape, the same bits
-//! (`core_fixtures::fixed_tick`, the computing tick's floor). With
+//! (`core_fixtures::fixed_tick`, the computing tick's floor);
+//! `a-fixed-other-bits`: that tick with its sums split and its exponential
+//! by Estrin's scheme (`FixedTick::tick_other_bits`, other bits). With
 //! `--replay` after the tick count, `a`, `b` and `c` tick from a phase
 //! table built before the loop (`Policy::tick_replaying`), as the trainer's
 //! rollouts do. With `--open-loop` instead, `a` and `b` tick whole
@@ -55,18 +57,34 @@ fn main() -> ExitCode {
         report("a1", sum);
         return ExitCode::SUCCESS;
     }
-    if which == "a-fixed" {
+    if which == "a-fixed" || which == "a-fixed-other-bits" {
+        use core_fixtures::fixed_tick::FixedTick;
         let params = core_fixtures::params(1, 10, 0, 0, 1.5);
-        let mut fixed =
-            core_fixtures::fixed_tick::FixedTick::new(&params).expect("benchmark (a)'s shape");
-        let mut sum = 0.0f32;
-        for t in 0..ticks {
-            if t % 750 == 0 {
-                fixed.reset();
+        let mut fixed = FixedTick::new(&params).expect("benchmark (a)'s shape");
+        // One loop for each tick (a generic function each), so that
+        // neither's loop holds the other's code.
+        fn run(
+            fixed: &mut FixedTick,
+            ticks: u32,
+            mut tick: impl FnMut(&mut FixedTick) -> f32,
+        ) -> f32 {
+            let mut sum = 0.0f32;
+            for t in 0..ticks {
+                if t % 750 == 0 {
+                    fixed.reset();
+                }
+                sum += tick(fixed);
             }
-            sum += black_box(fixed.tick()).0.acceleration;
+            sum
         }
-        report("a-fixed", sum);
+        let sum = if which == "a-fixed" {
+            run(&mut fixed, ticks, |f| black_box(f.tick()).0.acceleration)
+        } else {
+            run(&mut fixed, ticks, |f| {
+                black_box(f.tick_other_bits()).0.acceleration
+            })
+        };
+        report(&which, sum);
         return ExitCode::SUCCESS;
     }
     let mut policy = match which.as_str() {
@@ -75,7 +93,9 @@ fn main() -> ExitCode {
         "b" => core_fixtures::plain_7dof(),
         "c" => core_fixtures::coupled_7dof(),
         other => {
-            eprintln!("unknown configuration `{other}` (a, a1, a-fixed, b or c)");
+            eprintln!(
+                "unknown configuration `{other}` (a, a1, a-fixed, a-fixed-other-bits, b or c)"
+            );
             return ExitCode::FAILURE;
         }
     };
