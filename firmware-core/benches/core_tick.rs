@@ -164,33 +164,45 @@ fn floor(c: &mut Criterion) {
         None,
         Output::Kept,
     );
-    let mut fixed = FixedTick::new(&params).expect("benchmark (a)'s shape");
+    bench_fixed(
+        &mut group,
+        "a_1dof_10k_fixed_shape",
+        &params,
+        FixedTick::tick,
+    );
+    // The same shape with its sums split and its exponential by Estrin's
+    // scheme: what the tick costs once the core's bits are given up.
+    bench_fixed(
+        &mut group,
+        "a_1dof_10k_fixed_shape_other_bits",
+        &params,
+        FixedTick::tick_other_bits,
+    );
+    group.finish();
+}
+
+/// One of `FixedTick`'s ticks an iteration, the movement restarted every
+/// 750 ticks as in [`bench_ticks`]; generic, so each tick is inlined into a
+/// loop of its own.
+fn bench_fixed(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    name: &str,
+    params: &firmware_core::HostParams,
+    mut tick: impl FnMut(&mut core_fixtures::fixed_tick::FixedTick) -> (DesiredState, f32),
+) {
+    let mut fixed =
+        core_fixtures::fixed_tick::FixedTick::new(params).expect("benchmark (a)'s shape");
     let mut ticks = 0;
-    group.bench_function("a_1dof_10k_fixed_shape", |b| {
+    group.bench_function(name, |b| {
         b.iter(|| {
             if ticks == 750 {
                 fixed.reset();
                 ticks = 0;
             }
             ticks += 1;
-            black_box(fixed.tick())
+            black_box(tick(&mut fixed))
         })
     });
-    // The same shape with its sums split and its exponential by Estrin's
-    // scheme: what the tick costs once the core's bits are given up.
-    let mut other = FixedTick::new(&params).expect("benchmark (a)'s shape");
-    let mut ticks = 0;
-    group.bench_function("a_1dof_10k_fixed_shape_other_bits", |b| {
-        b.iter(|| {
-            if ticks == 750 {
-                other.reset();
-                ticks = 0;
-            }
-            ticks += 1;
-            black_box(other.tick_other_bits())
-        })
-    });
-    group.finish();
 }
 
 /// A whole movement of 750 ticks per iteration, ticked at once from its

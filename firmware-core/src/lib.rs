@@ -119,6 +119,9 @@
 #[cfg(test)]
 extern crate std;
 
+#[cfg(test)]
+mod test_values;
+
 pub mod auth;
 pub mod basis;
 pub mod boot_count;

@@ -301,13 +301,7 @@ mod tests {
     /// Systems with starts, goals, amplitudes and start velocities of
     /// every sign and a wide range of magnitudes.
     fn params<const K: usize>(seed: u32) -> [DofParams<4>; K] {
-        let mut state = seed;
-        let mut next = || {
-            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            let unit = (state >> 8) as f32 / (1u32 << 24) as f32;
-            let scale = [1.0e-3, 1.0, 3.0e1, 2.0e3][(state & 3) as usize];
-            (unit - 0.5) * scale
-        };
+        let mut next = crate::test_values::wide_range(seed, [1.0e-3, 1.0, 3.0e1, 2.0e3]);
         let mut params = [DofParams::ZERO; K];
         for p in &mut params {
             (p.start, p.goal, p.amplitude) = (next(), next(), next());

@@ -122,13 +122,7 @@ mod tests {
     /// Systems with weights of every sign and a wide range of magnitudes,
     /// so that the order of the additions shows in the bits.
     fn systems<const K: usize, const N: usize>(seed: u32) -> [DofParams<N>; K] {
-        let mut state = seed;
-        let mut next = || {
-            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            let unit = (state >> 8) as f32 / (1u32 << 24) as f32;
-            let scale = [1.0e-3, 1.0, 3.0e2, 7.0e4][(state & 3) as usize];
-            (unit - 0.5) * scale
-        };
+        let mut next = crate::test_values::wide_range(seed, [1.0e-3, 1.0, 3.0e2, 7.0e4]);
         let mut systems = [DofParams::ZERO; K];
         for system in &mut systems {
             for w in &mut system.weights {
