@@ -233,7 +233,10 @@ impl<const K: usize> TransformSystems<K> {
 
 /// [`TransformState::step`] of `L` systems, lane by lane, `L` known at
 /// compile time so that the loop is one vector operation per step of the
-/// arithmetic.
+/// arithmetic. The one-system step stays written out rather than being one
+/// lane of this: as one lane, the Cortex-M4F's node tick (built for size)
+/// took 144 instructions more (4,041 → 4,185 on average); the tests hold
+/// the two to the same bits.
 #[inline(always)]
 fn step_lanes<const L: usize>(
     q: &mut [f32; L],
