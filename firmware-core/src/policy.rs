@@ -15,7 +15,7 @@ use crate::exploration::{Exploration, GaussianNoise};
 use crate::moving_goal::{self, MovingGoals};
 use crate::params::{DmpConstants, ParamIndex, ParamKind, PolicyParams, PolicyShape};
 use crate::phase_table::{PhaseEntry, PhaseKey, PhaseTable, PhaseTableError, Source};
-use crate::transform::{DesiredState, Gains, SteppedLanes, TransformSystems};
+use crate::transform::{DesiredState, Gains, Stepped, SteppedLanes, TransformSystems};
 
 mod forcing_rows;
 mod open_loop;
@@ -750,18 +750,10 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
             let mut sums = [0.0; E];
             let in_lanes = (self.expected_rows).sums_into(active.clone(), psi, ext, &mut sums);
             if in_lanes {
-                // Four lanes where they hold the systems, else all of the
-                // capacity's (also when it is below four).
-                let four = (sums.first_chunk::<4>())
-                    .filter(|_| ext <= 4)
-                    .and_then(|sums| self.expected.step_first(gains, &sums.map(|s| z * s)));
-                match four {
-                    Some(s) => write_expected(&s, &mut expected, &mut expected_velocity),
-                    None => {
-                        let forcing = sums.map(|sum| z * sum);
-                        let s = self.expected.step_all(gains, &forcing);
-                        write_expected(&s, &mut expected, &mut expected_velocity);
-                    }
+                let forcing = sums.map(|sum| z * sum);
+                match self.expected.step_used(gains, &forcing, ext) {
+                    Stepped::Four(s) => write_expected(&s, &mut expected, &mut expected_velocity),
+                    Stepped::All(s) => write_expected(&s, &mut expected, &mut expected_velocity),
                 }
             } else {
                 let outputs = expected.iter_mut().zip(expected_velocity.iter_mut());
@@ -820,14 +812,9 @@ impl<const D: usize, const N: usize, const M: usize, const E: usize> Policy<D, N
                     *f += *deviate;
                 }
             }
-            let stepped = dofs <= 4
-                && (forcing.first_chunk::<4>())
-                    .and_then(|f| self.dofs.step_first(gains, f))
-                    .map(|s| write_desired(&s, &mut output.desired, dofs))
-                    .is_some();
-            if !stepped {
-                let s = self.dofs.step_all(gains, &forcing);
-                write_desired(&s, &mut output.desired, dofs);
+            match self.dofs.step_used(gains, &forcing, dofs) {
+                Stepped::Four(s) => write_desired(&s, &mut output.desired, dofs),
+                Stepped::All(s) => write_desired(&s, &mut output.desired, dofs),
             }
         } else {
             let noise = &mut self.noise;

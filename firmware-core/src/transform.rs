@@ -113,6 +113,14 @@ pub(crate) struct SteppedLanes<const L: usize> {
     pub(crate) acceleration: [f32; L],
 }
 
+/// The systems that [`TransformSystems::step_used`] stepped: the first
+/// four in four lanes, or all of them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Stepped<const K: usize> {
+    Four(SteppedLanes<4>),
+    All(SteppedLanes<K>),
+}
+
 impl<const K: usize> TransformSystems<K> {
     /// Every system of `params` with its constants, at its start and moving
     /// at its start velocity (`q̇ = τ v`, so `v = q̇⁰ / τ`; a zero start
@@ -198,6 +206,21 @@ impl<const K: usize> TransformSystems<K> {
                 v,
                 constants: TransformConstants { goal, scale },
             })
+    }
+
+    /// The systems stepped at once with forcing values `forcing`, of which
+    /// the caller uses the first `used`: in four lanes where those hold them
+    /// (a vector of four costs less than the capacity's lanes), else all of
+    /// the capacity's, also when it is below four.
+    #[inline(always)]
+    pub(crate) fn step_used(&mut self, g: &Gains, forcing: &[f32; K], used: usize) -> Stepped<K> {
+        if used <= 4 {
+            let four = forcing.first_chunk::<4>();
+            if let Some(stepped) = four.and_then(|f| self.step_first(g, f)) {
+                return Stepped::Four(stepped);
+            }
+        }
+        Stepped::All(self.step_all(g, forcing))
     }
 
     /// The first `L` systems stepped at once with forcing values `forcing`
