@@ -68,6 +68,18 @@ pub(crate) struct Gains {
 }
 
 impl TransformState {
+    /// The system of `p` at its start, moving at its start velocity (`q̇ =
+    /// τ v`, so `v = q̇⁰ / τ`; a zero start velocity gives `v = 0` exactly,
+    /// the state at rest).
+    pub(crate) fn at_start<const N: usize>(p: &DofParams<N>, tau: f32) -> Self {
+        let v = if p.start_velocity == 0.0 {
+            0.0
+        } else {
+            p.start_velocity / tau
+        };
+        Self { q: p.start, v }
+    }
+
     /// Returns the desired state at this tick and advances by one step.
     #[inline]
     pub(crate) fn step(&mut self, c: &TransformConstants, g: &Gains, forcing: f32) -> DesiredState {
@@ -122,9 +134,8 @@ pub(crate) enum Stepped<const K: usize> {
 }
 
 impl<const K: usize> TransformSystems<K> {
-    /// Every system of `params` with its constants, at its start and moving
-    /// at its start velocity (`q̇ = τ v`, so `v = q̇⁰ / τ`; a zero start
-    /// velocity gives `v = 0` exactly, the state at rest).
+    /// Every system of `params` with its constants, at its start
+    /// ([`TransformState::at_start`]).
     pub(crate) fn of<const N: usize>(params: &[DofParams<N>; K], tau: f32) -> Self {
         let mut systems = Self {
             q: [0.0; K],
@@ -146,15 +157,12 @@ impl<const K: usize> TransformSystems<K> {
         }
     }
 
-    /// Every system at the start of `params`' movement (see [`Self::of`]).
+    /// Every system at the start of `params`' movement
+    /// ([`TransformState::at_start`]).
     pub(crate) fn start<const N: usize>(&mut self, params: &[DofParams<N>; K], tau: f32) {
         for ((q, v), p) in self.q.iter_mut().zip(self.v.iter_mut()).zip(params) {
-            *q = p.start;
-            *v = if p.start_velocity == 0.0 {
-                0.0
-            } else {
-                p.start_velocity / tau
-            };
+            let s = TransformState::at_start(p, tau);
+            (*q, *v) = (s.q, s.v);
         }
     }
 
@@ -352,12 +360,7 @@ mod tests {
         let mut states = [TransformState::default(); K];
         let mut last = [DesiredState::default(); K];
         for (k, (s, p)) in states.iter_mut().zip(params).enumerate() {
-            let v = if p.start_velocity == 0.0 {
-                0.0
-            } else {
-                p.start_velocity / GAINS.tau
-            };
-            *s = TransformState { q: p.start, v };
+            *s = TransformState::at_start(p, GAINS.tau);
             let c = TransformConstants::of(p);
             for t in 0..steps {
                 last[k] = s.step(&c, &GAINS, forcing(t, k));
