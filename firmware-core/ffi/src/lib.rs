@@ -26,8 +26,10 @@ mod status;
 use core::panic::AssertUnwindSafe;
 use std::panic::catch_unwind;
 
+use firmware_core::phase_table::{PhaseEntry, PhaseTable};
 use firmware_core::{
-    DesiredState, HostParams, HostPolicy, Observation, ObservationStatus, HOST_DOFS, HOST_EXT_DIMS,
+    DesiredState, HostParams, HostPolicy, Observation, ObservationStatus, TickOutput, HOST_DOFS,
+    HOST_EXT_DIMS,
 };
 pub use status::{mp_status_message, MpStatus};
 
@@ -146,7 +148,9 @@ const LOADED: u64 = 0x6d70_636f_7265_0001;
 struct Loaded {
     magic: u64,
     policy: HostPolicy,
-    last: [DesiredState; HOST_DOFS],
+    /// The last tick, written in place by every tick: returning it by
+    /// value would copy the whole capacity's output each tick.
+    last: TickOutput<HOST_DOFS>,
 }
 
 /// Runs `f`, turning a panic into [`MpStatus::Internal`].
@@ -231,7 +235,7 @@ pub unsafe extern "C" fn mp_core_load(
         match unsafe { loaded(words) } {
             Ok(loaded) => match loaded.policy.load(&params) {
                 Ok(()) => {
-                    loaded.last = [DesiredState::default(); HOST_DOFS];
+                    loaded.last = TickOutput::default();
                     MpStatus::Ok
                 }
                 Err(e) => e.into(),
@@ -241,7 +245,7 @@ pub unsafe extern "C" fn mp_core_load(
                     let value = Loaded {
                         magic: LOADED,
                         policy,
-                        last: [DesiredState::default(); HOST_DOFS],
+                        last: TickOutput::default(),
                     };
                     // SAFETY: aligned (checked, and `Loaded` fits size and
                     // alignment: asserted at compile time) and exclusive.
@@ -267,7 +271,7 @@ pub unsafe extern "C" fn mp_core_reset(core: *mut MpCore) -> MpStatus {
         match unsafe { loaded(core) } {
             Ok(l) => {
                 l.policy.reset();
-                l.last = [DesiredState::default(); HOST_DOFS];
+                l.last = TickOutput::default();
                 MpStatus::Ok
             }
             Err(e) => e,
@@ -310,8 +314,11 @@ pub unsafe extern "C" fn mp_core_tick(
         // SAFETY: null or valid, as the caller guarantees.
         let observation = unsafe { observation.as_ref() }
             .map(|o| Observation::<HOST_EXT_DIMS>::new(o.position, o.velocity));
-        let tick = l.policy.tick(observation.as_ref());
-        l.last = tick.desired;
+        // No phase table: a C loop's policy computes its kernels.
+        let no_table = None::<&PhaseTable<&[f32], &[PhaseEntry]>>;
+        l.policy
+            .tick_into(observation.as_ref(), no_table, &mut l.last);
+        let tick = &l.last;
         for (o, d) in out.iter_mut().zip(&tick.desired) {
             *o = desired(d);
         }
@@ -426,7 +433,7 @@ pub unsafe extern "C" fn mp_core_last_command(
             Ok(out) => out,
             Err(e) => return e,
         };
-        for (o, d) in out.iter_mut().zip(&l.last) {
+        for (o, d) in out.iter_mut().zip(&l.last.desired) {
             *o = desired(d);
         }
         MpStatus::Ok
