@@ -120,6 +120,7 @@ fn tick(c: &mut Criterion) {
     // returned output (see `Output::Returned`).
     for (name, policy, observations, replayed) in [
         ("a_1dof_10k_kept", small(), None, false),
+        ("b_7dof_31k_kept", core_fixtures::plain_7dof(), None, false),
         (
             "c_7dof_31k_13c_3d_kept",
             core_fixtures::coupled_7dof(),
@@ -127,6 +128,12 @@ fn tick(c: &mut Criterion) {
             false,
         ),
         ("a_1dof_10k_replayed_kept", small(), None, true),
+        (
+            "b_7dof_31k_replayed_kept",
+            core_fixtures::plain_7dof(),
+            None,
+            true,
+        ),
         (
             "c_7dof_31k_13c_3d_replayed_kept",
             core_fixtures::coupled_7dof(),
