@@ -1021,7 +1021,7 @@ impl<
     /// One control period at tick `now`.
     pub fn tick(&mut self, now: u32) -> NodeTick<D> {
         self.tick_with(now, |policy, seen, out| {
-            policy.tick_into(seen, None::<&PhaseTable<&[f32], &[PhaseEntry]>>, out)
+            policy.tick_into(seen, crate::phase_table::NO_TABLE, out)
         })
     }
 

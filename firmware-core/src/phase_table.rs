@@ -104,6 +104,10 @@ impl core::fmt::Display for PhaseTableError {
 
 impl core::error::Error for PhaseTableError {}
 
+/// No table: for [`Policy::tick_into`](crate::Policy::tick_into) where the
+/// tick computes its kernels (its table type would otherwise be left open).
+pub const NO_TABLE: Option<&PhaseTable<&[f32], &[PhaseEntry]>> = None;
+
 /// The activations of a policy's movement, one entry per tick, replayed by
 /// [`Policy::tick_replaying`](crate::Policy::tick_replaying); see the
 /// module docs.

@@ -26,7 +26,7 @@ mod status;
 use core::panic::AssertUnwindSafe;
 use std::panic::catch_unwind;
 
-use firmware_core::phase_table::{PhaseEntry, PhaseTable};
+use firmware_core::phase_table::NO_TABLE;
 use firmware_core::{
     DesiredState, HostParams, HostPolicy, Observation, ObservationStatus, TickOutput, HOST_DOFS,
     HOST_EXT_DIMS,
@@ -315,9 +315,8 @@ pub unsafe extern "C" fn mp_core_tick(
         let observation = unsafe { observation.as_ref() }
             .map(|o| Observation::<HOST_EXT_DIMS>::new(o.position, o.velocity));
         // No phase table: a C loop's policy computes its kernels.
-        let no_table = None::<&PhaseTable<&[f32], &[PhaseEntry]>>;
         l.policy
-            .tick_into(observation.as_ref(), no_table, &mut l.last);
+            .tick_into(observation.as_ref(), NO_TABLE, &mut l.last);
         let tick = &l.last;
         for (o, d) in out.iter_mut().zip(&tick.desired) {
             *o = desired(d);
