@@ -9,7 +9,8 @@
 //! non-finite or out-of-range observation counts as missing and the last
 //! deviation is held.
 
-use firmware_core::{Exploration, HostPolicy, Observation, HOST_DOFS, HOST_EXT_DIMS};
+use firmware_core::phase_table::NO_TABLE;
+use firmware_core::{Exploration, HostPolicy, Observation, TickOutput, HOST_DOFS, HOST_EXT_DIMS};
 use host_trainer::PolicyFile;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
@@ -28,6 +29,8 @@ pub struct PyCore {
     dofs: usize,
     ext: usize,
     ticks: usize,
+    /// The last tick's output, which each tick writes over in place.
+    last: TickOutput<HOST_DOFS>,
 }
 
 impl PyCore {
@@ -44,6 +47,7 @@ impl PyCore {
             dofs: file.dofs.len(),
             ext: file.external.len(),
             ticks: file.ticks(),
+            last: TickOutput::default(),
             policy,
         })
     }
@@ -138,15 +142,12 @@ impl PyCore {
         py: Python<'py>,
         observation: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let out = match observation {
-            Some(o) => {
-                let o = self.observation(o)?;
-                self.policy.tick(Some(&o))
-            }
-            None => self.policy.tick(None),
-        };
+        let observation = observation.map(|o| self.observation(o)).transpose()?;
+        // No phase table: a Python loop's policy computes its kernels.
+        self.policy
+            .tick_into(observation.as_ref(), NO_TABLE, &mut self.last);
         let mut values = [[0.0f64; HOST_DOFS]; 3];
-        for (k, d) in out.desired.iter().enumerate().take(self.dofs) {
+        for (k, d) in self.last.desired.iter().enumerate().take(self.dofs) {
             values[0][k] = f64::from(d.position);
             values[1][k] = f64::from(d.velocity);
             values[2][k] = f64::from(d.acceleration);
